@@ -1,0 +1,269 @@
+"""Crawl gait computed from the velocity reference (Section 5, after Ma et al. 2005).
+
+A stride of length T is cut into four slots of T/4. In each slot at most one leg
+swings, for (1-β)T at the end of the slot; the first (β - 3/4)T of every slot is a
+four-stance phase. The leg of a slot is decided when the slot starts, from the
+velocity reference at that time:
+
+* the leg sequence for a walking direction d is, relative to d,
+  hind-left, fore-left, hind-right, fore-right (the crawl order of Ma et al. 2005 that
+  keeps the static stability margin largest); "left" and "hind" are read from the
+  projections of the nominal feet p̄_j on the left normal of d and on d;
+* the next leg is the one that follows the last swung leg in that sequence, so the
+  cyclic order survives direction changes and a leg never swings in two consecutive slots;
+* below ``v_min_step`` no step starts (a rest slot); the first slot after a rest is a
+  preparation slot without swing, which leaves time to shift the ZMP.
+
+Within the MPC horizon the current reference is assumed constant.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .legs import FOOTSPAN_PAIRS
+from .params import Params
+
+_EPS = 1e-9
+
+REST, PREP = -1, -2
+
+
+def leg_sequence(v: np.ndarray, nominal: np.ndarray) -> tuple[int, int, int, int]:
+    """Swing order (array indices) for walking direction ``v``: HL, FL, HR, FR relative to v."""
+    v = np.asarray(v, dtype=float)
+    d = v / np.linalg.norm(v)
+    n = np.array([-d[1], d[0]])
+    lateral = nominal @ n
+    forward = nominal @ d
+    order = np.lexsort((np.arange(4), -lateral))  # most-left first, stable tie-break
+    left, right = order[:2], order[2:]
+
+    def hind_fore(pair: np.ndarray) -> tuple[int, int]:
+        a, b = int(pair[0]), int(pair[1])
+        return (a, b) if forward[a] <= forward[b] else (b, a)
+
+    hl, fl = hind_fore(left)
+    hr, fr = hind_fore(right)
+    return (hl, fl, hr, fr)
+
+
+@dataclass(frozen=True)
+class Swing:
+    """One swing of one leg: lift-off at ``lift_off``, touchdown at ``touchdown`` (s)."""
+
+    leg: int
+    slot: int
+    lift_off: float
+    touchdown: float
+
+
+class CrawlGait:
+    """Slot-by-slot crawl schedule; holds which leg was decided for every past slot."""
+
+    def __init__(self, params: Params):
+        self.params = params
+        self.slots: dict[int, int] = {}  # slot index -> leg, REST or PREP
+        self.last_leg: int | None = None
+
+    # ---------------------------------------------------------------- decisions
+    def slot_of(self, t: float) -> int:
+        return int(np.floor(t / self.params.slot_time + _EPS))
+
+    def _decide(self, prev: int, last_leg: int | None, v: np.ndarray) -> tuple[int, int | None]:
+        walking = float(np.linalg.norm(v)) >= self.params.v_min_step and self.params.v_min_step >= 0
+        if not walking or np.linalg.norm(v) == 0.0:
+            return REST, last_leg
+        if prev == REST:
+            return PREP, last_leg
+        seq = leg_sequence(v, self.params.nominal_offsets)
+        leg = seq[0] if last_leg is None else seq[(seq.index(last_leg) + 1) % 4]
+        return leg, leg
+
+    def update(self, t: float, v_ref: np.ndarray) -> None:
+        """Decide every slot that has started by time ``t``."""
+        s_now = self.slot_of(t)
+        s = max(self.slots) + 1 if self.slots else 0
+        while s <= s_now:
+            prev = self.slots.get(s - 1, REST)
+            self.slots[s], self.last_leg = self._decide(prev, self.last_leg, v_ref)
+            s += 1
+
+    def predict(self, t: float, v_ref: np.ndarray, t_end: float, back: int = 8) -> list[int]:
+        """Slot values from ``slot_of(t) - back`` to the slot containing ``t_end``.
+
+        Undecided future slots are predicted with ``v_ref`` held constant.
+        """
+        s0 = self.slot_of(t) - back  # slots before 0 are rest: the robot starts standing
+        s_end = self.slot_of(t_end)
+        out, last, prev = [], self.last_leg, None
+        for s in range(s0, s_end + 1):
+            if s < 0:
+                val = REST
+            elif s in self.slots:
+                val = self.slots[s]
+            else:
+                prev = self.slots.get(s - 1, REST) if prev is None else prev
+                val, last = self._decide(prev, last, v_ref)
+            out.append(val)
+            prev = val
+        self._first_slot = s0
+        return out
+
+    def swings(self, t: float, v_ref: np.ndarray, t_end: float) -> tuple[int, list[int], list[Swing]]:
+        """(first slot index, slot values, swings) around ``t`` up to ``t_end``."""
+        p = self.params
+        vals = self.predict(t, v_ref, t_end)
+        s0 = self._first_slot
+        gap = p.slot_time - p.swing_time
+        swings = [
+            Swing(leg=v, slot=s0 + i, lift_off=(s0 + i) * p.slot_time + gap,
+                  touchdown=(s0 + i + 1) * p.slot_time)
+            for i, v in enumerate(vals)
+            if v >= 0
+        ]
+        return s0, vals, swings
+
+
+@dataclass(frozen=True)
+class GaitPhase:
+    """Everything the QP needs to know about the gait over the horizon t_0..t_M.
+
+    Attributes:
+        t0: Time of knot 0 (s).
+        times: (M+1,) knot times.
+        stance: (M+1, 4) bool, leg on the ground at the knot (lift-off ≤ t < touchdown is swing).
+        foothold: (M+1, 4) int, foothold index: 0 = current (fixed data), i ≥ 1 = i-th predicted.
+        weight: (M+1, 2) weight w of the second leg of each auxiliary pair: the auxiliary ZMP
+            of system s stays in the δp-square around (1 - w) p_a + w p_b (designation rule).
+        touchdown: (4, M_P) touchdown time of each predicted foothold (nan: not in lookahead).
+        mid_stance: (4, M_P + 1) expected mid-stance time of each foothold (nan: unknown).
+        footspan_combos: for each pair of FOOTSPAN_PAIRS, the foothold-index combinations
+            (c_i, c_j) that stand on the ground at the same time, now or later (not (0, 0)).
+        swings: the swings considered.
+        swing_now: (4,) the swing in progress at t0 per leg, or None.
+    """
+
+    t0: float
+    times: np.ndarray
+    stance: np.ndarray
+    foothold: np.ndarray
+    weight: np.ndarray
+    touchdown: np.ndarray
+    mid_stance: np.ndarray
+    footspan_combos: tuple[tuple[tuple[int, int], ...], ...]
+    swings: tuple[Swing, ...]
+
+    def key(self) -> tuple:
+        """Hashable structure of the phase (what the Hessian and row layout depend on)."""
+        return (
+            self.stance.tobytes(),
+            self.foothold.tobytes(),
+            np.round(self.weight, 12).tobytes(),
+            self.footspan_combos,
+        )
+
+    def swing_at(self, leg: int, t: float) -> Swing | None:
+        for s in self.swings:
+            if s.leg == leg and s.lift_off - _EPS <= t < s.touchdown - _EPS:
+                return s
+        return None
+
+
+def _stance_and_index(
+    leg_swings: list[Swing], t0: float, times: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    stance = np.ones(times.shape, dtype=bool)
+    index = np.zeros(times.shape, dtype=int)
+    for s in leg_swings:
+        stance &= ~((times >= s.lift_off - _EPS) & (times < s.touchdown - _EPS))
+        if s.touchdown > t0 + _EPS:
+            index += times >= s.touchdown - _EPS
+    return stance, index
+
+
+def _support_weight(
+    times: np.ndarray, a: int, b: int, s0: int, vals: list[int], params: Params
+) -> np.ndarray:
+    """Designation weight y(t) of leg b in the pair (a, b), piecewise linear in time.
+
+    y = 1 while a swings (b is the only support), y = 0 while b swings; between two
+    swings of the pair y moves linearly, so the auxiliary ZMP walks from one foot square
+    to the other along the segment between the feet while both stand. In rest slots y
+    returns to ½ (the middle of the pair).
+    """
+    slot, gap = params.slot_time, params.slot_time - params.swing_time
+    xs: list[float] = []
+    ys: list[float] = []
+    for i, v in enumerate(vals):
+        start = (s0 + i) * slot
+        if v in (a, b):
+            y = 1.0 if v == a else 0.0
+            xs += [start + gap, start + slot]
+            ys += [y, y]
+        elif v == REST:
+            xs += [start + slot / 2, start + slot]
+            ys += [0.5, 0.5]
+    if not xs:
+        return np.full(times.shape, 0.5)
+    return np.interp(times, np.array(xs), np.array(ys))
+
+
+def build_phase(gait: CrawlGait, t0: float, v_ref: np.ndarray) -> GaitPhase:
+    """Gait phase over the horizon starting at ``t0`` (gait must be updated to ``t0``)."""
+    p = gait.params
+    M, M_P = p.M, p.M_P
+    times = t0 + p.dt * np.arange(M + 1)
+    t_look = t0 + p.horizon + 2 * p.T
+    s0, vals, swings = gait.swings(t0, v_ref, t_look)
+
+    stance = np.ones((M + 1, 4), dtype=bool)
+    foothold = np.zeros((M + 1, 4), dtype=int)
+    touchdown = np.full((4, M_P), np.nan)
+    mid = np.full((4, M_P + 1), np.nan)
+    per_leg = [[s for s in swings if s.leg == j] for j in range(4)]
+    for j in range(4):
+        stance[:, j], foothold[:, j] = _stance_and_index(per_leg[j], t0, times)
+        future = [s for s in per_leg[j] if s.touchdown > t0 + _EPS]
+        past = [s for s in per_leg[j] if s.touchdown <= t0 + _EPS]
+        for i, s in enumerate(future[:M_P]):
+            touchdown[j, i] = s.touchdown
+        # mid-stance of foothold i: between its touchdown and the next lift-off
+        starts = [past[-1].touchdown if past else np.nan] + [s.touchdown for s in future]
+        ends = [s.lift_off for s in future]
+        for i in range(M_P + 1):
+            if i < len(starts) and np.isfinite(starts[i]):
+                end = ends[i] if i < len(ends) else starts[i] + p.beta * p.T
+                mid[j, i] = 0.5 * (starts[i] + end)
+    if int(foothold.max()) > M_P:
+        raise RuntimeError("internal: more touchdowns in the horizon than M_P (validation gap)")
+
+    (a1, b1), (a2, b2) = p.partition_legs
+    weight = np.stack(
+        [_support_weight(times, a1, b1, s0, vals, p), _support_weight(times, a2, b2, s0, vals, p)],
+        axis=1,
+    )
+
+    # foothold combinations standing at the same time (now or later within the lookahead)
+    bounds = sorted({t0, t_look} | {s.lift_off for s in swings} | {s.touchdown for s in swings})
+    probe = np.array([0.5 * (x + y) for x, y in zip(bounds[:-1], bounds[1:], strict=True)
+                      if y > t0 + _EPS] + list(times))
+    st_idx = [_stance_and_index(per_leg[j], t0, probe) for j in range(4)]
+    combos = []
+    for i, j in FOOTSPAN_PAIRS:
+        (si, ci), (sj, cj) = st_idx[i], st_idx[j]
+        ok = si & sj & (ci <= M_P) & (cj <= M_P) & ((ci > 0) | (cj > 0))
+        combos.append(tuple(sorted({(int(x), int(y)) for x, y in zip(ci[ok], cj[ok], strict=True)})))
+    return GaitPhase(
+        t0=t0,
+        times=times,
+        stance=stance,
+        foothold=foothold,
+        weight=weight,
+        touchdown=touchdown,
+        mid_stance=mid,
+        footspan_combos=tuple(combos),
+        swings=tuple(swings),
+    )

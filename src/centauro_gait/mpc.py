@@ -1,0 +1,124 @@
+"""Receding-horizon loop: one ``step`` from the measured state to a plan.
+
+At every call the gait decides the slots that have started, the footholds of legs
+that touched down since the last call are frozen to the last plan's landing points,
+the QP of :mod:`centauro_gait.qp` is built and solved, and the clock advances by Δt
+(the caller executes the first interval of the plan).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from .exceptions import ParameterError
+from .gait import CrawlGait, build_phase
+from .params import Params
+from .plan import Plan, make_plan
+from .qp import build_maps, build_qp
+from .solver import DEFAULT_SOLVER, resolve_solver, solve
+
+_EPS = 1e-9
+
+
+def check_vector(value, shape: tuple[int, ...], name: str) -> np.ndarray:
+    """``value`` as a finite float array of ``shape``, else ParameterError naming it."""
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != shape:
+        raise ParameterError(f"{name} must have shape {shape}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ParameterError(f"{name} must be finite (no NaN or inf), got {arr.tolist()}")
+    return arr
+
+
+def clip_velocity(v_ref: np.ndarray, params: Params) -> np.ndarray:
+    """The documented rule for too fast references: clip each axis to ±v_max."""
+    vmax = np.asarray(params.v_max)
+    return np.clip(v_ref, -vmax, vmax)
+
+
+class WalkingMPC:
+    """The walking pattern generator in a receding horizon.
+
+    Args:
+        params: Planner parameters.
+        solver: qpsolvers backend name (``"proxsuite"`` by default).
+        com: Initial planar CoM position; the feet start at the nominal stance around it.
+        feet: (4, 2) initial footholds (report order), instead of the nominal stance.
+    """
+
+    def __init__(
+        self,
+        params: Params | None = None,
+        solver: str = DEFAULT_SOLVER,
+        com: np.ndarray | tuple[float, float] = (0.0, 0.0),
+        feet: np.ndarray | None = None,
+    ):
+        self.params = params if params is not None else Params()
+        resolve_solver(solver)
+        self.solver = solver
+        com = check_vector(com, (2,), "com")
+        self.feet = (
+            self.params.nominal_offsets + com
+            if feet is None
+            else check_vector(feet, (4, 2), "feet").copy()
+        )
+        self.gait = CrawlGait(self.params)
+        self.maps = build_maps(self.params)
+        self.k = 0
+        self.last_plan: Plan | None = None
+        self._landed: set[tuple[int, int]] = set()
+
+    @property
+    def t(self) -> float:
+        """Time (s) of the next knot to plan from."""
+        return self.k * self.params.dt
+
+    def _freeze_touchdowns(self) -> None:
+        """Legs that touched down by now stand on the last plan's landing point."""
+        if self.last_plan is None:
+            return
+        for s in self.last_plan.phase.swings:
+            key = (s.leg, s.slot)
+            if s.touchdown <= self.t + _EPS and s.touchdown > self.t - self.params.dt - _EPS:
+                if key not in self._landed:
+                    self.feet[s.leg] = self.last_plan.footholds[s.leg, 1]
+                    self._landed.add(key)
+
+    def step(self, x: np.ndarray, v_ref: np.ndarray) -> Plan:
+        """Plan from measured state ``x`` (6,) and velocity reference ``v_ref`` (2,)."""
+        x = check_vector(x, (6,), "x (measured CoM state)")
+        v = clip_velocity(check_vector(v_ref, (2,), "v_ref"), self.params)
+        t_start = time.perf_counter()
+        self._freeze_touchdowns()
+        self.gait.update(self.t, v)
+        phase = build_phase(self.gait, self.t, v)
+        qp = build_qp(self.params, phase, x, v, self.feet, self.maps)
+        setup = time.perf_counter() - t_start
+        res = solve(qp, self.solver, iteration=self.k)
+        plan = make_plan(
+            res.x, self.maps, phase, self.feet, v,
+            solver=res.solver, status=res.status, iterations=res.iterations,
+            setup_time=setup, solve_time=res.solve_time, objective=qp.objective(res.x),
+        )
+        self.last_plan = plan
+        self.k += 1
+        return plan
+
+    def foot_positions(self, plan: Plan, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """(feet (4, 2), stance (4,)) at time t inside the first interval of ``plan``.
+
+        A swinging foot moves from its lift-off point to the planned landing point with a
+        smooth (zero end-velocity) interpolation.
+        """
+        feet = plan.footholds[:, 0].copy()
+        stance = np.ones(4, dtype=bool)
+        for j in range(4):
+            s = plan.phase.swing_at(j, t)
+            if s is not None:
+                stance[j] = False
+                r = np.clip((t - s.lift_off) / (s.touchdown - s.lift_off), 0.0, 1.0)
+                r = r * r * (3 - 2 * r)
+                feet[j] = (1 - r) * plan.footholds[j, 0] + r * plan.footholds[j, 1]
+        return feet, stance

@@ -1,0 +1,253 @@
+"""Planner parameters: Table 1 of D2.6 plus the choices the report leaves open.
+
+Every field is validated in :meth:`Params.validate` (called on construction)
+and raises :class:`~centauro_gait.exceptions.ParameterError` naming the field
+and its allowed range. The choices the report does not give (CoM height ``h``,
+``w_jerk``, the nominal foot offsets p̄_j of eq. (24), regularisation, terminal
+treatment, designation of foot squares) are documented in ``docs/method.md``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, fields, replace
+from typing import Any
+
+import numpy as np
+
+from .exceptions import ParameterError
+from .legs import LEG_SIGN_X, LEG_SIGN_Y, PARTITIONS
+
+#: Total mass (kg) of the example-robot-data ``centauro_description`` URDF (arms and head included).
+CENTAURO_MASS = 117.118
+
+#: Gravity (m/s²).
+GRAVITY = 9.81
+
+
+def _pair(value: Any, name: str) -> tuple[float, float]:
+    arr = np.asarray(value, dtype=float).reshape(-1)
+    if arr.shape != (2,):
+        raise ParameterError(f"{name} must be a pair [x, y] of numbers, got {value!r}")
+    return (float(arr[0]), float(arr[1]))
+
+
+@dataclass(frozen=True)
+class Params:
+    """Parameters of the walking pattern generator.
+
+    Table 1 of the report gives the defaults of ``M``, ``M_P``, ``dt``, ``delta_p``,
+    the footspan bounds, ``T``, ``beta``, ``w_acc``, ``w_vel`` and ``w_footstep``.
+
+    Attributes:
+        M: Control horizon length (knots), eq. (9).
+        M_P: Number of predicted footholds per leg, eq. (13).
+        dt: Discretisation step Δt (s).
+        delta_p: Side lengths δp (m) of the equivalent-biped foot squares (Section 3.2).
+        footspan_lr_min, footspan_lr_max: Bounds Δp^{1,2} = Δp^{4,3} on p_left - p_right (26).
+        footspan_fb_min, footspan_fb_max: Bounds Δp^{2,3} = Δp^{1,4} on p_front - p_rear (26).
+        T: Stride time (s) of the crawl gait.
+        beta: Duty cycle β (fraction of the stride a leg is on the ground), 0.75 ≤ β < 1.
+        w_acc: Weight of J_acc (25).
+        w_vel: Weights (x, y) of J_vel (23).
+        w_footstep: Weight of J_footstep (24).
+        w_jerk: Weight of J_jerk (25); not given by the report.
+        w_zmp_aux: Weight pulling each auxiliary ZMP to the centre of its foot square.
+        w_aux_jerk: Regularisation of the auxiliary jerks u_A, u_B (makes the split unique).
+        w_foot_reg: Regularisation of every predicted foothold toward one stride ahead of the
+            previous foothold (keeps unused foothold variables determined).
+        w_terminal: Weight of the terminal capturability cost ‖ċ_M + c̈_M/ω - v_ref‖².
+        h: CoM height (m) of the cart-table model (4); ω = sqrt(g/h).
+        g: Gravity (m/s²).
+        alpha: Distribution factor α ∈ (0, 1) of eqs. (14)-(15).
+        partition: ``"front-back"`` (I_A = {1,2}) or ``"left-right"`` (I_A = {1,4}).
+        stance_length, stance_width: Nominal stance rectangle (m); p̄_j of (24) are its corners
+            relative to the CoM. The default is the centre of the Table 1 footspan bounds.
+        v_min_step: Below this reference speed (m/s) no new step is started.
+        footstep_lead: Aim predicted footholds at the CoM expected at mid-stance (see docs).
+        footstep_cost_on_fixed: Apply (24) also to feet standing on fixed footholds (literal).
+        mass: Robot mass (kg), used to turn push forces into accelerations.
+        v_max: Largest reference speed (m/s) per axis; faster references are clipped.
+    """
+
+    M: int = 20
+    M_P: int = 2
+    dt: float = 0.05
+    delta_p: tuple[float, float] = (0.05, 0.05)
+    footspan_lr_min: tuple[float, float] = (-0.3, 0.3)
+    footspan_lr_max: tuple[float, float] = (0.3, 0.7)
+    footspan_fb_min: tuple[float, float] = (0.6, -0.2)
+    footspan_fb_max: tuple[float, float] = (1.2, 0.2)
+    T: float = 3.0
+    beta: float = 0.8
+    w_acc: float = 1.0
+    w_vel: tuple[float, float] = (100.0, 1000.0)
+    w_footstep: float = 1000.0
+    w_jerk: float = 1e-3
+    w_zmp_aux: float = 1.0
+    w_aux_jerk: float = 1e-4
+    w_foot_reg: float = 1e-2
+    w_terminal: float = 100.0
+    h: float = 0.73
+    g: float = GRAVITY
+    alpha: float = 0.5
+    partition: str = "front-back"
+    stance_length: float = 0.9
+    stance_width: float = 0.5
+    v_min_step: float = 0.005
+    footstep_lead: bool = True
+    footstep_cost_on_fixed: bool = False
+    mass: float = CENTAURO_MASS
+    v_max: tuple[float, float] = (0.2, 0.12)
+    extra: dict = field(default_factory=dict, compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        for name in ("delta_p", "footspan_lr_min", "footspan_lr_max", "footspan_fb_min",
+                     "footspan_fb_max", "w_vel", "v_max"):
+            object.__setattr__(self, name, _pair(getattr(self, name), name))
+        self.validate()
+
+    # ------------------------------------------------------------------ derived
+    @property
+    def omega(self) -> float:
+        """ω = sqrt(g / h) of the cart-table model (4)."""
+        return math.sqrt(self.g / self.h)
+
+    @property
+    def n_variables(self) -> int:
+        """n_V = 4M (auxiliary jerks) + 12 (x̃_0) + 8 M_P (predicted footholds)."""
+        return 4 * self.M + 12 + 8 * self.M_P
+
+    @property
+    def horizon(self) -> float:
+        """Length M·Δt (s) of the prediction horizon."""
+        return self.M * self.dt
+
+    @property
+    def swing_time(self) -> float:
+        """Duration (1-β)T (s) of one swing."""
+        return (1.0 - self.beta) * self.T
+
+    @property
+    def slot_time(self) -> float:
+        """T/4 (s): one leg starts swinging every quarter stride."""
+        return self.T / 4.0
+
+    @property
+    def nominal_offsets(self) -> np.ndarray:
+        """p̄_j of (24): (4, 2) nominal foot positions relative to the CoM, report order."""
+        return np.array(
+            [[sx * self.stance_length / 2, sy * self.stance_width / 2]
+             for sx, sy in zip(LEG_SIGN_X, LEG_SIGN_Y, strict=True)]
+        )
+
+    @property
+    def partition_legs(self) -> tuple[tuple[int, int], tuple[int, int]]:
+        """(I_A, I_B) as array indices."""
+        return PARTITIONS[self.partition]
+
+    def footspan_bounds(self, pair_index: int) -> tuple[np.ndarray, np.ndarray]:
+        """Bounds (lower, upper) of (26) for FOOTSPAN_PAIRS[pair_index]."""
+        if pair_index < 2:
+            return np.array(self.footspan_lr_min), np.array(self.footspan_lr_max)
+        return np.array(self.footspan_fb_min), np.array(self.footspan_fb_max)
+
+    # --------------------------------------------------------------- validation
+    def validate(self) -> None:
+        """Raise :class:`ParameterError` naming the first invalid field."""
+
+        def finite(name: str) -> None:
+            val = np.asarray(getattr(self, name), dtype=float)
+            if not np.all(np.isfinite(val)):
+                raise ParameterError(f"{name} must be finite, got {getattr(self, name)!r}")
+
+        for f in fields(self):
+            if f.name in ("partition", "footstep_lead", "footstep_cost_on_fixed", "extra"):
+                continue
+            val = getattr(self, f.name)
+            if isinstance(val, bool) or not isinstance(val, (int, float, tuple)):
+                raise ParameterError(f"{f.name} must be a number, got {val!r}")
+            finite(f.name)
+        for name in ("M", "M_P"):
+            val = getattr(self, name)
+            if int(val) != val or val < 1:
+                raise ParameterError(f"{name} must be an integer >= 1, got {val!r}")
+        for name in ("dt", "T", "h", "g", "mass", "stance_length", "stance_width"):
+            if getattr(self, name) <= 0:
+                raise ParameterError(f"{name} must be > 0, got {getattr(self, name)!r}")
+        if min(self.delta_p) <= 0:
+            raise ParameterError(f"delta_p must be > 0 on both axes, got {self.delta_p!r}")
+        if not 0.75 <= self.beta < 1.0:
+            raise ParameterError(
+                f"beta (duty cycle) must be in [0.75, 1) so that at least three legs stand, "
+                f"got {self.beta!r}"
+            )
+        if not 0.0 < self.alpha < 1.0:
+            raise ParameterError(f"alpha must be in the open interval (0, 1), got {self.alpha!r}")
+        if self.partition not in PARTITIONS:
+            raise ParameterError(
+                f"partition must be one of {sorted(PARTITIONS)}, got {self.partition!r}"
+            )
+        for name in ("w_acc", "w_footstep", "w_jerk", "w_zmp_aux", "w_aux_jerk", "w_foot_reg",
+                     "w_terminal", "v_min_step"):
+            if getattr(self, name) < 0:
+                raise ParameterError(f"{name} must be >= 0, got {getattr(self, name)!r}")
+        if min(self.w_vel) < 0:
+            raise ParameterError(f"w_vel must be >= 0 on both axes, got {self.w_vel!r}")
+        if min(self.v_max) <= 0:
+            raise ParameterError(f"v_max must be > 0 on both axes, got {self.v_max!r}")
+        if self.w_jerk <= 0 and self.w_aux_jerk <= 0:
+            raise ParameterError("w_jerk or w_aux_jerk must be > 0 (the QP Hessian is singular)")
+        if self.dt > self.slot_time:
+            raise ParameterError(f"dt must be <= T/4 = {self.slot_time}, got {self.dt!r}")
+        if self.swing_time < self.dt:
+            raise ParameterError(
+                f"beta={self.beta} and T={self.T} give a swing of {self.swing_time:.3g} s, shorter "
+                f"than dt={self.dt}; need (1-beta)*T >= dt"
+            )
+        # A leg swings at most once every two slots (see gait.py), so the horizon must not
+        # hold more touchdowns of one leg than there are predicted footholds.
+        max_touchdowns = math.floor(self.horizon / (2 * self.slot_time)) + 1
+        if max_touchdowns > self.M_P:
+            raise ParameterError(
+                f"M_P must be >= {max_touchdowns} for a horizon of M*dt = {self.horizon:.3g} s "
+                f"and stride T = {self.T} s, got M_P={self.M_P}"
+            )
+        for pair, (lo, hi) in (
+            ("footspan_lr", (self.footspan_lr_min, self.footspan_lr_max)),
+            ("footspan_fb", (self.footspan_fb_min, self.footspan_fb_max)),
+        ):
+            if any(a > b for a, b in zip(lo, hi, strict=True)):
+                raise ParameterError(f"{pair}_min must be <= {pair}_max, got {lo} and {hi}")
+        nominal = self.nominal_offsets
+        from .legs import FOOTSPAN_PAIRS
+
+        for idx, (i, j) in enumerate(FOOTSPAN_PAIRS):
+            lo, hi = self.footspan_bounds(idx)
+            d = nominal[i] - nominal[j]
+            if np.any(d < lo - 1e-12) or np.any(d > hi + 1e-12):
+                name = "footspan_lr" if idx < 2 else "footspan_fb"
+                raise ParameterError(
+                    f"{name}_min/{name}_max = {tuple(lo)}/{tuple(hi)} exclude the nominal stance "
+                    f"(stance_length={self.stance_length}, stance_width={self.stance_width} gives "
+                    f"p_{i + 1} - p_{j + 1} = {tuple(np.round(d, 4))})"
+                )
+
+    # ------------------------------------------------------------------ helpers
+    def replace(self, **changes: Any) -> Params:
+        """A copy with some fields changed (validated)."""
+        unknown = set(changes) - {f.name for f in fields(self)}
+        if unknown:
+            raise ParameterError(
+                f"unknown parameter(s) {sorted(unknown)}; known: {sorted(self.field_names())}"
+            )
+        return replace(self, **changes)
+
+    @classmethod
+    def field_names(cls) -> list[str]:
+        return [f.name for f in fields(cls) if f.name != "extra"]
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d.pop("extra", None)
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}

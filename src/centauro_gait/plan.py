@@ -1,0 +1,90 @@
+"""The result of one MPC iteration: a plan over the horizon."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .gait import GaitPhase
+from .qp import Layout, Maps
+
+
+@dataclass(frozen=True)
+class Plan:
+    """Planned CoM, ZMP and footholds over the horizon t_0..t_M.
+
+    Attributes:
+        t: (M+1,) knot times (s).
+        com, com_vel, com_acc: (M+1, 2) planned global CoM state (eq. 19).
+        zmp: (M+1, 2) planned global ZMP (eq. 21).
+        zmp_A, zmp_B: (M+1, 2) auxiliary ZMPs.
+        jerk: (M, 2) global CoM jerk u_0..u_{M-1} (eq. 15).
+        footholds: (4, 1 + M_P, 2) current (index 0) and predicted footholds, report order.
+        phase: the gait phase the plan was made for.
+        v_ref: (2,) velocity reference used (after clipping).
+        x: decision vector of the QP.
+        solver, status, iterations: what the QP backend reported.
+        setup_time, solve_time: seconds spent building and solving the QP.
+        objective: QP objective at the solution.
+    """
+
+    t: np.ndarray
+    com: np.ndarray
+    com_vel: np.ndarray
+    com_acc: np.ndarray
+    zmp: np.ndarray
+    zmp_A: np.ndarray
+    zmp_B: np.ndarray
+    jerk: np.ndarray
+    footholds: np.ndarray
+    phase: GaitPhase
+    v_ref: np.ndarray
+    x: np.ndarray
+    solver: str
+    status: str
+    iterations: int | None
+    setup_time: float
+    solve_time: float
+    objective: float
+
+    @property
+    def state(self) -> np.ndarray:
+        """(M+1, 6) planned global states."""
+        return np.hstack([self.com, self.com_vel, self.com_acc])
+
+    def feet_at(self, k: int) -> np.ndarray:
+        """(4, 2) foothold each leg stands on (or last stood on) at knot k."""
+        idx = self.phase.foothold[k]
+        return self.footholds[np.arange(4), idx]
+
+
+def make_plan(
+    x: np.ndarray,
+    maps: Maps,
+    phase: GaitPhase,
+    feet: np.ndarray,
+    v_ref: np.ndarray,
+    **info,
+) -> Plan:
+    """Evaluate the trajectories of decision vector ``x``."""
+    lay: Layout = maps.layout
+    X = maps.X @ x
+    footholds = np.zeros((4, 1 + lay.M_P, 2))
+    footholds[:, 0] = feet
+    footholds[:, 1:] = x[lay.P].reshape(4, lay.M_P, 2)
+    return Plan(
+        t=phase.times.copy(),
+        com=X[:, 0:2],
+        com_vel=X[:, 2:4],
+        com_acc=X[:, 4:6],
+        zmp=maps.Z @ x,
+        zmp_A=maps.ZA @ x,
+        zmp_B=maps.ZB @ x,
+        jerk=maps.U @ x,
+        footholds=footholds,
+        phase=phase,
+        v_ref=np.asarray(v_ref, dtype=float).copy(),
+        x=x,
+        **info,
+    )

@@ -1,0 +1,122 @@
+"""Solver layer: any qpsolvers backend by name, with status, iterations and time.
+
+``"proxsuite"`` (the default) is an alias of qpsolvers' ``"proxqp"``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import qpsolvers
+
+from .exceptions import InfeasibleQPError, ParameterError, QPDiagnostics
+from .qp import QP
+
+DEFAULT_SOLVER = "proxsuite"
+
+ALIASES = {"proxsuite": "proxqp"}
+
+#: Tight but robust settings per backend (the global solution is compared to 1e-3..1e-6).
+SETTINGS: dict[str, dict] = {
+    "proxqp": {"eps_abs": 1e-8, "eps_rel": 0.0, "backend": "dense"},
+    "osqp": {"eps_abs": 1e-8, "eps_rel": 1e-8, "max_iter": 200000, "polish": True,
+             "verbose": False},
+    "daqp": {},
+    "quadprog": {},
+    "clarabel": {"tol_feas": 1e-9, "tol_gap_abs": 1e-9, "tol_gap_rel": 1e-9},
+    "piqp": {},
+    "highs": {},
+}
+
+
+def available_solvers() -> list[str]:
+    """Installed qpsolvers backends (with the ``proxsuite`` alias when proxqp is there)."""
+    names = list(qpsolvers.available_solvers)
+    if "proxqp" in names:
+        names.insert(0, "proxsuite")
+    return names
+
+
+def resolve_solver(name: str) -> str:
+    """qpsolvers name of ``name``; ParameterError if it is not installed."""
+    real = ALIASES.get(name, name)
+    if real not in qpsolvers.available_solvers:
+        raise ParameterError(f"solver must be one of {available_solvers()}, got {name!r}")
+    return real
+
+
+@dataclass
+class SolverResult:
+    """Outcome of one QP solve."""
+
+    x: np.ndarray
+    solver: str
+    status: str
+    solve_time: float
+    iterations: int | None = None
+
+
+def to_problem(qp: QP) -> qpsolvers.Problem:
+    """qpsolvers Problem with one-sided rows G v ≤ h (infinite rows dropped)."""
+    fin_u = np.isfinite(qp.u)
+    fin_l = np.isfinite(qp.l)
+    G = np.vstack([qp.C[fin_u], -qp.C[fin_l]])
+    h = np.concatenate([qp.u[fin_u], -qp.l[fin_l]])
+    return qpsolvers.Problem(qp.H, qp.g, G, h, qp.A, qp.b)
+
+
+def solve(
+    qp: QP,
+    solver: str = DEFAULT_SOLVER,
+    initvals: np.ndarray | None = None,
+    iteration: int | None = None,
+    **settings,
+) -> SolverResult:
+    """Solve ``qp`` with a qpsolvers backend; raise InfeasibleQPError on failure."""
+    real = resolve_solver(solver)
+    problem = to_problem(qp)
+    opts = dict(SETTINGS.get(real, {}))
+    opts.update(settings)
+    t0 = time.perf_counter()
+    try:
+        sol = qpsolvers.solve_problem(problem, solver=real, initvals=initvals, **opts)
+    except Exception as exc:  # a backend crash is a failed solve, with diagnostics
+        diag = QPDiagnostics(real, f"exception: {exc}", iteration, time.perf_counter() - t0,
+                             qp.n_variables, qp.n_inequalities, qp.n_equalities)
+        raise InfeasibleQPError("QP solver raised", diag) from exc
+    elapsed = time.perf_counter() - t0
+    iters = _iterations(real, sol.extras)
+    status = _status(real, sol)
+    x = sol.x
+    ok = sol.found and x is not None and np.all(np.isfinite(x))
+    if ok:
+        viol = qp.violations(x)
+        ok = max(viol.values()) <= 1e-5
+    if not ok:
+        viol = qp.violations(x) if x is not None and np.all(np.isfinite(x)) else {}
+        diag = QPDiagnostics(real, status, iteration, elapsed, qp.n_variables,
+                             qp.n_inequalities, qp.n_equalities,
+                             {k: v for k, v in viol.items() if v > 0})
+        raise InfeasibleQPError("MPC QP infeasible or not solved", diag)
+    return SolverResult(x=np.asarray(x), solver=real, status=status, solve_time=elapsed,
+                        iterations=iters)
+
+
+def _iterations(name: str, extras: dict) -> int | None:
+    info = extras.get("info") if extras else None
+    for attr in ("iter", "iter_ext", "niter"):
+        if info is not None and hasattr(info, attr):
+            try:
+                return int(getattr(info, attr))
+            except (TypeError, ValueError):
+                pass
+    return None
+
+
+def _status(name: str, sol: qpsolvers.Solution) -> str:
+    info = sol.extras.get("info") if sol.extras else None
+    if info is not None and hasattr(info, "status"):
+        return str(info.status)
+    return "found" if sol.found else "not found"
