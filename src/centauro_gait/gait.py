@@ -2,8 +2,7 @@
 
 A stride of length T is cut into four slots of T/4. In each slot at most one leg
 swings, for (1-β)T at the end of the slot; the first (β - 3/4)T of every slot is a
-four-stance phase. The leg of a slot is decided when the slot starts, from the
-velocity reference at that time:
+four-stance phase. The leg of a slot is decided from the velocity reference:
 
 * the leg sequence for a walking direction d is, relative to d,
   hind-left, fore-left, hind-right, fore-right (the crawl order of Ma et al. 2005 that
@@ -11,6 +10,8 @@ velocity reference at that time:
   projections of the nominal feet p̄_j on the left normal of d and on d;
 * the next leg is the one that follows the last swung leg in that sequence, so the
   cyclic order survives direction changes and a leg never swings in two consecutive slots;
+* a slot's leg is committed ``gait_commit_slots`` slots before it starts (default 1), so a
+  change of reference never cancels a lift-off the ZMP has already been shifted for;
 * below ``v_min_step`` no step starts (a rest slot); the first slot after a rest is a
   preparation slot without swing, which leaves time to shift the ZMP.
 
@@ -83,8 +84,12 @@ class CrawlGait:
         return leg, leg
 
     def update(self, t: float, v_ref: np.ndarray) -> None:
-        """Decide every slot that has started by time ``t``."""
-        s_now = self.slot_of(t)
+        """Decide every slot that starts before the end of the slot after the current one.
+
+        A slot's leg is committed one slot ahead (``gait_commit_slots``), so the ZMP shift
+        that prepares a lift-off is never undone by a change of the reference.
+        """
+        s_now = self.slot_of(t) + self.params.gait_commit_slots
         s = max(self.slots) + 1 if self.slots else 0
         while s <= s_now:
             prev = self.slots.get(s - 1, REST)
@@ -143,7 +148,10 @@ class GaitPhase:
         footspan_combos: for each pair of FOOTSPAN_PAIRS, the foothold-index combinations
             (c_i, c_j) that stand on the ground at the same time, now or later (not (0, 0)).
         swings: the swings considered.
-        swing_now: (4,) the swing in progress at t0 per leg, or None.
+        walking: (M+1,) bool, the knot lies in a slot where a leg swings (not rest or
+            preparation): the velocity reference is tracked only there.
+        slot0, slot_values: the slots considered (index of the first, and their values:
+            a leg, REST or PREP).
     """
 
     t0: float
@@ -155,6 +163,28 @@ class GaitPhase:
     mid_stance: np.ndarray
     footspan_combos: tuple[tuple[tuple[int, int], ...], ...]
     swings: tuple[Swing, ...]
+    walking: np.ndarray
+    slot0: int
+    slot_values: tuple[int, ...]
+    slot_time: float
+
+    def walk_time(self, ta: float, tb: float) -> float:
+        """Signed time spent in walking slots between ``ta`` and ``tb`` (s)."""
+        sign = 1.0
+        if tb < ta:
+            ta, tb, sign = tb, ta, -1.0
+        total = 0.0
+        for i, v in enumerate(self.slot_values):
+            if v < 0:
+                continue
+            a = (self.slot0 + i) * self.slot_time
+            b = a + self.slot_time
+            total += max(0.0, min(b, tb) - max(a, ta))
+        # beyond the considered slots the last value is assumed to go on
+        last_end = (self.slot0 + len(self.slot_values)) * self.slot_time
+        if tb > last_end and self.slot_values and self.slot_values[-1] >= 0:
+            total += tb - max(ta, last_end)
+        return sign * total
 
     def key(self) -> tuple:
         """Hashable structure of the phase (what the Hessian and row layout depend on)."""
@@ -163,6 +193,7 @@ class GaitPhase:
             self.foothold.tobytes(),
             np.round(self.weight, 12).tobytes(),
             self.footspan_combos,
+            self.walking.tobytes(),
         )
 
     def swing_at(self, leg: int, t: float) -> Swing | None:
@@ -266,4 +297,8 @@ def build_phase(gait: CrawlGait, t0: float, v_ref: np.ndarray) -> GaitPhase:
         mid_stance=mid,
         footspan_combos=tuple(combos),
         swings=tuple(swings),
+        walking=np.array([vals[gait.slot_of(t) - s0] >= 0 for t in times]),
+        slot0=s0,
+        slot_values=tuple(vals),
+        slot_time=p.slot_time,
     )

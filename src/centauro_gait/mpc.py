@@ -96,6 +96,8 @@ class WalkingMPC:
         phase = build_phase(self.gait, self.t, v)
         qp = build_qp(self.params, phase, x, v, self.feet, self.maps)
         setup = time.perf_counter() - t_start
+        self.qp_size = (qp.n_variables, qp.n_inequalities, qp.n_equalities)
+        self.last_qp = qp
         res = solve(qp, self.solver, iteration=self.k)
         plan = make_plan(
             res.x, self.maps, phase, self.feet, v,

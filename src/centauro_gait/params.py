@@ -64,6 +64,7 @@ class Params:
         stance_length, stance_width: Nominal stance rectangle (m); p̄_j of (24) are its corners
             relative to the CoM. The default is the centre of the Table 1 footspan bounds.
         v_min_step: Below this reference speed (m/s) no new step is started.
+        gait_commit_slots: How many slots (T/4 each) ahead the swing leg of a slot is fixed.
         footstep_lead: Aim predicted footholds at the CoM expected at mid-stance (see docs).
         footstep_cost_on_fixed: Apply (24) also to feet standing on fixed footholds (literal).
         mass: Robot mass (kg), used to turn push forces into accelerations.
@@ -95,8 +96,9 @@ class Params:
     stance_length: float = 0.9
     stance_width: float = 0.5
     v_min_step: float = 0.005
+    gait_commit_slots: int = 1
     footstep_lead: bool = True
-    footstep_cost_on_fixed: bool = False
+    footstep_cost_on_fixed: bool = True
     mass: float = CENTAURO_MASS
     v_max: tuple[float, float] = (0.2, 0.12)
     extra: dict = field(default_factory=dict, compare=False, repr=False)
@@ -135,11 +137,22 @@ class Params:
 
     @property
     def nominal_offsets(self) -> np.ndarray:
-        """p̄_j of (24): (4, 2) nominal foot positions relative to the CoM, report order."""
-        return np.array(
-            [[sx * self.stance_length / 2, sy * self.stance_width / 2]
-             for sx, sy in zip(LEG_SIGN_X, LEG_SIGN_Y, strict=True)]
-        )
+        """p̄_j of (24): (4, 2) nominal foot positions relative to the CoM, report order.
+
+        A stance_length × stance_width rectangle placed so that the CoM sits where the
+        decomposition puts the global ZMP when both pairs stand still: at
+        α·(centre of pair A) + (1-α)·(centre of pair B) (eq. 21). Along the partition axis
+        the pair-A feet are at (1-α)·L and the pair-B feet at -α·L; across it at ±W/2.
+        For α = ½ this is the rectangle centred on the CoM.
+        """
+        L, W, a = self.stance_length, self.stance_width, self.alpha
+        if self.partition == "front-back":  # A = {FL, FR} in front
+            xs = ((1 - a) * L, (1 - a) * L, -a * L, -a * L)
+            ys = tuple(sy * W / 2 for sy in LEG_SIGN_Y)
+        else:  # "left-right": A = {FL, RL} on the left
+            xs = tuple(sx * L / 2 for sx in LEG_SIGN_X)
+            ys = ((1 - a) * W, -a * W, -a * W, (1 - a) * W)
+        return np.array([xs, ys], dtype=float).T
 
     @property
     def partition_legs(self) -> tuple[tuple[int, int], tuple[int, int]]:
@@ -168,6 +181,10 @@ class Params:
             if isinstance(val, bool) or not isinstance(val, (int, float, tuple)):
                 raise ParameterError(f"{f.name} must be a number, got {val!r}")
             finite(f.name)
+        if int(self.gait_commit_slots) != self.gait_commit_slots or self.gait_commit_slots < 0:
+            raise ParameterError(
+                f"gait_commit_slots must be an integer >= 0, got {self.gait_commit_slots!r}"
+            )
         for name in ("M", "M_P"):
             val = getattr(self, name)
             if int(val) != val or val < 1:

@@ -311,16 +311,18 @@ def build_qp(
         H[:] += L.T @ WL
         g += WL.T @ res0
 
+    # the reference is tracked only where the gait walks (not in rest/preparation slots)
+    v_knots = np.where(phase.walking[:, None], v_ref[None, :], 0.0)
     w_vel = np.tile(np.asarray(params.w_vel), M)
     # (23) velocity tracking, k = 1..M
-    lsq(maps.X[1:, 2:4], -np.tile(v_ref, M), w_vel)
+    lsq(maps.X[1:, 2:4], -v_knots[1:].reshape(-1), w_vel)
     # (25) acceleration, k = 1..M, and jerk, k = 0..M-1 (the report's index typo fixed)
     lsq(maps.X[1:, 4:6], np.zeros(2 * M), params.w_acc)
     lsq(maps.U, np.zeros(2 * M), params.w_jerk)
     # auxiliary jerk regularisation (fixes the split of Section 3.3)
     lsq(np.eye(n)[lay.UA.start : lay.UB.stop], np.zeros(4 * M), params.w_aux_jerk)
     # terminal capturability: ċ_M + c̈_M/ω = v_ref (ξ_M - z_M = v_ref/ω)
-    lsq(maps.dcm, -v_ref, params.w_terminal)
+    lsq(maps.dcm, -v_knots[M], params.w_terminal)
 
     # (24) footstep regularisation with lead: p_{j,k} - c_k - p̄_j - v_ref (t_mid - t_k)
     rows, res = [], []
@@ -332,7 +334,7 @@ def build_qp(
             Lp, cp = _foothold_expr(lay, j, i, feet)
             lead = np.zeros(2)
             if params.footstep_lead and np.isfinite(phase.mid_stance[j, i]):
-                lead = v_ref * (phase.mid_stance[j, i] - phase.times[k])
+                lead = v_ref * phase.walk_time(phase.times[k], phase.mid_stance[j, i])
             rows.append(Lp - maps.X[k, 0:2])
             res.append(cp - nominal[j] - lead)
     if rows:

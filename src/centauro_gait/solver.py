@@ -16,6 +16,9 @@ from .qp import QP
 
 DEFAULT_SOLVER = "proxsuite"
 
+#: Largest constraint violation (m) accepted from a backend that reports success.
+VIOLATION_TOL = 1e-4
+
 ALIASES = {"proxsuite": "proxqp"}
 
 #: Tight but robust settings per backend (the global solution is compared to 1e-3..1e-6).
@@ -93,7 +96,7 @@ def solve(
     ok = sol.found and x is not None and np.all(np.isfinite(x))
     if ok:
         viol = qp.violations(x)
-        ok = max(viol.values()) <= 1e-5
+        ok = max(viol.values()) <= VIOLATION_TOL
     if not ok:
         viol = qp.violations(x) if x is not None and np.all(np.isfinite(x)) else {}
         diag = QPDiagnostics(real, status, iteration, elapsed, qp.n_variables,

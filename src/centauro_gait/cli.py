@@ -1,0 +1,108 @@
+"""Command line: ``centauro-gait walk --scenario {report|report-push|PATH.toml} --out DIR``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from .exceptions import CentauroGaitError
+from .solver import DEFAULT_SOLVER
+
+
+def _walk(args: argparse.Namespace) -> int:
+    from .io import write_walk
+    from .runner import run_scenario
+    from .scenario import load_scenario
+    from .solver import resolve_solver
+
+    resolve_solver(args.solver)
+    scenario = load_scenario(args.scenario)
+    traj = run_scenario(scenario, solver=args.solver, progress=not args.quiet)
+    out = Path(args.out)
+    summ = write_walk(traj, out)
+    if not args.no_plots:
+        from .plotting import plot_walk
+
+        plot_walk(traj.arrays(), traj.params.dt, out, scenario.name)
+    if getattr(args, "ik", False):
+        _run_ik(out, quiet=args.quiet)
+    if not args.quiet:
+        fig = summ["figures"]
+        print(f"wrote {out}/trajectory.npz and summary.json: {summ['n_variables']} variables, "
+              f"{summ['n_inequalities']} inequalities; min ZMP margin (δp-square hull) "
+              f"{fig['min_zmp_margin_square_hull'] * 1e3:.1f} mm; MPC median "
+              f"{fig['mpc_time_median_ms']:.2f} ms")
+        for s in fig["tracking"]:
+            err = "" if s["rel_error"] is None else f" (error {100 * s['rel_error']:.1f} %)"
+            print(f"  {s['start']:5.1f}-{s['end']:5.1f} s  v_ref {s['v_ref']}  mean "
+                  f"[{s['v_mean'][0]:.4f}, {s['v_mean'][1]:.4f}]{err}")
+    return 0
+
+
+def _run_ik(out: Path, quiet: bool) -> None:
+    try:
+        from .ik import run_ik_on_dir
+    except ImportError as exc:  # the IK needs the robot extra
+        raise CentauroGaitError(
+            f"the IK needs Pinocchio and example-robot-data (pip install 'centauro-gait[robot]'): {exc}"
+        ) from exc
+    run_ik_on_dir(out, progress=not quiet)
+
+
+def _ik(args: argparse.Namespace) -> int:
+    out = Path(args.dir)
+    if not (out / "trajectory.npz").exists():
+        raise CentauroGaitError(f"{out}/trajectory.npz not found: run 'centauro-gait walk' first")
+    _run_ik(out, quiet=args.quiet)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="centauro-gait", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    walk = sub.add_parser("walk", help="walk a scenario with the MPC and write results")
+    walk.add_argument("--scenario", required=True,
+                      help="built-in name (report, report-push) or a TOML file")
+    walk.add_argument("--out", required=True, help="output directory")
+    walk.add_argument("--solver", default=DEFAULT_SOLVER, help="qpsolvers backend name")
+    walk.add_argument("--no-plots", action="store_true", help="do not write PNG plots")
+    walk.add_argument("--ik", action="store_true", help="also run the whole-body IK (joints.npz)")
+    walk.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    walk.set_defaults(func=_walk)
+    ik = sub.add_parser("ik", help="run the whole-body IK on an existing walk directory")
+    ik.add_argument("dir", help="directory written by 'centauro-gait walk'")
+    ik.add_argument("--quiet", action="store_true")
+    ik.set_defaults(func=_ik)
+    scen = sub.add_parser("scenarios", help="list the built-in scenarios")
+    scen.set_defaults(func=_scenarios)
+    return parser
+
+
+def _scenarios(args: argparse.Namespace) -> int:
+    from .scenario import BUILTIN
+
+    for name, make in BUILTIN.items():
+        s = make()
+        print(json.dumps({"name": name, "duration": s.duration,
+                          "segments": [[x.start, list(x.v)] for x in s.segments],
+                          "pushes": [[p.start, p.duration, list(p.force)] for p in s.pushes]}))
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except CentauroGaitError as exc:
+        print(f"centauro-gait: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("centauro-gait: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

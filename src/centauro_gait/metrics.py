@@ -1,0 +1,82 @@
+"""Figures of an executed walk: tracking per segment and ZMP support margins.
+
+Margins are computed with shapely from the stance feet alone (not from the QP rows):
+positive inside, negative outside (distance to the boundary, m).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import shapely
+from shapely.geometry import MultiPoint, Point, box
+
+from .scenario import Scenario
+
+
+def signed_margin(point: np.ndarray, polygon: shapely.Geometry) -> float:
+    """Distance from ``point`` to the boundary of ``polygon``: > 0 inside, < 0 outside."""
+    pt = Point(float(point[0]), float(point[1]))
+    d = polygon.exterior.distance(pt) if polygon.geom_type == "Polygon" else polygon.distance(pt)
+    return d if polygon.covers(pt) else -d
+
+
+def square_hull(feet: np.ndarray, delta_p: tuple[float, float]) -> shapely.Geometry:
+    """Convex hull of the δp-squares around ``feet`` (n, 2)."""
+    hx, hy = 0.5 * delta_p[0], 0.5 * delta_p[1]
+    squares = [box(x - hx, y - hy, x + hx, y + hy) for x, y in feet]
+    return shapely.union_all(squares).convex_hull
+
+
+def point_polygon(feet: np.ndarray) -> shapely.Geometry:
+    """Convex hull of the contact points ``feet`` (n, 2)."""
+    return MultiPoint([tuple(map(float, f)) for f in feet]).convex_hull
+
+
+def zmp_margins(zmp: np.ndarray, feet: np.ndarray, stance: np.ndarray,
+                delta_p: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
+    """(δp-square-hull margin, point-polygon margin) per knot (K,)."""
+    m_sq = np.empty(len(zmp))
+    m_pt = np.empty(len(zmp))
+    for k in range(len(zmp)):
+        f = feet[k][stance[k]]
+        m_sq[k] = signed_margin(zmp[k], square_hull(f, delta_p))
+        m_pt[k] = signed_margin(zmp[k], point_polygon(f))
+    return m_sq, m_pt
+
+
+def segment_tracking(t: np.ndarray, com_vel: np.ndarray, scenario: Scenario) -> list[dict]:
+    """Mean CoM velocity over the second half of each constant-reference segment."""
+    out = []
+    for start, end, v in scenario.segment_bounds():
+        mid = 0.5 * (start + end)
+        sel = (t >= mid) & (t < end)
+        if not np.any(sel):
+            continue
+        mean = com_vel[sel].mean(axis=0)
+        speed = float(np.linalg.norm(v))
+        err = float(np.linalg.norm(mean - v))
+        out.append({
+            "start": start, "end": end, "v_ref": v.tolist(), "v_mean": mean.tolist(),
+            "abs_error": err, "rel_error": err / speed if speed > 0 else None,
+            "along_ratio": float(mean @ v / speed**2) if speed > 0 else None,
+        })
+    return out
+
+
+def walk_figures(traj) -> dict:
+    """Summary figures of a :class:`~centauro_gait.runner.Trajectory`."""
+    p = traj.params
+    m_sq, m_pt = zmp_margins(traj.zmp, traj.feet, traj.stance, p.delta_p)
+    mt = np.asarray(traj.mpc_time)
+    return {
+        "tracking": segment_tracking(traj.t, traj.com_vel, traj.scenario),
+        "min_zmp_margin_square_hull": float(m_sq.min()),
+        "min_zmp_margin_point_polygon": float(m_pt.min()),
+        "max_zmp_outside_point_polygon": float(max(0.0, -m_pt.min())),
+        "knots_outside_point_polygon": int((m_pt < 0).sum()),
+        "knots": int(len(traj.t)),
+        "min_stance_feet": int(traj.stance.sum(axis=1).min()),
+        "mpc_time_median_ms": float(np.median(mt) * 1e3),
+        "mpc_time_p99_ms": float(np.percentile(mt, 99) * 1e3),
+        "mpc_time_max_ms": float(mt.max() * 1e3),
+    }

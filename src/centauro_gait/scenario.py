@@ -1,0 +1,209 @@
+"""Scenarios: piecewise-constant velocity references and pushes, from TOML or built in.
+
+A scenario file::
+
+    duration = 40.0                  # s
+    [params]                         # optional overrides of any Params field by name
+    partition = "left-right"
+    alpha = 0.4
+    [[segment]]                      # piecewise-constant velocity reference, from `start` on
+    start = 0.0
+    v = [0.1, 0.0]
+    [[push]]                         # optional external pushes on the CoM
+    start = 12.0
+    duration = 0.3
+    force = [0.0, -60.0]
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .exceptions import ParameterError, ScenarioError
+from .params import Params
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+
+@dataclass(frozen=True)
+class Segment:
+    """Velocity reference ``v`` (m/s) from time ``start`` (s) on."""
+
+    start: float
+    v: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class Push:
+    """External force ``force`` (N) on the CoM during [start, start + duration)."""
+
+    start: float
+    duration: float
+    force: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A walk to simulate: duration, parameter overrides, reference segments and pushes."""
+
+    name: str
+    duration: float
+    segments: tuple[Segment, ...]
+    pushes: tuple[Push, ...] = ()
+    params: dict[str, Any] = field(default_factory=dict)
+
+    def make_params(self) -> Params:
+        """Params with this scenario's overrides."""
+        return Params().replace(**self.params)
+
+    def v_ref(self, t: float) -> np.ndarray:
+        """Reference at time t (the last segment started at or before t)."""
+        v = self.segments[0].v
+        for s in self.segments:
+            if s.start <= t + 1e-9:
+                v = s.v
+        return np.array(v, dtype=float)
+
+    def push_force(self, t0: float, t1: float) -> np.ndarray:
+        """Mean push force (N) over [t0, t1)."""
+        f = np.zeros(2)
+        for p in self.pushes:
+            overlap = min(t1, p.start + p.duration) - max(t0, p.start)
+            if overlap > 0:
+                f += np.asarray(p.force) * overlap / (t1 - t0)
+        return f
+
+    def segment_bounds(self) -> list[tuple[float, float, np.ndarray]]:
+        """(start, end, v) of every segment."""
+        out = []
+        for i, s in enumerate(self.segments):
+            end = self.segments[i + 1].start if i + 1 < len(self.segments) else self.duration
+            out.append((s.start, end, np.array(s.v, dtype=float)))
+        return out
+
+
+def _number(value: Any, name: str, lo: float | None = None, strict: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ScenarioError(f"{name} must be a finite number, got {value!r}")
+    if lo is not None and (value <= lo if strict else value < lo):
+        raise ScenarioError(f"{name} must be {'>' if strict else '>='} {lo}, got {value!r}")
+    return float(value)
+
+
+def _vector(value: Any, name: str) -> tuple[float, float]:
+    if not isinstance(value, (list, tuple)) or len(value) != 2:
+        raise ScenarioError(f"{name} must be a list of two numbers [x, y], got {value!r}")
+    return (_number(value[0], f"{name}[0]"), _number(value[1], f"{name}[1]"))
+
+
+def _check_keys(table: dict, allowed: set[str], where: str) -> None:
+    unknown = set(table) - allowed
+    if unknown:
+        raise ScenarioError(f"unknown key(s) {sorted(unknown)} in {where}; allowed: {sorted(allowed)}")
+
+
+def scenario_from_dict(data: dict[str, Any], name: str = "custom") -> Scenario:
+    """Validate a parsed scenario (TOML layout) and build a Scenario."""
+    _check_keys(data, {"duration", "params", "segment", "push", "name"}, "the scenario")
+    if "duration" not in data:
+        raise ScenarioError("missing key 'duration' (seconds, > 0)")
+    duration = _number(data["duration"], "duration", 0.0, strict=True)
+    segs_raw = data.get("segment")
+    if not segs_raw or not isinstance(segs_raw, list):
+        raise ScenarioError("at least one [[segment]] with 'start' and 'v' is required")
+    segments = []
+    for i, s in enumerate(segs_raw):
+        where = f"segment[{i}]"
+        if not isinstance(s, dict):
+            raise ScenarioError(f"{where} must be a table with 'start' and 'v'")
+        _check_keys(s, {"start", "v"}, where)
+        if "start" not in s or "v" not in s:
+            raise ScenarioError(f"{where} needs both 'start' (s) and 'v' ([vx, vy] m/s)")
+        segments.append(Segment(_number(s["start"], f"{where}.start", 0.0), _vector(s["v"], f"{where}.v")))
+    if segments[0].start != 0.0:
+        raise ScenarioError(f"segment[0].start must be 0.0, got {segments[0].start}")
+    for i in range(1, len(segments)):
+        if segments[i].start <= segments[i - 1].start:
+            raise ScenarioError(
+                f"segment[{i}].start = {segments[i].start} must be greater than "
+                f"segment[{i - 1}].start = {segments[i - 1].start} (segments ordered, no overlap)"
+            )
+        if segments[i].start >= duration:
+            raise ScenarioError(f"segment[{i}].start = {segments[i].start} is not before duration = {duration}")
+    pushes = []
+    for i, p in enumerate(data.get("push", []) or []):
+        where = f"push[{i}]"
+        if not isinstance(p, dict):
+            raise ScenarioError(f"{where} must be a table with 'start', 'duration' and 'force'")
+        _check_keys(p, {"start", "duration", "force"}, where)
+        for key in ("start", "duration", "force"):
+            if key not in p:
+                raise ScenarioError(f"{where} needs '{key}'")
+        pushes.append(Push(_number(p["start"], f"{where}.start", 0.0),
+                           _number(p["duration"], f"{where}.duration", 0.0, strict=True),
+                           _vector(p["force"], f"{where}.force")))
+    overrides = data.get("params", {}) or {}
+    if not isinstance(overrides, dict):
+        raise ScenarioError("[params] must be a table of parameter overrides")
+    unknown = set(overrides) - set(Params.field_names())
+    if unknown:
+        raise ScenarioError(f"unknown parameter(s) {sorted(unknown)} in [params]; known: {Params.field_names()}")
+    try:
+        Params().replace(**overrides)
+    except (ParameterError, TypeError) as exc:
+        raise ScenarioError(f"[params]: {exc}") from exc
+    return Scenario(name=str(data.get("name", name)), duration=duration, segments=tuple(segments),
+                    pushes=tuple(pushes), params=dict(overrides))
+
+
+def load_scenario(spec: str | Path) -> Scenario:
+    """A built-in scenario by name, or a TOML file by path."""
+    if isinstance(spec, str) and spec in BUILTIN:
+        return BUILTIN[spec]()
+    path = Path(spec)
+    if not path.exists():
+        raise ScenarioError(f"scenario must be one of {sorted(BUILTIN)} or a TOML file; {str(spec)!r} not found")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML: {exc}") from exc
+    return scenario_from_dict(data, name=path.stem)
+
+
+def report_scenario() -> Scenario:
+    """A mixed forward, lateral and backward walk like the report's experiment (Figs 2, 6).
+
+    Walking segments last 6 strides (18 s) so that the second half of each, over which
+    tracking is measured, holds a whole number of strides (the crawl sways sideways once
+    per stride).
+    """
+    return Scenario(
+        name="report",
+        duration=60.0,
+        segments=(
+            Segment(0.0, (0.0, 0.0)),
+            Segment(3.0, (0.1, 0.0)),
+            Segment(21.0, (0.0, 0.05)),
+            Segment(39.0, (-0.1, 0.0)),
+            Segment(57.0, (0.0, 0.0)),
+        ),
+    )
+
+
+def report_push_scenario() -> Scenario:
+    """``report`` with the report's push: 60 N in -y for 0.3 s (Fig 4)."""
+    base = report_scenario()
+    return Scenario(name="report-push", duration=base.duration, segments=base.segments,
+                    pushes=(Push(12.0, 0.3, (0.0, -60.0)),))
+
+
+BUILTIN = {"report": report_scenario, "report-push": report_push_scenario}
