@@ -30,23 +30,28 @@ def _walk(args: argparse.Namespace) -> int:
         _run_ik(out, quiet=args.quiet)
     if not args.quiet:
         fig = summ["figures"]
-        print(f"wrote {out}/trajectory.npz and summary.json: {summ['n_variables']} variables, "
-              f"{summ['n_inequalities']} inequalities; min ZMP margin (δp-square hull) "
-              f"{fig['min_zmp_margin_square_hull'] * 1e3:.1f} mm; MPC median "
-              f"{fig['mpc_time_median_ms']:.2f} ms")
+        print(
+            f"wrote {out}/trajectory.npz and summary.json: {summ['n_variables']} variables, "
+            f"{summ['n_inequalities']} inequalities; min ZMP margin (δp-square hull) "
+            f"{fig['min_zmp_margin_square_hull'] * 1e3:.1f} mm; MPC median "
+            f"{fig['mpc_time_median_ms']:.2f} ms"
+        )
         for s in fig["tracking"]:
             err = "" if s["rel_error"] is None else f" (error {100 * s['rel_error']:.1f} %)"
-            print(f"  {s['start']:5.1f}-{s['end']:5.1f} s  v_ref {s['v_ref']}  mean "
-                  f"[{s['v_mean'][0]:.4f}, {s['v_mean'][1]:.4f}]{err}")
+            print(
+                f"  {s['start']:5.1f}-{s['end']:5.1f} s  v_ref {s['v_ref']}  mean "
+                f"[{s['v_mean'][0]:.4f}, {s['v_mean'][1]:.4f}]{err}"
+            )
     return 0
 
 
 def _run_ik(out: Path, quiet: bool) -> None:
     try:
-        from .ik import run_ik_on_dir
+        from .transfer import run_ik_on_dir
     except ImportError as exc:  # the IK needs the robot extra
         raise CentauroGaitError(
-            f"the IK needs Pinocchio and example-robot-data (pip install 'centauro-gait[robot]'): {exc}"
+            "the IK needs Pinocchio and example-robot-data "
+            f"(pip install 'centauro-gait[robot]'): {exc}"
         ) from exc
     run_ik_on_dir(out, progress=not quiet)
 
@@ -63,8 +68,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="centauro-gait", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     walk = sub.add_parser("walk", help="walk a scenario with the MPC and write results")
-    walk.add_argument("--scenario", required=True,
-                      help="built-in name (report, report-push) or a TOML file")
+    walk.add_argument(
+        "--scenario", required=True, help="built-in name (report, report-push) or a TOML file"
+    )
     walk.add_argument("--out", required=True, help="output directory")
     walk.add_argument("--solver", default=DEFAULT_SOLVER, help="qpsolvers backend name")
     walk.add_argument("--no-plots", action="store_true", help="do not write PNG plots")
@@ -85,9 +91,16 @@ def _scenarios(args: argparse.Namespace) -> int:
 
     for name, make in BUILTIN.items():
         s = make()
-        print(json.dumps({"name": name, "duration": s.duration,
-                          "segments": [[x.start, list(x.v)] for x in s.segments],
-                          "pushes": [[p.start, p.duration, list(p.force)] for p in s.pushes]}))
+        print(
+            json.dumps(
+                {
+                    "name": name,
+                    "duration": s.duration,
+                    "segments": [[x.start, list(x.v)] for x in s.segments],
+                    "pushes": [[p.start, p.duration, list(p.force)] for p in s.pushes],
+                }
+            )
+        )
     return 0
 
 

@@ -117,15 +117,21 @@ class CrawlGait:
         self._first_slot = s0
         return out
 
-    def swings(self, t: float, v_ref: np.ndarray, t_end: float) -> tuple[int, list[int], list[Swing]]:
+    def swings(
+        self, t: float, v_ref: np.ndarray, t_end: float
+    ) -> tuple[int, list[int], list[Swing]]:
         """(first slot index, slot values, swings) around ``t`` up to ``t_end``."""
         p = self.params
         vals = self.predict(t, v_ref, t_end)
         s0 = self._first_slot
         gap = p.slot_time - p.swing_time
         swings = [
-            Swing(leg=v, slot=s0 + i, lift_off=(s0 + i) * p.slot_time + gap,
-                  touchdown=(s0 + i + 1) * p.slot_time)
+            Swing(
+                leg=v,
+                slot=s0 + i,
+                lift_off=(s0 + i) * p.slot_time + gap,
+                touchdown=(s0 + i + 1) * p.slot_time,
+            )
             for i, v in enumerate(vals)
             if v >= 0
         ]
@@ -276,17 +282,24 @@ def build_phase(gait: CrawlGait, t0: float, v_ref: np.ndarray) -> GaitPhase:
         [_support_weight(times, a1, b1, s0, vals, p), _support_weight(times, a2, b2, s0, vals, p)],
         axis=1,
     )
+    for s_, (a, b) in enumerate(p.partition_legs):  # exact where one leg of the pair swings
+        weight[~stance[:, a], s_] = 1.0
+        weight[~stance[:, b], s_] = 0.0
 
     # foothold combinations standing at the same time (now or later within the lookahead)
     bounds = sorted({t0, t_look} | {s.lift_off for s in swings} | {s.touchdown for s in swings})
-    probe = np.array([0.5 * (x + y) for x, y in zip(bounds[:-1], bounds[1:], strict=True)
-                      if y > t0 + _EPS] + list(times))
+    probe = np.array(
+        [0.5 * (x + y) for x, y in zip(bounds[:-1], bounds[1:], strict=True) if y > t0 + _EPS]
+        + list(times)
+    )
     st_idx = [_stance_and_index(per_leg[j], t0, probe) for j in range(4)]
     combos = []
     for i, j in FOOTSPAN_PAIRS:
         (si, ci), (sj, cj) = st_idx[i], st_idx[j]
         ok = si & sj & (ci <= M_P) & (cj <= M_P) & ((ci > 0) | (cj > 0))
-        combos.append(tuple(sorted({(int(x), int(y)) for x, y in zip(ci[ok], cj[ok], strict=True)})))
+        combos.append(
+            tuple(sorted({(int(x), int(y)) for x, y in zip(ci[ok], cj[ok], strict=True)}))
+        )
     return GaitPhase(
         t0=t0,
         times=times,

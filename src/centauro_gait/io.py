@@ -22,8 +22,10 @@ def summary(traj: Trajectory) -> dict:
         "solver": traj.solver,
         "params": traj.params.to_dict(),
         "segments": [{"start": s.start, "v": list(s.v)} for s in traj.scenario.segments],
-        "pushes": [{"start": p.start, "duration": p.duration, "force": list(p.force)}
-                   for p in traj.scenario.pushes],
+        "pushes": [
+            {"start": p.start, "duration": p.duration, "force": list(p.force)}
+            for p in traj.scenario.pushes
+        ],
         "figures": walk_figures(traj),
         **traj.extra,
     }

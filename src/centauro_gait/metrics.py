@@ -32,8 +32,9 @@ def point_polygon(feet: np.ndarray) -> shapely.Geometry:
     return MultiPoint([tuple(map(float, f)) for f in feet]).convex_hull
 
 
-def zmp_margins(zmp: np.ndarray, feet: np.ndarray, stance: np.ndarray,
-                delta_p: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
+def zmp_margins(
+    zmp: np.ndarray, feet: np.ndarray, stance: np.ndarray, delta_p: tuple[float, float]
+) -> tuple[np.ndarray, np.ndarray]:
     """(δp-square-hull margin, point-polygon margin) per knot (K,)."""
     m_sq = np.empty(len(zmp))
     m_pt = np.empty(len(zmp))
@@ -55,11 +56,17 @@ def segment_tracking(t: np.ndarray, com_vel: np.ndarray, scenario: Scenario) -> 
         mean = com_vel[sel].mean(axis=0)
         speed = float(np.linalg.norm(v))
         err = float(np.linalg.norm(mean - v))
-        out.append({
-            "start": start, "end": end, "v_ref": v.tolist(), "v_mean": mean.tolist(),
-            "abs_error": err, "rel_error": err / speed if speed > 0 else None,
-            "along_ratio": float(mean @ v / speed**2) if speed > 0 else None,
-        })
+        out.append(
+            {
+                "start": start,
+                "end": end,
+                "v_ref": v.tolist(),
+                "v_mean": mean.tolist(),
+                "abs_error": err,
+                "rel_error": err / speed if speed > 0 else None,
+                "along_ratio": float(mean @ v / speed**2) if speed > 0 else None,
+            }
+        )
     return out
 
 

@@ -100,9 +100,17 @@ class WalkingMPC:
         self.last_qp = qp
         res = solve(qp, self.solver, iteration=self.k)
         plan = make_plan(
-            res.x, self.maps, phase, self.feet, v,
-            solver=res.solver, status=res.status, iterations=res.iterations,
-            setup_time=setup, solve_time=res.solve_time, objective=qp.objective(res.x),
+            res.x,
+            self.maps,
+            phase,
+            self.feet,
+            v,
+            solver=res.solver,
+            status=res.status,
+            iterations=res.iterations,
+            setup_time=setup,
+            solve_time=res.solve_time,
+            objective=qp.objective(res.x),
         )
         self.last_plan = plan
         self.k += 1

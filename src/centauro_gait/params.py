@@ -86,8 +86,8 @@ class Params:
     w_footstep: float = 1000.0
     w_jerk: float = 1e-3
     w_zmp_aux: float = 1.0
-    w_aux_jerk: float = 1e-4
-    w_foot_reg: float = 1e-2
+    w_aux_jerk: float = 1e-3
+    w_foot_reg: float = 1.0
     w_terminal: float = 100.0
     h: float = 0.73
     g: float = GRAVITY
@@ -104,8 +104,15 @@ class Params:
     extra: dict = field(default_factory=dict, compare=False, repr=False)
 
     def __post_init__(self) -> None:
-        for name in ("delta_p", "footspan_lr_min", "footspan_lr_max", "footspan_fb_min",
-                     "footspan_fb_max", "w_vel", "v_max"):
+        for name in (
+            "delta_p",
+            "footspan_lr_min",
+            "footspan_lr_max",
+            "footspan_fb_min",
+            "footspan_fb_max",
+            "w_vel",
+            "v_max",
+        ):
             object.__setattr__(self, name, _pair(getattr(self, name), name))
         self.validate()
 
@@ -205,8 +212,16 @@ class Params:
             raise ParameterError(
                 f"partition must be one of {sorted(PARTITIONS)}, got {self.partition!r}"
             )
-        for name in ("w_acc", "w_footstep", "w_jerk", "w_zmp_aux", "w_aux_jerk", "w_foot_reg",
-                     "w_terminal", "v_min_step"):
+        for name in (
+            "w_acc",
+            "w_footstep",
+            "w_jerk",
+            "w_zmp_aux",
+            "w_aux_jerk",
+            "w_foot_reg",
+            "w_terminal",
+            "v_min_step",
+        ):
             if getattr(self, name) < 0:
                 raise ParameterError(f"{name} must be >= 0, got {getattr(self, name)!r}")
         if min(self.w_vel) < 0:

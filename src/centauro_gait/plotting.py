@@ -30,8 +30,15 @@ def plot_plane(arrays: dict, path: Path, title: str = "") -> None:
     feet, stance = arrays["feet"], arrays["stance"]
     for j in range(4):
         st = stance[:, j]
-        ax.plot(feet[st, j, 0], feet[st, j, 1], "s", ms=5, mfc="none", color=LEG_COLORS[j],
-                label=f"foothold {j + 1} {LEG_NAMES[j]}")
+        ax.plot(
+            feet[st, j, 0],
+            feet[st, j, 1],
+            "s",
+            ms=5,
+            mfc="none",
+            color=LEG_COLORS[j],
+            label=f"foothold {j + 1} {LEG_NAMES[j]}",
+        )
     ax.plot(arrays["zmp"][:, 0], arrays["zmp"][:, 1], "-", color="tab:green", lw=0.8, label="ZMP")
     ax.plot(arrays["com"][:, 0], arrays["com"][:, 1], "-", color="k", lw=1.5, label="CoM")
     ax.set_xlabel("x [m]")

@@ -207,11 +207,7 @@ def support_targets(
     c = np.zeros((2, M, 2))
     for s, (a, b) in enumerate(params.partition_legs):
         for k in range(1, M + 1):
-            w = float(phase.weight[k, s])
-            if not phase.stance[k, a]:
-                w = 1.0
-            elif not phase.stance[k, b]:
-                w = 0.0
+            w = float(phase.weight[k, s])  # 1 while a swings, 0 while b swings (gait.py)
             for leg, coef in ((a, 1.0 - w), (b, w)):
                 if coef == 0.0:
                     continue
@@ -251,8 +247,10 @@ def support_rows(
     for k in range(1, M + 1):
         z = Zs[k - 1]
         fixed = (
-            phase.stance[k, a] and phase.stance[k, b]
-            and phase.foothold[k, a] == 0 and phase.foothold[k, b] == 0
+            phase.stance[k, a]
+            and phase.stance[k, b]
+            and phase.foothold[k, a] == 0
+            and phase.foothold[k, b] == 0
         )
         if fixed:
             pa, pb = np.asarray(feet[a], float), np.asarray(feet[b], float)
@@ -305,8 +303,9 @@ def build_qp(
         nonlocal g
         L = L.reshape(-1, n)
         res0 = np.asarray(res0, dtype=float).reshape(-1)
-        w = np.broadcast_to(np.asarray(w, dtype=float).reshape(-1)
-                            if np.ndim(w) else np.asarray(w), res0.shape)
+        w = np.broadcast_to(
+            np.asarray(w, dtype=float).reshape(-1) if np.ndim(w) else np.asarray(w), res0.shape
+        )
         WL = L * w[:, None]
         H[:] += L.T @ WL
         g += WL.T @ res0

@@ -42,8 +42,20 @@ class Trajectory:
     n_equalities: int = 0
     extra: dict = field(default_factory=dict)
 
-    KEYS = ("t", "com", "com_vel", "com_acc", "zmp", "v_ref", "feet", "stance", "mpc_time",
-            "jerk", "push_acc", "footholds")
+    KEYS = (
+        "t",
+        "com",
+        "com_vel",
+        "com_acc",
+        "zmp",
+        "v_ref",
+        "feet",
+        "stance",
+        "mpc_time",
+        "jerk",
+        "push_acc",
+        "footholds",
+    )
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {k: getattr(self, k) for k in self.KEYS}
@@ -92,5 +104,12 @@ def run_scenario(
             qp_size = mpc.qp_size
         x = A_d @ x + B_d @ plan.jerk[0] + push_increment(acc, p.dt)
     arr = {k: np.array(v) for k, v in rows.items()}
-    return Trajectory(**arr, params=p, scenario=scenario, solver=solver,
-                      n_variables=qp_size[0], n_inequalities=qp_size[1], n_equalities=qp_size[2])
+    return Trajectory(
+        **arr,
+        params=p,
+        scenario=scenario,
+        solver=solver,
+        n_variables=qp_size[0],
+        n_inequalities=qp_size[1],
+        n_equalities=qp_size[2],
+    )

@@ -108,7 +108,9 @@ def _vector(value: Any, name: str) -> tuple[float, float]:
 def _check_keys(table: dict, allowed: set[str], where: str) -> None:
     unknown = set(table) - allowed
     if unknown:
-        raise ScenarioError(f"unknown key(s) {sorted(unknown)} in {where}; allowed: {sorted(allowed)}")
+        raise ScenarioError(
+            f"unknown key(s) {sorted(unknown)} in {where}; allowed: {sorted(allowed)}"
+        )
 
 
 def scenario_from_dict(data: dict[str, Any], name: str = "custom") -> Scenario:
@@ -128,7 +130,9 @@ def scenario_from_dict(data: dict[str, Any], name: str = "custom") -> Scenario:
         _check_keys(s, {"start", "v"}, where)
         if "start" not in s or "v" not in s:
             raise ScenarioError(f"{where} needs both 'start' (s) and 'v' ([vx, vy] m/s)")
-        segments.append(Segment(_number(s["start"], f"{where}.start", 0.0), _vector(s["v"], f"{where}.v")))
+        segments.append(
+            Segment(_number(s["start"], f"{where}.start", 0.0), _vector(s["v"], f"{where}.v"))
+        )
     if segments[0].start != 0.0:
         raise ScenarioError(f"segment[0].start must be 0.0, got {segments[0].start}")
     for i in range(1, len(segments)):
@@ -138,7 +142,9 @@ def scenario_from_dict(data: dict[str, Any], name: str = "custom") -> Scenario:
                 f"segment[{i - 1}].start = {segments[i - 1].start} (segments ordered, no overlap)"
             )
         if segments[i].start >= duration:
-            raise ScenarioError(f"segment[{i}].start = {segments[i].start} is not before duration = {duration}")
+            raise ScenarioError(
+                f"segment[{i}].start = {segments[i].start} is not before duration = {duration}"
+            )
     pushes = []
     for i, p in enumerate(data.get("push", []) or []):
         where = f"push[{i}]"
@@ -148,21 +154,32 @@ def scenario_from_dict(data: dict[str, Any], name: str = "custom") -> Scenario:
         for key in ("start", "duration", "force"):
             if key not in p:
                 raise ScenarioError(f"{where} needs '{key}'")
-        pushes.append(Push(_number(p["start"], f"{where}.start", 0.0),
-                           _number(p["duration"], f"{where}.duration", 0.0, strict=True),
-                           _vector(p["force"], f"{where}.force")))
+        pushes.append(
+            Push(
+                _number(p["start"], f"{where}.start", 0.0),
+                _number(p["duration"], f"{where}.duration", 0.0, strict=True),
+                _vector(p["force"], f"{where}.force"),
+            )
+        )
     overrides = data.get("params", {}) or {}
     if not isinstance(overrides, dict):
         raise ScenarioError("[params] must be a table of parameter overrides")
     unknown = set(overrides) - set(Params.field_names())
     if unknown:
-        raise ScenarioError(f"unknown parameter(s) {sorted(unknown)} in [params]; known: {Params.field_names()}")
+        raise ScenarioError(
+            f"unknown parameter(s) {sorted(unknown)} in [params]; known: {Params.field_names()}"
+        )
     try:
         Params().replace(**overrides)
     except (ParameterError, TypeError) as exc:
         raise ScenarioError(f"[params]: {exc}") from exc
-    return Scenario(name=str(data.get("name", name)), duration=duration, segments=tuple(segments),
-                    pushes=tuple(pushes), params=dict(overrides))
+    return Scenario(
+        name=str(data.get("name", name)),
+        duration=duration,
+        segments=tuple(segments),
+        pushes=tuple(pushes),
+        params=dict(overrides),
+    )
 
 
 def load_scenario(spec: str | Path) -> Scenario:
@@ -171,7 +188,9 @@ def load_scenario(spec: str | Path) -> Scenario:
         return BUILTIN[spec]()
     path = Path(spec)
     if not path.exists():
-        raise ScenarioError(f"scenario must be one of {sorted(BUILTIN)} or a TOML file; {str(spec)!r} not found")
+        raise ScenarioError(
+            f"scenario must be one of {sorted(BUILTIN)} or a TOML file; {str(spec)!r} not found"
+        )
     try:
         data = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as exc:
@@ -202,8 +221,12 @@ def report_scenario() -> Scenario:
 def report_push_scenario() -> Scenario:
     """``report`` with the report's push: 60 N in -y for 0.3 s (Fig 4)."""
     base = report_scenario()
-    return Scenario(name="report-push", duration=base.duration, segments=base.segments,
-                    pushes=(Push(12.0, 0.3, (0.0, -60.0)),))
+    return Scenario(
+        name="report-push",
+        duration=base.duration,
+        segments=base.segments,
+        pushes=(Push(8.0, 0.3, (0.0, -60.0)),),
+    )
 
 
 BUILTIN = {"report": report_scenario, "report-push": report_push_scenario}

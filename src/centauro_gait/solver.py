@@ -1,6 +1,11 @@
 """Solver layer: any qpsolvers backend by name, with status, iterations and time.
 
-``"proxsuite"`` (the default) is an alias of qpsolvers' ``"proxqp"``.
+``"proxsuite"`` (the default) calls ProxQP's dense solver directly with the QP's
+two-sided rows l ≤ C v ≤ u. Every other name is a qpsolvers backend (``"proxqp"`` is
+ProxQP through qpsolvers), which receives the rows split into one-sided G v ≤ h.
+Splitting a narrow two-sided row into two opposite half-planes makes ProxQP's
+infeasibility detection fire on feasible problems at tight tolerances, hence the
+native path.
 """
 
 from __future__ import annotations
@@ -19,19 +24,34 @@ DEFAULT_SOLVER = "proxsuite"
 #: Largest constraint violation (m) accepted from a backend that reports success.
 VIOLATION_TOL = 1e-4
 
-ALIASES = {"proxsuite": "proxqp"}
+NATIVE = "proxsuite"
+
+#: Settings of the native ProxQP path.
+PROXSUITE_SETTINGS = {"eps_abs": 1e-9, "eps_rel": 0.0, "max_iter": 10000}
 
 #: Tight but robust settings per backend (the global solution is compared to 1e-3..1e-6).
 SETTINGS: dict[str, dict] = {
     "proxqp": {"eps_abs": 1e-8, "eps_rel": 0.0, "backend": "dense"},
-    "osqp": {"eps_abs": 1e-8, "eps_rel": 1e-8, "max_iter": 200000, "polish": True,
-             "verbose": False},
+    "osqp": {"eps_abs": 1e-8, "eps_rel": 1e-8, "max_iter": 200000, "verbose": False},
     "daqp": {},
     "quadprog": {},
     "clarabel": {"tol_feas": 1e-9, "tol_gap_abs": 1e-9, "tol_gap_rel": 1e-9},
     "piqp": {},
     "highs": {},
 }
+
+
+def _osqp_settings() -> None:
+    try:
+        import osqp
+
+        major = int(str(getattr(osqp, "__version__", "0")).split(".")[0])
+    except (ImportError, ValueError):
+        return
+    SETTINGS["osqp"]["polishing" if major >= 1 else "polish"] = True
+
+
+_osqp_settings()
 
 
 def available_solvers() -> list[str]:
@@ -43,11 +63,12 @@ def available_solvers() -> list[str]:
 
 
 def resolve_solver(name: str) -> str:
-    """qpsolvers name of ``name``; ParameterError if it is not installed."""
-    real = ALIASES.get(name, name)
-    if real not in qpsolvers.available_solvers:
+    """``name`` if it is the native ProxQP path or an installed qpsolvers backend."""
+    if name == NATIVE and "proxqp" in qpsolvers.available_solvers:
+        return name
+    if not isinstance(name, str) or name not in qpsolvers.available_solvers:
         raise ParameterError(f"solver must be one of {available_solvers()}, got {name!r}")
-    return real
+    return name
 
 
 @dataclass
@@ -79,32 +100,73 @@ def solve(
 ) -> SolverResult:
     """Solve ``qp`` with a qpsolvers backend; raise InfeasibleQPError on failure."""
     real = resolve_solver(solver)
-    problem = to_problem(qp)
-    opts = dict(SETTINGS.get(real, {}))
-    opts.update(settings)
     t0 = time.perf_counter()
     try:
-        sol = qpsolvers.solve_problem(problem, solver=real, initvals=initvals, **opts)
+        if real == NATIVE:
+            found, x, status, iters = _solve_proxsuite(qp, initvals, settings)
+        else:
+            opts = dict(SETTINGS.get(real, {}))
+            opts.update(settings)
+            sol = qpsolvers.solve_problem(to_problem(qp), solver=real, initvals=initvals, **opts)
+            found, x = sol.found, sol.x
+            status, iters = _status(real, sol), _iterations(real, sol.extras)
     except Exception as exc:  # a backend crash is a failed solve, with diagnostics
-        diag = QPDiagnostics(real, f"exception: {exc}", iteration, time.perf_counter() - t0,
-                             qp.n_variables, qp.n_inequalities, qp.n_equalities)
+        diag = QPDiagnostics(
+            real,
+            f"exception: {exc}",
+            iteration,
+            time.perf_counter() - t0,
+            qp.n_variables,
+            qp.n_inequalities,
+            qp.n_equalities,
+        )
         raise InfeasibleQPError("QP solver raised", diag) from exc
     elapsed = time.perf_counter() - t0
-    iters = _iterations(real, sol.extras)
-    status = _status(real, sol)
-    x = sol.x
-    ok = sol.found and x is not None and np.all(np.isfinite(x))
+    ok = bool(found) and x is not None and np.all(np.isfinite(x))
     if ok:
         viol = qp.violations(x)
         ok = max(viol.values()) <= VIOLATION_TOL
     if not ok:
         viol = qp.violations(x) if x is not None and np.all(np.isfinite(x)) else {}
-        diag = QPDiagnostics(real, status, iteration, elapsed, qp.n_variables,
-                             qp.n_inequalities, qp.n_equalities,
-                             {k: v for k, v in viol.items() if v > 0})
+        diag = QPDiagnostics(
+            real,
+            status,
+            iteration,
+            elapsed,
+            qp.n_variables,
+            qp.n_inequalities,
+            qp.n_equalities,
+            {k: v for k, v in viol.items() if v > 0},
+        )
         raise InfeasibleQPError("MPC QP infeasible or not solved", diag)
-    return SolverResult(x=np.asarray(x), solver=real, status=status, solve_time=elapsed,
-                        iterations=iters)
+    return SolverResult(
+        x=np.asarray(x), solver=real, status=status, solve_time=elapsed, iterations=iters
+    )
+
+
+def _solve_proxsuite(qp: QP, initvals, settings: dict):
+    """ProxQP dense on the two-sided rows (rows with no finite bound dropped)."""
+    import proxsuite
+
+    keep = np.isfinite(qp.l) | np.isfinite(qp.u)
+    C = qp.C[keep]
+    lo = np.where(np.isfinite(qp.l[keep]), qp.l[keep], -1e20)
+    hi = np.where(np.isfinite(qp.u[keep]), qp.u[keep], 1e20)
+    solver = proxsuite.proxqp.dense.QP(qp.n_variables, qp.n_equalities, C.shape[0])
+    opts = {**PROXSUITE_SETTINGS, **settings}
+    for key, val in opts.items():
+        setattr(solver.settings, key, val)
+    solver.settings.verbose = False
+    if initvals is not None:
+        solver.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START
+    solver.init(qp.H, qp.g, qp.A, qp.b, C, lo, hi)
+    if initvals is not None:
+        solver.solve(np.asarray(initvals, dtype=float), None, None)
+    else:
+        solver.solve()
+    info = solver.results.info
+    found = info.status == proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
+    return found, np.array(solver.results.x), str(info.status), int(info.iter)
 
 
 def _iterations(name: str, extras: dict) -> int | None:

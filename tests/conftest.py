@@ -1,0 +1,80 @@
+"""Shared fixtures: executed walks are computed once per session."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial import ConvexHull
+
+from centauro_gait.runner import run_scenario
+from centauro_gait.scenario import Push, Scenario, Segment, load_scenario
+
+_CACHE: dict[str, object] = {}
+
+
+def walk(name: str):
+    """Executed trajectory of a named test scenario (cached)."""
+    if name not in _CACHE:
+        _CACHE[name] = run_scenario(SCENARIOS[name]())
+    return _CACHE[name]
+
+
+def _sc(name, duration, segs, pushes=(), **params):
+    return lambda: Scenario(
+        name, duration, tuple(Segment(a, b) for a, b in segs), tuple(pushes), params
+    )
+
+
+SCENARIOS = {
+    "report": lambda: load_scenario("report"),
+    "report-push": lambda: load_scenario("report-push"),
+    # segments of 6 strides: the second half of each holds whole strides
+    "diagonal": _sc("diagonal", 21.0, [(0.0, (0.0, 0.0)), (3.0, (0.07, -0.05))]),
+    "backward-alpha": _sc(
+        "backward-alpha", 21.0, [(0.0, (0.0, 0.0)), (3.0, (-0.08, 0.0))], alpha=0.4
+    ),
+    "lateral-lr": _sc(
+        "lateral-lr", 21.0, [(0.0, (0.0, 0.0)), (3.0, (0.0, -0.08))], partition="left-right"
+    ),
+    "forward-lr-alpha": _sc(
+        "forward-lr-alpha",
+        21.0,
+        [(0.0, (0.0, 0.0)), (3.0, (0.12, 0.0))],
+        partition="left-right",
+        alpha=0.6,
+    ),
+    # 60 s with start/stop and direction changes
+    "long": _sc(
+        "long",
+        60.0,
+        [
+            (0.0, (0.0, 0.0)),
+            (2.0, (0.1, 0.03)),
+            (12.0, (0.0, 0.0)),
+            (16.0, (-0.05, 0.06)),
+            (26.0, (0.0, -0.08)),
+            (36.0, (0.12, 0.0)),
+            (46.0, (-0.1, -0.04)),
+            (56.0, (0.0, 0.0)),
+        ],
+        [Push(30.0, 0.3, (40.0, 30.0))],
+    ),
+}
+
+
+@pytest.fixture(scope="session")
+def walks():
+    return walk
+
+
+def hull_contains(points: np.ndarray, z: np.ndarray, tol: float) -> tuple[bool, float]:
+    """(inside, largest half-plane excess) of z in the convex hull of ``points`` (scipy)."""
+    hull = ConvexHull(points)
+    excess = hull.equations[:, :2] @ z + hull.equations[:, 2]
+    return bool(excess.max() <= tol), float(excess.max())
+
+
+def square_corners(feet: np.ndarray, delta_p) -> np.ndarray:
+    hx, hy = 0.5 * np.asarray(delta_p)
+    offs = np.array([[hx, hy], [hx, -hy], [-hx, hy], [-hx, -hy]])
+    return (feet[:, None, :] + offs[None]).reshape(-1, 2)

@@ -1,0 +1,79 @@
+import numpy as np
+import pytest
+
+from centauro_gait import CrawlGait, Params, build_phase, leg_sequence
+from centauro_gait.gait import PREP, REST
+
+
+@pytest.mark.parametrize(
+    "v, expected",
+    [
+        # report labels 1 FL, 2 FR, 3 RR, 4 RL; order hind-left, fore-left, hind-right, fore-right
+        ((1.0, 0.0), (4, 1, 3, 2)),
+        ((-1.0, 0.0), (2, 3, 1, 4)),
+        ((0.0, 1.0), (3, 4, 2, 1)),
+        ((0.0, -1.0), (1, 2, 4, 3)),
+    ],
+)
+def test_leg_sequence_relative_to_direction(v, expected):
+    seq = leg_sequence(np.array(v), Params().nominal_offsets)
+    assert tuple(i + 1 for i in seq) == expected
+
+
+def _run_gait(p, v, duration):
+    gait = CrawlGait(p)
+    phases = []
+    for k in range(int(round(duration / p.dt))):
+        t = k * p.dt
+        gait.update(t, v)
+        phases.append(build_phase(gait, t, v))
+    return gait, phases
+
+
+@pytest.mark.parametrize("v", [(0.1, 0.0), (0.0, -0.05), (-0.06, 0.06)])
+def test_crawl_one_leg_at_a_time_and_every_leg_each_stride(v):
+    p = Params()
+    v = np.array(v)
+    gait, phases = _run_gait(p, v, 12.0)
+    stance = np.array([ph.stance[0] for ph in phases])
+    assert stance.sum(axis=1).min() >= 3
+    swing_time = (~stance).sum(axis=0) * p.dt
+    # after the start-up (rest + preparation) every leg swings (1-β)T once per stride
+    strides = (12.0 - 2 * p.slot_time) / p.T
+    assert np.all(swing_time >= np.floor(strides) * p.swing_time - 1e-9)
+    legs = [x for x in gait.slots.values() if x >= 0]
+    assert all(a != b for a, b in zip(legs[:-1], legs[1:], strict=True))
+
+
+def test_rest_then_preparation_before_first_swing():
+    p = Params()
+    gait = CrawlGait(p)
+    gait.update(0.0, np.zeros(2))
+    gait.update(p.slot_time, np.array([0.1, 0.0]))
+    vals = [gait.slots[s] for s in sorted(gait.slots)]
+    assert vals[:2] == [REST, REST] and vals[2] == PREP
+
+
+def test_foothold_indices_and_footspan_combos():
+    p = Params()
+    v = np.array([0.1, 0.0])
+    _, phases = _run_gait(p, v, 6.0)
+    for ph in phases:
+        # index increases by one at each touchdown, never beyond M_P
+        assert ph.foothold.max() <= p.M_P
+        assert np.all(np.diff(ph.foothold, axis=0) >= 0)
+        for combos in ph.footspan_combos:
+            assert len(combos) <= 2 * p.M_P
+            assert (0, 0) not in combos
+
+
+def test_designation_weight_is_one_leg_while_other_swings():
+    p = Params()
+    v = np.array([0.1, 0.0])
+    _, phases = _run_gait(p, v, 9.0)
+    for ph in phases:
+        for s, (a, b) in enumerate(p.partition_legs):
+            w = ph.weight[:, s]
+            assert np.all((w >= 0) & (w <= 1))
+            assert np.all(w[~ph.stance[:, a]] == 1.0)
+            assert np.all(w[~ph.stance[:, b]] == 0.0)
