@@ -52,3 +52,7 @@ class InfeasibleQPError(CentauroGaitError):
     def __init__(self, message: str, diagnostics: QPDiagnostics):
         super().__init__(f"{message} ({diagnostics})")
         self.diagnostics = diagnostics
+
+
+class IKError(CentauroGaitError):
+    """The whole-body inverse kinematics failed (unreachable target, QP failure, missing model)."""

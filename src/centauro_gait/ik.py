@@ -1,0 +1,317 @@
+"""Strict two-level hierarchical differential IK of CENTAURO (Section 5 of D2.6).
+
+Decision variable: the generalised velocity of the non-wheel DoF x = v_A ∈ R^41 (6 base,
+35 joints; the four wheels are locked at 0). One IK step of length δt (1 ms):
+
+Level 1 (CoM + feet, 15 rows A₁ x = b₁):
+    J_com x = ċ_ref + K₁ (c_ref - c)
+    J_foot,i x = ṗ_ref,i + K₁ (p_ref,i - p_i)          i = 1..4 (stance feet: ṗ_ref = 0)
+
+    x₁* = argmin ½‖A₁x - b₁‖² + ½ε₁‖x‖²   s.t.  l ≤ x ≤ u,  G x ≤ g
+
+Level 2 (knee, waist orientation, posture):
+    x* = argmin ½ Σ_t w_t ‖A_t x - b_t‖² + ½ε₂‖x‖²
+         s.t.  A₁ x = A₁ x₁*   (level 1's optimum is kept exactly: strict priority)
+               l ≤ x ≤ u,  G x ≤ g
+
+Limits at both levels: l, u = max/min of the velocity limits ∓v̄ and the position margins
+k_lim (q_min - q)/δt, k_lim (q_max - q)/δt (so q + δt x stays inside [q_min, q_max]).
+The knee clearance is the inequality G x ≤ g (velocity damper, see :class:`KneeGeometry`).
+
+Then q ← pin.integrate(q, δt v) with the wheel velocities zero. The feedback terms
+K (x_ref - x) close the loop on the task errors (CLIK), so errors do not drift.
+
+The weighted single QP (:meth:`WholeBodyIK.step` with ``mode="weighted"``) solves
+argmin ½ w₁‖A₁x - b₁‖² + ½ Σ_t w_t ‖A_t x - b_t‖² + ½ε₂‖x‖² under the same limits.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import qpsolvers
+
+from .exceptions import IKError, ParameterError
+from .robot import Robot
+
+#: Adjacent leg pairs (report order, clockwise) and the base axis separating their knees:
+#: (i, j, axis, sign) keeps sign · (knee_i - knee_j)[axis] ≥ clearance (base frame).
+KNEE_PAIRS: tuple[tuple[int, int, int], ...] = (
+    (0, 1, 1),  # FL - FR: lateral (y), left minus right
+    (3, 2, 1),  # RL - RR: lateral (y), left minus right
+    (0, 3, 0),  # FL - RL: longitudinal (x), front minus rear
+    (1, 2, 0),  # FR - RR: longitudinal (x), front minus rear
+)
+
+_BIG = 1e3  # bound (m/s, rad/s) on the unbounded free-flyer velocities
+
+
+@dataclass(frozen=True)
+class IKParams:
+    """Gains, weights and limits of the whole-body IK.
+
+    Attributes:
+        dt: IK step δt (s); 0.001 for the 1 kHz loop.
+        gain_com, gain_feet: CLIK gains K₁ (1/s) of the level-1 tasks.
+        gain_knee, gain_waist, gain_posture: CLIK gains (1/s) of the level-2 tasks.
+        w_knee, w_waist, w_posture_legs, w_posture_upper: level-2 weights; the waist
+            orientation is low so that natural base rotations arise (Section 5).
+        knee_clearance: Minimal distance (m) between the knee frames of adjacent legs, along
+            the base axis separating them (lateral for left/right, longitudinal for front/rear).
+        knee_gain: Velocity-damper gain k ∈ (0, 1] of the clearance constraint.
+        limit_gain: Fraction k_lim ∈ (0, 1] of the position margin allowed per step.
+        eps1, eps2: Tikhonov regularisation of the level-1 and level-2 QPs.
+        w_level1_weighted: Weight of the level-1 tasks in the weighted single QP.
+        solver: qpsolvers backend (``"daqp"``, fast active set for these dense small QPs).
+    """
+
+    dt: float = 0.001
+    gain_com: float = 100.0
+    gain_feet: float = 100.0
+    gain_knee: float = 10.0
+    gain_waist: float = 10.0
+    gain_posture: float = 10.0
+    w_knee: float = 1.0
+    w_waist: float = 0.05
+    w_posture_legs: float = 0.01
+    w_posture_upper: float = 1.0
+    knee_clearance: float = 0.20
+    knee_gain: float = 0.1
+    limit_gain: float = 0.5
+    eps1: float = 1e-8
+    eps2: float = 1e-6
+    w_level1_weighted: float = 1000.0
+    solver: str = "daqp"
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.dt) and 0 < self.dt <= 0.02):
+            raise ParameterError(f"dt must be in (0, 0.02] s, got {self.dt!r}")
+        for name in ("gain_com", "gain_feet", "gain_knee", "gain_waist", "gain_posture"):
+            g = getattr(self, name)
+            if not (np.isfinite(g) and 0 <= g * self.dt < 1):
+                raise ParameterError(
+                    f"{name} must be in [0, 1/dt) = [0, {1 / self.dt:g}) 1/s, got {g!r}"
+                )
+        for name in ("w_knee", "w_waist", "w_posture_legs", "w_posture_upper",
+                     "w_level1_weighted", "eps2"):
+            if not getattr(self, name) >= 0:
+                raise ParameterError(f"{name} must be >= 0, got {getattr(self, name)!r}")
+        if not self.eps1 > 0 or not self.eps2 > 0:
+            raise ParameterError("eps1 and eps2 must be > 0 (the QP Hessians must be definite)")
+        for name in ("knee_gain", "limit_gain"):
+            if not 0 < getattr(self, name) <= 1:
+                raise ParameterError(f"{name} must be in (0, 1], got {getattr(self, name)!r}")
+        if not 0 <= self.knee_clearance < 1.0:
+            raise ParameterError(
+                f"knee_clearance must be in [0, 1) m, got {self.knee_clearance!r}"
+            )
+        if self.solver not in qpsolvers.available_solvers:
+            raise ParameterError(
+                f"solver must be one of {qpsolvers.available_solvers}, got {self.solver!r}"
+            )
+
+
+@dataclass
+class TaskTargets:
+    """What the IK tracks at one step (world frame, report leg order).
+
+    Attributes:
+        com, com_vel: (3,) CoM position and feed-forward velocity.
+        feet, feet_vel: (4, 3) contact-point positions and feed-forward velocities.
+    """
+
+    com: np.ndarray
+    com_vel: np.ndarray
+    feet: np.ndarray
+    feet_vel: np.ndarray
+
+
+@dataclass
+class StepInfo:
+    """Diagnostics of one IK step (errors measured BEFORE the step, at the input q)."""
+
+    com_error: np.ndarray
+    feet_error: np.ndarray
+    knee_distance: np.ndarray
+    level1_residual: float
+    solve_time: float
+    status: str = "ok"
+
+
+@dataclass
+class PostureTargets:
+    """Level-2 targets: joint posture (nq,), base orientation (3×3), knee distances (4,)."""
+
+    q_posture: np.ndarray
+    base_rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
+    knee_distance: np.ndarray | None = None
+
+
+class WholeBodyIK:
+    """Hierarchical (or weighted) differential IK with precomputed constant parts.
+
+    Args:
+        robot: Loaded model (:func:`centauro_gait.robot.load_robot`).
+        params: Gains, weights and limits.
+        posture: Level-2 targets (posture, base orientation, nominal knee distances).
+    """
+
+    def __init__(self, robot: Robot, params: IKParams | None = None,
+                 posture: PostureTargets | None = None):
+        import pinocchio as pin
+
+        self.pin = pin
+        self.robot = robot
+        self.p = params if params is not None else IKParams()
+        self.model = robot.model
+        self.data = robot.model.createData()
+        self.act = robot.active_v
+        self.n = int(self.act.size)
+        # joint part of the active variables (all revolute: q index = v index + 1)
+        self.jv = self.act[self.act >= 6]
+        self.jq = self.jv + 1
+        self.v_lim = np.where(np.isfinite(robot.v_limit[self.act]), robot.v_limit[self.act], _BIG)
+        qlo = robot.q_lower[self.jq]
+        qhi = robot.q_upper[self.jq]
+        self.q_lo, self.q_hi = qlo, qhi
+        self.frames1 = tuple(robot.contact_frames)
+        self.knee_frames = tuple(robot.knee_frames)
+        # constant selection matrices of the level-2 tasks
+        n_j = self.jv.size
+        self.S_post = np.zeros((n_j, self.n))
+        self.S_post[np.arange(n_j), 6 + np.arange(n_j)] = 1.0
+        upper = np.isin(self.jv, robot.upper_body_v)
+        self.w_post = np.where(upper, self.p.w_posture_upper, self.p.w_posture_legs)
+        self.S_waist = np.zeros((3, self.n))
+        self.S_waist[:, 3:6] = np.eye(3)
+        self.eye_n = np.eye(self.n)
+        self.set_posture(posture if posture is not None else PostureTargets(robot.q_homing))
+        self.timings: list[float] = []
+
+    # ------------------------------------------------------------------ setup
+    def set_posture(self, posture: PostureTargets) -> None:
+        """Change the level-2 targets (posture, waist orientation, nominal knee distances)."""
+        self.posture = posture
+        self.q_post_j = np.asarray(posture.q_posture, dtype=float)[self.jq].copy()
+        self.R_ref = np.asarray(posture.base_rotation, dtype=float)
+
+    # ------------------------------------------------------------- kinematics
+    def _kinematics(self, q: np.ndarray):
+        pin = self.pin
+        m, d = self.model, self.data
+        pin.computeJointJacobians(m, d, q)
+        pin.updateFramePlacements(m, d)
+        J_com = pin.jacobianCenterOfMass(m, d, False)
+        com = d.com[0].copy()
+        lwa = pin.LOCAL_WORLD_ALIGNED
+        J_feet = np.vstack([pin.getFrameJacobian(m, d, f, lwa)[:3] for f in self.frames1])
+        feet = np.array([d.oMf[f].translation for f in self.frames1])
+        J_knee = [pin.getFrameJacobian(m, d, f, lwa)[:3] for f in self.knee_frames]
+        knees = np.array([d.oMf[f].translation for f in self.knee_frames])
+        R = d.oMi[1].rotation.copy()
+        return com, J_com, feet, J_feet, knees, J_knee, R
+
+    def measure(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """CoM (3,), feet (4, 3), knees (4, 3) in world and base rotation at ``q``."""
+        com, _, feet, _, knees, _, R = self._kinematics(q)
+        return com, feet, knees, R
+
+    def knee_separation(self, knees: np.ndarray, R: np.ndarray) -> np.ndarray:
+        kb = knees @ R
+        return np.array([kb[i, ax] - kb[j, ax] for i, j, ax in KNEE_PAIRS])
+
+    # ------------------------------------------------------------------- step
+    def build(self, q: np.ndarray, target: TaskTargets):
+        """All matrices of one step: level 1 (A₁, b₁), level 2 (A₂, b₂, weights), limits."""
+        p = self.p
+        pin = self.pin
+        com, J_com, feet, J_feet, knees, J_knee, R = self._kinematics(q)
+        act = self.act
+        e_com = target.com - com
+        e_feet = target.feet - feet
+        A1 = np.vstack([J_com[:, act], J_feet[:, act]])
+        b1 = np.concatenate([target.com_vel + p.gain_com * e_com,
+                             (target.feet_vel + p.gain_feet * e_feet).reshape(-1)])
+        # knee separations in the base frame: d = a_axisᵀ Rᵀ (k_i - k_j); their rates depend on
+        # the leg joints only (the base columns cancel): ḋ = a_axisᵀ Rᵀ (J_i - J_j)[:, joints]
+        kb = knees @ R
+        J_kb = [R.T @ Jk[:, act] for Jk in J_knee]
+        A_knee = np.zeros((len(KNEE_PAIRS), self.n))
+        d_knee = np.zeros(len(KNEE_PAIRS))
+        for r, (i, j, ax) in enumerate(KNEE_PAIRS):
+            A_knee[r] = J_kb[i][ax] - J_kb[j][ax]
+            d_knee[r] = kb[i, ax] - kb[j, ax]
+        A_knee[:, :6] = 0.0
+        d_nom = self.posture.knee_distance
+        # waist: body angular velocity ω = K log(Rᵀ R_ref)
+        e_waist = pin.log3(R.T @ self.R_ref)
+        e_post = self.q_post_j - q[self.jq]
+        blocks = [self.S_waist, self.S_post]
+        rhs = [p.gain_waist * e_waist, p.gain_posture * e_post]
+        weights = [np.full(3, p.w_waist), self.w_post]
+        if d_nom is not None:
+            blocks.insert(0, A_knee)
+            rhs.insert(0, p.gain_knee * (np.asarray(d_nom) - d_knee))
+            weights.insert(0, np.full(len(KNEE_PAIRS), p.w_knee))
+        A2 = np.vstack(blocks)
+        b2 = np.concatenate(rhs)
+        w2 = np.concatenate(weights)
+        # limits
+        kl = p.limit_gain / p.dt
+        lb = -self.v_lim.copy()
+        ub = self.v_lim.copy()
+        qj = q[self.jq]
+        lb[6:] = np.maximum(lb[6:], kl * (self.q_lo - qj))
+        ub[6:] = np.minimum(ub[6:], kl * (self.q_hi - qj))
+        lb = np.minimum(lb, ub)  # a joint outside its range may only come back
+        # knee clearance: ḋ ≥ k (c - d)/δt  ⇔  -A_knee x ≤ k (d - c)/δt
+        G = -A_knee
+        h = p.knee_gain / p.dt * (d_knee - p.knee_clearance)
+        info = StepInfo(com_error=e_com, feet_error=e_feet, knee_distance=d_knee,
+                        level1_residual=0.0, solve_time=0.0)
+        return A1, b1, A2, b2, w2, lb, ub, G, h, info
+
+    def _qp(self, P, g, G, h, A, b, lb, ub):
+        x = qpsolvers.solve_qp(P, g, G, h, A, b, lb, ub, solver=self.p.solver)
+        return x
+
+    def solve(self, q: np.ndarray, target: TaskTargets, mode: str = "hierarchical"):
+        """Velocity x (n,) of the active DoF for one step, and the diagnostics."""
+        t0 = time.perf_counter()
+        A1, b1, A2, b2, w2, lb, ub, G, h, info = self.build(q, target)
+        p = self.p
+        A2w = A2 * w2[:, None]
+        if mode == "hierarchical":
+            P1 = A1.T @ A1 + p.eps1 * self.eye_n
+            x1 = self._qp(P1, -A1.T @ b1, G, h, None, None, lb, ub)
+            if x1 is None:
+                raise IKError("level-1 QP failed (limits or knee clearance infeasible)")
+            P2 = A2.T @ A2w + p.eps2 * self.eye_n
+            x = self._qp(P2, -A2w.T @ b2, G, h, A1, A1 @ x1, lb, ub)
+            if x is None:  # level 2 can only fail numerically: keep the level-1 optimum
+                x, info.status = x1, "level2-failed"
+        elif mode == "weighted":
+            w1 = p.w_level1_weighted
+            P = w1 * (A1.T @ A1) + A2.T @ A2w + p.eps2 * self.eye_n
+            x = self._qp(P, -(w1 * A1.T @ b1 + A2w.T @ b2), G, h, None, None, lb, ub)
+            if x is None:
+                raise IKError("weighted IK QP failed")
+        else:
+            raise ParameterError(f"mode must be 'hierarchical' or 'weighted', got {mode!r}")
+        info.level1_residual = float(np.linalg.norm(A1 @ x - b1))
+        info.solve_time = time.perf_counter() - t0
+        return x, info
+
+    def integrate(self, q: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """q ⊕ δt v with v the full velocity (wheels 0); returns (q_next, v)."""
+        v = np.zeros(self.robot.nv)
+        v[self.act] = x
+        return self.pin.integrate(self.model, q, v * self.p.dt), v
+
+    def step(self, q: np.ndarray, target: TaskTargets, mode: str = "hierarchical"):
+        """One IK step: (q_next, v, info)."""
+        x, info = self.solve(q, target, mode)
+        q_next, v = self.integrate(q, x)
+        return q_next, v, info
