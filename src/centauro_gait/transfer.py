@@ -206,10 +206,11 @@ def write_joints(run_dir: Path | str, result: IKResult) -> dict[str, Path]:
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     npz = run_dir / "joints.npz"
-    np.savez(npz, t=result.t, q=result.q, v=result.v,
-             joint_names=np.array(result.joint_names), com_ref=result.com_ref,
-             feet_ref=result.feet_ref, com=result.com, feet=result.feet, stance=result.stance,
-             knee_distance=result.knee_distance, step_time=result.step_time)
+    np.savez_compressed(npz, t=result.t, q=result.q, v=result.v,
+                        joint_names=np.array(result.joint_names), com_ref=result.com_ref,
+                        feet_ref=result.feet_ref, com=result.com, feet=result.feet,
+                        stance=result.stance, knee_distance=result.knee_distance,
+                        step_time=result.step_time)
     csv = run_dir / "joints.csv"
     header = ",".join(("t", *BASE_COLUMNS, *result.joint_names[1:]))
     np.savetxt(csv, np.column_stack([result.t, result.q]), delimiter=",", header=header,
