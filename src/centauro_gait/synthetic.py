@@ -2,11 +2,12 @@
 
 The CoM starts at rest at ``com0``, reaches the forward velocity v with a jerk
 bang-bang ramp (jerk +J for ``n_ramp`` knots, then -J, so the ramp velocity gain is
-J (n_ramp Δt)² = v), then moves at constant velocity; an optional lateral sway adds a
-piecewise-constant sinusoidal jerk. The state is propagated exactly (same formula as
-:func:`centauro_gait.references.com_reference`). The gait is a crawl: one leg swings at a
-time, ``swing`` seconds every ``slot`` seconds, order RL, FL, RR, FR (indices 3, 0, 2, 1);
-a landing point is the nominal offset around the CoM expected at mid-stance.
+J (n_ramp Δt)² = v), then moves at constant velocity. An optional lateral sway
+c_y(t) = Y (1 - cos ωt) of period 4·slot is added (its jerk -Y ω³ sin ωt averaged over
+each interval; the initial lateral acceleration is Y ω²). The state is propagated exactly
+(same formula as :func:`centauro_gait.references.com_reference`). The gait is a crawl:
+one leg swings at a time, ``swing`` seconds every ``slot`` seconds, order RL, FL, RR, FR
+(indices 3, 0, 2, 1); a landing point is the nominal offset around the CoM expected at mid-stance.
 """
 
 from __future__ import annotations
@@ -42,7 +43,7 @@ def synthetic_trajectory(
         swing, slot: Swing duration and slot period (s) of the crawl gait.
         first_liftoff: Time of the first lift-off (s).
         ramp_time: Duration of each half of the jerk ramp (s).
-        sway: Amplitude (m/s³) of a lateral sinusoidal jerk of period 4·slot (0 = none).
+        sway: Amplitude Y (m) of a lateral CoM sway of period 4·slot (0 = none).
         push: Optional (t_start, t_stop, ax, ay): constant ``push_acc`` over that window.
     """
     p = params if params is not None else Params()
@@ -59,8 +60,10 @@ def synthetic_trajectory(
     jerk = np.zeros((K, 2))
     jerk[:n_ramp] = J
     jerk[n_ramp : 2 * n_ramp] = -J
+    w = 2 * np.pi / (4 * slot)
     if sway:
-        jerk[:, 1] += sway * np.sin(2 * np.pi * t / (4 * slot))
+        # interval average of -Y ω³ sin(ωt): exact for the integral of the jerk
+        jerk[:, 1] += sway * w**2 * (np.cos(w * (t + dt)) - np.cos(w * t)) / dt
     push_acc = np.zeros((K, 2))
     if push is not None:
         t_a, t_b, ax, ay = push
@@ -69,6 +72,7 @@ def synthetic_trajectory(
     vel = np.zeros((K, 2))
     acc = np.zeros((K, 2))
     com[0] = com0
+    acc[0, 1] = sway * w**2
     for k in range(K - 1):
         a = acc[k] + push_acc[k]
         com[k + 1] = com[k] + vel[k] * dt + a * dt**2 / 2 + jerk[k] * dt**3 / 6

@@ -1,0 +1,316 @@
+"""Tests of the whole-body IK (issue 4): references, model, hierarchy, limits, output files.
+
+Limits, CoM and contact points are re-derived here from the URDF (xml.etree) and plain
+Pinocchio calls on the written ``joints.npz``, independently of the IK's internal tables.
+"""
+
+from __future__ import annotations
+
+import csv
+import xml.etree.ElementTree as ET
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+pin = pytest.importorskip("pinocchio")
+
+from centauro_gait.exceptions import IKError, ParameterError  # noqa: E402
+from centauro_gait.executed import load_run, save_run  # noqa: E402
+from centauro_gait.ik import KNEE_PAIRS, IKParams, PostureTargets, TaskTargets, WholeBodyIK  # noqa: E402
+from centauro_gait.legs import URDF_LEG  # noqa: E402
+from centauro_gait.params import Params  # noqa: E402
+from centauro_gait.posture import check_stance, initial_posture, stance_targets  # noqa: E402
+from centauro_gait.references import build_references, com_reference  # noqa: E402
+from centauro_gait.robot import load_robot  # noqa: E402
+from centauro_gait.synthetic import synthetic_trajectory  # noqa: E402
+from centauro_gait.transfer import prepare, run_ik_on_dir, track  # noqa: E402
+
+MM = 1e-3
+PARAMS = Params()
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return load_robot()
+
+
+@pytest.fixture(scope="module")
+def walk_dir(tmp_path_factory):
+    """A 4 s synthetic crawl (with lateral sway and a push) transferred at 1 kHz."""
+    d = tmp_path_factory.mktemp("walk")
+    traj = synthetic_trajectory(duration=4.0, v=(0.1, 0.0), sway=0.03, push=(2.0, 2.1, 0.0, -0.3))
+    save_run(d, traj, PARAMS)
+    res = run_ik_on_dir(d, progress=False)
+    with np.load(d / "joints.npz") as data:
+        joints = {k: data[k] for k in data.files}
+    return d, res, joints
+
+
+def _fk(robot, q):
+    """Independent FK: CoM (N,3), contacts (N,4,3), knee frames and leg chains in base frame."""
+    m = robot.model
+    d = m.createData()
+    contacts = [m.getFrameId(f"contact_{u}") for u in URDF_LEG]
+    chain = [[m.getFrameId(f"{n}_{u}") for n in ("hip2", "knee", "ankle1", "ankle2", "contact")]
+             for u in URDF_LEG]
+    com, feet, chains = [], [], []
+    for qi in q:
+        com.append(pin.centerOfMass(m, d, qi).copy())
+        pin.updateFramePlacements(m, d)
+        feet.append([d.oMf[f].translation.copy() for f in contacts])
+        R, p0 = d.oMi[1].rotation, d.oMi[1].translation
+        chains.append([[(d.oMf[f].translation - p0) @ R for f in c] for c in chain])
+    return np.array(com), np.array(feet), np.array(chains)
+
+
+# ----------------------------------------------------------------------------- model
+def test_robot_model(robot):
+    assert robot.nq == 46 and robot.nv == 45
+    assert robot.mass == pytest.approx(117.118, abs=1e-3)
+    assert robot.active_v.size == 41  # wheels excluded
+    feet = np.array([_fk(robot, robot.q_homing[None])[1][0]])[0]
+    # report order FL, FR, RR, RL: signs of x and y
+    assert np.all(np.sign(feet[:, 0]) == [1, 1, -1, -1])
+    assert np.all(np.sign(feet[:, 1]) == [1, -1, -1, 1])
+    # homing_balanced from the SRDF, parsed independently
+    srdf = ET.parse(robot.srdf_path).getroot()
+    gs = next(g for g in srdf.iter("group_state") if g.get("name") == "homing_balanced")
+    for j in gs.iter("joint"):
+        idx = robot.model.joints[robot.model.getJointId(j.get("name"))].idx_q
+        assert robot.q_homing[idx] == pytest.approx(float(j.get("value")))
+
+
+# ------------------------------------------------------------------------ references
+def test_com_reference_is_exact_piecewise_cubic():
+    from scipy.integrate import solve_ivp
+
+    traj = synthetic_trajectory(duration=2.0, sway=0.03, push=(0.6, 1.1, 0.3, -0.4))
+    refs = build_references(traj, PARAMS.h, PARAMS.swing_time, rate=1000.0)
+    # independent integration of x''' = u_k from each knot state (acc includes the push)
+    for k in range(traj.n_knots):
+        x0 = np.concatenate([traj.com[k], traj.com_vel[k], traj.com_acc[k] + traj.push_acc[k]])
+        u = traj.jerk[k]
+
+        def f(_t, x, u=u):
+            return np.concatenate([x[2:4], x[4:6], u])
+
+        mask = (refs.t >= traj.t[k] - 1e-9) & (refs.t < traj.t[k] + traj.dt - 1e-9)
+        taus = np.clip(refs.t[mask] - traj.t[k], 0.0, traj.dt)
+        sol = solve_ivp(f, (0.0, traj.dt), x0, t_eval=taus, rtol=1e-12, atol=1e-14)
+        assert np.allclose(refs.com[mask, :2], sol.y[:2].T, atol=1e-10)
+        assert np.allclose(refs.com_vel[mask, :2], sol.y[2:4].T, atol=1e-9)
+    assert np.allclose(refs.com[:, 2], PARAMS.h)
+    # not an interpolation of the knots: mid-interval points differ from the chord
+    mid = com_reference(traj, traj.t[:-1] + traj.dt / 2, PARAMS.h)[0][:, :2]
+    chord = (traj.com[:-1] + traj.com[1:]) / 2
+    assert np.abs(mid - chord).max() > 1e-6
+
+
+def test_swing_references_start_and_stop_at_rest():
+    traj = synthetic_trajectory(duration=4.0)
+    refs = build_references(traj, PARAMS.h, PARAMS.swing_time, rate=1000.0, lift_height=0.1)
+    dt = 1e-3
+    assert len(refs.swings) >= 4
+    for seg in refs.swings:
+        if seg.t1 > refs.t[-1]:
+            continue  # still swinging at the end of the file
+        i0 = int(np.argmin(np.abs(refs.t - seg.t0)))
+        i1 = int(np.argmin(np.abs(refs.t - seg.t1)))
+        p = refs.feet[:, seg.leg]
+        v_lift = np.linalg.norm(p[i0 + 1] - p[i0]) / dt
+        v_land = np.linalg.norm(p[i1] - p[i1 - 1]) / dt
+        v_mid = np.linalg.norm(p[(i0 + i1) // 2 + 1] - p[(i0 + i1) // 2]) / dt
+        assert v_lift < 1e-3 and v_land < 1e-3
+        assert v_mid > 0.05  # the foot does move in between
+        assert p[(i0 + i1) // 2, 2] == pytest.approx(0.1, abs=1e-3)
+        assert np.allclose(p[i0, :2], seg.p0, atol=1e-12)
+        assert np.allclose(p[i1, :2], seg.p1, atol=1e-12)
+    # stance feet do not move in the references and stand on the ground
+    st = refs.stance[1:] & refs.stance[:-1]
+    moves = np.linalg.norm(np.diff(refs.feet, axis=0), axis=2)
+    assert moves[st].max() == 0.0
+    assert np.all(refs.feet[refs.stance][:, 2] == 0.0)
+
+
+# --------------------------------------------------------------------- reachability
+def test_nominal_stance_reachable_and_bad_stance_not(robot):
+    chk = check_stance(robot, PARAMS.stance_length, PARAMS.stance_width, PARAMS.h)
+    assert chk.reachable and chk.converged and chk.task_error < 1e-6
+    assert chk.min_margin_legs > 0.3
+    com, feet, _ = _fk(robot, chk.q[None])
+    assert np.allclose(com[0], [0, 0, PARAMS.h], atol=1e-6)
+    expect = np.column_stack([PARAMS.nominal_offsets, np.zeros(4)])
+    assert np.allclose(feet[0], expect, atol=1e-6)
+    too_high = check_stance(robot, 0.9, 0.5, 1.05, max_iter=1500)
+    assert not too_high.reachable
+    with pytest.raises(IKError):
+        initial_posture(robot, 0.9, 0.5, 1.05)
+
+
+# -------------------------------------------------------------------------- walking
+def test_tracking_errors_below_1mm(robot, walk_dir):
+    _, _, J = walk_dir
+    com, feet, _ = _fk(robot, J["q"])
+    assert np.linalg.norm(com - J["com_ref"], axis=1).max() <= 1 * MM
+    assert np.linalg.norm(feet - J["feet_ref"], axis=2).max() <= 1 * MM
+    # the walk really walks and swings
+    assert J["com_ref"][-1, 0] - J["com_ref"][0, 0] > 0.2
+    assert J["feet_ref"][..., 2].max() > 0.09
+
+
+def test_stance_feet_do_not_slide(robot, walk_dir):
+    _, _, J = walk_dir
+    _, feet, _ = _fk(robot, J["q"])
+    stance = J["stance"]
+    worst = 0.0
+    for leg in range(4):
+        start = None
+        for i in range(len(stance)):
+            if stance[i, leg] and start is None:
+                start = i
+            if start is not None:
+                if not stance[i, leg]:
+                    start = None
+                    continue
+                worst = max(worst, np.linalg.norm(feet[i, leg] - feet[start, leg]))
+    assert worst <= 1 * MM
+
+
+def test_joint_limits_from_urdf(robot, walk_dir):
+    _, _, J = walk_dir
+    urdf = ET.parse(robot.urdf_path).getroot()
+    names = list(J["joint_names"])
+    assert names[0] == "root_joint" and len(names) == 40
+    q, v = J["q"], J["v"]
+    n_checked = 0
+    for jel in urdf.iter("joint"):
+        if jel.get("type") not in ("revolute", "prismatic"):
+            continue
+        lim = jel.find("limit")
+        lo, hi = float(lim.get("lower", 0.0)), float(lim.get("upper", 0.0))  # URDF default 0
+        i = names.index(jel.get("name")) - 1  # 1-dof joints follow the free-flyer
+        qi, vi = q[:, 7 + i], v[:, 6 + i]
+        assert qi.min() >= lo - 1e-9, jel.get("name")
+        assert qi.max() <= hi + 1e-9, jel.get("name")
+        assert np.abs(vi).max() <= float(lim.get("velocity")) + 1e-6, jel.get("name")
+        if jel.get("name").startswith("j_wheel"):
+            assert np.all(qi == 0.0) and np.all(vi == 0.0)
+        n_checked += 1
+    assert n_checked == 39
+    # quaternion stays normalised
+    assert np.allclose(np.linalg.norm(q[:, 3:7], axis=1), 1.0, atol=1e-9)
+
+
+def test_knee_clearance_kept(robot, walk_dir):
+    _, res, J = walk_dir
+    clearance = IKParams().knee_clearance
+    _, _, chains = _fk(robot, J["q"][::5])
+    # along the axis separating adjacent legs, every point of the leg chain (hip pitch,
+    # knee, ankle, wheel, contact) of one leg stays at least the clearance from the other
+    for i, j, ax in KNEE_PAIRS:
+        sep = chains[:, i, :, ax].min(axis=1) - chains[:, j, :, ax].max(axis=1)
+        assert sep.min() >= clearance - 1e-6, (i, j, sep.min())
+    knees = chains[:, :, 1]
+    d = np.linalg.norm(knees[:, :, None] - knees[:, None], axis=3)
+    assert d[:, ~np.eye(4, dtype=bool)].min() >= clearance - 1e-6
+
+
+def test_knee_constraint_is_what_keeps_the_clearance(robot):
+    """A level-2 knee target pulling the front and rear knees together: the clearance holds."""
+    q0, post, _ = initial_posture(robot, PARAMS.stance_length, PARAMS.stance_width, PARAMS.h)
+    target = stance_targets((0.0, 0.0), PARAMS.stance_length, PARAMS.stance_width, PARAMS.h)
+    pull = PostureTargets(post.q_posture, post.base_rotation,
+                          post.knee_distance - np.array([0.2, 0.2, 0.0, 0.0]))
+    mins = {}
+    for clr in (0.0, 0.26):
+        ik = WholeBodyIK(robot, IKParams(knee_clearance=clr, w_knee=100.0, gain_knee=50.0), pull)
+        q, mn = q0.copy(), np.inf
+        for _ in range(800):
+            q, _, info = ik.step(q, target)
+            mn = min(mn, info.knee_distance.min())
+        mins[clr] = mn
+    assert mins[0.0] < 0.25  # without the constraint the knees do come closer
+    assert mins[0.26] >= 0.26 - 1e-5
+
+
+def test_output_files(walk_dir):
+    d, res, J = walk_dir
+    N = J["t"].shape[0]
+    assert J["q"].shape == (N, 46) and J["v"].shape == (N, 45)
+    assert J["com_ref"].shape == (N, 3) and J["feet_ref"].shape == (N, 4, 3)
+    assert np.allclose(np.diff(J["t"]), 1e-3)
+    traj, _ = load_run(d)
+    assert J["t"][-1] == pytest.approx(traj.t_end)
+    with open(d / "joints.csv") as fh:
+        reader = csv.reader(fh)
+        header = next(reader)
+        first = np.array(next(reader), dtype=float)
+    assert header[:8] == ["t", "base_x", "base_y", "base_z", "base_qx", "base_qy", "base_qz",
+                          "base_qw"]
+    assert header[8:] == list(J["joint_names"][1:])
+    assert np.allclose(first[1:], J["q"][0], atol=1e-7)
+    assert res.files["npz"] == d / "joints.npz"
+
+
+# ------------------------------------------------------------------------- hierarchy
+@pytest.fixture(scope="module")
+def prepared():
+    traj = synthetic_trajectory(duration=1.5)
+    return prepare(traj, PARAMS)
+
+
+def _conflicting(post: PostureTargets) -> PostureTargets:
+    """Waist 1 rad off in yaw and every joint 0.8 rad off its posture: incompatible."""
+    q = post.q_posture.copy()
+    q[7:] += 0.8
+    R = pin.rpy.rpyToMatrix(0.0, 0.0, 1.0)
+    return PostureTargets(q, R, post.knee_distance)
+
+
+def test_level2_cannot_change_level1_at_a_step(prepared):
+    tr = prepared
+    ikp = replace(tr.ik.p, w_waist=100.0)
+    i = 700
+    dt = ikp.dt
+    target = TaskTargets(tr.refs.com[i], (tr.refs.com[i + 1] - tr.refs.com[i]) / dt,
+                         tr.refs.feet[i], (tr.refs.feet[i + 1] - tr.refs.feet[i]) / dt)
+    q = tr.q0.copy()
+    out = {}
+    for name, post in (("ok", tr.posture), ("conflict", _conflicting(tr.posture))):
+        ik = WholeBodyIK(tr.robot, ikp, post)
+        A1 = ik.build(q, target)[0]
+        for mode in ("hierarchical", "weighted"):
+            x, _ = ik.solve(q, target, mode)
+            out[name, mode] = A1 @ x
+    assert np.abs(out["ok", "hierarchical"] - out["conflict", "hierarchical"]).max() < 1e-7
+    assert np.abs(out["ok", "weighted"] - out["conflict", "weighted"]).max() > 1e-3
+
+
+def test_hierarchy_keeps_level1_errors_weighted_degrades(prepared):
+    tr = prepared
+    ikp = replace(tr.ik.p, w_waist=100.0)
+    err = {}
+    for name, post in (("ok", tr.posture), ("conflict", _conflicting(tr.posture))):
+        for mode in ("hierarchical", "weighted"):
+            res = track(WholeBodyIK(tr.robot, ikp, post), tr.refs, tr.q0, mode)
+            err[name, mode] = max(res.com_error.max(), res.feet_error.max())
+    # hierarchical: level-1 errors unchanged up to the second-order error of the 1 kHz
+    # integration at high joint speed (well below the 1 mm budget)
+    assert err["conflict", "hierarchical"] <= 1 * MM
+    assert err["conflict", "hierarchical"] - err["ok", "hierarchical"] < 0.3 * MM
+    # weighted single QP of the same tasks: level-1 tracking degrades
+    assert err["conflict", "weighted"] > 1 * MM
+    assert err["conflict", "weighted"] > 5 * err["conflict", "hierarchical"]
+
+
+def test_parameter_errors():
+    with pytest.raises(ParameterError, match="knee_clearance"):
+        IKParams(knee_clearance=-0.1)
+    with pytest.raises(ParameterError, match="gain_com"):
+        IKParams(gain_com=2000.0)
+    traj = synthetic_trajectory(duration=1.0)
+    with pytest.raises(ParameterError, match="lift_height"):
+        build_references(traj, 0.73, 0.6, lift_height=-1.0)
+    with pytest.raises(ParameterError, match="rate"):
+        build_references(traj, 0.73, 0.6, rate=0.0)
