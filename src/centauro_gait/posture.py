@@ -114,7 +114,10 @@ def check_stance(
         if not (np.isfinite(val) and lo <= val <= hi):
             raise ParameterError(f"{name} must be in [{lo}, {hi}] m, got {val!r}")
     base = params if params is not None else IKParams()
-    ik = WholeBodyIK(robot, replace(base, **INIT_OVERRIDES))
+    # gains capped at 0.5/δt so that a coarser IK rate stays stable
+    init = {k: (min(v, 0.5 / base.dt) if k.startswith("gain") else v)
+            for k, v in INIT_OVERRIDES.items()}
+    ik = WholeBodyIK(robot, replace(base, **init))
     q0 = homing_on_ground(robot, com_xy)
     q, iters, err = converge(ik, q0, stance_targets(com_xy, length, width, h), tol, max_iter)
     converged = err < max(tol, 1e-6)

@@ -45,6 +45,7 @@ class IKResult:
         stance: (N, 4) bool.
         knee_distance: (N, 4) knee separations of :data:`centauro_gait.ik.KNEE_PAIRS`.
         step_time: (N,) wall time (s) of each IK step (kinematics + QPs).
+        n_level2_fallback: Steps where the level-2 QP failed and the level-1 optimum was used.
         mode: ``"hierarchical"`` or ``"weighted"``.
         stance_check: Reachability check of the nominal stance.
         files: Paths written (``"npz"``, ``"csv"``), if any.
@@ -62,6 +63,7 @@ class IKResult:
     knee_distance: np.ndarray
     step_time: np.ndarray
     mode: str
+    n_level2_fallback: int = 0
     stance_check: StanceCheck | None = None
     files: dict[str, Path] = field(default_factory=dict)
 
@@ -88,6 +90,7 @@ class IKResult:
             "step_p95": float(np.percentile(st, 95)),
             "step_p99": float(np.percentile(st, 99)),
             "knee_min": float(self.knee_distance.min()),
+            "n_level2_fallback": int(self.n_level2_fallback),
         }
 
 
@@ -122,6 +125,7 @@ def track(
 
         it = tqdm(it, desc=f"IK {mode}", unit="step", mininterval=0.5, leave=False)
     q = q0.copy()
+    fallback = 0
     for i in it:
         target = TaskTargets(refs.com[i], com_ff[i], refs.feet[i], feet_ff[i])
         t0 = time.perf_counter()
@@ -133,11 +137,13 @@ def track(
         com[i] = refs.com[i] - info.com_error
         feet[i] = refs.feet[i] - info.feet_error
         knee[i] = info.knee_distance
+        fallback += info.status != "ok"
         q = q_next
     names = ("root_joint", *robot.joint_names)
     return IKResult(t=refs.t.copy(), q=Q, v=V, joint_names=names, com_ref=refs.com.copy(),
                     feet_ref=refs.feet.copy(), com=com, feet=feet, stance=refs.stance.copy(),
-                    knee_distance=knee, step_time=st, mode=mode)
+                    knee_distance=knee, step_time=st, mode=mode,
+                    n_level2_fallback=int(fallback))
 
 
 @dataclass
