@@ -27,7 +27,7 @@ def _walk(args: argparse.Namespace) -> int:
 
         plot_walk(traj.arrays(), traj.params.dt, out, scenario.name)
     if getattr(args, "ik", False):
-        _run_ik(out, quiet=args.quiet)
+        _run_ik(out, quiet=args.quiet, plots=not args.no_plots)
     if not args.quiet:
         fig = summ["figures"]
         print(
@@ -45,22 +45,31 @@ def _walk(args: argparse.Namespace) -> int:
     return 0
 
 
-def _run_ik(out: Path, quiet: bool) -> None:
+def _run_ik(out: Path, quiet: bool, plots: bool = True) -> None:
     try:
+        from .animation import animate_run
         from .transfer import run_ik_on_dir
     except ImportError as exc:  # the IK needs the robot extra
         raise CentauroGaitError(
             "the IK needs Pinocchio and example-robot-data "
             f"(pip install 'centauro-gait[robot]'): {exc}"
         ) from exc
-    run_ik_on_dir(out, progress=not quiet)
+    res = run_ik_on_dir(out, progress=not quiet)
+    if plots:
+        animate_run(out)
+    if not quiet:
+        s = res.summary()
+        print(f"wrote {out}/joints.npz and joints.csv: {s['n_steps']} IK steps, CoM error max "
+              f"{s['com_err_max'] * 1e3:.3f} mm, feet error max {s['feet_err_max'] * 1e3:.3f} mm, "
+              f"step median {s['step_median'] * 1e3:.3f} ms, knee separation min "
+              f"{s['knee_min']:.3f} m")
 
 
 def _ik(args: argparse.Namespace) -> int:
     out = Path(args.dir)
     if not (out / "trajectory.npz").exists():
         raise CentauroGaitError(f"{out}/trajectory.npz not found: run 'centauro-gait walk' first")
-    _run_ik(out, quiet=args.quiet)
+    _run_ik(out, quiet=args.quiet, plots=not args.no_plots)
     return 0
 
 
@@ -80,6 +89,7 @@ def build_parser() -> argparse.ArgumentParser:
     ik = sub.add_parser("ik", help="run the whole-body IK on an existing walk directory")
     ik.add_argument("dir", help="directory written by 'centauro-gait walk'")
     ik.add_argument("--quiet", action="store_true")
+    ik.add_argument("--no-plots", action="store_true", help="no animation or snapshot strip")
     ik.set_defaults(func=_ik)
     scen = sub.add_parser("scenarios", help="list the built-in scenarios")
     scen.set_defaults(func=_scenarios)
