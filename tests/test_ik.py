@@ -52,8 +52,10 @@ def _fk(robot, q):
     m = robot.model
     d = m.createData()
     contacts = [m.getFrameId(f"contact_{u}") for u in URDF_LEG]
-    chain = [[m.getFrameId(f"{n}_{u}") for n in ("hip2", "knee", "ankle1", "ankle2", "contact")]
-             for u in URDF_LEG]
+    chain = [
+        [m.getFrameId(f"{n}_{u}") for n in ("hip2", "knee", "ankle1", "ankle2", "contact")]
+        for u in URDF_LEG
+    ]
     com, feet, chains = [], [], []
     for qi in q:
         com.append(pin.centerOfMass(m, d, qi).copy())
@@ -220,8 +222,9 @@ def test_knee_constraint_is_what_keeps_the_clearance(robot):
     """A level-2 knee target pulling the front and rear knees together: the clearance holds."""
     q0, post, _ = initial_posture(robot, PARAMS.stance_length, PARAMS.stance_width, PARAMS.h)
     target = stance_targets((0.0, 0.0), PARAMS.stance_length, PARAMS.stance_width, PARAMS.h)
-    pull = PostureTargets(post.q_posture, post.base_rotation,
-                          post.knee_distance - np.array([0.2, 0.2, 0.0, 0.0]))
+    pull = PostureTargets(
+        post.q_posture, post.base_rotation, post.knee_distance - np.array([0.2, 0.2, 0.0, 0.0])
+    )
     mins = {}
     for clr in (0.0, 0.26):
         ik = WholeBodyIK(robot, IKParams(knee_clearance=clr, w_knee=100.0, gain_knee=50.0), pull)
@@ -246,8 +249,16 @@ def test_output_files(walk_dir):
         reader = csv.reader(fh)
         header = next(reader)
         first = np.array(next(reader), dtype=float)
-    assert header[:8] == ["t", "base_x", "base_y", "base_z", "base_qx", "base_qy", "base_qz",
-                          "base_qw"]
+    assert header[:8] == [
+        "t",
+        "base_x",
+        "base_y",
+        "base_z",
+        "base_qx",
+        "base_qy",
+        "base_qz",
+        "base_qw",
+    ]
     assert header[8:] == list(J["joint_names"][1:])
     assert np.allclose(first[1:], J["q"][0], atol=1e-7)
     assert res.files["npz"] == d / "joints.npz"
@@ -273,8 +284,12 @@ def test_level2_cannot_change_level1_at_a_step(prepared):
     ikp = replace(tr.ik.p, w_waist=100.0)
     i = 700
     dt = ikp.dt
-    target = TaskTargets(tr.refs.com[i], (tr.refs.com[i + 1] - tr.refs.com[i]) / dt,
-                         tr.refs.feet[i], (tr.refs.feet[i + 1] - tr.refs.feet[i]) / dt)
+    target = TaskTargets(
+        tr.refs.com[i],
+        (tr.refs.com[i + 1] - tr.refs.com[i]) / dt,
+        tr.refs.feet[i],
+        (tr.refs.feet[i + 1] - tr.refs.feet[i]) / dt,
+    )
     q = tr.q0.copy()
     out = {}
     for name, post in (("ok", tr.posture), ("conflict", _conflicting(tr.posture))):

@@ -22,16 +22,21 @@ def _mid_walk_problem(steps=70, **params):
     return mpc, x, v
 
 
-def test_sizes_and_constraint_accounting():
-    mpc, x, v = _mid_walk_problem()
+@pytest.mark.parametrize("support", ["report", "point"])
+def test_sizes_and_constraint_accounting(support):
+    mpc, x, v = _mid_walk_problem(support=support)
     qp = mpc.last_qp
     p = mpc.params
     assert qp.n_variables == 108
     assert qp.n_equalities == 6
     # ZMP: 2 systems x M knots x (4 square half-planes + 2 hull-diagonal half-planes),
     # footspan: 4 pairs x 2 M_P foothold combinations x 2 axes x 2 sides
-    assert qp.n_inequalities == 2 * p.M * 6 + 4 * 2 * p.M_P * 4 == 304
-    assert qp.n_active_inequalities <= qp.n_inequalities
+    report_rows = 2 * p.M * 6 + 4 * 2 * p.M_P * 4
+    assert report_rows == 304
+    # point-contact rows (one-sided): 4 per knot + 3 Bézier points x 4 per interval
+    expected = report_rows + (p.M * 4 + p.M * 12 if support == "point" else 0)
+    assert qp.n_inequalities == expected
+    assert 0 < qp.n_active_inequalities <= qp.n_inequalities
     assert qp.families["zmp_A"].stop - qp.families["zmp_A"].start == 3 * p.M
 
 

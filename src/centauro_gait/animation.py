@@ -29,8 +29,9 @@ def stick_chains(robot: Robot) -> list[tuple[str, list[int]]]:
     def ids(names):
         return [int(m.getFrameId(n)) for n in names if m.existFrame(n)]
 
-    chains = [(LEG_COLORS[i], ids([f.format(u) for f in LEG_CHAIN]))
-              for i, u in enumerate(URDF_LEG)]
+    chains = [
+        (LEG_COLORS[i], ids([f.format(u) for f in LEG_CHAIN])) for i, u in enumerate(URDF_LEG)
+    ]
     hips = [f"hip1_{u}" for u in URDF_LEG] + [f"hip1_{URDF_LEG[0]}"]
     chains.append(("k", ids(hips)))
     chains.append(("k", ids(["pelvis", "torso_2", "d435_head_motor"])))
@@ -84,8 +85,15 @@ def _draw(ax, pts, chains, feet_ref=None, stance=None, title=None) -> list:
     if feet_ref is not None:
         for j in range(4):
             mk = "s" if stance is None or stance[j] else "^"
-            (ln,) = ax.plot([feet_ref[j, 0]], [feet_ref[j, 1]], [feet_ref[j, 2]], mk,
-                            color=LEG_COLORS[j], ms=4, alpha=0.6)
+            (ln,) = ax.plot(
+                [feet_ref[j, 0]],
+                [feet_ref[j, 1]],
+                [feet_ref[j, 2]],
+                mk,
+                color=LEG_COLORS[j],
+                ms=4,
+                alpha=0.6,
+            )
             artists.append(ln)
     if title:
         ax.set_title(title, fontsize=8)
@@ -101,8 +109,7 @@ def _setup_axes(ax, centre, half, ztop, elev=18.0, azim=-60.0) -> None:
     ax.set_xlabel("x [m]", fontsize=7)
     ax.set_ylabel("y [m]", fontsize=7)
     ax.tick_params(labelsize=6)
-    xx, yy = np.meshgrid([centre[0] - half, centre[0] + half],
-                         [centre[1] - half, centre[1] + half])
+    xx, yy = np.meshgrid([centre[0] - half, centre[0] + half], [centre[1] - half, centre[1] + half])
     ax.plot_surface(xx, yy, np.zeros_like(xx), color="0.85", alpha=0.3, zorder=0)
 
 
@@ -143,10 +150,16 @@ def write_animation(
             a.remove()
         artists.clear()
         i = idx[k]
-        artists.extend(_draw(ax, pts[k], chains,
-                             None if feet_ref is None else feet_ref[i],
-                             None if stance is None else stance[i],
-                             f"t = {joints['t'][i]:.2f} s"))
+        artists.extend(
+            _draw(
+                ax,
+                pts[k],
+                chains,
+                None if feet_ref is None else feet_ref[i],
+                None if stance is None else stance[i],
+                f"t = {joints['t'][i]:.2f} s",
+            )
+        )
         return artists
 
     anim = FuncAnimation(fig, update, frames=len(idx), blit=False)
@@ -184,13 +197,25 @@ def write_snapshots(
         ax = fig.add_subplot(1, len(idx), k + 1, projection="3d")
         _setup_axes(ax, centre, half, ztop, elev=12.0, azim=-75.0)
         stance = joints.get("stance")
-        _draw(ax, pts[k], chains, joints.get("feet_ref", [None] * (i + 1))[i],
-              None if stance is None else stance[i], f"t = {joints['t'][i]:.2f} s")
+        _draw(
+            ax,
+            pts[k],
+            chains,
+            joints.get("feet_ref", [None] * (i + 1))[i],
+            None if stance is None else stance[i],
+            f"t = {joints['t'][i]:.2f} s",
+        )
     from matplotlib.lines import Line2D
 
     handles = [Line2D([], [], color=c, lw=2) for c in LEG_COLORS]
-    fig.legend(handles, [f"leg {i + 1} {name}" for i, name in enumerate(LEG_NAMES)],
-               loc="upper center", ncol=4, fontsize=8, frameon=False)
+    fig.legend(
+        handles,
+        [f"leg {i + 1} {name}" for i, name in enumerate(LEG_NAMES)],
+        loc="upper center",
+        ncol=4,
+        fontsize=8,
+        frameon=False,
+    )
     fig.tight_layout(rect=(0, 0, 1, 0.92))
     out = run_dir / filename
     fig.savefig(out, dpi=dpi)
@@ -198,9 +223,7 @@ def write_snapshots(
     return out
 
 
-def animate_run(
-    run_dir: Path | str, max_frames: int = 80, n_snapshots: int = 6
-) -> dict[str, Path]:
+def animate_run(run_dir: Path | str, max_frames: int = 80, n_snapshots: int = 6) -> dict[str, Path]:
     """Write ``walk.gif`` and ``snapshots.png`` into ``run_dir`` from its ``joints.npz``."""
     joints = load_joints(run_dir)
     robot = load_robot()

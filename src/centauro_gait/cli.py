@@ -59,10 +59,12 @@ def _run_ik(out: Path, quiet: bool, plots: bool = True) -> None:
         animate_run(out)
     if not quiet:
         s = res.summary()
-        print(f"wrote {out}/joints.npz and joints.csv: {s['n_steps']} IK steps, CoM error max "
-              f"{s['com_err_max'] * 1e3:.3f} mm, feet error max {s['feet_err_max'] * 1e3:.3f} mm, "
-              f"step median {s['step_median'] * 1e3:.3f} ms, knee separation min "
-              f"{s['knee_min']:.3f} m")
+        print(
+            f"wrote {out}/joints.npz and joints.csv: {s['n_steps']} IK steps, CoM error max "
+            f"{s['com_err_max'] * 1e3:.3f} mm, feet error max {s['feet_err_max'] * 1e3:.3f} mm, "
+            f"step median {s['step_median'] * 1e3:.3f} ms, knee separation min "
+            f"{s['knee_min']:.3f} m"
+        )
 
 
 def _ik(args: argparse.Namespace) -> int:

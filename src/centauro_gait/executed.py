@@ -59,8 +59,15 @@ class ExecutedTrajectory:
         K = self.n_knots
         if K < 1:
             raise ParameterError("trajectory t must hold at least one knot")
-        shapes = {"com": (K, 2), "com_vel": (K, 2), "com_acc": (K, 2), "jerk": (K, 2),
-                  "push_acc": (K, 2), "feet": (K, 4, 2), "stance": (K, 4)}
+        shapes = {
+            "com": (K, 2),
+            "com_vel": (K, 2),
+            "com_acc": (K, 2),
+            "jerk": (K, 2),
+            "push_acc": (K, 2),
+            "feet": (K, 4, 2),
+            "stance": (K, 4),
+        }
         for name, shape in shapes.items():
             arr = getattr(self, name)
             if arr.shape != shape:
@@ -124,8 +131,16 @@ def save_run(run_dir: Path | str, traj: ExecutedTrajectory, params: Params) -> P
     zmp = traj.com - traj.com_acc / params.omega**2
     np.savez(
         run_dir / "trajectory.npz",
-        t=traj.t, com=traj.com, com_vel=traj.com_vel, com_acc=traj.com_acc, jerk=traj.jerk,
-        push_acc=traj.push_acc, zmp=zmp, v_ref=traj.com_vel, feet=traj.feet, stance=traj.stance,
+        t=traj.t,
+        com=traj.com,
+        com_vel=traj.com_vel,
+        com_acc=traj.com_acc,
+        jerk=traj.jerk,
+        push_acc=traj.push_acc,
+        zmp=zmp,
+        v_ref=traj.com_vel,
+        feet=traj.feet,
+        stance=traj.stance,
         mpc_time=np.zeros(traj.n_knots),
     )
     (run_dir / "summary.json").write_text(json.dumps({"params": params.to_dict()}, indent=2))

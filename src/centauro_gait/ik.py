@@ -94,8 +94,14 @@ class IKParams:
                 raise ParameterError(
                     f"{name} must be in [0, 1/dt) = [0, {1 / self.dt:g}) 1/s, got {g!r}"
                 )
-        for name in ("w_knee", "w_waist", "w_posture_legs", "w_posture_upper",
-                     "w_level1_weighted", "eps2"):
+        for name in (
+            "w_knee",
+            "w_waist",
+            "w_posture_legs",
+            "w_posture_upper",
+            "w_level1_weighted",
+            "eps2",
+        ):
             if not getattr(self, name) >= 0:
                 raise ParameterError(f"{name} must be >= 0, got {getattr(self, name)!r}")
         if not self.eps1 > 0 or not self.eps2 > 0:
@@ -104,9 +110,7 @@ class IKParams:
             if not 0 < getattr(self, name) <= 1:
                 raise ParameterError(f"{name} must be in (0, 1], got {getattr(self, name)!r}")
         if not 0 <= self.knee_clearance < 1.0:
-            raise ParameterError(
-                f"knee_clearance must be in [0, 1) m, got {self.knee_clearance!r}"
-            )
+            raise ParameterError(f"knee_clearance must be in [0, 1) m, got {self.knee_clearance!r}")
         if self.solver not in qpsolvers.available_solvers:
             raise ParameterError(
                 f"solver must be one of {qpsolvers.available_solvers}, got {self.solver!r}"
@@ -158,8 +162,9 @@ class WholeBodyIK:
         posture: Level-2 targets (posture, base orientation, nominal knee distances).
     """
 
-    def __init__(self, robot: Robot, params: IKParams | None = None,
-                 posture: PostureTargets | None = None):
+    def __init__(
+        self, robot: Robot, params: IKParams | None = None, posture: PostureTargets | None = None
+    ):
         import pinocchio as pin
 
         self.pin = pin
@@ -232,8 +237,12 @@ class WholeBodyIK:
         e_com = target.com - com
         e_feet = target.feet - feet
         A1 = np.vstack([J_com[:, act], J_feet[:, act]])
-        b1 = np.concatenate([target.com_vel + p.gain_com * e_com,
-                             (target.feet_vel + p.gain_feet * e_feet).reshape(-1)])
+        b1 = np.concatenate(
+            [
+                target.com_vel + p.gain_com * e_com,
+                (target.feet_vel + p.gain_feet * e_feet).reshape(-1),
+            ]
+        )
         # knee separations in the base frame: d = a_axisᵀ Rᵀ (k_i - k_j); their rates depend on
         # the leg joints only (the base columns cancel): ḋ = a_axisᵀ Rᵀ (J_i - J_j)[:, joints]
         kb = knees @ R
@@ -269,8 +278,13 @@ class WholeBodyIK:
         # knee clearance: ḋ ≥ k (c - d)/δt  ⇔  -A_knee x ≤ k (d - c)/δt
         G = -A_knee
         h = p.knee_gain / p.dt * (d_knee - p.knee_clearance)
-        info = StepInfo(com_error=e_com, feet_error=e_feet, knee_distance=d_knee,
-                        level1_residual=0.0, solve_time=0.0)
+        info = StepInfo(
+            com_error=e_com,
+            feet_error=e_feet,
+            knee_distance=d_knee,
+            level1_residual=0.0,
+            solve_time=0.0,
+        )
         return A1, b1, A2, b2, w2, lb, ub, G, h, info
 
     def _qp(self, P, g, G, h, A, b, lb, ub):

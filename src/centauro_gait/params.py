@@ -67,6 +67,12 @@ class Params:
         gait_commit_slots: How many slots (T/4 each) ahead the swing leg of a slot is fixed.
         footstep_lead: Aim predicted footholds at the CoM expected at mid-stance (see docs).
         footstep_cost_on_fixed: Apply (24) also to feet standing on fixed footholds (literal).
+        support: ``"point"`` (default): besides the report's auxiliary constraints, keep the
+            global ZMP inside the point-contact polygon of the wheels with ``zmp_margin``,
+            at knots and between them; ``"report"``: the report's form alone.
+        zmp_margin: Safety margin (m) of the point-contact constraint.
+        zmp_between_knots: Also keep the continuous-time ZMP between knots inside the polygon
+            (Bézier control points of the cubic ZMP, exact).
         mass: Robot mass (kg), used to turn push forces into accelerations.
         v_max: Largest reference speed (m/s) per axis; faster references are clipped.
     """
@@ -99,6 +105,9 @@ class Params:
     gait_commit_slots: int = 1
     footstep_lead: bool = True
     footstep_cost_on_fixed: bool = True
+    support: str = "point"
+    zmp_margin: float = 0.01
+    zmp_between_knots: bool = True
     mass: float = CENTAURO_MASS
     v_max: tuple[float, float] = (0.2, 0.12)
     extra: dict = field(default_factory=dict, compare=False, repr=False)
@@ -182,7 +191,14 @@ class Params:
                 raise ParameterError(f"{name} must be finite, got {getattr(self, name)!r}")
 
         for f in fields(self):
-            if f.name in ("partition", "footstep_lead", "footstep_cost_on_fixed", "extra"):
+            if f.name in (
+                "partition",
+                "support",
+                "footstep_lead",
+                "footstep_cost_on_fixed",
+                "zmp_between_knots",
+                "extra",
+            ):
                 continue
             val = getattr(self, f.name)
             if isinstance(val, bool) or not isinstance(val, (int, float, tuple)):
@@ -208,6 +224,13 @@ class Params:
             )
         if not 0.0 < self.alpha < 1.0:
             raise ParameterError(f"alpha must be in the open interval (0, 1), got {self.alpha!r}")
+        if self.support not in ("point", "report"):
+            raise ParameterError(f"support must be 'point' or 'report', got {self.support!r}")
+        if not 0.0 <= self.zmp_margin < 0.5 * min(self.stance_length, self.stance_width):
+            raise ParameterError(
+                f"zmp_margin must be in [0, {0.5 * min(self.stance_length, self.stance_width)}) m, "
+                f"got {self.zmp_margin!r}"
+            )
         if self.partition not in PARTITIONS:
             raise ParameterError(
                 f"partition must be one of {sorted(PARTITIONS)}, got {self.partition!r}"

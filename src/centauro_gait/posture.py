@@ -23,8 +23,14 @@ from .legs import LEG_SIGN_X, LEG_SIGN_Y
 from .robot import Robot
 
 #: Weights and gains used while converging to the initial posture.
-INIT_OVERRIDES = dict(gain_com=300.0, gain_feet=300.0, gain_posture=50.0, gain_waist=50.0,
-                      w_waist=1.0, w_posture_legs=1e-3)
+INIT_OVERRIDES = dict(
+    gain_com=300.0,
+    gain_feet=300.0,
+    gain_posture=50.0,
+    gain_waist=50.0,
+    w_waist=1.0,
+    w_posture_legs=1e-3,
+)
 
 
 @dataclass
@@ -63,11 +69,13 @@ class StanceCheck:
 def stance_targets(com_xy, length: float, width: float, h: float) -> TaskTargets:
     """Constant targets: CoM at (c₀, h), feet at c₀ + (±L/2, ±W/2, 0) in report order."""
     c = np.asarray(com_xy, dtype=float)
-    off = np.array([[sx * length / 2, sy * width / 2] for sx, sy in zip(LEG_SIGN_X, LEG_SIGN_Y,
-                                                                           strict=True)])
+    off = np.array(
+        [[sx * length / 2, sy * width / 2] for sx, sy in zip(LEG_SIGN_X, LEG_SIGN_Y, strict=True)]
+    )
     feet = np.column_stack([c + off, np.zeros(4)])
-    return TaskTargets(com=np.array([c[0], c[1], h]), com_vel=np.zeros(3), feet=feet,
-                       feet_vel=np.zeros((4, 3)))
+    return TaskTargets(
+        com=np.array([c[0], c[1], h]), com_vel=np.zeros(3), feet=feet, feet_vel=np.zeros((4, 3))
+    )
 
 
 def homing_on_ground(robot: Robot, com_xy=(0.0, 0.0)) -> np.ndarray:
@@ -85,8 +93,9 @@ def homing_on_ground(robot: Robot, com_xy=(0.0, 0.0)) -> np.ndarray:
     return q
 
 
-def converge(ik: WholeBodyIK, q: np.ndarray, target: TaskTargets, tol: float = 1e-7,
-             max_iter: int = 4000) -> tuple[np.ndarray, int, float]:
+def converge(
+    ik: WholeBodyIK, q: np.ndarray, target: TaskTargets, tol: float = 1e-7, max_iter: int = 4000
+) -> tuple[np.ndarray, int, float]:
     """Iterate the IK on constant targets until error < tol and ‖v‖∞ < 1e-4; (q, iters, err)."""
     err = np.inf
     for it in range(1, max_iter + 1):
@@ -109,14 +118,18 @@ def check_stance(
     max_iter: int = 4000,
 ) -> StanceCheck:
     """Converge from ``homing_balanced`` to the stance and judge its reachability."""
-    for name, val, lo, hi in (("length", length, 0.1, 2.0), ("width", width, 0.1, 2.0),
-                              ("h", h, 0.2, 1.2)):
+    for name, val, lo, hi in (
+        ("length", length, 0.1, 2.0),
+        ("width", width, 0.1, 2.0),
+        ("h", h, 0.2, 1.2),
+    ):
         if not (np.isfinite(val) and lo <= val <= hi):
             raise ParameterError(f"{name} must be in [{lo}, {hi}] m, got {val!r}")
     base = params if params is not None else IKParams()
     # gains capped at 0.5/δt so that a coarser IK rate stays stable
-    init = {k: (min(v, 0.5 / base.dt) if k.startswith("gain") else v)
-            for k, v in INIT_OVERRIDES.items()}
+    init = {
+        k: (min(v, 0.5 / base.dt) if k.startswith("gain") else v) for k, v in INIT_OVERRIDES.items()
+    }
     ik = WholeBodyIK(robot, replace(base, **init))
     q0 = homing_on_ground(robot, com_xy)
     q, iters, err = converge(ik, q0, stance_targets(com_xy, length, width, h), tol, max_iter)
@@ -128,18 +141,31 @@ def check_stance(
     _, _, knees, R = ik.measure(q)
     kd = ik.knee_separation(knees, R)
     tilt = float(np.arccos(np.clip(R[2, 2], -1.0, 1.0)))
-    reachable = bool(converged and margin.min() >= min_margin
-                     and kd.min() >= base.knee_clearance - 1e-6)
-    return StanceCheck(length=length, width=width, h=h, q=q, converged=bool(converged),
-                       iterations=iters, task_error=float(err), min_margin=float(margin.min()),
-                       min_margin_legs=float(margin[legs].min()),
-                       worst_joint=names[int(np.argmin(margin))], knee_distance=kd,
-                       base_tilt=tilt, reachable=reachable)
+    reachable = bool(
+        converged and margin.min() >= min_margin and kd.min() >= base.knee_clearance - 1e-6
+    )
+    return StanceCheck(
+        length=length,
+        width=width,
+        h=h,
+        q=q,
+        converged=bool(converged),
+        iterations=iters,
+        task_error=float(err),
+        min_margin=float(margin.min()),
+        min_margin_legs=float(margin[legs].min()),
+        worst_joint=names[int(np.argmin(margin))],
+        knee_distance=kd,
+        base_tilt=tilt,
+        reachable=reachable,
+    )
 
 
 def _joint_names_of_q(robot: Robot, q_indices: np.ndarray) -> list[str]:
-    by_q = {int(robot.model.joints[j].idx_q): robot.model.names[j]
-            for j in range(2, robot.model.njoints)}
+    by_q = {
+        int(robot.model.joints[j].idx_q): robot.model.names[j]
+        for j in range(2, robot.model.njoints)
+    }
     return [by_q[int(i)] for i in q_indices]
 
 
@@ -170,8 +196,9 @@ def initial_posture(
     data = robot.create_data()
     pin.framesForwardKinematics(robot.model, data, chk.q)
     R = data.oMi[1].rotation.copy()
-    posture = PostureTargets(q_posture=chk.q.copy(), base_rotation=R,
-                             knee_distance=chk.knee_distance.copy())
+    posture = PostureTargets(
+        q_posture=chk.q.copy(), base_rotation=R, knee_distance=chk.knee_distance.copy()
+    )
     return chk.q.copy(), posture, chk
 
 

@@ -32,6 +32,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import ConvexHull
 
 from .gait import GaitPhase
 from .legs import FOOTSPAN_PAIRS
@@ -96,6 +97,7 @@ class Maps:
     ZA: np.ndarray
     ZB: np.ndarray
     dcm: np.ndarray
+    Zbez: np.ndarray
 
 
 def build_maps(params: Params, prediction: Prediction | None = None) -> Maps:
@@ -128,7 +130,29 @@ def build_maps(params: Params, prediction: Prediction | None = None) -> Maps:
         ZA=np.einsum("ij,kjn->kin", Cz, XA),
         ZB=np.einsum("ij,kjn->kin", Cz, XB),
         dcm=dcm_velocity_matrix(params.omega) @ X[M],
+        Zbez=_bezier_zmp(params, X, U),
     )
+
+
+def _bezier_zmp(params: Params, X: np.ndarray, U: np.ndarray) -> np.ndarray:
+    """(M, 3, 2, n): Bézier control points P1, P2, P3 of the global ZMP on each interval.
+
+    Under constant jerk u_k the ZMP on [t_k, t_k + Δt] is the cubic
+    z(τ) = z_k + (ċ_k - u_k/ω²) τ + c̈_k τ²/2 + u_k τ³/6 (from eq. 4 and (5)), whose Bézier
+    control points over s = τ/Δt are linear in (x_k, u_k):
+    P0 = z_k, P1 = P0 + a1Δt/3, P2 = P0 + 2a1Δt/3 + a2Δt²/3, P3 = z_{k+1}.
+    The curve lies in the convex hull of its control points, so P0..P3 inside a convex
+    polygon keep the whole interval inside it.
+    """
+    dt, w2 = params.dt, params.omega**2
+    Z0 = np.einsum("ij,kjn->kin", zmp_matrix(params.omega), X[:-1])
+    a1 = X[:-1, 2:4] - U / w2
+    a2 = 0.5 * X[:-1, 4:6]
+    a3 = U / 6.0
+    P1 = Z0 + a1 * dt / 3
+    P2 = Z0 + 2 * a1 * dt / 3 + a2 * dt**2 / 3
+    P3 = Z0 + a1 * dt + a2 * dt**2 + a3 * dt**3
+    return np.stack([P1, P2, P3], axis=1)
 
 
 @dataclass
@@ -153,10 +177,13 @@ class QP:
     def n_variables(self) -> int:
         return self.H.shape[0]
 
+    one_sided: tuple[str, ...] = ()
+
     @property
     def n_inequalities(self) -> int:
         """Structural number of one-sided inequality rows (two per two-sided row)."""
-        return 2 * self.C.shape[0]
+        one = sum(self.families[f].stop - self.families[f].start for f in self.one_sided)
+        return 2 * self.C.shape[0] - one
 
     @property
     def n_active_inequalities(self) -> int:
@@ -215,6 +242,57 @@ def support_targets(
                 L[s, k - 1] += coef * Lj
                 c[s, k - 1] += coef * cj
     return L, c
+
+
+def _halfplanes(points: np.ndarray, margin: float) -> tuple[np.ndarray, np.ndarray]:
+    """(N (m, 2), d (m,)) with N z ≤ d ⇔ z in hull(points) shrunk by ``margin``."""
+    hull = ConvexHull(points)
+    eq = hull.equations  # a·z + c ≤ 0 inside, ‖a‖ = 1
+    return eq[:, :2], -eq[:, 2] - margin
+
+
+def point_support_rows(
+    params: Params, phase: GaitPhase, maps: Maps, feet: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rows keeping the global ZMP inside the point-contact polygon, ``zmp_margin`` inside.
+
+    Half-planes (12) of the hull of the stance feet are linear in the ZMP when the feet are
+    data. They are imposed
+
+    * at knot k when every stance foot stands on its current (fixed) foothold, and at knot 1
+      (the next executed knot) always, with the stance feet that are fixed (a foot landing
+      at t_1 is left out: the triangle of the other three lies inside the polygon);
+    * between knots, on every interval [t_k, t_k+1] whose stance feet (those of t_k) are all
+      fixed, through the Bézier control points P1, P2, P3 of the cubic ZMP (see
+      :func:`_bezier_zmp`): the whole executed interval then stays inside, not just samples.
+
+    Structure: 4 rows per knot and 3 × 4 rows per interval (one-sided).
+    """
+    M, n = params.M, maps.layout.n
+    C = np.zeros((M, 4, 4, n))  # [interval/knot, point (knot, P1, P2, P3), edge, n]
+    hi = np.full((M, 4, 4), np.inf)
+    cache: dict[tuple[int, ...], tuple[np.ndarray, np.ndarray]] = {}
+
+    def planes(legs: tuple[int, ...]):
+        if legs not in cache:
+            cache[legs] = _halfplanes(np.asarray(feet)[list(legs)], params.zmp_margin)
+        return cache[legs]
+
+    fixed = phase.stance & (phase.foothold == 0)
+    all_fixed = np.all(fixed == phase.stance, axis=1)
+    for k in range(1, M + 1):
+        legs = tuple(int(j) for j in np.flatnonzero(fixed[k]))
+        if len(legs) >= 3 and (all_fixed[k] or k == 1):
+            N, d = planes(legs)
+            C[k - 1, 0, : len(d)] = N @ maps.Z[k]
+            hi[k - 1, 0, : len(d)] = d
+        if params.zmp_between_knots and all_fixed[k - 1]:
+            legs0 = tuple(int(j) for j in np.flatnonzero(phase.stance[k - 1]))
+            if len(legs0) >= 3:
+                N, d = planes(legs0)
+                C[k - 1, 1:, : len(d)] = np.einsum("ej,pjn->pen", N, maps.Zbez[k - 1])
+                hi[k - 1, 1:, : len(d)] = d
+    return C.reshape(-1, n), np.full(hi.size, -np.inf), hi.reshape(-1)
 
 
 def support_rows(
@@ -361,6 +439,15 @@ def build_qp(
         families[name] = slice(row, row + Cs.shape[0])
         row += Cs.shape[0]
 
+    # point-contact safety (beyond the report): the global ZMP in the wheels' polygon
+    if params.support == "point":
+        Cp, lp, up = point_support_rows(params, phase, maps, feet)
+        C_rows.append(Cp)
+        lo_rows.append(lp)
+        hi_rows.append(up)
+        families["zmp_point"] = slice(row, row + Cp.shape[0])
+        row += Cp.shape[0]
+
     # (26) footspan over simultaneous stance combinations
     n_fs = len(FOOTSPAN_PAIRS) * 2 * M_P * 2
     Cf = np.zeros((n_fs, n))
@@ -400,4 +487,5 @@ def build_qp(
         b=np.asarray(x0, dtype=float).copy(),
         layout=lay,
         families=families,
+        one_sided=("zmp_point",) if "zmp_point" in families else (),
     )

@@ -95,8 +95,7 @@ def com_reference(
     pos = traj.com[k] + traj.com_vel[k] * tau + acc * tau**2 / 2 + jerk * tau**3 / 6
     vel = traj.com_vel[k] + acc * tau + jerk * tau**2 / 2
     n = t.shape[0]
-    return (np.column_stack([pos, np.full(n, float(h))]),
-            np.column_stack([vel, np.zeros(n)]))
+    return (np.column_stack([pos, np.full(n, float(h))]), np.column_stack([vel, np.zeros(n)]))
 
 
 def swing_segments(traj: ExecutedTrajectory, swing_time: float) -> tuple[SwingSegment, ...]:
@@ -197,5 +196,13 @@ def build_references(
     t = sample_times(traj, rate, t_max)
     com, com_vel = com_reference(traj, t, h)
     feet, feet_vel, stance, segs = feet_reference(traj, t, lift_height, swing_time)
-    return References(t=t, com=com, com_vel=com_vel, feet=feet, feet_vel=feet_vel,
-                      stance=stance, swings=segs, lift_height=float(lift_height))
+    return References(
+        t=t,
+        com=com,
+        com_vel=com_vel,
+        feet=feet,
+        feet_vel=feet_vel,
+        stance=stance,
+        swings=segs,
+        lift_height=float(lift_height),
+    )

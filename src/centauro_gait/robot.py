@@ -169,9 +169,7 @@ def _load_robot_cached(group_state: str) -> Robot:
     joint_names = tuple(model.names[j] for j in range(2, model.njoints))
     wheel_v = np.array([vidx(WHEEL_JOINT.format(u)) for u in URDF_LEG])
     active = np.setdiff1d(np.arange(model.nv), wheel_v)
-    upper = np.array(
-        [vidx(n) for n in joint_names if n.startswith(UPPER_BODY_PREFIXES)], dtype=int
-    )
+    upper = np.array([vidx(n) for n in joint_names if n.startswith(UPPER_BODY_PREFIXES)], dtype=int)
     leg_v = np.array([[vidx(j.format(u)) for j in LEG_JOINTS] for u in URDF_LEG], dtype=int)
 
     q_lower = np.array(model.lowerPositionLimit, dtype=float)

@@ -19,7 +19,7 @@ import qpsolvers
 from .exceptions import InfeasibleQPError, ParameterError, QPDiagnostics
 from .qp import QP
 
-DEFAULT_SOLVER = "proxsuite"
+DEFAULT_SOLVER = "daqp"
 
 #: Largest constraint violation (m) accepted from a backend that reports success.
 VIOLATION_TOL = 1e-4
@@ -27,7 +27,19 @@ VIOLATION_TOL = 1e-4
 NATIVE = "proxsuite"
 
 #: Settings of the native ProxQP path.
-PROXSUITE_SETTINGS = {"eps_abs": 1e-9, "eps_rel": 0.0, "max_iter": 10000}
+#: ProxQP's default infeasibility thresholds (1e-4) declare feasible MPC QPs infeasible.
+PROXSUITE_SETTINGS = {
+    "eps_abs": 1e-9,
+    "eps_rel": 0.0,
+    "max_iter": 10000,
+    "eps_primal_inf": 1e-9,
+    "eps_dual_inf": 1e-9,
+}
+
+#: The objective is scaled by this factor before ProxQP sees it (same minimiser). With the
+#: Table 1 weights the Hessian reaches ~5e4 and ProxQP's infeasibility test then fires on
+#: feasible problems; scaled to ~50 it does not (see tests/test_solver.py).
+PROXSUITE_COST_SCALE = 1e-3
 
 #: Tight but robust settings per backend (the global solution is compared to 1e-3..1e-6).
 SETTINGS: dict[str, dict] = {
@@ -159,7 +171,8 @@ def _solve_proxsuite(qp: QP, initvals, settings: dict):
     solver.settings.verbose = False
     if initvals is not None:
         solver.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START
-    solver.init(qp.H, qp.g, qp.A, qp.b, C, lo, hi)
+    sc = PROXSUITE_COST_SCALE
+    solver.init(qp.H * sc, qp.g * sc, qp.A, qp.b, C, lo, hi)
     if initvals is not None:
         solver.solve(np.asarray(initvals, dtype=float), None, None)
     else:

@@ -101,5 +101,14 @@ def synthetic_trajectory(
         feet[k0:k1, leg] = p0 + np.outer(s, p1 - p0)
         feet[k1:, leg] = p1
         n += 1
-    return ExecutedTrajectory(t=t, com=com, com_vel=vel, com_acc=acc, jerk=jerk,
-                              push_acc=push_acc, feet=feet, stance=stance, dt=dt)
+    return ExecutedTrajectory(
+        t=t,
+        com=com,
+        com_vel=vel,
+        com_acc=acc,
+        jerk=jerk,
+        push_acc=push_acc,
+        feet=feet,
+        stance=stance,
+        dt=dt,
+    )

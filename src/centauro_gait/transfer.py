@@ -140,10 +140,21 @@ def track(
         fallback += info.status != "ok"
         q = q_next
     names = ("root_joint", *robot.joint_names)
-    return IKResult(t=refs.t.copy(), q=Q, v=V, joint_names=names, com_ref=refs.com.copy(),
-                    feet_ref=refs.feet.copy(), com=com, feet=feet, stance=refs.stance.copy(),
-                    knee_distance=knee, step_time=st, mode=mode,
-                    n_level2_fallback=int(fallback))
+    return IKResult(
+        t=refs.t.copy(),
+        q=Q,
+        v=V,
+        joint_names=names,
+        com_ref=refs.com.copy(),
+        feet_ref=refs.feet.copy(),
+        com=com,
+        feet=feet,
+        stance=refs.stance.copy(),
+        knee_distance=knee,
+        step_time=st,
+        mode=mode,
+        n_level2_fallback=int(fallback),
+    )
 
 
 @dataclass
@@ -175,8 +186,9 @@ def prepare(
     robot = robot if robot is not None else load_robot()
     ikp = replace(ik_params if ik_params is not None else IKParams(), dt=1.0 / rate)
     refs = build_references(traj, params.h, params.swing_time, rate, lift_height, max_time)
-    q0, posture, chk = initial_posture(robot, params.stance_length, params.stance_width,
-                                       params.h, com_xy=traj.com[0], params=ikp)
+    q0, posture, chk = initial_posture(
+        robot, params.stance_length, params.stance_width, params.h, com_xy=traj.com[0], params=ikp
+    )
     ik = WholeBodyIK(robot, ikp, posture)
     # the file's first row may differ from the nominal stance: converge onto it
     first = TaskTargets(refs.com[0], np.zeros(3), refs.feet[0], np.zeros((4, 3)))
@@ -212,15 +224,30 @@ def write_joints(run_dir: Path | str, result: IKResult) -> dict[str, Path]:
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     npz = run_dir / "joints.npz"
-    np.savez_compressed(npz, t=result.t, q=result.q, v=result.v,
-                        joint_names=np.array(result.joint_names), com_ref=result.com_ref,
-                        feet_ref=result.feet_ref, com=result.com, feet=result.feet,
-                        stance=result.stance, knee_distance=result.knee_distance,
-                        step_time=result.step_time)
+    np.savez_compressed(
+        npz,
+        t=result.t,
+        q=result.q,
+        v=result.v,
+        joint_names=np.array(result.joint_names),
+        com_ref=result.com_ref,
+        feet_ref=result.feet_ref,
+        com=result.com,
+        feet=result.feet,
+        stance=result.stance,
+        knee_distance=result.knee_distance,
+        step_time=result.step_time,
+    )
     csv = run_dir / "joints.csv"
     header = ",".join(("t", *BASE_COLUMNS, *result.joint_names[1:]))
-    np.savetxt(csv, np.column_stack([result.t, result.q]), delimiter=",", header=header,
-               comments="", fmt="%.9g")
+    np.savetxt(
+        csv,
+        np.column_stack([result.t, result.q]),
+        delimiter=",",
+        header=header,
+        comments="",
+        fmt="%.9g",
+    )
     result.files = {"npz": npz, "csv": csv}
     return result.files
 

@@ -1,0 +1,88 @@
+"""Point-contact safety (beyond the report): the executed ZMP stays inside the wheels'
+support polygon with the margin, at knots and between knots (independent scipy geometry)."""
+
+import numpy as np
+import pytest
+from scipy.spatial import ConvexHull
+
+from centauro_gait.model import discretize, push_increment, zmp_matrix
+from centauro_gait.runner import run_scenario
+from centauro_gait.scenario import Push, Scenario, Segment
+
+pytestmark = pytest.mark.scenario
+
+
+def point_margin(feet: np.ndarray, z: np.ndarray) -> float:
+    """Signed distance of z to the boundary of hull(feet): > 0 inside."""
+    eq = ConvexHull(feet).equations
+    return float(-(eq[:, :2] @ z + eq[:, 2]).max())
+
+
+def between_knot_zmp(tr, k: int, n: int = 10) -> np.ndarray:
+    """Executed ZMP at n instants strictly inside [t_k, t_k+1] under the constant jerk."""
+    p = tr.params
+    x = np.concatenate([tr.com[k], tr.com_vel[k], tr.com_acc[k]])
+    Cz = zmp_matrix(p.omega)
+    out = []
+    for s in range(1, n + 1):
+        tau = p.dt * s / (n + 1)
+        A, B = discretize(tau)
+        out.append(Cz @ (A @ x + B @ tr.jerk[k] + push_increment(tr.push_acc[k], tau)))
+    return np.array(out)
+
+
+def random_walk(seed: int) -> Scenario:
+    rng = np.random.default_rng(seed)
+    segs, t = [Segment(0.0, (0.0, 0.0))], 2.0
+    while t < 30.0:
+        ang, sp = rng.uniform(0, 2 * np.pi), rng.uniform(0.2, 1.0)
+        segs.append(Segment(round(t, 2), (0.12 * sp * np.cos(ang), 0.08 * sp * np.sin(ang))))
+        t += rng.uniform(5, 9)
+    force = rng.uniform(-40, 40, size=2)
+    return Scenario(
+        f"random{seed}",
+        30.0,
+        tuple(segs),
+        (Push(float(rng.uniform(8, 25)), 0.3, tuple(map(float, force))),),
+        {
+            "partition": str(rng.choice(["front-back", "left-right"])),
+            "alpha": float(rng.uniform(0.35, 0.65)),
+        },
+    )
+
+
+NAMES = ["report", "report-push", "diagonal", "lateral-lr", "long"]
+_RANDOM: dict[int, object] = {}
+
+
+def _traj(walks, name):
+    if isinstance(name, int):
+        if name not in _RANDOM:
+            _RANDOM[name] = run_scenario(random_walk(name))
+        return _RANDOM[name]
+    return walks(name)
+
+
+@pytest.mark.parametrize("name", NAMES + [11, 12, 13])
+def test_zmp_inside_point_polygon_with_margin(walks, name):
+    tr = _traj(walks, name)
+    margin = tr.params.zmp_margin
+    assert tr.params.support == "point"
+    at_knots, between = [], []
+    for k in range(1, len(tr.t)):
+        feet = tr.feet[k][tr.stance[k]]
+        at_knots.append(point_margin(feet, tr.zmp[k]))
+    for k in range(len(tr.t) - 1):
+        # during (t_k, t_k+1) the stance feet are those of knot k (swing: lift-off <= t < td)
+        feet = tr.feet[k][tr.stance[k]]
+        between.extend(point_margin(feet, z) for z in between_knot_zmp(tr, k))
+    at_knots, between = np.array(at_knots), np.array(between)
+    print(
+        f"\n{name}: point-polygon margin at knots min {at_knots.min() * 1e3:.2f} mm, "
+        f"p5 {np.percentile(at_knots, 5) * 1e3:.1f} mm, median {np.median(at_knots) * 1e3:.1f} mm;"
+        f" between knots min {between.min() * 1e3:.4f} mm"
+    )
+    # knots: the push of the last interval may shift the executed ZMP by at most a dt²/2
+    push = 0.5 * np.linalg.norm(tr.push_acc, axis=1).max(initial=0) * tr.params.dt**2
+    assert at_knots.min() >= margin - 1e-6 - push
+    assert between.min() >= margin - 1e-6 - push
