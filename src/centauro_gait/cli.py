@@ -26,9 +26,13 @@ def _walk(args: argparse.Namespace) -> int:
         from .plotting import plot_walk
 
         plot_walk(traj.arrays(), traj.params.dt, out, scenario.name)
-    if getattr(args, "ik", False):
+    if traj.fall is None and getattr(args, "ik", False):
         _run_ik(out, quiet=args.quiet, plots=not args.no_plots)
-    if not args.quiet:
+    if traj.fall is not None:
+        print(f"centauro-gait: the robot would fall at t = {traj.fall['t']:.2f} s: "
+              f"{traj.fall['reason']}", file=sys.stderr)
+        return 3
+    if not args.quiet and summ["figures"]:
         fig = summ["figures"]
         print(
             f"wrote {out}/trajectory.npz and summary.json: {summ['n_variables']} variables, "

@@ -26,7 +26,9 @@ def summary(traj: Trajectory) -> dict:
             {"start": p.start, "duration": p.duration, "force": list(p.force)}
             for p in traj.scenario.pushes
         ],
-        "figures": walk_figures(traj),
+        "figures": walk_figures(traj) if len(traj.t) else {},
+        "fall": traj.fall,
+        "recovered_knots": int(np.sum(traj.recovered)) if traj.recovered is not None else 0,
         **traj.extra,
     }
 

@@ -86,4 +86,5 @@ def walk_figures(traj) -> dict:
         "mpc_time_median_ms": float(np.median(mt) * 1e3),
         "mpc_time_p99_ms": float(np.percentile(mt, 99) * 1e3),
         "mpc_time_max_ms": float(mt.max() * 1e3),
+        "recovered_knots": int(np.sum(traj.recovered)) if traj.recovered is not None else 0,
     }

@@ -12,11 +12,12 @@ import time
 
 import numpy as np
 
-from .exceptions import ParameterError
+from .exceptions import InfeasibleQPError, ParameterError
 from .gait import CrawlGait, build_phase
 from .params import Params
 from .plan import Plan, make_plan
 from .qp import build_maps, build_qp
+from .recovery import SOFT_FAMILIES, soften
 from .solver import DEFAULT_SOLVER, resolve_solver, solve
 
 _EPS = 1e-9
@@ -98,7 +99,20 @@ class WalkingMPC:
         setup = time.perf_counter() - t_start
         self.qp_size = (qp.n_variables, qp.n_inequalities, qp.n_equalities)
         self.last_qp = qp
-        res = solve(qp, self.solver, iteration=self.k)
+        recovered, slack = False, 0.0
+        try:
+            res = solve(qp, self.solver, iteration=self.k)
+        except InfeasibleQPError as exc:
+            if self.params.recovery != "soft":
+                raise
+            soft = soften(qp, self.params.w_slack, self.params.w_slack_l1)
+            try:
+                res = solve(soft, self.solver, iteration=self.k)
+            except InfeasibleQPError:
+                raise exc from None
+            res.x = res.x[: qp.n_variables]
+            viol = qp.violations(res.x)
+            recovered, slack = True, max(viol.get(f, 0.0) for f in SOFT_FAMILIES)
         plan = make_plan(
             res.x,
             self.maps,
@@ -111,6 +125,8 @@ class WalkingMPC:
             setup_time=setup,
             solve_time=res.solve_time,
             objective=qp.objective(res.x),
+            recovered=recovered,
+            slack=slack,
         )
         self.last_plan = plan
         self.k += 1

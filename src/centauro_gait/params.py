@@ -26,7 +26,10 @@ GRAVITY = 9.81
 
 
 def _pair(value: Any, name: str) -> tuple[float, float]:
-    arr = np.asarray(value, dtype=float).reshape(-1)
+    try:
+        arr = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a pair [x, y] of numbers, got {value!r}") from None
     if arr.shape != (2,):
         raise ParameterError(f"{name} must be a pair [x, y] of numbers, got {value!r}")
     return (float(arr[0]), float(arr[1]))
@@ -73,6 +76,9 @@ class Params:
         zmp_margin: Safety margin (m) of the point-contact constraint.
         zmp_between_knots: Also keep the continuous-time ZMP between knots inside the polygon
             (Bézier control points of the cubic ZMP, exact).
+        recovery: ``"soft"``: an infeasible QP is solved again with slack on the support
+            rows and the plan flagged (:mod:`centauro_gait.recovery`); ``"off"``: raise.
+        w_slack, w_slack_l1: Quadratic and linear penalties of the recovery slacks.
         mass: Robot mass (kg), used to turn push forces into accelerations.
         v_max: Largest reference speed (m/s) per axis; faster references are clipped.
     """
@@ -108,6 +114,9 @@ class Params:
     support: str = "point"
     zmp_margin: float = 0.01
     zmp_between_knots: bool = True
+    recovery: str = "soft"
+    w_slack: float = 1e6
+    w_slack_l1: float = 1e4
     mass: float = CENTAURO_MASS
     v_max: tuple[float, float] = (0.2, 0.12)
     extra: dict = field(default_factory=dict, compare=False, repr=False)
@@ -194,6 +203,7 @@ class Params:
             if f.name in (
                 "partition",
                 "support",
+                "recovery",
                 "footstep_lead",
                 "footstep_cost_on_fixed",
                 "zmp_between_knots",
@@ -224,14 +234,16 @@ class Params:
             )
         if not 0.0 < self.alpha < 1.0:
             raise ParameterError(f"alpha must be in the open interval (0, 1), got {self.alpha!r}")
-        if self.support not in ("point", "report"):
+        if not isinstance(self.recovery, str) or self.recovery not in ("soft", "off"):
+            raise ParameterError(f"recovery must be 'soft' or 'off', got {self.recovery!r}")
+        if not isinstance(self.support, str) or self.support not in ("point", "report"):
             raise ParameterError(f"support must be 'point' or 'report', got {self.support!r}")
         if not 0.0 <= self.zmp_margin < 0.5 * min(self.stance_length, self.stance_width):
             raise ParameterError(
                 f"zmp_margin must be in [0, {0.5 * min(self.stance_length, self.stance_width)}) m, "
                 f"got {self.zmp_margin!r}"
             )
-        if self.partition not in PARTITIONS:
+        if not isinstance(self.partition, str) or self.partition not in PARTITIONS:
             raise ParameterError(
                 f"partition must be one of {sorted(PARTITIONS)}, got {self.partition!r}"
             )
@@ -244,6 +256,8 @@ class Params:
             "w_foot_reg",
             "w_terminal",
             "v_min_step",
+            "w_slack",
+            "w_slack_l1",
         ):
             if getattr(self, name) < 0:
                 raise ParameterError(f"{name} must be >= 0, got {getattr(self, name)!r}")
@@ -253,6 +267,14 @@ class Params:
             raise ParameterError(f"v_max must be > 0 on both axes, got {self.v_max!r}")
         if self.w_jerk <= 0 and self.w_aux_jerk <= 0:
             raise ParameterError("w_jerk or w_aux_jerk must be > 0 (the QP Hessian is singular)")
+        for name in ("footstep_lead", "footstep_cost_on_fixed", "zmp_between_knots"):
+            if not isinstance(getattr(self, name), bool):
+                raise ParameterError(f"{name} must be true or false, got {getattr(self, name)!r}")
+        if self.horizon < self.slot_time - 1e-12:
+            raise ParameterError(
+                f"the horizon M*dt = {self.horizon:.3g} s is too short for the gait: it must be "
+                f">= T/4 = {self.slot_time:.3g} s so that every landing is planned before lift-off"
+            )
         if self.dt > self.slot_time:
             raise ParameterError(f"dt must be <= T/4 = {self.slot_time}, got {self.dt!r}")
         if self.swing_time < self.dt:

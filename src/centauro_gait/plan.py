@@ -27,6 +27,9 @@ class Plan:
         solver, status, iterations: what the QP backend reported.
         setup_time, solve_time: seconds spent building and solving the QP.
         objective: QP objective at the solution.
+        recovered: the hard QP was infeasible and this plan comes from the soft QP
+            (:mod:`centauro_gait.recovery`).
+        slack: largest support-constraint violation of the plan (m), 0 unless recovered.
     """
 
     t: np.ndarray
@@ -47,6 +50,8 @@ class Plan:
     setup_time: float
     solve_time: float
     objective: float
+    recovered: bool = False
+    slack: float = 0.0
 
     @property
     def state(self) -> np.ndarray:

@@ -11,6 +11,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .exceptions import InfeasibleQPError
+from .metrics import point_polygon, signed_margin, square_hull
 from .model import discretize, push_increment, zmp_matrix
 from .mpc import WalkingMPC
 from .params import Params
@@ -41,6 +43,9 @@ class Trajectory:
     n_inequalities: int = 0
     n_equalities: int = 0
     extra: dict = field(default_factory=dict)
+    recovered: np.ndarray | None = None  # (K,) bool: plan from the soft (recovery) QP
+    slack: np.ndarray | None = None  # (K,) largest support violation of that plan (m)
+    fall: dict | None = None  # {"t", "reason"} when the robot would fall; the run stops there
 
     KEYS = (
         "t",
@@ -55,6 +60,8 @@ class Trajectory:
         "jerk",
         "push_acc",
         "footholds",
+        "recovered",
+        "slack",
     )
 
     def arrays(self) -> dict[str, np.ndarray]:
@@ -82,11 +89,23 @@ def run_scenario(
 
         it = tqdm(it, desc=f"walk {scenario.name}", unit="knot", leave=False)
     qp_size = (0, 0, 0)
+    fall = None
     for k in it:
         t = k * p.dt
         v = scenario.v_ref(t)
-        plan = mpc.step(x, v)
+        try:
+            plan = mpc.step(x, v)
+        except InfeasibleQPError as exc:
+            if p.recovery == "off":
+                raise
+            fall = {"t": t, "reason": f"no plan, even with soft constraints: {exc}"}
+            break
         feet, stance = mpc.foot_positions(plan, t)
+        if plan.recovered or not np.all(np.isfinite(x)):
+            reason = _fallen(x, Cz @ x, feet[stance], p)
+            if reason:
+                fall = {"t": t, "reason": reason}
+                break
         acc = scenario.push_force(t, t + p.dt) / p.mass
         rows["t"].append(t)
         rows["com"].append(x[0:2])
@@ -100,6 +119,8 @@ def run_scenario(
         rows["jerk"].append(plan.jerk[0])
         rows["push_acc"].append(acc)
         rows["footholds"].append(plan.footholds[:, 0])
+        rows["recovered"].append(plan.recovered)
+        rows["slack"].append(plan.slack)
         if k == 0:
             qp_size = mpc.qp_size
         x = A_d @ x + B_d @ plan.jerk[0] + push_increment(acc, p.dt)
@@ -112,4 +133,25 @@ def run_scenario(
         n_variables=qp_size[0],
         n_inequalities=qp_size[1],
         n_equalities=qp_size[2],
+        fall=fall,
     )
+
+
+def _fallen(x: np.ndarray, zmp: np.ndarray, stance_feet: np.ndarray, p: Params) -> str:
+    """Why the robot would fall in state ``x`` (empty string: it would not).
+
+    The contact centre of pressure must stay inside the support the formulation relies on:
+    the wheels' point polygon (``support="point"``) or the hull of the δp-squares
+    (``support="report"``), to within 1 mm.
+    """
+    if not np.all(np.isfinite(x)):
+        return "the CoM state is not finite"
+    if p.support == "point":
+        m = signed_margin(zmp, point_polygon(stance_feet))
+        where = "the point-contact polygon"
+    else:
+        m = signed_margin(zmp, square_hull(stance_feet, p.delta_p))
+        where = "the hull of the δp-squares"
+    if m < -1e-3:
+        return f"the ZMP left {where} by {-m * 1e3:.1f} mm"
+    return ""
