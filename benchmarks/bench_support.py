@@ -19,27 +19,41 @@ from centauro_gait.metrics import walk_figures
 from centauro_gait.runner import run_scenario
 from centauro_gait.scenario import Push, Scenario, Segment, load_scenario
 
-FORMS = {"report": {"support": "report"}, "point": {"support": "point"}}
+FORMS = {
+    "report": {"support": "report"},
+    "point": {"support": "point"},
+    "hybrid": {"support": "hybrid"},
+}
 
 
-def survives(form: dict, force: tuple[float, float], t_push: float = 8.0) -> bool:
-    sc = Scenario("push", t_push + 10.0, (Segment(0.0, (0.0, 0.0)), Segment(2.0, (0.1, 0.0))),
-                  (Push(t_push, 0.3, force),), form)
+#: Push instants while walking forward (s): 8.0 is in a four-stance phase, 8.4 just after a
+#: lift-off, 7.5 just before one.
+PUSH_TIMES = (7.5, 8.0, 8.4)
+
+
+def survives(form: dict, force: tuple[float, float], t_push: float, recovery: str) -> bool:
+    """Walks on for 8 s after the push without failure (recovery "off") or fall ("soft")."""
+    sc = Scenario("push", t_push + 8.0, (Segment(0.0, (0.0, 0.0)), Segment(2.0, (0.1, 0.0))),
+                  (Push(t_push, 0.3, force),), {**form, "recovery": recovery})
     try:
         tr = run_scenario(sc)
     except InfeasibleQPError:
         return False
-    after = tr.t > t_push + 7.0
+    if tr.fall is not None:
+        return False
+    after = tr.t > t_push + 6.0
     return bool(np.all(np.isfinite(tr.com)) and np.abs(tr.com_vel[after] - [0.1, 0.0]).max() < 0.3)
 
 
-def largest_push(form: dict, direction: tuple[float, float], cap: float = 400.0) -> float:
+def largest_push(form: dict, direction: tuple[float, float], t_push: float,
+                 recovery: str = "off", cap: float = 400.0) -> float:
+    """Largest force (N, 0.3 s) survived, by bisection to 5 N (cap: survived the cap)."""
     lo, hi = 0.0, cap
-    if survives(form, (cap * direction[0], cap * direction[1])):
+    if survives(form, (cap * direction[0], cap * direction[1]), t_push, recovery):
         return cap
     while hi - lo > 5.0:
         mid = 0.5 * (lo + hi)
-        if survives(form, (mid * direction[0], mid * direction[1])):
+        if survives(form, (mid * direction[0], mid * direction[1]), t_push, recovery):
             lo = mid
         else:
             hi = mid
@@ -71,8 +85,17 @@ def main() -> None:
                 "wall_s": time.perf_counter() - t0,
             }
         if not args.quick:
-            row["largest_push_N"] = {"lateral_-y": largest_push(form, (0.0, -1.0)),
-                                     "sagittal_+x": largest_push(form, (1.0, 0.0))}
+            for rec in ("off", "soft"):
+                pushes = {
+                    f"{axis}@{tp}s": largest_push(form, d, tp, rec)
+                    for tp in PUSH_TIMES
+                    for axis, d in (("lateral_-y", (0.0, -1.0)), ("sagittal_+x", (1.0, 0.0)))
+                }
+                row[f"largest_push_N_recovery_{rec}"] = pushes
+                row[f"worst_push_N_recovery_{rec}"] = {
+                    axis: min(v for k, v in pushes.items() if k.startswith(axis))
+                    for axis in ("lateral_-y", "sagittal_+x")
+                }
         out[name] = row
     print(f"{'':>8} {'scenario':>12} {'pt viol':>8} {'pt max mm':>10} {'sq viol':>8} "
           f"{'median ms':>10}  tracking errors (%)")
@@ -83,8 +106,10 @@ def main() -> None:
             print(f"{name:>8} {scen:>12} {r['point_polygon_violations']:>8} "
                   f"{r['point_polygon_max_outside_mm']:>10.1f} {r['square_hull_violations']:>8} "
                   f"{r['mpc_median_ms']:>10.2f}  {trk}")
-        if "largest_push_N" in row:
-            print(f"{name:>8} largest survivable push (0.3 s): {row['largest_push_N']}")
+        for rec in ("off", "soft"):
+            if f"largest_push_N_recovery_{rec}" in row:
+                print(f"{name:>8} recovery={rec} largest push (0.3 s, N): "
+                      f"{row[f'largest_push_N_recovery_{rec}']}")
     if args.json:
         with open(args.json, "w") as f:
             json.dump(out, f, indent=2)

@@ -12,6 +12,13 @@ from centauro_gait.scenario import Push, Scenario, Segment, load_scenario
 _CACHE: dict[str, object] = {}
 
 
+def pytest_configure(config):
+    # small matrices: multi-threaded BLAS only slows the MPC down (see runner.run_scenario)
+    from threadpoolctl import threadpool_limits
+
+    config._blas_limits = threadpool_limits(limits=1, user_api="blas")
+
+
 def walk(name: str):
     """Executed trajectory of a named test scenario (cached)."""
     if name not in _CACHE:

@@ -67,7 +67,7 @@ def _traj(walks, name):
 def test_zmp_inside_point_polygon_with_margin(walks, name):
     tr = _traj(walks, name)
     margin = tr.params.zmp_margin
-    assert tr.params.support == "point"
+    assert tr.params.support in ("point", "hybrid")
     at_knots, between = [], []
     for k in range(1, len(tr.t)):
         feet = tr.feet[k][tr.stance[k]]

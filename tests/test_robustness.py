@@ -94,14 +94,14 @@ def _pushed(force, recovery):
 
 def test_infeasible_qp_raises_typed_error_with_diagnostics():
     with pytest.raises(InfeasibleQPError) as info:
-        run_scenario(_pushed((0.0, -400.0), "off"))
+        run_scenario(_pushed((0.0, -1500.0), "off"))
     diag = info.value.diagnostics
     assert diag.iteration is not None and diag.iteration > 160  # after the push at 8 s
     assert diag.solver and diag.status and diag.n_variables == 108
 
 
 def test_recovery_reports_the_fall_instead_of_crashing():
-    tr = run_scenario(_pushed((0.0, -400.0), "soft"))
+    tr = run_scenario(_pushed((0.0, -1500.0), "soft"))
     assert tr.fall is not None and tr.fall["t"] >= 8.0
     assert "ZMP" in tr.fall["reason"] or "plan" in tr.fall["reason"]
     assert len(tr.t) < int(14.0 / tr.params.dt)

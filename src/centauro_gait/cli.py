@@ -123,8 +123,11 @@ def _scenarios(args: argparse.Namespace) -> int:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    from threadpoolctl import threadpool_limits
+
     try:
-        return args.func(args)
+        with threadpool_limits(limits=1, user_api="blas"):  # small matrices: see runner.py
+            return args.func(args)
     except CentauroGaitError as exc:
         print(f"centauro-gait: error: {exc}", file=sys.stderr)
         return 2

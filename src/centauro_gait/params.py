@@ -21,6 +21,9 @@ from .legs import LEG_SIGN_X, LEG_SIGN_Y, PARTITIONS
 #: Total mass (kg) of the example-robot-data ``centauro_description`` URDF (arms and head included).
 CENTAURO_MASS = 117.118
 
+#: Support formulations (see docs/method.md).
+SUPPORTS = ("report", "point", "hybrid")
+
 #: Gravity (m/s²).
 GRAVITY = 9.81
 
@@ -70,9 +73,12 @@ class Params:
         gait_commit_slots: How many slots (T/4 each) ahead the swing leg of a slot is fixed.
         footstep_lead: Aim predicted footholds at the CoM expected at mid-stance (see docs).
         footstep_cost_on_fixed: Apply (24) also to feet standing on fixed footholds (literal).
-        support: ``"point"`` (default): besides the report's auxiliary constraints, keep the
-            global ZMP inside the point-contact polygon of the wheels with ``zmp_margin``,
-            at knots and between them; ``"report"``: the report's form alone.
+        support: ``"hybrid"`` (default): at knots where every stance foot is known (fixed
+            data) the global ZMP is bounded by the exact point-contact polygon (12) of the
+            wheels with ``zmp_margin`` and the auxiliary supports are dropped; at knots with
+            predicted footholds the report's decomposition applies. ``"point"``: the report's
+            auxiliary supports everywhere plus the point-contact polygon where feet are
+            known. ``"report"``: the report's form alone. See docs/method.md.
         zmp_margin: Safety margin (m) of the point-contact constraint.
         zmp_between_knots: Also keep the continuous-time ZMP between knots inside the polygon
             (Bézier control points of the cubic ZMP, exact).
@@ -111,7 +117,7 @@ class Params:
     gait_commit_slots: int = 1
     footstep_lead: bool = True
     footstep_cost_on_fixed: bool = True
-    support: str = "point"
+    support: str = "hybrid"
     zmp_margin: float = 0.01
     zmp_between_knots: bool = True
     recovery: str = "soft"
@@ -236,8 +242,8 @@ class Params:
             raise ParameterError(f"alpha must be in the open interval (0, 1), got {self.alpha!r}")
         if not isinstance(self.recovery, str) or self.recovery not in ("soft", "off"):
             raise ParameterError(f"recovery must be 'soft' or 'off', got {self.recovery!r}")
-        if not isinstance(self.support, str) or self.support not in ("point", "report"):
-            raise ParameterError(f"support must be 'point' or 'report', got {self.support!r}")
+        if not isinstance(self.support, str) or self.support not in SUPPORTS:
+            raise ParameterError(f"support must be one of {SUPPORTS}, got {self.support!r}")
         if not 0.0 <= self.zmp_margin < 0.5 * min(self.stance_length, self.stance_width):
             raise ParameterError(
                 f"zmp_margin must be in [0, {0.5 * min(self.stance_length, self.stance_width)}) m, "
@@ -305,9 +311,9 @@ class Params:
             if np.any(d < lo - 1e-12) or np.any(d > hi + 1e-12):
                 name = "footspan_lr" if idx < 2 else "footspan_fb"
                 raise ParameterError(
-                    f"{name}_min/{name}_max = {tuple(lo)}/{tuple(hi)} exclude the nominal stance "
+                    f"{name}_min/{name}_max = {lo.tolist()}/{hi.tolist()} exclude the nominal stance "
                     f"(stance_length={self.stance_length}, stance_width={self.stance_width} gives "
-                    f"p_{i + 1} - p_{j + 1} = {tuple(np.round(d, 4))})"
+                    f"p_{i + 1} - p_{j + 1} = {np.round(d, 4).tolist()})"
                 )
 
     # ------------------------------------------------------------------ helpers

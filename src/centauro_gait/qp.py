@@ -303,8 +303,12 @@ def support_rows(
     Lt: np.ndarray,
     ct: np.ndarray,
     feet: np.ndarray,
+    skip: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Rows l ≤ C v ≤ u keeping auxiliary ZMP z_s,k in its equivalent-biped support, k = 1..M.
+
+    Knots where ``skip[k-1]`` is true keep inactive rows (``support="hybrid"``: there the
+    global ZMP is bounded by the exact polygon of the known feet instead).
 
     Three two-sided rows per knot (normals e_x, e_y and n_⊥):
 
@@ -323,6 +327,8 @@ def support_rows(
     lo = np.full((M, 3), -np.inf)
     hi = np.full((M, 3), np.inf)
     for k in range(1, M + 1):
+        if skip is not None and skip[k - 1]:
+            continue
         z = Zs[k - 1]
         fixed = (
             phase.stance[k, a]
@@ -428,11 +434,15 @@ def build_qp(
     ZS = (maps.ZA[1:], maps.ZB[1:])
     C_rows, lo_rows, hi_rows, families = [], [], [], {}
     row = 0
+    skip = None
+    if params.support == "hybrid":  # exact polygon where all stance feet are known
+        known = phase.stance & (phase.foothold == 0)
+        skip = np.all(known == phase.stance, axis=1)[1:]
     for s, name in enumerate(("zmp_A", "zmp_B")):
         Ls = (ZS[s] - Lt[s]).reshape(2 * M, n)
         cs = -ct[s].reshape(2 * M)
         lsq(Ls, cs, params.w_zmp_aux)
-        Cs, ls, us = support_rows(params, phase, s, ZS[s], Lt[s], ct[s], feet)
+        Cs, ls, us = support_rows(params, phase, s, ZS[s], Lt[s], ct[s], feet, skip)
         C_rows.append(Cs)
         lo_rows.append(ls)
         hi_rows.append(us)
@@ -440,7 +450,7 @@ def build_qp(
         row += Cs.shape[0]
 
     # point-contact safety (beyond the report): the global ZMP in the wheels' polygon
-    if params.support == "point":
+    if params.support in ("point", "hybrid"):
         Cp, lp, up = point_support_rows(params, phase, maps, feet)
         C_rows.append(Cp)
         lo_rows.append(lp)

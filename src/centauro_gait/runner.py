@@ -68,7 +68,20 @@ class Trajectory:
         return {k: getattr(self, k) for k in self.KEYS}
 
 
-def run_scenario(
+def run_scenario(*args, **kwargs) -> Trajectory:
+    """Walk a scenario in closed loop (see :func:`_run_scenario`), with single-threaded BLAS.
+
+    The MPC's matrices are small (108 variables): multi-threaded BLAS only adds thread
+    hand-offs, which on a loaded 2-core machine multiplied the time per iteration by 4-5
+    (measured: 4.1 ms vs 18 ms median on the ``report`` walk).
+    """
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _run_scenario(*args, **kwargs)
+
+
+def _run_scenario(
     scenario: Scenario,
     solver: str = DEFAULT_SOLVER,
     params: Params | None = None,
