@@ -1,0 +1,162 @@
+"""Fixed-footstep linear MPC (eq. 13): footholds from a heuristic, only the CoM jerks optimised.
+
+The baseline the report's conclusion argues against ("enforcing the ZMP to always lie inside
+the pre-planned supports could require excessive CoM motions, or be unfeasible").
+
+Footstep heuristic (documented choice, the reference-path rule of the brief): the
+predicted foothold i ≥ 1 of leg j lands at
+
+    p_{j,i} = c_0 + v_ref · τ_walk(t_0, t_mid(j, i)) + p̄_j,
+
+where c_0 is the measured CoM at knot 0, t_mid(j, i) the expected mid-stance time of that
+foothold (:attr:`GaitPhase.mid_stance`), τ_walk the time spent in walking slots in between
+(:meth:`GaitPhase.walk_time`) and p̄_j the nominal offset of (24)
+(:attr:`Params.nominal_offsets`). It is the target of the joint QP's (24) with lead, with
+the CoM there replaced by the reference CoM path from the current CoM. A foothold whose
+mid-stance is unknown (beyond the lookahead) is put one stride v_ref·T ahead of the
+previous one (the target of the joint QP's foothold regularisation). The heuristic is
+re-evaluated at every iteration until the leg touches down; then it is frozen, as in
+:mod:`centauro_gait.mpc`.
+
+QP in U ∈ R^{2M} only:
+
+    min_U  J([U; P_heur])                      (common objective of :mod:`centauro_gait.common`,
+                                                 i.e. the joint QP's costs; the P-only terms
+                                                 are constants)
+    s.t.   n̂_e · (z_k(U) - p_i) ≤ 0            for every edge e = (i, j(i)) of the clockwise
+                                                 support polygon of the stance feet at knot k,
+                                                 k = 1..M (eq. 12, normalised: n̂_e is the
+                                                 outward unit normal of p_j - p_i)
+
+The footholds being data, (12) is linear in U. The polygon is the one of the point contacts
+(the physical support of Centauro's wheels, footnote 1 of the report), a triangle in
+three-stance. The row structure is fixed: 4 rows per knot, the fourth with an infinite bound
+in three-stance. If the footholds in leg order were not convex, the edge rows would describe
+a subset of their hull (conservative). The footspan (26) does not enter: the footholds are
+not decision variables (:func:`heuristic_footholds` keeps the nominal stance shape).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from .common import GlobalProblem, build_global_problem, support_edges
+from .gait import GaitPhase, build_phase
+from .params import Params
+from .plan import Plan
+from .qp import QP
+from .receding import RecedingPlanner, plan_from_global
+from .solver import DEFAULT_SOLVER, resolve_solver, solve
+
+
+def heuristic_footholds(
+    params: Params, phase: GaitPhase, com: np.ndarray, v_ref: np.ndarray, feet: np.ndarray
+) -> np.ndarray:
+    """(4, M_P, 2) predicted footholds of the reference-path heuristic (module docstring)."""
+    com = np.asarray(com, dtype=float)
+    v_ref = np.asarray(v_ref, dtype=float)
+    nominal = params.nominal_offsets
+    out = np.zeros((4, params.M_P, 2))
+    for j in range(4):
+        prev = np.asarray(feet[j], dtype=float)
+        for i in range(1, params.M_P + 1):
+            t_mid = phase.mid_stance[j, i]
+            if np.isfinite(t_mid):
+                out[j, i - 1] = com + v_ref * phase.walk_time(phase.t0, t_mid) + nominal[j]
+            else:
+                out[j, i - 1] = prev + v_ref * params.T
+            prev = out[j, i - 1]
+    return out
+
+
+def support_rows_fixed(problem: GlobalProblem, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(C (4M, 2M), u (4M,)) with C U ≤ u: eq. (12) with the footholds as data."""
+    p = problem.params
+    M, n_U = p.M, problem.n_U
+    F = problem.footholds(P)
+    C = np.zeros((M, 4, n_U))
+    u = np.full((M, 4), np.inf)
+    for k in range(1, M + 1):
+        for e, (i, j) in enumerate(support_edges(problem.phase.stance[k])):
+            pi = F[i, problem.phase.foothold[k, i]]
+            pj = F[j, problem.phase.foothold[k, j]]
+            d = pj - pi
+            nrm = np.array([-d[1], d[0]]) / np.linalg.norm(d)
+            C[k - 1, e] = nrm @ problem.Zu[k]
+            u[k - 1, e] = nrm @ (pi - problem.Zx[k])
+    return C.reshape(4 * M, n_U), u.reshape(4 * M)
+
+
+def build_fixed_qp(problem: GlobalProblem, P: np.ndarray) -> QP:
+    """The fixed-footstep QP (13) in U for footholds ``P`` (8 M_P,), as a :class:`QP`."""
+    n_U = problem.n_U
+    H = problem.H[:n_U, :n_U]
+    g = problem.g[:n_U] + problem.H[:n_U, n_U:] @ P
+    C, u = support_rows_fixed(problem, P)
+    return QP(
+        H=H,
+        g=g,
+        C=C,
+        l=np.full(u.shape, -np.inf),
+        u=u,
+        A=np.zeros((0, n_U)),
+        b=np.zeros(0),
+        layout=None,  # not the joint layout: the vector is U alone
+        families={"zmp": slice(0, C.shape[0])},
+    )
+
+
+class FixedFootstepMPC(RecedingPlanner):
+    """Fixed-footstep linear MPC with the heuristic footholds (module docstring).
+
+    Args:
+        params: Planner parameters (same weights and gait as the joint QP).
+        solver: qpsolvers backend name, as for :class:`~centauro_gait.mpc.WalkingMPC`.
+        com, feet: Initial CoM and footholds, as for ``WalkingMPC``.
+    """
+
+    name = "fixed"
+
+    def __init__(
+        self,
+        params: Params | None = None,
+        solver: str = DEFAULT_SOLVER,
+        com: np.ndarray | tuple[float, float] = (0.0, 0.0),
+        feet: np.ndarray | None = None,
+    ):
+        super().__init__(params, com, feet)
+        resolve_solver(solver)
+        self.solver = solver
+        self.last_problem: GlobalProblem | None = None
+        self.last_qp: QP | None = None
+
+    def step(self, x: np.ndarray, v_ref: np.ndarray) -> Plan:
+        """Plan from measured state ``x`` (6,) and velocity reference ``v_ref`` (2,)."""
+        x, v = self._inputs(x, v_ref)
+        t_start = time.perf_counter()
+        self._freeze_touchdowns()
+        self.gait.update(self.t, v)
+        phase = build_phase(self.gait, self.t, v)
+        problem = build_global_problem(self.params, phase, x, v, self.feet, self.maps)
+        P = heuristic_footholds(self.params, phase, x[0:2], v, self.feet).reshape(-1)
+        qp = build_fixed_qp(problem, P)
+        setup = time.perf_counter() - t_start
+        self.qp_size = (qp.n_variables, qp.C.shape[0], 0)
+        self.last_problem, self.last_qp = problem, qp
+        res = solve(qp, self.solver, iteration=self.k)
+        w = np.concatenate([res.x, P])
+        plan = plan_from_global(
+            problem,
+            w,
+            solver=res.solver,
+            status=res.status,
+            iterations=res.iterations,
+            setup_time=setup,
+            solve_time=res.solve_time,
+            objective=problem.cost(w),
+        )
+        self.last_plan = plan
+        self.k += 1
+        return plan

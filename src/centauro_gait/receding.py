@@ -1,0 +1,118 @@
+"""Receding-horizon bookkeeping shared by the baseline planners (fixed footsteps, NLP).
+
+It mirrors :class:`centauro_gait.mpc.WalkingMPC` exactly where the comparison must be
+fair: the same crawl gait (:mod:`centauro_gait.gait`), the same clock, the same rule that a
+leg touching down is frozen on the last plan's landing point, and the same swing-foot
+interpolation. Only :meth:`RecedingPlanner.step` differs between planners.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .common import objective_params
+from .gait import CrawlGait
+from .mpc import check_vector, clip_velocity
+from .params import Params
+from .plan import Plan
+from .qp import build_maps
+
+_EPS = 1e-9
+
+
+class RecedingPlanner:
+    """Base class: gait, footholds and clock of a receding-horizon walking planner.
+
+    Args:
+        params: Planner parameters.
+        com: Initial planar CoM position; the feet start at the nominal stance around it.
+        feet: (4, 2) initial footholds (report order), instead of the nominal stance.
+    """
+
+    #: Name used by :func:`centauro_gait.planners.make_planner`.
+    name = "base"
+
+    def __init__(
+        self,
+        params: Params | None = None,
+        com: np.ndarray | tuple[float, float] = (0.0, 0.0),
+        feet: np.ndarray | None = None,
+    ):
+        self.params = params if params is not None else Params()
+        com = check_vector(com, (2,), "com")
+        self.feet = (
+            self.params.nominal_offsets + com
+            if feet is None
+            else check_vector(feet, (4, 2), "feet").copy()
+        )
+        self.gait = CrawlGait(self.params)
+        self.maps = build_maps(objective_params(self.params))
+        self.k = 0
+        self.last_plan: Plan | None = None
+        self._landed: set[tuple[int, int]] = set()
+        self.qp_size = (0, 0, 0)
+
+    @property
+    def t(self) -> float:
+        """Time (s) of the next knot to plan from."""
+        return self.k * self.params.dt
+
+    def _inputs(self, x: np.ndarray, v_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        x = check_vector(x, (6,), "x (measured CoM state)")
+        v = clip_velocity(check_vector(v_ref, (2,), "v_ref"), self.params)
+        return x, v
+
+    def _freeze_touchdowns(self) -> None:
+        """Legs that touched down by now stand on the last plan's landing point (as mpc.py)."""
+        if self.last_plan is None:
+            return
+        for s in self.last_plan.phase.swings:
+            key = (s.leg, s.slot)
+            if s.touchdown <= self.t + _EPS and s.touchdown > self.t - self.params.dt - _EPS:
+                if key not in self._landed:
+                    self.feet[s.leg] = self.last_plan.footholds[s.leg, 1]
+                    self._landed.add(key)
+
+    def step(self, x: np.ndarray, v_ref: np.ndarray) -> Plan:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def foot_positions(self, plan: Plan, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """(feet (4, 2), stance (4,)) at time t inside the first interval of ``plan``.
+
+        Same smooth swing interpolation as :meth:`WalkingMPC.foot_positions`.
+        """
+        feet = plan.footholds[:, 0].copy()
+        stance = np.ones(4, dtype=bool)
+        for j in range(4):
+            s = plan.phase.swing_at(j, t)
+            if s is not None:
+                stance[j] = False
+                r = np.clip((t - s.lift_off) / (s.touchdown - s.lift_off), 0.0, 1.0)
+                r = r * r * (3 - 2 * r)
+                feet[j] = (1 - r) * plan.footholds[j, 0] + r * plan.footholds[j, 1]
+        return feet, stance
+
+
+def plan_from_global(problem, w: np.ndarray, **info) -> Plan:
+    """A :class:`Plan` from a global solution w = [U; P] of ``problem`` (no auxiliary ZMPs).
+
+    ``zmp_A`` and ``zmp_B`` are NaN: the baselines have no auxiliary systems.
+    """
+    U, P = problem.split(w)
+    X = problem.states(U)
+    nan = np.full((problem.params.M + 1, 2), np.nan)
+    return Plan(
+        t=problem.phase.times.copy(),
+        com=X[:, 0:2],
+        com_vel=X[:, 2:4],
+        com_acc=X[:, 4:6],
+        zmp=problem.zmp(U),
+        zmp_A=nan,
+        zmp_B=nan.copy(),
+        jerk=U.reshape(-1, 2),
+        footholds=problem.footholds(P),
+        phase=problem.phase,
+        v_ref=problem.v_ref.copy(),
+        x=np.asarray(w, dtype=float).copy(),
+        **info,
+    )
