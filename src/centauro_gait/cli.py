@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from .exceptions import CentauroGaitError
+from .planners import PLANNERS
 from .solver import DEFAULT_SOLVER
 
 
@@ -19,7 +20,7 @@ def _walk(args: argparse.Namespace) -> int:
 
     resolve_solver(args.solver)
     scenario = load_scenario(args.scenario)
-    traj = run_scenario(scenario, solver=args.solver, progress=not args.quiet)
+    traj = run_scenario(scenario, solver=args.solver, progress=not args.quiet, planner=args.planner)
     out = Path(args.out)
     summ = write_walk(traj, out)
     if not args.no_plots:
@@ -73,6 +74,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     walk.add_argument("--out", required=True, help="output directory")
     walk.add_argument("--solver", default=DEFAULT_SOLVER, help="qpsolvers backend name")
+    walk.add_argument(
+        "--planner",
+        choices=PLANNERS,
+        default="joint",
+        help="joint: the report's QP (default); fixed: heuristic footholds; nlp: exact NLP",
+    )
     walk.add_argument("--no-plots", action="store_true", help="do not write PNG plots")
     walk.add_argument("--ik", action="store_true", help="also run the whole-body IK (joints.npz)")
     walk.add_argument("--quiet", action="store_true", help="no progress bar or summary")

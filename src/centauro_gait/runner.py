@@ -12,8 +12,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .model import discretize, push_increment, zmp_matrix
-from .mpc import WalkingMPC
 from .params import Params
+from .planners import make_planner
 from .scenario import Scenario
 from .solver import DEFAULT_SOLVER
 
@@ -66,10 +66,17 @@ def run_scenario(
     solver: str = DEFAULT_SOLVER,
     params: Params | None = None,
     progress: bool = False,
+    planner: str = "joint",
+    planner_options: dict | None = None,
 ) -> Trajectory:
-    """Walk ``scenario`` in closed loop and return the executed trajectory."""
+    """Walk ``scenario`` in closed loop and return the executed trajectory.
+
+    ``planner`` picks the planner by name (:func:`centauro_gait.planners.make_planner`):
+    ``"joint"`` (default, the report's QP), ``"fixed"`` or ``"nlp"`` (the baselines);
+    ``planner_options`` are passed to its constructor.
+    """
     p = params if params is not None else scenario.make_params()
-    mpc = WalkingMPC(p, solver=solver)
+    mpc = make_planner(planner, p, solver, **(planner_options or {}))
     A_d, B_d = discretize(p.dt)
     Cz = zmp_matrix(p.omega)
     K = int(round(scenario.duration / p.dt))
@@ -108,8 +115,9 @@ def run_scenario(
         **arr,
         params=p,
         scenario=scenario,
-        solver=solver,
+        solver=getattr(mpc, "solver", solver),
         n_variables=qp_size[0],
         n_inequalities=qp_size[1],
         n_equalities=qp_size[2],
+        extra={"planner": planner},
     )
