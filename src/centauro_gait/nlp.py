@@ -341,18 +341,54 @@ def _project_polygon(z: np.ndarray, pts: np.ndarray) -> np.ndarray:
     return best
 
 
-def random_guess(nlp: NLPProblem, rng: np.random.Generator) -> np.ndarray:
+def random_guess(
+    nlp: NLPProblem,
+    rng: np.random.Generator,
+    jerk_std: float = RANDOM_JERK_STD,
+    foot_half_width: float = RANDOM_FOOT_HALF_WIDTH,
+) -> np.ndarray:
     """A random initial point for the local-minima study.
 
-    U ~ N(0, RANDOM_JERK_STD²) per component, P uniform in a ±RANDOM_FOOT_HALF_WIDTH box
+    U ~ N(0, jerk_std²) per component (m/s³), P uniform in a ±foot_half_width box (m)
     around the heuristic footholds, E uniform in its square. Not feasible in general.
     """
     w = nlp.heuristic_guess()
-    w[: nlp.n_U] = rng.normal(0.0, RANDOM_JERK_STD, nlp.n_U)
+    w[: nlp.n_U] = rng.normal(0.0, jerk_std, nlp.n_U)
     sl = slice(nlp.n_U, nlp.n_U + nlp.n_P)
-    w[sl] += rng.uniform(-RANDOM_FOOT_HALF_WIDTH, RANDOM_FOOT_HALF_WIDTH, nlp.n_P)
+    w[sl] += rng.uniform(-foot_half_width, foot_half_width, nlp.n_P)
     if nlp.n_E:
         w[nlp.n_U + nlp.n_P :] = rng.uniform(-nlp.e_bound, nlp.e_bound)
+    return w
+
+
+def shifted_guess(
+    prev: NLPProblem | None, w_prev: np.ndarray | None, nlp: NLPProblem
+) -> np.ndarray:
+    """Warm start of ``nlp`` from the previous instance's solution, shifted by one knot.
+
+    Jerks and square offsets move one knot earlier (the last one repeated); a predicted
+    foothold keeps the previous value of the foothold with the same touchdown time; the
+    others (new in the lookahead) and everything at the first iteration come from
+    :meth:`NLPProblem.heuristic_guess`.
+    """
+    w = nlp.heuristic_guess()
+    if prev is None or w_prev is None or not np.all(np.isfinite(w_prev)):
+        return w
+    U0, P0, E0 = prev.split(w_prev)
+    w[: nlp.n_U] = np.concatenate([U0[2:], U0[-2:]])
+    P = w[nlp.n_U : nlp.n_U + nlp.n_P].reshape(4, nlp.M_P, 2)
+    P_old = P0.reshape(4, prev.M_P, 2)
+    td_old, td_new = prev.problem.phase.touchdown, nlp.problem.phase.touchdown
+    for j in range(4):
+        for i in range(nlp.M_P):
+            if not np.isfinite(td_new[j, i]):
+                continue
+            match = np.flatnonzero(np.abs(td_old[j] - td_new[j, i]) < 1e-6)
+            if match.size:
+                P[j, i] = P_old[j, match[0]]
+    w[nlp.n_U : nlp.n_U + nlp.n_P] = P.reshape(-1)
+    if nlp.n_E and E0.size == nlp.n_E:
+        w[nlp.n_U + nlp.n_P :] = np.concatenate([E0[2:], E0[-2:]])
     return w
 
 
@@ -395,28 +431,9 @@ class NLPPlanner(RecedingPlanner):
         self.last_result: NLPResult | None = None
 
     def warm_start(self, nlp: NLPProblem) -> np.ndarray:
-        """Previous solution shifted by one knot (module docstring of the class)."""
-        w = nlp.heuristic_guess()
-        prev, res = self.last_nlp, self.last_result
-        if prev is None or res is None or not np.all(np.isfinite(res.w)):
-            return w
-        U0, P0, E0 = prev.split(res.w)
-        U = np.concatenate([U0[2:], U0[-2:]])
-        w[: nlp.n_U] = U
-        P = w[nlp.n_U : nlp.n_U + nlp.n_P].reshape(4, nlp.M_P, 2)
-        P_old = P0.reshape(4, prev.M_P, 2)
-        td_old, td_new = prev.problem.phase.touchdown, nlp.problem.phase.touchdown
-        for j in range(4):
-            for i in range(nlp.M_P):
-                if not np.isfinite(td_new[j, i]):
-                    continue
-                match = np.flatnonzero(np.abs(td_old[j] - td_new[j, i]) < 1e-6)
-                if match.size:
-                    P[j, i] = P_old[j, match[0]]
-        w[nlp.n_U : nlp.n_U + nlp.n_P] = P.reshape(-1)
-        if nlp.n_E and E0.size == nlp.n_E:
-            w[nlp.n_U + nlp.n_P :] = np.concatenate([E0[2:], E0[-2:]])
-        return w
+        """Previous solution shifted by one knot (:func:`shifted_guess`)."""
+        res = self.last_result
+        return shifted_guess(self.last_nlp, None if res is None else res.w, nlp)
 
     def step(self, x: np.ndarray, v_ref: np.ndarray) -> Plan:
         """Plan from measured state ``x`` (6,) and velocity reference ``v_ref`` (2,).
