@@ -8,7 +8,6 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import hull_contains, square_corners
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -18,6 +17,7 @@ from centauro_gait.legs import FOOTSPAN_PAIRS
 from centauro_gait.model import discretize, push_increment
 from centauro_gait.runner import run_scenario
 from centauro_gait.scenario import Push, Scenario, Segment, scenario_from_dict
+from conftest import hull_contains, square_corners
 
 settings.register_profile("default", max_examples=6, deadline=None,
                           suppress_health_check=[HealthCheck.too_slow])

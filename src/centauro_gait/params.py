@@ -311,7 +311,8 @@ class Params:
             if np.any(d < lo - 1e-12) or np.any(d > hi + 1e-12):
                 name = "footspan_lr" if idx < 2 else "footspan_fb"
                 raise ParameterError(
-                    f"{name}_min/{name}_max = {lo.tolist()}/{hi.tolist()} exclude the nominal stance "
+                    f"{name}_min/{name}_max = {lo.tolist()}/{hi.tolist()} exclude the nominal "
+                    "stance "
                     f"(stance_length={self.stance_length}, stance_width={self.stance_width} gives "
                     f"p_{i + 1} - p_{j + 1} = {np.round(d, 4).tolist()})"
                 )

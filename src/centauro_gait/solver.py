@@ -26,6 +26,9 @@ VIOLATION_TOL = 1e-4
 
 NATIVE = "proxsuite"
 
+#: Backends called through their own Python API on the two-sided rows (not qpsolvers).
+NATIVE_PATHS = ("proxsuite", "daqp")
+
 #: Settings of the native ProxQP path.
 #: ProxQP's default infeasibility thresholds (1e-4) declare feasible MPC QPs infeasible.
 PROXSUITE_SETTINGS = {
@@ -78,6 +81,8 @@ def resolve_solver(name: str) -> str:
     """``name`` if it is the native ProxQP path or an installed qpsolvers backend."""
     if name == NATIVE and "proxqp" in qpsolvers.available_solvers:
         return name
+    if name == "daqp" and _has_daqp():
+        return name
     if not isinstance(name, str) or name not in qpsolvers.available_solvers:
         raise ParameterError(f"solver must be one of {available_solvers()}, got {name!r}")
     return name
@@ -100,6 +105,8 @@ def to_problem(qp: QP) -> qpsolvers.Problem:
     fin_l = np.isfinite(qp.l)
     G = np.vstack([qp.C[fin_u], -qp.C[fin_l]])
     h = np.concatenate([qp.u[fin_u], -qp.l[fin_l]])
+    if qp.A.shape[0] == 0:  # some backends (daqp) mishandle empty equality blocks
+        return qpsolvers.Problem(qp.H, qp.g, G, h)
     return qpsolvers.Problem(qp.H, qp.g, G, h, qp.A, qp.b)
 
 
@@ -116,6 +123,8 @@ def solve(
     try:
         if real == NATIVE:
             found, x, status, iters = _solve_proxsuite(qp, initvals, settings)
+        elif real == "daqp":
+            found, x, status, iters = _solve_daqp(qp, settings)
         else:
             opts = dict(SETTINGS.get(real, {}))
             opts.update(settings)
@@ -180,6 +189,39 @@ def _solve_proxsuite(qp: QP, initvals, settings: dict):
     info = solver.results.info
     found = info.status == proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
     return found, np.array(solver.results.x), str(info.status), int(info.iter)
+
+
+def _has_daqp() -> bool:
+    try:
+        import daqp  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+#: daqp exit flags that mean an optimal solution (1: optimal, 2: optimal with soft rows).
+DAQP_OK = (1, 2)
+
+
+def _solve_daqp(qp: QP, settings: dict):
+    """daqp (dual active set) on the two-sided rows; equalities as immutable active rows."""
+    from ctypes import c_int
+
+    import daqp
+
+    keep = np.isfinite(qp.l) | np.isfinite(qp.u)
+    big = 1e30
+    A = np.vstack([qp.C[keep], qp.A])
+    bu = np.concatenate([np.where(np.isfinite(qp.u[keep]), qp.u[keep], big), qp.b])
+    bl = np.concatenate([np.where(np.isfinite(qp.l[keep]), qp.l[keep], -big), qp.b])
+    sense = np.zeros(A.shape[0], dtype=c_int)
+    sense[int(keep.sum()) :] = 5  # ACTIVE | IMMUTABLE: equality
+    x, _, exitflag, info = daqp.solve(
+        np.ascontiguousarray(qp.H), np.ascontiguousarray(qp.g), np.ascontiguousarray(A),
+        np.ascontiguousarray(bu), np.ascontiguousarray(bl), sense, **settings,
+    )
+    iters = info.get("iterations") if isinstance(info, dict) else None
+    return exitflag in DAQP_OK, np.asarray(x), f"daqp exitflag {exitflag}", iters
 
 
 def _iterations(name: str, extras: dict) -> int | None:
