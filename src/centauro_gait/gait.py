@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .legs import FOOTSPAN_PAIRS
+from .legs import FOOTSPAN_PAIRS, PARTITIONS
 from .params import Params
 
 _EPS = 1e-9
@@ -158,6 +158,7 @@ class GaitPhase:
             preparation): the velocity reference is tracked only there.
         slot0, slot_values: the slots considered (index of the first, and their values:
             a leg, REST or PREP).
+        partition: the partition in use for this horizon (``"front-back"``/``"left-right"``).
     """
 
     t0: float
@@ -173,6 +174,12 @@ class GaitPhase:
     slot0: int
     slot_values: tuple[int, ...]
     slot_time: float
+    partition: str = "front-back"
+
+    @property
+    def pairs(self) -> tuple[tuple[int, int], tuple[int, int]]:
+        """(I_A, I_B) of the partition in use, as array indices."""
+        return PARTITIONS[self.partition]
 
     def walk_time(self, ta: float, tb: float) -> float:
         """Signed time spent in walking slots between ``ta`` and ``tb`` (s)."""
@@ -200,6 +207,7 @@ class GaitPhase:
             np.round(self.weight, 12).tobytes(),
             self.footspan_combos,
             self.walking.tobytes(),
+            self.partition,
         )
 
     def swing_at(self, leg: int, t: float) -> Swing | None:
@@ -248,9 +256,18 @@ def _support_weight(
     return np.interp(times, np.array(xs), np.array(ys))
 
 
-def build_phase(gait: CrawlGait, t0: float, v_ref: np.ndarray) -> GaitPhase:
-    """Gait phase over the horizon starting at ``t0`` (gait must be updated to ``t0``)."""
+def build_phase(
+    gait: CrawlGait, t0: float, v_ref: np.ndarray, partition: str | None = None
+) -> GaitPhase:
+    """Gait phase over the horizon starting at ``t0`` (gait must be updated to ``t0``).
+
+    ``partition`` is the concrete partition to use (default: the parameters', front-back
+    for ``"adaptive"``).
+    """
     p = gait.params
+    if partition is None:
+        partition = "front-back" if p.partition == "adaptive" else p.partition
+    pairs = PARTITIONS[partition]
     M, M_P = p.M, p.M_P
     times = t0 + p.dt * np.arange(M + 1)
     t_look = t0 + p.horizon + 2 * p.T
@@ -277,12 +294,12 @@ def build_phase(gait: CrawlGait, t0: float, v_ref: np.ndarray) -> GaitPhase:
     if int(foothold.max()) > M_P:
         raise RuntimeError("internal: more touchdowns in the horizon than M_P (validation gap)")
 
-    (a1, b1), (a2, b2) = p.partition_legs
+    (a1, b1), (a2, b2) = pairs
     weight = np.stack(
         [_support_weight(times, a1, b1, s0, vals, p), _support_weight(times, a2, b2, s0, vals, p)],
         axis=1,
     )
-    for s_, (a, b) in enumerate(p.partition_legs):  # exact where one leg of the pair swings
+    for s_, (a, b) in enumerate(pairs):  # exact where one leg of the pair swings
         weight[~stance[:, a], s_] = 1.0
         weight[~stance[:, b], s_] = 0.0
 
@@ -314,4 +331,5 @@ def build_phase(gait: CrawlGait, t0: float, v_ref: np.ndarray) -> GaitPhase:
         slot0=s0,
         slot_values=tuple(vals),
         slot_time=p.slot_time,
+        partition=partition,
     )

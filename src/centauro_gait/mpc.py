@@ -39,6 +39,22 @@ def clip_velocity(v_ref: np.ndarray, params: Params) -> np.ndarray:
     return np.clip(v_ref, -vmax, vmax)
 
 
+def adaptive_partition(current: str, v: np.ndarray, ratio: float) -> str:
+    """Partition the ``"adaptive"`` mode wants for reference ``v`` (Section 3.4 reasoning).
+
+    Front-back lets the two auxiliary supports overlap along x (smooth forward walking),
+    left-right along y (smooth lateral walking). Switch to left-right when |v_y| exceeds
+    ``ratio`` |v_x|, back to front-back when |v_x| exceeds ``ratio`` |v_y|; in between (and
+    at rest) keep the current one.
+    """
+    vx, vy = abs(float(v[0])), abs(float(v[1]))
+    if vy > ratio * vx and vy > 0:
+        return "left-right"
+    if vx > ratio * vy and vx > 0:
+        return "front-back"
+    return current
+
+
 class WalkingMPC:
     """The walking pattern generator in a receding horizon.
 
@@ -66,6 +82,10 @@ class WalkingMPC:
             else check_vector(feet, (4, 2), "feet").copy()
         )
         self.gait = CrawlGait(self.params)
+        #: Partition in use (changes only in ``"adaptive"`` mode).
+        self.partition = (
+            "front-back" if self.params.partition == "adaptive" else self.params.partition
+        )
         self.maps = build_maps(self.params)
         self.k = 0
         self.last_plan: Plan | None = None
@@ -94,7 +114,12 @@ class WalkingMPC:
         t_start = time.perf_counter()
         self._freeze_touchdowns()
         self.gait.update(self.t, v)
-        phase = build_phase(self.gait, self.t, v)
+        phase = build_phase(self.gait, self.t, v, self.partition)
+        if self.params.partition == "adaptive":
+            wanted = adaptive_partition(self.partition, v, self.params.adaptive_ratio)
+            if wanted != self.partition and phase.stance[:2].all():  # four-stance: safe
+                self.partition = wanted
+                phase = build_phase(self.gait, self.t, v, self.partition)
         qp = build_qp(self.params, phase, x, v, self.feet, self.maps)
         setup = time.perf_counter() - t_start
         self.qp_size = (qp.n_variables, qp.n_inequalities, qp.n_equalities)

@@ -24,6 +24,11 @@ CENTAURO_MASS = 117.118
 #: Support formulations (see docs/method.md).
 SUPPORTS = ("report", "point", "hybrid")
 
+#: Partition modes: the report's two, and "adaptive" (chosen from the velocity reference,
+#: switched only in four-stance phases; see mpc.py and docs/lateral.md).
+PARTITION_MODES = ("front-back", "left-right", "adaptive")
+ADAPTIVE_START = "front-back"
+
 #: Gravity (m/s²).
 GRAVITY = 9.81
 
@@ -66,7 +71,10 @@ class Params:
         h: CoM height (m) of the cart-table model (4); ω = sqrt(g/h).
         g: Gravity (m/s²).
         alpha: Distribution factor α ∈ (0, 1) of eqs. (14)-(15).
-        partition: ``"front-back"`` (I_A = {1,2}) or ``"left-right"`` (I_A = {1,4}).
+        partition: ``"front-back"`` (I_A = {1,2}), ``"left-right"`` (I_A = {1,4}) or
+            ``"adaptive"``: left-right while |v_y| > ``adaptive_ratio`` |v_x|, front-back
+            otherwise, switched only when all four feet stand at the first two knots.
+        adaptive_ratio: Hysteresis of the adaptive switch (≥ 1).
         stance_length, stance_width: Nominal stance rectangle (m); p̄_j of (24) are its corners
             relative to the CoM. The default is the centre of the Table 1 footspan bounds.
         v_min_step: Below this reference speed (m/s) no new step is started.
@@ -111,6 +119,7 @@ class Params:
     g: float = GRAVITY
     alpha: float = 0.5
     partition: str = "front-back"
+    adaptive_ratio: float = 1.2
     stance_length: float = 0.9
     stance_width: float = 0.5
     v_min_step: float = 0.005
@@ -177,7 +186,7 @@ class Params:
         For α = ½ this is the rectangle centred on the CoM.
         """
         L, W, a = self.stance_length, self.stance_width, self.alpha
-        if self.partition == "front-back":  # A = {FL, FR} in front
+        if self.partition in ("front-back", "adaptive"):  # A = {FL, FR} in front
             xs = ((1 - a) * L, (1 - a) * L, -a * L, -a * L)
             ys = tuple(sy * W / 2 for sy in LEG_SIGN_Y)
         else:  # "left-right": A = {FL, RL} on the left
@@ -187,8 +196,8 @@ class Params:
 
     @property
     def partition_legs(self) -> tuple[tuple[int, int], tuple[int, int]]:
-        """(I_A, I_B) as array indices."""
-        return PARTITIONS[self.partition]
+        """(I_A, I_B) as array indices (for ``"adaptive"``: those it starts with, front-back)."""
+        return PARTITIONS[ADAPTIVE_START if self.partition == "adaptive" else self.partition]
 
     def footspan_bounds(self, pair_index: int) -> tuple[np.ndarray, np.ndarray]:
         """Bounds (lower, upper) of (26) for FOOTSPAN_PAIRS[pair_index]."""
@@ -240,6 +249,8 @@ class Params:
             )
         if not 0.0 < self.alpha < 1.0:
             raise ParameterError(f"alpha must be in the open interval (0, 1), got {self.alpha!r}")
+        if self.adaptive_ratio < 1.0:
+            raise ParameterError(f"adaptive_ratio must be >= 1, got {self.adaptive_ratio!r}")
         if not isinstance(self.recovery, str) or self.recovery not in ("soft", "off"):
             raise ParameterError(f"recovery must be 'soft' or 'off', got {self.recovery!r}")
         if not isinstance(self.support, str) or self.support not in SUPPORTS:
@@ -249,9 +260,14 @@ class Params:
                 f"zmp_margin must be in [0, {0.5 * min(self.stance_length, self.stance_width)}) m, "
                 f"got {self.zmp_margin!r}"
             )
-        if not isinstance(self.partition, str) or self.partition not in PARTITIONS:
+        if not isinstance(self.partition, str) or self.partition not in PARTITION_MODES:
             raise ParameterError(
-                f"partition must be one of {sorted(PARTITIONS)}, got {self.partition!r}"
+                f"partition must be one of {list(PARTITION_MODES)}, got {self.partition!r}"
+            )
+        if self.partition == "adaptive" and self.alpha != 0.5:
+            raise ParameterError(
+                f"partition='adaptive' needs alpha = 0.5 (the nominal stance depends on the "
+                f"partition when alpha != 0.5), got alpha={self.alpha!r}"
             )
         for name in (
             "w_acc",

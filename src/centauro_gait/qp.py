@@ -232,7 +232,7 @@ def support_targets(
     M = params.M
     L = np.zeros((2, M, 2, lay.n))
     c = np.zeros((2, M, 2))
-    for s, (a, b) in enumerate(params.partition_legs):
+    for s, (a, b) in enumerate(phase.pairs):
         for k in range(1, M + 1):
             w = float(phase.weight[k, s])  # 1 while a swings, 0 while b swings (gait.py)
             for leg, coef in ((a, 1.0 - w), (b, w)):
@@ -321,7 +321,7 @@ def support_rows(
       row is inactive (infinite bounds).
     """
     M, n = params.M, Zs.shape[-1]
-    a, b = params.partition_legs[s]
+    a, b = phase.pairs[s]
     half = 0.5 * np.asarray(params.delta_p)
     C = np.zeros((M, 3, n))
     lo = np.full((M, 3), -np.inf)
