@@ -2,11 +2,11 @@
 
 import numpy as np
 import pytest
-from conftest import hull_contains, square_corners
 
 from centauro_gait import ParameterError, Params, WalkingMPC
 from centauro_gait.model import discretize
 from centauro_gait.mpc import adaptive_partition
+from conftest import hull_contains, square_corners
 
 
 def test_rule_and_hysteresis():
