@@ -26,8 +26,8 @@ FORMS = {
 }
 
 
-#: Push instants while walking forward (s): 8.0 is in a four-stance phase, 8.4 just after a
-#: lift-off, 7.5 just before one.
+#: Push instants while walking forward (s): 7.5 is in a four-stance phase 0.15 s before a
+#: lift-off, 8.0 in the middle of a swing, 8.4 exactly at a lift-off.
 PUSH_TIMES = (7.5, 8.0, 8.4)
 
 
