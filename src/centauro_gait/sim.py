@@ -1,0 +1,841 @@
+"""Physics check: play a planned walk (``joints.npz``) on CENTAURO in MuJoCo.
+
+Pipeline of :func:`simulate_dir`:
+
+1. **Model** (:func:`mjcf_string`, :func:`build_model`): the example-robot-data URDF is read by
+   MuJoCo after replacing the ``package://`` mesh prefix and adding
+   ``<mujoco><compiler fusestatic="false" discardvisual="false"/></mujoco>`` (without it the
+   fixed-joint bodies are fused and the root loses 27 kg); the resulting MJCF (saved by
+   ``mj_saveLastXML``) is edited in memory with ``xml.etree``: a free joint ``root_joint`` on
+   the pelvis, a floor plane, gravity, the timestep, the ``implicitfast`` integrator and two
+   actuators per joint (a PD "position" actuator and a torque "motor"). Only robot-vs-floor
+   collisions are enabled (no self-collision). The wheels keep the URDF's collision cylinder
+   (radius 0.124 m, width 0.03 m) or, with ``wheel_geom="sphere"``, a sphere of the same radius
+   at the wheel centre (a point contact at the same ground point).
+2. **Feed-forward** (:func:`feedforward`): Pinocchio inverse dynamics of the planned q, v, a
+   (a from finite differences of the IK's v) with the contact forces of the planned stance
+   wheels chosen as the weighted least-norm solution of the six floating-base Newton-Euler
+   equations (the base rows of ``rnea`` minus the planned push); a wheel's weight fades to 0
+   over ``load_ramp`` s before its lift-off and after its touchdown, so its load goes
+   continuously to and from 0. τ_ff = rnea(q, v, a)[6:] - Σ J_jᵀ f_j (joint rows).
+3. **Control** at every MuJoCo step: τ = K_p (q_ref - q) + K_d (v_ref - v) + τ_ff per joint
+   (wheels: q_ref = 0, v_ref = 0, τ_ff = 0: locked by a stiff PD), clamped by MuJoCo at the
+   URDF effort limits (``actuatorfrcrange``). The K_d v part is integrated implicitly.
+4. **Measures** (:func:`sim_figures`): fall (base height / tilt / a non-wheel body on the
+   floor), wheel slip during planned stance, CoM error to the plan, centre of pressure of the
+   measured contact forces and its margin in the polygon of the wheels in contact.
+
+Everything leg-indexed follows the report's order (index 0..3 = legs 1 FL, 2 FR, 3 RR,
+4 RL, URDF suffix ``legs.URDF_LEG[i]``). Quaternions are stored as Pinocchio's
+``(x, y, z, w)``. MuJoCo and Pinocchio are imported lazily (the ``sim`` and ``robot`` extras).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import xml.etree.ElementTree as ET
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .exceptions import CentauroGaitError, ParameterError
+from .legs import LEG_NAMES, URDF_LEG
+from .params import GRAVITY
+from .robot import Robot, find_centauro_description, load_robot
+
+
+class SimError(CentauroGaitError):
+    """The MuJoCo simulation cannot be set up (missing package, bad input files)."""
+
+
+#: Where the sim writes its results inside a run directory.
+SIM_FILES = {"npz": "sim.npz", "summary": "sim_summary.json", "plot": "sim_com_zmp.png",
+             "gif": "sim.gif"}
+
+
+@dataclass(frozen=True)
+class SimParams:
+    """Parameters of the MuJoCo check (validated on construction).
+
+    Attributes:
+        timestep: MuJoCo step (s); the reference rate must be an integer multiple of 1/timestep.
+        kp_leg, kd_leg: PD gains of the 20 leg joints (N·m/rad, N·m·s/rad).
+        kp_upper, kd_upper: PD gains of torso, arms and head.
+        kp_wheel, kd_wheel: gains of the wheel lock (reference 0).
+        feedforward: Add the inverse-dynamics torques τ_ff (else PD only).
+        load_ramp: Time (s) over which a wheel's planned load fades in after touchdown and
+            out before lift-off in the force distribution of the feed-forward.
+        tangential_weight: Weight of the tangential components relative to the normal one in
+            the least-norm force distribution (> 1 favours vertical forces).
+        wheel_geom: ``"cylinder"`` (the URDF's collision cylinder) or ``"sphere"``.
+        friction: Sliding friction coefficient of the floor and the wheels.
+        apply_pushes: Apply the scenario's pushes (summary.json) at the CoM.
+        max_tilt: Fall if the base z axis is more than this (rad) off the PLANNED base z axis
+            (the IK itself tilts the base by up to ≈11° on ``report``).
+        max_height_error: Fall if the base height leaves plan ± this (m).
+        stop_on_fall: End the simulation when a fall is detected.
+        contact_threshold: A wheel is "in contact" above this normal force (N).
+        slip_grace: Slip is measured from this time (s) after a planned touchdown on.
+        duration: Only simulate the first ``duration`` seconds (None: whole file).
+    """
+
+    timestep: float = 0.001
+    kp_leg: float = 5000.0
+    kd_leg: float = 50.0
+    kp_upper: float = 300.0
+    kd_upper: float = 5.0
+    kp_wheel: float = 2000.0
+    kd_wheel: float = 10.0
+    feedforward: bool = True
+    load_ramp: float = 0.1
+    tangential_weight: float = 10.0
+    wheel_geom: str = "cylinder"
+    friction: float = 0.8
+    apply_pushes: bool = True
+    max_tilt: float = 0.35
+    max_height_error: float = 0.15
+    stop_on_fall: bool = True
+    contact_threshold: float = 1.0
+    slip_grace: float = 0.05
+    duration: float | None = None
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name in ("feedforward", "apply_pushes", "stop_on_fall"):
+                if not isinstance(v, bool):
+                    raise ParameterError(f"{f.name} must be a bool, got {v!r}")
+            elif f.name == "wheel_geom":
+                if v not in ("cylinder", "sphere"):
+                    raise ParameterError(f"wheel_geom must be 'cylinder' or 'sphere', got {v!r}")
+            elif f.name == "duration":
+                if v is not None and not (np.isfinite(v) and v > 0):
+                    raise ParameterError(f"duration must be > 0 s or None, got {v!r}")
+            elif f.name in ("load_ramp", "slip_grace", "contact_threshold"):
+                if not (np.isfinite(v) and v >= 0):
+                    raise ParameterError(f"{f.name} must be a finite number >= 0, got {v!r}")
+            elif not (np.isfinite(v) and v > 0):
+                raise ParameterError(f"{f.name} must be a finite number > 0, got {v!r}")
+        if self.timestep > 0.002:
+            raise ParameterError(f"timestep must be in (0, 0.002] s, got {self.timestep!r}")
+
+
+# --------------------------------------------------------------------------- model
+
+
+def _import_mujoco():
+    os.environ.setdefault("MUJOCO_GL", "egl")  # headless offscreen rendering (sim.gif)
+    try:
+        import mujoco
+    except ImportError as exc:
+        raise SimError(
+            f"the simulation needs MuJoCo (pip install 'centauro-gait[sim]'): {exc}"
+        ) from exc
+    return mujoco
+
+
+def urdf_for_mujoco(robot: Robot) -> str:
+    """The URDF text with absolute mesh paths and the ``<mujoco><compiler .../>`` block."""
+    text = Path(robot.urdf_path).read_text()
+    share = find_centauro_description().parent.parent  # .../share/example-robot-data
+    text = text.replace("package://example-robot-data/", f"{share.as_posix()}/")
+    block = '<mujoco><compiler fusestatic="false" discardvisual="false"/></mujoco>'
+    i = text.find("<robot")
+    if i < 0:
+        raise SimError(f"no <robot> element in {robot.urdf_path}")
+    j = text.find(">", i)
+    return text[: j + 1] + "\n  " + block + text[j + 1 :]
+
+
+def mjcf_string(robot: Robot, params: SimParams) -> str:
+    """MJCF of CENTAURO on a floor, with actuators, as an XML string (see the module doc)."""
+    mujoco = _import_mujoco()
+    try:
+        urdf_model = mujoco.MjModel.from_xml_string(urdf_for_mujoco(robot))
+    except ValueError as exc:
+        raise SimError(f"MuJoCo cannot load the CENTAURO URDF: {exc}") from exc
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "centauro.xml"
+        mujoco.mj_saveLastXML(str(path), urdf_model)
+        root = ET.fromstring(path.read_text())
+    world = root.find("worldbody")
+    pelvis = world.find("body[@name='pelvis']") if world is not None else None
+    if pelvis is None:
+        raise SimError("the MJCF has no pelvis body under the worldbody")
+    ET.SubElement(root, "option", timestep=repr(params.timestep), integrator="implicitfast",
+                  gravity=f"0 0 {-GRAVITY}")
+    vis = ET.SubElement(root, "visual")
+    ET.SubElement(vis, "global", offwidth="640", offheight="480")
+    pelvis.insert(0, ET.Element("freejoint", name="root_joint"))
+    fr = f"{params.friction} 0.005 0.0001"
+    # collision geoms (the URDF importer puts visuals in group 1 with contype 0)
+    for body in root.iter("body"):
+        for g in body.findall("geom"):
+            if g.get("group") == "1":
+                continue
+            g.set("contype", "2")  # collide with the floor only (floor conaffinity 2)
+            g.set("conaffinity", "0")
+            if body.get("name", "").startswith("wheel_"):
+                u = body.get("name").split("_")[1]
+                g.set("name", f"wheel_geom_{u}")
+                g.set("friction", fr)
+                if params.wheel_geom == "sphere":
+                    g.set("type", "sphere")
+                    g.set("size", g.get("size").split()[0])
+    ET.SubElement(world, "light", pos="0 0 4", dir="0 0 -1", directional="true")
+    ET.SubElement(world, "geom", name="floor", type="plane", size="0 0 0.05", contype="1",
+                  conaffinity="2", friction=fr, rgba="0.8 0.8 0.75 1")
+    act = ET.SubElement(root, "actuator")
+    for j in root.iter("joint"):
+        name = j.get("name")
+        kp, kd = _gains(name, params)
+        ET.SubElement(act, "general", name=f"pd_{name}", joint=name, gainprm=f"{kp}",
+                      biastype="affine", biasprm=f"0 {-kp} {-kd}")
+        ET.SubElement(act, "motor", name=f"ff_{name}", joint=name)
+    return ET.tostring(root, encoding="unicode")
+
+
+def _gains(joint: str, params: SimParams) -> tuple[float, float]:
+    if joint.startswith("j_wheel_"):
+        return params.kp_wheel, params.kd_wheel
+    if joint.startswith(("hip_", "knee_", "ankle_")):
+        return params.kp_leg, params.kd_leg
+    return params.kp_upper, params.kd_upper
+
+
+@dataclass
+class SimModel:
+    """MuJoCo model of CENTAURO and its index maps to the Pinocchio model.
+
+    Attributes:
+        model: ``mujoco.MjModel``.
+        xml: The MJCF it was compiled from.
+        joint_names: 1-dof joint names in Pinocchio order.
+        pin_q, mj_q: Matching configuration indices of the 1-dof joints (Pinocchio, MuJoCo).
+        pin_v, mj_v: Matching velocity indices.
+        pd_act, ff_act: (n,) actuator ids of each joint's PD and motor, Pinocchio joint order.
+        wheel_geoms: Wheel collision geom ids, report leg order.
+        contact_bodies: Body ids of ``contact_<URDF_LEG[i]>``, report leg order.
+        floor_geom: Id of the floor plane.
+        root_body: Body id of the pelvis.
+        mass: Total mass (kg).
+    """
+
+    model: Any
+    xml: str
+    joint_names: tuple[str, ...]
+    pin_q: np.ndarray
+    mj_q: np.ndarray
+    pin_v: np.ndarray
+    mj_v: np.ndarray
+    pd_act: np.ndarray
+    ff_act: np.ndarray
+    wheel_geoms: np.ndarray
+    contact_bodies: np.ndarray
+    floor_geom: int
+    root_body: int
+    mass: float
+
+
+def build_model(robot: Robot, params: SimParams) -> SimModel:
+    """Compile :func:`mjcf_string` and map its joints to the Pinocchio model by name."""
+    mujoco = _import_mujoco()
+    xml = mjcf_string(robot, params)
+    model = mujoco.MjModel.from_xml_string(xml)
+
+    def jid(name: str) -> int:
+        i = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+        if i < 0:
+            raise SimError(f"joint {name!r} of the Pinocchio model is not in the MuJoCo model")
+        return i
+
+    def oid(kind, name: str) -> int:
+        i = mujoco.mj_name2id(model, kind, name)
+        if i < 0:
+            raise SimError(f"{name!r} not in the MuJoCo model")
+        return i
+
+    names = robot.joint_names
+    ids = [jid(n) for n in names]
+    act = mujoco.mjtObj.mjOBJ_ACTUATOR
+    return SimModel(
+        model=model,
+        xml=xml,
+        joint_names=names,
+        pin_q=np.array([robot.joint_q_index(n) for n in names]),
+        mj_q=np.array([model.jnt_qposadr[i] for i in ids]),
+        pin_v=np.array([robot.joint_v_index(n) for n in names]),
+        mj_v=np.array([model.jnt_dofadr[i] for i in ids]),
+        pd_act=np.array([oid(act, f"pd_{n}") for n in names]),
+        ff_act=np.array([oid(act, f"ff_{n}") for n in names]),
+        wheel_geoms=np.array(
+            [oid(mujoco.mjtObj.mjOBJ_GEOM, f"wheel_geom_{u}") for u in URDF_LEG]
+        ),
+        contact_bodies=np.array([oid(mujoco.mjtObj.mjOBJ_BODY, f"contact_{u}") for u in URDF_LEG]),
+        floor_geom=oid(mujoco.mjtObj.mjOBJ_GEOM, "floor"),
+        root_body=oid(mujoco.mjtObj.mjOBJ_BODY, "pelvis"),
+        mass=float(np.sum(model.body_mass)),
+    )
+
+
+def pin_to_mj(sm: SimModel, q: np.ndarray, v: np.ndarray | None = None):
+    """MuJoCo (qpos, qvel) of a Pinocchio (q, v) (free-flyer: quaternion and frames converted).
+
+    Pinocchio's free-flyer velocity is (linear, angular) in the base frame; MuJoCo's free
+    joint velocity is (linear in the world frame, angular in the body frame).
+    """
+    qpos = np.zeros(sm.model.nq)
+    qpos[:3] = q[:3]
+    qpos[3:7] = (q[6], q[3], q[4], q[5])
+    qpos[sm.mj_q] = q[sm.pin_q]
+    if v is None:
+        return qpos
+    qvel = np.zeros(sm.model.nv)
+    qvel[:3] = _quat_matrix(q[3:7]) @ v[:3]
+    qvel[3:6] = v[3:6]
+    qvel[sm.mj_v] = v[sm.pin_v]
+    return qpos, qvel
+
+
+def mj_to_pin(sm: SimModel, qpos: np.ndarray, qvel: np.ndarray | None = None):
+    """Inverse of :func:`pin_to_mj`; ``nq`` = ``nv`` + 1 of the Pinocchio model."""
+    n = len(sm.joint_names)
+    q = np.zeros(7 + n)
+    q[:3] = qpos[:3]
+    q[3:7] = (qpos[4], qpos[5], qpos[6], qpos[3])
+    q[sm.pin_q] = qpos[sm.mj_q]
+    if qvel is None:
+        return q
+    v = np.zeros(6 + n)
+    v[:3] = _quat_matrix(q[3:7]).T @ qvel[:3]
+    v[3:6] = qvel[3:6]
+    v[sm.pin_v] = qvel[sm.mj_v]
+    return q, v
+
+
+def _quat_matrix(xyzw: np.ndarray) -> np.ndarray:
+    x, y, z, w = np.asarray(xyzw, dtype=float) / np.linalg.norm(xyzw)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+# --------------------------------------------------------------------------- plan
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What the simulation plays: the IK's joints file and the scenario's pushes.
+
+    Attributes:
+        t, q, v, stance, com_ref, feet_ref: as in ``joints.npz`` (N samples).
+        pushes: ``(start, duration, (fx, fy))`` of the scenario (N, world, at the CoM).
+        zmp_t, zmp: planned ZMP at the MPC knots (from ``trajectory.npz``), if available.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    stance: np.ndarray
+    com_ref: np.ndarray
+    feet_ref: np.ndarray
+    pushes: tuple[tuple[float, float, tuple[float, float]], ...] = ()
+    zmp_t: np.ndarray | None = None
+    zmp: np.ndarray | None = None
+
+    @property
+    def dt(self) -> float:
+        return float(self.t[1] - self.t[0]) if len(self.t) > 1 else 0.001
+
+    def push_force(self, t: float) -> np.ndarray:
+        """Planar push force (2,) acting at time t."""
+        f = np.zeros(2)
+        for start, dur, force in self.pushes:
+            if start <= t < start + dur:
+                f += force
+        return f
+
+
+def load_plan(run_dir: Path | str) -> Plan:
+    """Read ``joints.npz`` (and, when present, pushes from ``summary.json`` and the planned
+    ZMP from ``trajectory.npz``) of a run directory."""
+    run_dir = Path(run_dir)
+    path = run_dir / "joints.npz"
+    if not path.is_file():
+        raise ParameterError(
+            f"run_dir must contain joints.npz (run 'centauro-gait ik' first); not found: {path}"
+        )
+    with np.load(path) as d:
+        for k in ("t", "q", "v", "stance", "com_ref", "feet_ref", "joint_names"):
+            if k not in d.files:
+                raise ParameterError(f"joints.npz must contain {k!r}: {path}")
+        arrays = {k: d[k] for k in d.files}
+    pushes: tuple = ()
+    js = run_dir / "summary.json"
+    if js.is_file():
+        summ = json.loads(js.read_text())
+        pushes = tuple(
+            (float(p["start"]), float(p["duration"]), tuple(float(x) for x in p["force"]))
+            for p in summ.get("pushes", [])
+        )
+    zmp_t = zmp = None
+    tr = run_dir / "trajectory.npz"
+    if tr.is_file():
+        with np.load(tr) as d:
+            if "zmp" in d.files:
+                zmp_t, zmp = d["t"].copy(), d["zmp"].copy()
+    return Plan(
+        t=arrays["t"],
+        q=arrays["q"],
+        v=arrays["v"],
+        stance=arrays["stance"].astype(bool),
+        com_ref=arrays["com_ref"],
+        feet_ref=arrays["feet_ref"],
+        pushes=pushes,
+        zmp_t=zmp_t,
+        zmp=zmp,
+    )
+
+
+def check_joint_names(robot: Robot, names) -> None:
+    """Raise ParameterError unless ``names`` is ``root_joint`` + the model's joints, in order."""
+    expected = ("root_joint", *robot.joint_names)
+    got = tuple(str(n) for n in names)
+    if got != expected:
+        raise ParameterError(
+            "joint_names of joints.npz must be root_joint then the Pinocchio joints in order "
+            f"({len(expected)} names), got {len(got)} names starting {got[:3]}"
+        )
+
+
+def load_weights(stance: np.ndarray, dt: float, ramp: float) -> np.ndarray:
+    """(N, 4) share λ ∈ [0, 1] of each wheel in the force distribution.
+
+    λ = 0 in swing; in a stance run it rises linearly from 0 at touchdown to 1 after
+    ``ramp`` s and falls to 0 at the lift-off (runs touching the ends of the file are not
+    ramped there). ``ramp = 0`` gives the plain 0/1 stance flags.
+    """
+    N = stance.shape[0]
+    lam = np.zeros((N, 4))
+    for j in range(4):
+        s = stance[:, j].astype(bool)
+        idx = np.flatnonzero(np.diff(np.r_[0, s.astype(int), 0]))
+        for a, b in zip(idx[::2], idx[1::2], strict=True):  # stance run a..b-1
+            k = np.arange(a, b)
+            up = np.inf if a == 0 else (k - a + 1) * dt
+            down = np.inf if b == N else (b - k) * dt
+            lam[a:b, j] = 1.0 if ramp == 0 else np.clip(np.minimum(up, down) / ramp, 0.0, 1.0)
+    return lam
+
+
+@dataclass
+class FeedForward:
+    """Inverse dynamics of the plan: joint torques and the contact forces assumed.
+
+    Attributes:
+        tau: (N, nv - 6) joint torques (Pinocchio velocity order of the joints).
+        forces: (N, 4, 3) planned contact forces (world, report order).
+        residual: (N,) norm of the base-wrench residual of the force distribution (N, N·m).
+    """
+
+    tau: np.ndarray
+    forces: np.ndarray
+    residual: np.ndarray
+
+
+def feedforward(robot: Robot, plan: Plan, params: SimParams, n: int | None = None) -> FeedForward:
+    """τ_ff and planned contact forces for the first ``n`` samples of ``plan``.
+
+    For sample i: v̄_i = (v_{i-1} + v_i)/2 and a_i = (v_i - v_{i-1})/δt (v_i is the velocity
+    from q_i to q_{i+1}); b = rnea(q_i, v̄_i, a_i) - J_comᵀ f_push. The wheel forces f minimise
+    Σ_j f_jᵀ W f_j / λ_j (W = diag(w_t, w_t, 1)) subject to Σ_j J_j,baseᵀ f_j = b_base
+    (closed form, regularised by 1e-9), then τ_ff = b_joints - Σ_j J_j,jointsᵀ f_j.
+    """
+    import pinocchio as pin
+
+    model = robot.model
+    data = model.createData()
+    N = len(plan.t) if n is None else min(n, len(plan.t))
+    dt = plan.dt
+    lam = load_weights(plan.stance[:N], dt, params.load_ramp)
+    w_inv = 1.0 / np.array([params.tangential_weight, params.tangential_weight, 1.0])
+    tau = np.zeros((N, model.nv - 6))
+    forces = np.zeros((N, 4, 3))
+    resid = np.zeros(N)
+    frames = robot.contact_frames
+    lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    for i in range(N):
+        q = plan.q[i]
+        vp = plan.v[i - 1] if i > 0 else plan.v[0]
+        vbar = 0.5 * (vp + plan.v[i])
+        a = (plan.v[i] - vp) / dt
+        b = pin.rnea(model, data, q, vbar, a).copy()
+        fp = plan.push_force(float(plan.t[i])) if params.apply_pushes else np.zeros(2)
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        if np.any(fp):
+            Jc = pin.jacobianCenterOfMass(model, data, q)
+            b -= Jc[:2].T @ fp
+        J = [pin.getFrameJacobian(model, data, f, lwa)[:3] for f in frames]
+        active = [j for j in range(4) if lam[i, j] > 1e-6]
+        if active:
+            A = np.hstack([J[j][:, :6].T for j in active])  # 6 x 3k
+            dinv = np.concatenate([lam[i, j] * w_inv for j in active])
+            M = (A * dinv) @ A.T + 1e-9 * np.eye(6)
+            f = dinv * (A.T @ np.linalg.solve(M, b[:6]))
+            for k, j in enumerate(active):
+                forces[i, j] = f[3 * k : 3 * k + 3]
+                b -= J[j].T @ forces[i, j]
+        resid[i] = np.linalg.norm(b[:6])
+        tau[i] = b[6:]
+    return FeedForward(tau=tau, forces=forces, residual=resid)
+
+
+# --------------------------------------------------------------------------- simulation
+
+
+@dataclass
+class SimResult:
+    """Recorded simulation (one row per reference sample, N rows; fewer if it fell).
+
+    Attributes:
+        t: (N,) time (s).
+        q: (N, nq) simulated configuration (Pinocchio layout, base quaternion x y z w).
+        base_pos: (N, 3) pelvis position (world).
+        base_quat: (N, 4) pelvis orientation (x, y, z, w).
+        com: (N, 3) whole-body CoM (world).
+        contact_forces: (N, 4, 3) floor force on each wheel (world, report leg order).
+        contact_pos: (N, 4, 3) force-weighted contact point of each wheel (NaN if no contact).
+        contact: (N, 4) bool, normal force above ``contact_threshold``.
+        wheel_pos: (N, 4, 3) positions of the frames ``contact_i`` (wheel ground points).
+        tau: (N, nv - 6) joint torques applied (after the effort limits).
+        other_contact: (N,) True when a non-wheel body touches the floor.
+        fall: ``None`` or ``{"t": time, "reason": text}``.
+        plan: The plan that was played (full length).
+        ff: Feed-forward used (None if disabled).
+        params: The parameters.
+        mass: MuJoCo model mass (kg).
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    base_pos: np.ndarray
+    base_quat: np.ndarray
+    com: np.ndarray
+    contact_forces: np.ndarray
+    contact_pos: np.ndarray
+    contact: np.ndarray
+    wheel_pos: np.ndarray
+    tau: np.ndarray
+    other_contact: np.ndarray
+    fall: dict | None
+    plan: Plan
+    ff: FeedForward | None
+    params: SimParams
+    mass: float
+    files: dict[str, Path] = field(default_factory=dict)
+
+    @property
+    def n(self) -> int:
+        return int(self.t.shape[0])
+
+
+def tilt_angle(quat_xyzw: np.ndarray) -> np.ndarray:
+    """(N,) angle (rad) between the body z axis and the world vertical."""
+    x, y = quat_xyzw[..., 0], quat_xyzw[..., 1]
+    zz = 1 - 2 * (x * x + y * y)
+    return np.arccos(np.clip(zz, -1.0, 1.0))
+
+
+def simulate(
+    plan: Plan,
+    params: SimParams | None = None,
+    robot: Robot | None = None,
+    progress: bool = False,
+) -> SimResult:
+    """Play ``plan`` in MuJoCo with joint PD + feed-forward and record what happens."""
+    mujoco = _import_mujoco()
+    params = params or SimParams()
+    robot = robot or load_robot()
+    import pinocchio as pin
+
+    sm = build_model(robot, params)
+    m = sm.model
+    d = mujoco.MjData(m)
+    dt = plan.dt
+    n_sub = int(round(dt / params.timestep))
+    if n_sub < 1 or abs(n_sub * params.timestep - dt) > 1e-9:
+        raise ParameterError(
+            f"timestep must divide the reference period {dt!r} s, got {params.timestep!r}"
+        )
+    N = len(plan.t)
+    if params.duration is not None:
+        N = min(N, int(np.floor(params.duration / dt + 1e-9)) + 1)
+    ff = feedforward(robot, plan, params, N) if params.feedforward else None
+
+    # start: the IK's first configuration with the lowest wheel ground point on the floor
+    q0 = plan.q[0].copy()
+    pdata = robot.create_data()
+    pin.framesForwardKinematics(robot.model, pdata, q0)
+    q0[2] -= min(pdata.oMf[f].translation[2] for f in robot.contact_frames)
+    d.qpos[:], d.qvel[:] = pin_to_mj(sm, q0, plan.v[0])
+    mujoco.mj_forward(m, d)
+    dist = [d.contact[c].dist for c in range(d.ncon)]
+    if dist:  # the wheel cylinders may reach below the ground point (wheel tilt): no overlap
+        q0[2] -= min(0.0, min(dist))
+        d.qpos[2] = q0[2]
+        mujoco.mj_forward(m, d)
+    z_offset = q0[2] - plan.q[0, 2]
+
+    nj = len(sm.joint_names)
+    rec = {
+        "q": np.zeros((N, robot.nq)),
+        "com": np.zeros((N, 3)),
+        "f": np.zeros((N, 4, 3)),
+        "p": np.full((N, 4, 3), np.nan),
+        "w": np.zeros((N, 4, 3)),
+        "tau": np.zeros((N, nj)),
+        "other": np.zeros(N, dtype=bool),
+    }
+    wheel_of_geom = {int(g): j for j, g in enumerate(sm.wheel_geoms)}
+    wheel_v = set(int(i) for i in robot.wheel_v)
+    is_wheel = np.array([int(v) in wheel_v for v in sm.pin_v])
+    kd = np.array([_gains(n, params)[1] for n in sm.joint_names])
+    force6 = np.zeros(6)
+    fall = None
+    it = range(N)
+    if progress:
+        from tqdm import tqdm
+
+        it = tqdm(it, desc="MuJoCo", unit="step", mininterval=0.5, leave=False)
+    n_done = 0
+    for i in it:
+        # ---- measure at t_i (before the step)
+        q, _ = mj_to_pin(sm, d.qpos, d.qvel)
+        rec["q"][i] = q
+        rec["com"][i] = d.subtree_com[sm.root_body]
+        rec["w"][i] = d.xpos[sm.contact_bodies]
+        fz_pos = np.zeros((4, 3))
+        for c in range(d.ncon):
+            con = d.contact[c]
+            g1, g2 = int(con.geom1), int(con.geom2)
+            if sm.floor_geom not in (g1, g2):
+                continue
+            other = g2 if g1 == sm.floor_geom else g1
+            j = wheel_of_geom.get(other)
+            if j is None:
+                rec["other"][i] = True
+                continue
+            mujoco.mj_contactForce(m, d, c, force6)
+            fw = con.frame.reshape(3, 3).T @ force6[:3]  # force of geom1 on geom2 (world)
+            if other == g1:
+                fw = -fw
+            rec["f"][i, j] += fw
+            fz_pos[j] += fw[2] * con.pos
+        fz = rec["f"][i, :, 2]
+        ok = fz > 1e-9
+        rec["p"][i, ok] = fz_pos[ok] / fz[ok, None]
+        n_done = i + 1
+        # ---- fall detection
+        reason = _fall_reason(q, plan.q[i], z_offset, rec["other"][i], params)
+        if reason is not None and fall is None:
+            fall = {"t": float(plan.t[i]), "reason": reason}
+            if params.stop_on_fall:
+                break
+        # ---- control for [t_i, t_{i+1})
+        q_ref = plan.q[i, sm.pin_q]
+        v_ref = plan.v[i, sm.pin_v]
+        q_ref = np.where(is_wheel, 0.0, q_ref)
+        v_ref = np.where(is_wheel, 0.0, v_ref)
+        u_ff = kd * v_ref
+        if ff is not None:
+            u_ff = u_ff + np.where(is_wheel, 0.0, ff.tau[i, sm.pin_v - 6])
+        d.ctrl[sm.pd_act] = q_ref
+        d.ctrl[sm.ff_act] = u_ff
+        fp = plan.push_force(float(plan.t[i])) if params.apply_pushes else np.zeros(2)
+        d.xfrc_applied[:] = 0.0
+        if np.any(fp):
+            F = np.array([fp[0], fp[1], 0.0])
+            d.xfrc_applied[sm.root_body, :3] = F
+            d.xfrc_applied[sm.root_body, 3:] = np.cross(
+                d.subtree_com[sm.root_body] - d.xipos[sm.root_body], F
+            )
+        for _ in range(n_sub):
+            mujoco.mj_step(m, d)
+        rec["tau"][i] = d.qfrc_actuator[sm.mj_v]
+        if not np.all(np.isfinite(d.qpos)):
+            fall = {"t": float(plan.t[i]), "reason": "simulation diverged (NaN state)"}
+            n_done = i + 1
+            break
+    n = n_done
+    qs = rec["q"][:n]
+    fn = rec["f"][:n, :, 2]
+    return SimResult(
+        t=plan.t[:n].copy(),
+        q=qs,
+        base_pos=qs[:, :3].copy(),
+        base_quat=qs[:, 3:7].copy(),
+        com=rec["com"][:n],
+        contact_forces=rec["f"][:n],
+        contact_pos=rec["p"][:n],
+        contact=fn > params.contact_threshold,
+        wheel_pos=rec["w"][:n],
+        tau=rec["tau"][:n],
+        other_contact=rec["other"][:n],
+        fall=fall,
+        plan=plan,
+        ff=ff,
+        params=params,
+        mass=sm.mass,
+    )
+
+
+def tilt_error(quat_sim: np.ndarray, quat_plan: np.ndarray) -> np.ndarray:
+    """(N,) angle (rad) between the simulated and the planned base z axes (quaternions xyzw)."""
+    zs = _z_axis(quat_sim)
+    zp = _z_axis(quat_plan)
+    return np.arccos(np.clip(np.sum(zs * zp, axis=-1), -1.0, 1.0))
+
+
+def _z_axis(quat_xyzw: np.ndarray) -> np.ndarray:
+    q = np.asarray(quat_xyzw, dtype=float)
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    return np.stack([2 * (x * z + y * w), 2 * (y * z - x * w), 1 - 2 * (x * x + y * y)], axis=-1)
+
+
+def _fall_reason(
+    q: np.ndarray, q_plan: np.ndarray, z_offset: float, other: bool, params: SimParams
+) -> str | None:
+    tilt = float(tilt_error(q[3:7], q_plan[3:7]))
+    if tilt > params.max_tilt:
+        return (
+            f"base tilted {np.degrees(tilt):.1f} deg off the plan "
+            f"(bound {np.degrees(params.max_tilt):.1f} deg)"
+        )
+    dz = float(q[2] - q_plan[2] - z_offset)
+    if abs(dz) > params.max_height_error:
+        return (
+            f"base height {q[2]:.3f} m is {dz:+.3f} m off the plan "
+            f"(bound ±{params.max_height_error} m)"
+        )
+    if other:
+        return "a body other than the wheels touches the floor"
+    return None
+
+
+# --------------------------------------------------------------------------- figures
+
+
+def stance_runs(stance: np.ndarray) -> list[tuple[int, int, int]]:
+    """(leg, first, end) sample ranges of every stance run (``first..end-1``)."""
+    out = []
+    for j in range(stance.shape[1]):
+        s = stance[:, j].astype(int)
+        idx = np.flatnonzero(np.diff(np.r_[0, s, 0]))
+        out.extend((j, int(a), int(b)) for a, b in zip(idx[::2], idx[1::2], strict=True))
+    return out
+
+
+def wheel_slip(result: SimResult) -> np.ndarray:
+    """(4,) largest horizontal displacement (m) of each wheel's ground point ``contact_i``
+    within any planned stance run, measured from ``slip_grace`` s after the touchdown
+    (from the start for a run that starts the file)."""
+    dt = result.plan.dt
+    grace = int(round(result.params.slip_grace / dt))
+    stance = result.plan.stance[: result.n]
+    slip = np.zeros(4)
+    for j, a, b in stance_runs(stance):
+        a0 = a if a == 0 else a + grace
+        if a0 >= b:
+            continue
+        xy = result.wheel_pos[a0:b, j, :2]
+        slip[j] = max(slip[j], float(np.linalg.norm(xy - xy[0], axis=1).max()))
+    return slip
+
+
+def centre_of_pressure(result: SimResult) -> np.ndarray:
+    """(N, 2) centre of pressure Σ f_z,j p_j / Σ f_z,j of the measured wheel forces (NaN when
+    nothing touches)."""
+    fz = np.clip(result.contact_forces[:, :, 2], 0.0, None)
+    p = np.nan_to_num(result.contact_pos[:, :, :2])
+    tot = fz.sum(axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cop = (fz[:, :, None] * p).sum(axis=1) / tot[:, None]
+    cop[tot <= 0] = np.nan
+    return cop
+
+
+def cop_margins(result: SimResult, stride: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """(sample indices, signed margins (m)) of the CoP in the convex hull of the wheels in
+    contact (positive inside; with < 3 wheels the hull is a segment or a point, margin ≤ 0)."""
+    from .metrics import point_polygon, signed_margin
+
+    cop = centre_of_pressure(result)
+    idx = np.arange(0, result.n, max(1, int(stride)))
+    out = np.full(len(idx), np.nan)
+    for k, i in enumerate(idx):
+        on = result.contact[i]
+        if on.any() and np.all(np.isfinite(cop[i])):
+            out[k] = signed_margin(cop[i], point_polygon(result.contact_pos[i, on, :2]))
+    return idx, out
+
+
+def sim_figures(result: SimResult, cop_stride: int = 1) -> dict:
+    """Figures of a simulation (JSON-serialisable): fall, slip, CoM error, CoP margin."""
+    p = result.params
+    n = result.n
+    plan = result.plan
+    com_err = np.linalg.norm(result.com - plan.com_ref[:n], axis=1)
+    com_err_xy = np.linalg.norm(result.com[:, :2] - plan.com_ref[:n, :2], axis=1)
+    tilt = tilt_angle(result.base_quat)
+    tilt_err = tilt_error(result.base_quat, plan.q[:n, 3:7])
+    slip = wheel_slip(result)
+    idx, marg = cop_margins(result, cop_stride)
+    on = np.isfinite(marg)
+    fz = result.contact_forces[:, :, 2]
+    planned_on = plan.stance[:n]
+    return {
+        "duration_planned": float(plan.t[-1] - plan.t[0]),
+        "duration_simulated": float(result.t[-1] - result.t[0]) if n else 0.0,
+        "falls": result.fall is not None,
+        "fall": result.fall,
+        "mass_mujoco": result.mass,
+        "base_height_min": float(result.base_pos[:, 2].min()),
+        "base_height_max": float(result.base_pos[:, 2].max()),
+        "base_height_error_max": float(
+            np.abs(result.base_pos[:, 2] - plan.q[:n, 2]).max()
+        ),
+        "tilt_max_deg": float(np.degrees(tilt.max())),
+        "tilt_plan_max_deg": float(np.degrees(tilt_angle(plan.q[:n, 3:7]).max())),
+        "tilt_error_max_deg": float(np.degrees(tilt_err.max())),
+        "bounds": {
+            "max_tilt_error_deg": float(np.degrees(p.max_tilt)),
+            "max_height_error": p.max_height_error,
+        },
+        "slip_per_wheel": {name: float(s) for name, s in zip(LEG_NAMES, slip, strict=True)},
+        "slip_max": float(slip.max()),
+        "com_err_max": float(com_err.max()),
+        "com_err_rms": float(np.sqrt(np.mean(com_err**2))),
+        "com_err_xy_max": float(com_err_xy.max()),
+        "com_err_final": float(com_err[-1]),
+        "cop_margin_min": float(np.nanmin(marg)) if on.any() else None,
+        "cop_outside_fraction": float(np.mean(marg[on] < 0)) if on.any() else None,
+        "contact_mismatch_fraction": float(
+            np.mean((result.contact != planned_on) & (np.abs(fz) >= 0))
+        ),
+        "unplanned_contact_fraction": float(np.mean(result.contact & ~planned_on)),
+        "lost_contact_fraction": float(np.mean(~result.contact & planned_on)),
+        "normal_force_max": float(fz.max()),
+        "other_body_contact": bool(result.other_contact.any()),
+        "torque_max": float(np.abs(result.tau).max()),
+        "params": asdict(p),
+    }
