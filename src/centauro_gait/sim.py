@@ -71,6 +71,11 @@ class SimParams:
             out before lift-off in the force distribution of the feed-forward.
         tangential_weight: Weight of the tangential components relative to the normal one in
             the least-norm force distribution (> 1 favours vertical forces).
+        distribution: ``"qp"``: forces with f_z ≥ 0 inside the friction pyramid of
+            ``friction_ff`` (the base wrench is then matched in the least-squares sense when
+            the plan needs pulling or sliding forces); ``"lsq"``: plain least norm (exact base
+            wrench, forces of any sign).
+        friction_ff: Friction coefficient of the pyramid of the ``"qp"`` distribution.
         wheel_geom: ``"cylinder"`` (the URDF's collision cylinder) or ``"sphere"``.
         friction: Sliding friction coefficient of the floor and the wheels.
         apply_pushes: Apply the scenario's pushes (summary.json) at the CoM.
@@ -93,6 +98,8 @@ class SimParams:
     feedforward: bool = True
     load_ramp: float = 0.1
     tangential_weight: float = 10.0
+    distribution: str = "qp"
+    friction_ff: float = 0.5
     wheel_geom: str = "cylinder"
     friction: float = 0.8
     apply_pushes: bool = True
@@ -109,6 +116,9 @@ class SimParams:
             if f.name in ("feedforward", "apply_pushes", "stop_on_fall"):
                 if not isinstance(v, bool):
                     raise ParameterError(f"{f.name} must be a bool, got {v!r}")
+            elif f.name == "distribution":
+                if v not in ("qp", "lsq"):
+                    raise ParameterError(f"distribution must be 'qp' or 'lsq', got {v!r}")
             elif f.name == "wheel_geom":
                 if v not in ("cylinder", "sphere"):
                     raise ParameterError(f"wheel_geom must be 'cylinder' or 'sphere', got {v!r}")
@@ -489,14 +499,46 @@ def feedforward(robot: Robot, plan: Plan, params: SimParams, n: int | None = Non
         if active:
             A = np.hstack([J[j][:, :6].T for j in active])  # 6 x 3k
             dinv = np.concatenate([lam[i, j] * w_inv for j in active])
-            M = (A * dinv) @ A.T + 1e-9 * np.eye(6)
-            f = dinv * (A.T @ np.linalg.solve(M, b[:6]))
+            f = _distribute(A, b[:6], dinv, params)
             for k, j in enumerate(active):
                 forces[i, j] = f[3 * k : 3 * k + 3]
                 b -= J[j].T @ forces[i, j]
         resid[i] = np.linalg.norm(b[:6])
         tau[i] = b[6:]
     return FeedForward(tau=tau, forces=forces, residual=resid)
+
+
+def _distribute(A: np.ndarray, b: np.ndarray, dinv: np.ndarray, params: SimParams) -> np.ndarray:
+    """Wheel forces f (3k,) for the base wrench ``A f = b`` with weights 1/``dinv``."""
+    M = (A * dinv) @ A.T + 1e-9 * np.eye(6)
+    f = dinv * (A.T @ np.linalg.solve(M, b))
+    if params.distribution == "lsq":
+        return f
+    fz = f[2::3]
+    ft = np.hypot(f[0::3], f[1::3])
+    mu = params.friction_ff
+    if np.all(fz >= 0) and np.all(ft <= mu * fz + 1e-9):
+        return f
+    # QP: min ½ fᵀ D⁻¹ f + ½ρ‖A f - b‖²  s.t.  f_z ≥ 0, |f_x|, |f_y| ≤ μ f_z
+    from qpsolvers import solve_qp
+
+    n = A.shape[1]
+    rho = 1e3
+    P = np.diag(1.0 / dinv) + rho * A.T @ A
+    qv = -rho * A.T @ b
+    G = []
+    for k in range(n // 3):
+        for axis in (0, 1):
+            for sgn in (1.0, -1.0):
+                row = np.zeros(n)
+                row[3 * k + axis] = sgn
+                row[3 * k + 2] = -mu
+                G.append(row)
+        row = np.zeros(n)
+        row[3 * k + 2] = -1.0
+        G.append(row)
+    x = solve_qp(P, qv, np.array(G), np.zeros(len(G)), solver="daqp")
+    return f if x is None else x
 
 
 # --------------------------------------------------------------------------- simulation
