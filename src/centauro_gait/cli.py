@@ -80,6 +80,35 @@ def _ik(args: argparse.Namespace) -> int:
     return 0
 
 
+def _simulate(args: argparse.Namespace) -> int:
+    out = Path(args.dir)
+    if not (out / "joints.npz").exists():
+        raise CentauroGaitError(f"{out}/joints.npz not found: run 'centauro-gait ik' first")
+    try:
+        from .sim import SimParams, simulate_dir
+    except ImportError as exc:  # the simulation needs the robot and sim extras
+        raise CentauroGaitError(
+            f"the simulation needs Pinocchio and MuJoCo (pip install 'centauro-gait[sim]'): {exc}"
+        ) from exc
+    res, fig = simulate_dir(
+        out, SimParams(duration=args.duration), plots=not args.no_plots, progress=not args.quiet
+    )
+    if not args.quiet:
+        slip = ", ".join(f"{k} {v * 1e3:.1f}" for k, v in fig["slip_per_wheel"].items())
+        cop = fig["cop_margin_min"]
+        print(
+            f"wrote {out}/sim.npz and sim_summary.json: {fig['duration_simulated']:.2f} s "
+            f"simulated; slip (mm) {slip}; CoM error max {fig['com_err_max'] * 1e3:.1f} mm, "
+            f"RMS {fig['com_err_rms'] * 1e3:.1f} mm; CoP margin min "
+            f"{'n/a' if cop is None else f'{cop * 1e3:.1f} mm'}"
+        )
+    if res.fall is not None:
+        print(f"centauro-gait: the simulated robot falls at t = {res.fall['t']:.2f} s: "
+              f"{res.fall['reason']}", file=sys.stderr)
+        return 3
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="centauro-gait", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -104,6 +133,12 @@ def build_parser() -> argparse.ArgumentParser:
     ik.add_argument("--quiet", action="store_true")
     ik.add_argument("--no-plots", action="store_true", help="no animation or snapshot strip")
     ik.set_defaults(func=_ik)
+    sim = sub.add_parser("simulate", help="play joints.npz on CENTAURO in MuJoCo (physics check)")
+    sim.add_argument("dir", help="directory with joints.npz ('centauro-gait ik')")
+    sim.add_argument("--quiet", action="store_true")
+    sim.add_argument("--no-plots", action="store_true", help="no sim_com_zmp.png or sim.gif")
+    sim.add_argument("--duration", type=float, default=None, help="simulate only the first S s")
+    sim.set_defaults(func=_simulate)
     scen = sub.add_parser("scenarios", help="list the built-in scenarios")
     scen.set_defaults(func=_scenarios)
     return parser
