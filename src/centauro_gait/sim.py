@@ -870,10 +870,9 @@ def sim_figures(result: SimResult, cop_stride: int = 1) -> dict:
         "com_err_xy_max": float(com_err_xy.max()),
         "com_err_final": float(com_err[-1]),
         "cop_margin_min": float(np.nanmin(marg)) if on.any() else None,
-        "cop_outside_fraction": float(np.mean(marg[on] < 0)) if on.any() else None,
-        "contact_mismatch_fraction": float(
-            np.mean((result.contact != planned_on) & (np.abs(fz) >= 0))
-        ),
+        "cop_margin_p1": float(np.percentile(marg[on], 1)) if on.any() else None,
+        "cop_on_edge_fraction": float(np.mean(marg[on] < 1e-3)) if on.any() else None,
+        "contact_mismatch_fraction": float(np.mean(result.contact != planned_on)),
         "unplanned_contact_fraction": float(np.mean(result.contact & ~planned_on)),
         "lost_contact_fraction": float(np.mean(~result.contact & planned_on)),
         "normal_force_max": float(fz.max()),

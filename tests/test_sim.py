@@ -1,0 +1,257 @@
+"""Tests of the MuJoCo physics check (issue 9).
+
+A short walk (≈2.5 strides) is planned with the MPC, transferred by the IK and played in
+MuJoCo once per module. The checks re-derive what they compare against: the model mass
+from the URDF's ``<mass>`` tags, kinematics from Pinocchio, the slip from the recorded wheel
+points and the planned stance, the CoM from Pinocchio on the simulated configurations.
+"""
+
+from __future__ import annotations
+
+import json
+import xml.etree.ElementTree as ET
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+pin = pytest.importorskip("pinocchio")
+mujoco = pytest.importorskip("mujoco")
+
+from centauro_gait import sim  # noqa: E402
+from centauro_gait.cli import main  # noqa: E402
+from centauro_gait.io import write_walk  # noqa: E402
+from centauro_gait.robot import load_robot  # noqa: E402
+from centauro_gait.runner import run_scenario  # noqa: E402
+from centauro_gait.scenario import Scenario, Segment  # noqa: E402
+from centauro_gait.transfer import run_ik_on_dir  # noqa: E402
+
+G = 9.81
+#: Bounds the short walk must meet (docs/sim.md).
+SLIP_BOUND = 0.01  # m, per wheel and stance run
+COM_ERR_BOUND = 0.03  # m
+TILT_ERR_BOUND = np.radians(5.0)
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return load_robot()
+
+
+@pytest.fixture(scope="module")
+def sim_model(robot):
+    return sim.build_model(robot, sim.SimParams())
+
+
+@pytest.fixture(scope="module")
+def walk_dir(tmp_path_factory):
+    """8 s: 1 s standing, then 0.1 m/s forward (≈2.3 strides of T = 3 s), IK at 1 kHz."""
+    out = tmp_path_factory.mktemp("simwalk")
+    sc = Scenario("sim-short", 8.0, (Segment(0.0, (0.0, 0.0)), Segment(1.0, (0.1, 0.0))))
+    traj = run_scenario(sc)
+    assert traj.fall is None
+    write_walk(traj, out)
+    run_ik_on_dir(out, progress=False)
+    return out
+
+
+@pytest.fixture(scope="module")
+def walked(walk_dir):
+    return sim.simulate_dir(walk_dir, plots=False)
+
+
+def test_mujoco_mass_is_the_urdf_mass(robot, sim_model):
+    urdf_mass = sum(
+        float(m.get("value")) for m in ET.parse(robot.urdf_path).getroot().iter("mass")
+    )
+    assert sim_model.mass == pytest.approx(urdf_mass, abs=1e-4)
+    assert sim_model.mass == pytest.approx(robot.mass, abs=1e-4)  # 117.118 kg, not 90 kg
+    assert sim_model.model.nq == robot.nq  # free joint (7) + 39 hinges, as Pinocchio
+    assert sim_model.model.nv == robot.nv
+
+
+def test_joint_mapping_round_trips_and_matches_kinematics(robot, sim_model):
+    rng = np.random.default_rng(3)
+    m = sim_model.model
+    d = mujoco.MjData(m)
+    pdata = robot.create_data()
+    for _ in range(3):
+        q = pin.randomConfiguration(robot.model, -np.ones(robot.nq), np.ones(robot.nq))
+        q[:3] = rng.uniform(-1, 1, 3)
+        v = rng.uniform(-1, 1, robot.nv)
+        qpos, qvel = sim.pin_to_mj(sim_model, q, v)
+        q2, v2 = sim.mj_to_pin(sim_model, qpos, qvel)
+        np.testing.assert_allclose(q2, q, atol=1e-12)
+        np.testing.assert_allclose(v2, v, atol=1e-12)
+        # same world positions / velocities of the wheel ground points and the same CoM
+        d.qpos[:], d.qvel[:] = qpos, qvel
+        mujoco.mj_forward(m, d)
+        pin.forwardKinematics(robot.model, pdata, q, v)
+        pin.updateFramePlacements(robot.model, pdata)
+        vel6 = np.zeros(6)
+        for j, f in enumerate(robot.contact_frames):
+            b = sim_model.contact_bodies[j]
+            np.testing.assert_allclose(d.xpos[b], pdata.oMf[f].translation, atol=1e-9)
+            mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, b, vel6, 0)
+            lin = pin.getFrameVelocity(
+                robot.model, pdata, f, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+            ).linear
+            np.testing.assert_allclose(vel6[3:], lin, atol=1e-9)
+        com = pin.centerOfMass(robot.model, pdata, q)
+        np.testing.assert_allclose(d.subtree_com[sim_model.root_body], com, atol=1e-9)
+
+
+def test_standing_carries_the_weight_and_stays(robot):
+    """The nominal stance held for 1 s: floor forces carry m g, nothing moves."""
+    from centauro_gait.params import Params
+    from centauro_gait.posture import initial_posture
+
+    p = Params()
+    q0, _, _ = initial_posture(robot, p.stance_length, p.stance_width, p.h, com_xy=np.zeros(2))
+    n = 1001
+    plan = sim.Plan(
+        t=np.arange(n) * 1e-3,
+        q=np.tile(q0, (n, 1)),
+        v=np.zeros((n, robot.nv)),
+        stance=np.ones((n, 4), dtype=bool),
+        com_ref=np.tile(pin.centerOfMass(robot.model, robot.create_data(), q0), (n, 1)),
+        feet_ref=np.zeros((n, 4, 3)),
+    )
+    res = sim.simulate(plan, sim.SimParams(), robot)
+    assert res.fall is None
+    late = res.t > 0.5
+    total = res.contact_forces[late].sum(axis=1)
+    np.testing.assert_allclose(total[:, 2].mean(), robot.mass * G, rtol=0.01)
+    assert np.abs(total[:, :2]).max() < 0.02 * robot.mass * G
+    assert res.contact[late].all()
+    assert np.linalg.norm(res.com[-1] - res.com[0]) < 5e-3
+    assert sim.wheel_slip(res).max() < 1e-3
+    _, marg = sim.cop_margins(res, stride=50)
+    assert np.nanmin(marg) > 0.1  # CoP well inside the 0.9 x 0.5 m rectangle
+
+
+def test_feedforward_balances_the_floating_base(robot, walk_dir):
+    plan = sim.load_plan(walk_dir)
+    n = 3000
+    lsq = sim.feedforward(robot, plan, sim.SimParams(distribution="lsq"), n)
+    qp = sim.feedforward(robot, plan, sim.SimParams(), n)
+    data = robot.create_data()
+    for i in (0, 1500, 2500):
+        a = (plan.v[i] - plan.v[i - 1]) / plan.dt if i else np.zeros(robot.nv)
+        vbar = 0.5 * (plan.v[i] + plan.v[max(i - 1, 0)])
+        tau = pin.rnea(robot.model, data, plan.q[i], vbar, a).copy()
+        pin.computeJointJacobians(robot.model, data, plan.q[i])
+        pin.updateFramePlacements(robot.model, data)
+        for j, f in enumerate(robot.contact_frames):
+            J = pin.getFrameJacobian(robot.model, data, f, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+            tau -= J[:3].T @ lsq.forces[i, j]
+        assert np.abs(tau[:6]).max() < 1e-6  # no residual wrench on the base
+        np.testing.assert_allclose(tau[6:], lsq.tau[i], atol=1e-6)
+        np.testing.assert_allclose(lsq.forces[i, :, 2].sum(), robot.mass * G, rtol=0.05)
+    # swing wheels carry nothing; the QP distribution never pulls
+    assert np.all(lsq.forces[:n][~plan.stance[:n]] == 0.0)
+    assert qp.forces[:, :, 2].min() >= -1e-6
+
+
+def test_load_weights_ramp():
+    st = np.ones((1000, 4), dtype=bool)
+    st[400:600, 1] = False
+    lam = sim.load_weights(st, 1e-3, 0.1)
+    assert np.all(lam[:, 0] == 1.0)
+    assert lam[399, 1] == pytest.approx(0.01) and lam[300, 1] == pytest.approx(1.0)
+    assert np.all(lam[400:600, 1] == 0.0)
+    assert lam[600, 1] == pytest.approx(0.01) and lam[700, 1] == pytest.approx(1.0)
+    assert np.all(np.diff(lam[600:700, 1]) > 0)
+
+
+def test_short_walk_stays_up(robot, walk_dir, walked):
+    res, fig = walked
+    assert res.fall is None and not fig["falls"]
+    assert res.n == len(sim.load_plan(walk_dir).t)
+    plan = res.plan
+    # tilt relative to the planned base, recomputed from the recorded quaternions
+    zs = np.array([pin.Quaternion(*qq[[3, 0, 1, 2]]).matrix()[:, 2] for qq in res.base_quat])
+    zp = np.array([pin.Quaternion(*qq[[6, 3, 4, 5]]).matrix()[:, 2] for qq in plan.q])
+    tilt = np.arccos(np.clip(np.sum(zs * zp, axis=1), -1, 1))
+    assert tilt.max() < TILT_ERR_BOUND
+    assert np.degrees(tilt.max()) == pytest.approx(fig["tilt_error_max_deg"], abs=1e-6)
+    assert np.abs(res.base_pos[:, 2] - plan.q[:, 2]).max() < 0.03
+    # CoM: MuJoCo's record equals Pinocchio's CoM of the simulated configurations
+    data = robot.create_data()
+    for i in range(0, res.n, 997):
+        np.testing.assert_allclose(
+            res.com[i], pin.centerOfMass(robot.model, data, res.q[i]), atol=1e-9
+        )
+    err = np.linalg.norm(res.com - plan.com_ref, axis=1)
+    assert err.max() < COM_ERR_BOUND
+    assert fig["com_err_max"] == pytest.approx(err.max())
+    assert not res.other_contact.any()
+
+
+def test_slip_and_contacts(walked):
+    res, fig = walked
+    stance = res.plan.stance
+    grace = int(round(res.params.slip_grace / res.plan.dt))
+    slip = np.zeros(4)
+    for j in range(4):  # independent: stance runs from the flags
+        s = stance[:, j]
+        starts = [i for i in range(len(s)) if s[i] and (i == 0 or not s[i - 1])]
+        for a in starts:
+            b = a
+            while b < len(s) and s[b]:
+                b += 1
+            a0 = a if a == 0 else a + grace
+            xy = res.wheel_pos[a0:b, j, :2]
+            slip[j] = max(slip[j], np.linalg.norm(xy - xy[0], axis=1).max())
+    np.testing.assert_allclose(list(fig["slip_per_wheel"].values()), slip, atol=1e-12)
+    assert slip.max() < SLIP_BOUND
+    # planned swing wheels are off the floor most of the time, stance wheels on it
+    swing = ~stance
+    assert res.contact[swing].mean() < 0.1
+    assert res.contact[stance].mean() > 0.9
+    # total floor force ≈ weight on average (no sustained vertical acceleration)
+    fz = res.contact_forces[:, :, 2].sum(axis=1)
+    assert fz.mean() == pytest.approx(res.mass * G, rel=0.02)
+
+
+def test_weak_gains_are_detected_as_a_fall(robot, walk_dir):
+    """The check can fail: PD without feed-forward at 1/50 of the gains sags and falls."""
+    plan = sim.load_plan(walk_dir)
+    p = replace(sim.SimParams(), kp_leg=100.0, kd_leg=5.0, feedforward=False, duration=3.0)
+    res = sim.simulate(plan, p, robot)
+    assert res.fall is not None
+    assert "off the plan" in res.fall["reason"] or "floor" in res.fall["reason"]
+    assert res.n < len(plan.t)
+
+
+def test_cli_simulate_writes_the_files(walk_dir, capsys):
+    rc = main(["simulate", str(walk_dir), "--no-plots", "--duration", "0.5"])
+    assert rc == 0
+    with np.load(walk_dir / "sim.npz") as d:
+        n = d["t"].shape[0]
+        assert n == 501
+        assert d["base_pos"].shape == (n, 3) and d["base_quat"].shape == (n, 4)
+        assert d["com"].shape == (n, 3)
+        assert d["contact_forces"].shape == (n, 4, 3) and d["contact"].shape == (n, 4)
+    summ = json.loads((walk_dir / "sim_summary.json").read_text())
+    assert summ["falls"] is False and set(summ["slip_per_wheel"]) == {"FL", "FR", "RR", "RL"}
+    assert "CoM error max" in capsys.readouterr().out
+
+
+def test_cli_simulate_user_errors(tmp_path, capsys):
+    assert main(["simulate", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "joints.npz" in err[0]
+
+
+def test_plot_and_gif(robot, walked, tmp_path):
+    res, _ = walked
+    short = replace(res)
+    png = sim.plot_com_zmp(short, tmp_path / "p.png")
+    gif, how = sim.write_gif(short, tmp_path / "s.gif", max_frames=3, robot=robot, size=(96, 72))
+    from PIL import Image
+
+    assert png.stat().st_size > 1000
+    with Image.open(gif) as im:
+        assert im.n_frames == 3
+    assert how.startswith(("mujoco.Renderer", "matplotlib"))
