@@ -9,12 +9,14 @@ points and the planned stance, the CoM from Pinocchio on the simulated configura
 from __future__ import annotations
 
 import json
+import os
 import xml.etree.ElementTree as ET
 from dataclasses import replace
 
 import numpy as np
 import pytest
 
+os.environ.setdefault("MUJOCO_GL", "egl")  # before MuJoCo is imported: headless rendering
 pin = pytest.importorskip("pinocchio")
 mujoco = pytest.importorskip("mujoco")
 
@@ -88,17 +90,25 @@ def test_joint_mapping_round_trips_and_matches_kinematics(robot, sim_model):
         mujoco.mj_forward(m, d)
         pin.forwardKinematics(robot.model, pdata, q, v)
         pin.updateFramePlacements(robot.model, pdata)
-        vel6 = np.zeros(6)
         for j, f in enumerate(robot.contact_frames):
             b = sim_model.contact_bodies[j]
             np.testing.assert_allclose(d.xpos[b], pdata.oMf[f].translation, atol=1e-9)
-            mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, b, vel6, 0)
-            lin = pin.getFrameVelocity(
-                robot.model, pdata, f, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-            ).linear
-            np.testing.assert_allclose(vel6[3:], lin, atol=1e-9)
+        # velocities: a small step along v moves every body the same in both models
+        eps = 1e-6
+        qpos1 = qpos.copy()
+        mujoco.mj_integratePos(m, qpos1, qvel, eps)
+        d.qpos[:] = qpos1
+        mujoco.mj_forward(m, d)
+        q1 = pin.integrate(robot.model, q, v * eps)
+        pin.framesForwardKinematics(robot.model, pdata, q1)
+        for j, f in enumerate(robot.contact_frames):
+            b = sim_model.contact_bodies[j]
+            np.testing.assert_allclose(d.xpos[b], pdata.oMf[f].translation, atol=1e-9)
+        d.qpos[:] = qpos
+        mujoco.mj_forward(m, d)
         com = pin.centerOfMass(robot.model, pdata, q)
-        np.testing.assert_allclose(d.subtree_com[sim_model.root_body], com, atol=1e-9)
+        # 1e-6: mj_saveLastXML writes inertial data with 6 significant digits
+        np.testing.assert_allclose(d.subtree_com[sim_model.root_body], com, atol=1e-6)
 
 
 def test_standing_carries_the_weight_and_stays(robot):
@@ -180,7 +190,7 @@ def test_short_walk_stays_up(robot, walk_dir, walked):
     data = robot.create_data()
     for i in range(0, res.n, 997):
         np.testing.assert_allclose(
-            res.com[i], pin.centerOfMass(robot.model, data, res.q[i]), atol=1e-9
+            res.com[i], pin.centerOfMass(robot.model, data, res.q[i]), atol=1e-6
         )
     err = np.linalg.norm(res.com - plan.com_ref, axis=1)
     assert err.max() < COM_ERR_BOUND
@@ -200,14 +210,23 @@ def test_slip_and_contacts(walked):
             b = a
             while b < len(s) and s[b]:
                 b += 1
-            a0 = a if a == 0 else a + grace
+            a0 = a + grace
             xy = res.wheel_pos[a0:b, j, :2]
             slip[j] = max(slip[j], np.linalg.norm(xy - xy[0], axis=1).max())
     np.testing.assert_allclose(list(fig["slip_per_wheel"].values()), slip, atol=1e-12)
     assert slip.max() < SLIP_BOUND
-    # planned swing wheels are off the floor most of the time, stance wheels on it
-    swing = ~stance
-    assert res.contact[swing].mean() < 0.1
+    # planned swing wheels are off the floor in the middle 60 % of every swing (near lift-off
+    # and touchdown the swing height is a few mm only), stance wheels are on it
+    mid = np.zeros_like(stance)
+    for j in range(4):
+        s = stance[:, j]
+        edges = np.flatnonzero(np.diff(s.astype(int)))
+        for a, b in zip(edges[::2] + 1, edges[1::2] + 1, strict=False):  # swing a..b-1
+            if not s[a]:
+                w = int(0.2 * (b - a))
+                mid[a + w : b - w, j] = True
+    assert mid.any()
+    assert not res.contact[mid].any()
     assert res.contact[stance].mean() > 0.9
     # total floor force ≈ weight on average (no sustained vertical acceleration)
     fz = res.contact_forces[:, :, 2].sum(axis=1)

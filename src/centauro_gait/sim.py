@@ -78,6 +78,10 @@ class SimParams:
         friction_ff: Friction coefficient of the pyramid of the ``"qp"`` distribution.
         wheel_geom: ``"cylinder"`` (the URDF's collision cylinder) or ``"sphere"``.
         friction: Sliding friction coefficient of the floor and the wheels.
+        cone, impratio: MuJoCo friction cone and ratio of frictional to normal constraint
+            impedance (``elliptic`` with 10 makes static friction much stiffer than the
+            default pyramidal cone with 1, which lets loaded wheels creep).
+        noslip_iterations: MuJoCo's no-slip post-solver iterations (0: off).
         apply_pushes: Apply the scenario's pushes (summary.json) at the CoM.
         max_tilt: Fall if the base z axis is more than this (rad) off the PLANNED base z axis
             (the IK itself tilts the base by up to ≈11° on ``report``).
@@ -102,6 +106,9 @@ class SimParams:
     friction_ff: float = 0.5
     wheel_geom: str = "cylinder"
     friction: float = 0.8
+    cone: str = "elliptic"
+    impratio: float = 10.0
+    noslip_iterations: int = 0
     apply_pushes: bool = True
     max_tilt: float = 0.35
     max_height_error: float = 0.15
@@ -119,6 +126,12 @@ class SimParams:
             elif f.name == "distribution":
                 if v not in ("qp", "lsq"):
                     raise ParameterError(f"distribution must be 'qp' or 'lsq', got {v!r}")
+            elif f.name == "cone":
+                if v not in ("elliptic", "pyramidal"):
+                    raise ParameterError(f"cone must be 'elliptic' or 'pyramidal', got {v!r}")
+            elif f.name == "noslip_iterations":
+                if not (isinstance(v, int) and v >= 0):
+                    raise ParameterError(f"noslip_iterations must be an int >= 0, got {v!r}")
             elif f.name == "wheel_geom":
                 if v not in ("cylinder", "sphere"):
                     raise ParameterError(f"wheel_geom must be 'cylinder' or 'sphere', got {v!r}")
@@ -176,8 +189,11 @@ def mjcf_string(robot: Robot, params: SimParams) -> str:
     pelvis = world.find("body[@name='pelvis']") if world is not None else None
     if pelvis is None:
         raise SimError("the MJCF has no pelvis body under the worldbody")
-    ET.SubElement(root, "option", timestep=repr(params.timestep), integrator="implicitfast",
-                  gravity=f"0 0 {-GRAVITY}")
+    opt = ET.SubElement(root, "option", timestep=repr(params.timestep),
+                        integrator="implicitfast", gravity=f"0 0 {-GRAVITY}",
+                        cone=params.cone, impratio=repr(params.impratio))
+    if params.noslip_iterations:
+        opt.set("noslip_iterations", str(params.noslip_iterations))
     vis = ET.SubElement(root, "visual")
     ET.SubElement(vis, "global", offwidth="640", offheight="480")
     pelvis.insert(0, ET.Element("freejoint", name="root_joint"))
@@ -660,7 +676,9 @@ def simulate(
         it = tqdm(it, desc="MuJoCo", unit="step", mininterval=0.5, leave=False)
     n_done = 0
     for i in it:
-        # ---- measure at t_i (before the step)
+        # ---- measure at t_i: mj_step leaves kinematics and contacts of the PREVIOUS state in
+        # d, so recompute them (forces with the controls held since t_{i-1})
+        mujoco.mj_forward(m, d)
         q, _ = mj_to_pin(sm, d.qpos, d.qvel)
         rec["q"][i] = q
         rec["com"][i] = d.subtree_com[sm.root_body]
@@ -789,14 +807,14 @@ def stance_runs(stance: np.ndarray) -> list[tuple[int, int, int]]:
 
 def wheel_slip(result: SimResult) -> np.ndarray:
     """(4,) largest horizontal displacement (m) of each wheel's ground point ``contact_i``
-    within any planned stance run, measured from ``slip_grace`` s after the touchdown
-    (from the start for a run that starts the file)."""
+    within any planned stance run, measured from ``slip_grace`` s after the touchdown (for the
+    run that starts the file: after the initial placement on the floor at t0)."""
     dt = result.plan.dt
     grace = int(round(result.params.slip_grace / dt))
     stance = result.plan.stance[: result.n]
     slip = np.zeros(4)
     for j, a, b in stance_runs(stance):
-        a0 = a if a == 0 else a + grace
+        a0 = a + grace
         if a0 >= b:
             continue
         xy = result.wheel_pos[a0:b, j, :2]
