@@ -79,8 +79,8 @@ class SimParams:
         wheel_geom: ``"cylinder"`` (the URDF's collision cylinder) or ``"sphere"``.
         friction: Sliding friction coefficient of the floor and the wheels.
         cone, impratio: MuJoCo friction cone and ratio of frictional to normal constraint
-            impedance (``elliptic`` with 10 makes static friction much stiffer than the
-            default pyramidal cone with 1, which lets loaded wheels creep).
+            impedance (MuJoCo's defaults; the outcome on ``report`` depends on them, see
+            docs/sim.md).
         noslip_iterations: MuJoCo's no-slip post-solver iterations (0: off).
         apply_pushes: Apply the scenario's pushes (summary.json) at the CoM.
         max_tilt: Fall if the base z axis is more than this (rad) off the PLANNED base z axis
@@ -106,8 +106,8 @@ class SimParams:
     friction_ff: float = 0.5
     wheel_geom: str = "cylinder"
     friction: float = 0.8
-    cone: str = "elliptic"
-    impratio: float = 10.0
+    cone: str = "pyramidal"
+    impratio: float = 1.0
     noslip_iterations: int = 0
     apply_pushes: bool = True
     max_tilt: float = 0.35
@@ -896,6 +896,12 @@ def sim_figures(result: SimResult, cop_stride: int = 1) -> dict:
         "normal_force_max": float(fz.max()),
         "other_body_contact": bool(result.other_contact.any()),
         "torque_max": float(np.abs(result.tau).max()),
+        "ff_residual_max": float(result.ff.residual[:n].max()) if result.ff is not None else None,
+        "ff_unmatched_fraction": (
+            float(np.mean(result.ff.residual[:n] > 0.01 * result.mass * GRAVITY))
+            if result.ff is not None
+            else None
+        ),
         "params": asdict(p),
     }
 
