@@ -13,8 +13,10 @@ import time
 import numpy as np
 
 from .exceptions import ParameterError
+from .fast import FastQPSolver
 from .gait import CrawlGait, build_phase
 from .params import Params
+from .phase_cache import PhaseCache
 from .plan import Plan, make_plan
 from .qp import build_maps, build_qp
 from .solver import DEFAULT_SOLVER, resolve_solver, solve
@@ -46,6 +48,10 @@ class WalkingMPC:
         solver: qpsolvers backend name (``"proxsuite"`` by default).
         com: Initial planar CoM position; the feet start at the nominal stance around it.
         feet: (4, 2) initial footholds (report order), instead of the nominal stance.
+        fast: Use the fast path (:mod:`centauro_gait.fast`: structure cache, DAQP on the
+            least-distance form, warm start); ``False`` rebuilds every matrix with
+            :func:`~centauro_gait.qp.build_qp` and solves cold with ``solver`` (the reference).
+            The fast path always uses DAQP; ``solver`` applies to the naive path.
     """
 
     def __init__(
@@ -54,6 +60,7 @@ class WalkingMPC:
         solver: str = DEFAULT_SOLVER,
         com: np.ndarray | tuple[float, float] = (0.0, 0.0),
         feet: np.ndarray | None = None,
+        fast: bool = True,
     ):
         self.params = params if params is not None else Params()
         resolve_solver(solver)
@@ -69,6 +76,21 @@ class WalkingMPC:
         self.k = 0
         self.last_plan: Plan | None = None
         self._landed: set[tuple[int, int]] = set()
+        self.fast = bool(fast)
+        self._fast = FastQPSolver(self.params, self.maps) if self.fast else None
+        self._phases = PhaseCache() if self.fast else None
+        self._last_qp = None
+
+    @property
+    def last_qp(self):
+        """The QP of the last iteration (assembled on demand on the fast path)."""
+        if self._last_qp is None and self._fast is not None and self._fast.last is not None:
+            self._last_qp = self._fast.assemble_qp()
+        return self._last_qp
+
+    @last_qp.setter
+    def last_qp(self, qp) -> None:
+        self._last_qp = qp
 
     @property
     def t(self) -> float:
@@ -93,6 +115,8 @@ class WalkingMPC:
         t_start = time.perf_counter()
         self._freeze_touchdowns()
         self.gait.update(self.t, v)
+        if self.fast:
+            return self._step_fast(x, v, t_start)
         phase = build_phase(self.gait, self.t, v)
         qp = build_qp(self.params, phase, x, v, self.feet, self.maps)
         setup = time.perf_counter() - t_start
@@ -111,6 +135,28 @@ class WalkingMPC:
             setup_time=setup,
             solve_time=res.solve_time,
             objective=qp.objective(res.x),
+        )
+        self.last_plan = plan
+        self.k += 1
+        return plan
+
+    def _step_fast(self, x: np.ndarray, v: np.ndarray, t_start: float) -> Plan:
+        phase, key = self._phases.build(self.gait, self.t, v)
+        res = self._fast.solve(phase, key, x, v, self.feet, iteration=self.k, t_start=t_start)
+        self.qp_size = (self._fast.n, 2 * self._fast.m - self._fast.n_pt, 6)
+        self._last_qp = None
+        plan = make_plan(
+            res.x,
+            self.maps,
+            phase,
+            self.feet,
+            v,
+            solver="daqp-fast",
+            status=res.status,
+            iterations=res.iterations,
+            setup_time=res.setup_time,
+            solve_time=res.solve_time,
+            objective=res.objective,
         )
         self.last_plan = plan
         self.k += 1

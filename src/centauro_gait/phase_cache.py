@@ -1,0 +1,129 @@
+"""Cheap gait phases: :func:`centauro_gait.gait.build_phase` cached by relative structure.
+
+A :class:`~centauro_gait.gait.GaitPhase` is a function of the slot values around ``t0``
+(``vals``, from the first considered slot ``s0``) and of ``t0`` itself. Everything but the
+absolute times is invariant under a shift of whole slots: a phase at ``t0`` with slots
+``vals`` from ``s0`` is the phase at ``t0' = t0 + (s0' - s0) T/4`` with the same ``vals`` from
+``s0'``, times shifted by ``(s0' - s0) T/4``. So a phase is built once (by ``build_phase``, the
+reference) per key ``(vals, t0 - s0 T/4)`` and re-stamped with the new times afterwards.
+
+The slot values themselves come from :meth:`CrawlGait.swings`, whose prediction of undecided
+slots costs ~0.2 ms (a numpy ``leg_sequence`` per predicted slot). They are a pure function of
+the decided slots inside the window, the last swung leg, the slot before the window and the
+velocity reference, so they are cached by exactly that key.
+
+The structure key (what the QP Hessian and row layout depend on: stance, foothold indices,
+designation weights, footspan combinations) is computed once per cached phase.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from dataclasses import dataclass
+
+import numpy as np
+
+from .gait import REST, CrawlGait, GaitPhase, Swing, build_phase
+
+#: Slots considered before the current one (``CrawlGait.predict``'s ``back``).
+_BACK = 8
+
+
+@dataclass(frozen=True)
+class _Template:
+    phase: GaitPhase
+    s0: int
+    structure: tuple
+
+
+def structure_key(phase: GaitPhase) -> tuple:
+    """What the QP Hessian and constraint structure depend on (not ``walking``: cost data)."""
+    return (
+        phase.stance.tobytes(),
+        phase.foothold.tobytes(),
+        np.round(phase.weight, 12).tobytes(),
+        phase.footspan_combos,
+    )
+
+
+class PhaseCache:
+    """``build_phase`` with memoisation; :meth:`build` returns the same phase (to ~1e-15 s).
+
+    Args:
+        max_size: Entries kept per cache (least recently used dropped).
+    """
+
+    def __init__(self, max_size: int = 2048):
+        self.max_size = max_size
+        self._vals: OrderedDict[tuple, tuple[int, ...]] = OrderedDict()
+        self._phases: OrderedDict[tuple, _Template] = OrderedDict()
+        self.hits = 0
+        self.misses = 0
+
+    def _put(self, cache: OrderedDict, key, value) -> None:
+        cache[key] = value
+        if len(cache) > self.max_size:
+            cache.popitem(last=False)
+
+    def slot_values(self, gait: CrawlGait, t0: float, v_ref: np.ndarray) -> tuple[int, tuple]:
+        """(s0, vals) as ``gait.swings(t0, v_ref, t0 + horizon + 2T)`` gives them."""
+        p = gait.params
+        s_t = gait.slot_of(t0)
+        s0 = s_t - _BACK
+        s_end = gait.slot_of(t0 + p.horizon + 2 * p.T)
+        slots = gait.slots
+        window = tuple(slots.get(s) if s >= 0 else REST for s in range(s0, s_end + 1))
+        key = (window, gait.last_leg, slots.get(s0 - 1, REST), v_ref.tobytes())
+        vals = self._vals.get(key)
+        if vals is None:
+            s0_, vals_, _ = gait.swings(t0, v_ref, t0 + p.horizon + 2 * p.T)
+            assert s0_ == s0
+            vals = tuple(vals_)
+            self._put(self._vals, key, vals)
+        else:
+            self._vals.move_to_end(key)
+        return s0, vals
+
+    def build(self, gait: CrawlGait, t0: float, v_ref: np.ndarray) -> tuple[GaitPhase, tuple]:
+        """(phase, structure key) equal to ``build_phase(gait, t0, v_ref)``."""
+        p = gait.params
+        v_ref = np.asarray(v_ref, dtype=float)
+        s0, vals = self.slot_values(gait, t0, v_ref)
+        offset = int(round((t0 - s0 * p.slot_time) * 1e9))
+        key = (vals, offset)
+        tpl = self._phases.get(key)
+        if tpl is None:
+            self.misses += 1
+            phase = build_phase(gait, t0, v_ref)
+            for arr in (phase.stance, phase.foothold, phase.weight, phase.walking):
+                arr.flags.writeable = False
+            tpl = _Template(phase, s0, structure_key(phase))
+            self._put(self._phases, key, tpl)
+            return phase, tpl.structure
+        self.hits += 1
+        self._phases.move_to_end(key)
+        ref = tpl.phase
+        shift = (s0 - tpl.s0) * p.slot_time
+        gap = p.slot_time - p.swing_time
+        swings = tuple(
+            Swing(leg=v, slot=s0 + i, lift_off=(s0 + i) * p.slot_time + gap,
+                  touchdown=(s0 + i + 1) * p.slot_time)
+            for i, v in enumerate(vals)
+            if v >= 0
+        )
+        phase = GaitPhase(
+            t0=t0,
+            times=t0 + p.dt * np.arange(p.M + 1),
+            stance=ref.stance,
+            foothold=ref.foothold,
+            weight=ref.weight,
+            touchdown=ref.touchdown + shift,
+            mid_stance=ref.mid_stance + shift,
+            footspan_combos=ref.footspan_combos,
+            swings=swings,
+            walking=ref.walking,
+            slot0=s0,
+            slot_values=vals,
+            slot_time=ref.slot_time,
+        )
+        return phase, tpl.structure
