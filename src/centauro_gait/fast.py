@@ -60,18 +60,25 @@ DAQP_SETTINGS = {"primal_tol": 1e-9, "dual_tol": 1e-12, "iter_limit": 2000}
 class Structure:
     """Everything of one gait structure that does not change between iterations.
 
+    Rows handed to DAQP, in this order (compact: rows that are structurally inactive are
+    left out): the 6 consistency equalities, the 4M rows e_x, e_y of the auxiliary supports,
+    the footspan rows in use, the hexagon rows n_⊥ of the fixed pairs, 4 half-plane slots per
+    point-contact polygon in use. ``row_id`` gives each its index in the structural layout of
+    :func:`centauro_gait.qp.build_qp` (-1: equality), for warm starts and inspection.
+
     Attributes:
         H: (n, n) Hessian.  Rinv: (n, n) ``R⁻¹`` with ``H = RᵀR``.
         G_feet: (n, 8) map of the current feet (flattened) to g (centring + regularisation).
         fs_mask: (M, 4) footstep (24) rows present at knots 1..M.
         fs_cols, fs_src: scatter of the footstep residuals onto predicted-foothold columns.
-        sup_fixed: (2, M) both feet of the pair fixed (hexagon rows), else designated square.
+        sup_fixed: (2, M, 1) both feet of the pair fixed (hexagon), else designated square.
         sup_cdat: (2, M, 4) weight of each current foothold in the designated point.
-        M_sup: (2, M, 2, n) transformed rows e_x, e_y of the auxiliary supports.
-        pt_sets: (M, 4) leg bitmask of the point-contact polygon per (knot, Bézier point), 0: none.
-        pt_idx: flat indices of the entries of ``pt_sets`` in use; pt_MR: (len, 2, n) ``Z R⁻¹``.
-        fsp_active, fsp_F, fsp_M: footspan rows in use, feet offset map, transformed rows.
-        AR: (6, n) transformed consistency rows.
+        static: (6 + 4M + n_fsp, n) transformed rows that do not depend on the feet.
+        fsp_lo, fsp_hi, fsp_F: bounds of the footspan rows in use before the feet offset F·feet.
+        hex_s, hex_MR: system and transformed (Z_s,k R⁻¹) rows of each hexagon row.
+        pt_uniq, pt_inv, pt_MR: polygons (leg bitmasks) in use, which one each point uses,
+            transformed ZMP rows (n_pt, 2, n) of the points.
+        row_id, family: structural row index and constraint family code of every row.
     """
 
     H: np.ndarray
@@ -82,14 +89,17 @@ class Structure:
     fs_src: np.ndarray
     sup_fixed: np.ndarray
     sup_cdat: np.ndarray
-    M_sup: np.ndarray
-    pt_sets: np.ndarray
-    pt_idx: np.ndarray
-    pt_MR: np.ndarray
-    fsp_active: np.ndarray
+    static: np.ndarray
+    fsp_lo: np.ndarray
+    fsp_hi: np.ndarray
     fsp_F: np.ndarray
-    fsp_M: np.ndarray
-    AR: np.ndarray
+    hex_s: np.ndarray
+    hex_MR: np.ndarray
+    pt_uniq: tuple[int, ...]
+    pt_inv: np.ndarray
+    pt_MR: np.ndarray
+    row_id: np.ndarray
+    family: np.ndarray
 
 
 @dataclass
@@ -206,11 +216,6 @@ class FastQPSolver:
         self.A = np.zeros((6, n))
         self.A[:, lay.xA0] = p.alpha * np.eye(6)
         self.A[:, lay.xB0] = (1 - p.alpha) * np.eye(6)
-        # work arrays: equalities first (DAQP sense 5), then the inequality rows
-        self.Mw = np.zeros((6 + self.m, n))
-        self.lo = np.full(self.m, -np.inf)
-        self.hi = np.full(self.m, np.inf)
-        self.sense = np.zeros(6 + self.m, dtype=np.int32)
         self.eye = np.eye(n)
         self.zero_f = np.zeros(n)
         self._lam: np.ndarray | None = None
@@ -300,27 +305,46 @@ class FastQPSolver:
         kk, jj = np.nonzero(rw["var"])
         base = rw["base"][kk, jj]
         src0 = (kk * 4 + jj) * 2
-        fs_cols = np.concatenate([base, base + 1])
-        fs_src = np.concatenate([src0, src0 + 1])
+        M_sup = (Lz @ Rinv).reshape(2, M, 2, n)
+        act = np.flatnonzero(rw["active"])
+        fam = self.families
+        ks = np.arange(M)
+        # structural ids: support rows s*3M + 3k + r, points base + 4 (4k + q) + e
+        sup_id = (np.arange(2)[:, None, None] * 3 * M + 3 * ks[None, :, None]
+                  + np.arange(2)[None, None, :]).reshape(-1)
+        hs, hk = np.nonzero(rw["fixed"])
+        hex_id = hs * 3 * M + 3 * hk + 2
+        ids = [np.full(6, -1), sup_id, fam["footspan"].start + act, hex_id]
+        codes = [np.full(6, 4), np.repeat([0, 1], 2 * M), np.full(len(act), 3),
+                 hs.astype(np.int64)]
         pt_idx = np.flatnonzero(rw["sets"].ravel())
-        pt_MR = self.Zpt.reshape(4 * M, 2, n)[pt_idx] @ Rinv
+        if self.point:
+            uniq, inv = np.unique(rw["sets"].ravel()[pt_idx], return_inverse=True)
+            pt_MR = self.Zpt.reshape(4 * M, 2, n)[pt_idx] @ Rinv
+            ids.append((fam["zmp_point"].start + 4 * pt_idx[:, None] + np.arange(4)).ravel())
+            codes.append(np.full(4 * len(pt_idx), 2))
+        else:
+            uniq, inv, pt_MR = np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), None
         return Structure(
             H=H,
             Rinv=Rinv,
             G_feet=self.G_reg_feet + G_cent,
             fs_mask=fs_mask,
-            fs_cols=fs_cols,
-            fs_src=fs_src,
-            sup_fixed=rw["fixed"],
+            fs_cols=np.concatenate([base, base + 1]),
+            fs_src=np.concatenate([src0, src0 + 1]),
+            sup_fixed=rw["fixed"][..., None],
             sup_cdat=rw["cdat"],
-            M_sup=(Lz @ Rinv).reshape(2, M, 2, n),
-            pt_sets=rw["sets"],
-            pt_idx=pt_idx,
+            static=np.vstack([self.A @ Rinv, M_sup.reshape(4 * M, n), rw["Cf"][act] @ Rinv]),
+            fsp_lo=self.fsp_lo0[act],
+            fsp_hi=self.fsp_hi0[act],
+            fsp_F=rw["F"][act],
+            hex_s=hs,
+            hex_MR=np.ascontiguousarray(M_sup[hs, hk]),
+            pt_uniq=tuple(int(u) for u in uniq),
+            pt_inv=inv,
             pt_MR=pt_MR,
-            fsp_active=rw["active"],
-            fsp_F=rw["F"],
-            fsp_M=rw["Cf"] @ Rinv,
-            AR=self.A @ Rinv,
+            row_id=np.concatenate(ids),
+            family=np.concatenate(codes),
         )
 
     def structure(self, phase: GaitPhase, key: tuple) -> tuple[Structure, bool]:
@@ -377,89 +401,79 @@ class FastQPSolver:
         return g
 
     def _hull(self, mask: int, feet: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(N (4, 2), d (4,)) half-planes of the polygon ``mask``, padded with inactive slots."""
         h = self._hulls.get(mask)
         if h is None:
             legs = [j for j in range(4) if mask >> j & 1]
-            h = _halfplanes(feet[legs], self.params.zmp_margin)
+            Nm, dm = _halfplanes(feet[legs], self.params.zmp_margin)
+            N, d = np.zeros((4, 2)), np.full(4, np.inf)
+            N[: len(dm)], d[: len(dm)] = Nm, dm
+            h = (N, d)
             self._hulls[mask] = h
         return h
 
-    def _fill(self, st: Structure, feet: np.ndarray) -> None:
-        """Rows and bounds of this iteration in Mw (transformed) and lo/hi (original)."""
-        M, n = self.M, self.n
+    def _rows_and_bounds(self, st: Structure, feet: np.ndarray, b: np.ndarray):
+        """(Mr, lo, hi): this iteration's transformed rows and original-space bounds."""
         fk = feet.tobytes()
         if fk != self._feet_key:
             self._hulls.clear()
             self._feet_key = fk
-        Mw, lo, hi = self.Mw, self.lo, self.hi
         half = self.half
-        Mw[:6] = st.AR
-        # ---------------------------------------------------------- auxiliary supports
+        # auxiliary supports: hexagon of a fixed pair, else square around the designated point
         pa, pb = feet[self.legs_ab[:, 0]], feet[self.legs_ab[:, 1]]  # (2, 2) per system
         m, d = 0.5 * (pa + pb), pb - pa
-        nd = np.linalg.norm(d, axis=1)
+        nd = np.sqrt((d * d).sum(axis=1))
         ok = nd > 1e-9
         nrm = np.stack([-d[:, 1], d[:, 0]], axis=1) / np.where(ok, nd, 1.0)[:, None]
         h3 = np.abs(nrm) @ half
-        c3 = np.einsum("sa,sa->s", nrm, m)
-        ct = np.einsum("skj,ja->ska", st.sup_cdat, feet)  # (2, M, 2)
-        fx = st.sup_fixed[..., None]
-        sl = np.empty((2, M, 3))
-        sh = np.empty((2, M, 3))
-        sl[..., :2] = np.where(fx, (m - 0.5 * np.abs(d) - half)[:, None], ct - half)
-        sh[..., :2] = np.where(fx, (m + 0.5 * np.abs(d) + half)[:, None], ct + half)
-        f3 = st.sup_fixed & ok[:, None]
-        sl[..., 2] = np.where(f3, (c3 - h3)[:, None], -np.inf)
-        sh[..., 2] = np.where(f3, (c3 + h3)[:, None], np.inf)
-        Ms = Mw[6 : 6 + 2 * self.n_sup].reshape(2, M, 3, n)
-        Ms[:, :, :2] = st.M_sup
-        Ms[:, :, 2] = np.einsum("sa,skan->skn", nrm, st.M_sup)
-        r0 = 2 * self.n_sup
-        lo[:r0], hi[:r0] = sl.reshape(-1), sh.reshape(-1)
-        # ---------------------------------------------------------- point contacts
-        if self.point:
-            sets = st.pt_sets.reshape(-1)[st.pt_idx]
-            N = np.zeros((len(sets), 4, 2))
-            dd = np.full((len(sets), 4), np.inf)
-            for mask in np.unique(sets):
-                Nm, dm = self._hull(int(mask), feet)
-                sel = sets == mask
-                N[sel, : len(dm)] = Nm
-                dd[sel, : len(dm)] = dm
-            Mp = Mw[6 + r0 : 6 + r0 + self.n_pt].reshape(4 * M, 4, n)
-            Mp[st.pt_idx] = np.matmul(N, st.pt_MR)
-            hp = hi[r0 : r0 + self.n_pt].reshape(4 * M, 4)
-            hp[:] = np.inf
-            hp[st.pt_idx] = dd
-            lo[r0 : r0 + self.n_pt] = -np.inf
-            r0 += self.n_pt
-        # ---------------------------------------------------------- footspan
+        c3 = (nrm * m).sum(axis=1)
+        ct = st.sup_cdat @ feet  # (2, M, 2)
+        ext = 0.5 * np.abs(d) + half
+        sup_lo = np.where(st.sup_fixed, (m - ext)[:, None], ct - half).reshape(-1)
+        sup_hi = np.where(st.sup_fixed, (m + ext)[:, None], ct + half).reshape(-1)
+        hs = st.hex_s
+        hok = ok[hs]
+        hex_lo = np.where(hok, (c3 - h3)[hs], -np.inf)
+        hex_hi = np.where(hok, (c3 + h3)[hs], np.inf)
+        hex_rows = np.einsum("ra,ran->rn", nrm[hs], st.hex_MR)
         off = st.fsp_F @ feet.reshape(8)
-        Mw[6 + r0 :] = st.fsp_M
-        lo[r0:] = np.where(st.fsp_active, self.fsp_lo0 - off, -np.inf)
-        hi[r0:] = np.where(st.fsp_active, self.fsp_hi0 - off, np.inf)
+        parts = [st.static, hex_rows]
+        lo = [b, sup_lo, st.fsp_lo - off, hex_lo]
+        hi = [b, sup_hi, st.fsp_hi - off, hex_hi]
+        if st.pt_MR is not None and len(st.pt_inv):
+            hulls = [self._hull(u, feet) for u in st.pt_uniq]
+            N = np.stack([h[0] for h in hulls])[st.pt_inv]  # (n_pt, 4, 2)
+            dd = np.stack([h[1] for h in hulls])[st.pt_inv].reshape(-1)
+            parts.append(np.matmul(N, st.pt_MR).reshape(-1, self.n))
+            lo.append(np.full(dd.shape, -np.inf))
+            hi.append(dd)
+        return np.concatenate(parts), np.concatenate(lo), np.concatenate(hi)
 
-    def _shifted_lam(self) -> np.ndarray | None:
-        """Previous multipliers moved one knot earlier (knot k now = knot k + 1 then)."""
+    def _warm_sense(self, st: Structure, lo: np.ndarray, hi: np.ndarray) -> np.ndarray | None:
+        """DAQP ``sense`` from the previous multipliers moved one knot earlier (knot k now is
+        knot k + 1 then); ``None`` when there is nothing to start from."""
         if self._lam is None:
             return None
-        M = self.M
-        lam = self._lam[6:]
-        out = lam.copy()
-        ns = self.n_sup
-        for s in range(2):
-            blk = lam[s * ns : (s + 1) * ns].reshape(M, 3)
-            o = out[s * ns : (s + 1) * ns].reshape(M, 3)
-            o[:-1] = blk[1:]
+        M, ns = self.M, self.n_sup
+        old = self._lam
+        new = old.copy()
+        for s in range(2):  # support rows: (M, 3) per system
+            o = new[s * ns : (s + 1) * ns].reshape(M, 3)
+            o[:-1] = old[s * ns : (s + 1) * ns].reshape(M, 3)[1:]
         if self.point:
             r0 = 2 * ns
-            blk = lam[r0 : r0 + self.n_pt].reshape(M, 16)
-            o = out[r0 : r0 + self.n_pt].reshape(M, 16)
-            o[:-1] = blk[1:]
-        return out
+            o = new[r0 : r0 + self.n_pt].reshape(M, 16)
+            o[:-1] = old[r0 : r0 + self.n_pt].reshape(M, 16)[1:]
+        ids = st.row_id[6:]
+        lam = new[ids]
+        sense = np.zeros(len(st.row_id), dtype=np.int32)
+        sense[:6] = _EQUALITY
+        sense[6:][(lam > 0) & np.isfinite(hi[6:])] = _ACTIVE
+        sense[6:][(lam < 0) & np.isfinite(lo[6:])] = _ACTIVE | _LOWER
+        return sense
 
-    def _daqp(self, dl, du, sense):
-        return daqp.solve(self.eye, self.zero_f, self.Mw, du, dl, sense, **DAQP_SETTINGS)
+    def _daqp(self, Mr, dl, du, sense):
+        return daqp.solve(self.eye, self.zero_f, Mr, du, dl, sense, **DAQP_SETTINGS)
 
     def solve(
         self,
@@ -475,40 +489,36 @@ class FastQPSolver:
         t_start = time.perf_counter() if t_start is None else t_start
         feet = np.ascontiguousarray(feet, dtype=float)
         v_ref = np.asarray(v_ref, dtype=float)
+        b = np.array(x0, dtype=float)
         st, hit = self.structure(phase, key)
         g = self._gradient(st, phase, v_ref, feet)
-        self._fill(st, feet)
+        Mr, lo, hi = self._rows_and_bounds(st, feet, b)
         w = st.Rinv.T @ g
-        shift = self.Mw @ w
-        b = np.asarray(x0, dtype=float)
-        dl = np.empty(6 + self.m)
-        du = np.empty(6 + self.m)
-        dl[:6] = du[:6] = b + shift[:6]
-        dl[6:] = np.maximum(self.lo + shift[6:], -DAQP_INF)
-        du[6:] = np.minimum(self.hi + shift[6:], DAQP_INF)
-        sense = self.sense
-        sense[:] = 0
-        sense[:6] = _EQUALITY
-        lam0 = self._shifted_lam() if self.warm_start else None
-        warm = lam0 is not None
-        if warm:
-            up = (lam0 > 0) & np.isfinite(self.hi)
-            low = (lam0 < 0) & np.isfinite(self.lo)
-            sense[6:][up] = _ACTIVE
-            sense[6:][low] = _ACTIVE | _LOWER
+        shift = Mr @ w
+        dl = np.maximum(lo + shift, -DAQP_INF)
+        du = np.minimum(hi + shift, DAQP_INF)
+        sense = self._warm_sense(st, lo, hi) if self.warm_start else None
+        warm = sense is not None
+        if not warm:
+            sense = np.zeros(len(lo), dtype=np.int32)
+            sense[:6] = _EQUALITY
         t_solve = time.perf_counter()
         setup = t_solve - t_start
-        y, _, flag, info = self._daqp(dl, du, sense)
+        y, _, flag, info = self._daqp(Mr, dl, du, sense)
         if warm and flag < 1:  # a bad working set: retry from scratch
             sense[6:] = 0
-            y, _, flag, info = self._daqp(dl, du, sense)
+            y, _, flag, info = self._daqp(Mr, dl, du, sense)
         elapsed = time.perf_counter() - t_solve
-        self.last = dict(st=st, phase=phase, g=g, b=b.copy(), feet=feet.copy())
-        ok = flag >= 1 and np.all(np.isfinite(y))
-        x = st.Rinv @ (y - w) if ok else None
-        viol = self._violations(y - w, b) if ok else {}
-        if not ok or max(viol.values()) > VIOLATION_TOL:
+        self.last = dict(st=st, phase=phase, g=g, b=b, feet=feet, Mr=Mr, lo=lo, hi=hi)
+        ok = flag >= 1 and bool(np.all(np.isfinite(y)))
+        if ok:
+            yw = y - w
+            Cv = Mr @ yw  # = C v in original units
+            worst = max(float(np.max(lo - Cv)), float(np.max(Cv - hi)))
+            ok = worst <= VIOLATION_TOL
+        if not ok:
             self._lam = None
+            viol = self._violations(st, Cv, lo, hi) if flag >= 1 else {}
             diag = QPDiagnostics(
                 "daqp-fast",
                 f"exitflag {flag}",
@@ -520,7 +530,10 @@ class FastQPSolver:
                 {k: v for k, v in viol.items() if v > 0},
             )
             raise InfeasibleQPError("MPC QP infeasible or not solved", diag)
-        self._lam = np.array(info["lam"])
+        lam = np.zeros(self.m)
+        lam[st.row_id[6:]] = info["lam"][6:]
+        self._lam = lam
+        x = st.Rinv @ yw
         obj = float(0.5 * x @ st.H @ x + g @ x)
         return FastResult(
             x=x,
@@ -533,57 +546,46 @@ class FastQPSolver:
             warm=warm,
         )
 
-    def _violations(self, yw: np.ndarray, b: np.ndarray) -> dict[str, float]:
-        """Largest violation per family at v = R⁻¹(y - w): C v = M (y - w) (original units)."""
-        Cv = self.Mw @ yw
-        r = Cv[6:]
-        lo = np.where(np.isfinite(self.lo), self.lo - r, 0.0)
-        hi = np.where(np.isfinite(self.hi), r - self.hi, 0.0)
-        out = {
-            name: float(max(0.0, lo[sl].max(initial=0.0), hi[sl].max(initial=0.0)))
-            for name, sl in self.families.items()
-        }
-        out["consistency"] = float(np.abs(Cv[:6] - b).max())
+    def _violations(self, st, Cv, lo, hi) -> dict[str, float]:
+        """Largest violation per constraint family (0 when satisfied)."""
+        with np.errstate(invalid="ignore"):
+            exc = np.maximum(np.nan_to_num(lo - Cv, nan=np.inf), np.nan_to_num(Cv - hi))
+        exc = np.maximum(exc, 0.0)
+        out = {}
+        for code, name in enumerate(("zmp_A", "zmp_B", "zmp_point", "footspan")):
+            sel = st.family == code
+            if name in self.families:
+                out[name] = float(exc[sel].max(initial=0.0))
+        out["consistency"] = float(np.abs(Cv[:6] - lo[:6]).max())
         return out
 
     # ================================================================ inspection
     def assemble_qp(self) -> QP:
-        """The last iteration's QP in the original form (same rows as ``build_qp``).
+        """The last iteration's QP in the original form and layout of ``build_qp``.
 
-        The point-contact half-planes of a polygon may come in another order than in
-        ``build_qp`` (same set of rows); everything else is row by row the same.
+        Built back from what DAQP was given: ``C = M R`` row by row at the structural row
+        indices, so comparing it with ``build_qp`` checks the least-distance data. The
+        point-contact half-planes of one polygon may come in another order than in
+        ``build_qp`` (the same set of rows).
         """
         if self.last is None:
             raise RuntimeError("no iteration solved yet")
-        st, phase, feet = self.last["st"], self.last["phase"], self.last["feet"]
-        rw = self._rows(phase)
-        M, n = self.M, self.n
-        self._fill(st, feet)
-        C = np.zeros((self.m, n))
-        Cs = C[: 2 * self.n_sup].reshape(2, M, 3, n)
-        Cs[:, :, :2] = rw["Ls"]
-        pa, pb = feet[self.legs_ab[:, 0]], feet[self.legs_ab[:, 1]]
-        d = pb - pa
-        nd = np.linalg.norm(d, axis=1)
-        nrm = np.stack([-d[:, 1], d[:, 0]], axis=1) / np.where(nd > 1e-9, nd, 1.0)[:, None]
-        f3 = (rw["fixed"] & (nd > 1e-9)[:, None])[..., None]
-        Cs[:, :, 2] = np.where(f3, np.einsum("sa,skan->skn", nrm, self.ZS), 0.0)
-        r0 = 2 * self.n_sup
-        if self.point:
-            Cp = C[r0 : r0 + self.n_pt].reshape(4 * M, 4, n)
-            sets = st.pt_sets.reshape(-1)[st.pt_idx]
-            Z = self.Zpt.reshape(4 * M, 2, n)[st.pt_idx]
-            for q, mask in enumerate(sets):
-                Nm, _ = self._hull(int(mask), feet)
-                Cp[st.pt_idx[q], : len(Nm)] = Nm @ Z[q]
-            r0 += self.n_pt
-        C[r0:] = rw["Cf"]
+        st, Mr, lo, hi = self.last["st"], self.last["Mr"], self.last["lo"], self.last["hi"]
+        R, _ = lapack.dpotrf(st.H, lower=0, clean=1)
+        C = np.zeros((self.m, self.n))
+        l = np.full(self.m, -np.inf)
+        u = np.full(self.m, np.inf)
+        ids = st.row_id[6:]
+        C[ids] = Mr[6:] @ R
+        l[ids], u[ids] = lo[6:], hi[6:]
+        # rows whose bounds are both infinite carry no constraint: zero them like build_qp
+        C[~(np.isfinite(l) | np.isfinite(u))] = 0.0
         return QP(
             H=st.H.copy(),
             g=self.last["g"].copy(),
             C=C,
-            l=self.lo.copy(),
-            u=self.hi.copy(),
+            l=l,
+            u=u,
             A=self.A.copy(),
             b=self.last["b"].copy(),
             layout=self.lay,

@@ -23,7 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .gait import REST, CrawlGait, GaitPhase, Swing, build_phase
+from .gait import _EPS, REST, CrawlGait, GaitPhase, Swing, _support_weight, build_phase
+from .legs import FOOTSPAN_PAIRS
 
 #: Slots considered before the current one (``CrawlGait.predict``'s ``back``).
 _BACK = 8
@@ -46,15 +47,126 @@ def structure_key(phase: GaitPhase) -> tuple:
     )
 
 
+def canonical_values(vals: tuple[int, ...], current: int) -> tuple:
+    """``vals`` with the past slots that cannot influence the phase replaced by ``None``.
+
+    ``vals[current]`` is the slot holding ``t0``. Scanning the past slots from the newest,
+    once every leg's last swing has been seen, older slots matter to nothing in the phase:
+    the mid-stance of a current foothold starts at its leg's last touchdown, the designation
+    weight interpolates from the last breakpoint of its pair (a swing of the pair or a rest
+    slot, newer than or equal to the pair's last swing), and every walking-time difference
+    used by the lead is taken after those instants.
+    """
+    seen: set[int] = set()
+    for i in range(current - 1, -1, -1):
+        v = vals[i]
+        if v >= 0:
+            seen.add(v)
+            if len(seen) == 4:
+                return (None,) * i + vals[i:]
+    return vals
+
+
+def phase_from_slots(
+    gait: CrawlGait, t0: float, v_ref: np.ndarray, s0: int, vals: tuple[int, ...]
+) -> GaitPhase:
+    """``build_phase(gait, t0, v_ref)`` from the slot values, vectorised over legs and swings.
+
+    Same rules as :func:`centauro_gait.gait.build_phase` (tests compare the two field by
+    field): a leg swings on [lift-off, touchdown), its foothold index counts the touchdowns
+    after ``t0``; mid-stance of a foothold between its touchdown and the next lift-off.
+    """
+    del v_ref  # the slot values already hold the prediction
+    p = gait.params
+    M, M_P, slot = p.M, p.M_P, p.slot_time
+    times = t0 + p.dt * np.arange(M + 1)
+    t_look = t0 + p.horizon + 2 * p.T
+    gap = slot - p.swing_time
+    va = np.asarray(vals)
+    idx = np.flatnonzero(va >= 0)
+    legs = va[idx]
+    lift = (s0 + idx) * slot + gap
+    td = (s0 + idx + 1) * slot
+    swings = tuple(
+        Swing(leg=int(j), slot=int(s0 + i), lift_off=float(a), touchdown=float(b))
+        for j, i, a, b in zip(legs, idx, lift, td, strict=True)
+    )
+    onehot = legs[:, None] == np.arange(4)[None, :]  # (S, 4)
+    future = td > t0 + _EPS
+
+    def stance_index(tt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        swing = (tt[None, :] >= lift[:, None] - _EPS) & (tt[None, :] < td[:, None] - _EPS)
+        landed = (tt[None, :] >= td[:, None] - _EPS) & future[:, None]
+        st = ~((onehot.T.astype(int) @ swing.astype(int)) > 0)
+        return st.T, (onehot.T.astype(int) @ landed.astype(int)).T
+
+    stance, foothold = stance_index(times)
+    if foothold.size and int(foothold.max()) > M_P:
+        raise RuntimeError("internal: more touchdowns in the horizon than M_P (validation gap)")
+    touchdown = np.full((4, M_P), np.nan)
+    mid = np.full((4, M_P + 1), np.nan)
+    for j in range(4):
+        mine = legs == j
+        fut, past = mine & future, mine & ~future
+        ftd, flift = td[fut], lift[fut]
+        touchdown[j, : min(M_P, len(ftd))] = ftd[:M_P]
+        starts = np.concatenate([[td[past][-1] if past.any() else np.nan], ftd])
+        for i in range(min(M_P + 1, len(starts))):
+            if np.isfinite(starts[i]):
+                end = flift[i] if i < len(flift) else starts[i] + p.beta * p.T
+                mid[j, i] = 0.5 * (starts[i] + end)
+    (a1, b1), (a2, b2) = p.partition_legs
+    vl = list(vals)
+    weight = np.stack(
+        [_support_weight(times, a1, b1, s0, vl, p), _support_weight(times, a2, b2, s0, vl, p)],
+        axis=1,
+    )
+    for s_, (a, b) in enumerate(p.partition_legs):
+        weight[~stance[:, a], s_] = 1.0
+        weight[~stance[:, b], s_] = 0.0
+    bounds = np.array(sorted({t0, t_look} | set(lift.tolist()) | set(td.tolist())))
+    mids = 0.5 * (bounds[:-1] + bounds[1:])
+    probe = np.concatenate([mids[bounds[1:] > t0 + _EPS], times])
+    pst, pidx = stance_index(probe)
+    combos = []
+    for i, j in FOOTSPAN_PAIRS:
+        ci, cj = pidx[:, i], pidx[:, j]
+        ok = pst[:, i] & pst[:, j] & (ci <= M_P) & (cj <= M_P) & ((ci > 0) | (cj > 0))
+        combos.append(tuple(sorted(set(zip(ci[ok].tolist(), cj[ok].tolist(), strict=True)))))
+    slot_idx = np.floor(times / slot + _EPS).astype(int) - s0
+    return GaitPhase(
+        t0=t0,
+        times=times,
+        stance=stance,
+        foothold=foothold,
+        weight=weight,
+        touchdown=touchdown,
+        mid_stance=mid,
+        footspan_combos=tuple(combos),
+        swings=swings,
+        walking=va[slot_idx] >= 0,
+        slot0=s0,
+        slot_values=tuple(vals),
+        slot_time=slot,
+    )
+
+
+def _reference_phase(gait, t0, v_ref, s0, vals):
+    return build_phase(gait, t0, v_ref)
+
+
 class PhaseCache:
     """``build_phase`` with memoisation; :meth:`build` returns the same phase (to ~1e-15 s).
 
     Args:
         max_size: Entries kept per cache (least recently used dropped).
+        reference: Build missing phases with ``build_phase`` itself instead of the
+            vectorised :func:`phase_from_slots` (same result; for tests).
     """
 
-    def __init__(self, max_size: int = 2048):
+    def __init__(self, max_size: int = 2048, reference: bool = False):
         self.max_size = max_size
+        self.reference = reference
         self._vals: OrderedDict[tuple, tuple[int, ...]] = OrderedDict()
         self._phases: OrderedDict[tuple, _Template] = OrderedDict()
         self.hits = 0
@@ -90,11 +202,12 @@ class PhaseCache:
         v_ref = np.asarray(v_ref, dtype=float)
         s0, vals = self.slot_values(gait, t0, v_ref)
         offset = int(round((t0 - s0 * p.slot_time) * 1e9))
-        key = (vals, offset)
+        key = (canonical_values(vals, gait.slot_of(t0) - s0), offset)
         tpl = self._phases.get(key)
         if tpl is None:
             self.misses += 1
-            phase = build_phase(gait, t0, v_ref)
+            make = _reference_phase if self.reference else phase_from_slots
+            phase = make(gait, t0, v_ref, s0, vals)
             for arr in (phase.stance, phase.foothold, phase.weight, phase.walking):
                 arr.flags.writeable = False
             tpl = _Template(phase, s0, structure_key(phase))
