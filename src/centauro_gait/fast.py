@@ -68,7 +68,8 @@ class Structure:
 
     Attributes:
         H: (n, n) Hessian.  Rinv: (n, n) ``R⁻¹`` with ``H = RᵀR``.
-        G_feet: (n, 8) map of the current feet (flattened) to g (centring + regularisation).
+        G_all: (n, 2M + 12) map of [v_k (k = 1..M), v_M, feet, v_ref] to g; g_nom: constant
+            part of g (nominal offsets p̄ of (24)).
         fs_mask: (M, 4) footstep (24) rows present at knots 1..M.
         fs_cols, fs_src: scatter of the footstep residuals onto predicted-foothold columns.
         sup_fixed: (2, M, 1) both feet of the pair fixed (hexagon), else designated square.
@@ -76,14 +77,15 @@ class Structure:
         static: (6 + 4M + n_fsp, n) transformed rows that do not depend on the feet.
         fsp_lo, fsp_hi, fsp_F: bounds of the footspan rows in use before the feet offset F·feet.
         hex_s, hex_MR: system and transformed (Z_s,k R⁻¹) rows of each hexagon row.
-        pt_uniq, pt_inv, pt_MR: polygons (leg bitmasks) in use, which one each point uses,
+        pt_uniq, pt_masks, pt_MR: polygons (leg bitmasks) in use, the one of each point,
             transformed ZMP rows (n_pt, 2, n) of the points.
         row_id, family: structural row index and constraint family code of every row.
     """
 
     H: np.ndarray
     Rinv: np.ndarray
-    G_feet: np.ndarray
+    G_all: np.ndarray
+    g_nom: np.ndarray
     fs_mask: np.ndarray
     fs_cols: np.ndarray
     fs_src: np.ndarray
@@ -96,7 +98,7 @@ class Structure:
     hex_s: np.ndarray
     hex_MR: np.ndarray
     pt_uniq: tuple[int, ...]
-    pt_inv: np.ndarray
+    pt_masks: np.ndarray
     pt_MR: np.ndarray
     row_id: np.ndarray
     family: np.ndarray
@@ -118,13 +120,13 @@ class FastResult:
 
 def _cholesky_inverse(H: np.ndarray) -> np.ndarray:
     """``R⁻¹`` (upper triangular) with ``H = RᵀR``; raises on a non positive-definite H."""
-    R, info = lapack.dpotrf(H, lower=0, clean=1)
+    R, info = lapack.dpotrf(np.array(H, order="F"), lower=0, clean=1, overwrite_a=1)
     if info != 0:
         raise np.linalg.LinAlgError(f"Hessian not positive definite (dpotrf info {info})")
-    Rinv, info = lapack.dtrtri(R, lower=0)
+    Rinv, info = lapack.dtrtri(R, lower=0, overwrite_c=1)
     if info != 0:
         raise np.linalg.LinAlgError(f"singular Cholesky factor (dtrtri info {info})")
-    return np.triu(Rinv)
+    return np.ascontiguousarray(Rinv)
 
 
 class FastQPSolver:
@@ -219,7 +221,8 @@ class FastQPSolver:
         self.eye = np.eye(n)
         self.zero_f = np.zeros(n)
         self._lam: np.ndarray | None = None
-        self._hulls: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._geom: dict = {}
+        self._fsp_cache: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self._feet_key: bytes | None = None
         self.last: dict | None = None
 
@@ -231,11 +234,13 @@ class FastQPSolver:
         base = lay.P.start + 2 * (np.arange(4)[None, :] * p.M_P + fh - 1)  # column of x
         # footstep (24): rows p_{j,i} - c_k for stance feet
         fs_mask = st & ((fh > 0) | p.footstep_cost_on_fixed)
-        Lf = np.broadcast_to(-self.Xc[:, None], (M, 4, 2, n)).copy()
         var = fs_mask & (fh > 0)
-        kk, jj = np.nonzero(var)
+        mk, mj = np.nonzero(fs_mask)
+        Lf = -self.Xc[mk]  # (rows, 2, n): p_{j,i} - c_k for the masked (k, j), k-major
+        sel = np.flatnonzero(var[mk, mj])
+        cols = base[mk[sel], mj[sel]]
         for ax in range(2):
-            Lf[kk, jj, ax, base[kk, jj] + ax] += 1.0
+            Lf[sel, ax, cols + ax] += 1.0
         # auxiliary targets (1 - w) p_a + w p_b
         coef = np.zeros((2, M, 4))
         Lt = np.zeros((2, M, 2, n))
@@ -265,12 +270,23 @@ class FastQPSolver:
             if p.zmp_between_knots:
                 use1 = all_fixed[:-1] & (phase.stance[:-1].sum(axis=1) >= 3)
                 sets[:, 1:] = np.where(use1, phase.stance[:-1] @ bits, 0)[:, None]
-        # footspan (26)
+        Cf, F, active = self._footspan(phase.footspan_combos)
+        return dict(
+            fs_mask=fs_mask, Lf=Lf, var=var, base=base, Ls=Ls, cdat=cdat, fixed=fixed,
+            sets=sets, Cf=Cf, F=F, active=active,
+        )
+
+    def _footspan(self, all_combos: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(C (n_fs, n), F (n_fs, 8), active) of (26): C v + F·feet within the bounds."""
+        hit = self._fsp_cache.get(all_combos)
+        if hit is not None:
+            return hit
+        p, lay, n = self.params, self.lay, self.n
         Cf = np.zeros((self.n_fs, n))
         F = np.zeros((self.n_fs, 8))
         active = np.zeros(self.n_fs, dtype=bool)
         for pidx, (i, j) in enumerate(FOOTSPAN_PAIRS):
-            combos = phase.footspan_combos[pidx]
+            combos = all_combos[pidx]
             if len(combos) > 2 * p.M_P:
                 raise RuntimeError("internal: more footspan combinations than the structure holds")
             for slot, (ci, cj) in enumerate(combos):
@@ -285,18 +301,17 @@ class FastQPSolver:
                     else:
                         F[r + ax, 2 * j + ax] -= 1.0
                 active[r : r + 2] = True
-        return dict(
-            fs_mask=fs_mask, Lf=Lf, var=var, base=base, Ls=Ls, cdat=cdat, fixed=fixed,
-            sets=sets, Cf=Cf, F=F, active=active,
-        )
+        self._fsp_cache[all_combos] = (Cf, F, active)
+        return Cf, F, active
 
     def _build_structure(self, phase: GaitPhase) -> Structure:
         p, M, n = self.params, self.M, self.n
         rw = self._rows(phase)
         fs_mask, Lf, Ls = rw["fs_mask"], rw["Lf"], rw["Ls"]
-        Lsel = Lf[fs_mask].reshape(-1, n)
         Lz = Ls.reshape(-1, n)
-        H = self.H_const + p.w_footstep * (Lsel.T @ Lsel) + p.w_zmp_aux * (Lz.T @ Lz)
+        Lw = np.concatenate([np.sqrt(p.w_footstep) * Lf.reshape(-1, n), np.sqrt(p.w_zmp_aux) * Lz])
+        H = Lw.T @ Lw  # numpy uses a symmetric rank-k update for aᵀa
+        H += self.H_const
         H = 0.5 * (H + H.T)
         Rinv = _cholesky_inverse(H)
         # centring: g += -w Σ Lsᵀ ct, ct = cdat · feet
@@ -305,8 +320,26 @@ class FastQPSolver:
         kk, jj = np.nonzero(rw["var"])
         base = rw["base"][kk, jj]
         src0 = (kk * 4 + jj) * 2
-        M_sup = (Lz @ Rinv).reshape(2, M, 2, n)
         act = np.flatnonzero(rw["active"])
+        pt_idx = np.flatnonzero(rw["sets"].ravel()) if self.point else np.zeros(0, dtype=int)
+        # every row that DAQP sees, transformed by one product: [A; supports; footspan; points]
+        src = np.concatenate(
+            [self.A, Lz, rw["Cf"][act], self.Zpt.reshape(4 * M, 2, n)[pt_idx].reshape(-1, n)]
+        )
+        T = src @ Rinv
+        n_st = 6 + 4 * M + len(act)
+        M_sup = T[6 : 6 + 4 * M].reshape(2, M, 2, n)
+        # footstep residual r = feet·[i = 0] - p̄ - τ v_ref: feet and p̄ parts are structural
+        wf, Xc2 = p.w_footstep, self.Xc.reshape(2 * M, n)
+        mask0 = fs_mask & (phase.foothold[1:] == 0)
+        G_fs = -wf * np.einsum("kj,kan->nja", mask0.astype(float), self.Xc).reshape(n, 8)
+        r_nom = np.where(fs_mask[..., None], -self.nominal[None], 0.0)  # (M, 4, 2)
+        g_nom = -wf * (r_nom.sum(axis=1).reshape(-1) @ Xc2)
+        fs_cols = np.concatenate([base, base + 1])
+        fs_src = np.concatenate([src0, src0 + 1])
+        if fs_cols.size:
+            g_nom += wf * np.bincount(fs_cols, weights=r_nom.reshape(-1)[fs_src], minlength=n)
+        G_all = np.hstack([self.G_vel, self.G_term, self.G_reg_feet + G_cent + G_fs, self.G_reg_v])
         fam = self.families
         ks = np.arange(M)
         # structural ids: support rows s*3M + 3k + r, points base + 4 (4k + q) + e
@@ -317,31 +350,32 @@ class FastQPSolver:
         ids = [np.full(6, -1), sup_id, fam["footspan"].start + act, hex_id]
         codes = [np.full(6, 4), np.repeat([0, 1], 2 * M), np.full(len(act), 3),
                  hs.astype(np.int64)]
-        pt_idx = np.flatnonzero(rw["sets"].ravel())
         if self.point:
-            uniq, inv = np.unique(rw["sets"].ravel()[pt_idx], return_inverse=True)
-            pt_MR = self.Zpt.reshape(4 * M, 2, n)[pt_idx] @ Rinv
+            masks = rw["sets"].ravel()[pt_idx]
+            uniq = np.unique(masks)
+            pt_MR = T[n_st:].reshape(-1, 2, n)
             ids.append((fam["zmp_point"].start + 4 * pt_idx[:, None] + np.arange(4)).ravel())
             codes.append(np.full(4 * len(pt_idx), 2))
         else:
-            uniq, inv, pt_MR = np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), None
+            uniq, masks, pt_MR = np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), None
         return Structure(
             H=H,
             Rinv=Rinv,
-            G_feet=self.G_reg_feet + G_cent,
+            G_all=G_all,
+            g_nom=g_nom,
             fs_mask=fs_mask,
-            fs_cols=np.concatenate([base, base + 1]),
-            fs_src=np.concatenate([src0, src0 + 1]),
+            fs_cols=fs_cols,
+            fs_src=fs_src,
             sup_fixed=rw["fixed"][..., None],
             sup_cdat=rw["cdat"],
-            static=np.vstack([self.A @ Rinv, M_sup.reshape(4 * M, n), rw["Cf"][act] @ Rinv]),
+            static=T[:n_st],
             fsp_lo=self.fsp_lo0[act],
             fsp_hi=self.fsp_hi0[act],
             fsp_F=rw["F"][act],
             hex_s=hs,
             hex_MR=np.ascontiguousarray(M_sup[hs, hk]),
             pt_uniq=tuple(int(u) for u in uniq),
-            pt_inv=inv,
+            pt_masks=masks,
             pt_MR=pt_MR,
             row_id=np.concatenate(ids),
             family=np.concatenate(codes),
@@ -362,89 +396,99 @@ class FastQPSolver:
         return st, False
 
     # ================================================================ per iteration
-    def _walk_time_fn(self, phase: GaitPhase):
-        """W(t): walking time accumulated since the first considered slot; walk_time = ΔW."""
+    @staticmethod
+    def _lead_times(phase: GaitPhase, fh: np.ndarray) -> np.ndarray:
+        """τ (M, 4) = walk_time(t_k, mid-stance of the foothold of leg j at knot k), 0 if none.
+
+        walk_time(a, b) = W(b) - W(a) with W the walking time accumulated since the first
+        considered slot (piecewise linear; beyond the last slot it goes on if that one walks).
+        """
         vals = np.asarray(phase.slot_values)
         slot = phase.slot_time
         xs = (phase.slot0 + np.arange(len(vals) + 1)) * slot
-        cum = np.concatenate([[0.0], np.cumsum(np.where(vals >= 0, slot, 0.0))])
-        go_on = len(vals) > 0 and vals[-1] >= 0
-
-        def W(t: np.ndarray) -> np.ndarray:
-            out = np.interp(t, xs, cum)
-            if go_on:
-                out = out + np.maximum(0.0, t - xs[-1])
-            return out
-
-        return W
+        cum = np.zeros(len(vals) + 1)
+        np.cumsum((vals >= 0) * slot, out=cum[1:])
+        mid = phase.mid_stance[np.arange(4)[None, :], fh]  # (M, 4)
+        ok = np.isfinite(mid)
+        t = np.concatenate([np.where(ok, mid, 0.0).reshape(-1), phase.times[1:]])
+        W = np.interp(t, xs, cum)
+        if len(vals) and vals[-1] >= 0:
+            W += np.maximum(0.0, t - xs[-1])
+        n = mid.size
+        return np.where(ok, W[:n].reshape(mid.shape) - W[n:, None], 0.0)
 
     def _gradient(self, st: Structure, phase: GaitPhase, v_ref, feet) -> np.ndarray:
         p, M = self.params, self.M
-        fflat = feet.reshape(8)
-        vk = np.where(phase.walking[:, None], v_ref[None, :], 0.0)
-        g = self.G_vel @ vk[1:].reshape(-1) + self.G_term @ vk[M]
-        g += st.G_feet @ fflat + self.G_reg_v @ v_ref
-        # footstep (24) residuals p - c - p̄ - lead, r (M, 4, 2)
-        fh = phase.foothold[1:]
-        r = np.where((fh == 0)[..., None], feet[None], 0.0) - self.nominal[None]
-        if p.footstep_lead:
-            mid = phase.mid_stance[np.arange(4)[None, :], fh]  # (M, 4)
-            ok = np.isfinite(mid)
-            W = self._walk_time_fn(phase)
-            tau = np.where(ok, W(np.where(ok, mid, 0.0)) - W(phase.times[1:])[:, None], 0.0)
-            r = r - tau[..., None] * v_ref
-        r = np.where(st.fs_mask[..., None], r, 0.0)
-        wf = p.w_footstep
-        g -= wf * (r.sum(axis=1).reshape(-1) @ self.Xc.reshape(2 * M, -1))
-        if st.fs_cols.size:
-            g += wf * np.bincount(st.fs_cols, weights=r.reshape(-1)[st.fs_src], minlength=self.n)
+        z = np.empty(2 * M + 12)
+        np.multiply(phase.walking[1:, None], v_ref[None, :], out=z[: 2 * M].reshape(M, 2))
+        z[2 * M : 2 * M + 2] = z[2 * M - 2 : 2 * M]  # v at knot M (terminal)
+        z[2 * M + 2 : 2 * M + 10] = feet.reshape(8)
+        z[2 * M + 10 :] = v_ref
+        g = st.G_all @ z + st.g_nom
+        if p.footstep_lead:  # lead part of the footstep residual: -τ v_ref
+            T = np.where(st.fs_mask, self._lead_times(phase, phase.foothold[1:]), 0.0)
+            wf = p.w_footstep
+            g += wf * ((T.sum(axis=1)[:, None] * v_ref).reshape(-1) @ self.Xc.reshape(2 * M, -1))
+            if st.fs_cols.size:
+                rt = (T[..., None] * v_ref).reshape(-1)
+                g -= wf * np.bincount(st.fs_cols, weights=rt[st.fs_src], minlength=self.n)
         return g
 
-    def _hull(self, mask: int, feet: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(N (4, 2), d (4,)) half-planes of the polygon ``mask``, padded with inactive slots."""
-        h = self._hulls.get(mask)
-        if h is None:
-            legs = [j for j in range(4) if mask >> j & 1]
-            Nm, dm = _halfplanes(feet[legs], self.params.zmp_margin)
-            N, d = np.zeros((4, 2)), np.full(4, np.inf)
-            N[: len(dm)], d[: len(dm)] = Nm, dm
-            h = (N, d)
-            self._hulls[mask] = h
-        return h
-
-    def _rows_and_bounds(self, st: Structure, feet: np.ndarray, b: np.ndarray):
-        """(Mr, lo, hi): this iteration's transformed rows and original-space bounds."""
+    def _feet_geometry(self, feet: np.ndarray) -> dict:
+        """Everything computed from the current feet alone (recomputed at touchdowns only)."""
         fk = feet.tobytes()
-        if fk != self._feet_key:
-            self._hulls.clear()
-            self._feet_key = fk
+        if fk == self._feet_key:
+            return self._geom
         half = self.half
-        # auxiliary supports: hexagon of a fixed pair, else square around the designated point
         pa, pb = feet[self.legs_ab[:, 0]], feet[self.legs_ab[:, 1]]  # (2, 2) per system
         m, d = 0.5 * (pa + pb), pb - pa
-        nd = np.sqrt((d * d).sum(axis=1))
+        nd = np.linalg.norm(d, axis=1)
         ok = nd > 1e-9
         nrm = np.stack([-d[:, 1], d[:, 0]], axis=1) / np.where(ok, nd, 1.0)[:, None]
         h3 = np.abs(nrm) @ half
         c3 = (nrm * m).sum(axis=1)
-        ct = st.sup_cdat @ feet  # (2, M, 2)
         ext = 0.5 * np.abs(d) + half
-        sup_lo = np.where(st.sup_fixed, (m - ext)[:, None], ct - half).reshape(-1)
-        sup_hi = np.where(st.sup_fixed, (m + ext)[:, None], ct + half).reshape(-1)
+        self._geom = dict(
+            hex_lo=(m - ext)[:, None],
+            hex_hi=(m + ext)[:, None],
+            nrm=nrm,
+            n_lo=np.where(ok, c3 - h3, -np.inf),
+            n_hi=np.where(ok, c3 + h3, np.inf),
+            N=np.zeros((16, 4, 2)),
+            d=np.full((16, 4), np.inf),
+            have=set(),
+        )
+        self._feet_key = fk
+        return self._geom
+
+    def _hulls_for(self, geom: dict, masks: tuple[int, ...], feet: np.ndarray) -> None:
+        """Fill the half-planes (padded to 4) of the point-contact polygons ``masks``."""
+        for mask in masks:
+            if mask not in geom["have"]:
+                legs = [j for j in range(4) if mask >> j & 1]
+                Nm, dm = _halfplanes(feet[legs], self.params.zmp_margin)
+                geom["N"][mask, : len(dm)] = Nm
+                geom["d"][mask, : len(dm)] = dm
+                geom["have"].add(mask)
+
+    def _rows_and_bounds(self, st: Structure, feet: np.ndarray, b: np.ndarray):
+        """(Mr, lo, hi): this iteration's transformed rows and original-space bounds."""
+        geom = self._feet_geometry(feet)
+        half = self.half
+        # auxiliary supports: hexagon of a fixed pair, else square around the designated point
+        ct = st.sup_cdat @ feet  # (2, M, 2)
+        sup_lo = np.where(st.sup_fixed, geom["hex_lo"], ct - half).reshape(-1)
+        sup_hi = np.where(st.sup_fixed, geom["hex_hi"], ct + half).reshape(-1)
         hs = st.hex_s
-        hok = ok[hs]
-        hex_lo = np.where(hok, (c3 - h3)[hs], -np.inf)
-        hex_hi = np.where(hok, (c3 + h3)[hs], np.inf)
-        hex_rows = np.einsum("ra,ran->rn", nrm[hs], st.hex_MR)
+        hex_rows = np.einsum("ra,ran->rn", geom["nrm"][hs], st.hex_MR)
         off = st.fsp_F @ feet.reshape(8)
         parts = [st.static, hex_rows]
-        lo = [b, sup_lo, st.fsp_lo - off, hex_lo]
-        hi = [b, sup_hi, st.fsp_hi - off, hex_hi]
-        if st.pt_MR is not None and len(st.pt_inv):
-            hulls = [self._hull(u, feet) for u in st.pt_uniq]
-            N = np.stack([h[0] for h in hulls])[st.pt_inv]  # (n_pt, 4, 2)
-            dd = np.stack([h[1] for h in hulls])[st.pt_inv].reshape(-1)
-            parts.append(np.matmul(N, st.pt_MR).reshape(-1, self.n))
+        lo = [b, sup_lo, st.fsp_lo - off, geom["n_lo"][hs]]
+        hi = [b, sup_hi, st.fsp_hi - off, geom["n_hi"][hs]]
+        if st.pt_MR is not None and len(st.pt_masks):
+            self._hulls_for(geom, st.pt_uniq, feet)
+            parts.append(np.matmul(geom["N"][st.pt_masks], st.pt_MR).reshape(-1, self.n))
+            dd = geom["d"][st.pt_masks].reshape(-1)
             lo.append(np.full(dd.shape, -np.inf))
             hi.append(dd)
         return np.concatenate(parts), np.concatenate(lo), np.concatenate(hi)
