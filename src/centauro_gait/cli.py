@@ -19,7 +19,8 @@ def _walk(args: argparse.Namespace) -> int:
 
     resolve_solver(args.solver)
     scenario = load_scenario(args.scenario)
-    traj = run_scenario(scenario, solver=args.solver, progress=not args.quiet)
+    fast = False if args.naive else None
+    traj = run_scenario(scenario, solver=args.solver, progress=not args.quiet, fast=fast)
     out = Path(args.out)
     summ = write_walk(traj, out)
     if not args.no_plots:
@@ -85,6 +86,11 @@ def build_parser() -> argparse.ArgumentParser:
     walk.add_argument("--out", required=True, help="output directory")
     walk.add_argument("--solver", default=DEFAULT_SOLVER, help="qpsolvers backend name")
     walk.add_argument("--no-plots", action="store_true", help="do not write PNG plots")
+    walk.add_argument(
+        "--naive",
+        action="store_true",
+        help="reference MPC path: rebuild and cold-solve every QP (default: fast path with daqp)",
+    )
     walk.add_argument("--ik", action="store_true", help="also run the whole-body IK (joints.npz)")
     walk.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     walk.set_defaults(func=_walk)

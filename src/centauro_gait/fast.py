@@ -180,8 +180,9 @@ class FastQPSolver:
                 if i == 1:
                     G_reg_feet[:, 2 * j : 2 * j + 2] -= WL.T
                 self.G_reg_v -= p.T * WL.T
-        self.H_const = H
+        self.H_const = 0.5 * (H + H.T)
         self.G_reg_feet = G_reg_feet
+        self.G_all0 = np.hstack([self.G_vel, self.G_term, G_reg_feet, self.G_reg_v])
 
         # ------------------------------------------------------------ constant maps
         self.Xc = np.ascontiguousarray(maps.X[1:, 0:2])  # (M, 2, n) CoM positions k = 1..M
@@ -310,12 +311,12 @@ class FastQPSolver:
         fs_mask, Lf, Ls = rw["fs_mask"], rw["Lf"], rw["Ls"]
         Lz = Ls.reshape(-1, n)
         Lw = np.concatenate([np.sqrt(p.w_footstep) * Lf.reshape(-1, n), np.sqrt(p.w_zmp_aux) * Lz])
-        H = Lw.T @ Lw  # numpy uses a symmetric rank-k update for aᵀa
-        H += self.H_const
-        H = 0.5 * (H + H.T)
+        H = Lw.T @ Lw  # numpy uses a symmetric rank-k update for aᵀa: exactly symmetric
+        H += self.H_const  # symmetrised in __init__
         Rinv = _cholesky_inverse(H)
-        # centring: g += -w Σ Lsᵀ ct, ct = cdat · feet
-        G_cent = -p.w_zmp_aux * np.einsum("skan,skj->nja", Ls, rw["cdat"]).reshape(n, 8)
+        # centring: g += -w Σ Lsᵀ ct, ct = cdat · feet; as a map of the feet (n, 8)
+        Gc = rw["cdat"].reshape(2 * M, 4).T @ Ls.reshape(2 * M, 2 * n)  # (4, 2n) [j, (a, n)]
+        G_cent = -p.w_zmp_aux * Gc.reshape(4, 2, n).transpose(2, 0, 1).reshape(n, 8)
         # scatter of footstep residuals r (M, 4, 2) onto the predicted-foothold columns
         kk, jj = np.nonzero(rw["var"])
         base = rw["base"][kk, jj]
@@ -332,14 +333,16 @@ class FastQPSolver:
         # footstep residual r = feet·[i = 0] - p̄ - τ v_ref: feet and p̄ parts are structural
         wf, Xc2 = p.w_footstep, self.Xc.reshape(2 * M, n)
         mask0 = fs_mask & (phase.foothold[1:] == 0)
-        G_fs = -wf * np.einsum("kj,kan->nja", mask0.astype(float), self.Xc).reshape(n, 8)
+        Gf = mask0.T.astype(float) @ self.Xc.reshape(M, 2 * n)  # (4, 2n)
+        G_fs = -wf * Gf.reshape(4, 2, n).transpose(2, 0, 1).reshape(n, 8)
         r_nom = np.where(fs_mask[..., None], -self.nominal[None], 0.0)  # (M, 4, 2)
         g_nom = -wf * (r_nom.sum(axis=1).reshape(-1) @ Xc2)
         fs_cols = np.concatenate([base, base + 1])
         fs_src = np.concatenate([src0, src0 + 1])
         if fs_cols.size:
             g_nom += wf * np.bincount(fs_cols, weights=r_nom.reshape(-1)[fs_src], minlength=n)
-        G_all = np.hstack([self.G_vel, self.G_term, self.G_reg_feet + G_cent + G_fs, self.G_reg_v])
+        G_all = self.G_all0.copy()
+        G_all[:, 2 * M + 2 : 2 * M + 10] += G_cent + G_fs
         fam = self.families
         ks = np.arange(M)
         # structural ids: support rows s*3M + 3k + r, points base + 4 (4k + q) + e
@@ -352,7 +355,7 @@ class FastQPSolver:
                  hs.astype(np.int64)]
         if self.point:
             masks = rw["sets"].ravel()[pt_idx]
-            uniq = np.unique(masks)
+            uniq = sorted(set(masks.tolist()))
             pt_MR = T[n_st:].reshape(-1, 2, n)
             ids.append((fam["zmp_point"].start + 4 * pt_idx[:, None] + np.arange(4)).ravel())
             codes.append(np.full(4 * len(pt_idx), 2))

@@ -48,10 +48,11 @@ class WalkingMPC:
         solver: qpsolvers backend name (``"proxsuite"`` by default).
         com: Initial planar CoM position; the feet start at the nominal stance around it.
         feet: (4, 2) initial footholds (report order), instead of the nominal stance.
-        fast: Use the fast path (:mod:`centauro_gait.fast`: structure cache, DAQP on the
-            least-distance form, warm start); ``False`` rebuilds every matrix with
-            :func:`~centauro_gait.qp.build_qp` and solves cold with ``solver`` (the reference).
-            The fast path always uses DAQP; ``solver`` applies to the naive path.
+        fast: ``True``: the fast path (:mod:`centauro_gait.fast`: structure cache, DAQP on the
+            least-distance form, warm start; DAQP only). ``False``: the reference path, every
+            matrix rebuilt by :func:`~centauro_gait.qp.build_qp` and solved cold by
+            ``solver``. ``None`` (default): fast when ``solver`` is ``"daqp"``.
+        solver_settings: Backend settings of the reference path (e.g. ``primal_tol``).
     """
 
     def __init__(
@@ -60,7 +61,8 @@ class WalkingMPC:
         solver: str = DEFAULT_SOLVER,
         com: np.ndarray | tuple[float, float] = (0.0, 0.0),
         feet: np.ndarray | None = None,
-        fast: bool = True,
+        fast: bool | None = None,
+        solver_settings: dict | None = None,
     ):
         self.params = params if params is not None else Params()
         resolve_solver(solver)
@@ -76,7 +78,14 @@ class WalkingMPC:
         self.k = 0
         self.last_plan: Plan | None = None
         self._landed: set[tuple[int, int]] = set()
+        if fast is None:
+            fast = solver == "daqp"
+        elif fast and solver != "daqp":
+            raise ParameterError(
+                f"fast=True solves with DAQP; got solver={solver!r} (use fast=False for it)"
+            )
         self.fast = bool(fast)
+        self.solver_settings = dict(solver_settings or {})
         self._fast = FastQPSolver(self.params, self.maps) if self.fast else None
         self._phases = PhaseCache() if self.fast else None
         self._last_qp = None
@@ -122,7 +131,7 @@ class WalkingMPC:
         setup = time.perf_counter() - t_start
         self.qp_size = (qp.n_variables, qp.n_inequalities, qp.n_equalities)
         self.last_qp = qp
-        res = solve(qp, self.solver, iteration=self.k)
+        res = solve(qp, self.solver, iteration=self.k, **self.solver_settings)
         plan = make_plan(
             res.x,
             self.maps,

@@ -66,10 +66,15 @@ def run_scenario(
     solver: str = DEFAULT_SOLVER,
     params: Params | None = None,
     progress: bool = False,
+    fast: bool | None = None,
 ) -> Trajectory:
-    """Walk ``scenario`` in closed loop and return the executed trajectory."""
+    """Walk ``scenario`` in closed loop and return the executed trajectory.
+
+    ``fast`` selects the MPC path (see :class:`~centauro_gait.mpc.WalkingMPC`; ``False``:
+    the reference path that rebuilds and cold-solves every QP).
+    """
     p = params if params is not None else scenario.make_params()
-    mpc = WalkingMPC(p, solver=solver)
+    mpc = WalkingMPC(p, solver=solver, fast=fast)
     A_d, B_d = discretize(p.dt)
     Cz = zmp_matrix(p.omega)
     K = int(round(scenario.duration / p.dt))
