@@ -1,0 +1,284 @@
+"""Fast MPC path (issue 3): same plans, same QPs and same phases as the reference path."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from centauro_gait import InfeasibleQPError, ParameterError, Params, WalkingMPC, build_qp
+from centauro_gait.cli import build_parser
+from centauro_gait.fast import FastQPSolver
+from centauro_gait.gait import build_phase
+from centauro_gait.model import discretize, push_increment
+from centauro_gait.phase_cache import PhaseCache, structure_key
+from centauro_gait.scenario import Push, Scenario, Segment
+
+#: The reference path solved tightly: DAQP's default primal tolerance (1e-6 in its scaled
+#: least-distance space) lets the reference violate constraints by up to ~1e-6 and move the
+#: global solution by a few 1e-6; the fast path solves to 1e-9.
+TIGHT = {"primal_tol": 1e-12}
+
+
+def _scenario(duration=25.0, push=True, **params) -> Scenario:
+    """Start from rest, forward, a direction change, a stop and a push."""
+    segs = (
+        Segment(0.0, (0.0, 0.0)),
+        Segment(1.5, (0.1, 0.0)),
+        Segment(9.0, (0.03, -0.06)),
+        Segment(16.0, (0.0, 0.0)),
+        Segment(19.0, (-0.08, 0.02)),
+    )
+    pushes = (Push(6.0, 0.3, (0.0, -50.0)),) if push else ()
+    return Scenario("fast-check", duration, segs, pushes, params)
+
+
+def _lockstep(sc: Scenario, steps: int | None = None, **fast_kw):
+    """Run the reference and the fast path on the same measured states (the reference's)."""
+    p = sc.make_params()
+    ref = WalkingMPC(p, fast=False, solver_settings=TIGHT)
+    fast = WalkingMPC(p, fast=True)
+    if fast_kw:
+        fast._fast = FastQPSolver(p, fast.maps, **fast_kw)
+    A, B = discretize(p.dt)
+    x = np.zeros(6)
+    K = int(round(sc.duration / p.dt)) if steps is None else steps
+    for k in range(K):
+        t = k * p.dt
+        v = sc.v_ref(t)
+        pa, pb = ref.step(x, v), fast.step(x, v)
+        yield k, ref, fast, pa, pb
+        acc = sc.push_force(t, t + p.dt) / p.mass
+        x = A @ x + B @ pa.jerk[0] + push_increment(acc, p.dt)
+
+
+def _global_dev(pa, pb) -> float:
+    return max(
+        np.abs(pa.com - pb.com).max(),
+        np.abs(pa.zmp - pb.zmp).max(),
+        np.abs(pa.footholds - pb.footholds).max(),
+    )
+
+
+@pytest.mark.parametrize(
+    "params",
+    [
+        {},
+        {"partition": "left-right", "alpha": 0.4, "support": "report"},
+        {"partition": "front-back", "alpha": 0.6},
+        {"partition": "left-right", "alpha": 0.6, "push": False},
+    ],
+    ids=["default", "left-right-0.4-report", "front-back-0.6", "left-right-0.6-no-push"],
+)
+def test_fast_path_gives_the_reference_plan(params):
+    params = dict(params)
+    sc = _scenario(push=params.pop("push", True), **params)
+    worst, fast = 0.0, None
+    for k, _ref, mpc, pa, pb in _lockstep(sc):
+        fast = mpc
+        dev = _global_dev(pa, pb)
+        worst = max(worst, dev)
+        assert dev < 1e-6, f"step {k} (t = {pa.t[0]:.2f} s): CoM/ZMP/foothold deviation {dev:.2e}"
+        np.testing.assert_array_equal(pa.phase.stance, pb.phase.stance)
+        np.testing.assert_array_equal(pa.phase.foothold, pb.phase.foothold)
+    hits = fast._fast.hits
+    print(f"\n{params}: largest deviation {worst:.1e} m, structure cache hits {hits}/{k + 1}")
+    assert hits > 0  # the cached path was exercised, not only the miss path
+
+
+def _canonical_rows(C, lo, hi) -> np.ndarray:
+    """Finite one-sided rows [c, bound] (c·v ≤ bound), sorted: a row set independent of order."""
+    rows = [np.r_[C[i], hi[i]] for i in np.flatnonzero(np.isfinite(hi))]
+    rows += [np.r_[-C[i], -lo[i]] for i in np.flatnonzero(np.isfinite(lo))]
+    R = np.array(rows).reshape(-1, C.shape[1] + 1)
+    return R[np.lexsort(np.round(R, 8).T[::-1])]
+
+
+def _assert_same_qp(qa, qb):
+    np.testing.assert_allclose(qb.H, qa.H, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(qb.g, qa.g, rtol=1e-10, atol=1e-9)
+    np.testing.assert_allclose(qb.A, qa.A, atol=0)
+    np.testing.assert_allclose(qb.b, qa.b, atol=0)
+    assert qa.families == qb.families
+    for name, sl in qa.families.items():
+        if name == "zmp_point":  # same half-planes, possibly in another order per polygon
+            ca = _canonical_rows(qa.C[sl], qa.l[sl], qa.u[sl])
+            cb = _canonical_rows(qb.C[sl], qb.l[sl], qb.u[sl])
+            assert ca.shape == cb.shape, name
+            np.testing.assert_allclose(cb, ca, atol=1e-9, err_msg=name)
+            continue
+        np.testing.assert_array_equal(np.isfinite(qa.l[sl]), np.isfinite(qb.l[sl]), err_msg=name)
+        np.testing.assert_array_equal(np.isfinite(qa.u[sl]), np.isfinite(qb.u[sl]), err_msg=name)
+        act = np.isfinite(qa.l[sl]) | np.isfinite(qa.u[sl])
+        np.testing.assert_allclose(qb.C[sl][act], qa.C[sl][act], atol=1e-9, err_msg=name)
+        for bound in ("l", "u"):
+            a, b = getattr(qa, bound)[sl], getattr(qb, bound)[sl]
+            fin = np.isfinite(a)
+            np.testing.assert_allclose(b[fin], a[fin], atol=1e-12, err_msg=f"{name}.{bound}")
+
+
+def _random_scenario(seed: int, **params) -> Scenario:
+    rng = np.random.default_rng(seed)
+    segs, t = [Segment(0.0, (0.0, 0.0))], 1.0
+    while t < 14.0:
+        ang, sp = rng.uniform(0, 2 * np.pi), rng.uniform(0.0, 1.0)
+        segs.append(Segment(round(t, 2), (0.12 * sp * np.cos(ang), 0.08 * sp * np.sin(ang))))
+        t += rng.uniform(2.0, 5.0)
+    return Scenario(f"random-{seed}", 14.0, tuple(segs), (), params)
+
+
+@pytest.mark.parametrize(
+    "seed, params",
+    [(1, {}), (2, {"partition": "left-right", "alpha": 0.4}), (3, {"support": "report"})],
+)
+def test_cached_qp_equals_build_qp_on_random_phases(seed, params):
+    """The QP the fast path solves (H, g, rows and bounds, rebuilt from its least-distance
+    data as C = M R) is build_qp's, at random iterations of random walks, hits and misses."""
+    rng = np.random.default_rng(seed)
+    sc = _random_scenario(seed, **params)
+    K = int(round(sc.duration / sc.make_params().dt))
+    picks = set(rng.choice(np.arange(K), size=25, replace=False).tolist())
+    seen, prev = {True: 0, False: 0}, 0
+    for k, ref, fast, _pa, pb in _lockstep(sc):
+        hit, prev = fast._fast.hits > prev, fast._fast.hits
+        if k not in picks:
+            continue
+        seen[hit] += 1
+        x0 = fast._fast.last["b"]  # the measured state
+        qa = build_qp(ref.params, pb.phase, x0, pb.v_ref, fast.feet, ref.maps)
+        _assert_same_qp(qa, fast.last_qp)
+    print(f"\ncompared {seen[True]} cache hits and {seen[False]} misses")
+    assert seen[True] + seen[False] == len(picks)
+
+
+def test_cached_structure_serves_other_feet_and_references():
+    """A structure built for one iteration gives build_qp's QP for other feet, x0 and v_ref."""
+    sc = _scenario(duration=6.0, push=False)
+    rng = np.random.default_rng(7)
+    for k, ref, fast, _pa, pb in _lockstep(sc):
+        if k not in (40, 70, 100):
+            continue
+        f = fast._fast
+        phase = pb.phase
+        key = structure_key(phase)
+        for _ in range(3):
+            feet = fast.feet + rng.uniform(-0.01, 0.01, (4, 2))
+            x0 = pb.state[0] + rng.normal(0, 1e-3, 6)
+            v = pb.v_ref + rng.uniform(-0.02, 0.02, 2)
+            st, hit = f.structure(phase, key)
+            assert hit
+            try:
+                f.solve(phase, key, x0, v, feet)
+            except InfeasibleQPError:
+                pass  # the QP data of the attempt is still what is compared
+            _assert_same_qp(build_qp(ref.params, phase, x0, v, feet, ref.maps), f.assemble_qp())
+
+
+def test_warm_start_does_not_change_the_solution():
+    p = Params()
+    cold, warm = WalkingMPC(p), WalkingMPC(p)
+    cold._fast.warm_start = False
+    A, B = discretize(p.dt)
+    x, v = np.zeros(6), np.array([0.1, 0.02])
+    it_cold, it_warm, worst = [], [], 0.0
+    for _ in range(240):
+        pc, pw = cold.step(x, v), warm.step(x, v)
+        worst = max(worst, _global_dev(pc, pw))
+        it_cold.append(pc.iterations)
+        it_warm.append(pw.iterations)
+        x = A @ x + B @ pc.jerk[0]
+    assert worst < 1e-8, worst
+    # the shifted working set is a real warm start
+    assert np.median(it_warm) < 0.5 * np.median(it_cold), (np.median(it_warm), np.median(it_cold))
+
+
+@pytest.mark.parametrize("reference", [False, True])
+def test_phase_cache_equals_build_phase(reference):
+    """Cached and vectorised phases equal build_phase field by field (rest, start, turn, stop)."""
+    sc = _scenario(duration=22.0, push=False)
+    p = sc.make_params()
+    mpc = WalkingMPC(p, fast=False)
+    cache = PhaseCache(reference=reference)
+    A, B = discretize(p.dt)
+    x = np.zeros(6)
+    for k in range(int(sc.duration / p.dt)):
+        v = np.asarray(sc.v_ref(k * p.dt), dtype=float)
+        mpc._freeze_touchdowns()
+        mpc.gait.update(mpc.t, v)
+        want = build_phase(mpc.gait, mpc.t, v)
+        got, _ = cache.build(mpc.gait, mpc.t, v)
+        for f in dataclasses.fields(want):
+            a, b = getattr(want, f.name), getattr(got, f.name)
+            if f.name == "swings":
+                assert [(s.leg, s.slot) for s in a] == [(s.leg, s.slot) for s in b]
+                np.testing.assert_allclose(
+                    [(s.lift_off, s.touchdown) for s in b],
+                    [(s.lift_off, s.touchdown) for s in a],
+                    atol=1e-12,
+                )
+            elif isinstance(a, np.ndarray) and a.dtype.kind == "f":
+                np.testing.assert_allclose(b, a, atol=1e-12, err_msg=f"{f.name} at step {k}")
+            elif isinstance(a, np.ndarray):
+                np.testing.assert_array_equal(b, a, err_msg=f"{f.name} at step {k}")
+            else:
+                assert a == b, (f.name, k)
+        x = A @ x + B @ mpc.step(x, v).jerk[0]
+    assert cache.hits > 0 and cache.misses > 0
+
+
+def test_fast_path_fails_where_the_reference_fails():
+    """Left-right partition, point support, 50 N push: the reference QP becomes infeasible at
+    the direction change (9 s); the fast path must raise on the same state, not plan."""
+    sc = _scenario(partition="left-right", alpha=0.6)
+    p = sc.make_params()
+    ref, fast = WalkingMPC(p, fast=False, solver_settings=TIGHT), WalkingMPC(p, fast=True)
+    A, B = discretize(p.dt)
+    x = np.zeros(6)
+    for k in range(int(round(sc.duration / p.dt))):
+        t = k * p.dt
+        v = sc.v_ref(t)
+        try:
+            pa = ref.step(x, v)
+        except InfeasibleQPError:
+            with pytest.raises(InfeasibleQPError):
+                fast.step(x, v)
+            break
+        pb = fast.step(x, v)
+        assert _global_dev(pa, pb) < 1e-6, k
+        acc = sc.push_force(t, t + p.dt) / p.mass
+        x = A @ x + B @ pa.jerk[0] + push_increment(acc, p.dt)
+    else:
+        pytest.skip("the reference walked the whole scenario: nothing to compare")
+
+
+def test_fast_path_raises_on_infeasible_qp():
+    x = np.zeros(6)
+    x[0] = 1.0  # CoM 1 m off the stance: the ZMP cannot reach the support polygon
+    with pytest.raises(InfeasibleQPError) as err:
+        WalkingMPC(Params(), fast=True).step(x, np.zeros(2))
+    assert err.value.diagnostics.solver == "daqp-fast"
+
+
+def test_fast_path_checks_the_returned_solution(monkeypatch):
+    """A solver answer that violates the constraints is refused, not turned into a plan."""
+    mpc = WalkingMPC(Params(), fast=True)
+    x = np.zeros(6)
+    mpc.step(x, np.array([0.1, 0.0]))
+    real = mpc._fast._daqp
+
+    def corrupt(*args):
+        y, f, flag, info = real(*args)
+        return y + 0.05, f, flag, info
+
+    monkeypatch.setattr(mpc._fast, "_daqp", corrupt)
+    with pytest.raises(InfeasibleQPError) as err:
+        mpc.step(x, np.array([0.1, 0.0]))
+    assert err.value.diagnostics.violated_families
+
+
+def test_fast_flag_selection_and_cli():
+    assert WalkingMPC(Params()).fast
+    assert not WalkingMPC(Params(), solver="osqp").fast
+    with pytest.raises(ParameterError, match="fast=True"):
+        WalkingMPC(Params(), solver="osqp", fast=True)
+    args = build_parser().parse_args(["walk", "--scenario", "report", "--out", "x", "--naive"])
+    assert args.naive
