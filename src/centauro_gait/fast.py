@@ -24,8 +24,9 @@ almost nothing is rebuilt per iteration.
 rows, which dominated its time on the naive path.
 
 **Warm start.** The multipliers of the previous solution, shifted by one knot (knot k now is
-knot k + 1 then), give DAQP its initial working set (``sense`` bits active/lower). A failed
-warm solve is retried cold before an error is raised.
+knot k + 1 then), give DAQP its initial working set (``sense`` bits active/lower). After a
+touchdown the rows change meaning (a predicted foothold becomes data, the hull normals move)
+and DAQP starts cold. A failed warm solve is retried cold before an error is raised.
 
 **Checks.** Like :func:`centauro_gait.solver.solve`: DAQP's exit flag, finiteness, and the
 largest violation of every constraint family at the returned ``v`` (``VIOLATION_TOL``) before
@@ -225,6 +226,7 @@ class FastQPSolver:
         self._geom: dict = {}
         self._fsp_cache: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self._feet_key: bytes | None = None
+        self._solved_feet: bytes | None = None
         self.last: dict | None = None
 
     # ================================================================ structure
@@ -544,7 +546,10 @@ class FastQPSolver:
         shift = Mr @ w
         dl = np.maximum(lo + shift, -DAQP_INF)
         du = np.minimum(hi + shift, DAQP_INF)
-        sense = self._warm_sense(st, lo, hi) if self.warm_start else None
+        # a touchdown changes what rows mean (a predicted foothold becomes data, hull normals
+        # change): the shifted working set is then worse than none (81 against 32 iterations)
+        landed = self._solved_feet is not None and self._solved_feet != self._feet_key
+        sense = self._warm_sense(st, lo, hi) if self.warm_start and not landed else None
         warm = sense is not None
         if not warm:
             sense = np.zeros(len(lo), dtype=np.int32)
@@ -580,6 +585,7 @@ class FastQPSolver:
         lam = np.zeros(self.m)
         lam[st.row_id[6:]] = info["lam"][6:]
         self._lam = lam
+        self._solved_feet = self._feet_key
         x = st.Rinv @ yw
         obj = float(0.5 * x @ st.H @ x + g @ x)
         return FastResult(

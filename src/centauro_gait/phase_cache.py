@@ -169,6 +169,7 @@ class PhaseCache:
         self.reference = reference
         self._vals: OrderedDict[tuple, tuple[int, ...]] = OrderedDict()
         self._phases: OrderedDict[tuple, _Template] = OrderedDict()
+        self._swings: dict[tuple, tuple[Swing, ...]] = {}
         self.hits = 0
         self.misses = 0
 
@@ -217,13 +218,16 @@ class PhaseCache:
         self._phases.move_to_end(key)
         ref = tpl.phase
         shift = (s0 - tpl.s0) * p.slot_time
-        gap = p.slot_time - p.swing_time
-        swings = tuple(
-            Swing(leg=v, slot=s0 + i, lift_off=(s0 + i) * p.slot_time + gap,
-                  touchdown=(s0 + i + 1) * p.slot_time)
-            for i, v in enumerate(vals)
-            if v >= 0
-        )
+        swings = self._swings.get((s0, vals))
+        if swings is None:  # the same for every iteration of a slot
+            gap = p.slot_time - p.swing_time
+            swings = tuple(
+                Swing(leg=v, slot=s0 + i, lift_off=(s0 + i) * p.slot_time + gap,
+                      touchdown=(s0 + i + 1) * p.slot_time)
+                for i, v in enumerate(vals)
+                if v >= 0
+            )
+            self._swings = {(s0, vals): swings}
         phase = GaitPhase(
             t0=t0,
             times=t0 + p.dt * np.arange(p.M + 1),
