@@ -282,3 +282,18 @@ def test_fast_flag_selection_and_cli():
         WalkingMPC(Params(), solver="osqp", fast=True)
     args = build_parser().parse_args(["walk", "--scenario", "report", "--out", "x", "--naive"])
     assert args.naive
+
+
+def test_polygon_halfplanes_equal_qhull():
+    """The fast path's hull of 3-4 feet gives Qhull's half-planes (as a set)."""
+    from centauro_gait.fast import polygon_halfplanes
+    from centauro_gait.qp import _halfplanes
+
+    rng = np.random.default_rng(0)
+    for _ in range(500):
+        P = rng.uniform(-1, 1, (int(rng.integers(3, 5)), 2))
+        a = np.column_stack(_halfplanes(P, 0.01))
+        b = np.column_stack(polygon_halfplanes(P, 0.01))
+        a, b = (r[np.lexsort(np.round(r, 9).T[::-1])] for r in (a, b))
+        assert a.shape == b.shape
+        np.testing.assert_allclose(b, a, atol=1e-12)
