@@ -146,6 +146,8 @@ def test_cached_qp_equals_build_qp_on_random_phases(seed, params):
         x0 = fast._fast.last["b"]  # the measured state
         qa = build_qp(ref.params, pb.phase, x0, pb.v_ref, fast.feet, ref.maps)
         _assert_same_qp(qa, fast.last_qp)
+        # the objective from the least-distance form, ½(‖y‖² - ‖w‖²), is ½vᵀHv + gᵀv
+        assert abs(pb.objective - qa.objective(pb.x)) <= 1e-8 * max(1.0, abs(pb.objective))
     print(f"\ncompared {seen[True]} cache hits and {seen[False]} misses")
     assert seen[True] + seen[False] == len(picks)
 

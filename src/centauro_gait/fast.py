@@ -69,9 +69,10 @@ class Structure:
     :func:`centauro_gait.qp.build_qp` (-1: equality), for warm starts and inspection.
 
     Attributes:
-        H: (n, n) Hessian.  Rinv: (n, n) ``R⁻¹`` with ``H = RᵀR``.
-        G_all: (n, 2M + 12) map of [v_k (k = 1..M), v_M, feet, v_ref] to g; g_nom: constant
-            part of g (nominal offsets p̄ of (24)).
+        H: (n, n) Hessian (``None`` once cached: only ``R⁻¹`` is used per iteration).
+        Rinv: (n, n) ``R⁻¹`` with ``H = RᵀR``.
+        G_feet: (n, 8) structural part of the map of the current feet to g (centring and
+            footstep terms); g_nom: constant part of g (nominal offsets p̄ of (24)).
         fs_mask: (M, 4) footstep (24) rows present at knots 1..M.
         fs_cols, fs_src: scatter of the footstep residuals onto predicted-foothold columns.
         sup_fixed: (2, M, 1) both feet of the pair fixed (hexagon), else designated square.
@@ -84,9 +85,9 @@ class Structure:
         row_id, family: structural row index and constraint family code of every row.
     """
 
-    H: np.ndarray
+    H: np.ndarray | None
     Rinv: np.ndarray
-    G_all: np.ndarray
+    G_feet: np.ndarray
     g_nom: np.ndarray
     fs_mask: np.ndarray
     fs_cols: np.ndarray
@@ -173,12 +174,13 @@ class FastQPSolver:
     Args:
         params: Planner parameters.
         maps: Constant prediction maps (:func:`centauro_gait.qp.build_maps`).
-        cache_size: Gait structures kept (least recently used dropped; ~0.4 MB each).
+        cache_size: Gait structures kept (least recently used dropped; ~0.3 MB each; a stride
+            of steady walking uses T/Δt = 60).
         warm_start: Start DAQP from the previous working set shifted by one knot.
     """
 
     def __init__(
-        self, params: Params, maps: Maps, cache_size: int = 256, warm_start: bool = True
+        self, params: Params, maps: Maps, cache_size: int = 128, warm_start: bool = True
     ):
         self.params, self.maps = params, maps
         self.cache_size, self.warm_start = cache_size, warm_start
@@ -380,8 +382,6 @@ class FastQPSolver:
         fs_src = np.concatenate([src0, src0 + 1])
         if fs_cols.size:
             g_nom += wf * np.bincount(fs_cols, weights=r_nom.reshape(-1)[fs_src], minlength=n)
-        G_all = self.G_all0.copy()
-        G_all[:, 2 * M + 2 : 2 * M + 10] += G_cent + G_fs
         fam = self.families
         ks = np.arange(M)
         # structural ids: support rows s*3M + 3k + r, points base + 4 (4k + q) + e
@@ -403,7 +403,7 @@ class FastQPSolver:
         return Structure(
             H=H,
             Rinv=Rinv,
-            G_all=G_all,
+            G_feet=G_cent + G_fs,
             g_nom=g_nom,
             fs_mask=fs_mask,
             fs_cols=fs_cols,
@@ -432,6 +432,7 @@ class FastQPSolver:
             return st, True
         self.misses += 1
         st = self._build_structure(phase)
+        st.H = None  # only Rinv is needed per iteration; assemble_qp rebuilds H
         self._cache[key] = st
         if len(self._cache) > self.cache_size:
             self._cache.popitem(last=False)
@@ -466,7 +467,7 @@ class FastQPSolver:
         z[2 * M : 2 * M + 2] = z[2 * M - 2 : 2 * M]  # v at knot M (terminal)
         z[2 * M + 2 : 2 * M + 10] = feet.reshape(8)
         z[2 * M + 10 :] = v_ref
-        g = st.G_all @ z + st.g_nom
+        g = self.G_all0 @ z + st.G_feet @ z[2 * M + 2 : 2 * M + 10] + st.g_nom
         if p.footstep_lead:  # lead part of the footstep residual: -τ v_ref
             T = np.where(st.fs_mask, self._lead_times(phase, phase.foothold[1:]), 0.0)
             wf = p.w_footstep
@@ -624,7 +625,7 @@ class FastQPSolver:
         self._lam = lam
         self._solved_feet = self._feet_key
         x = st.Rinv @ yw
-        obj = float(0.5 * x @ st.H @ x + g @ x)
+        obj = 0.5 * float(y @ y - w @ w)  # = ½ vᵀHv + gᵀv at v = R⁻¹(y - w)
         return FastResult(
             x=x,
             status=f"exitflag {flag}",
@@ -661,7 +662,8 @@ class FastQPSolver:
         if self.last is None:
             raise RuntimeError("no iteration solved yet")
         st, Mr, lo, hi = self.last["st"], self.last["Mr"], self.last["lo"], self.last["hi"]
-        R, _ = lapack.dpotrf(st.H, lower=0, clean=1)
+        H = self._build_structure(self.last["phase"]).H  # not kept in the cache
+        R, _ = lapack.dpotrf(H, lower=0, clean=1)
         C = np.zeros((self.m, self.n))
         l = np.full(self.m, -np.inf)
         u = np.full(self.m, np.inf)
@@ -671,7 +673,7 @@ class FastQPSolver:
         # rows whose bounds are both infinite carry no constraint: zero them like build_qp
         C[~(np.isfinite(l) | np.isfinite(u))] = 0.0
         return QP(
-            H=st.H.copy(),
+            H=H,
             g=self.last["g"].copy(),
             C=C,
             l=l,
