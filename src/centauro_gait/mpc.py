@@ -3,7 +3,9 @@
 At every call the gait decides the slots that have started, the footholds of legs
 that touched down since the last call are frozen to the last plan's landing points,
 the QP of :mod:`centauro_gait.qp` is built and solved, and the clock advances by Δt
-(the caller executes the first interval of the plan).
+(the caller executes the first interval of the plan). The fast path
+(:mod:`centauro_gait.fast`, :mod:`centauro_gait.phase_cache`, default with daqp) solves the
+same QP from cached structure data; ``fast=False`` is the reference rebuild.
 """
 
 from __future__ import annotations
