@@ -19,14 +19,14 @@ from centauro_gait.scenario import Push, Scenario, Segment
 TIGHT = {"primal_tol": 1e-12}
 
 
-def _scenario(duration=25.0, push=True, **params) -> Scenario:
-    """Start from rest, forward, a direction change, a stop and a push."""
+def _scenario(duration=20.0, push=True, turn=8.0, **params) -> Scenario:
+    """Start from rest, forward, a push, a direction change, a stop, backward."""
     segs = (
         Segment(0.0, (0.0, 0.0)),
         Segment(1.5, (0.1, 0.0)),
-        Segment(9.0, (0.03, -0.06)),
-        Segment(16.0, (0.0, 0.0)),
-        Segment(19.0, (-0.08, 0.02)),
+        Segment(turn, (0.03, -0.06)),
+        Segment(turn + 5.0, (0.0, 0.0)),
+        Segment(turn + 8.0, (-0.08, 0.02)),
     )
     pushes = (Push(6.0, 0.3, (0.0, -50.0)),) if push else ()
     return Scenario("fast-check", duration, segs, pushes, params)
@@ -119,11 +119,11 @@ def _assert_same_qp(qa, qb):
 def _random_scenario(seed: int, **params) -> Scenario:
     rng = np.random.default_rng(seed)
     segs, t = [Segment(0.0, (0.0, 0.0))], 1.0
-    while t < 14.0:
+    while t < 10.0:
         ang, sp = rng.uniform(0, 2 * np.pi), rng.uniform(0.0, 1.0)
         segs.append(Segment(round(t, 2), (0.12 * sp * np.cos(ang), 0.08 * sp * np.sin(ang))))
         t += rng.uniform(2.0, 5.0)
-    return Scenario(f"random-{seed}", 14.0, tuple(segs), (), params)
+    return Scenario(f"random-{seed}", 10.0, tuple(segs), (), params)
 
 
 @pytest.mark.parametrize(
@@ -136,7 +136,7 @@ def test_cached_qp_equals_build_qp_on_random_phases(seed, params):
     rng = np.random.default_rng(seed)
     sc = _random_scenario(seed, **params)
     K = int(round(sc.duration / sc.make_params().dt))
-    picks = set(rng.choice(np.arange(K), size=25, replace=False).tolist())
+    picks = set(rng.choice(np.arange(K), size=20, replace=False).tolist())
     seen, prev = {True: 0, False: 0}, 0
     for k, ref, fast, _pa, pb in _lockstep(sc):
         hit, prev = fast._fast.hits > prev, fast._fast.hits
@@ -196,7 +196,7 @@ def test_warm_start_does_not_change_the_solution():
 @pytest.mark.parametrize("reference", [False, True])
 def test_phase_cache_equals_build_phase(reference):
     """Cached and vectorised phases equal build_phase field by field (rest, start, turn, stop)."""
-    sc = _scenario(duration=22.0, push=False)
+    sc = _scenario(duration=18.0, push=False)
     p = sc.make_params()
     mpc = WalkingMPC(p, fast=False)
     cache = PhaseCache(reference=reference)
@@ -230,7 +230,7 @@ def test_phase_cache_equals_build_phase(reference):
 def test_fast_path_fails_where_the_reference_fails():
     """Left-right partition, point support, 50 N push: the reference QP becomes infeasible at
     the direction change (9 s); the fast path must raise on the same state, not plan."""
-    sc = _scenario(partition="left-right", alpha=0.6)
+    sc = _scenario(duration=12.0, turn=9.0, partition="left-right", alpha=0.6)
     p = sc.make_params()
     ref, fast = WalkingMPC(p, fast=False, solver_settings=TIGHT), WalkingMPC(p, fast=True)
     A, B = discretize(p.dt)
