@@ -2,7 +2,13 @@
 
 from __future__ import annotations
 
-import numpy as np
+import os
+
+# Small dense products: OpenBLAS's thread pool only waits for busy cores on the shared 2-core
+# machine (the reference MPC path runs 5x slower with it); results do not depend on it.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
 import pytest
 from scipy.spatial import ConvexHull
 
