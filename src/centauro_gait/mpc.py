@@ -3,7 +3,9 @@
 At every call the gait decides the slots that have started, the footholds of legs
 that touched down since the last call are frozen to the last plan's landing points,
 the QP of :mod:`centauro_gait.qp` is built and solved, and the clock advances by Δt
-(the caller executes the first interval of the plan).
+(the caller executes the first interval of the plan). The fast path
+(:mod:`centauro_gait.fast`, :mod:`centauro_gait.phase_cache`, default with daqp) solves the
+same QP from cached structure data; ``fast=False`` is the reference rebuild.
 """
 
 from __future__ import annotations
@@ -13,8 +15,10 @@ import time
 import numpy as np
 
 from .exceptions import InfeasibleQPError, ParameterError
+from .fast import FastQPSolver
 from .gait import CrawlGait, build_phase
 from .params import Params
+from .phase_cache import PhaseCache
 from .plan import Plan, make_plan
 from .qp import build_maps, build_qp
 from .recovery import SOFT_FAMILIES, soften
@@ -63,6 +67,11 @@ class WalkingMPC:
         solver: qpsolvers backend name (``"proxsuite"`` by default).
         com: Initial planar CoM position; the feet start at the nominal stance around it.
         feet: (4, 2) initial footholds (report order), instead of the nominal stance.
+        fast: ``True``: the fast path (:mod:`centauro_gait.fast`: structure cache, DAQP on the
+            least-distance form, warm start; DAQP only). ``False``: the reference path, every
+            matrix rebuilt by :func:`~centauro_gait.qp.build_qp` and solved cold by
+            ``solver``. ``None`` (default): fast when ``solver`` is ``"daqp"``.
+        solver_settings: Backend settings of the reference path (e.g. ``primal_tol``).
     """
 
     def __init__(
@@ -71,6 +80,8 @@ class WalkingMPC:
         solver: str = DEFAULT_SOLVER,
         com: np.ndarray | tuple[float, float] = (0.0, 0.0),
         feet: np.ndarray | None = None,
+        fast: bool | None = None,
+        solver_settings: dict | None = None,
     ):
         self.params = params if params is not None else Params()
         resolve_solver(solver)
@@ -90,6 +101,28 @@ class WalkingMPC:
         self.k = 0
         self.last_plan: Plan | None = None
         self._landed: set[tuple[int, int]] = set()
+        if fast is None:
+            fast = solver == "daqp"
+        elif fast and solver != "daqp":
+            raise ParameterError(
+                f"fast=True solves with DAQP; got solver={solver!r} (use fast=False for it)"
+            )
+        self.fast = bool(fast)
+        self.solver_settings = dict(solver_settings or {})
+        self._fast = FastQPSolver(self.params, self.maps) if self.fast else None
+        self._phases = PhaseCache() if self.fast else None
+        self._last_qp = None
+
+    @property
+    def last_qp(self):
+        """The QP of the last iteration (assembled on demand on the fast path)."""
+        if self._last_qp is None and self._fast is not None and self._fast.last is not None:
+            self._last_qp = self._fast.assemble_qp()
+        return self._last_qp
+
+    @last_qp.setter
+    def last_qp(self, qp) -> None:
+        self._last_qp = qp
 
     @property
     def t(self) -> float:
@@ -114,30 +147,20 @@ class WalkingMPC:
         t_start = time.perf_counter()
         self._freeze_touchdowns()
         self.gait.update(self.t, v)
+        self._choose_partition(v)
+        if self.fast:
+            return self._step_fast(x, v, t_start)
         phase = build_phase(self.gait, self.t, v, self.partition)
-        if self.params.partition == "adaptive":
-            wanted = adaptive_partition(self.partition, v, self.params.adaptive_ratio)
-            if wanted != self.partition and phase.stance[:2].all():  # four-stance: safe
-                self.partition = wanted
-                phase = build_phase(self.gait, self.t, v, self.partition)
         qp = build_qp(self.params, phase, x, v, self.feet, self.maps)
         setup = time.perf_counter() - t_start
         self.qp_size = (qp.n_variables, qp.n_inequalities, qp.n_equalities)
         self.last_qp = qp
         recovered, slack = False, 0.0
         try:
-            res = solve(qp, self.solver, iteration=self.k)
+            res = solve(qp, self.solver, iteration=self.k, **self.solver_settings)
         except InfeasibleQPError as exc:
-            if self.params.recovery != "soft":
-                raise
-            soft = soften(qp, self.params.w_slack, self.params.w_slack_l1)
-            try:
-                res = solve(soft, self.solver, iteration=self.k)
-            except InfeasibleQPError:
-                raise exc from None
-            res.x = res.x[: qp.n_variables]
-            viol = qp.violations(res.x)
-            recovered, slack = True, max(viol.get(f, 0.0) for f in SOFT_FAMILIES)
+            res, slack = self._recover(qp, exc)
+            recovered = True
         plan = make_plan(
             res.x,
             self.maps,
@@ -152,6 +175,72 @@ class WalkingMPC:
             objective=qp.objective(res.x),
             recovered=recovered,
             slack=slack,
+        )
+        self.last_plan = plan
+        self.k += 1
+        return plan
+
+    def _choose_partition(self, v: np.ndarray) -> None:
+        """``partition="adaptive"``: switch to the wanted partition in a four-stance phase."""
+        if self.params.partition != "adaptive":
+            return
+        wanted = adaptive_partition(self.partition, v, self.params.adaptive_ratio)
+        if wanted == self.partition:
+            return
+        # stance does not depend on the partition; knots 0 and 1 must both be four-stance
+        if build_phase(self.gait, self.t, v, self.partition).stance[:2].all():
+            self.partition = wanted
+
+    def _recover(self, qp, exc: InfeasibleQPError):
+        """Recovery mode: solve the soft QP (:mod:`centauro_gait.recovery`) or re-raise."""
+        if self.params.recovery != "soft":
+            raise exc
+        soft = soften(qp, self.params.w_slack, self.params.w_slack_l1)
+        try:
+            res = solve(soft, self.solver, iteration=self.k, **self.solver_settings)
+        except InfeasibleQPError:
+            raise exc from None
+        res.x = res.x[: qp.n_variables]
+        viol = qp.violations(res.x)
+        return res, max(viol.get(f, 0.0) for f in SOFT_FAMILIES)
+
+    def _step_fast(self, x: np.ndarray, v: np.ndarray, t_start: float) -> Plan:
+        phase, key = self._phases.build(self.gait, self.t, v, self.partition)
+        try:
+            res = self._fast.solve(phase, key, x, v, self.feet, iteration=self.k,
+                                   t_start=t_start)
+        except InfeasibleQPError as exc:
+            if self.params.recovery != "soft":
+                raise
+            # rare: fall back to the reference builder for the soft QP
+            qp = build_qp(self.params, phase, x, v, self.feet, self.maps)
+            sres, slack = self._recover(qp, exc)
+            self.qp_size = (qp.n_variables, qp.n_inequalities, qp.n_equalities)
+            self._last_qp = qp
+            plan = make_plan(
+                sres.x, self.maps, phase, self.feet, v, solver=sres.solver,
+                status=sres.status, iterations=sres.iterations,
+                setup_time=time.perf_counter() - t_start - sres.solve_time,
+                solve_time=sres.solve_time, objective=qp.objective(sres.x),
+                recovered=True, slack=slack,
+            )
+            self.last_plan = plan
+            self.k += 1
+            return plan
+        self.qp_size = (self._fast.n, 2 * self._fast.m - self._fast.n_pt, 6)
+        self._last_qp = None
+        plan = make_plan(
+            res.x,
+            self.maps,
+            phase,
+            self.feet,
+            v,
+            solver="daqp-fast",
+            status=res.status,
+            iterations=res.iterations,
+            setup_time=res.setup_time,
+            solve_time=res.solve_time,
+            objective=res.objective,
         )
         self.last_plan = plan
         self.k += 1

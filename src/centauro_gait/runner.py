@@ -88,15 +88,21 @@ def _run_scenario(
     progress: bool = False,
     planner: str = "joint",
     planner_options: dict | None = None,
+    fast: bool | None = None,
 ) -> Trajectory:
     """Walk ``scenario`` in closed loop and return the executed trajectory.
 
     ``planner`` picks the planner by name (:func:`centauro_gait.planners.make_planner`):
     ``"joint"`` (default, the report's QP), ``"fixed"`` or ``"nlp"`` (the baselines);
-    ``planner_options`` are passed to its constructor.
+    ``planner_options`` are passed to its constructor. ``fast`` selects the joint MPC's path
+    (see :class:`~centauro_gait.mpc.WalkingMPC`; ``False``: the reference path that rebuilds
+    and cold-solves every QP).
     """
     p = params if params is not None else scenario.make_params()
-    mpc = make_planner(planner, p, solver, **(planner_options or {}))
+    opts = dict(planner_options or {})
+    if planner == "joint":
+        opts.setdefault("fast", fast)
+    mpc = make_planner(planner, p, solver, **opts)
     A_d, B_d = discretize(p.dt)
     Cz = zmp_matrix(p.omega)
     K = int(round(scenario.duration / p.dt))

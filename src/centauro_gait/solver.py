@@ -199,8 +199,8 @@ def _has_daqp() -> bool:
     return True
 
 
-#: daqp exit flags that mean an optimal solution (1: optimal, 2: optimal with soft rows).
-DAQP_OK = (1, 2)
+#: daqp exit flags >= 1 report a solution (1: optimal; others: optimal within the soft or
+#: sub-optimality settings); the violation check of :func:`solve` is the final guard.
 
 
 def _solve_daqp(qp: QP, settings: dict):
@@ -221,7 +221,7 @@ def _solve_daqp(qp: QP, settings: dict):
         np.ascontiguousarray(bu), np.ascontiguousarray(bl), sense, **settings,
     )
     iters = info.get("iterations") if isinstance(info, dict) else None
-    return exitflag in DAQP_OK, np.asarray(x), f"daqp exitflag {exitflag}", iters
+    return exitflag >= 1, np.asarray(x), f"daqp exitflag {exitflag}", iters
 
 
 def _iterations(name: str, extras: dict) -> int | None:

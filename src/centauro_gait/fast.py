@@ -1,0 +1,703 @@
+"""Fast MPC path: the QP of :mod:`centauro_gait.qp`, cached per gait structure, solved by DAQP.
+
+Same problem as :func:`centauro_gait.qp.build_qp` (108 variables, same rows), arranged so that
+almost nothing is rebuilt per iteration.
+
+**What depends on what.** Write the QP as ``min ½vᵀHv + gᵀv, l ≤ Cv ≤ u, Av = b``.
+
+* ``H`` depends on the gait *structure* only: which foothold each stance foot uses at each
+  knot (footstep cost (24) rows ``p_{j,i} - c_k``), the designation weights and foothold
+  indices of the auxiliary targets (centring cost). Velocity, acceleration, jerk, auxiliary
+  jerk, terminal and foothold-regularisation terms are constant. ``x0`` enters ``b`` only;
+  ``v_ref``, the walking flags, the lead times and the current feet enter ``g`` only.
+* ``C`` is structural except the rows whose normals are computed from the current feet: the
+  hexagon row ``n_⊥ z`` of a fixed pair and the point-contact half-planes. Those change at
+  touchdowns only; the half-planes are cached per feet version and the rows are filled by one
+  vectorised product per iteration.
+* ``l, u`` are linear in the current feet (and constant offsets).
+
+**Least-distance form.** Per structure, ``H = RᵀR`` (Cholesky) and ``R⁻¹`` are cached. With
+``y = Rv + R⁻ᵀg`` the QP becomes ``min ½‖y‖²`` s.t. ``l + Mw ≤ My ≤ u + Mw`` with
+``M = CR⁻¹`` and ``w = R⁻ᵀg``, and ``v = R⁻¹(y - w)``. ``M`` is cached per structure
+(the feet-dependent rows are ``N (Z_k R⁻¹)``, ``Z_k R⁻¹`` cached). DAQP detects the diagonal
+(identity) Hessian and skips its own O(n³) factorisation and O(mn²) transformation of the
+rows, which dominated its time on the naive path.
+
+**Warm start.** The multipliers of the previous solution, shifted by one knot (knot k now is
+knot k + 1 then), give DAQP its initial working set (``sense`` bits active/lower). After a
+touchdown the rows change meaning (a predicted foothold becomes data, the hull normals move)
+and DAQP starts cold. A failed warm solve is retried cold before an error is raised.
+
+**Checks.** Like :func:`centauro_gait.solver.solve`: DAQP's exit flag, finiteness, and the
+largest violation of every constraint family at the returned ``v`` (``VIOLATION_TOL``) before
+a plan is returned; otherwise :class:`InfeasibleQPError` with :class:`QPDiagnostics`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import OrderedDict
+from dataclasses import dataclass
+
+import daqp
+import numpy as np
+from scipy.linalg import lapack
+
+from .exceptions import InfeasibleQPError, QPDiagnostics
+from .gait import GaitPhase
+from .legs import FOOTSPAN_PAIRS
+from .params import Params
+from .qp import QP, Layout, Maps, _halfplanes
+from .solver import VIOLATION_TOL
+
+#: What DAQP reads as an infinite bound.
+DAQP_INF = 1e30
+_ACTIVE, _LOWER, _EQUALITY = 1, 2, 5
+#: DAQP settings of the fast path (its defaults; iter_limit bounds a runaway warm start).
+DAQP_SETTINGS = {"primal_tol": 1e-9, "dual_tol": 1e-12, "iter_limit": 2000}
+
+
+@dataclass
+class Structure:
+    """Everything of one gait structure that does not change between iterations.
+
+    Rows handed to DAQP, in this order (compact: rows that are structurally inactive are
+    left out): the 6 consistency equalities, the 4M rows e_x, e_y of the auxiliary supports,
+    the footspan rows in use, the hexagon rows n_⊥ of the fixed pairs, 4 half-plane slots per
+    point-contact polygon in use. ``row_id`` gives each its index in the structural layout of
+    :func:`centauro_gait.qp.build_qp` (-1: equality), for warm starts and inspection.
+
+    Attributes:
+        H: (n, n) Hessian (``None`` once cached: only ``R⁻¹`` is used per iteration).
+        Rinv: (n, n) ``R⁻¹`` with ``H = RᵀR``.
+        G_feet: (n, 8) structural part of the map of the current feet to g (centring and
+            footstep terms); g_nom: constant part of g (nominal offsets p̄ of (24)).
+        fs_mask: (M, 4) footstep (24) rows present at knots 1..M.
+        fs_cols, fs_src: scatter of the footstep residuals onto predicted-foothold columns.
+        sup_fixed: (2, M, 1) both feet of the pair fixed (hexagon), else designated square.
+        sup_skip: (2, M, 1) support rows inactive (``support="hybrid"``, all feet known).
+        pairs: (2, 2) legs of the auxiliary pairs (partition in use).
+        sup_cdat: (2, M, 4) weight of each current foothold in the designated point.
+        static: (6 + 4M + n_fsp, n) transformed rows that do not depend on the feet.
+        fsp_lo, fsp_hi, fsp_F: bounds of the footspan rows in use before the feet offset F·feet.
+        hex_s, hex_MR: system and transformed (Z_s,k R⁻¹) rows of each hexagon row.
+        pt_uniq, pt_masks, pt_MR: polygons (leg bitmasks) in use, the one of each point,
+            transformed ZMP rows (n_pt, 2, n) of the points.
+        row_id, family: structural row index and constraint family code of every row.
+    """
+
+    H: np.ndarray | None
+    Rinv: np.ndarray
+    G_feet: np.ndarray
+    g_nom: np.ndarray
+    fs_mask: np.ndarray
+    fs_cols: np.ndarray
+    fs_src: np.ndarray
+    sup_fixed: np.ndarray
+    sup_skip: np.ndarray
+    pairs: np.ndarray
+    sup_cdat: np.ndarray
+    static: np.ndarray
+    fsp_lo: np.ndarray
+    fsp_hi: np.ndarray
+    fsp_F: np.ndarray
+    hex_s: np.ndarray
+    hex_MR: np.ndarray
+    pt_uniq: tuple[int, ...]
+    pt_masks: np.ndarray
+    pt_MR: np.ndarray
+    row_id: np.ndarray
+    family: np.ndarray
+
+
+@dataclass
+class FastResult:
+    """Outcome of one fast iteration."""
+
+    x: np.ndarray
+    status: str
+    iterations: int
+    setup_time: float
+    solve_time: float
+    objective: float
+    cache_hit: bool
+    warm: bool
+
+
+def polygon_halfplanes(points: np.ndarray, margin: float) -> tuple[np.ndarray, np.ndarray]:
+    """(N (m, 2), d (m,)): N z ≤ d ⇔ z in hull(points) shrunk by ``margin``; few points.
+
+    Andrew's monotone chain, counter-clockwise; each edge p → q gives the outward unit normal
+    n = (q_y - p_y, p_x - q_x)/|q - p| and d = n·p - margin: the rows of ``qp._halfplanes``
+    (Qhull) in another order, without Qhull's ~0.1 ms set-up. Degenerate (collinear) point
+    sets go to Qhull, which raises as in the reference path.
+    """
+    pts = sorted(map(tuple, np.asarray(points, dtype=float)))
+
+    def cross(o, a, b):
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    lower: list = []
+    upper: list = []
+    for pt in pts:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], pt) <= 0:
+            lower.pop()
+        lower.append(pt)
+    for pt in reversed(pts):
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], pt) <= 0:
+            upper.pop()
+        upper.append(pt)
+    ring = lower[:-1] + upper[:-1]
+    if len(ring) < 3:
+        return _halfplanes(np.asarray(points, dtype=float), margin)
+    rows = []
+    for (px, py), (qx, qy) in zip(ring, ring[1:] + ring[:1], strict=True):
+        nx, ny = qy - py, px - qx
+        norm = math.hypot(nx, ny)
+        nx, ny = nx / norm, ny / norm
+        rows.append((nx, ny, nx * px + ny * py - margin))
+    out = np.array(rows)
+    return out[:, :2], out[:, 2]
+
+
+def _cholesky_inverse(H: np.ndarray) -> np.ndarray:
+    """``R⁻¹`` (upper triangular) with ``H = RᵀR``; raises on a non positive-definite H."""
+    R, info = lapack.dpotrf(np.array(H, order="F"), lower=0, clean=1, overwrite_a=1)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"Hessian not positive definite (dpotrf info {info})")
+    Rinv, info = lapack.dtrtri(R, lower=0, overwrite_c=1)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"singular Cholesky factor (dtrtri info {info})")
+    return np.ascontiguousarray(Rinv)
+
+
+class FastQPSolver:
+    """Builds and solves the MPC QP of one iteration from cached structure data.
+
+    Args:
+        params: Planner parameters.
+        maps: Constant prediction maps (:func:`centauro_gait.qp.build_maps`).
+        cache_size: Gait structures kept (least recently used dropped; ~0.3 MB each; a stride
+            of steady walking uses T/Δt = 60).
+        warm_start: Start DAQP from the previous working set shifted by one knot.
+    """
+
+    def __init__(
+        self, params: Params, maps: Maps, cache_size: int = 128, warm_start: bool = True
+    ):
+        self.params, self.maps = params, maps
+        self.cache_size, self.warm_start = cache_size, warm_start
+        p, lay = params, maps.layout
+        self.lay: Layout = lay
+        M, M_P, n = p.M, p.M_P, lay.n
+        self.M, self.n = M, n
+        self._cache: OrderedDict[tuple, Structure] = OrderedDict()
+        self.hits = self.misses = 0
+
+        # ---------------------------------------------------------- constant cost terms
+        H = np.zeros((n, n))
+
+        def lsq_h(L: np.ndarray, w) -> np.ndarray:
+            L = L.reshape(-1, n)
+            WL = L * np.broadcast_to(np.asarray(w, dtype=float), (L.shape[0],))[:, None]
+            H[:] += L.T @ WL
+            return WL
+
+        Wv = lsq_h(maps.X[1:, 2:4], np.tile(np.asarray(p.w_vel), M))
+        self.G_vel = -Wv.T  # g += G_vel @ v_knots[1:].ravel()
+        lsq_h(maps.X[1:, 4:6], p.w_acc)
+        lsq_h(maps.U, p.w_jerk)
+        lsq_h(np.eye(n)[lay.UA.start : lay.UB.stop], p.w_aux_jerk)
+        self.G_term = -lsq_h(maps.dcm, p.w_terminal).T  # g += G_term @ v_knots[M]
+        # foothold regularisation: p_{j,i} - p_{j,i-1} - v_ref T
+        G_reg_feet = np.zeros((n, 8))
+        self.G_reg_v = np.zeros((n, 2))
+        for j in range(4):
+            for i in range(1, M_P + 1):
+                L = np.zeros((2, n))
+                col = lay.foothold(j, i)
+                L[[0, 1], [col, col + 1]] = 1.0
+                if i > 1:
+                    L[[0, 1], [col - 2, col - 1]] = -1.0
+                WL = lsq_h(L, p.w_foot_reg)
+                if i == 1:
+                    G_reg_feet[:, 2 * j : 2 * j + 2] -= WL.T
+                self.G_reg_v -= p.T * WL.T
+        self.H_const = 0.5 * (H + H.T)
+        self.G_reg_feet = G_reg_feet
+        self.G_all0 = np.hstack([self.G_vel, self.G_term, G_reg_feet, self.G_reg_v])
+
+        # ------------------------------------------------------------ constant maps
+        self.Xc = np.ascontiguousarray(maps.X[1:, 0:2])  # (M, 2, n) CoM positions k = 1..M
+        self.ZS = np.stack([maps.ZA[1:], maps.ZB[1:]])  # (2, M, 2, n)
+        self.Zpt = np.stack(
+            [maps.Z[1:], maps.Zbez[:, 0], maps.Zbez[:, 1], maps.Zbez[:, 2]], axis=1
+        )  # (M, 4, 2, n): knot k and the Bézier points of interval [k-1, k]
+        self.nominal = p.nominal_offsets
+        self.half = 0.5 * np.asarray(p.delta_p)
+        self.legs_ab = np.array(p.partition_legs)  # (2, 2), of the partition in use
+        self.point = p.support in ("point", "hybrid")
+        self.hybrid = p.support == "hybrid"
+        self.n_fs = len(FOOTSPAN_PAIRS) * 2 * M_P * 2
+        fs_lo, fs_hi = [], []
+        for pidx in range(len(FOOTSPAN_PAIRS)):
+            lo, hi = p.footspan_bounds(pidx)
+            fs_lo.append(np.tile(lo, 2 * M_P))
+            fs_hi.append(np.tile(hi, 2 * M_P))
+        self.fsp_lo0, self.fsp_hi0 = np.concatenate(fs_lo), np.concatenate(fs_hi)
+
+        # ------------------------------------------------------------ row layout
+        self.n_sup = 3 * M
+        self.n_pt = 16 * M if self.point else 0
+        fam, r = {}, 0
+        for name, size in (("zmp_A", self.n_sup), ("zmp_B", self.n_sup)):
+            fam[name] = slice(r, r + size)
+            r += size
+        if self.point:
+            fam["zmp_point"] = slice(r, r + self.n_pt)
+            r += self.n_pt
+        fam["footspan"] = slice(r, r + self.n_fs)
+        r += self.n_fs
+        self.families = fam
+        self.m = r
+        self.A = np.zeros((6, n))
+        self.A[:, lay.xA0] = p.alpha * np.eye(6)
+        self.A[:, lay.xB0] = (1 - p.alpha) * np.eye(6)
+        self.eye = np.eye(n)
+        self.zero_f = np.zeros(n)
+        self._lam: np.ndarray | None = None
+        self._geom: dict = {}
+        self._fsp_cache: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._feet_key: bytes | None = None
+        self._solved_feet: bytes | None = None
+        self.last: dict | None = None
+
+    # ================================================================ structure
+    def _rows(self, phase: GaitPhase):
+        """Structural pieces in the original space (vectorised; also used by assemble_qp)."""
+        p, lay, M, n = self.params, self.lay, self.M, self.n
+        self.legs_ab = np.array(phase.pairs)
+        st, fh = phase.stance[1:], phase.foothold[1:]  # (M, 4), knots 1..M
+        base = lay.P.start + 2 * (np.arange(4)[None, :] * p.M_P + fh - 1)  # column of x
+        # footstep (24): rows p_{j,i} - c_k for stance feet
+        fs_mask = st & ((fh > 0) | p.footstep_cost_on_fixed)
+        var = fs_mask & (fh > 0)
+        mk, mj = np.nonzero(fs_mask)
+        Lf = -self.Xc[mk]  # (rows, 2, n): p_{j,i} - c_k for the masked (k, j), k-major
+        sel = np.flatnonzero(var[mk, mj])
+        cols = base[mk[sel], mj[sel]]
+        for ax in range(2):
+            Lf[sel, ax, cols + ax] += 1.0
+        # auxiliary targets (1 - w) p_a + w p_b
+        coef = np.zeros((2, M, 4))
+        Lt = np.zeros((2, M, 2, n))
+        for s in range(2):
+            a, b = self.legs_ab[s]
+            w = phase.weight[1:, s]
+            coef[s, :, a] += 1.0 - w
+            coef[s, :, b] += w
+        vs, vk, vj = np.nonzero((coef != 0.0) & (fh[None] > 0))
+        for ax in range(2):
+            Lt[vs, vk, ax, base[vk, vj] + ax] += coef[vs, vk, vj]
+        cdat = np.where(fh[None] == 0, coef, 0.0)
+        Ls = self.ZS - Lt
+        fixed = np.zeros((2, M), dtype=bool)
+        for s in range(2):
+            a, b = self.legs_ab[s]
+            fixed[s] = st[:, a] & st[:, b] & (fh[:, a] == 0) & (fh[:, b] == 0)
+        # support="hybrid": no auxiliary support rows where every stance foot is known
+        skip = np.zeros(M, dtype=bool)
+        if self.hybrid:
+            known = phase.stance & (phase.foothold == 0)
+            skip = np.all(known == phase.stance, axis=1)[1:]
+            fixed &= ~skip[None, :]
+        # point-contact polygons (leg bitmask) per (knot, point)
+        sets = np.zeros((M, 4), dtype=np.int64)
+        if self.point:
+            bits = np.array([1, 2, 4, 8])
+            fixk = phase.stance & (phase.foothold == 0)
+            all_fixed = np.all(fixk == phase.stance, axis=1)
+            nfix = fixk[1:].sum(axis=1)
+            use0 = (nfix >= 3) & (all_fixed[1:] | (np.arange(1, M + 1) == 1))
+            sets[:, 0] = np.where(use0, fixk[1:] @ bits, 0)
+            if p.zmp_between_knots:
+                use1 = all_fixed[:-1] & (phase.stance[:-1].sum(axis=1) >= 3)
+                sets[:, 1:] = np.where(use1, phase.stance[:-1] @ bits, 0)[:, None]
+        Cf, F, active = self._footspan(phase.footspan_combos)
+        return dict(
+            fs_mask=fs_mask, Lf=Lf, var=var, base=base, Ls=Ls, cdat=cdat, fixed=fixed,
+            sets=sets, Cf=Cf, F=F, active=active, skip=skip,
+        )
+
+    def _footspan(self, all_combos: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(C (n_fs, n), F (n_fs, 8), active) of (26): C v + F·feet within the bounds."""
+        hit = self._fsp_cache.get(all_combos)
+        if hit is not None:
+            return hit
+        p, lay, n = self.params, self.lay, self.n
+        Cf = np.zeros((self.n_fs, n))
+        F = np.zeros((self.n_fs, 8))
+        active = np.zeros(self.n_fs, dtype=bool)
+        for pidx, (i, j) in enumerate(FOOTSPAN_PAIRS):
+            combos = all_combos[pidx]
+            if len(combos) > 2 * p.M_P:
+                raise RuntimeError("internal: more footspan combinations than the structure holds")
+            for slot, (ci, cj) in enumerate(combos):
+                r = 4 * p.M_P * pidx + 2 * slot
+                for ax in range(2):
+                    if ci > 0:
+                        Cf[r + ax, lay.foothold(i, ci) + ax] += 1.0
+                    else:
+                        F[r + ax, 2 * i + ax] += 1.0
+                    if cj > 0:
+                        Cf[r + ax, lay.foothold(j, cj) + ax] -= 1.0
+                    else:
+                        F[r + ax, 2 * j + ax] -= 1.0
+                active[r : r + 2] = True
+        self._fsp_cache[all_combos] = (Cf, F, active)
+        return Cf, F, active
+
+    def _build_structure(self, phase: GaitPhase) -> Structure:
+        p, M, n = self.params, self.M, self.n
+        rw = self._rows(phase)
+        fs_mask, Lf, Ls = rw["fs_mask"], rw["Lf"], rw["Ls"]
+        Lz = Ls.reshape(-1, n)
+        Lw = np.concatenate([np.sqrt(p.w_footstep) * Lf.reshape(-1, n), np.sqrt(p.w_zmp_aux) * Lz])
+        H = Lw.T @ Lw  # numpy uses a symmetric rank-k update for aᵀa: exactly symmetric
+        H += self.H_const  # symmetrised in __init__
+        Rinv = _cholesky_inverse(H)
+        # centring: g += -w Σ Lsᵀ ct, ct = cdat · feet; as a map of the feet (n, 8)
+        Gc = rw["cdat"].reshape(2 * M, 4).T @ Ls.reshape(2 * M, 2 * n)  # (4, 2n) [j, (a, n)]
+        G_cent = -p.w_zmp_aux * Gc.reshape(4, 2, n).transpose(2, 0, 1).reshape(n, 8)
+        # scatter of footstep residuals r (M, 4, 2) onto the predicted-foothold columns
+        kk, jj = np.nonzero(rw["var"])
+        base = rw["base"][kk, jj]
+        src0 = (kk * 4 + jj) * 2
+        act = np.flatnonzero(rw["active"])
+        pt_idx = np.flatnonzero(rw["sets"].ravel()) if self.point else np.zeros(0, dtype=int)
+        # every row that DAQP sees, transformed by one product: [A; supports; footspan; points]
+        src = np.concatenate(
+            [self.A, Lz, rw["Cf"][act], self.Zpt.reshape(4 * M, 2, n)[pt_idx].reshape(-1, n)]
+        )
+        T = src @ Rinv
+        n_st = 6 + 4 * M + len(act)
+        M_sup = T[6 : 6 + 4 * M].reshape(2, M, 2, n)
+        # footstep residual r = feet·[i = 0] - p̄ - τ v_ref: feet and p̄ parts are structural
+        wf, Xc2 = p.w_footstep, self.Xc.reshape(2 * M, n)
+        mask0 = fs_mask & (phase.foothold[1:] == 0)
+        Gf = mask0.T.astype(float) @ self.Xc.reshape(M, 2 * n)  # (4, 2n)
+        G_fs = -wf * Gf.reshape(4, 2, n).transpose(2, 0, 1).reshape(n, 8)
+        r_nom = np.where(fs_mask[..., None], -self.nominal[None], 0.0)  # (M, 4, 2)
+        g_nom = -wf * (r_nom.sum(axis=1).reshape(-1) @ Xc2)
+        fs_cols = np.concatenate([base, base + 1])
+        fs_src = np.concatenate([src0, src0 + 1])
+        if fs_cols.size:
+            g_nom += wf * np.bincount(fs_cols, weights=r_nom.reshape(-1)[fs_src], minlength=n)
+        fam = self.families
+        ks = np.arange(M)
+        # structural ids: support rows s*3M + 3k + r, points base + 4 (4k + q) + e
+        sup_id = (np.arange(2)[:, None, None] * 3 * M + 3 * ks[None, :, None]
+                  + np.arange(2)[None, None, :]).reshape(-1)
+        hs, hk = np.nonzero(rw["fixed"])
+        hex_id = hs * 3 * M + 3 * hk + 2
+        ids = [np.full(6, -1), sup_id, fam["footspan"].start + act, hex_id]
+        codes = [np.full(6, 4), np.repeat([0, 1], 2 * M), np.full(len(act), 3),
+                 hs.astype(np.int64)]
+        if self.point:
+            masks = rw["sets"].ravel()[pt_idx]
+            uniq = sorted(set(masks.tolist()))
+            pt_MR = T[n_st:].reshape(-1, 2, n)
+            ids.append((fam["zmp_point"].start + 4 * pt_idx[:, None] + np.arange(4)).ravel())
+            codes.append(np.full(4 * len(pt_idx), 2))
+        else:
+            uniq, masks, pt_MR = np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), None
+        return Structure(
+            H=H,
+            Rinv=Rinv,
+            G_feet=G_cent + G_fs,
+            g_nom=g_nom,
+            fs_mask=fs_mask,
+            fs_cols=fs_cols,
+            fs_src=fs_src,
+            sup_fixed=rw["fixed"][..., None],
+            sup_skip=np.broadcast_to(rw["skip"][None, :, None], (2, M, 1)),
+            pairs=np.array(phase.pairs),
+            sup_cdat=rw["cdat"],
+            static=T[:n_st],
+            fsp_lo=self.fsp_lo0[act],
+            fsp_hi=self.fsp_hi0[act],
+            fsp_F=rw["F"][act],
+            hex_s=hs,
+            hex_MR=np.ascontiguousarray(M_sup[hs, hk]),
+            pt_uniq=tuple(int(u) for u in uniq),
+            pt_masks=masks,
+            pt_MR=pt_MR,
+            row_id=np.concatenate(ids),
+            family=np.concatenate(codes),
+        )
+
+    def structure(self, phase: GaitPhase, key: tuple) -> tuple[Structure, bool]:
+        """Cached structure of ``phase`` (``key``: :func:`phase_cache.structure_key`)."""
+        st = self._cache.get(key)
+        if st is not None:
+            self._cache.move_to_end(key)
+            self.hits += 1
+            return st, True
+        self.misses += 1
+        st = self._build_structure(phase)
+        st.H = None  # only Rinv is needed per iteration; assemble_qp rebuilds H
+        self._cache[key] = st
+        if len(self._cache) > self.cache_size:
+            self._cache.popitem(last=False)
+        return st, False
+
+    # ================================================================ per iteration
+    @staticmethod
+    def _lead_times(phase: GaitPhase, fh: np.ndarray) -> np.ndarray:
+        """τ (M, 4) = walk_time(t_k, mid-stance of the foothold of leg j at knot k), 0 if none.
+
+        walk_time(a, b) = W(b) - W(a) with W the walking time accumulated since the first
+        considered slot (piecewise linear; beyond the last slot it goes on if that one walks).
+        """
+        vals = np.asarray(phase.slot_values)
+        slot = phase.slot_time
+        xs = (phase.slot0 + np.arange(len(vals) + 1)) * slot
+        cum = np.zeros(len(vals) + 1)
+        np.cumsum((vals >= 0) * slot, out=cum[1:])
+        mid = phase.mid_stance[np.arange(4)[None, :], fh]  # (M, 4)
+        ok = np.isfinite(mid)
+        t = np.concatenate([np.where(ok, mid, 0.0).reshape(-1), phase.times[1:]])
+        W = np.interp(t, xs, cum)
+        if len(vals) and vals[-1] >= 0:
+            W += np.maximum(0.0, t - xs[-1])
+        n = mid.size
+        return np.where(ok, W[:n].reshape(mid.shape) - W[n:, None], 0.0)
+
+    def _gradient(self, st: Structure, phase: GaitPhase, v_ref, feet) -> np.ndarray:
+        p, M = self.params, self.M
+        z = np.empty(2 * M + 12)
+        np.multiply(phase.walking[1:, None], v_ref[None, :], out=z[: 2 * M].reshape(M, 2))
+        z[2 * M : 2 * M + 2] = z[2 * M - 2 : 2 * M]  # v at knot M (terminal)
+        z[2 * M + 2 : 2 * M + 10] = feet.reshape(8)
+        z[2 * M + 10 :] = v_ref
+        g = self.G_all0 @ z + st.G_feet @ z[2 * M + 2 : 2 * M + 10] + st.g_nom
+        if p.footstep_lead:  # lead part of the footstep residual: -τ v_ref
+            T = np.where(st.fs_mask, self._lead_times(phase, phase.foothold[1:]), 0.0)
+            wf = p.w_footstep
+            g += wf * ((T.sum(axis=1)[:, None] * v_ref).reshape(-1) @ self.Xc.reshape(2 * M, -1))
+            if st.fs_cols.size:
+                rt = (T[..., None] * v_ref).reshape(-1)
+                g -= wf * np.bincount(st.fs_cols, weights=rt[st.fs_src], minlength=self.n)
+        return g
+
+    def _feet_geometry(self, feet: np.ndarray) -> dict:
+        """Everything computed from the current feet alone (recomputed at touchdowns only)."""
+        fk = feet.tobytes() + self.legs_ab.tobytes()
+        if fk == self._feet_key:
+            return self._geom
+        half = self.half
+        pa, pb = feet[self.legs_ab[:, 0]], feet[self.legs_ab[:, 1]]  # (2, 2) per system
+        m, d = 0.5 * (pa + pb), pb - pa
+        nd = np.linalg.norm(d, axis=1)
+        ok = nd > 1e-9
+        nrm = np.stack([-d[:, 1], d[:, 0]], axis=1) / np.where(ok, nd, 1.0)[:, None]
+        h3 = np.abs(nrm) @ half
+        c3 = (nrm * m).sum(axis=1)
+        ext = 0.5 * np.abs(d) + half
+        self._geom = dict(
+            hex_lo=(m - ext)[:, None],
+            hex_hi=(m + ext)[:, None],
+            nrm=nrm,
+            n_lo=np.where(ok, c3 - h3, -np.inf),
+            n_hi=np.where(ok, c3 + h3, np.inf),
+            N=np.zeros((16, 4, 2)),
+            d=np.full((16, 4), np.inf),
+            have=set(),
+        )
+        self._feet_key = fk
+        return self._geom
+
+    def _hulls_for(self, geom: dict, masks: tuple[int, ...], feet: np.ndarray) -> None:
+        """Fill the half-planes (padded to 4) of the point-contact polygons ``masks``."""
+        for mask in masks:
+            if mask not in geom["have"]:
+                legs = [j for j in range(4) if mask >> j & 1]
+                Nm, dm = polygon_halfplanes(feet[legs], self.params.zmp_margin)
+                geom["N"][mask, : len(dm)] = Nm
+                geom["d"][mask, : len(dm)] = dm
+                geom["have"].add(mask)
+
+    def _rows_and_bounds(self, st: Structure, feet: np.ndarray, b: np.ndarray):
+        """(Mr, lo, hi): this iteration's transformed rows and original-space bounds."""
+        self.legs_ab = st.pairs
+        geom = self._feet_geometry(feet)
+        half = self.half
+        # auxiliary supports: hexagon of a fixed pair, else square around the designated point
+        ct = st.sup_cdat @ feet  # (2, M, 2)
+        sup_lo = np.where(st.sup_fixed, geom["hex_lo"], ct - half)
+        sup_hi = np.where(st.sup_fixed, geom["hex_hi"], ct + half)
+        sup_lo = np.where(st.sup_skip, -np.inf, sup_lo).reshape(-1)
+        sup_hi = np.where(st.sup_skip, np.inf, sup_hi).reshape(-1)
+        hs = st.hex_s
+        hex_rows = np.einsum("ra,ran->rn", geom["nrm"][hs], st.hex_MR)
+        off = st.fsp_F @ feet.reshape(8)
+        parts = [st.static, hex_rows]
+        lo = [b, sup_lo, st.fsp_lo - off, geom["n_lo"][hs]]
+        hi = [b, sup_hi, st.fsp_hi - off, geom["n_hi"][hs]]
+        if st.pt_MR is not None and len(st.pt_masks):
+            self._hulls_for(geom, st.pt_uniq, feet)
+            parts.append(np.matmul(geom["N"][st.pt_masks], st.pt_MR).reshape(-1, self.n))
+            dd = geom["d"][st.pt_masks].reshape(-1)
+            lo.append(np.full(dd.shape, -np.inf))
+            hi.append(dd)
+        return np.concatenate(parts), np.concatenate(lo), np.concatenate(hi)
+
+    def _warm_sense(self, st: Structure, lo: np.ndarray, hi: np.ndarray) -> np.ndarray | None:
+        """DAQP ``sense`` from the previous multipliers moved one knot earlier (knot k now is
+        knot k + 1 then); ``None`` when there is nothing to start from."""
+        if self._lam is None:
+            return None
+        M, ns = self.M, self.n_sup
+        old = self._lam
+        new = old.copy()
+        for s in range(2):  # support rows: (M, 3) per system
+            o = new[s * ns : (s + 1) * ns].reshape(M, 3)
+            o[:-1] = old[s * ns : (s + 1) * ns].reshape(M, 3)[1:]
+        if self.point:
+            r0 = 2 * ns
+            o = new[r0 : r0 + self.n_pt].reshape(M, 16)
+            o[:-1] = old[r0 : r0 + self.n_pt].reshape(M, 16)[1:]
+        ids = st.row_id[6:]
+        lam = new[ids]
+        sense = np.zeros(len(st.row_id), dtype=np.int32)
+        sense[:6] = _EQUALITY
+        sense[6:][(lam > 0) & np.isfinite(hi[6:])] = _ACTIVE
+        sense[6:][(lam < 0) & np.isfinite(lo[6:])] = _ACTIVE | _LOWER
+        return sense
+
+    def _daqp(self, Mr, dl, du, sense):
+        return daqp.solve(self.eye, self.zero_f, Mr, du, dl, sense, **DAQP_SETTINGS)
+
+    def solve(
+        self,
+        phase: GaitPhase,
+        key: tuple,
+        x0: np.ndarray,
+        v_ref: np.ndarray,
+        feet: np.ndarray,
+        iteration: int | None = None,
+        t_start: float | None = None,
+    ) -> FastResult:
+        """Set up and solve the QP of this iteration; raise InfeasibleQPError on failure."""
+        t_start = time.perf_counter() if t_start is None else t_start
+        feet = np.ascontiguousarray(feet, dtype=float)
+        v_ref = np.asarray(v_ref, dtype=float)
+        b = np.array(x0, dtype=float)
+        st, hit = self.structure(phase, key)
+        g = self._gradient(st, phase, v_ref, feet)
+        Mr, lo, hi = self._rows_and_bounds(st, feet, b)
+        w = st.Rinv.T @ g
+        shift = Mr @ w
+        dl = np.maximum(lo + shift, -DAQP_INF)
+        du = np.minimum(hi + shift, DAQP_INF)
+        # a touchdown changes what rows mean (a predicted foothold becomes data, hull normals
+        # change): the shifted working set is then worse than none (81 against 32 iterations)
+        landed = self._solved_feet is not None and self._solved_feet != self._feet_key
+        sense = self._warm_sense(st, lo, hi) if self.warm_start and not landed else None
+        warm = sense is not None
+        if not warm:
+            sense = np.zeros(len(lo), dtype=np.int32)
+            sense[:6] = _EQUALITY
+        t_solve = time.perf_counter()
+        setup = t_solve - t_start
+        y, _, flag, info = self._daqp(Mr, dl, du, sense)
+        if warm and flag < 1:  # a bad working set: retry from scratch
+            sense[6:] = 0
+            y, _, flag, info = self._daqp(Mr, dl, du, sense)
+        elapsed = time.perf_counter() - t_solve
+        self.last = dict(st=st, phase=phase, g=g, b=b, feet=feet, Mr=Mr, lo=lo, hi=hi)
+        ok = flag >= 1 and bool(np.all(np.isfinite(y)))
+        if ok:
+            yw = y - w
+            Cv = Mr @ yw  # = C v in original units
+            worst = max(float(np.max(lo - Cv)), float(np.max(Cv - hi)))
+            ok = worst <= VIOLATION_TOL
+        if not ok:
+            self._lam = None
+            viol = self._violations(st, Cv, lo, hi) if flag >= 1 else {}
+            diag = QPDiagnostics(
+                "daqp-fast",
+                f"exitflag {flag}",
+                iteration,
+                elapsed,
+                self.n,
+                2 * self.m - self.n_pt,
+                6,
+                {k: v for k, v in viol.items() if v > 0},
+            )
+            raise InfeasibleQPError("MPC QP infeasible or not solved", diag)
+        lam = np.zeros(self.m)
+        lam[st.row_id[6:]] = info["lam"][6:]
+        self._lam = lam
+        self._solved_feet = self._feet_key
+        x = st.Rinv @ yw
+        obj = 0.5 * float(y @ y - w @ w)  # = ½ vᵀHv + gᵀv at v = R⁻¹(y - w)
+        return FastResult(
+            x=x,
+            status=f"exitflag {flag}",
+            iterations=int(info["iterations"]),
+            setup_time=setup,
+            solve_time=elapsed,
+            objective=obj,
+            cache_hit=hit,
+            warm=warm,
+        )
+
+    def _violations(self, st, Cv, lo, hi) -> dict[str, float]:
+        """Largest violation per constraint family (0 when satisfied)."""
+        with np.errstate(invalid="ignore"):
+            exc = np.maximum(np.nan_to_num(lo - Cv, nan=np.inf), np.nan_to_num(Cv - hi))
+        exc = np.maximum(exc, 0.0)
+        out = {}
+        for code, name in enumerate(("zmp_A", "zmp_B", "zmp_point", "footspan")):
+            sel = st.family == code
+            if name in self.families:
+                out[name] = float(exc[sel].max(initial=0.0))
+        out["consistency"] = float(np.abs(Cv[:6] - lo[:6]).max())
+        return out
+
+    # ================================================================ inspection
+    def assemble_qp(self) -> QP:
+        """The last iteration's QP in the original form and layout of ``build_qp``.
+
+        Built back from what DAQP was given: ``C = M R`` row by row at the structural row
+        indices, so comparing it with ``build_qp`` checks the least-distance data. The
+        point-contact half-planes of one polygon may come in another order than in
+        ``build_qp`` (the same set of rows).
+        """
+        if self.last is None:
+            raise RuntimeError("no iteration solved yet")
+        st, Mr, lo, hi = self.last["st"], self.last["Mr"], self.last["lo"], self.last["hi"]
+        H = self._build_structure(self.last["phase"]).H  # not kept in the cache
+        R, _ = lapack.dpotrf(H, lower=0, clean=1)
+        C = np.zeros((self.m, self.n))
+        l = np.full(self.m, -np.inf)
+        u = np.full(self.m, np.inf)
+        ids = st.row_id[6:]
+        C[ids] = Mr[6:] @ R
+        l[ids], u[ids] = lo[6:], hi[6:]
+        # rows whose bounds are both infinite carry no constraint: zero them like build_qp
+        C[~(np.isfinite(l) | np.isfinite(u))] = 0.0
+        return QP(
+            H=H,
+            g=self.last["g"].copy(),
+            C=C,
+            l=l,
+            u=u,
+            A=self.A.copy(),
+            b=self.last["b"].copy(),
+            layout=self.lay,
+            families=dict(self.families),
+            one_sided=("zmp_point",) if self.point else (),
+        )

@@ -1,0 +1,259 @@
+"""Cheap gait phases: :func:`centauro_gait.gait.build_phase` cached by relative structure.
+
+A :class:`~centauro_gait.gait.GaitPhase` is a function of the slot values around ``t0``
+(``vals``, from the first considered slot ``s0``) and of ``t0`` itself. Everything but the
+absolute times is invariant under a shift of whole slots: a phase at ``t0`` with slots
+``vals`` from ``s0`` is the phase at ``t0' = t0 + (s0' - s0) T/4`` with the same ``vals`` from
+``s0'``, times shifted by ``(s0' - s0) T/4``. So a phase is built once (by ``build_phase``, the
+reference) per key ``(vals, t0 - s0 T/4)`` and re-stamped with the new times afterwards.
+
+The slot values themselves come from :meth:`CrawlGait.swings`, whose prediction of undecided
+slots costs ~0.2 ms (a numpy ``leg_sequence`` per predicted slot). They are a pure function of
+the decided slots inside the window, the last swung leg, the slot before the window and the
+velocity reference, so they are cached by exactly that key.
+
+The structure key (what the QP Hessian and row layout depend on: stance, foothold indices,
+designation weights, footspan combinations) is computed once per cached phase.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from dataclasses import dataclass
+
+import numpy as np
+
+from .gait import _EPS, REST, CrawlGait, GaitPhase, Swing, _support_weight, build_phase
+from .legs import FOOTSPAN_PAIRS, PARTITIONS
+
+#: Slots considered before the current one (``CrawlGait.predict``'s ``back``).
+_BACK = 8
+
+
+@dataclass(frozen=True)
+class _Template:
+    phase: GaitPhase
+    s0: int
+    structure: tuple
+
+
+def structure_key(phase: GaitPhase) -> tuple:
+    """What the QP Hessian and constraint structure depend on (not ``walking``: cost data)."""
+    return (
+        phase.stance.tobytes(),
+        phase.foothold.tobytes(),
+        np.round(phase.weight, 12).tobytes(),
+        phase.footspan_combos,
+        phase.partition,
+    )
+
+
+def canonical_values(vals: tuple[int, ...], current: int) -> tuple:
+    """``vals`` with the past slots that cannot influence the phase replaced by ``None``.
+
+    ``vals[current]`` is the slot holding ``t0``. Scanning the past slots from the newest,
+    once every leg's last swing has been seen, older slots matter to nothing in the phase:
+    the mid-stance of a current foothold starts at its leg's last touchdown, the designation
+    weight interpolates from the last breakpoint of its pair (a swing of the pair or a rest
+    slot, newer than or equal to the pair's last swing), and every walking-time difference
+    used by the lead is taken after those instants.
+    """
+    seen: set[int] = set()
+    for i in range(current - 1, -1, -1):
+        v = vals[i]
+        if v >= 0:
+            seen.add(v)
+            if len(seen) == 4:
+                return (None,) * i + vals[i:]
+    return vals
+
+
+def phase_from_slots(
+    gait: CrawlGait,
+    t0: float,
+    v_ref: np.ndarray,
+    s0: int,
+    vals: tuple[int, ...],
+    partition: str = "front-back",
+) -> GaitPhase:
+    """``build_phase(gait, t0, v_ref)`` from the slot values, vectorised over legs and swings.
+
+    Same rules as :func:`centauro_gait.gait.build_phase` (tests compare the two field by
+    field): a leg swings on [lift-off, touchdown), its foothold index counts the touchdowns
+    after ``t0``; mid-stance of a foothold between its touchdown and the next lift-off.
+    """
+    del v_ref  # the slot values already hold the prediction
+    p = gait.params
+    M, M_P, slot = p.M, p.M_P, p.slot_time
+    times = t0 + p.dt * np.arange(M + 1)
+    t_look = t0 + p.horizon + 2 * p.T
+    gap = slot - p.swing_time
+    va = np.asarray(vals)
+    idx = np.flatnonzero(va >= 0)
+    legs = va[idx]
+    lift = (s0 + idx) * slot + gap
+    td = (s0 + idx + 1) * slot
+    swings = tuple(
+        Swing(leg=int(j), slot=int(s0 + i), lift_off=float(a), touchdown=float(b))
+        for j, i, a, b in zip(legs, idx, lift, td, strict=True)
+    )
+    onehot = legs[:, None] == np.arange(4)[None, :]  # (S, 4)
+    future = td > t0 + _EPS
+
+    def stance_index(tt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        swing = (tt[None, :] >= lift[:, None] - _EPS) & (tt[None, :] < td[:, None] - _EPS)
+        landed = (tt[None, :] >= td[:, None] - _EPS) & future[:, None]
+        st = ~((onehot.T.astype(int) @ swing.astype(int)) > 0)
+        return st.T, (onehot.T.astype(int) @ landed.astype(int)).T
+
+    stance, foothold = stance_index(times)
+    if foothold.size and int(foothold.max()) > M_P:
+        raise RuntimeError("internal: more touchdowns in the horizon than M_P (validation gap)")
+    touchdown = np.full((4, M_P), np.nan)
+    mid = np.full((4, M_P + 1), np.nan)
+    for j in range(4):
+        mine = legs == j
+        fut, past = mine & future, mine & ~future
+        ftd, flift = td[fut], lift[fut]
+        touchdown[j, : min(M_P, len(ftd))] = ftd[:M_P]
+        starts = np.concatenate([[td[past][-1] if past.any() else np.nan], ftd])
+        for i in range(min(M_P + 1, len(starts))):
+            if np.isfinite(starts[i]):
+                end = flift[i] if i < len(flift) else starts[i] + p.beta * p.T
+                mid[j, i] = 0.5 * (starts[i] + end)
+    pairs = PARTITIONS[partition]
+    (a1, b1), (a2, b2) = pairs
+    vl = list(vals)
+    weight = np.stack(
+        [_support_weight(times, a1, b1, s0, vl, p), _support_weight(times, a2, b2, s0, vl, p)],
+        axis=1,
+    )
+    for s_, (a, b) in enumerate(pairs):
+        weight[~stance[:, a], s_] = 1.0
+        weight[~stance[:, b], s_] = 0.0
+    bounds = np.array(sorted({t0, t_look} | set(lift.tolist()) | set(td.tolist())))
+    mids = 0.5 * (bounds[:-1] + bounds[1:])
+    probe = np.concatenate([mids[bounds[1:] > t0 + _EPS], times])
+    pst, pidx = stance_index(probe)
+    combos = []
+    for i, j in FOOTSPAN_PAIRS:
+        ci, cj = pidx[:, i], pidx[:, j]
+        ok = pst[:, i] & pst[:, j] & (ci <= M_P) & (cj <= M_P) & ((ci > 0) | (cj > 0))
+        combos.append(tuple(sorted(set(zip(ci[ok].tolist(), cj[ok].tolist(), strict=True)))))
+    slot_idx = np.floor(times / slot + _EPS).astype(int) - s0
+    return GaitPhase(
+        t0=t0,
+        times=times,
+        stance=stance,
+        foothold=foothold,
+        weight=weight,
+        touchdown=touchdown,
+        mid_stance=mid,
+        footspan_combos=tuple(combos),
+        swings=swings,
+        walking=va[slot_idx] >= 0,
+        slot0=s0,
+        slot_values=tuple(vals),
+        slot_time=slot,
+        partition=partition,
+    )
+
+
+def _reference_phase(gait, t0, v_ref, s0, vals, partition):
+    return build_phase(gait, t0, v_ref, partition)
+
+
+class PhaseCache:
+    """``build_phase`` with memoisation; :meth:`build` returns the same phase (to ~1e-15 s).
+
+    Args:
+        max_size: Entries kept per cache (least recently used dropped).
+        reference: Build missing phases with ``build_phase`` itself instead of the
+            vectorised :func:`phase_from_slots` (same result; for tests).
+    """
+
+    def __init__(self, max_size: int = 2048, reference: bool = False):
+        self.max_size = max_size
+        self.reference = reference
+        self._vals: OrderedDict[tuple, tuple[int, ...]] = OrderedDict()
+        self._phases: OrderedDict[tuple, _Template] = OrderedDict()
+        self._swings: dict[tuple, tuple[Swing, ...]] = {}
+        self.hits = 0
+        self.misses = 0
+
+    def _put(self, cache: OrderedDict, key, value) -> None:
+        cache[key] = value
+        if len(cache) > self.max_size:
+            cache.popitem(last=False)
+
+    def slot_values(self, gait: CrawlGait, t0: float, v_ref: np.ndarray) -> tuple[int, tuple]:
+        """(s0, vals) as ``gait.swings(t0, v_ref, t0 + horizon + 2T)`` gives them."""
+        p = gait.params
+        s_t = gait.slot_of(t0)
+        s0 = s_t - _BACK
+        s_end = gait.slot_of(t0 + p.horizon + 2 * p.T)
+        slots = gait.slots
+        window = tuple(slots.get(s) if s >= 0 else REST for s in range(s0, s_end + 1))
+        key = (window, gait.last_leg, slots.get(s0 - 1, REST), v_ref.tobytes())
+        vals = self._vals.get(key)
+        if vals is None:
+            s0_, vals_, _ = gait.swings(t0, v_ref, t0 + p.horizon + 2 * p.T)
+            assert s0_ == s0
+            vals = tuple(vals_)
+            self._put(self._vals, key, vals)
+        else:
+            self._vals.move_to_end(key)
+        return s0, vals
+
+    def build(
+        self, gait: CrawlGait, t0: float, v_ref: np.ndarray, partition: str | None = None
+    ) -> tuple[GaitPhase, tuple]:
+        """(phase, structure key) equal to ``build_phase(gait, t0, v_ref, partition)``."""
+        p = gait.params
+        if partition is None:
+            partition = "front-back" if p.partition == "adaptive" else p.partition
+        v_ref = np.asarray(v_ref, dtype=float)
+        s0, vals = self.slot_values(gait, t0, v_ref)
+        offset = int(round((t0 - s0 * p.slot_time) * 1e9))
+        key = (canonical_values(vals, gait.slot_of(t0) - s0), offset, partition)
+        tpl = self._phases.get(key)
+        if tpl is None:
+            self.misses += 1
+            make = _reference_phase if self.reference else phase_from_slots
+            phase = make(gait, t0, v_ref, s0, vals, partition)
+            for arr in (phase.stance, phase.foothold, phase.weight, phase.walking):
+                arr.flags.writeable = False
+            tpl = _Template(phase, s0, structure_key(phase))
+            self._put(self._phases, key, tpl)
+            return phase, tpl.structure
+        self.hits += 1
+        self._phases.move_to_end(key)
+        ref = tpl.phase
+        shift = (s0 - tpl.s0) * p.slot_time
+        swings = self._swings.get((s0, vals))
+        if swings is None:  # the same for every iteration of a slot
+            gap = p.slot_time - p.swing_time
+            swings = tuple(
+                Swing(leg=v, slot=s0 + i, lift_off=(s0 + i) * p.slot_time + gap,
+                      touchdown=(s0 + i + 1) * p.slot_time)
+                for i, v in enumerate(vals)
+                if v >= 0
+            )
+            self._swings = {(s0, vals): swings}
+        phase = GaitPhase(
+            t0=t0,
+            times=t0 + p.dt * np.arange(p.M + 1),
+            stance=ref.stance,
+            foothold=ref.foothold,
+            weight=ref.weight,
+            touchdown=ref.touchdown + shift,
+            mid_stance=ref.mid_stance + shift,
+            footspan_combos=ref.footspan_combos,
+            swings=swings,
+            walking=ref.walking,
+            slot0=s0,
+            slot_values=vals,
+            slot_time=ref.slot_time,
+            partition=partition,
+        )
+        return phase, tpl.structure
