@@ -18,6 +18,7 @@ nav:
   - CLI and files: files.md
   - Whole-body IK: ik.md
   - Benchmarks: benchmarks.md
+  - Performance (fast MPC): performance.md
   - Baselines (issue 7): baselines.md
   - Lateral walking (issue 8): lateral.md
   - Robustness: robustness.md
