@@ -938,17 +938,11 @@ def write_sim(run_dir: Path | str, result: SimResult, figures: dict) -> dict[str
         planned_forces=result.ff.forces[:n] if result.ff is not None else np.zeros((n, 4, 3)),
     )
     js = run_dir / SIM_FILES["summary"]
+    from .io import _jsonable
+
     js.write_text(json.dumps(figures, indent=2, default=_jsonable))
     result.files.update({"npz": npz, "summary": js})
     return {"npz": npz, "summary": js}
-
-
-def _jsonable(obj):
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    raise TypeError(f"not JSON serialisable: {type(obj)}")
 
 
 def planned_zmp(plan: Plan, t: np.ndarray) -> np.ndarray:
