@@ -16,31 +16,16 @@ import numpy as np
 
 from .exceptions import InfeasibleQPError, ParameterError
 from .fast import FastQPSolver
-from .gait import CrawlGait, build_phase
+from .gait import build_phase
 from .params import Params
 from .phase_cache import PhaseCache
 from .plan import Plan, make_plan
 from .qp import build_maps, build_qp
+from .receding import RecedingPlanner, check_vector, clip_velocity  # noqa: F401 (re-export)
 from .recovery import SOFT_FAMILIES, soften
 from .solver import DEFAULT_SOLVER, resolve_solver, solve
 
 _EPS = 1e-9
-
-
-def check_vector(value, shape: tuple[int, ...], name: str) -> np.ndarray:
-    """``value`` as a finite float array of ``shape``, else ParameterError naming it."""
-    arr = np.asarray(value, dtype=float)
-    if arr.shape != shape:
-        raise ParameterError(f"{name} must have shape {shape}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ParameterError(f"{name} must be finite (no NaN or inf), got {arr.tolist()}")
-    return arr
-
-
-def clip_velocity(v_ref: np.ndarray, params: Params) -> np.ndarray:
-    """The documented rule for too fast references: clip each axis to ±v_max."""
-    vmax = np.asarray(params.v_max)
-    return np.clip(v_ref, -vmax, vmax)
 
 
 def adaptive_partition(current: str, v: np.ndarray, ratio: float) -> str:
@@ -59,7 +44,7 @@ def adaptive_partition(current: str, v: np.ndarray, ratio: float) -> str:
     return current
 
 
-class WalkingMPC:
+class WalkingMPC(RecedingPlanner):
     """The walking pattern generator in a receding horizon.
 
     Args:
@@ -83,24 +68,13 @@ class WalkingMPC:
         fast: bool | None = None,
         solver_settings: dict | None = None,
     ):
-        self.params = params if params is not None else Params()
         resolve_solver(solver)
+        super().__init__(params, com, feet)
         self.solver = solver
-        com = check_vector(com, (2,), "com")
-        self.feet = (
-            self.params.nominal_offsets + com
-            if feet is None
-            else check_vector(feet, (4, 2), "feet").copy()
-        )
-        self.gait = CrawlGait(self.params)
         #: Partition in use (changes only in ``"adaptive"`` mode).
         self.partition = (
             "front-back" if self.params.partition == "adaptive" else self.params.partition
         )
-        self.maps = build_maps(self.params)
-        self.k = 0
-        self.last_plan: Plan | None = None
-        self._landed: set[tuple[int, int]] = set()
         if fast is None:
             fast = solver == "daqp"
         elif fast and solver != "daqp":
@@ -124,26 +98,12 @@ class WalkingMPC:
     def last_qp(self, qp) -> None:
         self._last_qp = qp
 
-    @property
-    def t(self) -> float:
-        """Time (s) of the next knot to plan from."""
-        return self.k * self.params.dt
-
-    def _freeze_touchdowns(self) -> None:
-        """Legs that touched down by now stand on the last plan's landing point."""
-        if self.last_plan is None:
-            return
-        for s in self.last_plan.phase.swings:
-            key = (s.leg, s.slot)
-            if s.touchdown <= self.t + _EPS and s.touchdown > self.t - self.params.dt - _EPS:
-                if key not in self._landed:
-                    self.feet[s.leg] = self.last_plan.footholds[s.leg, 1]
-                    self._landed.add(key)
+    def _make_maps(self):
+        return build_maps(self.params)
 
     def step(self, x: np.ndarray, v_ref: np.ndarray) -> Plan:
         """Plan from measured state ``x`` (6,) and velocity reference ``v_ref`` (2,)."""
-        x = check_vector(x, (6,), "x (measured CoM state)")
-        v = clip_velocity(check_vector(v_ref, (2,), "v_ref"), self.params)
+        x, v = self._inputs(x, v_ref)
         t_start = time.perf_counter()
         self._freeze_touchdowns()
         self.gait.update(self.t, v)
@@ -246,19 +206,3 @@ class WalkingMPC:
         self.k += 1
         return plan
 
-    def foot_positions(self, plan: Plan, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """(feet (4, 2), stance (4,)) at time t inside the first interval of ``plan``.
-
-        A swinging foot moves from its lift-off point to the planned landing point with a
-        smooth (zero end-velocity) interpolation.
-        """
-        feet = plan.footholds[:, 0].copy()
-        stance = np.ones(4, dtype=bool)
-        for j in range(4):
-            s = plan.phase.swing_at(j, t)
-            if s is not None:
-                stance[j] = False
-                r = np.clip((t - s.lift_off) / (s.touchdown - s.lift_off), 0.0, 1.0)
-                r = r * r * (3 - 2 * r)
-                feet[j] = (1 - r) * plan.footholds[j, 0] + r * plan.footholds[j, 1]
-        return feet, stance

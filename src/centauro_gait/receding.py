@@ -1,9 +1,9 @@
-"""Receding-horizon bookkeeping shared by the baseline planners (fixed footsteps, NLP).
+"""Receding-horizon bookkeeping shared by every planner (joint QP, fixed footsteps, NLP).
 
-It mirrors :class:`centauro_gait.mpc.WalkingMPC` exactly where the comparison must be
-fair: the same crawl gait (:mod:`centauro_gait.gait`), the same clock, the same rule that a
-leg touching down is frozen on the last plan's landing point, and the same swing-foot
-interpolation. Only :meth:`RecedingPlanner.step` differs between planners.
+The same crawl gait (:mod:`centauro_gait.gait`), the same clock, the same rule that a leg
+touching down is frozen on the last plan's landing point, the same swing-foot interpolation
+and the same input checks, so the comparison of planners is fair. Only
+:meth:`RecedingPlanner.step` differs between planners.
 """
 
 from __future__ import annotations
@@ -11,13 +11,29 @@ from __future__ import annotations
 import numpy as np
 
 from .common import objective_params
+from .exceptions import ParameterError
 from .gait import CrawlGait
-from .mpc import check_vector, clip_velocity
 from .params import Params
 from .plan import Plan
 from .qp import build_maps
 
 _EPS = 1e-9
+
+
+def check_vector(value, shape: tuple[int, ...], name: str) -> np.ndarray:
+    """``value`` as a finite float array of ``shape``, else ParameterError naming it."""
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != shape:
+        raise ParameterError(f"{name} must have shape {shape}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ParameterError(f"{name} must be finite (no NaN or inf), got {arr.tolist()}")
+    return arr
+
+
+def clip_velocity(v_ref: np.ndarray, params: Params) -> np.ndarray:
+    """The documented rule for too fast references: clip each axis to ±v_max."""
+    vmax = np.asarray(params.v_max)
+    return np.clip(v_ref, -vmax, vmax)
 
 
 class RecedingPlanner:
@@ -46,11 +62,15 @@ class RecedingPlanner:
             else check_vector(feet, (4, 2), "feet").copy()
         )
         self.gait = CrawlGait(self.params)
-        self.maps = build_maps(objective_params(self.params))
+        self.maps = self._make_maps()
         self.k = 0
         self.last_plan: Plan | None = None
         self._landed: set[tuple[int, int]] = set()
         self.qp_size = (0, 0, 0)
+
+    def _make_maps(self):
+        """Prediction maps of the planner (the baselines use the global objective's)."""
+        return build_maps(objective_params(self.params))
 
     @property
     def t(self) -> float:
@@ -63,7 +83,7 @@ class RecedingPlanner:
         return x, v
 
     def _freeze_touchdowns(self) -> None:
-        """Legs that touched down by now stand on the last plan's landing point (as mpc.py)."""
+        """Legs that touched down by now stand on the last plan's landing point."""
         if self.last_plan is None:
             return
         for s in self.last_plan.phase.swings:
@@ -79,7 +99,8 @@ class RecedingPlanner:
     def foot_positions(self, plan: Plan, t: float) -> tuple[np.ndarray, np.ndarray]:
         """(feet (4, 2), stance (4,)) at time t inside the first interval of ``plan``.
 
-        Same smooth swing interpolation as :meth:`WalkingMPC.foot_positions`.
+        A swinging foot moves from its lift-off point to the planned landing point with a
+        smooth (zero end-velocity) interpolation.
         """
         feet = plan.footholds[:, 0].copy()
         stance = np.ones(4, dtype=bool)
