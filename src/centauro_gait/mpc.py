@@ -25,8 +25,6 @@ from .receding import RecedingPlanner, check_vector, clip_velocity  # noqa: F401
 from .recovery import SOFT_FAMILIES, soften
 from .solver import DEFAULT_SOLVER, resolve_solver, solve
 
-_EPS = 1e-9
-
 
 def adaptive_partition(current: str, v: np.ndarray, ratio: float) -> str:
     """Partition the ``"adaptive"`` mode wants for reference ``v`` (Section 3.4 reasoning).

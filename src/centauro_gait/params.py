@@ -10,7 +10,7 @@ treatment, designation of foot squares) are documented in ``docs/method.md``.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import asdict, dataclass, fields, replace
 from typing import Any
 
 import numpy as np
@@ -134,7 +134,6 @@ class Params:
     w_slack_l1: float = 1e4
     mass: float = CENTAURO_MASS
     v_max: tuple[float, float] = (0.2, 0.12)
-    extra: dict = field(default_factory=dict, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         for name in (
@@ -222,7 +221,6 @@ class Params:
                 "footstep_lead",
                 "footstep_cost_on_fixed",
                 "zmp_between_knots",
-                "extra",
             ):
                 continue
             val = getattr(self, f.name)
@@ -345,9 +343,8 @@ class Params:
 
     @classmethod
     def field_names(cls) -> list[str]:
-        return [f.name for f in fields(cls) if f.name != "extra"]
+        return [f.name for f in fields(cls)]
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
-        d.pop("extra", None)
         return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
