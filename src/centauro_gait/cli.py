@@ -29,8 +29,6 @@ def _walk(args: argparse.Namespace) -> int:
         from .plotting import plot_walk
 
         plot_walk(traj.arrays(), traj.params.dt, out, scenario.name)
-    if traj.fall is None and getattr(args, "ik", False):
-        _run_ik(out, quiet=args.quiet, plots=not args.no_plots)
     if traj.fall is not None:
         print(f"centauro-gait: the robot would fall at t = {traj.fall['t']:.2f} s: "
               f"{traj.fall['reason']}", file=sys.stderr)
@@ -39,9 +37,10 @@ def _walk(args: argparse.Namespace) -> int:
         fig = summ["figures"]
         print(
             f"wrote {out}/trajectory.npz and summary.json: {summ['n_variables']} variables, "
-            f"{summ['n_inequalities']} inequalities; min ZMP margin (δp-square hull) "
-            f"{fig['min_zmp_margin_square_hull'] * 1e3:.1f} mm; MPC median "
-            f"{fig['mpc_time_median_ms']:.2f} ms"
+            f"{summ['n_inequalities']} inequalities; min ZMP margin: "
+            f"{fig['min_zmp_margin_square_hull'] * 1e3:.1f} mm (δp-square hull), "
+            f"{fig['min_zmp_margin_point_polygon'] * 1e3:.1f} mm (wheels' point polygon); "
+            f"MPC median {fig['mpc_time_median_ms']:.2f} ms"
         )
         for s in fig["tracking"]:
             err = "" if s["rel_error"] is None else f" (error {100 * s['rel_error']:.1f} %)"
@@ -49,6 +48,8 @@ def _walk(args: argparse.Namespace) -> int:
                 f"  {s['start']:5.1f}-{s['end']:5.1f} s  v_ref {s['v_ref']}  mean "
                 f"[{s['v_mean'][0]:.4f}, {s['v_mean'][1]:.4f}]{err}"
             )
+    if getattr(args, "ik", False):
+        _run_ik(out, quiet=args.quiet, plots=not args.no_plots)
     return 0
 
 
