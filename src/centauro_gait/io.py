@@ -49,12 +49,3 @@ def _jsonable(obj):
     if isinstance(obj, np.ndarray):
         return obj.tolist()
     raise TypeError(f"not JSON serialisable: {type(obj)}")
-
-
-def load_trajectory(path: Path) -> dict[str, np.ndarray]:
-    """Arrays of a ``trajectory.npz`` (or of the one in a run directory)."""
-    path = Path(path)
-    if path.is_dir():
-        path = path / "trajectory.npz"
-    with np.load(path) as data:
-        return {k: data[k] for k in data.files}

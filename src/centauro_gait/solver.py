@@ -26,9 +26,6 @@ VIOLATION_TOL = 1e-4
 
 NATIVE = "proxsuite"
 
-#: Backends called through their own Python API on the two-sided rows (not qpsolvers).
-NATIVE_PATHS = ("proxsuite", "daqp")
-
 #: Settings of the native ProxQP path.
 #: ProxQP's default infeasibility thresholds (1e-4) declare feasible MPC QPs infeasible.
 PROXSUITE_SETTINGS = {
