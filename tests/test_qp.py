@@ -47,6 +47,12 @@ def test_hessian_positive_definite_and_symmetric():
     assert np.linalg.eigvalsh(H).min() > 0
 
 
+def _plan_of(x, mpc, plan0):
+    """The trajectories of decision vector ``x`` on ``plan0``'s phase and footholds."""
+    return make_plan(x, mpc.maps, plan0.phase, plan0.footholds[:, 0], plan0.v_ref, solver="",
+                     status="", iterations=0, setup_time=0, solve_time=0, objective=0)
+
+
 SOLVERS = [s for s in ("osqp", "daqp", "clarabel", "quadprog") if s in available_solvers()]
 
 
@@ -60,32 +66,7 @@ def test_backends_agree_on_global_solution(other, partition, alpha):
     )
     ref = solve(qp, "proxsuite")
     res = solve(qp, other)
-    pa = make_plan(
-        ref.x,
-        mpc.maps,
-        plan0.phase,
-        plan0.footholds[:, 0],
-        v,
-        solver="",
-        status="",
-        iterations=0,
-        setup_time=0,
-        solve_time=0,
-        objective=0,
-    )
-    pb = make_plan(
-        res.x,
-        mpc.maps,
-        plan0.phase,
-        plan0.footholds[:, 0],
-        v,
-        solver="",
-        status="",
-        iterations=0,
-        setup_time=0,
-        solve_time=0,
-        objective=0,
-    )
+    pa, pb = (_plan_of(r.x, mpc, plan0) for r in (ref, res))
     for name in ("com", "com_vel", "zmp", "footholds"):
         np.testing.assert_allclose(
             getattr(pa, name), getattr(pb, name), atol=1e-3, err_msg=f"{name}: proxsuite vs {other}"

@@ -134,10 +134,7 @@ class FixedFootstepMPC(RecedingPlanner):
 
     def step(self, x: np.ndarray, v_ref: np.ndarray) -> Plan:
         """Plan from measured state ``x`` (6,) and velocity reference ``v_ref`` (2,)."""
-        x, v = self._inputs(x, v_ref)
-        t_start = time.perf_counter()
-        self._freeze_touchdowns()
-        self.gait.update(self.t, v)
+        x, v, t_start = self._prepare(x, v_ref)
         phase = build_phase(self.gait, self.t, v)
         problem = build_global_problem(self.params, phase, x, v, self.feet, self.maps)
         P = heuristic_footholds(self.params, phase, x[0:2], v, self.feet).reshape(-1)

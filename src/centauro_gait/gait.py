@@ -256,6 +256,37 @@ def _support_weight(
     return np.interp(times, np.array(xs), np.array(ys))
 
 
+def designation_weights(
+    times: np.ndarray,
+    pairs: tuple[tuple[int, int], tuple[int, int]],
+    s0: int,
+    vals: list[int] | tuple[int, ...],
+    stance: np.ndarray,
+    params: Params,
+) -> np.ndarray:
+    """(len(times), 2) designation weights of both auxiliary pairs (:func:`_support_weight`),
+    exactly 1 / 0 where the first / second leg of the pair swings."""
+    vl = list(vals)
+    weight = np.stack([_support_weight(times, a, b, s0, vl, params) for a, b in pairs], axis=1)
+    for s, (a, b) in enumerate(pairs):
+        weight[~stance[:, a], s] = 1.0
+        weight[~stance[:, b], s] = 0.0
+    return weight
+
+
+def footspan_combos(stance: np.ndarray, index: np.ndarray, M_P: int) -> tuple:
+    """Foothold-index combinations (c_i, c_j) of every FOOTSPAN_PAIRS pair standing together.
+
+    ``stance``, ``index``: (n, 4) at probe instants; (0, 0) and indices beyond M_P left out.
+    """
+    combos = []
+    for i, j in FOOTSPAN_PAIRS:
+        ci, cj = index[:, i], index[:, j]
+        ok = stance[:, i] & stance[:, j] & (ci <= M_P) & (cj <= M_P) & ((ci > 0) | (cj > 0))
+        combos.append(tuple(sorted(set(zip(ci[ok].tolist(), cj[ok].tolist(), strict=True)))))
+    return tuple(combos)
+
+
 def build_phase(
     gait: CrawlGait, t0: float, v_ref: np.ndarray, partition: str | None = None
 ) -> GaitPhase:
@@ -294,14 +325,7 @@ def build_phase(
     if int(foothold.max()) > M_P:
         raise RuntimeError("internal: more touchdowns in the horizon than M_P (validation gap)")
 
-    (a1, b1), (a2, b2) = pairs
-    weight = np.stack(
-        [_support_weight(times, a1, b1, s0, vals, p), _support_weight(times, a2, b2, s0, vals, p)],
-        axis=1,
-    )
-    for s_, (a, b) in enumerate(pairs):  # exact where one leg of the pair swings
-        weight[~stance[:, a], s_] = 1.0
-        weight[~stance[:, b], s_] = 0.0
+    weight = designation_weights(times, pairs, s0, vals, stance, p)
 
     # foothold combinations standing at the same time (now or later within the lookahead)
     bounds = sorted({t0, t_look} | {s.lift_off for s in swings} | {s.touchdown for s in swings})
@@ -310,13 +334,9 @@ def build_phase(
         + list(times)
     )
     st_idx = [_stance_and_index(per_leg[j], t0, probe) for j in range(4)]
-    combos = []
-    for i, j in FOOTSPAN_PAIRS:
-        (si, ci), (sj, cj) = st_idx[i], st_idx[j]
-        ok = si & sj & (ci <= M_P) & (cj <= M_P) & ((ci > 0) | (cj > 0))
-        combos.append(
-            tuple(sorted({(int(x), int(y)) for x, y in zip(ci[ok], cj[ok], strict=True)}))
-        )
+    combos = footspan_combos(
+        np.stack([st for st, _ in st_idx], axis=1), np.stack([ix for _, ix in st_idx], axis=1), M_P
+    )
     return GaitPhase(
         t0=t0,
         times=times,
@@ -325,7 +345,7 @@ def build_phase(
         weight=weight,
         touchdown=touchdown,
         mid_stance=mid,
-        footspan_combos=tuple(combos),
+        footspan_combos=combos,
         swings=tuple(swings),
         walking=np.array([vals[gait.slot_of(t) - s0] >= 0 for t in times]),
         slot0=s0,

@@ -101,10 +101,7 @@ class WalkingMPC(RecedingPlanner):
 
     def step(self, x: np.ndarray, v_ref: np.ndarray) -> Plan:
         """Plan from measured state ``x`` (6,) and velocity reference ``v_ref`` (2,)."""
-        x, v = self._inputs(x, v_ref)
-        t_start = time.perf_counter()
-        self._freeze_touchdowns()
-        self.gait.update(self.t, v)
+        x, v, t_start = self._prepare(x, v_ref)
         self._choose_partition(v)
         if self.fast:
             return self._step_fast(x, v, t_start)

@@ -442,10 +442,7 @@ class NLPPlanner(RecedingPlanner):
             InfeasibleQPError: the NLP solver did not converge or its solution violates a
                 constraint by more than :data:`NLP_VIOLATION_TOL` (diagnostics attached).
         """
-        x, v = self._inputs(x, v_ref)
-        t_start = time.perf_counter()
-        self._freeze_touchdowns()
-        self.gait.update(self.t, v)
+        x, v, t_start = self._prepare(x, v_ref)
         phase = build_phase(self.gait, self.t, v)
         problem = build_global_problem(self.params, phase, x, v, self.feet, self.maps)
         nlp = NLPProblem(problem, self.support)

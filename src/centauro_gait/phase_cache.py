@@ -23,8 +23,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .gait import _EPS, REST, CrawlGait, GaitPhase, Swing, _support_weight, build_phase
-from .legs import FOOTSPAN_PAIRS, PARTITIONS
+from .gait import (
+    _EPS,
+    REST,
+    CrawlGait,
+    GaitPhase,
+    Swing,
+    build_phase,
+    designation_weights,
+    footspan_combos,
+)
+from .legs import PARTITIONS
 
 #: Slots considered before the current one (``CrawlGait.predict``'s ``back``).
 _BACK = 8
@@ -121,25 +130,12 @@ def phase_from_slots(
             if np.isfinite(starts[i]):
                 end = flift[i] if i < len(flift) else starts[i] + p.beta * p.T
                 mid[j, i] = 0.5 * (starts[i] + end)
-    pairs = PARTITIONS[partition]
-    (a1, b1), (a2, b2) = pairs
-    vl = list(vals)
-    weight = np.stack(
-        [_support_weight(times, a1, b1, s0, vl, p), _support_weight(times, a2, b2, s0, vl, p)],
-        axis=1,
-    )
-    for s_, (a, b) in enumerate(pairs):
-        weight[~stance[:, a], s_] = 1.0
-        weight[~stance[:, b], s_] = 0.0
+    weight = designation_weights(times, PARTITIONS[partition], s0, vals, stance, p)
     bounds = np.array(sorted({t0, t_look} | set(lift.tolist()) | set(td.tolist())))
     mids = 0.5 * (bounds[:-1] + bounds[1:])
     probe = np.concatenate([mids[bounds[1:] > t0 + _EPS], times])
     pst, pidx = stance_index(probe)
-    combos = []
-    for i, j in FOOTSPAN_PAIRS:
-        ci, cj = pidx[:, i], pidx[:, j]
-        ok = pst[:, i] & pst[:, j] & (ci <= M_P) & (cj <= M_P) & ((ci > 0) | (cj > 0))
-        combos.append(tuple(sorted(set(zip(ci[ok].tolist(), cj[ok].tolist(), strict=True)))))
+    combos = footspan_combos(pst, pidx, M_P)
     slot_idx = np.floor(times / slot + _EPS).astype(int) - s0
     return GaitPhase(
         t0=t0,
@@ -149,7 +145,7 @@ def phase_from_slots(
         weight=weight,
         touchdown=touchdown,
         mid_stance=mid,
-        footspan_combos=tuple(combos),
+        footspan_combos=combos,
         swings=swings,
         walking=va[slot_idx] >= 0,
         slot0=s0,

@@ -8,6 +8,8 @@ and the same input checks, so the comparison of planners is fair. Only
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 from .common import objective_params
@@ -81,6 +83,17 @@ class RecedingPlanner:
         x = check_vector(x, (6,), "x (measured CoM state)")
         v = clip_velocity(check_vector(v_ref, (2,), "v_ref"), self.params)
         return x, v
+
+    def _prepare(self, x: np.ndarray, v_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+        """Start of every ``step``: checked inputs, touchdowns frozen, gait slots decided.
+
+        Returns (x, clipped v_ref, perf_counter at the start, for the setup time).
+        """
+        x, v = self._inputs(x, v_ref)
+        t_start = time.perf_counter()
+        self._freeze_touchdowns()
+        self.gait.update(self.t, v)
+        return x, v, t_start
 
     def _freeze_touchdowns(self) -> None:
         """Legs that touched down by now stand on the last plan's landing point."""
