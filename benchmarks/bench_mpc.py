@@ -1,13 +1,23 @@
 """MPC time per iteration (issue 3): fast path against the naive rebuild, and the QP backends.
 
     python benchmarks/bench_mpc.py [--json FILE] [--png FILE] [--scenario report]
-                                   [--every 10] [--blas-threads 1]
+                                   [--every 10] [--blas-threads 1] [--rounds 3]
 
-Both paths run in the same process, in lockstep on the same measured states (the reference
-path's closed loop; the push of the scenario included), one naive iteration then one fast
-iteration, so that both see the same machine load. Times are ``time.perf_counter`` around
-``WalkingMPC.step`` (total), the setup (gait, phase, QP data) and the solve as each path
-reports them. Quote medians: the machine is shared.
+Both paths run in the same process, in two passes:
+
+* **timing** (``--rounds`` R, default 3): each path replays the measured CoM states of the
+  reference closed loop (the push of the scenario included) with a fresh planner, one whole
+  run after the other, alternating naive, fast, naive, fast, ... so that both see the machine
+  load of the same minutes. Times are ``time.perf_counter`` around ``WalkingMPC.step``
+  (total), the setup (gait, phase, QP data) and the solve as each path reports them, pooled
+  over the R rounds. This is how a controller runs the MPC: alone, one iteration per control
+  period. The speedup is the ratio of the medians.
+* **lockstep**: one naive iteration then one fast iteration on the same state, for the
+  largest difference of the global solutions and the QPs of the backend table. Its times are
+  printed too; interleaving the two paths pollutes each other's CPU caches, so they are
+  slower than in the timing pass (the fast path more, its data being reused).
+
+Quote medians: the machine is shared.
 
 The backend table solves every ``--every``-th QP of the naive run with each installed
 backend (the qpsolvers ones and the native ProxQP path) and compares the global solution
@@ -69,18 +79,20 @@ def global_solution(x: np.ndarray, maps) -> np.ndarray:
     return np.concatenate([(maps.X[:, 0:2] @ x).ravel(), (maps.Z @ x).ravel(), x[maps.layout.P]])
 
 
-def run_paths(scenario: str, every: int):
+def run_lockstep(scenario: str, every: int):
+    """Both paths on the same states, one naive then one fast iteration per knot."""
     sc = load_scenario(scenario)
     p = sc.make_params()
     naive, fast = WalkingMPC(p, fast=False), WalkingMPC(p, fast=True)
     A, B = discretize(p.dt)
     K = int(round(sc.duration / p.dt))
     rec = {name: {"total": [], "setup": [], "solve": []} for name in ("naive", "fast")}
-    qps, fast_plans, dev = [], [], 0.0
+    qps, fast_plans, dev, states = [], [], 0.0, []
     x = np.zeros(6)
     for k in range(K):
         t = k * p.dt
         v = sc.v_ref(t)
+        states.append((x.copy(), np.asarray(v, dtype=float)))
         for name, mpc in (("naive", naive), ("fast", fast)):
             t0 = time.perf_counter()
             plan = mpc.step(x, v)
@@ -89,8 +101,14 @@ def run_paths(scenario: str, every: int):
             rec[name]["solve"].append(plan.solve_time)
             if name == "naive":
                 pa = plan
-        dev = max(dev, float(np.abs(global_solution(pa.x, naive.maps)
-                                    - global_solution(plan.x, naive.maps)).max()))
+        dev = max(
+            dev,
+            float(
+                np.abs(
+                    global_solution(pa.x, naive.maps) - global_solution(plan.x, naive.maps)
+                ).max()
+            ),
+        )
         if k % every == 0:
             qps.append(naive.last_qp)
             fast_plans.append(plan.x)
@@ -99,12 +117,46 @@ def run_paths(scenario: str, every: int):
     out = {n: {f: np.array(v) * 1e3 for f, v in r.items()} for n, r in rec.items()}
     info = {
         "iterations": K,
-        "structure_cache": {"hits": fast._fast.hits, "misses": fast._fast.misses},
-        "phase_cache": {"hits": fast._phases.hits, "misses": fast._phases.misses},
         "fast_vs_naive_max_dev": dev,
         "times": np.arange(K) * p.dt,
+        "states": states,
+        "params": p,
     }
     return out, info, qps, fast_plans, naive.maps
+
+
+def replay(params, states, fast: bool) -> tuple[dict, WalkingMPC]:
+    """One path alone with a fresh planner on the recorded states; times in ms."""
+    mpc = WalkingMPC(params, fast=fast)
+    rec = {"total": [], "setup": [], "solve": []}
+    for x, v in states:
+        t0 = time.perf_counter()
+        plan = mpc.step(x, v)
+        rec["total"].append(time.perf_counter() - t0)
+        rec["setup"].append(plan.setup_time)
+        rec["solve"].append(plan.solve_time)
+    return {f: np.array(v) * 1e3 for f, v in rec.items()}, mpc
+
+
+def run_timing(params, states, rounds: int) -> tuple[dict, dict]:
+    """Alternating whole-run replays of both paths; per-iteration times pooled per path."""
+    pooled = {name: {"total": [], "setup": [], "solve": []} for name in ("naive", "fast")}
+    first: dict = {}
+    caches: dict = {}
+    for _ in range(rounds):
+        for name in ("naive", "fast"):
+            rec, mpc = replay(params, states, fast=name == "fast")
+            first.setdefault(name, rec["total"])
+            for f, v in rec.items():
+                pooled[name][f].append(v)
+            if name == "fast":
+                caches = {
+                    "structure_cache": {"hits": mpc._fast.hits, "misses": mpc._fast.misses},
+                    "phase_cache": {"hits": mpc._phases.hits, "misses": mpc._phases.misses},
+                }
+    out = {n: {f: np.concatenate(v) for f, v in r.items()} for n, r in pooled.items()}
+    caches["first_round"] = first
+    return out, caches
 
 
 def backend_table(qps, fast_plans, maps) -> dict[str, dict]:
@@ -129,8 +181,10 @@ def backend_table(qps, fast_plans, maps) -> dict[str, dict]:
             "failures": fails,
             "n_qps": len(qps),
         }
-    fdev = [float(np.abs(global_solution(x, maps) - r).max()) for x, r in zip(fast_plans, refs,
-                                                                              strict=True)]
+    fdev = [
+        float(np.abs(global_solution(x, maps) - r).max())
+        for x, r in zip(fast_plans, refs, strict=True)
+    ]
     table["fast (daqp, least-distance form, warm)"] = {
         "median_ms": float("nan"),
         "max_dev": float(max(fdev)),
@@ -168,13 +222,23 @@ def main() -> None:
     ap.add_argument("--every", type=int, default=10, help="QPs of the backend table: every n-th")
     ap.add_argument("--blas-threads", type=int, default=1, help="OpenBLAS threads (set first)")
     ap.add_argument("--no-backends", action="store_true", help="skip the backend table")
+    ap.add_argument("--rounds", type=int, default=3, help="whole-run replays per path")
     args = ap.parse_args()
 
     load = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
-    res, info, qps, fast_plans, maps = run_paths(args.scenario, args.every)
-    out: dict = {"scenario": args.scenario, "uptime_before": load,
-                 "blas_threads": args.blas_threads}
-    print(f"{args.scenario}: {info['iterations']} iterations, both paths in lockstep; {load}")
+    lock, info, qps, fast_plans, maps = run_lockstep(args.scenario, args.every)
+    res, caches = run_timing(info["params"], info["states"], args.rounds)
+    out: dict = {
+        "scenario": args.scenario,
+        "uptime_before": load,
+        "blas_threads": args.blas_threads,
+        "rounds": args.rounds,
+        "iterations_per_round": info["iterations"],
+    }
+    print(
+        f"{args.scenario}: {info['iterations']} iterations x {args.rounds} rounds per path, "
+        f"whole runs alternating naive/fast; {load}"
+    )
     print(f"{'path':6s} {'part':6s} {'median':>8s} {'p95':>8s} {'p99':>8s} {'max':>8s}  (ms)")
     for name in ("naive", "fast"):
         out[name] = stats(res[name]["total"])
@@ -182,29 +246,48 @@ def main() -> None:
             s = stats(res[name][part])
             if part != "total":
                 out[name][part] = s
-            print(f"{name:6s} {part:6s} {s['median_ms']:8.3f} {s['p95_ms']:8.3f} "
-                  f"{s['p99_ms']:8.3f} {s['max_ms']:8.3f}")
+            print(
+                f"{name:6s} {part:6s} {s['median_ms']:8.3f} {s['p95_ms']:8.3f} "
+                f"{s['p99_ms']:8.3f} {s['max_ms']:8.3f}"
+            )
     out["speedup"] = out["naive"]["median_ms"] / out["fast"]["median_ms"]
     out["speedup_p99"] = out["naive"]["p99_ms"] / out["fast"]["p99_ms"]
     out["fast_vs_naive_max_dev"] = info["fast_vs_naive_max_dev"]
-    out["structure_cache"] = info["structure_cache"]
-    out["phase_cache"] = info["phase_cache"]
-    print(f"speedup naive/fast: median {out['speedup']:.1f}x, p99 {out['speedup_p99']:.1f}x; "
-          f"largest CoM/ZMP/foothold difference {info['fast_vs_naive_max_dev']:.1e} m; "
-          f"structure cache {info['structure_cache']}, phase cache {info['phase_cache']}")
+    out["structure_cache"] = caches["structure_cache"]
+    out["phase_cache"] = caches["phase_cache"]
+    out["lockstep"] = {name: stats(lock[name]["total"]) for name in ("naive", "fast")}
+    out["lockstep"]["speedup"] = (
+        out["lockstep"]["naive"]["median_ms"] / out["lockstep"]["fast"]["median_ms"]
+    )
+    print(
+        f"speedup naive/fast: median {out['speedup']:.1f}x, p99 {out['speedup_p99']:.1f}x; "
+        f"structure cache per run {caches['structure_cache']}, phase cache "
+        f"{caches['phase_cache']}"
+    )
+    print(
+        f"lockstep (interleaved, same states): naive median "
+        f"{out['lockstep']['naive']['median_ms']:.3f} ms, fast "
+        f"{out['lockstep']['fast']['median_ms']:.3f} ms, ratio "
+        f"{out['lockstep']['speedup']:.1f}x; largest CoM/ZMP/foothold difference "
+        f"{info['fast_vs_naive_max_dev']:.1e} m"
+    )
     if args.png:
-        plot(info["times"], res["naive"]["total"], res["fast"]["total"], args.png)
+        first = caches["first_round"]
+        plot(info["times"], first["naive"], first["fast"], args.png)
         print(f"wrote {args.png}")
     if not args.no_backends:
         table = backend_table(qps, fast_plans, maps)
         out["backends"] = table
         out["backend_reference"] = f"{REFERENCE[0]} {REFERENCE[1]}"
-        print(f"\nbackends on {len(qps)} QPs of the naive run (every {args.every}th), global "
-              f"solution vs {REFERENCE[0]} {REFERENCE[1]}:")
+        print(
+            f"\nbackends on {len(qps)} QPs of the naive run (every {args.every}th), global "
+            f"solution vs {REFERENCE[0]} {REFERENCE[1]}:"
+        )
         print(f"{'backend':42s} {'median ms':>10s} {'max dev (m)':>12s} {'failures':>9s}")
         for name, row in table.items():
-            print(f"{name:42s} {row['median_ms']:10.3f} {row['max_dev']:12.2e} "
-                  f"{row['failures']:9d}")
+            print(
+                f"{name:42s} {row['median_ms']:10.3f} {row['max_dev']:12.2e} {row['failures']:9d}"
+            )
     out["uptime_after"] = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
     if args.json:
         with open(args.json, "w") as fh:

@@ -211,7 +211,7 @@ def test_phase_cache_equals_build_phase(reference):
         mpc._freeze_touchdowns()
         mpc.gait.update(mpc.t, v)
         want = build_phase(mpc.gait, mpc.t, v)
-        got, _ = cache.build(mpc.gait, mpc.t, v)
+        got, _, _ = cache.build(mpc.gait, mpc.t, v)
         for f in dataclasses.fields(want):
             a, b = getattr(want, f.name), getattr(got, f.name)
             if f.name == "swings":

@@ -42,7 +42,7 @@ from dataclasses import dataclass
 
 import daqp
 import numpy as np
-from scipy.linalg import lapack
+from scipy.linalg import lapack, solve_triangular
 
 from .exceptions import InfeasibleQPError, QPDiagnostics
 from .gait import GaitPhase
@@ -62,53 +62,65 @@ DAQP_SETTINGS = {"primal_tol": 1e-9, "dual_tol": 1e-12, "iter_limit": 2000}
 class Structure:
     """Everything of one gait structure that does not change between iterations.
 
-    Rows handed to DAQP, in this order (compact: rows that are structurally inactive are
-    left out): the 6 consistency equalities, the 4M rows e_x, e_y of the auxiliary supports,
-    the footspan rows in use, the hexagon rows n_⊥ of the fixed pairs, 4 half-plane slots per
-    point-contact polygon in use. ``row_id`` gives each its index in the structural layout of
-    :func:`centauro_gait.qp.build_qp` (-1: equality), for warm starts and inspection.
+    The QP is solved in the reduced least-distance variables z (n - 6 of them, see the module
+    docstring): v = K (z - w_z) + V_b b. Rows handed to DAQP, in this order (compact: rows
+    that carry no constraint are left out): the e_x, e_y rows of the auxiliary supports in
+    use, the footspan rows in use, the hexagon rows n_⊥ of the fixed pairs, the half-planes of
+    the point-contact triangles, then of the quadrilaterals. ``row_id`` gives each its index
+    in the structural layout of :func:`centauro_gait.qp.build_qp`, for warm starts and
+    inspection.
 
     Attributes:
-        H: (n, n) Hessian (``None`` once cached: only ``R⁻¹`` is used per iteration).
-        Rinv: (n, n) ``R⁻¹`` with ``H = RᵀR``.
-        G_feet: (n, 8) structural part of the map of the current feet to g (centring and
-            footstep terms); g_nom: constant part of g (nominal offsets p̄ of (24)).
+        S: (n, n) ``[K | V_b]``: K (n, n-6) with Kᵀ H K = I and A K = 0, V_b (n, 6) with
+            A V_b = I and Kᵀ H V_b = 0 (A the consistency rows (22)).
+        Hb: (6, 6) V_bᵀ H V_b (for the objective).
+        G_feet: (n, 8) map of the current feet to g (centring, footstep, regularisation);
+            g_nom: constant part of g (nominal offsets p̄ of (24)).
         fs_mask: (M, 4) footstep (24) rows present at knots 1..M.
         fs_cols, fs_src: scatter of the footstep residuals onto predicted-foothold columns.
-        sup_fixed: (2, M, 1) both feet of the pair fixed (hexagon), else designated square.
-        sup_skip: (2, M, 1) support rows inactive (``support="hybrid"``, all feet known).
         pairs: (2, 2) legs of the auxiliary pairs (partition in use).
-        sup_cdat: (2, M, 4) weight of each current foothold in the designated point.
-        static: (6 + 4M + n_fsp, n) transformed rows that do not depend on the feet.
-        fsp_lo, fsp_hi, fsp_F: bounds of the footspan rows in use before the feet offset F·feet.
-        hex_s, hex_MR: system and transformed (Z_s,k R⁻¹) rows of each hexagon row.
-        pt_uniq, pt_masks, pt_MR: polygons (leg bitmasks) in use, the one of each point,
-            transformed ZMP rows (n_pt, 2, n) of the points.
-        row_id, family: structural row index and constraint family code of every row.
+        sup_s, sup_fixed, sup_cdat: system, "both feet fixed" (hexagon box) and weight of each
+            current foothold in the designated point, per support (s, k) in use.
+        Mz, Mb: (m_r, n-6), (m_r, 6) rows C K and C V_b; the static rows (supports, footspan)
+            are filled once, the feet-dependent ones (hexagon, points) per iteration.
+        lo, hi: (m_r,) bound buffers.
+        fsp_lo, fsp_hi, fsp_F: bounds of the footspan rows in use before the offset F·feet.
+        hex_s, hex_Z, hex_B: system and the rows (Ls_k K, Ls_k V_b) of each hexagon row.
+        pt_groups: per polygon size (3, 4): (first row, masks, Z K rows, Z V_b rows).
+        pt_uniq: polygons (leg bitmasks) in use.
+        row_id, family, warm_src: structural row index, constraint family code and the
+            structural index one knot later (for the shifted warm start) of every row.
     """
 
-    H: np.ndarray | None
-    Rinv: np.ndarray
+    S: np.ndarray
+    Hb: np.ndarray
     G_feet: np.ndarray
     g_nom: np.ndarray
     fs_mask: np.ndarray
     fs_cols: np.ndarray
     fs_src: np.ndarray
-    sup_fixed: np.ndarray
-    sup_skip: np.ndarray
     pairs: np.ndarray
+    sup_s: np.ndarray
+    sup_fixed: np.ndarray
     sup_cdat: np.ndarray
-    static: np.ndarray
+    Mz: np.ndarray
+    Mb: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    n_static: int
+    fsp_rows: slice
     fsp_lo: np.ndarray
     fsp_hi: np.ndarray
     fsp_F: np.ndarray
+    hex_rows: slice
     hex_s: np.ndarray
-    hex_MR: np.ndarray
+    hex_Z: np.ndarray
+    hex_B: np.ndarray
+    pt_groups: tuple
     pt_uniq: tuple[int, ...]
-    pt_masks: np.ndarray
-    pt_MR: np.ndarray
     row_id: np.ndarray
     family: np.ndarray
+    warm_src: np.ndarray
 
 
 @dataclass
@@ -183,9 +195,7 @@ class FastQPSolver:
         warm_start: Start DAQP from the previous working set shifted by one knot.
     """
 
-    def __init__(
-        self, params: Params, maps: Maps, cache_size: int = 128, warm_start: bool = True
-    ):
+    def __init__(self, params: Params, maps: Maps, cache_size: int = 128, warm_start: bool = True):
         self.params, self.maps = params, maps
         self.cache_size, self.warm_start = cache_size, warm_start
         p, lay = params, maps.layout
@@ -226,10 +236,11 @@ class FastQPSolver:
                 self.G_reg_v -= p.T * WL.T
         self.H_const = 0.5 * (H + H.T)
         self.G_reg_feet = G_reg_feet
-        self.G_all0 = np.hstack([self.G_vel, self.G_term, G_reg_feet, self.G_reg_v])
 
         # ------------------------------------------------------------ constant maps
         self.Xc = np.ascontiguousarray(maps.X[1:, 0:2])  # (M, 2, n) CoM positions k = 1..M
+        self.Xc_k = self.Xc.reshape(M, 2 * n)
+        self.G_vel_k = np.ascontiguousarray(self.G_vel.reshape(n, M, 2).transpose(2, 0, 1))
         self.ZS = np.stack([maps.ZA[1:], maps.ZB[1:]])  # (2, M, 2, n)
         self.Zpt = np.stack(
             [maps.Z[1:], maps.Zbez[:, 0], maps.Zbez[:, 1], maps.Zbez[:, 2]], axis=1
@@ -264,8 +275,18 @@ class FastQPSolver:
         self.A = np.zeros((6, n))
         self.A[:, lay.xA0] = p.alpha * np.eye(6)
         self.A[:, lay.xB0] = (1 - p.alpha) * np.eye(6)
-        self.eye = np.eye(n)
-        self.zero_f = np.zeros(n)
+        self.eye = np.eye(n - 6)  # the reduced least-distance Hessian
+        self.zero_f = np.zeros(n - 6)
+        # structural row index one knot later (warm start): support and point rows move by
+        # one knot (the last knot keeps its own), footspan rows stay
+        shift = np.arange(r)
+        ks = np.minimum(np.arange(M) + 1, M - 1)
+        for name, per in (("zmp_A", 3), ("zmp_B", 3), ("zmp_point", 16)):
+            if name in fam:
+                blk = shift[fam[name]].reshape(M, per)
+                blk[:] = fam[name].start + per * ks[:, None] + np.arange(per)[None, :]
+        self._shift_src = shift
+        self._tpl: OrderedDict = OrderedDict()
         self._lam: np.ndarray | None = None
         self._geom: dict = {}
         self._fsp_cache: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
@@ -326,8 +347,18 @@ class FastQPSolver:
                 sets[:, 1:] = np.where(use1, phase.stance[:-1] @ bits, 0)[:, None]
         Cf, F, active = self._footspan(phase.footspan_combos)
         return dict(
-            fs_mask=fs_mask, Lf=Lf, var=var, base=base, Ls=Ls, cdat=cdat, fixed=fixed,
-            sets=sets, Cf=Cf, F=F, active=active, skip=skip,
+            fs_mask=fs_mask,
+            Lf=Lf,
+            var=var,
+            base=base,
+            Ls=Ls,
+            cdat=cdat,
+            fixed=fixed,
+            sets=sets,
+            Cf=Cf,
+            F=F,
+            active=active,
+            skip=skip,
         )
 
     def _footspan(self, all_combos: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -358,15 +389,23 @@ class FastQPSolver:
         self._fsp_cache[all_combos] = (Cf, F, active)
         return Cf, F, active
 
+    def _hessian(self, rw: dict) -> np.ndarray:
+        """H of the structure: constant terms + footstep (24) and centring (25) rows."""
+        p, n = self.params, self.n
+        Lz = rw["Ls"].reshape(-1, n)
+        Lw = np.concatenate(
+            [np.sqrt(p.w_footstep) * rw["Lf"].reshape(-1, n), np.sqrt(p.w_zmp_aux) * Lz]
+        )
+        H = Lw.T @ Lw  # numpy uses a symmetric rank-k update for aᵀa: exactly symmetric
+        H += self.H_const  # symmetrised in __init__
+        return H
+
     def _build_structure(self, phase: GaitPhase) -> Structure:
         p, M, n = self.params, self.M, self.n
         rw = self._rows(phase)
-        fs_mask, Lf, Ls = rw["fs_mask"], rw["Lf"], rw["Ls"]
-        Lz = Ls.reshape(-1, n)
-        Lw = np.concatenate([np.sqrt(p.w_footstep) * Lf.reshape(-1, n), np.sqrt(p.w_zmp_aux) * Lz])
-        H = Lw.T @ Lw  # numpy uses a symmetric rank-k update for aᵀa: exactly symmetric
-        H += self.H_const  # symmetrised in __init__
-        Rinv = _cholesky_inverse(H)
+        fs_mask, Ls = rw["fs_mask"], rw["Ls"]
+        H = self._hessian(rw)
+        S, Hb = self._reduction(H)
         # centring: g += -w Σ Lsᵀ ct, ct = cdat · feet; as a map of the feet (n, 8)
         Gc = rw["cdat"].reshape(2 * M, 4).T @ Ls.reshape(2 * M, 2 * n)  # (4, 2n) [j, (a, n)]
         G_cent = -p.w_zmp_aux * Gc.reshape(4, 2, n).transpose(2, 0, 1).reshape(n, 8)
@@ -374,15 +413,6 @@ class FastQPSolver:
         kk, jj = np.nonzero(rw["var"])
         base = rw["base"][kk, jj]
         src0 = (kk * 4 + jj) * 2
-        act = np.flatnonzero(rw["active"])
-        pt_idx = np.flatnonzero(rw["sets"].ravel()) if self.point else np.zeros(0, dtype=int)
-        # every row that DAQP sees, transformed by one product: [A; supports; footspan; points]
-        src = np.concatenate(
-            [self.A, Lz, rw["Cf"][act], self.Zpt.reshape(4 * M, 2, n)[pt_idx].reshape(-1, n)]
-        )
-        T = src @ Rinv
-        n_st = 6 + 4 * M + len(act)
-        M_sup = T[6 : 6 + 4 * M].reshape(2, M, 2, n)
         # footstep residual r = feet·[i = 0] - p̄ - τ v_ref: feet and p̄ parts are structural
         wf, Xc2 = p.w_footstep, self.Xc.reshape(2 * M, n)
         mask0 = fs_mask & (phase.foothold[1:] == 0)
@@ -394,48 +424,119 @@ class FastQPSolver:
         fs_src = np.concatenate([src0, src0 + 1])
         if fs_cols.size:
             g_nom += wf * np.bincount(fs_cols, weights=r_nom.reshape(-1)[fs_src], minlength=n)
+
+        # ------------------------------------------------ rows in use and their order
         fam = self.families
-        ks = np.arange(M)
-        # structural ids: support rows s*3M + 3k + r, points base + 4 (4k + q) + e
-        sup_id = (np.arange(2)[:, None, None] * 3 * M + 3 * ks[None, :, None]
-                  + np.arange(2)[None, None, :]).reshape(-1)
+        sup_s, sup_k = np.nonzero(~rw["skip"][None, :].repeat(2, axis=0))  # (s, k) in use
+        act = np.flatnonzero(rw["active"])
         hs, hk = np.nonzero(rw["fixed"])
+        pt_idx = np.flatnonzero(rw["sets"].ravel()) if self.point else np.zeros(0, dtype=int)
+        masks = rw["sets"].ravel()[pt_idx]
+        size = np.array([bin(int(mk)).count("1") for mk in masks], dtype=int)
+        if np.any(size < 3):
+            raise RuntimeError("internal: a point-contact polygon of fewer than 3 feet")
+        groups_idx = [pt_idx[size == 3], pt_idx[size == 4]]
+        # every row, transformed by S in one product: [supports; footspan; hexagon; points]
+        Ls_rows = Ls[sup_s, sup_k].reshape(-1, n)  # (2 per support, n)
+        Zp = self.Zpt.reshape(4 * M, 2, n)
+        src = np.concatenate(
+            [Ls_rows, rw["Cf"][act], Ls[hs, hk].reshape(-1, n)]
+            + [Zp[g].reshape(-1, n) for g in groups_idx]
+        )
+        T = src @ S
+        nz = n - 6
+        n_sup, n_fsp, n_hex = 2 * len(sup_s), len(act), len(hs)
+        n_static = n_sup + n_fsp
+        r = n_static
+        hex_T = T[r : r + 2 * n_hex].reshape(n_hex, 2, n)
+        r += 2 * n_hex
+        pt_groups, pt_ids, rows_out = [], [], n_static + n_hex
+        for g, ne in zip(groups_idx, (3, 4), strict=True):
+            Tg = T[r : r + 2 * len(g)].reshape(len(g), 2, n)
+            r += 2 * len(g)
+            pt_groups.append(
+                (
+                    rows_out,
+                    rw["sets"].ravel()[g],
+                    np.ascontiguousarray(Tg[..., :nz]),
+                    np.ascontiguousarray(Tg[..., nz:]),
+                    ne,
+                )
+            )
+            rows_out += ne * len(g)
+            if len(g):
+                pt_ids.append((fam["zmp_point"].start + 4 * g[:, None] + np.arange(ne)).ravel())
+        m_r = rows_out
+        Mz = np.zeros((m_r, nz))
+        Mb = np.zeros((m_r, 6))
+        Mz[:n_static] = T[:n_static, :nz]
+        Mb[:n_static] = T[:n_static, nz:]
+        lo = np.full(m_r, -np.inf)
+        hi = np.full(m_r, np.inf)
+        # structural ids: support rows s*3M + 3k + r, points base + 4 (4k + q) + e
+        sup_id = (sup_s[:, None] * 3 * M + 3 * sup_k[:, None] + np.arange(2)[None, :]).ravel()
         hex_id = hs * 3 * M + 3 * hk + 2
-        ids = [np.full(6, -1), sup_id, fam["footspan"].start + act, hex_id]
-        codes = [np.full(6, 4), np.repeat([0, 1], 2 * M), np.full(len(act), 3),
-                 hs.astype(np.int64)]
-        if self.point:
-            masks = rw["sets"].ravel()[pt_idx]
-            uniq = sorted(set(masks.tolist()))
-            pt_MR = T[n_st:].reshape(-1, 2, n)
-            ids.append((fam["zmp_point"].start + 4 * pt_idx[:, None] + np.arange(4)).ravel())
-            codes.append(np.full(4 * len(pt_idx), 2))
-        else:
-            uniq, masks, pt_MR = np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), None
+        ids = [sup_id, fam["footspan"].start + act, hex_id] + pt_ids
+        codes = [np.repeat(sup_s, 2), np.full(n_fsp, 3), hs.astype(np.int64)]
+        codes += [np.full(len(i), 2) for i in pt_ids]
+        row_id = np.concatenate(ids).astype(np.int64)
+        uniq = sorted(set(masks.tolist()))
         return Structure(
-            H=H,
-            Rinv=Rinv,
-            G_feet=G_cent + G_fs,
+            S=S,
+            Hb=Hb,
+            G_feet=G_cent + G_fs + self.G_reg_feet,
             g_nom=g_nom,
             fs_mask=fs_mask,
             fs_cols=fs_cols,
             fs_src=fs_src,
-            sup_fixed=rw["fixed"][..., None],
-            sup_skip=np.broadcast_to(rw["skip"][None, :, None], (2, M, 1)),
             pairs=np.array(phase.pairs),
-            sup_cdat=rw["cdat"],
-            static=T[:n_st],
+            sup_s=sup_s,
+            sup_fixed=rw["fixed"][sup_s, sup_k][:, None],
+            sup_cdat=rw["cdat"][sup_s, sup_k],
+            Mz=Mz,
+            Mb=Mb,
+            lo=lo,
+            hi=hi,
+            n_static=n_static,
+            fsp_rows=slice(n_sup, n_static),
             fsp_lo=self.fsp_lo0[act],
             fsp_hi=self.fsp_hi0[act],
             fsp_F=rw["F"][act],
+            hex_rows=slice(n_static, n_static + n_hex),
             hex_s=hs,
-            hex_MR=np.ascontiguousarray(M_sup[hs, hk]),
+            hex_Z=np.ascontiguousarray(hex_T[..., :nz]),
+            hex_B=np.ascontiguousarray(hex_T[..., nz:]),
+            pt_groups=tuple(pt_groups),
             pt_uniq=tuple(int(u) for u in uniq),
-            pt_masks=masks,
-            pt_MR=pt_MR,
-            row_id=np.concatenate(ids),
-            family=np.concatenate(codes),
+            row_id=row_id,
+            family=np.concatenate(codes).astype(np.int64),
+            warm_src=self._shift_src[row_id],
         )
+
+    def _reduction(self, H: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """S = [K | V_b] and V_bᵀ H V_b for the null-space form of the consistency (22).
+
+        With H = RᵀR (Cholesky), E = A R⁻¹ (6, n) and Eᵀ = [Q₁ Q₂] [R₁; 0] (complete QR):
+        K = R⁻¹Q₂ spans the null space of A and is H-orthonormal (KᵀHK = Q₂ᵀQ₂ = I);
+        V_b = R⁻¹Q₁R₁⁻ᵀ gives A V_b = R₁ᵀQ₁ᵀQ₁R₁⁻ᵀ = I and KᵀHV_b = Q₂ᵀQ₁R₁⁻ᵀ = 0. Every v
+        with A v = b is v = K ζ + V_b b, and ½vᵀHv + gᵀv = ½‖ζ + Kᵀg‖² + (terms in b): a
+        least-distance problem in z = ζ + Kᵀg with n - 6 variables and no equality rows.
+        """
+        Rinv = _cholesky_inverse(H)
+        n = self.n
+        # Householder QR of Eᵀ (n, 6) and R⁻¹Q applied from the right without forming Q:
+        # O(n² · 6) instead of the O(n³) product with an explicit Q
+        qr, tau, _, info = lapack.dgeqrf(np.asarray((self.A @ Rinv).T, order="F"))
+        if info != 0:
+            raise np.linalg.LinAlgError(f"QR of the consistency rows failed (dgeqrf info {info})")
+        S, _, info = lapack.dormqr("R", "N", qr, tau, np.asarray(Rinv, order="F"), 64 * n)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"applying Q failed (dormqr info {info})")
+        R1 = np.triu(qr[:6, :6])
+        S = np.ascontiguousarray(np.roll(S, -6, axis=1))  # [R⁻¹Q₂ | R⁻¹Q₁]
+        S[:, n - 6 :] = solve_triangular(R1, S[:, n - 6 :].T, lower=False).T  # R⁻¹Q₁R₁⁻ᵀ
+        Vb = S[:, n - 6 :]
+        return S, Vb.T @ H @ Vb
 
     def structure(self, phase: GaitPhase, key: tuple) -> tuple[Structure, bool]:
         """Cached structure of ``phase`` (``key``: :func:`phase_cache.structure_key`)."""
@@ -446,7 +547,6 @@ class FastQPSolver:
             return st, True
         self.misses += 1
         st = self._build_structure(phase)
-        st.H = None  # only Rinv is needed per iteration; assemble_qp rebuilds H
         self._cache[key] = st
         if len(self._cache) > self.cache_size:
             self._cache.popitem(last=False)
@@ -474,22 +574,51 @@ class FastQPSolver:
         n = mid.size
         return np.where(ok, W[:n].reshape(mid.shape) - W[n:, None], 0.0)
 
-    def _gradient(self, st: Structure, phase: GaitPhase, v_ref, feet) -> np.ndarray:
-        p, M = self.params, self.M
-        z = np.empty(2 * M + 12)
-        np.multiply(phase.walking[1:, None], v_ref[None, :], out=z[: 2 * M].reshape(M, 2))
-        z[2 * M : 2 * M + 2] = z[2 * M - 2 : 2 * M]  # v at knot M (terminal)
-        z[2 * M + 2 : 2 * M + 10] = feet.reshape(8)
-        z[2 * M + 10 :] = v_ref
-        g = self.G_all0 @ z + st.G_feet @ z[2 * M + 2 : 2 * M + 10] + st.g_nom
+    def _gradient_map(self, st: Structure, phase: GaitPhase) -> np.ndarray:
+        """G (n, 11) with g = G [v_ref; feet; 1] for this phase and structure.
+
+        The velocity terms (tracking at the walking knots, terminal DCM, foothold
+        regularisation, lead τ of (24)) depend on the phase only through its walking flags and
+        lead times, which are the same for every phase of one :class:`PhaseCache` template;
+        the feet and constant terms are the structure's.
+        """
+        p, n = self.params, self.n
+        G = np.empty((n, 11))
+        walk = phase.walking[1:].astype(float)
+        Gv = (self.G_vel_k @ walk).T  # Σ_k walking_k G_vel[:, k, :]
+        Gv += walk[-1] * self.G_term + self.G_reg_v
         if p.footstep_lead:  # lead part of the footstep residual: -τ v_ref
             T = np.where(st.fs_mask, self._lead_times(phase, phase.foothold[1:]), 0.0)
             wf = p.w_footstep
-            g += wf * ((T.sum(axis=1)[:, None] * v_ref).reshape(-1) @ self.Xc.reshape(2 * M, -1))
+            Gv += wf * (T.sum(axis=1) @ self.Xc_k).reshape(2, n).T
             if st.fs_cols.size:
-                rt = (T[..., None] * v_ref).reshape(-1)
-                g -= wf * np.bincount(st.fs_cols, weights=rt[st.fs_src], minlength=self.n)
-        return g
+                # -wf Σ τ_{k,j} v_a at the column of axis a of the foothold used at (k, j)
+                tw = T.reshape(-1)[st.fs_src // 2]
+                Gv -= (
+                    wf
+                    * np.bincount(st.fs_cols + n * (st.fs_src % 2), weights=tw, minlength=2 * n)
+                    .reshape(2, n)
+                    .T
+                )
+        G[:, 0:2] = Gv
+        G[:, 2:10] = st.G_feet
+        G[:, 10] = st.g_nom
+        return G
+
+    def _template_maps(self, st: Structure, phase: GaitPhase, template) -> tuple:
+        """(G, Sᵀ G) of the phase, memoised per phase-cache template (``None``: not)."""
+        if template is not None:
+            hit = self._tpl.get(template)
+            if hit is not None and hit[0] is st:
+                self._tpl.move_to_end(template)
+                return hit[1], hit[2]
+        G = self._gradient_map(st, phase)
+        W = st.S.T @ G
+        if template is not None:
+            self._tpl[template] = (st, G, W)
+            if len(self._tpl) > 4 * self.cache_size:
+                self._tpl.popitem(last=False)
+        return G, W
 
     def _feet_geometry(self, feet: np.ndarray) -> dict:
         """Everything computed from the current feet alone (recomputed at touchdowns only)."""
@@ -528,52 +657,48 @@ class FastQPSolver:
                 geom["d"][mask, : len(dm)] = dm
                 geom["have"].add(mask)
 
-    def _rows_and_bounds(self, st: Structure, feet: np.ndarray, b: np.ndarray):
-        """(Mr, lo, hi): this iteration's transformed rows and original-space bounds."""
+    def _rows_and_bounds(self, st: Structure, feet: np.ndarray) -> None:
+        """Fill the feet-dependent rows and every bound of ``st``'s buffers."""
         self.legs_ab = st.pairs
         geom = self._feet_geometry(feet)
         half = self.half
-        # auxiliary supports: hexagon of a fixed pair, else square around the designated point
-        ct = st.sup_cdat @ feet  # (2, M, 2)
-        sup_lo = np.where(st.sup_fixed, geom["hex_lo"], ct - half)
-        sup_hi = np.where(st.sup_fixed, geom["hex_hi"], ct + half)
-        sup_lo = np.where(st.sup_skip, -np.inf, sup_lo).reshape(-1)
-        sup_hi = np.where(st.sup_skip, np.inf, sup_hi).reshape(-1)
-        hs = st.hex_s
-        hex_rows = np.einsum("ra,ran->rn", geom["nrm"][hs], st.hex_MR)
+        n_sup = len(st.sup_s)
+        # auxiliary supports: hexagon box of a fixed pair, else square around the designated
+        # point (1 - w) p_a + w p_b
+        ct = st.sup_cdat @ feet  # (n_sup, 2)
+        s = st.sup_s
+        st.lo[: 2 * n_sup] = np.where(st.sup_fixed, geom["hex_lo"][s, 0], ct - half).reshape(-1)
+        st.hi[: 2 * n_sup] = np.where(st.sup_fixed, geom["hex_hi"][s, 0], ct + half).reshape(-1)
         off = st.fsp_F @ feet.reshape(8)
-        parts = [st.static, hex_rows]
-        lo = [b, sup_lo, st.fsp_lo - off, geom["n_lo"][hs]]
-        hi = [b, sup_hi, st.fsp_hi - off, geom["n_hi"][hs]]
-        if st.pt_MR is not None and len(st.pt_masks):
+        np.subtract(st.fsp_lo, off, out=st.lo[st.fsp_rows])
+        np.subtract(st.fsp_hi, off, out=st.hi[st.fsp_rows])
+        hs = st.hex_s
+        if len(hs):
+            nrm = geom["nrm"][hs]
+            hr = st.hex_rows
+            np.einsum("ra,ran->rn", nrm, st.hex_Z, out=st.Mz[hr])
+            np.einsum("ra,ran->rn", nrm, st.hex_B, out=st.Mb[hr])
+            st.lo[hr] = geom["n_lo"][hs]
+            st.hi[hr] = geom["n_hi"][hs]
+        if st.pt_uniq:
             self._hulls_for(geom, st.pt_uniq, feet)
-            parts.append(np.matmul(geom["N"][st.pt_masks], st.pt_MR).reshape(-1, self.n))
-            dd = geom["d"][st.pt_masks].reshape(-1)
-            lo.append(np.full(dd.shape, -np.inf))
-            hi.append(dd)
-        return np.concatenate(parts), np.concatenate(lo), np.concatenate(hi)
+            for r0, masks, TZ, TB, ne in st.pt_groups:
+                if not len(masks):
+                    continue
+                r1 = r0 + ne * len(masks)
+                N = geom["N"][masks, :ne]  # (P, ne, 2)
+                np.matmul(N, TZ, out=st.Mz[r0:r1].reshape(len(masks), ne, -1))
+                np.matmul(N, TB, out=st.Mb[r0:r1].reshape(len(masks), ne, 6))
+                st.hi[r0:r1] = geom["d"][masks, :ne].reshape(-1)
 
-    def _warm_sense(self, st: Structure, lo: np.ndarray, hi: np.ndarray) -> np.ndarray | None:
+    def _warm_sense(self, st: Structure) -> np.ndarray | None:
         """DAQP ``sense`` from the previous multipliers moved one knot earlier (knot k now is
         knot k + 1 then); ``None`` when there is nothing to start from."""
         if self._lam is None:
             return None
-        M, ns = self.M, self.n_sup
-        old = self._lam
-        new = old.copy()
-        for s in range(2):  # support rows: (M, 3) per system
-            o = new[s * ns : (s + 1) * ns].reshape(M, 3)
-            o[:-1] = old[s * ns : (s + 1) * ns].reshape(M, 3)[1:]
-        if self.point:
-            r0 = 2 * ns
-            o = new[r0 : r0 + self.n_pt].reshape(M, 16)
-            o[:-1] = old[r0 : r0 + self.n_pt].reshape(M, 16)[1:]
-        ids = st.row_id[6:]
-        lam = new[ids]
-        sense = np.zeros(len(st.row_id), dtype=np.int32)
-        sense[:6] = _EQUALITY
-        sense[6:][(lam > 0) & np.isfinite(hi[6:])] = _ACTIVE
-        sense[6:][(lam < 0) & np.isfinite(lo[6:])] = _ACTIVE | _LOWER
+        lam = self._lam[st.warm_src]
+        sense = ((lam > 0) & (st.hi < DAQP_INF)).astype(np.int32)
+        sense[(lam < 0) & (st.lo > -DAQP_INF)] = _ACTIVE | _LOWER
         return sense
 
     def _daqp(self, Mr, dl, du, sense):
@@ -588,44 +713,61 @@ class FastQPSolver:
         feet: np.ndarray,
         iteration: int | None = None,
         t_start: float | None = None,
+        template=None,
     ) -> FastResult:
-        """Set up and solve the QP of this iteration; raise InfeasibleQPError on failure."""
+        """Set up and solve the QP of this iteration; raise InfeasibleQPError on failure.
+
+        ``template``: the :class:`PhaseCache` template of ``phase`` (memoises the gradient
+        maps across iterations with the same relative phase), or ``None``.
+        """
         t_start = time.perf_counter() if t_start is None else t_start
         feet = np.ascontiguousarray(feet, dtype=float)
         v_ref = np.asarray(v_ref, dtype=float)
         b = np.array(x0, dtype=float)
         st, hit = self.structure(phase, key)
-        g = self._gradient(st, phase, v_ref, feet)
-        Mr, lo, hi = self._rows_and_bounds(st, feet, b)
-        w = st.Rinv.T @ g
-        shift = Mr @ w
-        dl = np.maximum(lo + shift, -DAQP_INF)
-        du = np.minimum(hi + shift, DAQP_INF)
+        G, W = self._template_maps(st, phase, template)
+        zv = np.empty(11)
+        zv[0:2] = v_ref
+        zv[2:10] = feet.reshape(8)
+        zv[10] = 1.0
+        sw = W @ zv  # [Kᵀ g; V_bᵀ g]
+        nz = self.n - 6
+        wz = sw[:nz]
+        self._rows_and_bounds(st, feet)
+        Mz, Mb = st.Mz, st.Mb
+        # C v = Mz (z - w_z) + Mb b: bounds on Mz z
+        shift = Mz @ wz - Mb @ b
+        dl = np.maximum(st.lo + shift, -DAQP_INF)
+        du = np.minimum(st.hi + shift, DAQP_INF)
         # a touchdown changes what rows mean (a predicted foothold becomes data, hull normals
         # change): the shifted working set is then worse than none (81 against 32 iterations)
         landed = self._solved_feet is not None and self._solved_feet != self._feet_key
-        sense = self._warm_sense(st, lo, hi) if self.warm_start and not landed else None
+        sense = self._warm_sense(st) if self.warm_start and not landed else None
         warm = sense is not None
         if not warm:
-            sense = np.zeros(len(lo), dtype=np.int32)
-            sense[:6] = _EQUALITY
+            sense = np.zeros(len(dl), dtype=np.int32)
         t_solve = time.perf_counter()
         setup = t_solve - t_start
-        y, _, flag, info = self._daqp(Mr, dl, du, sense)
+        z, _, flag, info = self._daqp(Mz, dl, du, sense)
         if warm and flag < 1:  # a bad working set: retry from scratch
-            sense[6:] = 0
-            y, _, flag, info = self._daqp(Mr, dl, du, sense)
+            sense[:] = 0
+            z, _, flag, info = self._daqp(Mz, dl, du, sense)
         elapsed = time.perf_counter() - t_solve
-        self.last = dict(st=st, phase=phase, g=g, b=b, feet=feet, Mr=Mr, lo=lo, hi=hi)
-        ok = flag >= 1 and bool(np.all(np.isfinite(y)))
+        self.last = dict(st=st, phase=phase, G=G, zv=zv, b=b, feet=feet)
+        zz = float(z @ z)
+        ok = flag >= 1 and math.isfinite(zz)
         if ok:
-            yw = y - w
-            Cv = Mr @ yw  # = C v in original units
-            worst = max(float(np.max(lo - Cv)), float(np.max(Cv - hi)))
-            ok = worst <= VIOLATION_TOL
+            zeta = z - wz
+            Cv = Mz @ zeta + Mb @ b  # C v in original units
+            worst = max(
+                float((st.lo - Cv).max(initial=-np.inf)), float((Cv - st.hi).max(initial=-np.inf))
+            )
+            x = st.S[:, :nz] @ zeta + st.S[:, nz:] @ b
+            eq = float(np.abs(self.A @ x - b).max())
+            ok = worst <= VIOLATION_TOL and eq <= VIOLATION_TOL
         if not ok:
             self._lam = None
-            viol = self._violations(st, Cv, lo, hi) if flag >= 1 else {}
+            viol = self._violations(st, Cv, x, b) if flag >= 1 and math.isfinite(zz) else {}
             diag = QPDiagnostics(
                 "daqp-fast",
                 f"exitflag {flag}",
@@ -638,11 +780,11 @@ class FastQPSolver:
             )
             raise InfeasibleQPError("MPC QP infeasible or not solved", diag)
         lam = np.zeros(self.m)
-        lam[st.row_id[6:]] = info["lam"][6:]
+        lam[st.row_id] = info["lam"]
         self._lam = lam
         self._solved_feet = self._feet_key
-        x = st.Rinv @ yw
-        obj = 0.5 * float(y @ y - w @ w)  # = ½ vᵀHv + gᵀv at v = R⁻¹(y - w)
+        # ½vᵀHv + gᵀv = ½‖z‖² - ½‖w_z‖² + ½bᵀ(V_bᵀHV_b)b + (V_bᵀg)ᵀb
+        obj = 0.5 * (zz - float(wz @ wz)) + 0.5 * float(b @ st.Hb @ b) + float(sw[nz:] @ b)
         return FastResult(
             x=x,
             status=f"exitflag {flag}",
@@ -654,44 +796,45 @@ class FastQPSolver:
             warm=warm,
         )
 
-    def _violations(self, st, Cv, lo, hi) -> dict[str, float]:
+    def _violations(self, st, Cv, x, b) -> dict[str, float]:
         """Largest violation per constraint family (0 when satisfied)."""
         with np.errstate(invalid="ignore"):
-            exc = np.maximum(np.nan_to_num(lo - Cv, nan=np.inf), np.nan_to_num(Cv - hi))
+            exc = np.maximum(np.nan_to_num(st.lo - Cv, nan=np.inf), np.nan_to_num(Cv - st.hi))
         exc = np.maximum(exc, 0.0)
         out = {}
         for code, name in enumerate(("zmp_A", "zmp_B", "zmp_point", "footspan")):
             sel = st.family == code
             if name in self.families:
                 out[name] = float(exc[sel].max(initial=0.0))
-        out["consistency"] = float(np.abs(Cv[:6] - lo[:6]).max())
+        out["consistency"] = float(np.abs(self.A @ x - b).max())
         return out
 
     # ================================================================ inspection
     def assemble_qp(self) -> QP:
         """The last iteration's QP in the original form and layout of ``build_qp``.
 
-        Built back from what DAQP was given: ``C = M R`` row by row at the structural row
-        indices, so comparing it with ``build_qp`` checks the least-distance data. The
-        point-contact half-planes of one polygon may come in another order than in
+        Built back from what DAQP was given: ``C = [C K | C V_b] S⁻¹`` row by row at the
+        structural row indices, so comparing it with ``build_qp`` checks the reduced data.
+        The point-contact half-planes of one polygon may come in another order than in
         ``build_qp`` (the same set of rows).
         """
         if self.last is None:
             raise RuntimeError("no iteration solved yet")
-        st, Mr, lo, hi = self.last["st"], self.last["Mr"], self.last["lo"], self.last["hi"]
-        H = self._build_structure(self.last["phase"]).H  # not kept in the cache
-        R, _ = lapack.dpotrf(H, lower=0, clean=1)
+        st = self.last["st"]
+        phase = self.last["phase"]
+        H = self._hessian(self._rows(phase))
         C = np.zeros((self.m, self.n))
         l = np.full(self.m, -np.inf)
         u = np.full(self.m, np.inf)
-        ids = st.row_id[6:]
-        C[ids] = Mr[6:] @ R
-        l[ids], u[ids] = lo[6:], hi[6:]
+        ids = st.row_id
+        CS = np.hstack([st.Mz, st.Mb])
+        C[ids] = np.linalg.solve(st.S.T, CS.T).T
+        l[ids], u[ids] = st.lo, st.hi
         # rows whose bounds are both infinite carry no constraint: zero them like build_qp
         C[~(np.isfinite(l) | np.isfinite(u))] = 0.0
         return QP(
             H=H,
-            g=self.last["g"].copy(),
+            g=self.last["G"] @ self.last["zv"],
             C=C,
             l=l,
             u=u,

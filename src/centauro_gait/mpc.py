@@ -160,10 +160,10 @@ class WalkingMPC(RecedingPlanner):
         return res, max(viol.get(f, 0.0) for f in SOFT_FAMILIES)
 
     def _step_fast(self, x: np.ndarray, v: np.ndarray, t_start: float) -> Plan:
-        phase, key = self._phases.build(self.gait, self.t, v, self.partition)
+        phase, key, template = self._phases.build(self.gait, self.t, v, self.partition)
         try:
             res = self._fast.solve(phase, key, x, v, self.feet, iteration=self.k,
-                                   t_start=t_start)
+                                   t_start=t_start, template=template)
         except InfeasibleQPError as exc:
             if self.params.recovery != "soft":
                 raise

@@ -44,6 +44,7 @@ class _Template:
     phase: GaitPhase
     s0: int
     structure: tuple
+    uid: int
 
 
 def structure_key(phase: GaitPhase) -> tuple:
@@ -174,6 +175,8 @@ class PhaseCache:
         self._vals: OrderedDict[tuple, tuple[int, ...]] = OrderedDict()
         self._phases: OrderedDict[tuple, _Template] = OrderedDict()
         self._swings: dict[tuple, tuple[Swing, ...]] = {}
+        self._last_slots: tuple | None = None  # (inputs, s0, vals, canonical) of the last call
+        self._uid = 0
         self.hits = 0
         self.misses = 0
 
@@ -203,15 +206,28 @@ class PhaseCache:
 
     def build(
         self, gait: CrawlGait, t0: float, v_ref: np.ndarray, partition: str | None = None
-    ) -> tuple[GaitPhase, tuple]:
-        """(phase, structure key) equal to ``build_phase(gait, t0, v_ref, partition)``."""
+    ) -> tuple[GaitPhase, tuple, int]:
+        """(phase, structure key, template id); phase equals ``build_phase(gait, t0, v_ref,
+        partition)``. Phases with the same template id differ only by a whole number of slots
+        in their absolute times."""
         p = gait.params
         if partition is None:
             partition = "front-back" if p.partition == "adaptive" else p.partition
         v_ref = np.asarray(v_ref, dtype=float)
-        s0, vals = self.slot_values(gait, t0, v_ref)
+        s_t = gait.slot_of(t0)
+        # the slot values change only when the gait decides a slot, the window of slots moves
+        # or the reference changes (slots are only ever added to gait.slots)
+        s_end = gait.slot_of(t0 + p.horizon + 2 * p.T)
+        inputs = (s_t, s_end, len(gait.slots), gait.last_leg, v_ref.tobytes())
+        last = self._last_slots
+        if last is not None and last[0] == inputs:
+            s0, vals, canon = last[1], last[2], last[3]
+        else:
+            s0, vals = self.slot_values(gait, t0, v_ref)
+            canon = canonical_values(vals, s_t - s0)
+            self._last_slots = (inputs, s0, vals, canon)
         offset = int(round((t0 - s0 * p.slot_time) * 1e9))
-        key = (canonical_values(vals, gait.slot_of(t0) - s0), offset, partition)
+        key = (canon, offset, partition)
         tpl = self._phases.get(key)
         if tpl is None:
             self.misses += 1
@@ -219,9 +235,10 @@ class PhaseCache:
             phase = make(gait, t0, v_ref, s0, vals, partition)
             for arr in (phase.stance, phase.foothold, phase.weight, phase.walking):
                 arr.flags.writeable = False
-            tpl = _Template(phase, s0, structure_key(phase))
+            self._uid += 1
+            tpl = _Template(phase, s0, structure_key(phase), self._uid)
             self._put(self._phases, key, tpl)
-            return phase, tpl.structure
+            return phase, tpl.structure, tpl.uid
         self.hits += 1
         self._phases.move_to_end(key)
         ref = tpl.phase
@@ -230,8 +247,12 @@ class PhaseCache:
         if swings is None:  # the same for every iteration of a slot
             gap = p.slot_time - p.swing_time
             swings = tuple(
-                Swing(leg=v, slot=s0 + i, lift_off=(s0 + i) * p.slot_time + gap,
-                      touchdown=(s0 + i + 1) * p.slot_time)
+                Swing(
+                    leg=v,
+                    slot=s0 + i,
+                    lift_off=(s0 + i) * p.slot_time + gap,
+                    touchdown=(s0 + i + 1) * p.slot_time,
+                )
                 for i, v in enumerate(vals)
                 if v >= 0
             )
@@ -252,4 +273,4 @@ class PhaseCache:
             slot_time=ref.slot_time,
             partition=partition,
         )
-        return phase, tpl.structure
+        return phase, tpl.structure, tpl.uid

@@ -74,8 +74,11 @@ def make_plan(
 ) -> Plan:
     """Evaluate the trajectories of decision vector ``x``."""
     lay: Layout = maps.layout
-    X = maps.X @ x
-    footholds = np.zeros((4, 1 + lay.M_P, 2))
+    K = lay.M + 1
+    y = maps.traj @ x  # X, Z, ZA, ZB, U stacked: one product
+    X = y[: 6 * K].reshape(K, 6)
+    zmp = y[6 * K : 12 * K].reshape(3, K, 2)
+    footholds = np.empty((4, 1 + lay.M_P, 2))
     footholds[:, 0] = feet
     footholds[:, 1:] = x[lay.P].reshape(4, lay.M_P, 2)
     return Plan(
@@ -83,10 +86,10 @@ def make_plan(
         com=X[:, 0:2],
         com_vel=X[:, 2:4],
         com_acc=X[:, 4:6],
-        zmp=maps.Z @ x,
-        zmp_A=maps.ZA @ x,
-        zmp_B=maps.ZB @ x,
-        jerk=maps.U @ x,
+        zmp=zmp[0],
+        zmp_A=zmp[1],
+        zmp_B=zmp[2],
+        jerk=y[12 * K :].reshape(lay.M, 2),
         footholds=footholds,
         phase=phase,
         v_ref=np.asarray(v_ref, dtype=float).copy(),

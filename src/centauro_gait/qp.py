@@ -85,6 +85,9 @@ class Maps:
         XA, XB: (M+1, 6, n) auxiliary states.
         U: (M, 2, n) global jerk u_k.
         ZA, ZB, Z: (M+1, 2, n) auxiliary and global ZMPs (eq. 4 with C_zmp corrected).
+        dcm: (2, n) terminal DCM velocity map; Zbez: (M, 3, 2, n) Bézier ZMP control points.
+        traj: (12(M+1) + 2M, n) rows of X, Z, ZA, ZB and U stacked, to evaluate a plan with
+            one product (:func:`centauro_gait.plan.make_plan`).
     """
 
     layout: Layout
@@ -98,6 +101,7 @@ class Maps:
     ZB: np.ndarray
     dcm: np.ndarray
     Zbez: np.ndarray
+    traj: np.ndarray
 
 
 def build_maps(params: Params, prediction: Prediction | None = None) -> Maps:
@@ -119,6 +123,9 @@ def build_maps(params: Params, prediction: Prediction | None = None) -> Maps:
         U[idx, ax, lay.UA.start + 2 * idx + ax] = a
         U[idx, ax, lay.UB.start + 2 * idx + ax] = 1 - a
     Cz = zmp_matrix(params.omega)
+    Z = np.einsum("ij,kjn->kin", Cz, X)
+    ZA = np.einsum("ij,kjn->kin", Cz, XA)
+    ZB = np.einsum("ij,kjn->kin", Cz, XB)
     return Maps(
         layout=lay,
         prediction=pred,
@@ -126,11 +133,12 @@ def build_maps(params: Params, prediction: Prediction | None = None) -> Maps:
         XA=XA,
         XB=XB,
         U=U,
-        Z=np.einsum("ij,kjn->kin", Cz, X),
-        ZA=np.einsum("ij,kjn->kin", Cz, XA),
-        ZB=np.einsum("ij,kjn->kin", Cz, XB),
+        Z=Z,
+        ZA=ZA,
+        ZB=ZB,
         dcm=dcm_velocity_matrix(params.omega) @ X[M],
         Zbez=_bezier_zmp(params, X, U),
+        traj=np.concatenate([A.reshape(-1, n) for A in (X, Z, ZA, ZB, U)]),
     )
 
 
