@@ -66,7 +66,7 @@ class Structure:
     docstring): v = K (z - w_z) + V_b b. Rows handed to DAQP, in this order (compact: rows
     that carry no constraint are left out): the e_x, e_y rows of the auxiliary supports in
     use, the footspan rows in use, the hexagon rows n_⊥ of the fixed pairs, the half-planes of
-    the point-contact triangles, then of the quadrilaterals. ``row_id`` gives each its index
+    each point-contact polygon in use (edge-major over its points). ``row_id`` gives each its index
     in the structural layout of :func:`centauro_gait.qp.build_qp`, for warm starts and
     inspection.
 
@@ -86,7 +86,8 @@ class Structure:
         lo, hi: (m_r,) bound buffers.
         fsp_lo, fsp_hi, fsp_F: bounds of the footspan rows in use before the offset F·feet.
         hex_s, hex_Z, hex_B: system and the rows (Ls_k K, Ls_k V_b) of each hexagon row.
-        pt_groups: per polygon size (3, 4): (first row, masks, Z K rows, Z V_b rows).
+        pt_groups: per polygon: (first row, leg bitmask, edges ne, points P, its points'
+            Z K rows (2, P (n-6)) and Z V_b rows (2, P 6)); rows ordered (edge, point).
         pt_uniq: polygons (leg bitmasks) in use.
         row_id, family, warm_src: structural row index, constraint family code and the
             structural index one knot later (for the shifted warm start) of every row.
@@ -432,10 +433,8 @@ class FastQPSolver:
         hs, hk = np.nonzero(rw["fixed"])
         pt_idx = np.flatnonzero(rw["sets"].ravel()) if self.point else np.zeros(0, dtype=int)
         masks = rw["sets"].ravel()[pt_idx]
-        size = np.array([bin(int(mk)).count("1") for mk in masks], dtype=int)
-        if np.any(size < 3):
-            raise RuntimeError("internal: a point-contact polygon of fewer than 3 feet")
-        groups_idx = [pt_idx[size == 3], pt_idx[size == 4]]
+        uniq = sorted(set(masks.tolist()))
+        groups_idx = [pt_idx[masks == u] for u in uniq]  # points per polygon
         # every row, transformed by S in one product: [supports; footspan; hexagon; points]
         Ls_rows = Ls[sup_s, sup_k].reshape(-1, n)  # (2 per support, n)
         Zp = self.Zpt.reshape(4 * M, 2, n)
@@ -450,22 +449,30 @@ class FastQPSolver:
         r = n_static
         hex_T = T[r : r + 2 * n_hex].reshape(n_hex, 2, n)
         r += 2 * n_hex
+        # per polygon, its rows ordered (edge, point): N (ne, 2) @ [Z K of its points]
+        # (2, P (n-6)) is one product per polygon and iteration
         pt_groups, pt_ids, rows_out = [], [], n_static + n_hex
-        for g, ne in zip(groups_idx, (3, 4), strict=True):
-            Tg = T[r : r + 2 * len(g)].reshape(len(g), 2, n)
-            r += 2 * len(g)
+        for g, u in zip(groups_idx, uniq, strict=True):
+            ne = bin(int(u)).count("1")
+            if ne < 3:
+                raise RuntimeError("internal: a point-contact polygon of fewer than 3 feet")
+            P = len(g)
+            Tg = T[r : r + 2 * P].reshape(P, 2, n).transpose(1, 0, 2)  # (2, P, n)
+            r += 2 * P
             pt_groups.append(
                 (
                     rows_out,
-                    rw["sets"].ravel()[g],
-                    np.ascontiguousarray(Tg[..., :nz]),
-                    np.ascontiguousarray(Tg[..., nz:]),
+                    int(u),
                     ne,
+                    P,
+                    np.ascontiguousarray(Tg[..., :nz]).reshape(2, P * nz),
+                    np.ascontiguousarray(Tg[..., nz:]).reshape(2, P * 6),
                 )
             )
-            rows_out += ne * len(g)
-            if len(g):
-                pt_ids.append((fam["zmp_point"].start + 4 * g[:, None] + np.arange(ne)).ravel())
+            rows_out += ne * P
+            pt_ids.append(
+                (fam["zmp_point"].start + 4 * g[None, :] + np.arange(ne)[:, None]).ravel()
+            )
         m_r = rows_out
         Mz = np.zeros((m_r, nz))
         Mb = np.zeros((m_r, 6))
@@ -480,7 +487,6 @@ class FastQPSolver:
         codes = [np.repeat(sup_s, 2), np.full(n_fsp, 3), hs.astype(np.int64)]
         codes += [np.full(len(i), 2) for i in pt_ids]
         row_id = np.concatenate(ids).astype(np.int64)
-        uniq = sorted(set(masks.tolist()))
         return Structure(
             S=S,
             Hb=Hb,
@@ -676,20 +682,18 @@ class FastQPSolver:
         if len(hs):
             nrm = geom["nrm"][hs]
             hr = st.hex_rows
-            np.einsum("ra,ran->rn", nrm, st.hex_Z, out=st.Mz[hr])
-            np.einsum("ra,ran->rn", nrm, st.hex_B, out=st.Mb[hr])
+            np.matmul(nrm[:, None, :], st.hex_Z, out=st.Mz[hr][:, None, :])
+            np.matmul(nrm[:, None, :], st.hex_B, out=st.Mb[hr][:, None, :])
             st.lo[hr] = geom["n_lo"][hs]
             st.hi[hr] = geom["n_hi"][hs]
         if st.pt_uniq:
             self._hulls_for(geom, st.pt_uniq, feet)
-            for r0, masks, TZ, TB, ne in st.pt_groups:
-                if not len(masks):
-                    continue
-                r1 = r0 + ne * len(masks)
-                N = geom["N"][masks, :ne]  # (P, ne, 2)
-                np.matmul(N, TZ, out=st.Mz[r0:r1].reshape(len(masks), ne, -1))
-                np.matmul(N, TB, out=st.Mb[r0:r1].reshape(len(masks), ne, 6))
-                st.hi[r0:r1] = geom["d"][masks, :ne].reshape(-1)
+            for r0, mask, ne, P, TZ, TB in st.pt_groups:
+                r1 = r0 + ne * P
+                N = geom["N"][mask, :ne]  # (ne, 2)
+                np.matmul(N, TZ, out=st.Mz[r0:r1].reshape(ne, -1))
+                np.matmul(N, TB, out=st.Mb[r0:r1].reshape(ne, -1))
+                st.hi[r0:r1] = np.repeat(geom["d"][mask, :ne], P)
 
     def _warm_sense(self, st: Structure) -> np.ndarray | None:
         """DAQP ``sense`` from the previous multipliers moved one knot earlier (knot k now is

@@ -8,6 +8,7 @@ and the same input checks, so the comparison of planners is fair. Only
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -27,15 +28,15 @@ def check_vector(value, shape: tuple[int, ...], name: str) -> np.ndarray:
     arr = np.asarray(value, dtype=float)
     if arr.shape != shape:
         raise ParameterError(f"{name} must have shape {shape}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    if not math.isfinite(float(arr.sum())) and not np.all(np.isfinite(arr)):
         raise ParameterError(f"{name} must be finite (no NaN or inf), got {arr.tolist()}")
     return arr
 
 
 def clip_velocity(v_ref: np.ndarray, params: Params) -> np.ndarray:
     """The documented rule for too fast references: clip each axis to ±v_max."""
-    vmax = np.asarray(params.v_max)
-    return np.clip(v_ref, -vmax, vmax)
+    vx, vy = params.v_max
+    return np.array([min(max(v_ref[0], -vx), vx), min(max(v_ref[1], -vy), vy)])
 
 
 class RecedingPlanner:
