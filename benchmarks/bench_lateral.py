@@ -31,7 +31,8 @@ WALKS = {
     "diagonal": [(0.07, 0.05)],
     "changing": [(0.1, 0.0), (0.0, -0.08), (-0.08, 0.0), (0.0, 0.08)],
 }
-MODES = ("front-back", "left-right", "adaptive")
+#: partition modes compared; "adaptive-<rule>" is partition="adaptive", adaptive_rule=<rule>
+MODES = ("front-back", "left-right", "adaptive-cost", "adaptive-direction")
 EXTRA: dict = {}
 
 
@@ -40,7 +41,10 @@ def scenario(name: str, mode: str) -> Scenario:
     for v in WALKS[name]:
         segs.append(Segment(t, v))
         t += SEG
-    return Scenario(f"{name}-{mode}", t, tuple(segs), (), {"partition": mode, **EXTRA})
+    params = {"partition": mode}
+    if mode.startswith("adaptive-"):
+        params = {"partition": "adaptive", "adaptive_rule": mode.split("-", 1)[1]}
+    return Scenario(f"{name}-{mode}", t, tuple(segs), (), {**params, **EXTRA})
 
 
 def figures(tr) -> dict:
@@ -70,6 +74,8 @@ def figures(tr) -> dict:
         "footspan_violation": max(fs, 0.0),
         "recovered_knots": int(np.sum(tr.recovered)),
         "fall": tr.fall,
+        "partitions": tr.extra.get("partitions", []),
+        "mpc_median_ms": float(np.median(tr.mpc_time) * 1e3),
     }
 
 
@@ -91,12 +97,14 @@ def main() -> None:
             if name == "changing":
                 plot_velocity(tr.arrays(), tr.params.dt, out / f"fig2_{mode}.png",
                               title=f"direction changes, partition {mode}")
-            print(f"{name:>9} {mode:>11}  filtered err x/y "
+            used = sorted({q for _, q in f["partitions"]})
+            print(f"{name:>9} {mode:>18}  filtered err x/y "
                   f"{f['filtered_rms_error'][0] * 1e3:6.2f}/{f['filtered_rms_error'][1] * 1e3:6.2f}"
                   f" mm/s  p2p x/y {f['oscillation_p2p'][0] * 1e3:6.1f}/"
                   f"{f['oscillation_p2p'][1] * 1e3:6.1f} mm/s  zmp jump "
                   f"{f['max_zmp_jump'] * 1e3:5.1f} mm  viol sq/pt/fs {f['square_hull_violations']}/"
                   f"{f['point_polygon_violations']}/{f['footspan_violation']:.1e}"
+                  + f"  partitions {'+'.join(used)} ({len(f['partitions']) - 1} switches)"
                   + (f"  FELL at {f['fall']['t']:.2f} s" if f["fall"] else ""))
     if args.json:
         Path(args.json).write_text(json.dumps(res, indent=2))

@@ -5,7 +5,7 @@ import pytest
 
 from centauro_gait import ParameterError, Params, WalkingMPC
 from centauro_gait.model import discretize
-from centauro_gait.mpc import adaptive_partition
+from centauro_gait.mpc import adaptive_partition, global_cost
 from conftest import hull_contains, square_corners
 
 
@@ -23,9 +23,50 @@ def test_adaptive_needs_alpha_half():
         Params(partition="adaptive", alpha=0.4)
 
 
+def test_adaptive_rule_is_validated():
+    with pytest.raises(ParameterError, match="adaptive_rule"):
+        Params(partition="adaptive", adaptive_rule="fastest")
+
+
+def test_cost_rule_keeps_the_cheaper_partition():
+    """At four-stance knots the adaptive MPC returns the plan of the partition whose global
+    cost is lower (by the hysteresis factor), compared with two fixed-partition planners run
+    on the same states."""
+    p = Params(partition="adaptive", adaptive_rule="cost")
+    mpc = WalkingMPC(p)
+    A, B = discretize(p.dt)
+    x = np.zeros(6)
+    compared = 0
+    for k in range(int(9.0 / p.dt)):
+        v = np.array([0.1, 0.02]) if k * p.dt > 1.0 else np.zeros(2)
+        before = mpc.partition
+        # the same iteration with each partition fixed, from the same planner state
+        refs = {}
+        for part in ("front-back", "left-right"):
+            probe = WalkingMPC(p.replace(partition=part), feet=mpc.feet.copy())
+            probe.gait.slots, probe.gait.last_leg = dict(mpc.gait.slots), mpc.gait.last_leg
+            probe.k, probe.last_plan = mpc.k, mpc.last_plan
+            probe._landed = set(mpc._landed)
+            refs[part] = probe.step(x, v)
+        plan = mpc.step(x, v)
+        if plan.phase.stance[:2].all():
+            compared += 1
+            other = "left-right" if before == "front-back" else "front-back"
+            j_cur = global_cost(refs[before], p)
+            j_alt = global_cost(refs[other], p)
+            want = other if j_alt * p.adaptive_ratio < j_cur else before
+            assert mpc.partition == want, (k, j_cur, j_alt)
+        else:
+            assert mpc.partition == before, "switched outside a four-stance phase"
+        np.testing.assert_allclose(plan.x, refs[mpc.partition].x, atol=1e-9)
+        x = A @ x + B @ plan.jerk[0]
+    assert compared > 10
+
+
 @pytest.mark.scenario
-def test_switches_only_in_four_stance_without_violations():
-    p = Params(partition="adaptive")
+@pytest.mark.parametrize("rule", ["direction", "cost"])
+def test_switches_only_in_four_stance_without_violations(rule):
+    p = Params(partition="adaptive", adaptive_rule=rule)
     mpc = WalkingMPC(p)
     A, B = discretize(p.dt)
     x = np.zeros(6)
@@ -42,8 +83,14 @@ def test_switches_only_in_four_stance_without_violations():
         feet, stance = mpc.foot_positions(plan, t)
         z = x[0:2] - x[4:6] / p.omega**2
         assert hull_contains(square_corners(feet[stance], p.delta_p), z, 1e-6)[0]
+        # the default support="hybrid": the wheels' point polygon with its margin
+        assert hull_contains(feet[stance], z, -p.zmp_margin + 1e-6)[0], (rule, t)
         x_new = A @ x + B @ plan.jerk[0]
         # no jump in the executed CoM state: it is the exact integration of the first jerk
         assert np.all(np.isfinite(x_new))
         x = x_new
-    assert switches == 1 and used[0] == "front-back" and used[-1] == "left-right"
+    if rule == "direction":
+        assert switches == 1 and used[0] == "front-back" and used[-1] == "left-right"
+    else:  # measured: left-right walking forward, front-back walking sideways
+        assert switches >= 2 and "left-right" in used[: int(15.0 / p.dt)]
+        assert used[-1] == "front-back"

@@ -11,6 +11,7 @@ same QP from cached structure data; ``fast=False`` is the reference rebuild.
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -40,6 +41,26 @@ def adaptive_partition(current: str, v: np.ndarray, ratio: float) -> str:
     if vx > ratio * vy and vx > 0:
         return "front-back"
     return current
+
+
+def global_cost(plan: Plan, params: Params) -> float:
+    """Cost of the planned *global* CoM motion, the same for every partition.
+
+    J = Σ_{k=1..M} [‖W_v (ċ_k - s_k v_ref)‖² + w_acc ‖c̈_k‖²] + w_jerk Σ_k ‖u_k‖²
+        + w_terminal ‖ċ_M + c̈_M/ω - s_M v_ref‖²
+
+    (the tracking (23), acceleration and jerk (25) and terminal terms of the objective, with
+    s_k the walking flag of knot k), without the auxiliary and footstep terms, whose meaning
+    depends on the partition. ``adaptive_rule="cost"`` compares partitions with it.
+    """
+    p = params
+    s = plan.phase.walking.astype(float)[:, None]
+    ref = s * plan.v_ref[None, :]
+    dv = plan.com_vel[1:] - ref[1:]
+    J = float(np.sum(np.asarray(p.w_vel) * dv**2))
+    J += p.w_acc * float(np.sum(plan.com_acc[1:] ** 2)) + p.w_jerk * float(np.sum(plan.jerk**2))
+    dcm = plan.com_vel[-1] + plan.com_acc[-1] / p.omega - ref[-1]
+    return J + p.w_terminal * float(dcm @ dcm)
 
 
 class WalkingMPC(RecedingPlanner):
@@ -82,6 +103,7 @@ class WalkingMPC(RecedingPlanner):
         self.fast = bool(fast)
         self.solver_settings = dict(solver_settings or {})
         self._fast = FastQPSolver(self.params, self.maps) if self.fast else None
+        self._fast_solvers = {self.partition: self._fast} if self.fast else {}
         self._phases = PhaseCache() if self.fast else None
         self._last_qp = None
 
@@ -102,10 +124,22 @@ class WalkingMPC(RecedingPlanner):
     def step(self, x: np.ndarray, v_ref: np.ndarray) -> Plan:
         """Plan from measured state ``x`` (6,) and velocity reference ``v_ref`` (2,)."""
         x, v, t_start = self._prepare(x, v_ref)
-        self._choose_partition(v)
+        p = self.params
+        adaptive = p.partition == "adaptive"
+        if adaptive and p.adaptive_rule == "direction":
+            self._choose_partition(v)
+        plan = self._solve(self.partition, x, v, t_start)
+        if adaptive and p.adaptive_rule == "cost" and plan.phase.stance[:2].all():
+            plan = self._compare_partitions(plan, x, v)
+        self.last_plan = plan
+        self.k += 1
+        return plan
+
+    def _solve(self, partition: str, x: np.ndarray, v: np.ndarray, t_start: float) -> Plan:
+        """The plan of this iteration with ``partition`` (no change of the planner's clock)."""
         if self.fast:
-            return self._step_fast(x, v, t_start)
-        phase = build_phase(self.gait, self.t, v, self.partition)
+            return self._step_fast(partition, x, v, t_start)
+        phase = build_phase(self.gait, self.t, v, partition)
         qp = build_qp(self.params, phase, x, v, self.feet, self.maps)
         setup = time.perf_counter() - t_start
         self.qp_size = (qp.n_variables, qp.n_inequalities, qp.n_equalities)
@@ -116,7 +150,7 @@ class WalkingMPC(RecedingPlanner):
         except InfeasibleQPError as exc:
             res, slack = self._recover(qp, exc)
             recovered = True
-        plan = make_plan(
+        return make_plan(
             res.x,
             self.maps,
             phase,
@@ -131,18 +165,43 @@ class WalkingMPC(RecedingPlanner):
             recovered=recovered,
             slack=slack,
         )
-        self.last_plan = plan
-        self.k += 1
-        return plan
+
+    def _compare_partitions(self, plan: Plan, x: np.ndarray, v: np.ndarray) -> Plan:
+        """``adaptive_rule="cost"``, four-stance knots 0 and 1: plan with the other partition
+        too and keep the one whose plan has the lower :func:`global_cost`; the other one must
+        be better by the factor ``adaptive_ratio`` (hysteresis), and a plan from the soft
+        recovery QP always loses against a hard one. The returned plan's times include both
+        solves."""
+        other = "left-right" if self.partition == "front-back" else "front-back"
+        last_qp = self._last_qp
+        t1 = time.perf_counter()
+        try:
+            alt = self._solve(other, x, v, t1)
+        except InfeasibleQPError:
+            alt = None
+        spent = time.perf_counter() - t1
+        keep = plan
+        if alt is not None:
+            j_cur, j_alt = global_cost(plan, self.params), global_cost(alt, self.params)
+            if (plan.recovered and not alt.recovered) or (
+                plan.recovered == alt.recovered and j_alt * self.params.adaptive_ratio < j_cur
+            ):
+                keep = alt
+                self.partition = other
+        if keep is plan:
+            self._last_qp = last_qp
+            if self.fast:
+                self._fast = self._fast_solvers[self.partition]
+            return replace(plan, setup_time=plan.setup_time + spent)
+        return replace(keep, setup_time=keep.setup_time + plan.setup_time + plan.solve_time)
 
     def _choose_partition(self, v: np.ndarray) -> None:
-        """``partition="adaptive"``: switch to the wanted partition in a four-stance phase."""
-        if self.params.partition != "adaptive":
-            return
+        """``adaptive_rule="direction"``: switch to the partition :func:`adaptive_partition`
+        wants, in a four-stance phase (knots 0 and 1; stance does not depend on the
+        partition)."""
         wanted = adaptive_partition(self.partition, v, self.params.adaptive_ratio)
         if wanted == self.partition:
             return
-        # stance does not depend on the partition; knots 0 and 1 must both be four-stance
         if build_phase(self.gait, self.t, v, self.partition).stance[:2].all():
             self.partition = wanted
 
@@ -159,8 +218,11 @@ class WalkingMPC(RecedingPlanner):
         viol = qp.violations(res.x)
         return res, max(viol.get(f, 0.0) for f in SOFT_FAMILIES)
 
-    def _step_fast(self, x: np.ndarray, v: np.ndarray, t_start: float) -> Plan:
-        phase, key, template = self._phases.build(self.gait, self.t, v, self.partition)
+    def _step_fast(self, partition: str, x: np.ndarray, v: np.ndarray, t_start: float) -> Plan:
+        if partition not in self._fast_solvers:  # one warm start per partition
+            self._fast_solvers[partition] = FastQPSolver(self.params, self.maps)
+        self._fast = self._fast_solvers[partition]
+        phase, key, template = self._phases.build(self.gait, self.t, v, partition)
         try:
             res = self._fast.solve(phase, key, x, v, self.feet, iteration=self.k,
                                    t_start=t_start, template=template)
@@ -179,8 +241,6 @@ class WalkingMPC(RecedingPlanner):
                 solve_time=sres.solve_time, objective=qp.objective(sres.x),
                 recovered=True, slack=slack,
             )
-            self.last_plan = plan
-            self.k += 1
             return plan
         self.qp_size = (self._fast.n, 2 * self._fast.m - self._fast.n_pt, 6)
         self._last_qp = None
@@ -197,7 +257,5 @@ class WalkingMPC(RecedingPlanner):
             solve_time=res.solve_time,
             objective=res.objective,
         )
-        self.last_plan = plan
-        self.k += 1
         return plan
 

@@ -27,6 +27,8 @@ SUPPORTS = ("report", "point", "hybrid")
 #: Partition modes: the report's two, and "adaptive" (chosen from the velocity reference,
 #: switched only in four-stance phases; see mpc.py and docs/lateral.md).
 PARTITION_MODES = ("front-back", "left-right", "adaptive")
+#: How the adaptive mode chooses (see ``Params.adaptive_rule``).
+ADAPTIVE_RULES = ("cost", "direction")
 ADAPTIVE_START = "front-back"
 
 #: Gravity (m/s²).
@@ -72,9 +74,16 @@ class Params:
         g: Gravity (m/s²).
         alpha: Distribution factor α ∈ (0, 1) of eqs. (14)-(15).
         partition: ``"front-back"`` (I_A = {1,2}), ``"left-right"`` (I_A = {1,4}) or
-            ``"adaptive"``: left-right while |v_y| > ``adaptive_ratio`` |v_x|, front-back
-            otherwise, switched only when all four feet stand at the first two knots.
-        adaptive_ratio: Hysteresis of the adaptive switch (≥ 1).
+            ``"adaptive"``: chosen while walking by ``adaptive_rule``, switched only when all
+            four feet stand at the first two knots.
+        adaptive_rule: How ``"adaptive"`` chooses: ``"cost"`` (default): in every
+            four-stance phase (knots 0 and 1) the MPC plans with both partitions and keeps
+            the one whose plan has the lower cost of the global CoM motion
+            (:func:`centauro_gait.mpc.global_cost`: tracking, acceleration, jerk, terminal);
+            ``"direction"``: the report's reasoning (Section 3.4), left-right while
+            |v_y| > ``adaptive_ratio`` |v_x|, front-back while |v_x| > ``adaptive_ratio`` |v_y|.
+        adaptive_ratio: Hysteresis of the adaptive switch (≥ 1): the factor by which the other
+            partition must be better (cost rule) or the velocity ratio (direction rule).
         stance_length, stance_width: Nominal stance rectangle (m); p̄_j of (24) are its corners
             relative to the CoM. The default is the centre of the Table 1 footspan bounds.
         v_min_step: Below this reference speed (m/s) no new step is started.
@@ -119,6 +128,7 @@ class Params:
     g: float = GRAVITY
     alpha: float = 0.5
     partition: str = "front-back"
+    adaptive_rule: str = "cost"
     adaptive_ratio: float = 1.2
     stance_length: float = 0.9
     stance_width: float = 0.5
@@ -216,6 +226,7 @@ class Params:
         for f in fields(self):
             if f.name in (
                 "partition",
+                "adaptive_rule",
                 "support",
                 "recovery",
                 "footstep_lead",
@@ -247,6 +258,10 @@ class Params:
             )
         if not 0.0 < self.alpha < 1.0:
             raise ParameterError(f"alpha must be in the open interval (0, 1), got {self.alpha!r}")
+        if self.adaptive_rule not in ADAPTIVE_RULES:
+            raise ParameterError(
+                f"adaptive_rule must be one of {list(ADAPTIVE_RULES)}, got {self.adaptive_rule!r}"
+            )
         if self.adaptive_ratio < 1.0:
             raise ParameterError(f"adaptive_ratio must be >= 1, got {self.adaptive_ratio!r}")
         if not isinstance(self.recovery, str) or self.recovery not in ("soft", "off"):

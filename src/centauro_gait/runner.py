@@ -116,6 +116,7 @@ def _run_scenario(
         it = tqdm(it, desc=f"walk {scenario.name}", unit="knot", leave=False)
     qp_size = (0, 0, 0)
     fall = None
+    partitions: list[tuple[float, str]] = []  # (t, partition) at every change
     for k in it:
         t = k * p.dt
         v = scenario.v_ref(t)
@@ -149,6 +150,8 @@ def _run_scenario(
         rows["slack"].append(plan.slack)
         if k == 0:
             qp_size = mpc.qp_size
+        if not partitions or partitions[-1][1] != plan.phase.partition:
+            partitions.append((t, plan.phase.partition))
         x = A_d @ x + B_d @ plan.jerk[0] + push_increment(acc, p.dt)
     arr = {k: np.array(v) for k, v in rows.items()}
     return Trajectory(
@@ -160,7 +163,7 @@ def _run_scenario(
         n_inequalities=qp_size[1],
         n_equalities=qp_size[2],
         fall=fall,
-        extra={"planner": planner},
+        extra={"planner": planner, "partitions": partitions},
     )
 
 

@@ -1,0 +1,86 @@
+"""Where the fast MPC path spends its time (issue 3): cProfile and a per-kind breakdown.
+
+    python benchmarks/profile_mpc.py [--scenario report] [--top 25]
+
+Runs the scenario's closed loop with the fast path twice (the first run warms up numpy and
+the allocator), then
+
+* times every ``WalkingMPC.step`` of a third run with ``time.perf_counter`` and splits the
+  iterations by kind: both caches hit (gait structure and phase template known), phase
+  template new but structure known, structure new (Hessian, factorisation and row transform
+  built); median, p95 and count of each;
+* profiles a fourth run with cProfile and prints the functions with the largest own time.
+
+Single-threaded BLAS, set before numpy is imported (as in bench_mpc.py).
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_var] = "1"
+
+import argparse  # noqa: E402
+import cProfile  # noqa: E402
+import pstats  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from centauro_gait import WalkingMPC  # noqa: E402
+from centauro_gait.model import discretize, push_increment  # noqa: E402
+from centauro_gait.scenario import load_scenario  # noqa: E402
+
+
+def closed_loop(sc, record: bool = False):
+    p = sc.make_params()
+    A, B = discretize(p.dt)
+    mpc = WalkingMPC(p, fast=True)
+    x = np.zeros(6)
+    rows = []
+    for k in range(int(round(sc.duration / p.dt))):
+        t = k * p.dt
+        v = sc.v_ref(t)
+        s_miss, p_miss = mpc._fast.misses, mpc._phases.misses
+        t0 = time.perf_counter()
+        plan = mpc.step(x, v)
+        dt = time.perf_counter() - t0
+        if record:
+            kind = ("structure new" if mpc._fast.misses > s_miss
+                    else "phase new" if mpc._phases.misses > p_miss else "both cached")
+            rows.append((kind, dt * 1e3))
+        x = A @ x + B @ plan.jerk[0] + push_increment(sc.push_force(t, t + p.dt) / p.mass, p.dt)
+    return rows
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--scenario", default="report")
+    ap.add_argument("--top", type=int, default=25)
+    args = ap.parse_args()
+    sc = load_scenario(args.scenario)
+    closed_loop(sc)
+    closed_loop(sc)
+    rows = closed_loop(sc, record=True)
+    ms = np.array([r[1] for r in rows])
+    kinds = np.array([r[0] for r in rows])
+    print(f"{args.scenario}: {len(ms)} fast iterations, median {np.median(ms):.3f} ms, "
+          f"p95 {np.percentile(ms, 95):.3f}, p99 {np.percentile(ms, 99):.3f}, max {ms.max():.3f}")
+    print(f"{'iteration kind':16s} {'count':>6s} {'share':>6s} {'median ms':>10s} {'p95 ms':>8s} "
+          f"{'time share':>10s}")
+    for kind in ("both cached", "phase new", "structure new"):
+        sel = ms[kinds == kind]
+        if sel.size:
+            print(f"{kind:16s} {sel.size:6d} {sel.size / ms.size:6.1%} {np.median(sel):10.3f} "
+                  f"{np.percentile(sel, 95):8.3f} {sel.sum() / ms.sum():10.1%}")
+    prof = cProfile.Profile()
+    prof.enable()
+    closed_loop(sc)
+    prof.disable()
+    print("\ncProfile of one more run (own time; the profiler inflates small calls):")
+    pstats.Stats(prof).sort_stats("tottime").print_stats(args.top)
+
+
+if __name__ == "__main__":
+    main()
