@@ -108,7 +108,6 @@ class Structure:
     Mb: np.ndarray
     lo: np.ndarray
     hi: np.ndarray
-    n_static: int
     fsp_rows: slice
     fsp_lo: np.ndarray
     fsp_hi: np.ndarray
@@ -503,7 +502,6 @@ class FastQPSolver:
             Mb=Mb,
             lo=lo,
             hi=hi,
-            n_static=n_static,
             fsp_rows=slice(n_sup, n_static),
             fsp_lo=self.fsp_lo0[act],
             fsp_hi=self.fsp_hi0[act],
