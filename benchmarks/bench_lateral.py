@@ -6,7 +6,8 @@ direction-changing walks (issue 8).
 Per walk and mode, per axis: RMS tracking error of the zero-phase 0.2 Hz low-pass filtered CoM
 velocity (as in the report's Fig 2) and peak-to-peak oscillation of the raw velocity, both over
 the second half of every walking segment (6 strides long, so the half holds whole strides);
-the largest ZMP jump between consecutive knots; constraint violations (ZMP outside the
+the mean speed along the reference relative to it (signed, the worst segment); the largest ZMP
+jump between consecutive knots; constraint violations (ZMP outside the
 δp-square hull or the point-contact polygon, footspan). A Fig 2-like plot per mode.
 """
 
@@ -50,7 +51,7 @@ def scenario(name: str, mode: str) -> Scenario:
 def figures(tr) -> dict:
     p = tr.params
     vf = lowpass(tr.com_vel, p.dt)
-    err, osc = np.zeros(2), np.zeros(2)
+    err, osc, bias = np.zeros(2), np.zeros(2), 0.0
     for start, end, v in tr.scenario.segment_bounds():
         if not np.any(v):
             continue
@@ -59,6 +60,9 @@ def figures(tr) -> dict:
             continue
         err = np.maximum(err, np.sqrt(np.mean((vf[sel] - v) ** 2, axis=0)))
         osc = np.maximum(osc, np.ptp(tr.com_vel[sel], axis=0))
+        # mean speed along the reference, relative to it (steady-state error, signed)
+        along = float(np.mean(tr.com_vel[sel] @ v) / (v @ v)) - 1.0
+        bias = along if abs(along) > abs(bias) else bias
     m_sq, m_pt = zmp_margins(tr.zmp, tr.feet, tr.stance, p.delta_p)
     fs = 0.0
     for idx, (i, j) in enumerate(FOOTSPAN_PAIRS):
@@ -68,6 +72,7 @@ def figures(tr) -> dict:
     return {
         "filtered_rms_error": err.tolist(),
         "oscillation_p2p": osc.tolist(),
+        "mean_speed_error": bias,
         "max_zmp_jump": float(np.linalg.norm(np.diff(tr.zmp, axis=0), axis=1).max()),
         "square_hull_violations": int((m_sq < -1e-6).sum()),
         "point_polygon_violations": int((m_pt < -1e-6).sum()),
@@ -101,7 +106,8 @@ def main() -> None:
             print(f"{name:>9} {mode:>18}  filtered err x/y "
                   f"{f['filtered_rms_error'][0] * 1e3:6.2f}/{f['filtered_rms_error'][1] * 1e3:6.2f}"
                   f" mm/s  p2p x/y {f['oscillation_p2p'][0] * 1e3:6.1f}/"
-                  f"{f['oscillation_p2p'][1] * 1e3:6.1f} mm/s  zmp jump "
+                  f"{f['oscillation_p2p'][1] * 1e3:6.1f} mm/s  mean speed "
+                  f"{f['mean_speed_error'] * 100:+5.1f} %  zmp jump "
                   f"{f['max_zmp_jump'] * 1e3:5.1f} mm  viol sq/pt/fs {f['square_hull_violations']}/"
                   f"{f['point_polygon_violations']}/{f['footspan_violation']:.1e}"
                   + f"  partitions {'+'.join(used)} ({len(f['partitions']) - 1} switches)"
