@@ -473,8 +473,8 @@ class FastQPSolver:
                 (fam["zmp_point"].start + 4 * g[None, :] + np.arange(ne)[:, None]).ravel()
             )
         m_r = rows_out
-        Mz = np.zeros((m_r, nz))
-        Mb = np.zeros((m_r, 6))
+        Mz = np.empty((m_r, nz))  # the feet-dependent rows are written every iteration
+        Mb = np.empty((m_r, 6))
         Mz[:n_static] = T[:n_static, :nz]
         Mb[:n_static] = T[:n_static, nz:]
         lo = np.full(m_r, -np.inf)
@@ -533,12 +533,12 @@ class FastQPSolver:
         qr, tau, _, info = lapack.dgeqrf(np.asarray((self.A @ Rinv).T, order="F"))
         if info != 0:
             raise np.linalg.LinAlgError(f"QR of the consistency rows failed (dgeqrf info {info})")
-        S, _, info = lapack.dormqr("R", "N", qr, tau, np.asarray(Rinv, order="F"), 64 * n)
+        RQ, _, info = lapack.dormqr("R", "N", qr, tau, np.asarray(Rinv, order="F"), 64 * n)
         if info != 0:
             raise np.linalg.LinAlgError(f"applying Q failed (dormqr info {info})")
-        R1 = np.triu(qr[:6, :6])
-        S = np.ascontiguousarray(np.roll(S, -6, axis=1))  # [R⁻¹Q₂ | R⁻¹Q₁]
-        S[:, n - 6 :] = solve_triangular(R1, S[:, n - 6 :].T, lower=False).T  # R⁻¹Q₁R₁⁻ᵀ
+        S = np.empty((n, n))
+        S[:, : n - 6] = RQ[:, 6:]  # R⁻¹Q₂
+        S[:, n - 6 :] = solve_triangular(np.triu(qr[:6, :6]), RQ[:, :6].T).T  # R⁻¹Q₁R₁⁻ᵀ
         Vb = S[:, n - 6 :]
         return S, Vb.T @ H @ Vb
 
