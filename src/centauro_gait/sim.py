@@ -46,6 +46,7 @@ from .exceptions import CentauroGaitError, ParameterError
 from .legs import LEG_NAMES, URDF_LEG
 from .params import GRAVITY
 from .robot import Robot, find_centauro_description, load_robot
+from .wbid import WbidError, WbidParams, WholeBodyID, reference_from_plan
 
 
 class SimError(CentauroGaitError):
@@ -53,8 +54,12 @@ class SimError(CentauroGaitError):
 
 
 #: Where the sim writes its results inside a run directory.
-SIM_FILES = {"npz": "sim.npz", "summary": "sim_summary.json", "plot": "sim_com_zmp.png",
-             "gif": "sim.gif"}
+SIM_FILES = {
+    "npz": "sim.npz",
+    "summary": "sim_summary.json",
+    "plot": "sim_com_zmp.png",
+    "gif": "sim.gif",
+}
 
 
 @dataclass(frozen=True)
@@ -90,6 +95,11 @@ class SimParams:
         contact_threshold: A wheel is "in contact" above this normal force (N).
         slip_grace: Slip is measured from this time (s) after a planned touchdown on.
         duration: Only simulate the first ``duration`` seconds (None: whole file).
+        controller: ``"pd"``: joint PD + inverse-dynamics feed-forward of the plan (open
+            loop on the base); ``"wbid"``: the whole-body inverse-dynamics QP of
+            :mod:`centauro_gait.wbid` (feedback on the measured CoM, base orientation and
+            wheels; the PD actuators get zero gains).
+        wbid: Gains and weights of the ``"wbid"`` controller.
     """
 
     timestep: float = 0.001
@@ -116,11 +126,19 @@ class SimParams:
     contact_threshold: float = 1.0
     slip_grace: float = 0.05
     duration: float | None = None
+    controller: str = "pd"
+    wbid: WbidParams = field(default_factory=WbidParams)
 
     def __post_init__(self) -> None:
         for f in fields(self):
             v = getattr(self, f.name)
-            if f.name in ("feedforward", "apply_pushes", "stop_on_fall"):
+            if f.name == "controller":
+                if v not in ("pd", "wbid"):
+                    raise ParameterError(f"controller must be 'pd' or 'wbid', got {v!r}")
+            elif f.name == "wbid":
+                if not isinstance(v, WbidParams):
+                    raise ParameterError(f"wbid must be a WbidParams, got {type(v).__name__}")
+            elif f.name in ("feedforward", "apply_pushes", "stop_on_fall"):
                 if not isinstance(v, bool):
                     raise ParameterError(f"{f.name} must be a bool, got {v!r}")
             elif f.name == "distribution":
@@ -189,9 +207,15 @@ def mjcf_string(robot: Robot, params: SimParams) -> str:
     pelvis = world.find("body[@name='pelvis']") if world is not None else None
     if pelvis is None:
         raise SimError("the MJCF has no pelvis body under the worldbody")
-    opt = ET.SubElement(root, "option", timestep=repr(params.timestep),
-                        integrator="implicitfast", gravity=f"0 0 {-GRAVITY}",
-                        cone=params.cone, impratio=repr(params.impratio))
+    opt = ET.SubElement(
+        root,
+        "option",
+        timestep=repr(params.timestep),
+        integrator="implicitfast",
+        gravity=f"0 0 {-GRAVITY}",
+        cone=params.cone,
+        impratio=repr(params.impratio),
+    )
     if params.noslip_iterations:
         opt.set("noslip_iterations", str(params.noslip_iterations))
     vis = ET.SubElement(root, "visual")
@@ -213,14 +237,31 @@ def mjcf_string(robot: Robot, params: SimParams) -> str:
                     g.set("type", "sphere")
                     g.set("size", g.get("size").split()[0])
     ET.SubElement(world, "light", pos="0 0 4", dir="0 0 -1", directional="true")
-    ET.SubElement(world, "geom", name="floor", type="plane", size="0 0 0.05", contype="1",
-                  conaffinity="2", friction=fr, rgba="0.8 0.8 0.75 1", group="2")
+    ET.SubElement(
+        world,
+        "geom",
+        name="floor",
+        type="plane",
+        size="0 0 0.05",
+        contype="1",
+        conaffinity="2",
+        friction=fr,
+        rgba="0.8 0.8 0.75 1",
+        group="2",
+    )
     act = ET.SubElement(root, "actuator")
     for j in root.iter("joint"):
         name = j.get("name")
         kp, kd = _gains(name, params)
-        ET.SubElement(act, "general", name=f"pd_{name}", joint=name, gainprm=f"{kp}",
-                      biastype="affine", biasprm=f"0 {-kp} {-kd}")
+        ET.SubElement(
+            act,
+            "general",
+            name=f"pd_{name}",
+            joint=name,
+            gainprm=f"{kp}",
+            biastype="affine",
+            biasprm=f"0 {-kp} {-kd}",
+        )
         ET.SubElement(act, "motor", name=f"ff_{name}", joint=name)
     return ET.tostring(root, encoding="unicode")
 
@@ -228,6 +269,8 @@ def mjcf_string(robot: Robot, params: SimParams) -> str:
 def _gains(joint: str, params: SimParams) -> tuple[float, float]:
     if joint.startswith("j_wheel_"):
         return params.kp_wheel, params.kd_wheel
+    if params.controller == "wbid":  # torque control (the wheels stay locked by their PD)
+        return 0.0, 0.0
     if joint.startswith(("hip_", "knee_", "ankle_")):
         return params.kp_leg, params.kd_leg
     return params.kp_upper, params.kd_upper
@@ -298,9 +341,7 @@ def build_model(robot: Robot, params: SimParams) -> SimModel:
         mj_v=np.array([model.jnt_dofadr[i] for i in ids]),
         pd_act=np.array([oid(act, f"pd_{n}") for n in names]),
         ff_act=np.array([oid(act, f"ff_{n}") for n in names]),
-        wheel_geoms=np.array(
-            [oid(mujoco.mjtObj.mjOBJ_GEOM, f"wheel_geom_{u}") for u in URDF_LEG]
-        ),
+        wheel_geoms=np.array([oid(mujoco.mjtObj.mjOBJ_GEOM, f"wheel_geom_{u}") for u in URDF_LEG]),
         contact_bodies=np.array([oid(mujoco.mjtObj.mjOBJ_BODY, f"contact_{u}") for u in URDF_LEG]),
         floor_geom=oid(mujoco.mjtObj.mjOBJ_GEOM, "floor"),
         root_body=oid(mujoco.mjtObj.mjOBJ_BODY, "pelvis"),
@@ -581,6 +622,8 @@ class SimResult:
         ff: Feed-forward used (None if disabled).
         params: The parameters.
         mass: MuJoCo model mass (kg).
+        controller_forces: (N, 4, 3) wheel forces chosen by the ``"wbid"`` QP (zeros with
+            the ``"pd"`` controller).
     """
 
     t: np.ndarray
@@ -599,6 +642,7 @@ class SimResult:
     ff: FeedForward | None
     params: SimParams
     mass: float
+    controller_forces: np.ndarray | None = None
     files: dict[str, Path] = field(default_factory=dict)
 
     @property
@@ -637,7 +681,8 @@ def simulate(
     N = len(plan.t)
     if params.duration is not None:
         N = min(N, int(np.floor(params.duration / dt + 1e-9)) + 1)
-    ff = feedforward(robot, plan, params, N) if params.feedforward else None
+    use_wbid = params.controller == "wbid"
+    ff = feedforward(robot, plan, params, N) if params.feedforward and not use_wbid else None
 
     # start: the IK's first configuration with the lowest wheel ground point on the floor
     q0 = plan.q[0].copy()
@@ -662,7 +707,17 @@ def simulate(
         "w": np.zeros((N, 4, 3)),
         "tau": np.zeros((N, nj)),
         "other": np.zeros(N, dtype=bool),
+        "fc": np.zeros((N, 4, 3)),
     }
+    wb = ref = lam = since = None
+    if use_wbid:
+        wb = WholeBodyID(robot, params.wbid)
+        ref = reference_from_plan(
+            robot, plan.t[:N], plan.q[:N], plan.v[:N], plan.com_ref[:N], plan.feet_ref[:N], z_offset
+        )
+        lam = load_weights(plan.stance[:N], dt, params.load_ramp)
+        since = _samples_in_stance(plan.stance[:N])
+        grace = int(round(params.slip_grace / dt))
     wheel_of_geom = {int(g): j for j, g in enumerate(sm.wheel_geoms)}
     wheel_v = set(int(i) for i in robot.wheel_v)
     is_wheel = np.array([int(v) in wheel_v for v in sm.pin_v])
@@ -711,16 +766,21 @@ def simulate(
             if params.stop_on_fall:
                 break
         # ---- control for [t_i, t_{i+1})
-        q_ref = plan.q[i, sm.pin_q]
-        v_ref = plan.v[i, sm.pin_v]
-        q_ref = np.where(is_wheel, 0.0, q_ref)
-        v_ref = np.where(is_wheel, 0.0, v_ref)
-        u_ff = kd * v_ref
-        if ff is not None:
-            u_ff = u_ff + np.where(is_wheel, 0.0, ff.tau[i, sm.pin_v - 6])
-        d.ctrl[sm.pd_act] = q_ref
-        d.ctrl[sm.ff_act] = u_ff
         fp = plan.push_force(float(plan.t[i])) if params.apply_pushes else np.zeros(2)
+        if wb is not None:
+            _, v = mj_to_pin(sm, d.qpos, d.qvel)
+            try:
+                tau_c, rec["fc"][i] = wb.control(
+                    q, v, ref, i, plan.stance[i], lam[i], since[i] >= grace, fp
+                )
+            except WbidError as exc:
+                fall = {"t": float(plan.t[i]), "reason": f"controller failed: {exc}"}
+                break
+            # the wheels' stiff PD lock (reference 0) acts on top of the QP's torque
+            d.ctrl[sm.pd_act] = 0.0
+            d.ctrl[sm.ff_act] = tau_c[sm.pin_v - 6]
+        else:
+            _pd_controls(sm, d, plan, i, is_wheel, kd, ff)
         d.xfrc_applied[:] = 0.0
         if np.any(fp):
             F = np.array([fp[0], fp[1], 0.0])
@@ -736,6 +796,30 @@ def simulate(
             n_done = i + 1
             break
     n = n_done
+    return _result(plan, params, sm, rec, n, fall, ff)
+
+
+def _pd_controls(sm: SimModel, d, plan: Plan, i: int, is_wheel, kd, ff) -> None:
+    """PD references and feed-forward of the ``"pd"`` controller for [t_i, t_{i+1})."""
+    q_ref = np.where(is_wheel, 0.0, plan.q[i, sm.pin_q])
+    v_ref = np.where(is_wheel, 0.0, plan.v[i, sm.pin_v])
+    u_ff = kd * v_ref
+    if ff is not None:
+        u_ff = u_ff + np.where(is_wheel, 0.0, ff.tau[i, sm.pin_v - 6])
+    d.ctrl[sm.pd_act] = q_ref
+    d.ctrl[sm.ff_act] = u_ff
+
+
+def _samples_in_stance(stance: np.ndarray) -> np.ndarray:
+    """(N, 4) samples since the start of the current planned stance run (−1 in swing; the
+    run that starts the file counts from its first sample)."""
+    out = np.full(stance.shape, -1, dtype=int)
+    for j, a, b in stance_runs(stance):
+        out[a:b, j] = np.arange(b - a)
+    return out
+
+
+def _result(plan: Plan, params: SimParams, sm: SimModel, rec: dict, n: int, fall, ff) -> SimResult:
     qs = rec["q"][:n]
     fn = rec["f"][:n, :, 2]
     return SimResult(
@@ -755,6 +839,7 @@ def simulate(
         ff=ff,
         params=params,
         mass=sm.mass,
+        controller_forces=rec["fc"][:n],
     )
 
 
@@ -871,9 +956,7 @@ def sim_figures(result: SimResult, cop_stride: int = 1) -> dict:
         "mass_mujoco": result.mass,
         "base_height_min": float(result.base_pos[:, 2].min()),
         "base_height_max": float(result.base_pos[:, 2].max()),
-        "base_height_error_max": float(
-            np.abs(result.base_pos[:, 2] - plan.q[:n, 2]).max()
-        ),
+        "base_height_error_max": float(np.abs(result.base_pos[:, 2] - plan.q[:n, 2]).max()),
         "tilt_max_deg": float(np.degrees(tilt.max())),
         "tilt_plan_max_deg": float(np.degrees(tilt_angle(plan.q[:n, 3:7]).max())),
         "tilt_error_max_deg": float(np.degrees(tilt_err.max())),
@@ -935,7 +1018,7 @@ def write_sim(run_dir: Path | str, result: SimResult, figures: dict) -> dict[str
         tau=result.tau,
         cop=centre_of_pressure(result),
         com_ref=result.plan.com_ref[:n],
-        planned_forces=result.ff.forces[:n] if result.ff is not None else np.zeros((n, 4, 3)),
+        planned_forces=_planned_forces(result),
     )
     js = run_dir / SIM_FILES["summary"]
     from .io import _jsonable
@@ -943,6 +1026,14 @@ def write_sim(run_dir: Path | str, result: SimResult, figures: dict) -> dict[str
     js.write_text(json.dumps(figures, indent=2, default=_jsonable))
     result.files.update({"npz": npz, "summary": js})
     return {"npz": npz, "summary": js}
+
+
+def _planned_forces(result: SimResult) -> np.ndarray:
+    if result.ff is not None:
+        return result.ff.forces[: result.n]
+    if result.controller_forces is not None:
+        return result.controller_forces
+    return np.zeros((result.n, 4, 3))
 
 
 def planned_zmp(plan: Plan, t: np.ndarray) -> np.ndarray:

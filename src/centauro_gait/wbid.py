@@ -1,0 +1,400 @@
+"""Whole-body inverse-dynamics balance controller (a TSID-like QP at every control step).
+
+Used by :mod:`centauro_gait.sim` when ``SimParams.controller == "wbid"``: unlike the joint PD
+playback, it closes the loop on the *measured* CoM, base orientation and stance-wheel
+motion and chooses the floor forces itself, inside friction pyramids and with a minimum
+load on every stance wheel.
+
+Variables x = (v̇ ∈ R^nv, f ∈ R^12) (generalised acceleration, world-frame force of the
+floor on each wheel's ground point ``contact_i``). With M(q), h(q, v) = C v + g, the
+wheel Jacobians J_j (LOCAL_WORLD_ALIGNED, 3 × nv) and the known external generalised force
+τ_ext (the planned push), the joint torques are an affine function of x,
+
+    τ = M_a v̇ + h_a − Σ_j J_j,aᵀ f_j − τ_ext,a             (actuated rows a = 6..nv−1),
+
+so they are not variables. The QP is
+
+    min  Σ_t w_t ‖A_t v̇ − b_t‖² + w_f ‖f‖² + ε ‖v̇‖²
+    s.t. M_b v̇ + h_b − Σ_j J_j,bᵀ f_j − τ_ext,b = 0          (floating base, 6 rows)
+         J_j v̇ + J̇_j v = −K_d,c ṗ_j − K_p,c (p_j − p̄_j)_xy    (each planned stance wheel)
+         λ_j f_min ≤ f_z,j ≤ λ_j f_max,   |f_x,j|, |f_y,j| ≤ μ f_z,j   (stance; 0 in swing)
+         −τ̄ ≤ τ(x) ≤ τ̄                                        (URDF effort limits)
+
+with λ_j the planned load share (ramped over ``load_ramp`` s around touchdown and
+lift-off, :func:`centauro_gait.sim.load_weights`) and p̄_j the wheel's anchor (its
+measured ground point shortly after touchdown). The tasks (desired accelerations from the
+reference r and the measured state) are
+
+* CoM:  J_c v̇ + J̇_c v = c̈_ref + K_p,com (c_ref − c) + K_d,com (ċ_ref − ċ);
+* base orientation: ω̇ = α_ref + K_p,b log₃(R_ref Rᵀ) + K_d,b (ω_ref − ω) (world frame);
+* swing wheels: J_j v̇ + J̇_j v = p̈_ref + K_p,sw (p_ref − p) + K_d,sw (ṗ_ref − ṗ);
+* posture (every non-wheel joint): q̈ = q̈_ref + K_p,p (q_ref − q) + K_d,p (q̇_ref − q̇);
+* wheel lock (a hard bound, so the QP cannot drive the wheels): q̈_w = −K_p,w q_w − K_d,w q̇_w.
+
+The f_min > 0 bound keeps every planned stance wheel loaded, which puts the centre of
+pressure strictly inside the support polygon; when the reference asks for a ZMP outside
+it, the QP trades CoM tracking (a soft task) for feasibility and the CoM feedback brings
+it back. Solved with daqp (dense, ≈57 variables, ≈75 rows). Pinocchio is imported lazily.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from .exceptions import CentauroGaitError, ParameterError
+from .robot import Robot
+
+
+class WbidError(CentauroGaitError):
+    """The whole-body inverse-dynamics QP failed (no solution found)."""
+
+
+@dataclass(frozen=True)
+class WbidParams:
+    """Gains (1/s², 1/s), weights and limits of :class:`WholeBodyID` (validated).
+
+    Attributes:
+        kp_com, kd_com: CoM feedback.
+        kp_base, kd_base: Base-orientation feedback.
+        kp_swing, kd_swing: Swing-wheel feedback.
+        kp_posture, kd_posture: Joint posture feedback toward the IK's trajectory.
+        kp_wheel, kd_wheel: Wheel-joint lock (a hard constraint on q̈_w).
+        kd_contact: Velocity damping of the stance-wheel constraint (1/s).
+        kp_contact: Horizontal position feedback to the wheel's anchor (1/s²).
+        w_com, w_base, w_swing, w_posture: Task weights.
+        w_force: Weight of ‖f‖² (regularises the force distribution).
+        eps: Weight of ‖v̇‖².
+        mu: Friction coefficient of the pyramid (below the floor's, as a margin).
+        f_min: Minimum normal force (N) of a fully loaded stance wheel (× λ).
+        f_max_ratio: Maximum normal force of a stance wheel, as a multiple of m g (× λ).
+        feedforward_acc: Use the reference accelerations (else the tasks are pure feedback
+            on position and velocity errors).
+    """
+
+    kp_com: float = 100.0
+    kd_com: float = 20.0
+    kp_base: float = 100.0
+    kd_base: float = 20.0
+    kp_swing: float = 900.0
+    kd_swing: float = 60.0
+    kp_posture: float = 400.0
+    kd_posture: float = 40.0
+    kp_wheel: float = 100.0
+    kd_wheel: float = 20.0
+    kd_contact: float = 10.0
+    kp_contact: float = 0.0
+    w_com: float = 100.0
+    w_base: float = 10.0
+    w_swing: float = 100.0
+    w_posture: float = 1.0
+    w_force: float = 1e-6
+    eps: float = 1e-6
+    mu: float = 0.5
+    f_min: float = 30.0
+    f_max_ratio: float = 2.0
+    feedforward_acc: bool = True
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name == "feedforward_acc":
+                if not isinstance(v, bool):
+                    raise ParameterError(f"feedforward_acc must be a bool, got {v!r}")
+            elif not (isinstance(v, (int, float)) and np.isfinite(v) and v >= 0):
+                raise ParameterError(f"wbid.{f.name} must be a finite number >= 0, got {v!r}")
+        if not 0 < self.mu < 2:
+            raise ParameterError(f"wbid.mu must be in (0, 2), got {self.mu!r}")
+        if self.f_max_ratio <= 0:
+            raise ParameterError(f"wbid.f_max_ratio must be > 0, got {self.f_max_ratio!r}")
+
+
+@dataclass
+class WbidReference:
+    """1 kHz reference of the controller (N samples), derived from the IK's plan.
+
+    Attributes:
+        com, dcom, ddcom: (N, 3) CoM position, velocity, acceleration.
+        feet, dfeet, ddfeet: (N, 4, 3) wheel ground points (swing tracking).
+        rot: (N, 3, 3) base orientation; omega, domega: (N, 3) its angular velocity and
+            acceleration (world frame).
+        qj, vj, aj: (N, nv − 6) joint positions (Pinocchio velocity order), velocities,
+            accelerations.
+    """
+
+    com: np.ndarray
+    dcom: np.ndarray
+    ddcom: np.ndarray
+    feet: np.ndarray
+    dfeet: np.ndarray
+    ddfeet: np.ndarray
+    rot: np.ndarray
+    omega: np.ndarray
+    domega: np.ndarray
+    qj: np.ndarray
+    vj: np.ndarray
+    aj: np.ndarray
+
+
+def _quat_to_rot(qxyzw: np.ndarray) -> np.ndarray:
+    q = qxyzw / np.linalg.norm(qxyzw, axis=-1, keepdims=True)
+    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    return np.stack(
+        [
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+            np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+            np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
+        ],
+        -2,
+    )
+
+
+def reference_from_plan(
+    robot: Robot,
+    t: np.ndarray,
+    q: np.ndarray,
+    v: np.ndarray,
+    com: np.ndarray,
+    feet: np.ndarray,
+    z_offset: float = 0.0,
+) -> WbidReference:
+    """Derivatives of the plan by finite differences (δt = t₁ − t₀).
+
+    v_i of ``joints.npz`` is the secant velocity from q_i to q_{i+1}, so the velocity at t_i
+    is v̄_i = (v_{i−1} + v_i)/2 and the acceleration (v_i − v_{i−1})/δt (as the PD
+    feed-forward). CoM and wheel references use central differences. ``z_offset`` shifts the
+    heights (the simulation lowers the robot onto the floor at the start).
+    """
+    dt = float(t[1] - t[0]) if len(t) > 1 else 1e-3
+    vprev = np.vstack([v[:1], v[:-1]])
+    vbar = 0.5 * (vprev + v)
+    acc = (v - vprev) / dt
+    dz = np.array([0.0, 0.0, z_offset])
+    c = com + dz
+    f = feet + dz
+    grad = (lambda x: np.gradient(x, dt, axis=0)) if len(t) > 2 else (lambda x: np.zeros_like(x))
+    rot = _quat_to_rot(q[:, 3:7])
+    omega = np.einsum("nij,nj->ni", rot, vbar[:, 3:6])
+    return WbidReference(
+        com=c,
+        dcom=grad(c),
+        ddcom=grad(grad(c)),
+        feet=f,
+        dfeet=grad(f),
+        ddfeet=grad(grad(f)),
+        rot=rot,
+        omega=omega,
+        domega=grad(omega),
+        qj=q[:, 7:].copy(),
+        vj=vbar[:, 6:].copy(),
+        aj=acc[:, 6:].copy(),
+    )
+
+
+def _skew(r: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
+
+
+def _log3(R: np.ndarray) -> np.ndarray:
+    """Rotation vector of R (axis × angle)."""
+    c = np.clip(0.5 * (np.trace(R) - 1.0), -1.0, 1.0)
+    th = np.arccos(c)
+    w = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    s = np.sin(th)
+    return w if s < 1e-9 else w * (th / s)
+
+
+class WholeBodyID:
+    """The QP of the module doc for one robot; :meth:`control` is called at every step."""
+
+    def __init__(self, robot: Robot, params: WbidParams | None = None) -> None:
+        import pinocchio as pin
+
+        self.pin = pin
+        self.robot = robot
+        self.p = params or WbidParams()
+        self.model = robot.model
+        self.data = self.model.createData()
+        nv = self.model.nv
+        self.nv = nv
+        self.tau_max = np.asarray(self.model.effortLimit[6:], dtype=float)
+        wheel = np.zeros(nv, dtype=bool)
+        wheel[robot.wheel_v] = True
+        self.wheel = wheel
+        self.joint_nonwheel = np.flatnonzero(~wheel[6:]) + 6
+        self.mass = float(robot.mass)
+        from .legs import URDF_LEG
+
+        self.wheel_joints = [self.model.getJointId(f"j_wheel_{u}") for u in URDF_LEG]
+        self.anchor = np.full((4, 2), np.nan)
+        self.a0 = np.zeros(nv)
+        self.n_fail = 0
+
+    def reset_anchor(self, j: int) -> None:
+        self.anchor[j] = np.nan
+
+    def control(
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        ref: WbidReference,
+        i: int,
+        stance: np.ndarray,
+        lam: np.ndarray,
+        anchor_on: np.ndarray,
+        f_push: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Joint torques (nv − 6,) and planned wheel forces (4, 3) at the measured (q, v).
+
+        ``stance``: planned stance flags; ``lam``: load shares; ``anchor_on``: wheels whose
+        horizontal position is pulled back to their anchor (set at the first call with the
+        flag); ``f_push``: planar external force (N) at the CoM known to the controller.
+        """
+        import daqp
+
+        pin, model, data, p, nv = self.pin, self.model, self.data, self.p, self.nv
+        pin.computeAllTerms(model, data, q, v)
+        M = np.triu(data.M) + np.triu(data.M, 1).T
+        h = data.nle.copy()
+        Jcom = data.Jcom.copy()
+        lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        frames = self.robot.contact_frames
+        pin.updateFramePlacements(model, data)
+        J = [pin.getFrameJacobian(model, data, fr, lwa)[:3].copy() for fr in frames]
+        pos = np.array([data.oMf[fr].translation for fr in frames])
+        R = data.oMi[1].rotation.copy()
+        com = data.com[0].copy()
+        vcom = data.vcom[0].copy()
+        # drifts J̇ v (second-order kinematics with zero acceleration)
+        pin.centerOfMass(model, data, q, v, self.a0)
+        com_drift = data.acom[0].copy()
+        pin.updateFramePlacements(model, data)
+        vel = np.array([pin.getFrameVelocity(model, data, fr, lwa).linear for fr in frames])
+        drift = np.array(
+            [pin.getFrameClassicalAcceleration(model, data, fr, lwa).linear for fr in frames]
+        )
+        # stance wheels: the rim point at the ground (a point of the wheel body), so that the
+        # constraint is rolling-aware; swing wheels: the ground point contact_i (ankle)
+        Jr, vr, dr = [], np.zeros((4, 3)), np.zeros((4, 3))
+        for j, jid in enumerate(self.wheel_joints):
+            Rw = data.oMi[jid].rotation
+            r = pos[j] - data.oMi[jid].translation
+            Jw = pin.getJointJacobian(model, data, jid, lwa)
+            Jr.append(Jw[:3] - _skew(r) @ Jw[3:])
+            vl, wl = data.v[jid].linear, data.v[jid].angular
+            om = Rw @ wl
+            a_c = Rw @ (data.a[jid].linear + np.cross(wl, vl))
+            al = Rw @ data.a[jid].angular
+            vr[j] = Rw @ vl + np.cross(om, r)
+            dr[j] = a_c + np.cross(al, r) + np.cross(om, np.cross(om, r))
+        ff = 1.0 if p.feedforward_acc else 0.0
+
+        # ---- cost on v̇
+        H = p.eps * np.eye(nv)
+        g = np.zeros(nv)
+
+        def task(A: np.ndarray, b: np.ndarray, w: float) -> None:
+            nonlocal H, g
+            H += w * A.T @ A
+            g -= w * A.T @ b
+
+        c_acc = ff * ref.ddcom[i] + p.kp_com * (ref.com[i] - com) + p.kd_com * (ref.dcom[i] - vcom)
+        task(Jcom, c_acc - com_drift, p.w_com)
+        w_base = R @ v[3:6]
+        e_rot = _log3(ref.rot[i] @ R.T)
+        a_rot = ff * ref.domega[i] + p.kp_base * e_rot + p.kd_base * (ref.omega[i] - w_base)
+        Sb = np.zeros((3, nv))
+        Sb[:, 3:6] = R  # world angular acceleration = R ω̇_local
+        task(Sb, a_rot, p.w_base)
+        for j in range(4):
+            if stance[j]:
+                continue
+            a = (
+                ff * ref.ddfeet[i, j]
+                + p.kp_swing * (ref.feet[i, j] - pos[j])
+                + p.kd_swing * (ref.dfeet[i, j] - vel[j])
+            )
+            task(J[j], a - drift[j], p.w_swing)
+        jn = self.joint_nonwheel
+        qn = q[jn + 1]  # 1-dof joints: idx_q = idx_v + 1 with a free flyer
+        a_post = (
+            ff * ref.aj[i, jn - 6]
+            + p.kp_posture * (ref.qj[i, jn - 6] - qn)
+            + p.kd_posture * (ref.vj[i, jn - 6] - v[jn])
+        )
+        H[jn, jn] += p.w_posture
+        g[jn] -= p.w_posture * a_post
+        wv = self.robot.wheel_v
+        a_wheel = -p.kp_wheel * q[wv + 1] - p.kd_wheel * v[wv]
+
+        nx = nv + 12
+        Hx = np.zeros((nx, nx))
+        Hx[:nv, :nv] = H
+        Hx[nv:, nv:] = p.w_force * np.eye(12)
+        gx = np.r_[g, np.zeros(12)]
+
+        # ---- constraints
+        tau_ext = np.zeros(nv)
+        if np.any(f_push):
+            tau_ext[:6] = Jcom[:2, :6].T @ f_push
+        Jall = np.vstack([Jr[j] if stance[j] else J[j] for j in range(4)])  # 12 × nv
+        rows, lo, up, sense = [], [], [], []
+        # dynamics of the floating base and the actuated rows (torque limits)
+        Adyn = np.hstack([M, -Jall.T])
+        bdyn = -h + tau_ext
+        rows.append(Adyn[:6])
+        lo.append(bdyn[:6])
+        up.append(bdyn[:6])
+        sense += [5] * 6
+        rows.append(Adyn[6:])
+        lo.append(bdyn[6:] - self.tau_max)
+        up.append(bdyn[6:] + self.tau_max)
+        sense += [0] * (nv - 6)
+        lb = np.full(nx, -1e30)
+        ub = np.full(nx, 1e30)
+        lb[wv] = ub[wv] = a_wheel  # wheels locked (hard): q̈_w = -K_p q_w - K_d q̇_w
+        fmax = p.f_max_ratio * self.mass * 9.81
+        for j in range(4):
+            k = nv + 3 * j
+            if not stance[j] or lam[j] <= 0:
+                lb[k : k + 3] = ub[k : k + 3] = 0.0
+                continue
+            lb[k + 2] = lam[j] * p.f_min
+            ub[k + 2] = max(lam[j] * fmax, lam[j] * p.f_min)
+            if anchor_on[j] and np.isnan(self.anchor[j, 0]):
+                self.anchor[j] = pos[j, :2]
+            ac = -p.kd_contact * vr[j]
+            if anchor_on[j]:
+                ac[:2] -= p.kp_contact * (pos[j, :2] - self.anchor[j])
+            A = np.zeros((3, nx))
+            A[:, :nv] = Jr[j]
+            rows.append(A)
+            lo.append(ac - dr[j])
+            up.append(ac - dr[j])
+            sense += [5] * 3
+            for axis in (0, 1):  # f_t − μ f_z ≤ 0 and f_t + μ f_z ≥ 0
+                A = np.zeros((2, nx))
+                A[0, k + axis], A[0, k + 2] = 1.0, -p.mu
+                A[1, k + axis], A[1, k + 2] = 1.0, p.mu
+                rows.append(A)
+                lo.append(np.array([-1e30, 0.0]))
+                up.append(np.array([0.0, 1e30]))
+                sense += [0, 0]
+        for j in range(4):
+            if not stance[j] or lam[j] <= 0:
+                self.anchor[j] = np.nan
+        A = np.vstack(rows)
+        bl = np.r_[lb, np.concatenate(lo)]
+        bu = np.r_[ub, np.concatenate(up)]
+        sns = np.r_[np.zeros(nx, dtype=np.int32), np.array(sense, dtype=np.int32)]
+        fixed = lb == ub
+        sns[:nx][fixed] = 5
+        x, _, flag, _ = daqp.solve(Hx, gx, A, bu, bl, sns.astype(np.int32))
+        if flag < 1:
+            self.n_fail += 1
+            raise WbidError(f"whole-body ID QP failed (daqp exit flag {flag}) at sample {i}")
+        a = x[:nv]
+        f = x[nv:].reshape(4, 3)
+        tau = M[6:] @ a + h[6:] - Jall[:, 6:].T @ f.ravel()
+        return np.clip(tau, -self.tau_max, self.tau_max), f
