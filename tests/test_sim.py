@@ -35,6 +35,15 @@ G = 9.81
 SLIP_BOUND = 0.015
 COM_ERR_BOUND = 0.03  # m
 TILT_ERR_BOUND = np.radians(5.0)
+#: Bounds of the same walk with the whole-body inverse-dynamics controller (docs/sim.md: it
+#: measures 6.6 mm ground-point slip, 2.7 mm sliding, 17 mm CoM error, 0.14 % of the samples
+#: with the CoP on a support edge). The ground-point bound is the issue's 1 cm.
+WBID_SLIP_BOUND = 0.01
+SLIDE_BOUND = 0.005
+WBID_COM_ERR_BOUND = 0.025
+WBID_EDGE_FRACTION_BOUND = 0.01
+#: The joint PD + feed-forward playback (the controller of the first version).
+PD = sim.SimParams(controller="pd")
 
 
 @pytest.fixture(scope="module")
@@ -61,13 +70,12 @@ def walk_dir(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def walked(walk_dir):
-    return sim.simulate_dir(walk_dir, plots=False)
+    """The joint-PD playback (``controller="pd"``)."""
+    return sim.simulate_dir(walk_dir, PD, plots=False)
 
 
 def test_mujoco_mass_is_the_urdf_mass(robot, sim_model):
-    urdf_mass = sum(
-        float(m.get("value")) for m in ET.parse(robot.urdf_path).getroot().iter("mass")
-    )
+    urdf_mass = sum(float(m.get("value")) for m in ET.parse(robot.urdf_path).getroot().iter("mass"))
     assert sim_model.mass == pytest.approx(urdf_mass, abs=1e-4)
     assert sim_model.mass == pytest.approx(robot.mass, abs=1e-4)  # 117.118 kg, not 90 kg
     assert sim_model.model.nq == robot.nq  # free joint (7) + 39 hinges, as Pinocchio
@@ -129,7 +137,7 @@ def test_standing_carries_the_weight_and_stays(robot):
         com_ref=np.tile(pin.centerOfMass(robot.model, robot.create_data(), q0), (n, 1)),
         feet_ref=np.zeros((n, 4, 3)),
     )
-    res = sim.simulate(plan, sim.SimParams(), robot)
+    res = sim.simulate(plan, PD, robot)
     assert res.fall is None
     late = res.t > 0.5
     total = res.contact_forces[late].sum(axis=1)
@@ -146,7 +154,7 @@ def test_feedforward_balances_the_floating_base(robot, walk_dir):
     plan = sim.load_plan(walk_dir)
     n = 3000
     lsq = sim.feedforward(robot, plan, sim.SimParams(distribution="lsq"), n)
-    qp = sim.feedforward(robot, plan, sim.SimParams(), n)
+    qp = sim.feedforward(robot, plan, PD, n)
     data = robot.create_data()
     for i in (0, 1500, 2500):
         a = (plan.v[i] - plan.v[i - 1]) / plan.dt if i else np.zeros(robot.nv)
@@ -238,7 +246,7 @@ def test_slip_and_contacts(walked):
 def test_weak_gains_are_detected_as_a_fall(robot, walk_dir):
     """The check can fail: PD without feed-forward at 1/50 of the gains sags and falls."""
     plan = sim.load_plan(walk_dir)
-    p = replace(sim.SimParams(), kp_leg=100.0, kd_leg=5.0, feedforward=False, duration=3.0)
+    p = replace(PD, kp_leg=100.0, kd_leg=5.0, feedforward=False, duration=3.0)
     res = sim.simulate(plan, p, robot)
     assert res.fall is not None
     assert "off the plan" in res.fall["reason"] or "floor" in res.fall["reason"]
@@ -276,3 +284,138 @@ def test_plot_and_gif(robot, walked, tmp_path):
     with Image.open(gif) as im:
         assert im.n_frames == 3
     assert how.startswith(("mujoco.Renderer", "matplotlib"))
+
+
+# --------------------------------------------------------------------------- wbid controller
+
+
+def _rim_jacobian(robot, q, j):
+    """Jacobian of the wheel body's material point at contact_j, from a frame added to a
+    copy of the model (independent of the controller's skew-matrix formula)."""
+    from centauro_gait.legs import URDF_LEG
+
+    model = robot.model.copy()
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, q)
+    jid = model.getJointId(f"j_wheel_{URDF_LEG[j]}")
+    p = data.oMf[robot.contact_frames[j]].translation
+    placement = data.oMi[jid].inverse() * pin.SE3(np.eye(3), p)
+    fid = model.addFrame(pin.Frame("rim", jid, placement, pin.FrameType.OP_FRAME))
+    data = model.createData()
+    pin.computeJointJacobians(model, data, q)
+    pin.updateFramePlacements(model, data)
+    return pin.getFrameJacobian(model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:3]
+
+
+def test_wbid_qp_satisfies_dynamics_friction_and_loads(robot, walk_dir):
+    from centauro_gait.wbid import WbidParams, WholeBodyID, reference_from_plan
+
+    plan = sim.load_plan(walk_dir)
+    n = 4000
+    ref = reference_from_plan(
+        plan.t[:n], plan.q[:n], plan.v[:n], plan.com_ref[:n], plan.feet_ref[:n]
+    )
+    lam = sim.load_weights(plan.stance[:n], plan.dt, 0.1)
+    wp = WbidParams()
+    wb = WholeBodyID(robot, wp)
+    data = robot.create_data()
+    three = [i for i in range(1000, n) if plan.stance[i].sum() == 3 and lam[i].max() == 1]
+    assert three
+    for i in (500, three[len(three) // 2]):
+        q = plan.q[i].copy()
+        v = 0.5 * (plan.v[i] + plan.v[i - 1])
+        tau, f = wb.control(q, v, ref, i, plan.stance[i], lam[i], plan.stance[i], np.zeros(2))
+        a = wb.last_acc
+        # Newton-Euler with Pinocchio's RNEA: M a + h - Σ J_jᵀ f_j = (0, τ)
+        gen = pin.rnea(robot.model, data, q, v, a).copy()
+        for j in range(4):
+            if plan.stance[i, j]:
+                gen -= _rim_jacobian(robot, q, j).T @ f[j]
+            else:
+                assert np.abs(f[j]).max() < 1e-9  # swing wheels carry nothing
+        assert np.abs(gen[:6]).max() < 1e-6 * robot.mass * G
+        np.testing.assert_allclose(gen[6:], tau, atol=1e-6)
+        assert np.all(np.abs(tau) <= robot.model.effortLimit[6:] + 1e-9)
+        st = plan.stance[i]
+        assert np.all(f[st, 2] >= lam[i, st] * wp.f_min - 1e-6)
+        assert np.all(np.abs(f[st, :2]) <= wp.mu * f[st, 2:3] + 1e-6)
+        # the wheels are locked: q̈_w from the lock law (wheel angles of the plan are 0)
+        np.testing.assert_allclose(a[robot.wheel_v], -wp.kd_wheel * v[robot.wheel_v], atol=1e-9)
+
+
+@pytest.fixture(scope="module")
+def walked_wbid(walk_dir):
+    plan = sim.load_plan(walk_dir)
+    return sim.simulate(plan, sim.SimParams(controller="wbid"), load_robot())
+
+
+def test_wbid_short_walk_balances(robot, walked, walked_wbid):
+    res = walked_wbid
+    assert res.fall is None and res.n == len(res.plan.t)
+    fig = sim.sim_figures(res)
+    plan = res.plan
+    err = np.linalg.norm(res.com - plan.com_ref, axis=1)
+    assert err.max() < WBID_COM_ERR_BOUND
+    assert fig["com_err_max"] == pytest.approx(err.max())
+    # sliding re-integrated from the recorded contact velocities, per planned stance run
+    grace = int(round(res.params.slip_grace / plan.dt))
+    slide = np.zeros(4)
+    for j in range(4):
+        s = np.r_[False, plan.stance[:, j], False]
+        starts = np.flatnonzero(s[1:] & ~s[:-1])
+        ends = np.flatnonzero(~s[1:] & s[:-1])
+        for a, b in zip(starts, ends, strict=True):
+            disp = np.zeros(2)
+            for i in range(a + grace, b):
+                disp += res.slide_vel[i, j, :2] * plan.dt
+                slide[j] = max(slide[j], np.hypot(*disp))
+    np.testing.assert_allclose(list(fig["sliding_per_wheel"].values()), slide, atol=1e-12)
+    assert slide.max() < SLIDE_BOUND
+    assert fig["slip_max"] < WBID_SLIP_BOUND  # ground-point displacement, the issue's 1 cm
+    # CoP of the measured forces inside the hull of the wheels in contact (shapely, own code)
+    from shapely.geometry import MultiPoint, Point
+
+    fz = res.contact_forces[:, :, 2]
+    margins = []
+    for i in range(0, res.n, 20):
+        on = res.contact[i]
+        if on.sum() < 3:
+            margins.append(-1.0)
+            continue
+        cop = (fz[i, on, None] * res.contact_pos[i, on, :2]).sum(0) / fz[i, on].sum()
+        hull = MultiPoint([tuple(p) for p in res.contact_pos[i, on, :2]]).convex_hull
+        d = hull.exterior.distance(Point(*cop))
+        margins.append(d if hull.contains(Point(*cop)) else -d)
+    margins = np.array(margins)
+    assert np.mean(margins < 1e-3) < WBID_EDGE_FRACTION_BOUND
+    # fewer samples on a support edge than the joint-PD playback of the same plan
+    _, marg_pd = sim.cop_margins(walked[0], stride=20)
+    assert np.mean(margins < 1e-3) < np.mean(marg_pd[np.isfinite(marg_pd)] < 1e-3)
+
+
+def test_sliding_velocity_matches_pinocchio(robot, walked_wbid):
+    """slide_vel (MuJoCo mj_jac at the contact) equals the velocity of the wheel body's point
+    at the recorded contact position from Pinocchio, with v from differences of q (wheels in
+    steady contact)."""
+    from centauro_gait.legs import URDF_LEG
+
+    res = walked_wbid
+    model = robot.model
+    data = model.createData()
+    checked = 0
+    for i in range(1500, res.n - 21, 97):
+        # MuJoCo's (semi-implicit) Euler step is q_i = q_{i-1} ⊕ v_i δt: the backward
+        # difference is the velocity of the recorded state i. The free joint integrates the
+        # world-frame linear velocity separately from the rotation (not an SE(3) screw).
+        v = pin.difference(model, res.q[i - 1], res.q[i]) / res.plan.dt
+        R = pin.Quaternion(*res.q[i, [6, 3, 4, 5]]).matrix()
+        v[:3] = R.T @ (res.q[i, :3] - res.q[i - 1, :3]) / res.plan.dt
+        pin.forwardKinematics(model, data, res.q[i], v)
+        for j in np.flatnonzero(res.contact[i - 20 : i + 21].all(axis=0)):
+            jid = model.getJointId(f"j_wheel_{URDF_LEG[j]}")
+            Rw, ow = data.oMi[jid].rotation, data.oMi[jid].translation
+            w = Rw @ data.v[jid].angular
+            vp = Rw @ data.v[jid].linear + np.cross(w, res.contact_pos[i, j] - ow)
+            np.testing.assert_allclose(res.slide_vel[i, j], vp, atol=1e-6)  # 0.001 mm/s
+            checked += 1
+    assert checked > 100

@@ -21,8 +21,9 @@ def _walk(args: argparse.Namespace) -> int:
     resolve_solver(args.solver)
     scenario = load_scenario(args.scenario)
     fast = False if args.naive else None
-    traj = run_scenario(scenario, solver=args.solver, progress=not args.quiet,
-                        planner=args.planner, fast=fast)
+    traj = run_scenario(
+        scenario, solver=args.solver, progress=not args.quiet, planner=args.planner, fast=fast
+    )
     out = Path(args.out)
     summ = write_walk(traj, out)
     if not args.no_plots:
@@ -30,8 +31,11 @@ def _walk(args: argparse.Namespace) -> int:
 
         plot_walk(traj.arrays(), traj.params.dt, out, scenario.name)
     if traj.fall is not None:
-        print(f"centauro-gait: the robot would fall at t = {traj.fall['t']:.2f} s: "
-              f"{traj.fall['reason']}", file=sys.stderr)
+        print(
+            f"centauro-gait: the robot would fall at t = {traj.fall['t']:.2f} s: "
+            f"{traj.fall['reason']}",
+            file=sys.stderr,
+        )
         return 3
     if not args.quiet and summ["figures"]:
         fig = summ["figures"]
@@ -93,21 +97,26 @@ def _simulate(args: argparse.Namespace) -> int:
         raise CentauroGaitError(
             f"the simulation needs Pinocchio and MuJoCo (pip install 'centauro-gait[sim]'): {exc}"
         ) from exc
-    res, fig = simulate_dir(
-        out, SimParams(duration=args.duration), plots=not args.no_plots, progress=not args.quiet
-    )
+    params = SimParams(duration=args.duration, controller=args.controller)
+    res, fig = simulate_dir(out, params, plots=not args.no_plots, progress=not args.quiet)
     if not args.quiet:
         slip = ", ".join(f"{k} {v * 1e3:.1f}" for k, v in fig["slip_per_wheel"].items())
-        cop = fig["cop_margin_min"]
+        slide = ", ".join(f"{k} {v * 1e3:.1f}" for k, v in fig["sliding_per_wheel"].items())
+        edge = fig["cop_on_edge_fraction"]
         print(
-            f"wrote {out}/sim.npz and sim_summary.json: {fig['duration_simulated']:.2f} s "
-            f"simulated; slip (mm) {slip}; CoM error max {fig['com_err_max'] * 1e3:.1f} mm, "
-            f"RMS {fig['com_err_rms'] * 1e3:.1f} mm; CoP margin min "
-            f"{'n/a' if cop is None else f'{cop * 1e3:.1f} mm'}"
+            f"wrote {out}/sim.npz and sim_summary.json ({args.controller}): "
+            f"{fig['duration_simulated']:.2f} s simulated; ground-point slip (mm) {slip}; "
+            f"sliding (mm) {slide}; CoM error max {fig['com_err_max'] * 1e3:.1f} mm, "
+            f"RMS {fig['com_err_rms'] * 1e3:.1f} mm; tilt off plan max "
+            f"{fig['tilt_error_max_deg']:.2f} deg; CoP on a support edge "
+            f"{'n/a' if edge is None else f'{100 * edge:.1f} %'}"
         )
     if res.fall is not None:
-        print(f"centauro-gait: the simulated robot falls at t = {res.fall['t']:.2f} s: "
-              f"{res.fall['reason']}", file=sys.stderr)
+        print(
+            f"centauro-gait: the simulated robot falls at t = {res.fall['t']:.2f} s: "
+            f"{res.fall['reason']}",
+            file=sys.stderr,
+        )
         return 3
     return 0
 
@@ -146,6 +155,13 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--quiet", action="store_true")
     sim.add_argument("--no-plots", action="store_true", help="no sim_com_zmp.png or sim.gif")
     sim.add_argument("--duration", type=float, default=None, help="simulate only the first S s")
+    sim.add_argument(
+        "--controller",
+        choices=("wbid", "pd"),
+        default="wbid",
+        help="wbid: whole-body inverse-dynamics balance QP (default); pd: joint PD + "
+        "inverse-dynamics feed-forward (open loop on the base)",
+    )
     sim.set_defaults(func=_simulate)
     scen = sub.add_parser("scenarios", help="list the built-in scenarios")
     scen.set_defaults(func=_scenarios)

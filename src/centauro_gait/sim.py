@@ -95,10 +95,11 @@ class SimParams:
         contact_threshold: A wheel is "in contact" above this normal force (N).
         slip_grace: Slip is measured from this time (s) after a planned touchdown on.
         duration: Only simulate the first ``duration`` seconds (None: whole file).
-        controller: ``"pd"``: joint PD + inverse-dynamics feed-forward of the plan (open
-            loop on the base); ``"wbid"``: the whole-body inverse-dynamics QP of
+        controller: ``"wbid"``: the whole-body inverse-dynamics QP of
             :mod:`centauro_gait.wbid` (feedback on the measured CoM, base orientation and
-            wheels; the PD actuators get zero gains).
+            wheels; the PD actuators of all joints but the wheels get zero gains);
+            ``"pd"``: joint PD + inverse-dynamics feed-forward of the plan (open loop on
+            the base; the figures of docs/sim.md before the controller existed).
         wbid: Gains and weights of the ``"wbid"`` controller.
     """
 
@@ -126,7 +127,7 @@ class SimParams:
     contact_threshold: float = 1.0
     slip_grace: float = 0.05
     duration: float | None = None
-    controller: str = "pd"
+    controller: str = "wbid"
     wbid: WbidParams = field(default_factory=WbidParams)
 
     def __post_init__(self) -> None:
@@ -624,6 +625,9 @@ class SimResult:
         mass: MuJoCo model mass (kg).
         controller_forces: (N, 4, 3) wheel forces chosen by the ``"wbid"`` QP (zeros with
             the ``"pd"`` controller).
+        slide_vel: (N, 4, 3) velocity of each wheel's material point at its (normal-force
+            weighted) floor contact, world frame; 0 without contact. Its horizontal part is
+            the sliding velocity (0 for rolling without slip).
     """
 
     t: np.ndarray
@@ -643,6 +647,7 @@ class SimResult:
     params: SimParams
     mass: float
     controller_forces: np.ndarray | None = None
+    slide_vel: np.ndarray | None = None
     files: dict[str, Path] = field(default_factory=dict)
 
     @property
@@ -708,17 +713,20 @@ def simulate(
         "tau": np.zeros((N, nj)),
         "other": np.zeros(N, dtype=bool),
         "fc": np.zeros((N, 4, 3)),
+        "sv": np.zeros((N, 4, 3)),
     }
     wb = ref = lam = since = None
     if use_wbid:
         wb = WholeBodyID(robot, params.wbid)
         ref = reference_from_plan(
-            robot, plan.t[:N], plan.q[:N], plan.v[:N], plan.com_ref[:N], plan.feet_ref[:N], z_offset
+            plan.t[:N], plan.q[:N], plan.v[:N], plan.com_ref[:N], plan.feet_ref[:N], z_offset
         )
         lam = load_weights(plan.stance[:N], dt, params.load_ramp)
         since = _samples_in_stance(plan.stance[:N])
         grace = int(round(params.slip_grace / dt))
     wheel_of_geom = {int(g): j for j, g in enumerate(sm.wheel_geoms)}
+    wheel_body = [int(m.geom_bodyid[g]) for g in sm.wheel_geoms]
+    jacp = np.zeros((3, m.nv))
     wheel_v = set(int(i) for i in robot.wheel_v)
     is_wheel = np.array([int(v) in wheel_v for v in sm.pin_v])
     kd = np.array([_gains(n, params)[1] for n in sm.joint_names])
@@ -755,9 +763,14 @@ def simulate(
                 fw = -fw
             rec["f"][i, j] += fw
             fz_pos[j] += fw[2] * con.pos
+            # velocity of the wheel's material point at the contact (sliding velocity)
+            mujoco.mj_jac(m, d, jacp, None, con.pos, wheel_body[j])
+            rec["sv"][i, j] += fw[2] * (jacp @ d.qvel)
         fz = rec["f"][i, :, 2]
         ok = fz > 1e-9
         rec["p"][i, ok] = fz_pos[ok] / fz[ok, None]
+        rec["sv"][i, ok] /= fz[ok, None]
+        rec["sv"][i, ~ok] = 0.0
         n_done = i + 1
         # ---- fall detection
         reason = _fall_reason(q, plan.q[i], z_offset, rec["other"][i], params)
@@ -771,7 +784,14 @@ def simulate(
             _, v = mj_to_pin(sm, d.qpos, d.qvel)
             try:
                 tau_c, rec["fc"][i] = wb.control(
-                    q, v, ref, i, plan.stance[i], lam[i], since[i] >= grace, fp
+                    q,
+                    v,
+                    ref,
+                    i,
+                    plan.stance[i],
+                    lam[i],
+                    since[i] >= grace,
+                    fp if params.wbid.known_push else np.zeros(2),
                 )
             except WbidError as exc:
                 fall = {"t": float(plan.t[i]), "reason": f"controller failed: {exc}"}
@@ -840,6 +860,7 @@ def _result(plan: Plan, params: SimParams, sm: SimModel, rec: dict, n: int, fall
         params=params,
         mass=sm.mass,
         controller_forces=rec["fc"][:n],
+        slide_vel=rec["sv"][:n],
     )
 
 
@@ -907,6 +928,32 @@ def wheel_slip(result: SimResult) -> np.ndarray:
     return slip
 
 
+def wheel_sliding(result: SimResult) -> tuple[np.ndarray, np.ndarray]:
+    """(net, path) per wheel (4,) (m): sliding of the wheel on the floor during planned stance.
+
+    With u_j the horizontal velocity of wheel j's material point at its contact
+    (``slide_vel``; 0 while the wheel is off the floor), over each planned stance run from
+    ``slip_grace`` s after the touchdown: net = max_t ‖Σ_{a0≤i<t} u_j,i δt‖ (the largest
+    displacement produced by sliding), path = Σ ‖u_j,i‖ δt; the largest over the runs.
+    Unlike :func:`wheel_slip` it is 0 for a wheel that rolls, steers or cambers without
+    sliding (which moves the ankle-fixed point ``contact_i`` by up to r·δφ and w/2·δψ).
+    """
+    if result.slide_vel is None:
+        raise ParameterError("the result has no slide_vel record")
+    dt = result.plan.dt
+    grace = int(round(result.params.slip_grace / dt))
+    net = np.zeros(4)
+    path = np.zeros(4)
+    for j, a, b in stance_runs(result.plan.stance[: result.n]):
+        a0 = a + grace
+        if a0 >= b:
+            continue
+        u = result.slide_vel[a0:b, j, :2] * dt
+        net[j] = max(net[j], float(np.linalg.norm(np.cumsum(u, axis=0), axis=1).max()))
+        path[j] = max(path[j], float(np.linalg.norm(u, axis=1).sum()))
+    return net, path
+
+
 def centre_of_pressure(result: SimResult) -> np.ndarray:
     """(N, 2) centre of pressure Σ f_z,j p_j / Σ f_z,j of the measured wheel forces (NaN when
     nothing touches)."""
@@ -966,6 +1013,7 @@ def sim_figures(result: SimResult, cop_stride: int = 1) -> dict:
         },
         "slip_per_wheel": {name: float(s) for name, s in zip(LEG_NAMES, slip, strict=True)},
         "slip_max": float(slip.max()),
+        **_sliding_figures(result),
         "com_err_max": float(com_err.max()),
         "com_err_rms": float(np.sqrt(np.mean(com_err**2))),
         "com_err_xy_max": float(com_err_xy.max()),
@@ -990,6 +1038,17 @@ def sim_figures(result: SimResult, cop_stride: int = 1) -> dict:
 
 
 # --------------------------------------------------------------------------- files
+
+
+def _sliding_figures(result: SimResult) -> dict:
+    if result.slide_vel is None:
+        return {}
+    net, path = wheel_sliding(result)
+    return {
+        "sliding_per_wheel": {k: float(s) for k, s in zip(LEG_NAMES, net, strict=True)},
+        "sliding_max": float(net.max()),
+        "sliding_path_per_wheel": {k: float(s) for k, s in zip(LEG_NAMES, path, strict=True)},
+    }
 
 
 def write_sim(run_dir: Path | str, result: SimResult, figures: dict) -> dict[str, Path]:
@@ -1019,6 +1078,7 @@ def write_sim(run_dir: Path | str, result: SimResult, figures: dict) -> dict[str
         cop=centre_of_pressure(result),
         com_ref=result.plan.com_ref[:n],
         planned_forces=_planned_forces(result),
+        slide_vel=result.slide_vel if result.slide_vel is not None else np.zeros((n, 4, 3)),
     )
     js = run_dir / SIM_FILES["summary"]
     from .io import _jsonable

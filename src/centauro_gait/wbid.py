@@ -6,13 +6,17 @@ motion and chooses the floor forces itself, inside friction pyramids and with a 
 load on every stance wheel.
 
 Variables x = (v̇ ∈ R^nv, f ∈ R^12) (generalised acceleration, world-frame force of the
-floor on each wheel's ground point ``contact_i``). With M(q), h(q, v) = C v + g, the
-wheel Jacobians J_j (LOCAL_WORLD_ALIGNED, 3 × nv) and the known external generalised force
+floor on each wheel at its ground point p_j = ``contact_i``). With M(q), h(q, v) = C v + g,
+the Jacobians J_j (LOCAL_WORLD_ALIGNED, 3 × nv) and the known external generalised force
 τ_ext (the planned push), the joint torques are an affine function of x,
 
     τ = M_a v̇ + h_a − Σ_j J_j,aᵀ f_j − τ_ext,a             (actuated rows a = 6..nv−1),
 
-so they are not variables. The QP is
+so they are not variables. For a stance wheel J_j is the Jacobian of the *wheel body's*
+material point at p_j (J_j = J_w,lin − [p_j − o_w]× J_w,ang of the wheel joint w), so that
+the constraint means rolling without sliding and the force acts on the wheel (its moment
+about the axle loads the wheel joint); for a swing wheel it is the ankle-fixed ``contact_i``.
+The QP is
 
     min  Σ_t w_t ‖A_t v̇ − b_t‖² + w_f ‖f‖² + ε ‖v̇‖²
     s.t. M_b v̇ + h_b − Σ_j J_j,bᵀ f_j − τ_ext,b = 0          (floating base, 6 rows)
@@ -20,8 +24,9 @@ so they are not variables. The QP is
          λ_j f_min ≤ f_z,j ≤ λ_j f_max,   |f_x,j|, |f_y,j| ≤ μ f_z,j   (stance; 0 in swing)
          −τ̄ ≤ τ(x) ≤ τ̄                                        (URDF effort limits)
 
-with λ_j the planned load share (ramped over ``load_ramp`` s around touchdown and
-lift-off, :func:`centauro_gait.sim.load_weights`) and p̄_j the wheel's anchor (its
+(J̇_j v: the classical acceleration of the point at v̇ = 0), with λ_j the planned load share
+(ramped over ``load_ramp`` s around touchdown and lift-off,
+:func:`centauro_gait.sim.load_weights`) and p̄_j the wheel's anchor (its
 measured ground point shortly after touchdown). The tasks (desired accelerations from the
 reference r and the measured state) are
 
@@ -29,7 +34,8 @@ reference r and the measured state) are
 * base orientation: ω̇ = α_ref + K_p,b log₃(R_ref Rᵀ) + K_d,b (ω_ref − ω) (world frame);
 * swing wheels: J_j v̇ + J̇_j v = p̈_ref + K_p,sw (p_ref − p) + K_d,sw (ṗ_ref − ṗ);
 * posture (every non-wheel joint): q̈ = q̈_ref + K_p,p (q_ref − q) + K_d,p (q̇_ref − q̇);
-* wheel lock (a hard bound, so the QP cannot drive the wheels): q̈_w = −K_p,w q_w − K_d,w q̇_w.
+* wheel lock, a hard bound (else the QP drives the wheels to move the robot):
+  q̈_w = −K_p,w q_w − K_d,w q̇_w; the simulator's stiff wheel PD acts on top of the QP torque.
 
 The f_min > 0 bound keeps every planned stance wheel loaded, which puts the centre of
 pressure strictly inside the support polygon; when the reference asks for a ZMP outside
@@ -71,6 +77,8 @@ class WbidParams:
         f_max_ratio: Maximum normal force of a stance wheel, as a multiple of m g (× λ).
         feedforward_acc: Use the reference accelerations (else the tasks are pure feedback
             on position and velocity errors).
+        known_push: The scenario's push is known to the controller (in τ_ext, as in the
+            ``"pd"`` feed-forward); else it is an unmeasured disturbance.
     """
 
     kp_com: float = 100.0
@@ -84,24 +92,25 @@ class WbidParams:
     kp_wheel: float = 100.0
     kd_wheel: float = 20.0
     kd_contact: float = 10.0
-    kp_contact: float = 0.0
+    kp_contact: float = 100.0
     w_com: float = 100.0
     w_base: float = 10.0
     w_swing: float = 100.0
     w_posture: float = 1.0
     w_force: float = 1e-6
     eps: float = 1e-6
-    mu: float = 0.5
+    mu: float = 0.3
     f_min: float = 30.0
     f_max_ratio: float = 2.0
     feedforward_acc: bool = True
+    known_push: bool = True
 
     def __post_init__(self) -> None:
         for f in fields(self):
             v = getattr(self, f.name)
-            if f.name == "feedforward_acc":
+            if f.name in ("feedforward_acc", "known_push"):
                 if not isinstance(v, bool):
-                    raise ParameterError(f"feedforward_acc must be a bool, got {v!r}")
+                    raise ParameterError(f"wbid.{f.name} must be a bool, got {v!r}")
             elif not (isinstance(v, (int, float)) and np.isfinite(v) and v >= 0):
                 raise ParameterError(f"wbid.{f.name} must be a finite number >= 0, got {v!r}")
         if not 0 < self.mu < 2:
@@ -151,7 +160,6 @@ def _quat_to_rot(qxyzw: np.ndarray) -> np.ndarray:
 
 
 def reference_from_plan(
-    robot: Robot,
     t: np.ndarray,
     q: np.ndarray,
     v: np.ndarray,
@@ -229,7 +237,7 @@ class WholeBodyID:
         self.wheel_joints = [self.model.getJointId(f"j_wheel_{u}") for u in URDF_LEG]
         self.anchor = np.full((4, 2), np.nan)
         self.a0 = np.zeros(nv)
-        self.n_fail = 0
+        self.last_acc = np.zeros(nv)  # v̇ of the last solve (for checks)
 
     def reset_anchor(self, j: int) -> None:
         self.anchor[j] = np.nan
@@ -392,9 +400,9 @@ class WholeBodyID:
         sns[:nx][fixed] = 5
         x, _, flag, _ = daqp.solve(Hx, gx, A, bu, bl, sns.astype(np.int32))
         if flag < 1:
-            self.n_fail += 1
             raise WbidError(f"whole-body ID QP failed (daqp exit flag {flag}) at sample {i}")
         a = x[:nv]
         f = x[nv:].reshape(4, 3)
+        self.last_acc = a
         tau = M[6:] @ a + h[6:] - Jall[:, 6:].T @ f.ravel()
         return np.clip(tau, -self.tau_max, self.tau_max), f
