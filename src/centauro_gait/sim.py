@@ -12,18 +12,25 @@ Pipeline of :func:`simulate_dir`:
    collisions are enabled (no self-collision). The wheels keep the URDF's collision cylinder
    (radius 0.124 m, width 0.03 m) or, with ``wheel_geom="sphere"``, a sphere of the same radius
    at the wheel centre (a point contact at the same ground point).
-2. **Feed-forward** (:func:`feedforward`): Pinocchio inverse dynamics of the planned q, v, a
-   (a from finite differences of the IK's v) with the contact forces of the planned stance
-   wheels chosen as the weighted least-norm solution of the six floating-base Newton-Euler
-   equations (the base rows of ``rnea`` minus the planned push); a wheel's weight fades to 0
-   over ``load_ramp`` s before its lift-off and after its touchdown, so its load goes
-   continuously to and from 0. τ_ff = rnea(q, v, a)[6:] - Σ J_jᵀ f_j (joint rows).
-3. **Control** at every MuJoCo step: τ = K_p (q_ref - q) + K_d (v_ref - v) + τ_ff per joint
-   (wheels: q_ref = 0, v_ref = 0, τ_ff = 0: locked by a stiff PD), clamped by MuJoCo at the
-   URDF effort limits (``actuatorfrcrange``). The K_d v part is integrated implicitly.
+2. **Feed-forward** (:func:`feedforward`, ``"pd"`` controller only): Pinocchio inverse
+   dynamics of the planned q, v, a (a from finite differences of the IK's v) with the
+   contact forces of the planned stance wheels chosen as the weighted least-norm solution of
+   the six floating-base Newton-Euler equations (the base rows of ``rnea`` minus the planned
+   push); a wheel's weight fades to 0 over ``load_ramp`` s before its lift-off and after its
+   touchdown, so its load goes continuously to and from 0.
+   τ_ff = rnea(q, v, a)[6:] - Σ J_jᵀ f_j (joint rows).
+3. **Control** at every reference sample, by ``SimParams.controller``:
+   ``"wbid"`` (default): the whole-body inverse-dynamics QP of :mod:`centauro_gait.wbid` on
+   the measured state (feedback on CoM, base orientation, swing wheels, posture; floor forces
+   in friction pyramids with a minimum load), its torques applied by the motor actuators;
+   ``"pd"``: τ = K_p (q_ref - q) + K_d (v_ref - v) + τ_ff per joint with τ_ff of step 2. In
+   both the wheels are locked by a stiff PD (q_ref = 0; the K_d v part is integrated
+   implicitly) and MuJoCo clamps at the URDF effort limits (``actuatorfrcrange``).
 4. **Measures** (:func:`sim_figures`): fall (base height / tilt / a non-wheel body on the
-   floor), wheel slip during planned stance, CoM error to the plan, centre of pressure of the
-   measured contact forces and its margin in the polygon of the wheels in contact.
+   floor), wheel slip during planned stance (displacement of the ground point
+   ``contact_i``, and sliding of the wheel's material point at the contact), CoM error to the
+   plan, centre of pressure of the measured contact forces and its margin in the polygon of
+   the wheels in contact.
 
 Everything leg-indexed follows the report's order (index 0..3 = legs 1 FL, 2 FR, 3 RR,
 4 RL, URDF suffix ``legs.URDF_LEG[i]``). Quaternions are stored as Pinocchio's
@@ -668,7 +675,7 @@ def simulate(
     robot: Robot | None = None,
     progress: bool = False,
 ) -> SimResult:
-    """Play ``plan`` in MuJoCo with joint PD + feed-forward and record what happens."""
+    """Play ``plan`` in MuJoCo with the controller of ``params`` and record what happens."""
     mujoco = _import_mujoco()
     params = params or SimParams()
     robot = robot or load_robot()
