@@ -12,18 +12,25 @@ Pipeline of :func:`simulate_dir`:
    collisions are enabled (no self-collision). The wheels keep the URDF's collision cylinder
    (radius 0.124 m, width 0.03 m) or, with ``wheel_geom="sphere"``, a sphere of the same radius
    at the wheel centre (a point contact at the same ground point).
-2. **Feed-forward** (:func:`feedforward`): Pinocchio inverse dynamics of the planned q, v, a
-   (a from finite differences of the IK's v) with the contact forces of the planned stance
-   wheels chosen as the weighted least-norm solution of the six floating-base Newton-Euler
-   equations (the base rows of ``rnea`` minus the planned push); a wheel's weight fades to 0
-   over ``load_ramp`` s before its lift-off and after its touchdown, so its load goes
-   continuously to and from 0. τ_ff = rnea(q, v, a)[6:] - Σ J_jᵀ f_j (joint rows).
-3. **Control** at every MuJoCo step: τ = K_p (q_ref - q) + K_d (v_ref - v) + τ_ff per joint
-   (wheels: q_ref = 0, v_ref = 0, τ_ff = 0: locked by a stiff PD), clamped by MuJoCo at the
-   URDF effort limits (``actuatorfrcrange``). The K_d v part is integrated implicitly.
+2. **Feed-forward** (:func:`feedforward`, ``"pd"`` controller only): Pinocchio inverse
+   dynamics of the planned q, v, a (a from finite differences of the IK's v) with the
+   contact forces of the planned stance wheels chosen as the weighted least-norm solution of
+   the six floating-base Newton-Euler equations (the base rows of ``rnea`` minus the planned
+   push); a wheel's weight fades to 0 over ``load_ramp`` s before its lift-off and after its
+   touchdown, so its load goes continuously to and from 0.
+   τ_ff = rnea(q, v, a)[6:] - Σ J_jᵀ f_j (joint rows).
+3. **Control** at every reference sample, by ``SimParams.controller``:
+   ``"wbid"`` (default): the whole-body inverse-dynamics QP of :mod:`centauro_gait.wbid` on
+   the measured state (feedback on CoM, base orientation, swing wheels, posture; floor forces
+   in friction pyramids with a minimum load), its torques applied by the motor actuators;
+   ``"pd"``: τ = K_p (q_ref - q) + K_d (v_ref - v) + τ_ff per joint with τ_ff of step 2. In
+   both the wheels are locked by a stiff PD (q_ref = 0; the K_d v part is integrated
+   implicitly) and MuJoCo clamps at the URDF effort limits (``actuatorfrcrange``).
 4. **Measures** (:func:`sim_figures`): fall (base height / tilt / a non-wheel body on the
-   floor), wheel slip during planned stance, CoM error to the plan, centre of pressure of the
-   measured contact forces and its margin in the polygon of the wheels in contact.
+   floor), wheel slip during planned stance (displacement of the ground point
+   ``contact_i``, and sliding of the wheel's material point at the contact), CoM error to the
+   plan, centre of pressure of the measured contact forces and its margin in the polygon of
+   the wheels in contact.
 
 Everything leg-indexed follows the report's order (index 0..3 = legs 1 FL, 2 FR, 3 RR,
 4 RL, URDF suffix ``legs.URDF_LEG[i]``). Quaternions are stored as Pinocchio's
@@ -46,6 +53,7 @@ from .exceptions import CentauroGaitError, ParameterError
 from .legs import LEG_NAMES, URDF_LEG
 from .params import GRAVITY
 from .robot import Robot, find_centauro_description, load_robot
+from .wbid import WbidError, WbidParams, WholeBodyID, reference_from_plan
 
 
 class SimError(CentauroGaitError):
@@ -53,8 +61,12 @@ class SimError(CentauroGaitError):
 
 
 #: Where the sim writes its results inside a run directory.
-SIM_FILES = {"npz": "sim.npz", "summary": "sim_summary.json", "plot": "sim_com_zmp.png",
-             "gif": "sim.gif"}
+SIM_FILES = {
+    "npz": "sim.npz",
+    "summary": "sim_summary.json",
+    "plot": "sim_com_zmp.png",
+    "gif": "sim.gif",
+}
 
 
 @dataclass(frozen=True)
@@ -90,6 +102,12 @@ class SimParams:
         contact_threshold: A wheel is "in contact" above this normal force (N).
         slip_grace: Slip is measured from this time (s) after a planned touchdown on.
         duration: Only simulate the first ``duration`` seconds (None: whole file).
+        controller: ``"wbid"``: the whole-body inverse-dynamics QP of
+            :mod:`centauro_gait.wbid` (feedback on the measured CoM, base orientation and
+            wheels; the PD actuators of all joints but the wheels get zero gains);
+            ``"pd"``: joint PD + inverse-dynamics feed-forward of the plan (open loop on
+            the base; the figures of docs/sim.md before the controller existed).
+        wbid: Gains and weights of the ``"wbid"`` controller.
     """
 
     timestep: float = 0.001
@@ -116,11 +134,19 @@ class SimParams:
     contact_threshold: float = 1.0
     slip_grace: float = 0.05
     duration: float | None = None
+    controller: str = "wbid"
+    wbid: WbidParams = field(default_factory=WbidParams)
 
     def __post_init__(self) -> None:
         for f in fields(self):
             v = getattr(self, f.name)
-            if f.name in ("feedforward", "apply_pushes", "stop_on_fall"):
+            if f.name == "controller":
+                if v not in ("pd", "wbid"):
+                    raise ParameterError(f"controller must be 'pd' or 'wbid', got {v!r}")
+            elif f.name == "wbid":
+                if not isinstance(v, WbidParams):
+                    raise ParameterError(f"wbid must be a WbidParams, got {type(v).__name__}")
+            elif f.name in ("feedforward", "apply_pushes", "stop_on_fall"):
                 if not isinstance(v, bool):
                     raise ParameterError(f"{f.name} must be a bool, got {v!r}")
             elif f.name == "distribution":
@@ -189,9 +215,15 @@ def mjcf_string(robot: Robot, params: SimParams) -> str:
     pelvis = world.find("body[@name='pelvis']") if world is not None else None
     if pelvis is None:
         raise SimError("the MJCF has no pelvis body under the worldbody")
-    opt = ET.SubElement(root, "option", timestep=repr(params.timestep),
-                        integrator="implicitfast", gravity=f"0 0 {-GRAVITY}",
-                        cone=params.cone, impratio=repr(params.impratio))
+    opt = ET.SubElement(
+        root,
+        "option",
+        timestep=repr(params.timestep),
+        integrator="implicitfast",
+        gravity=f"0 0 {-GRAVITY}",
+        cone=params.cone,
+        impratio=repr(params.impratio),
+    )
     if params.noslip_iterations:
         opt.set("noslip_iterations", str(params.noslip_iterations))
     vis = ET.SubElement(root, "visual")
@@ -213,14 +245,31 @@ def mjcf_string(robot: Robot, params: SimParams) -> str:
                     g.set("type", "sphere")
                     g.set("size", g.get("size").split()[0])
     ET.SubElement(world, "light", pos="0 0 4", dir="0 0 -1", directional="true")
-    ET.SubElement(world, "geom", name="floor", type="plane", size="0 0 0.05", contype="1",
-                  conaffinity="2", friction=fr, rgba="0.8 0.8 0.75 1", group="2")
+    ET.SubElement(
+        world,
+        "geom",
+        name="floor",
+        type="plane",
+        size="0 0 0.05",
+        contype="1",
+        conaffinity="2",
+        friction=fr,
+        rgba="0.8 0.8 0.75 1",
+        group="2",
+    )
     act = ET.SubElement(root, "actuator")
     for j in root.iter("joint"):
         name = j.get("name")
         kp, kd = _gains(name, params)
-        ET.SubElement(act, "general", name=f"pd_{name}", joint=name, gainprm=f"{kp}",
-                      biastype="affine", biasprm=f"0 {-kp} {-kd}")
+        ET.SubElement(
+            act,
+            "general",
+            name=f"pd_{name}",
+            joint=name,
+            gainprm=f"{kp}",
+            biastype="affine",
+            biasprm=f"0 {-kp} {-kd}",
+        )
         ET.SubElement(act, "motor", name=f"ff_{name}", joint=name)
     return ET.tostring(root, encoding="unicode")
 
@@ -228,6 +277,8 @@ def mjcf_string(robot: Robot, params: SimParams) -> str:
 def _gains(joint: str, params: SimParams) -> tuple[float, float]:
     if joint.startswith("j_wheel_"):
         return params.kp_wheel, params.kd_wheel
+    if params.controller == "wbid":  # torque control (the wheels stay locked by their PD)
+        return 0.0, 0.0
     if joint.startswith(("hip_", "knee_", "ankle_")):
         return params.kp_leg, params.kd_leg
     return params.kp_upper, params.kd_upper
@@ -298,9 +349,7 @@ def build_model(robot: Robot, params: SimParams) -> SimModel:
         mj_v=np.array([model.jnt_dofadr[i] for i in ids]),
         pd_act=np.array([oid(act, f"pd_{n}") for n in names]),
         ff_act=np.array([oid(act, f"ff_{n}") for n in names]),
-        wheel_geoms=np.array(
-            [oid(mujoco.mjtObj.mjOBJ_GEOM, f"wheel_geom_{u}") for u in URDF_LEG]
-        ),
+        wheel_geoms=np.array([oid(mujoco.mjtObj.mjOBJ_GEOM, f"wheel_geom_{u}") for u in URDF_LEG]),
         contact_bodies=np.array([oid(mujoco.mjtObj.mjOBJ_BODY, f"contact_{u}") for u in URDF_LEG]),
         floor_geom=oid(mujoco.mjtObj.mjOBJ_GEOM, "floor"),
         root_body=oid(mujoco.mjtObj.mjOBJ_BODY, "pelvis"),
@@ -581,6 +630,11 @@ class SimResult:
         ff: Feed-forward used (None if disabled).
         params: The parameters.
         mass: MuJoCo model mass (kg).
+        controller_forces: (N, 4, 3) wheel forces chosen by the ``"wbid"`` QP (zeros with
+            the ``"pd"`` controller).
+        slide_vel: (N, 4, 3) velocity of each wheel's material point at its (normal-force
+            weighted) floor contact, world frame; 0 without contact. Its horizontal part is
+            the sliding velocity (0 for rolling without slip).
     """
 
     t: np.ndarray
@@ -599,6 +653,8 @@ class SimResult:
     ff: FeedForward | None
     params: SimParams
     mass: float
+    controller_forces: np.ndarray | None = None
+    slide_vel: np.ndarray | None = None
     files: dict[str, Path] = field(default_factory=dict)
 
     @property
@@ -619,7 +675,7 @@ def simulate(
     robot: Robot | None = None,
     progress: bool = False,
 ) -> SimResult:
-    """Play ``plan`` in MuJoCo with joint PD + feed-forward and record what happens."""
+    """Play ``plan`` in MuJoCo with the controller of ``params`` and record what happens."""
     mujoco = _import_mujoco()
     params = params or SimParams()
     robot = robot or load_robot()
@@ -637,7 +693,8 @@ def simulate(
     N = len(plan.t)
     if params.duration is not None:
         N = min(N, int(np.floor(params.duration / dt + 1e-9)) + 1)
-    ff = feedforward(robot, plan, params, N) if params.feedforward else None
+    use_wbid = params.controller == "wbid"
+    ff = feedforward(robot, plan, params, N) if params.feedforward and not use_wbid else None
 
     # start: the IK's first configuration with the lowest wheel ground point on the floor
     q0 = plan.q[0].copy()
@@ -662,8 +719,21 @@ def simulate(
         "w": np.zeros((N, 4, 3)),
         "tau": np.zeros((N, nj)),
         "other": np.zeros(N, dtype=bool),
+        "fc": np.zeros((N, 4, 3)),
+        "sv": np.zeros((N, 4, 3)),
     }
+    wb = ref = lam = since = None
+    if use_wbid:
+        wb = WholeBodyID(robot, params.wbid)
+        ref = reference_from_plan(
+            plan.t[:N], plan.q[:N], plan.v[:N], plan.com_ref[:N], plan.feet_ref[:N], z_offset
+        )
+        lam = load_weights(plan.stance[:N], dt, params.load_ramp)
+        since = _samples_in_stance(plan.stance[:N])
+        grace = int(round(params.slip_grace / dt))
     wheel_of_geom = {int(g): j for j, g in enumerate(sm.wheel_geoms)}
+    wheel_body = [int(m.geom_bodyid[g]) for g in sm.wheel_geoms]
+    jacp = np.zeros((3, m.nv))
     wheel_v = set(int(i) for i in robot.wheel_v)
     is_wheel = np.array([int(v) in wheel_v for v in sm.pin_v])
     kd = np.array([_gains(n, params)[1] for n in sm.joint_names])
@@ -700,9 +770,14 @@ def simulate(
                 fw = -fw
             rec["f"][i, j] += fw
             fz_pos[j] += fw[2] * con.pos
+            # velocity of the wheel's material point at the contact (sliding velocity)
+            mujoco.mj_jac(m, d, jacp, None, con.pos, wheel_body[j])
+            rec["sv"][i, j] += fw[2] * (jacp @ d.qvel)
         fz = rec["f"][i, :, 2]
         ok = fz > 1e-9
         rec["p"][i, ok] = fz_pos[ok] / fz[ok, None]
+        rec["sv"][i, ok] /= fz[ok, None]
+        rec["sv"][i, ~ok] = 0.0
         n_done = i + 1
         # ---- fall detection
         reason = _fall_reason(q, plan.q[i], z_offset, rec["other"][i], params)
@@ -711,16 +786,28 @@ def simulate(
             if params.stop_on_fall:
                 break
         # ---- control for [t_i, t_{i+1})
-        q_ref = plan.q[i, sm.pin_q]
-        v_ref = plan.v[i, sm.pin_v]
-        q_ref = np.where(is_wheel, 0.0, q_ref)
-        v_ref = np.where(is_wheel, 0.0, v_ref)
-        u_ff = kd * v_ref
-        if ff is not None:
-            u_ff = u_ff + np.where(is_wheel, 0.0, ff.tau[i, sm.pin_v - 6])
-        d.ctrl[sm.pd_act] = q_ref
-        d.ctrl[sm.ff_act] = u_ff
         fp = plan.push_force(float(plan.t[i])) if params.apply_pushes else np.zeros(2)
+        if wb is not None:
+            _, v = mj_to_pin(sm, d.qpos, d.qvel)
+            try:
+                tau_c, rec["fc"][i] = wb.control(
+                    q,
+                    v,
+                    ref,
+                    i,
+                    plan.stance[i],
+                    lam[i],
+                    since[i] >= grace,
+                    fp if params.wbid.known_push else np.zeros(2),
+                )
+            except WbidError as exc:
+                fall = {"t": float(plan.t[i]), "reason": f"controller failed: {exc}"}
+                break
+            # the wheels' stiff PD lock (reference 0) acts on top of the QP's torque
+            d.ctrl[sm.pd_act] = 0.0
+            d.ctrl[sm.ff_act] = tau_c[sm.pin_v - 6]
+        else:
+            _pd_controls(sm, d, plan, i, is_wheel, kd, ff)
         d.xfrc_applied[:] = 0.0
         if np.any(fp):
             F = np.array([fp[0], fp[1], 0.0])
@@ -736,6 +823,30 @@ def simulate(
             n_done = i + 1
             break
     n = n_done
+    return _result(plan, params, sm, rec, n, fall, ff)
+
+
+def _pd_controls(sm: SimModel, d, plan: Plan, i: int, is_wheel, kd, ff) -> None:
+    """PD references and feed-forward of the ``"pd"`` controller for [t_i, t_{i+1})."""
+    q_ref = np.where(is_wheel, 0.0, plan.q[i, sm.pin_q])
+    v_ref = np.where(is_wheel, 0.0, plan.v[i, sm.pin_v])
+    u_ff = kd * v_ref
+    if ff is not None:
+        u_ff = u_ff + np.where(is_wheel, 0.0, ff.tau[i, sm.pin_v - 6])
+    d.ctrl[sm.pd_act] = q_ref
+    d.ctrl[sm.ff_act] = u_ff
+
+
+def _samples_in_stance(stance: np.ndarray) -> np.ndarray:
+    """(N, 4) samples since the start of the current planned stance run (−1 in swing; the
+    run that starts the file counts from its first sample)."""
+    out = np.full(stance.shape, -1, dtype=int)
+    for j, a, b in stance_runs(stance):
+        out[a:b, j] = np.arange(b - a)
+    return out
+
+
+def _result(plan: Plan, params: SimParams, sm: SimModel, rec: dict, n: int, fall, ff) -> SimResult:
     qs = rec["q"][:n]
     fn = rec["f"][:n, :, 2]
     return SimResult(
@@ -755,6 +866,8 @@ def simulate(
         ff=ff,
         params=params,
         mass=sm.mass,
+        controller_forces=rec["fc"][:n],
+        slide_vel=rec["sv"][:n],
     )
 
 
@@ -822,6 +935,32 @@ def wheel_slip(result: SimResult) -> np.ndarray:
     return slip
 
 
+def wheel_sliding(result: SimResult) -> tuple[np.ndarray, np.ndarray]:
+    """(net, path) per wheel (4,) (m): sliding of the wheel on the floor during planned stance.
+
+    With u_j the horizontal velocity of wheel j's material point at its contact
+    (``slide_vel``; 0 while the wheel is off the floor), over each planned stance run from
+    ``slip_grace`` s after the touchdown: net = max_t ‖Σ_{a0≤i<t} u_j,i δt‖ (the largest
+    displacement produced by sliding), path = Σ ‖u_j,i‖ δt; the largest over the runs.
+    Unlike :func:`wheel_slip` it is 0 for a wheel that rolls, steers or cambers without
+    sliding (which moves the ankle-fixed point ``contact_i`` by up to r·δφ and w/2·δψ).
+    """
+    if result.slide_vel is None:
+        raise ParameterError("the result has no slide_vel record")
+    dt = result.plan.dt
+    grace = int(round(result.params.slip_grace / dt))
+    net = np.zeros(4)
+    path = np.zeros(4)
+    for j, a, b in stance_runs(result.plan.stance[: result.n]):
+        a0 = a + grace
+        if a0 >= b:
+            continue
+        u = result.slide_vel[a0:b, j, :2] * dt
+        net[j] = max(net[j], float(np.linalg.norm(np.cumsum(u, axis=0), axis=1).max()))
+        path[j] = max(path[j], float(np.linalg.norm(u, axis=1).sum()))
+    return net, path
+
+
 def centre_of_pressure(result: SimResult) -> np.ndarray:
     """(N, 2) centre of pressure Σ f_z,j p_j / Σ f_z,j of the measured wheel forces (NaN when
     nothing touches)."""
@@ -871,9 +1010,7 @@ def sim_figures(result: SimResult, cop_stride: int = 1) -> dict:
         "mass_mujoco": result.mass,
         "base_height_min": float(result.base_pos[:, 2].min()),
         "base_height_max": float(result.base_pos[:, 2].max()),
-        "base_height_error_max": float(
-            np.abs(result.base_pos[:, 2] - plan.q[:n, 2]).max()
-        ),
+        "base_height_error_max": float(np.abs(result.base_pos[:, 2] - plan.q[:n, 2]).max()),
         "tilt_max_deg": float(np.degrees(tilt.max())),
         "tilt_plan_max_deg": float(np.degrees(tilt_angle(plan.q[:n, 3:7]).max())),
         "tilt_error_max_deg": float(np.degrees(tilt_err.max())),
@@ -883,6 +1020,7 @@ def sim_figures(result: SimResult, cop_stride: int = 1) -> dict:
         },
         "slip_per_wheel": {name: float(s) for name, s in zip(LEG_NAMES, slip, strict=True)},
         "slip_max": float(slip.max()),
+        **_sliding_figures(result),
         "com_err_max": float(com_err.max()),
         "com_err_rms": float(np.sqrt(np.mean(com_err**2))),
         "com_err_xy_max": float(com_err_xy.max()),
@@ -907,6 +1045,17 @@ def sim_figures(result: SimResult, cop_stride: int = 1) -> dict:
 
 
 # --------------------------------------------------------------------------- files
+
+
+def _sliding_figures(result: SimResult) -> dict:
+    if result.slide_vel is None:
+        return {}
+    net, path = wheel_sliding(result)
+    return {
+        "sliding_per_wheel": {k: float(s) for k, s in zip(LEG_NAMES, net, strict=True)},
+        "sliding_max": float(net.max()),
+        "sliding_path_per_wheel": {k: float(s) for k, s in zip(LEG_NAMES, path, strict=True)},
+    }
 
 
 def write_sim(run_dir: Path | str, result: SimResult, figures: dict) -> dict[str, Path]:
@@ -935,7 +1084,8 @@ def write_sim(run_dir: Path | str, result: SimResult, figures: dict) -> dict[str
         tau=result.tau,
         cop=centre_of_pressure(result),
         com_ref=result.plan.com_ref[:n],
-        planned_forces=result.ff.forces[:n] if result.ff is not None else np.zeros((n, 4, 3)),
+        planned_forces=_planned_forces(result),
+        slide_vel=result.slide_vel if result.slide_vel is not None else np.zeros((n, 4, 3)),
     )
     js = run_dir / SIM_FILES["summary"]
     from .io import _jsonable
@@ -943,6 +1093,14 @@ def write_sim(run_dir: Path | str, result: SimResult, figures: dict) -> dict[str
     js.write_text(json.dumps(figures, indent=2, default=_jsonable))
     result.files.update({"npz": npz, "summary": js})
     return {"npz": npz, "summary": js}
+
+
+def _planned_forces(result: SimResult) -> np.ndarray:
+    if result.ff is not None:
+        return result.ff.forces[: result.n]
+    if result.controller_forces is not None:
+        return result.controller_forces
+    return np.zeros((result.n, 4, 3))
 
 
 def planned_zmp(plan: Plan, t: np.ndarray) -> np.ndarray:
