@@ -1,6 +1,6 @@
 """Every bad input we refuse, and the message it gets (markdown table for docs/robustness.md).
 
-    python benchmarks/bad_inputs.py
+python benchmarks/bad_inputs.py
 """
 
 from __future__ import annotations
@@ -41,14 +41,26 @@ CASES = [
     ("scenario: missing duration", lambda: scenario_from_dict({"segment": SEG})),
     ("scenario: negative duration", lambda: scenario_from_dict({"duration": -1, "segment": SEG})),
     ("scenario: unknown key", lambda: scenario_from_dict({"duration": 5, "x": 1, "segment": SEG})),
-    ("scenario: first segment not at 0", lambda: scenario_from_dict(
-        {"duration": 5, "segment": [{"start": 1.0, "v": [0, 0]}]})),
-    ("scenario: unordered / overlapping segments", lambda: scenario_from_dict(
-        {"duration": 5, "segment": [{"start": 0.0, "v": [0, 0]}, {"start": 0.0, "v": [1, 0]}]})),
-    ("scenario: push with negative duration", lambda: scenario_from_dict(
-        {"duration": 5, "segment": SEG, "push": [{"start": 1, "duration": -1, "force": [0, 1]}]})),
-    ("scenario: bad parameter override", lambda: scenario_from_dict(
-        {"duration": 5, "segment": SEG, "params": {"beta": 0.5}})),
+    (
+        "scenario: first segment not at 0",
+        lambda: scenario_from_dict({"duration": 5, "segment": [{"start": 1.0, "v": [0, 0]}]}),
+    ),
+    (
+        "scenario: unordered / overlapping segments",
+        lambda: scenario_from_dict(
+            {"duration": 5, "segment": [{"start": 0.0, "v": [0, 0]}, {"start": 0.0, "v": [1, 0]}]}
+        ),
+    ),
+    (
+        "scenario: push with negative duration",
+        lambda: scenario_from_dict(
+            {"duration": 5, "segment": SEG, "push": [{"start": 1, "duration": -1, "force": [0, 1]}]}
+        ),
+    ),
+    (
+        "scenario: bad parameter override",
+        lambda: scenario_from_dict({"duration": 5, "segment": SEG, "params": {"beta": 0.5}}),
+    ),
 ]
 
 
@@ -56,8 +68,21 @@ def cli_case() -> str:
     with tempfile.TemporaryDirectory() as d:
         f = Path(d) / "bad.toml"
         f.write_text("duration = 5\n[[segment]]\nstart = 0.0\nv = [0.1]\n")
-        res = subprocess.run([sys.executable, "-m", "centauro_gait.cli", "walk", "--scenario",
-                              str(f), "--out", d, "--quiet"], capture_output=True, text=True)
+        res = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "centauro_gait.cli",
+                "walk",
+                "--scenario",
+                str(f),
+                "--out",
+                d,
+                "--quiet",
+            ],
+            capture_output=True,
+            text=True,
+        )
         return f"exit {res.returncode}: `{res.stderr.strip()}`"
 
 

@@ -31,12 +31,22 @@ def breakdown(ik: WholeBodyIK, refs, q_rows: np.ndarray, n: int = 500) -> dict[s
     """Median time (s) of the pieces of one hierarchical step on recorded configurations."""
     idx = np.linspace(0, len(q_rows) - 2, min(n, len(q_rows) - 1)).astype(int)
     dt = ik.p.dt
-    parts: dict[str, list[float]] = {"kinematics": [], "build_total": [], "qp_level1": [],
-                                     "qp_level2": [], "qp_weighted": [], "integrate": []}
+    parts: dict[str, list[float]] = {
+        "kinematics": [],
+        "build_total": [],
+        "qp_level1": [],
+        "qp_level2": [],
+        "qp_weighted": [],
+        "integrate": [],
+    }
     for i in idx:
         q = q_rows[i]
-        tg = TaskTargets(refs.com[i], (refs.com[i + 1] - refs.com[i]) / dt, refs.feet[i],
-                         (refs.feet[i + 1] - refs.feet[i]) / dt)
+        tg = TaskTargets(
+            refs.com[i],
+            (refs.com[i + 1] - refs.com[i]) / dt,
+            refs.feet[i],
+            (refs.feet[i + 1] - refs.feet[i]) / dt,
+        )
         t0 = time.perf_counter()
         ik._kinematics(q)
         t1 = time.perf_counter()
@@ -54,8 +64,7 @@ def breakdown(ik: WholeBodyIK, refs, q_rows: np.ndarray, n: int = 500) -> dict[s
         t5 = time.perf_counter()
         ik.integrate(q, x)
         t6 = time.perf_counter()
-        for k, v in zip(parts, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4, t6 - t5),
-                        strict=True):
+        for k, v in zip(parts, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4, t6 - t5), strict=True):
             parts[k].append(v)
     return {k: float(np.median(v)) for k, v in parts.items()}
 
@@ -104,29 +113,48 @@ def main(argv: list[str] | None = None) -> dict:
     parts = breakdown(last_h[0], tr.refs, last_h[1].q)
     import platform
 
-    out = {"source": source, "rate": args.rate, "n_steps": tr.refs.n,
-           "prepare_s": t_prep, "stance_check": {
-               "length": tr.stance_check.length, "width": tr.stance_check.width,
-               "h": tr.stance_check.h, "reachable": tr.stance_check.reachable,
-               "min_margin_legs": tr.stance_check.min_margin_legs,
-               "knee_distance": tr.stance_check.knee_distance.tolist()},
-           "knee_clearance": tr.ik.p.knee_clearance, "rows": rows, "breakdown_median_s": parts,
-           "machine": platform.processor() or platform.machine(), "solver": tr.ik.p.solver}
-    print(f"IK benchmark: {source}, {tr.refs.n} steps at {args.rate:g} Hz, solver "
-          f"{tr.ik.p.solver}; setup (references + initial posture) {t_prep:.2f} s")
-    hdr = (f"{'scenario':9s} {'mode':13s} {'med ms':>7s} {'p95 ms':>7s} {'p99 ms':>7s} "
-           f"{'CoM max mm':>10s} {'CoM rms mm':>10s} {'feet max mm':>11s} {'feet rms mm':>11s} "
-           f"{'knee min m':>10s}")
+    out = {
+        "source": source,
+        "rate": args.rate,
+        "n_steps": tr.refs.n,
+        "prepare_s": t_prep,
+        "stance_check": {
+            "length": tr.stance_check.length,
+            "width": tr.stance_check.width,
+            "h": tr.stance_check.h,
+            "reachable": tr.stance_check.reachable,
+            "min_margin_legs": tr.stance_check.min_margin_legs,
+            "knee_distance": tr.stance_check.knee_distance.tolist(),
+        },
+        "knee_clearance": tr.ik.p.knee_clearance,
+        "rows": rows,
+        "breakdown_median_s": parts,
+        "machine": platform.processor() or platform.machine(),
+        "solver": tr.ik.p.solver,
+    }
+    print(
+        f"IK benchmark: {source}, {tr.refs.n} steps at {args.rate:g} Hz, solver "
+        f"{tr.ik.p.solver}; setup (references + initial posture) {t_prep:.2f} s"
+    )
+    hdr = (
+        f"{'scenario':9s} {'mode':13s} {'med ms':>7s} {'p95 ms':>7s} {'p99 ms':>7s} "
+        f"{'CoM max mm':>10s} {'CoM rms mm':>10s} {'feet max mm':>11s} {'feet rms mm':>11s} "
+        f"{'knee min m':>10s}"
+    )
     print(hdr)
     print("-" * len(hdr))
     for r in rows:
-        print(f"{r['scenario']:9s} {r['mode']:13s} {r['step_median'] * 1e3:7.3f} "
-              f"{r['step_p95'] * 1e3:7.3f} {r['step_p99'] * 1e3:7.3f} "
-              f"{r['com_err_max'] * 1e3:10.4f} {r['com_err_rms'] * 1e3:10.4f} "
-              f"{r['feet_err_max'] * 1e3:11.4f} {r['feet_err_rms'] * 1e3:11.4f} "
-              f"{r['knee_min']:10.3f}")
-    print("hierarchical step breakdown (median, µs): " + ", ".join(
-        f"{k} {v * 1e6:.0f}" for k, v in parts.items()))
+        print(
+            f"{r['scenario']:9s} {r['mode']:13s} {r['step_median'] * 1e3:7.3f} "
+            f"{r['step_p95'] * 1e3:7.3f} {r['step_p99'] * 1e3:7.3f} "
+            f"{r['com_err_max'] * 1e3:10.4f} {r['com_err_rms'] * 1e3:10.4f} "
+            f"{r['feet_err_max'] * 1e3:11.4f} {r['feet_err_rms'] * 1e3:11.4f} "
+            f"{r['knee_min']:10.3f}"
+        )
+    print(
+        "hierarchical step breakdown (median, µs): "
+        + ", ".join(f"{k} {v * 1e6:.0f}" for k, v in parts.items())
+    )
     if args.json is not None:
         args.json.write_text(json.dumps(out, indent=2))
         print(f"wrote {args.json}")

@@ -100,18 +100,24 @@ def main() -> None:
             tr = run_scenario(scenario(name, mode))
             res.setdefault(name, {})[mode] = f = figures(tr)
             if name == "changing":
-                plot_velocity(tr.arrays(), tr.params.dt, out / f"fig2_{mode}.png",
-                              title=f"direction changes, partition {mode}")
+                plot_velocity(
+                    tr.arrays(),
+                    tr.params.dt,
+                    out / f"fig2_{mode}.png",
+                    title=f"direction changes, partition {mode}",
+                )
             used = sorted({q for _, q in f["partitions"]})
-            print(f"{name:>9} {mode:>18}  filtered err x/y "
-                  f"{f['filtered_rms_error'][0] * 1e3:6.2f}/{f['filtered_rms_error'][1] * 1e3:6.2f}"
-                  f" mm/s  p2p x/y {f['oscillation_p2p'][0] * 1e3:6.1f}/"
-                  f"{f['oscillation_p2p'][1] * 1e3:6.1f} mm/s  mean speed "
-                  f"{f['mean_speed_error'] * 100:+5.1f} %  zmp jump "
-                  f"{f['max_zmp_jump'] * 1e3:5.1f} mm  viol sq/pt/fs {f['square_hull_violations']}/"
-                  f"{f['point_polygon_violations']}/{f['footspan_violation']:.1e}"
-                  + f"  partitions {'+'.join(used)} ({len(f['partitions']) - 1} switches)"
-                  + (f"  FELL at {f['fall']['t']:.2f} s" if f["fall"] else ""))
+            print(
+                f"{name:>9} {mode:>18}  filtered err x/y "
+                f"{f['filtered_rms_error'][0] * 1e3:6.2f}/{f['filtered_rms_error'][1] * 1e3:6.2f}"
+                f" mm/s  p2p x/y {f['oscillation_p2p'][0] * 1e3:6.1f}/"
+                f"{f['oscillation_p2p'][1] * 1e3:6.1f} mm/s  mean speed "
+                f"{f['mean_speed_error'] * 100:+5.1f} %  zmp jump "
+                f"{f['max_zmp_jump'] * 1e3:5.1f} mm  viol sq/pt/fs {f['square_hull_violations']}/"
+                f"{f['point_polygon_violations']}/{f['footspan_violation']:.1e}"
+                + f"  partitions {'+'.join(used)} ({len(f['partitions']) - 1} switches)"
+                + (f"  FELL at {f['fall']['t']:.2f} s" if f["fall"] else "")
+            )
     if args.json:
         Path(args.json).write_text(json.dumps(res, indent=2))
 

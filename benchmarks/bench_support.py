@@ -33,8 +33,13 @@ PUSH_TIMES = (7.5, 8.0, 8.4)
 
 def survives(form: dict, force: tuple[float, float], t_push: float, recovery: str) -> bool:
     """Walks on for 8 s after the push without failure (recovery "off") or fall ("soft")."""
-    sc = Scenario("push", t_push + 8.0, (Segment(0.0, (0.0, 0.0)), Segment(2.0, (0.1, 0.0))),
-                  (Push(t_push, 0.3, force),), {**form, "recovery": recovery})
+    sc = Scenario(
+        "push",
+        t_push + 8.0,
+        (Segment(0.0, (0.0, 0.0)), Segment(2.0, (0.1, 0.0))),
+        (Push(t_push, 0.3, force),),
+        {**form, "recovery": recovery},
+    )
     try:
         tr = run_scenario(sc)
     except InfeasibleQPError:
@@ -45,8 +50,13 @@ def survives(form: dict, force: tuple[float, float], t_push: float, recovery: st
     return bool(np.all(np.isfinite(tr.com)) and np.abs(tr.com_vel[after] - [0.1, 0.0]).max() < 0.3)
 
 
-def largest_push(form: dict, direction: tuple[float, float], t_push: float,
-                 recovery: str = "off", cap: float = 400.0) -> float:
+def largest_push(
+    form: dict,
+    direction: tuple[float, float],
+    t_push: float,
+    recovery: str = "off",
+    cap: float = 400.0,
+) -> float:
     """Largest force (N, 0.3 s) survived, by bisection to 5 N (cap: survived the cap)."""
     lo, hi = 0.0, cap
     if survives(form, (cap * direction[0], cap * direction[1]), t_push, recovery):
@@ -79,8 +89,11 @@ def main() -> None:
                 "point_polygon_max_outside_mm": 1e3 * fig["max_zmp_outside_point_polygon"],
                 "square_hull_violations": int(fig["min_zmp_margin_square_hull"] < -1e-6),
                 "min_square_hull_margin_mm": 1e3 * fig["min_zmp_margin_square_hull"],
-                "tracking": [(s["v_ref"], s["rel_error"]) for s in fig["tracking"]
-                             if s["rel_error"] is not None],
+                "tracking": [
+                    (s["v_ref"], s["rel_error"])
+                    for s in fig["tracking"]
+                    if s["rel_error"] is not None
+                ],
                 "mpc_median_ms": fig["mpc_time_median_ms"],
                 "wall_s": time.perf_counter() - t0,
             }
@@ -97,19 +110,25 @@ def main() -> None:
                     for axis in ("lateral_-y", "sagittal_+x")
                 }
         out[name] = row
-    print(f"{'':>8} {'scenario':>12} {'pt viol':>8} {'pt max mm':>10} {'sq viol':>8} "
-          f"{'median ms':>10}  tracking errors (%)")
+    print(
+        f"{'':>8} {'scenario':>12} {'pt viol':>8} {'pt max mm':>10} {'sq viol':>8} "
+        f"{'median ms':>10}  tracking errors (%)"
+    )
     for name, row in out.items():
         for scen in ("report", "report-push"):
             r = row[scen]
             trk = ", ".join(f"{v}: {100 * e:.1f}" for v, e in r["tracking"])
-            print(f"{name:>8} {scen:>12} {r['point_polygon_violations']:>8} "
-                  f"{r['point_polygon_max_outside_mm']:>10.1f} {r['square_hull_violations']:>8} "
-                  f"{r['mpc_median_ms']:>10.2f}  {trk}")
+            print(
+                f"{name:>8} {scen:>12} {r['point_polygon_violations']:>8} "
+                f"{r['point_polygon_max_outside_mm']:>10.1f} {r['square_hull_violations']:>8} "
+                f"{r['mpc_median_ms']:>10.2f}  {trk}"
+            )
         for rec in ("off", "soft"):
             if f"largest_push_N_recovery_{rec}" in row:
-                print(f"{name:>8} recovery={rec} largest push (0.3 s, N): "
-                      f"{row[f'largest_push_N_recovery_{rec}']}")
+                print(
+                    f"{name:>8} recovery={rec} largest push (0.3 s, N): "
+                    f"{row[f'largest_push_N_recovery_{rec}']}"
+                )
     if args.json:
         with open(args.json, "w") as f:
             json.dump(out, f, indent=2)

@@ -47,8 +47,13 @@ def closed_loop(sc, record: bool = False):
         plan = mpc.step(x, v)
         dt = time.perf_counter() - t0
         if record:
-            kind = ("structure new" if mpc._fast.misses > s_miss
-                    else "phase new" if mpc._phases.misses > p_miss else "both cached")
+            kind = (
+                "structure new"
+                if mpc._fast.misses > s_miss
+                else "phase new"
+                if mpc._phases.misses > p_miss
+                else "both cached"
+            )
             rows.append((kind, dt * 1e3))
         x = A @ x + B @ plan.jerk[0] + push_increment(sc.push_force(t, t + p.dt) / p.mass, p.dt)
     return rows
@@ -65,15 +70,21 @@ def main() -> None:
     rows = closed_loop(sc, record=True)
     ms = np.array([r[1] for r in rows])
     kinds = np.array([r[0] for r in rows])
-    print(f"{args.scenario}: {len(ms)} fast iterations, median {np.median(ms):.3f} ms, "
-          f"p95 {np.percentile(ms, 95):.3f}, p99 {np.percentile(ms, 99):.3f}, max {ms.max():.3f}")
-    print(f"{'iteration kind':16s} {'count':>6s} {'share':>6s} {'median ms':>10s} {'p95 ms':>8s} "
-          f"{'time share':>10s}")
+    print(
+        f"{args.scenario}: {len(ms)} fast iterations, median {np.median(ms):.3f} ms, "
+        f"p95 {np.percentile(ms, 95):.3f}, p99 {np.percentile(ms, 99):.3f}, max {ms.max():.3f}"
+    )
+    print(
+        f"{'iteration kind':16s} {'count':>6s} {'share':>6s} {'median ms':>10s} {'p95 ms':>8s} "
+        f"{'time share':>10s}"
+    )
     for kind in ("both cached", "phase new", "structure new"):
         sel = ms[kinds == kind]
         if sel.size:
-            print(f"{kind:16s} {sel.size:6d} {sel.size / ms.size:6.1%} {np.median(sel):10.3f} "
-                  f"{np.percentile(sel, 95):8.3f} {sel.sum() / ms.sum():10.1%}")
+            print(
+                f"{kind:16s} {sel.size:6d} {sel.size / ms.size:6.1%} {np.median(sel):10.3f} "
+                f"{np.percentile(sel, 95):8.3f} {sel.sum() / ms.sum():10.1%}"
+            )
     prof = cProfile.Profile()
     prof.enable()
     closed_loop(sc)

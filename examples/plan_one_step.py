@@ -25,14 +25,20 @@ def main(argv: list[str] | None = None) -> None:
     mpc = WalkingMPC(Params(support=args.support))
     plan = mpc.step(np.zeros(6), v_ref=np.array([args.vx, args.vy]))  # state x = [c, ċ, c̈]
     qp = mpc.last_qp
-    print(f"QP: {qp.n_variables} variables, {qp.n_inequalities} one-sided inequality rows "
-          f"({qp.n_active_inequalities} with finite bounds), {qp.n_equalities} equalities")
-    print(f"solver {plan.solver}: {plan.status}, setup {plan.setup_time * 1e3:.1f} ms, "
-          f"solve {plan.solve_time * 1e3:.1f} ms, objective {plan.objective:.4g}")
+    print(
+        f"QP: {qp.n_variables} variables, {qp.n_inequalities} one-sided inequality rows "
+        f"({qp.n_active_inequalities} with finite bounds), {qp.n_equalities} equalities"
+    )
+    print(
+        f"solver {plan.solver}: {plan.status}, setup {plan.setup_time * 1e3:.1f} ms, "
+        f"solve {plan.solve_time * 1e3:.1f} ms, objective {plan.objective:.4g}"
+    )
     print("\n   t [s]   CoM x    CoM y   ZMP x    ZMP y   (every 4th knot of the horizon)")
     for k in range(0, len(plan.t), 4):
-        print(f"  {plan.t[k]:5.2f}  {plan.com[k, 0]:+.4f} {plan.com[k, 1]:+.4f} "
-              f"{plan.zmp[k, 0]:+.4f} {plan.zmp[k, 1]:+.4f}")
+        print(
+            f"  {plan.t[k]:5.2f}  {plan.com[k, 0]:+.4f} {plan.com[k, 1]:+.4f} "
+            f"{plan.zmp[k, 0]:+.4f} {plan.zmp[k, 1]:+.4f}"
+        )
     print("\nfootholds (current, then predicted) per leg:")
     for j, name in enumerate(LEG_NAMES):
         pts = "  ".join(f"({x:+.3f}, {y:+.3f})" for x, y in plan.footholds[j])

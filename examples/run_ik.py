@@ -34,11 +34,15 @@ def main(argv: list[str] | None = None) -> None:
     write_walk(run_scenario(scenario), args.out)
     result = run_ik_on_dir(args.out, rate=args.rate, progress=False)
     s = result.summary()
-    print(f"IK {s['n_steps']} steps at {args.rate:g} Hz: CoM error RMS {s['com_err_rms']:.2e} m "
-          f"(max {s['com_err_max']:.2e}), feet RMS {s['feet_err_rms']:.2e} m "
-          f"(max {s['feet_err_max']:.2e}), step median {s['step_median'] * 1e3:.2f} ms")
-    print(f"joints: {result.q.shape[1]} configuration columns, {len(result.joint_names) - 1} "
-          f"joints; files {[str(p) for p in result.files.values()]}")
+    print(
+        f"IK {s['n_steps']} steps at {args.rate:g} Hz: CoM error RMS {s['com_err_rms']:.2e} m "
+        f"(max {s['com_err_max']:.2e}), feet RMS {s['feet_err_rms']:.2e} m "
+        f"(max {s['feet_err_max']:.2e}), step median {s['step_median'] * 1e3:.2f} ms"
+    )
+    print(
+        f"joints: {result.q.shape[1]} configuration columns, {len(result.joint_names) - 1} "
+        f"joints; files {[str(p) for p in result.files.values()]}"
+    )
     print(f"snapshots: {write_snapshots(args.out, n=6)}")
 
 

@@ -34,14 +34,20 @@ def main(argv: list[str] | None = None) -> None:
     summary = write_walk(traj, args.out)
     plot_walk(traj.arrays(), traj.params.dt, args.out, scenario.name)
     fig = summary["figures"]
-    print(f"walked {scenario.name!r} for {scenario.duration:g} s: {fig['knots']} knots, "
-          f"fall {traj.fall}")
-    print(f"QP {summary['n_variables']} variables, {summary['n_inequalities']} inequalities; "
-          f"MPC time median {fig['mpc_time_median_ms']:.1f} ms")
+    print(
+        f"walked {scenario.name!r} for {scenario.duration:g} s: {fig['knots']} knots, "
+        f"fall {traj.fall}"
+    )
+    print(
+        f"QP {summary['n_variables']} variables, {summary['n_inequalities']} inequalities; "
+        f"MPC time median {fig['mpc_time_median_ms']:.1f} ms"
+    )
     print(f"smallest ZMP margin to the wheels' polygon {fig['min_zmp_margin_point_polygon']:.4f} m")
     for seg in fig["tracking"]:
-        print(f"  {seg['start']:5.1f}-{seg['end']:5.1f} s  v_ref {seg['v_ref']}  mean "
-              f"({seg['v_mean'][0]:+.4f}, {seg['v_mean'][1]:+.4f}) m/s")
+        print(
+            f"  {seg['start']:5.1f}-{seg['end']:5.1f} s  v_ref {seg['v_ref']}  mean "
+            f"({seg['v_mean'][0]:+.4f}, {seg['v_mean'][1]:+.4f}) m/s"
+        )
     print(f"files in {args.out}: {sorted(p.name for p in args.out.iterdir())}")
 
 

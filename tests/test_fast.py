@@ -69,8 +69,14 @@ def _global_dev(pa, pb) -> float:
         {"partition": "front-back", "alpha": 0.6},
         {"partition": "left-right", "alpha": 0.6, "push": False},
     ],
-    ids=["default", "point", "adaptive", "left-right-0.4-report", "front-back-0.6",
-         "left-right-0.6-no-push"],
+    ids=[
+        "default",
+        "point",
+        "adaptive",
+        "left-right-0.4-report",
+        "front-back-0.6",
+        "left-right-0.6-no-push",
+    ],
 )
 def test_fast_path_gives_the_reference_plan(params):
     params = dict(params)
@@ -131,8 +137,13 @@ def _random_scenario(seed: int, **params) -> Scenario:
 
 @pytest.mark.parametrize(
     "seed, params",
-    [(1, {}), (2, {"partition": "left-right", "alpha": 0.4}), (3, {"support": "report"}),
-     (4, {"support": "point"}), (5, {"partition": "adaptive"})],
+    [
+        (1, {}),
+        (2, {"partition": "left-right", "alpha": 0.4}),
+        (3, {"support": "report"}),
+        (4, {"support": "point"}),
+        (5, {"partition": "adaptive"}),
+    ],
 )
 def test_cached_qp_equals_build_qp_on_random_phases(seed, params):
     """The QP the fast path solves (H, g, rows and bounds, rebuilt from its least-distance
@@ -235,8 +246,7 @@ def test_fast_path_fails_where_the_reference_fails():
     """A 1500 N push makes the reference QP infeasible; the fast path must raise on the same
     state, not plan."""
     sc = _scenario(duration=12.0, turn=9.0, partition="left-right", alpha=0.6, recovery="off")
-    sc = Scenario(sc.name, sc.duration, sc.segments, (Push(6.0, 0.3, (0.0, -1500.0)),),
-                  sc.params)
+    sc = Scenario(sc.name, sc.duration, sc.segments, (Push(6.0, 0.3, (0.0, -1500.0)),), sc.params)
     p = sc.make_params()
     ref, fast = WalkingMPC(p, fast=False, solver_settings=TIGHT), WalkingMPC(p, fast=True)
     A, B = discretize(p.dt)

@@ -49,8 +49,19 @@ def test_hessian_positive_definite_and_symmetric():
 
 def _plan_of(x, mpc, plan0):
     """The trajectories of decision vector ``x`` on ``plan0``'s phase and footholds."""
-    return make_plan(x, mpc.maps, plan0.phase, plan0.footholds[:, 0], plan0.v_ref, solver="",
-                     status="", iterations=0, setup_time=0, solve_time=0, objective=0)
+    return make_plan(
+        x,
+        mpc.maps,
+        plan0.phase,
+        plan0.footholds[:, 0],
+        plan0.v_ref,
+        solver="",
+        status="",
+        iterations=0,
+        setup_time=0,
+        solve_time=0,
+        objective=0,
+    )
 
 
 SOLVERS = [s for s in ("osqp", "daqp", "clarabel", "quadprog") if s in available_solvers()]

@@ -19,10 +19,12 @@ from centauro_gait.runner import run_scenario
 from centauro_gait.scenario import Push, Scenario, Segment, scenario_from_dict
 from conftest import hull_contains, square_corners
 
-settings.register_profile("default", max_examples=6, deadline=None,
-                          suppress_health_check=[HealthCheck.too_slow])
-settings.register_profile("long", max_examples=100, deadline=None,
-                          suppress_health_check=[HealthCheck.too_slow])
+settings.register_profile(
+    "default", max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow]
+)
+settings.register_profile(
+    "long", max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow]
+)
 settings.load_profile(os.environ.get("CENTAURO_HYPOTHESIS", "default"))
 
 #: Documented push limit of the property tests (N, for 0.3 s): well below the ~200 N lateral
@@ -56,18 +58,32 @@ def test_unknown_solver():
         ({"segment": [{"start": 0.0, "v": [0.1, 0]}]}, "duration"),
         ({"duration": -1, "segment": [{"start": 0.0, "v": [0.1, 0]}]}, "duration"),
         ({"duration": 5, "bogus": 1, "segment": [{"start": 0.0, "v": [0, 0]}]}, "bogus"),
-        ({"duration": 5, "segment": [{"start": 0.0, "v": [0, 0]}, {"start": 0.0, "v": [1, 0]}]},
-         "segment"),
-        ({"duration": 5, "segment": [{"start": 2.0, "v": [0, 0]}, {"start": 1.0, "v": [1, 0]}]},
-         "segment"),
+        (
+            {"duration": 5, "segment": [{"start": 0.0, "v": [0, 0]}, {"start": 0.0, "v": [1, 0]}]},
+            "segment",
+        ),
+        (
+            {"duration": 5, "segment": [{"start": 2.0, "v": [0, 0]}, {"start": 1.0, "v": [1, 0]}]},
+            "segment",
+        ),
         ({"duration": 5, "segment": [{"start": 0.0, "v": [0, 0], "w": 1}]}, "w"),
         ({"duration": 5, "segment": [{"start": 0.0, "v": [0]}]}, "v"),
-        ({"duration": 5, "segment": [{"start": 0.0, "v": [0, 0]}],
-          "push": [{"start": 1, "duration": -0.3, "force": [0, 1]}]}, "duration"),
-        ({"duration": 5, "segment": [{"start": 0.0, "v": [0, 0]}], "params": {"beta": 0.5}},
-         "beta"),
-        ({"duration": 5, "segment": [{"start": 0.0, "v": [0, 0]}], "params": {"nope": 0.5}},
-         "nope"),
+        (
+            {
+                "duration": 5,
+                "segment": [{"start": 0.0, "v": [0, 0]}],
+                "push": [{"start": 1, "duration": -0.3, "force": [0, 1]}],
+            },
+            "duration",
+        ),
+        (
+            {"duration": 5, "segment": [{"start": 0.0, "v": [0, 0]}], "params": {"beta": 0.5}},
+            "beta",
+        ),
+        (
+            {"duration": 5, "segment": [{"start": 0.0, "v": [0, 0]}], "params": {"nope": 0.5}},
+            "nope",
+        ),
     ],
 )
 def test_bad_scenarios_name_the_field(data, needle):
@@ -78,9 +94,21 @@ def test_bad_scenarios_name_the_field(data, needle):
 def test_cli_user_error_is_one_line(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text("duration = 5\n[params]\nalpha = 2.0\n[[segment]]\nstart = 0.0\nv = [0.1, 0]\n")
-    res = subprocess.run([sys.executable, "-m", "centauro_gait.cli", "walk", "--scenario",
-                          str(bad), "--out", str(tmp_path / "o"), "--quiet"],
-                         capture_output=True, text=True)
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "centauro_gait.cli",
+            "walk",
+            "--scenario",
+            str(bad),
+            "--out",
+            str(tmp_path / "o"),
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert res.returncode == 2
     lines = [ln for ln in res.stderr.strip().splitlines() if ln]
     assert len(lines) == 1 and "alpha" in lines[0] and "Traceback" not in res.stderr
@@ -88,8 +116,13 @@ def test_cli_user_error_is_one_line(tmp_path):
 
 # ------------------------------------------------------ infeasible and recovery
 def _pushed(force, recovery):
-    return Scenario("pushed", 14.0, (Segment(0.0, (0.0, 0.0)), Segment(2.0, (0.1, 0.0))),
-                    (Push(8.0, 0.3, force),), {"recovery": recovery})
+    return Scenario(
+        "pushed",
+        14.0,
+        (Segment(0.0, (0.0, 0.0)), Segment(2.0, (0.1, 0.0))),
+        (Push(8.0, 0.3, force),),
+        {"recovery": recovery},
+    )
 
 
 def test_infeasible_qp_raises_typed_error_with_diagnostics():
@@ -129,7 +162,8 @@ def _check_footspan(feet, p):
 
 segments = st.lists(
     st.tuples(st.floats(-0.15, 0.15), st.floats(-0.1, 0.1), st.floats(3.0, 6.0)),
-    min_size=1, max_size=3,
+    min_size=1,
+    max_size=3,
 )
 
 
@@ -138,8 +172,9 @@ segments = st.lists(
     segs=segments,
     partition=st.sampled_from(["front-back", "left-right"]),
     alpha=st.floats(0.35, 0.65),
-    push=st.tuples(st.floats(-PUSH_LIMIT, PUSH_LIMIT), st.floats(-PUSH_LIMIT, PUSH_LIMIT),
-                   st.floats(2.0, 10.0)),
+    push=st.tuples(
+        st.floats(-PUSH_LIMIT, PUSH_LIMIT), st.floats(-PUSH_LIMIT, PUSH_LIMIT), st.floats(2.0, 10.0)
+    ),
 )
 def test_random_walks_keep_every_property(segs, partition, alpha, push):
     p = Params(partition=partition, alpha=alpha)
@@ -173,8 +208,12 @@ def test_random_walks_keep_every_property(segs, partition, alpha, push):
 
 # ------------------------------------------------------------------ determinism
 def test_same_scenario_gives_bit_identical_files(tmp_path):
-    sc = Scenario("det", 8.0, (Segment(0.0, (0.0, 0.0)), Segment(1.0, (0.08, -0.03))),
-                  (Push(4.0, 0.3, (20.0, 10.0)),))
+    sc = Scenario(
+        "det",
+        8.0,
+        (Segment(0.0, (0.0, 0.0)), Segment(1.0, (0.08, -0.03))),
+        (Push(4.0, 0.3, (20.0, 10.0)),),
+    )
     a = write_walk(run_scenario(sc), tmp_path / "a")
     b = write_walk(run_scenario(sc), tmp_path / "b")
     da, db = np.load(tmp_path / "a" / "trajectory.npz"), np.load(tmp_path / "b" / "trajectory.npz")

@@ -224,8 +224,9 @@ class WalkingMPC(RecedingPlanner):
         self._fast = self._fast_solvers[partition]
         phase, key, template = self._phases.build(self.gait, self.t, v, partition)
         try:
-            res = self._fast.solve(phase, key, x, v, self.feet, iteration=self.k,
-                                   t_start=t_start, template=template)
+            res = self._fast.solve(
+                phase, key, x, v, self.feet, iteration=self.k, t_start=t_start, template=template
+            )
         except InfeasibleQPError as exc:
             if self.params.recovery != "soft":
                 raise
@@ -235,11 +236,19 @@ class WalkingMPC(RecedingPlanner):
             self.qp_size = (qp.n_variables, qp.n_inequalities, qp.n_equalities)
             self._last_qp = qp
             plan = make_plan(
-                sres.x, self.maps, phase, self.feet, v, solver=sres.solver,
-                status=sres.status, iterations=sres.iterations,
+                sres.x,
+                self.maps,
+                phase,
+                self.feet,
+                v,
+                solver=sres.solver,
+                status=sres.status,
+                iterations=sres.iterations,
                 setup_time=time.perf_counter() - t_start - sres.solve_time,
-                solve_time=sres.solve_time, objective=qp.objective(sres.x),
-                recovered=True, slack=slack,
+                solve_time=sres.solve_time,
+                objective=qp.objective(sres.x),
+                recovered=True,
+                slack=slack,
             )
             return plan
         self.qp_size = (self._fast.n, 2 * self._fast.m - self._fast.n_pt, 6)
@@ -258,4 +267,3 @@ class WalkingMPC(RecedingPlanner):
             objective=res.objective,
         )
         return plan
-

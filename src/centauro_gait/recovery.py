@@ -54,7 +54,15 @@ def soften(qp: QP, w_slack: float, w_slack_l1: float, families=SOFT_FAMILIES) ->
     g = np.concatenate([qp.g, np.full(m, w_slack_l1)])
     A = np.hstack([qp.A, np.zeros((qp.A.shape[0], m))])
     lay = qp.layout
-    return QP(H=H, g=g, C=C, l=lo, u=hi, A=A, b=qp.b.copy(),
-              layout=Layout(lay.M, lay.M_P), families={"hard": slice(0, r),
-                                                        "soft": slice(r, C.shape[0])},
-              one_sided=())
+    return QP(
+        H=H,
+        g=g,
+        C=C,
+        l=lo,
+        u=hi,
+        A=A,
+        b=qp.b.copy(),
+        layout=Layout(lay.M, lay.M_P),
+        families={"hard": slice(0, r), "soft": slice(r, C.shape[0])},
+        one_sided=(),
+    )

@@ -214,8 +214,13 @@ def _solve_daqp(qp: QP, settings: dict):
     sense = np.zeros(A.shape[0], dtype=c_int)
     sense[int(keep.sum()) :] = 5  # ACTIVE | IMMUTABLE: equality
     x, _, exitflag, info = daqp.solve(
-        np.ascontiguousarray(qp.H), np.ascontiguousarray(qp.g), np.ascontiguousarray(A),
-        np.ascontiguousarray(bu), np.ascontiguousarray(bl), sense, **settings,
+        np.ascontiguousarray(qp.H),
+        np.ascontiguousarray(qp.g),
+        np.ascontiguousarray(A),
+        np.ascontiguousarray(bu),
+        np.ascontiguousarray(bl),
+        sense,
+        **settings,
     )
     iters = info.get("iterations") if isinstance(info, dict) else None
     return exitflag >= 1, np.asarray(x), f"daqp exitflag {exitflag}", iters
