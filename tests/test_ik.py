@@ -24,7 +24,7 @@ from centauro_gait.posture import check_stance, initial_posture, stance_targets 
 from centauro_gait.references import build_references, com_reference  # noqa: E402
 from centauro_gait.robot import load_robot  # noqa: E402
 from centauro_gait.synthetic import synthetic_trajectory  # noqa: E402
-from centauro_gait.transfer import prepare, run_ik_on_dir, track  # noqa: E402
+from centauro_gait.transfer import prepare, run_ik, run_ik_on_dir, track  # noqa: E402
 
 MM = 1e-3
 PARAMS = Params()
@@ -177,6 +177,55 @@ def test_stance_feet_do_not_slide(robot, walk_dir):
                     continue
                 worst = max(worst, np.linalg.norm(feet[i, leg] - feet[start, leg]))
     assert worst <= 1 * MM
+
+
+def _axle_turn(robot, q, stance) -> float:
+    """Largest angle (rad) between a stance wheel's axle and its axle at touchdown (own FK:
+    the wheel joints' axes from the URDF joint models, rotated by Pinocchio's placements)."""
+    m = robot.model
+    d = m.createData()
+    jids = [m.getJointId(f"j_wheel_{u}") for u in URDF_LEG]
+    local = []
+    for j in jids:
+        jm = m.joints[j]
+        local.append(
+            np.asarray(jm.extract().axis)
+            if "Unaligned" in jm.shortname()
+            else np.eye(3)["XYZ".index(jm.shortname()[-1])]
+        )
+    axles = np.empty((len(q), 4, 3))
+    for i, qi in enumerate(q):
+        pin.forwardKinematics(m, d, qi)
+        axles[i] = [d.oMi[j].rotation @ a for j, a in zip(jids, local, strict=True)]
+    worst = 0.0
+    for leg in range(4):
+        start = None
+        for i in range(len(q)):
+            if not stance[i, leg]:
+                start = None
+                continue
+            start = i if start is None else start
+            c = float(np.clip(axles[i, leg] @ axles[start, leg], -1.0, 1.0))
+            worst = max(worst, float(np.arccos(c)))
+    return worst
+
+
+def test_stance_wheels_keep_their_axle(robot, walk_dir):
+    """The axle task keeps each standing wheel's axle close to its touchdown direction (less
+    steering and camber under load); without it (w_wheel_axle = 0) the IK turns standing wheels
+    far more."""
+    d, _, J = walk_dir
+    with_task = _axle_turn(robot, J["q"][::5], J["stance"][::5])
+    traj, params = load_run(d)
+    free = run_ik(traj, params, ik_params=IKParams(w_wheel_axle=0.0))  # in memory
+    without = _axle_turn(robot, free.q[::5], free.stance[::5])
+    print(
+        f"\nlargest stance-wheel axle turn: {np.degrees(with_task):.3f}° with the task, "
+        f"{np.degrees(without):.2f}° without"
+    )
+    # measured: 5.1° with the task (a level-2 task, it yields to the CoM and feet), 24.9° without
+    assert with_task < np.radians(7.0)
+    assert without > 4 * with_task
 
 
 def test_joint_limits_from_urdf(robot, walk_dir):

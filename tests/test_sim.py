@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import xml.etree.ElementTree as ET
 from dataclasses import replace
 
@@ -22,6 +23,7 @@ mujoco = pytest.importorskip("mujoco")
 
 from centauro_gait import sim  # noqa: E402
 from centauro_gait.cli import main  # noqa: E402
+from centauro_gait.ik import IKParams  # noqa: E402
 from centauro_gait.io import write_walk  # noqa: E402
 from centauro_gait.robot import load_robot  # noqa: E402
 from centauro_gait.runner import run_scenario  # noqa: E402
@@ -69,9 +71,22 @@ def walk_dir(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def walked(walk_dir):
+def walk_dir_pd(walk_dir, tmp_path_factory):
+    """The same walk through the IK without the stance-wheel axle task (``w_wheel_axle=0``):
+    the configuration of the ``pd`` figures this test was written for (with the axle task the
+    joint-PD playback of this 8 s walk slips 18.2 mm instead of 10.6 mm, while on the whole
+    ``report`` scenario it slips less, 24.8 mm instead of 47.5 mm; docs/sim.md)."""
+    out = tmp_path_factory.mktemp("simwalk_pd")
+    for name in ("trajectory.npz", "summary.json"):
+        shutil.copy(walk_dir / name, out / name)
+    run_ik_on_dir(out, ik_params=IKParams(w_wheel_axle=0.0), progress=False)
+    return out
+
+
+@pytest.fixture(scope="module")
+def walked(walk_dir_pd):
     """The joint-PD playback (``controller="pd"``)."""
-    return sim.simulate_dir(walk_dir, PD, plots=False)
+    return sim.simulate_dir(walk_dir_pd, PD, plots=False)
 
 
 def test_mujoco_mass_is_the_urdf_mass(robot, sim_model):

@@ -9,10 +9,16 @@ Level 1 (CoM + feet, 15 rows A₁ x = b₁):
 
     x₁* = argmin ½‖A₁x - b₁‖² + ½ε₁‖x‖²   s.t.  l ≤ x ≤ u,  G x ≤ g
 
-Level 2 (knee, waist orientation, posture):
+Level 2 (knee, waist orientation, posture, stance-wheel axles):
     x* = argmin ½ Σ_t w_t ‖A_t x - b_t‖² + ½ε₂‖x‖²
          s.t.  A₁ x = A₁ x₁*   (level 1's optimum is kept exactly: strict priority)
                l ≤ x ≤ u,  G x ≤ g
+
+Stance-wheel axle task (level 2, ``w_wheel_axle``): with a_i the axle of stance wheel i (world)
+and a_i,ref its direction at touchdown, ȧ = ω_i × a_i = -[a_i]ₓ J_ω,i x, so the rows are
+-[a_i]ₓ J_ω,i x = K_a (a_i,ref - a_i). The CoM and contact-point tasks leave the rotation of a
+standing wheel free; without this task the IK steered stance wheels by 7-40° about the vertical
+(docs/sim.md), which a wheel standing under load can only do by scrubbing on the floor.
 
 Limits at both levels: l, u = max/min of the velocity limits ∓v̄ and the position margins
 k_lim (q_min - q)/δt, k_lim (q_max - q)/δt (so q + δt x stays inside [q_min, q_max]).
@@ -61,6 +67,9 @@ class IKParams:
         knee_clearance: Minimal distance (m) between the knee frames of adjacent legs, along
             the base axis separating them (lateral for left/right, longitudinal for front/rear).
         knee_gain: Velocity-damper gain k ∈ (0, 1] of the clearance constraint.
+        w_wheel_axle, gain_wheel_axle: level-2 weight and CLIK gain (1/s) of the stance-wheel
+            axle task: a stance wheel keeps the axle direction it had at touchdown (no
+            steering, no camber; rolling about the axle stays free). 0 disables it.
         limit_gain: Fraction k_lim ∈ (0, 1] of the position margin allowed per step.
         eps1, eps2: Tikhonov regularisation of the level-1 and level-2 QPs.
         w_level1_weighted: Weight of the level-1 tasks in the weighted single QP.
@@ -79,6 +88,8 @@ class IKParams:
     w_posture_upper: float = 1.0
     knee_clearance: float = 0.20
     knee_gain: float = 0.1
+    w_wheel_axle: float = 1.0
+    gain_wheel_axle: float = 10.0
     limit_gain: float = 0.5
     eps1: float = 1e-8
     eps2: float = 1e-6
@@ -88,7 +99,14 @@ class IKParams:
     def __post_init__(self) -> None:
         if not (np.isfinite(self.dt) and 0 < self.dt <= 0.02):
             raise ParameterError(f"dt must be in (0, 0.02] s, got {self.dt!r}")
-        for name in ("gain_com", "gain_feet", "gain_knee", "gain_waist", "gain_posture"):
+        for name in (
+            "gain_com",
+            "gain_feet",
+            "gain_knee",
+            "gain_waist",
+            "gain_posture",
+            "gain_wheel_axle",
+        ):
             g = getattr(self, name)
             if not (np.isfinite(g) and 0 <= g * self.dt < 1):
                 raise ParameterError(
@@ -101,6 +119,7 @@ class IKParams:
             "w_posture_upper",
             "w_level1_weighted",
             "eps2",
+            "w_wheel_axle",
         ):
             if not getattr(self, name) >= 0:
                 raise ParameterError(f"{name} must be >= 0, got {getattr(self, name)!r}")
@@ -130,6 +149,7 @@ class TaskTargets:
     com_vel: np.ndarray
     feet: np.ndarray
     feet_vel: np.ndarray
+    stance: np.ndarray | None = None
 
 
 @dataclass
@@ -192,8 +212,27 @@ class WholeBodyIK:
         self.S_waist = np.zeros((3, self.n))
         self.S_waist[:, 3:6] = np.eye(3)
         self.eye_n = np.eye(self.n)
+        self._axle_local = self._wheel_axles(robot)
+        self._axle_ref: list[np.ndarray | None] = [None] * 4
         self.set_posture(posture if posture is not None else PostureTargets(robot.q_homing))
         self.timings: list[float] = []
+
+    def _wheel_axles(self, robot: Robot) -> np.ndarray:
+        """(4, 3) wheel axle direction in each contact frame (constant: wheels locked)."""
+        pin = self.pin
+        m, d = self.model, self.data
+        q = robot.q_homing
+        pin.computeJointJacobians(m, d, q)
+        pin.updateFramePlacements(m, d)
+        out = np.zeros((4, 3))
+        for i, f in enumerate(self.frames1):
+            col = int(robot.wheel_v[i])
+            jid = next(j for j in range(1, m.njoints) if m.idx_vs[j] == col)
+            # angular part of the wheel joint's own column, world frame = its axle
+            J = pin.getJointJacobian(m, d, jid, pin.LOCAL_WORLD_ALIGNED)
+            axle = J[3:, col] / np.linalg.norm(J[3:, col])
+            out[i] = d.oMf[f].rotation.T @ axle
+        return out
 
     # ------------------------------------------------------------------ setup
     def set_posture(self, posture: PostureTargets) -> None:
@@ -211,7 +250,9 @@ class WholeBodyIK:
         J_com = pin.jacobianCenterOfMass(m, d, False)
         com = d.com[0].copy()
         lwa = pin.LOCAL_WORLD_ALIGNED
-        J_feet = np.vstack([pin.getFrameJacobian(m, d, f, lwa)[:3] for f in self.frames1])
+        J6 = [pin.getFrameJacobian(m, d, f, lwa) for f in self.frames1]
+        J_feet = np.vstack([J[:3] for J in J6])
+        self._J_ang = [J[3:] for J in J6]
         feet = np.array([d.oMf[f].translation for f in self.frames1])
         J_knee = [pin.getFrameJacobian(m, d, f, lwa)[:3] for f in self.knee_frames]
         knees = np.array([d.oMf[f].translation for f in self.knee_frames])
@@ -264,6 +305,24 @@ class WholeBodyIK:
             blocks.insert(0, A_knee)
             rhs.insert(0, p.gain_knee * (np.asarray(d_nom) - d_knee))
             weights.insert(0, np.full(len(KNEE_PAIRS), p.w_knee))
+        if p.w_wheel_axle > 0 and target.stance is not None:
+            # stance wheels keep their axle direction (no steering, no camber; rolling free):
+            # ȧ = ω × a = -[a]ₓ ω → -[a]ₓ J_ω x = K (a_ref - a), a_ref the axle at touchdown
+            rows, r_rhs = [], []
+            for i in range(4):
+                if not target.stance[i]:
+                    self._axle_ref[i] = None
+                    continue
+                a = self.data.oMf[self.frames1[i]].rotation @ self._axle_local[i]
+                if self._axle_ref[i] is None:
+                    self._axle_ref[i] = a.copy()
+                ax = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+                rows.append(-ax @ self._J_ang[i][:, act])
+                r_rhs.append(p.gain_wheel_axle * (self._axle_ref[i] - a))
+            if rows:
+                blocks.append(np.vstack(rows))
+                rhs.append(np.concatenate(r_rhs))
+                weights.append(np.full(3 * len(rows), p.w_wheel_axle))
         A2 = np.vstack(blocks)
         b2 = np.concatenate(rhs)
         w2 = np.concatenate(weights)

@@ -127,7 +127,7 @@ def track(
     q = q0.copy()
     fallback = 0
     for i in it:
-        target = TaskTargets(refs.com[i], com_ff[i], refs.feet[i], feet_ff[i])
+        target = TaskTargets(refs.com[i], com_ff[i], refs.feet[i], feet_ff[i], refs.stance[i])
         t0 = time.perf_counter()
         x, info = ik.solve(q, target, mode)
         q_next, v = ik.integrate(q, x)
