@@ -122,3 +122,23 @@ def test_plan_satisfies_constraints_and_consistency():
     # global state is the α-combination of the auxiliary ones (eq. 19-21)
     a = mpc.params.alpha
     np.testing.assert_allclose(plan.zmp, a * plan.zmp_A + (1 - a) * plan.zmp_B, atol=1e-9)
+
+
+@pytest.mark.parametrize("partition", ["front-back", "left-right"])
+def test_proxsuite_closed_loop(partition):
+    """The ProxQP backend walks a start, a forward and a sideways segment in closed loop (it
+    declared feasible QPs infeasible at looser infeasibility thresholds) and plans what DAQP
+    plans on the same states."""
+    p = Params(partition=partition)
+    prox, ref = WalkingMPC(p, solver="proxsuite"), WalkingMPC(p, fast=False)
+    A, B = discretize(p.dt)
+    x = np.zeros(6)
+    worst = 0.0
+    for k in range(int(9.0 / p.dt)):
+        t = k * p.dt
+        v = np.array([0.1, 0.0]) if 1 < t < 6 else np.array([0.0, 0.08]) * (t >= 6)
+        pa, pb = prox.step(x, v), ref.step(x, v)
+        assert not pa.recovered
+        worst = max(worst, np.abs(pa.com - pb.com).max(), np.abs(pa.footholds - pb.footholds).max())
+        x = A @ x + B @ pb.jerk[0]
+    assert worst < 1e-4, worst

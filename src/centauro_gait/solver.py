@@ -1,8 +1,9 @@
 """Solver layer: any qpsolvers backend by name, with status, iterations and time.
 
-``"proxsuite"`` (the default) calls ProxQP's dense solver directly with the QP's
-two-sided rows l ≤ C v ≤ u. Every other name is a qpsolvers backend (``"proxqp"`` is
-ProxQP through qpsolvers), which receives the rows split into one-sided G v ≤ h.
+The default is ``"daqp"`` (its own API, two-sided rows). ``"proxsuite"`` calls ProxQP's dense
+solver directly with the QP's two-sided rows l ≤ C v ≤ u. Every other name is a qpsolvers
+backend (``"proxqp"`` is ProxQP through qpsolvers), which receives the rows split into
+one-sided G v ≤ h.
 Splitting a narrow two-sided row into two opposite half-planes makes ProxQP's
 infeasibility detection fire on feasible problems at tight tolerances, hence the
 native path.
@@ -27,13 +28,15 @@ VIOLATION_TOL = 1e-4
 NATIVE = "proxsuite"
 
 #: Settings of the native ProxQP path.
-#: ProxQP's default infeasibility thresholds (1e-4) declare feasible MPC QPs infeasible.
+#: ProxQP's default infeasibility thresholds (1e-4) declare feasible MPC QPs infeasible; at
+#: 1e-9 it still did on 4 of 80 QPs of a 12 s walk (and stopped the closed loop at 3.4 s),
+#: at 1e-12 on none (tests/test_qp.py::test_proxsuite_closed_loop).
 PROXSUITE_SETTINGS = {
     "eps_abs": 1e-9,
     "eps_rel": 0.0,
     "max_iter": 10000,
-    "eps_primal_inf": 1e-9,
-    "eps_dual_inf": 1e-9,
+    "eps_primal_inf": 1e-12,
+    "eps_dual_inf": 1e-12,
 }
 
 #: The objective is scaled by this factor before ProxQP sees it (same minimiser). With the
