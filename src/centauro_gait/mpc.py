@@ -150,6 +150,10 @@ class WalkingMPC(RecedingPlanner):
         except InfeasibleQPError as exc:
             res, slack = self._recover(qp, exc)
             recovered = True
+        return self._plan_from(qp, res, phase, v, setup, recovered, slack)
+
+    def _plan_from(self, qp, res, phase, v, setup: float, recovered: bool, slack: float) -> Plan:
+        """The plan of a solved reference QP (the naive path and the soft-recovery fallback)."""
         return make_plan(
             res.x,
             self.maps,
@@ -235,22 +239,8 @@ class WalkingMPC(RecedingPlanner):
             sres, slack = self._recover(qp, exc)
             self.qp_size = (qp.n_variables, qp.n_inequalities, qp.n_equalities)
             self._last_qp = qp
-            plan = make_plan(
-                sres.x,
-                self.maps,
-                phase,
-                self.feet,
-                v,
-                solver=sres.solver,
-                status=sres.status,
-                iterations=sres.iterations,
-                setup_time=time.perf_counter() - t_start - sres.solve_time,
-                solve_time=sres.solve_time,
-                objective=qp.objective(sres.x),
-                recovered=True,
-                slack=slack,
-            )
-            return plan
+            setup = time.perf_counter() - t_start - sres.solve_time
+            return self._plan_from(qp, sres, phase, v, setup, True, slack)
         self.qp_size = (self._fast.n, 2 * self._fast.m - self._fast.n_pt, 6)
         self._last_qp = None
         plan = make_plan(
