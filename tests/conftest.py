@@ -91,3 +91,16 @@ def square_corners(feet: np.ndarray, delta_p) -> np.ndarray:
     hx, hy = 0.5 * np.asarray(delta_p)
     offs = np.array([[hx, hy], [hx, -hy], [-hx, hy], [-hx, -hy]])
     return (feet[:, None, :] + offs[None]).reshape(-1, 2)
+
+
+def random_segments(
+    rng: np.random.Generator, start: float, end: float, speed_lo: float, gap: tuple[float, float]
+) -> list[Segment]:
+    """Rest until ``start``, then segments of random direction and speed (fraction
+    [speed_lo, 1] of (0.12, 0.08) m/s per axis) every ``gap`` s until ``end``."""
+    segs, t = [Segment(0.0, (0.0, 0.0))], start
+    while t < end:
+        ang, sp = rng.uniform(0, 2 * np.pi), rng.uniform(speed_lo, 1.0)
+        segs.append(Segment(round(t, 2), (0.12 * sp * np.cos(ang), 0.08 * sp * np.sin(ang))))
+        t += rng.uniform(*gap)
+    return segs

@@ -12,6 +12,7 @@ from centauro_gait.gait import build_phase
 from centauro_gait.model import discretize, push_increment
 from centauro_gait.phase_cache import PhaseCache, structure_key
 from centauro_gait.scenario import Push, Scenario, Segment
+from conftest import random_segments
 
 #: The reference path solved tightly: DAQP's default primal tolerance (1e-6 in its scaled
 #: least-distance space) lets the reference violate constraints by up to ~1e-6 and move the
@@ -126,12 +127,7 @@ def _assert_same_qp(qa, qb):
 
 
 def _random_scenario(seed: int, **params) -> Scenario:
-    rng = np.random.default_rng(seed)
-    segs, t = [Segment(0.0, (0.0, 0.0))], 1.0
-    while t < 10.0:
-        ang, sp = rng.uniform(0, 2 * np.pi), rng.uniform(0.0, 1.0)
-        segs.append(Segment(round(t, 2), (0.12 * sp * np.cos(ang), 0.08 * sp * np.sin(ang))))
-        t += rng.uniform(2.0, 5.0)
+    segs = random_segments(np.random.default_rng(seed), 1.0, 10.0, 0.0, (2.0, 5.0))
     return Scenario(f"random-{seed}", 10.0, tuple(segs), (), params)
 
 

@@ -7,7 +7,8 @@ from scipy.spatial import ConvexHull
 
 from centauro_gait.model import discretize, push_increment, zmp_matrix
 from centauro_gait.runner import run_scenario
-from centauro_gait.scenario import Push, Scenario, Segment
+from centauro_gait.scenario import Push, Scenario
+from conftest import random_segments
 
 pytestmark = pytest.mark.scenario
 
@@ -33,11 +34,7 @@ def between_knot_zmp(tr, k: int, n: int = 10) -> np.ndarray:
 
 def random_walk(seed: int) -> Scenario:
     rng = np.random.default_rng(seed)
-    segs, t = [Segment(0.0, (0.0, 0.0))], 2.0
-    while t < 30.0:
-        ang, sp = rng.uniform(0, 2 * np.pi), rng.uniform(0.2, 1.0)
-        segs.append(Segment(round(t, 2), (0.12 * sp * np.cos(ang), 0.08 * sp * np.sin(ang))))
-        t += rng.uniform(5, 9)
+    segs = random_segments(rng, 2.0, 30.0, 0.2, (5, 9))
     force = rng.uniform(-40, 40, size=2)
     return Scenario(
         f"random{seed}",

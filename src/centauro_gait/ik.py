@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 import qpsolvers
@@ -173,6 +174,20 @@ class PostureTargets:
     knee_distance: np.ndarray | None = None
 
 
+class Kinematics(NamedTuple):
+    """What one step needs from the model at q (world frame, report leg order)."""
+
+    com: np.ndarray
+    J_com: np.ndarray
+    feet: np.ndarray
+    J_feet: np.ndarray
+    J_wheel_rot: list[np.ndarray]  # (3, nv) angular Jacobian of each contact frame
+    axles: np.ndarray  # (4, 3) wheel axle directions
+    knees: np.ndarray
+    J_knee: list[np.ndarray]
+    R: np.ndarray
+
+
 class WholeBodyIK:
     """Hierarchical (or weighted) differential IK with precomputed constant parts.
 
@@ -213,7 +228,7 @@ class WholeBodyIK:
         self.S_waist[:, 3:6] = np.eye(3)
         self.eye_n = np.eye(self.n)
         self._axle_local = self._wheel_axles(robot)
-        self._axle_ref: list[np.ndarray | None] = [None] * 4
+        self._axle_ref: list[np.ndarray | None] = [None] * 4  # touchdown axles (world)
         self.set_posture(posture if posture is not None else PostureTargets(robot.q_homing))
         self.timings: list[float] = []
 
@@ -242,27 +257,36 @@ class WholeBodyIK:
         self.R_ref = np.asarray(posture.base_rotation, dtype=float)
 
     # ------------------------------------------------------------- kinematics
-    def _kinematics(self, q: np.ndarray):
+    def _kinematics(self, q: np.ndarray) -> Kinematics:
         pin = self.pin
         m, d = self.model, self.data
         pin.computeJointJacobians(m, d, q)
         pin.updateFramePlacements(m, d)
-        J_com = pin.jacobianCenterOfMass(m, d, False)
-        com = d.com[0].copy()
         lwa = pin.LOCAL_WORLD_ALIGNED
         J6 = [pin.getFrameJacobian(m, d, f, lwa) for f in self.frames1]
-        J_feet = np.vstack([J[:3] for J in J6])
-        self._J_ang = [J[3:] for J in J6]
-        feet = np.array([d.oMf[f].translation for f in self.frames1])
-        J_knee = [pin.getFrameJacobian(m, d, f, lwa)[:3] for f in self.knee_frames]
-        knees = np.array([d.oMf[f].translation for f in self.knee_frames])
-        R = d.oMi[1].rotation.copy()
-        return com, J_com, feet, J_feet, knees, J_knee, R
+        J_com = pin.jacobianCenterOfMass(m, d, False)  # also computes d.com[0]
+        return Kinematics(
+            com=d.com[0].copy(),
+            J_com=J_com,
+            feet=np.array([d.oMf[f].translation for f in self.frames1]),
+            J_feet=np.vstack([J[:3] for J in J6]),
+            J_wheel_rot=[J[3:] for J in J6],
+            axles=np.array(
+                [d.oMf[f].rotation @ a for f, a in zip(self.frames1, self._axle_local, strict=True)]
+            ),
+            knees=np.array([d.oMf[f].translation for f in self.knee_frames]),
+            J_knee=[pin.getFrameJacobian(m, d, f, lwa)[:3] for f in self.knee_frames],
+            R=d.oMi[1].rotation.copy(),
+        )
 
     def measure(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """CoM (3,), feet (4, 3), knees (4, 3) in world and base rotation at ``q``."""
-        com, _, feet, _, knees, _, R = self._kinematics(q)
-        return com, feet, knees, R
+        k = self._kinematics(q)
+        return k.com, k.feet, k.knees, k.R
+
+    def reset_wheel_axles(self) -> None:
+        """Forget the touchdown axles of the axle task (start of a new trajectory)."""
+        self._axle_ref = [None] * 4
 
     def knee_separation(self, knees: np.ndarray, R: np.ndarray) -> np.ndarray:
         kb = knees @ R
@@ -273,7 +297,9 @@ class WholeBodyIK:
         """All matrices of one step: level 1 (A₁, b₁), level 2 (A₂, b₂, weights), limits."""
         p = self.p
         pin = self.pin
-        com, J_com, feet, J_feet, knees, J_knee, R = self._kinematics(q)
+        kin = self._kinematics(q)
+        com, J_com, feet, J_feet = kin.com, kin.J_com, kin.feet, kin.J_feet
+        knees, J_knee, R = kin.knees, kin.J_knee, kin.R
         act = self.act
         e_com = target.com - com
         e_feet = target.feet - feet
@@ -305,7 +331,9 @@ class WholeBodyIK:
             blocks.insert(0, A_knee)
             rhs.insert(0, p.gain_knee * (np.asarray(d_nom) - d_knee))
             weights.insert(0, np.full(len(KNEE_PAIRS), p.w_knee))
-        if p.w_wheel_axle > 0 and target.stance is not None:
+        if target.stance is None:  # no stance information: no touchdown to refer to
+            self.reset_wheel_axles()
+        elif p.w_wheel_axle > 0:
             # stance wheels keep their axle direction (no steering, no camber; rolling free):
             # ȧ = ω × a = -[a]ₓ ω → -[a]ₓ J_ω x = K (a_ref - a), a_ref the axle at touchdown
             rows, r_rhs = [], []
@@ -313,11 +341,11 @@ class WholeBodyIK:
                 if not target.stance[i]:
                     self._axle_ref[i] = None
                     continue
-                a = self.data.oMf[self.frames1[i]].rotation @ self._axle_local[i]
+                a = kin.axles[i]
                 if self._axle_ref[i] is None:
                     self._axle_ref[i] = a.copy()
                 ax = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
-                rows.append(-ax @ self._J_ang[i][:, act])
+                rows.append(-ax @ kin.J_wheel_rot[i][:, act])
                 r_rhs.append(p.gain_wheel_axle * (self._axle_ref[i] - a))
             if rows:
                 blocks.append(np.vstack(rows))

@@ -206,7 +206,11 @@ class WalkingMPC(RecedingPlanner):
         wanted = adaptive_partition(self.partition, v, self.params.adaptive_ratio)
         if wanted == self.partition:
             return
-        if build_phase(self.gait, self.t, v, self.partition).stance[:2].all():
+        if self.fast:  # the phase cache: the solve that follows reuses this phase
+            phase = self._phases.build(self.gait, self.t, v, self.partition)[0]
+        else:
+            phase = build_phase(self.gait, self.t, v, self.partition)
+        if phase.stance[:2].all():
             self.partition = wanted
 
     def _recover(self, qp, exc: InfeasibleQPError):

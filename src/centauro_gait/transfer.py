@@ -126,6 +126,7 @@ def track(
         it = tqdm(it, desc=f"IK {mode}", unit="step", mininterval=0.5, leave=False)
     q = q0.copy()
     fallback = 0
+    ik.reset_wheel_axles()  # a new trajectory: no touchdown axle from an earlier run
     for i in it:
         target = TaskTargets(refs.com[i], com_ff[i], refs.feet[i], feet_ff[i], refs.stance[i])
         t0 = time.perf_counter()
