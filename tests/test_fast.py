@@ -311,3 +311,31 @@ def test_polygon_halfplanes_equal_qhull():
         a, b = (r[np.lexsort(np.round(r, 9).T[::-1])] for r in (a, b))
         assert a.shape == b.shape
         np.testing.assert_allclose(b, a, atol=1e-12)
+
+
+def test_joint_mpc_needs_the_auxiliary_jerk_regularisation():
+    for fast in (True, False):
+        with pytest.raises(ParameterError, match="w_aux_jerk must be > 0"):
+            WalkingMPC(Params(w_aux_jerk=0.0), fast=fast)
+
+
+@pytest.mark.parametrize("weight", ["w_zmp_aux", "w_foot_reg"])
+def test_semidefinite_hessian_falls_back_to_the_reference_path(weight):
+    """Valid zero weights that leave the Hessian semidefinite: the default planner warns and
+    plans on the reference path (same walk as ``fast=False``), ``fast=True`` names the weight."""
+    sc = _scenario(duration=4.0, push=False, **{weight: 0.0})
+    p = sc.make_params()
+    with pytest.raises(ParameterError, match=weight):
+        WalkingMPC(p, fast=True).step(np.zeros(6), (0.1, 0.0))
+    auto, ref = WalkingMPC(p), WalkingMPC(p, fast=False)
+    A, B = discretize(p.dt)
+    x = np.zeros(6)
+    with pytest.warns(UserWarning, match=f"{weight}=0"):
+        for k in range(int(round(sc.duration / p.dt))):
+            v = sc.v_ref(k * p.dt)
+            pa, pb = auto.step(x, v), ref.step(x, v)
+            assert np.abs(pa.com - pb.com).max() < 1e-9
+            assert np.abs(pa.zmp - pb.zmp).max() < 1e-9
+            x = A @ x + B @ pa.jerk[0]
+    assert not auto.fast
+    assert np.linalg.norm(x[2:4]) > 0.02  # it walked

@@ -11,6 +11,7 @@ same QP from cached structure data; ``fast=False`` is the reference rebuild.
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import replace
 
 import numpy as np
@@ -89,11 +90,20 @@ class WalkingMPC(RecedingPlanner):
     ):
         resolve_solver(solver)
         super().__init__(params, com, feet)
+        if self.params.w_aux_jerk <= 0:
+            raise ParameterError(
+                f"w_aux_jerk must be > 0 for the joint MPC, got {self.params.w_aux_jerk!r}: it "
+                "fixes the split of the jerk between the auxiliary systems (Section 3.3); "
+                "without it the QP Hessian is singular and the solvers cycle"
+            )
         self.solver = solver
         #: Partition in use (changes only in ``"adaptive"`` mode).
         self.partition = (
             "front-back" if self.params.partition == "adaptive" else self.params.partition
         )
+        #: ``fast=True`` given explicitly (then a singular Hessian is an error, see
+        #: :meth:`_fast_unavailable`; with the default the planner falls back).
+        self._fast_required = fast is True
         if fast is None:
             fast = solver == "daqp"
         elif fast and solver != "daqp":
@@ -226,6 +236,27 @@ class WalkingMPC(RecedingPlanner):
         viol = qp.violations(res.x)
         return res, max(viol.get(f, 0.0) for f in SOFT_FAMILIES)
 
+    def _fast_unavailable(
+        self, partition: str, x: np.ndarray, v: np.ndarray, t_start: float, exc: Exception
+    ) -> Plan:
+        """The fast path's reduction needs a positive-definite Hessian; some zero weights
+        (``w_zmp_aux``, ``w_foot_reg``) leave it only semidefinite. With
+        ``fast=None`` warn once and continue on the reference path (which solves the
+        semidefinite QP); with ``fast=True`` raise :class:`ParameterError`."""
+        p = self.params
+        zero = [name for name in ("w_zmp_aux", "w_foot_reg") if getattr(p, name) == 0]
+        what = f"with {', '.join(f'{n}=0' for n in zero)}" if zero else "with these weights"
+        msg = f"the fast path needs a positive-definite QP Hessian; {what} it is singular ({exc})"
+        if self._fast_required:
+            raise ParameterError(
+                f"{msg}: make those weights > 0 or use fast=False (the reference path)"
+            ) from None
+        warnings.warn(f"{msg}; continuing on the reference path (fast=False)", stacklevel=3)
+        self.fast = False
+        self._fast = None
+        self._fast_solvers = {}
+        return self._solve(partition, x, v, t_start)
+
     def _step_fast(self, partition: str, x: np.ndarray, v: np.ndarray, t_start: float) -> Plan:
         if partition not in self._fast_solvers:  # one warm start per partition
             self._fast_solvers[partition] = FastQPSolver(self.params, self.maps)
@@ -235,6 +266,8 @@ class WalkingMPC(RecedingPlanner):
             res = self._fast.solve(
                 phase, key, x, v, self.feet, iteration=self.k, t_start=t_start, template=template
             )
+        except np.linalg.LinAlgError as exc:
+            return self._fast_unavailable(partition, x, v, t_start, exc)
         except InfeasibleQPError as exc:
             if self.params.recovery != "soft":
                 raise

@@ -66,7 +66,9 @@ class Params:
         w_footstep: Weight of J_footstep (24).
         w_jerk: Weight of J_jerk (25); not given by the report.
         w_zmp_aux: Weight pulling each auxiliary ZMP to the centre of its foot square.
-        w_aux_jerk: Regularisation of the auxiliary jerks u_A, u_B (makes the split unique).
+        w_aux_jerk: Regularisation of the auxiliary jerks u_A, u_B (makes the split unique;
+            the joint MPC needs it > 0). ``w_zmp_aux = 0`` or ``w_foot_reg = 0`` leave the
+            Hessian semidefinite: the MPC then plans on its reference path (with a warning).
         w_foot_reg: Regularisation of every predicted foothold toward one stride ahead of the
             previous foothold (keeps unused foothold variables determined).
         w_terminal: Weight of the terminal capturability cost ‖ċ_M + c̈_M/ω - v_ref‖².
