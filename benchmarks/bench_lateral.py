@@ -89,14 +89,33 @@ def main() -> None:
     ap.add_argument("--json")
     ap.add_argument("--out", default="bench_lateral")
     ap.add_argument("--support", default=None, help="Params.support (default: the default)")
+    ap.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="override a Params field for every run (VALUE in JSON, e.g. stance_length=0.8)",
+    )
+    ap.add_argument("--walks", default=",".join(WALKS), help="comma-separated subset of walks")
+    ap.add_argument("--modes", default=",".join(MODES), help="comma-separated subset of modes")
     args = ap.parse_args()
     if args.support:
         EXTRA["support"] = args.support
+    for item in args.set:
+        name, _, value = item.partition("=")
+        EXTRA[name] = json.loads(value)
+    walks, modes = args.walks.split(","), args.modes.split(",")
+    for name in walks:
+        if name not in WALKS:
+            ap.error(f"--walks: unknown walk {name!r}, choose from {list(WALKS)}")
+    for mode in modes:
+        if mode not in MODES:
+            ap.error(f"--modes: unknown mode {mode!r}, choose from {list(MODES)}")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     res: dict = {}
-    for name in WALKS:
-        for mode in MODES:
+    for name in walks:
+        for mode in modes:
             tr = run_scenario(scenario(name, mode))
             res.setdefault(name, {})[mode] = f = figures(tr)
             if name == "changing":

@@ -323,7 +323,7 @@ def test_joint_mpc_needs_the_auxiliary_jerk_regularisation():
 def test_semidefinite_hessian_falls_back_to_the_reference_path(weight):
     """Valid zero weights that leave the Hessian semidefinite: the default planner warns and
     plans on the reference path (same walk as ``fast=False``), ``fast=True`` names the weight."""
-    sc = _scenario(duration=4.0, push=False, **{weight: 0.0})
+    sc = _scenario(duration=7.0, push=False, **{weight: 0.0})
     p = sc.make_params()
     with pytest.raises(ParameterError, match=weight):
         WalkingMPC(p, fast=True).step(np.zeros(6), (0.1, 0.0))
@@ -338,4 +338,4 @@ def test_semidefinite_hessian_falls_back_to_the_reference_path(weight):
             assert np.abs(pa.zmp - pb.zmp).max() < 1e-9
             x = A @ x + B @ pa.jerk[0]
     assert not auto.fast
-    assert np.linalg.norm(x[2:4]) > 0.02  # it walked
+    assert x[0] > 0.1  # it walked forward

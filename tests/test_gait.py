@@ -77,3 +77,35 @@ def test_designation_weight_is_one_leg_while_other_swings():
             assert np.all((w >= 0) & (w <= 1))
             assert np.all(w[~ph.stance[:, a]] == 1.0)
             assert np.all(w[~ph.stance[:, b]] == 0.0)
+
+
+@pytest.mark.parametrize("partition", ["front-back", "left-right"])
+@pytest.mark.parametrize("angle", [0.0, 90.0, 37.0, 180.0, -120.0])
+@pytest.mark.parametrize("alpha", [0.5, 0.4])
+def test_diagonal_designation_keeps_the_square_inside_the_stance_triangle(partition, angle, alpha):
+    """While a leg swings, the global designated point α d_A + (1-α) d_B with the nominal
+    feet, and the whole δp-square around it, lie inside the triangle of the three stance
+    feet by at least ``zmp_margin`` (shapely, independent of gait.py); the pinned system
+    stands exactly on the partner of the swinging leg."""
+    from shapely.geometry import Point, Polygon, box
+
+    p = Params(partition=partition, alpha=alpha)
+    feet = p.nominal_offsets
+    v = 0.1 * np.array([np.cos(np.radians(angle)), np.sin(np.radians(angle))])
+    _, phases = _run_gait(p, v, 9.0)
+    checked = 0
+    for ph in phases:
+        for k in np.flatnonzero(ph.stance.sum(axis=1) == 3):
+            stance = np.flatnonzero(ph.stance[k])
+            tri = Polygon(feet[stance])
+            d = np.zeros(2)
+            for s, (a, b) in enumerate(ph.pairs):
+                w = ph.weight[k, s]
+                d += (alpha if s == 0 else 1 - alpha) * ((1 - w) * feet[a] + w * feet[b])
+            hx, hy = 0.5 * np.asarray(p.delta_p)
+            sq = box(d[0] - hx, d[1] - hy, d[0] + hx, d[1] + hy)
+            assert tri.contains(sq), (k, d, feet[stance])
+            for c in sq.exterior.coords:
+                assert tri.exterior.distance(Point(c)) >= p.zmp_margin - 1e-9
+            checked += 1
+    assert checked > 50

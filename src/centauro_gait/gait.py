@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .legs import FOOTSPAN_PAIRS, PARTITIONS
+from .legs import DIAGONAL, FOOTSPAN_PAIRS, PARTITIONS
 from .params import Params
 
 _EPS = 1e-9
@@ -234,18 +234,33 @@ def _support_weight(
 ) -> np.ndarray:
     """Designation weight y(t) of leg b in the pair (a, b), piecewise linear in time.
 
-    y = 1 while a swings (b is the only support), y = 0 while b swings; between two
-    swings of the pair y moves linearly, so the auxiliary ZMP walks from one foot square
-    to the other along the segment between the feet while both stand. In rest slots y
-    returns to ½ (the middle of the pair).
+    y = 1 while a swings (b is the only support), y = 0 while b swings. While a leg v of the
+    *other* pair swings (``designation="diagonal"``, default), that pair's system stands on
+    the partner q of v, and this pair's point is its leg diagonal to q moved by λ =
+    ``params.inset`` toward its other leg: the global designated point
+    α p_q + (1-α)((1-λ) p_diag(q) + λ p_other) is then inside the stance triangle, close to
+    the diagonal q-diag(q), which is what a crawl needs (little ZMP travel between
+    swings). Between these breakpoints (four-stance phases, and the other pair's swings
+    under ``designation="ramp"``) y moves linearly; in rest slots it returns to ½ (the
+    middle of the pair).
     """
     slot, gap = params.slot_time, params.slot_time - params.swing_time
+    diagonal = params.designation == "diagonal"
+    lam = params.inset
     xs: list[float] = []
     ys: list[float] = []
     for i, v in enumerate(vals):
         start = (s0 + i) * slot
         if v in (a, b):
             y = 1.0 if v == a else 0.0
+            xs += [start + gap, start + slot]
+            ys += [y, y]
+        elif diagonal and v >= 0:
+            # the other pair stands on its partner q of the swinging leg v; this pair's
+            # point is its leg diagonal to q, moved by the inset toward its other leg
+            q = next(j for j in range(4) if j not in (a, b, v))
+            y_diag = 1.0 if DIAGONAL[q] == b else 0.0
+            y = (1.0 - lam) * y_diag + lam * (1.0 - y_diag)
             xs += [start + gap, start + slot]
             ys += [y, y]
         elif v == REST:

@@ -23,6 +23,9 @@ URDF_LEG: tuple[int, int, int, int] = (1, 2, 4, 3)
 LEG_SIGN_X: tuple[int, int, int, int] = (1, 1, -1, -1)
 LEG_SIGN_Y: tuple[int, int, int, int] = (1, -1, -1, 1)
 
+#: The leg diagonally opposite each leg (FL-RR, FR-RL), as array indices.
+DIAGONAL: tuple[int, int, int, int] = (2, 3, 0, 1)
+
 #: Partitions of eq. (14)-(21), as array indices (I_A, I_B), Section 3.4.
 PARTITIONS: dict[str, tuple[tuple[int, int], tuple[int, int]]] = {
     "front-back": ((0, 1), (2, 3)),  # I_A = {1, 2}, I_B = {3, 4}

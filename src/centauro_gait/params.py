@@ -31,6 +31,9 @@ PARTITION_MODES = ("front-back", "left-right", "adaptive")
 ADAPTIVE_RULES = ("cost", "direction")
 ADAPTIVE_START = "front-back"
 
+#: Designation rules of the auxiliary supports (see gait.py and docs/method.md).
+DESIGNATIONS = ("diagonal", "ramp")
+
 #: Gravity (m/s²).
 GRAVITY = 9.81
 
@@ -89,6 +92,16 @@ class Params:
         stance_length, stance_width: Nominal stance rectangle (m); p̄_j of (24) are its corners
             relative to the CoM. The default is the centre of the Table 1 footspan bounds.
         v_min_step: Below this reference speed (m/s) no new step is started.
+        designation: Which point of its pair each auxiliary ZMP is held near where footholds
+            are predicted (``gait._support_weight``). ``"diagonal"`` (default): while a leg
+            swings, the pinned system stands on the partner of the swinging leg and the other
+            system sits near its leg diagonal to that partner, moved toward its other leg by
+            :attr:`inset` (the global point lies inside the stance triangle); in four-stance
+            phases the points move linearly. ``"ramp"``: the first rule of this library, the
+            free system walks linearly along its pair between the pair's own swings.
+        designation_inset: λ of the diagonal rule in [0, 0.5]; ``None`` (default): derived so
+            that the δp-square around the global point stays ``zmp_margin`` inside the stance
+            triangle of the nominal rectangle (:attr:`inset`).
         gait_commit_slots: How many slots (T/4 each) ahead the swing leg of a slot is fixed.
         footstep_lead: Aim predicted footholds at the CoM expected at mid-stance (see docs).
         footstep_cost_on_fixed: Apply (24) also to feet standing on fixed footholds (literal).
@@ -135,6 +148,8 @@ class Params:
     stance_length: float = 0.9
     stance_width: float = 0.5
     v_min_step: float = 0.005
+    designation: str = "diagonal"
+    designation_inset: float | None = None
     gait_commit_slots: int = 1
     footstep_lead: bool = True
     footstep_cost_on_fixed: bool = True
@@ -175,6 +190,27 @@ class Params:
     def horizon(self) -> float:
         """Length M·Δt (s) of the prediction horizon."""
         return self.M * self.dt
+
+    @property
+    def inset(self) -> float:
+        """λ of the ``"diagonal"`` designation (``designation_inset``, or derived).
+
+        While leg s swings, the auxiliary system of its pair stands on the partner q of s and
+        the other system's point is (1 - λ) p_diag(q) + λ p_o, with p_o the other leg of that
+        pair. The global point α q + (1 - α)((1 - λ) p_diag + λ p_o) (or with α and 1 - α
+        exchanged) is a convex combination of the stance triangle's vertices, at the distance
+        min(α, 1 - α) λ h from the diagonal edge q-diag, h = LW/√(L² + W²) for the nominal
+        L × W rectangle. The derived λ puts the δp-square around it inside the triangle by
+        ``zmp_margin``: min(α, 1-α) λ h = ½(δp_x n_x + δp_y n_y) + zmp_margin, with
+        n = (W, L)/√(L² + W²) the diagonal's normal (clipped to [0, 0.5]).
+        """
+        if self.designation_inset is not None:
+            return float(self.designation_inset)
+        L, W = self.stance_length, self.stance_width
+        diag = math.hypot(L, W)
+        need = 0.5 * (self.delta_p[0] * W + self.delta_p[1] * L) / diag + self.zmp_margin
+        h = L * W / diag
+        return min(need / (min(self.alpha, 1.0 - self.alpha) * h), 0.5)
 
     @property
     def swing_time(self) -> float:
@@ -228,6 +264,7 @@ class Params:
         for f in fields(self):
             if f.name in (
                 "partition",
+                "designation",
                 "adaptive_rule",
                 "support",
                 "recovery",
@@ -237,6 +274,8 @@ class Params:
             ):
                 continue
             val = getattr(self, f.name)
+            if f.name == "designation_inset" and val is None:
+                continue
             if isinstance(val, bool) or not isinstance(val, (int, float, tuple)):
                 raise ParameterError(f"{f.name} must be a number, got {val!r}")
             finite(f.name)
@@ -263,6 +302,15 @@ class Params:
         if self.adaptive_rule not in ADAPTIVE_RULES:
             raise ParameterError(
                 f"adaptive_rule must be one of {list(ADAPTIVE_RULES)}, got {self.adaptive_rule!r}"
+            )
+        if not isinstance(self.designation, str) or self.designation not in DESIGNATIONS:
+            raise ParameterError(
+                f"designation must be one of {list(DESIGNATIONS)}, got {self.designation!r}"
+            )
+        if self.designation_inset is not None and not 0.0 <= self.designation_inset <= 0.5:
+            raise ParameterError(
+                f"designation_inset must be in [0, 0.5] (or None: derived), "
+                f"got {self.designation_inset!r}"
             )
         if self.adaptive_ratio < 1.0:
             raise ParameterError(f"adaptive_ratio must be >= 1, got {self.adaptive_ratio!r}")

@@ -64,8 +64,8 @@ def canonical_values(vals: tuple[int, ...], current: int) -> tuple:
     ``vals[current]`` is the slot holding ``t0``. Scanning the past slots from the newest,
     once every leg's last swing has been seen, older slots matter to nothing in the phase:
     the mid-stance of a current foothold starts at its leg's last touchdown, the designation
-    weight interpolates from the last breakpoint of its pair (a swing of the pair or a rest
-    slot, newer than or equal to the pair's last swing), and every walking-time difference
+    weight interpolates from its last breakpoint (a swing of any leg or a rest slot, newer
+    than or equal to the pair's last swing), and every walking-time difference
     used by the lead is taken after those instants.
     """
     seen: set[int] = set()
