@@ -91,6 +91,42 @@ def test_switches_only_in_four_stance_without_violations(rule):
         x = x_new
     if rule == "direction":
         assert switches == 1 and used[0] == "front-back" and used[-1] == "left-right"
-    else:  # measured: left-right walking forward, front-back walking sideways
+    else:  # measured: left-right and front-back alternating walking forward, front-back sideways
         assert switches >= 2 and "left-right" in used[: int(15.0 / p.dt)]
         assert used[-1] == "front-back"
+
+
+def _walk_figures(params: dict, v: tuple[float, float], seg: float = 18.0):
+    """Filtered-velocity RMS error (zero-phase 0.2 Hz Butterworth, scipy directly) and raw
+    peak-to-peak oscillation, per axis, over the second half of an ``seg``-second segment."""
+    from scipy.signal import butter, filtfilt
+
+    from centauro_gait.runner import run_scenario
+    from centauro_gait.scenario import Scenario, Segment
+
+    sc = Scenario("w", 2.0 + seg, (Segment(0.0, (0.0, 0.0)), Segment(2.0, v)), (), params)
+    tr = run_scenario(sc)
+    assert tr.fall is None
+    b, a = butter(2, 0.2, fs=1.0 / tr.params.dt)
+    vf = filtfilt(b, a, tr.com_vel, axis=0)
+    sel = tr.t >= 2.0 + seg / 2
+    err = np.sqrt(np.mean((vf[sel] - np.asarray(v)) ** 2, axis=0))
+    return err, np.ptp(tr.com_vel[sel], axis=0)
+
+
+@pytest.mark.scenario
+def test_adaptive_lateral_as_smooth_as_forward_and_forward_no_worse():
+    """Issue 8: lateral walking under adaptive is no worse than forward walking under
+    front-back (per world axis), and forward walking under adaptive is no worse than forward
+    under front-back with the ramp designation, the behaviour before the issue (norm of the
+    per-axis figures; on x alone it is within 0.1 mm/s, see docs/lateral.md)."""
+    ada = {"partition": "adaptive"}
+    fwd_fb, osc_fwd_fb = _walk_figures({}, (0.1, 0.0))
+    lat_ad, osc_lat_ad = _walk_figures(ada, (0.0, 0.08))
+    assert np.all(lat_ad <= fwd_fb) and np.all(osc_lat_ad <= osc_fwd_fb), (lat_ad, fwd_fb)
+    before, osc_before = _walk_figures({"designation": "ramp"}, (0.1, 0.0))
+    fwd_ad, osc_fwd_ad = _walk_figures(ada, (0.1, 0.0))
+    assert np.linalg.norm(fwd_ad) <= np.linalg.norm(before), (fwd_ad, before)
+    assert np.linalg.norm(osc_fwd_ad) <= np.linalg.norm(osc_before), (osc_fwd_ad, osc_before)
+    assert fwd_ad[0] <= before[0] + 1e-4  # x: at most 0.1 mm/s more
+    assert np.all(fwd_ad <= fwd_fb) and np.all(osc_fwd_ad <= osc_fwd_fb)
