@@ -509,6 +509,7 @@ def main() -> None:
     }
     _table(result)
     if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(result, indent=1, default=float))
     plots(Path(args.out), rows, speed_raw, minima, push)
 
