@@ -52,6 +52,10 @@ def test_nominal_stance_within_footspan_and_alpha_weighted(alpha, partition):
         ({"h": float("nan")}, "h"),
         ({"footspan_lr_max": (0.3, 0.4)}, "footspan_lr"),
         ({"delta_p": (0.05, 0.0)}, "delta_p"),
+        ({"designation": "linear"}, "designation"),
+        ({"designation_inset": 0.6}, "designation_inset"),
+        ({"designation_inset": -0.1}, "designation_inset"),
+        ({"designation_inset": float("nan")}, "designation_inset"),
     ],
 )
 def test_bad_parameters_are_named(changes, needle):
@@ -62,3 +66,12 @@ def test_bad_parameters_are_named(changes, needle):
 def test_unknown_parameter_is_named():
     with pytest.raises(ParameterError, match="bogus"):
         Params().replace(bogus=1)
+
+
+def test_derived_inset_grows_with_the_margin_and_the_squares():
+    base = Params()
+    assert 0.0 < base.inset < 0.5
+    assert Params(zmp_margin=0.03).inset > base.inset
+    assert Params(delta_p=(0.08, 0.08)).inset > base.inset
+    assert Params(designation_inset=0.3).inset == 0.3
+    assert Params(zmp_margin=0.2).inset == 0.5  # clipped
