@@ -119,23 +119,23 @@ class CrawlGait:
 
     def swings(
         self, t: float, v_ref: np.ndarray, t_end: float
-    ) -> tuple[int, list[int], list[Swing]]:
+    ) -> tuple[int, list[int], tuple[Swing, ...]]:
         """(first slot index, slot values, swings) around ``t`` up to ``t_end``."""
-        p = self.params
         vals = self.predict(t, v_ref, t_end)
         s0 = self._first_slot
-        gap = p.slot_time - p.swing_time
-        swings = [
-            Swing(
-                leg=v,
-                slot=s0 + i,
-                lift_off=(s0 + i) * p.slot_time + gap,
-                touchdown=(s0 + i + 1) * p.slot_time,
-            )
-            for i, v in enumerate(vals)
-            if v >= 0
-        ]
-        return s0, vals, swings
+        return s0, vals, slot_swings(self.params, s0, vals)
+
+
+def slot_swings(params: Params, s0: int, vals) -> tuple[Swing, ...]:
+    """The swings of the slots ``s0, s0 + 1, ...`` with values ``vals``: the leg of a slot lifts
+    off after the slot's four-stance phase, (β - 3/4)T, and touches down at the slot's end."""
+    slot = params.slot_time
+    gap = slot - params.swing_time
+    return tuple(
+        Swing(leg=v, slot=s0 + i, lift_off=(s0 + i) * slot + gap, touchdown=(s0 + i + 1) * slot)
+        for i, v in enumerate(vals)
+        if v >= 0
+    )
 
 
 @dataclass(frozen=True)
@@ -361,7 +361,7 @@ def build_phase(
         touchdown=touchdown,
         mid_stance=mid,
         footspan_combos=combos,
-        swings=tuple(swings),
+        swings=swings,
         walking=np.array([vals[gait.slot_of(t) - s0] >= 0 for t in times]),
         slot0=s0,
         slot_values=tuple(vals),

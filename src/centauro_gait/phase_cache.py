@@ -32,6 +32,7 @@ from .gait import (
     build_phase,
     designation_weights,
     footspan_combos,
+    slot_swings,
 )
 from .legs import PARTITIONS
 
@@ -97,16 +98,10 @@ def phase_from_slots(
     M, M_P, slot = p.M, p.M_P, p.slot_time
     times = t0 + p.dt * np.arange(M + 1)
     t_look = t0 + p.horizon + 2 * p.T
-    gap = slot - p.swing_time
-    va = np.asarray(vals)
-    idx = np.flatnonzero(va >= 0)
-    legs = va[idx]
-    lift = (s0 + idx) * slot + gap
-    td = (s0 + idx + 1) * slot
-    swings = tuple(
-        Swing(leg=int(j), slot=int(s0 + i), lift_off=float(a), touchdown=float(b))
-        for j, i, a, b in zip(legs, idx, lift, td, strict=True)
-    )
+    swings = slot_swings(p, s0, vals)
+    legs = np.array([s.leg for s in swings], dtype=int)
+    lift = np.array([s.lift_off for s in swings])
+    td = np.array([s.touchdown for s in swings])
     onehot = legs[:, None] == np.arange(4)[None, :]  # (S, 4)
     future = td > t0 + _EPS
 
@@ -148,7 +143,7 @@ def phase_from_slots(
         mid_stance=mid,
         footspan_combos=combos,
         swings=swings,
-        walking=va[slot_idx] >= 0,
+        walking=np.asarray(vals)[slot_idx] >= 0,
         slot0=s0,
         slot_values=tuple(vals),
         slot_time=slot,
@@ -245,17 +240,7 @@ class PhaseCache:
         shift = (s0 - tpl.s0) * p.slot_time
         swings = self._swings.get((s0, vals))
         if swings is None:  # the same for every iteration of a slot
-            gap = p.slot_time - p.swing_time
-            swings = tuple(
-                Swing(
-                    leg=v,
-                    slot=s0 + i,
-                    lift_off=(s0 + i) * p.slot_time + gap,
-                    touchdown=(s0 + i + 1) * p.slot_time,
-                )
-                for i, v in enumerate(vals)
-                if v >= 0
-            )
+            swings = slot_swings(p, s0, vals)
             self._swings = {(s0, vals): swings}
         phase = GaitPhase(
             t0=t0,
