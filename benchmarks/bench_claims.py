@@ -4,14 +4,14 @@
     PYTHONPATH=src python benchmarks/bench_claims.py --quick --json /tmp/q.json --out /tmp/q
 
 (1) speed: the joint QP (``WalkingMPC``) walks the ``report`` scenario; on every state it
-    met, the NLP (:mod:`centauro_gait.nlp`, SLSQP, warm-started from its own previous
+    met, the NLP (:mod:`centauro_gait.planning.baselines.nlp`, SLSQP, warm-started from its own previous
     solution shifted) is solved too. Time per iteration (setup + solve) and solve alone.
 (2) local minima: the NLP from many random initial points on instances sampled from that
     walk (and from states just after a push): final costs against the QP's and the best.
 (3) push recovery: largest force for 0.3 s (-y lateral, +x sagittal) each planner survives
     while walking at 0.1 m/s (no solver failure, CoM within ``DIVERGED_M`` of the centroid
     of its stance feet for 10 s after the push), by bisection.
-(4) conservativeness: the common objective J (:mod:`centauro_gait.common`) of the QP's
+(4) conservativeness: the common objective J (:mod:`centauro_gait.planning.baselines.global_problem`) of the QP's
     solution against the NLP's on the same states.
 
 BLAS threads are pinned to 1 before numpy is imported (for every planner alike): with the
@@ -34,16 +34,16 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from centauro_gait.common import build_global_problem, global_from_qp  # noqa: E402
 from centauro_gait.exceptions import CentauroGaitError  # noqa: E402
-from centauro_gait.model import discretize, push_increment  # noqa: E402
-from centauro_gait.mpc import WalkingMPC  # noqa: E402
-from centauro_gait.nlp import NLPProblem, random_guess, shifted_guess  # noqa: E402
-from centauro_gait.params import Params  # noqa: E402
-from centauro_gait.planners import PLANNERS, make_planner  # noqa: E402
-from centauro_gait.qp import build_qp  # noqa: E402
+from centauro_gait.planning.baselines.global_problem import build_global_problem, global_from_qp  # noqa: E402
+from centauro_gait.planning.baselines.nlp import NLPProblem, random_guess, shifted_guess  # noqa: E402
+from centauro_gait.planning.cart_table import discretize, push_increment  # noqa: E402
+from centauro_gait.planning.mpc import WalkingMPC  # noqa: E402
+from centauro_gait.planning.params import Params  # noqa: E402
+from centauro_gait.planning.qp.build import build_qp  # noqa: E402
+from centauro_gait.planning.registry import PLANNERS, make_planner  # noqa: E402
+from centauro_gait.planning.solve.backends import solve  # noqa: E402
 from centauro_gait.scenario import load_scenario  # noqa: E402
-from centauro_gait.solver import solve  # noqa: E402
 
 #: CoM farther than this (m) from the centroid of its stance feet counts as divergence
 #: (the nominal stance corners are 0.51 m from the centre).

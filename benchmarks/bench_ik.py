@@ -20,11 +20,11 @@ from pathlib import Path
 
 import numpy as np
 
-from centauro_gait.executed import load_run
-from centauro_gait.ik import PostureTargets, TaskTargets, WholeBodyIK
-from centauro_gait.params import Params
-from centauro_gait.synthetic import synthetic_trajectory
-from centauro_gait.transfer import prepare, track
+from centauro_gait.planning.params import Params
+from centauro_gait.runs.trajectory import load_run
+from centauro_gait.wholebody.ik import PostureTargets, TaskTargets, WholeBodyIK
+from centauro_gait.wholebody.pipeline import prepare, track
+from centauro_gait.wholebody.synthetic import synthetic_trajectory
 
 
 def breakdown(ik: WholeBodyIK, refs, q_rows: np.ndarray, n: int = 500) -> dict[str, float]:

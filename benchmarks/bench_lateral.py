@@ -20,10 +20,10 @@ from pathlib import Path
 import numpy as np
 
 from centauro_gait.legs import FOOTSPAN_PAIRS
-from centauro_gait.metrics import zmp_margins
-from centauro_gait.plotting import lowpass, plot_velocity
-from centauro_gait.runner import run_scenario
 from centauro_gait.scenario import Scenario, Segment
+from centauro_gait.walk.metrics import zmp_margins
+from centauro_gait.walk.plots import lowpass, plot_velocity
+from centauro_gait.walk.runner import run_scenario
 
 SEG = 18.0
 WALKS = {

@@ -57,9 +57,9 @@ import numpy as np  # noqa: E402
 
 from centauro_gait import WalkingMPC  # noqa: E402
 from centauro_gait.exceptions import InfeasibleQPError  # noqa: E402
-from centauro_gait.model import discretize, push_increment  # noqa: E402
+from centauro_gait.planning.cart_table import discretize, push_increment  # noqa: E402
+from centauro_gait.planning.solve.backends import available_solvers, solve  # noqa: E402
 from centauro_gait.scenario import load_scenario  # noqa: E402
-from centauro_gait.solver import available_solvers, solve  # noqa: E402
 
 REFERENCE = ("daqp", {"primal_tol": 1e-12})
 

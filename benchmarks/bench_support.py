@@ -15,9 +15,9 @@ import time
 import numpy as np
 
 from centauro_gait.exceptions import InfeasibleQPError
-from centauro_gait.metrics import walk_figures
-from centauro_gait.runner import run_scenario
 from centauro_gait.scenario import Push, Scenario, Segment, load_scenario
+from centauro_gait.walk.metrics import walk_figures
+from centauro_gait.walk.runner import run_scenario
 
 FORMS = {
     "report": {"support": "report"},

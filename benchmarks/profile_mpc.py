@@ -29,7 +29,7 @@ import time  # noqa: E402
 import numpy as np  # noqa: E402
 
 from centauro_gait import WalkingMPC  # noqa: E402
-from centauro_gait.model import discretize, push_increment  # noqa: E402
+from centauro_gait.planning.cart_table import discretize, push_increment  # noqa: E402
 from centauro_gait.scenario import load_scenario  # noqa: E402
 
 

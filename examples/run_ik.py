@@ -15,9 +15,9 @@ import os
 from pathlib import Path
 
 from centauro_gait import load_scenario, run_scenario
-from centauro_gait.animation import write_snapshots
-from centauro_gait.io import write_walk
-from centauro_gait.transfer import run_ik_on_dir
+from centauro_gait.runs.summary import write_walk
+from centauro_gait.wholebody.animation import write_snapshots
+from centauro_gait.wholebody.pipeline import run_ik_on_dir
 
 
 def main(argv: list[str] | None = None) -> None:

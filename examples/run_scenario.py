@@ -15,8 +15,8 @@ import os
 from pathlib import Path
 
 from centauro_gait import load_scenario, run_scenario
-from centauro_gait.io import write_walk
-from centauro_gait.plotting import plot_walk
+from centauro_gait.runs.summary import write_walk
+from centauro_gait.walk.plots import plot_walk
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -12,8 +12,8 @@ import numpy as np  # noqa: E402
 import pytest
 from scipy.spatial import ConvexHull
 
-from centauro_gait.runner import run_scenario
 from centauro_gait.scenario import Push, Scenario, Segment, load_scenario
+from centauro_gait.walk.runner import run_scenario
 
 _CACHE: dict[str, object] = {}
 

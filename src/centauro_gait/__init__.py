@@ -9,16 +9,16 @@ The whole-body IK (``ik``, ``robot``) needs the ``robot`` extra (Pinocchio).
 """
 
 from .exceptions import CentauroGaitError, InfeasibleQPError, ParameterError, ScenarioError
-from .gait import CrawlGait, GaitPhase, build_phase, leg_sequence
 from .legs import LEG_NAMES, PARTITIONS, URDF_LEG
-from .model import build_prediction, discretize, zmp_matrix
-from .mpc import WalkingMPC
-from .params import Params
-from .plan import Plan
-from .qp import QP, build_maps, build_qp
-from .runner import Trajectory, run_scenario
+from .planning.cart_table import build_prediction, discretize, zmp_matrix
+from .planning.gait import CrawlGait, GaitPhase, build_phase, leg_sequence
+from .planning.mpc import WalkingMPC
+from .planning.params import Params
+from .planning.plan import Plan
+from .planning.qp.build import QP, build_maps, build_qp
+from .planning.solve.backends import available_solvers, solve
 from .scenario import Push, Scenario, Segment, load_scenario
-from .solver import available_solvers, solve
+from .walk.runner import Trajectory, run_scenario
 
 __version__ = "0.1.0"
 

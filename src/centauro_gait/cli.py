@@ -8,15 +8,15 @@ import sys
 from pathlib import Path
 
 from .exceptions import CentauroGaitError
-from .planners import PLANNERS
-from .solver import DEFAULT_SOLVER
+from .planning.registry import PLANNERS
+from .planning.solve.backends import DEFAULT_SOLVER
 
 
 def _walk(args: argparse.Namespace) -> int:
-    from .io import write_walk
-    from .runner import run_scenario
+    from .planning.solve.backends import resolve_solver
+    from .runs.summary import write_walk
     from .scenario import load_scenario
-    from .solver import resolve_solver
+    from .walk.runner import run_scenario
 
     resolve_solver(args.solver)
     scenario = load_scenario(args.scenario)
@@ -27,7 +27,7 @@ def _walk(args: argparse.Namespace) -> int:
     out = Path(args.out)
     summ = write_walk(traj, out)
     if not args.no_plots:
-        from .plotting import plot_walk
+        from .walk.plots import plot_walk
 
         plot_walk(traj.arrays(), traj.params.dt, out, scenario.name)
     if traj.fall is not None:
@@ -59,8 +59,8 @@ def _walk(args: argparse.Namespace) -> int:
 
 def _run_ik(out: Path, quiet: bool, plots: bool = True) -> None:
     try:
-        from .animation import animate_run
-        from .transfer import run_ik_on_dir
+        from .wholebody.animation import animate_run
+        from .wholebody.pipeline import run_ik_on_dir
     except ImportError as exc:  # the IK needs the robot extra
         raise CentauroGaitError(
             "the IK needs Pinocchio and example-robot-data "
@@ -92,7 +92,7 @@ def _simulate(args: argparse.Namespace) -> int:
     if not (out / "joints.npz").exists():
         raise CentauroGaitError(f"{out}/joints.npz not found: run 'centauro-gait ik' first")
     try:
-        from .sim import SimParams, simulate_dir
+        from .physics.sim import SimParams, simulate_dir
     except ImportError as exc:  # the simulation needs the robot and sim extras
         raise CentauroGaitError(
             f"the simulation needs Pinocchio and MuJoCo (pip install 'centauro-gait[sim]'): {exc}"

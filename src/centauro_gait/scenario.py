@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from .exceptions import ParameterError, ScenarioError
-from .params import Params
+from .planning.params import Params
 
 if sys.version_info >= (3, 11):
     import tomllib

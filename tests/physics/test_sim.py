@@ -21,14 +21,14 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # before MuJoCo is imported: headless
 pin = pytest.importorskip("pinocchio")
 mujoco = pytest.importorskip("mujoco")
 
-from centauro_gait import sim  # noqa: E402
 from centauro_gait.cli import main  # noqa: E402
-from centauro_gait.ik import IKParams  # noqa: E402
-from centauro_gait.io import write_walk  # noqa: E402
-from centauro_gait.robot import load_robot  # noqa: E402
-from centauro_gait.runner import run_scenario  # noqa: E402
+from centauro_gait.physics import sim  # noqa: E402
+from centauro_gait.runs.summary import write_walk  # noqa: E402
 from centauro_gait.scenario import Scenario, Segment  # noqa: E402
-from centauro_gait.transfer import run_ik_on_dir  # noqa: E402
+from centauro_gait.walk.runner import run_scenario  # noqa: E402
+from centauro_gait.wholebody.ik import IKParams  # noqa: E402
+from centauro_gait.wholebody.pipeline import run_ik_on_dir  # noqa: E402
+from centauro_gait.wholebody.robot import load_robot  # noqa: E402
 
 G = 9.81
 #: Bounds the short walk must meet (docs/sim.md).
@@ -138,8 +138,8 @@ def test_joint_mapping_round_trips_and_matches_kinematics(robot, sim_model):
 
 def test_standing_carries_the_weight_and_stays(robot):
     """The nominal stance held for 1 s: floor forces carry m g, nothing moves."""
-    from centauro_gait.params import Params
-    from centauro_gait.posture import initial_posture
+    from centauro_gait.planning.params import Params
+    from centauro_gait.wholebody.posture import initial_posture
 
     p = Params()
     q0, _, _ = initial_posture(robot, p.stance_length, p.stance_width, p.h, com_xy=np.zeros(2))
@@ -323,7 +323,7 @@ def _rim_jacobian(robot, q, j):
 
 
 def test_wbid_qp_satisfies_dynamics_friction_and_loads(robot, walk_dir):
-    from centauro_gait.wbid import WbidParams, WholeBodyID, reference_from_plan
+    from centauro_gait.physics.balance import WbidParams, WholeBodyID, reference_from_plan
 
     plan = sim.load_plan(walk_dir)
     n = 4000

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from centauro_gait import ParameterError, Params, WalkingMPC
-from centauro_gait.model import discretize
-from centauro_gait.mpc import adaptive_partition, global_cost
+from centauro_gait.planning.cart_table import discretize
+from centauro_gait.planning.mpc import adaptive_partition, global_cost
 from conftest import hull_contains, square_corners
 
 
@@ -101,8 +101,8 @@ def _walk_figures(params: dict, v: tuple[float, float], seg: float = 18.0):
     peak-to-peak oscillation, per axis, over the second half of an ``seg``-second segment."""
     from scipy.signal import butter, filtfilt
 
-    from centauro_gait.runner import run_scenario
     from centauro_gait.scenario import Scenario, Segment
+    from centauro_gait.walk.runner import run_scenario
 
     sc = Scenario("w", 2.0 + seg, (Segment(0.0, (0.0, 0.0)), Segment(2.0, v)), (), params)
     tr = run_scenario(sc)

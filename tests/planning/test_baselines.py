@@ -10,17 +10,17 @@ import numpy as np
 import pytest
 
 from centauro_gait.cli import main as cli_main
-from centauro_gait.common import build_global_problem, global_from_qp
 from centauro_gait.exceptions import ParameterError
 from centauro_gait.legs import FOOTSPAN_PAIRS
-from centauro_gait.model import discretize
-from centauro_gait.mpc import WalkingMPC
-from centauro_gait.nlp import NLPProblem, random_guess
-from centauro_gait.params import Params
-from centauro_gait.planners import make_planner
-from centauro_gait.qp import build_qp
-from centauro_gait.runner import run_scenario
+from centauro_gait.planning.baselines.global_problem import build_global_problem, global_from_qp
+from centauro_gait.planning.baselines.nlp import NLPProblem, random_guess
+from centauro_gait.planning.cart_table import discretize
+from centauro_gait.planning.mpc import WalkingMPC
+from centauro_gait.planning.params import Params
+from centauro_gait.planning.qp.build import build_qp
+from centauro_gait.planning.registry import make_planner
 from centauro_gait.scenario import Scenario, Segment
+from centauro_gait.walk.runner import run_scenario
 from conftest import hull_contains, square_corners
 
 FORWARD = Scenario("forward", 10.0, (Segment(0.0, (0.0, 0.0)), Segment(1.0, (0.1, 0.0))))

@@ -7,10 +7,10 @@ import pytest
 
 from centauro_gait import InfeasibleQPError, ParameterError, Params, WalkingMPC, build_qp
 from centauro_gait.cli import build_parser
-from centauro_gait.fast import FastQPSolver
-from centauro_gait.gait import build_phase
-from centauro_gait.model import discretize, push_increment
-from centauro_gait.phase_cache import PhaseCache, structure_key
+from centauro_gait.planning.cart_table import discretize, push_increment
+from centauro_gait.planning.gait import build_phase
+from centauro_gait.planning.phase import PhaseCache, structure_key
+from centauro_gait.planning.solve.cached import FastQPSolver
 from centauro_gait.scenario import Push, Scenario, Segment
 from conftest import random_segments
 
@@ -300,8 +300,8 @@ def test_fast_flag_selection_and_cli():
 
 def test_polygon_halfplanes_equal_qhull():
     """The fast path's hull of 3-4 feet gives Qhull's half-planes (as a set)."""
-    from centauro_gait.fast import polygon_halfplanes
-    from centauro_gait.qp import _halfplanes
+    from centauro_gait.planning.qp.build import _halfplanes
+    from centauro_gait.planning.solve.cached import polygon_halfplanes
 
     rng = np.random.default_rng(0)
     for _ in range(500):

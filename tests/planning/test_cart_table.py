@@ -3,7 +3,7 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
-from centauro_gait.model import (
+from centauro_gait.planning.cart_table import (
     build_prediction,
     continuous_matrices,
     discretize,

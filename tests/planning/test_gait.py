@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from centauro_gait import CrawlGait, Params, build_phase, leg_sequence
-from centauro_gait.gait import PREP, REST
+from centauro_gait.planning.gait import PREP, REST
 
 
 @pytest.mark.parametrize(

@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 from scipy.spatial import ConvexHull
 
-from centauro_gait.model import discretize, push_increment, zmp_matrix
-from centauro_gait.runner import run_scenario
+from centauro_gait.planning.cart_table import discretize, push_increment, zmp_matrix
 from centauro_gait.scenario import Push, Scenario
+from centauro_gait.walk.runner import run_scenario
 from conftest import random_segments
 
 pytestmark = pytest.mark.scenario

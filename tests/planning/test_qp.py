@@ -4,10 +4,10 @@ from shapely.geometry import Point, box
 from shapely.ops import unary_union
 
 from centauro_gait import Params, WalkingMPC, build_qp, solve
-from centauro_gait.model import discretize
-from centauro_gait.plan import make_plan
-from centauro_gait.qp import support_rows
-from centauro_gait.solver import available_solvers
+from centauro_gait.planning.cart_table import discretize
+from centauro_gait.planning.plan import make_plan
+from centauro_gait.planning.qp.build import support_rows
+from centauro_gait.planning.solve.backends import available_solvers
 
 
 def _mid_walk_problem(steps=70, **params):

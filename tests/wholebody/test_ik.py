@@ -16,15 +16,21 @@ import pytest
 pin = pytest.importorskip("pinocchio")
 
 from centauro_gait.exceptions import IKError, ParameterError  # noqa: E402
-from centauro_gait.executed import load_run, save_run  # noqa: E402
-from centauro_gait.ik import KNEE_PAIRS, IKParams, PostureTargets, TaskTargets, WholeBodyIK  # noqa: E402
 from centauro_gait.legs import URDF_LEG  # noqa: E402
-from centauro_gait.params import Params  # noqa: E402
-from centauro_gait.posture import check_stance, initial_posture, stance_targets  # noqa: E402
-from centauro_gait.references import build_references, com_reference  # noqa: E402
-from centauro_gait.robot import load_robot  # noqa: E402
-from centauro_gait.synthetic import synthetic_trajectory  # noqa: E402
-from centauro_gait.transfer import prepare, run_ik, run_ik_on_dir, track  # noqa: E402
+from centauro_gait.planning.params import Params  # noqa: E402
+from centauro_gait.runs.trajectory import load_run, save_run  # noqa: E402
+from centauro_gait.wholebody.ik import (
+    KNEE_PAIRS,
+    IKParams,
+    PostureTargets,
+    TaskTargets,
+    WholeBodyIK,
+)  # noqa: E402
+from centauro_gait.wholebody.pipeline import prepare, run_ik, run_ik_on_dir, track  # noqa: E402
+from centauro_gait.wholebody.posture import check_stance, initial_posture, stance_targets  # noqa: E402
+from centauro_gait.wholebody.references import build_references, com_reference  # noqa: E402
+from centauro_gait.wholebody.robot import load_robot  # noqa: E402
+from centauro_gait.wholebody.synthetic import synthetic_trajectory  # noqa: E402
 
 MM = 1e-3
 PARAMS = Params()

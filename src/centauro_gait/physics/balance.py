@@ -1,6 +1,6 @@
 """Whole-body inverse-dynamics balance controller (a TSID-like QP at every control step).
 
-Used by :mod:`centauro_gait.sim` when ``SimParams.controller == "wbid"``: unlike the joint PD
+Used by :mod:`centauro_gait.physics.sim` when ``SimParams.controller == "wbid"``: unlike the joint PD
 playback, it closes the loop on the *measured* CoM, base orientation and stance-wheel
 motion and chooses the floor forces itself, inside friction pyramids and with a minimum
 load on every stance wheel.
@@ -26,7 +26,7 @@ The QP is
 
 (J̇_j v: the classical acceleration of the point at v̇ = 0), with λ_j the planned load share
 (ramped over ``load_ramp`` s around touchdown and lift-off,
-:func:`centauro_gait.sim.load_weights`) and p̄_j the wheel's anchor (its
+:func:`centauro_gait.physics.sim.load_weights`) and p̄_j the wheel's anchor (its
 measured ground point shortly after touchdown). The tasks (desired accelerations from the
 reference r and the measured state) are
 
@@ -49,8 +49,8 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from .exceptions import CentauroGaitError, ParameterError
-from .robot import Robot
+from ..exceptions import CentauroGaitError, ParameterError
+from ..wholebody.robot import Robot
 
 
 class WbidError(CentauroGaitError):
@@ -232,7 +232,7 @@ class WholeBodyID:
         self.wheel = wheel
         self.joint_nonwheel = np.flatnonzero(~wheel[6:]) + 6
         self.mass = float(robot.mass)
-        from .legs import URDF_LEG
+        from ..legs import URDF_LEG
 
         self.wheel_joints = [self.model.getJointId(f"j_wheel_{u}") for u in URDF_LEG]
         self.anchor = np.full((4, 2), np.nan)

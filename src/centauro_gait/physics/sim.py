@@ -20,7 +20,7 @@ Pipeline of :func:`simulate_dir`:
    touchdown, so its load goes continuously to and from 0.
    τ_ff = rnea(q, v, a)[6:] - Σ J_jᵀ f_j (joint rows).
 3. **Control** at every reference sample, by ``SimParams.controller``:
-   ``"wbid"`` (default): the whole-body inverse-dynamics QP of :mod:`centauro_gait.wbid` on
+   ``"wbid"`` (default): the whole-body inverse-dynamics QP of :mod:`centauro_gait.physics.balance` on
    the measured state (feedback on CoM, base orientation, swing wheels, posture; floor forces
    in friction pyramids with a minimum load), its torques applied by the motor actuators;
    ``"pd"``: τ = K_p (q_ref - q) + K_d (v_ref - v) + τ_ff per joint with τ_ff of step 2. In
@@ -49,11 +49,11 @@ from typing import Any
 
 import numpy as np
 
-from .exceptions import CentauroGaitError, ParameterError
-from .legs import LEG_NAMES, URDF_LEG
-from .params import GRAVITY
-from .robot import Robot, find_centauro_description, load_robot
-from .wbid import WbidError, WbidParams, WholeBodyID, reference_from_plan
+from ..exceptions import CentauroGaitError, ParameterError
+from ..legs import LEG_NAMES, URDF_LEG
+from ..planning.params import GRAVITY
+from ..wholebody.robot import Robot, find_centauro_description, load_robot
+from .balance import WbidError, WbidParams, WholeBodyID, reference_from_plan
 
 
 class SimError(CentauroGaitError):
@@ -103,7 +103,7 @@ class SimParams:
         slip_grace: Slip is measured from this time (s) after a planned touchdown on.
         duration: Only simulate the first ``duration`` seconds (None: whole file).
         controller: ``"wbid"``: the whole-body inverse-dynamics QP of
-            :mod:`centauro_gait.wbid` (feedback on the measured CoM, base orientation and
+            :mod:`centauro_gait.physics.balance` (feedback on the measured CoM, base orientation and
             wheels; the PD actuators of all joints but the wheels get zero gains);
             ``"pd"``: joint PD + inverse-dynamics feed-forward of the plan (open loop on
             the base; the figures of docs/sim.md before the controller existed).
@@ -976,7 +976,7 @@ def centre_of_pressure(result: SimResult) -> np.ndarray:
 def cop_margins(result: SimResult, stride: int = 1) -> tuple[np.ndarray, np.ndarray]:
     """(sample indices, signed margins (m)) of the CoP in the convex hull of the wheels in
     contact (positive inside; with < 3 wheels the hull is a segment or a point, margin ≤ 0)."""
-    from .metrics import point_polygon, signed_margin
+    from ..walk.metrics import point_polygon, signed_margin
 
     cop = centre_of_pressure(result)
     idx = np.arange(0, result.n, max(1, int(stride)))
@@ -1088,7 +1088,7 @@ def write_sim(run_dir: Path | str, result: SimResult, figures: dict) -> dict[str
         slide_vel=result.slide_vel if result.slide_vel is not None else np.zeros((n, 4, 3)),
     )
     js = run_dir / SIM_FILES["summary"]
-    from .io import _jsonable
+    from ..runs.summary import _jsonable
 
     js.write_text(json.dumps(figures, indent=2, default=_jsonable))
     result.files.update({"npz": npz, "summary": js})
@@ -1221,7 +1221,7 @@ def _render_sticks(result: SimResult, idx: np.ndarray, robot: Robot, size) -> li
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .animation import chain_points, stick_chains
+    from ..wholebody.animation import chain_points, stick_chains
 
     chains = stick_chains(robot)
     pts = chain_points(robot, result.q[idx], chains)

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .legs import DIAGONAL, FOOTSPAN_PAIRS, PARTITIONS
+from ..legs import DIAGONAL, FOOTSPAN_PAIRS, PARTITIONS
 from .params import Params
 
 _EPS = 1e-9

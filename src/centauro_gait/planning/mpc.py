@@ -2,9 +2,9 @@
 
 At every call the gait decides the slots that have started, the footholds of legs
 that touched down since the last call are frozen to the last plan's landing points,
-the QP of :mod:`centauro_gait.qp` is built and solved, and the clock advances by Δt
+the QP of :mod:`centauro_gait.planning.qp.build` is built and solved, and the clock advances by Δt
 (the caller executes the first interval of the plan). The fast path
-(:mod:`centauro_gait.fast`, :mod:`centauro_gait.phase_cache`, default with daqp) solves the
+(:mod:`centauro_gait.planning.solve.cached`, :mod:`centauro_gait.planning.phase`, default with daqp) solves the
 same QP from cached structure data; ``fast=False`` is the reference rebuild.
 """
 
@@ -16,16 +16,16 @@ from dataclasses import replace
 
 import numpy as np
 
-from .exceptions import InfeasibleQPError, ParameterError
-from .fast import FastQPSolver
+from ..exceptions import InfeasibleQPError, ParameterError
 from .gait import build_phase
 from .params import Params
-from .phase_cache import PhaseCache
+from .phase import PhaseCache
 from .plan import Plan, make_plan
-from .qp import build_maps, build_qp
-from .receding import RecedingPlanner, check_vector, clip_velocity  # noqa: F401 (re-export)
-from .recovery import SOFT_FAMILIES, soften
-from .solver import DEFAULT_SOLVER, resolve_solver, solve
+from .planner import RecedingPlanner, check_vector, clip_velocity  # noqa: F401 (re-export)
+from .qp.build import build_maps, build_qp
+from .qp.recovery import SOFT_FAMILIES, soften
+from .solve.backends import DEFAULT_SOLVER, resolve_solver, solve
+from .solve.cached import FastQPSolver
 
 
 def adaptive_partition(current: str, v: np.ndarray, ratio: float) -> str:
@@ -72,9 +72,9 @@ class WalkingMPC(RecedingPlanner):
         solver: qpsolvers backend name (``"proxsuite"`` by default).
         com: Initial planar CoM position; the feet start at the nominal stance around it.
         feet: (4, 2) initial footholds (report order), instead of the nominal stance.
-        fast: ``True``: the fast path (:mod:`centauro_gait.fast`: structure cache, DAQP on the
+        fast: ``True``: the fast path (:mod:`centauro_gait.planning.solve.cached`: structure cache, DAQP on the
             least-distance form, warm start; DAQP only). ``False``: the reference path, every
-            matrix rebuilt by :func:`~centauro_gait.qp.build_qp` and solved cold by
+            matrix rebuilt by :func:`~centauro_gait.planning.qp.build.build_qp` and solved cold by
             ``solver``. ``None`` (default): fast when ``solver`` is ``"daqp"``.
         solver_settings: Backend settings of the reference path (e.g. ``primal_tol``).
     """
@@ -224,7 +224,7 @@ class WalkingMPC(RecedingPlanner):
             self.partition = wanted
 
     def _recover(self, qp, exc: InfeasibleQPError):
-        """Recovery mode: solve the soft QP (:mod:`centauro_gait.recovery`) or re-raise."""
+        """Recovery mode: solve the soft QP (:mod:`centauro_gait.planning.qp.recovery`) or re-raise."""
         if self.params.recovery != "soft":
             raise exc
         soft = soften(qp, self.params.w_slack, self.params.w_slack_l1)

@@ -15,8 +15,8 @@ from typing import Any
 
 import numpy as np
 
-from .exceptions import ParameterError
-from .legs import LEG_SIGN_X, LEG_SIGN_Y, PARTITIONS
+from ..exceptions import ParameterError
+from ..legs import LEG_SIGN_X, LEG_SIGN_Y, PARTITIONS
 
 #: Total mass (kg) of the example-robot-data ``centauro_description`` URDF (arms and head included).
 CENTAURO_MASS = 117.118
@@ -84,7 +84,7 @@ class Params:
         adaptive_rule: How ``"adaptive"`` chooses: ``"cost"`` (default): in every
             four-stance phase (knots 0 and 1) the MPC plans with both partitions and keeps
             the one whose plan has the lower cost of the global CoM motion
-            (:func:`centauro_gait.mpc.global_cost`: tracking, acceleration, jerk, terminal);
+            (:func:`centauro_gait.planning.mpc.global_cost`: tracking, acceleration, jerk, terminal);
             ``"direction"``: the report's reasoning (Section 3.4), left-right while
             |v_y| > ``adaptive_ratio`` |v_x|, front-back while |v_x| > ``adaptive_ratio`` |v_y|.
         adaptive_ratio: Hysteresis of the adaptive switch (≥ 1): the factor by which the other
@@ -115,7 +115,7 @@ class Params:
         zmp_between_knots: Also keep the continuous-time ZMP between knots inside the polygon
             (Bézier control points of the cubic ZMP, exact).
         recovery: ``"soft"``: an infeasible QP is solved again with slack on the support
-            rows and the plan flagged (:mod:`centauro_gait.recovery`); ``"off"``: raise.
+            rows and the plan flagged (:mod:`centauro_gait.planning.qp.recovery`); ``"off"``: raise.
         w_slack, w_slack_l1: Quadratic and linear penalties of the recovery slacks.
         mass: Robot mass (kg), used to turn push forces into accelerations.
         v_max: Largest reference speed (m/s) per axis; faster references are clipped.
@@ -382,7 +382,7 @@ class Params:
             if any(a > b for a, b in zip(lo, hi, strict=True)):
                 raise ParameterError(f"{pair}_min must be <= {pair}_max, got {lo} and {hi}")
         nominal = self.nominal_offsets
-        from .legs import FOOTSPAN_PAIRS
+        from ..legs import FOOTSPAN_PAIRS
 
         for idx, (i, j) in enumerate(FOOTSPAN_PAIRS):
             lo, hi = self.footspan_bounds(idx)

@@ -1,6 +1,6 @@
-"""Cheap gait phases: :func:`centauro_gait.gait.build_phase` cached by relative structure.
+"""Cheap gait phases: :func:`centauro_gait.planning.gait.build_phase` cached by relative structure.
 
-A :class:`~centauro_gait.gait.GaitPhase` is a function of the slot values around ``t0``
+A :class:`~centauro_gait.planning.gait.GaitPhase` is a function of the slot values around ``t0``
 (``vals``, from the first considered slot ``s0``) and of ``t0`` itself. Everything but the
 absolute times is invariant under a shift of whole slots: a phase at ``t0`` with slots
 ``vals`` from ``s0`` is the phase at ``t0' = t0 + (s0' - s0) T/4`` with the same ``vals`` from
@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..legs import PARTITIONS
 from .gait import (
     _EPS,
     REST,
@@ -34,7 +35,6 @@ from .gait import (
     footspan_combos,
     slot_swings,
 )
-from .legs import PARTITIONS
 
 #: Slots considered before the current one (``CrawlGait.predict``'s ``back``).
 _BACK = 8
@@ -89,7 +89,7 @@ def phase_from_slots(
 ) -> GaitPhase:
     """``build_phase(gait, t0, v_ref)`` from the slot values, vectorised over legs and swings.
 
-    Same rules as :func:`centauro_gait.gait.build_phase` (tests compare the two field by
+    Same rules as :func:`centauro_gait.planning.gait.build_phase` (tests compare the two field by
     field): a leg swings on [lift-off, touchdown), its foothold index counts the touchdowns
     after ``t0``; mid-stance of a foothold between its touchdown and the next lift-off.
     """

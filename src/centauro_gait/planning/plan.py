@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .gait import GaitPhase
-from .qp import Layout, Maps
+from .qp.build import Layout, Maps
 
 
 @dataclass(frozen=True)
@@ -28,7 +28,7 @@ class Plan:
         setup_time, solve_time: seconds spent building and solving the QP.
         objective: QP objective at the solution.
         recovered: the hard QP was infeasible and this plan comes from the soft QP
-            (:mod:`centauro_gait.recovery`).
+            (:mod:`centauro_gait.planning.qp.recovery`).
         slack: largest support-constraint violation of the plan (m), 0 unless recovered.
     """
 

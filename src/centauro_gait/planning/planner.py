@@ -1,6 +1,6 @@
 """Receding-horizon bookkeeping shared by every planner (joint QP, fixed footsteps, NLP).
 
-The same crawl gait (:mod:`centauro_gait.gait`), the same clock, the same rule that a leg
+The same crawl gait (:mod:`centauro_gait.planning.gait`), the same clock, the same rule that a leg
 touching down is frozen on the last plan's landing point, the same swing-foot interpolation
 and the same input checks, so the comparison of planners is fair. Only
 :meth:`RecedingPlanner.step` differs between planners.
@@ -13,12 +13,12 @@ import time
 
 import numpy as np
 
-from .common import objective_params
-from .exceptions import ParameterError
+from ..exceptions import ParameterError
+from .baselines.global_problem import objective_params
 from .gait import CrawlGait
 from .params import Params
 from .plan import Plan
-from .qp import build_maps
+from .qp.build import build_maps
 
 _EPS = 1e-9
 
@@ -48,7 +48,7 @@ class RecedingPlanner:
         feet: (4, 2) initial footholds (report order), instead of the nominal stance.
     """
 
-    #: Name used by :func:`centauro_gait.planners.make_planner`.
+    #: Name used by :func:`centauro_gait.planning.registry.make_planner`.
     name = "base"
 
     def __init__(

@@ -1,20 +1,20 @@
 """Planner factory: the joint QP of the report and the two baselines of issue 7, by name.
 
-* ``"joint"``: :class:`~centauro_gait.mpc.WalkingMPC`, the auxiliary-biped QP (the report);
-* ``"fixed"``: :class:`~centauro_gait.fixed.FixedFootstepMPC`, heuristic footholds, eq. (13);
-* ``"nlp"``: :class:`~centauro_gait.nlp.NLPPlanner`, the exact bilinear problem (12).
+* ``"joint"``: :class:`~centauro_gait.planning.mpc.WalkingMPC`, the auxiliary-biped QP (the report);
+* ``"fixed"``: :class:`~centauro_gait.planning.baselines.fixed_footsteps.FixedFootstepMPC`, heuristic footholds, eq. (13);
+* ``"nlp"``: :class:`~centauro_gait.planning.baselines.nlp.NLPPlanner`, the exact bilinear problem (12).
 
 Every planner has ``step(x, v_ref) -> Plan``, ``foot_positions(plan, t)``, ``qp_size``
-and ``solver``, which is all :func:`centauro_gait.runner.run_scenario` uses.
+and ``solver``, which is all :func:`centauro_gait.walk.runner.run_scenario` uses.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-from .exceptions import ParameterError
+from ..exceptions import ParameterError
 from .params import Params
-from .solver import DEFAULT_SOLVER
+from .solve.backends import DEFAULT_SOLVER
 
 PLANNERS: tuple[str, ...] = ("joint", "fixed", "nlp")
 
@@ -29,18 +29,18 @@ def make_planner(
         params: Planner parameters.
         solver: QP backend of the QP planners (``joint``, ``fixed``); the NLP ignores it.
         **options: Keyword arguments of the planner class (e.g. ``method``, ``support``,
-            ``random_init`` of :class:`~centauro_gait.nlp.NLPPlanner`).
+            ``random_init`` of :class:`~centauro_gait.planning.baselines.nlp.NLPPlanner`).
     """
     if name == "joint":
         from .mpc import WalkingMPC
 
         return WalkingMPC(params, solver=solver, **options)
     if name == "fixed":
-        from .fixed import FixedFootstepMPC
+        from .baselines.fixed_footsteps import FixedFootstepMPC
 
         return FixedFootstepMPC(params, solver=solver, **options)
     if name == "nlp":
-        from .nlp import NLPPlanner
+        from .baselines.nlp import NLPPlanner
 
         return NLPPlanner(params, **options)
     raise ParameterError(f"planner must be one of {list(PLANNERS)}, got {name!r}")

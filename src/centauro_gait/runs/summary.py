@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .metrics import walk_figures
-from .runner import Trajectory
+from ..walk.metrics import walk_figures
+from ..walk.runner import Trajectory
 
 
 def summary(traj: Trajectory) -> dict:

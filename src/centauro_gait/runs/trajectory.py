@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .exceptions import ParameterError
-from .params import Params
+from ..exceptions import ParameterError
+from ..planning.params import Params
 
 #: Keys the IK reads from ``trajectory.npz``.
 REQUIRED_KEYS = ("t", "com", "com_vel", "com_acc", "jerk", "feet", "stance")

@@ -10,7 +10,7 @@ import numpy as np
 import shapely
 from shapely.geometry import MultiPoint, Point, box
 
-from .scenario import Scenario
+from ..scenario import Scenario
 
 
 def signed_margin(point: np.ndarray, polygon: shapely.Geometry) -> float:
@@ -71,7 +71,7 @@ def segment_tracking(t: np.ndarray, com_vel: np.ndarray, scenario: Scenario) -> 
 
 
 def walk_figures(traj) -> dict:
-    """Summary figures of a :class:`~centauro_gait.runner.Trajectory`."""
+    """Summary figures of a :class:`~centauro_gait.walk.runner.Trajectory`."""
     p = traj.params
     m_sq, m_pt = zmp_margins(traj.zmp, traj.feet, traj.stance, p.delta_p)
     mt = np.asarray(traj.mpc_time)

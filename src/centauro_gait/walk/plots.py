@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from scipy.signal import butter, filtfilt  # noqa: E402
 
-from .legs import LEG_NAMES  # noqa: E402
+from ..legs import LEG_NAMES  # noqa: E402
 
 LEG_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red")
 

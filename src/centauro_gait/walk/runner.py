@@ -1,7 +1,7 @@
 """Closed-loop scenario runner: the MPC walks a simulated cart-table robot.
 
 The simulated robot integrates the first jerk of every plan exactly over Δt; a push F
-adds the acceleration F / mass to the CoM (see :func:`centauro_gait.model.push_increment`),
+adds the acceleration F / mass to the CoM (see :func:`centauro_gait.planning.cart_table.push_increment`),
 so it enters the measured state of the next MPC iterations.
 """
 
@@ -11,13 +11,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .exceptions import InfeasibleQPError
+from ..exceptions import InfeasibleQPError
+from ..planning.cart_table import discretize, push_increment, zmp_matrix
+from ..planning.params import Params
+from ..planning.registry import make_planner
+from ..planning.solve.backends import DEFAULT_SOLVER
+from ..scenario import Scenario
 from .metrics import point_polygon, signed_margin, square_hull
-from .model import discretize, push_increment, zmp_matrix
-from .params import Params
-from .planners import make_planner
-from .scenario import Scenario
-from .solver import DEFAULT_SOLVER
 
 
 @dataclass
@@ -92,10 +92,10 @@ def _run_scenario(
 ) -> Trajectory:
     """Walk ``scenario`` in closed loop and return the executed trajectory.
 
-    ``planner`` picks the planner by name (:func:`centauro_gait.planners.make_planner`):
+    ``planner`` picks the planner by name (:func:`centauro_gait.planning.registry.make_planner`):
     ``"joint"`` (default, the report's QP), ``"fixed"`` or ``"nlp"`` (the baselines);
     ``planner_options`` are passed to its constructor. ``fast`` selects the joint MPC's path
-    (see :class:`~centauro_gait.mpc.WalkingMPC`; ``False``: the reference path that rebuilds
+    (see :class:`~centauro_gait.planning.mpc.WalkingMPC`; ``False``: the reference path that rebuilds
     and cold-solves every QP).
     """
     p = params if params is not None else scenario.make_params()

@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .exceptions import ParameterError
-from .legs import LEG_NAMES, URDF_LEG
+from ..exceptions import ParameterError
+from ..legs import LEG_NAMES, URDF_LEG
 from .robot import Robot, load_robot
 
 #: Frames of one leg (``{}`` = URDF leg number), hip to ground.

@@ -40,7 +40,7 @@ from typing import NamedTuple
 import numpy as np
 import qpsolvers
 
-from .exceptions import IKError, ParameterError
+from ..exceptions import IKError, ParameterError
 from .robot import Robot
 
 #: Adjacent leg pairs (report order, clockwise) and the base axis separating their knees:
@@ -192,7 +192,7 @@ class WholeBodyIK:
     """Hierarchical (or weighted) differential IK with precomputed constant parts.
 
     Args:
-        robot: Loaded model (:func:`centauro_gait.robot.load_robot`).
+        robot: Loaded model (:func:`centauro_gait.wholebody.robot.load_robot`).
         params: Gains, weights and limits.
         posture: Level-2 targets (posture, base orientation, nominal knee distances).
     """

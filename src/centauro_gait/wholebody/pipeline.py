@@ -1,9 +1,9 @@
 """Transfer a planned walk to joint trajectories: 1 kHz IK over a run and the joints files.
 
 Pipeline of :func:`run_ik_on_dir`: read ``trajectory.npz``/``summary.json``
-(:mod:`centauro_gait.executed`), sample the references at ``rate``
-(:mod:`centauro_gait.references`), converge from ``homing_balanced`` to the nominal stance
-(:mod:`centauro_gait.posture`), run the hierarchical IK (:mod:`centauro_gait.ik`) once per
+(:mod:`centauro_gait.runs.trajectory`), sample the references at ``rate``
+(:mod:`centauro_gait.wholebody.references`), converge from ``homing_balanced`` to the nominal stance
+(:mod:`centauro_gait.wholebody.posture`), run the hierarchical IK (:mod:`centauro_gait.wholebody.ik`) once per
 sample and write ``joints.npz`` and ``joints.csv``.
 
 Feed-forward: at sample i the tasks get v_ff = (r_{i+1} - r_i)/δt (the exact secant of the
@@ -19,10 +19,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .exceptions import ParameterError
-from .executed import ExecutedTrajectory, load_run
+from ..exceptions import ParameterError
+from ..planning.params import Params
+from ..runs.trajectory import ExecutedTrajectory, load_run
 from .ik import IKParams, PostureTargets, TaskTargets, WholeBodyIK
-from .params import Params
 from .posture import StanceCheck, converge, initial_posture
 from .references import References, build_references
 from .robot import Robot, load_robot
@@ -43,7 +43,7 @@ class IKResult:
         com_ref, feet_ref: (N, 3), (N, 4, 3) references (world, report leg order).
         com, feet: (N, 3), (N, 4, 3) achieved CoM and contact points at q_i.
         stance: (N, 4) bool.
-        knee_distance: (N, 4) knee separations of :data:`centauro_gait.ik.KNEE_PAIRS`.
+        knee_distance: (N, 4) knee separations of :data:`centauro_gait.wholebody.ik.KNEE_PAIRS`.
         step_time: (N,) wall time (s) of each IK step (kinematics + QPs).
         n_level2_fallback: Steps where the level-2 QP failed and the level-1 optimum was used.
         mode: ``"hierarchical"`` or ``"weighted"``.

@@ -17,9 +17,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .exceptions import IKError, ParameterError
+from ..exceptions import IKError, ParameterError
+from ..legs import LEG_SIGN_X, LEG_SIGN_Y
 from .ik import IKParams, PostureTargets, TaskTargets, WholeBodyIK
-from .legs import LEG_SIGN_X, LEG_SIGN_Y
 from .robot import Robot
 
 #: Weights and gains used while converging to the initial posture.

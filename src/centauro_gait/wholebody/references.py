@@ -26,8 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .exceptions import ParameterError
-from .executed import ExecutedTrajectory
+from ..exceptions import ParameterError
+from ..runs.trajectory import ExecutedTrajectory
 
 
 @dataclass(frozen=True)

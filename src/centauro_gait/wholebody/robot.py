@@ -22,8 +22,8 @@ from typing import Any
 
 import numpy as np
 
-from .exceptions import IKError, ParameterError
-from .legs import LEG_NAMES, URDF_LEG
+from ..exceptions import IKError, ParameterError
+from ..legs import LEG_NAMES, URDF_LEG
 
 #: Relative location of the model files inside the example-robot-data share directory.
 _CENTAURO_SUBDIR = Path("robots") / "centauro_description"

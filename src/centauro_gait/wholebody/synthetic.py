@@ -5,7 +5,7 @@ bang-bang ramp (jerk +J for ``n_ramp`` knots, then -J, so the ramp velocity gain
 J (n_ramp Δt)² = v), then moves at constant velocity. An optional lateral sway
 c_y(t) = Y (1 - cos ωt) of period 4·slot is added (its jerk -Y ω³ sin ωt averaged over
 each interval; the initial lateral acceleration is Y ω²). The state is propagated exactly
-(same formula as :func:`centauro_gait.references.com_reference`). The gait is a crawl:
+(same formula as :func:`centauro_gait.wholebody.references.com_reference`). The gait is a crawl:
 one leg swings at a time, ``swing`` seconds every ``slot`` seconds, order RL, FL, RR, FR
 (indices 3, 0, 2, 1); a landing point is the nominal offset around the CoM expected at mid-stance.
 """
@@ -14,9 +14,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .exceptions import ParameterError
-from .executed import ExecutedTrajectory
-from .params import Params
+from ..exceptions import ParameterError
+from ..planning.params import Params
+from ..runs.trajectory import ExecutedTrajectory
 
 CRAWL_ORDER = (3, 0, 2, 1)
 

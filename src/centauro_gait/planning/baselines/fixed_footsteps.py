@@ -16,11 +16,11 @@ the CoM there replaced by the reference CoM path from the current CoM. A foothol
 mid-stance is unknown (beyond the lookahead) is put one stride v_ref·T ahead of the
 previous one (the target of the joint QP's foothold regularisation). The heuristic is
 re-evaluated at every iteration until the leg touches down; then it is frozen, as in
-:mod:`centauro_gait.mpc`.
+:mod:`centauro_gait.planning.mpc`.
 
 QP in U ∈ R^{2M} only:
 
-    min_U  J([U; P_heur])                      (common objective of :mod:`centauro_gait.common`,
+    min_U  J([U; P_heur])                      (common objective of :mod:`centauro_gait.planning.baselines.global_problem`,
                                                  i.e. the joint QP's costs; the P-only terms
                                                  are constants)
     s.t.   n̂_e · (z_k(U) - p_i) ≤ 0            for every edge e = (i, j(i)) of the clockwise
@@ -42,13 +42,13 @@ import time
 
 import numpy as np
 
-from .common import GlobalProblem, build_global_problem, support_edges
-from .gait import GaitPhase, build_phase
-from .params import Params
-from .plan import Plan
-from .qp import QP
-from .receding import RecedingPlanner, plan_from_global
-from .solver import DEFAULT_SOLVER, resolve_solver, solve
+from ..gait import GaitPhase, build_phase
+from ..params import Params
+from ..plan import Plan
+from ..planner import RecedingPlanner, plan_from_global
+from ..qp.build import QP
+from ..solve.backends import DEFAULT_SOLVER, resolve_solver, solve
+from .global_problem import GlobalProblem, build_global_problem, support_edges
 
 
 def heuristic_footholds(
@@ -113,7 +113,7 @@ class FixedFootstepMPC(RecedingPlanner):
 
     Args:
         params: Planner parameters (same weights and gait as the joint QP).
-        solver: qpsolvers backend name, as for :class:`~centauro_gait.mpc.WalkingMPC`.
+        solver: qpsolvers backend name, as for :class:`~centauro_gait.planning.mpc.WalkingMPC`.
         com, feet: Initial CoM and footholds, as for ``WalkingMPC``.
     """
 

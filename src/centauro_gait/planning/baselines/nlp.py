@@ -39,13 +39,13 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import BFGS, Bounds, LinearConstraint, NonlinearConstraint, minimize
 
-from .common import GlobalProblem, build_global_problem, support_edges
-from .exceptions import InfeasibleQPError, ParameterError, QPDiagnostics
-from .fixed import heuristic_footholds
-from .gait import build_phase
-from .params import Params
-from .plan import Plan
-from .receding import RecedingPlanner, plan_from_global
+from ...exceptions import InfeasibleQPError, ParameterError, QPDiagnostics
+from ..gait import build_phase
+from ..params import Params
+from ..plan import Plan
+from ..planner import RecedingPlanner, plan_from_global
+from .fixed_footsteps import heuristic_footholds
+from .global_problem import GlobalProblem, build_global_problem, support_edges
 
 METHODS = ("SLSQP", "trust-constr")
 SUPPORTS = ("point", "square")
@@ -193,7 +193,7 @@ class NLPProblem:
 
     # ---------------------------------------------------------------- guesses
     def heuristic_guess(self) -> np.ndarray:
-        """U = 0, P from :func:`~centauro_gait.fixed.heuristic_footholds`, E = 0."""
+        """U = 0, P from :func:`~centauro_gait.planning.baselines.fixed_footsteps.heuristic_footholds`, E = 0."""
         pb = self.problem
         P = heuristic_footholds(pb.params, pb.phase, pb.x0[0:2], pb.v_ref, pb.feet)
         return np.concatenate([np.zeros(self.n_U), P.reshape(-1), np.zeros(self.n_E)])

@@ -34,10 +34,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import ConvexHull
 
-from .gait import GaitPhase
-from .legs import FOOTSPAN_PAIRS
-from .model import Prediction, build_prediction, dcm_velocity_matrix, zmp_matrix
-from .params import Params
+from ...legs import FOOTSPAN_PAIRS
+from ..cart_table import Prediction, build_prediction, dcm_velocity_matrix, zmp_matrix
+from ..gait import GaitPhase
+from ..params import Params
 
 
 @dataclass(frozen=True)
@@ -87,7 +87,7 @@ class Maps:
         ZA, ZB, Z: (M+1, 2, n) auxiliary and global ZMPs (eq. 4 with C_zmp corrected).
         dcm: (2, n) terminal DCM velocity map; Zbez: (M, 3, 2, n) Bézier ZMP control points.
         traj: (12(M+1) + 2M, n) rows of X, Z, ZA, ZB and U stacked, to evaluate a plan with
-            one product (:func:`centauro_gait.plan.make_plan`).
+            one product (:func:`centauro_gait.planning.plan.make_plan`).
     """
 
     layout: Layout

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .qp import QP, Layout
+from .build import QP, Layout
 
 SOFT_FAMILIES = ("zmp_A", "zmp_B", "zmp_point")
 

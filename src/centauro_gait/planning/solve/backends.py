@@ -17,8 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 import qpsolvers
 
-from .exceptions import InfeasibleQPError, ParameterError, QPDiagnostics
-from .qp import QP
+from ...exceptions import InfeasibleQPError, ParameterError, QPDiagnostics
+from ..qp.build import QP
 
 DEFAULT_SOLVER = "daqp"
 

@@ -1,6 +1,6 @@
-"""Fast MPC path: the QP of :mod:`centauro_gait.qp`, cached per gait structure, solved by DAQP.
+"""Fast MPC path: the QP of :mod:`centauro_gait.planning.qp.build`, cached per gait structure, solved by DAQP.
 
-Same problem as :func:`centauro_gait.qp.build_qp` (108 variables, same rows), arranged so that
+Same problem as :func:`centauro_gait.planning.qp.build.build_qp` (108 variables, same rows), arranged so that
 almost nothing is rebuilt per iteration.
 
 **What depends on what.** Write the QP as ``min ½vᵀHv + gᵀv, l ≤ Cv ≤ u, Av = b``.
@@ -28,7 +28,7 @@ knot k + 1 then), give DAQP its initial working set (``sense`` bits active/lower
 touchdown the rows change meaning (a predicted foothold becomes data, the hull normals move)
 and DAQP starts cold. A failed warm solve is retried cold before an error is raised.
 
-**Checks.** Like :func:`centauro_gait.solver.solve`: DAQP's exit flag, finiteness, and the
+**Checks.** Like :func:`centauro_gait.planning.solve.backends.solve`: DAQP's exit flag, finiteness, and the
 largest violation of every constraint family at the returned ``v`` (``VIOLATION_TOL``) before
 a plan is returned; otherwise :class:`InfeasibleQPError` with :class:`QPDiagnostics`.
 """
@@ -44,12 +44,12 @@ import daqp
 import numpy as np
 from scipy.linalg import lapack, solve_triangular
 
-from .exceptions import InfeasibleQPError, QPDiagnostics
-from .gait import GaitPhase
-from .legs import FOOTSPAN_PAIRS
-from .params import Params
-from .qp import QP, Layout, Maps, _halfplanes
-from .solver import VIOLATION_TOL
+from ...exceptions import InfeasibleQPError, QPDiagnostics
+from ...legs import FOOTSPAN_PAIRS
+from ..gait import GaitPhase
+from ..params import Params
+from ..qp.build import QP, Layout, Maps, _halfplanes
+from .backends import VIOLATION_TOL
 
 #: What DAQP reads as an infinite bound.
 DAQP_INF = 1e30
@@ -67,7 +67,7 @@ class Structure:
     that carry no constraint are left out): the e_x, e_y rows of the auxiliary supports in
     use, the footspan rows in use, the hexagon rows n_⊥ of the fixed pairs, the half-planes of
     each point-contact polygon in use (edge-major over its points). ``row_id`` gives each its index
-    in the structural layout of :func:`centauro_gait.qp.build_qp`, for warm starts and
+    in the structural layout of :func:`centauro_gait.planning.qp.build.build_qp`, for warm starts and
     inspection.
 
     Attributes:
@@ -189,7 +189,7 @@ class FastQPSolver:
 
     Args:
         params: Planner parameters.
-        maps: Constant prediction maps (:func:`centauro_gait.qp.build_maps`).
+        maps: Constant prediction maps (:func:`centauro_gait.planning.qp.build.build_maps`).
         cache_size: Gait structures kept (least recently used dropped; ~0.3 MB each; a stride
             of steady walking uses T/Δt = 60).
         warm_start: Start DAQP from the previous working set shifted by one knot.

@@ -1,0 +1,1 @@
+"""MuJoCo physics check (extra ``sim``): MJCF, playback, balance controller, figures."""

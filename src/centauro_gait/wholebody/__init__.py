@@ -1,0 +1,1 @@
+"""Whole-body inverse kinematics of CENTAURO (extra ``robot``: Pinocchio, example-robot-data)."""
