@@ -24,6 +24,22 @@ class ScenarioError(CentauroGaitError, ValueError):
     """A scenario file or scenario description is malformed."""
 
 
+class RunFileError(CentauroGaitError):
+    """A run file (``trajectory.npz``, ``summary.json``, ``joints.npz``, ``sim.npz``) is missing,
+    unreadable, corrupt, of another format version, or belongs to another run.
+
+    Distinct from :class:`ParameterError` (a bad value given by the caller): the message names
+    the file and what is wrong with it.
+
+    Attributes:
+        path: The file concerned.
+    """
+
+    def __init__(self, path, message: str):
+        super().__init__(f"{path}: {message}")
+        self.path = path
+
+
 @dataclass
 class QPDiagnostics:
     """What is known about a failed QP solve."""
@@ -56,3 +72,11 @@ class InfeasibleQPError(CentauroGaitError):
 
 class IKError(CentauroGaitError):
     """The whole-body inverse kinematics failed (unreachable target, QP failure, missing model)."""
+
+
+class SimError(CentauroGaitError):
+    """The MuJoCo simulation cannot be set up (missing package, bad input files)."""
+
+
+class WbidError(CentauroGaitError):
+    """The whole-body inverse-dynamics QP of the balance controller failed (no solution found)."""

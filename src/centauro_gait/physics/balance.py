@@ -49,12 +49,8 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from ..exceptions import CentauroGaitError, ParameterError
+from ..exceptions import ParameterError, WbidError
 from ..wholebody.robot import Robot
-
-
-class WbidError(CentauroGaitError):
-    """The whole-body inverse-dynamics QP failed (no solution found)."""
 
 
 @dataclass(frozen=True)

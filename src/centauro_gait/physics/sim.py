@@ -49,16 +49,11 @@ from typing import Any
 
 import numpy as np
 
-from ..exceptions import CentauroGaitError, ParameterError
+from ..exceptions import ParameterError, SimError, WbidError
 from ..legs import LEG_NAMES, URDF_LEG
 from ..planning.params import GRAVITY
 from ..wholebody.robot import Robot, find_centauro_description, load_robot
-from .balance import WbidError, WbidParams, WholeBodyID, reference_from_plan
-
-
-class SimError(CentauroGaitError):
-    """The MuJoCo simulation cannot be set up (missing package, bad input files)."""
-
+from .balance import WbidParams, WholeBodyID, reference_from_plan
 
 #: Where the sim writes its results inside a run directory.
 SIM_FILES = {
