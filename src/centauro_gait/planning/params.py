@@ -1,38 +1,50 @@
 """Planner parameters: Table 1 of D2.6 plus the choices the report leaves open.
 
-Every field is validated in :meth:`Params.validate` (called on construction)
-and raises :class:`~centauro_gait.exceptions.ParameterError` naming the field
-and its allowed range. The choices the report does not give (CoM height ``h``,
-``w_jerk``, the nominal foot offsets p̄_j of eq. (24), regularisation, terminal
-treatment, designation of foot squares) are documented in ``docs/method.md``.
+Every field is validated in :meth:`Params.validate` (called on construction): an invalid one
+raises :class:`~centauro_gait.exceptions.ParameterError` naming the field and what is allowed.
+A field's kind (number, integer, pair, flag, or its ``Literal`` mode's values) comes from its
+annotation, its range from the rules table ``_RULES``, conditions between fields from the
+small checks of ``_CROSS_CHECKS``.
+The choices the report does not give (CoM height ``h``, ``w_jerk``, the nominal foot offsets
+p̄_j of eq. (24), regularisation, terminal treatment, designation of foot squares) are
+documented in ``docs/method.md``.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, fields, replace
-from typing import Any
+from typing import Any, Literal, get_args, get_origin, get_type_hints
 
 import numpy as np
 
 from ..exceptions import ParameterError
-from ..legs import LEG_SIGN_X, LEG_SIGN_Y, PARTITIONS
+from ..legs import FOOTSPAN_PAIRS, LEG_SIGN_X, LEG_SIGN_Y, PARTITIONS
 
 #: Total mass (kg) of the example-robot-data ``centauro_description`` URDF (arms and head included).
 CENTAURO_MASS = 117.118
 
-#: Support formulations (see docs/method.md).
-SUPPORTS = ("report", "point", "hybrid")
-
 #: Partition modes: the report's two, and "adaptive" (chosen from the velocity reference,
 #: switched only in four-stance phases; see mpc.py and docs/lateral.md).
-PARTITION_MODES = ("front-back", "left-right", "adaptive")
+Partition = Literal["front-back", "left-right", "adaptive"]
 #: How the adaptive mode chooses (see ``Params.adaptive_rule``).
-ADAPTIVE_RULES = ("cost", "direction")
-ADAPTIVE_START = "front-back"
-
+AdaptiveRule = Literal["cost", "direction"]
 #: Designation rules of the auxiliary supports (see gait.py and docs/method.md).
-DESIGNATIONS = ("diagonal", "ramp")
+Designation = Literal["diagonal", "ramp"]
+#: Support formulations (see docs/method.md).
+Support = Literal["report", "point", "hybrid"]
+#: What an infeasible QP does (see ``Params.recovery``).
+Recovery = Literal["soft", "off"]
+
+#: The allowed values of each mode, derived from the aliases above.
+PARTITION_MODES: tuple[str, ...] = get_args(Partition)
+ADAPTIVE_RULES: tuple[str, ...] = get_args(AdaptiveRule)
+DESIGNATIONS: tuple[str, ...] = get_args(Designation)
+SUPPORTS: tuple[str, ...] = get_args(Support)
+RECOVERIES: tuple[str, ...] = get_args(Recovery)
+#: The partition ``"adaptive"`` starts with.
+ADAPTIVE_START: Partition = "front-back"
 
 #: Gravity (m/s²).
 GRAVITY = 9.81
@@ -54,69 +66,80 @@ class Params:
 
     Table 1 of the report gives the defaults of ``M``, ``M_P``, ``dt``, ``delta_p``,
     the footspan bounds, ``T``, ``beta``, ``w_acc``, ``w_vel`` and ``w_footstep``.
+    Pairs are stored as ``(x, y)`` tuples of floats (a list or array is converted). The
+    integer fields ``M``, ``M_P`` and ``gait_commit_slots`` refuse non-integers; a whole
+    float (``20.0``, as a TOML or JSON file may give) is converted to ``int``. Cost weights
+    are unitless factors of their terms (each in the SI units of its quantity squared).
 
     Attributes:
         M: Control horizon length (knots), eq. (9).
-        M_P: Number of predicted footholds per leg, eq. (13).
+        M_P: Number of predicted footholds per leg (count), eq. (13).
         dt: Discretisation step Δt (s).
         delta_p: Side lengths δp (m) of the equivalent-biped foot squares (Section 3.2).
-        footspan_lr_min, footspan_lr_max: Bounds Δp^{1,2} = Δp^{4,3} on p_left - p_right (26).
-        footspan_fb_min, footspan_fb_max: Bounds Δp^{2,3} = Δp^{1,4} on p_front - p_rear (26).
+        footspan_lr_min, footspan_lr_max: Bounds Δp^{1,2} = Δp^{4,3} (m) on p_left - p_right (26).
+        footspan_fb_min, footspan_fb_max: Bounds Δp^{2,3} = Δp^{1,4} (m) on p_front - p_rear (26).
         T: Stride time (s) of the crawl gait.
-        beta: Duty cycle β (fraction of the stride a leg is on the ground), 0.75 ≤ β < 1.
-        w_acc: Weight of J_acc (25).
-        w_vel: Weights (x, y) of J_vel (23).
-        w_footstep: Weight of J_footstep (24).
-        w_jerk: Weight of J_jerk (25); not given by the report.
-        w_zmp_aux: Weight pulling each auxiliary ZMP to the centre of its foot square.
-        w_aux_jerk: Regularisation of the auxiliary jerks u_A, u_B (makes the split unique;
-            the joint MPC needs it > 0). ``w_zmp_aux = 0`` or ``w_foot_reg = 0`` leave the
-            Hessian semidefinite: the MPC then plans on its reference path (with a warning).
-        w_foot_reg: Regularisation of every predicted foothold toward one stride ahead of the
-            previous foothold (keeps unused foothold variables determined).
-        w_terminal: Weight of the terminal capturability cost ‖ċ_M + c̈_M/ω - v_ref‖².
+        beta: Duty cycle β (unitless fraction of the stride a leg is on the ground), 0.75 ≤ β < 1.
+        w_acc: Weight (unitless) of J_acc (25).
+        w_vel: Weights (x, y) (unitless) of J_vel (23).
+        w_footstep: Weight (unitless) of J_footstep (24).
+        w_jerk: Weight (unitless) of J_jerk (25); not given by the report.
+        w_zmp_aux: Weight (unitless) pulling each auxiliary ZMP to the centre of its foot square.
+        w_aux_jerk: Regularisation weight (unitless) of the auxiliary jerks u_A, u_B (makes the
+            split unique; the joint MPC needs it > 0). ``w_zmp_aux = 0`` or ``w_foot_reg = 0``
+            leave the Hessian semidefinite: the MPC then plans on its reference path (with a
+            warning).
+        w_foot_reg: Regularisation weight (unitless) of every predicted foothold toward one
+            stride ahead of the previous foothold (keeps unused foothold variables determined).
+        w_terminal: Weight (unitless) of the terminal capturability cost ‖ċ_M + c̈_M/ω - v_ref‖².
         h: CoM height (m) of the cart-table model (4); ω = sqrt(g/h).
         g: Gravity (m/s²).
-        alpha: Distribution factor α ∈ (0, 1) of eqs. (14)-(15).
-        partition: ``"front-back"`` (I_A = {1,2}), ``"left-right"`` (I_A = {1,4}) or
-            ``"adaptive"``: chosen while walking by ``adaptive_rule``, switched only when all
-            four feet stand at the first two knots.
-        adaptive_rule: How ``"adaptive"`` chooses: ``"cost"`` (default): in every
-            four-stance phase (knots 0 and 1) the MPC plans with both partitions and keeps
-            the one whose plan has the lower cost of the global CoM motion
-            (:func:`centauro_gait.planning.mpc.global_cost`: tracking, acceleration, jerk, terminal);
-            ``"direction"``: the report's reasoning (Section 3.4), left-right while
+        alpha: Distribution factor α ∈ (0, 1) (unitless) of eqs. (14)-(15).
+        partition: Mode (:data:`Partition`): ``"front-back"`` (I_A = {1,2}), ``"left-right"``
+            (I_A = {1,4}) or ``"adaptive"``: chosen while walking by ``adaptive_rule``, switched
+            only when all four feet stand at the first two knots.
+        adaptive_rule: Mode (:data:`AdaptiveRule`): how ``"adaptive"`` chooses: ``"cost"``
+            (default): in every four-stance phase (knots 0 and 1) the MPC plans with both
+            partitions and keeps the one whose plan has the lower cost of the global CoM motion
+            (:func:`centauro_gait.planning.mpc.global_cost`: tracking, acceleration, jerk,
+            terminal); ``"direction"``: the report's reasoning (Section 3.4), left-right while
             |v_y| > ``adaptive_ratio`` |v_x|, front-back while |v_x| > ``adaptive_ratio`` |v_y|.
-        adaptive_ratio: Hysteresis of the adaptive switch (≥ 1): the factor by which the other
-            partition must be better (cost rule) or the velocity ratio (direction rule).
+        adaptive_ratio: Hysteresis (unitless, ≥ 1) of the adaptive switch: the factor by which
+            the other partition must be better (cost rule) or the velocity ratio (direction rule).
         stance_length, stance_width: Nominal stance rectangle (m); p̄_j of (24) are its corners
             relative to the CoM. The default is the centre of the Table 1 footspan bounds.
         v_min_step: Below this reference speed (m/s) no new step is started.
-        designation: Which point of its pair each auxiliary ZMP is held near where footholds
-            are predicted (``gait._support_weight``). ``"diagonal"`` (default): while a leg
-            swings, the pinned system stands on the partner of the swinging leg and the other
-            system sits near its leg diagonal to that partner, moved toward its other leg by
-            :attr:`inset` (the global point lies inside the stance triangle); in four-stance
-            phases the points move linearly. ``"ramp"``: the first rule of this library, the
-            free system walks linearly along its pair between the pair's own swings.
-        designation_inset: λ of the diagonal rule in [0, 0.5]; ``None`` (default): derived so
-            that the δp-square around the global point stays ``zmp_margin`` inside the stance
-            triangle of the nominal rectangle (:attr:`inset`).
-        gait_commit_slots: How many slots (T/4 each) ahead the swing leg of a slot is fixed.
-        footstep_lead: Aim predicted footholds at the CoM expected at mid-stance (see docs).
-        footstep_cost_on_fixed: Apply (24) also to feet standing on fixed footholds (literal).
-        support: ``"hybrid"`` (default): at knots where every stance foot is known (fixed
-            data) the global ZMP is bounded by the exact point-contact polygon (12) of the
-            wheels with ``zmp_margin`` and the auxiliary supports are dropped; at knots with
-            predicted footholds the report's decomposition applies. ``"point"``: the report's
-            auxiliary supports everywhere plus the point-contact polygon where feet are
-            known. ``"report"``: the report's form alone. See docs/method.md.
+        designation: Mode (:data:`Designation`): which point of its pair each auxiliary ZMP is
+            held near where footholds are predicted (``gait._support_weight``). ``"diagonal"``
+            (default): while a leg swings, the pinned system stands on the partner of the
+            swinging leg and the other system sits near its leg diagonal to that partner, moved
+            toward its other leg by :attr:`inset` (the global point lies inside the stance
+            triangle); in four-stance phases the points move linearly. ``"ramp"``: the first
+            rule of this library, the free system walks linearly along its pair between the
+            pair's own swings.
+        designation_inset: λ of the diagonal rule (unitless fraction of the pair's segment) in
+            [0, 0.5]; ``None`` (default): derived so that the δp-square around the global point
+            stays ``zmp_margin`` inside the stance triangle of the nominal rectangle
+            (:attr:`inset`).
+        gait_commit_slots: How many slots (of T/4 each) ahead the swing leg of a slot is fixed.
+        footstep_lead: Flag: aim predicted footholds at the CoM expected at mid-stance (see docs).
+        footstep_cost_on_fixed: Flag: apply (24) also to feet standing on fixed footholds
+            (literal).
+        support: Mode (:data:`Support`): ``"hybrid"`` (default): at knots where every stance
+            foot is known (fixed data) the global ZMP is bounded by the exact point-contact
+            polygon (12) of the wheels with ``zmp_margin`` and the auxiliary supports are
+            dropped; at knots with predicted footholds the report's decomposition applies.
+            ``"point"``: the report's auxiliary supports everywhere plus the point-contact
+            polygon where feet are known. ``"report"``: the report's form alone. See
+            docs/method.md.
         zmp_margin: Safety margin (m) of the point-contact constraint.
-        zmp_between_knots: Also keep the continuous-time ZMP between knots inside the polygon
-            (Bézier control points of the cubic ZMP, exact).
-        recovery: ``"soft"``: an infeasible QP is solved again with slack on the support
-            rows and the plan flagged (:mod:`centauro_gait.planning.qp.recovery`); ``"off"``: raise.
-        w_slack, w_slack_l1: Quadratic and linear penalties of the recovery slacks.
+        zmp_between_knots: Flag: also keep the continuous-time ZMP between knots inside the
+            polygon (Bézier control points of the cubic ZMP, exact).
+        recovery: Mode (:data:`Recovery`): ``"soft"``: an infeasible QP is solved again with
+            slack on the support rows and the plan flagged
+            (:mod:`centauro_gait.planning.qp.recovery`); ``"off"``: raise.
+        w_slack, w_slack_l1: Quadratic and linear penalty weights (unitless) of the recovery
+            slacks (m).
         mass: Robot mass (kg), used to turn push forces into accelerations.
         v_max: Largest reference speed (m/s) per axis; faster references are clipped.
     """
@@ -142,37 +165,33 @@ class Params:
     h: float = 0.73
     g: float = GRAVITY
     alpha: float = 0.5
-    partition: str = "front-back"
-    adaptive_rule: str = "cost"
+    partition: Partition = "front-back"
+    adaptive_rule: AdaptiveRule = "cost"
     adaptive_ratio: float = 1.2
     stance_length: float = 0.9
     stance_width: float = 0.5
     v_min_step: float = 0.005
-    designation: str = "diagonal"
+    designation: Designation = "diagonal"
     designation_inset: float | None = None
     gait_commit_slots: int = 1
     footstep_lead: bool = True
     footstep_cost_on_fixed: bool = True
-    support: str = "hybrid"
+    support: Support = "hybrid"
     zmp_margin: float = 0.01
     zmp_between_knots: bool = True
-    recovery: str = "soft"
+    recovery: Recovery = "soft"
     w_slack: float = 1e6
     w_slack_l1: float = 1e4
     mass: float = CENTAURO_MASS
     v_max: tuple[float, float] = (0.2, 0.12)
 
     def __post_init__(self) -> None:
-        for name in (
-            "delta_p",
-            "footspan_lr_min",
-            "footspan_lr_max",
-            "footspan_fb_min",
-            "footspan_fb_max",
-            "w_vel",
-            "v_max",
-        ):
-            object.__setattr__(self, name, _pair(getattr(self, name), name))
+        for name, (kind, _) in _KINDS.items():
+            value = getattr(self, name)
+            if kind == "pair":
+                object.__setattr__(self, name, _pair(value, name))
+            elif kind == "integer" and isinstance(value, float) and value.is_integer():
+                object.__setattr__(self, name, int(value))
         self.validate()
 
     # ------------------------------------------------------------------ derived
@@ -254,147 +273,20 @@ class Params:
 
     # --------------------------------------------------------------- validation
     def validate(self) -> None:
-        """Raise :class:`ParameterError` naming the first invalid field."""
+        """Raise :class:`ParameterError` naming the first invalid field.
 
-        def finite(name: str) -> None:
-            val = np.asarray(getattr(self, name), dtype=float)
-            if not np.all(np.isfinite(val)):
-                raise ParameterError(f"{name} must be finite, got {getattr(self, name)!r}")
-
-        for f in fields(self):
-            if f.name in (
-                "partition",
-                "designation",
-                "adaptive_rule",
-                "support",
-                "recovery",
-                "footstep_lead",
-                "footstep_cost_on_fixed",
-                "zmp_between_knots",
-            ):
-                continue
-            val = getattr(self, f.name)
-            if f.name == "designation_inset" and val is None:
-                continue
-            if isinstance(val, bool) or not isinstance(val, (int, float, tuple)):
-                raise ParameterError(f"{f.name} must be a number, got {val!r}")
-            finite(f.name)
-        if int(self.gait_commit_slots) != self.gait_commit_slots or self.gait_commit_slots < 0:
-            raise ParameterError(
-                f"gait_commit_slots must be an integer >= 0, got {self.gait_commit_slots!r}"
-            )
-        for name in ("M", "M_P"):
-            val = getattr(self, name)
-            if int(val) != val or val < 1:
-                raise ParameterError(f"{name} must be an integer >= 1, got {val!r}")
-        for name in ("dt", "T", "h", "g", "mass", "stance_length", "stance_width"):
-            if getattr(self, name) <= 0:
-                raise ParameterError(f"{name} must be > 0, got {getattr(self, name)!r}")
-        if min(self.delta_p) <= 0:
-            raise ParameterError(f"delta_p must be > 0 on both axes, got {self.delta_p!r}")
-        if not 0.75 <= self.beta < 1.0:
-            raise ParameterError(
-                f"beta (duty cycle) must be in [0.75, 1) so that at least three legs stand, "
-                f"got {self.beta!r}"
-            )
-        if not 0.0 < self.alpha < 1.0:
-            raise ParameterError(f"alpha must be in the open interval (0, 1), got {self.alpha!r}")
-        if self.adaptive_rule not in ADAPTIVE_RULES:
-            raise ParameterError(
-                f"adaptive_rule must be one of {list(ADAPTIVE_RULES)}, got {self.adaptive_rule!r}"
-            )
-        if not isinstance(self.designation, str) or self.designation not in DESIGNATIONS:
-            raise ParameterError(
-                f"designation must be one of {list(DESIGNATIONS)}, got {self.designation!r}"
-            )
-        if self.designation_inset is not None and not 0.0 <= self.designation_inset <= 0.5:
-            raise ParameterError(
-                f"designation_inset must be in [0, 0.5] (or None: derived), "
-                f"got {self.designation_inset!r}"
-            )
-        if self.adaptive_ratio < 1.0:
-            raise ParameterError(f"adaptive_ratio must be >= 1, got {self.adaptive_ratio!r}")
-        if not isinstance(self.recovery, str) or self.recovery not in ("soft", "off"):
-            raise ParameterError(f"recovery must be 'soft' or 'off', got {self.recovery!r}")
-        if not isinstance(self.support, str) or self.support not in SUPPORTS:
-            raise ParameterError(f"support must be one of {SUPPORTS}, got {self.support!r}")
-        if not 0.0 <= self.zmp_margin < 0.5 * min(self.stance_length, self.stance_width):
-            raise ParameterError(
-                f"zmp_margin must be in [0, {0.5 * min(self.stance_length, self.stance_width)}) m, "
-                f"got {self.zmp_margin!r}"
-            )
-        if not isinstance(self.partition, str) or self.partition not in PARTITION_MODES:
-            raise ParameterError(
-                f"partition must be one of {list(PARTITION_MODES)}, got {self.partition!r}"
-            )
-        if self.partition == "adaptive" and self.alpha != 0.5:
-            raise ParameterError(
-                f"partition='adaptive' needs alpha = 0.5 (the nominal stance depends on the "
-                f"partition when alpha != 0.5), got alpha={self.alpha!r}"
-            )
-        for name in (
-            "w_acc",
-            "w_footstep",
-            "w_jerk",
-            "w_zmp_aux",
-            "w_aux_jerk",
-            "w_foot_reg",
-            "w_terminal",
-            "v_min_step",
-            "w_slack",
-            "w_slack_l1",
-        ):
-            if getattr(self, name) < 0:
-                raise ParameterError(f"{name} must be >= 0, got {getattr(self, name)!r}")
-        if min(self.w_vel) < 0:
-            raise ParameterError(f"w_vel must be >= 0 on both axes, got {self.w_vel!r}")
-        if min(self.v_max) <= 0:
-            raise ParameterError(f"v_max must be > 0 on both axes, got {self.v_max!r}")
-        if self.w_jerk <= 0 and self.w_aux_jerk <= 0:
-            raise ParameterError("w_jerk or w_aux_jerk must be > 0 (the QP Hessian is singular)")
-        for name in ("footstep_lead", "footstep_cost_on_fixed", "zmp_between_knots"):
-            if not isinstance(getattr(self, name), bool):
-                raise ParameterError(f"{name} must be true or false, got {getattr(self, name)!r}")
-        if self.horizon < self.slot_time - 1e-12:
-            raise ParameterError(
-                f"the horizon M*dt = {self.horizon:.3g} s is too short for the gait: it must be "
-                f">= T/4 = {self.slot_time:.3g} s so that every landing is planned before lift-off"
-            )
-        if self.dt > self.slot_time:
-            raise ParameterError(f"dt must be <= T/4 = {self.slot_time}, got {self.dt!r}")
-        if self.swing_time < self.dt:
-            raise ParameterError(
-                f"beta={self.beta} and T={self.T} give a swing of {self.swing_time:.3g} s, shorter "
-                f"than dt={self.dt}; need (1-beta)*T >= dt"
-            )
-        # A leg swings at most once every two slots (see gait.py), so the horizon must not
-        # hold more touchdowns of one leg than there are predicted footholds.
-        max_touchdowns = math.floor(self.horizon / (2 * self.slot_time)) + 1
-        if max_touchdowns > self.M_P:
-            raise ParameterError(
-                f"M_P must be >= {max_touchdowns} for a horizon of M*dt = {self.horizon:.3g} s "
-                f"and stride T = {self.T} s, got M_P={self.M_P}"
-            )
-        for pair, (lo, hi) in (
-            ("footspan_lr", (self.footspan_lr_min, self.footspan_lr_max)),
-            ("footspan_fb", (self.footspan_fb_min, self.footspan_fb_max)),
-        ):
-            if any(a > b for a, b in zip(lo, hi, strict=True)):
-                raise ParameterError(f"{pair}_min must be <= {pair}_max, got {lo} and {hi}")
-        nominal = self.nominal_offsets
-        from ..legs import FOOTSPAN_PAIRS
-
-        for idx, (i, j) in enumerate(FOOTSPAN_PAIRS):
-            lo, hi = self.footspan_bounds(idx)
-            d = nominal[i] - nominal[j]
-            if np.any(d < lo - 1e-12) or np.any(d > hi + 1e-12):
-                name = "footspan_lr" if idx < 2 else "footspan_fb"
-                raise ParameterError(
-                    f"{name}_min/{name}_max = {lo.tolist()}/{hi.tolist()} exclude the nominal "
-                    "stance "
-                    f"(stance_length={self.stance_length}, stance_width={self.stance_width} gives "
-                    f"p_{i + 1} - p_{j + 1} = {np.round(d, 4).tolist()})"
-                )
+        Three passes, each in field order: the kind of every field (from its annotation:
+        finite number, integer, pair, flag, one of its mode's values), its range
+        (``_RULES``), then the conditions between fields (``_CROSS_CHECKS``).
+        """
+        for name, (kind, allowed) in _KINDS.items():
+            _check_kind(name, kind, allowed, getattr(self, name))
+        for rule in _RULES:
+            value = getattr(self, rule.name)
+            if not rule.ok(value):
+                raise ParameterError(f"{rule.name} must be {rule.allowed}, got {value!r}")
+        for check in _CROSS_CHECKS:
+            check(self)
 
     # ------------------------------------------------------------------ helpers
     def replace(self, **changes: Any) -> Params:
@@ -413,3 +305,153 @@ class Params:
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
+
+
+# ------------------------------------------------------------------ validation rules
+def _kind(hint: Any) -> tuple[str, tuple[str, ...]]:
+    """(kind, allowed values of a mode) of a field from its annotation (see :func:`_check_kind`)."""
+    if get_origin(hint) is Literal:
+        return "mode", get_args(hint)
+    kinds = {bool: "flag", int: "integer", float: "number", tuple[float, float]: "pair"}
+    if hint in kinds:
+        return kinds[hint], ()
+    if hint == float | None:
+        return "optional", ()
+    raise TypeError(f"no validation kind for the annotation {hint!r}")  # a new field's type
+
+
+def _check_kind(name: str, kind: str, allowed: tuple[str, ...], value: Any) -> None:
+    """Raise :class:`ParameterError` unless ``value`` is of its field's kind: ``mode``: one of
+    ``allowed`` (its ``Literal``'s values); ``flag``: a bool; ``number``, ``integer`` (integral:
+    ``_RULES``), ``optional`` (or None), ``pair`` (tuple of two floats): finite numbers."""
+    if kind == "mode":
+        if not isinstance(value, str) or value not in allowed:
+            raise ParameterError(f"{name} must be one of {list(allowed)}, got {value!r}")
+        return
+    if kind == "flag":
+        if not isinstance(value, bool):
+            raise ParameterError(f"{name} must be true or false, got {value!r}")
+        return
+    if kind == "optional" and value is None:
+        return
+    if kind != "pair" and (isinstance(value, bool) or not isinstance(value, (int, float))):
+        raise ParameterError(f"{name} must be a number, got {value!r}")
+    if not np.all(np.isfinite(np.asarray(value, dtype=float))):
+        raise ParameterError(f"{name} must be finite, got {value!r}")
+
+
+@dataclass(frozen=True)
+class _Rule:
+    """Range of one field: ``ok(value)`` holds, else "<name> must be <allowed>, got <value>"."""
+
+    name: str
+    ok: Callable[[Any], bool]
+    allowed: str
+
+
+_POSITIVE = ("dt", "T", "h", "g", "mass", "stance_length", "stance_width")
+_NON_NEGATIVE = tuple(
+    "w_acc w_footstep w_jerk w_zmp_aux w_aux_jerk w_foot_reg w_terminal v_min_step w_slack"
+    " w_slack_l1".split()
+)
+
+#: The range of every field that has one (kinds are checked before, so values are finite).
+_RULES: tuple[_Rule, ...] = (
+    _Rule("gait_commit_slots", lambda v: isinstance(v, int) and v >= 0, "an integer >= 0"),
+    *(_Rule(n, lambda v: isinstance(v, int) and v >= 1, "an integer >= 1") for n in ("M", "M_P")),
+    *(_Rule(n, lambda v: v > 0, "> 0") for n in _POSITIVE),
+    _Rule("delta_p", lambda v: min(v) > 0, "> 0 on both axes"),
+    _Rule("beta", lambda v: 0.75 <= v < 1.0, "in [0.75, 1) (duty cycle: three legs stand)"),
+    _Rule("alpha", lambda v: 0.0 < v < 1.0, "in the open interval (0, 1)"),
+    _Rule("designation_inset", lambda v: v is None or 0 <= v <= 0.5, "in [0, 0.5] (None: derived)"),
+    _Rule("adaptive_ratio", lambda v: v >= 1.0, ">= 1"),
+    *(_Rule(n, lambda v: v >= 0, ">= 0") for n in _NON_NEGATIVE),
+    _Rule("w_vel", lambda v: min(v) >= 0, ">= 0 on both axes"),
+    _Rule("v_max", lambda v: min(v) > 0, "> 0 on both axes"),
+)
+
+
+def _check_zmp_margin(p: Params) -> None:
+    bound = 0.5 * min(p.stance_length, p.stance_width)
+    if not 0.0 <= p.zmp_margin < bound:
+        raise ParameterError(
+            f"zmp_margin must be in [0, {bound}) m (half the nominal stance), got {p.zmp_margin!r}"
+        )
+
+
+def _check_adaptive_alpha(p: Params) -> None:
+    if p.partition == "adaptive" and p.alpha != 0.5:
+        raise ParameterError(
+            f"partition='adaptive' needs alpha = 0.5 (the nominal stance depends on the "
+            f"partition when alpha != 0.5), got alpha={p.alpha!r}"
+        )
+
+
+def _check_regularisation(p: Params) -> None:
+    if p.w_jerk <= 0 and p.w_aux_jerk <= 0:
+        raise ParameterError("w_jerk or w_aux_jerk must be > 0 (the QP Hessian is singular)")
+
+
+def _check_timing(p: Params) -> None:
+    """Horizon M·Δt ≥ T/4, Δt ≤ T/4 and swing (1-β)T ≥ Δt."""
+    if p.horizon < p.slot_time - 1e-12:
+        raise ParameterError(
+            f"the horizon M*dt = {p.horizon:.3g} s is too short for the gait: it must be "
+            f">= T/4 = {p.slot_time:.3g} s so that every landing is planned before lift-off"
+        )
+    if p.dt > p.slot_time:
+        raise ParameterError(f"dt must be <= T/4 = {p.slot_time}, got {p.dt!r}")
+    if p.swing_time < p.dt:
+        raise ParameterError(
+            f"beta={p.beta} and T={p.T} give a swing of {p.swing_time:.3g} s, shorter "
+            f"than dt={p.dt}; need (1-beta)*T >= dt"
+        )
+
+
+def _check_predicted_footholds(p: Params) -> None:
+    """A leg swings at most once every two slots (see gait.py), so the horizon must not hold
+    more touchdowns of one leg than there are predicted footholds."""
+    max_touchdowns = math.floor(p.horizon / (2 * p.slot_time)) + 1
+    if max_touchdowns > p.M_P:
+        raise ParameterError(
+            f"M_P must be >= {max_touchdowns} for a horizon of M*dt = {p.horizon:.3g} s "
+            f"and stride T = {p.T} s, got M_P={p.M_P}"
+        )
+
+
+def _check_footspan(p: Params) -> None:
+    """Footspan bounds ordered (min <= max), and the nominal stance inside them (26)."""
+    for pair, (lo, hi) in (
+        ("footspan_lr", (p.footspan_lr_min, p.footspan_lr_max)),
+        ("footspan_fb", (p.footspan_fb_min, p.footspan_fb_max)),
+    ):
+        if any(a > b for a, b in zip(lo, hi, strict=True)):
+            raise ParameterError(f"{pair}_min must be <= {pair}_max, got {lo} and {hi}")
+    nominal = p.nominal_offsets
+    for idx, (i, j) in enumerate(FOOTSPAN_PAIRS):
+        lo, hi = p.footspan_bounds(idx)
+        d = nominal[i] - nominal[j]
+        if np.any(d < lo - 1e-12) or np.any(d > hi + 1e-12):
+            name = "footspan_lr" if idx < 2 else "footspan_fb"
+            raise ParameterError(
+                f"{name}_min/{name}_max = {lo.tolist()}/{hi.tolist()} exclude the nominal stance "
+                f"(stance_length={p.stance_length}, stance_width={p.stance_width} gives "
+                f"p_{i + 1} - p_{j + 1} = {np.round(d, 4).tolist()})"
+            )
+
+
+#: Field name → (kind, allowed values of a mode), in field order, from the annotations of Params.
+_HINTS = get_type_hints(Params)
+_KINDS: dict[str, tuple[str, tuple[str, ...]]] = {
+    f.name: _kind(_HINTS[f.name]) for f in fields(Params)
+}
+
+#: Conditions between fields, checked in this order once every field is in its range.
+_CROSS_CHECKS: tuple[Callable[[Params], None], ...] = (
+    _check_zmp_margin,
+    _check_adaptive_alpha,
+    _check_regularisation,
+    _check_timing,
+    _check_predicted_footholds,
+    _check_footspan,
+)
