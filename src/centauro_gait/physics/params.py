@@ -1,0 +1,124 @@
+"""Parameters of the MuJoCo physics check (:class:`SimParams`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+from typing import Literal
+
+import numpy as np
+
+from ..exceptions import ParameterError
+from .balance import WbidParams
+
+#: Controller of the playback (see :class:`SimParams`).
+Controller = Literal["wbid", "pd"]
+#: Force distribution of the ``"pd"`` feed-forward.
+Distribution = Literal["qp", "lsq"]
+#: MuJoCo friction cone.
+Cone = Literal["pyramidal", "elliptic"]
+#: Collision shape of the wheels.
+WheelGeom = Literal["cylinder", "sphere"]
+
+
+@dataclass(frozen=True)
+class SimParams:
+    """Parameters of the MuJoCo check (validated on construction).
+
+    Attributes:
+        timestep: MuJoCo step (s); the reference rate must be an integer multiple of 1/timestep.
+        kp_leg, kd_leg: PD gains of the 20 leg joints (N·m/rad, N·m·s/rad).
+        kp_upper, kd_upper: PD gains of torso, arms and head.
+        kp_wheel, kd_wheel: gains of the wheel lock (reference 0).
+        feedforward: Add the inverse-dynamics torques τ_ff (else PD only).
+        load_ramp: Time (s) over which a wheel's planned load fades in after touchdown and
+            out before lift-off in the force distribution of the feed-forward.
+        tangential_weight: Weight of the tangential components relative to the normal one in
+            the least-norm force distribution (> 1 favours vertical forces).
+        distribution: ``"qp"``: forces with f_z ≥ 0 inside the friction pyramid of
+            ``friction_ff`` (the base wrench is then matched in the least-squares sense when
+            the plan needs pulling or sliding forces); ``"lsq"``: plain least norm (exact base
+            wrench, forces of any sign).
+        friction_ff: Friction coefficient of the pyramid of the ``"qp"`` distribution.
+        wheel_geom: ``"cylinder"`` (the URDF's collision cylinder) or ``"sphere"``.
+        friction: Sliding friction coefficient of the floor and the wheels.
+        cone, impratio: MuJoCo friction cone and ratio of frictional to normal constraint
+            impedance (MuJoCo's defaults; the outcome on ``report`` depends on them, see
+            docs/sim.md).
+        noslip_iterations: MuJoCo's no-slip post-solver iterations (0: off).
+        apply_pushes: Apply the scenario's pushes (summary.json) at the CoM.
+        max_tilt: Fall if the base z axis is more than this (rad) off the PLANNED base z axis
+            (the IK itself tilts the base by up to ≈11° on ``report``).
+        max_height_error: Fall if the base height leaves plan ± this (m).
+        stop_on_fall: End the simulation when a fall is detected.
+        contact_threshold: A wheel is "in contact" above this normal force (N).
+        slip_grace: Slip is measured from this time (s) after a planned touchdown on.
+        duration: Only simulate the first ``duration`` seconds (None: whole file).
+        controller: ``"wbid"``: the whole-body inverse-dynamics QP of
+            :mod:`centauro_gait.physics.balance` (feedback on the measured CoM, base orientation and
+            wheels; the PD actuators of all joints but the wheels get zero gains);
+            ``"pd"``: joint PD + inverse-dynamics feed-forward of the plan (open loop on
+            the base; the figures of docs/sim.md before the controller existed).
+        wbid: Gains and weights of the ``"wbid"`` controller.
+    """
+
+    timestep: float = 0.001
+    kp_leg: float = 5000.0
+    kd_leg: float = 50.0
+    kp_upper: float = 300.0
+    kd_upper: float = 5.0
+    kp_wheel: float = 2000.0
+    kd_wheel: float = 10.0
+    feedforward: bool = True
+    load_ramp: float = 0.1
+    tangential_weight: float = 10.0
+    distribution: Distribution = "qp"
+    friction_ff: float = 0.5
+    wheel_geom: WheelGeom = "cylinder"
+    friction: float = 0.8
+    cone: Cone = "pyramidal"
+    impratio: float = 1.0
+    noslip_iterations: int = 0
+    apply_pushes: bool = True
+    max_tilt: float = 0.35
+    max_height_error: float = 0.15
+    stop_on_fall: bool = True
+    contact_threshold: float = 1.0
+    slip_grace: float = 0.05
+    duration: float | None = None
+    controller: Controller = "wbid"
+    wbid: WbidParams = field(default_factory=WbidParams)
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name == "controller":
+                if v not in ("pd", "wbid"):
+                    raise ParameterError(f"controller must be 'pd' or 'wbid', got {v!r}")
+            elif f.name == "wbid":
+                if not isinstance(v, WbidParams):
+                    raise ParameterError(f"wbid must be a WbidParams, got {type(v).__name__}")
+            elif f.name in ("feedforward", "apply_pushes", "stop_on_fall"):
+                if not isinstance(v, bool):
+                    raise ParameterError(f"{f.name} must be a bool, got {v!r}")
+            elif f.name == "distribution":
+                if v not in ("qp", "lsq"):
+                    raise ParameterError(f"distribution must be 'qp' or 'lsq', got {v!r}")
+            elif f.name == "cone":
+                if v not in ("elliptic", "pyramidal"):
+                    raise ParameterError(f"cone must be 'elliptic' or 'pyramidal', got {v!r}")
+            elif f.name == "noslip_iterations":
+                if not (isinstance(v, int) and v >= 0):
+                    raise ParameterError(f"noslip_iterations must be an int >= 0, got {v!r}")
+            elif f.name == "wheel_geom":
+                if v not in ("cylinder", "sphere"):
+                    raise ParameterError(f"wheel_geom must be 'cylinder' or 'sphere', got {v!r}")
+            elif f.name == "duration":
+                if v is not None and not (np.isfinite(v) and v > 0):
+                    raise ParameterError(f"duration must be > 0 s or None, got {v!r}")
+            elif f.name in ("load_ramp", "slip_grace", "contact_threshold"):
+                if not (np.isfinite(v) and v >= 0):
+                    raise ParameterError(f"{f.name} must be a finite number >= 0, got {v!r}")
+            elif not (np.isfinite(v) and v > 0):
+                raise ParameterError(f"{f.name} must be a finite number > 0, got {v!r}")
+        if self.timestep > 0.002:
+            raise ParameterError(f"timestep must be in (0, 0.002] s, got {self.timestep!r}")
