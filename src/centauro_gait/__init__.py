@@ -15,7 +15,9 @@ from .planning.gait import CrawlGait, GaitPhase, build_phase, leg_sequence
 from .planning.mpc import WalkingMPC
 from .planning.params import Params
 from .planning.plan import Plan
-from .planning.qp.build import QP, build_maps, build_qp
+from .planning.qp.build import build_qp
+from .planning.qp.layout import build_maps
+from .planning.qp.problem import QP
 from .planning.solve.backends import available_solvers, solve
 from .scenario import Push, Scenario, Segment, load_scenario
 from .walk.runner import Trajectory, run_scenario

@@ -299,14 +299,19 @@ def test_fast_flag_selection_and_cli():
 
 
 def test_polygon_halfplanes_equal_qhull():
-    """The fast path's hull of 3-4 feet gives Qhull's half-planes (as a set)."""
-    from centauro_gait.planning.qp.build import _halfplanes
-    from centauro_gait.planning.solve.cached import polygon_halfplanes
+    """The monotone-chain hull of 3-4 feet gives Qhull's half-planes (as a set)."""
+    from scipy.spatial import ConvexHull
+
+    from centauro_gait.planning.qp.point_polygon import polygon_halfplanes
+
+    def qhull(points, margin):
+        eq = ConvexHull(points).equations
+        return eq[:, :2], -eq[:, 2] - margin
 
     rng = np.random.default_rng(0)
     for _ in range(500):
         P = rng.uniform(-1, 1, (int(rng.integers(3, 5)), 2))
-        a = np.column_stack(_halfplanes(P, 0.01))
+        a = np.column_stack(qhull(P, 0.01))
         b = np.column_stack(polygon_halfplanes(P, 0.01))
         a, b = (r[np.lexsort(np.round(r, 9).T[::-1])] for r in (a, b))
         assert a.shape == b.shape

@@ -1,3 +1,5 @@
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from shapely.geometry import Point, box
@@ -6,7 +8,7 @@ from shapely.ops import unary_union
 from centauro_gait import Params, WalkingMPC, build_qp, solve
 from centauro_gait.planning.cart_table import discretize
 from centauro_gait.planning.plan import make_plan
-from centauro_gait.planning.qp.build import support_rows
+from centauro_gait.planning.qp.support import support_matrix, support_structure
 from centauro_gait.planning.solve.backends import available_solvers
 
 
@@ -97,7 +99,12 @@ def test_hull_rows_match_shapely_hull_of_two_squares():
         Z = np.zeros((p.M, 2, n))
         Z[:, 0, 0] = 1.0
         Z[:, 1, 1] = 1.0
-        C, lo, hi = support_rows(p, phase, 0, Z, np.zeros((p.M, 2, n)), np.zeros((p.M, 2)), feet)
+        pp = p.replace(support="point")  # every support row active (no hybrid skip)
+        sup = replace(
+            support_structure(pp, mpc.maps, phase), Ls=np.stack([Z, Z]), cdat=np.zeros((2, p.M, 4))
+        )
+        rows = support_matrix(pp, phase, sup, feet)  # system A: rows (M, 3, ...)
+        C, lo, hi = (a[0].reshape(3 * p.M, *a.shape[3:]) for a in rows)
         a, b = p.partition_legs[0]
         hx, hy = 0.5 * np.array(p.delta_p)
         hull = unary_union(

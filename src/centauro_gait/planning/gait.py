@@ -181,23 +181,24 @@ class GaitPhase:
         """(I_A, I_B) of the partition in use, as array indices."""
         return PARTITIONS[self.partition]
 
-    def walk_time(self, ta: float, tb: float) -> float:
-        """Signed time spent in walking slots between ``ta`` and ``tb`` (s)."""
-        sign = 1.0
-        if tb < ta:
-            ta, tb, sign = tb, ta, -1.0
-        total = 0.0
-        for i, v in enumerate(self.slot_values):
-            if v < 0:
-                continue
-            a = (self.slot0 + i) * self.slot_time
-            b = a + self.slot_time
-            total += max(0.0, min(b, tb) - max(a, ta))
-        # beyond the considered slots the last value is assumed to go on
-        last_end = (self.slot0 + len(self.slot_values)) * self.slot_time
-        if tb > last_end and self.slot_values and self.slot_values[-1] >= 0:
-            total += tb - max(ta, last_end)
-        return sign * total
+    def walk_time(self, ta, tb):
+        """Signed time spent in walking slots between ``ta`` and ``tb`` (s; arrays broadcast).
+
+        W(b) - W(a) with W the walking time accumulated since the first considered slot
+        (piecewise linear; beyond the last considered slot the last value is assumed to go on).
+        """
+        vals = np.asarray(self.slot_values)
+        xs = (self.slot0 + np.arange(len(vals) + 1)) * self.slot_time
+        cum = np.zeros(len(vals) + 1)
+        np.cumsum((vals >= 0) * self.slot_time, out=cum[1:])
+        extend = bool(len(vals)) and vals[-1] >= 0
+
+        def W(t):
+            w = np.interp(t, xs, cum)
+            return w + np.maximum(0.0, np.asarray(t) - xs[-1]) if extend else w
+
+        out = W(tb) - W(ta)
+        return float(out) if np.ndim(out) == 0 else out
 
     def key(self) -> tuple:
         """Hashable structure of the phase (what the Hessian and row layout depend on)."""

@@ -22,7 +22,8 @@ from .params import Params
 from .phase import PhaseCache
 from .plan import Plan, make_plan
 from .planner import RecedingPlanner, check_vector, clip_velocity  # noqa: F401 (re-export)
-from .qp.build import build_maps, build_qp
+from .qp.build import build_qp
+from .qp.layout import build_maps
 from .qp.recovery import SOFT_FAMILIES, soften
 from .solve.backends import DEFAULT_SOLVER, resolve_solver, solve
 from .solve.cached import FastQPSolver

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .gait import GaitPhase
-from .qp.build import Layout, Maps
+from .qp.layout import Layout, Maps
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,7 @@ from .baselines.global_problem import objective_params
 from .gait import CrawlGait
 from .params import Params
 from .plan import Plan
-from .qp.build import build_maps
+from .qp.layout import build_maps
 
 _EPS = 1e-9
 

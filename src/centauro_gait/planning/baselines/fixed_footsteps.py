@@ -46,7 +46,7 @@ from ..gait import GaitPhase, build_phase
 from ..params import Params
 from ..plan import Plan
 from ..planner import RecedingPlanner, plan_from_global
-from ..qp.build import QP
+from ..qp.problem import QP
 from ..solve.backends import DEFAULT_SOLVER, resolve_solver, solve
 from .global_problem import GlobalProblem, build_global_problem, support_edges
 

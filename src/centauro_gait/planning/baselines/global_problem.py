@@ -33,7 +33,8 @@ import numpy as np
 from ..cart_table import zmp_matrix
 from ..gait import GaitPhase
 from ..params import Params
-from ..qp.build import Maps, build_maps, build_qp
+from ..qp.build import build_qp
+from ..qp.layout import Maps, build_maps
 
 
 def objective_params(params: Params) -> Params:

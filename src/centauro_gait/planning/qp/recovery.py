@@ -16,7 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .build import QP, Layout
+from .layout import Layout
+from .problem import QP
 
 SOFT_FAMILIES = ("zmp_A", "zmp_B", "zmp_point")
 

@@ -18,7 +18,7 @@ import numpy as np
 import qpsolvers
 
 from ...exceptions import InfeasibleQPError, ParameterError, QPDiagnostics
-from ..qp.build import QP
+from ..qp.problem import QP
 
 DEFAULT_SOLVER = "daqp"
 

@@ -48,7 +48,9 @@ from ...exceptions import InfeasibleQPError, QPDiagnostics
 from ...legs import FOOTSPAN_PAIRS
 from ..gait import GaitPhase
 from ..params import Params
-from ..qp.build import QP, Layout, Maps, _halfplanes
+from ..qp.layout import Layout, Maps
+from ..qp.point_polygon import polygon_halfplanes
+from ..qp.problem import QP
 from .backends import VIOLATION_TOL
 
 #: What DAQP reads as an infinite bound.
@@ -135,42 +137,6 @@ class FastResult:
     objective: float
     cache_hit: bool
     warm: bool
-
-
-def polygon_halfplanes(points: np.ndarray, margin: float) -> tuple[np.ndarray, np.ndarray]:
-    """(N (m, 2), d (m,)): N z ≤ d ⇔ z in hull(points) shrunk by ``margin``; few points.
-
-    Andrew's monotone chain, counter-clockwise; each edge p → q gives the outward unit normal
-    n = (q_y - p_y, p_x - q_x)/|q - p| and d = n·p - margin: the rows of ``qp._halfplanes``
-    (Qhull) in another order, without Qhull's ~0.1 ms set-up. Degenerate (collinear) point
-    sets go to Qhull, which raises as in the reference path.
-    """
-    pts = sorted(map(tuple, np.asarray(points, dtype=float)))
-
-    def cross(o, a, b):
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-    lower: list = []
-    upper: list = []
-    for pt in pts:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], pt) <= 0:
-            lower.pop()
-        lower.append(pt)
-    for pt in reversed(pts):
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], pt) <= 0:
-            upper.pop()
-        upper.append(pt)
-    ring = lower[:-1] + upper[:-1]
-    if len(ring) < 3:
-        return _halfplanes(np.asarray(points, dtype=float), margin)
-    rows = []
-    for (px, py), (qx, qy) in zip(ring, ring[1:] + ring[:1], strict=True):
-        nx, ny = qy - py, px - qx
-        norm = math.hypot(nx, ny)
-        nx, ny = nx / norm, ny / norm
-        rows.append((nx, ny, nx * px + ny * py - margin))
-    out = np.array(rows)
-    return out[:, :2], out[:, 2]
 
 
 def _cholesky_inverse(H: np.ndarray) -> np.ndarray:

@@ -1,0 +1,107 @@
+"""Footstep cost (24) with lead, and the regularisation of every predicted foothold.
+
+(24) J_footstep = w_footstep Σ_{k=1..M} Σ_{j stance at k} ‖p_{j,i(k)} - c_k - p̄_j - τ_{k,j} v_ref‖²,
+with i(k) the foothold leg j stands on at knot k (0: its current foothold, data; i ≥ 1: the i-th
+predicted foothold, a variable), p̄_j the nominal offset of leg j and τ_{k,j} the walking time
+from t_k to the mid-stance of that foothold (the lead: a foothold is placed where the CoM will be
+at its mid-stance, not where it is now; ``footstep_lead``). The current footholds enter only
+when ``footstep_cost_on_fixed`` (DESIGN.md: weighted over fixed feet the cost ties the CoM to
+them like a stiff spring).
+
+Foothold regularisation (beyond the report): w_foot_reg ‖p_{j,i} - p_{j,i-1} - T v_ref‖² for every
+predicted foothold, one stride ahead of the previous one; with T = 3 s and a 1 s horizon the second
+predicted foothold of a leg is usually unused and needs it (DESIGN.md).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..gait import GaitPhase
+from ..params import Params
+from .layout import Layout, Maps
+from .problem import LsqTerm, lsq_term
+
+
+@dataclass(frozen=True)
+class FootstepRows:
+    """Rows of (24) for one gait structure, knot-major over the stance pairs (k, j).
+
+    Attributes:
+        mask: (M, 4) bool, a row pair (x, y) for leg j at knot k = 1..M.
+        L: (r, 2, n) maps of p_{j,i(k)} - c_k (the foothold part only for predicted footholds).
+        col: (M, 4) column of the x coordinate of the foothold used at (k, j), where predicted.
+        predicted: (M, 4) bool, that foothold is a variable.
+    """
+
+    mask: np.ndarray
+    L: np.ndarray
+    col: np.ndarray
+    predicted: np.ndarray
+
+
+def foothold_columns(lay: Layout, foothold: np.ndarray) -> np.ndarray:
+    """Column of the x coordinate of foothold index ``foothold[..., j]`` of leg j (valid ≥ 1)."""
+    return lay.P.start + 2 * (np.arange(4) * lay.M_P + foothold - 1)
+
+
+def footstep_rows(params: Params, maps: Maps, phase: GaitPhase) -> FootstepRows:
+    """The structural rows of (24): which (k, j) carry a row, and their maps."""
+    st, fh = phase.stance[1:], phase.foothold[1:]  # (M, 4), knots 1..M
+    col = foothold_columns(maps.layout, fh)
+    mask = st & ((fh > 0) | params.footstep_cost_on_fixed)
+    predicted = mask & (fh > 0)
+    mk, mj = np.nonzero(mask)
+    L = -maps.X[1:, 0:2][mk]  # (r, 2, n): -c_k
+    sel = np.flatnonzero(predicted[mk, mj])
+    cols = col[mk[sel], mj[sel]]
+    for ax in range(2):
+        L[sel, ax, cols + ax] += 1.0
+    return FootstepRows(mask=mask, L=L, col=col, predicted=predicted)
+
+
+def lead_times(phase: GaitPhase) -> np.ndarray:
+    """τ (M, 4): walking time from t_k to the mid-stance of leg j's foothold at knot k (0: none)."""
+    fh = phase.foothold[1:]
+    mid = phase.mid_stance[np.arange(4)[None, :], fh]
+    ok = np.isfinite(mid)
+    tau = phase.walk_time(phase.times[1:, None], np.where(ok, mid, 0.0))
+    return np.where(ok, tau, 0.0)
+
+
+def footstep_term(
+    params: Params, maps: Maps, phase: GaitPhase, rows: FootstepRows | None = None
+) -> LsqTerm:
+    """(24) as a least-squares term: residual vec(feet)·[i = 0] - p̄_j - τ_{k,j} v_ref."""
+    rows = footstep_rows(params, maps, phase) if rows is None else rows
+    mk, mj = np.nonzero(rows.mask)
+    r = len(mk)
+    eye = np.eye(2)
+    Rf = np.zeros((r, 2, 8))
+    fixed = ~rows.predicted[mk, mj]
+    for ax in range(2):
+        Rf[fixed, ax, 2 * mj[fixed] + ax] = 1.0
+    tau = lead_times(phase)[mk, mj] if params.footstep_lead else np.zeros(r)
+    Rv = -tau[:, None, None] * eye[None]
+    r0 = -params.nominal_offsets[mj]
+    return lsq_term("footstep (24)", rows.L, params.w_footstep, Rv=Rv, Rf=Rf, r0=r0)
+
+
+def foothold_regularisation(params: Params, maps: Maps) -> LsqTerm:
+    """‖p_{j,i} - p_{j,i-1} - T v_ref‖² for every predicted foothold i = 1..M_P (constant rows)."""
+    lay = maps.layout
+    M_P, n = lay.M_P, lay.n
+    L = np.zeros((4, M_P, 2, n))
+    Rf = np.zeros((4, M_P, 2, 8))
+    for j in range(4):
+        for i in range(1, M_P + 1):
+            col = lay.foothold(j, i)
+            L[j, i - 1, [0, 1], [col, col + 1]] = 1.0
+            if i > 1:
+                L[j, i - 1, [0, 1], [col - 2, col - 1]] = -1.0
+            else:  # p_{j,0} is the current foothold: data
+                Rf[j, 0, [0, 1], [2 * j, 2 * j + 1]] = -1.0
+    Rv = np.broadcast_to(-params.T * np.eye(2), (4, M_P, 2, 2))
+    return lsq_term("foothold regularisation", L, params.w_foot_reg, Rv=Rv, Rf=Rf)
