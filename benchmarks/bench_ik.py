@@ -21,7 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from centauro_gait.planning.params import Params
-from centauro_gait.runs.trajectory import load_run
+from centauro_gait.runs.summary import read_params
+from centauro_gait.runs.trajectory import read_trajectory
 from centauro_gait.wholebody.ik import PostureTargets, TaskTargets, WholeBodyIK
 from centauro_gait.wholebody.pipeline import prepare, track
 from centauro_gait.wholebody.synthetic import synthetic_trajectory
@@ -87,7 +88,7 @@ def main(argv: list[str] | None = None) -> dict:
     args = ap.parse_args(argv)
 
     if args.run_dir is not None:
-        traj, params = load_run(args.run_dir)
+        traj, params = read_trajectory(args.run_dir), read_params(args.run_dir)
         source = str(args.run_dir)
     else:
         params = Params()

@@ -15,7 +15,7 @@ import os
 from pathlib import Path
 
 from centauro_gait import load_scenario, run_scenario
-from centauro_gait.runs.summary import write_walk
+from centauro_gait.walk.output import write_walk
 from centauro_gait.walk.plots import plot_walk
 
 

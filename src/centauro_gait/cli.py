@@ -14,8 +14,8 @@ from .planning.solve.backends import DEFAULT_SOLVER
 
 def _walk(args: argparse.Namespace) -> int:
     from .planning.solve.backends import resolve_solver
-    from .runs.summary import write_walk
     from .scenario import load_scenario
+    from .walk.output import write_walk
     from .walk.runner import run_scenario
 
     resolve_solver(args.solver)
@@ -80,17 +80,21 @@ def _run_ik(out: Path, quiet: bool, plots: bool = True) -> None:
 
 
 def _ik(args: argparse.Namespace) -> int:
+    from .runs.summary import read_params
+    from .runs.trajectory import read_trajectory
+
     out = Path(args.dir)
-    if not (out / "trajectory.npz").exists():
-        raise CentauroGaitError(f"{out}/trajectory.npz not found: run 'centauro-gait walk' first")
+    read_trajectory(out)  # RunFileError naming the file before the robot is loaded
+    read_params(out)
     _run_ik(out, quiet=args.quiet, plots=not args.no_plots)
     return 0
 
 
 def _simulate(args: argparse.Namespace) -> int:
+    from .runs.joints import read_joints
+
     out = Path(args.dir)
-    if not (out / "joints.npz").exists():
-        raise CentauroGaitError(f"{out}/joints.npz not found: run 'centauro-gait ik' first")
+    read_joints(out)  # RunFileError naming the file before MuJoCo is set up
     try:
         from .physics.sim import SimParams, simulate_dir
     except ImportError as exc:  # the simulation needs the robot and sim extras

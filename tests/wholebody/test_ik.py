@@ -18,14 +18,15 @@ pin = pytest.importorskip("pinocchio")
 from centauro_gait.exceptions import IKError, ParameterError  # noqa: E402
 from centauro_gait.legs import URDF_LEG  # noqa: E402
 from centauro_gait.planning.params import Params  # noqa: E402
-from centauro_gait.runs.trajectory import load_run, save_run  # noqa: E402
-from centauro_gait.wholebody.ik import (
+from centauro_gait.runs.summary import RunSummary, read_params, write_summary  # noqa: E402
+from centauro_gait.runs.trajectory import read_trajectory, write_trajectory  # noqa: E402
+from centauro_gait.wholebody.ik import (  # noqa: E402
     KNEE_PAIRS,
     IKParams,
     PostureTargets,
     TaskTargets,
     WholeBodyIK,
-)  # noqa: E402
+)
 from centauro_gait.wholebody.pipeline import prepare, run_ik, run_ik_on_dir, track  # noqa: E402
 from centauro_gait.wholebody.posture import check_stance, initial_posture, stance_targets  # noqa: E402
 from centauro_gait.wholebody.references import build_references, com_reference  # noqa: E402
@@ -46,7 +47,8 @@ def walk_dir(tmp_path_factory):
     """A 4 s synthetic crawl (with lateral sway and a push) transferred at 1 kHz."""
     d = tmp_path_factory.mktemp("walk")
     traj = synthetic_trajectory(duration=4.0, v=(0.1, 0.0), sway=0.03, push=(2.0, 2.1, 0.0, -0.3))
-    save_run(d, traj, PARAMS)
+    write_trajectory(d, traj)
+    write_summary(d, RunSummary(params=PARAMS.to_dict()))
     res = run_ik_on_dir(d, progress=False)
     with np.load(d / "joints.npz") as data:
         joints = {k: data[k] for k in data.files}
@@ -222,7 +224,7 @@ def test_stance_wheels_keep_their_axle(robot, walk_dir):
     far more."""
     d, _, J = walk_dir
     with_task = _axle_turn(robot, J["q"][::5], J["stance"][::5])
-    traj, params = load_run(d)
+    traj, params = read_trajectory(d), read_params(d)
     free = run_ik(traj, params, ik_params=IKParams(w_wheel_axle=0.0))  # in memory
     without = _axle_turn(robot, free.q[::5], free.stance[::5])
     print(
@@ -298,7 +300,7 @@ def test_output_files(walk_dir):
     assert J["q"].shape == (N, 46) and J["v"].shape == (N, 45)
     assert J["com_ref"].shape == (N, 3) and J["feet_ref"].shape == (N, 4, 3)
     assert np.allclose(np.diff(J["t"]), 1e-3)
-    traj, _ = load_run(d)
+    traj = read_trajectory(d)
     assert J["t"][-1] == pytest.approx(traj.t_end)
     with open(d / "joints.csv") as fh:
         reader = csv.reader(fh)

@@ -1,49 +1,101 @@
-"""The planner's executed trajectory (``trajectory.npz`` + ``summary.json``) as read by the IK.
+"""The ``trajectory.npz`` format: the executed walk, one row per MPC knot.
 
-One row per executed MPC knot k (spacing Δt): planar CoM state (c_k, ċ_k, c̈_k), the
-constant jerk u_k applied over [t_k, t_k + Δt), the external acceleration ``push_acc``
-acting over that interval, planar feet (report order) and the stance flags. A leg's
-swing is a run of ``False`` stance rows (lift_off ≤ t < touchdown).
+One row per executed MPC knot k (spacing Δt, t_k = k Δt): planar CoM state (c_k, ċ_k, c̈_k),
+the constant jerk u_k applied over [t_k, t_k + Δt), the external acceleration ``push_acc``
+acting over that interval, planar feet (report order) and the stance flags. A leg's swing is
+a run of ``False`` stance rows (lift_off ≤ t < touchdown).
+
+One schema (:data:`SCHEMA`), one dataclass (:class:`ExecutedTrajectory`), one writer
+(:func:`write_trajectory`) and one reader (:func:`read_trajectory`). The walk result
+:class:`centauro_gait.walk.runner.Trajectory` is an :class:`ExecutedTrajectory` with the
+run's metadata; the IK's test crawl (:mod:`centauro_gait.wholebody.test_crawl`) is one
+without the MPC's own keys (``v_ref``, ``mpc_time``, ``footholds``, ``recovered``,
+``slack``), which are then absent from the file.
 """
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from ..exceptions import ParameterError
-from ..planning.params import Params
+from ..exceptions import ParameterError, RunFileError
+from .storage import Field, check_shapes, read_npz, write_npz
 
-#: Keys the IK reads from ``trajectory.npz``.
-REQUIRED_KEYS = ("t", "com", "com_vel", "com_acc", "jerk", "feet", "stance")
+#: Version of the format, stored in the file under ``format_version``.
+FORMAT_VERSION = 1
+
+#: File name inside a run directory.
+FILE_NAME = "trajectory.npz"
+
+_MPC = "absent when the trajectory was not walked by the MPC (e.g. the IK's test crawl)"
+
+#: key → shape (K knots), unit, meaning. Order of the file.
+SCHEMA: dict[str, Field] = {
+    "t": Field(("K",), "s", "knot times t_k = k Δt"),
+    "com": Field(("K", 2), "m", "planar CoM c_k (world x, y)"),
+    "com_vel": Field(("K", 2), "m/s", "CoM velocity ċ_k"),
+    "com_acc": Field(("K", 2), "m/s²", "CoM acceleration c̈_k (without the push)"),
+    "zmp": Field(("K", 2), "m", "ZMP c_k - c̈_k / ω² of the cart-table model"),
+    "v_ref": Field(("K", 2), "m/s", f"reference velocity given to the MPC; {_MPC}", required=False),
+    "feet": Field(("K", 4, 2), "m", "planar contact points, report leg order (swing: moving)"),
+    "stance": Field(("K", 4), "-", "True when the leg stands", kind="bool"),
+    "mpc_time": Field(("K",), "s", f"MPC setup + solve wall time; {_MPC}", required=False),
+    "jerk": Field(("K", 2), "m/s³", "constant CoM jerk u_k over [t_k, t_k + Δt)"),
+    "push_acc": Field(("K", 2), "m/s²", "external push acceleration F/m over the interval"),
+    "footholds": Field(
+        ("K", 4, 2),
+        "m",
+        f"foothold per leg (lift-off point while swinging); {_MPC}",
+        required=False,
+    ),
+    "recovered": Field(
+        ("K",), "-", f"plan from the soft (recovery) QP; {_MPC}", kind="bool", required=False
+    ),
+    "slack": Field(("K",), "m", f"largest support violation of that plan; {_MPC}", required=False),
+    "dt": Field((), "s", "knot spacing Δt"),
+}
+
+#: Keys holding one row per knot (all but ``dt``).
+ROW_KEYS = tuple(k for k in SCHEMA if k != "dt")
 
 
 @dataclass(frozen=True)
 class ExecutedTrajectory:
-    """Arrays of an executed plan (K knots).
+    """Content of ``trajectory.npz`` (K knots); the fields are the keys of :data:`SCHEMA`.
 
     Attributes:
         t: (K,) knot times (s).
-        com, com_vel, com_acc: (K, 2) planar CoM state at the knots.
-        jerk: (K, 2) constant CoM jerk over [t_k, t_k + Δt).
-        push_acc: (K, 2) external acceleration over the same interval (zeros if absent).
-        feet: (K, 4, 2) planar feet, report order (interpolated for a swinging leg).
+        com, com_vel, com_acc: (K, 2) planar CoM state at the knots (m, m/s, m/s²).
+        zmp: (K, 2) ZMP of the cart-table model (m).
+        feet: (K, 4, 2) planar feet, report order (interpolated for a swinging leg) (m).
         stance: (K, 4) bool, True when the leg stands.
+        jerk: (K, 2) constant CoM jerk over [t_k, t_k + Δt) (m/s³).
+        push_acc: (K, 2) external acceleration over the same interval (m/s²).
         dt: knot spacing Δt (s).
+        v_ref: (K, 2) reference velocity of the MPC (m/s), or None (not walked by the MPC).
+        mpc_time: (K,) MPC wall time per knot (s), or None.
+        footholds: (K, 4, 2) footholds (lift-off point while swinging) (m), or None.
+        recovered: (K,) bool, plan from the recovery QP, or None.
+        slack: (K,) largest support violation of that plan (m), or None.
     """
 
     t: np.ndarray
     com: np.ndarray
     com_vel: np.ndarray
     com_acc: np.ndarray
-    jerk: np.ndarray
-    push_acc: np.ndarray
+    zmp: np.ndarray
     feet: np.ndarray
     stance: np.ndarray
+    jerk: np.ndarray
+    push_acc: np.ndarray
     dt: float
+    v_ref: np.ndarray | None = None
+    mpc_time: np.ndarray | None = None
+    footholds: np.ndarray | None = None
+    recovered: np.ndarray | None = None
+    slack: np.ndarray | None = None
 
     @property
     def n_knots(self) -> int:
@@ -54,94 +106,57 @@ class ExecutedTrajectory:
         """End of the last executed interval, t_{K-1} + Δt."""
         return float(self.t[-1] + self.dt)
 
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The per-knot arrays of the file (keys of :data:`ROW_KEYS` that are known)."""
+        return {k: getattr(self, k) for k in ROW_KEYS if getattr(self, k) is not None}
+
     def validate(self) -> None:
         """Raise ParameterError naming the first array of wrong shape or with NaN."""
-        K = self.n_knots
-        if K < 1:
-            raise ParameterError("trajectory t must hold at least one knot")
-        shapes = {
-            "com": (K, 2),
-            "com_vel": (K, 2),
-            "com_acc": (K, 2),
-            "jerk": (K, 2),
-            "push_acc": (K, 2),
-            "feet": (K, 4, 2),
-            "stance": (K, 4),
-        }
-        for name, shape in shapes.items():
-            arr = getattr(self, name)
-            if arr.shape != shape:
-                raise ParameterError(f"trajectory {name} must have shape {shape}, got {arr.shape}")
-            if name != "stance" and not np.all(np.isfinite(arr)):
+        try:
+            check = {k: np.asarray(v) for k, v in self.arrays().items()}
+            check_shapes("trajectory", check, SCHEMA)
+        except RunFileError as exc:
+            raise ParameterError(str(exc)) from None
+        for name in ("com", "com_vel", "com_acc", "zmp", "feet", "jerk", "push_acc"):
+            if not np.all(np.isfinite(getattr(self, name))):
                 raise ParameterError(f"trajectory {name} must be finite (no NaN or inf)")
-        if not np.all(np.isfinite(self.t)) or (K > 1 and np.any(np.diff(self.t) <= 0)):
+        if not np.all(np.isfinite(self.t)) or np.any(np.diff(self.t) <= 0):
             raise ParameterError("trajectory t must be finite and strictly increasing")
-        if not self.dt > 0:
-            raise ParameterError(f"dt must be > 0, got {self.dt!r}")
+        if not (np.isfinite(self.dt) and self.dt > 0):
+            raise ParameterError(f"dt must be > 0 s, got {self.dt!r}")
+
+    def executed(self) -> ExecutedTrajectory:
+        """The file's content alone (drops the fields of a subclass)."""
+        return ExecutedTrajectory(
+            **{k: getattr(self, k) for k in ExecutedTrajectory.__dataclass_fields__}
+        )
 
 
-def trajectory_from_arrays(arrays: dict, dt: float) -> ExecutedTrajectory:
-    """Build (and validate) an :class:`ExecutedTrajectory` from a mapping of arrays."""
-    missing = [k for k in REQUIRED_KEYS if k not in arrays]
-    if missing:
-        raise ParameterError(f"trajectory is missing key(s) {missing}; required {REQUIRED_KEYS}")
-    com = np.asarray(arrays["com"], dtype=float)
-    push = arrays.get("push_acc")
-    traj = ExecutedTrajectory(
-        t=np.asarray(arrays["t"], dtype=float).reshape(-1),
-        com=com,
-        com_vel=np.asarray(arrays["com_vel"], dtype=float),
-        com_acc=np.asarray(arrays["com_acc"], dtype=float),
-        jerk=np.asarray(arrays["jerk"], dtype=float),
-        push_acc=np.zeros_like(com) if push is None else np.asarray(push, dtype=float),
-        feet=np.asarray(arrays["feet"], dtype=float),
-        stance=np.asarray(arrays["stance"]).astype(bool),
-        dt=float(dt),
-    )
+def trajectory_path(run_dir: Path | str) -> Path:
+    return Path(run_dir) / FILE_NAME
+
+
+def write_trajectory(run_dir: Path | str, traj: ExecutedTrajectory) -> Path:
+    """Validate ``traj`` and write ``run_dir/trajectory.npz`` atomically; return its path."""
     traj.validate()
+    arrays = {**traj.arrays(), "dt": np.array(float(traj.dt))}
+    return write_npz(trajectory_path(run_dir), arrays, FORMAT_VERSION)
+
+
+def read_trajectory(run_dir: Path | str) -> ExecutedTrajectory:
+    """Content of ``run_dir/trajectory.npz``.
+
+    Raises:
+        RunFileError: missing, truncated or not an .npz; no or another ``format_version``;
+            a required key missing; a wrong shape; non-finite or non-increasing values.
+    """
+    path = trajectory_path(run_dir)
+    a = read_npz(path, SCHEMA, FORMAT_VERSION, hint=" (run 'centauro-gait walk' first)")
+    kw = {k: np.asarray(v, dtype=bool if SCHEMA[k].kind == "bool" else float) for k, v in a.items()}
+    kw["dt"] = float(kw["dt"])
+    traj = ExecutedTrajectory(**kw)
+    try:
+        traj.validate()
+    except ParameterError as exc:
+        raise RunFileError(path, str(exc)) from None
     return traj
-
-
-def params_from_summary(summary: dict) -> Params:
-    """:class:`Params` from the ``"params"`` dict of ``summary.json`` (unknown keys ignored)."""
-    raw = summary.get("params", {})
-    if not isinstance(raw, dict):
-        raise ParameterError(f"summary.json 'params' must be a dict, got {type(raw).__name__}")
-    known = set(Params.field_names())
-    return Params(**{k: v for k, v in raw.items() if k in known})
-
-
-def load_run(run_dir: Path | str) -> tuple[ExecutedTrajectory, Params]:
-    """Read ``run_dir/trajectory.npz`` and ``run_dir/summary.json``."""
-    run_dir = Path(run_dir)
-    npz, js = run_dir / "trajectory.npz", run_dir / "summary.json"
-    for f in (npz, js):
-        if not f.is_file():
-            raise ParameterError(f"run_dir must contain {f.name}; not found: {f}")
-    params = params_from_summary(json.loads(js.read_text()))
-    with np.load(npz) as data:
-        arrays = {k: data[k] for k in data.files}
-    return trajectory_from_arrays(arrays, params.dt), params
-
-
-def save_run(run_dir: Path | str, traj: ExecutedTrajectory, params: Params) -> Path:
-    """Write ``trajectory.npz`` and ``summary.json`` (the planner's format) into ``run_dir``."""
-    run_dir = Path(run_dir)
-    run_dir.mkdir(parents=True, exist_ok=True)
-    zmp = traj.com - traj.com_acc / params.omega**2
-    np.savez(
-        run_dir / "trajectory.npz",
-        t=traj.t,
-        com=traj.com,
-        com_vel=traj.com_vel,
-        com_acc=traj.com_acc,
-        jerk=traj.jerk,
-        push_acc=traj.push_acc,
-        zmp=zmp,
-        v_ref=traj.com_vel,
-        feet=traj.feet,
-        stance=traj.stance,
-        mpc_time=np.zeros(traj.n_knots),
-    )
-    (run_dir / "summary.json").write_text(json.dumps({"params": params.to_dict()}, indent=2))
-    return run_dir

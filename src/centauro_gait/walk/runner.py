@@ -1,8 +1,9 @@
 """Closed-loop scenario runner: the MPC walks a simulated cart-table robot.
 
 The simulated robot integrates the first jerk of every plan exactly over Δt; a push F
-adds the acceleration F / mass to the CoM (see :func:`centauro_gait.planning.cart_table.push_increment`),
-so it enters the measured state of the next MPC iterations.
+adds the acceleration F / mass to the CoM (see
+:func:`centauro_gait.planning.cart_table.push_increment`), so it enters the measured state of
+the next MPC iterations.
 """
 
 from __future__ import annotations
@@ -16,26 +17,24 @@ from ..planning.cart_table import discretize, push_increment, zmp_matrix
 from ..planning.params import Params
 from ..planning.registry import make_planner
 from ..planning.solve.backends import DEFAULT_SOLVER
+from ..runs.trajectory import ROW_KEYS, SCHEMA, ExecutedTrajectory
 from ..scenario import Scenario
 from .metrics import point_polygon, signed_margin, square_hull
 
 
-@dataclass
-class Trajectory:
-    """Executed motion, one row per MPC knot (the arrays of ``trajectory.npz``)."""
+@dataclass(frozen=True, kw_only=True)
+class Trajectory(ExecutedTrajectory):
+    """A walk: the executed motion (the content of ``trajectory.npz``, see
+    :class:`~centauro_gait.runs.trajectory.ExecutedTrajectory`) and what produced it.
 
-    t: np.ndarray
-    com: np.ndarray
-    com_vel: np.ndarray
-    com_acc: np.ndarray
-    zmp: np.ndarray
-    v_ref: np.ndarray
-    feet: np.ndarray
-    stance: np.ndarray
-    mpc_time: np.ndarray
-    jerk: np.ndarray
-    push_acc: np.ndarray
-    footholds: np.ndarray  # (K, 4, 2) foothold of each leg (lift-off point while swinging)
+    Attributes:
+        params, scenario: The walk's parameters and scenario.
+        solver: QP solver used.
+        n_variables, n_inequalities, n_equalities: QP size of the first MPC iteration.
+        extra: Further summary entries (``planner``, ``partitions``).
+        fall: ``{"t", "reason"}`` when the robot would fall; the run stops there.
+    """
+
     params: Params
     scenario: Scenario
     solver: str
@@ -43,29 +42,9 @@ class Trajectory:
     n_inequalities: int = 0
     n_equalities: int = 0
     extra: dict = field(default_factory=dict)
-    recovered: np.ndarray | None = None  # (K,) bool: plan from the soft (recovery) QP
-    slack: np.ndarray | None = None  # (K,) largest support violation of that plan (m)
-    fall: dict | None = None  # {"t", "reason"} when the robot would fall; the run stops there
+    fall: dict | None = None
 
-    KEYS = (
-        "t",
-        "com",
-        "com_vel",
-        "com_acc",
-        "zmp",
-        "v_ref",
-        "feet",
-        "stance",
-        "mpc_time",
-        "jerk",
-        "push_acc",
-        "footholds",
-        "recovered",
-        "slack",
-    )
-
-    def arrays(self) -> dict[str, np.ndarray]:
-        return {k: getattr(self, k) for k in self.KEYS}
+    KEYS = ROW_KEYS
 
 
 def run_scenario(*args, **kwargs) -> Trajectory:
@@ -95,8 +74,8 @@ def _run_scenario(
     ``planner`` picks the planner by name (:func:`centauro_gait.planning.registry.make_planner`):
     ``"joint"`` (default, the report's QP), ``"fixed"`` or ``"nlp"`` (the baselines);
     ``planner_options`` are passed to its constructor. ``fast`` selects the joint MPC's path
-    (see :class:`~centauro_gait.planning.mpc.WalkingMPC`; ``False``: the reference path that rebuilds
-    and cold-solves every QP).
+    (see :class:`~centauro_gait.planning.mpc.WalkingMPC`; ``False``: the reference path that
+    rebuilds and cold-solves every QP).
     """
     p = params if params is not None else scenario.make_params()
     opts = dict(planner_options or {})
@@ -153,9 +132,10 @@ def _run_scenario(
         if not partitions or partitions[-1][1] != plan.phase.partition:
             partitions.append((t, plan.phase.partition))
         x = A_d @ x + B_d @ plan.jerk[0] + push_increment(acc, p.dt)
-    arr = {k: np.array(v) for k, v in rows.items()}
+    arr = {k: _stack(k, v) for k, v in rows.items()}
     return Trajectory(
         **arr,
+        dt=p.dt,
         params=p,
         scenario=scenario,
         solver=getattr(mpc, "solver", solver),
@@ -165,6 +145,14 @@ def _run_scenario(
         fall=fall,
         extra={"planner": planner, "partitions": partitions},
     )
+
+
+def _stack(key: str, rows: list) -> np.ndarray:
+    """Rows of ``key`` as one array; the schema's shape (0, ...) when no knot was walked."""
+    if rows:
+        return np.array(rows)
+    dims = tuple(d if isinstance(d, int) else 0 for d in SCHEMA[key].shape)
+    return np.zeros(dims, dtype=bool if SCHEMA[key].kind == "bool" else float)
 
 
 def _fallen(x: np.ndarray, zmp: np.ndarray, stance_feet: np.ndarray, p: Params) -> str:

@@ -14,6 +14,7 @@ import numpy as np
 
 from ..exceptions import ParameterError
 from ..legs import LEG_NAMES, URDF_LEG
+from ..runs.joints import JointTrajectory, read_joints
 from .robot import Robot, load_robot
 
 #: Frames of one leg (``{}`` = URDF leg number), hip to ground.
@@ -50,17 +51,6 @@ def chain_points(robot: Robot, q: np.ndarray, chains) -> list[np.ndarray]:
         pin.framesForwardKinematics(robot.model, data, qi)
         out.append([np.array([data.oMf[f].translation for f in ids]) for _, ids in chains])
     return out
-
-
-def load_joints(run_dir: Path | str) -> dict[str, np.ndarray]:
-    """Arrays of ``run_dir/joints.npz``."""
-    path = Path(run_dir) / "joints.npz"
-    if not path.is_file():
-        raise ParameterError(
-            f"run_dir must contain joints.npz (run the IK first); not found: {path}"
-        )
-    with np.load(path) as data:
-        return {k: data[k] for k in data.files}
 
 
 def _subsample(n: int, max_frames: int) -> np.ndarray:
@@ -115,7 +105,7 @@ def _setup_axes(ax, centre, half, ztop, elev=18.0, azim=-60.0) -> None:
 
 def write_animation(
     run_dir: Path | str,
-    joints: dict[str, np.ndarray] | None = None,
+    joints: JointTrajectory | None = None,
     filename: str = "walk.gif",
     max_frames: int = 80,
     fps: float = 10.0,
@@ -132,18 +122,17 @@ def write_animation(
     if not fps > 0:
         raise ParameterError(f"fps must be > 0, got {fps!r}")
     run_dir = Path(run_dir)
-    joints = joints if joints is not None else load_joints(run_dir)
+    joints = joints if joints is not None else read_joints(run_dir)
     robot = robot if robot is not None else load_robot()
-    idx = _subsample(joints["q"].shape[0], max_frames)
+    idx = _subsample(joints.q.shape[0], max_frames)
     chains = stick_chains(robot)
-    pts = chain_points(robot, joints["q"][idx], chains)
+    pts = chain_points(robot, joints.q[idx], chains)
     centre, half, ztop = _limits(pts)
     fig = plt.figure(figsize=(5, 4))
     ax = fig.add_subplot(projection="3d")
     _setup_axes(ax, centre, half, ztop)
     artists: list = []
-    feet_ref = joints.get("feet_ref")
-    stance = joints.get("stance")
+    feet_ref, stance = joints.feet_ref, joints.stance
 
     def update(k):
         for a in artists:
@@ -155,9 +144,9 @@ def write_animation(
                 ax,
                 pts[k],
                 chains,
-                None if feet_ref is None else feet_ref[i],
-                None if stance is None else stance[i],
-                f"t = {joints['t'][i]:.2f} s",
+                feet_ref[i],
+                stance[i],
+                f"t = {joints.t[i]:.2f} s",
             )
         )
         return artists
@@ -171,7 +160,7 @@ def write_animation(
 
 def write_snapshots(
     run_dir: Path | str,
-    joints: dict[str, np.ndarray] | None = None,
+    joints: JointTrajectory | None = None,
     filename: str = "snapshots.png",
     n: int = 6,
     robot: Robot | None = None,
@@ -186,24 +175,23 @@ def write_snapshots(
     if int(n) != n or n < 1:
         raise ParameterError(f"n must be an integer >= 1, got {n!r}")
     run_dir = Path(run_dir)
-    joints = joints if joints is not None else load_joints(run_dir)
+    joints = joints if joints is not None else read_joints(run_dir)
     robot = robot if robot is not None else load_robot()
-    idx = _subsample(joints["q"].shape[0], int(n))
+    idx = _subsample(joints.q.shape[0], int(n))
     chains = stick_chains(robot)
-    pts = chain_points(robot, joints["q"][idx], chains)
+    pts = chain_points(robot, joints.q[idx], chains)
     centre, half, ztop = _limits(pts)
     fig = plt.figure(figsize=(2.4 * len(idx), 2.8))
     for k, i in enumerate(idx):
         ax = fig.add_subplot(1, len(idx), k + 1, projection="3d")
         _setup_axes(ax, centre, half, ztop, elev=12.0, azim=-75.0)
-        stance = joints.get("stance")
         _draw(
             ax,
             pts[k],
             chains,
-            joints.get("feet_ref", [None] * (i + 1))[i],
-            None if stance is None else stance[i],
-            f"t = {joints['t'][i]:.2f} s",
+            joints.feet_ref[i],
+            joints.stance[i],
+            f"t = {joints.t[i]:.2f} s",
         )
     from matplotlib.lines import Line2D
 
@@ -225,7 +213,7 @@ def write_snapshots(
 
 def animate_run(run_dir: Path | str, max_frames: int = 80, n_snapshots: int = 6) -> dict[str, Path]:
     """Write ``walk.gif`` and ``snapshots.png`` into ``run_dir`` from its ``joints.npz``."""
-    joints = load_joints(run_dir)
+    joints = read_joints(run_dir)
     robot = load_robot()
     return {
         "gif": write_animation(run_dir, joints, max_frames=max_frames, robot=robot),

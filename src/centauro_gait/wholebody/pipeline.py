@@ -1,10 +1,11 @@
 """Transfer a planned walk to joint trajectories: 1 kHz IK over a run and the joints files.
 
 Pipeline of :func:`run_ik_on_dir`: read ``trajectory.npz``/``summary.json``
-(:mod:`centauro_gait.runs.trajectory`), sample the references at ``rate``
-(:mod:`centauro_gait.wholebody.references`), converge from ``homing_balanced`` to the nominal stance
-(:mod:`centauro_gait.wholebody.posture`), run the hierarchical IK (:mod:`centauro_gait.wholebody.ik`) once per
-sample and write ``joints.npz`` and ``joints.csv``.
+(:mod:`centauro_gait.runs.trajectory`, :mod:`centauro_gait.runs.summary`), sample the
+references at ``rate`` (:mod:`centauro_gait.wholebody.references`), converge from
+``homing_balanced`` to the nominal stance (:mod:`centauro_gait.wholebody.posture`), run the
+hierarchical IK (:mod:`centauro_gait.wholebody.ik`) once per sample and write
+``joints.npz`` and ``joints.csv`` (:mod:`centauro_gait.runs.joints`).
 
 Feed-forward: at sample i the tasks get v_ff = (r_{i+1} - r_i)/δt (the exact secant of the
 reference over the step, so a perfectly linear task would land on r_{i+1}) plus the CLIK
@@ -21,47 +22,27 @@ import numpy as np
 
 from ..exceptions import ParameterError
 from ..planning.params import Params
-from ..runs.trajectory import ExecutedTrajectory, load_run
+from ..runs.joints import JointTrajectory, write_joints
+from ..runs.summary import read_params
+from ..runs.trajectory import ExecutedTrajectory, read_trajectory
 from .ik import IKParams, PostureTargets, TaskTargets, WholeBodyIK
 from .posture import StanceCheck, converge, initial_posture
 from .references import References, build_references
 from .robot import Robot, load_robot
 
-#: Names of the free-flyer columns of joints.csv (Pinocchio's q[:7] order).
-BASE_COLUMNS = ("base_x", "base_y", "base_z", "base_qx", "base_qy", "base_qz", "base_qw")
 
-
-@dataclass
-class IKResult:
-    """Joint trajectory and tracking diagnostics of one IK transfer (N samples).
+@dataclass(kw_only=True)
+class IKResult(JointTrajectory):
+    """Joint trajectory (the content of ``joints.npz``, see
+    :class:`~centauro_gait.runs.joints.JointTrajectory`) and the diagnostics of one IK transfer.
 
     Attributes:
-        t: (N,) times (s).
-        q: (N, nq) configurations (Pinocchio order, free-flyer first: x y z qx qy qz qw).
-        v: (N, nv) velocities applied from q_i to q_{i+1}.
-        joint_names: ``("root_joint", <1-dof joints in Pinocchio order>)``.
-        com_ref, feet_ref: (N, 3), (N, 4, 3) references (world, report leg order).
-        com, feet: (N, 3), (N, 4, 3) achieved CoM and contact points at q_i.
-        stance: (N, 4) bool.
-        knee_distance: (N, 4) knee separations of :data:`centauro_gait.wholebody.ik.KNEE_PAIRS`.
-        step_time: (N,) wall time (s) of each IK step (kinematics + QPs).
-        n_level2_fallback: Steps where the level-2 QP failed and the level-1 optimum was used.
         mode: ``"hierarchical"`` or ``"weighted"``.
+        n_level2_fallback: Steps where the level-2 QP failed and the level-1 optimum was used.
         stance_check: Reachability check of the nominal stance.
         files: Paths written (``"npz"``, ``"csv"``), if any.
     """
 
-    t: np.ndarray
-    q: np.ndarray
-    v: np.ndarray
-    joint_names: tuple[str, ...]
-    com_ref: np.ndarray
-    feet_ref: np.ndarray
-    com: np.ndarray
-    feet: np.ndarray
-    stance: np.ndarray
-    knee_distance: np.ndarray
-    step_time: np.ndarray
     mode: str
     n_level2_fallback: int = 0
     stance_check: StanceCheck | None = None
@@ -184,6 +165,8 @@ def prepare(
         raise ParameterError(f"rate must be in [50, 10000] Hz, got {rate!r}")
     if max_time is not None and not max_time > 0:
         raise ParameterError(f"max_time must be > 0 s or None, got {max_time!r}")
+    if traj.n_knots < 1:
+        raise ParameterError("the trajectory must hold at least one knot, got 0")
     robot = robot if robot is not None else load_robot()
     ikp = replace(ik_params if ik_params is not None else IKParams(), dt=1.0 / rate)
     refs = build_references(traj, params.h, params.swing_time, rate, lift_height, max_time)
@@ -215,44 +198,6 @@ def run_ik(
     return res
 
 
-def write_joints(run_dir: Path | str, result: IKResult) -> dict[str, Path]:
-    """Write ``joints.npz`` and ``joints.csv`` into ``run_dir``; returns their paths.
-
-    ``joints.npz``: t (N,), q (N, nq), v (N, nv), joint_names (nq-6,) str, com_ref (N, 3),
-    feet_ref (N, 4, 3), plus com, feet, stance, knee_distance, step_time.
-    ``joints.csv``: header ``t,base_x,...,base_qw,<1-dof joint names>``, one row per sample.
-    """
-    run_dir = Path(run_dir)
-    run_dir.mkdir(parents=True, exist_ok=True)
-    npz = run_dir / "joints.npz"
-    np.savez_compressed(
-        npz,
-        t=result.t,
-        q=result.q,
-        v=result.v,
-        joint_names=np.array(result.joint_names),
-        com_ref=result.com_ref,
-        feet_ref=result.feet_ref,
-        com=result.com,
-        feet=result.feet,
-        stance=result.stance,
-        knee_distance=result.knee_distance,
-        step_time=result.step_time,
-    )
-    csv = run_dir / "joints.csv"
-    header = ",".join(("t", *BASE_COLUMNS, *result.joint_names[1:]))
-    np.savetxt(
-        csv,
-        np.column_stack([result.t, result.q]),
-        delimiter=",",
-        header=header,
-        comments="",
-        fmt="%.9g",
-    )
-    result.files = {"npz": npz, "csv": csv}
-    return result.files
-
-
 def run_ik_on_dir(
     run_dir: Path | str,
     rate: float = 1000.0,
@@ -274,7 +219,7 @@ def run_ik_on_dir(
     Returns:
         The :class:`IKResult` (its ``files`` holds the paths of joints.npz / joints.csv).
     """
-    traj, params = load_run(run_dir)
+    traj, params = read_trajectory(run_dir), read_params(run_dir)
     res = run_ik(traj, params, rate, progress, max_time, lift_height, ik_params)
-    write_joints(run_dir, res)
+    res.files = write_joints(run_dir, res)
     return res

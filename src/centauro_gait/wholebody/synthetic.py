@@ -106,6 +106,7 @@ def synthetic_trajectory(
         com=com,
         com_vel=vel,
         com_acc=acc,
+        zmp=com - acc / p.omega**2,
         jerk=jerk,
         push_acc=push_acc,
         feet=feet,
