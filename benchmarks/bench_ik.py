@@ -1,6 +1,6 @@
 """Benchmark of the whole-body IK: hierarchical (two QPs) vs one weighted QP, same tasks.
 
-Runs a synthetic crawl (or a planner run directory) through the 1 kHz IK twice from the
+Runs a scripted crawl (or a planner run directory) through the 1 kHz IK twice from the
 same converged start posture, reports the IK step time (median, p95, p99) and the CoM / feet
 tracking errors (max, RMS), and a breakdown of where the step time goes. With
 ``--conflict`` a second pair of runs uses level-2 targets incompatible with level 1
@@ -25,7 +25,7 @@ from centauro_gait.runs.summary import read_params
 from centauro_gait.runs.trajectory import read_trajectory
 from centauro_gait.wholebody.ik import PostureTargets, TaskTargets, WholeBodyIK
 from centauro_gait.wholebody.pipeline import prepare, track
-from centauro_gait.wholebody.synthetic import synthetic_trajectory
+from centauro_gait.wholebody.scripted_crawl import scripted_crawl
 
 
 def breakdown(ik: WholeBodyIK, refs, q_rows: np.ndarray, n: int = 500) -> dict[str, float]:
@@ -80,7 +80,7 @@ def conflicting(post: PostureTargets) -> PostureTargets:
 
 def main(argv: list[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--duration", type=float, default=10.0, help="synthetic walk length (s)")
+    ap.add_argument("--duration", type=float, default=10.0, help="scripted crawl length (s)")
     ap.add_argument("--run-dir", type=Path, default=None, help="use a planner run directory")
     ap.add_argument("--rate", type=float, default=1000.0, help="IK rate (Hz)")
     ap.add_argument("--conflict", action="store_true", help="also run conflicting level-2 targets")
@@ -92,8 +92,8 @@ def main(argv: list[str] | None = None) -> dict:
         source = str(args.run_dir)
     else:
         params = Params()
-        traj = synthetic_trajectory(duration=args.duration, v=(0.1, 0.0), sway=0.03)
-        source = f"synthetic crawl {args.duration:g} s, v=0.1 m/s, sway 0.03 m"
+        traj = scripted_crawl(duration=args.duration, v=(0.1, 0.0), sway=0.03)
+        source = f"scripted crawl {args.duration:g} s, v=0.1 m/s, sway 0.03 m"
     t0 = time.perf_counter()
     tr = prepare(traj, params, rate=args.rate)
     t_prep = time.perf_counter() - t0

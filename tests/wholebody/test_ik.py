@@ -31,7 +31,7 @@ from centauro_gait.wholebody.pipeline import prepare, run_ik, run_ik_on_dir, tra
 from centauro_gait.wholebody.posture import check_stance, initial_posture, stance_targets  # noqa: E402
 from centauro_gait.wholebody.references import build_references, com_reference  # noqa: E402
 from centauro_gait.wholebody.robot import load_robot  # noqa: E402
-from centauro_gait.wholebody.synthetic import synthetic_trajectory  # noqa: E402
+from centauro_gait.wholebody.scripted_crawl import scripted_crawl  # noqa: E402
 
 MM = 1e-3
 PARAMS = Params()
@@ -44,9 +44,9 @@ def robot():
 
 @pytest.fixture(scope="module")
 def walk_dir(tmp_path_factory):
-    """A 4 s synthetic crawl (with lateral sway and a push) transferred at 1 kHz."""
+    """A 4 s scripted crawl (with lateral sway and a push) transferred at 1 kHz."""
     d = tmp_path_factory.mktemp("walk")
-    traj = synthetic_trajectory(duration=4.0, v=(0.1, 0.0), sway=0.03, push=(2.0, 2.1, 0.0, -0.3))
+    traj = scripted_crawl(duration=4.0, v=(0.1, 0.0), sway=0.03, push=(2.0, 2.1, 0.0, -0.3))
     write_trajectory(d, traj)
     write_summary(d, RunSummary(params=PARAMS.to_dict()))
     res = run_ik_on_dir(d, progress=False)
@@ -95,7 +95,7 @@ def test_robot_model(robot):
 def test_com_reference_is_exact_piecewise_cubic():
     from scipy.integrate import solve_ivp
 
-    traj = synthetic_trajectory(duration=2.0, sway=0.03, push=(0.6, 1.1, 0.3, -0.4))
+    traj = scripted_crawl(duration=2.0, sway=0.03, push=(0.6, 1.1, 0.3, -0.4))
     refs = build_references(traj, PARAMS.h, PARAMS.swing_time, rate=1000.0)
     # independent integration of x''' = u_k from each knot state (acc includes the push)
     for k in range(traj.n_knots):
@@ -118,7 +118,7 @@ def test_com_reference_is_exact_piecewise_cubic():
 
 
 def test_swing_references_start_and_stop_at_rest():
-    traj = synthetic_trajectory(duration=4.0)
+    traj = scripted_crawl(duration=4.0)
     refs = build_references(traj, PARAMS.h, PARAMS.swing_time, rate=1000.0, lift_height=0.1)
     dt = 1e-3
     assert len(refs.swings) >= 4
@@ -324,7 +324,7 @@ def test_output_files(walk_dir):
 # ------------------------------------------------------------------------- hierarchy
 @pytest.fixture(scope="module")
 def prepared():
-    traj = synthetic_trajectory(duration=1.5)
+    traj = scripted_crawl(duration=1.5)
     return prepare(traj, PARAMS)
 
 
@@ -381,7 +381,7 @@ def test_parameter_errors():
         IKParams(knee_clearance=-0.1)
     with pytest.raises(ParameterError, match="gain_com"):
         IKParams(gain_com=2000.0)
-    traj = synthetic_trajectory(duration=1.0)
+    traj = scripted_crawl(duration=1.0)
     with pytest.raises(ParameterError, match="lift_height"):
         build_references(traj, 0.73, 0.6, lift_height=-1.0)
     with pytest.raises(ParameterError, match="rate"):

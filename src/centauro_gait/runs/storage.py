@@ -151,11 +151,18 @@ def _kind_ok(arr: np.ndarray, kind: str) -> bool:
 def _load_all(path: Path) -> dict[str, np.ndarray]:
     errors = (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error)
     try:
+        with open(path, "rb") as f:
+            magic = f.read(6)
+    except OSError as exc:
+        raise RunFileError(path, f"cannot read the file: {exc}") from exc
+    if magic == b"\x93NUMPY":
+        raise RunFileError(path, "not an .npz archive (a single .npy array)")
+    if not magic.startswith(b"PK"):
+        raise RunFileError(path, "not an .npz archive (no zip header)")
+    try:
         data = np.load(path, allow_pickle=False)
     except errors as exc:
-        raise RunFileError(path, f"not a readable .npz archive: {exc}") from exc
-    if not isinstance(data, np.lib.npyio.NpzFile):
-        raise RunFileError(path, "not an .npz archive (a single .npy array)")
+        raise RunFileError(path, f"truncated or corrupt .npz archive: {exc}") from exc
     try:
         with data:
             return {k: data[k] for k in data.files}

@@ -8,7 +8,7 @@ a run of ``False`` stance rows (lift_off ≤ t < touchdown).
 One schema (:data:`SCHEMA`), one dataclass (:class:`ExecutedTrajectory`), one writer
 (:func:`write_trajectory`) and one reader (:func:`read_trajectory`). The walk result
 :class:`centauro_gait.walk.runner.Trajectory` is an :class:`ExecutedTrajectory` with the
-run's metadata; the IK's test crawl (:mod:`centauro_gait.wholebody.test_crawl`) is one
+run's metadata; the IK's test crawl (:mod:`centauro_gait.wholebody.scripted_crawl`) is one
 without the MPC's own keys (``v_ref``, ``mpc_time``, ``footholds``, ``recovered``,
 ``slack``), which are then absent from the file.
 """

@@ -1,4 +1,4 @@
-"""A synthetic executed trajectory (planner-independent) for IK tests and benchmarks.
+"""A scripted crawl: a closed-form executed trajectory, not planned, for IK tests and benchmarks.
 
 The CoM starts at rest at ``com0``, reaches the forward velocity v with a jerk
 bang-bang ramp (jerk +J for ``n_ramp`` knots, then -J, so the ramp velocity gain is
@@ -21,7 +21,7 @@ from ..runs.trajectory import ExecutedTrajectory
 CRAWL_ORDER = (3, 0, 2, 1)
 
 
-def synthetic_trajectory(
+def scripted_crawl(
     duration: float = 4.0,
     v: tuple[float, float] = (0.1, 0.0),
     params: Params | None = None,
@@ -34,6 +34,10 @@ def synthetic_trajectory(
     push: tuple[float, float, float, float] | None = None,
 ) -> ExecutedTrajectory:
     """Executed trajectory of ``duration`` seconds at knot spacing ``params.dt``.
+
+    Only what the motion defines is filled: the MPC's keys (``v_ref``, ``mpc_time``,
+    ``footholds``, ``recovered``, ``slack``) are None; ``zmp`` is the cart-table ZMP
+    c - c̈/ω².
 
     Args:
         duration: Length (s).
