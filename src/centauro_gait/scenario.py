@@ -113,23 +113,37 @@ def _check_keys(table: dict, allowed: set[str], where: str) -> None:
         )
 
 
-def scenario_from_dict(data: dict[str, Any], name: str = "custom") -> Scenario:
-    """Validate a parsed scenario (TOML layout) and build a Scenario."""
-    _check_keys(data, {"duration", "params", "segment", "push", "name"}, "the scenario")
-    if "duration" not in data:
-        raise ScenarioError("missing key 'duration' (seconds, > 0)")
-    duration = _number(data["duration"], "duration", 0.0, strict=True)
-    segs_raw = data.get("segment")
-    if not segs_raw or not isinstance(segs_raw, list):
+def _table_array(data: dict[str, Any], key: str, what: str) -> list[Any]:
+    """The array of tables ``[[key]]`` of ``data`` (empty if absent or None), else ScenarioError."""
+    value = data.get(key)
+    if value is None:
+        return []
+    if not isinstance(value, list):
+        raise ScenarioError(f"'{key}' must be an array of tables [[{key}]] ({what}), got {value!r}")
+    return value
+
+
+def _table(value: Any, where: str, keys: tuple[str, ...], what: str) -> dict[str, Any]:
+    """``value`` as a table with exactly the keys ``keys``, else ScenarioError naming ``where``."""
+    if not isinstance(value, dict):
+        raise ScenarioError(f"{where} must be a table with {what}, got {value!r}")
+    _check_keys(value, set(keys), where)
+    for key in keys:
+        if key not in value:
+            raise ScenarioError(f"{where} needs '{key}' ({what})")
+    return value
+
+
+def _segments(data: dict[str, Any], duration: float) -> tuple[Segment, ...]:
+    """The ``[[segment]]`` table array: at least one, the first at 0, ordered, before the end."""
+    what = "'start' (s) and 'v' ([vx, vy] m/s)"
+    raw = _table_array(data, "segment", what)
+    if not raw:
         raise ScenarioError("at least one [[segment]] with 'start' and 'v' is required")
     segments = []
-    for i, s in enumerate(segs_raw):
+    for i, s in enumerate(raw):
         where = f"segment[{i}]"
-        if not isinstance(s, dict):
-            raise ScenarioError(f"{where} must be a table with 'start' and 'v'")
-        _check_keys(s, {"start", "v"}, where)
-        if "start" not in s or "v" not in s:
-            raise ScenarioError(f"{where} needs both 'start' (s) and 'v' ([vx, vy] m/s)")
+        s = _table(s, where, ("start", "v"), what)
         segments.append(
             Segment(_number(s["start"], f"{where}.start", 0.0), _vector(s["v"], f"{where}.v"))
         )
@@ -145,15 +159,16 @@ def scenario_from_dict(data: dict[str, Any], name: str = "custom") -> Scenario:
             raise ScenarioError(
                 f"segment[{i}].start = {segments[i].start} is not before duration = {duration}"
             )
+    return tuple(segments)
+
+
+def _pushes(data: dict[str, Any]) -> tuple[Push, ...]:
+    """The optional ``[[push]]`` table array."""
+    what = "'start' (s), 'duration' (s) and 'force' ([fx, fy] N)"
     pushes = []
-    for i, p in enumerate(data.get("push", []) or []):
+    for i, p in enumerate(_table_array(data, "push", what)):
         where = f"push[{i}]"
-        if not isinstance(p, dict):
-            raise ScenarioError(f"{where} must be a table with 'start', 'duration' and 'force'")
-        _check_keys(p, {"start", "duration", "force"}, where)
-        for key in ("start", "duration", "force"):
-            if key not in p:
-                raise ScenarioError(f"{where} needs '{key}'")
+        p = _table(p, where, ("start", "duration", "force"), what)
         pushes.append(
             Push(
                 _number(p["start"], f"{where}.start", 0.0),
@@ -161,9 +176,18 @@ def scenario_from_dict(data: dict[str, Any], name: str = "custom") -> Scenario:
                 _vector(p["force"], f"{where}.force"),
             )
         )
-    overrides = data.get("params", {}) or {}
+    return tuple(pushes)
+
+
+def _overrides(data: dict[str, Any]) -> dict[str, Any]:
+    """The optional ``[params]`` table (None: none), checked by building the Params it gives."""
+    overrides = data.get("params")
+    if overrides is None:
+        return {}
     if not isinstance(overrides, dict):
-        raise ScenarioError("[params] must be a table of parameter overrides")
+        raise ScenarioError(
+            f"'params' must be a table [params] of parameter overrides, got {overrides!r}"
+        )
     unknown = set(overrides) - set(Params.field_names())
     if unknown:
         raise ScenarioError(
@@ -173,17 +197,59 @@ def scenario_from_dict(data: dict[str, Any], name: str = "custom") -> Scenario:
         Params().replace(**overrides)
     except (ParameterError, TypeError) as exc:
         raise ScenarioError(f"[params]: {exc}") from exc
+    return dict(overrides)
+
+
+def scenario_from_dict(data: dict[str, Any], name: str = "custom") -> Scenario:
+    """Validate a parsed scenario (TOML layout, see the module docstring) and build a Scenario.
+
+    Raises:
+        ScenarioError: naming the key or table that is missing, unknown, of the wrong shape
+            or out of range (a bad ``[params]`` value: the parameter, from ParameterError).
+    """
+    if not isinstance(data, dict):
+        raise ScenarioError(f"a scenario must be a table (dict), got {type(data).__name__}")
+    _check_keys(data, {"duration", "params", "segment", "push", "name"}, "the scenario")
+    if "duration" not in data:
+        raise ScenarioError("missing key 'duration' (seconds, > 0)")
+    duration = _number(data["duration"], "duration", 0.0, strict=True)
+    name = name if data.get("name") is None else data["name"]
+    if not isinstance(name, str):
+        raise ScenarioError(f"'name' must be a string, got {name!r}")
     return Scenario(
-        name=str(data.get("name", name)),
+        name=name,
         duration=duration,
-        segments=tuple(segments),
-        pushes=tuple(pushes),
-        params=dict(overrides),
+        segments=_segments(data, duration),
+        pushes=_pushes(data),
+        params=_overrides(data),
     )
 
 
+def _read_toml(path: Path) -> dict[str, Any]:
+    """The parsed TOML file ``path``; ScenarioError naming it if unreadable or not TOML."""
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except IsADirectoryError:
+        raise ScenarioError(f"{path}: is a directory, not a scenario file") from None
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot read the scenario file: {exc.strerror}") from None
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(
+            f"{path}: not a UTF-8 text file (byte {exc.start}); TOML files are UTF-8"
+        ) from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+
+
 def load_scenario(spec: str | Path) -> Scenario:
-    """A built-in scenario by name, or a TOML file by path."""
+    """A built-in scenario by name, or a TOML file by path.
+
+    Raises:
+        ScenarioError: the file is missing, a directory, unreadable, not UTF-8, not valid TOML
+            or not a valid scenario; the message starts with the file's path.
+    """
     if isinstance(spec, str) and spec in BUILTIN:
         return BUILTIN[spec]()
     path = Path(spec)
@@ -191,11 +257,11 @@ def load_scenario(spec: str | Path) -> Scenario:
         raise ScenarioError(
             f"scenario must be one of {sorted(BUILTIN)} or a TOML file; {str(spec)!r} not found"
         )
+    data = _read_toml(path)
     try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML: {exc}") from exc
-    return scenario_from_dict(data, name=path.stem)
+        return scenario_from_dict(data, name=path.stem)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{path}: {exc}") from exc
 
 
 def report_scenario() -> Scenario:
