@@ -41,8 +41,6 @@ def wheel_sliding(result: SimResult) -> tuple[np.ndarray, np.ndarray]:
     Unlike :func:`wheel_slip` it is 0 for a wheel that rolls, steers or cambers without
     sliding (which moves the ankle-fixed point ``contact_i`` by up to r·δφ and w/2·δψ).
     """
-    if result.slide_vel is None:
-        raise ParameterError("the result has no slide_vel record")
     dt = result.plan.dt
     grace = int(round(result.params.slip_grace / dt))
     net = np.zeros(4)
@@ -141,8 +139,6 @@ def sim_figures(result: SimResult, cop_stride: int = 1) -> dict:
 
 
 def _sliding_figures(result: SimResult) -> dict:
-    if result.slide_vel is None:
-        return {}
     net, path = wheel_sliding(result)
     return {
         "sliding_per_wheel": {k: float(s) for k, s in zip(LEG_NAMES, net, strict=True)},

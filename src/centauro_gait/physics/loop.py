@@ -39,25 +39,27 @@ class SimResult:
     Attributes:
         t: (N,) time (s).
         q: (N, nq) simulated configuration (Pinocchio layout, base quaternion x y z w).
-        base_pos: (N, 3) pelvis position (world).
+        base_pos: (N, 3) pelvis position (m, world).
         base_quat: (N, 4) pelvis orientation (x, y, z, w).
-        com: (N, 3) whole-body CoM (world).
-        contact_forces: (N, 4, 3) floor force on each wheel (world, report leg order).
-        contact_pos: (N, 4, 3) force-weighted contact point of each wheel (NaN if no contact).
+        com: (N, 3) whole-body CoM (m, world).
+        contact_forces: (N, 4, 3) floor force on each wheel (N, world, report leg order).
+        contact_pos: (N, 4, 3) force-weighted contact point of each wheel (m; NaN if no
+            contact).
         contact: (N, 4) bool, normal force above ``contact_threshold``.
-        wheel_pos: (N, 4, 3) positions of the frames ``contact_i`` (wheel ground points).
-        tau: (N, nv - 6) joint torques applied (after the effort limits).
+        wheel_pos: (N, 4, 3) positions of the frames ``contact_i`` (wheel ground points, m).
+        tau: (N, nv - 6) joint torques applied (N·m, after the effort limits).
         other_contact: (N,) True when a non-wheel body touches the floor.
-        fall: ``None`` or ``{"t": time, "reason": text}``.
-        plan: The plan that was played (full length).
-        ff: Feed-forward used (None if disabled).
+        slide_vel: (N, 4, 3) velocity (m/s) of each wheel's material point at its
+            (normal-force weighted) floor contact, world frame; 0 without contact. Its
+            horizontal part is the sliding velocity (0 for rolling without slip).
+        fall: ``None`` or ``{"t": time (s), "reason": text}``.
+        plan: The planned motion that was played (full length).
+        ff: Feed-forward used (None if disabled or with the ``"wbid"`` controller).
         params: The parameters.
         mass: MuJoCo model mass (kg).
-        controller_forces: (N, 4, 3) wheel forces chosen by the ``"wbid"`` QP (zeros with
+        controller_forces: (N, 4, 3) wheel forces (N) chosen by the ``"wbid"`` QP (None with
             the ``"pd"`` controller).
-        slide_vel: (N, 4, 3) velocity of each wheel's material point at its (normal-force
-            weighted) floor contact, world frame; 0 without contact. Its horizontal part is
-            the sliding velocity (0 for rolling without slip).
+        files: Files written from this result (name → path).
     """
 
     t: np.ndarray
@@ -71,18 +73,196 @@ class SimResult:
     wheel_pos: np.ndarray
     tau: np.ndarray
     other_contact: np.ndarray
+    slide_vel: np.ndarray
     fall: dict | None
     plan: PlannedMotion
     ff: FeedForward | None
     params: SimParams
     mass: float
     controller_forces: np.ndarray | None = None
-    slide_vel: np.ndarray | None = None
     files: dict[str, Path] = field(default_factory=dict)
 
     @property
     def n(self) -> int:
+        """Number of recorded samples."""
         return int(self.t.shape[0])
+
+
+@dataclass
+class ContactProbe:
+    """What :meth:`Recording.record` needs to sort and measure the floor contacts.
+
+    Attributes:
+        mujoco: The ``mujoco`` module.
+        wheel_of_geom: Wheel collision geom id → wheel index (report order).
+        wheel_body: (4,) body ids of the wheels.
+        jacp: (3, nv) work array of ``mj_jac``.
+        force6: (6,) work array of ``mj_contactForce``.
+    """
+
+    mujoco: object
+    wheel_of_geom: dict[int, int]
+    wheel_body: list[int]
+    jacp: np.ndarray
+    force6: np.ndarray
+
+    @classmethod
+    def of(cls, mujoco, sm: SimModel) -> ContactProbe:
+        m = sm.model
+        return cls(
+            mujoco=mujoco,
+            wheel_of_geom={int(g): j for j, g in enumerate(sm.wheel_geoms)},
+            wheel_body=[int(m.geom_bodyid[g]) for g in sm.wheel_geoms],
+            jacp=np.zeros((3, m.nv)),
+            force6=np.zeros(6),
+        )
+
+
+@dataclass
+class Recording:
+    """Preallocated record of :func:`simulate` (N rows; the first ``n`` are filled).
+
+    Attributes are the arrays of :class:`SimResult` of the same names (same shapes and
+    units); ``controller_forces`` is None with the ``"pd"`` controller.
+    """
+
+    q: np.ndarray
+    com: np.ndarray
+    contact_forces: np.ndarray
+    contact_pos: np.ndarray
+    wheel_pos: np.ndarray
+    tau: np.ndarray
+    other_contact: np.ndarray
+    slide_vel: np.ndarray
+    controller_forces: np.ndarray | None
+    n: int = 0
+
+    @classmethod
+    def empty(cls, N: int, nq: int, nj: int, with_controller_forces: bool) -> Recording:
+        return cls(
+            q=np.zeros((N, nq)),
+            com=np.zeros((N, 3)),
+            contact_forces=np.zeros((N, 4, 3)),
+            contact_pos=np.full((N, 4, 3), np.nan),
+            wheel_pos=np.zeros((N, 4, 3)),
+            tau=np.zeros((N, nj)),
+            other_contact=np.zeros(N, dtype=bool),
+            slide_vel=np.zeros((N, 4, 3)),
+            controller_forces=np.zeros((N, 4, 3)) if with_controller_forces else None,
+        )
+
+    def record(self, i: int, sm: SimModel, d, probe: ContactProbe) -> tuple[np.ndarray, ...]:
+        """Measure sample i from ``d`` (after ``mj_forward``); returns the Pinocchio (q, v)."""
+        mujoco = probe.mujoco
+        q, v = mj_to_pin(sm, d.qpos, d.qvel)
+        self.q[i] = q
+        self.com[i] = d.subtree_com[sm.root_body]
+        self.wheel_pos[i] = d.xpos[sm.contact_bodies]
+        f, sv = self.contact_forces[i], self.slide_vel[i]
+        fz_pos = np.zeros((4, 3))
+        for c in range(d.ncon):
+            con = d.contact[c]
+            g1, g2 = int(con.geom1), int(con.geom2)
+            if sm.floor_geom not in (g1, g2):
+                continue
+            other = g2 if g1 == sm.floor_geom else g1
+            j = probe.wheel_of_geom.get(other)
+            if j is None:
+                self.other_contact[i] = True
+                continue
+            mujoco.mj_contactForce(sm.model, d, c, probe.force6)
+            fw = con.frame.reshape(3, 3).T @ probe.force6[:3]  # force of geom1 on geom2 (world)
+            if other == g1:
+                fw = -fw
+            f[j] += fw
+            fz_pos[j] += fw[2] * con.pos
+            # velocity of the wheel's material point at the contact (sliding velocity)
+            mujoco.mj_jac(sm.model, d, probe.jacp, None, con.pos, probe.wheel_body[j])
+            sv[j] += fw[2] * (probe.jacp @ d.qvel)
+        fz = f[:, 2]
+        ok = fz > 1e-9
+        self.contact_pos[i, ok] = fz_pos[ok] / fz[ok, None]
+        sv[ok] /= fz[ok, None]
+        sv[~ok] = 0.0
+        self.n = i + 1
+        return q, v
+
+    def result(self, plan, params: SimParams, sm: SimModel, fall, ff) -> SimResult:
+        """The first ``n`` rows as a :class:`SimResult`."""
+        n = self.n
+        qs = self.q[:n]
+        fc = self.controller_forces
+        return SimResult(
+            t=plan.t[:n].copy(),
+            q=qs,
+            base_pos=qs[:, :3].copy(),
+            base_quat=qs[:, 3:7].copy(),
+            com=self.com[:n],
+            contact_forces=self.contact_forces[:n],
+            contact_pos=self.contact_pos[:n],
+            contact=self.contact_forces[:n, :, 2] > params.contact_threshold,
+            wheel_pos=self.wheel_pos[:n],
+            tau=self.tau[:n],
+            other_contact=self.other_contact[:n],
+            slide_vel=self.slide_vel[:n],
+            fall=fall,
+            plan=plan,
+            ff=ff,
+            params=params,
+            mass=sm.mass,
+            controller_forces=None if fc is None else fc[:n],
+        )
+
+
+class PdControl:
+    """The ``"pd"`` controller: PD references and feed-forward for [t_i, t_{i+1})."""
+
+    def __init__(self, robot: Robot, sm: SimModel, plan, params: SimParams, ff) -> None:
+        wheel_v = set(int(i) for i in robot.wheel_v)
+        self.sm, self.plan, self.ff = sm, plan, ff
+        self.is_wheel = np.array([int(v) in wheel_v for v in sm.pin_v])
+        self.kd = np.array([gains(n, params)[1] for n in sm.joint_names])
+
+    def __call__(self, d, i: int, q, v, f_push, rec: Recording) -> None:
+        sm, plan, is_wheel = self.sm, self.plan, self.is_wheel
+        q_ref = np.where(is_wheel, 0.0, plan.q[i, sm.pin_q])
+        v_ref = np.where(is_wheel, 0.0, plan.v[i, sm.pin_v])
+        u_ff = self.kd * v_ref
+        if self.ff is not None:
+            u_ff = u_ff + np.where(is_wheel, 0.0, self.ff.tau[i, sm.pin_v - 6])
+        d.ctrl[sm.pd_act] = q_ref
+        d.ctrl[sm.ff_act] = u_ff
+
+
+class WbidControl:
+    """The ``"wbid"`` controller: the QP of :mod:`.balance` on the measured (q, v)."""
+
+    def __init__(self, robot: Robot, sm: SimModel, plan, params: SimParams, N: int, z_offset):
+        dt = plan.dt
+        self.sm, self.plan, self.params = sm, plan, params
+        self.wb = WholeBodyID(robot, params.wbid)
+        self.ref = reference_from_plan(
+            plan.t[:N], plan.q[:N], plan.v[:N], plan.com_ref[:N], plan.feet_ref[:N], z_offset
+        )
+        self.lam = load_weights(plan.stance[:N], dt, params.load_ramp)
+        self.since = samples_in_stance(plan.stance[:N])
+        self.grace = int(round(params.slip_grace / dt))
+
+    def __call__(self, d, i: int, q, v, f_push, rec: Recording) -> None:
+        sm, plan = self.sm, self.plan
+        tau_c, rec.controller_forces[i] = self.wb.control(
+            q,
+            v,
+            self.ref,
+            i,
+            plan.stance[i],
+            self.lam[i],
+            self.since[i] >= self.grace,
+            f_push if self.params.wbid.known_push else np.zeros(2),
+        )
+        # the wheels' stiff PD lock (reference 0) acts on top of the QP's torque
+        d.ctrl[sm.pd_act] = 0.0
+        d.ctrl[sm.ff_act] = tau_c[sm.pin_v - 6]
 
 
 def tilt_angle(quat_xyzw: np.ndarray) -> np.ndarray:
@@ -102,189 +282,96 @@ def simulate(
     mujoco = import_mujoco()
     params = params or SimParams()
     robot = robot or load_robot()
-    import pinocchio as pin
-
     sm = build_model(robot, params)
     m = sm.model
     d = mujoco.MjData(m)
-    dt = plan.dt
-    n_sub = int(round(dt / params.timestep))
-    if n_sub < 1 or abs(n_sub * params.timestep - dt) > 1e-9:
-        raise ParameterError(
-            f"timestep must divide the reference period {dt!r} s, got {params.timestep!r}"
-        )
+    n_sub = _substeps(plan.dt, params.timestep)
     N = len(plan.t)
     if params.duration is not None:
-        N = min(N, int(np.floor(params.duration / dt + 1e-9)) + 1)
+        N = min(N, int(np.floor(params.duration / plan.dt + 1e-9)) + 1)
     use_wbid = params.controller == "wbid"
     ff = feedforward(robot, plan, params, N) if params.feedforward and not use_wbid else None
-
-    # start: the IK's first configuration with the lowest wheel ground point on the floor
-    q0 = plan.q[0].copy()
-    pdata = robot.create_data()
-    pin.framesForwardKinematics(robot.model, pdata, q0)
-    q0[2] -= min(pdata.oMf[f].translation[2] for f in robot.contact_frames)
-    d.qpos[:], d.qvel[:] = pin_to_mj(sm, q0, plan.v[0])
-    mujoco.mj_forward(m, d)
-    dist = [d.contact[c].dist for c in range(d.ncon)]
-    if dist:  # the wheel cylinders may reach below the ground point (wheel tilt): no overlap
-        q0[2] -= min(0.0, min(dist))
-        d.qpos[2] = q0[2]
-        mujoco.mj_forward(m, d)
-    z_offset = q0[2] - plan.q[0, 2]
-
-    nj = len(sm.joint_names)
-    rec = {
-        "q": np.zeros((N, robot.nq)),
-        "com": np.zeros((N, 3)),
-        "f": np.zeros((N, 4, 3)),
-        "p": np.full((N, 4, 3), np.nan),
-        "w": np.zeros((N, 4, 3)),
-        "tau": np.zeros((N, nj)),
-        "other": np.zeros(N, dtype=bool),
-        "fc": np.zeros((N, 4, 3)),
-        "sv": np.zeros((N, 4, 3)),
-    }
-    wb = ref = lam = since = None
+    z_offset = _place_on_floor(mujoco, robot, sm, d, plan)
     if use_wbid:
-        wb = WholeBodyID(robot, params.wbid)
-        ref = reference_from_plan(
-            plan.t[:N], plan.q[:N], plan.v[:N], plan.com_ref[:N], plan.feet_ref[:N], z_offset
-        )
-        lam = load_weights(plan.stance[:N], dt, params.load_ramp)
-        since = samples_in_stance(plan.stance[:N])
-        grace = int(round(params.slip_grace / dt))
-    wheel_of_geom = {int(g): j for j, g in enumerate(sm.wheel_geoms)}
-    wheel_body = [int(m.geom_bodyid[g]) for g in sm.wheel_geoms]
-    jacp = np.zeros((3, m.nv))
-    wheel_v = set(int(i) for i in robot.wheel_v)
-    is_wheel = np.array([int(v) in wheel_v for v in sm.pin_v])
-    kd = np.array([gains(n, params)[1] for n in sm.joint_names])
-    force6 = np.zeros(6)
+        control = WbidControl(robot, sm, plan, params, N, z_offset)
+    else:
+        control = PdControl(robot, sm, plan, params, ff)
+    rec = Recording.empty(N, robot.nq, len(sm.joint_names), use_wbid)
+    probe = ContactProbe.of(mujoco, sm)
     fall = None
-    it = range(N)
-    if progress:
-        from tqdm import tqdm
-
-        it = tqdm(it, desc="MuJoCo", unit="step", mininterval=0.5, leave=False)
-    n_done = 0
-    for i in it:
+    for i in _progress(range(N), progress):
         # ---- measure at t_i: mj_step leaves kinematics and contacts of the PREVIOUS state in
         # d, so recompute them (forces with the controls held since t_{i-1})
         mujoco.mj_forward(m, d)
-        q, _ = mj_to_pin(sm, d.qpos, d.qvel)
-        rec["q"][i] = q
-        rec["com"][i] = d.subtree_com[sm.root_body]
-        rec["w"][i] = d.xpos[sm.contact_bodies]
-        fz_pos = np.zeros((4, 3))
-        for c in range(d.ncon):
-            con = d.contact[c]
-            g1, g2 = int(con.geom1), int(con.geom2)
-            if sm.floor_geom not in (g1, g2):
-                continue
-            other = g2 if g1 == sm.floor_geom else g1
-            j = wheel_of_geom.get(other)
-            if j is None:
-                rec["other"][i] = True
-                continue
-            mujoco.mj_contactForce(m, d, c, force6)
-            fw = con.frame.reshape(3, 3).T @ force6[:3]  # force of geom1 on geom2 (world)
-            if other == g1:
-                fw = -fw
-            rec["f"][i, j] += fw
-            fz_pos[j] += fw[2] * con.pos
-            # velocity of the wheel's material point at the contact (sliding velocity)
-            mujoco.mj_jac(m, d, jacp, None, con.pos, wheel_body[j])
-            rec["sv"][i, j] += fw[2] * (jacp @ d.qvel)
-        fz = rec["f"][i, :, 2]
-        ok = fz > 1e-9
-        rec["p"][i, ok] = fz_pos[ok] / fz[ok, None]
-        rec["sv"][i, ok] /= fz[ok, None]
-        rec["sv"][i, ~ok] = 0.0
-        n_done = i + 1
-        # ---- fall detection
-        reason = _fall_reason(q, plan.q[i], z_offset, rec["other"][i], params)
+        q, v = rec.record(i, sm, d, probe)
+        reason = _fall_reason(q, plan.q[i], z_offset, rec.other_contact[i], params)
         if reason is not None and fall is None:
             fall = {"t": float(plan.t[i]), "reason": reason}
             if params.stop_on_fall:
                 break
         # ---- control for [t_i, t_{i+1})
         fp = plan.push_force(float(plan.t[i])) if params.apply_pushes else np.zeros(2)
-        if wb is not None:
-            _, v = mj_to_pin(sm, d.qpos, d.qvel)
-            try:
-                tau_c, rec["fc"][i] = wb.control(
-                    q,
-                    v,
-                    ref,
-                    i,
-                    plan.stance[i],
-                    lam[i],
-                    since[i] >= grace,
-                    fp if params.wbid.known_push else np.zeros(2),
-                )
-            except WbidError as exc:
-                fall = {"t": float(plan.t[i]), "reason": f"controller failed: {exc}"}
-                break
-            # the wheels' stiff PD lock (reference 0) acts on top of the QP's torque
-            d.ctrl[sm.pd_act] = 0.0
-            d.ctrl[sm.ff_act] = tau_c[sm.pin_v - 6]
-        else:
-            _pd_controls(sm, d, plan, i, is_wheel, kd, ff)
-        d.xfrc_applied[:] = 0.0
-        if np.any(fp):
-            F = np.array([fp[0], fp[1], 0.0])
-            d.xfrc_applied[sm.root_body, :3] = F
-            d.xfrc_applied[sm.root_body, 3:] = np.cross(
-                d.subtree_com[sm.root_body] - d.xipos[sm.root_body], F
-            )
+        try:
+            control(d, i, q, v, fp, rec)
+        except WbidError as exc:
+            fall = {"t": float(plan.t[i]), "reason": f"controller failed: {exc}"}
+            break
+        _apply_push(sm, d, fp)
         for _ in range(n_sub):
             mujoco.mj_step(m, d)
-        rec["tau"][i] = d.qfrc_actuator[sm.mj_v]
+        rec.tau[i] = d.qfrc_actuator[sm.mj_v]
         if not np.all(np.isfinite(d.qpos)):
             fall = {"t": float(plan.t[i]), "reason": "simulation diverged (NaN state)"}
-            n_done = i + 1
             break
-    n = n_done
-    return _result(plan, params, sm, rec, n, fall, ff)
+    return rec.result(plan, params, sm, fall, ff)
 
 
-def _pd_controls(sm: SimModel, d, plan: PlannedMotion, i: int, is_wheel, kd, ff) -> None:
-    """PD references and feed-forward of the ``"pd"`` controller for [t_i, t_{i+1})."""
-    q_ref = np.where(is_wheel, 0.0, plan.q[i, sm.pin_q])
-    v_ref = np.where(is_wheel, 0.0, plan.v[i, sm.pin_v])
-    u_ff = kd * v_ref
-    if ff is not None:
-        u_ff = u_ff + np.where(is_wheel, 0.0, ff.tau[i, sm.pin_v - 6])
-    d.ctrl[sm.pd_act] = q_ref
-    d.ctrl[sm.ff_act] = u_ff
+def _substeps(dt: float, timestep: float) -> int:
+    """MuJoCo steps per reference period (ParameterError unless an integer)."""
+    n_sub = int(round(dt / timestep))
+    if n_sub < 1 or abs(n_sub * timestep - dt) > 1e-9:
+        raise ParameterError(
+            f"timestep must divide the reference period {dt!r} s, got {timestep!r}"
+        )
+    return n_sub
 
 
-def _result(
-    plan: PlannedMotion, params: SimParams, sm: SimModel, rec: dict, n: int, fall, ff
-) -> SimResult:
-    qs = rec["q"][:n]
-    fn = rec["f"][:n, :, 2]
-    return SimResult(
-        t=plan.t[:n].copy(),
-        q=qs,
-        base_pos=qs[:, :3].copy(),
-        base_quat=qs[:, 3:7].copy(),
-        com=rec["com"][:n],
-        contact_forces=rec["f"][:n],
-        contact_pos=rec["p"][:n],
-        contact=fn > params.contact_threshold,
-        wheel_pos=rec["w"][:n],
-        tau=rec["tau"][:n],
-        other_contact=rec["other"][:n],
-        fall=fall,
-        plan=plan,
-        ff=ff,
-        params=params,
-        mass=sm.mass,
-        controller_forces=rec["fc"][:n],
-        slide_vel=rec["sv"][:n],
-    )
+def _place_on_floor(mujoco, robot: Robot, sm: SimModel, d, plan: PlannedMotion) -> float:
+    """Set ``d`` to the IK's first state with the lowest wheel ground point on the floor;
+    returns the height offset (m) of the simulated base to the plan."""
+    import pinocchio as pin
+
+    q0 = plan.q[0].copy()
+    pdata = robot.create_data()
+    pin.framesForwardKinematics(robot.model, pdata, q0)
+    q0[2] -= min(pdata.oMf[f].translation[2] for f in robot.contact_frames)
+    d.qpos[:], d.qvel[:] = pin_to_mj(sm, q0, plan.v[0])
+    mujoco.mj_forward(sm.model, d)
+    dist = [d.contact[c].dist for c in range(d.ncon)]
+    if dist:  # the wheel cylinders may reach below the ground point (wheel tilt): no overlap
+        q0[2] -= min(0.0, min(dist))
+        d.qpos[2] = q0[2]
+        mujoco.mj_forward(sm.model, d)
+    return q0[2] - plan.q[0, 2]
+
+
+def _apply_push(sm: SimModel, d, fp: np.ndarray) -> None:
+    """The planar push force fp (N) at the whole-body CoM, as a wrench on the pelvis."""
+    d.xfrc_applied[:] = 0.0
+    if np.any(fp):
+        F = np.array([fp[0], fp[1], 0.0])
+        d.xfrc_applied[sm.root_body, :3] = F
+        d.xfrc_applied[sm.root_body, 3:] = np.cross(
+            d.subtree_com[sm.root_body] - d.xipos[sm.root_body], F
+        )
+
+
+def _progress(it, progress: bool):
+    if not progress:
+        return it
+    from tqdm import tqdm
+
+    return tqdm(it, desc="MuJoCo", unit="step", mininterval=0.5, leave=False)
 
 
 def tilt_error(quat_sim: np.ndarray, quat_plan: np.ndarray) -> np.ndarray:

@@ -126,7 +126,7 @@ def write_sim(run_dir: Path | str, result: SimResult, figures: dict) -> dict[str
         cop=centre_of_pressure(result),
         com_ref=result.plan.com_ref[:n],
         planned_forces=planned_forces(result),
-        slide_vel=result.slide_vel if result.slide_vel is not None else np.zeros((n, 4, 3)),
+        slide_vel=result.slide_vel,
     )
     js = run_dir / SIM_FILES["summary"]
     from ..runs.summary import _jsonable
