@@ -13,6 +13,9 @@ from pathlib import Path
 import numpy as np
 
 from centauro_gait import CentauroGaitError, Params, WalkingMPC
+from centauro_gait.runs.joints import read_joints
+from centauro_gait.runs.summary import read_params
+from centauro_gait.runs.trajectory import read_trajectory
 from centauro_gait.scenario import scenario_from_dict
 
 SEG = [{"start": 0.0, "v": [0.1, 0.0]}]
@@ -64,6 +67,42 @@ CASES = [
 ]
 
 
+#: (what, file name, content written; None: no file) of the run-file cases.
+RUN_FILES = [
+    ("trajectory.npz missing", "trajectory.npz", None),
+    ("trajectory.npz not an archive", "trajectory.npz", b"t,com\n0,1\n"),
+    ("trajectory.npz truncated", "trajectory.npz", b"PK\x03\x04\x14\x00"),
+    ("trajectory.npz without format_version", "trajectory.npz", "arrays"),
+    ("joints.npz missing", "joints.npz", None),
+    ("summary.json truncated", "summary.json", b'{"format_version": 1, "params": {'),
+    (
+        "summary.json with a bad parameter",
+        "summary.json",
+        b'{"format_version": 1, "params": {"h": -1}}',
+    ),
+]
+READERS = {
+    "trajectory.npz": read_trajectory,
+    "joints.npz": read_joints,
+    "summary.json": read_params,
+}
+
+
+def run_file_case(name: str, content) -> str:
+    """Message of the reader of ``name`` on that content (run directory shown as DIR)."""
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / name
+        if content == "arrays":
+            np.savez(path, t=np.zeros(1))
+        elif content is not None:
+            path.write_bytes(content)
+        try:
+            READERS[name](d)
+        except CentauroGaitError as exc:
+            return f"`{type(exc).__name__}: {str(exc).replace(d, 'DIR')}`"
+    return "**accepted (bug)**"
+
+
 def cli_case() -> str:
     with tempfile.TemporaryDirectory() as d:
         f = Path(d) / "bad.toml"
@@ -95,6 +134,8 @@ def main() -> None:
         except CentauroGaitError as exc:
             msg = f"`{type(exc).__name__}: {exc}`"
         print(f"| {name} | {msg} |")
+    for what, name, content in RUN_FILES:
+        print(f"| {what} | {run_file_case(name, content)} |")
     print(f"| CLI: scenario file with `v = [0.1]` | {cli_case()} |")
 
 

@@ -44,8 +44,6 @@ class Trajectory(ExecutedTrajectory):
     extra: dict = field(default_factory=dict)
     fall: dict | None = None
 
-    KEYS = ROW_KEYS
-
 
 def run_scenario(*args, **kwargs) -> Trajectory:
     """Walk a scenario in closed loop (see :func:`_run_scenario`), with single-threaded BLAS.
@@ -85,7 +83,7 @@ def _run_scenario(
     A_d, B_d = discretize(p.dt)
     Cz = zmp_matrix(p.omega)
     K = int(round(scenario.duration / p.dt))
-    rows: dict[str, list] = {k: [] for k in Trajectory.KEYS}
+    rows: dict[str, list] = {k: [] for k in ROW_KEYS}
     x = np.zeros(6)
     x[0:2] = 0.0
     it = range(K)
