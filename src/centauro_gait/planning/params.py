@@ -117,14 +117,12 @@ class Params:
             triangle); in four-stance phases the points move linearly. ``"ramp"``: the first
             rule of this library, the free system walks linearly along its pair between the
             pair's own swings.
-        designation_inset: λ of the diagonal rule (unitless fraction of the pair's segment) in
-            [0, 0.5]; ``None`` (default): derived so that the δp-square around the global point
-            stays ``zmp_margin`` inside the stance triangle of the nominal rectangle
-            (:attr:`inset`).
+        designation_inset: λ (unitless) of the diagonal rule, in [0, 0.5]; ``None`` (default):
+            derived so that the δp-square around the global point stays ``zmp_margin`` inside
+            the stance triangle of the nominal rectangle (:attr:`inset`).
         gait_commit_slots: How many slots (of T/4 each) ahead the swing leg of a slot is fixed.
         footstep_lead: Flag: aim predicted footholds at the CoM expected at mid-stance (see docs).
-        footstep_cost_on_fixed: Flag: apply (24) also to feet standing on fixed footholds
-            (literal).
+        footstep_cost_on_fixed: Flag: apply (24) also to feet on fixed footholds (literal).
         support: Mode (:data:`Support`): ``"hybrid"`` (default): at knots where every stance
             foot is known (fixed data) the global ZMP is bounded by the exact point-contact
             polygon (12) of the wheels with ``zmp_margin`` and the auxiliary supports are
@@ -138,8 +136,7 @@ class Params:
         recovery: Mode (:data:`Recovery`): ``"soft"``: an infeasible QP is solved again with
             slack on the support rows and the plan flagged
             (:mod:`centauro_gait.planning.qp.recovery`); ``"off"``: raise.
-        w_slack, w_slack_l1: Quadratic and linear penalty weights (unitless) of the recovery
-            slacks (m).
+        w_slack, w_slack_l1: Penalty weights (unitless) of the recovery slacks (m): l2², l1.
         mass: Robot mass (kg), used to turn push forces into accelerations.
         v_max: Largest reference speed (m/s) per axis; faster references are clipped.
     """
