@@ -14,8 +14,8 @@ from hypothesis import strategies as st
 from centauro_gait import InfeasibleQPError, ParameterError, Params, ScenarioError, WalkingMPC
 from centauro_gait.legs import FOOTSPAN_PAIRS
 from centauro_gait.planning.cart_table import discretize, push_increment
-from centauro_gait.runs.summary import write_walk
 from centauro_gait.scenario import Push, Scenario, Segment, scenario_from_dict
+from centauro_gait.walk.output import write_walk
 from centauro_gait.walk.runner import run_scenario
 from conftest import hull_contains, square_corners
 
