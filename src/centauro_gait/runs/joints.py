@@ -86,6 +86,7 @@ class JointTrajectory:
 
 
 def joints_path(run_dir: Path | str) -> Path:
+    """``run_dir/joints.npz``."""
     return Path(run_dir) / FILE_NAME
 
 

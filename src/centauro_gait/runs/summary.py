@@ -101,6 +101,7 @@ _jsonable = jsonable  # name used by physics/sim.py
 
 
 def summary_path(run_dir: Path | str) -> Path:
+    """``run_dir/summary.json``."""
     return Path(run_dir) / FILE_NAME
 
 

@@ -125,14 +125,9 @@ class ExecutedTrajectory:
         if not (np.isfinite(self.dt) and self.dt > 0):
             raise ParameterError(f"dt must be > 0 s, got {self.dt!r}")
 
-    def executed(self) -> ExecutedTrajectory:
-        """The file's content alone (drops the fields of a subclass)."""
-        return ExecutedTrajectory(
-            **{k: getattr(self, k) for k in ExecutedTrajectory.__dataclass_fields__}
-        )
-
 
 def trajectory_path(run_dir: Path | str) -> Path:
+    """``run_dir/trajectory.npz``."""
     return Path(run_dir) / FILE_NAME
 
 
