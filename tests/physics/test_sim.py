@@ -323,7 +323,12 @@ def _rim_jacobian(robot, q, j):
 
 
 def test_wbid_qp_satisfies_dynamics_friction_and_loads(robot, walk_dir):
-    from centauro_gait.physics.balance import WbidParams, WholeBodyID, reference_from_plan
+    from centauro_gait.physics.balance import (
+        WbidInput,
+        WbidParams,
+        WholeBodyID,
+        reference_from_plan,
+    )
 
     plan = sim.load_plan(walk_dir)
     n = 4000
@@ -339,7 +344,8 @@ def test_wbid_qp_satisfies_dynamics_friction_and_loads(robot, walk_dir):
     for i in (500, three[len(three) // 2]):
         q = plan.q[i].copy()
         v = 0.5 * (plan.v[i] + plan.v[i - 1])
-        tau, f = wb.control(q, v, ref, i, plan.stance[i], lam[i], plan.stance[i], np.zeros(2))
+        inp = WbidInput(q, v, ref, i, plan.stance[i], lam[i], plan.stance[i], np.zeros(2))
+        tau, f = wb.control(inp)
         a = wb.last_acc
         # Newton-Euler with Pinocchio's RNEA: M a + h - Σ J_jᵀ f_j = (0, τ)
         gen = pin.rnea(robot.model, data, q, v, a).copy()

@@ -1,7 +1,7 @@
 """Whole-body inverse-dynamics balance controller (a TSID-like QP at every control step).
 
-Used by :mod:`centauro_gait.physics.sim` when ``SimParams.controller == "wbid"``: unlike the joint PD
-playback, it closes the loop on the *measured* CoM, base orientation and stance-wheel
+Used by :mod:`centauro_gait.physics.loop` when ``SimParams.controller == "wbid"``: unlike the
+joint PD playback, it closes the loop on the *measured* CoM, base orientation and stance-wheel
 motion and chooses the floor forces itself, inside friction pyramids and with a minimum
 load on every stance wheel.
 
@@ -26,7 +26,7 @@ The QP is
 
 (J̇_j v: the classical acceleration of the point at v̇ = 0), with λ_j the planned load share
 (ramped over ``load_ramp`` s around touchdown and lift-off,
-:func:`centauro_gait.physics.sim.load_weights`) and p̄_j the wheel's anchor (its
+:func:`centauro_gait.physics.motion.load_weights`) and p̄_j the wheel's anchor (its
 measured ground point shortly after touchdown). The tasks (desired accelerations from the
 reference r and the measured state) are
 
@@ -142,19 +142,6 @@ class WbidReference:
     aj: np.ndarray
 
 
-def _quat_to_rot(qxyzw: np.ndarray) -> np.ndarray:
-    q = qxyzw / np.linalg.norm(qxyzw, axis=-1, keepdims=True)
-    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    return np.stack(
-        [
-            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
-            np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
-            np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
-        ],
-        -2,
-    )
-
-
 def reference_from_plan(
     t: np.ndarray,
     q: np.ndarray,
@@ -178,7 +165,7 @@ def reference_from_plan(
     c = com + dz
     f = feet + dz
     grad = (lambda x: np.gradient(x, dt, axis=0)) if len(t) > 2 else (lambda x: np.zeros_like(x))
-    rot = _quat_to_rot(q[:, 3:7])
+    rot = _rotations(q[:, 3:7])
     omega = np.einsum("nij,nj->ni", rot, vbar[:, 3:6])
     return WbidReference(
         com=c,
@@ -196,17 +183,84 @@ def reference_from_plan(
     )
 
 
-def _skew(r: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
+def _rotations(qxyzw: np.ndarray) -> np.ndarray:
+    """(N, 3, 3) rotation matrices of (N, 4) quaternions (x, y, z, w), normalised first."""
+    import pinocchio as pin
+
+    q = qxyzw / np.linalg.norm(qxyzw, axis=-1, keepdims=True)
+    return np.array([pin.Quaternion(qi).toRotationMatrix() for qi in q]).reshape(len(q), 3, 3)
 
 
-def _log3(R: np.ndarray) -> np.ndarray:
-    """Rotation vector of R (axis × angle)."""
-    c = np.clip(0.5 * (np.trace(R) - 1.0), -1.0, 1.0)
-    th = np.arccos(c)
-    w = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    s = np.sin(th)
-    return w if s < 1e-9 else w * (th / s)
+@dataclass
+class WbidInput:
+    """What :meth:`WholeBodyID.control` needs at one control step: measured state + reference.
+
+    Attributes:
+        q: (nq,) measured configuration (Pinocchio layout, base quaternion x y z w; m, rad).
+        v: (nv,) measured velocity (m/s, rad/s; free-flyer part in the base frame).
+        ref: The reference of the whole motion.
+        i: Sample index of this step in ``ref``.
+        stance: (4,) planned stance flags (report leg order).
+        load: (4,) planned load shares λ ∈ [0, 1] (0 in swing).
+        anchor_on: (4,) wheels whose horizontal position is pulled back to their anchor (set
+            at the first call with the flag).
+        f_push: (2,) planar external force (N, world) at the CoM known to the controller.
+    """
+
+    q: np.ndarray
+    v: np.ndarray
+    ref: WbidReference
+    i: int
+    stance: np.ndarray
+    load: np.ndarray
+    anchor_on: np.ndarray
+    f_push: np.ndarray
+
+
+@dataclass
+class _Kinematics:
+    """Dynamics and kinematics at the measured state (world frame, LOCAL_WORLD_ALIGNED).
+
+    Attributes:
+        M, h: (nv, nv) mass matrix, (nv,) nonlinear effects C v + g.
+        Jcom: (3, nv) CoM Jacobian; com, vcom, com_drift: CoM position, velocity, J̇_c v.
+        R: (3, 3) base orientation.
+        J: (4, 3, nv) Jacobians of the ground points ``contact_i``; pos, vel, drift: (4, 3)
+            their positions, velocities and J̇ v.
+        Jr: (4, 3, nv) Jacobians of the wheel bodies' material points at the ground points;
+            vr, dr: (4, 3) their velocities and J̇ v.
+    """
+
+    M: np.ndarray
+    h: np.ndarray
+    Jcom: np.ndarray
+    com: np.ndarray
+    vcom: np.ndarray
+    com_drift: np.ndarray
+    R: np.ndarray
+    J: list[np.ndarray]
+    pos: np.ndarray
+    vel: np.ndarray
+    drift: np.ndarray
+    Jr: list[np.ndarray]
+    vr: np.ndarray
+    dr: np.ndarray
+
+
+@dataclass
+class _Constraints:
+    """Rows of the QP's constraints ``lo ≤ A x ≤ up`` (daqp ``sense`` 5 = equality)."""
+
+    rows: list[np.ndarray]
+    lo: list[np.ndarray]
+    up: list[np.ndarray]
+    sense: list[int]
+
+    def add(self, A: np.ndarray, lo: np.ndarray, up: np.ndarray, sense: int) -> None:
+        self.rows.append(A)
+        self.lo.append(lo)
+        self.up.append(up)
+        self.sense += [sense] * A.shape[0]
 
 
 class WholeBodyID:
@@ -238,26 +292,31 @@ class WholeBodyID:
     def reset_anchor(self, j: int) -> None:
         self.anchor[j] = np.nan
 
-    def control(
-        self,
-        q: np.ndarray,
-        v: np.ndarray,
-        ref: WbidReference,
-        i: int,
-        stance: np.ndarray,
-        lam: np.ndarray,
-        anchor_on: np.ndarray,
-        f_push: np.ndarray,
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Joint torques (nv − 6,) and planned wheel forces (4, 3) at the measured (q, v).
+    def control(self, inp: WbidInput) -> tuple[np.ndarray, np.ndarray]:
+        """Joint torques (nv − 6,) (N·m) and planned wheel forces (4, 3) (N, world) at the
+        measured state of ``inp``: the QP of the module doc."""
+        nv = self.nv
+        kin = self._kinematics(inp.q, inp.v)
+        H, g = self._task_cost(inp, kin)
+        nx = nv + 12
+        Hx = np.zeros((nx, nx))
+        Hx[:nv, :nv] = H
+        Hx[nv:, nv:] = self.p.w_force * np.eye(12)
+        gx = np.r_[g, np.zeros(12)]
+        Jall = np.vstack([kin.Jr[j] if inp.stance[j] else kin.J[j] for j in range(4)])  # 12 × nv
+        cons = self._dynamics_rows(inp, kin, Jall)
+        lb, ub = self._bounds(inp)
+        self._contact_rows(inp, kin, cons)
+        x = self._solve(Hx, gx, cons, lb, ub, inp.i)
+        a = x[:nv]
+        f = x[nv:].reshape(4, 3)
+        self.last_acc = a
+        tau = kin.M[6:] @ a + kin.h[6:] - Jall[:, 6:].T @ f.ravel()
+        return np.clip(tau, -self.tau_max, self.tau_max), f
 
-        ``stance``: planned stance flags; ``lam``: load shares; ``anchor_on``: wheels whose
-        horizontal position is pulled back to their anchor (set at the first call with the
-        flag); ``f_push``: planar external force (N) at the CoM known to the controller.
-        """
-        import daqp
-
-        pin, model, data, p, nv = self.pin, self.model, self.data, self.p, self.nv
+    def _kinematics(self, q: np.ndarray, v: np.ndarray) -> _Kinematics:
+        """Pinocchio terms at (q, v); drifts J̇ v from second-order kinematics at v̇ = 0."""
+        pin, model, data = self.pin, self.model, self.data
         pin.computeAllTerms(model, data, q, v)
         M = np.triu(data.M) + np.triu(data.M, 1).T
         h = data.nle.copy()
@@ -270,7 +329,6 @@ class WholeBodyID:
         R = data.oMi[1].rotation.copy()
         com = data.com[0].copy()
         vcom = data.vcom[0].copy()
-        # drifts J̇ v (second-order kinematics with zero acceleration)
         pin.centerOfMass(model, data, q, v, self.a0)
         com_drift = data.acom[0].copy()
         pin.updateFramePlacements(model, data)
@@ -285,16 +343,19 @@ class WholeBodyID:
             Rw = data.oMi[jid].rotation
             r = pos[j] - data.oMi[jid].translation
             Jw = pin.getJointJacobian(model, data, jid, lwa)
-            Jr.append(Jw[:3] - _skew(r) @ Jw[3:])
+            Jr.append(Jw[:3] - pin.skew(r) @ Jw[3:])
             vl, wl = data.v[jid].linear, data.v[jid].angular
             om = Rw @ wl
             a_c = Rw @ (data.a[jid].linear + np.cross(wl, vl))
             al = Rw @ data.a[jid].angular
             vr[j] = Rw @ vl + np.cross(om, r)
             dr[j] = a_c + np.cross(al, r) + np.cross(om, np.cross(om, r))
-        ff = 1.0 if p.feedforward_acc else 0.0
+        return _Kinematics(M, h, Jcom, com, vcom, com_drift, R, J, pos, vel, drift, Jr, vr, dr)
 
-        # ---- cost on v̇
+    def _task_cost(self, inp: WbidInput, kin: _Kinematics) -> tuple[np.ndarray, np.ndarray]:
+        """(H, g) of Σ_t w_t ‖A_t v̇ − b_t‖² + ε ‖v̇‖² (CoM, base, swing wheels, posture)."""
+        p, nv, ref, i, q, v = self.p, self.nv, inp.ref, inp.i, inp.q, inp.v
+        ff = 1.0 if p.feedforward_acc else 0.0
         H = p.eps * np.eye(nv)
         g = np.zeros(nv)
 
@@ -303,23 +364,28 @@ class WholeBodyID:
             H += w * A.T @ A
             g -= w * A.T @ b
 
-        c_acc = ff * ref.ddcom[i] + p.kp_com * (ref.com[i] - com) + p.kd_com * (ref.dcom[i] - vcom)
-        task(Jcom, c_acc - com_drift, p.w_com)
+        c_acc = (
+            ff * ref.ddcom[i]
+            + p.kp_com * (ref.com[i] - kin.com)
+            + p.kd_com * (ref.dcom[i] - kin.vcom)
+        )
+        task(kin.Jcom, c_acc - kin.com_drift, p.w_com)
+        R = kin.R
         w_base = R @ v[3:6]
-        e_rot = _log3(ref.rot[i] @ R.T)
+        e_rot = self.pin.log3(ref.rot[i] @ R.T)
         a_rot = ff * ref.domega[i] + p.kp_base * e_rot + p.kd_base * (ref.omega[i] - w_base)
         Sb = np.zeros((3, nv))
         Sb[:, 3:6] = R  # world angular acceleration = R ω̇_local
         task(Sb, a_rot, p.w_base)
         for j in range(4):
-            if stance[j]:
+            if inp.stance[j]:
                 continue
             a = (
                 ff * ref.ddfeet[i, j]
-                + p.kp_swing * (ref.feet[i, j] - pos[j])
-                + p.kd_swing * (ref.dfeet[i, j] - vel[j])
+                + p.kp_swing * (ref.feet[i, j] - kin.pos[j])
+                + p.kd_swing * (ref.dfeet[i, j] - kin.vel[j])
             )
-            task(J[j], a - drift[j], p.w_swing)
+            task(kin.J[j], a - kin.drift[j], p.w_swing)
         jn = self.joint_nonwheel
         qn = q[jn + 1]  # 1-dof joints: idx_q = idx_v + 1 with a free flyer
         a_post = (
@@ -329,76 +395,77 @@ class WholeBodyID:
         )
         H[jn, jn] += p.w_posture
         g[jn] -= p.w_posture * a_post
-        wv = self.robot.wheel_v
-        a_wheel = -p.kp_wheel * q[wv + 1] - p.kd_wheel * v[wv]
+        return H, g
 
-        nx = nv + 12
-        Hx = np.zeros((nx, nx))
-        Hx[:nv, :nv] = H
-        Hx[nv:, nv:] = p.w_force * np.eye(12)
-        gx = np.r_[g, np.zeros(12)]
-
-        # ---- constraints
+    def _dynamics_rows(self, inp: WbidInput, kin: _Kinematics, Jall: np.ndarray) -> _Constraints:
+        """Floating-base equations (6 equality rows) and the torque limits of the actuated rows:
+        M v̇ + h − Σ J_jᵀ f_j − τ_ext."""
+        nv = self.nv
         tau_ext = np.zeros(nv)
-        if np.any(f_push):
-            tau_ext[:6] = Jcom[:2, :6].T @ f_push
-        Jall = np.vstack([Jr[j] if stance[j] else J[j] for j in range(4)])  # 12 × nv
-        rows, lo, up, sense = [], [], [], []
-        # dynamics of the floating base and the actuated rows (torque limits)
-        Adyn = np.hstack([M, -Jall.T])
-        bdyn = -h + tau_ext
-        rows.append(Adyn[:6])
-        lo.append(bdyn[:6])
-        up.append(bdyn[:6])
-        sense += [5] * 6
-        rows.append(Adyn[6:])
-        lo.append(bdyn[6:] - self.tau_max)
-        up.append(bdyn[6:] + self.tau_max)
-        sense += [0] * (nv - 6)
+        if np.any(inp.f_push):
+            tau_ext[:6] = kin.Jcom[:2, :6].T @ inp.f_push
+        Adyn = np.hstack([kin.M, -Jall.T])
+        bdyn = -kin.h + tau_ext
+        cons = _Constraints([], [], [], [])
+        cons.add(Adyn[:6], bdyn[:6], bdyn[:6], 5)
+        cons.add(Adyn[6:], bdyn[6:] - self.tau_max, bdyn[6:] + self.tau_max, 0)
+        return cons
+
+    def _bounds(self, inp: WbidInput) -> tuple[np.ndarray, np.ndarray]:
+        """Bounds on x = (v̇, f): wheel lock q̈_w = −K_p q_w − K_d q̇_w (hard), the normal-force
+        range λ_j [f_min, f_max] of a stance wheel and f_j = 0 in swing."""
+        p, nv = self.p, self.nv
+        nx = nv + 12
+        wv = self.robot.wheel_v
         lb = np.full(nx, -1e30)
         ub = np.full(nx, 1e30)
-        lb[wv] = ub[wv] = a_wheel  # wheels locked (hard): q̈_w = -K_p q_w - K_d q̇_w
+        lb[wv] = ub[wv] = -p.kp_wheel * inp.q[wv + 1] - p.kd_wheel * inp.v[wv]
         fmax = p.f_max_ratio * self.mass * 9.81
         for j in range(4):
             k = nv + 3 * j
-            if not stance[j] or lam[j] <= 0:
+            lam = inp.load[j]
+            if not inp.stance[j] or lam <= 0:
                 lb[k : k + 3] = ub[k : k + 3] = 0.0
                 continue
-            lb[k + 2] = lam[j] * p.f_min
-            ub[k + 2] = max(lam[j] * fmax, lam[j] * p.f_min)
-            if anchor_on[j] and np.isnan(self.anchor[j, 0]):
-                self.anchor[j] = pos[j, :2]
-            ac = -p.kd_contact * vr[j]
-            if anchor_on[j]:
-                ac[:2] -= p.kp_contact * (pos[j, :2] - self.anchor[j])
+            lb[k + 2] = lam * p.f_min
+            ub[k + 2] = max(lam * fmax, lam * p.f_min)
+        return lb, ub
+
+    def _contact_rows(self, inp: WbidInput, kin: _Kinematics, cons: _Constraints) -> None:
+        """Rolling constraint of every loaded stance wheel, J_j v̇ + J̇_j v = −K_d,c ṗ_j −
+        K_p,c (p_j − p̄_j)_xy (p̄_j its anchor), and its friction pyramid; updates the anchors."""
+        p, nv = self.p, self.nv
+        nx = nv + 12
+        for j in range(4):
+            k = nv + 3 * j
+            if not inp.stance[j] or inp.load[j] <= 0:
+                self.anchor[j] = np.nan
+                continue
+            if inp.anchor_on[j] and np.isnan(self.anchor[j, 0]):
+                self.anchor[j] = kin.pos[j, :2]
+            ac = -p.kd_contact * kin.vr[j]
+            if inp.anchor_on[j]:
+                ac[:2] -= p.kp_contact * (kin.pos[j, :2] - self.anchor[j])
             A = np.zeros((3, nx))
-            A[:, :nv] = Jr[j]
-            rows.append(A)
-            lo.append(ac - dr[j])
-            up.append(ac - dr[j])
-            sense += [5] * 3
+            A[:, :nv] = kin.Jr[j]
+            cons.add(A, ac - kin.dr[j], ac - kin.dr[j], 5)
             for axis in (0, 1):  # f_t − μ f_z ≤ 0 and f_t + μ f_z ≥ 0
                 A = np.zeros((2, nx))
                 A[0, k + axis], A[0, k + 2] = 1.0, -p.mu
                 A[1, k + axis], A[1, k + 2] = 1.0, p.mu
-                rows.append(A)
-                lo.append(np.array([-1e30, 0.0]))
-                up.append(np.array([0.0, 1e30]))
-                sense += [0, 0]
-        for j in range(4):
-            if not stance[j] or lam[j] <= 0:
-                self.anchor[j] = np.nan
-        A = np.vstack(rows)
-        bl = np.r_[lb, np.concatenate(lo)]
-        bu = np.r_[ub, np.concatenate(up)]
-        sns = np.r_[np.zeros(nx, dtype=np.int32), np.array(sense, dtype=np.int32)]
-        fixed = lb == ub
-        sns[:nx][fixed] = 5
+                cons.add(A, np.array([-1e30, 0.0]), np.array([0.0, 1e30]), 0)
+
+    def _solve(self, Hx, gx, cons: _Constraints, lb, ub, i: int) -> np.ndarray:
+        """daqp on the assembled QP (bounds with lb = ub become equalities)."""
+        import daqp
+
+        nx = len(lb)
+        A = np.vstack(cons.rows)
+        bl = np.r_[lb, np.concatenate(cons.lo)]
+        bu = np.r_[ub, np.concatenate(cons.up)]
+        sns = np.r_[np.zeros(nx, dtype=np.int32), np.array(cons.sense, dtype=np.int32)]
+        sns[:nx][lb == ub] = 5
         x, _, flag, _ = daqp.solve(Hx, gx, A, bu, bl, sns.astype(np.int32))
         if flag < 1:
             raise WbidError(f"whole-body ID QP failed (daqp exit flag {flag}) at sample {i}")
-        a = x[:nv]
-        f = x[nv:].reshape(4, 3)
-        self.last_acc = a
-        tau = M[6:] @ a + h[6:] - Jall[:, 6:].T @ f.ravel()
-        return np.clip(tau, -self.tau_max, self.tau_max), f
+        return x

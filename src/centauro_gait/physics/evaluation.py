@@ -7,7 +7,6 @@ from dataclasses import asdict
 
 import numpy as np
 
-from ..exceptions import ParameterError
 from ..legs import LEG_NAMES
 from ..planning.params import GRAVITY
 from .loop import SimResult, tilt_angle, tilt_error

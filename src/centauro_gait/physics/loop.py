@@ -25,7 +25,7 @@ import numpy as np
 
 from ..exceptions import ParameterError, WbidError
 from ..wholebody.robot import Robot, load_robot
-from .balance import WholeBodyID, reference_from_plan
+from .balance import WbidInput, WholeBodyID, reference_from_plan
 from .feedforward import FeedForward, feedforward
 from .mjcf import SimModel, build_model, gains, import_mujoco, mj_to_pin, pin_to_mj
 from .motion import PlannedMotion, load_weights, samples_in_stance
@@ -250,16 +250,17 @@ class WbidControl:
 
     def __call__(self, d, i: int, q, v, f_push, rec: Recording) -> None:
         sm, plan = self.sm, self.plan
-        tau_c, rec.controller_forces[i] = self.wb.control(
-            q,
-            v,
-            self.ref,
-            i,
-            plan.stance[i],
-            self.lam[i],
-            self.since[i] >= self.grace,
-            f_push if self.params.wbid.known_push else np.zeros(2),
+        inp = WbidInput(
+            q=q,
+            v=v,
+            ref=self.ref,
+            i=i,
+            stance=plan.stance[i],
+            load=self.lam[i],
+            anchor_on=self.since[i] >= self.grace,
+            f_push=f_push if self.params.wbid.known_push else np.zeros(2),
         )
+        tau_c, rec.controller_forces[i] = self.wb.control(inp)
         # the wheels' stiff PD lock (reference 0) acts on top of the QP's torque
         d.ctrl[sm.pd_act] = 0.0
         d.ctrl[sm.ff_act] = tau_c[sm.pin_v - 6]
