@@ -144,7 +144,7 @@ def test_standing_carries_the_weight_and_stays(robot):
     p = Params()
     q0, _, _ = initial_posture(robot, p.stance_length, p.stance_width, p.h, com_xy=np.zeros(2))
     n = 1001
-    plan = sim.Plan(
+    plan = sim.PlannedMotion(
         t=np.arange(n) * 1e-3,
         q=np.tile(q0, (n, 1)),
         v=np.zeros((n, robot.nv)),
@@ -166,7 +166,7 @@ def test_standing_carries_the_weight_and_stays(robot):
 
 
 def test_feedforward_balances_the_floating_base(robot, walk_dir):
-    plan = sim.load_plan(walk_dir)
+    plan = sim.load_planned_motion(walk_dir)
     n = 3000
     lsq = sim.feedforward(robot, plan, sim.SimParams(distribution="lsq"), n)
     qp = sim.feedforward(robot, plan, PD, n)
@@ -202,7 +202,7 @@ def test_load_weights_ramp():
 def test_short_walk_stays_up(robot, walk_dir, walked):
     res, fig = walked
     assert res.fall is None and not fig["falls"]
-    assert res.n == len(sim.load_plan(walk_dir).t)
+    assert res.n == len(sim.load_planned_motion(walk_dir).t)
     plan = res.plan
     # tilt relative to the planned base, recomputed from the recorded quaternions
     zs = np.array([pin.Quaternion(*qq[[3, 0, 1, 2]]).matrix()[:, 2] for qq in res.base_quat])
@@ -260,7 +260,7 @@ def test_slip_and_contacts(walked):
 
 def test_weak_gains_are_detected_as_a_fall(robot, walk_dir):
     """The check can fail: PD without feed-forward at 1/50 of the gains sags and falls."""
-    plan = sim.load_plan(walk_dir)
+    plan = sim.load_planned_motion(walk_dir)
     p = replace(PD, kp_leg=100.0, kd_leg=5.0, feedforward=False, duration=3.0)
     res = sim.simulate(plan, p, robot)
     assert res.fall is not None
@@ -330,7 +330,7 @@ def test_wbid_qp_satisfies_dynamics_friction_and_loads(robot, walk_dir):
         reference_from_plan,
     )
 
-    plan = sim.load_plan(walk_dir)
+    plan = sim.load_planned_motion(walk_dir)
     n = 4000
     ref = reference_from_plan(
         plan.t[:n], plan.q[:n], plan.v[:n], plan.com_ref[:n], plan.feet_ref[:n]
@@ -366,7 +366,7 @@ def test_wbid_qp_satisfies_dynamics_friction_and_loads(robot, walk_dir):
 
 @pytest.fixture(scope="module")
 def walked_wbid(walk_dir):
-    plan = sim.load_plan(walk_dir)
+    plan = sim.load_planned_motion(walk_dir)
     return sim.simulate(plan, sim.SimParams(controller="wbid"), load_robot())
 
 

@@ -86,10 +86,6 @@ __all__ = [
     "write_sim",
 ]
 
-#: Old names of the planned motion (until the tests follow the rename).
-Plan = PlannedMotion
-load_plan = load_planned_motion
-
 #: Where the sim writes its results inside a run directory.
 SIM_FILES = {
     "npz": "sim.npz",
