@@ -9,6 +9,7 @@ import numpy as np
 
 from ..legs import LEG_NAMES
 from ..planning.params import GRAVITY
+from ..runs.sim import SimFile
 from .loop import SimResult, tilt_angle, tilt_error
 from .motion import stance_runs
 
@@ -146,9 +147,29 @@ def _sliding_figures(result: SimResult) -> dict:
     }
 
 
-def planned_forces(result: SimResult) -> np.ndarray:
+def planned_forces(result: SimResult) -> np.ndarray | None:
+    """(N, 4, 3) wheel forces (N) the controller planned: the pd feed-forward distribution or
+    the wbid QP's; None for the pd controller without feed-forward."""
     if result.ff is not None:
         return result.ff.forces[: result.n]
-    if result.controller_forces is not None:
-        return result.controller_forces
-    return np.zeros((result.n, 4, 3))
+    return result.controller_forces
+
+
+def sim_file(result: SimResult) -> SimFile:
+    """The content of ``sim.npz`` for ``result`` (:mod:`centauro_gait.runs.sim`)."""
+    return SimFile(
+        t=result.t,
+        base_pos=result.base_pos,
+        base_quat=result.base_quat,
+        com=result.com,
+        contact_forces=result.contact_forces,
+        contact=result.contact,
+        q=result.q,
+        contact_pos=result.contact_pos,
+        wheel_pos=result.wheel_pos,
+        tau=result.tau,
+        cop=centre_of_pressure(result),
+        com_ref=result.plan.com_ref[: result.n],
+        planned_forces=planned_forces(result),
+        slide_vel=result.slide_vel,
+    )

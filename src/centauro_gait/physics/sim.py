@@ -25,17 +25,16 @@ This module re-exports the names the CLI and the tests use.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
-import numpy as np
-
+from ..runs.sim import FILE_NAME, SUMMARY_NAME, write_sim
 from ..wholebody.robot import load_robot
 from .evaluation import (
     centre_of_pressure,
     cop_margins,
     planned_forces,
     sim_figures,
+    sim_file,
     wheel_sliding,
     wheel_slip,
 )
@@ -83,53 +82,16 @@ __all__ = [
     "wheel_sliding",
     "wheel_slip",
     "write_gif",
-    "write_sim",
+    "sim_file",
 ]
 
 #: Where the sim writes its results inside a run directory.
 SIM_FILES = {
-    "npz": "sim.npz",
-    "summary": "sim_summary.json",
+    "npz": FILE_NAME,
+    "summary": SUMMARY_NAME,
     "plot": "sim_com_zmp.png",
     "gif": "sim.gif",
 }
-
-
-def write_sim(run_dir: Path | str, result: SimResult, figures: dict) -> dict[str, Path]:
-    """Write ``sim.npz`` and ``sim_summary.json`` into ``run_dir``; returns their paths.
-
-    ``sim.npz``: t (N,), base_pos (N, 3), base_quat (N, 4) (x y z w), com (N, 3),
-    contact_forces (N, 4, 3) (world, report leg order), contact (N, 4), plus q (N, nq),
-    contact_pos (N, 4, 3), wheel_pos (N, 4, 3), tau (N, nv-6), cop (N, 2), com_ref (N, 3),
-    planned_forces (N, 4, 3) (feed-forward distribution; zeros without feed-forward).
-    """
-    run_dir = Path(run_dir)
-    run_dir.mkdir(parents=True, exist_ok=True)
-    npz = run_dir / SIM_FILES["npz"]
-    n = result.n
-    np.savez_compressed(
-        npz,
-        t=result.t,
-        base_pos=result.base_pos,
-        base_quat=result.base_quat,
-        com=result.com,
-        contact_forces=result.contact_forces,
-        contact=result.contact,
-        q=result.q,
-        contact_pos=result.contact_pos,
-        wheel_pos=result.wheel_pos,
-        tau=result.tau,
-        cop=centre_of_pressure(result),
-        com_ref=result.plan.com_ref[:n],
-        planned_forces=planned_forces(result),
-        slide_vel=result.slide_vel,
-    )
-    js = run_dir / SIM_FILES["summary"]
-    from ..runs.summary import _jsonable
-
-    js.write_text(json.dumps(figures, indent=2, default=_jsonable))
-    result.files.update({"npz": npz, "summary": js})
-    return {"npz": npz, "summary": js}
 
 
 def simulate_dir(
@@ -151,5 +113,5 @@ def simulate_dir(
         plot_com_zmp(result, run_dir / SIM_FILES["plot"], run_dir.name)
         _, how = write_gif(result, run_dir / SIM_FILES["gif"], robot=robot)
         figures["gif"] = how
-    write_sim(run_dir, result, figures)
+    result.files.update(write_sim(run_dir, sim_file(result), figures))
     return result, figures
