@@ -23,8 +23,8 @@ mujoco = pytest.importorskip("mujoco")
 
 from centauro_gait.cli import main  # noqa: E402
 from centauro_gait.physics import sim  # noqa: E402
-from centauro_gait.runs.summary import write_walk  # noqa: E402
 from centauro_gait.scenario import Scenario, Segment  # noqa: E402
+from centauro_gait.walk.output import write_walk  # noqa: E402
 from centauro_gait.walk.runner import run_scenario  # noqa: E402
 from centauro_gait.wholebody.ik import IKParams  # noqa: E402
 from centauro_gait.wholebody.pipeline import run_ik_on_dir  # noqa: E402

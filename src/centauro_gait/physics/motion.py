@@ -7,7 +7,6 @@ planned contact schedule (stance runs, load shares) used by the controllers and 
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -15,6 +14,9 @@ import numpy as np
 
 from ..exceptions import ParameterError
 from ..planning.params import GRAVITY
+from ..runs.joints import read_joints
+from ..runs.summary import read_summary, summary_path
+from ..runs.trajectory import read_trajectory, trajectory_path
 from ..wholebody.robot import Robot
 
 
@@ -63,48 +65,39 @@ class PlannedMotion:
 
 
 def load_planned_motion(run_dir: Path | str) -> PlannedMotion:
-    """Read ``joints.npz`` (and, when present, pushes from ``summary.json`` and the planned
-    ZMP from ``trajectory.npz``) of a run directory."""
+    """The planned motion of a run directory: ``joints.npz`` (required) and, when present,
+    the pushes of ``summary.json`` and the planned ZMP of ``trajectory.npz``.
+
+    The only place of :mod:`centauro_gait.physics` reading run files other than ``sim.npz``;
+    it goes through the readers of :mod:`centauro_gait.runs`.
+
+    Raises:
+        RunFileError: one of the files is missing (``joints.npz``), corrupt or of another
+            format version (naming the file).
+    """
     run_dir = Path(run_dir)
-    path = run_dir / "joints.npz"
-    if not path.is_file():
-        raise ParameterError(
-            f"run_dir must contain joints.npz (run 'centauro-gait ik' first); not found: {path}"
-        )
-    with np.load(path) as d:
-        for k in ("t", "q", "v", "stance", "com_ref", "feet_ref", "joint_names"):
-            if k not in d.files:
-                raise ParameterError(f"joints.npz must contain {k!r}: {path}")
-        arrays = {k: d[k] for k in d.files}
+    joints = read_joints(run_dir)
     pushes: tuple = ()
-    js = run_dir / "summary.json"
-    if js.is_file():
-        summ = json.loads(js.read_text())
+    if summary_path(run_dir).is_file():
         pushes = tuple(
-            (
-                float(p["start"]),
-                float(p["duration"]),
-                tuple(float(x) for x in p["force"]),
-            )
-            for p in summ.get("pushes", [])
+            (float(p["start"]), float(p["duration"]), tuple(float(x) for x in p["force"]))
+            for p in read_summary(run_dir).pushes
         )
     zmp_t = zmp = None
-    tr = run_dir / "trajectory.npz"
-    if tr.is_file():
-        with np.load(tr) as d:
-            if "zmp" in d.files:
-                zmp_t, zmp = d["t"].copy(), d["zmp"].copy()
+    if trajectory_path(run_dir).is_file():
+        traj = read_trajectory(run_dir)
+        zmp_t, zmp = traj.t.copy(), traj.zmp.copy()
     return PlannedMotion(
-        t=arrays["t"],
-        q=arrays["q"],
-        v=arrays["v"],
-        stance=arrays["stance"].astype(bool),
-        com_ref=arrays["com_ref"],
-        feet_ref=arrays["feet_ref"],
+        t=joints.t,
+        q=joints.q,
+        v=joints.v,
+        stance=joints.stance.astype(bool),
+        com_ref=joints.com_ref,
+        feet_ref=joints.feet_ref,
         pushes=pushes,
         zmp_t=zmp_t,
         zmp=zmp,
-        joint_names=tuple(str(n) for n in arrays["joint_names"]),
+        joint_names=tuple(joints.joint_names),
     )
 
 
