@@ -36,7 +36,11 @@ import numpy as np  # noqa: E402
 
 from centauro_gait.exceptions import CentauroGaitError  # noqa: E402
 from centauro_gait.planning.baselines.global_problem import build_global_problem, global_from_qp  # noqa: E402
-from centauro_gait.planning.baselines.nlp import NLPProblem, random_guess, shifted_guess  # noqa: E402
+from centauro_gait.planning.baselines.nlp_problem import (  # noqa: E402
+    NLPProblem,
+    random_guess,
+    shifted_guess,
+)
 from centauro_gait.planning.cart_table import discretize, push_increment  # noqa: E402
 from centauro_gait.planning.mpc import WalkingMPC  # noqa: E402
 from centauro_gait.planning.params import Params  # noqa: E402

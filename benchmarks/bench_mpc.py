@@ -151,8 +151,14 @@ def run_timing(params, states, rounds: int) -> tuple[dict, dict]:
                 pooled[name][f].append(v)
             if name == "fast":
                 caches = {
-                    "structure_cache": {"hits": mpc._fast.hits, "misses": mpc._fast.misses},
-                    "phase_cache": {"hits": mpc._phases.hits, "misses": mpc._phases.misses},
+                    "structure_cache": {
+                        "hits": mpc.strategy.current.hits,
+                        "misses": mpc.strategy.current.misses,
+                    },
+                    "phase_cache": {
+                        "hits": mpc.strategy.phases.hits,
+                        "misses": mpc.strategy.phases.misses,
+                    },
                 }
     out = {n: {f: np.concatenate(v) for f, v in r.items()} for n, r in pooled.items()}
     caches["first_round"] = first

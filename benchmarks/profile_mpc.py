@@ -42,16 +42,16 @@ def closed_loop(sc, record: bool = False):
     for k in range(int(round(sc.duration / p.dt))):
         t = k * p.dt
         v = sc.v_ref(t)
-        s_miss, p_miss = mpc._fast.misses, mpc._phases.misses
+        s_miss, p_miss = mpc.strategy.current.misses, mpc.strategy.phases.misses
         t0 = time.perf_counter()
         plan = mpc.step(x, v)
         dt = time.perf_counter() - t0
         if record:
             kind = (
                 "structure new"
-                if mpc._fast.misses > s_miss
+                if mpc.strategy.current.misses > s_miss
                 else "phase new"
-                if mpc._phases.misses > p_miss
+                if mpc.strategy.phases.misses > p_miss
                 else "both cached"
             )
             rows.append((kind, dt * 1e3))

@@ -13,7 +13,7 @@ from centauro_gait.cli import main as cli_main
 from centauro_gait.exceptions import ParameterError
 from centauro_gait.legs import FOOTSPAN_PAIRS
 from centauro_gait.planning.baselines.global_problem import build_global_problem, global_from_qp
-from centauro_gait.planning.baselines.nlp import NLPProblem, random_guess
+from centauro_gait.planning.baselines.nlp_problem import NLPProblem, random_guess
 from centauro_gait.planning.cart_table import discretize
 from centauro_gait.planning.mpc import WalkingMPC
 from centauro_gait.planning.params import Params

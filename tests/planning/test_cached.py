@@ -10,7 +10,7 @@ from centauro_gait.cli import build_parser
 from centauro_gait.planning.cart_table import discretize, push_increment
 from centauro_gait.planning.gait import build_phase
 from centauro_gait.planning.phase import PhaseCache, structure_key
-from centauro_gait.planning.solve.cached import FastQPSolver
+from centauro_gait.planning.solve.cached import CachedQPSolver
 from centauro_gait.scenario import Push, Scenario, Segment
 from conftest import random_segments
 
@@ -39,7 +39,8 @@ def _lockstep(sc: Scenario, steps: int | None = None, **fast_kw):
     ref = WalkingMPC(p, fast=False, solver_settings=TIGHT)
     fast = WalkingMPC(p, fast=True)
     if fast_kw:
-        fast._fast = FastQPSolver(p, fast.maps, **fast_kw)
+        solver = CachedQPSolver(p, fast.maps, **fast_kw)
+        fast.strategy.solvers[fast.partition] = fast.strategy.current = solver
     A, B = discretize(p.dt)
     x = np.zeros(6)
     K = int(round(sc.duration / p.dt)) if steps is None else steps
@@ -90,7 +91,7 @@ def test_fast_path_gives_the_reference_plan(params):
         assert dev < 1e-6, f"step {k} (t = {pa.t[0]:.2f} s): CoM/ZMP/foothold deviation {dev:.2e}"
         np.testing.assert_array_equal(pa.phase.stance, pb.phase.stance)
         np.testing.assert_array_equal(pa.phase.foothold, pb.phase.foothold)
-    hits = fast._fast.hits
+    hits = fast.strategy.current.hits
     print(f"\n{params}: largest deviation {worst:.1e} m, structure cache hits {hits}/{k + 1}")
     assert hits > 0  # the cached path was exercised, not only the miss path
 
@@ -150,11 +151,11 @@ def test_cached_qp_equals_build_qp_on_random_phases(seed, params):
     picks = set(rng.choice(np.arange(K), size=20, replace=False).tolist())
     seen, prev = {True: 0, False: 0}, 0
     for k, ref, fast, _pa, pb in _lockstep(sc):
-        hit, prev = fast._fast.hits > prev, fast._fast.hits
+        hit, prev = fast.strategy.current.hits > prev, fast.strategy.current.hits
         if k not in picks:
             continue
         seen[hit] += 1
-        x0 = fast._fast.last["b"]  # the measured state
+        x0 = fast.strategy.current.last["b"]  # the measured state
         qa = build_qp(ref.params, pb.phase, x0, pb.v_ref, fast.feet, ref.maps)
         _assert_same_qp(qa, fast.last_qp)
         # the objective from the least-distance form, ½(‖y‖² - ‖w‖²), is ½vᵀHv + gᵀv
@@ -170,14 +171,14 @@ def test_cached_structure_serves_other_feet_and_references():
     for k, ref, fast, _pa, pb in _lockstep(sc):
         if k not in (40, 70, 100):
             continue
-        f = fast._fast
+        f = fast.strategy.current
         phase = pb.phase
         key = structure_key(phase)
         for _ in range(3):
             feet = fast.feet + rng.uniform(-0.01, 0.01, (4, 2))
             x0 = pb.state[0] + rng.normal(0, 1e-3, 6)
             v = pb.v_ref + rng.uniform(-0.02, 0.02, 2)
-            st, hit = f.structure(phase, key)
+            st, hit = f.structures.get(phase, key)
             assert hit
             try:
                 f.solve(phase, key, x0, v, feet)
@@ -189,7 +190,7 @@ def test_cached_structure_serves_other_feet_and_references():
 def test_warm_start_does_not_change_the_solution():
     p = Params()
     cold, warm = WalkingMPC(p), WalkingMPC(p)
-    cold._fast.warm_start = False
+    cold.strategy.current.warm_start = False
     A, B = discretize(p.dt)
     x, v = np.zeros(6), np.array([0.1, 0.02])
     it_cold, it_warm, worst = [], [], 0.0
@@ -277,13 +278,13 @@ def test_fast_path_checks_the_returned_solution(monkeypatch):
     mpc = WalkingMPC(Params(recovery="off"), fast=True)
     x = np.zeros(6)
     mpc.step(x, np.array([0.1, 0.0]))
-    real = mpc._fast._daqp
+    real = mpc.strategy.current._daqp
 
     def corrupt(*args):
         y, f, flag, info = real(*args)
         return y + 0.05, f, flag, info
 
-    monkeypatch.setattr(mpc._fast, "_daqp", corrupt)
+    monkeypatch.setattr(mpc.strategy.current, "_daqp", corrupt)
     with pytest.raises(InfeasibleQPError) as err:
         mpc.step(x, np.array([0.1, 0.0]))
     assert err.value.diagnostics.violated_families

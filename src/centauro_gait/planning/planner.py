@@ -10,15 +10,14 @@ from __future__ import annotations
 
 import math
 import time
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 from ..exceptions import ParameterError
-from .baselines.global_problem import objective_params
 from .gait import CrawlGait
 from .params import Params
 from .plan import Plan
-from .qp.layout import build_maps
 
 _EPS = 1e-9
 
@@ -37,6 +36,33 @@ def clip_velocity(v_ref: np.ndarray, params: Params) -> np.ndarray:
     """The documented rule for too fast references: clip each axis to ±v_max."""
     vx, vy = params.v_max
     return np.array([min(max(v_ref[0], -vx), vx), min(max(v_ref[1], -vy), vy)])
+
+
+@runtime_checkable
+class Planner(Protocol):
+    """What every planner offers (the joint MPC and the baselines); all the runner uses.
+
+    Attributes:
+        params: The planner's parameters.
+        solver: Name of the QP backend (or the NLP method).
+        qp_size: (variables, one-sided inequalities, equalities) of the last problem.
+        t: Time (s) of the next knot to plan from.
+    """
+
+    params: Params
+    solver: str
+    qp_size: tuple[int, int, int]
+
+    @property
+    def t(self) -> float: ...
+
+    def step(self, x: np.ndarray, v_ref: np.ndarray) -> Plan:
+        """One iteration: plan from the measured state x (6,) and the reference v_ref (2,) m/s."""
+        ...
+
+    def foot_positions(self, plan: Plan, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """(feet (4, 2) m, stance (4,) bool) at time t (s) inside the first interval of ``plan``."""
+        ...
 
 
 class RecedingPlanner:
@@ -71,9 +97,9 @@ class RecedingPlanner:
         self._landed: set[tuple[int, int]] = set()
         self.qp_size = (0, 0, 0)
 
-    def _make_maps(self):
-        """Prediction maps of the planner (the baselines use the global objective's)."""
-        return build_maps(objective_params(self.params))
+    def _make_maps(self):  # pragma: no cover - abstract
+        """Prediction maps of the planner's QP (:func:`~.qp.layout.build_maps`)."""
+        raise NotImplementedError
 
     @property
     def t(self) -> float:
@@ -126,28 +152,3 @@ class RecedingPlanner:
                 r = r * r * (3 - 2 * r)
                 feet[j] = (1 - r) * plan.footholds[j, 0] + r * plan.footholds[j, 1]
         return feet, stance
-
-
-def plan_from_global(problem, w: np.ndarray, **info) -> Plan:
-    """A :class:`Plan` from a global solution w = [U; P] of ``problem`` (no auxiliary ZMPs).
-
-    ``zmp_A`` and ``zmp_B`` are NaN: the baselines have no auxiliary systems.
-    """
-    U, P = problem.split(w)
-    X = problem.states(U)
-    nan = np.full((problem.params.M + 1, 2), np.nan)
-    return Plan(
-        t=problem.phase.times.copy(),
-        com=X[:, 0:2],
-        com_vel=X[:, 2:4],
-        com_acc=X[:, 4:6],
-        zmp=problem.zmp(U),
-        zmp_A=nan,
-        zmp_B=nan.copy(),
-        jerk=U.reshape(-1, 2),
-        footholds=problem.footholds(P),
-        phase=problem.phase,
-        v_ref=problem.v_ref.copy(),
-        x=np.asarray(w, dtype=float).copy(),
-        **info,
-    )

@@ -42,33 +42,19 @@ import time
 
 import numpy as np
 
-from ..gait import GaitPhase, build_phase
+from ..gait import build_phase
 from ..params import Params
 from ..plan import Plan
-from ..planner import RecedingPlanner, plan_from_global
 from ..qp.problem import QP
 from ..solve.backends import DEFAULT_SOLVER, resolve_solver, solve
-from .global_problem import GlobalProblem, build_global_problem, support_edges
-
-
-def heuristic_footholds(
-    params: Params, phase: GaitPhase, com: np.ndarray, v_ref: np.ndarray, feet: np.ndarray
-) -> np.ndarray:
-    """(4, M_P, 2) predicted footholds of the reference-path heuristic (module docstring)."""
-    com = np.asarray(com, dtype=float)
-    v_ref = np.asarray(v_ref, dtype=float)
-    nominal = params.nominal_offsets
-    out = np.zeros((4, params.M_P, 2))
-    for j in range(4):
-        prev = np.asarray(feet[j], dtype=float)
-        for i in range(1, params.M_P + 1):
-            t_mid = phase.mid_stance[j, i]
-            if np.isfinite(t_mid):
-                out[j, i - 1] = com + v_ref * phase.walk_time(phase.t0, t_mid) + nominal[j]
-            else:
-                out[j, i - 1] = prev + v_ref * params.T
-            prev = out[j, i - 1]
-    return out
+from .global_problem import (
+    BaselinePlanner,
+    GlobalProblem,
+    build_global_problem,
+    heuristic_footholds,
+    plan_from_global,
+    support_edges,
+)
 
 
 def support_rows_fixed(problem: GlobalProblem, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -108,7 +94,7 @@ def build_fixed_qp(problem: GlobalProblem, P: np.ndarray) -> QP:
     )
 
 
-class FixedFootstepMPC(RecedingPlanner):
+class FixedFootstepMPC(BaselinePlanner):
     """Fixed-footstep linear MPC with the heuristic footholds (module docstring).
 
     Args:

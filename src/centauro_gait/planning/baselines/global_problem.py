@@ -33,6 +33,8 @@ import numpy as np
 from ..cart_table import zmp_matrix
 from ..gait import GaitPhase
 from ..params import Params
+from ..plan import Plan
+from ..planner import RecedingPlanner
 from ..qp.build import build_qp
 from ..qp.layout import Maps, build_maps
 
@@ -40,6 +42,26 @@ from ..qp.layout import Maps, build_maps
 def objective_params(params: Params) -> Params:
     """``params`` without the auxiliary-system terms (w_zmp_aux = w_aux_jerk = 0)."""
     return params.replace(w_zmp_aux=0.0, w_aux_jerk=0.0)
+
+
+def heuristic_footholds(
+    params: Params, phase: GaitPhase, com: np.ndarray, v_ref: np.ndarray, feet: np.ndarray
+) -> np.ndarray:
+    """(4, M_P, 2) predicted footholds of the reference-path heuristic (module docstring)."""
+    com = np.asarray(com, dtype=float)
+    v_ref = np.asarray(v_ref, dtype=float)
+    nominal = params.nominal_offsets
+    out = np.zeros((4, params.M_P, 2))
+    for j in range(4):
+        prev = np.asarray(feet[j], dtype=float)
+        for i in range(1, params.M_P + 1):
+            t_mid = phase.mid_stance[j, i]
+            if np.isfinite(t_mid):
+                out[j, i - 1] = com + v_ref * phase.walk_time(phase.t0, t_mid) + nominal[j]
+            else:
+                out[j, i - 1] = prev + v_ref * params.T
+            prev = out[j, i - 1]
+    return out
 
 
 def support_edges(stance: np.ndarray) -> list[tuple[int, int]]:
@@ -240,3 +262,35 @@ def build_global_problem(
 def global_from_qp(v: np.ndarray, maps: Maps) -> np.ndarray:
     """w = [U; P] of a joint-QP decision vector v (global jerk (15), footholds as they are)."""
     return np.concatenate([(maps.U @ v).reshape(-1), v[maps.layout.P]])
+
+
+def plan_from_global(problem, w: np.ndarray, **info) -> Plan:
+    """A :class:`Plan` from a global solution w = [U; P] of ``problem`` (no auxiliary ZMPs).
+
+    ``zmp_A`` and ``zmp_B`` are NaN: the baselines have no auxiliary systems.
+    """
+    U, P = problem.split(w)
+    X = problem.states(U)
+    nan = np.full((problem.params.M + 1, 2), np.nan)
+    return Plan(
+        t=problem.phase.times.copy(),
+        com=X[:, 0:2],
+        com_vel=X[:, 2:4],
+        com_acc=X[:, 4:6],
+        zmp=problem.zmp(U),
+        zmp_A=nan,
+        zmp_B=nan.copy(),
+        jerk=U.reshape(-1, 2),
+        footholds=problem.footholds(P),
+        phase=problem.phase,
+        v_ref=problem.v_ref.copy(),
+        x=np.asarray(w, dtype=float).copy(),
+        **info,
+    )
+
+
+class BaselinePlanner(RecedingPlanner):
+    """A baseline planner: receding-horizon bookkeeping on the global objective's maps."""
+
+    def _make_maps(self):
+        return build_maps(objective_params(self.params))

@@ -23,8 +23,8 @@ import numpy as np
 from ..gait import GaitPhase
 from ..params import Params
 from .consistency import consistency
-from .footsteps import footstep_term, foothold_regularisation
 from .footspan import footspan_rows
+from .footsteps import foothold_regularisation, footstep_term
 from .layout import Maps, build_maps
 from .point_polygon import point_matrix, point_sets
 from .problem import QP, LsqTerm
@@ -42,9 +42,9 @@ def cost_terms(params: Params, maps: Maps, phase: GaitPhase, sup=None) -> list[L
     """Every cost family of the QP for ``phase``, in the order they are summed."""
     sup = support_structure(params, maps, phase) if sup is None else sup
     return [
-        velocity_tracking(params, maps, phase),
+        velocity_tracking(params, maps, phase.walking),
         *constant_terms(params, maps),
-        terminal_capturability(params, maps, phase),
+        terminal_capturability(params, maps, phase.walking),
         footstep_term(params, maps, phase),
         foothold_regularisation(params, maps),
         centring_term(params, sup),

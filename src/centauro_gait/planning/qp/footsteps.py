@@ -77,16 +77,20 @@ def footstep_term(
     """(24) as a least-squares term: residual vec(feet)·[i = 0] - p̄_j - τ_{k,j} v_ref."""
     rows = footstep_rows(params, maps, phase) if rows is None else rows
     mk, mj = np.nonzero(rows.mask)
-    r = len(mk)
-    eye = np.eye(2)
-    Rf = np.zeros((r, 2, 8))
+    Rf = np.zeros((len(mk), 2, 8))
     fixed = ~rows.predicted[mk, mj]
     for ax in range(2):
         Rf[fixed, ax, 2 * mj[fixed] + ax] = 1.0
-    tau = lead_times(phase)[mk, mj] if params.footstep_lead else np.zeros(r)
-    Rv = -tau[:, None, None] * eye[None]
+    Rv = footstep_lead(params, phase, rows)
     r0 = -params.nominal_offsets[mj]
     return lsq_term("footstep (24)", rows.L, params.w_footstep, Rv=Rv, Rf=Rf, r0=r0)
+
+
+def footstep_lead(params: Params, phase: GaitPhase, rows: FootstepRows) -> np.ndarray:
+    """(2r, 2) the velocity part -τ_{k,j} I of the (24) residual (zero without ``footstep_lead``)."""
+    mk, mj = np.nonzero(rows.mask)
+    tau = lead_times(phase)[mk, mj] if params.footstep_lead else np.zeros(len(mk))
+    return (-tau[:, None, None] * np.eye(2)[None]).reshape(-1, 2)
 
 
 def foothold_regularisation(params: Params, maps: Maps) -> LsqTerm:

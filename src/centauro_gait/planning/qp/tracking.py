@@ -12,21 +12,23 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..gait import GaitPhase
 from ..params import Params
 from .layout import Maps
 from .problem import LsqTerm, lsq_term
 
 
-def velocity_tracking(params: Params, maps: Maps, phase: GaitPhase) -> LsqTerm:
-    """(23) over knots 1..M: rows ċ_k, residual -s_k v_ref, weights W_v per axis."""
+def velocity_tracking(params: Params, maps: Maps, walking: np.ndarray) -> LsqTerm:
+    """(23) over knots 1..M: rows ċ_k, residual -s_k v_ref, weights W_v per axis.
+
+    ``walking``: (M+1,) the flags s_k of the phase (``GaitPhase.walking``).
+    """
     M = params.M
-    walk = phase.walking[1:].astype(float)
+    walk = np.asarray(walking[1:], dtype=float)
     Rv = -(walk[:, None, None] * np.eye(2)[None]).reshape(2 * M, 2)
     return lsq_term("velocity (23)", maps.X[1:, 2:4], np.tile(np.asarray(params.w_vel), M), Rv=Rv)
 
 
-def terminal_capturability(params: Params, maps: Maps, phase: GaitPhase) -> LsqTerm:
-    """Terminal DCM cost: rows ċ_M + c̈_M/ω, residual -s_M v_ref."""
-    s = float(phase.walking[-1])
+def terminal_capturability(params: Params, maps: Maps, walking: np.ndarray) -> LsqTerm:
+    """Terminal DCM cost: rows ċ_M + c̈_M/ω, residual -s_M v_ref (``walking`` as above)."""
+    s = float(walking[-1])
     return lsq_term("terminal", maps.dcm, params.w_terminal, Rv=-s * np.eye(2))

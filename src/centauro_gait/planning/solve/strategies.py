@@ -1,0 +1,226 @@
+"""Solving strategies of the MPC: one object turns (gait, time, state, feet, reference) into a Plan.
+
+* :class:`ReferenceStrategy`: every matrix rebuilt by
+  :func:`~centauro_gait.planning.qp.build.build_qp` and solved cold by any backend of
+  :mod:`.backends`; the soft recovery QP (:mod:`centauro_gait.planning.qp.recovery`) when the
+  hard one is infeasible and ``recovery="soft"``.
+* :class:`CachedStrategy`: the same QP from cached structures (:mod:`.cached`, DAQP,
+  warm-started), phases from the phase cache; it hands the rare soft-recovery QP to a reference
+  strategy, and all of its work to one when the Hessian is only semidefinite (some zero
+  weights) unless it was required explicitly.
+
+Both give the same plan (≤ 1e-6 m, ``tests/planning/test_cached.py``).
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+
+import numpy as np
+
+from ...exceptions import InfeasibleQPError, ParameterError
+from ..gait import CrawlGait, GaitPhase, build_phase
+from ..params import Params
+from ..phase import PhaseCache
+from ..plan import Plan, make_plan
+from ..qp.build import build_qp
+from ..qp.layout import Maps
+from ..qp.problem import QP
+from ..qp.recovery import SOFT_FAMILIES, soften
+from .backends import solve
+from .cached import CachedQPSolver
+
+
+class ReferenceStrategy:
+    """Rebuild and cold-solve every QP with ``solver`` (the reference path).
+
+    Args:
+        params: Planner parameters.
+        maps: Constant prediction maps.
+        solver: Backend name (:func:`.backends.available_solvers`).
+        settings: Backend settings (e.g. ``primal_tol``).
+    """
+
+    def __init__(self, params: Params, maps: Maps, solver: str, settings: dict | None = None):
+        self.params, self.maps, self.solver = params, maps, solver
+        self.settings = dict(settings or {})
+        self.qp_size = (0, 0, 0)
+        self.last_qp: QP | None = None
+
+    def phase(self, gait: CrawlGait, t: float, v: np.ndarray, partition: str) -> GaitPhase:
+        return build_phase(gait, t, v, partition)
+
+    def plan(self, gait, t, partition, x, v, feet, iteration: int, t_start: float) -> Plan:
+        """The plan of this iteration (see the module docstring)."""
+        phase = self.phase(gait, t, v, partition)
+        qp = build_qp(self.params, phase, x, v, feet, self.maps)
+        setup = time.perf_counter() - t_start
+        self._keep(qp)
+        recovered, slack = False, 0.0
+        try:
+            res = solve(qp, self.solver, iteration=iteration, **self.settings)
+        except InfeasibleQPError as exc:
+            res, slack = self.recover(qp, exc, iteration)
+            recovered = True
+        return self.plan_of(qp, res, phase, feet, v, setup, recovered, slack)
+
+    def _keep(self, qp: QP) -> None:
+        self.qp_size = (qp.n_variables, qp.n_inequalities, qp.n_equalities)
+        self.last_qp = qp
+
+    def recover(self, qp: QP, exc: InfeasibleQPError, iteration: int):
+        """Recovery mode: (solution of the soft QP, its largest slack (m)), or re-raise."""
+        if self.params.recovery != "soft":
+            raise exc
+        soft = soften(qp, self.params.w_slack, self.params.w_slack_l1)
+        try:
+            res = solve(soft, self.solver, iteration=iteration, **self.settings)
+        except InfeasibleQPError:
+            raise exc from None
+        res.x = res.x[: qp.n_variables]
+        viol = qp.violations(res.x)
+        return res, max(viol.get(f, 0.0) for f in SOFT_FAMILIES)
+
+    def plan_of(self, qp, res, phase, feet, v, setup: float, recovered: bool, slack: float) -> Plan:
+        """The plan of a solved reference QP."""
+        return make_plan(
+            res.x,
+            self.maps,
+            phase,
+            feet,
+            v,
+            solver=res.solver,
+            status=res.status,
+            iterations=res.iterations,
+            setup_time=setup,
+            solve_time=res.solve_time,
+            objective=qp.objective(res.x),
+            recovered=recovered,
+            slack=slack,
+        )
+
+    def save(self) -> tuple:
+        """What :meth:`restore` needs to make the last plan's QP the current one again."""
+        return self.last_qp, self.qp_size
+
+    def restore(self, state: tuple) -> None:
+        self.last_qp, self.qp_size = state
+
+
+class CachedStrategy:
+    """Cached structures, DAQP on the least-distance form, warm start (one solver per partition).
+
+    Args:
+        params: Planner parameters.
+        maps: Constant prediction maps.
+        reference: The strategy that solves the soft-recovery QP, and everything when the
+            cached form is unavailable.
+        required: ``fast=True`` was asked explicitly: a semidefinite Hessian is then a
+            :class:`ParameterError` instead of a warning and a switch to ``reference``.
+        partition: The first partition (its solver is made here, not in the first step).
+    """
+
+    solver = "daqp"
+
+    def __init__(
+        self,
+        params: Params,
+        maps: Maps,
+        reference: ReferenceStrategy,
+        required: bool,
+        partition: str = "front-back",
+    ):
+        self.params, self.maps, self.reference, self.required = params, maps, reference, required
+        self.solvers = {partition: CachedQPSolver(params, maps)}
+        self.phases = PhaseCache()
+        self.current: CachedQPSolver = self.solvers[partition]
+        self.disabled = False
+        self.qp_size = (0, 0, 0)
+        self._qp: QP | None = None
+
+    @property
+    def last_qp(self) -> QP | None:
+        """The QP of the last iteration (assembled on demand from the cached data)."""
+        if self.disabled:
+            return self.reference.last_qp
+        if self._qp is None and self.current is not None and self.current.last is not None:
+            self._qp = self.current.assemble_qp()
+        return self._qp
+
+    @last_qp.setter
+    def last_qp(self, qp: QP | None) -> None:
+        self._qp = qp
+
+    def phase(self, gait: CrawlGait, t: float, v: np.ndarray, partition: str) -> GaitPhase:
+        if self.disabled:
+            return self.reference.phase(gait, t, v, partition)
+        return self.phases.build(gait, t, v, partition)[0]
+
+    def save(self) -> tuple:
+        """What :meth:`restore` needs to make the last plan's QP the current one again."""
+        return self._qp, self.qp_size, self.current, self.reference.save()
+
+    def restore(self, state: tuple) -> None:
+        self._qp, self.qp_size, self.current, ref = state
+        self.reference.restore(ref)
+
+    def plan(self, gait, t, partition, x, v, feet, iteration: int, t_start: float) -> Plan:
+        """The plan of this iteration (see the module docstring)."""
+        if self.disabled:
+            return self.reference.plan(gait, t, partition, x, v, feet, iteration, t_start)
+        if partition not in self.solvers:  # one warm start per partition
+            self.solvers[partition] = CachedQPSolver(self.params, self.maps)
+        self.current = self.solvers[partition]
+        phase, key, template = self.phases.build(gait, t, v, partition)
+        try:
+            res = self.current.solve(
+                phase, key, x, v, feet, iteration=iteration, t_start=t_start, template=template
+            )
+        except np.linalg.LinAlgError as exc:
+            self._unavailable(exc)
+            return self.reference.plan(gait, t, partition, x, v, feet, iteration, t_start)
+        except InfeasibleQPError as exc:
+            return self._recover(phase, x, v, feet, iteration, t_start, exc)
+        c = self.current
+        self.qp_size = (c.n, 2 * c.m - c.n_pt, 6)
+        self._qp = None
+        return make_plan(
+            res.x,
+            self.maps,
+            phase,
+            feet,
+            v,
+            solver="daqp-fast",
+            status=res.status,
+            iterations=res.iterations,
+            setup_time=res.setup_time,
+            solve_time=res.solve_time,
+            objective=res.objective,
+        )
+
+    def _recover(self, phase, x, v, feet, iteration, t_start, exc: InfeasibleQPError) -> Plan:
+        """Rare: the soft QP of the reference builder, on the cached phase."""
+        if self.params.recovery != "soft":
+            raise exc
+        qp = build_qp(self.params, phase, x, v, feet, self.maps)
+        sres, slack = self.reference.recover(qp, exc, iteration)
+        self.qp_size = (qp.n_variables, qp.n_inequalities, qp.n_equalities)
+        self._qp = qp
+        setup = time.perf_counter() - t_start - sres.solve_time
+        return self.reference.plan_of(qp, sres, phase, feet, v, setup, True, slack)
+
+    def _unavailable(self, exc: Exception) -> None:
+        """The reduction needs a positive-definite Hessian; some zero weights (``w_zmp_aux``,
+        ``w_foot_reg``) leave it only semidefinite. Not required: warn once and continue on the
+        reference strategy (which solves the semidefinite QP); required: ParameterError."""
+        p = self.params
+        zero = [name for name in ("w_zmp_aux", "w_foot_reg") if getattr(p, name) == 0]
+        what = f"with {', '.join(f'{n}=0' for n in zero)}" if zero else "with these weights"
+        msg = f"the fast path needs a positive-definite QP Hessian; {what} it is singular ({exc})"
+        if self.required:
+            raise ParameterError(
+                f"{msg}: make those weights > 0 or use fast=False (the reference path)"
+            ) from None
+        warnings.warn(f"{msg}; continuing on the reference path (fast=False)", stacklevel=4)
+        self.disabled = True
