@@ -25,11 +25,12 @@ import numpy as np
 
 from ..exceptions import ParameterError, WbidError
 from ..wholebody.robot import Robot, load_robot
-from .balance import WbidInput, WholeBodyID, reference_from_plan
+from .balance import WbidInput, WholeBodyID
 from .feedforward import FeedForward, feedforward
 from .mjcf import SimModel, build_model, gains, import_mujoco, mj_to_pin, pin_to_mj
 from .motion import PlannedMotion, load_weights, samples_in_stance
 from .params import SimParams
+from .reference import reference_from_plan
 
 
 @dataclass
