@@ -11,9 +11,10 @@ The whole-body IK (``ik``, ``robot``) needs the ``robot`` extra (Pinocchio).
 from .exceptions import CentauroGaitError, InfeasibleQPError, ParameterError, ScenarioError
 from .legs import LEG_NAMES, PARTITIONS, URDF_LEG
 from .planning.cart_table import build_prediction, discretize, zmp_matrix
-from .planning.gait import CrawlGait, GaitPhase, build_phase, leg_sequence
+from .planning.gait import CrawlGait, leg_sequence
 from .planning.mpc import WalkingMPC
 from .planning.params import Params
+from .planning.phase import GaitPhase, build_phase
 from .planning.plan import Plan
 from .planning.qp.build import build_qp
 from .planning.qp.layout import build_maps

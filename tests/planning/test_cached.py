@@ -4,12 +4,13 @@ import dataclasses
 
 import numpy as np
 import pytest
+from phase_oracle import oracle_phase
 
 from centauro_gait import InfeasibleQPError, ParameterError, Params, WalkingMPC, build_qp
 from centauro_gait.cli import build_parser
 from centauro_gait.planning.cart_table import discretize, push_increment
-from centauro_gait.planning.gait import build_phase
-from centauro_gait.planning.phase import PhaseCache, structure_key
+from centauro_gait.planning.phase import build_phase
+from centauro_gait.planning.phase_cache import PhaseCache, structure_key
 from centauro_gait.planning.solve.cached import CachedQPSolver
 from centauro_gait.scenario import Push, Scenario, Segment
 from conftest import random_segments
@@ -205,21 +206,24 @@ def test_warm_start_does_not_change_the_solution():
     assert np.median(it_warm) < 0.5 * np.median(it_cold), (np.median(it_warm), np.median(it_cold))
 
 
-@pytest.mark.parametrize("reference", [False, True])
-def test_phase_cache_equals_build_phase(reference):
-    """Cached and vectorised phases equal build_phase field by field (rest, start, turn, stop)."""
+@pytest.mark.parametrize("source", ["cache", "builder"])
+def test_phase_cache_and_builder_equal_the_oracle(source):
+    """Cached and built phases equal the loop oracle field by field (rest, start, turn, stop)."""
     sc = _scenario(duration=18.0, push=False)
     p = sc.make_params()
     mpc = WalkingMPC(p, fast=False)
-    cache = PhaseCache(reference=reference)
+    cache = PhaseCache()
     A, B = discretize(p.dt)
     x = np.zeros(6)
     for k in range(int(sc.duration / p.dt)):
         v = np.asarray(sc.v_ref(k * p.dt), dtype=float)
         mpc._freeze_touchdowns()
         mpc.gait.update(mpc.t, v)
-        want = build_phase(mpc.gait, mpc.t, v)
-        got, _, _ = cache.build(mpc.gait, mpc.t, v)
+        want = oracle_phase(mpc.gait, mpc.t, v)
+        if source == "cache":
+            got, _, _ = cache.build(mpc.gait, mpc.t, v)
+        else:
+            got = build_phase(mpc.gait, mpc.t, v)
         for f in dataclasses.fields(want):
             a, b = getattr(want, f.name), getattr(got, f.name)
             if f.name == "swings":
@@ -236,7 +240,8 @@ def test_phase_cache_equals_build_phase(reference):
             else:
                 assert a == b, (f.name, k)
         x = A @ x + B @ mpc.step(x, v).jerk[0]
-    assert cache.hits > 0 and cache.misses > 0
+    if source == "cache":
+        assert cache.hits > 0 and cache.misses > 0
 
 
 def test_fast_path_fails_where_the_reference_fails():

@@ -1,4 +1,4 @@
-"""Cheap gait phases: :func:`centauro_gait.planning.gait.build_phase` cached by relative structure.
+"""Cheap gait phases: :func:`centauro_gait.planning.phase.build_phase` cached by relative structure.
 
 A :class:`~centauro_gait.planning.gait.GaitPhase` is a function of the slot values around ``t0``
 (``vals``, from the first considered slot ``s0``) and of ``t0`` itself. Everything but the
@@ -23,18 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..legs import PARTITIONS
-from .gait import (
-    _EPS,
-    REST,
-    CrawlGait,
-    GaitPhase,
-    Swing,
-    build_phase,
-    designation_weights,
-    footspan_combos,
-    slot_swings,
-)
+from .gait import REST, CrawlGait, Swing, slot_swings
+from .phase import GaitPhase, phase_from_slots
 
 #: Slots considered before the current one (``CrawlGait.predict``'s ``back``).
 _BACK = 8
@@ -79,94 +69,15 @@ def canonical_values(vals: tuple[int, ...], current: int) -> tuple:
     return vals
 
 
-def phase_from_slots(
-    gait: CrawlGait,
-    t0: float,
-    v_ref: np.ndarray,
-    s0: int,
-    vals: tuple[int, ...],
-    partition: str = "front-back",
-) -> GaitPhase:
-    """``build_phase(gait, t0, v_ref)`` from the slot values, vectorised over legs and swings.
-
-    Same rules as :func:`centauro_gait.planning.gait.build_phase` (tests compare the two field by
-    field): a leg swings on [lift-off, touchdown), its foothold index counts the touchdowns
-    after ``t0``; mid-stance of a foothold between its touchdown and the next lift-off.
-    """
-    del v_ref  # the slot values already hold the prediction
-    p = gait.params
-    M, M_P, slot = p.M, p.M_P, p.slot_time
-    times = t0 + p.dt * np.arange(M + 1)
-    t_look = t0 + p.horizon + 2 * p.T
-    swings = slot_swings(p, s0, vals)
-    legs = np.array([s.leg for s in swings], dtype=int)
-    lift = np.array([s.lift_off for s in swings])
-    td = np.array([s.touchdown for s in swings])
-    onehot = legs[:, None] == np.arange(4)[None, :]  # (S, 4)
-    future = td > t0 + _EPS
-
-    def stance_index(tt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        swing = (tt[None, :] >= lift[:, None] - _EPS) & (tt[None, :] < td[:, None] - _EPS)
-        landed = (tt[None, :] >= td[:, None] - _EPS) & future[:, None]
-        st = ~((onehot.T.astype(int) @ swing.astype(int)) > 0)
-        return st.T, (onehot.T.astype(int) @ landed.astype(int)).T
-
-    stance, foothold = stance_index(times)
-    if foothold.size and int(foothold.max()) > M_P:
-        raise RuntimeError("internal: more touchdowns in the horizon than M_P (validation gap)")
-    touchdown = np.full((4, M_P), np.nan)
-    mid = np.full((4, M_P + 1), np.nan)
-    for j in range(4):
-        mine = legs == j
-        fut, past = mine & future, mine & ~future
-        ftd, flift = td[fut], lift[fut]
-        touchdown[j, : min(M_P, len(ftd))] = ftd[:M_P]
-        starts = np.concatenate([[td[past][-1] if past.any() else np.nan], ftd])
-        for i in range(min(M_P + 1, len(starts))):
-            if np.isfinite(starts[i]):
-                end = flift[i] if i < len(flift) else starts[i] + p.beta * p.T
-                mid[j, i] = 0.5 * (starts[i] + end)
-    weight = designation_weights(times, PARTITIONS[partition], s0, vals, stance, p)
-    bounds = np.array(sorted({t0, t_look} | set(lift.tolist()) | set(td.tolist())))
-    mids = 0.5 * (bounds[:-1] + bounds[1:])
-    probe = np.concatenate([mids[bounds[1:] > t0 + _EPS], times])
-    pst, pidx = stance_index(probe)
-    combos = footspan_combos(pst, pidx, M_P)
-    slot_idx = np.floor(times / slot + _EPS).astype(int) - s0
-    return GaitPhase(
-        t0=t0,
-        times=times,
-        stance=stance,
-        foothold=foothold,
-        weight=weight,
-        touchdown=touchdown,
-        mid_stance=mid,
-        footspan_combos=combos,
-        swings=swings,
-        walking=np.asarray(vals)[slot_idx] >= 0,
-        slot0=s0,
-        slot_values=tuple(vals),
-        slot_time=slot,
-        partition=partition,
-    )
-
-
-def _reference_phase(gait, t0, v_ref, s0, vals, partition):
-    return build_phase(gait, t0, v_ref, partition)
-
-
 class PhaseCache:
     """``build_phase`` with memoisation; :meth:`build` returns the same phase (to ~1e-15 s).
 
     Args:
         max_size: Entries kept per cache (least recently used dropped).
-        reference: Build missing phases with ``build_phase`` itself instead of the
-            vectorised :func:`phase_from_slots` (same result; for tests).
     """
 
-    def __init__(self, max_size: int = 2048, reference: bool = False):
+    def __init__(self, max_size: int = 2048):
         self.max_size = max_size
-        self.reference = reference
         self._vals: OrderedDict[tuple, tuple[int, ...]] = OrderedDict()
         self._phases: OrderedDict[tuple, _Template] = OrderedDict()
         self._swings: dict[tuple, tuple[Swing, ...]] = {}
@@ -226,8 +137,7 @@ class PhaseCache:
         tpl = self._phases.get(key)
         if tpl is None:
             self.misses += 1
-            make = _reference_phase if self.reference else phase_from_slots
-            phase = make(gait, t0, v_ref, s0, vals, partition)
+            phase = phase_from_slots(gait, t0, s0, vals, partition)
             for arr in (phase.stance, phase.foothold, phase.weight, phase.walking):
                 arr.flags.writeable = False
             self._uid += 1

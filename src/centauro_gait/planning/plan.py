@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .gait import GaitPhase
+from .phase import GaitPhase
 from .qp.layout import Layout, Maps
 
 

@@ -42,8 +42,8 @@ import time
 
 import numpy as np
 
-from ..gait import build_phase
 from ..params import Params
+from ..phase import build_phase
 from ..plan import Plan
 from ..qp.problem import QP
 from ..solve.backends import DEFAULT_SOLVER, resolve_solver, solve

@@ -31,8 +31,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..cart_table import zmp_matrix
-from ..gait import GaitPhase
 from ..params import Params
+from ..phase import GaitPhase
 from ..plan import Plan
 from ..planner import RecedingPlanner
 from ..qp.build import build_qp

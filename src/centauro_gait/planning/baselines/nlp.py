@@ -11,8 +11,8 @@ import time
 import numpy as np
 
 from ...exceptions import InfeasibleQPError, ParameterError, QPDiagnostics
-from ..gait import build_phase
 from ..params import Params
+from ..phase import build_phase
 from ..plan import Plan
 from .global_problem import BaselinePlanner, build_global_problem, plan_from_global
 from .nlp_problem import (

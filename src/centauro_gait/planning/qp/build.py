@@ -20,8 +20,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..gait import GaitPhase
 from ..params import Params
+from ..phase import GaitPhase
 from .consistency import consistency
 from .footspan import footspan_rows
 from .footsteps import foothold_regularisation, footstep_term

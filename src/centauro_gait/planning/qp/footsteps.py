@@ -19,8 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..gait import GaitPhase
 from ..params import Params
+from ..phase import GaitPhase
 from .layout import Layout, Maps
 from .problem import LsqTerm, lsq_term
 

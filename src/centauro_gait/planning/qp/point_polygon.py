@@ -21,8 +21,8 @@ import math
 import numpy as np
 from scipy.spatial import ConvexHull
 
-from ..gait import GaitPhase
 from ..params import Params
+from ..phase import GaitPhase
 from .layout import Maps
 
 _BITS = np.array([1, 2, 4, 8])

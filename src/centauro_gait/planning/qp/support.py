@@ -21,8 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..gait import GaitPhase
 from ..params import Params
+from ..phase import GaitPhase
 from .footsteps import foothold_columns
 from .layout import Maps
 from .problem import LsqTerm, lsq_term

@@ -28,8 +28,8 @@ import daqp
 import numpy as np
 
 from ...exceptions import InfeasibleQPError, QPDiagnostics
-from ..gait import GaitPhase
 from ..params import Params
+from ..phase import GaitPhase
 from ..qp.layout import Maps
 from ..qp.point_polygon import mask_legs, polygon_halfplanes
 from ..qp.problem import QP

@@ -20,9 +20,10 @@ import warnings
 import numpy as np
 
 from ...exceptions import InfeasibleQPError, ParameterError
-from ..gait import CrawlGait, GaitPhase, build_phase
+from ..gait import CrawlGait
 from ..params import Params
-from ..phase import PhaseCache
+from ..phase import GaitPhase, build_phase
+from ..phase_cache import PhaseCache
 from ..plan import Plan, make_plan
 from ..qp.build import build_qp
 from ..qp.layout import Maps

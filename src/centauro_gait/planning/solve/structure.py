@@ -20,8 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..gait import GaitPhase
 from ..params import Params
+from ..phase import GaitPhase
 from ..qp.build import constant_terms
 from ..qp.consistency import consistency
 from ..qp.footspan import FootspanRows, footspan_rows, n_footspan_rows
