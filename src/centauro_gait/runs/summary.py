@@ -97,7 +97,6 @@ def jsonable(obj):
     raise TypeError(f"not JSON serialisable: {type(obj)}")
 
 
-_jsonable = jsonable  # name used by physics/sim.py
 
 
 def summary_path(run_dir: Path | str) -> Path:
@@ -143,14 +142,3 @@ def read_params(run_dir: Path | str) -> Params:
         return summ.make_params()
     except CentauroGaitError as exc:
         raise RunFileError(summary_path(run_dir), f"invalid params: {exc}") from exc
-
-
-def __getattr__(name: str):
-    # TEMPORARY forward for tests/physics and tests/planning, which still import write_walk
-    # from here: remove once they import centauro_gait.walk.output.write_walk (runs/ must not
-    # import walk/).
-    if name == "write_walk":
-        from ..walk.output import write_walk
-
-        return write_walk
-    raise AttributeError(name)
