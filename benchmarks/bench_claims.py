@@ -4,15 +4,17 @@
     PYTHONPATH=src python benchmarks/bench_claims.py --quick --json /tmp/q.json --out /tmp/q
 
 (1) speed: the joint QP (``WalkingMPC``) walks the ``report`` scenario; on every state it
-    met, the NLP (:mod:`centauro_gait.planning.baselines.nlp`, SLSQP, warm-started from its own previous
-    solution shifted) is solved too. Time per iteration (setup + solve) and solve alone.
+    met, the NLP (:mod:`centauro_gait.planning.baselines.nlp`, SLSQP, warm-started from its
+    own previous solution shifted) is solved too. Time per iteration (setup + solve) and
+    solve alone.
 (2) local minima: the NLP from many random initial points on instances sampled from that
     walk (and from states just after a push): final costs against the QP's and the best.
 (3) push recovery: largest force for 0.3 s (-y lateral, +x sagittal) each planner survives
     while walking at 0.1 m/s (no solver failure, CoM within ``DIVERGED_M`` of the centroid
     of its stance feet for 10 s after the push), by bisection.
-(4) conservativeness: the common objective J (:mod:`centauro_gait.planning.baselines.global_problem`) of the QP's
-    solution against the NLP's on the same states.
+(4) conservativeness: the common objective J
+    (:mod:`centauro_gait.planning.baselines.global_problem`) of the QP's solution against the
+    NLP's on the same states.
 
 BLAS threads are pinned to 1 before numpy is imported (for every planner alike): with the
 default OpenBLAS threading on a 2-core machine every planner here is ~10x slower.

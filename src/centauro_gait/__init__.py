@@ -1,14 +1,27 @@
 """centauro_gait: joint CoM and footstep linear MPC and whole-body IK for CENTAURO.
 
-Layers, imports pointing down only::
+The packages follow the data flow, and imports point only downward (a package imports the ones
+above it in this list, never the ones below)::
 
-    cli -> io, plotting -> runner, metrics -> scenario -> mpc -> plan, solver -> qp
-        -> gait, model -> params -> legs, exceptions
-
-The whole-body IK (``ik``, ``robot``) needs the ``robot`` extra (Pinocchio).
+    exceptions, legs          errors, the leg mapping table
+    planning/                 params -> cart_table -> gait -> phase -> qp/ (one module per cost and
+                              constraint family) -> solve/ (backends, strategies) -> plan -> mpc,
+                              planner (Planner protocol), baselines/, registry
+    scenario                  velocity references and pushes
+    walk/                     closed-loop runner on the cart-table model, metrics, plots, output
+    runs/                     one module per file format (trajectory, summary, joints, sim)
+    wholebody/                whole-body IK (extra ``robot``: Pinocchio)
+    physics/                  MuJoCo check (extra ``sim``)
+    cli                       the ``centauro-gait`` command
 """
 
-from .exceptions import CentauroGaitError, InfeasibleQPError, ParameterError, ScenarioError
+from .exceptions import (
+    CentauroGaitError,
+    InfeasibleQPError,
+    ParameterError,
+    RunFileError,
+    ScenarioError,
+)
 from .legs import LEG_NAMES, PARTITIONS, URDF_LEG
 from .planning.cart_table import build_prediction, discretize, zmp_matrix
 from .planning.gait import CrawlGait, leg_sequence
@@ -16,6 +29,7 @@ from .planning.mpc import WalkingMPC
 from .planning.params import Params
 from .planning.phase import GaitPhase, build_phase
 from .planning.plan import Plan
+from .planning.planner import Planner
 from .planning.qp.build import build_qp
 from .planning.qp.layout import build_maps
 from .planning.qp.problem import QP
@@ -30,6 +44,8 @@ __all__ = [
     "InfeasibleQPError",
     "ParameterError",
     "ScenarioError",
+    "RunFileError",
+    "Planner",
     "CrawlGait",
     "GaitPhase",
     "build_phase",

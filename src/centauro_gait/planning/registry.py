@@ -1,8 +1,8 @@
-"""Planner factory: the joint QP of the report and the two baselines of issue 7, by name.
+"""Planner factory: the joint QP of the report and its two baselines, by name.
 
-* ``"joint"``: :class:`~centauro_gait.planning.mpc.WalkingMPC`, the auxiliary-biped QP (the report);
-* ``"fixed"``: :class:`~centauro_gait.planning.baselines.fixed_footsteps.FixedFootstepMPC`, heuristic footholds, eq. (13);
-* ``"nlp"``: :class:`~centauro_gait.planning.baselines.nlp.NLPPlanner`, the exact bilinear problem (12).
+* ``"joint"``: :class:`~.mpc.WalkingMPC`, the auxiliary-biped QP (the report);
+* ``"fixed"``: :class:`~.baselines.fixed_footsteps.FixedFootstepMPC`, heuristic footholds, (13);
+* ``"nlp"``: :class:`~.baselines.nlp.NLPPlanner`, the exact bilinear problem (12).
 
 Every planner has ``step(x, v_ref) -> Plan``, ``foot_positions(plan, t)``, ``qp_size``
 and ``solver``, which is all :func:`centauro_gait.walk.runner.run_scenario` uses.

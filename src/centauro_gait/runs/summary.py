@@ -97,8 +97,6 @@ def jsonable(obj):
     raise TypeError(f"not JSON serialisable: {type(obj)}")
 
 
-
-
 def summary_path(run_dir: Path | str) -> Path:
     """``run_dir/summary.json``."""
     return Path(run_dir) / FILE_NAME

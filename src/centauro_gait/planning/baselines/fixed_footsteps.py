@@ -20,7 +20,7 @@ re-evaluated at every iteration until the leg touches down; then it is frozen, a
 
 QP in U ∈ R^{2M} only:
 
-    min_U  J([U; P_heur])                      (common objective of :mod:`centauro_gait.planning.baselines.global_problem`,
+    min_U  J([U; P_heur])                      (common objective of :mod:`.global_problem`,
                                                  i.e. the joint QP's costs; the P-only terms
                                                  are constants)
     s.t.   n̂_e · (z_k(U) - p_i) ≤ 0            for every edge e = (i, j(i)) of the clockwise

@@ -1,7 +1,7 @@
 """The planning problem in global variables, shared by the joint QP and its two baselines.
 
-The baselines of issue 7 (:mod:`centauro_gait.planning.baselines.fixed_footsteps`, :mod:`centauro_gait.planning.baselines.nlp`) must
-optimise *the same* objective as the joint QP of :mod:`centauro_gait.planning.qp.build`, without its
+The baselines (:mod:`.fixed_footsteps`, :mod:`.nlp`) must optimise *the same* objective as the
+joint QP of :mod:`centauro_gait.planning.qp`, without its
 auxiliary systems. Their decision vector is the global one::
 
     w = [U (2M), P (8 M_P)]
@@ -9,10 +9,11 @@ auxiliary systems. Their decision vector is the global one::
 with U = [u_0; ...; u_{M-1}] the global CoM jerks (11) and P the predicted footholds in
 the QP's order (leg-major, then foothold index 1..M_P, then x, y).
 
-The objective is *derived from* :func:`centauro_gait.planning.qp.build.build_qp`, not re-written: build
-the QP with the auxiliary weights ``w_zmp_aux`` and ``w_aux_jerk`` set to zero, so that only
-the global terms (23) J_vel, (24) J_footstep with lead, (25) J_acc and J_jerk, the foothold
-regularisation and the terminal cost remain, and pull it back through the affine map
+The objective is *derived from* :func:`~centauro_gait.planning.qp.build.build_qp`, not
+re-written: build the QP with the auxiliary weights ``w_zmp_aux`` and ``w_aux_jerk`` set to
+zero, so that only the global terms (23) J_vel, (24) J_footstep with lead, (25) J_acc and
+J_jerk, the foothold regularisation and the terminal cost remain, and pull it back through the
+affine map
 
     v(w) = [x_0; x_0; U; U; P]      (x_A0 = x_B0 = x_0 satisfies (22) for every α)
 

@@ -1,4 +1,5 @@
-"""The exact non-convex problem (the NLP baseline's problem, solved by :mod:`.nlp`): CoM jerks and footholds with the bilinear polygon constraint (12).
+"""The exact non-convex problem of the NLP baseline (solved by :mod:`.nlp`): CoM jerks and
+footholds with the bilinear polygon constraint (12).
 
 Section 3 of the report: optimising the footholds P inside (12) makes the constraint
 bilinear (quadratic, non-convex); the report replaces it by the auxiliary-biped QP. This

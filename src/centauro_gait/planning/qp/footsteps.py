@@ -87,7 +87,7 @@ def footstep_term(
 
 
 def footstep_lead(params: Params, phase: GaitPhase, rows: FootstepRows) -> np.ndarray:
-    """(2r, 2) the velocity part -τ_{k,j} I of the (24) residual (zero without ``footstep_lead``)."""
+    """(2r, 2) velocity part -τ_{k,j} I of the (24) residual (zero without ``footstep_lead``)."""
     mk, mj = np.nonzero(rows.mask)
     tau = lead_times(phase)[mk, mj] if params.footstep_lead else np.zeros(len(mk))
     return (-tau[:, None, None] * np.eye(2)[None]).reshape(-1, 2)
