@@ -38,9 +38,20 @@ class FootspanRows:
     def bounds(self, feet: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(lo, hi) of C v for the current feet (inactive rows: ±inf)."""
         off = self.F @ np.reshape(feet, 8)
-        lo = np.where(self.active, self.lo - off, -np.inf)
-        hi = np.where(self.active, self.hi - off, np.inf)
+        lo, hi = self.lo - off, self.hi - off
+        lo[~self.active] = -np.inf
+        hi[~self.active] = np.inf
         return lo, hi
+
+    def subset(self, rows: np.ndarray) -> FootspanRows:
+        """The rows ``rows`` only (the cached strategy keeps the active ones)."""
+        return FootspanRows(
+            C=self.C[rows],
+            F=self.F[rows],
+            active=self.active[rows],
+            lo=self.lo[rows],
+            hi=self.hi[rows],
+        )
 
 
 def n_footspan_rows(M_P: int) -> int:

@@ -72,24 +72,37 @@ def lead_times(phase: GaitPhase) -> np.ndarray:
 
 
 def footstep_term(
-    params: Params, maps: Maps, phase: GaitPhase, rows: FootstepRows | None = None
+    params: Params,
+    maps: Maps,
+    phase: GaitPhase,
+    rows: FootstepRows | None = None,
+    lead: bool = True,
 ) -> LsqTerm:
-    """(24) as a least-squares term: residual vec(feet)·[i = 0] - p̄_j - τ_{k,j} v_ref."""
+    """(24) as a least-squares term: residual vec(feet)·[i = 0] - p̄_j - τ_{k,j} v_ref.
+
+    ``lead=False`` leaves the velocity part out (R_v = None): the cached strategy adds it per
+    phase from :func:`lead_of_rows`.
+    """
     rows = footstep_rows(params, maps, phase) if rows is None else rows
     mk, mj = np.nonzero(rows.mask)
     Rf = np.zeros((len(mk), 2, 8))
     fixed = ~rows.predicted[mk, mj]
     for ax in range(2):
         Rf[fixed, ax, 2 * mj[fixed] + ax] = 1.0
-    Rv = footstep_lead(params, phase, rows)
+    Rv = footstep_lead(params, phase, rows) if lead else None
     r0 = -params.nominal_offsets[mj]
     return lsq_term("footstep (24)", rows.L, params.w_footstep, Rv=Rv, Rf=Rf, r0=r0)
 
 
-def footstep_lead(params: Params, phase: GaitPhase, rows: FootstepRows) -> np.ndarray:
-    """(2r, 2) velocity part -τ_{k,j} I of the (24) residual (zero without ``footstep_lead``)."""
+def lead_of_rows(params: Params, phase: GaitPhase, rows: FootstepRows) -> np.ndarray:
+    """τ (r,) of each row pair of (24) (zero without ``footstep_lead``)."""
     mk, mj = np.nonzero(rows.mask)
-    tau = lead_times(phase)[mk, mj] if params.footstep_lead else np.zeros(len(mk))
+    return lead_times(phase)[mk, mj] if params.footstep_lead else np.zeros(len(mk))
+
+
+def footstep_lead(params: Params, phase: GaitPhase, rows: FootstepRows) -> np.ndarray:
+    """(2r, 2) velocity part -τ_{k,j} I of the (24) residual."""
+    tau = lead_of_rows(params, phase, rows)
     return (-tau[:, None, None] * np.eye(2)[None]).reshape(-1, 2)
 
 

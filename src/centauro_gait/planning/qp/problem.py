@@ -14,6 +14,7 @@ per structure and the gradient map ``LᵀW [R_v | R_f | ρ_0]`` so that g = G [v
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -43,9 +44,14 @@ class LsqTerm:
     Rf: np.ndarray | None = None
     r0: np.ndarray | None = None
 
+    @cached_property
+    def WL(self) -> np.ndarray:
+        """(r, n) W L (computed once)."""
+        return self.L * self.w[:, None]
+
     def weighted(self) -> np.ndarray:
         """(r, n) W L."""
-        return self.L * self.w[:, None]
+        return self.WL
 
     def hessian(self) -> np.ndarray:
         """(n, n) LᵀWL."""

@@ -124,9 +124,7 @@ class CachedQPSolver:
         lo, hi = box_bounds(self.params, st.sup_s, st.sup_fixed, st.sup_cdat, geom, feet)
         st.lo[: 2 * n_sup] = lo.reshape(-1)
         st.hi[: 2 * n_sup] = hi.reshape(-1)
-        flo, fhi = st.footspan.bounds(feet)
-        st.lo[st.fsp_rows] = flo[st.fsp_act]
-        st.hi[st.fsp_rows] = fhi[st.fsp_act]
+        st.lo[st.fsp_rows], st.hi[st.fsp_rows] = st.footspan.bounds(feet)
         hs = st.hex_s
         if len(hs):
             nrm = geom.normal[hs]

@@ -28,13 +28,13 @@ from ..qp.footspan import FootspanRows, footspan_rows, n_footspan_rows
 from ..qp.footsteps import (
     FootstepRows,
     foothold_regularisation,
-    footstep_lead,
     footstep_rows,
     footstep_term,
+    lead_of_rows,
 )
 from ..qp.layout import Maps
 from ..qp.point_polygon import point_sets
-from ..qp.problem import N_DATA
+from ..qp.problem import N_DATA, LsqTerm
 from ..qp.support import SupportStructure, centring_term, support_structure
 from ..qp.tracking import terminal_capturability, velocity_tracking
 from .reduction import nullspace_reduction
@@ -56,14 +56,15 @@ class Structure:
     Attributes:
         S, Hb: ``[K | V_b]`` and V_bᵀ H V_b (:func:`.reduction.nullspace_reduction`).
         pairs: (2, 2) legs of the auxiliary pairs (partition in use).
-        footsteps, support, footspan: the family structures the rows come from.
-        WL_fs: (2r, n) weighted footstep rows (for the lead part of G, per phase).
+        footsteps, support: the family structures the rows come from; footspan: the rows
+            of (26) in use.
+        WL_fs: (2, n, r) weighted footstep rows per axis (for the lead part of G, per phase).
         G_feet, g_nom: (n, 8), (n,) the feet and constant columns of G.
         sup_s, sup_fixed, sup_cdat: system, fixed flag and current-feet weights of the supports
             in use (box rows).
         Mz, Mb: (m_r, n-6), (m_r, 6) rows C K and C V_b (static ones filled here, the
             feet-dependent ones per iteration); lo, hi: (m_r,) bound buffers.
-        fsp_rows, fsp_act: rows of the footspan block, and which structural footspan rows.
+        fsp_rows: rows of the footspan block.
         hex_rows, hex_s, hex_Z, hex_B: hexagon rows, their system and (Ls K, Ls V_b) maps.
         pt_groups: per polygon (first row, leg bitmask, edges, points, Z K (2, P(n-6)),
             Z V_b (2, P 6)); pt_uniq: the bitmasks.
@@ -88,7 +89,6 @@ class Structure:
     lo: np.ndarray
     hi: np.ndarray
     fsp_rows: slice
-    fsp_act: np.ndarray
     hex_rows: slice
     hex_s: np.ndarray
     hex_Z: np.ndarray
@@ -122,8 +122,9 @@ class StructureCache:
         for t in (track, *constant_terms(params, maps), term, reg):
             H += t.hessian()
         self.H_const = 0.5 * (H + H.T)
-        self.WL_vel = track.weighted()  # (2M, n): g += -WL_velᵀ (s_k v_ref) per knot
-        self.WL_term = term.weighted()
+        # velocity columns of G: -Σ_k s_k (W L)_k per axis, as one product (2, n, M) @ (M,)
+        self.WL_vel = np.ascontiguousarray(track.WL.reshape(M, 2, n).transpose(1, 2, 0))
+        self.WL_term = term.WL
         G_reg = reg.gradient_map()
         self.G_reg_v, self.G_reg_feet = G_reg[:, 0:2], G_reg[:, 2:10]
         self.A, _ = consistency(params, lay, np.zeros(6))
@@ -171,7 +172,7 @@ class StructureCache:
             fs = self._fsp[combos] = footspan_rows(self.params, self.maps.layout, combos)
         return fs
 
-    def hessian(self, fs_term, cen_term) -> np.ndarray:
+    def hessian(self, fs_term: LsqTerm, cen_term: LsqTerm) -> np.ndarray:
         """H of a structure: the constant terms + the footstep (24) and centring rows."""
         Lw = np.concatenate(
             [np.sqrt(t.w)[:, None] * t.L for t in (fs_term, cen_term)]
@@ -186,11 +187,11 @@ class StructureCache:
         """
         G = np.empty((self.n, N_DATA))
         walk = phase.walking[1:].astype(float)
-        Gv = -(self.WL_vel.reshape(self.M, 2, self.n) * walk[:, None, None]).sum(axis=0).T
+        Gv = -(self.WL_vel @ walk).T
         Gv -= float(phase.walking[-1]) * self.WL_term.T
         Gv += self.G_reg_v
-        if self.params.footstep_lead and st.WL_fs.shape[0]:
-            Gv += st.WL_fs.T @ footstep_lead(self.params, phase, st.footsteps)
+        if self.params.footstep_lead and st.WL_fs.shape[-1]:  # R_v = -τ I of (24)
+            Gv -= (st.WL_fs @ lead_of_rows(self.params, phase, st.footsteps)).T
         G[:, 0:2] = Gv
         G[:, 2:10] = st.G_feet
         G[:, 10] = st.g_nom
@@ -209,7 +210,8 @@ class StructureCache:
         sup = support_structure(p, maps, phase)
         fsp = self.footspan(phase.footspan_combos)
         sets = point_sets(p, phase) if self.point else np.zeros((self.M, 4), dtype=np.int64)
-        fs_term, cen_term = footstep_term(p, maps, phase, fs_rows), centring_term(p, sup)
+        fs_term = footstep_term(p, maps, phase, fs_rows, lead=False)
+        cen_term = centring_term(p, sup)
         S, Hb = nullspace_reduction(self.hessian(fs_term, cen_term), self.A)
         G_fs, G_cen = fs_term.gradient_map(), cen_term.gradient_map()
         return self._rows(phase, S, Hb, fs_rows, sup, fsp, sets, fs_term, G_fs, G_cen)
@@ -262,8 +264,8 @@ class StructureCache:
             pairs=np.array(phase.pairs),
             footsteps=fs_rows,
             support=sup,
-            footspan=fsp,
-            WL_fs=fs_term.weighted(),
+            footspan=fsp.subset(act),
+            WL_fs=np.ascontiguousarray(fs_term.WL.reshape(-1, 2, self.n).transpose(1, 2, 0)),
             G_feet=G_fs[:, 2:10] + G_cen[:, 2:10] + self.G_reg_feet,
             g_nom=G_fs[:, 10],
             sup_s=sup_s,
@@ -274,7 +276,6 @@ class StructureCache:
             lo=np.full(rows_out, -np.inf),
             hi=np.full(rows_out, np.inf),
             fsp_rows=slice(2 * len(sup_s), n_static),
-            fsp_act=act,
             hex_rows=slice(n_static, n_static + len(hs)),
             hex_s=hs,
             hex_Z=np.ascontiguousarray(hex_T[..., :nz]),
