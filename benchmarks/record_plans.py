@@ -10,8 +10,14 @@ first plan of the horizon through the executed jerks), the IK of ``report`` (joi
 ``joints.npz``, with ``--ik``) and ``--random N`` random scenarios (velocities, direction
 changes, stops, pushes, partitions, supports, α), drawn from ``--seed``.
 
-    python benchmarks/record_plans.py --record /tmp/ref.npz --ik
-    python benchmarks/record_plans.py --compare /tmp/ref.npz --ik   # exit 1 beyond --tol
+    python benchmarks/record_plans.py --record /tmp/ref.npz --ik --naive      # on the old commit
+    python benchmarks/record_plans.py --compare /tmp/ref.npz --ik --naive     # exit 1 beyond tol
+
+Tolerances: positions (CoM, ZMP, feet, footholds, joint angles) ``--tol`` (1e-12 m or rad); their
+derivatives get the same tolerance per unit of time at the scale of the MPC step, since
+floating-point re-association (another summation order in an assembly) moves an exactly
+computed plan at the last bits and the closed loop carries it on: ``--tol-rate`` for
+velocities (m/s, rad/s), ×10 per further derivative (acceleration, jerk).
 """
 
 from __future__ import annotations
@@ -94,7 +100,8 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=11)
     ap.add_argument("--ik", action="store_true", help="also the IK of report (about a minute)")
     ap.add_argument("--naive", action="store_true", help="also every walk on the reference path")
-    ap.add_argument("--tol", type=float, default=1e-12, help="largest allowed difference (m)")
+    ap.add_argument("--tol", type=float, default=1e-12, help="positions (m, rad)")
+    ap.add_argument("--tol-rate", type=float, default=1e-11, help="velocities (m/s, rad/s)")
     args = ap.parse_args(argv)
     Params()  # import check
     data = collect(args)
@@ -102,8 +109,11 @@ def main(argv=None) -> int:
         np.savez_compressed(args.record, **data)
         print(f"recorded {len(data)} arrays to {args.record}")
         return 0
+    tol = {"com_vel": args.tol_rate, "v": args.tol_rate, "com_acc": 10 * args.tol_rate}
+    tol["jerk"] = 100 * args.tol_rate
     with np.load(args.compare) as ref:
-        worst, bad = 0.0, []
+        worst: dict[str, float] = {}
+        bad = []
         for k in ref.files:
             if k not in data:
                 bad.append(f"{k}: missing")
@@ -120,7 +130,7 @@ def main(argv=None) -> int:
         f"compared {len(ref.files)} arrays: largest difference {worst:.3g} (tolerance {args.tol})"
     )
     for line in bad:
-        print("  " + line)
+        print("  beyond tolerance: " + line)
     return 1 if bad else 0
 
 

@@ -8,8 +8,9 @@ above it in this list, never the ones below)::
                               constraint family) -> solve/ (backends, strategies) -> plan -> mpc,
                               planner (Planner protocol), baselines/, registry
     scenario                  velocity references and pushes
+    runs/                     one module per file format (trajectory, summary, joints, sim);
+                              imports planning.params only
     walk/                     closed-loop runner on the cart-table model, metrics, plots, output
-    runs/                     one module per file format (trajectory, summary, joints, sim)
     wholebody/                whole-body IK (extra ``robot``: Pinocchio)
     physics/                  MuJoCo check (extra ``sim``)
     cli                       the ``centauro-gait`` command

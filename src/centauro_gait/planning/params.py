@@ -110,7 +110,7 @@ class Params:
             relative to the CoM. The default is the centre of the Table 1 footspan bounds.
         v_min_step: Below this reference speed (m/s) no new step is started.
         designation: Mode (:data:`Designation`): which point of its pair each auxiliary ZMP is
-            held near where footholds are predicted (``gait._support_weight``). ``"diagonal"``
+            held near where footholds are predicted (``phase.designation_weights``). ``"diagonal"``
             (default): while a leg swings, the pinned system stands on the partner of the
             swinging leg and the other system sits near its leg diagonal to that partner, moved
             toward its other leg by :attr:`inset` (the global point lies inside the stance

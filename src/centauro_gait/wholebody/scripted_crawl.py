@@ -44,7 +44,8 @@ def scripted_crawl(
         v: Cruise CoM velocity (m/s).
         params: Planner parameters (dt and nominal stance); defaults to ``Params()``.
         com0: Initial planar CoM.
-        swing, slot: Swing duration and slot period (s) of the crawl gait.
+        swing: Swing duration of the crawl gait (s).
+        slot: Slot period of the crawl gait (s).
         first_liftoff: Time of the first lift-off (s).
         ramp_time: Duration of each half of the jerk ramp (s).
         sway: Amplitude Y (m) of a lateral CoM sway of period 4·slot (0 = none).

@@ -100,7 +100,8 @@ class FixedFootstepMPC(BaselinePlanner):
     Args:
         params: Planner parameters (same weights and gait as the joint QP).
         solver: qpsolvers backend name, as for :class:`~centauro_gait.planning.mpc.WalkingMPC`.
-        com, feet: Initial CoM and footholds, as for ``WalkingMPC``.
+        com: Initial planar CoM position (m), as for ``WalkingMPC``.
+        feet: (4, 2) initial footholds (m), as for ``WalkingMPC``.
     """
 
     name = "fixed"

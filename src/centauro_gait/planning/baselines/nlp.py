@@ -33,11 +33,12 @@ class NLPPlanner(BaselinePlanner):
         method: ``"SLSQP"`` (default) or ``"trust-constr"``.
         support: ``"point"`` (eq. 12, default) or ``"square"`` (δp-square hull).
         random_init: None: warm start from the previous solution shifted by one knot
-            (footholds matched by touchdown time; the heuristic of :mod:`.fixed` for new
+            (footholds matched by touchdown time; the heuristic of :mod:`.global_problem` for new
             ones and at the first iteration); an int seed: every iteration starts from
             :func:`random_guess` (for the local-minima study).
         options: Extra options of ``scipy.optimize.minimize``.
-        com, feet: Initial CoM and footholds, as for ``WalkingMPC``.
+        com: Initial planar CoM position (m), as for ``WalkingMPC``.
+        feet: (4, 2) initial footholds (m), as for ``WalkingMPC``.
     """
 
     name = "nlp"

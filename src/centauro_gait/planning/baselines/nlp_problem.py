@@ -6,7 +6,7 @@ bilinear (quadratic, non-convex); the report replaces it by the auxiliary-biped 
 module solves the original problem directly with a local NLP solver, as a baseline:
 
     min_{U, P}  J(U, P)                                   common objective (23)-(25), (24)
-                                                          with lead, of :mod:`.common`
+                                                          with lead, of :mod:`.global_problem`
     s.t.  c_{k,e}(U, P) = -[(p_j - p_i) × (z_k(U) - p_i)]_z ≥ 0     (12), k = 1..M,
                                    e = (i, j(i)) every edge of the clockwise polygon of
                                    the stance legs at knot k (a triangle in three-stance)
