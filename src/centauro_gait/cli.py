@@ -4,60 +4,139 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import signal
 import sys
 from pathlib import Path
 
-from .exceptions import CentauroGaitError
-from .planning.registry import PLANNERS
-from .planning.solve.backends import DEFAULT_SOLVER
+from .exceptions import CentauroGaitError, InfeasibleQPError, ParameterError, WbidError
+
+#: Exit statuses of every command (``--help`` and docs/files.md).
+EXIT_OK, EXIT_USER, EXIT_FALL, EXIT_SOLVER, EXIT_INTERRUPTED = 0, 2, 3, 4, 130
+
+EXIT_CODES = """exit status:
+  0    done
+  2    user mistake: bad option, scenario, parameter or run file (one line naming it), a
+       directory another centauro-gait is writing (DIR/.lock)
+  3    fall: the walk (or the simulated robot) would fall; the files hold the motion up to it
+  4    solver failure: a QP without solution; the files hold the walk up to it
+  130  interrupted (SIGINT)"""
+
+
+def _say(message: str) -> None:
+    print(f"centauro-gait: {message}", file=sys.stderr)
+
+
+def _check_out(value: str) -> Path:
+    """The ``--out`` directory, created; ParameterError unless it is a writable directory."""
+    if not value.strip():
+        raise ParameterError("--out must name a directory, got an empty string")
+    out = Path(value)
+    if out.exists() and not out.is_dir():
+        raise ParameterError(f"--out {out}: is a file, not a directory")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ParameterError(f"--out {out}: cannot create the directory: {exc.strerror}") from None
+    if not os.access(out, os.W_OK | os.X_OK):
+        raise ParameterError(f"--out {out}: the directory is not writable")
+    return out
+
+
+def _run_dir(value: str) -> Path:
+    """An existing run directory given to ``ik`` / ``simulate``."""
+    out = Path(value)
+    if not value.strip() or not out.is_dir():
+        raise ParameterError(f"DIR {value!r} must be an existing run directory")
+    return out
+
+
+def _set_aside(out: Path, stage: str) -> None:
+    """Move the previous run's files of ``stage`` and after into ``out/.previous/``, said."""
+    from .runs.manifest import PREVIOUS_DIR, set_aside
+
+    moved = set_aside(out, stage)
+    if moved:
+        _say(f"moved the previous run's {', '.join(moved)} from {out} into {out / PREVIOUS_DIR}/")
+
+
+def _check_budget(scenario, force: bool) -> None:
+    """The memory and time budget of the walk (walk.budget), refused beyond its limit."""
+    try:
+        from .walk.budget import check_budget
+    except ModuleNotFoundError as exc:  # pragma: no cover - the budget module is optional
+        if exc.name != "centauro_gait.walk.budget":
+            raise
+        return
+    check_budget(scenario, scenario.make_params(), force=force)
 
 
 def _walk(args: argparse.Namespace) -> int:
-    from .planning.solve.backends import resolve_solver
-    from .scenario import load_scenario
-    from .walk.output import write_walk
-    from .walk.runner import run_scenario
+    from .runs.manifest import WALK_FILES, add_files, read_manifest, run_lock
 
-    resolve_solver(args.solver)
-    scenario = load_scenario(args.scenario)
-    fast = False if args.naive else None
-    traj = run_scenario(
-        scenario, solver=args.solver, progress=not args.quiet, planner=args.planner, fast=fast
+    out = _check_out(args.out)  # before any work
+    with run_lock(out):
+        from .planning.solve.backends import resolve_solver
+        from .scenario import load_scenario
+        from .walk.output import write_walk
+        from .walk.runner import run_scenario
+
+        resolve_solver(args.solver)
+        scenario = load_scenario(args.scenario)
+        _check_budget(scenario, args.force)
+        fast = False if args.naive else None
+        traj = run_scenario(
+            scenario, solver=args.solver, progress=not args.quiet, planner=args.planner, fast=fast
+        )
+        _set_aside(out, "walk")
+        summ = write_walk(traj, out)
+        run = read_manifest(out)
+        if not args.no_plots and traj.n_knots:
+            from .walk.plots import plot_walk
+
+            paths = plot_walk(traj.arrays(), traj.params.dt, out, scenario.name)
+            assert {p.name for p in paths} <= set(WALK_FILES)
+            add_files(out, run.id, [p.name for p in paths])
+        if traj.fall is not None:
+            return _stopped(traj.fall, out)
+        if not args.quiet and summ["figures"]:
+            _print_walk(out, summ)
+        if getattr(args, "ik", False):
+            _run_ik(out, quiet=args.quiet, plots=not args.no_plots)
+    return EXIT_OK
+
+
+def _stopped(fall: dict, out: Path) -> int:
+    """Say why the walk stopped early (files: the partial walk, flagged); its exit status."""
+    solver = fall.get("kind", "fall") == "solver"
+    what = "the MPC found no plan" if solver else "the robot would fall"
+    _say(
+        f"{what} at t = {fall['t']:.2f} s: {fall['reason']} "
+        f"({out}: the walk up to there, 'fall' in summary.json)"
     )
-    out = Path(args.out)
-    summ = write_walk(traj, out)
-    if not args.no_plots:
-        from .walk.plots import plot_walk
+    return EXIT_SOLVER if solver else EXIT_FALL
 
-        plot_walk(traj.arrays(), traj.params.dt, out, scenario.name)
-    if traj.fall is not None:
+
+def _print_walk(out: Path, summ: dict) -> None:
+    fig = summ["figures"]
+    print(
+        f"wrote {out}/trajectory.npz and summary.json: {summ['n_variables']} variables, "
+        f"{summ['n_inequalities']} inequalities; min ZMP margin: "
+        f"{fig['min_zmp_margin_square_hull'] * 1e3:.1f} mm (δp-square hull), "
+        f"{fig['min_zmp_margin_point_polygon'] * 1e3:.1f} mm (wheels' point polygon); "
+        f"MPC median {fig['mpc_time_median_ms']:.2f} ms"
+    )
+    for s in fig["tracking"]:
+        err = "" if s["rel_error"] is None else f" (error {100 * s['rel_error']:.1f} %)"
         print(
-            f"centauro-gait: the robot would fall at t = {traj.fall['t']:.2f} s: "
-            f"{traj.fall['reason']}",
-            file=sys.stderr,
+            f"  {s['start']:5.1f}-{s['end']:5.1f} s  v_ref {s['v_ref']}  mean "
+            f"[{s['v_mean'][0]:.4f}, {s['v_mean'][1]:.4f}]{err}"
         )
-        return 3
-    if not args.quiet and summ["figures"]:
-        fig = summ["figures"]
-        print(
-            f"wrote {out}/trajectory.npz and summary.json: {summ['n_variables']} variables, "
-            f"{summ['n_inequalities']} inequalities; min ZMP margin: "
-            f"{fig['min_zmp_margin_square_hull'] * 1e3:.1f} mm (δp-square hull), "
-            f"{fig['min_zmp_margin_point_polygon'] * 1e3:.1f} mm (wheels' point polygon); "
-            f"MPC median {fig['mpc_time_median_ms']:.2f} ms"
-        )
-        for s in fig["tracking"]:
-            err = "" if s["rel_error"] is None else f" (error {100 * s['rel_error']:.1f} %)"
-            print(
-                f"  {s['start']:5.1f}-{s['end']:5.1f} s  v_ref {s['v_ref']}  mean "
-                f"[{s['v_mean'][0]:.4f}, {s['v_mean'][1]:.4f}]{err}"
-            )
-    if getattr(args, "ik", False):
-        _run_ik(out, quiet=args.quiet, plots=not args.no_plots)
-    return 0
 
 
 def _run_ik(out: Path, quiet: bool, plots: bool = True) -> None:
+    from .runs.manifest import IK_FILES, add_files
+
     try:
         from .wholebody.animation import animate_run
         from .wholebody.pipeline import run_ik_on_dir
@@ -68,7 +147,9 @@ def _run_ik(out: Path, quiet: bool, plots: bool = True) -> None:
         ) from exc
     res = run_ik_on_dir(out, progress=not quiet)
     if plots:
-        animate_run(out)
+        written = animate_run(out)
+        assert {p.name for p in written.values()} <= set(IK_FILES)
+        add_files(out, res.run_id, [p.name for p in written.values()])
     if not quiet:
         s = res.summary()
         print(
@@ -80,29 +161,51 @@ def _run_ik(out: Path, quiet: bool, plots: bool = True) -> None:
 
 
 def _ik(args: argparse.Namespace) -> int:
+    from .runs.manifest import check_files, run_lock
     from .runs.summary import read_params
-    from .runs.trajectory import read_trajectory
+    from .runs.trajectory import FILE_NAME, read_trajectory
 
-    out = Path(args.dir)
-    read_trajectory(out)  # RunFileError naming the file before the robot is loaded
-    read_params(out)
-    _run_ik(out, quiet=args.quiet, plots=not args.no_plots)
-    return 0
+    out = _run_dir(args.dir)
+    with run_lock(out):
+        read_trajectory(out)  # RunFileError naming the file before the robot is loaded
+        read_params(out)
+        check_files(out, [FILE_NAME])
+        _set_aside(out, "ik")
+        _run_ik(out, quiet=args.quiet, plots=not args.no_plots)
+    return EXIT_OK
 
 
 def _simulate(args: argparse.Namespace) -> int:
-    from .runs.joints import read_joints
+    from .runs import joints as joints_file
+    from .runs import trajectory as trajectory_file
+    from .runs.manifest import check_files, run_lock
 
-    out = Path(args.dir)
-    read_joints(out)  # RunFileError naming the file before MuJoCo is set up
-    try:
-        from .physics.sim import SimParams, simulate_dir
-    except ImportError as exc:  # the simulation needs the robot and sim extras
-        raise CentauroGaitError(
-            f"the simulation needs Pinocchio and MuJoCo (pip install 'centauro-gait[sim]'): {exc}"
-        ) from exc
-    params = SimParams(duration=args.duration, controller=args.controller)
-    res, fig = simulate_dir(out, params, plots=not args.no_plots, progress=not args.quiet)
+    out = _run_dir(args.dir)
+    with run_lock(out):
+        # RunFileError naming the file before MuJoCo is set up
+        joints = joints_file.read_joints(out)
+        names = [joints_file.FILE_NAME]
+        if trajectory_file.trajectory_path(out).is_file():
+            names.append(trajectory_file.FILE_NAME)
+        check_files(out, names, derived={joints_file.FILE_NAME: joints.run_id})
+        try:
+            from .physics.sim import SimParams, simulate_dir
+        except ImportError as exc:  # the simulation needs the robot and sim extras
+            raise CentauroGaitError(
+                "the simulation needs Pinocchio and MuJoCo (pip install 'centauro-gait[sim]'): "
+                f"{exc}"
+            ) from exc
+        params = SimParams(duration=args.duration, controller=args.controller)
+        _set_aside(out, "simulate")
+        res, fig = simulate_dir(out, params, plots=not args.no_plots, progress=not args.quiet)
+    _print_sim(out, args, fig)
+    if res.fall is not None:
+        _say(f"the simulated robot falls at t = {res.fall['t']:.2f} s: {res.fall['reason']}")
+        return EXIT_FALL
+    return EXIT_OK
+
+
+def _print_sim(out: Path, args: argparse.Namespace, fig: dict) -> None:
     if not args.quiet:
         slip = ", ".join(f"{k} {v * 1e3:.1f}" for k, v in fig["slip_per_wheel"].items())
         slide = ", ".join(f"{k} {v * 1e3:.1f}" for k, v in fig["sliding_per_wheel"].items())
@@ -115,24 +218,31 @@ def _simulate(args: argparse.Namespace) -> int:
             f"{fig['tilt_error_max_deg']:.2f} deg; CoP on a support edge "
             f"{'n/a' if edge is None else f'{100 * edge:.1f} %'}"
         )
-    if res.fall is not None:
-        print(
-            f"centauro-gait: the simulated robot falls at t = {res.fall['t']:.2f} s: "
-            f"{res.fall['reason']}",
-            file=sys.stderr,
-        )
-        return 3
-    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="centauro-gait", description=__doc__)
+    from .planning.registry import PLANNERS
+    from .planning.solve.backends import DEFAULT_SOLVER
+
+    fmt = argparse.RawDescriptionHelpFormatter
+    parser = argparse.ArgumentParser(
+        prog="centauro-gait", description=__doc__, epilog=EXIT_CODES, formatter_class=fmt
+    )
     sub = parser.add_subparsers(dest="command", required=True)
-    walk = sub.add_parser("walk", help="walk a scenario with the MPC and write results")
+    walk = sub.add_parser(
+        "walk",
+        help="walk a scenario with the MPC and write results",
+        epilog=EXIT_CODES,
+        formatter_class=fmt,
+    )
     walk.add_argument(
         "--scenario", required=True, help="built-in name (report, report-push) or a TOML file"
     )
-    walk.add_argument("--out", required=True, help="output directory")
+    walk.add_argument(
+        "--out",
+        required=True,
+        help="output directory (created; the previous run's files are moved into DIR/.previous)",
+    )
     walk.add_argument("--solver", default=DEFAULT_SOLVER, help="qpsolvers backend name")
     walk.add_argument(
         "--planner",
@@ -148,13 +258,28 @@ def build_parser() -> argparse.ArgumentParser:
     )
     walk.add_argument("--ik", action="store_true", help="also run the whole-body IK (joints.npz)")
     walk.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    walk.add_argument(
+        "--force",
+        action="store_true",
+        help="walk even beyond the memory / time budget (centauro_gait.walk.budget)",
+    )
     walk.set_defaults(func=_walk)
-    ik = sub.add_parser("ik", help="run the whole-body IK on an existing walk directory")
+    ik = sub.add_parser(
+        "ik",
+        help="run the whole-body IK on an existing walk directory",
+        epilog=EXIT_CODES,
+        formatter_class=fmt,
+    )
     ik.add_argument("dir", help="directory written by 'centauro-gait walk'")
     ik.add_argument("--quiet", action="store_true")
     ik.add_argument("--no-plots", action="store_true", help="no animation or snapshot strip")
     ik.set_defaults(func=_ik)
-    sim = sub.add_parser("simulate", help="play joints.npz on CENTAURO in MuJoCo (physics check)")
+    sim = sub.add_parser(
+        "simulate",
+        help="play joints.npz on CENTAURO in MuJoCo (physics check)",
+        epilog=EXIT_CODES,
+        formatter_class=fmt,
+    )
     sim.add_argument("dir", help="directory with joints.npz ('centauro-gait ik')")
     sim.add_argument("--quiet", action="store_true")
     sim.add_argument("--no-plots", action="store_true", help="no sim_com_zmp.png or sim.gif")
@@ -191,19 +316,24 @@ def _scenarios(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    from threadpoolctl import threadpool_limits
-
+    """Run the command of ``argv``; return the exit status (:data:`EXIT_CODES`)."""
     try:
+        if getattr(signal.getsignal(signal.SIGINT), "centauro_startup", False):
+            signal.signal(signal.SIGINT, signal.default_int_handler)  # start-up is over
+        args = build_parser().parse_args(argv)
+        from threadpoolctl import threadpool_limits
+
         with threadpool_limits(limits=1, user_api="blas"):  # small matrices: see runner.py
             return args.func(args)
+    except (InfeasibleQPError, WbidError) as exc:  # a solver failure, not the user's
+        _say(f"solver failure: {exc}")
+        return EXIT_SOLVER
     except CentauroGaitError as exc:
-        print(f"centauro-gait: error: {exc}", file=sys.stderr)
-        return 2
+        _say(f"error: {exc}")
+        return EXIT_USER
     except KeyboardInterrupt:
-        print("centauro-gait: interrupted", file=sys.stderr)
-        return 130
+        _say("interrupted")
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -32,6 +32,7 @@ def _sim(n: int = 5, planned: bool = True) -> simfile.SimFile:
         com_ref=rng.normal(size=(n, 3)),
         slide_vel=rng.normal(size=(n, 4, 3)),
         planned_forces=rng.normal(size=(n, 4, 3)) if planned else None,
+        run_id="0123456789abcdef0123456789abcdef",
     )
 
 
@@ -52,7 +53,8 @@ def test_round_trip(tmp_path, planned):
     with np.load(tmp_path / "sim.npz") as d:
         assert int(d["format_version"]) == simfile.FORMAT_VERSION
         assert ("planned_forces" in d.files) == planned
-    assert simfile.read_sim_summary(tmp_path) == {"falls": False, "x": 0.5}
+    assert back.run_id == s.run_id  # the run the joints played came from, in both files
+    assert simfile.read_sim_summary(tmp_path) == {"falls": False, "x": 0.5, "run_id": s.run_id}
 
 
 def test_refusals_name_the_file(tmp_path):

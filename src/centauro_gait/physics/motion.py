@@ -14,8 +14,11 @@ import numpy as np
 
 from ..exceptions import ParameterError
 from ..planning.params import GRAVITY
+from ..runs import manifest
+from ..runs.joints import FILE_NAME as JOINTS_NAME
 from ..runs.joints import read_joints
-from ..runs.summary import read_summary, summary_path
+from ..runs.summary import read_summary
+from ..runs.trajectory import FILE_NAME as TRAJECTORY_NAME
 from ..runs.trajectory import read_trajectory, trajectory_path
 from ..wholebody.robot import Robot
 
@@ -37,6 +40,7 @@ class PlannedMotion:
         pushes: ``(start (s), duration (s), (fx, fy) (N))`` of the scenario (world, at the CoM).
         zmp_t, zmp: planned ZMP (K, 2) (m) at the MPC knot times (K,) (s), if available.
         joint_names: ``root_joint`` then the Pinocchio joints of ``q`` (empty: not known).
+        run_id: Id of the run the files belong to (``""``: not read from a run directory).
     """
 
     t: np.ndarray
@@ -49,6 +53,7 @@ class PlannedMotion:
     zmp_t: np.ndarray | None = None
     zmp: np.ndarray | None = None
     joint_names: tuple[str, ...] = ()
+    run_id: str = ""
 
     @property
     def dt(self) -> float:
@@ -65,28 +70,33 @@ class PlannedMotion:
 
 
 def load_planned_motion(run_dir: Path | str) -> PlannedMotion:
-    """The planned motion of a run directory: ``joints.npz`` (required) and, when present,
-    the pushes of ``summary.json`` and the planned ZMP of ``trajectory.npz``.
+    """The planned motion of a run directory: ``joints.npz``, the pushes of ``summary.json``
+    and, when present, the planned ZMP of ``trajectory.npz``.
 
     The only place of :mod:`centauro_gait.physics` reading run files other than ``sim.npz``;
-    it goes through the readers of :mod:`centauro_gait.runs`.
+    it goes through the readers of :mod:`centauro_gait.runs`. The files read must be of one
+    run: ``joints.npz`` derived from the run of ``summary.json`` and both it and
+    ``trajectory.npz`` with the sha256 of the run's manifest
+    (:func:`centauro_gait.runs.manifest.check_files`).
 
     Raises:
-        RunFileError: one of the files is missing (``joints.npz``), corrupt or of another
-            format version (naming the file).
+        RunFileError: one of the files is missing (``joints.npz``, ``summary.json``),
+            corrupt, of another format version or of another run (naming the file).
     """
     run_dir = Path(run_dir)
     joints = read_joints(run_dir)
-    pushes: tuple = ()
-    if summary_path(run_dir).is_file():
-        pushes = tuple(
-            (float(p["start"]), float(p["duration"]), tuple(float(x) for x in p["force"]))
-            for p in read_summary(run_dir).pushes
-        )
+    summ = read_summary(run_dir)
+    pushes = tuple(
+        (float(p["start"]), float(p["duration"]), tuple(float(x) for x in p["force"]))
+        for p in summ.pushes
+    )
     zmp_t = zmp = None
-    if trajectory_path(run_dir).is_file():
+    has_traj = trajectory_path(run_dir).is_file()
+    if has_traj:
         traj = read_trajectory(run_dir)
         zmp_t, zmp = traj.t.copy(), traj.zmp.copy()
+    names = [JOINTS_NAME, *([TRAJECTORY_NAME] if has_traj else [])]
+    run = manifest.check_files(run_dir, names, derived={JOINTS_NAME: joints.run_id})
     return PlannedMotion(
         t=joints.t,
         q=joints.q,
@@ -98,6 +108,7 @@ def load_planned_motion(run_dir: Path | str) -> PlannedMotion:
         zmp_t=zmp_t,
         zmp=zmp,
         joint_names=tuple(joints.joint_names),
+        run_id=run.id,
     )
 
 

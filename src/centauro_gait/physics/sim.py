@@ -25,8 +25,10 @@ This module re-exports the names the CLI and the tests use.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
+from ..runs import manifest
 from ..runs.sim import FILE_NAME, SUMMARY_NAME, write_sim
 from ..wholebody.robot import load_robot
 from .evaluation import (
@@ -85,13 +87,14 @@ __all__ = [
     "sim_file",
 ]
 
-#: Where the sim writes its results inside a run directory.
+#: Where the sim writes its results inside a run directory (runs.manifest.SIM_FILES).
 SIM_FILES = {
     "npz": FILE_NAME,
     "summary": SUMMARY_NAME,
-    "plot": "sim_com_zmp.png",
-    "gif": "sim.gif",
+    "plot": manifest.SIM_FILES[2],
+    "gif": manifest.SIM_FILES[3],
 }
+assert set(SIM_FILES.values()) == set(manifest.SIM_FILES)
 
 
 def simulate_dir(
@@ -101,17 +104,25 @@ def simulate_dir(
     progress: bool = False,
 ) -> tuple[SimResult, dict]:
     """Simulate ``run_dir/joints.npz`` and write sim.npz, sim_summary.json (and, with
-    ``plots``, sim_com_zmp.png and sim.gif). Returns the result and its figures."""
+    ``plots``, sim_com_zmp.png and sim.gif). Returns the result and its figures.
+
+    The files read must be of one run (:func:`load_planned_motion`); the files written store
+    its id and replace the run's earlier simulation files in its manifest.
+    """
     run_dir = Path(run_dir)
     params = params or SimParams()
+    motion = load_planned_motion(run_dir)  # RunFileError before the robot is loaded
     robot = load_robot()
-    motion = load_planned_motion(run_dir)
     check_joint_names(robot, motion.joint_names)
     result = simulate(motion, params, robot, progress)
     figures = sim_figures(result)
+    manifest.drop_files(run_dir, motion.run_id, manifest.SIM_FILES)
     if plots:
-        plot_com_zmp(result, run_dir / SIM_FILES["plot"], run_dir.name)
-        _, how = write_gif(result, run_dir / SIM_FILES["gif"], robot=robot)
+        result.files["plot"] = run_dir / SIM_FILES["plot"]
+        plot_com_zmp(result, result.files["plot"], run_dir.name)
+        result.files["gif"], how = write_gif(result, run_dir / SIM_FILES["gif"], robot=robot)
         figures["gif"] = how
-    result.files.update(write_sim(run_dir, sim_file(result), figures))
+    record = replace(sim_file(result), run_id=motion.run_id)
+    result.files.update(write_sim(run_dir, record, figures))
+    manifest.add_files(run_dir, motion.run_id, [Path(p).name for p in result.files.values()])
     return result, figures

@@ -43,6 +43,7 @@ SCHEMA: dict[str, Field] = {
     "stance": Field(("N", 4), "-", "True when the leg stands", kind="bool"),
     "knee_distance": Field(("N", 4), "m", "knee separations of wholebody.ik.KNEE_PAIRS"),
     "step_time": Field(("N",), "s", "wall time of each IK step"),
+    "run_id": Field((), "-", "id of the run (summary.json 'run') the IK transferred", kind="str"),
 }
 
 
@@ -60,6 +61,7 @@ class JointTrajectory:
         stance: (N, 4) bool.
         knee_distance: (N, 4) knee separations (m).
         step_time: (N,) wall time (s) of each IK step (kinematics + QPs).
+        run_id: Id of the run the joints were derived from (``""``: none, e.g. a test).
     """
 
     t: np.ndarray
@@ -73,6 +75,7 @@ class JointTrajectory:
     stance: np.ndarray
     knee_distance: np.ndarray
     step_time: np.ndarray
+    run_id: str = ""
 
     @property
     def n_samples(self) -> int:
@@ -82,6 +85,7 @@ class JointTrajectory:
         """The arrays of the file, keys of :data:`SCHEMA`."""
         out = {k: np.asarray(getattr(self, k)) for k in SCHEMA}
         out["joint_names"] = np.array(self.joint_names, dtype=str)
+        out["run_id"] = np.array(str(self.run_id), dtype=str)
         return out
 
 
@@ -116,6 +120,7 @@ def read_joints(run_dir: Path | str) -> JointTrajectory:
     names = tuple(str(n) for n in a["joint_names"])
     if not names or names[0] != "root_joint":
         raise RunFileError(path, f"joint_names must start with 'root_joint', got {names[:1]}")
-    kw = {k: a[k] for k in SCHEMA if k != "joint_names"}
+    kw = {k: a[k] for k in SCHEMA if k not in ("joint_names", "run_id")}
     kw["stance"] = kw["stance"].astype(bool)
+    kw["run_id"] = str(a["run_id"])
     return JointTrajectory(joint_names=names, **kw)

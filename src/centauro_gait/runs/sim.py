@@ -28,6 +28,9 @@ FORMAT_VERSION = 1
 FILE_NAME = "sim.npz"
 SUMMARY_NAME = "sim_summary.json"
 
+#: Key of the run id in sim_summary.json (and in sim.npz).
+RUN_ID_KEY = "run_id"
+
 #: key → shape (N samples, nq, nj actuated joints), unit, meaning. Order of the file.
 SCHEMA: dict[str, Field] = {
     "t": Field(("N",), "s", "sample times"),
@@ -50,6 +53,7 @@ SCHEMA: dict[str, Field] = {
         required=False,
     ),
     "slide_vel": Field(("N", 4, 3), "m/s", "velocity of the wheel's material point at contact"),
+    "run_id": Field((), "-", "id of the run (summary.json 'run') of the joints played", kind="str"),
 }
 
 
@@ -70,6 +74,7 @@ class SimFile:
         com_ref: (N, 3) planned CoM (m).
         planned_forces: (N, 4, 3) controller's wheel forces (N), None when there are none.
         slide_vel: (N, 4, 3) sliding velocity of the wheels at their contacts (m/s).
+        run_id: Id of the run of the joints played (``""``: none); also in sim_summary.json.
     """
 
     t: np.ndarray
@@ -86,6 +91,7 @@ class SimFile:
     com_ref: np.ndarray
     slide_vel: np.ndarray
     planned_forces: np.ndarray | None = None
+    run_id: str = ""
 
     @property
     def n_samples(self) -> int:
@@ -107,10 +113,12 @@ def sim_summary_path(run_dir: Path | str) -> Path:
 
 
 def write_sim(run_dir: Path | str, sim: SimFile, summary: dict) -> dict[str, Path]:
-    """Write ``sim.npz`` and ``sim_summary.json`` (``summary`` + ``format_version``) into
-    ``run_dir`` atomically; return their paths (``"npz"``, ``"summary"``)."""
+    """Write ``sim.npz`` and ``sim_summary.json`` (``summary``, ``format_version`` and the
+    ``run_id`` of ``sim``) into ``run_dir`` atomically; return their paths (``"npz"``,
+    ``"summary"``)."""
     npz = write_npz(sim_path(run_dir), sim.arrays(), FORMAT_VERSION, compressed=True)
-    text = json.dumps({VERSION_KEY: FORMAT_VERSION, **summary}, indent=2, default=jsonable)
+    data = {VERSION_KEY: FORMAT_VERSION, **summary, RUN_ID_KEY: str(sim.run_id)}
+    text = json.dumps(data, indent=2, default=jsonable)
     return {"npz": npz, "summary": write_text(sim_summary_path(run_dir), text)}
 
 
@@ -123,11 +131,13 @@ def read_sim(run_dir: Path | str) -> SimFile:
     """
     a = read_npz(sim_path(run_dir), SCHEMA, FORMAT_VERSION, hint=" (run 'centauro-gait simulate')")
     a["contact"] = a["contact"].astype(bool)
+    a["run_id"] = str(a["run_id"])
     return SimFile(**a)
 
 
 def read_sim_summary(run_dir: Path | str) -> dict:
-    """The figures of ``run_dir/sim_summary.json`` (without ``format_version``).
+    """The figures of ``run_dir/sim_summary.json`` (without ``format_version``; with the
+    ``run_id``).
 
     Raises:
         RunFileError: missing or not JSON; no or another ``format_version``.

@@ -16,6 +16,7 @@ import numpy as np
 
 from ..exceptions import CentauroGaitError, RunFileError
 from ..planning.params import Params
+from .manifest import RUN_KEY, hash_files, new_run
 from .storage import VERSION_KEY, read_text, write_text
 
 #: Version of the format, stored in the file under ``format_version``.
@@ -36,8 +37,11 @@ SCHEMA: dict[str, str] = {
     "segments": "velocity segments [{'start' (s), 'v' (m/s, 2)}]",
     "pushes": "pushes [{'start' (s), 'duration' (s), 'force' (N, 2)}] at the CoM",
     "figures": "walk.metrics.walk_figures of the run ({} when no knot was walked)",
-    "fall": "{'t' (s), 'reason'} when the robot would fall (the run stops there), else null",
+    "fall": "{'t' (s), 'reason', 'kind' ('fall' or 'solver')} when the walk stopped early (the "
+    "files hold the partial walk up to there), else null",
     "recovered_knots": "knots planned by the soft (recovery) QP",
+    RUN_KEY: "run manifest {'id', 'created', 'version', 'files': {name: sha256}} "
+    "(runs.manifest.SCHEMA)",
 }
 
 
@@ -48,6 +52,8 @@ class RunSummary:
     Attributes:
         params: :meth:`Params.to_dict` of the run (the only key the IK needs).
         extra: Further top-level keys of the walk (``planner``, ``partitions``, ...).
+        run: The run manifest (:class:`~centauro_gait.runs.manifest.RunManifest` as a dict);
+            None before the summary is first written (:func:`write_summary` creates it).
     """
 
     params: dict
@@ -63,6 +69,7 @@ class RunSummary:
     fall: dict | None = None
     recovered_knots: int = 0
     extra: dict = field(default_factory=dict)
+    run: dict | None = None
 
     def to_dict(self) -> dict:
         """The JSON object of the file (without ``format_version``)."""
@@ -102,9 +109,20 @@ def summary_path(run_dir: Path | str) -> Path:
     return Path(run_dir) / FILE_NAME
 
 
+#: Files of a walk hashed into the manifest of a new run by :func:`write_summary`.
+NEW_RUN_FILES = ("trajectory.npz",)
+
+
 def write_summary(run_dir: Path | str, summary: RunSummary) -> Path:
-    """Write ``run_dir/summary.json`` atomically; return its path."""
+    """Write ``run_dir/summary.json`` atomically; return its path.
+
+    A summary without a run (``summary.run is None``: a new walk) gets a new run manifest
+    (:func:`centauro_gait.runs.manifest.new_run`) holding the sha256 of the walk's files
+    already written (:data:`NEW_RUN_FILES`, i.e. ``trajectory.npz``, written first).
+    """
     data = {VERSION_KEY: FORMAT_VERSION, **summary.to_dict()}
+    if data[RUN_KEY] is None:
+        data[RUN_KEY] = new_run(hash_files(run_dir, NEW_RUN_FILES)).to_dict()
     return write_text(summary_path(run_dir), json.dumps(data, indent=2, default=jsonable))
 
 

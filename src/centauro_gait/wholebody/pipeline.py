@@ -22,8 +22,10 @@ import numpy as np
 
 from ..exceptions import ParameterError
 from ..planning.params import Params
+from ..runs import manifest
 from ..runs.joints import JointTrajectory, write_joints
 from ..runs.summary import read_params
+from ..runs.trajectory import FILE_NAME as TRAJECTORY_NAME
 from ..runs.trajectory import ExecutedTrajectory, read_trajectory
 from .ik import IKParams, PostureTargets, TaskTargets, WholeBodyIK
 from .posture import StanceCheck, converge, initial_posture
@@ -208,6 +210,10 @@ def run_ik_on_dir(
 ) -> IKResult:
     """Run the hierarchical IK on ``run_dir/trajectory.npz`` and write the joints files.
 
+    The trajectory must be the one of the run manifest of ``summary.json`` (same sha256,
+    :func:`centauro_gait.runs.manifest.check_files`); the joints files store that run's id
+    and replace the run's earlier IK and simulation files in its manifest.
+
     Args:
         run_dir: Directory holding ``trajectory.npz`` and ``summary.json`` (planner output).
         rate: IK rate (Hz); 1000 for the 1 kHz loop of the report.
@@ -218,8 +224,15 @@ def run_ik_on_dir(
 
     Returns:
         The :class:`IKResult` (its ``files`` holds the paths of joints.npz / joints.csv).
+
+    Raises:
+        RunFileError: a file is missing or bad, or ``trajectory.npz`` is not of the run.
     """
     traj, params = read_trajectory(run_dir), read_params(run_dir)
+    run = manifest.check_files(run_dir, [TRAJECTORY_NAME])
     res = run_ik(traj, params, rate, progress, max_time, lift_height, ik_params)
+    res.run_id = run.id
+    manifest.drop_files(run_dir, run.id, manifest.STAGE_FILES["ik"])
     res.files = write_joints(run_dir, res)
+    manifest.add_files(run_dir, run.id, [p.name for p in res.files.values()])
     return res
