@@ -147,7 +147,10 @@ def test_shape_mistakes_name_the_key(tmp_path, text, needle):
         ({"duration": 5, "segment": SEG, "name": ["a"]}, "'name' must be a string"),
         ({"duration": "5", "segment": SEG}, "duration must be a finite number"),
         ({"duration": 5, "segment": [{"start": 0.0, "v": [0, True]}]}, "segment[0].v[1]"),
-        ({"duration": 5, "segment": SEG + [{"start": 5.0, "v": [0, 0]}]}, "not before duration"),
+        (
+            {"duration": 5, "segment": SEG + [{"start": 5.0, "v": [0, 0]}]},
+            "is not before the end of the walk",
+        ),
         ({"duration": 5, "segment": SEG, "params": {"M": 20.5}}, "[params]: M must be an integer"),
         ([1, 2], "a scenario must be a table"),
     ],
@@ -162,3 +165,103 @@ def test_absent_or_none_optional_tables_are_empty():
     for extra in ({}, {"push": None, "params": None, "name": None}, {"push": [], "params": {}}):
         sc = scenario_from_dict({"duration": 5, "segment": SEG, **extra}, name="n")
         assert (sc.name, sc.pushes, sc.params) == ("n", (), {})
+
+
+# ------------------------------------------------------------------ times of pushes and segments
+def _push(start, duration, force=(0.0, 50.0)):
+    return {"start": start, "duration": duration, "force": list(force)}
+
+
+@pytest.mark.parametrize("start", [5.0, 5.01, 100.0])
+def test_a_push_at_or_after_the_end_is_refused(start):
+    with pytest.raises(ScenarioError) as exc:
+        scenario_from_dict(
+            {"duration": 5, "segment": SEG, "push": [_push(1.0, 0.3), _push(start, 0.3)]}
+        )
+    msg = str(exc.value)
+    assert msg.startswith("push[1].start = ") and "duration = 5 s" in msg and "[0, duration)" in msg
+
+
+@pytest.mark.parametrize("length", [0.0, -0.3])
+def test_a_push_without_positive_duration_is_refused(length):
+    with pytest.raises(ScenarioError, match=r"push\[0\]\.duration must be > 0"):
+        scenario_from_dict({"duration": 5, "segment": SEG, "push": [_push(1.0, length)]})
+
+
+def test_a_push_past_the_end_acts_until_the_end_and_overlapping_pushes_add():
+    sc = scenario_from_dict(
+        {
+            "duration": 5,
+            "segment": SEG,
+            "push": [_push(4.9, 1.0, (10.0, 0.0)), _push(4.0, 1.0, (0.0, 20.0)), _push(4.5, 0.2)],
+        }
+    )
+    # the knot [4.9, 4.95): the first two whole, the third (4.5-4.7) not at all
+    assert np.allclose(sc.push_force(4.9, 4.95), [10.0, 20.0])
+    # [4.6, 4.8): the second whole, the third half of the window (4.6-4.7), the first none
+    assert np.allclose(sc.push_force(4.6, 4.8), [0.0, 20.0 + 25.0])
+    assert np.allclose(sc.push_force(5.0, 5.05), [10.0, 0.0])  # never reached: the walk ends
+
+
+@pytest.mark.parametrize(
+    "duration, params, where",
+    [(0.01, {}, "the default dt = 0.05 s"), (0.09, {"dt": 0.1, "M": 10}, "[params] dt = 0.1 s")],
+)
+def test_a_duration_shorter_than_dt_is_refused(duration, params, where):
+    with pytest.raises(ScenarioError) as exc:
+        scenario_from_dict({"duration": duration, "segment": SEG, "params": params})
+    assert f"duration = {duration:g} s is shorter than {where}" in str(exc.value)
+
+
+def test_a_duration_of_one_step_is_accepted():
+    assert scenario_from_dict({"duration": 0.05, "segment": SEG}).duration == 0.05
+
+
+@pytest.mark.parametrize(
+    "starts, needle",
+    [
+        ((0.0, 2.0, 2.0), "segment[2].start = 2 s must be greater than segment[1].start = 2 s"),
+        ((0.0, 3.0, 2.0), "segment[2].start = 2 s must be greater than segment[1].start = 3 s"),
+        ((0.0, 6.0), "segment[1].start = 6 s is not before the end of the walk (duration = 5 s)"),
+        ((0.0, 5.0), "segment[1].start = 5 s is not before the end of the walk"),
+        ((0.5,), "segment[0].start must be 0.0"),
+    ],
+)
+def test_segment_starts_strictly_increasing_inside_the_walk(starts, needle):
+    seg = [{"start": s, "v": [0.1, 0.0]} for s in starts]
+    with pytest.raises(ScenarioError) as exc:
+        scenario_from_dict({"duration": 5, "segment": seg})
+    assert needle in str(exc.value)
+
+
+# ------------------------------------------------------------------ misspelt keys
+@pytest.mark.parametrize(
+    "text, bad, meant",
+    [
+        ("duration = 5.0\nduraton = 5.0\n", "duraton", "duration"),
+        ("duration = 5.0\nsegmnet = 1\n", "segmnet", "segment"),
+        ("duration = 5.0\n[params]\nzmp_margni = 0.01\n", "zmp_margni", "zmp_margin"),
+        ("duration = 5.0\n[params]\nMP = 3\n", "MP", "M_P"),
+        (
+            "duration = 5.0\n[[push]]\nstart = 1.0\nduraton = 0.3\nforce = [0, 1]\n",
+            "duraton",
+            "duration",
+        ),
+        ("duration = 5.0\n[[segment]]\nstrat = 1.0\nv = [0, 1]\n", "strat", "start"),
+    ],
+)
+def test_a_misspelt_key_gets_did_you_mean_and_the_allowed_ones(tmp_path, text, bad, meant):
+    if "[[segment]]" not in text:
+        text = text.replace(
+            "duration = 5.0\n", "duration = 5.0\nsegment = [{start = 0.0, v = [0, 0]}]\n", 1
+        )
+    path = _write(tmp_path, text)
+    msg = _file_error(path)
+    assert msg.startswith(f"{path}: unknown key(s) '{bad}' (did you mean '{meant}'?)")
+    assert "; allowed: [" in msg and "\n" not in msg
+
+
+def test_a_key_far_from_every_allowed_one_gets_no_guess():
+    with pytest.raises(ScenarioError) as exc:
+        scenario_from_dict({"duration": 5, "segment": SEG, "xyzzy": 1})
+    assert "did you mean" not in str(exc.value) and "'xyzzy'" in str(exc.value)

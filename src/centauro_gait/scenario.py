@@ -13,6 +13,18 @@ A scenario file::
     start = 12.0
     duration = 0.3
     force = [0.0, -60.0]
+
+Rules (each violation is a :class:`~centauro_gait.exceptions.ScenarioError` of one line naming
+the file, the table and key, and what is allowed):
+
+- ``duration`` > 0 and at least the step ``dt`` of the walk's parameters (one knot);
+- segments: the first starts at 0, starts strictly increasing (no two at one time), every
+  start before ``duration``;
+- pushes: ``start`` in [0, duration) (a push at or after the end would never act: refused),
+  ``duration`` > 0 (zero or negative: refused); a push running past the end of the walk acts
+  only until the end, and overlapping pushes add (both defined, not refused); pushes need
+  not be ordered;
+- unknown keys are refused with the allowed ones and, for a near miss, a "did you mean".
 """
 
 from __future__ import annotations
@@ -26,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from .exceptions import ParameterError, ScenarioError
-from .planning.params import Params
+from .planning.params import Params, unknown_keys
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -92,10 +104,11 @@ class Scenario:
 
 
 def _number(value: Any, name: str, lo: float | None = None, strict: bool = False) -> float:
+    unit = " (s)" if name.endswith(("start", "duration")) else ""
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ScenarioError(f"{name} must be a finite number, got {value!r}")
+        raise ScenarioError(f"{name} must be a finite number{unit}, got {value!r}")
     if lo is not None and (value <= lo if strict else value < lo):
-        raise ScenarioError(f"{name} must be {'>' if strict else '>='} {lo}, got {value!r}")
+        raise ScenarioError(f"{name} must be {'>' if strict else '>='} {lo}{unit}, got {value!r}")
     return float(value)
 
 
@@ -108,9 +121,7 @@ def _vector(value: Any, name: str) -> tuple[float, float]:
 def _check_keys(table: dict, allowed: set[str], where: str) -> None:
     unknown = set(table) - allowed
     if unknown:
-        raise ScenarioError(
-            f"unknown key(s) {sorted(unknown)} in {where}; allowed: {sorted(allowed)}"
-        )
+        raise ScenarioError(unknown_keys(unknown, sorted(allowed), where))
 
 
 def _table_array(data: dict[str, Any], key: str, what: str) -> list[Any]:
@@ -148,22 +159,27 @@ def _segments(data: dict[str, Any], duration: float) -> tuple[Segment, ...]:
             Segment(_number(s["start"], f"{where}.start", 0.0), _vector(s["v"], f"{where}.v"))
         )
     if segments[0].start != 0.0:
-        raise ScenarioError(f"segment[0].start must be 0.0, got {segments[0].start}")
+        raise ScenarioError(
+            f"segment[0].start must be 0.0 (the reference from the walk's start), "
+            f"got {segments[0].start:g}"
+        )
     for i in range(1, len(segments)):
         if segments[i].start <= segments[i - 1].start:
             raise ScenarioError(
-                f"segment[{i}].start = {segments[i].start} must be greater than "
-                f"segment[{i - 1}].start = {segments[i - 1].start} (segments ordered, no overlap)"
+                f"segment[{i}].start = {segments[i].start:g} s must be greater than "
+                f"segment[{i - 1}].start = {segments[i - 1].start:g} s (segment starts strictly "
+                "increasing, no two at one time)"
             )
         if segments[i].start >= duration:
             raise ScenarioError(
-                f"segment[{i}].start = {segments[i].start} is not before duration = {duration}"
+                f"segment[{i}].start = {segments[i].start:g} s is not before the end of the walk "
+                f"(duration = {duration:g} s): a segment must start in [0, duration)"
             )
     return tuple(segments)
 
 
-def _pushes(data: dict[str, Any]) -> tuple[Push, ...]:
-    """The optional ``[[push]]`` table array."""
+def _pushes(data: dict[str, Any], duration: float) -> tuple[Push, ...]:
+    """The optional ``[[push]]`` table array: each starts in [0, duration), lasts > 0 s."""
     what = "'start' (s), 'duration' (s) and 'force' ([fx, fy] N)"
     pushes = []
     for i, p in enumerate(_table_array(data, "push", what)):
@@ -176,6 +192,11 @@ def _pushes(data: dict[str, Any]) -> tuple[Push, ...]:
                 _vector(p["force"], f"{where}.force"),
             )
         )
+        if pushes[-1].start >= duration:
+            raise ScenarioError(
+                f"{where}.start = {pushes[-1].start:g} s is not before the end of the walk "
+                f"(duration = {duration:g} s): a push must start in [0, duration)"
+            )
     return tuple(pushes)
 
 
@@ -190,14 +211,23 @@ def _overrides(data: dict[str, Any]) -> dict[str, Any]:
         )
     unknown = set(overrides) - set(Params.field_names())
     if unknown:
-        raise ScenarioError(
-            f"unknown parameter(s) {sorted(unknown)} in [params]; known: {Params.field_names()}"
-        )
+        raise ScenarioError(unknown_keys(unknown, Params.field_names(), "[params]"))
     try:
         Params().replace(**overrides)
     except (ParameterError, TypeError) as exc:
         raise ScenarioError(f"[params]: {exc}") from exc
     return dict(overrides)
+
+
+def _check_duration(duration: float, overrides: dict[str, Any]) -> None:
+    """At least one knot: ``duration`` >= dt (the default's or ``[params]``'s)."""
+    dt = Params().replace(**overrides).dt
+    if duration < dt:
+        where = "[params] dt" if "dt" in overrides else "the default dt"
+        raise ScenarioError(
+            f"duration = {duration:g} s is shorter than {where} = {dt:g} s: a walk needs at "
+            "least one knot (duration >= dt)"
+        )
 
 
 def scenario_from_dict(data: dict[str, Any], name: str = "custom") -> Scenario:
@@ -216,12 +246,14 @@ def scenario_from_dict(data: dict[str, Any], name: str = "custom") -> Scenario:
     name = name if data.get("name") is None else data["name"]
     if not isinstance(name, str):
         raise ScenarioError(f"'name' must be a string, got {name!r}")
+    overrides = _overrides(data)
+    _check_duration(duration, overrides)
     return Scenario(
         name=name,
         duration=duration,
         segments=_segments(data, duration),
-        pushes=_pushes(data),
-        params=_overrides(data),
+        pushes=_pushes(data, duration),
+        params=overrides,
     )
 
 

@@ -252,3 +252,33 @@ def test_valid_inputs_give_the_same_params(changes):
 
 
 _PAIRS = ("delta_p", "w_vel", "v_max")
+
+
+# ------------------------------------------------------------ unknown keys and pairs
+def test_a_misspelt_parameter_gets_did_you_mean_on_one_line():
+    with pytest.raises(ParameterError) as exc:
+        Params().replace(zmp_margni=0.01, xyzzy=1)
+    msg = str(exc.value)
+    assert msg.startswith("unknown key(s) 'xyzzy', 'zmp_margni' (did you mean 'zmp_margin'?)")
+    assert msg.count("did you mean") == 1 and "\n" not in msg
+    assert f"allowed: {sorted(Params.field_names())}" in msg
+
+
+@pytest.mark.parametrize("value", [[[0.05, 0.05]], [0.05], [0.05, 0.05, 0.05], "ab", None])
+def test_a_pair_must_be_flat_two_numbers(value):
+    with pytest.raises(ParameterError, match=r"delta_p must be a pair \[x, y\] of numbers"):
+        Params(delta_p=value)
+
+
+@pytest.mark.parametrize(
+    "name, value", [("M", 20.5), ("M_P", 2.000001), ("gait_commit_slots", 1.5)]
+)
+def test_integer_fields_refuse_fractions(name, value):
+    with pytest.raises(ParameterError, match=f"{name} must be an integer"):
+        Params(**{name: value})
+
+
+def test_whole_floats_become_integers():
+    p = Params(M=40.0, M_P=3.0, gait_commit_slots=2.0)
+    assert (p.M, p.M_P, p.gait_commit_slots) == (40, 3, 2)
+    assert all(type(v) is int for v in (p.M, p.M_P, p.gait_commit_slots))

@@ -12,6 +12,7 @@ documented in ``docs/method.md``.
 
 from __future__ import annotations
 
+import difflib
 import math
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, fields, replace
@@ -50,9 +51,19 @@ ADAPTIVE_START: Partition = "front-back"
 GRAVITY = 9.81
 
 
+def unknown_keys(unknown: set[str] | list[str], allowed: list[str], where: str) -> str:
+    """One line: the unknown keys found ``where``, a "did you mean" for each close to an
+    allowed one (:func:`difflib.get_close_matches`), and the allowed keys."""
+    parts = []
+    for key in sorted(unknown, key=str):
+        close = difflib.get_close_matches(str(key), allowed, n=1, cutoff=0.6)
+        parts.append(f"{key!r}" + (f" (did you mean {close[0]!r}?)" if close else ""))
+    return f"unknown key(s) {', '.join(parts)} in {where}; allowed: {sorted(allowed)}"
+
+
 def _pair(value: Any, name: str) -> tuple[float, float]:
     try:
-        arr = np.asarray(value, dtype=float).reshape(-1)
+        arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
         raise ParameterError(f"{name} must be a pair [x, y] of numbers, got {value!r}") from None
     if arr.shape != (2,):
@@ -290,9 +301,7 @@ class Params:
         """A copy with some fields changed (validated)."""
         unknown = set(changes) - {f.name for f in fields(self)}
         if unknown:
-            raise ParameterError(
-                f"unknown parameter(s) {sorted(unknown)}; known: {sorted(self.field_names())}"
-            )
+            raise ParameterError(unknown_keys(unknown, self.field_names(), "the parameters"))
         return replace(self, **changes)
 
     @classmethod
