@@ -126,18 +126,34 @@ def _pushed(force, recovery):
 
 
 def test_infeasible_qp_raises_typed_error_with_diagnostics():
+    """The MPC itself (no runner, no fall detector) raises a typed error."""
+    sc = _pushed((0.0, -1500.0), "off")
+    p = sc.make_params()
+    mpc, (A, B), x = WalkingMPC(p), discretize(p.dt), np.zeros(6)
     with pytest.raises(InfeasibleQPError) as info:
-        run_scenario(_pushed((0.0, -1500.0), "off"))
+        for k in range(int(round(sc.duration / p.dt))):
+            plan = mpc.step(x, sc.v_ref(k * p.dt))
+            acc = sc.push_force(k * p.dt, (k + 1) * p.dt) / p.mass
+            x = A @ x + B @ plan.jerk[0] + push_increment(acc, p.dt)
     diag = info.value.diagnostics
     assert diag.iteration is not None and diag.iteration > 160  # after the push at 8 s
     assert diag.solver and diag.status and diag.n_variables == 108
+
+
+def test_push_beyond_recovery_is_a_fall_not_an_exception():
+    """recovery="off": the runner's detector stops the walk before the QP fails."""
+    tr = run_scenario(_pushed((0.0, -1500.0), "off"))
+    assert tr.fall is not None and tr.fall["kind"] == "fall"
+    assert 8.0 <= tr.fall["t"] <= 8.3 and "ZMP" in tr.fall["reason"]
+    assert tr.t_end <= tr.fall["t"] + 1e-12
 
 
 def test_recovery_reports_the_fall_instead_of_crashing():
     tr = run_scenario(_pushed((0.0, -1500.0), "soft"))
     assert tr.fall is not None and tr.fall["t"] >= 8.0
     assert "ZMP" in tr.fall["reason"] or "plan" in tr.fall["reason"]
-    assert len(tr.t) < int(14.0 / tr.params.dt)
+    assert tr.fall["kind"] in ("fall", "solver") and tr.fall["t"] <= 8.3
+    assert len(tr.t) < int(14.0 / tr.params.dt) and tr.t_end <= tr.fall["t"] + 1e-12
 
 
 def test_velocity_beyond_limits_is_clipped_and_footspan_holds():

@@ -11,6 +11,7 @@ import shapely
 from shapely.geometry import MultiPoint, Point, box
 
 from ..scenario import Scenario
+from .safety import point_excursion
 
 
 def signed_margin(point: np.ndarray, polygon: shapely.Geometry) -> float:
@@ -81,6 +82,8 @@ def walk_figures(traj) -> dict:
         "min_zmp_margin_point_polygon": float(m_pt.min()),
         "max_zmp_outside_point_polygon": float(max(0.0, -m_pt.min())),
         "knots_outside_point_polygon": int((m_pt < 0).sum()),
+        # knots and between knots (the executed cubic): by design > 0 only for support="report"
+        "max_zmp_outside_point_polygon_continuous": point_excursion(traj, p),
         "knots": int(len(traj.t)),
         "min_stance_feet": int(traj.stance.sum(axis=1).min()),
         "mpc_time_median_ms": float(np.median(mt) * 1e3),

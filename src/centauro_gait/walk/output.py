@@ -17,7 +17,14 @@ from .runner import Trajectory
 
 
 def walk_summary(traj: Trajectory) -> RunSummary:
-    """QP size, solver, all parameters, scenario and figures of the run."""
+    """QP size, solver, all parameters, scenario and figures of the run.
+
+    ``fall`` is ``{"t" (s), "reason", "kind"}`` (``kind``: ``"fall"`` from the detector,
+    :mod:`centauro_gait.walk.safety`; ``"solver"``: no QP solution) or None; the figures are
+    those of the knots walked before it. ``figures["max_zmp_outside_point_polygon_continuous"]``
+    (m) is how far the executed ZMP went outside the wheels' polygon, knots and between knots
+    (not a fall for ``support="report"``, whose model allows it).
+    """
     sc = traj.scenario
     return RunSummary(
         scenario=sc.name,
@@ -32,10 +39,17 @@ def walk_summary(traj: Trajectory) -> RunSummary:
             {"start": p.start, "duration": p.duration, "force": list(p.force)} for p in sc.pushes
         ],
         figures=walk_figures(traj) if len(traj.t) else {},
-        fall=traj.fall,
+        fall=_fall_entry(traj.fall),
         recovered_knots=int(np.sum(traj.recovered)) if traj.recovered is not None else 0,
         extra=dict(traj.extra),
     )
+
+
+def _fall_entry(fall: dict | None) -> dict | None:
+    """``fall`` with its three keys (t as a float, kind ``"fall"`` unless given)."""
+    if fall is None:
+        return None
+    return {"t": float(fall["t"]), "reason": str(fall["reason"]), "kind": fall.get("kind", "fall")}
 
 
 def write_walk(traj: Trajectory, out: Path | str) -> dict:

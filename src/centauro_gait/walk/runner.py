@@ -4,6 +4,13 @@ The simulated robot integrates the first jerk of every plan exactly over Δt; a 
 adds the acceleration F / mass to the CoM (see
 :func:`centauro_gait.planning.cart_table.push_increment`), so it enters the measured state of
 the next MPC iterations.
+
+Every knot is checked by the fall detector (:mod:`centauro_gait.walk.safety`): the state
+before planning, then the knot's ZMP and DCM and the executed interval's ZMP against the
+support of its stance feet. At the first violation the walk stops and the failing knot is
+not kept: its row would hold the jerk applied past the fall, and without it the executed
+motion ends at t_k ≤ the violation time, so no array holds motion after the fall. A QP
+without solution ends the walk the same way (``kind="solver"``) instead of raising.
 """
 
 from __future__ import annotations
@@ -19,7 +26,7 @@ from ..planning.registry import make_planner
 from ..planning.solve.backends import DEFAULT_SOLVER
 from ..runs.trajectory import ROW_KEYS, SCHEMA, ExecutedTrajectory
 from ..scenario import Scenario
-from .metrics import point_polygon, signed_margin, square_hull
+from .safety import Violation, check_interval, check_knot, check_state
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -32,7 +39,10 @@ class Trajectory(ExecutedTrajectory):
         solver: QP solver used.
         n_variables, n_inequalities, n_equalities: QP size of the first MPC iteration.
         extra: Further summary entries (``planner``, ``partitions``).
-        fall: ``{"t", "reason"}`` when the robot would fall; the run stops there.
+        fall: ``{"t" (s), "reason", "kind"}`` when the walk stopped early, else None. ``kind``
+            ``"fall"``: the detector (:mod:`centauro_gait.walk.safety`) saw the first sign of a
+            fall at ``t``; ``"solver"``: the QP of knot ``t`` had no solution. The arrays hold
+            the knots before the failing one only (they end at ``t_end`` ≤ ``t``).
     """
 
     params: Params
@@ -97,20 +107,24 @@ def _run_scenario(
     for k in it:
         t = k * p.dt
         v = scenario.v_ref(t)
+        bad = check_state(t, x, p)  # before planning: the MPC refuses a non-finite state
+        if bad:
+            fall = _fall(bad)
+            break
         try:
             plan = mpc.step(x, v)
         except InfeasibleQPError as exc:
-            if p.recovery == "off":
-                raise
-            fall = {"t": t, "reason": f"no plan, even with soft constraints: {exc}"}
+            what = "the QP failed" if p.recovery == "off" else "no plan, even with soft constraints"
+            fall = {"t": t, "reason": f"{what}: {exc}", "kind": "solver"}
             break
         feet, stance = mpc.foot_positions(plan, t)
-        if plan.recovered or not np.all(np.isfinite(x)):
-            reason = _fallen(x, Cz @ x, feet[stance], p)
-            if reason:
-                fall = {"t": t, "reason": reason}
-                break
         acc = scenario.push_force(t, t + p.dt) / p.mass
+        bad = check_knot(t, x, feet, stance, p) or check_interval(
+            t, x, plan.jerk[0], acc, feet, stance, p
+        )
+        if bad:  # knot k is not kept: its row would hold the motion past the fall
+            fall = _fall(bad)
+            break
         rows["t"].append(t)
         rows["com"].append(x[0:2])
         rows["com_vel"].append(x[2:4])
@@ -153,21 +167,6 @@ def _stack(key: str, rows: list) -> np.ndarray:
     return np.zeros(dims, dtype=bool if SCHEMA[key].kind == "bool" else float)
 
 
-def _fallen(x: np.ndarray, zmp: np.ndarray, stance_feet: np.ndarray, p: Params) -> str:
-    """Why the robot would fall in state ``x`` (empty string: it would not).
-
-    The contact centre of pressure must stay inside the support the formulation relies on:
-    the wheels' point polygon (``support="point"``) or the hull of the δp-squares
-    (``support="report"``), to within 1 mm.
-    """
-    if not np.all(np.isfinite(x)):
-        return "the CoM state is not finite"
-    if p.support == "point":
-        m = signed_margin(zmp, point_polygon(stance_feet))
-        where = "the point-contact polygon"
-    else:
-        m = signed_margin(zmp, square_hull(stance_feet, p.delta_p))
-        where = "the hull of the δp-squares"
-    if m < -1e-3:
-        return f"the ZMP left {where} by {-m * 1e3:.1f} mm"
-    return ""
+def _fall(bad: Violation) -> dict:
+    """The ``fall`` entry of a detector violation."""
+    return {"t": float(bad.t), "reason": bad.reason, "kind": "fall"}
