@@ -16,6 +16,7 @@ from dataclasses import replace
 import numpy as np
 
 from ..exceptions import InfeasibleQPError, ParameterError
+from .feasibility import check_walkable
 from .params import Params
 from .plan import Plan
 from .planner import RecedingPlanner, check_vector, clip_velocity  # noqa: F401 (re-export)
@@ -88,6 +89,7 @@ class WalkingMPC(RecedingPlanner):
     ):
         resolve_solver(solver)
         super().__init__(params, com, feet)
+        check_walkable(self.params)  # walkable or refused (planning/feasibility.py)
         if self.params.w_aux_jerk <= 0:
             raise ParameterError(
                 f"w_aux_jerk must be > 0 for the joint MPC, got {self.params.w_aux_jerk!r}: it "
