@@ -1,0 +1,329 @@
+"""The command line: --out checks, exit codes, run directories that cannot be mixed up, the lock
+between concurrent writers and SIGINT."""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.util
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from centauro_gait import cli
+from centauro_gait.cli import main
+from centauro_gait.runs import manifest
+from centauro_gait.runs.joints import JointTrajectory, write_joints
+from centauro_gait.runs.trajectory import read_trajectory
+
+#: The console script of this interpreter (not a pyenv shim: SIGINT must reach Python).
+EXE = str(Path(sys.executable).parent / "centauro-gait")
+
+SHORT = """duration = {duration}
+[[segment]]
+start = 0.0
+v = [0.05, 0.0]
+"""
+
+
+@pytest.fixture
+def scenario(tmp_path):
+    path = tmp_path / "short.toml"
+    path.write_text(SHORT.format(duration=1.0))
+    return path
+
+
+def _err_line(capsys) -> str:
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    assert "Traceback" not in err[0]
+    return err[0]
+
+
+def _walk(scenario, out, *extra) -> int:
+    return main(["walk", "--scenario", str(scenario), "--out", str(out), "--quiet", *extra])
+
+
+def _joints(run_id: str, n: int = 4) -> JointTrajectory:
+    z = np.zeros
+    return JointTrajectory(
+        t=np.arange(n) * 1e-3, q=z((n, 9)), v=z((n, 8)), joint_names=("root_joint", "a", "b"),
+        com_ref=z((n, 3)), feet_ref=z((n, 4, 3)), com=z((n, 3)), feet=z((n, 4, 3)),
+        stance=np.ones((n, 4), bool), knee_distance=z((n, 4)), step_time=z(n), run_id=run_id,
+    )  # fmt: skip
+
+
+def _run(d: Path) -> dict:
+    return json.loads((d / "summary.json").read_text())["run"]
+
+
+# ------------------------------------------------------------------------------ help
+
+
+def test_help_documents_the_exit_codes(capsys):
+    for command in ([], ["walk"], ["ik"], ["simulate"]):
+        with pytest.raises(SystemExit):
+            main([*command, "--help"])
+        out = capsys.readouterr().out
+        for code, what in ((0, "done"), (2, "user mistake"), (3, "fall"), (4, "solver")):
+            assert f"  {code} " in out and what in out, (command, code)
+        assert "130" in out and "interrupted" in out
+
+
+# ------------------------------------------------------------------------------ --out
+
+
+def test_out_empty_refused_before_any_work(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    # the scenario does not exist: --out is checked first, and nothing is written here
+    assert _walk(tmp_path / "missing.toml", "") == 2
+    assert "--out must name a directory" in _err_line(capsys)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_out_that_is_a_file_or_under_a_file(tmp_path, capsys):
+    f = tmp_path / "file"
+    f.write_text("x")
+    assert _walk(tmp_path / "missing.toml", f) == 2
+    assert f"--out {f}: is a file" in _err_line(capsys)
+    assert _walk(tmp_path / "missing.toml", f / "sub") == 2
+    assert "cannot create the directory" in _err_line(capsys)
+    assert f.read_text() == "x"
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root may write into any directory")
+def test_out_not_writable(tmp_path, capsys):
+    d = tmp_path / "ro"
+    d.mkdir(mode=0o555)
+    assert _walk(tmp_path / "missing.toml", d) == 2
+    assert "not writable" in _err_line(capsys)
+
+
+def test_out_is_created(tmp_path, scenario, capsys):
+    out = tmp_path / "a" / "b"
+    assert _walk(scenario, out, "--no-plots") == 0
+    assert read_trajectory(out).n_knots > 0
+    assert not (out / ".lock").exists()  # released
+
+
+# ------------------------------------------------------------------------------ stale files
+
+
+def test_rewalk_sets_the_previous_run_aside_and_simulate_refuses_its_joints(
+    tmp_path, scenario, capsys
+):
+    out = tmp_path / "run"
+    assert _walk(scenario, out) == 0
+    first = _run(out)
+    write_joints(out, _joints(first["id"]))  # as 'ik' writes them, in the manifest
+    manifest.add_files(out, first["id"], ["joints.npz", "joints.csv"])
+    for name in ("sim.npz", "sim.gif", "walk.gif"):
+        (out / name).write_bytes(b"old")
+    (out / "notes.txt").write_text("mine")
+    capsys.readouterr()
+
+    assert _walk(scenario, out) == 0
+    line = _err_line(capsys)
+    for name in ("joints.npz", "joints.csv", "sim.npz", "sim.gif", "walk.gif", "plane.png"):
+        assert name in line
+        assert not (out / name).exists() or name == "plane.png"  # plots: written again
+        assert (out / ".previous" / name).is_file()
+    assert (out / "notes.txt").read_text() == "mine"  # not the library's: left alone
+    second = _run(out)
+    assert second["id"] != first["id"]
+    assert set(second["files"]) == {"trajectory.npz", "plane.png", "velocity.png"}
+
+    # the old joints put back: refused before MuJoCo, naming the file and why
+    (out / "joints.npz").write_bytes((out / ".previous" / "joints.npz").read_bytes())
+    assert main(["simulate", str(out), "--quiet", "--no-plots"]) == 2
+    line = _err_line(capsys)
+    assert "joints.npz" in line and f"derived from run {first['id']}" in line
+
+
+def test_ik_refuses_a_summary_whose_hashes_do_not_match(tmp_path, scenario, capsys):
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert _walk(scenario, a, "--no-plots") == 0
+    scenario.write_text(SHORT.format(duration=1.2))
+    assert _walk(scenario, b, "--no-plots") == 0
+    # the trajectory of another walk beside a's summary (the issue's mixed-up directory)
+    (a / "trajectory.npz").write_bytes((b / "trajectory.npz").read_bytes())
+    assert main(["ik", str(a), "--quiet", "--no-plots"]) == 2
+    line = _err_line(capsys)
+    assert "trajectory.npz" in line and "sha256 differs" in line
+    # a summary of an older version (no manifest)
+    data = json.loads((b / "summary.json").read_text())
+    del data["run"]
+    (b / "summary.json").write_text(json.dumps(data))
+    assert main(["ik", str(b), "--quiet", "--no-plots"]) == 2
+    assert "summary.json" in (line := _err_line(capsys)) and "no run manifest" in line
+
+
+def test_simulate_refuses_joints_changed_since_written(tmp_path, scenario, capsys):
+    out = tmp_path / "run"
+    assert _walk(scenario, out, "--no-plots") == 0
+    run = _run(out)
+    write_joints(out, _joints(run["id"]))
+    manifest.add_files(out, run["id"], ["joints.npz"])
+    write_joints(out, _joints(run["id"], n=5))  # same run id, other content
+    assert main(["simulate", str(out), "--quiet", "--no-plots"]) == 2
+    line = _err_line(capsys)
+    assert "joints.npz" in line and "sha256 differs" in line
+
+
+# ------------------------------------------------------------------------------ exit codes
+
+
+def test_a_fall_exits_3_with_the_partial_walk(tmp_path, capsys):
+    path = tmp_path / "push.toml"
+    push = "[[push]]\nstart = 0.5\nduration = 0.3\nforce = [0.0, 1500.0]\n"
+    path.write_text(SHORT.format(duration=2.0) + push)
+    out = tmp_path / "run"
+    assert _walk(path, out, "--no-plots") == 3
+    assert "would fall" in _err_line(capsys)
+    summ = json.loads((out / "summary.json").read_text())
+    traj = read_trajectory(out)
+    assert summ["fall"]["kind"] == "fall" and 0.5 <= summ["fall"]["t"] < 2.0
+    assert traj.t[-1] <= summ["fall"]["t"]  # nothing after the fall
+    manifest.check_files(out, ["trajectory.npz"])  # the partial walk is a run of its own
+
+
+@pytest.mark.parametrize("kind, code", [("solver", 4), ("fall", 3), (None, 3)])
+def test_fall_kind_gives_the_exit_code(tmp_path, scenario, capsys, monkeypatch, kind, code):
+    from centauro_gait.walk import runner
+
+    real = runner.run_scenario
+
+    def stopped(*args, **kwargs):
+        traj = real(*args, **kwargs)
+        fall = {"t": float(traj.t[-1]), "reason": "test stop"}
+        if kind is not None:
+            fall["kind"] = kind
+        return dataclasses.replace(traj, fall=fall)
+
+    monkeypatch.setattr(runner, "run_scenario", stopped)
+    out = tmp_path / "run"
+    assert _walk(scenario, out, "--no-plots") == code
+    assert "test stop" in _err_line(capsys)
+    assert json.loads((out / "summary.json").read_text())["fall"]["reason"] == "test stop"
+    manifest.check_files(out, ["trajectory.npz"])  # written, in the run's manifest
+
+
+def test_infeasible_qp_exits_4(tmp_path, scenario, capsys, monkeypatch):
+    from centauro_gait.exceptions import InfeasibleQPError, QPDiagnostics
+    from centauro_gait.walk import runner
+
+    def failing(*args, **kwargs):
+        raise InfeasibleQPError("QP failed", QPDiagnostics(solver="daqp", status="infeasible"))
+
+    monkeypatch.setattr(runner, "run_scenario", failing)
+    assert _walk(scenario, tmp_path / "run", "--no-plots") == 4
+    assert "solver failure" in _err_line(capsys)
+    assert not (tmp_path / "run" / ".lock").exists()
+
+
+# ------------------------------------------------------------------------------ concurrency
+
+
+def _start(scenario, out) -> subprocess.Popen:
+    cmd = [EXE, "walk", "--scenario", str(scenario), "--out", str(out), "--quiet", "--no-plots"]
+    env = dict(os.environ, MPLBACKEND="Agg")
+    return subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True, env=env)
+
+
+def test_second_concurrent_writer_refuses(tmp_path, scenario):
+    scen = tmp_path / "long.toml"
+    scen.write_text(SHORT.format(duration=60.0))  # still walking when the second starts
+    out = tmp_path / "run"
+    first = _start(scen, out)
+    deadline = time.monotonic() + 60
+    while not (out / ".lock").exists():  # the first writer holds the directory
+        assert first.poll() is None and time.monotonic() < deadline
+        time.sleep(0.01)
+    second = _start(scen, out)
+    _, err2 = second.communicate(timeout=120)
+    assert first.poll() is None  # the first still walks: the refusal is not a sequence
+    assert second.returncode == 2
+    lines = err2.strip().splitlines()
+    assert len(lines) == 1 and ".lock" in lines[0] and f"pid {first.pid}" in lines[0]
+    first.send_signal(signal.SIGINT)
+    _, err1 = first.communicate(timeout=120)
+    assert first.returncode == 130, err1
+    assert sorted(p.name for p in out.iterdir()) == []  # nothing written, lock released
+    assert main(["walk", "--scenario", str(scenario), "--out", str(out), "--quiet"]) == 0
+    manifest.check_files(out, ["trajectory.npz", "plane.png", "velocity.png"])
+
+
+@pytest.mark.scenario
+def test_simultaneous_writers_never_mix_files(tmp_path):
+    """The issue's case (two walks started together, 1 of 5 tries mixed): 5 tries."""
+    scen = tmp_path / "w.toml"
+    scen.write_text(SHORT.format(duration=2.0))
+    for i in range(5):
+        out = tmp_path / f"run{i}"
+        procs = [_start(scen, out), _start(scen, out)]
+        codes = [p.wait(timeout=120) for p in procs]
+        assert sorted(codes) in ([0, 0], [0, 2]), codes  # [0, 0] only if one ended first
+        manifest.check_files(out, ["trajectory.npz"])
+
+
+# ------------------------------------------------------------------------------ SIGINT
+
+
+def _interrupt(args, when) -> tuple[int, str]:
+    env = dict(os.environ, MPLBACKEND="Agg")
+    p = subprocess.Popen([EXE, *args], stderr=subprocess.PIPE, text=True, env=env)
+    when(p)
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=60)
+    return p.returncode, err
+
+
+def _numpy_loaded(p: subprocess.Popen) -> None:
+    """Wait until the process loads numpy: the package's start-up imports, past Python's own."""
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline and p.poll() is None:
+        try:
+            if "_multiarray_umath" in Path(f"/proc/{p.pid}/maps").read_text():
+                return
+        except OSError:
+            pass
+        time.sleep(0.002)
+
+
+@pytest.mark.skipif(
+    importlib.util.find_spec("centauro_gait._startup") is None or not Path("/proc").is_dir(),
+    reason="needs the start-up guard imported first by centauro_gait/__init__.py (and Linux)",
+)
+def test_sigint_during_start_up_is_one_line(tmp_path):
+    args = ["walk", "--scenario", "report", "--out", str(tmp_path / "run"), "--quiet"]
+    for delay in (0.0, 0.1, 0.3):
+        code, err = _interrupt(args, lambda p, d=delay: (_numpy_loaded(p), time.sleep(d)))
+        assert code == 130 and "Traceback" not in err, (delay, err)
+        assert err.strip().splitlines() == ["centauro-gait: interrupted"]
+
+
+def test_sigint_while_walking_is_one_line_and_writes_nothing(tmp_path):
+    out = tmp_path / "run"
+    args = ["walk", "--scenario", "report", "--out", str(out), "--quiet", "--no-plots"]
+
+    def walking(p):
+        deadline = time.monotonic() + 60
+        while not (out / ".lock").exists() and time.monotonic() < deadline:
+            time.sleep(0.01)
+        time.sleep(0.5)
+
+    code, err = _interrupt(args, walking)
+    assert code == 130 and "Traceback" not in err, err
+    assert err.strip().splitlines() == ["centauro-gait: interrupted"]
+    assert sorted(p.name for p in out.iterdir()) == []  # no file, the lock released
+
+
+def test_cli_imports_little():
+    """The start-up of the command line imports no planner before ``main`` runs."""
+    assert "PLANNERS" not in vars(cli) and "DEFAULT_SOLVER" not in vars(cli)
