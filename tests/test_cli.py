@@ -112,6 +112,23 @@ def test_out_is_created(tmp_path, scenario, capsys):
     assert not (out / ".lock").exists()  # released
 
 
+def test_walk_beyond_the_budget_is_refused_before_walking(tmp_path, capsys, monkeypatch):
+    from centauro_gait.walk import runner
+
+    def never(*args, **kwargs):
+        raise AssertionError("walked")
+
+    monkeypatch.setattr(runner, "run_scenario", never)
+    path = tmp_path / "long.toml"
+    path.write_text(SHORT.format(duration=1e6))
+    assert _walk(path, tmp_path / "run") == 2
+    line = _err_line(capsys)
+    assert "--force" in line or "force" in line, line
+    assert sorted(p.name for p in (tmp_path / "run").iterdir()) == []
+    with pytest.raises(AssertionError, match="walked"):  # forced: it would walk
+        _walk(path, tmp_path / "run", "--force")
+
+
 # ------------------------------------------------------------------------------ stale files
 
 
@@ -174,6 +191,27 @@ def test_simulate_refuses_joints_changed_since_written(tmp_path, scenario, capsy
     assert main(["simulate", str(out), "--quiet", "--no-plots"]) == 2
     line = _err_line(capsys)
     assert "joints.npz" in line and "sha256 differs" in line
+
+
+@pytest.mark.scenario
+def test_walk_ik_simulate_are_one_run(tmp_path, scenario, capsys):
+    pytest.importorskip("pinocchio")
+    pytest.importorskip("mujoco")
+    out = tmp_path / "run"
+    assert _walk(scenario, out, "--ik") == 0
+    assert main(["simulate", str(out), "--quiet", "--duration", "0.3"]) == 0
+    run = _run(out)
+    listed = {n for n in manifest.LIBRARY_FILES if (out / n).is_file()} - {"summary.json"}
+    assert set(run["files"]) == listed  # every file written is in the manifest
+    manifest.check_files(out, sorted(listed))  # with the hash of its bytes
+    with np.load(out / "joints.npz") as j, np.load(out / "sim.npz") as s:
+        assert str(j["run_id"]) == str(s["run_id"]) == run["id"]
+    assert json.loads((out / "sim_summary.json").read_text())["run_id"] == run["id"]
+    capsys.readouterr()
+    assert main(["ik", str(out), "--quiet", "--no-plots"]) == 0  # again: sim files set aside
+    line = _err_line(capsys)
+    assert "sim.npz" in line and "joints.npz" in line
+    assert not (out / "sim.npz").exists() and "sim.npz" not in _run(out)["files"]
 
 
 # ------------------------------------------------------------------------------ exit codes
