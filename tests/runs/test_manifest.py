@@ -159,3 +159,18 @@ def test_stale_lock_of_a_dead_pid_is_taken_over(tmp_path):
     with manifest.run_lock(tmp_path) as path:
         assert path.read_text().strip() == str(os.getpid())
     assert not path.exists()
+
+
+def test_empty_lock_of_a_dead_creator_is_taken_over(tmp_path):
+    (tmp_path / ".lock").write_text("")  # a writer killed between creating and writing it
+    with manifest.run_lock(tmp_path) as path:
+        assert path.read_text().strip() == str(os.getpid())
+
+
+def test_previous_that_is_a_file_is_refused(tmp_path):
+    (tmp_path / "trajectory.npz").write_text("old")
+    (tmp_path / ".previous").write_text("mine")
+    with pytest.raises(RunFileError, match="must be a directory") as info:
+        manifest.set_aside(tmp_path, "walk")
+    assert info.value.path == tmp_path / ".previous"
+    assert (tmp_path / "trajectory.npz").read_text() == "old"

@@ -19,6 +19,7 @@ from __future__ import annotations
 import hashlib
 import os
 import re
+import time
 import uuid
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
@@ -235,11 +236,16 @@ def set_aside(run_dir: Path | str, stage: str) -> list[str]:
     if not present:
         return []
     prev = run_dir / PREVIOUS_DIR
-    prev.mkdir(exist_ok=True)
-    for n in names:  # the previous set aside is of an older run: drop its files of the stage
-        (prev / n).unlink(missing_ok=True)
-    for n in present:
-        os.replace(run_dir / n, prev / n)
+    if prev.exists() and not prev.is_dir():
+        raise RunFileError(prev, "must be a directory (the previous run's files go there)")
+    try:
+        prev.mkdir(exist_ok=True)
+        for n in names:  # the previous set aside is of an older run: drop its stage's files
+            (prev / n).unlink(missing_ok=True)
+        for n in present:
+            os.replace(run_dir / n, prev / n)
+    except OSError as exc:
+        raise RunFileError(prev, f"cannot move the previous run's files: {exc}") from None
     return present
 
 
@@ -281,25 +287,34 @@ def run_lock(run_dir: Path | str) -> Iterator[Path]:
             os.close(fd)
 
 
-def _acquire(path: Path) -> int:
-    for _ in range(5):
+def _acquire(path: Path, tries: int = 5) -> int:
+    for i in range(tries):
         try:
             fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_RDWR, 0o644)
         except FileExistsError:
-            fd = _take_over(path)
-            if fd is None:
-                continue  # the lock went away meanwhile: try again
+            fd = _take_over(path, last=i == tries - 1)
+            if fd is None:  # gone meanwhile, or its writer is creating it: look again
+                time.sleep(0.1)
+                continue
             return fd
-        if fcntl is not None:
-            fcntl.flock(fd, fcntl.LOCK_EX)  # blocks only while a prober looks at the empty file
-        os.write(fd, f"{os.getpid()}\n".encode())
+        except OSError as exc:
+            raise RunFileError(path, f"cannot create the lock file: {exc.strerror}") from None
+        try:
+            if fcntl is not None:  # blocks only while a prober looks at the empty file
+                fcntl.flock(fd, fcntl.LOCK_EX)
+            os.write(fd, f"{os.getpid()}\n".encode())
+        except BaseException:  # e.g. SIGINT: leave no empty lock behind
+            path.unlink(missing_ok=True)
+            os.close(fd)
+            raise
         return fd
     raise RunFileError(path, "cannot take the lock (it keeps changing); try again")
 
 
-def _take_over(path: Path) -> int | None:
-    """The fd of the stale lock ``path`` now held by this process; None if it vanished;
-    RunFileError if a live writer holds it."""
+def _take_over(path: Path, last: bool) -> int | None:
+    """The fd of the stale lock ``path`` now held by this process; None if it vanished or is
+    still empty (its writer is creating it; taken over when ``last``); RunFileError if a live
+    writer holds it."""
     try:
         fd = os.open(path, os.O_RDWR)
     except FileNotFoundError:
@@ -311,9 +326,9 @@ def _take_over(path: Path) -> int | None:
             except OSError:
                 raise _busy(path, _read_pid(fd)) from None
         pid = _read_pid(fd)
-        if pid is None or _alive(pid):  # None: its writer is creating it this instant
+        if pid is not None and _alive(pid):
             raise _busy(path, pid)
-        if not _same_file(fd, path):
+        if (pid is None and not last) or not _same_file(fd, path):
             os.close(fd)
             return None
         os.ftruncate(fd, 0)
