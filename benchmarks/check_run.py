@@ -29,7 +29,8 @@ with shapely geometry built from the written feet:
   ``footspan_lr_min/max``) and (2,3), (1,4) (front minus rear, ``footspan_fb_min/max``) at every
   knot where both feet stand (``footspan_tol`` = 1e-6 m, the QP solver's tolerance);
 * ``dcm``: the divergent component ξ = c + ċ/ω at every knot, and at the end of the last
-  interval, within :data:`DCM_BOUND` of the wheels' point polygon of the stance feet;
+  interval, within :data:`DCM_BOUND` of the wheels' polygon of the stance feet and the landing
+  points of the swinging ones;
 * ``after_fall``: a run with ``summary["fall"]`` holds no knot at or after the fall time.
 
 ``check_run(dir)`` returns a :class:`CheckResult` with, per violated class, the first knot and
@@ -54,12 +55,15 @@ ZMP_TOL = 1e-3
 SLIDE_TOL = 1e-9
 #: Footspan (26) violation allowed (m): the QP solvers' primal tolerance.
 FOOTSPAN_TOL = 1e-6
-#: Largest distance (m) of the DCM ξ = c + ċ/ω outside the wheels' point polygon of the stance
-#: feet: the bound documented for the library's fall detector (``walk.safety.DCM_BOUND``,
-#: docs/robustness.md), 30 % above the largest excursion measured in walks that survived a
-#: 150 N push (0.23 m). Written here as a number, not imported: a change of the library's bound
-#: shows up as a disagreement in the sweep. With the ZMP inside the polygon, a DCM d outside
-#: moves away at ≥ ω d (ξ̇ = ω(ξ - z)): 1.1 m/s at 0.3 m, five times the fastest reference.
+#: Largest distance (m) of the DCM ξ = c + ċ/ω outside the *capture support* of a knot: the
+#: wheels' point polygon of the stance feet and of the landing points of the swinging feet (their
+#: position at their next stance knot in the file; a swing never landed counts only by its
+#: stance feet). During a swing the DCM may leave the three-foot polygon and be caught by the
+#: landing (seed 16: exit-0 walks after 148 N pushes reach 0.35 m outside the stance polygon
+#: and 0.026 m outside the capture support; the falls reach 0.35-0.51 m). With the ZMP inside
+#: the support, ξ̇ = ω(ξ - z) moves a DCM d outside away at >= ω d: 1.1 m/s at 0.3 m, five times
+#: the fastest reference. 0.30 m is also the library's first documented bound
+#: (``walk.safety.DCM_BOUND``); it is written here as a number, not imported.
 DCM_BOUND = 0.30
 #: Tolerances of the ``records`` class: positions (m), velocities (m/s), accelerations (m/s²).
 RECORD_TOL = 1e-6
@@ -200,6 +204,20 @@ def _hulls(points: np.ndarray, mask: np.ndarray, half: tuple[float, float] | Non
     return hull
 
 
+def _capture_support(feet: np.ndarray, stance: np.ndarray):
+    """Hulls (K,) of the stance feet and the landing points of the swinging feet (see
+    :data:`DCM_BOUND`): a swinging foot stands for its position at its next stance knot."""
+    feet, mask = feet.copy(), stance.copy()
+    for j in range(4):
+        nxt = None
+        for k in range(len(stance) - 1, -1, -1):
+            if stance[k, j]:
+                nxt = feet[k, j]
+            elif nxt is not None:
+                feet[k, j], mask[k, j] = nxt, True
+    return _hulls(feet, mask, None)
+
+
 def _outside(z: np.ndarray, hull) -> np.ndarray:
     """Distance (N,) of the points z (N, 2) outside the hulls (0 inside; inf for empty)."""
     d = shapely.distance(hull, shapely.points(z))
@@ -294,7 +312,8 @@ def _check_zmp(res: CheckResult, arr: dict, p: dict, omega: float, substeps: int
         )
         res.violations.append(v)
     dcm = arr["com"] + arr["com_vel"] / omega
-    d_out = _outside(dcm, wheels)
+    capture = _capture_support(feet, stance)
+    d_out = _outside(dcm, capture)
     d_end = 0.0
     if len(t):  # the end of the last interval, on the last knot's stance feet
         dt = float(arr["dt"])
@@ -302,7 +321,7 @@ def _check_zmp(res: CheckResult, arr: dict, p: dict, omega: float, substeps: int
         u, f = arr["jerk"][-1], arr["push_acc"][-1]
         c1 = c + v * dt + (a + f) * dt**2 / 2 + u * dt**3 / 6
         v1 = v + (a + f) * dt + u * dt**2 / 2
-        d_end = float(_outside((c1 + v1 / omega)[None], wheels[-1:])[0])
+        d_end = float(_outside((c1 + v1 / omega)[None], capture[-1:])[0])
     res.figures.update(
         max_zmp_excursion=float(max(out.max(initial=0.0), o_s.max(initial=0.0))),
         max_outside_wheels=float(max(out_wheels.max(initial=0.0), o_wheels_s.max(initial=0.0))),
@@ -374,7 +393,7 @@ def check_run(run_dir: str | Path, substeps: int = 20) -> CheckResult:
     # the knots, then the state at the end of the last interval (the fall time, or the end)
     d_all = np.append(d_out, d_end) if len(t) else d_out
     t_all = np.append(t, t[-1] + float(arr["dt"])) if len(t) else t
-    what = f"DCM outside the wheels' polygon by > {DCM_BOUND} m"
+    what = f"DCM outside the stance + landing polygon by > {DCM_BOUND} m"
     _add(res, "dcm", d_all > DCM_BOUND, d_all, t_all, what)
     if res.fall is not None and len(t) and t[-1] >= float(res.fall["t"]) - 1e-9:
         after = t >= float(res.fall["t"]) - 1e-9

@@ -151,3 +151,10 @@ def test_fewer_than_three_feet(clean_run, tmp_path):
     arr["stance"][40, :2] = False
     v = _kinds(check_run(_write(tmp_path / "r", arr, summ)))
     assert v["stance"].knot == 40 and v["stance"].value == 2
+
+
+def test_divergent_dcm(clean_run, tmp_path):
+    arr, summ = _load(clean_run)
+    arr["com_vel"][30, 1] += 2.0  # ξ moves 2/ω = 0.55 m sideways, beyond any landing
+    v = _kinds(check_run(_write(tmp_path / "r", arr, summ)))
+    assert v["dcm"].knot == 30 and v["dcm"].value > 0.3
