@@ -155,6 +155,6 @@ def test_fewer_than_three_feet(clean_run, tmp_path):
 
 def test_divergent_dcm(clean_run, tmp_path):
     arr, summ = _load(clean_run)
-    arr["com_vel"][30, 1] += 2.0  # ξ moves 2/ω = 0.55 m sideways, beyond any landing
+    arr["com_vel"][30, 1] += 4.0  # ξ moves 4/ω = 1.1 m sideways, 0.8 m beyond any foot
     v = _kinds(check_run(_write(tmp_path / "r", arr, summ)))
     assert v["dcm"].knot == 30 and v["dcm"].value > 0.3
