@@ -87,6 +87,15 @@ def oracle_phase(
         footspan_combos=combos,
         swings=swings,
         walking=np.array([vals[gait.slot_of(t) - s0] >= 0 for t in times]),
+        interval_stance=np.array(
+            [
+                [
+                    not any(s.lift_off < b - _EPS and s.touchdown > a + _EPS for s in per_leg[j])
+                    for j in range(4)
+                ]
+                for a, b in zip(times[:-1], times[1:], strict=True)
+            ]
+        ),
         slot0=s0,
         slot_values=tuple(vals),
         slot_time=p.slot_time,

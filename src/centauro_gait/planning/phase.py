@@ -35,6 +35,9 @@ class GaitPhase:
         footspan_combos: for each pair of FOOTSPAN_PAIRS, the foothold-index combinations
             (c_i, c_j) that stand on the ground at the same time, now or later (not (0, 0)).
         swings: the swings considered.
+        interval_stance: (M, 4) bool, the leg stands over the whole interval (t_k-1, t_k),
+            k = 1..M (a lift-off or touchdown strictly inside an interval, where T/4 and β
+            put gait events off the knot grid, makes the leg a non-support there).
         walking: (M+1,) bool, the knot lies in a slot where a leg swings (not rest or
             preparation): the velocity reference is tracked only there.
         slot0, slot_values: the slots considered (index of the first, and their values:
@@ -52,6 +55,7 @@ class GaitPhase:
     footspan_combos: tuple[tuple[tuple[int, int], ...], ...]
     swings: tuple[Swing, ...]
     walking: np.ndarray
+    interval_stance: np.ndarray
     slot0: int
     slot_values: tuple[int, ...]
     slot_time: float
@@ -80,17 +84,6 @@ class GaitPhase:
 
         out = W(tb) - W(ta)
         return float(out) if np.ndim(out) == 0 else out
-
-    def key(self) -> tuple:
-        """Hashable structure of the phase (what the Hessian and row layout depend on)."""
-        return (
-            self.stance.tobytes(),
-            self.foothold.tobytes(),
-            np.round(self.weight, 12).tobytes(),
-            self.footspan_combos,
-            self.walking.tobytes(),
-            self.partition,
-        )
 
     def swing_at(self, leg: int, t: float) -> Swing | None:
         for s in self.swings:
@@ -213,6 +206,9 @@ def phase_from_slots(
         return st.T, (onehot.T.astype(int) @ landed.astype(int)).T
 
     stance, foothold = stance_index(times)
+    # a leg supports the interval (t_k-1, t_k) unless one of its swings overlaps it
+    overlap = (lift[:, None] < times[None, 1:] - _EPS) & (td[:, None] > times[None, :-1] + _EPS)
+    interval_stance = ~((onehot.T.astype(int) @ overlap.astype(int)) > 0).T
     if foothold.size and int(foothold.max()) > M_P:
         raise RuntimeError("internal: more touchdowns in the horizon than M_P (validation gap)")
     touchdown = np.full((4, M_P), np.nan)
@@ -245,6 +241,7 @@ def phase_from_slots(
         footspan_combos=combos,
         swings=swings,
         walking=np.asarray(vals)[slot_idx] >= 0,
+        interval_stance=interval_stance,
         slot0=s0,
         slot_values=tuple(vals),
         slot_time=slot,

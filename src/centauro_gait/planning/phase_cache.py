@@ -42,6 +42,7 @@ def structure_key(phase: GaitPhase) -> tuple:
     """What the QP Hessian and constraint structure depend on (not ``walking``: cost data)."""
     return (
         phase.stance.tobytes(),
+        phase.interval_stance.tobytes(),
         phase.foothold.tobytes(),
         np.round(phase.weight, 12).tobytes(),
         phase.footspan_combos,
@@ -163,6 +164,7 @@ class PhaseCache:
             footspan_combos=ref.footspan_combos,
             swings=swings,
             walking=ref.walking,
+            interval_stance=ref.interval_stance,
             slot0=s0,
             slot_values=vals,
             slot_time=ref.slot_time,

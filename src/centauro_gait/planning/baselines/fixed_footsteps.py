@@ -45,6 +45,7 @@ import numpy as np
 from ..params import Params
 from ..phase import build_phase
 from ..plan import Plan
+from ..qp.point_polygon import polygon_halfplanes
 from ..qp.problem import QP
 from ..solve.backends import DEFAULT_SOLVER, resolve_solver, solve
 from .global_problem import (
@@ -58,21 +59,32 @@ from .global_problem import (
 
 
 def support_rows_fixed(problem: GlobalProblem, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(C (4M, 2M), u (4M,)) with C U ≤ u: eq. (12) with the footholds as data."""
-    p = problem.params
+    """(C (16M, 2M), u (16M,)) with C U ≤ u: eq. (12) with the footholds as data.
+
+    At every knot k = 1..M (4 rows), and, with ``zmp_between_knots``, on every interval through
+    the Bézier points of the cubic ZMP (3 × 4 rows), with the legs standing over the whole
+    interval (``GaitPhase.interval_stance``), as the joint QP's point-polygon rows do.
+    """
+    p, ph = problem.params, problem.phase
     M, n_U = p.M, problem.n_U
     F = problem.footholds(P)
-    C = np.zeros((M, 4, n_U))
-    u = np.full((M, 4), np.inf)
+    C = np.zeros((M, 4, 4, n_U))  # [knot, point (knot, P1, P2, P3), edge, U]
+    u = np.full((M, 4, 4), np.inf)
     for k in range(1, M + 1):
-        for e, (i, j) in enumerate(support_edges(problem.phase.stance[k])):
-            pi = F[i, problem.phase.foothold[k, i]]
-            pj = F[j, problem.phase.foothold[k, j]]
+        for e, (i, j) in enumerate(support_edges(ph.stance[k])):
+            pi = F[i, ph.foothold[k, i]]
+            pj = F[j, ph.foothold[k, j]]
             d = pj - pi
             nrm = np.array([-d[1], d[0]]) / np.linalg.norm(d)
-            C[k - 1, e] = nrm @ problem.Zu[k]
-            u[k - 1, e] = nrm @ (pi - problem.Zx[k])
-    return C.reshape(4 * M, n_U), u.reshape(4 * M)
+            C[k - 1, 0, e] = nrm @ problem.Zu[k]
+            u[k - 1, 0, e] = nrm @ (pi - problem.Zx[k])
+        legs = np.flatnonzero(ph.interval_stance[k - 1])
+        if p.zmp_between_knots and len(legs) >= 3:
+            N, dist = polygon_halfplanes(F[legs, ph.foothold[k - 1, legs]], 0.0)
+            ne = len(dist)
+            C[k - 1, 1:, :ne] = np.einsum("ea,qan->qen", N, problem.Bu[k - 1])
+            u[k - 1, 1:, :ne] = dist[None, :] - problem.Bx[k - 1] @ N.T
+    return C.reshape(16 * M, n_U), u.reshape(16 * M)
 
 
 def build_fixed_qp(problem: GlobalProblem, P: np.ndarray) -> QP:

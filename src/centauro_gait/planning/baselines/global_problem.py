@@ -89,6 +89,8 @@ class GlobalProblem:
         H, g: Objective ½ wᵀ H w + gᵀ w (constant dropped).
         Xx, Xu: Global state prediction x_k = Xx[k] + Xu[k] U, k = 0..M (10).
         Zx, Zu: Global ZMP prediction z_k = Zx[k] + Zu[k] U (eq. 10 with C_zmp corrected).
+        Bx, Bu: Bézier points P1, P2, P3 of the global ZMP on each interval [t_k-1, t_k]:
+            Bx[k-1, q] + Bu[k-1, q] U (m), the maps of the joint QP's between-knot rows.
         fs_C, fs_l, fs_u: Footspan rows (26) on P with a finite bound: fs_l ≤ fs_C P ≤ fs_u.
         w_unc: Unconstrained minimiser of the objective.
     """
@@ -104,6 +106,8 @@ class GlobalProblem:
     Xu: np.ndarray
     Zx: np.ndarray
     Zu: np.ndarray
+    Bx: np.ndarray
+    Bu: np.ndarray
     fs_C: np.ndarray
     fs_l: np.ndarray
     fs_u: np.ndarray
@@ -232,6 +236,8 @@ def build_global_problem(
     Xx = S @ x0
     Zx = Xx @ Cz.T
     Zu = np.einsum("ij,kjn->kin", Cz, T)
+    Bz = maps.Zpoints[:, 1:]  # (M, 3, 2, n) in the joint layout: pulled back through v(w)
+    Bx, Bu = Bz @ v0, (Bz @ E)[..., :n_U]
     fs = qp.families["footspan"]
     Cf, lf, uf = qp.C[fs][:, lay.P], qp.l[fs], qp.u[fs]
     if np.abs(qp.C[fs][:, : lay.P.start]).max(initial=0.0) > 0:
@@ -253,6 +259,8 @@ def build_global_problem(
         Xu=T,
         Zx=Zx,
         Zu=Zu,
+        Bx=Bx,
+        Bu=Bu,
         fs_C=fs_C,
         fs_l=fs_l,
         fs_u=fs_u,

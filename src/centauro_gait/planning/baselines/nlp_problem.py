@@ -105,17 +105,10 @@ class NLPProblem:
         self.n_U, self.n_P = problem.n_U, problem.n_P
         self.n_E = 2 * p.M if support == "square" else 0
         self.n = self.n_U + self.n_P + self.n_E
-        ph = problem.phase
-        rows = [
-            (k, i, int(ph.foothold[k, i]), j, int(ph.foothold[k, j]))
-            for k in range(1, p.M + 1)
-            for i, j in support_edges(ph.stance[k])
-        ]
+        rows, self.Zx_r, self.Zu_r = self._support_rows(problem, support)
         r = np.array(rows, dtype=int).reshape(-1, 5)
         self.knot, self.leg_i, self.idx_i, self.leg_j, self.idx_j = r.T
         self.n_rows = len(rows)
-        self.Zu_r = problem.Zu[self.knot]  # (R, 2, 2M)
-        self.Zx_r = problem.Zx[self.knot]  # (R, 2)
         self.col_i = self.n_U + 2 * (self.leg_i * self.M_P + self.idx_i - 1)
         self.col_j = self.n_U + 2 * (self.leg_j * self.M_P + self.idx_j - 1)
         self.var_i, self.var_j = self.idx_i > 0, self.idx_j > 0
@@ -127,6 +120,28 @@ class NLPProblem:
         self.fs_b = np.concatenate([problem.fs_l[lo], -problem.fs_u[hi]])
         half = 0.5 * np.asarray(p.delta_p)
         self.e_bound = np.tile(half, p.M)
+
+    @staticmethod
+    def _support_rows(problem: GlobalProblem, support: str):
+        """Edges (k, i, idx_i, j, idx_j) of (12) and the ZMP maps (Zx (R, 2), Zu (R, 2, 2M)) of
+        each row: at every knot, and (``support="point"``, ``zmp_between_knots``) at the Bézier
+        points of every interval with the legs standing over it, as the joint QP's rows."""
+        ph, p = problem.phase, problem.params
+        rows, zx, zu = [], [], []
+        for k in range(1, p.M + 1):
+            for i, j in support_edges(ph.stance[k]):
+                rows.append((k, i, int(ph.foothold[k, i]), j, int(ph.foothold[k, j])))
+                zx.append(problem.Zx[k])
+                zu.append(problem.Zu[k])
+            legs = ph.interval_stance[k - 1]
+            if support != "point" or not p.zmp_between_knots or legs.sum() < 3:
+                continue
+            for q in range(3):
+                for i, j in support_edges(legs):
+                    rows.append((k, i, int(ph.foothold[k - 1, i]), j, int(ph.foothold[k - 1, j])))
+                    zx.append(problem.Bx[k - 1, q])
+                    zu.append(problem.Bu[k - 1, q])
+        return rows, np.array(zx).reshape(-1, 2), np.array(zu).reshape(-1, 2, problem.n_U)
 
     # ----------------------------------------------------------------- pieces
     def split(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -6,9 +6,10 @@ of the hull of the stance feet are linear in the ZMP when the feet are data. The
 * at knot k when every stance foot stands on its current (fixed) foothold, and at knot 1 (the
   next executed knot) always, with the stance feet that are fixed (a foot landing at t_1 is left
   out: the triangle of the other three lies inside the polygon);
-* between knots, on every interval [t_k-1, t_k] whose stance feet (those of t_k-1) are all fixed,
-  through the Bézier control points P1, P2, P3 of the cubic ZMP (``layout._bezier_zmp``): the whole
-  executed interval then stays inside, not just samples.
+* between knots, on every interval [t_k-1, t_k] whose supporting feet (those standing over the
+  whole interval, ``GaitPhase.interval_stance``: a leg lifting off or landing inside the interval
+  does not count) are all fixed, through the Bézier control points P1, P2, P3 of the cubic ZMP
+  (``layout._bezier_zmp``): the whole executed interval then stays inside, not just samples.
 
 Structure: 4 points (knot, P1, P2, P3) × 4 edges one-sided rows per knot; each (knot, point)
 uses the polygon of a set of legs (a bitmask) or none.
@@ -36,9 +37,11 @@ def point_sets(params: Params, phase: GaitPhase) -> np.ndarray:
     all_fixed = np.all(fixk == phase.stance, axis=1)
     use0 = (fixk[1:].sum(axis=1) >= 3) & (all_fixed[1:] | (np.arange(1, M + 1) == 1))
     sets[:, 0] = np.where(use0, fixk[1:] @ _BITS, 0)
-    if params.zmp_between_knots:
-        use1 = all_fixed[:-1] & (phase.stance[:-1].sum(axis=1) >= 3)
-        sets[:, 1:] = np.where(use1, phase.stance[:-1] @ _BITS, 0)[:, None]
+    if params.zmp_between_knots:  # the legs standing over the whole interval, all fixed
+        legs = phase.interval_stance
+        fixed = np.all((legs & (phase.foothold[:-1] == 0)) == legs, axis=1)
+        use1 = fixed & (legs.sum(axis=1) >= 3)
+        sets[:, 1:] = np.where(use1, legs @ _BITS, 0)[:, None]
     return sets
 
 

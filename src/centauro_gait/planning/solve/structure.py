@@ -153,7 +153,7 @@ class StructureCache:
         self.hits = self.misses = 0
 
     def get(self, phase: GaitPhase, key: tuple) -> tuple[Structure, bool]:
-        """(structure of ``phase``, cache hit); ``key``: :func:`phase.structure_key`."""
+        """(structure of ``phase``, cache hit); ``key``: :func:`..phase_cache.structure_key`."""
         st = self._cache.get(key)
         if st is not None:
             self._cache.move_to_end(key)
