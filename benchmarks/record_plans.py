@@ -123,12 +123,13 @@ def main(argv=None) -> int:
                 bad.append(f"{k}: shape {b.shape} != {a.shape}")
                 continue
             d = float(np.max(np.abs(a - b), initial=0.0))
-            worst = max(worst, d)
-            if d > args.tol:
-                bad.append(f"{k}: max |difference| {d:.3g}")
-    print(
-        f"compared {len(ref.files)} arrays: largest difference {worst:.3g} (tolerance {args.tol})"
-    )
+            key = k.split("/")[-1]
+            worst[key] = max(worst.get(key, 0.0), d)
+            if d > tol.get(key, args.tol):
+                bad.append(f"{k}: max |difference| {d:.3g} (tolerance {tol.get(key, args.tol)})")
+    print(f"compared {len(ref.files)} arrays; largest difference per quantity:")
+    for key, d in sorted(worst.items()):
+        print(f"  {key:10s} {d:.3g}  (tolerance {tol.get(key, args.tol):.0e})")
     for line in bad:
         print("  beyond tolerance: " + line)
     return 1 if bad else 0

@@ -16,6 +16,7 @@ above it in this list, never the ones below)::
     cli                       the ``centauro-gait`` command
 """
 
+from . import _startup  # noqa: F401  (first: SIGINT during the CLI start-up)
 from .exceptions import (
     CentauroGaitError,
     InfeasibleQPError,

@@ -119,8 +119,10 @@ def _run_scenario(
             break
         feet, stance = mpc.foot_positions(plan, t)
         acc = scenario.push_force(t, t + p.dt) / p.mass
+        # the interval's support: the legs standing over all of [t, t + Δt] (a lift-off or
+        # touchdown off the knot grid falls inside an interval)
         bad = check_knot(t, x, feet, stance, p) or check_interval(
-            t, x, plan.jerk[0], acc, feet, stance, p
+            t, x, plan.jerk[0], acc, feet, plan.phase.interval_stance[0], p
         )
         if bad:  # knot k is not kept: its row would hold the motion past the fall
             fall = _fall(bad)

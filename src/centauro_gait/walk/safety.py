@@ -5,8 +5,10 @@ no planner matrices. The runner calls :func:`check_state` before every MPC itera
 :func:`check_knot` / :func:`check_interval` after it; :func:`first_violation` runs the same
 tests over a whole written trajectory.
 
-Support of knot k and of the executed interval [t_k, t_k + Δt): the stance feet of knot k
-(the convention of the planner's own between-knot rows, ``planning.qp.point_polygon``). The
+Support of knot k: its stance feet; of the executed interval [t_k, t_k + Δt]: the legs that
+stand over the whole interval (``GaitPhase.interval_stance`` of the plan executed there, the
+convention of the planner's between-knot rows, ``planning.qp.point_polygon``: where T/4 and β
+put a lift-off or touchdown off the knot grid, that leg is no support in its interval). The
 polygon is the convex hull of those wheels' contact points (``support="hybrid"``,
 ``"point"``) or of the δp-squares around them (``"report"``, whose decomposition lets the
 ZMP leave the wheels' polygon by design; :func:`point_excursion` measures how far).
@@ -210,7 +212,8 @@ def check_interval(
     stance: np.ndarray,
     params: Params,
 ) -> Violation | None:
-    """Executed ZMP over [t, t + Δt] against the support of knot t's stance ``feet``."""
+    """Executed ZMP over [t, t + Δt] against the support of the legs ``stance`` (those standing
+    over the whole interval) at ``feet``."""
     if not np.all(np.isfinite(jerk)) or not np.all(np.isfinite(push_acc)):
         return Violation(t, "the planned jerk or the push is not finite", "state")
     s, z = zmp_interval(x, jerk, push_acc, params)
@@ -227,7 +230,12 @@ def check_interval(
 
 
 def first_violation(traj, params: Params) -> Violation | None:
-    """First violation over a written trajectory (an ``ExecutedTrajectory``), or None."""
+    """First violation over a written trajectory (an ``ExecutedTrajectory``), or None.
+
+    The interval support is the stance of the interval's first knot (the file holds no event
+    times): the runner's test where gait events lie on the knot grid; where a lift-off falls
+    inside an interval the runner, which has the plan's ``interval_stance``, is stricter.
+    """
     for k in range(len(traj.t)):
         x = np.concatenate([traj.com[k], traj.com_vel[k], traj.com_acc[k]])
         t = float(traj.t[k])
