@@ -40,15 +40,12 @@ ZMP_TOLERANCE = 1e-3
 
 #: DCM bound (m) outside the support polygon. Between steps the DCM of a walking LIPM runs
 #: ahead of the ZMP and leaves the stance triangle toward the swinging leg until it lands; a
-#: push moves it by Δv/ω. Measured with the DCM test off (scripts and JSON listed in the
-#: issue-16 helper report; to be committed under benchmarks/): the ``report`` and
-#: ``report-push`` scenarios and six random walks within v_max with pushes ≤ 80 N keep ξ within
-#: 0.050 m of the polygon; 27 walks that survived 100-150 N pushes (0.3 s) within
-#: :data:`HEALTHY_DCM_EXCURSION` (0.273 m, a 102 N push). In the falls measured (issue 16's
-#: 14 s adaptive walk, 300 N and 1500 N lateral pushes) ξ passes 0.3 m at 3.95 / 4.35 / 4.15 s
-#: and 0.4 m 0.05 s later each time, at or before |ċ| > 1 m/s (4.0 / 4.45 / 4.1 s); in the
-#: 300 N fall that is 1.6 s before the ZMP leaves the polygon (6.0 s). The bound, 0.40 m, is
-#: 46 % above the largest healthy excursion and costs the falls 0.05 s against 0.30 m.
+#: push moves it by Δv/ω. ``python benchmarks/dcm_bound.py --json docs/data/dcm_bound.json``
+#: measures it with the DCM and speed tests off: the ``report``/``report-push`` scenarios, six
+#: random walks with pushes ≤ 80 N and 24 with one 100-150 N push (those that did not fall)
+#: keep ξ within :data:`HEALTHY_DCM_EXCURSION` (0.273 m) of the polygon; the falls of that file
+#: (issue 16's walks, a 1500 N push) are caught by the ZMP tests or diverge far beyond it. The
+#: bound, 0.40 m, is 46 % above the largest healthy excursion.
 DCM_BOUND = 0.40
 #: Largest DCM excursion (m) outside the support in a walk that did not fall (102 N push).
 HEALTHY_DCM_EXCURSION = 0.273
