@@ -220,12 +220,19 @@ def _print_sim(out: Path, args: argparse.Namespace, fig: dict) -> None:
         )
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with the CLI's one-line errors (no usage block before them), exit status 2."""
+
+    def error(self, message: str):
+        self.exit(2, f"centauro-gait: error: {message} (see '{self.prog} --help')\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     from .planning.registry import PLANNERS
     from .planning.solve.backends import DEFAULT_SOLVER
 
     fmt = argparse.RawDescriptionHelpFormatter
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="centauro-gait", description=__doc__, epilog=EXIT_CODES, formatter_class=fmt
     )
     sub = parser.add_subparsers(dest="command", required=True)
