@@ -118,7 +118,7 @@ def test_walk_beyond_the_budget_is_refused_before_walking(tmp_path, capsys, monk
     def never(*args, **kwargs):
         raise AssertionError("walked")
 
-    monkeypatch.setattr(runner, "run_scenario", never)
+    monkeypatch.setattr(runner, "_run_scenario", never)  # the closed loop itself
     path = tmp_path / "long.toml"
     path.write_text(SHORT.format(duration=1e6))
     assert _walk(path, tmp_path / "run") == 2

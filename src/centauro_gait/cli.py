@@ -60,17 +60,6 @@ def _set_aside(out: Path, stage: str) -> None:
         _say(f"moved the previous run's {', '.join(moved)} from {out} into {out / PREVIOUS_DIR}/")
 
 
-def _check_budget(scenario, force: bool) -> None:
-    """The memory and time budget of the walk (walk.budget), refused beyond its limit."""
-    try:
-        from .walk.budget import check_budget
-    except ModuleNotFoundError as exc:  # pragma: no cover - the budget module is optional
-        if exc.name != "centauro_gait.walk.budget":
-            raise
-        return
-    check_budget(scenario, scenario.make_params(), force=force)
-
-
 def _walk(args: argparse.Namespace) -> int:
     from .runs.manifest import WALK_FILES, add_files, read_manifest, run_lock
 
@@ -83,10 +72,14 @@ def _walk(args: argparse.Namespace) -> int:
 
         resolve_solver(args.solver)
         scenario = load_scenario(args.scenario)
-        _check_budget(scenario, args.force)
         fast = False if args.naive else None
-        traj = run_scenario(
-            scenario, solver=args.solver, progress=not args.quiet, planner=args.planner, fast=fast
+        traj = run_scenario(  # refuses a walk beyond the budget (walk.budget) unless --force
+            scenario,
+            solver=args.solver,
+            progress=not args.quiet,
+            planner=args.planner,
+            fast=fast,
+            force=args.force,
         )
         _set_aside(out, "walk")
         summ = write_walk(traj, out)

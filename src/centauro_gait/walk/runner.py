@@ -26,6 +26,7 @@ from ..planning.registry import make_planner
 from ..planning.solve.backends import DEFAULT_SOLVER
 from ..runs.trajectory import ROW_KEYS, SCHEMA, ExecutedTrajectory
 from ..scenario import Scenario
+from .budget import check_budget
 from .safety import Violation, check_interval, check_knot, check_state
 
 
@@ -55,17 +56,41 @@ class Trajectory(ExecutedTrajectory):
     fall: dict | None = None
 
 
-def run_scenario(*args, **kwargs) -> Trajectory:
-    """Walk a scenario in closed loop (see :func:`_run_scenario`), with single-threaded BLAS.
+def run_scenario(
+    scenario: Scenario,
+    solver: str = DEFAULT_SOLVER,
+    params: Params | None = None,
+    progress: bool = False,
+    planner: str = "joint",
+    planner_options: dict | None = None,
+    fast: bool | None = None,
+    force: bool = False,
+) -> Trajectory:
+    """Walk ``scenario`` in closed loop and return the executed trajectory.
 
-    The MPC's matrices are small (108 variables): multi-threaded BLAS only adds thread
-    hand-offs, which on a loaded 2-core machine multiplied the time per iteration by 4-5
-    (measured: 4.1 ms vs 18 ms median on the ``report`` walk).
+    Args:
+        scenario: The walk: duration (s), velocity segments, pushes, parameter overrides.
+        solver: QP backend of the planner.
+        params: Parameters instead of the scenario's.
+        progress: Show a progress bar.
+        planner: ``"joint"`` (default, the report's QP), ``"fixed"`` or ``"nlp"`` (the
+            baselines, :func:`centauro_gait.planning.registry.make_planner`).
+        planner_options: Keyword arguments of the planner's constructor.
+        fast: The joint MPC's strategy (:class:`~centauro_gait.planning.mpc.WalkingMPC`;
+            ``False``: the reference path that rebuilds and cold-solves every QP).
+        force: Walk even beyond the memory/time budget of :mod:`.budget` (else
+            ParameterError before any work).
+
+    The walk runs with single-threaded BLAS: the MPC's matrices are small (108 variables), and
+    multi-threaded BLAS only adds thread hand-offs, which on a loaded 2-core machine multiplied
+    the time per iteration by 4-5 (measured: 4.1 ms vs 18 ms median on the ``report`` walk).
     """
     from threadpoolctl import threadpool_limits
 
+    p = params if params is not None else scenario.make_params()
+    check_budget(scenario, p, force=force)
     with threadpool_limits(limits=1, user_api="blas"):
-        return _run_scenario(*args, **kwargs)
+        return _run_scenario(scenario, solver, p, progress, planner, planner_options, fast)
 
 
 def _run_scenario(
@@ -77,14 +102,7 @@ def _run_scenario(
     planner_options: dict | None = None,
     fast: bool | None = None,
 ) -> Trajectory:
-    """Walk ``scenario`` in closed loop and return the executed trajectory.
-
-    ``planner`` picks the planner by name (:func:`centauro_gait.planning.registry.make_planner`):
-    ``"joint"`` (default, the report's QP), ``"fixed"`` or ``"nlp"`` (the baselines);
-    ``planner_options`` are passed to its constructor. ``fast`` selects the joint MPC's path
-    (see :class:`~centauro_gait.planning.mpc.WalkingMPC`; ``False``: the reference path that
-    rebuilds and cold-solves every QP).
-    """
+    """The closed loop of :func:`run_scenario` (its arguments)."""
     p = params if params is not None else scenario.make_params()
     opts = dict(planner_options or {})
     if planner == "joint":
