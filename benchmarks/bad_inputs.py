@@ -551,11 +551,11 @@ SPECIAL_CASES = [
     ),
     Case(
         "qp-fail",
-        "recovery off, a 3000 N push: solver failure (4) unless a fall is seen first",
+        "recovery off and a 0.2 m ZMP margin: the first QP has no solution, exit 4",
         "exit-code",
         4,
         (),
-        PUSH_BIG.replace(SEG, '[params]\nrecovery = "off"\n' + SEG),
+        'duration = 3.0\n[params]\nrecovery = "off"\nzmp_margin = 0.2\n' + SEG,
         needs="exit-codes",
     ),
 ]
