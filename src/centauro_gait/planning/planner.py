@@ -43,12 +43,14 @@ class Planner(Protocol):
     """What every planner offers (the joint MPC and the baselines); all the runner uses.
 
     Attributes:
+        name: Registry name (``"joint"``, ``"fixed"``, ``"nlp"``).
         params: The planner's parameters.
         solver: Name of the QP backend (or the NLP method).
         qp_size: (variables, one-sided inequalities, equalities) of the last problem.
         t: Time (s) of the next knot to plan from.
     """
 
+    name: str
     params: Params
     solver: str
     qp_size: tuple[int, int, int]

@@ -22,6 +22,7 @@ import numpy as np
 from ..exceptions import InfeasibleQPError
 from ..planning.cart_table import discretize, push_increment, zmp_matrix
 from ..planning.params import Params
+from ..planning.planner import Planner
 from ..planning.registry import make_planner
 from ..planning.solve.backends import DEFAULT_SOLVER
 from ..runs.trajectory import ROW_KEYS, SCHEMA, ExecutedTrajectory
@@ -89,25 +90,16 @@ def run_scenario(
 
     p = params if params is not None else scenario.make_params()
     check_budget(scenario, p, force=force)
-    with threadpool_limits(limits=1, user_api="blas"):
-        return _run_scenario(scenario, solver, p, progress, planner, planner_options, fast)
-
-
-def _run_scenario(
-    scenario: Scenario,
-    solver: str = DEFAULT_SOLVER,
-    params: Params | None = None,
-    progress: bool = False,
-    planner: str = "joint",
-    planner_options: dict | None = None,
-    fast: bool | None = None,
-) -> Trajectory:
-    """The closed loop of :func:`run_scenario` (its arguments)."""
-    p = params if params is not None else scenario.make_params()
     opts = dict(planner_options or {})
     if planner == "joint":
         opts.setdefault("fast", fast)
     mpc = make_planner(planner, p, solver, **opts)
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _run_scenario(scenario, p, mpc, progress)
+
+
+def _run_scenario(scenario: Scenario, p: Params, mpc: Planner, progress: bool) -> Trajectory:
+    """The closed loop of :func:`run_scenario`: ``mpc`` walks ``scenario`` with ``p``."""
     A_d, B_d = discretize(p.dt)
     Cz = zmp_matrix(p.omega)
     K = int(round(scenario.duration / p.dt))
@@ -170,12 +162,12 @@ def _run_scenario(
         dt=p.dt,
         params=p,
         scenario=scenario,
-        solver=getattr(mpc, "solver", solver),
+        solver=mpc.solver,
         n_variables=qp_size[0],
         n_inequalities=qp_size[1],
         n_equalities=qp_size[2],
         fall=fall,
-        extra={"planner": planner, "partitions": partitions},
+        extra={"planner": mpc.name, "partitions": partitions},
     )
 
 
