@@ -9,7 +9,13 @@ import signal
 import sys
 from pathlib import Path
 
-from .exceptions import CentauroGaitError, InfeasibleQPError, ParameterError, WbidError
+from .exceptions import (
+    CentauroGaitError,
+    IKSolverError,
+    InfeasibleQPError,
+    ParameterError,
+    WbidError,
+)
 
 #: Exit statuses of every command (``--help`` and docs/files.md).
 EXIT_OK, EXIT_USER, EXIT_FALL, EXIT_SOLVER, EXIT_INTERRUPTED = 0, 2, 3, 4, 130
@@ -325,7 +331,7 @@ def main(argv: list[str] | None = None) -> int:
 
         with threadpool_limits(limits=1, user_api="blas"):  # small matrices: see runner.py
             return args.func(args)
-    except (InfeasibleQPError, WbidError) as exc:  # a solver failure, not the user's
+    except (InfeasibleQPError, WbidError, IKSolverError) as exc:  # a solver failure
         _say(f"solver failure: {exc}")
         return EXIT_SOLVER
     except CentauroGaitError as exc:

@@ -71,7 +71,12 @@ class InfeasibleQPError(CentauroGaitError):
 
 
 class IKError(CentauroGaitError):
-    """The whole-body inverse kinematics failed (unreachable target, QP failure, missing model)."""
+    """The whole-body inverse kinematics cannot run or failed (unreachable target, missing
+    model, or its QP failed: :class:`IKSolverError`)."""
+
+
+class IKSolverError(IKError):
+    """A QP of the whole-body IK has no solution (a solver failure: CLI exit status 4)."""
 
 
 class SimError(CentauroGaitError):

@@ -40,7 +40,7 @@ from typing import NamedTuple
 import numpy as np
 import qpsolvers
 
-from ..exceptions import IKError, ParameterError
+from ..exceptions import IKSolverError, ParameterError
 from .robot import Robot
 
 #: Adjacent leg pairs (report order, clockwise) and the base axis separating their knees:
@@ -388,7 +388,7 @@ class WholeBodyIK:
             P1 = A1.T @ A1 + p.eps1 * self.eye_n
             x1 = self._qp(P1, -A1.T @ b1, G, h, None, None, lb, ub)
             if x1 is None:
-                raise IKError("level-1 QP failed (limits or knee clearance infeasible)")
+                raise IKSolverError("level-1 QP failed (limits or knee clearance infeasible)")
             P2 = A2.T @ A2w + p.eps2 * self.eye_n
             x = self._qp(P2, -A2w.T @ b2, G, h, A1, A1 @ x1, lb, ub)
             if x is None:  # level 2 can only fail numerically: keep the level-1 optimum
@@ -398,7 +398,7 @@ class WholeBodyIK:
             P = w1 * (A1.T @ A1) + A2.T @ A2w + p.eps2 * self.eye_n
             x = self._qp(P, -(w1 * A1.T @ b1 + A2w.T @ b2), G, h, None, None, lb, ub)
             if x is None:
-                raise IKError("weighted IK QP failed")
+                raise IKSolverError("weighted IK QP failed")
         else:
             raise ParameterError(f"mode must be 'hierarchical' or 'weighted', got {mode!r}")
         info.level1_residual = float(np.linalg.norm(A1 @ x - b1))
