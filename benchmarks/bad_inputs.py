@@ -551,11 +551,11 @@ SPECIAL_CASES = [
     ),
     Case(
         "qp-fail",
-        "recovery off and a 0.2 m ZMP margin: the first QP has no solution, exit 4",
+        "recovery off and a 0.16 m ZMP margin: the first swing's QP has no solution, exit 4",
         "exit-code",
         4,
         (),
-        'duration = 3.0\n[params]\nrecovery = "off"\nzmp_margin = 0.2\n' + SEG,
+        'duration = 3.0\n[params]\nrecovery = "off"\nzmp_margin = 0.16\n' + SEG,
         needs="exit-codes",
     ),
 ]

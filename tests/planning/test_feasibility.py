@@ -6,6 +6,7 @@ import math
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from centauro_gait import ParameterError, Params, WalkingMPC
@@ -63,3 +64,19 @@ def test_refused_params_do_not_build_a_planner_and_leave_params_valid():
     assert p.beta == 0.75
     with pytest.raises(ParameterError):
         WalkingMPC(p)  # ... that the planner refuses
+
+
+@pytest.mark.parametrize("length,width", [(0.9, 0.5), (1.0, 0.45), (0.8, 0.6)])
+def test_margin_at_the_inradius_of_a_stance_triangle_is_refused(length, width):
+    """Independent reference: the inradius 2·area/perimeter of shapely triangles."""
+    from shapely.geometry import Polygon
+
+    p = Params(stance_length=length, stance_width=width)
+    feet = p.nominal_offsets
+    r = min(
+        2 * tri.area / tri.length for tri in (Polygon(np.delete(feet, j, axis=0)) for j in range(4))
+    )
+    with pytest.raises(ParameterError, match="zmp_margin"):
+        check_walkable(p.replace(zmp_margin=r + 1e-4))
+    check_walkable(p.replace(zmp_margin=r - 1e-3))  # no error
+    check_walkable(p.replace(zmp_margin=r + 1e-4, support="report", T=3.0, beta=0.8))

@@ -14,6 +14,12 @@ discussed in ``docs/walkable.md``) found three causes, each checked here analyti
   touchdown falls between two knots (T/4 or (β - 3/4)T not a whole number of Δt), the plan
   relies on the landing foot at the knot after it, and between the knots the ZMP leaves the
   hull of the δp-squares of the feet standing. On the grid it does not.
+* **margin** (``support="point"``, ``"hybrid"``): a three-stance knot keeps the ZMP
+  ``zmp_margin`` inside the triangle of the standing feet; a margin at or above the inradius of
+  the smallest triangle of the nominal stance leaves no point there, so the first swing's QP is
+  infeasible (a necessary condition, found by the bad-input catalogue: 0.2 m on the default
+  stance, inradius 0.185 m).
+
 The geometric condition (the δp-square around the designated point ``zmp_margin`` inside the
 stance triangle, ``Params.inset`` below 0.5) is not a check: sets beyond it walked in the
 study's spot checks (docs/walkable.md).
@@ -77,8 +83,29 @@ def _check_report_grid(p: Params) -> None:
     )
 
 
+def inradius(points) -> float:
+    """Radius (m) of the circle inscribed in the triangle ``points`` (3, 2): 2·area/perimeter."""
+    (ax, ay), (bx, by), (cx, cy) = points
+    area = abs((bx - ax) * (cy - ay) - (cx - ax) * (by - ay)) / 2
+    per = math.dist((ax, ay), (bx, by)) + math.dist((bx, by), (cx, cy))
+    return 2 * area / (per + math.dist((cx, cy), (ax, ay)))
+
+
+def _check_margin(p: Params) -> None:
+    if p.support == "report":
+        return
+    feet = [tuple(f) for f in p.nominal_offsets]
+    r = min(inradius([f for i, f in enumerate(feet) if i != j]) for j in range(4))
+    if p.zmp_margin >= r:
+        raise ParameterError(
+            f"zmp_margin={p.zmp_margin} m leaves no room for the ZMP in a three-stance triangle "
+            f"of the nominal stance (stance_length={p.stance_length}, "
+            f"stance_width={p.stance_width}: smallest inradius {r:.4f} m): use zmp_margin < {r:.4f}"
+        )
+
+
 #: The checks, in this order (the first that fails raises).
-CHECKS = (_check_four_stance, _check_report_grid)
+CHECKS = (_check_four_stance, _check_report_grid, _check_margin)
 
 
 def check_walkable(params: Params) -> None:
