@@ -1,17 +1,31 @@
-"""MPC time per iteration (issue 3): fast path against the naive rebuild, and the QP backends.
+"""MPC time per iteration (issues 3, 20): fast path, naive rebuild, qpmpc LIPM, QP backends.
 
     python benchmarks/bench_mpc.py [--json FILE] [--png FILE] [--scenario report]
                                    [--every 10] [--blas-threads 1] [--rounds 3]
+                                   [--no-backends] [--no-qpmpc]
 
-Both paths run in the same process, in two passes:
+Three passes:
 
 * **timing** (``--rounds`` R, default 3): each path replays the measured CoM states of the
   reference closed loop (the push of the scenario included) with a fresh planner, one whole
-  run after the other, alternating naive, fast, naive, fast, ... so that both see the machine
-  load of the same minutes. Times are ``time.perf_counter`` around ``WalkingMPC.step``
-  (total), the setup (gait, phase, QP data) and the solve as each path reports them, pooled
-  over the R rounds. This is how a controller runs the MPC: alone, one iteration per control
-  period. The speedup is the ratio of the medians.
+  run per **child process** (``python bench_mpc.py --child PATH``, started with
+  ``subprocess``; only one path alive at a time, the parent idle waiting): the child imports
+  what a user's loop imports and builds one planner, nothing else, so its process is as lean
+  as a user's control loop. Rounds alternate naive, fast, qpmpc, naive, fast, ... so that the
+  paths see the machine load of the same minutes. Times are ``time.perf_counter`` around
+  ``WalkingMPC.step`` (total), the setup (gait, phase, QP data) and the solve as each path
+  reports them, pooled over the R rounds.
+* **qpmpc reference line** (``pip install centauro-gait[bench]``, qpmpc >= 3.3): in the same
+  rounds, a child rebuilds and solves every iteration a linear-inverted-pendulum MPC with
+  qpmpc at the same horizon M and step Δt, the same ω and the same ZOH jerk model per axis
+  (state [c, ċ, c̈] of both axes, input the jerk, 2M variables, DAQP through qpsolvers), on
+  the same recorded states: a stage cost tracking a CoM moving at the reference velocity
+  from the current position, the jerk weight ``w_jerk``, a terminal cost, and at every knot
+  the ZMP in a box around the reference CoM (half-sides stance_length/4 and stance_width/4,
+  less ``zmp_margin``), moving with the reference as a walking controller's support would.
+  No footsteps, no gait: a much smaller problem, quoted as a reference line only. Timed is
+  ``MPCProblem`` + ``MPCQP`` (setup) and ``qpsolvers.solve_problem`` (solve), what
+  ``qpmpc.solve_mpc`` does. Without qpmpc the line says so and the rest runs.
 * **lockstep**: one naive iteration then one fast iteration on the same state, for the
   largest difference of the global solutions and the QPs of the backend table. Its times are
   printed too; interleaving the two paths pollutes each other's CPU caches, so they are
@@ -50,16 +64,14 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import json  # noqa: E402
 import subprocess  # noqa: E402
+import tempfile  # noqa: E402
 import time  # noqa: E402
 import warnings  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from centauro_gait import WalkingMPC  # noqa: E402
-from centauro_gait.exceptions import InfeasibleQPError  # noqa: E402
-from centauro_gait.planning.cart_table import discretize, push_increment  # noqa: E402
-from centauro_gait.planning.solve.backends import available_solvers, solve  # noqa: E402
-from centauro_gait.scenario import load_scenario  # noqa: E402
+# centauro_gait and qpmpc are imported inside the functions that use them, so that each timing
+# child imports only what its path needs (a user's loop imports one planner, not the other).
 
 REFERENCE = ("daqp", {"primal_tol": 1e-12})
 
@@ -81,6 +93,10 @@ def global_solution(x: np.ndarray, maps) -> np.ndarray:
 
 def run_lockstep(scenario: str, every: int):
     """Both paths on the same states, one naive then one fast iteration per knot."""
+    from centauro_gait import WalkingMPC
+    from centauro_gait.planning.cart_table import discretize, push_increment
+    from centauro_gait.scenario import load_scenario
+
     sc = load_scenario(scenario)
     p = sc.make_params()
     naive, fast = WalkingMPC(p, fast=False), WalkingMPC(p, fast=True)
@@ -125,47 +141,148 @@ def run_lockstep(scenario: str, every: int):
     return out, info, qps, fast_plans, naive.maps
 
 
-def replay(params, states, fast: bool) -> tuple[dict, WalkingMPC]:
-    """One path alone with a fresh planner on the recorded states; times in ms."""
-    mpc = WalkingMPC(params, fast=fast)
+PATHS = ("naive", "fast", "qpmpc")
+
+
+def replay(scenario: str, x0s: np.ndarray, vs: np.ndarray, fast: bool) -> tuple[dict, dict]:
+    """One of our paths with a fresh planner on the recorded states; times in ms."""
+    from centauro_gait import WalkingMPC
+    from centauro_gait.scenario import load_scenario
+
+    mpc = WalkingMPC(load_scenario(scenario).make_params(), fast=fast)
     rec = {"total": [], "setup": [], "solve": []}
-    for x, v in states:
+    for x, v in zip(x0s, vs, strict=True):
         t0 = time.perf_counter()
         plan = mpc.step(x, v)
         rec["total"].append(time.perf_counter() - t0)
         rec["setup"].append(plan.setup_time)
         rec["solve"].append(plan.solve_time)
-    return {f: np.array(v) * 1e3 for f, v in rec.items()}, mpc
+    meta: dict = {}
+    if fast:
+        meta = {
+            "structure_cache": {
+                "hits": mpc.strategy.current.hits,
+                "misses": mpc.strategy.current.misses,
+            },
+            "phase_cache": {"hits": mpc.strategy.phases.hits, "misses": mpc.strategy.phases.misses},
+        }
+    return {f: np.array(v) * 1e3 for f, v in rec.items()}, meta
 
 
-def run_timing(params, states, rounds: int) -> tuple[dict, dict]:
-    """Alternating whole-run replays of both paths; per-iteration times pooled per path."""
-    pooled = {name: {"total": [], "setup": [], "solve": []} for name in ("naive", "fast")}
-    first: dict = {}
-    caches: dict = {}
-    for _ in range(rounds):
-        for name in ("naive", "fast"):
-            rec, mpc = replay(params, states, fast=name == "fast")
-            first.setdefault(name, rec["total"])
-            for f, v in rec.items():
-                pooled[name][f].append(v)
-            if name == "fast":
-                caches = {
-                    "structure_cache": {
-                        "hits": mpc.strategy.current.hits,
-                        "misses": mpc.strategy.current.misses,
-                    },
-                    "phase_cache": {
-                        "hits": mpc.strategy.phases.hits,
-                        "misses": mpc.strategy.phases.misses,
-                    },
-                }
-    out = {n: {f: np.concatenate(v) for f, v in r.items()} for n, r in pooled.items()}
-    caches["first_round"] = first
-    return out, caches
+def lipm_problem(x: np.ndarray, v: np.ndarray, lipm: dict):
+    """qpmpc LIPM MPC from state x = [c, ċ, c̈] (both axes) toward a CoM moving at v (m/s).
+
+    Same ZOH jerk model as ours (kron of the per-axis matrices, layout [cx, cy, vx, vy, ax,
+    ay]); ZMP z = c - c̈/ω² boxed at every knot around the reference CoM (``lipm`` holds M,
+    dt, omega, half-sides hx, hy in m, w_jerk).
+    """
+    from qpmpc import MPCProblem
+
+    M, dt, om = lipm["M"], lipm["dt"], lipm["omega"]
+    a = np.array([[1.0, dt, dt * dt / 2], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
+    b = np.array([[dt**3 / 6], [dt * dt / 2], [dt]])
+    A, B = np.kron(a, np.eye(2)), np.kron(b, np.eye(2))
+    Z = np.hstack([np.eye(2), np.zeros((2, 2)), -np.eye(2) / om**2])
+    t = np.arange(M) * dt  # knots 0..M-1 of qpmpc's stage cost and constraints
+    c_ref = x[0:2] + np.outer(t, v)
+    targets = np.hstack([c_ref, np.tile(v, (M, 1)), np.zeros((M, 2))])
+    half = np.array([lipm["hx"], lipm["hy"]])
+    ineq = [np.concatenate([c + half, -(c - half)]) for c in c_ref]
+    goal = np.concatenate([x[0:2] + v * M * dt, v, np.zeros(2)])
+    return MPCProblem(
+        transition_state_matrix=A,
+        transition_input_matrix=B,
+        ineq_state_matrix=np.vstack([Z, -Z]),
+        ineq_input_matrix=None,
+        ineq_vector=ineq,
+        nb_timesteps=M,
+        terminal_cost_weight=1.0,
+        stage_state_cost_weight=1.0,
+        stage_input_cost_weight=lipm["w_jerk"],
+        initial_state=x,
+        goal_state=goal,
+        target_states=targets.ravel(),
+    )
+
+
+def replay_qpmpc(x0s: np.ndarray, vs: np.ndarray, lipm: dict) -> tuple[dict, dict]:
+    """qpmpc's LIPM MPC rebuilt and solved (DAQP) at every recorded state; times in ms."""
+    from qpmpc import MPCQP
+    from qpsolvers import solve_problem
+
+    rec = {"total": [], "setup": [], "solve": []}
+    failures = bound = 0
+    for x, v in zip(x0s, vs, strict=True):
+        t0 = time.perf_counter()
+        qp = MPCQP(lipm_problem(x, v, lipm))
+        t1 = time.perf_counter()
+        sol = solve_problem(qp.problem, solver="daqp")
+        t2 = time.perf_counter()
+        failures += not sol.found
+        if sol.found:  # outside the timed window: knots whose ZMP box binds
+            bound += bool(np.any(qp.G @ sol.x > qp.h - 1e-7))
+        rec["total"].append(t2 - t0)
+        rec["setup"].append(t1 - t0)
+        rec["solve"].append(t2 - t1)
+    meta = {"failures": failures, "iterations_zmp_bound_active": bound}
+    meta |= {"n_variables": int(qp.P.shape[0]), "n_rows": len(qp.h)}
+    return {f: np.array(v) * 1e3 for f, v in rec.items()}, meta
+
+
+def child(path: str, states_file: str, out_file: str) -> None:
+    """Timing child: one whole replay of one path, written to ``out_file`` (npz)."""
+    d = np.load(states_file)
+    info = json.loads(str(d["info"]))
+    if path == "qpmpc":
+        rec, meta = replay_qpmpc(d["x"], d["v"], info["lipm"])
+    else:
+        rec, meta = replay(info["scenario"], d["x"], d["v"], fast=path == "fast")
+    np.savez(out_file, meta=json.dumps(meta), **rec)
+
+
+def qpmpc_version() -> str | None:
+    from importlib import metadata
+
+    try:
+        return metadata.version("qpmpc")
+    except metadata.PackageNotFoundError:
+        return None
+
+
+def run_timing(info: dict, rounds: int, blas: int, with_qpmpc: bool) -> tuple[dict, dict]:
+    """Alternating whole-run replays, each in a fresh child process; times pooled per path."""
+    paths = PATHS if with_qpmpc else PATHS[:2]
+    pooled = {name: {"total": [], "setup": [], "solve": []} for name in paths}
+    meta: dict = {}
+    p = info["params"]
+    half = (p.stance_length / 4 - p.zmp_margin, p.stance_width / 4 - p.zmp_margin)
+    lipm = {"M": p.M, "dt": p.dt, "omega": p.omega, "hx": half[0], "hy": half[1]}
+    lipm["w_jerk"] = p.w_jerk
+    x = np.array([s[0] for s in info["states"]])
+    v = np.array([s[1] for s in info["states"]])
+    env = dict(os.environ, OPENBLAS_NUM_THREADS=str(blas), OMP_NUM_THREADS=str(blas))
+    env["MKL_NUM_THREADS"] = str(blas)
+    with tempfile.TemporaryDirectory() as tmp:
+        sfile, ofile = os.path.join(tmp, "states.npz"), os.path.join(tmp, "out.npz")
+        np.savez(sfile, x=x, v=v, info=json.dumps({"scenario": info["scenario"], "lipm": lipm}))
+        for _ in range(rounds):
+            for name in paths:
+                cmd = [sys.executable, os.path.abspath(__file__), "--child", name]
+                cmd += ["--child-io", sfile, ofile, "--blas-threads", str(blas)]
+                subprocess.run(cmd, check=True, env=env)
+                d = np.load(ofile)
+                meta.setdefault("first_round", {}).setdefault(name, d["total"])
+                meta[name] = json.loads(str(d["meta"]))
+                for f in pooled[name]:
+                    pooled[name][f].append(d[f])
+    meta["lipm"] = lipm
+    return {n: {f: np.concatenate(v) for f, v in r.items()} for n, r in pooled.items()}, meta
 
 
 def backend_table(qps, fast_plans, maps) -> dict[str, dict]:
+    from centauro_gait.exceptions import InfeasibleQPError
+    from centauro_gait.planning.solve.backends import available_solvers, solve
+
     warnings.filterwarnings("ignore")
     refs = [global_solution(solve(q, REFERENCE[0], **REFERENCE[1]).x, maps) for q in qps]
     table = {}
@@ -200,15 +317,16 @@ def backend_table(qps, fast_plans, maps) -> dict[str, dict]:
     return table
 
 
-def plot(times, naive_ms, fast_ms, path: str) -> None:
+def plot(times, first: dict, path: str) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    labels = {"naive": "naive rebuild", "fast": "fast path", "qpmpc": "qpmpc LIPM (reference)"}
     fig, ax = plt.subplots(figsize=(9, 3.6))
-    for ms, label in ((naive_ms, "naive rebuild"), (fast_ms, "fast path")):
-        ax.semilogy(times, ms, lw=0.7, label=f"{label} (median {np.median(ms):.2f} ms)")
+    for name, ms in first.items():
+        ax.semilogy(times, ms, lw=0.7, label=f"{labels[name]} (median {np.median(ms):.2f} ms)")
     ax.axhline(1.0, color="k", ls="--", lw=0.6)
     ax.set_xlabel("time (s)")
     ax.set_ylabel("MPC iteration (ms)")
@@ -220,33 +338,10 @@ def plot(times, naive_ms, fast_ms, path: str) -> None:
     plt.close(fig)
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument("--scenario", default="report")
-    ap.add_argument("--json", help="write the figures to this file")
-    ap.add_argument("--png", default="fig3_mpc_time.png", help="time per iteration figure")
-    ap.add_argument("--every", type=int, default=10, help="QPs of the backend table: every n-th")
-    ap.add_argument("--blas-threads", type=int, default=1, help="OpenBLAS threads (set first)")
-    ap.add_argument("--no-backends", action="store_true", help="skip the backend table")
-    ap.add_argument("--rounds", type=int, default=3, help="whole-run replays per path")
-    args = ap.parse_args()
-
-    load = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
-    lock, info, qps, fast_plans, maps = run_lockstep(args.scenario, args.every)
-    res, caches = run_timing(info["params"], info["states"], args.rounds)
-    out: dict = {
-        "scenario": args.scenario,
-        "uptime_before": load,
-        "blas_threads": args.blas_threads,
-        "rounds": args.rounds,
-        "iterations_per_round": info["iterations"],
-    }
-    print(
-        f"{args.scenario}: {info['iterations']} iterations x {args.rounds} rounds per path, "
-        f"whole runs alternating naive/fast; {load}"
-    )
+def print_timing(out: dict, res: dict, caches: dict) -> None:
+    """Table of the timing pass and the ratios of this run (fills ``out``)."""
     print(f"{'path':6s} {'part':6s} {'median':>8s} {'p95':>8s} {'p99':>8s} {'max':>8s}  (ms)")
-    for name in ("naive", "fast"):
+    for name in res:
         out[name] = stats(res[name]["total"])
         for part in ("setup", "solve", "total"):
             s = stats(res[name][part])
@@ -258,47 +353,100 @@ def main() -> None:
             )
     out["speedup"] = out["naive"]["median_ms"] / out["fast"]["median_ms"]
     out["speedup_p99"] = out["naive"]["p99_ms"] / out["fast"]["p99_ms"]
+    out["structure_cache"] = caches["fast"]["structure_cache"]
+    out["phase_cache"] = caches["fast"]["phase_cache"]
+    print(
+        f"speedup naive/fast: median {out['speedup']:.1f}x, p99 {out['speedup_p99']:.1f}x; "
+        f"structure cache per run {out['structure_cache']}, phase cache {out['phase_cache']}"
+    )
+    if "qpmpc" not in res:
+        print(f"qpmpc: {out['qpmpc']['note']}")
+        return
+    q = out["qpmpc"]
+    q.update(caches["qpmpc"], version=qpmpc_version(), model=caches["lipm"])
+    out["qpmpc_over_fast"] = q["median_ms"] / out["fast"]["median_ms"]
+    out["qpmpc_over_fast_p99"] = q["p99_ms"] / out["fast"]["p99_ms"]
+    print(
+        f"qpmpc {q['version']} LIPM ({q['n_variables']} variables, {q['n_rows']} rows, "
+        f"{q['failures']} failed solves, ZMP box active in {q['iterations_zmp_bound_active']} "
+        f"iterations) / fast: median {out['qpmpc_over_fast']:.2f}x, "
+        f"p99 {out['qpmpc_over_fast_p99']:.2f}x (> 1: ours faster)"
+    )
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--scenario", default="report")
+    ap.add_argument("--json", help="write the figures to this file")
+    ap.add_argument("--png", default="fig3_mpc_time.png", help="time per iteration figure")
+    ap.add_argument("--every", type=int, default=10, help="QPs of the backend table: every n-th")
+    ap.add_argument("--blas-threads", type=int, default=1, help="OpenBLAS threads (set first)")
+    ap.add_argument("--no-backends", action="store_true", help="skip the backend table")
+    ap.add_argument("--no-qpmpc", action="store_true", help="skip the qpmpc reference line")
+    ap.add_argument("--rounds", type=int, default=3, help="whole-run replays per path")
+    ap.add_argument("--child", choices=PATHS, help=argparse.SUPPRESS)
+    ap.add_argument("--child-io", nargs=2, help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.child:
+        child(args.child, *args.child_io)
+        return
+
+    load = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+    lock, info, qps, fast_plans, maps = run_lockstep(args.scenario, args.every)
+    info["scenario"] = args.scenario
+    with_qpmpc = not args.no_qpmpc and qpmpc_version() is not None
+    res, caches = run_timing(info, args.rounds, args.blas_threads, with_qpmpc)
+    out: dict = {
+        "scenario": args.scenario,
+        "uptime_before": load,
+        "blas_threads": args.blas_threads,
+        "rounds": args.rounds,
+        "iterations_per_round": info["iterations"],
+        "process": "one child process per path and round, alternating " + "/".join(res),
+    }
+    if not with_qpmpc:
+        why = "skipped (--no-qpmpc)" if args.no_qpmpc else "not installed"
+        out["qpmpc"] = {"note": f"{why}: pip install 'centauro-gait[bench]'"}
+    print(
+        f"{args.scenario}: {info['iterations']} iterations x {args.rounds} rounds per path, "
+        f"whole runs in child processes alternating {'/'.join(res)}; {load}"
+    )
+    print_timing(out, res, caches)
     out["fast_vs_naive_max_dev"] = info["fast_vs_naive_max_dev"]
-    out["structure_cache"] = caches["structure_cache"]
-    out["phase_cache"] = caches["phase_cache"]
     out["lockstep"] = {name: stats(lock[name]["total"]) for name in ("naive", "fast")}
     out["lockstep"]["speedup"] = (
         out["lockstep"]["naive"]["median_ms"] / out["lockstep"]["fast"]["median_ms"]
     )
     print(
-        f"speedup naive/fast: median {out['speedup']:.1f}x, p99 {out['speedup_p99']:.1f}x; "
-        f"structure cache per run {caches['structure_cache']}, phase cache "
-        f"{caches['phase_cache']}"
-    )
-    print(
-        f"lockstep (interleaved, same states): naive median "
+        f"lockstep (interleaved, same states, one process): naive median "
         f"{out['lockstep']['naive']['median_ms']:.3f} ms, fast "
         f"{out['lockstep']['fast']['median_ms']:.3f} ms, ratio "
         f"{out['lockstep']['speedup']:.1f}x; largest CoM/ZMP/foothold difference "
         f"{info['fast_vs_naive_max_dev']:.1e} m"
     )
     if args.png:
-        first = caches["first_round"]
-        plot(info["times"], first["naive"], first["fast"], args.png)
+        plot(info["times"], caches["first_round"], args.png)
         print(f"wrote {args.png}")
     if not args.no_backends:
-        table = backend_table(qps, fast_plans, maps)
-        out["backends"] = table
-        out["backend_reference"] = f"{REFERENCE[0]} {REFERENCE[1]}"
-        print(
-            f"\nbackends on {len(qps)} QPs of the naive run (every {args.every}th), global "
-            f"solution vs {REFERENCE[0]} {REFERENCE[1]}:"
-        )
-        print(f"{'backend':42s} {'median ms':>10s} {'max dev (m)':>12s} {'failures':>9s}")
-        for name, row in table.items():
-            print(
-                f"{name:42s} {row['median_ms']:10.3f} {row['max_dev']:12.2e} {row['failures']:9d}"
-            )
+        print_backends(out, backend_table(qps, fast_plans, maps), len(qps), args.every)
     out["uptime_after"] = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+    print(f"after: {out['uptime_after']}")
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(out, fh, indent=2)
         print(f"wrote {args.json}")
+
+
+def print_backends(out: dict, table: dict, n: int, every: int) -> None:
+    out["backends"] = table
+    out["backend_reference"] = f"{REFERENCE[0]} {REFERENCE[1]}"
+    print(
+        f"\nbackends on {n} QPs of the naive run (every {every}th), global "
+        f"solution vs {REFERENCE[0]} {REFERENCE[1]}:"
+    )
+    print(f"{'backend':42s} {'median ms':>10s} {'max dev (m)':>12s} {'failures':>9s}")
+    for name, row in table.items():
+        print(f"{name:42s} {row['median_ms']:10.3f} {row['max_dev']:12.2e} {row['failures']:9d}")
 
 
 if __name__ == "__main__":
