@@ -9,8 +9,11 @@ One schema (:data:`SCHEMA`), one dataclass (:class:`ExecutedTrajectory`), one wr
 (:func:`write_trajectory`) and one reader (:func:`read_trajectory`). The walk result
 :class:`centauro_gait.walk.runner.Trajectory` is an :class:`ExecutedTrajectory` with the
 run's metadata; the IK's test crawl (:mod:`centauro_gait.wholebody.scripted_crawl`) is one
-without the MPC's own keys (``v_ref``, ``mpc_time``, ``footholds``, ``recovered``,
+without the MPC's own keys (``cmd``, ``v_ref``, ``mpc_time``, ``footholds``, ``recovered``,
 ``slack``), which are then absent from the file.
+
+``cmd`` (the command as given, before clipping) was added within format version 1: it is
+optional, so a version-1 file written before it reads with ``cmd`` None.
 """
 
 from __future__ import annotations
@@ -38,7 +41,18 @@ SCHEMA: dict[str, Field] = {
     "com_vel": Field(("K", 2), "m/s", "CoM velocity ċ_k"),
     "com_acc": Field(("K", 2), "m/s²", "CoM acceleration c̈_k (without the push)"),
     "zmp": Field(("K", 2), "m", "ZMP c_k - c̈_k / ω² of the cart-table model"),
-    "v_ref": Field(("K", 2), "m/s", f"reference velocity given to the MPC; {_MPC}", required=False),
+    "cmd": Field(
+        ("K", 3),
+        "m/s, m/s, rad/s",
+        f"the command as given, [vx, vy, wz] (wz = 0: no turning yet), before clipping; {_MPC}",
+        required=False,
+    ),
+    "v_ref": Field(
+        ("K", 2),
+        "m/s",
+        f"world-frame reference the MPC planned with (the command clipped to the envelope); {_MPC}",
+        required=False,
+    ),
     "feet": Field(("K", 4, 2), "m", "planar contact points, report leg order (swing: moving)"),
     "stance": Field(("K", 4), "-", "True when the leg stands", kind="bool"),
     "mpc_time": Field(("K",), "s", f"MPC setup + solve wall time; {_MPC}", required=False),
@@ -74,7 +88,10 @@ class ExecutedTrajectory:
         jerk: (K, 2) constant CoM jerk over [t_k, t_k + Δt) (m/s³).
         push_acc: (K, 2) external acceleration over the same interval (m/s²).
         dt: knot spacing Δt (s).
-        v_ref: (K, 2) reference velocity of the MPC (m/s), or None (not walked by the MPC).
+        cmd: (K, 3) the command as given, ``[vx, vy, wz]`` (m/s, m/s, rad/s; wz = 0), or None
+            (not walked by the MPC, or a file written before ``cmd`` existed).
+        v_ref: (K, 2) world-frame reference the MPC planned with, the command clipped to the
+            envelope (m/s), or None (not walked by the MPC).
         mpc_time: (K,) MPC wall time per knot (s), or None.
         footholds: (K, 4, 2) footholds (lift-off point while swinging) (m), or None.
         recovered: (K,) bool, plan from the recovery QP, or None.
@@ -91,6 +108,7 @@ class ExecutedTrajectory:
     jerk: np.ndarray
     push_acc: np.ndarray
     dt: float
+    cmd: np.ndarray | None = None
     v_ref: np.ndarray | None = None
     mpc_time: np.ndarray | None = None
     footholds: np.ndarray | None = None
@@ -117,8 +135,10 @@ class ExecutedTrajectory:
             check_shapes("trajectory", check, SCHEMA)
         except RunFileError as exc:
             raise ParameterError(str(exc)) from None
-        for name in ("com", "com_vel", "com_acc", "zmp", "feet", "jerk", "push_acc"):
-            if not np.all(np.isfinite(getattr(self, name))):
+        finite = ("com", "com_vel", "com_acc", "zmp", "feet", "jerk", "push_acc", "cmd", "v_ref")
+        for name in finite:
+            value = getattr(self, name)
+            if value is not None and not np.all(np.isfinite(value)):
                 raise ParameterError(f"trajectory {name} must be finite (no NaN or inf)")
         if not np.all(np.isfinite(self.t)) or np.any(np.diff(self.t) <= 0):
             raise ParameterError("trajectory t must be finite and strictly increasing")

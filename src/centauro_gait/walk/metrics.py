@@ -46,14 +46,22 @@ def zmp_margins(
     return m_sq, m_pt
 
 
-def segment_tracking(t: np.ndarray, com_vel: np.ndarray, scenario: Scenario) -> list[dict]:
-    """Mean CoM velocity over the second half of each constant-reference segment."""
+def segment_tracking(
+    t: np.ndarray, com_vel: np.ndarray, scenario: Scenario, v_ref: np.ndarray | None = None
+) -> list[dict]:
+    """Mean CoM velocity over the second half of each constant-reference segment.
+
+    The error is against the reference the MPC planned with: ``v_ref`` (K, 2), the stored
+    (clipped) reference over the same knots (its mean if it varied); without it (a walk not
+    planned by the MPC) the segment's command. ``cmd`` is the segment's command as given (m/s).
+    """
     out = []
-    for start, end, v in scenario.segment_bounds():
+    for start, end, cmd in scenario.segment_bounds():
         mid = 0.5 * (start + end)
         sel = (t >= mid) & (t < end)
         if not np.any(sel):
             continue
+        v = cmd if v_ref is None else _reference(np.asarray(v_ref, dtype=float)[sel])
         mean = com_vel[sel].mean(axis=0)
         speed = float(np.linalg.norm(v))
         err = float(np.linalg.norm(mean - v))
@@ -61,6 +69,7 @@ def segment_tracking(t: np.ndarray, com_vel: np.ndarray, scenario: Scenario) -> 
             {
                 "start": start,
                 "end": end,
+                "cmd": cmd.tolist(),
                 "v_ref": v.tolist(),
                 "v_mean": mean.tolist(),
                 "abs_error": err,
@@ -71,13 +80,18 @@ def segment_tracking(t: np.ndarray, com_vel: np.ndarray, scenario: Scenario) -> 
     return out
 
 
+def _reference(rows: np.ndarray) -> np.ndarray:
+    """The (constant) reference of ``rows`` (n, 2); their mean if it varied."""
+    return rows[0] if np.all(rows == rows[0]) else rows.mean(axis=0)
+
+
 def walk_figures(traj) -> dict:
     """Summary figures of a :class:`~centauro_gait.walk.runner.Trajectory`."""
     p = traj.params
     m_sq, m_pt = zmp_margins(traj.zmp, traj.feet, traj.stance, p.delta_p)
     mt = np.asarray(traj.mpc_time)
     return {
-        "tracking": segment_tracking(traj.t, traj.com_vel, traj.scenario),
+        "tracking": segment_tracking(traj.t, traj.com_vel, traj.scenario, traj.v_ref),
         "min_zmp_margin_square_hull": float(m_sq.min()),
         "min_zmp_margin_point_polygon": float(m_pt.min()),
         "max_zmp_outside_point_polygon": float(max(0.0, -m_pt.min())),

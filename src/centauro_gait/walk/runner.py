@@ -11,10 +11,15 @@ support of its stance feet. At the first violation the walk stops and the failin
 not kept: its row would hold the jerk applied past the fall, and without it the executed
 motion ends at t_k ≤ the violation time, so no array holds motion after the fall. A QP
 without solution ends the walk the same way (``kind="solver"``) instead of raising.
+
+A command outside the planner's envelope is clipped by the planner (the plan's ``v_ref``);
+the walk stores both (``cmd``: the command as given, ``v_ref``: the clipped reference) and
+warns once per clipped segment (:class:`UserWarning`, also listed in ``extra["clipped"]``).
 """
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -40,7 +45,9 @@ class Trajectory(ExecutedTrajectory):
         params, scenario: The walk's parameters and scenario.
         solver: QP solver used.
         n_variables, n_inequalities, n_equalities: QP size of the first MPC iteration.
-        extra: Further summary entries (``planner``, ``partitions``).
+        extra: Further summary entries (``planner``, ``partitions``, ``clipped``: one
+            ``{"start" (s), "cmd" [vx, vy, wz], "v_ref" [vx, vy]}`` per segment whose command
+            the planner clipped, m/s and rad/s).
         fall: ``{"t" (s), "reason", "kind"}`` when the walk stopped early, else None. ``kind``
             ``"fall"``: the detector (:mod:`centauro_gait.walk.safety`) saw the first sign of a
             fall at ``t``; ``"solver"``: the QP of knot ``t`` had no solution. The arrays hold
@@ -114,6 +121,7 @@ def _run_scenario(scenario: Scenario, p: Params, mpc: Planner, progress: bool) -
     qp_size = (0, 0, 0)
     fall = None
     partitions: list[tuple[float, str]] = []  # (t, partition) at every change
+    clipped: list[dict] = []  # one entry per segment whose command was clipped
     for k in it:
         t = k * p.dt
         v = scenario.v_ref(t)
@@ -142,7 +150,9 @@ def _run_scenario(scenario: Scenario, p: Params, mpc: Planner, progress: bool) -
         rows["com_vel"].append(x[2:4])
         rows["com_acc"].append(x[4:6])
         rows["zmp"].append(Cz @ x)
-        rows["v_ref"].append(v)
+        rows["cmd"].append(np.array([v[0], v[1], 0.0]))  # wz = 0 until turning exists
+        rows["v_ref"].append(plan.v_ref)
+        _note_clip(scenario, t, v, plan.v_ref, clipped)
         rows["feet"].append(feet)
         rows["stance"].append(stance)
         rows["mpc_time"].append(plan.setup_time + plan.solve_time)
@@ -167,7 +177,39 @@ def _run_scenario(scenario: Scenario, p: Params, mpc: Planner, progress: bool) -
         n_inequalities=qp_size[1],
         n_equalities=qp_size[2],
         fall=fall,
-        extra={"planner": mpc.name, "partitions": partitions},
+        extra={"planner": mpc.name, "partitions": partitions, "clipped": clipped},
+    )
+
+
+def _segment_start(scenario: Scenario, t: float) -> float:
+    """Start (s) of the segment active at ``t`` (the rule of :meth:`Scenario.v_ref`)."""
+    start = scenario.segments[0].start
+    for s in scenario.segments:
+        if s.start <= t + 1e-9:
+            start = s.start
+    return float(start)
+
+
+def _note_clip(
+    scenario: Scenario, t: float, cmd: np.ndarray, v_ref: np.ndarray, clipped: list[dict]
+) -> None:
+    """Warn and append to ``clipped`` when the plan's ``v_ref`` is not ``cmd`` (once a segment)."""
+    if np.array_equal(np.asarray(v_ref, dtype=float), np.asarray(cmd, dtype=float)):
+        return
+    start = _segment_start(scenario, t)
+    if any(c["start"] == start for c in clipped):
+        return
+    entry = {
+        "start": start,
+        "cmd": [float(cmd[0]), float(cmd[1]), 0.0],
+        "v_ref": [float(v_ref[0]), float(v_ref[1])],
+    }
+    clipped.append(entry)
+    warnings.warn(
+        f"segment at {start:g} s: command [{cmd[0]:g}, {cmd[1]:g}] m/s is outside the envelope, "
+        f"clipped to [{v_ref[0]:g}, {v_ref[1]:g}] m/s",
+        UserWarning,
+        stacklevel=2,
     )
 
 
