@@ -7,6 +7,7 @@ import json
 import os
 import signal
 import sys
+import warnings
 from pathlib import Path
 
 from .exceptions import (
@@ -219,6 +220,13 @@ def _print_sim(out: Path, args: argparse.Namespace, fig: dict) -> None:
         )
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A warning as one line on stderr, above any progress bar: ``centauro-gait: warning: ...``."""
+    from tqdm import tqdm
+
+    tqdm.write(f"centauro-gait: warning: {message}", file=sys.stderr)
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse with the CLI's one-line errors (no usage block before them), exit status 2."""
 
@@ -330,7 +338,9 @@ def main(argv: list[str] | None = None) -> int:
         from threadpoolctl import threadpool_limits
 
         with threadpool_limits(limits=1, user_api="blas"):  # small matrices: see runner.py
-            return args.func(args)
+            with warnings.catch_warnings():
+                warnings.showwarning = _show_warning
+                return args.func(args)
     except (InfeasibleQPError, WbidError, IKSolverError) as exc:  # a solver failure
         _say(f"solver failure: {exc}")
         return EXIT_SOLVER
