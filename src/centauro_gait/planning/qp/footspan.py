@@ -10,6 +10,7 @@ footholds, linear whether they are data or variables. Structure: 4 pairs × 2M_P
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -39,9 +40,15 @@ class FootspanRows:
         """(lo, hi) of C v for the current feet (inactive rows: ±inf)."""
         off = self.F @ np.reshape(feet, 8)
         lo, hi = self.lo - off, self.hi - off
-        lo[~self.active] = -np.inf
-        hi[~self.active] = np.inf
+        if not self.all_active:
+            lo[~self.active] = -np.inf
+            hi[~self.active] = np.inf
         return lo, hi
+
+    @cached_property
+    def all_active(self) -> bool:
+        """Every row binds (the cached strategy keeps only those): no ±inf to set."""
+        return bool(self.active.all())
 
     def subset(self, rows: np.ndarray) -> FootspanRows:
         """The rows ``rows`` only (the cached strategy keeps the active ones)."""

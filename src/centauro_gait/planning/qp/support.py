@@ -53,8 +53,10 @@ class SupportGeometry:
         box_lo, box_hi: (2, 2) corners of the box rows of a fixed pair.
         normal: (2, 2) unit n_⊥ of p_b - p_a (any vector when p_a = p_b).
         n_lo, n_hi: (2,) bounds of the hexagon row (±inf when p_a = p_b).
+        half: (2,) δp/2, the half-sides of a foot square.
     """
 
+    half: np.ndarray
     box_lo: np.ndarray
     box_hi: np.ndarray
     normal: np.ndarray
@@ -101,6 +103,7 @@ def support_geometry(params: Params, pairs, feet: np.ndarray) -> SupportGeometry
     c3 = (normal * m).sum(axis=1)
     ext = 0.5 * np.abs(d) + half
     return SupportGeometry(
+        half=half,
         box_lo=m - ext,
         box_hi=m + ext,
         normal=normal,
@@ -117,12 +120,12 @@ def box_bounds(
     geom: SupportGeometry,
     feet: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(lo, hi) (r, 2) of the box rows of the supports (system s, fixed flag, cdat (r, 4))."""
-    half = 0.5 * np.asarray(params.delta_p)
+    """(lo, hi) (r, 2) of the box rows of the supports (system s, fixed flag (r,) or (r, 1),
+    cdat (r, 4))."""
     ct = cdat @ feet  # data part of the designated point
-    fixed = np.asarray(fixed)[:, None]
-    lo = np.where(fixed, geom.box_lo[system], ct - half)
-    hi = np.where(fixed, geom.box_hi[system], ct + half)
+    fixed = fixed if np.ndim(fixed) == 2 else np.asarray(fixed)[:, None]
+    lo = np.where(fixed, geom.box_lo[system], ct - geom.half)
+    hi = np.where(fixed, geom.box_hi[system], ct + geom.half)
     return lo, hi
 
 

@@ -269,7 +269,7 @@ class StructureCache:
             G_feet=G_fs[:, 2:10] + G_cen[:, 2:10] + self.G_reg_feet,
             g_nom=G_fs[:, 10],
             sup_s=sup_s,
-            sup_fixed=sup.fixed[sup_s, sup_k],
+            sup_fixed=sup.fixed[sup_s, sup_k][:, None],
             sup_cdat=sup.cdat[sup_s, sup_k],
             Mz=Mz,
             Mb=Mb,
