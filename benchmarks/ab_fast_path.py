@@ -1,0 +1,96 @@
+"""A/B timing of the default (cached) MPC path: this checkout against another commit, one process.
+
+    python benchmarks/ab_fast_path.py --old 9314fab [--rounds 6] [--scenario report]
+
+The package of ``--old`` is exported with ``git archive`` into a temporary directory as
+``centauro_gait_old`` (its imports are relative), so both versions run in the same process,
+alternating whole 60 s walks (old, new, new, old, ...): the same interpreter, the same minutes,
+the same CPU caches. Each walk replays the closed loop of the scenario with ``WalkingMPC.step``
+only (what a controller calls) and one BLAS thread. Prints the per-round medians, the pooled
+median / p95 / p99 of each side, and the per-round ratios new/old with their median. Pin it to
+one core (``taskset -c 1``) on a shared machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import tarfile
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def export_old(rev: str, into: Path) -> None:
+    """``src/centauro_gait`` of ``rev`` as ``into/centauro_gait_old``."""
+    tar = into / "old.tar"
+    with open(tar, "wb") as fh:
+        subprocess.run(
+            ["git", "-C", str(ROOT), "archive", rev, "src/centauro_gait"], stdout=fh, check=True
+        )
+    with tarfile.open(tar) as tf:
+        tf.extractall(into, filter="data")
+    (into / "src" / "centauro_gait").rename(into / "centauro_gait_old")
+
+
+def walk_times(mod, scenario, A, B) -> np.ndarray:
+    """Step times (ms) of one closed-loop walk of ``scenario`` with ``mod.WalkingMPC``."""
+    p = scenario.make_params()
+    mpc, x, out = mod.WalkingMPC(p), np.zeros(6), []
+    for k in range(int(round(scenario.duration / p.dt))):
+        t0 = time.perf_counter()
+        plan = mpc.step(x, scenario.v_ref(k * p.dt))
+        out.append(time.perf_counter() - t0)
+        x = A @ x + B @ plan.jerk[0]
+    return np.array(out) * 1e3
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--old", required=True, help="the commit to compare with")
+    ap.add_argument("--rounds", type=int, default=6)
+    ap.add_argument("--scenario", default="report")
+    args = ap.parse_args(argv)
+    from threadpoolctl import threadpool_limits
+
+    with tempfile.TemporaryDirectory() as tmp:
+        export_old(args.old, Path(tmp))
+        sys.path.insert(0, tmp)
+        import centauro_gait_old as old
+
+        import centauro_gait as new
+        from centauro_gait.planning.cart_table import discretize
+
+        sides = {
+            "old": (old, old.load_scenario(args.scenario)),
+            "new": (new, new.load_scenario(args.scenario)),
+        }
+        A, B = discretize(sides["new"][1].make_params().dt)
+        res: dict[str, list[np.ndarray]] = {"old": [], "new": []}
+        with threadpool_limits(1, "blas"):
+            for r in range(args.rounds):
+                for name in ("old", "new") if r % 2 == 0 else ("new", "old"):
+                    mod, sc = sides[name]
+                    res[name].append(walk_times(mod, sc, A, B))
+    for name, runs in res.items():
+        pooled = np.concatenate(runs)
+        meds = " ".join(f"{np.median(a):.3f}" for a in runs)
+        print(
+            f"{name}: round medians {meds} ms; pooled median {np.median(pooled):.3f}, "
+            f"p95 {np.percentile(pooled, 95):.3f}, p99 {np.percentile(pooled, 99):.3f} ms"
+        )
+    ratios = [np.median(a) / np.median(b) for a, b in zip(res["new"], res["old"], strict=True)]
+    print(
+        "new/old per round " + " ".join(f"{r:.3f}" for r in ratios),
+        f"; median ratio {np.median(ratios):.3f}",
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
