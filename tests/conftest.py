@@ -104,3 +104,15 @@ def random_segments(
         segs.append(Segment(round(t, 2), (0.12 * sp * np.cos(ang), 0.08 * sp * np.sin(ang))))
         t += rng.uniform(*gap)
     return segs
+
+
+def fake_joints(run_id: str, n: int = 4):
+    """A small ``JointTrajectory`` of ``n`` zero samples belonging to run ``run_id``."""
+    from centauro_gait.runs.joints import JointTrajectory
+
+    z = np.zeros
+    return JointTrajectory(
+        t=np.arange(n) * 1e-3, q=z((n, 9)), v=z((n, 8)), joint_names=("root_joint", "a", "b"),
+        com_ref=z((n, 3)), feet_ref=z((n, 4, 3)), com=z((n, 3)), feet=z((n, 4, 3)),
+        stance=np.ones((n, 4), bool), knee_distance=z((n, 4)), step_time=z(n), run_id=run_id,
+    )  # fmt: skip

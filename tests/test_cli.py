@@ -19,8 +19,9 @@ import pytest
 from centauro_gait import cli
 from centauro_gait.cli import main
 from centauro_gait.runs import manifest
-from centauro_gait.runs.joints import JointTrajectory, write_joints
+from centauro_gait.runs.joints import write_joints
 from centauro_gait.runs.trajectory import read_trajectory
+from conftest import fake_joints  # noqa: E402
 
 #: The console script of this interpreter (not a pyenv shim: SIGINT must reach Python).
 EXE = str(Path(sys.executable).parent / "centauro-gait")
@@ -48,15 +49,6 @@ def _err_line(capsys) -> str:
 
 def _walk(scenario, out, *extra) -> int:
     return main(["walk", "--scenario", str(scenario), "--out", str(out), "--quiet", *extra])
-
-
-def _joints(run_id: str, n: int = 4) -> JointTrajectory:
-    z = np.zeros
-    return JointTrajectory(
-        t=np.arange(n) * 1e-3, q=z((n, 9)), v=z((n, 8)), joint_names=("root_joint", "a", "b"),
-        com_ref=z((n, 3)), feet_ref=z((n, 4, 3)), com=z((n, 3)), feet=z((n, 4, 3)),
-        stance=np.ones((n, 4), bool), knee_distance=z((n, 4)), step_time=z(n), run_id=run_id,
-    )  # fmt: skip
 
 
 def _run(d: Path) -> dict:
@@ -138,7 +130,7 @@ def test_rewalk_sets_the_previous_run_aside_and_simulate_refuses_its_joints(
     out = tmp_path / "run"
     assert _walk(scenario, out) == 0
     first = _run(out)
-    write_joints(out, _joints(first["id"]))  # as 'ik' writes them, in the manifest
+    write_joints(out, fake_joints(first["id"]))  # as 'ik' writes them, in the manifest
     manifest.add_files(out, first["id"], ["joints.npz", "joints.csv"])
     for name in ("sim.npz", "sim.gif", "walk.gif"):
         (out / name).write_bytes(b"old")
@@ -185,9 +177,9 @@ def test_simulate_refuses_joints_changed_since_written(tmp_path, scenario, capsy
     out = tmp_path / "run"
     assert _walk(scenario, out, "--no-plots") == 0
     run = _run(out)
-    write_joints(out, _joints(run["id"]))
+    write_joints(out, fake_joints(run["id"]))
     manifest.add_files(out, run["id"], ["joints.npz"])
-    write_joints(out, _joints(run["id"], n=5))  # same run id, other content
+    write_joints(out, fake_joints(run["id"], n=5))  # same run id, other content
     assert main(["simulate", str(out), "--quiet", "--no-plots"]) == 2
     line = _err_line(capsys)
     assert "joints.npz" in line and "sha256 differs" in line

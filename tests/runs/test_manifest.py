@@ -8,16 +8,16 @@ import os
 import subprocess
 import sys
 
-import numpy as np
 import pytest
 
 from centauro_gait.exceptions import RunFileError
 from centauro_gait.planning.params import Params
 from centauro_gait.runs import manifest
-from centauro_gait.runs.joints import JointTrajectory, read_joints, write_joints
+from centauro_gait.runs.joints import read_joints, write_joints
 from centauro_gait.runs.summary import RunSummary, write_summary
 from centauro_gait.runs.trajectory import write_trajectory
 from centauro_gait.wholebody.scripted_crawl import scripted_crawl
+from conftest import fake_joints  # noqa: E402
 
 
 def _run_dir(d, duration: float = 0.5):
@@ -25,15 +25,6 @@ def _run_dir(d, duration: float = 0.5):
     write_trajectory(d, scripted_crawl(duration=duration))
     write_summary(d, RunSummary(params=Params().to_dict()))
     return json.loads((d / "summary.json").read_text())["run"]
-
-
-def _joints(run_id: str, n: int = 4) -> JointTrajectory:
-    z = np.zeros
-    return JointTrajectory(
-        t=np.arange(n) * 1e-3, q=z((n, 9)), v=z((n, 8)), joint_names=("root_joint", "a", "b"),
-        com_ref=z((n, 3)), feet_ref=z((n, 4, 3)), com=z((n, 3)), feet=z((n, 4, 3)),
-        stance=np.ones((n, 4), bool), knee_distance=z((n, 4)), step_time=z(n), run_id=run_id,
-    )  # fmt: skip
 
 
 def test_new_summary_gets_a_run_with_the_trajectory_hash(tmp_path):
@@ -47,7 +38,7 @@ def test_new_summary_gets_a_run_with_the_trajectory_hash(tmp_path):
 
 def test_derived_files_join_the_run(tmp_path):
     run = _run_dir(tmp_path)
-    write_joints(tmp_path, _joints(run["id"]))
+    write_joints(tmp_path, fake_joints(run["id"]))
     manifest.add_files(tmp_path, run["id"], ["joints.npz", "joints.csv"])
     assert read_joints(tmp_path).run_id == run["id"]
     man = manifest.check_files(
@@ -63,7 +54,7 @@ def test_checks_refuse_files_of_another_run(tmp_path):
     a.mkdir(), b.mkdir()
     run_a = _run_dir(a, 0.5)
     _run_dir(b, 0.6)
-    write_joints(a, _joints(run_a["id"]))
+    write_joints(a, fake_joints(run_a["id"]))
     manifest.add_files(a, run_a["id"], ["joints.npz"])
     # a trajectory of another run beside a's summary
     (a / "trajectory.npz").write_bytes((b / "trajectory.npz").read_bytes())

@@ -127,10 +127,6 @@ class WalkingMPC(RecedingPlanner):
     def qp_size(self) -> tuple[int, int, int]:
         return self.strategy.qp_size
 
-    @qp_size.setter
-    def qp_size(self, value) -> None:  # set by RecedingPlanner.__init__
-        pass
-
     def _make_maps(self):
         return build_maps(self.params)
 

@@ -97,7 +97,6 @@ class RecedingPlanner:
         self.k = 0
         self.last_plan: Plan | None = None
         self._landed: set[tuple[int, int]] = set()
-        self.qp_size = (0, 0, 0)
 
     def _make_maps(self):  # pragma: no cover - abstract
         """Prediction maps of the planner's QP (:func:`~.qp.layout.build_maps`)."""

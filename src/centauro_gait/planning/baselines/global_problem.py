@@ -301,5 +301,8 @@ def plan_from_global(problem, w: np.ndarray, **info) -> Plan:
 class BaselinePlanner(RecedingPlanner):
     """A baseline planner: receding-horizon bookkeeping on the global objective's maps."""
 
+    #: (variables, one-sided inequalities, equalities) of the last problem (set by ``step``).
+    qp_size: tuple[int, int, int] = (0, 0, 0)
+
     def _make_maps(self):
         return build_maps(objective_params(self.params))

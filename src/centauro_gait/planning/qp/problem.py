@@ -49,13 +49,9 @@ class LsqTerm:
         """(r, n) W L (computed once)."""
         return self.L * self.w[:, None]
 
-    def weighted(self) -> np.ndarray:
-        """(r, n) W L."""
-        return self.WL
-
     def hessian(self) -> np.ndarray:
         """(n, n) LᵀWL."""
-        return self.L.T @ self.weighted()
+        return self.L.T @ self.WL
 
     def residual(self, v_ref: np.ndarray, feet: np.ndarray) -> np.ndarray:
         """(r,) ρ for this iteration's data."""
@@ -70,7 +66,7 @@ class LsqTerm:
 
     def gradient(self, v_ref: np.ndarray, feet: np.ndarray) -> np.ndarray:
         """(n,) LᵀWρ."""
-        return self.weighted().T @ self.residual(v_ref, feet)
+        return self.WL.T @ self.residual(v_ref, feet)
 
     def gradient_map(self) -> np.ndarray:
         """(n, 11) G with LᵀWρ = G [v_ref; vec(feet); 1]."""
@@ -81,7 +77,7 @@ class LsqTerm:
             R[:, 2:10] = self.Rf
         if self.r0 is not None:
             R[:, 10] = self.r0
-        return self.weighted().T @ R
+        return self.WL.T @ R
 
 
 def lsq_term(name: str, L, w, Rv=None, Rf=None, r0=None) -> LsqTerm:

@@ -35,7 +35,7 @@ from ..qp.footsteps import (
 from ..qp.layout import Maps
 from ..qp.point_polygon import point_sets
 from ..qp.problem import N_DATA, LsqTerm
-from ..qp.support import SupportStructure, centring_term, support_structure
+from ..qp.support import centring_term, support_structure
 from ..qp.tracking import terminal_capturability, velocity_tracking
 from .reduction import nullspace_reduction
 
@@ -56,8 +56,8 @@ class Structure:
     Attributes:
         S, Hb: ``[K | V_b]`` and V_bᵀ H V_b (:func:`.reduction.nullspace_reduction`).
         pairs: (2, 2) legs of the auxiliary pairs (partition in use).
-        footsteps, support: the family structures the rows come from; footspan: the rows
-            of (26) in use.
+        footsteps: the (24) rows the lead part of G comes from; footspan: the rows of (26)
+            in use.
         WL_fs: (2, n, r) weighted footstep rows per axis (for the lead part of G, per phase).
         G_feet, g_nom: (n, 8), (n,) the feet and constant columns of G.
         sup_s, sup_fixed, sup_cdat: system, fixed flag and current-feet weights of the supports
@@ -76,7 +76,6 @@ class Structure:
     Hb: np.ndarray
     pairs: np.ndarray
     footsteps: FootstepRows
-    support: SupportStructure
     footspan: FootspanRows
     WL_fs: np.ndarray
     G_feet: np.ndarray
@@ -263,7 +262,6 @@ class StructureCache:
             Hb=Hb,
             pairs=np.array(phase.pairs),
             footsteps=fs_rows,
-            support=sup,
             footspan=fsp.subset(act),
             WL_fs=np.ascontiguousarray(fs_term.WL.reshape(-1, 2, self.n).transpose(1, 2, 0)),
             G_feet=G_fs[:, 2:10] + G_cen[:, 2:10] + self.G_reg_feet,
