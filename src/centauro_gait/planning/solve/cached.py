@@ -21,11 +21,11 @@ from __future__ import annotations
 
 import math
 import time
-from collections import OrderedDict
 from dataclasses import dataclass
 
 import daqp
 import numpy as np
+from scipy.linalg import blas
 
 from ...exceptions import InfeasibleQPError, QPDiagnostics
 from ..params import Params
@@ -35,6 +35,7 @@ from ..qp.point_polygon import mask_legs, polygon_halfplanes
 from ..qp.problem import QP
 from ..qp.support import SupportGeometry, box_bounds, support_geometry
 from .backends import VIOLATION_TOL
+from .reduction import left_mul_t
 from .structure import FAMILY_CODES, Structure, StructureCache
 
 #: What DAQP reads as an infinite bound.
@@ -42,6 +43,8 @@ DAQP_INF = 1e30
 _ACTIVE, _LOWER = 1, 2
 #: DAQP settings of the cached path (its defaults; iter_limit bounds a runaway warm start).
 DAQP_SETTINGS = {"primal_tol": 1e-9, "dual_tol": 1e-12, "iter_limit": 2000}
+#: Gradient maps memoised per structure (phase-cache templates sharing it; 2 in a steady walk).
+TEMPLATES_PER_STRUCTURE = 8
 
 
 @dataclass
@@ -76,10 +79,11 @@ class CachedQPSolver:
         self.A = sc.A
         self.eye = np.eye(self.n - 6)  # the reduced least-distance Hessian
         self.zero_f = np.zeros(self.n - 6)
-        self._tpl: OrderedDict = OrderedDict()
         self._lam: np.ndarray | None = None
         self._geom: tuple | None = None  # (feet key, SupportGeometry, polygons {mask: (N, d)})
         self._solved_feet: bytes | None = None
+        self._Mz = np.empty((0, self.n - 6))  # rows handed to DAQP (grown on demand)
+        self._Mb = np.empty((0, 6))
         self.last: dict | None = None
 
     @property
@@ -90,20 +94,24 @@ class CachedQPSolver:
     def misses(self) -> int:
         return self.structures.misses
 
-    def _template_maps(self, st: Structure, phase: GaitPhase, template) -> tuple:
-        """(G, Sᵀ G) of the phase, memoised per phase-cache template (``None``: not)."""
+    def _template_maps(self, st: Structure, phase: GaitPhase, template) -> np.ndarray:
+        """W = [R⁻ᵀ Nᵀ G; V₀ᵀ G] (n, 11) of the phase, memoised in ``st`` per phase-cache
+        template (``None``: not); the memo goes with the structure when the LRU drops it."""
         if template is not None:
-            hit = self._tpl.get(template)
-            if hit is not None and hit[0] is st:
-                self._tpl.move_to_end(template)
-                return hit[1], hit[2]
+            W = st.templates.get(template)
+            if W is not None:
+                return W
         G = self.structures.gradient_map(st, phase)
-        W = st.S.T @ G
+        ns = self.structures.ns
+        W = np.empty((self.n, G.shape[1]))
+        Gt = G.T
+        W[: self.n - 6] = left_mul_t(st.Rinv, ns.rows_n(Gt).T)
+        W[self.n - 6 :] = ns.rows_v0(Gt).T
         if template is not None:
-            self._tpl[template] = (st, G, W)
-            if len(self._tpl) > 4 * self.structures.cache_size:
-                self._tpl.popitem(last=False)
-        return G, W
+            if len(st.templates) >= TEMPLATES_PER_STRUCTURE:
+                st.templates.pop(next(iter(st.templates)))
+            st.templates[template] = W
+        return W
 
     def _feet_data(self, st: Structure, feet: np.ndarray) -> tuple[bytes, SupportGeometry, dict]:
         """Support geometry and point polygons of the current feet (new at touchdowns only)."""
@@ -117,8 +125,23 @@ class CachedQPSolver:
                 polys[mask] = polygon_halfplanes(feet[mask_legs(mask)], self.params.zmp_margin)
         return self._geom
 
-    def _rows_and_bounds(self, st: Structure, feet: np.ndarray) -> None:
-        """Fill the feet-dependent rows and every bound of ``st``'s buffers."""
+    def _buffers(self, st: Structure) -> tuple[np.ndarray, np.ndarray]:
+        """(Mz, Mb) (m_r, n-6), (m_r, 6): the solver's row buffers for ``st``, static rows
+        copied in (one buffer per solver, not per structure: the feet rows are rewritten every
+        iteration anyway)."""
+        m = st.n_rows
+        if self._Mz.shape[0] < m:
+            self._Mz = np.empty((m + 64, self.n - 6))
+            self._Mb = np.empty((m + 64, 6))
+        Mz, Mb = self._Mz[:m], self._Mb[:m]
+        ms = st.Mz_static.shape[0]
+        Mz[:ms] = st.Mz_static
+        Mb[:ms] = st.Mb_static
+        return Mz, Mb
+
+    def _rows_and_bounds(self, st: Structure, feet: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(Mz, Mb) of ``st`` with the feet-dependent rows, and every bound of ``st``."""
+        Mz, Mb = self._buffers(st)
         _, geom, polys = self._feet_data(st, feet)
         n_sup = len(st.sup_s)
         lo, hi = box_bounds(self.params, st.sup_s, st.sup_fixed, st.sup_cdat, geom, feet)
@@ -129,16 +152,17 @@ class CachedQPSolver:
         if len(hs):
             nrm = geom.normal[hs]
             hr = st.hex_rows
-            np.matmul(nrm[:, None, :], st.hex_Z, out=st.Mz[hr][:, None, :])
-            np.matmul(nrm[:, None, :], st.hex_B, out=st.Mb[hr][:, None, :])
+            np.matmul(nrm[:, None, :], st.hex_Z, out=Mz[hr][:, None, :])
+            np.matmul(nrm[:, None, :], st.hex_B, out=Mb[hr][:, None, :])
             st.lo[hr] = geom.n_lo[hs]
             st.hi[hr] = geom.n_hi[hs]
         for r0, mask, ne, P, TZ, TB in st.pt_groups:
             r1 = r0 + ne * P
             N, d = polys[mask]  # (ne, 2), (ne,)
-            np.matmul(N, TZ, out=st.Mz[r0:r1].reshape(ne, -1))
-            np.matmul(N, TB, out=st.Mb[r0:r1].reshape(ne, -1))
+            np.matmul(N, TZ, out=Mz[r0:r1].reshape(ne, -1))
+            np.matmul(N, TB, out=Mb[r0:r1].reshape(ne, -1))
             st.hi[r0:r1] = np.repeat(d, P)
+        return Mz, Mb
 
     def _warm_sense(self, st: Structure) -> np.ndarray | None:
         """DAQP ``sense`` from the previous multipliers moved one knot earlier (knot k now is
@@ -174,16 +198,15 @@ class CachedQPSolver:
         v_ref = np.asarray(v_ref, dtype=float)
         b = np.array(x0, dtype=float)
         st, hit = self.structures.get(phase, key)
-        G, W = self._template_maps(st, phase, template)
+        W = self._template_maps(st, phase, template)
         zv = np.empty(11)
         zv[0:2] = v_ref
         zv[2:10] = feet.reshape(8)
         zv[10] = 1.0
-        sw = W @ zv  # [Kᵀ g; V_bᵀ g]
+        sw = W @ zv  # [R⁻ᵀ Nᵀ g; V₀ᵀ g]
         nz = self.n - 6
-        wz = sw[:nz]
-        self._rows_and_bounds(st, feet)
-        Mz, Mb = st.Mz, st.Mb
+        wz = sw[:nz] + st.Wb @ b
+        Mz, Mb = self._rows_and_bounds(st, feet)
         # C v = Mz (z - w_z) + Mb b: bounds on Mz z
         shift = Mz @ wz - Mb @ b
         dl = np.maximum(st.lo + shift, -DAQP_INF)
@@ -202,7 +225,7 @@ class CachedQPSolver:
             sense[:] = 0
             z, _, flag, info = self._daqp(Mz, dl, du, sense)
         elapsed = time.perf_counter() - t_solve
-        self.last = dict(st=st, phase=phase, G=G, zv=zv, b=b, feet=feet)
+        self.last = dict(st=st, phase=phase, zv=zv, b=b, feet=feet, Mz=Mz, Mb=Mb)
         zz = float(z @ z)
         ok = flag >= 1 and math.isfinite(zz)
         if ok:
@@ -211,7 +234,7 @@ class CachedQPSolver:
             worst = max(
                 float((st.lo - Cv).max(initial=-np.inf)), float((Cv - st.hi).max(initial=-np.inf))
             )
-            x = st.S[:, :nz] @ zeta + st.S[:, nz:] @ b
+            x = self.structures.ns.to_v(blas.dtrmv(st.Rinv, zeta), b)
             eq = float(np.abs(self.A @ x - b).max())
             ok = worst <= VIOLATION_TOL and eq <= VIOLATION_TOL
         if not ok:
@@ -232,7 +255,7 @@ class CachedQPSolver:
         lam[st.row_id] = info["lam"]
         self._lam = lam
         self._solved_feet = self._geom[0]
-        # ½vᵀHv + gᵀv = ½‖z‖² - ½‖w_z‖² + ½bᵀ(V_bᵀHV_b)b + (V_bᵀg)ᵀb
+        # ½vᵀHv + gᵀv = ½‖z‖² - ½‖w‖² + ½bᵀ(V₀ᵀHV₀)b + (V₀ᵀg)ᵀb
         obj = 0.5 * (zz - float(wz @ wz)) + 0.5 * float(b @ st.Hb @ b) + float(sw[nz:] @ b)
         return CachedResult(
             x=x,
@@ -262,8 +285,9 @@ class CachedQPSolver:
     def assemble_qp(self) -> QP:
         """The last iteration's QP in the original form and layout of ``build_qp``.
 
-        Built back from what DAQP was given: ``C = [C K | C V_b] S⁻¹`` row by row at the
-        structural row indices, so comparing it with ``build_qp`` checks the reduced data.
+        Built back from what DAQP was given: ``C = (C N) Nᵀ + (C V₀) A`` with
+        ``C N = (C N R⁻¹) R`` row by row at the structural row indices, so comparing it with
+        ``build_qp`` checks the reduced data.
         The point-contact half-planes of one polygon may come in another order than in
         ``build_qp`` (the same set of rows).
         """
@@ -276,14 +300,14 @@ class CachedQPSolver:
         l = np.full(self.m, -np.inf)
         u = np.full(self.m, np.inf)
         ids = st.row_id
-        CS = np.hstack([st.Mz, st.Mb])
-        C[ids] = np.linalg.solve(st.S.T, CS.T).T
+        R = np.linalg.inv(st.Rinv)
+        C[ids] = self.structures.ns.rows_back(self.last["Mz"] @ R, self.last["Mb"], self.A)
         l[ids], u[ids] = st.lo, st.hi
         # rows whose bounds are both infinite carry no constraint: zero them like build_qp
         C[~(np.isfinite(l) | np.isfinite(u))] = 0.0
         return QP(
             H=H,
-            g=self.last["G"] @ self.last["zv"],
+            g=self.structures.gradient_map(st, phase) @ self.last["zv"],
             C=C,
             l=l,
             u=u,

@@ -16,7 +16,7 @@ from the current feet (hexagon rows n_⊥ and point-contact half-planes).
 from __future__ import annotations
 
 from collections import OrderedDict
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -26,18 +26,17 @@ from ..qp.build import constant_terms
 from ..qp.consistency import consistency
 from ..qp.footspan import FootspanRows, footspan_rows, n_footspan_rows
 from ..qp.footsteps import (
-    FootstepRows,
     foothold_regularisation,
     footstep_rows,
     footstep_term,
-    lead_of_rows,
+    lead_times,
 )
 from ..qp.layout import Maps
 from ..qp.point_polygon import point_sets
 from ..qp.problem import N_DATA, LsqTerm
 from ..qp.support import centring_term, support_structure
 from ..qp.tracking import terminal_capturability, velocity_tracking
-from .reduction import nullspace_reduction
+from .reduction import Nullspace, cholesky_inverse, left_mul_t, right_mul
 
 #: Constraint family codes of the rows handed to DAQP.
 FAMILY_CODES = ("zmp_A", "zmp_B", "zmp_point", "footspan")
@@ -47,44 +46,59 @@ FAMILY_CODES = ("zmp_A", "zmp_B", "zmp_point", "footspan")
 class Structure:
     """Everything of one gait structure that does not change between iterations.
 
-    The QP is solved in the reduced variables z (n - 6): v = K (z - w_z) + V_b b. Rows handed to
-    DAQP, in this order (rows that carry no constraint are left out): the box rows (e_x, e_y)
-    of the auxiliary supports in use, the footspan rows in use, the hexagon rows n_⊥ of the
-    fixed pairs, the half-planes of each point-contact polygon in use (edge-major over its
-    points). ``row_id`` gives each its index in the structural layout of ``build_qp``.
+    The QP is solved in the reduced variables z (n - 6) of :mod:`.reduction`:
+    v = N R⁻¹ (z - w) + V₀ b with w = W_g [v_ref; feet; 1] + W_b b. Rows handed to DAQP, in
+    this order (rows that carry no constraint are left out): the box rows (e_x, e_y) of the
+    auxiliary supports in use, the footspan rows in use, the hexagon rows n_⊥ of the fixed
+    pairs, the half-planes of each point-contact polygon in use (edge-major over its points).
+    ``row_id`` gives each its index in the structural layout of ``build_qp``.
 
     Attributes:
-        S, Hb: ``[K | V_b]`` and V_bᵀ H V_b (:func:`.reduction.nullspace_reduction`).
+        Rinv: (n-6, n-6) inverse of the upper Cholesky factor R of Nᵀ H N (Fortran order).
+        Hb, Wb: V₀ᵀ H V₀ (6, 6) and R⁻ᵀ Nᵀ H V₀ (n-6, 6), the b-parts of the objective and of w.
         pairs: (2, 2) legs of the auxiliary pairs (partition in use).
-        footsteps: the (24) rows the lead part of G comes from; footspan: the rows of (26)
-            in use.
-        WL_fs: (2, n, r) weighted footstep rows per axis (for the lead part of G, per phase).
+        fs_mask, fs_k, fs_pred, fs_col: the (24) rows the lead part of G comes from (mask
+            (M, 4), knot index of each row pair, the pairs on a predicted foothold and its x
+            column); footspan: the rows of (26) in use.
         G_feet, g_nom: (n, 8), (n,) the feet and constant columns of G.
         sup_s, sup_fixed, sup_cdat: system, fixed flag and current-feet weights of the supports
             in use (box rows).
-        Mz, Mb: (m_r, n-6), (m_r, 6) rows C K and C V_b (static ones filled here, the
-            feet-dependent ones per iteration); lo, hi: (m_r,) bound buffers.
+        rows_z, rows_b: (m_t, n-6), (m_t, 6) every reduced source row C N R⁻¹, C V₀ (boxes,
+            footspan, then per polygon the x and the y rows of its points): the arrays that
+            the following views share.
+        Mz_static, Mb_static: (m_s, n-6), (m_s, 6) rows C N R⁻¹ and C V₀ of the static rows
+            (boxes, footspan); the feet-dependent rows after them are written per iteration
+            into the solver's buffers (:class:`.cached.CachedQPSolver`); n_rows: m_r, all rows;
+            lo, hi: (m_r,) bound buffers.
         fsp_rows: rows of the footspan block.
-        hex_rows, hex_s, hex_Z, hex_B: hexagon rows, their system and (Ls K, Ls V_b) maps.
-        pt_groups: per polygon (first row, leg bitmask, edges, points, Z K (2, P(n-6)),
-            Z V_b (2, P 6)); pt_uniq: the bitmasks.
+        hex_rows, hex_s, hex_Z, hex_B: hexagon rows, their system and (Ls N R⁻¹, Ls V₀) maps
+            (views of the first box rows: the boxes of fixed pairs come first).
+        pt_groups: per polygon (first row, leg bitmask, edges, points, (Z N R⁻¹) (2, P(n-6)),
+            (Z V₀) (2, P 6)); pt_uniq: the bitmasks.
         row_id, family, warm_src: structural index, family code and the structural index one
             knot later (shifted warm start) of every row.
+        templates: the solver's memo of the reduced gradient map per phase-cache template.
     """
 
-    S: np.ndarray
+    Rinv: np.ndarray
     Hb: np.ndarray
+    Wb: np.ndarray
     pairs: np.ndarray
-    footsteps: FootstepRows
+    fs_mask: np.ndarray
+    fs_k: np.ndarray
+    fs_pred: np.ndarray
+    fs_col: np.ndarray
     footspan: FootspanRows
-    WL_fs: np.ndarray
     G_feet: np.ndarray
     g_nom: np.ndarray
     sup_s: np.ndarray
     sup_fixed: np.ndarray
     sup_cdat: np.ndarray
-    Mz: np.ndarray
-    Mb: np.ndarray
+    rows_z: np.ndarray
+    rows_b: np.ndarray
+    Mz_static: np.ndarray
+    Mb_static: np.ndarray
+    n_rows: int
     lo: np.ndarray
     hi: np.ndarray
     fsp_rows: slice
@@ -97,6 +111,7 @@ class Structure:
     row_id: np.ndarray
     family: np.ndarray
     warm_src: np.ndarray
+    templates: dict = field(default_factory=dict)
 
 
 class StructureCache:
@@ -127,6 +142,11 @@ class StructureCache:
         G_reg = reg.gradient_map()
         self.G_reg_v, self.G_reg_feet = G_reg[:, 0:2], G_reg[:, 2:10]
         self.A, _ = consistency(params, lay, np.zeros(6))
+        self.ns = Nullspace.of(params.alpha)
+        Zp = maps.Zpoints.reshape(4 * M, 2, n)  # point (k, q) of (12): x and y rows
+        self.Zp_n = np.stack([self.ns.rows_n(Zp[:, ax]) for ax in range(2)])  # (2, 4M, n-6)
+        self.Zp_v0 = np.stack([self.ns.rows_v0(Zp[:, ax]) for ax in range(2)])  # (2, 4M, 6)
+        self.X_com = np.ascontiguousarray(maps.X[1:, 0:2].reshape(M, 2 * n))  # c_k, knots 1..M
         self.point = params.support in ("point", "hybrid")
         self.n_sup, self.n_pt = 3 * M, (16 * M if self.point else 0)
         fam, r = {}, 0
@@ -189,12 +209,27 @@ class StructureCache:
         Gv = -(self.WL_vel @ walk).T
         Gv -= float(phase.walking[-1]) * self.WL_term.T
         Gv += self.G_reg_v
-        if self.params.footstep_lead and st.WL_fs.shape[-1]:  # R_v = -τ I of (24)
-            Gv -= (st.WL_fs @ lead_of_rows(self.params, phase, st.footsteps)).T
+        if self.params.footstep_lead and len(st.fs_k):  # R_v = -τ I of (24)
+            Gv -= self.lead_columns(st, lead_times(phase)[st.fs_mask])
         G[:, 0:2] = Gv
         G[:, 2:10] = st.G_feet
         G[:, 10] = st.g_nom
         return G
+
+    def lead_columns(self, st: Structure, tau: np.ndarray) -> np.ndarray:
+        """(n, 2) Σ_r τ_r (W L)_r of the footstep rows (24) of ``st``, per axis.
+
+        A row pair of (24) is L = p_{j,i(k)} - c_k (the foothold part only on a predicted
+        foothold, :func:`~centauro_gait.planning.qp.footsteps.footstep_rows`), weighted by
+        w_footstep: the sum is -w Σ_k τ̄_k X_k[0:2] (τ̄_k: τ summed over the legs of knot k)
+        plus w τ_r at the columns of the predicted footholds, without storing the rows.
+        """
+        tb = np.bincount(st.fs_k, weights=tau, minlength=self.M)
+        out = -(tb @ self.X_com).reshape(2, self.n)
+        tp = tau[st.fs_pred]
+        np.add.at(out[0], st.fs_col, tp)
+        np.add.at(out[1], st.fs_col + 1, tp)
+        return self.params.w_footstep * out.T
 
     def hessian_of(self, phase: GaitPhase) -> np.ndarray:
         """H of the structure of ``phase`` (for inspection)."""
@@ -203,54 +238,72 @@ class StructureCache:
         return self.hessian(footstep_term(p, maps, phase), centring_term(p, sup))
 
     def build(self, phase: GaitPhase) -> Structure:
-        """The structure of ``phase``: families, Hessian, reduction and the reduced rows."""
-        p, maps = self.params, self.maps
+        """The structure of ``phase``: families, Hessian, its factor and the reduced rows."""
+        p, maps, ns = self.params, self.maps, self.ns
         fs_rows = footstep_rows(p, maps, phase)
         sup = support_structure(p, maps, phase)
         fsp = self.footspan(phase.footspan_combos)
         sets = point_sets(p, phase) if self.point else np.zeros((self.M, 4), dtype=np.int64)
         fs_term = footstep_term(p, maps, phase, fs_rows, lead=False)
         cen_term = centring_term(p, sup)
-        S, Hb = nullspace_reduction(self.hessian(fs_term, cen_term), self.A)
+        H = self.hessian(fs_term, cen_term)
+        R = cholesky_inverse(ns.hessian_y(H))  # R⁻¹
+        HV0t = ns.rows_v0(H).T  # (H V₀)ᵀ = V₀ᵀ H (6, n)
+        Hb = ns.rows_v0(HV0t)
+        Wb = left_mul_t(R, ns.rows_n(HV0t).T)
         G_fs, G_cen = fs_term.gradient_map(), cen_term.gradient_map()
-        return self._rows(phase, S, Hb, fs_rows, sup, fsp, sets, fs_term, G_fs, G_cen)
+        return self._rows(phase, (R, Hb, Wb), fs_rows, sup, fsp, sets, G_fs, G_cen)
 
-    def _rows(self, phase, S, Hb, fs_rows, sup, fsp, sets, fs_term, G_fs, G_cen) -> Structure:
-        """The rows in use, in DAQP order, transformed by S in one product."""
+    def _rows(self, phase, red, fs_rows, sup, fsp, sets, G_fs, G_cen) -> Structure:
+        """The rows in use, in DAQP order, reduced by one triangular product."""
         M, n, nz, fam = self.M, self.n, self.n - 6, self.families
-        sup_s, sup_k = np.nonzero(~sup.skip[None, :].repeat(2, axis=0))
+        R, Hb, Wb = red
+        use = ~sup.skip[None, :].repeat(2, axis=0)
+        # boxes in use, those of fixed pairs first: the hexagon rows' maps are then a view
+        s_all, k_all = np.nonzero(use)
+        order = np.argsort(~sup.fixed[s_all, k_all], kind="stable")
+        sup_s, sup_k = s_all[order], k_all[order]
         act = np.flatnonzero(fsp.active)
-        hs, hk = np.nonzero(sup.fixed)
+        h = int(np.count_nonzero(sup.fixed))
         pt_idx = np.flatnonzero(sets.ravel()) if self.point else np.zeros(0, dtype=int)
         masks = sets.ravel()[pt_idx]
         uniq = sorted(set(masks.tolist()))
         groups_idx = [pt_idx[masks == u] for u in uniq]  # points per polygon
-        Zp = self.maps.Zpoints.reshape(4 * M, 2, n)
-        src = np.concatenate(
-            [sup.Ls[sup_s, sup_k].reshape(-1, n), fsp.C[act], sup.Ls[hs, hk].reshape(-1, n)]
-            + [Zp[g].reshape(-1, n) for g in groups_idx]
-        )
-        T = src @ S
-        n_static = 2 * len(sup_s) + len(act)
-        r = n_static + 2 * len(hs)
-        hex_T = T[n_static:r].reshape(len(hs), 2, n)
-        pt_groups, pt_ids, rows_out = [], [], r - len(hs)
-        for g, u in zip(groups_idx, uniq, strict=True):
+        B2, F = 2 * len(sup_s), len(act)
+        r = B2 + F  # source rows: boxes, footspan, then per polygon x rows and y rows
+        CN = np.empty((r + 2 * sum(len(g) for g in groups_idx), nz))
+        CV = np.empty((CN.shape[0], 6))
+        ns = self.ns
+        Ls = sup.Ls[sup_s, sup_k].reshape(-1, n)
+        ns.rows_n(Ls, out=CN[:B2])
+        CV[:B2] = ns.rows_v0(Ls)
+        ns.rows_n(fsp.C[act], out=CN[B2:r])
+        CV[B2:r] = ns.rows_v0(fsp.C[act])
+        spans = []
+        for g in groups_idx:
+            P = len(g)
+            for ax in range(2):
+                np.take(self.Zp_n[ax], g, axis=0, out=CN[r + ax * P : r + (ax + 1) * P])
+                np.take(self.Zp_v0[ax], g, axis=0, out=CV[r + ax * P : r + (ax + 1) * P])
+            spans.append((r, P))
+            r += 2 * P
+        TZ_all = right_mul(R, CN)
+        n_static = B2 + F
+        hs, hk = sup_s[:h], sup_k[:h]  # the fixed boxes, in their row order
+        pt_groups, pt_ids, rows_out = [], [], n_static + h
+        for g, u, (r, P) in zip(groups_idx, uniq, spans, strict=True):
             ne = bin(int(u)).count("1")
             if ne < 3:
                 raise RuntimeError("internal: a point-contact polygon of fewer than 3 feet")
-            P = len(g)
-            Tg = T[r : r + 2 * P].reshape(P, 2, n).transpose(1, 0, 2)  # (2, P, n)
-            r += 2 * P
-            TZ = np.ascontiguousarray(Tg[..., :nz]).reshape(2, P * nz)
-            TB = np.ascontiguousarray(Tg[..., nz:]).reshape(2, P * 6)
+            TZ, TB = TZ_all[r : r + 2 * P].reshape(2, -1), CV[r : r + 2 * P].reshape(2, -1)
             pt_groups.append((rows_out, int(u), ne, P, TZ, TB))
             rows_out += ne * P
             pt_ids.append(
                 (fam["zmp_point"].start + 4 * g[None, :] + np.arange(ne)[:, None]).ravel()
             )
-        Mz, Mb = np.empty((rows_out, nz)), np.empty((rows_out, 6))  # feet rows: per iteration
-        Mz[:n_static], Mb[:n_static] = T[:n_static, :nz], T[:n_static, nz:]
+        Mz, Mb = TZ_all[:n_static], CV[:n_static]  # feet rows: per iteration
+        mk, mj = np.nonzero(fs_rows.mask)
+        pred = np.flatnonzero(fs_rows.predicted[mk, mj])
         # structural ids: support rows s*3M + 3k + r, points base + 4 (4k + q) + e
         sup_id = (sup_s[:, None] * 3 * M + 3 * sup_k[:, None] + np.arange(2)[None, :]).ravel()
         ids = [sup_id, fam["footspan"].start + act, hs * 3 * M + 3 * hk + 2] + pt_ids
@@ -258,26 +311,32 @@ class StructureCache:
         codes += [np.full(len(i), 2) for i in pt_ids]
         row_id = np.concatenate(ids).astype(np.int64)
         return Structure(
-            S=S,
+            Rinv=R,
             Hb=Hb,
+            Wb=Wb,
             pairs=np.array(phase.pairs),
-            footsteps=fs_rows,
+            fs_mask=fs_rows.mask,
+            fs_k=mk,
+            fs_pred=pred,
+            fs_col=fs_rows.col[mk[pred], mj[pred]],
             footspan=fsp.subset(act),
-            WL_fs=np.ascontiguousarray(fs_term.WL.reshape(-1, 2, self.n).transpose(1, 2, 0)),
             G_feet=G_fs[:, 2:10] + G_cen[:, 2:10] + self.G_reg_feet,
             g_nom=G_fs[:, 10],
             sup_s=sup_s,
             sup_fixed=sup.fixed[sup_s, sup_k][:, None],
             sup_cdat=sup.cdat[sup_s, sup_k],
-            Mz=Mz,
-            Mb=Mb,
+            rows_z=TZ_all,
+            rows_b=CV,
+            Mz_static=Mz,
+            Mb_static=Mb,
+            n_rows=rows_out,
             lo=np.full(rows_out, -np.inf),
             hi=np.full(rows_out, np.inf),
             fsp_rows=slice(2 * len(sup_s), n_static),
             hex_rows=slice(n_static, n_static + len(hs)),
             hex_s=hs,
-            hex_Z=np.ascontiguousarray(hex_T[..., :nz]),
-            hex_B=np.ascontiguousarray(hex_T[..., nz:]),
+            hex_Z=Mz[: 2 * h].reshape(h, 2, nz),
+            hex_B=Mb[: 2 * h].reshape(h, 2, 6),
             pt_groups=tuple(pt_groups),
             pt_uniq=tuple(int(u) for u in uniq),
             row_id=row_id,
