@@ -67,11 +67,14 @@ class CachedQPSolver:
     Args:
         params: Planner parameters.
         maps: Constant prediction maps (:func:`centauro_gait.planning.qp.layout.build_maps`).
-        cache_size: Gait structures kept (least recently used dropped).
+        cache_size: Gait structures kept (least recently used dropped;
+            :func:`.structure.default_cache_size` when ``None``).
         warm_start: Start DAQP from the previous working set shifted by one knot.
     """
 
-    def __init__(self, params: Params, maps: Maps, cache_size: int = 128, warm_start: bool = True):
+    def __init__(
+        self, params: Params, maps: Maps, cache_size: int | None = None, warm_start: bool = True
+    ):
         self.params, self.maps, self.warm_start = params, maps, warm_start
         self.structures = StructureCache(params, maps, cache_size)
         sc = self.structures

@@ -106,11 +106,14 @@ def cholesky_inverse(Hy: np.ndarray) -> np.ndarray:
 
 
 def right_mul(Rinv: np.ndarray, CN: np.ndarray) -> np.ndarray:
-    """(C N) R⁻¹ (r, n - 6), C order, by one ``trmm`` on the transposed (Fortran) view; CN
-    (C order) is overwritten."""
+    """(C N) R⁻¹ (r, n - 6) in place of CN (C order), by one ``trmm`` on its transposed
+    (Fortran) view; returns CN."""
     if CN.shape[0] == 0:
         return CN
-    return blas.dtrmm(1.0, Rinv, CN.T, side=0, lower=0, trans_a=1, overwrite_b=1).T
+    out = blas.dtrmm(1.0, Rinv, CN.T, side=0, lower=0, trans_a=1, overwrite_b=1)
+    if not np.shares_memory(out, CN):  # f2py copied: keep CN the owner of the result
+        CN[...] = out.T
+    return CN
 
 
 def left_mul_t(Rinv: np.ndarray, X: np.ndarray) -> np.ndarray:

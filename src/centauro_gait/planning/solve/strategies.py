@@ -120,6 +120,9 @@ class CachedStrategy:
         required: ``fast=True`` was asked explicitly: a semidefinite Hessian is then a
             :class:`ParameterError` instead of a warning and a switch to ``reference``.
         partition: The first partition (its solver is made here, not in the first step).
+        cache_size: Gait structures kept per partition's solver, least recently used dropped
+            (:func:`.structure.default_cache_size` when ``None``: 96 with Table 1, ~0.26 MB
+            each at M = 20); :meth:`cache_info` reports what is held.
     """
 
     solver = "daqp"
@@ -131,14 +134,29 @@ class CachedStrategy:
         reference: ReferenceStrategy,
         required: bool,
         partition: str = "front-back",
+        cache_size: int | None = None,
     ):
         self.params, self.maps, self.reference, self.required = params, maps, reference, required
-        self.solvers = {partition: CachedQPSolver(params, maps)}
+        self.cache_size = cache_size
+        self.solvers = {partition: CachedQPSolver(params, maps, cache_size)}
         self.phases = PhaseCache()
         self.current: CachedQPSolver = self.solvers[partition]
         self.disabled = False
         self.qp_size = (0, 0, 0)
         self._qp: QP | None = None
+
+    def cache_info(self) -> dict:
+        """What the structure caches hold: solvers (one per partition met), entries, limit
+        per solver, bytes of their arrays, hits and misses so far."""
+        caches = [s.structures for s in self.solvers.values()]
+        return {
+            "solvers": len(caches),
+            "entries": sum(len(c._cache) for c in caches),
+            "limit_per_solver": caches[0].cache_size,
+            "bytes": sum(c.nbytes() for c in caches),
+            "hits": sum(c.hits for c in caches),
+            "misses": sum(c.misses for c in caches),
+        }
 
     @property
     def last_qp(self) -> QP | None:
@@ -171,7 +189,7 @@ class CachedStrategy:
         if self.disabled:
             return self.reference.plan(gait, t, partition, x, v, feet, iteration, t_start)
         if partition not in self.solvers:  # one warm start per partition
-            self.solvers[partition] = CachedQPSolver(self.params, self.maps)
+            self.solvers[partition] = CachedQPSolver(self.params, self.maps, self.cache_size)
         self.current = self.solvers[partition]
         phase, key, template = self.phases.build(gait, t, v, partition)
         try:

@@ -114,17 +114,31 @@ class Structure:
     templates: dict = field(default_factory=dict)
 
 
+def default_cache_size(params: Params) -> int:
+    """Structures kept per solver by default: 1.6 strides of steady walking, at least 64.
+
+    A steady stride meets T/Δt structures (60 with Table 1), once each, in a cycle: an LRU
+    smaller than the cycle would miss on every iteration, so the limit leaves room for one
+    stride and the transitions around it (96 with Table 1, ~0.26 MB each at M = 20).
+    """
+    return max(64, round(1.6 * params.T / params.dt))
+
+
 class StructureCache:
     """Structures of the gait phases met so far (least recently used dropped).
 
     Args:
         params: Planner parameters.
         maps: Constant prediction maps.
-        cache_size: Structures kept (~0.3 MB each; a stride of steady walking uses T/Δt = 60).
+        cache_size: Structures kept (:func:`default_cache_size` when ``None``).
     """
 
-    def __init__(self, params: Params, maps: Maps, cache_size: int = 128):
-        self.params, self.maps, self.cache_size = params, maps, cache_size
+    def __init__(self, params: Params, maps: Maps, cache_size: int | None = None):
+        if cache_size is None:
+            cache_size = default_cache_size(params)
+        if cache_size < 1:
+            raise ValueError(f"cache_size must be >= 1, got {cache_size!r}")
+        self.params, self.maps, self.cache_size = params, maps, int(cache_size)
         lay = maps.layout
         M, n = params.M, lay.n
         self.M, self.n = M, n
@@ -184,6 +198,25 @@ class StructureCache:
         if len(self._cache) > self.cache_size:
             self._cache.popitem(last=False)
         return st, False
+
+    def nbytes(self) -> int:
+        """Bytes of the numpy arrays held by the cached structures (views counted once)."""
+        seen: set[int] = set()
+        total = 0
+        for st in self._cache.values():
+            for f in st.__dataclass_fields__:
+                v = getattr(st, f)
+                arrs = [v] if isinstance(v, np.ndarray) else []
+                if f == "pt_groups":
+                    arrs = [a for g in v for a in g if isinstance(a, np.ndarray)]
+                elif f == "templates":
+                    arrs = list(v.values())
+                for a in arrs:
+                    base = a if a.base is None else a.base
+                    if id(base) not in seen and isinstance(base, np.ndarray):
+                        seen.add(id(base))
+                        total += base.nbytes
+        return total
 
     def footspan(self, combos: tuple) -> FootspanRows:
         fs = self._fsp.get(combos)
