@@ -2,7 +2,7 @@
 
     python benchmarks/bench_mpc.py [--json FILE] [--png FILE] [--scenario report]
                                    [--every 10] [--blas-threads 1] [--rounds 3]
-                                   [--no-backends] [--no-qpmpc]
+                                   [--no-backends] [--no-qpmpc] [--random 20] [--seed 11]
 
 Three passes:
 
@@ -30,6 +30,16 @@ Three passes:
   largest difference of the global solutions and the QPs of the backend table. Its times are
   printed too; interleaving the two paths pollutes each other's CPU caches, so they are
   slower than in the timing pass (the fast path more, its data being reused).
+
+* **random walks** (``--random`` N, default 20, ``--seed``): the random 12 s scenarios of
+  ``record_plans.py`` (velocity changes, stops, pushes, every partition and support), each
+  path walking them in closed loop in its own child process per round (naive, fast
+  alternating); pooled and per-walk median / p95 / p99 / max, and the ratios.
+
+At the end the issue-20 targets are printed against this run's figures (and written under
+``targets`` in the JSON): fast p99 <= 1 ms, max <= 2 ms and median <= 0.4 ms on ``report`` and
+the walks, naive/fast >= 10x at the median and >= 3x at p99, fast median and p99 at or below
+qpmpc's.
 
 Quote medians: the machine is shared.
 
@@ -142,6 +152,7 @@ def run_lockstep(scenario: str, every: int):
 
 
 PATHS = ("naive", "fast", "qpmpc")
+WALK_PATHS = ("walks-naive", "walks-fast")
 
 
 def replay(scenario: str, x0s: np.ndarray, vs: np.ndarray, fast: bool) -> tuple[dict, dict]:
@@ -227,6 +238,112 @@ def replay_qpmpc(x0s: np.ndarray, vs: np.ndarray, lipm: dict) -> tuple[dict, dic
     meta = {"failures": failures, "iterations_zmp_bound_active": bound}
     meta |= {"n_variables": int(qp.P.shape[0]), "n_rows": len(qp.h)}
     return {f: np.array(v) * 1e3 for f, v in rec.items()}, meta
+
+
+def random_walks(n: int, seed: int):
+    """The ``n`` random 12 s scenarios of ``record_plans.py`` (velocities, direction changes,
+    stops, pushes; partitions front-back/left-right/adaptive x supports hybrid/point/report)."""
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    from record_plans import random_scenarios
+
+    return random_scenarios(n, seed)
+
+
+def walk_child(fast: bool, n: int, seed: int, out_file: str) -> None:
+    """Timing child of the random-walk set: every walk in closed loop with a fresh planner,
+    ``WalkingMPC.step`` timed (ms); one array per walk."""
+    from centauro_gait import WalkingMPC
+    from centauro_gait.planning.cart_table import discretize, push_increment
+
+    out = {}
+    for name, sc in random_walks(n, seed):
+        p = sc.make_params()
+        mpc = WalkingMPC(p, fast=fast)
+        A, B = discretize(p.dt)
+        x, ms = np.zeros(6), []
+        for k in range(int(round(sc.duration / p.dt))):
+            t = k * p.dt
+            v = sc.v_ref(t)
+            t0 = time.perf_counter()
+            plan = mpc.step(x, v)
+            ms.append(time.perf_counter() - t0)
+            acc = sc.push_force(t, t + p.dt) / p.mass
+            x = A @ x + B @ plan.jerk[0] + push_increment(acc, p.dt)
+        out[name] = np.array(ms) * 1e3
+    np.savez(out_file, **out)
+
+
+def run_walks(n: int, seed: int, rounds: int, blas: int) -> dict:
+    """The random-walk set, naive and fast alternating, each round in fresh child processes."""
+    env = dict(os.environ, OPENBLAS_NUM_THREADS=str(blas), OMP_NUM_THREADS=str(blas))
+    per: dict[str, dict[str, list]] = {"naive": {}, "fast": {}}
+    with tempfile.TemporaryDirectory() as tmp:
+        ofile = os.path.join(tmp, "walks.npz")
+        for _ in range(rounds):
+            for path in WALK_PATHS:
+                cmd = [sys.executable, os.path.abspath(__file__), "--child", path]
+                cmd += ["--child-io", str(n), ofile, "--seed", str(seed)]
+                cmd += ["--blas-threads", str(blas)]
+                subprocess.run(cmd, check=True, env=env)
+                with np.load(ofile) as d:
+                    for name in d.files:
+                        per[path.split("-")[1]].setdefault(name, []).append(d[name])
+    out: dict = {"n_walks": n, "seed": seed, "rounds": rounds}
+    for path, walks in per.items():
+        pooled = np.concatenate([a for runs in walks.values() for a in runs])
+        out[path] = stats(pooled) | {"iterations": int(pooled.size)}
+        out[path]["per_walk"] = {w: stats(np.concatenate(r)) for w, r in walks.items()}
+        worst = max(out[path]["per_walk"].items(), key=lambda kv: kv[1]["p99_ms"])
+        out[path]["worst_walk_p99"] = {"walk": worst[0], **worst[1]}
+    out["speedup"] = out["naive"]["median_ms"] / out["fast"]["median_ms"]
+    out["speedup_p99"] = out["naive"]["p99_ms"] / out["fast"]["p99_ms"]
+    return out
+
+
+def print_walks(w: dict) -> None:
+    print(
+        f"\nrandom walks ({w['n_walks']} x 12 s, seed {w['seed']}, {w['rounds']} rounds, "
+        f"child processes alternating naive/fast):"
+    )
+    for path in ("naive", "fast"):
+        s = w[path]
+        ww = s["worst_walk_p99"]
+        print(
+            f"  {path:5s} median {s['median_ms']:.3f}  p95 {s['p95_ms']:.3f}  p99 "
+            f"{s['p99_ms']:.3f}  max {s['max_ms']:.3f} ms; worst walk {ww['walk']}: p99 "
+            f"{ww['p99_ms']:.3f}, max {ww['max_ms']:.3f}"
+        )
+    print(f"  naive/fast: median {w['speedup']:.1f}x, p99 {w['speedup_p99']:.1f}x")
+
+
+def targets(out: dict) -> dict:
+    """Issue 20's targets against this run's figures: {name: [value, bound, met]}."""
+    f, t = out["fast"], {}
+    sets = [("report", f)] + (
+        [("walks", out["random_walks"]["fast"])] if "random_walks" in out else []
+    )
+    for name, s in sets:
+        t[f"{name} fast p99 <= 1 ms"] = [s["p99_ms"], 1.0, s["p99_ms"] <= 1.0]
+        t[f"{name} fast max <= 2 ms"] = [s["max_ms"], 2.0, s["max_ms"] <= 2.0]
+        t[f"{name} fast median <= 0.4 ms"] = [s["median_ms"], 0.4, s["median_ms"] <= 0.4]
+    t["report naive/fast median >= 10"] = [out["speedup"], 10.0, out["speedup"] >= 10]
+    t["report naive/fast p99 >= 3"] = [out["speedup_p99"], 3.0, out["speedup_p99"] >= 3]
+    if "random_walks" in out:
+        w = out["random_walks"]
+        t["walks naive/fast median >= 10"] = [w["speedup"], 10.0, w["speedup"] >= 10]
+        t["walks naive/fast p99 >= 3"] = [w["speedup_p99"], 3.0, w["speedup_p99"] >= 3]
+    if "qpmpc_over_fast" in out:
+        q = out["qpmpc"]
+        t["fast median <= qpmpc median"] = [
+            f["median_ms"],
+            q["median_ms"],
+            out["qpmpc_over_fast"] >= 1,
+        ]
+        t["fast p99 <= qpmpc p99"] = [f["p99_ms"], q["p99_ms"], out["qpmpc_over_fast_p99"] >= 1]
+    print("\nissue 20 targets (this run):")
+    for name, (val, bound, met) in t.items():
+        print(f"  {'met    ' if met else 'NOT met'} {name}: {val:.3f} (bound {bound:.3f})")
+    return {k: {"value": v[0], "bound": v[1], "met": bool(v[2])} for k, v in t.items()}
 
 
 def child(path: str, states_file: str, out_file: str) -> None:
@@ -384,9 +501,14 @@ def main() -> None:
     ap.add_argument("--no-backends", action="store_true", help="skip the backend table")
     ap.add_argument("--no-qpmpc", action="store_true", help="skip the qpmpc reference line")
     ap.add_argument("--rounds", type=int, default=3, help="whole-run replays per path")
-    ap.add_argument("--child", choices=PATHS, help=argparse.SUPPRESS)
+    ap.add_argument("--random", type=int, default=20, help="random walks of the walk set (0: none)")
+    ap.add_argument("--seed", type=int, default=11, help="seed of the random walks")
+    ap.add_argument("--child", choices=PATHS + WALK_PATHS, help=argparse.SUPPRESS)
     ap.add_argument("--child-io", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.child in WALK_PATHS:
+        walk_child(args.child == "walks-fast", int(args.child_io[0]), args.seed, args.child_io[1])
+        return
     if args.child:
         child(args.child, *args.child_io)
         return
@@ -429,6 +551,10 @@ def main() -> None:
         print(f"wrote {args.png}")
     if not args.no_backends:
         print_backends(out, backend_table(qps, fast_plans, maps), len(qps), args.every)
+    if args.random:
+        out["random_walks"] = run_walks(args.random, args.seed, args.rounds, args.blas_threads)
+        print_walks(out["random_walks"])
+    out["targets"] = targets(out)
     out["uptime_after"] = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
     print(f"after: {out['uptime_after']}")
     if args.json:

@@ -97,6 +97,20 @@ def test_fast_path_gives_the_reference_plan(params):
     assert hits > 0  # the cached path was exercised, not only the miss path
 
 
+def test_fast_path_with_a_small_cache_gives_the_reference_plan():
+    """An LRU of 4 structures (every stride evicts and rebuilds them, memoised gradient maps
+    dropped with them) on a point-support walk with push and turns: still the reference plan."""
+    sc = _scenario(duration=12.0, turn=6.0, support="point", partition="left-right", alpha=0.6)
+    worst, fast = 0.0, None
+    for k, _ref, mpc, pa, pb in _lockstep(sc, cache_size=4):
+        fast = mpc
+        dev = _global_dev(pa, pb)
+        worst = max(worst, dev)
+        assert dev < 1e-6, f"step {k}: CoM/ZMP/foothold deviation {dev:.2e}"
+    c = fast.strategy.current
+    assert len(c.structures._cache) == 4 and c.misses > 100 and c.hits > 0
+
+
 def _canonical_rows(C, lo, hi) -> np.ndarray:
     """Finite one-sided rows [c, bound] (c·v ≤ bound), sorted: a row set independent of order."""
     rows = [np.r_[C[i], hi[i]] for i in np.flatnonzero(np.isfinite(hi))]
