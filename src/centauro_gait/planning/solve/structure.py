@@ -287,6 +287,27 @@ class StructureCache:
         G_fs, G_cen = fs_term.gradient_map(), cen_term.gradient_map()
         return self._rows(phase, (R, Hb, Wb), fs_rows, sup, fsp, sets, G_fs, G_cen)
 
+    def _sources(self, Ls: np.ndarray, Cf: np.ndarray, groups: list) -> tuple:
+        """(C N, C V₀, spans) of the source rows: boxes ``Ls``, footspan ``Cf``, then per
+        polygon the x rows and the y rows of its points (gathered from the pre-reduced
+        constant maps); ``spans``: (first row, points) per polygon."""
+        ns, B2, r = self.ns, Ls.shape[0], Ls.shape[0] + Cf.shape[0]
+        CN = np.empty((r + 2 * sum(len(g) for g in groups), self.n - 6))
+        CV = np.empty((CN.shape[0], 6))
+        ns.rows_n(Ls, out=CN[:B2])
+        CV[:B2] = ns.rows_v0(Ls)
+        ns.rows_n(Cf, out=CN[B2:r])
+        CV[B2:r] = ns.rows_v0(Cf)
+        spans = []
+        for g in groups:
+            P = len(g)
+            for ax in range(2):
+                np.take(self.Zp_n[ax], g, axis=0, out=CN[r + ax * P : r + (ax + 1) * P])
+                np.take(self.Zp_v0[ax], g, axis=0, out=CV[r + ax * P : r + (ax + 1) * P])
+            spans.append((r, P))
+            r += 2 * P
+        return CN, CV, spans
+
     def _rows(self, phase, red, fs_rows, sup, fsp, sets, G_fs, G_cen) -> Structure:
         """The rows in use, in DAQP order, reduced by one triangular product."""
         M, n, nz, fam = self.M, self.n, self.n - 6, self.families
@@ -302,26 +323,9 @@ class StructureCache:
         masks = sets.ravel()[pt_idx]
         uniq = sorted(set(masks.tolist()))
         groups_idx = [pt_idx[masks == u] for u in uniq]  # points per polygon
-        B2, F = 2 * len(sup_s), len(act)
-        r = B2 + F  # source rows: boxes, footspan, then per polygon x rows and y rows
-        CN = np.empty((r + 2 * sum(len(g) for g in groups_idx), nz))
-        CV = np.empty((CN.shape[0], 6))
-        ns = self.ns
-        Ls = sup.Ls[sup_s, sup_k].reshape(-1, n)
-        ns.rows_n(Ls, out=CN[:B2])
-        CV[:B2] = ns.rows_v0(Ls)
-        ns.rows_n(fsp.C[act], out=CN[B2:r])
-        CV[B2:r] = ns.rows_v0(fsp.C[act])
-        spans = []
-        for g in groups_idx:
-            P = len(g)
-            for ax in range(2):
-                np.take(self.Zp_n[ax], g, axis=0, out=CN[r + ax * P : r + (ax + 1) * P])
-                np.take(self.Zp_v0[ax], g, axis=0, out=CV[r + ax * P : r + (ax + 1) * P])
-            spans.append((r, P))
-            r += 2 * P
+        CN, CV, spans = self._sources(sup.Ls[sup_s, sup_k].reshape(-1, n), fsp.C[act], groups_idx)
         TZ_all = right_mul(R, CN)
-        n_static = B2 + F
+        n_static = 2 * len(sup_s) + len(act)
         hs, hk = sup_s[:h], sup_k[:h]  # the fixed boxes, in their row order
         pt_groups, pt_ids, rows_out = [], [], n_static + h
         for g, u, (r, P) in zip(groups_idx, uniq, spans, strict=True):
