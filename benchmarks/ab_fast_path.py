@@ -1,6 +1,6 @@
 """A/B timing of the default (cached) MPC path: this checkout against another commit, one process.
 
-    python benchmarks/ab_fast_path.py --old 9314fab [--rounds 6] [--scenario report]
+    python benchmarks/ab_fast_path.py --old 9314fab [--rounds 6] [--scenario report] [--json FILE]
 
 The package of ``--old`` is exported with ``git archive`` into a temporary directory as
 ``centauro_gait_old`` (its imports are relative), so both versions run in the same process,
@@ -8,7 +8,8 @@ alternating whole 60 s walks (old, new, new, old, ...): the same interpreter, th
 the same CPU caches. Each walk replays the closed loop of the scenario with ``WalkingMPC.step``
 only (what a controller calls) and one BLAS thread. Prints the per-round medians, the pooled
 median / p95 / p99 of each side, and the per-round ratios new/old with their median. Pin it to
-one core (``taskset -c 1``) on a shared machine.
+one core (``taskset -c 1``) on a shared machine. ``--json`` writes the pooled figures, the
+per-round ratios and the ``uptime`` before and after.
 """
 
 from __future__ import annotations
@@ -38,14 +39,14 @@ def export_old(rev: str, into: Path) -> None:
     (into / "src" / "centauro_gait").rename(into / "centauro_gait_old")
 
 
-def walk_times(mod, scenario, A, B) -> np.ndarray:
+def walk_times(mod, scenario, A, B, clock=time.perf_counter) -> np.ndarray:
     """Step times (ms) of one closed-loop walk of ``scenario`` with ``mod.WalkingMPC``."""
     p = scenario.make_params()
     mpc, x, out = mod.WalkingMPC(p), np.zeros(6), []
     for k in range(int(round(scenario.duration / p.dt))):
-        t0 = time.perf_counter()
+        t0 = clock()
         plan = mpc.step(x, scenario.v_ref(k * p.dt))
-        out.append(time.perf_counter() - t0)
+        out.append(clock() - t0)
         x = A @ x + B @ plan.jerk[0]
     return np.array(out) * 1e3
 
@@ -55,7 +56,16 @@ def main(argv=None) -> int:
     ap.add_argument("--old", required=True, help="the commit to compare with")
     ap.add_argument("--rounds", type=int, default=6)
     ap.add_argument("--scenario", default="report")
+    ap.add_argument("--json", help="write the figures to this file")
+    ap.add_argument(
+        "--clock",
+        choices=("wall", "cpu"),
+        default="wall",
+        help="wall: perf_counter; cpu: this thread's CPU time (leaves out the time the thread "
+        "waits for a core on a loaded machine)",
+    )
     args = ap.parse_args(argv)
+    load = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
     from threadpoolctl import threadpool_limits
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -71,12 +81,13 @@ def main(argv=None) -> int:
             "new": (new, new.load_scenario(args.scenario)),
         }
         A, B = discretize(sides["new"][1].make_params().dt)
+        clock = time.perf_counter if args.clock == "wall" else time.thread_time
         res: dict[str, list[np.ndarray]] = {"old": [], "new": []}
         with threadpool_limits(1, "blas"):
             for r in range(args.rounds):
                 for name in ("old", "new") if r % 2 == 0 else ("new", "old"):
                     mod, sc = sides[name]
-                    res[name].append(walk_times(mod, sc, A, B))
+                    res[name].append(walk_times(mod, sc, A, B, clock))
     for name, runs in res.items():
         pooled = np.concatenate(runs)
         meds = " ".join(f"{np.median(a):.3f}" for a in runs)
@@ -85,10 +96,32 @@ def main(argv=None) -> int:
             f"p95 {np.percentile(pooled, 95):.3f}, p99 {np.percentile(pooled, 99):.3f} ms"
         )
     ratios = [np.median(a) / np.median(b) for a, b in zip(res["new"], res["old"], strict=True)]
+    out: dict = {"old": args.old, "scenario": args.scenario, "rounds": args.rounds}
+    out["clock"] = args.clock
+    for name, runs in res.items():
+        q = np.percentile(np.concatenate(runs), [50, 95, 99, 100])
+        out[name] = dict(
+            zip(("median_ms", "p95_ms", "p99_ms", "max_ms"), map(float, q), strict=True)
+        )
+    for q in ("median", "p95", "p99", "max"):
+        out[f"new_over_old_{q}"] = out["new"][f"{q}_ms"] / out["old"][f"{q}_ms"]
+    out["new_over_old_per_round_median"] = [float(r) for r in ratios]
     print(
         "new/old per round " + " ".join(f"{r:.3f}" for r in ratios),
         f"; median ratio {np.median(ratios):.3f}",
     )
+    print(
+        "pooled new/old: "
+        + ", ".join(f"{q} {out[f'new_over_old_{q}']:.3f}" for q in ("median", "p95", "p99", "max"))
+    )
+    out["uptime_before"] = load
+    out["uptime_after"] = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+    if args.json:
+        import json
+
+        with open(args.json, "w") as fh:
+            json.dump(out, fh, indent=2)
+        print(f"wrote {args.json}")
     return 0
 
 

@@ -1,6 +1,6 @@
 """Where the fast MPC path spends its time (issue 3): cProfile and a per-kind breakdown.
 
-    python benchmarks/profile_mpc.py [--scenario report] [--top 25]
+    python benchmarks/profile_mpc.py [--scenario report] [--top 25] [--json FILE]
 
 Runs the scenario's closed loop with the fast path twice (the first run warms up numpy and
 the allocator), then
@@ -10,6 +10,9 @@ the allocator), then
   template new but structure known, structure new (Hessian, factorisation and row transform
   built); median, p95 and count of each;
 * profiles a fourth run with cProfile and prints the functions with the largest own time.
+
+``--json`` writes the per-kind table (count, share, median, p95, share of the time) and the
+``uptime`` of the run.
 
 Single-threaded BLAS, set before numpy is imported (as in bench_mpc.py).
 """
@@ -23,7 +26,9 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import argparse  # noqa: E402
 import cProfile  # noqa: E402
+import json  # noqa: E402
 import pstats  # noqa: E402
+import subprocess  # noqa: E402
 import time  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -63,7 +68,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--scenario", default="report")
     ap.add_argument("--top", type=int, default=25)
+    ap.add_argument("--json", help="write the per-kind table to this file")
     args = ap.parse_args()
+    load = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
     sc = load_scenario(args.scenario)
     closed_loop(sc)
     closed_loop(sc)
@@ -78,13 +85,28 @@ def main() -> None:
         f"{'iteration kind':16s} {'count':>6s} {'share':>6s} {'median ms':>10s} {'p95 ms':>8s} "
         f"{'time share':>10s}"
     )
+    table = {}
     for kind in ("both cached", "phase new", "structure new"):
         sel = ms[kinds == kind]
         if sel.size:
+            table[kind] = {
+                "count": int(sel.size),
+                "share": sel.size / ms.size,
+                "median_ms": float(np.median(sel)),
+                "p95_ms": float(np.percentile(sel, 95)),
+                "time_share": float(sel.sum() / ms.sum()),
+            }
             print(
                 f"{kind:16s} {sel.size:6d} {sel.size / ms.size:6.1%} {np.median(sel):10.3f} "
                 f"{np.percentile(sel, 95):8.3f} {sel.sum() / ms.sum():10.1%}"
             )
+    if args.json:
+        q = np.percentile(ms, [50, 95, 99, 100])
+        out = {"scenario": args.scenario, "uptime": load, "iterations": int(ms.size)}
+        out |= dict(zip(("median_ms", "p95_ms", "p99_ms", "max_ms"), map(float, q), strict=True))
+        with open(args.json, "w") as fh:
+            json.dump(out | {"kinds": table}, fh, indent=2)
+        print(f"wrote {args.json}")
     prof = cProfile.Profile()
     prof.enable()
     closed_loop(sc)
