@@ -7,7 +7,7 @@ import weakref
 import numpy as np
 import pytest
 
-from centauro_gait import Params, WalkingMPC
+from centauro_gait import ParameterError, Params, WalkingMPC
 from centauro_gait.planning.cart_table import discretize
 from centauro_gait.planning.phase_cache import structure_key
 from centauro_gait.planning.qp.consistency import consistency
@@ -93,8 +93,10 @@ def test_structure_cache_is_bounded_and_drops_what_it_evicts():
     info = mpc.strategy.cache_info()
     assert info["entries"] == 8 and info["limit_per_solver"] == 8
     assert info["misses"] > 8 and info["bytes"] > 8 * 100_000
-    with pytest.raises(ValueError):
+    with pytest.raises(ParameterError, match="cache_size"):
         StructureCache(p, mpc.maps, cache_size=0)
+    with pytest.raises(ParameterError, match="cache_size"):
+        StructureCache(p, mpc.maps, cache_size=2.5)
 
 
 def test_default_cache_size_holds_a_stride():

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ...exceptions import ParameterError
 from ..params import Params
 from ..phase import GaitPhase
 from ..qp.build import constant_terms
@@ -136,8 +137,12 @@ class StructureCache:
     def __init__(self, params: Params, maps: Maps, cache_size: int | None = None):
         if cache_size is None:
             cache_size = default_cache_size(params)
-        if cache_size < 1:
-            raise ValueError(f"cache_size must be >= 1, got {cache_size!r}")
+        if (
+            isinstance(cache_size, bool)
+            or not isinstance(cache_size, (int, np.integer))
+            or cache_size < 1
+        ):
+            raise ParameterError(f"cache_size must be an integer >= 1, got {cache_size!r}")
         self.params, self.maps, self.cache_size = params, maps, int(cache_size)
         lay = maps.layout
         M, n = params.M, lay.n
