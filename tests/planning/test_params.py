@@ -11,11 +11,13 @@ from centauro_gait.planning.params import (
     DESIGNATIONS,
     PARTITION_MODES,
     RECOVERIES,
+    STRIDE_MODES,
     SUPPORTS,
     AdaptiveRule,
     Designation,
     Partition,
     Recovery,
+    StrideMode,
     Support,
 )
 
@@ -99,6 +101,7 @@ MODES = {
     "designation": (Designation, DESIGNATIONS),
     "support": (Support, SUPPORTS),
     "recovery": (Recovery, RECOVERIES),
+    "stride_mode": (StrideMode, STRIDE_MODES),
 }
 
 

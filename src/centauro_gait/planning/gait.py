@@ -15,7 +15,21 @@ four-stance phase. The leg of a slot is decided from the velocity reference:
 * below ``v_min_step`` no step starts (a rest slot); the first slot after a rest is a
   preparation slot without swing, which leaves time to shift the ZMP.
 
+* the swing order is the cyclic crawl order with the largest static stability margin for the
+  walking direction (:func:`centauro_gait.planning.stability.gait_sequence`);
+* with ``stride_mode="speed"`` a slot is shortened by whole Δt when the reference needs a shorter
+  stride time (:func:`centauro_gait.planning.envelope.shortening_for`), decided and committed
+  with the slot's leg.
+
 Within the MPC horizon the current reference is assumed constant.
+
+**Slot values.** A slot's value carries its leg (0..3, or REST / PREP) and its timing: the
+shortening k (Δt) of this slot and the lag (Δt, the shortenings of all earlier slots), as
+``base + 8 (k + SPAN · lag)`` (negative bases: minus that). A slot with k = lag = 0, every slot of
+``stride_mode="fixed"``, has the plain value of its leg. Slot s then lasts T/4 - kΔt from
+s T/4 - lag Δt: every function of the slot values (the phase, its memoisation in
+:mod:`.phase_cache`) is a function of the timing too; the lag never decreases, so two windows of
+values with the same timing relative to the nominal grid are the same slots.
 """
 
 from __future__ import annotations
@@ -29,6 +43,43 @@ from .params import Params
 _EPS = 1e-9
 
 REST, PREP = -1, -2
+#: Range of the shortening k in a slot value (see the module docstring).
+SPAN = 4096
+
+
+def slot_value(base: int, short: int = 0, lag: int = 0) -> int:
+    """The value of a slot with leg (or REST / PREP) ``base``, shortening ``short`` and ``lag``."""
+    code = short + SPAN * lag
+    return base + 8 * code if base >= 0 else base - 8 * code
+
+
+def slot_base(value: int) -> int:
+    """The leg (0..3), REST or PREP of a slot value."""
+    return value % 8 if value >= 0 else -((-value) % 8)
+
+
+def slot_timing(value: int) -> tuple[int, int]:
+    """(shortening, lag) in Δt of a slot value."""
+    code = value // 8 if value >= 0 else (-value) // 8
+    return code % SPAN, code // SPAN
+
+
+def slot_grid(slot: float, dt: float, s0: int, vals) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(bases, starts, ends) (n,) of the slots ``s0, s0 + 1, ...`` with values ``vals``, for the
+    nominal slot T/4 = ``slot`` and the step ``dt`` (s)."""
+    vals = [int(v) for v in vals]
+    timing = np.array([slot_timing(v) for v in vals], dtype=float).reshape(-1, 2)
+    idx = s0 + np.arange(len(vals))
+    starts = idx * slot - timing[:, 1] * dt
+    ends = (idx + 1) * slot - (timing[:, 1] + timing[:, 0]) * dt
+    return np.array([slot_base(v) for v in vals], dtype=int), starts, ends
+
+
+def slot_bounds(params: Params, s: int, value: int) -> tuple[float, float]:
+    """(start, end) (s) of slot ``s`` with value ``value`` (module docstring)."""
+    short, lag = slot_timing(value)
+    slot, dt = params.slot_time, params.dt
+    return s * slot - lag * dt, (s + 1) * slot - (lag + short) * dt
 
 
 def leg_sequence(v: np.ndarray, nominal: np.ndarray) -> tuple[int, int, int, int]:
@@ -65,29 +116,63 @@ class CrawlGait:
 
     def __init__(self, params: Params):
         self.params = params
-        self.slots: dict[int, int] = {}  # slot index -> leg, REST or PREP
+        self.slots: dict[int, int] = {}  # slot index -> slot value (leg, REST or PREP, timing)
         self.last_leg: int | None = None
+        self._v = np.zeros(2)  # the reference of the last update (extrapolates future slots)
 
     # ---------------------------------------------------------------- decisions
     def slot_of(self, t: float) -> int:
-        return int(np.floor(t / self.params.slot_time + _EPS))
+        """Index of the slot holding ``t``; beyond the decided slots, the slots the last update's
+        reference predicts (their length: :func:`.envelope.shortening_for`)."""
+        slot = self.params.slot_time
+        if not self.slots:
+            return int(np.floor(t / slot + _EPS))
+        last = len(self.slots) - 1  # decided from 0 on, contiguous
+        value = self.slots[last]
+        if -8 < value < 8 and self._short(self._v) == 0:  # nominal slots only: the plain grid
+            return int(np.floor(t / slot + _EPS))
+        start, end = slot_bounds(self.params, last, value)
+        if t >= start - _EPS * slot:
+            if t < end - _EPS * slot:
+                return last
+            nxt = slot_value(REST, self._short(self._v), sum(slot_timing(value)))
+            s_start, s_end = slot_bounds(self.params, last + 1, nxt)
+            return last + 1 + int(np.floor((t - s_start) / (s_end - s_start) + _EPS))
+        s = last - 1
+        while s >= 0 and slot_bounds(self.params, s, self.slots[s])[0] > t + _EPS * slot:
+            s -= 1
+        return s if s >= 0 else int(np.floor(t / slot + _EPS))
+
+    def _walking(self, v: np.ndarray) -> bool:
+        speed = float(np.linalg.norm(v))
+        return speed >= self.params.v_min_step and self.params.v_min_step >= 0 and speed > 0.0
+
+    def _short(self, v: np.ndarray) -> int:
+        """Shortening (Δt) of a slot decided with reference ``v`` (0 at rest)."""
+        from .envelope import shortening_for
+
+        return shortening_for(self.params, v) if self._walking(v) else 0
 
     def _decide(self, prev: int, last_leg: int | None, v: np.ndarray) -> tuple[int, int | None]:
-        walking = float(np.linalg.norm(v)) >= self.params.v_min_step and self.params.v_min_step >= 0
-        if not walking or np.linalg.norm(v) == 0.0:
-            return REST, last_leg
-        if prev == REST:
-            return PREP, last_leg
-        seq = leg_sequence(v, self.params.nominal_offsets)
+        lag = sum(slot_timing(prev))
+        if not self._walking(v):
+            return slot_value(REST, 0, lag), last_leg
+        short = self._short(v)
+        if slot_base(prev) == REST:
+            return slot_value(PREP, short, lag), last_leg
+        from .stability import gait_sequence
+
+        seq = gait_sequence(self.params, v)
         leg = seq[0] if last_leg is None else seq[(seq.index(last_leg) + 1) % 4]
-        return leg, leg
+        return slot_value(leg, short, lag), leg
 
     def update(self, t: float, v_ref: np.ndarray) -> None:
         """Decide every slot that starts before the end of the slot after the current one.
 
-        A slot's leg is committed one slot ahead (``gait_commit_slots``), so the ZMP shift
-        that prepares a lift-off is never undone by a change of the reference.
+        A slot's leg and length are committed one slot ahead (``gait_commit_slots``), so the
+        ZMP shift that prepares a lift-off is never undone by a change of the reference.
         """
+        self._v = np.asarray(v_ref, dtype=float).copy()
         s_now = self.slot_of(t) + self.params.gait_commit_slots
         s = max(self.slots) + 1 if self.slots else 0
         while s <= s_now:
@@ -127,11 +212,12 @@ class CrawlGait:
 
 def slot_swings(params: Params, s0: int, vals) -> tuple[Swing, ...]:
     """The swings of the slots ``s0, s0 + 1, ...`` with values ``vals``: the leg of a slot lifts
-    off after the slot's four-stance phase, (β - 3/4)T, and touches down at the slot's end."""
-    slot = params.slot_time
-    gap = slot - params.swing_time
-    return tuple(
-        Swing(leg=v, slot=s0 + i, lift_off=(s0 + i) * slot + gap, touchdown=(s0 + i + 1) * slot)
-        for i, v in enumerate(vals)
-        if v >= 0
-    )
+    off after the slot's four-stance phase, (β - 3/4)T of Table 1, and touches down at the slot's
+    end (:func:`slot_bounds`)."""
+    gap = params.slot_time - params.swing_time
+    out = []
+    for i, v in enumerate(vals):
+        if v >= 0:
+            start, end = slot_bounds(params, s0 + i, v)
+            out.append(Swing(leg=slot_base(v), slot=s0 + i, lift_off=start + gap, touchdown=end))
+    return tuple(out)

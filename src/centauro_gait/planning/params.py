@@ -36,6 +36,8 @@ Designation = Literal["diagonal", "ramp"]
 Support = Literal["report", "point", "hybrid"]
 #: What an infeasible QP does (see ``Params.recovery``).
 Recovery = Literal["soft", "off"]
+#: How the stride time follows the speed (see ``Params.stride_mode``, planning/envelope.py).
+StrideMode = Literal["speed", "fixed"]
 
 #: The allowed values of each mode, derived from the aliases above.
 PARTITION_MODES: tuple[str, ...] = get_args(Partition)
@@ -43,6 +45,7 @@ ADAPTIVE_RULES: tuple[str, ...] = get_args(AdaptiveRule)
 DESIGNATIONS: tuple[str, ...] = get_args(Designation)
 SUPPORTS: tuple[str, ...] = get_args(Support)
 RECOVERIES: tuple[str, ...] = get_args(Recovery)
+STRIDE_MODES: tuple[str, ...] = get_args(StrideMode)
 #: The partition ``"adaptive"`` starts with.
 ADAPTIVE_START: Partition = "front-back"
 
@@ -148,7 +151,14 @@ class Params:
             (:mod:`centauro_gait.planning.qp.recovery`); ``"off"``: raise.
         w_slack, w_slack_l1: Penalty weights (unitless) of the recovery slacks (m): l2², l1.
         mass: Robot mass (kg), used to turn push forces into accelerations.
-        v_max: Largest reference speed (m/s) per axis; faster references are clipped.
+        v_max: Box (m/s per axis) the speed envelope is capped by (:meth:`max_speed`); a faster
+            reference is scaled back onto the envelope along its direction.
+        stride_mode: Mode (:data:`StrideMode`): ``"speed"`` (default): a slot T/4 is shortened by
+            whole Δt when the commanded speed needs a shorter stride time to keep the footspan
+            bounds (26), down to ``T_min`` (the four-stance phase (β - 3/4)T is kept, the swing
+            shortens); the Table 1 T is kept at every speed it reaches. ``"fixed"``: T always.
+            See :mod:`centauro_gait.planning.envelope`.
+        T_min: Shortest stride time (s) of ``stride_mode="speed"``.
     """
 
     M: int = 20
@@ -191,6 +201,8 @@ class Params:
     w_slack_l1: float = 1e4
     mass: float = CENTAURO_MASS
     v_max: tuple[float, float] = (0.2, 0.12)
+    stride_mode: StrideMode = "speed"
+    T_min: float = 1.8
 
     def __post_init__(self) -> None:
         from .param_rules import KINDS
@@ -273,6 +285,13 @@ class Params:
     def partition_legs(self) -> tuple[tuple[int, int], tuple[int, int]]:
         """(I_A, I_B) as array indices (for ``"adaptive"``: those it starts with, front-back)."""
         return PARTITIONS[ADAPTIVE_START if self.partition == "adaptive" else self.partition]
+
+    def max_speed(self, direction) -> float:
+        """The speed envelope (m/s) along ``direction`` (a non-zero (2,) vector): the fastest
+        reference the gait reaches there (:func:`centauro_gait.planning.envelope.max_speed`)."""
+        from .envelope import max_speed
+
+        return max_speed(self, direction)
 
     def footspan_bounds(self, pair_index: int) -> tuple[np.ndarray, np.ndarray]:
         """Bounds (lower, upper) of (26) for FOOTSPAN_PAIRS[pair_index]."""

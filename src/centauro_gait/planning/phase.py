@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..legs import DIAGONAL, FOOTSPAN_PAIRS, PARTITIONS
-from .gait import _EPS, REST, CrawlGait, Swing, slot_swings
+from .gait import _EPS, REST, CrawlGait, Swing, slot_grid, slot_swings
 from .params import Params
 
 
@@ -41,7 +41,8 @@ class GaitPhase:
         walking: (M+1,) bool, the knot lies in a slot where a leg swings (not rest or
             preparation): the velocity reference is tracked only there.
         slot0, slot_values: the slots considered (index of the first, and their values:
-            a leg, REST or PREP).
+            a leg, REST or PREP, with the slot's timing, ``gait.slot_value``).
+        slot_time: the nominal slot T/4 (s); a slot lasts T/4 - kΔt (``gait.slot_bounds``).
         partition: the partition in use for this horizon (``"front-back"``/``"left-right"``).
     """
 
@@ -66,17 +67,22 @@ class GaitPhase:
         """(I_A, I_B) of the partition in use, as array indices."""
         return PARTITIONS[self.partition]
 
+    def slot_grid(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(bases, starts, ends) of the slots considered (:func:`.gait.slot_grid`)."""
+        dt = float(self.times[1] - self.times[0])
+        return slot_grid(self.slot_time, dt, self.slot0, self.slot_values)
+
     def walk_time(self, ta, tb):
         """Signed time spent in walking slots between ``ta`` and ``tb`` (s; arrays broadcast).
 
         W(b) - W(a) with W the walking time accumulated since the first considered slot
         (piecewise linear; beyond the last considered slot the last value is assumed to go on).
         """
-        vals = np.asarray(self.slot_values)
-        xs = (self.slot0 + np.arange(len(vals) + 1)) * self.slot_time
-        cum = np.zeros(len(vals) + 1)
-        np.cumsum((vals >= 0) * self.slot_time, out=cum[1:])
-        extend = bool(len(vals)) and vals[-1] >= 0
+        bases, starts, ends = self.slot_grid()
+        xs = np.concatenate([starts, ends[-1:]])
+        cum = np.zeros(len(bases) + 1)
+        np.cumsum((bases >= 0) * (ends - starts), out=cum[1:])
+        extend = bool(len(bases)) and bases[-1] >= 0
 
         def W(t):
             w = np.interp(t, xs, cum)
@@ -93,7 +99,11 @@ class GaitPhase:
 
 
 def _support_weight(
-    times: np.ndarray, a: int, b: int, s0: int, vals: list[int], params: Params
+    times: np.ndarray,
+    a: int,
+    b: int,
+    grid: tuple[np.ndarray, np.ndarray, np.ndarray],
+    params: Params,
 ) -> np.ndarray:
     """Designation weight y(t) of leg b in the pair (a, b), piecewise linear in time.
 
@@ -105,18 +115,17 @@ def _support_weight(
     the diagonal q-diag(q), which is what a crawl needs (little ZMP travel between
     swings). Between these breakpoints (four-stance phases, and the other pair's swings
     under ``designation="ramp"``) y moves linearly; in rest slots it returns to ½ (the
-    middle of the pair).
+    middle of the pair). ``grid``: (bases, starts, ends) of the slots (``gait.slot_grid``).
     """
-    slot, gap = params.slot_time, params.slot_time - params.swing_time
+    gap = params.slot_time - params.swing_time
     diagonal = params.designation == "diagonal"
     lam = params.inset
     xs: list[float] = []
     ys: list[float] = []
-    for i, v in enumerate(vals):
-        start = (s0 + i) * slot
+    for v, start, end in zip(*grid, strict=True):
         if v in (a, b):
             y = 1.0 if v == a else 0.0
-            xs += [start + gap, start + slot]
+            xs += [start + gap, end]
             ys += [y, y]
         elif diagonal and v >= 0:
             # the other pair stands on its partner q of the swinging leg v; this pair's
@@ -124,10 +133,10 @@ def _support_weight(
             q = next(j for j in range(4) if j not in (a, b, v))
             y_diag = 1.0 if DIAGONAL[q] == b else 0.0
             y = (1.0 - lam) * y_diag + lam * (1.0 - y_diag)
-            xs += [start + gap, start + slot]
+            xs += [start + gap, end]
             ys += [y, y]
         elif v == REST:
-            xs += [start + slot / 2, start + slot]
+            xs += [start + 0.5 * (end - start), end]
             ys += [0.5, 0.5]
     if not xs:
         return np.full(times.shape, 0.5)
@@ -144,8 +153,9 @@ def designation_weights(
 ) -> np.ndarray:
     """(len(times), 2) designation weights of both auxiliary pairs (:func:`_support_weight`),
     exactly 1 / 0 where the first / second leg of the pair swings."""
-    vl = list(vals)
-    weight = np.stack([_support_weight(times, a, b, s0, vl, params) for a, b in pairs], axis=1)
+    dt = float(times[1] - times[0]) if len(times) > 1 else params.dt
+    grid = slot_grid(params.slot_time, dt, s0, vals)
+    weight = np.stack([_support_weight(times, a, b, grid, params) for a, b in pairs], axis=1)
     for s, (a, b) in enumerate(pairs):
         weight[~stance[:, a], s] = 1.0
         weight[~stance[:, b], s] = 0.0
@@ -229,7 +239,8 @@ def phase_from_slots(
     probe = np.concatenate([mids[bounds[1:] > t0 + _EPS], times])
     pst, pidx = stance_index(probe)
     combos = footspan_combos(pst, pidx, M_P)
-    slot_idx = np.floor(times / slot + _EPS).astype(int) - s0
+    _, slot_starts, _ = slot_grid(slot, p.dt, s0, vals)
+    slot_idx = np.searchsorted(slot_starts, times + _EPS * slot, side="right") - 1
     return GaitPhase(
         t0=t0,
         times=times,

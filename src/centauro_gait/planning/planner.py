@@ -15,6 +15,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from ..exceptions import ParameterError
+from .envelope import clip_to_envelope, max_speed
 from .gait import CrawlGait
 from .params import Params
 from .plan import Plan
@@ -33,9 +34,9 @@ def check_vector(value, shape: tuple[int, ...], name: str) -> np.ndarray:
 
 
 def clip_velocity(v_ref: np.ndarray, params: Params) -> np.ndarray:
-    """The documented rule for too fast references: clip each axis to ±v_max."""
-    vx, vy = params.v_max
-    return np.array([min(max(v_ref[0], -vx), vx), min(max(v_ref[1], -vy), vy)])
+    """The rule for too fast references: a reference outside the speed envelope is scaled back
+    onto it along its direction (:func:`centauro_gait.planning.envelope.clip_to_envelope`)."""
+    return clip_to_envelope(params, v_ref)
 
 
 @runtime_checkable
@@ -106,6 +107,11 @@ class RecedingPlanner:
     def t(self) -> float:
         """Time (s) of the next knot to plan from."""
         return self.k * self.params.dt
+
+    def max_speed(self, direction) -> float:
+        """The speed envelope (m/s) along ``direction``: faster references are clipped to it
+        (:func:`centauro_gait.planning.envelope.max_speed`)."""
+        return max_speed(self.params, direction)
 
     def _inputs(self, x: np.ndarray, v_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         x = check_vector(x, (6,), "x (measured CoM state)")
