@@ -82,14 +82,16 @@ def test_designation_weight_is_one_leg_while_other_swings():
 @pytest.mark.parametrize("partition", ["front-back", "left-right"])
 @pytest.mark.parametrize("angle", [0.0, 90.0, 37.0, 180.0, -120.0])
 @pytest.mark.parametrize("alpha", [0.5, 0.4])
-def test_diagonal_designation_keeps_the_square_inside_the_stance_triangle(partition, angle, alpha):
+@pytest.mark.parametrize("support", ["report", "hybrid"])
+def test_diagonal_designation_keeps_the_support_inside_the_stance_triangle(
+    partition, angle, alpha, support
+):
     """While a leg swings, the global designated point α d_A + (1-α) d_B with the nominal
-    feet, and the whole δp-square around it, lie inside the triangle of the three stance
-    feet by at least ``zmp_margin`` (shapely, independent of gait.py); the pinned system
-    stands exactly on the partner of the swinging leg."""
+    feet lies inside the triangle of the three stance feet by at least ``zmp_margin``, and for
+    ``support="report"`` the whole δp-square around it (shapely, independent of gait.py)."""
     from shapely.geometry import Point, Polygon, box
 
-    p = Params(partition=partition, alpha=alpha)
+    p = Params(partition=partition, alpha=alpha, support=support)
     feet = p.nominal_offsets
     v = 0.1 * np.array([np.cos(np.radians(angle)), np.sin(np.radians(angle))])
     _, phases = _run_gait(p, v, 9.0)
@@ -104,8 +106,9 @@ def test_diagonal_designation_keeps_the_square_inside_the_stance_triangle(partit
                 d += (alpha if s == 0 else 1 - alpha) * ((1 - w) * feet[a] + w * feet[b])
             hx, hy = 0.5 * np.asarray(p.delta_p)
             sq = box(d[0] - hx, d[1] - hy, d[0] + hx, d[1] + hy)
-            assert tri.contains(sq), (k, d, feet[stance])
-            for c in sq.exterior.coords:
+            corners = sq.exterior.coords if support == "report" else [tuple(d)]
+            for c in corners:
+                assert tri.covers(Point(c)), (k, d, feet[stance])
                 assert tri.exterior.distance(Point(c)) >= p.zmp_margin - 1e-9
             checked += 1
     assert checked > 50

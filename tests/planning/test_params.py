@@ -90,6 +90,12 @@ def test_derived_inset_grows_with_the_margin_and_the_squares():
     assert 0.0 < base.inset < 0.5
     assert Params(zmp_margin=0.03).inset > base.inset
     assert Params(delta_p=(0.08, 0.08)).inset > base.inset
+    # along the walking direction: the point (hybrid, point) or the square (report)
+    assert 0.0 < base.inset_along < base.inset
+    assert Params(delta_p=(0.08, 0.08)).inset_along == base.inset_along
+    assert Params(zmp_margin=0.03).inset_along > base.inset_along
+    assert Params(support="report").inset_along == Params(support="report").inset
+    assert Params(designation_inset=0.3).inset_along == 0.3
     assert Params(designation_inset=0.3).inset == 0.3
     assert Params(zmp_margin=0.2).inset == 0.5  # clipped
 
@@ -169,6 +175,8 @@ REFUSED = [
     ("w_slack_l1", float("nan"), "finite"),
     ("mass", 0.0, "> 0"),
     ("v_max", (0.2, 0.0), "> 0 on both axes"),
+    ("stride_mode", "slow", "one of ['speed', 'fixed']"),
+    ("T_min", 0.0, "> 0"),
 ]
 
 

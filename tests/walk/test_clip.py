@@ -51,6 +51,7 @@ def test_clipped_command_warns_once_per_segment_and_stores_both(tmp_path):
     assert cmd.shape == (len(t), 3) and v_ref.shape == (len(t), 2)
     fwd = (t >= 1.0 - 1e-9) & (t < 3.0 - 1e-9)
     np.testing.assert_array_equal(cmd[fwd], np.tile([1.0, 0.0, 0.0], (fwd.sum(), 1)))
+    assert Params().max_speed((1.0, 0.0)) == vmax[0]  # the envelope forward is the v_max cap
     np.testing.assert_array_equal(v_ref[fwd], np.tile([0.2, 0.0], (fwd.sum(), 1)))
     side = t >= 3.0 - 1e-9
     np.testing.assert_array_equal(cmd[side], np.tile([0.0, -0.5, 0.0], (side.sum(), 1)))
@@ -75,3 +76,19 @@ def test_command_inside_the_envelope_does_not_warn(tmp_path):
     np.testing.assert_array_equal(a["cmd"][:, 2], 0.0)
     tr = summary["figures"]["tracking"][-1]
     assert tr["cmd"] == tr["v_ref"] == [0.1, 0.05]
+
+
+def test_diagonal_command_is_scaled_onto_the_envelope_along_its_direction(tmp_path):
+    p = Params()
+    cmd = np.array([0.5, 0.4])
+    vmax = p.max_speed(cmd)
+    caught, a, summary, on_disk = _walk(tmp_path, [(0.0, (0.0, 0.0)), (1.0, tuple(cmd))], 3.0)
+    assert len(caught) == 1
+    walk = a["t"] >= 1.0 - 1e-9
+    ref = a["v_ref"][walk]
+    np.testing.assert_allclose(ref, np.tile(cmd * vmax / np.linalg.norm(cmd), (walk.sum(), 1)))
+    # the direction is kept (not clipped per axis), the speed is the envelope's there
+    np.testing.assert_allclose(np.linalg.norm(ref, axis=1), vmax)
+    assert abs(ref[0, 0] * cmd[1] - ref[0, 1] * cmd[0]) < 1e-12
+    assert vmax < np.hypot(*p.v_max)
+    np.testing.assert_allclose(on_disk["clipped"][0]["v_ref"], ref[0])

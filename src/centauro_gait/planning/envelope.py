@@ -32,6 +32,7 @@ direction (:func:`clip_to_envelope`).
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 
@@ -112,9 +113,15 @@ def sequence_for(params: Params, direction) -> tuple[int, int, int, int]:
 
 def shortening_for(params: Params, v: np.ndarray) -> int:
     """The shortening k (Δt) the gait uses for the reference ``v``: the smallest k whose stride
-    time walks |v| within :func:`stride_bound` (the shortest allowed if none does)."""
+    time walks |v| within :func:`stride_bound` (the shortest allowed if none does; memoised)."""
+    return _shortening(params, float(v[0]), float(v[1]))
+
+
+@lru_cache(maxsize=1024)
+def _shortening(params: Params, vx: float, vy: float) -> int:
     ks = shortenings(params)
-    speed = float(np.hypot(v[0], v[1]))
+    v = np.array([vx, vy])
+    speed = float(np.hypot(vx, vy))
     if len(ks) == 1 or speed == 0.0:
         return 0
     bound = stride_bound(params, sequence_for(params, v), v)

@@ -242,13 +242,38 @@ class Params:
         min(α, 1 - α) λ h from the diagonal edge q-diag, h = LW/√(L² + W²) for the nominal
         L × W rectangle. The derived λ puts the δp-square around it inside the triangle by
         ``zmp_margin``: min(α, 1-α) λ h = ½(δp_x n_x + δp_y n_y) + zmp_margin, with
-        n = (W, L)/√(L² + W²) the diagonal's normal (clipped to [0, 0.5]).
+        n = (W, L)/√(L² + W²) the diagonal's normal (clipped to [0, 0.5]). This is the inset
+        of a pair across the walking direction; along it, :attr:`inset_along`.
         """
         if self.designation_inset is not None:
             return float(self.designation_inset)
+        return self._derived_inset(square=True)
+
+    @property
+    def inset_along(self) -> float:
+        """λ of a pair whose two legs swing in consecutive slots (one side of the walking
+        direction: hind, then fore), i.e. a pair along the walking direction.
+
+        The free point moves along its pair, so for such a pair λ sways the designated ZMP along
+        the walking direction, ahead while a hind leg swings and behind while a fore leg swings,
+        which the lead of (24) (a CoM moving at v_ref) does not model: the walk ran fast at low
+        speed (left-right forward at 0.05 m/s: 9.6 % fast at α = 0.5, 17 % at α = 0.4, with
+        λ = 0.201 / 0.252; docs/envelope.md). Along the walking direction the derived λ keeps
+        only what bounds the executed ZMP inside the triangle by ``zmp_margin``: for
+        ``support="hybrid"`` and ``"point"`` (the wheels' polygon shrunk by ``zmp_margin``, (12),
+        at every executed knot) the point itself, min(α, 1-α) λ h = zmp_margin; for
+        ``"report"`` (the δp-squares are the support) the square, as :attr:`inset`.
+        """
+        if self.designation_inset is not None:
+            return float(self.designation_inset)
+        return self._derived_inset(square=self.support == "report")
+
+    def _derived_inset(self, square: bool) -> float:
         L, W = self.stance_length, self.stance_width
         diag = math.hypot(L, W)
-        need = 0.5 * (self.delta_p[0] * W + self.delta_p[1] * L) / diag + self.zmp_margin
+        need = self.zmp_margin
+        if square:
+            need += 0.5 * (self.delta_p[0] * W + self.delta_p[1] * L) / diag
         h = L * W / diag
         return min(need / (min(self.alpha, 1.0 - self.alpha) * h), 0.5)
 

@@ -116,10 +116,15 @@ def _support_weight(
     swings). Between these breakpoints (four-stance phases, and the other pair's swings
     under ``designation="ramp"``) y moves linearly; in rest slots it returns to ½ (the
     middle of the pair). ``grid``: (bases, starts, ends) of the slots (``gait.slot_grid``).
+
+    λ is ``params.inset_along`` for a pair along the walking direction (its two legs swing in
+    consecutive slots somewhere in ``grid``: one side of the crawl, hind then fore), where a
+    larger inset sways the ZMP along the walking direction and makes the walk run fast
+    (``Params.inset_along``), and ``params.inset`` otherwise.
     """
     gap = params.slot_time - params.swing_time
     diagonal = params.designation == "diagonal"
-    lam = params.inset
+    lam = params.inset_along if _consecutive(grid[0], a, b) else params.inset
     xs: list[float] = []
     ys: list[float] = []
     for v, start, end in zip(*grid, strict=True):
@@ -141,6 +146,12 @@ def _support_weight(
     if not xs:
         return np.full(times.shape, 0.5)
     return np.interp(times, np.array(xs), np.array(ys))
+
+
+def _consecutive(bases: np.ndarray, a: int, b: int) -> bool:
+    """Legs a and b swing in two adjacent slots somewhere in the slots ``bases``."""
+    x, y = bases[:-1], bases[1:]
+    return bool(np.any(((x == a) & (y == b)) | ((x == b) & (y == a))))
 
 
 def designation_weights(
