@@ -21,6 +21,7 @@ nav:
   - Performance (fast MPC): performance.md
   - Baselines: baselines.md
   - Lateral walking: lateral.md
+  - The speed envelope: envelope.md
   - Robustness: robustness.md
   - Walkable or refused: walkable.md
   - Physics check (MuJoCo): sim.md
