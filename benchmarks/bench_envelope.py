@@ -203,9 +203,7 @@ def binding_tasks(args) -> list[dict]:
     for part in ("front-back", "left-right"):
         for wname, cmd in walks.items():
             for vname, extra in variants.items():
-                if vname != "default" and (
-                    part != "front-back" or wname not in ("forward 0.20", "lateral 0.133")
-                ):
+                if vname != "default" and (part != "front-back" or wname != "forward 0.20"):
                     continue
                 params = {"partition": part, "stride_mode": "fixed", "v_max": (1.0, 1.0), **extra}
                 tasks.append(
@@ -231,6 +229,8 @@ def envelope_tasks(args) -> list[dict]:
         params = {"partition": partition, "alpha": alpha}
         p = Params(**params)
         for i in range(args.directions):
+            if args.odd and i % 2 == 0:
+                continue
             ang = 360.0 * i / args.directions
             u = np.array([math.cos(math.radians(ang)), math.sin(math.radians(ang))])
             vmax = p.max_speed(u)
@@ -253,7 +253,7 @@ def envelope_tasks(args) -> list[dict]:
 
 def limit_tasks(args) -> list[dict]:
     tasks = []
-    for name in args.configs:
+    for name in args.limit_configs:
         partition, alpha = CONFIGS[name]
         params = {"partition": partition, "alpha": alpha, "stride_mode": "fixed"}
         params["v_max"] = [1.0, 1.0]
@@ -497,6 +497,12 @@ def render_doc(json_path: Path, md_path: Path) -> None:
     md_path.write_text(head + a + "\n" + render(doc) + b + tail)
 
 
+def _key(c: dict) -> str:
+    """What identifies a cell across runs (an appended run replaces the same cells)."""
+    fields = ("section", "config", "angle_deg", "fraction", "cmd", "variant", "inset", "walk")
+    return json.dumps([c.get(f) for f in fields])
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--json", type=Path)
@@ -507,9 +513,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--duration", type=float, default=20.0)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--limits", action="store_true", help="also the fixed-stride limit walks")
+    ap.add_argument("--limit-configs", nargs="+", default=list(CONFIGS), choices=list(CONFIGS))
     ap.add_argument("--inset", action="store_true", help="also the designation-inset walks")
     ap.add_argument("--binding", action="store_true", help="also the active-constraint walks")
     ap.add_argument("--no-grid", action="store_true", help="without the envelope grid")
+    ap.add_argument("--odd", action="store_true", help="only the odd directions (with --append)")
     ap.add_argument("--append", action="store_true", help="keep the JSON's other sections")
     ap.add_argument(
         "--render",
@@ -535,8 +543,8 @@ def main(argv: list[str] | None = None) -> int:
     runs = [{"command": command, "walks": len(cells), "wall_seconds": wall}]
     if args.append and args.json and args.json.exists():
         old = json.loads(args.json.read_text())
-        mine = {c["section"] for c in cells}
-        cells = [c for c in old["cells"] if c["section"] not in mine] + cells
+        mine = {_key(c) for c in cells}
+        cells = [c for c in old["cells"] if _key(c) not in mine] + cells
         first = {"command": old.get("command"), "walks": len(old["cells"])}
         runs = old.get("runs", [{**first, "wall_seconds": old.get("wall_seconds", 0.0)}]) + runs
     summary = summarise(cells)

@@ -161,9 +161,12 @@ def test_velocity_beyond_limits_is_clipped_and_footspan_holds():
     mpc = WalkingMPC(p)
     A, B = discretize(p.dt)
     x = np.zeros(6)
+    u = np.array([1.0, -1.0]) / np.sqrt(2.0)
     for _ in range(200):
         plan = mpc.step(x, np.array([1.0, -1.0]))
-        np.testing.assert_allclose(plan.v_ref, [p.v_max[0], -p.v_max[1]])
+        # scaled back along its direction onto the envelope, here the v_max box's y side
+        np.testing.assert_allclose(plan.v_ref, p.max_speed(u) * u)
+        np.testing.assert_allclose(plan.v_ref, [p.v_max[1], -p.v_max[1]])
         x = A @ x + B @ plan.jerk[0]
         _check_footspan(plan.footholds[:, 0], p)
 
