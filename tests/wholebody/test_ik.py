@@ -386,3 +386,30 @@ def test_parameter_errors():
         build_references(traj, 0.73, 0.6, lift_height=-1.0)
     with pytest.raises(ParameterError, match="rate"):
         build_references(traj, 0.73, 0.6, rate=0.0)
+
+
+def _joint_acc(v: np.ndarray, dt: float) -> np.ndarray:
+    """(N-1, nj) |q̈| (rad/s²) of the joints from successive commanded velocities of joints.npz."""
+    return np.abs(np.diff(v[:, 6:], axis=0)) / dt
+
+
+def test_joint_velocities_continuous_at_lift_off(walk_dir):
+    """Commands a motor can follow (issue 19, item 5): the written joint velocities change by
+    at most JOINT_ACC_BOUND · δt per step, lift-offs and touchdowns included; switching the
+    axle task on and off (axle_ramp = 0) jumps by several rad/s in one step at the lift-offs."""
+    from centauro_gait.wholebody.ik import JOINT_ACC_BOUND
+
+    d, res, J = walk_dir
+    dt = float(J["t"][1] - J["t"][0])
+    acc = _joint_acc(J["v"], dt)
+    stance = J["stance"]
+    lift = np.flatnonzero((stance[:-1] & ~stance[1:]).any(axis=1))
+    assert len(lift) >= 3  # the crawl lifts legs
+    print(f"\nmax |q̈| {acc.max():.0f} rad/s² (bound {JOINT_ACC_BOUND:g})")
+    assert acc.max() <= JOINT_ACC_BOUND
+    traj = read_trajectory(d)
+    switched = run_ik(traj, read_params(d), ik_params=IKParams(axle_ramp=0.0), max_time=2.0)
+    acc0 = _joint_acc(switched.v, dt)
+    lift0 = lift[lift < len(acc0) - 2]
+    jump = max(acc0[k - 1 : k + 2].max() for k in lift0)
+    assert jump > 10 * JOINT_ACC_BOUND  # the cause: a task switch at lift-off

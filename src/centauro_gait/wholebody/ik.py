@@ -52,6 +52,10 @@ KNEE_PAIRS: tuple[tuple[int, int, int], ...] = (
     (1, 2, 0),  # FR - RR: longitudinal (x), front minus rear
 )
 
+#: Bound (rad/s²) on the joint accelerations |q̈| = |v_{i+1} - v_i| / δt of the joint velocities
+#: the IK commands (joints.npz ``v``; docs/ik.md, tested on the written files).
+JOINT_ACC_BOUND = 300.0
+
 _BIG = 1e3  # bound (m/s, rad/s) on the unbounded free-flyer velocities
 
 
@@ -71,6 +75,9 @@ class IKParams:
         w_wheel_axle, gain_wheel_axle: level-2 weight and CLIK gain (1/s) of the stance-wheel
             axle task: a stance wheel keeps the axle direction it had at touchdown (no
             steering, no camber; rolling about the axle stays free). 0 disables it.
+        axle_ramp: Time (s) over which the axle task of a wheel fades in after its touchdown
+            and out after its lift-off (smoothstep of the weight); 0 switches it on and off
+            (joint velocity jumps at every lift-off, see :meth:`WholeBodyIK._axle_rows`).
         limit_gain: Fraction k_lim ∈ (0, 1] of the position margin allowed per step.
         eps1, eps2: Tikhonov regularisation of the level-1 and level-2 QPs.
         w_level1_weighted: Weight of the level-1 tasks in the weighted single QP.
@@ -91,6 +98,7 @@ class IKParams:
     knee_gain: float = 0.1
     w_wheel_axle: float = 1.0
     gain_wheel_axle: float = 10.0
+    axle_ramp: float = 0.1
     limit_gain: float = 0.5
     eps1: float = 1e-8
     eps2: float = 1e-6
@@ -121,6 +129,7 @@ class IKParams:
             "w_level1_weighted",
             "eps2",
             "w_wheel_axle",
+            "axle_ramp",
         ):
             if not getattr(self, name) >= 0:
                 raise ParameterError(f"{name} must be >= 0, got {getattr(self, name)!r}")
@@ -229,6 +238,7 @@ class WholeBodyIK:
         self.eye_n = np.eye(self.n)
         self._axle_local = self._wheel_axles(robot)
         self._axle_ref: list[np.ndarray | None] = [None] * 4  # touchdown axles (world)
+        self.reset_wheel_axles()
         self.set_posture(posture if posture is not None else PostureTargets(robot.q_homing))
         self.timings: list[float] = []
 
@@ -285,8 +295,48 @@ class WholeBodyIK:
         return k.com, k.feet, k.knees, k.R
 
     def reset_wheel_axles(self) -> None:
-        """Forget the touchdown axles of the axle task (start of a new trajectory)."""
+        """Forget the touchdown axles and weights of the axle task (a new trajectory)."""
         self._axle_ref = [None] * 4
+        self._axle_s: np.ndarray | None = None  # ramp state s_i of each wheel's axle task
+        self._was_stance = np.zeros(4, dtype=bool)
+
+    def _axle_rows(self, kin: Kinematics, stance: np.ndarray):
+        """(rows, rhs, weights) of the stance-wheel axle task at this step, or None.
+
+        ȧ = ω × a = -[a]ₓ ω → -[a]ₓ J_ω x = K (a_ref - a), a_ref the axle at touchdown. The
+        task's weight of wheel i is w_wheel_axle · σ(s_i), σ the smoothstep 3s² - 2s³, with
+        s_i ∈ [0, 1] moving toward 1 in stance and 0 in swing by δt / ``axle_ramp`` per step:
+        the task fades in after a touchdown and out after a lift-off instead of switching, so
+        the level-2 optimum (and the joint velocities) change continuously. Switching it
+        (``axle_ramp = 0``) made the lifting leg's ankle, knee and hip pitch velocities jump
+        by up to 8.4 rad/s within one 1 ms step at every lift-off (docs/ik.md).
+        """
+        p = self.p
+        if self._axle_s is None:  # first step of a trajectory: standing wheels fully held
+            self._axle_s = stance.astype(float)
+        rate = 1.0 if p.axle_ramp <= 0 else p.dt / p.axle_ramp
+        rows, r_rhs, w = [], [], []
+        for i in range(4):
+            a = kin.axles[i]
+            if stance[i] and not self._was_stance[i]:  # touchdown: the axle to keep
+                self._axle_ref[i] = a.copy()
+            if stance[i] and self._axle_ref[i] is None:  # standing from the first step
+                self._axle_ref[i] = a.copy()
+            self._was_stance[i] = bool(stance[i])
+            target = 1.0 if stance[i] else 0.0
+            s = self._axle_s[i]
+            self._axle_s[i] = s = min(target, s + rate) if target > s else max(target, s - rate)
+            if s <= 0.0 or self._axle_ref[i] is None:
+                if not stance[i]:
+                    self._axle_ref[i] = None
+                continue
+            ax = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+            rows.append(-ax @ kin.J_wheel_rot[i][:, self.act])
+            r_rhs.append(p.gain_wheel_axle * (self._axle_ref[i] - a))
+            w.append(np.full(3, p.w_wheel_axle * s * s * (3 - 2 * s)))
+        if not rows:
+            return None
+        return np.vstack(rows), np.concatenate(r_rhs), np.concatenate(w)
 
     def knee_separation(self, knees: np.ndarray, R: np.ndarray) -> np.ndarray:
         kb = knees @ R
@@ -334,23 +384,11 @@ class WholeBodyIK:
         if target.stance is None:  # no stance information: no touchdown to refer to
             self.reset_wheel_axles()
         elif p.w_wheel_axle > 0:
-            # stance wheels keep their axle direction (no steering, no camber; rolling free):
-            # ȧ = ω × a = -[a]ₓ ω → -[a]ₓ J_ω x = K (a_ref - a), a_ref the axle at touchdown
-            rows, r_rhs = [], []
-            for i in range(4):
-                if not target.stance[i]:
-                    self._axle_ref[i] = None
-                    continue
-                a = kin.axles[i]
-                if self._axle_ref[i] is None:
-                    self._axle_ref[i] = a.copy()
-                ax = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
-                rows.append(-ax @ kin.J_wheel_rot[i][:, act])
-                r_rhs.append(p.gain_wheel_axle * (self._axle_ref[i] - a))
-            if rows:
-                blocks.append(np.vstack(rows))
-                rhs.append(np.concatenate(r_rhs))
-                weights.append(np.full(3 * len(rows), p.w_wheel_axle))
+            axle = self._axle_rows(kin, np.asarray(target.stance, dtype=bool))
+            if axle is not None:
+                blocks.append(axle[0])
+                rhs.append(axle[1])
+                weights.append(axle[2])
         A2 = np.vstack(blocks)
         b2 = np.concatenate(rhs)
         w2 = np.concatenate(weights)
