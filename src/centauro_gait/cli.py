@@ -79,6 +79,8 @@ def _walk(args: argparse.Namespace) -> int:
 
         resolve_solver(args.solver)
         scenario = load_scenario(args.scenario)
+        if args.physics:
+            return _walk_physics(args, out, scenario)
         fast = False if args.naive else None
         traj = run_scenario(  # refuses a walk beyond the budget (walk.budget) unless --force
             scenario,
@@ -103,6 +105,49 @@ def _walk(args: argparse.Namespace) -> int:
             _print_walk(out, summ)
         if getattr(args, "ik", False):
             _run_ik(out, quiet=args.quiet, plots=not args.no_plots)
+    return EXIT_OK
+
+
+def _walk_physics(args: argparse.Namespace, out: Path, scenario) -> int:
+    """``walk --physics``: the closed loop in MuJoCo (MPC + IK + balance controller), the
+    files of walk, ik and simulate in one run; the exit status (3: the robot fell)."""
+    from .runs.manifest import WALK_FILES, add_files, read_manifest
+
+    try:
+        from .physics.sim import walk_physics
+    except ImportError as exc:  # the closed loop needs the robot and sim extras
+        raise CentauroGaitError(
+            f"--physics needs Pinocchio and MuJoCo (pip install 'centauro-gait[sim]'): {exc}"
+        ) from exc
+    if args.naive:
+        raise ParameterError("--physics runs the default MPC path; drop --naive")
+    _set_aside(out, "walk")
+    res, summ, fig = walk_physics(
+        scenario,
+        out,
+        planner=args.planner,
+        solver=args.solver,
+        plots=not args.no_plots,
+        progress=not args.quiet,
+    )
+    traj = res.trajectory
+    if not args.no_plots and traj.n_knots:
+        from .walk.plots import plot_walk
+
+        paths = plot_walk(traj.arrays(), traj.params.dt, out, scenario.name)
+        assert {p.name for p in paths} <= set(WALK_FILES)
+        add_files(out, read_manifest(out).id, [p.name for p in paths])
+    if res.fall is not None:
+        return _stopped(res.fall, out)
+    if not args.quiet:
+        _print_walk(out, summ)
+        _print_sim(out, "closed loop", fig)
+        tf = fig["closed_loop"]["timing"]
+        print(
+            f"  control tick median {tf['tick']['median_ms']:.2f} ms (p99 "
+            f"{tf['tick']['p99_ms']:.2f}), MPC step median {tf['mpc']['median_ms']:.2f} ms, "
+            f"wall / simulated time {tf['wall_per_simulated']:.2f}"
+        )
     return EXIT_OK
 
 
@@ -198,20 +243,20 @@ def _simulate(args: argparse.Namespace) -> int:
         params = SimParams(duration=args.duration, controller=args.controller)
         _set_aside(out, "simulate")
         res, fig = simulate_dir(out, params, plots=not args.no_plots, progress=not args.quiet)
-    _print_sim(out, args, fig)
+    _print_sim(out, args.controller, fig, args.quiet)
     if res.fall is not None:
         _say(f"the simulated robot falls at t = {res.fall['t']:.2f} s: {res.fall['reason']}")
         return EXIT_FALL
     return EXIT_OK
 
 
-def _print_sim(out: Path, args: argparse.Namespace, fig: dict) -> None:
-    if not args.quiet:
+def _print_sim(out: Path, controller: str, fig: dict, quiet: bool = False) -> None:
+    if not quiet:
         slip = ", ".join(f"{k} {v * 1e3:.1f}" for k, v in fig["slip_per_wheel"].items())
         slide = ", ".join(f"{k} {v * 1e3:.1f}" for k, v in fig["sliding_per_wheel"].items())
         edge = fig["cop_on_edge_fraction"]
         print(
-            f"wrote {out}/sim.npz and sim_summary.json ({args.controller}): "
+            f"wrote {out}/sim.npz and sim_summary.json ({controller}): "
             f"{fig['duration_simulated']:.2f} s simulated; ground-point slip (mm) {slip}; "
             f"sliding (mm) {slide}; CoM error max {fig['com_err_max'] * 1e3:.1f} mm, "
             f"RMS {fig['com_err_rms'] * 1e3:.1f} mm; tilt off plan max "
@@ -271,6 +316,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="reference MPC path: rebuild and cold-solve every QP (default: fast path with daqp)",
     )
     walk.add_argument("--ik", action="store_true", help="also run the whole-body IK (joints.npz)")
+    walk.add_argument(
+        "--physics",
+        action="store_true",
+        help="closed loop in MuJoCo: the MPC re-plans every dt from the simulated robot's "
+        "measured CoM, the IK and the balance controller run at 1 kHz; writes the walk, "
+        "joints and sim files (pushes act in the physics only, unknown to the controllers; "
+        "extra: sim)",
+    )
     walk.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     walk.add_argument(
         "--force",

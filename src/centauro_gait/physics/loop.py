@@ -293,7 +293,7 @@ def simulate(
         N = min(N, int(np.floor(params.duration / plan.dt + 1e-9)) + 1)
     use_wbid = params.controller == "wbid"
     ff = feedforward(robot, plan, params, N) if params.feedforward and not use_wbid else None
-    z_offset = _place_on_floor(mujoco, robot, sm, d, plan)
+    z_offset = place_on_floor(mujoco, robot, sm, d, plan.q[0], plan.v[0])
     if use_wbid:
         control = WbidControl(robot, sm, plan, params, N, z_offset)
     else:
@@ -306,7 +306,7 @@ def simulate(
         # d, so recompute them (forces with the controls held since t_{i-1})
         mujoco.mj_forward(m, d)
         q, v = rec.record(i, sm, d, probe)
-        reason = _fall_reason(q, plan.q[i], z_offset, rec.other_contact[i], params)
+        reason = fall_reason(q, plan.q[i], z_offset, rec.other_contact[i], params)
         if reason is not None and fall is None:
             fall = {"t": float(plan.t[i]), "reason": reason}
             if params.stop_on_fall:
@@ -318,7 +318,7 @@ def simulate(
         except WbidError as exc:
             fall = {"t": float(plan.t[i]), "reason": f"controller failed: {exc}"}
             break
-        _apply_push(sm, d, fp)
+        apply_push(sm, d, fp)
         for _ in range(n_sub):
             mujoco.mj_step(m, d)
         rec.tau[i] = d.qfrc_actuator[sm.mj_v]
@@ -338,26 +338,26 @@ def _substeps(dt: float, timestep: float) -> int:
     return n_sub
 
 
-def _place_on_floor(mujoco, robot: Robot, sm: SimModel, d, plan: PlannedMotion) -> float:
-    """Set ``d`` to the IK's first state with the lowest wheel ground point on the floor;
-    returns the height offset (m) of the simulated base to the plan."""
+def place_on_floor(mujoco, robot: Robot, sm: SimModel, d, q: np.ndarray, v: np.ndarray) -> float:
+    """Set ``d`` to the state (q, v) (Pinocchio layout) with the lowest wheel ground point on
+    the floor; returns the height offset (m) of the simulated base to ``q``."""
     import pinocchio as pin
 
-    q0 = plan.q[0].copy()
+    q0 = np.array(q, dtype=float)
     pdata = robot.create_data()
     pin.framesForwardKinematics(robot.model, pdata, q0)
     q0[2] -= min(pdata.oMf[f].translation[2] for f in robot.contact_frames)
-    d.qpos[:], d.qvel[:] = pin_to_mj(sm, q0, plan.v[0])
+    d.qpos[:], d.qvel[:] = pin_to_mj(sm, q0, v)
     mujoco.mj_forward(sm.model, d)
     dist = [d.contact[c].dist for c in range(d.ncon)]
     if dist:  # the wheel cylinders may reach below the ground point (wheel tilt): no overlap
         q0[2] -= min(0.0, min(dist))
         d.qpos[2] = q0[2]
         mujoco.mj_forward(sm.model, d)
-    return q0[2] - plan.q[0, 2]
+    return float(q0[2] - q[2])
 
 
-def _apply_push(sm: SimModel, d, fp: np.ndarray) -> None:
+def apply_push(sm: SimModel, d, fp: np.ndarray) -> None:
     """The planar push force fp (N) at the whole-body CoM, as a wrench on the pelvis."""
     d.xfrc_applied[:] = 0.0
     if np.any(fp):
@@ -390,7 +390,7 @@ def _z_axis(quat_xyzw: np.ndarray) -> np.ndarray:
     return np.stack([2 * (x * z + y * w), 2 * (y * z - x * w), 1 - 2 * (x * x + y * y)], axis=-1)
 
 
-def _fall_reason(
+def fall_reason(
     q: np.ndarray, q_plan: np.ndarray, z_offset: float, other: bool, params: SimParams
 ) -> str | None:
     tilt = float(tilt_error(q[3:7], q_plan[3:7]))

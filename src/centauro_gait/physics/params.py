@@ -18,6 +18,8 @@ Distribution = Literal["qp", "lsq"]
 Cone = Literal["pyramidal", "elliptic"]
 #: Collision shape of the wheels.
 WheelGeom = Literal["cylinder", "sphere"]
+#: Source of the measured CoM acceleration of the closed loop (see :class:`SimParams`).
+ComAcc = Literal["forces", "plan"]
 
 
 @dataclass(frozen=True)
@@ -59,6 +61,16 @@ class SimParams:
             ``"pd"``: joint PD + inverse-dynamics feed-forward of the plan (open loop on
             the base; the figures of docs/sim.md before the controller existed).
         wbid: Gains and weights of the ``"wbid"`` controller.
+        com_acc: Closed loop (:mod:`centauro_gait.physics.closed_loop`): the CoM acceleration
+            given to the MPC, ``"forces"``: Σ f_xy / m of the measured wheel forces averaged
+            over ``acc_window``; ``"plan"``: the acceleration the running plan asks for.
+        acc_window: Averaging window (s) of ``com_acc="forces"``.
+        com_integral: Closed loop: time constant (s) of the integral action on the CoM error
+            to the plan (offset-free tracking, :mod:`centauro_gait.physics.closed_loop`);
+            0 disables it.
+        force_observer: Closed loop: time constant (s) of the low-pass estimate of the
+            contact-model mismatch (measured minus planned horizontal wheel forces, divided
+            by m) subtracted from the controller's CoM acceleration reference; 0 disables it.
     """
 
     timestep: float = 0.001
@@ -87,6 +99,10 @@ class SimParams:
     duration: float | None = None
     controller: Controller = "wbid"
     wbid: WbidParams = field(default_factory=WbidParams)
+    com_acc: ComAcc = "forces"
+    acc_window: float = 0.01
+    com_integral: float = 0.5
+    force_observer: float = 0.1
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -100,6 +116,9 @@ class SimParams:
             elif f.name in ("feedforward", "apply_pushes", "stop_on_fall"):
                 if not isinstance(v, bool):
                     raise ParameterError(f"{f.name} must be a bool, got {v!r}")
+            elif f.name == "com_acc":
+                if v not in ("forces", "plan"):
+                    raise ParameterError(f"com_acc must be 'forces' or 'plan', got {v!r}")
             elif f.name == "distribution":
                 if v not in ("qp", "lsq"):
                     raise ParameterError(f"distribution must be 'qp' or 'lsq', got {v!r}")
@@ -115,7 +134,13 @@ class SimParams:
             elif f.name == "duration":
                 if v is not None and not (np.isfinite(v) and v > 0):
                     raise ParameterError(f"duration must be > 0 s or None, got {v!r}")
-            elif f.name in ("load_ramp", "slip_grace", "contact_threshold"):
+            elif f.name in (
+                "load_ramp",
+                "slip_grace",
+                "contact_threshold",
+                "com_integral",
+                "force_observer",
+            ):
                 if not (np.isfinite(v) and v >= 0):
                     raise ParameterError(f"{f.name} must be a finite number >= 0, got {v!r}")
             elif not (np.isfinite(v) and v > 0):

@@ -126,3 +126,58 @@ def simulate_dir(
     result.files.update(write_sim(run_dir, record, figures))
     manifest.add_files(run_dir, motion.run_id, [Path(p).name for p in result.files.values()])
     return result, figures
+
+
+def walk_physics(
+    scenario,
+    out: Path | str,
+    params: SimParams | None = None,
+    planner: str = "joint",
+    solver: str | None = None,
+    plots: bool = True,
+    progress: bool = False,
+):
+    """``centauro-gait walk --physics``: walk ``scenario`` in closed loop in MuJoCo
+    (:func:`~.closed_loop.run_closed_loop`) and write the files of a walk, its IK and its
+    simulation into ``out`` (one run): ``trajectory.npz`` + ``summary.json``
+    (:func:`centauro_gait.walk.output.write_walk`), ``joints.npz`` + ``joints.csv``, ``sim.npz`` +
+    ``sim_summary.json`` (the figures of :func:`sim_figures` and, under ``closed_loop``, the
+    timing of the loop and the landing points); with ``plots`` also ``sim_com_zmp.png`` and
+    ``sim.gif``. Returns (result, summary dict of the walk, sim figures); a fall is in
+    ``result.fall`` and in both summaries (the files hold the motion up to it).
+    """
+    from ..planning.solve.backends import DEFAULT_SOLVER
+    from ..runs.joints import write_joints
+    from ..walk.output import write_walk
+    from .closed_loop import run_closed_loop
+
+    out = Path(out)
+    robot = load_robot()
+    res = run_closed_loop(
+        scenario,
+        params,
+        planner=planner,
+        solver=solver or DEFAULT_SOLVER,
+        robot=robot,
+        progress=progress,
+    )
+    summ = write_walk(res.trajectory, out)
+    run = manifest.read_manifest(out)
+    res.joints.run_id = run.id
+    files = write_joints(out, res.joints)
+    figures = sim_figures(res.sim)
+    figures["closed_loop"] = {
+        "timing": res.timing_figures(),
+        "pushes_known_to_controller": bool(res.sim.params.wbid.known_push),
+        "landed": [
+            {"leg": int(j), "lift_off": t0, "touchdown": t1, "foothold": [float(x) for x in p]}
+            for j, t0, t1, p in res.landed
+        ],
+    }
+    if plots and res.sim.n > 1:
+        files["plot"] = plot_com_zmp(res.sim, out / SIM_FILES["plot"], out.name)
+        files["gif"], figures["gif"] = write_gif(res.sim, out / SIM_FILES["gif"], robot=robot)
+    record = replace(sim_file(res.sim), run_id=run.id)
+    files.update({f"sim_{k}": v for k, v in write_sim(out, record, figures).items()})
+    manifest.add_files(out, run.id, [Path(p).name for p in files.values()])
+    return res, summ, figures

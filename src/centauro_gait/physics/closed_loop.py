@@ -1,0 +1,473 @@
+"""Closed-loop walking in MuJoCo: the MPC re-plans from the simulated robot's measured state.
+
+``centauro-gait walk --scenario S --out DIR --physics`` (:func:`walk_physics`). One loop at the
+control rate 1/δt (1 kHz, the MuJoCo step):
+
+1. **measure** the simulated robot (:class:`~.loop.Recording`: configuration, CoM, wheel
+   forces); detect a fall (base tilt / height off the IK's configuration, a non-wheel body on
+   the floor: :func:`~.loop.fall_reason`);
+2. every Δt (the MPC period, D2.6 Table 1: 0.05 s): the **MPC** plans from the measured planar
+   CoM state x = (c, ċ, c̈) (:meth:`measured_state`) with the scenario's velocity reference,
+   and its plan becomes the reference (:class:`~centauro_gait.wholebody.online.OnlineReferences`);
+3. the **whole-body IK** (:mod:`centauro_gait.wholebody.ik`, the same hierarchical QP as the
+   offline transfer) takes one 1 ms step on the latest references from its own configuration
+   (a kinematic reference, as on the robot: it never jumps to the measured state);
+4. the **balance controller** (:mod:`.balance`, ``wbid``) computes the torques from the measured
+   state and the references (CoM of the plan, base orientation and posture of the IK, swing
+   wheels, load shares and stance of the plan), and MuJoCo steps.
+
+Measured CoM state: position and velocity are MuJoCo's whole-body CoM (``subtree_com`` and
+``subtree_linvel`` of the pelvis); the acceleration is Newton's law with the measured wheel
+forces, c̈_xy = Σ_j f_xy,j / m, averaged over the last ``SimParams.acc_window`` s
+(``com_acc="forces"``; the floor forces are all a force-sensing robot knows of — a push does
+not enter it, its effect enters through ċ), or the acceleration the previous plan asked for
+at this time (``com_acc="plan"``).
+
+Offset-free CoM tracking: the balance controller tracks c_plan − b with
+ḃ = (c − c_plan)/``SimParams.com_integral`` (integral action). Without it a steady CoM error of
+the controller (≈ 3 mm ahead of the plan when standing, the compromise of its CoM, posture and
+stance-wheel tasks) becomes a drift in closed loop: every re-plan starts from the measured CoM,
+so the reference moves by that error every Δt (measured: 6 cm/s, the robot fell within 2 s).
+
+Contact-model mismatch: the wheel forces MuJoCo produces differ from the ones the balance QP
+planned (its point contact on the rolling wheel vs MuJoCo's cylinder): standing, their
+horizontal sum was ≈ 35 N (0.3 m/s² on the CoM) forward of the QP's at every step, which the
+re-planning MPC saw as a velocity surplus of ≈ 10 mm/s per Δt and turned into a growing sway.
+The loop low-passes (time constant ``SimParams.force_observer``) the difference of the measured
+and the planned horizontal wheel forces divided by m and subtracts it from the controller's CoM
+acceleration reference. It is measured by the force sensors, so a push (not a wheel force)
+does not enter it.
+
+Pushes of the scenario act in the physics only (a force at the CoM, :func:`~.loop.apply_push`).
+The planner never knows them; the balance controller knows them only with
+``SimParams.wbid.known_push`` — the scenario format has no per-push ``known`` key, so in closed
+loop every push is unknown unless that flag says otherwise (its default for ``simulate`` is
+True; :func:`walk_physics` sets it False).
+
+The files are those of a walk with ``--ik`` and a ``simulate``: ``trajectory.npz`` (one row per
+MPC step: the measured state the MPC planned from, the plan's first jerk, its footholds, the
+push that acted), ``summary.json`` (its velocity-tracking figures are thus on the measured CoM
+velocity), ``joints.npz``/``joints.csv`` (the IK's 1 kHz output), ``sim.npz`` and
+``sim_summary.json`` (with the timing of the loop, ``closed_loop``).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from ..exceptions import InfeasibleQPError, ParameterError, WbidError
+from ..planning.cart_table import zmp_matrix
+from ..planning.params import Params
+from ..planning.registry import make_planner
+from ..planning.solve.backends import DEFAULT_SOLVER
+from ..runs.joints import JointTrajectory
+from ..runs.trajectory import ROW_KEYS
+from ..scenario import Scenario
+from ..walk.runner import Trajectory, _stack
+from ..wholebody.ik import IKParams, TaskTargets, WholeBodyIK
+from ..wholebody.online import OnlineReferences, RefSample
+from ..wholebody.posture import converge, initial_posture
+from ..wholebody.robot import Robot, load_robot
+from .balance import WbidInput, WholeBodyID
+from .loop import ContactProbe, Recording, SimResult, apply_push, fall_reason
+from .mjcf import build_model, import_mujoco
+from .motion import PlannedMotion
+from .params import SimParams
+from .reference import WbidReference
+
+
+@dataclass
+class ClosedLoopResult:
+    """A closed-loop walk in MuJoCo.
+
+    Attributes:
+        trajectory: One row per MPC step (the walk's ``trajectory.npz``); ``fall`` set when the
+            simulated robot fell or the MPC found no plan.
+        joints: The IK's 1 kHz joint trajectory (``joints.npz``).
+        sim: The simulation record (``sim.npz``); its ``plan`` holds the online references.
+        timing: Wall times (s) per control tick: ``ik``, ``wbid``, ``mujoco`` (measure + step),
+            ``tick`` (the three and the reference update); per MPC step: ``mpc``; and the
+            ``wall``/``simulated`` totals.
+        landed: (leg, lift-off (s), touchdown (s), landing point (2,) m) of every swing.
+    """
+
+    trajectory: Trajectory
+    joints: JointTrajectory
+    sim: SimResult
+    timing: dict[str, np.ndarray | float]
+    landed: list = field(default_factory=list)
+
+    @property
+    def fall(self) -> dict | None:
+        return self.trajectory.fall
+
+    def timing_figures(self) -> dict:
+        """Median / p99 (ms) of every timed part, and the wall-clock / simulated-time ratio."""
+        out = {}
+        for k in ("ik", "wbid", "mujoco", "tick", "mpc"):
+            a = np.asarray(self.timing[k])
+            out[k] = {
+                "median_ms": float(np.median(a) * 1e3) if a.size else None,
+                "p99_ms": float(np.percentile(a, 99) * 1e3) if a.size else None,
+                "max_ms": float(a.max() * 1e3) if a.size else None,
+            }
+        sim_t = float(self.timing["simulated"])
+        out["wall_s"] = float(self.timing["wall"])
+        out["simulated_s"] = sim_t
+        out["wall_per_simulated"] = float(self.timing["wall"]) / sim_t if sim_t > 0 else None
+        return out
+
+
+class _JointRecord:
+    """Preallocated arrays of the IK's output (the content of ``joints.npz``)."""
+
+    def __init__(self, N: int, nq: int, nv: int) -> None:
+        self.q = np.zeros((N, nq))
+        self.v = np.zeros((N, nv))
+        self.com_ref = np.zeros((N, 3))
+        self.feet_ref = np.zeros((N, 4, 3))
+        self.com = np.zeros((N, 3))
+        self.feet = np.zeros((N, 4, 3))
+        self.stance = np.zeros((N, 4), dtype=bool)
+        self.knee = np.zeros((N, 4))
+        self.step_time = np.zeros(N)
+
+    def result(self, n: int, tick: float, names: tuple[str, ...]) -> JointTrajectory:
+        return JointTrajectory(
+            t=np.arange(n) * tick,
+            q=self.q[:n],
+            v=self.v[:n],
+            joint_names=names,
+            com_ref=self.com_ref[:n],
+            feet_ref=self.feet_ref[:n],
+            com=self.com[:n],
+            feet=self.feet[:n],
+            stance=self.stance[:n],
+            knee_distance=self.knee[:n],
+            step_time=self.step_time[:n],
+        )
+
+
+def _empty_reference(N: int, nj: int) -> WbidReference:
+    z3, z43 = np.zeros((N, 3)), np.zeros((N, 4, 3))
+    return WbidReference(
+        com=z3.copy(),
+        dcom=z3.copy(),
+        ddcom=z3.copy(),
+        feet=z43.copy(),
+        dfeet=z43.copy(),
+        ddfeet=z43.copy(),
+        rot=np.tile(np.eye(3), (N, 1, 1)),
+        omega=z3.copy(),
+        domega=z3.copy(),
+        qj=np.zeros((N, nj)),
+        vj=np.zeros((N, nj)),
+        aj=np.zeros((N, nj)),
+    )
+
+
+class ClosedLoop:
+    """The loop of the module doc, set up for one scenario (see :func:`run_closed_loop`)."""
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        sim: SimParams,
+        params: Params,
+        planner: str,
+        solver: str,
+        robot: Robot,
+        ik_params: IKParams | None,
+        lift_height: float,
+    ) -> None:
+        import pinocchio as pin
+
+        self.pin = pin
+        self.mujoco = mujoco = import_mujoco()
+        self.scenario, self.sim, self.p, self.robot = scenario, sim, params, robot
+        self.tick = sim.timestep
+        self.n_mpc = int(round(params.dt / self.tick))
+        if self.n_mpc < 1 or abs(self.n_mpc * self.tick - params.dt) > 1e-9:
+            raise ParameterError(
+                f"timestep must divide the MPC period dt = {params.dt!r} s, got {self.tick!r}"
+            )
+        self.N = int(np.floor(scenario.duration / self.tick + 1e-9))
+        self.mpc = make_planner(planner, params, solver)
+        ikp = replace(ik_params if ik_params is not None else IKParams(), dt=self.tick)
+        L, W, h = params.stance_length, params.stance_width, params.h
+        q0, posture, _ = initial_posture(robot, L, W, h, com_xy=(0.0, 0.0), params=ikp)
+        self.ik = WholeBodyIK(robot, ikp, posture)
+        feet0 = np.column_stack([self.mpc.feet, np.zeros(4)])
+        first = TaskTargets(np.array([0.0, 0.0, h]), np.zeros(3), feet0, np.zeros((4, 3)))
+        self.q_ik, _, _ = converge(self.ik, q0, first, tol=1e-9)
+        self.ik.reset_wheel_axles()
+        self.v_prev = np.zeros(robot.nv)
+        self.sm = build_model(robot, sim)
+        self.d = mujoco.MjData(self.sm.model)
+        from .loop import place_on_floor
+
+        self.z_offset = place_on_floor(mujoco, robot, self.sm, self.d, self.q_ik, self.v_prev)
+        self.dz = np.array([0.0, 0.0, self.z_offset])
+        self.wb = WholeBodyID(robot, sim.wbid)
+        nj = robot.nv - 6
+        self.ref = _empty_reference(self.N, nj)
+        self.rec = Recording.empty(self.N, robot.nq, nj, True)
+        self.probe = ContactProbe.of(mujoco, self.sm)
+        self.joints = _JointRecord(self.N, robot.nq, robot.nv)
+        self.refs = OnlineReferences(
+            params, self.mpc.feet.copy(), np.zeros(2), self.tick, lift_height, sim.load_ramp
+        )
+        self.grace = int(round(sim.slip_grace / self.tick))
+        self.n_acc = max(1, int(round(sim.acc_window / self.tick)))
+        self.Cz = zmp_matrix(params.omega)
+        self.rows: dict[str, list] = {k: [] for k in ROW_KEYS}
+        self.t_ik, self.t_wbid, self.t_mj, self.t_tick, self.t_mpc = [], [], [], [], []
+        self.qp_size = (0, 0, 0)
+        self.bias = np.zeros(2)  # integral of the CoM error to the plan / com_integral (m)
+        self.acc_offset = np.zeros(2)  # low-passed (measured - QP) wheel forces / m (m/s²)
+
+    # ------------------------------------------------------------------ measurement
+    def measured_state(self, i: int) -> np.ndarray:
+        """Planar CoM state x = (c_x, c_y, ċ_x, ċ_y, c̈_x, c̈_y) measured at tick i (the order of
+        :meth:`WalkingMPC.step`: position, velocity, acceleration)."""
+        m, d, root = self.sm.model, self.d, self.sm.root_body
+        self.mujoco.mj_subtreeVel(m, d)
+        c = d.subtree_com[root, :2].copy()
+        dc = d.subtree_linvel[root, :2].copy()
+        if self.sim.com_acc == "forces":
+            a0 = max(0, i - self.n_acc + 1)
+            f = self.rec.contact_forces[a0 : i + 1, :, :2].sum(axis=1)
+            ddc = f.mean(axis=0) / self.sm.mass
+        else:  # the acceleration the running plan asks for now
+            ddc = self.refs.com_acc_planned(i * self.tick)
+        return np.r_[c, dc, ddc]
+
+    # ------------------------------------------------------------------------ steps
+    def mpc_step(self, i: int) -> dict | None:
+        """Plan from the measured state at tick i; a ``fall`` entry if no plan was found."""
+        t = i * self.tick
+        x = self.measured_state(i)
+        v = self.scenario.v_ref(t)
+        t0 = time.perf_counter()
+        try:
+            plan = self.mpc.step(x, v)
+        except InfeasibleQPError as exc:
+            return {"t": t, "reason": f"the MPC found no plan: {exc}", "kind": "solver"}
+        self.t_mpc.append(time.perf_counter() - t0)
+        if not self.rows["t"]:
+            self.qp_size = self.mpc.qp_size
+        self.refs.new_plan(t, plan)
+        feet, stance = self.mpc.foot_positions(plan, t)
+        r = self.rows
+        r["t"].append(t)
+        r["com"].append(x[0:2])
+        r["com_vel"].append(x[2:4])
+        r["com_acc"].append(x[4:6])
+        r["zmp"].append(self.Cz @ x)
+        r["cmd"].append(np.array([v[0], v[1], 0.0]))
+        r["v_ref"].append(plan.v_ref)
+        r["feet"].append(feet)
+        r["stance"].append(stance)
+        r["mpc_time"].append(plan.setup_time + plan.solve_time)
+        r["jerk"].append(plan.jerk[0])
+        r["push_acc"].append(self.scenario.push_force(t, t + self.p.dt) / self.p.mass)
+        r["footholds"].append(plan.footholds[:, 0])
+        r["recovered"].append(plan.recovered)
+        r["slack"].append(plan.slack)
+        return None
+
+    def ik_step(self, i: int, r: RefSample) -> None:
+        """One IK step on the references of tick i; fills row i of the controller reference."""
+        dt = self.tick
+        com_ff = r.dcom + 0.5 * dt * r.ddcom  # secant of the reference over the step, O(δt²)
+        feet_ff = r.dfeet + 0.5 * dt * r.ddfeet
+        target = TaskTargets(r.com, com_ff, r.feet, feet_ff, r.stance)
+        t0 = time.perf_counter()
+        x, info = self.ik.solve(self.q_ik, target)
+        q_next, v = self.ik.integrate(self.q_ik, x)
+        self.t_ik.append(time.perf_counter() - t0)
+        J = self.joints
+        J.q[i], J.v[i] = self.q_ik, v
+        J.com_ref[i], J.feet_ref[i], J.stance[i] = r.com, r.feet, r.stance
+        J.com[i], J.feet[i] = r.com - info.com_error, r.feet - info.feet_error
+        J.knee[i], J.step_time[i] = info.knee_distance, self.t_ik[-1]
+        ref = self.ref
+        # the balance controller tracks the running plan itself (see the module doc)
+        ref.com[i], ref.dcom[i], ref.ddcom[i] = (
+            r.plan_com[0] + self.dz,
+            r.plan_com[1],
+            r.plan_com[2],
+        )
+        ref.com[i, :2] -= self.bias
+        ref.ddcom[i, :2] -= self.acc_offset
+        ref.feet[i], ref.dfeet[i], ref.ddfeet[i] = r.feet + self.dz, r.dfeet, r.ddfeet
+        vp = self.v_prev if i > 0 else v
+        vbar = 0.5 * (vp + v)
+        quat = self.q_ik[3:7] / np.linalg.norm(self.q_ik[3:7])
+        ref.rot[i] = self.pin.Quaternion(quat).toRotationMatrix()
+        ref.omega[i] = ref.rot[i] @ vbar[3:6]
+        ref.domega[i] = (ref.omega[i] - ref.omega[i - 1]) / dt if i > 0 else 0.0
+        ref.qj[i], ref.vj[i], ref.aj[i] = self.q_ik[7:], vbar[6:], (v - vp)[6:] / dt
+        self.q_ik, self.v_prev = q_next, v
+
+    def control_step(self, i: int, q, v, r: RefSample) -> None:
+        """The balance controller's torques for [t_i, t_{i+1}) and the MuJoCo step."""
+        t = i * self.tick
+        f_push = self.scenario.push_force(t, t + self.tick)
+        t0 = time.perf_counter()
+        inp = WbidInput(
+            q=q,
+            v=v,
+            ref=self.ref,
+            i=i,
+            stance=r.stance,
+            load=r.load,
+            anchor_on=r.ticks_in_stance >= self.grace,
+            f_push=f_push if self.sim.wbid.known_push else np.zeros(2),
+        )
+        tau, self.rec.controller_forces[i] = self.wb.control(inp)
+        self.t_wbid.append(time.perf_counter() - t0)
+        sm, d = self.sm, self.d
+        d.ctrl[sm.pd_act] = 0.0  # the wheels' stiff PD lock (reference 0) acts on top
+        d.ctrl[sm.ff_act] = tau[sm.pin_v - 6]
+        apply_push(sm, d, f_push)
+        t1 = time.perf_counter()
+        self.mujoco.mj_step(sm.model, d)
+        self.t_mj[-1] += time.perf_counter() - t1
+        self.rec.tau[i] = d.qfrc_actuator[sm.mj_v]
+
+    def run(self, progress: bool = False) -> dict | None:
+        """Walk the scenario; the ``fall`` entry (None: walked to the end)."""
+        it = range(self.N)
+        if progress:
+            from tqdm import tqdm
+
+            it = tqdm(it, desc=f"closed loop {self.scenario.name}", unit="ms", mininterval=0.5)
+        m, d = self.sm.model, self.d
+        for i in it:
+            t0 = time.perf_counter()
+            self.mujoco.mj_forward(m, d)
+            q, v = self.rec.record(i, self.sm, d, self.probe)
+            self.t_mj.append(time.perf_counter() - t0)
+            if i > 0 and self.sim.com_integral > 0:  # offset-free CoM tracking (module doc)
+                err = self.rec.com[i, :2] - self.ref.com[i - 1, :2] - self.bias
+                self.bias += self.tick / self.sim.com_integral * err
+            if i > 0 and self.sim.force_observer > 0:  # contact-model mismatch (module doc)
+                rec = self.rec
+                df = rec.contact_forces[i - 1, :, :2].sum(0) - rec.controller_forces[
+                    i - 1, :, :2
+                ].sum(0)
+                k = self.tick / self.sim.force_observer
+                self.acc_offset += k * (df / self.sm.mass - self.acc_offset)
+            other = self.rec.other_contact[i]
+            reason = fall_reason(q, self.q_ik, self.z_offset, other, self.sim)
+            if reason is not None:
+                return self._stop(i, {"t": i * self.tick, "reason": reason, "kind": "fall"})
+            if i % self.n_mpc == 0:
+                bad = self.mpc_step(i)
+                if bad is not None:
+                    return self._stop(i, bad)
+            r = self.refs.at(i)
+            self.ik_step(i, r)
+            try:
+                self.control_step(i, q, v, r)
+            except WbidError as exc:
+                fall = {"t": i * self.tick, "reason": f"controller failed: {exc}", "kind": "fall"}
+                return self._stop(i, fall)
+            if not np.all(np.isfinite(d.qpos)):
+                fall = {"t": i * self.tick, "reason": "simulation diverged (NaN state)"}
+                return self._stop(i, {**fall, "kind": "fall"})
+            self.t_tick.append(time.perf_counter() - t0)
+        return None
+
+    def _stop(self, i: int, fall: dict) -> dict:
+        """End at tick i: the files hold ticks 0..i-1 (tick i was not controlled)."""
+        self.rec.n = i
+        return fall
+
+    def result(self, fall: dict | None, wall: float) -> ClosedLoopResult:
+        """The records of the loop as files' contents."""
+        n = self.rec.n
+        names = ("root_joint", *self.robot.joint_names)
+        joints = self.joints.result(n, self.tick, names)
+        motion = PlannedMotion(
+            t=joints.t,
+            q=joints.q,
+            v=joints.v,
+            stance=joints.stance,
+            com_ref=joints.com_ref,
+            feet_ref=joints.feet_ref,
+            pushes=tuple((p.start, p.duration, tuple(p.force)) for p in self.scenario.pushes),
+            zmp_t=np.asarray(self.rows["t"], dtype=float),
+            zmp=_stack("zmp", self.rows["zmp"]),
+            joint_names=names,
+        )
+        sim = self.rec.result(motion, self.sim, self.sm, fall, None)
+        arr = {k: _stack(k, v) for k, v in self.rows.items()}
+        traj = Trajectory(
+            **arr,
+            dt=self.p.dt,
+            params=self.p,
+            scenario=self.scenario,
+            solver=self.mpc.solver,
+            n_variables=self.qp_size[0],
+            n_inequalities=self.qp_size[1],
+            n_equalities=self.qp_size[2],
+            fall=fall,
+            extra={"planner": self.mpc.name, "physics": "closed loop (MuJoCo)"},
+        )
+        timing = {
+            "ik": np.array(self.t_ik),
+            "wbid": np.array(self.t_wbid),
+            "mujoco": np.array(self.t_mj),
+            "tick": np.array(self.t_tick),
+            "mpc": np.array(self.t_mpc),
+            "wall": wall,
+            "simulated": n * self.tick,
+        }
+        return ClosedLoopResult(traj, joints, sim, timing, list(self.refs.landed))
+
+
+def run_closed_loop(
+    scenario: Scenario,
+    sim: SimParams | None = None,
+    params: Params | None = None,
+    planner: str = "joint",
+    solver: str = DEFAULT_SOLVER,
+    robot: Robot | None = None,
+    progress: bool = False,
+    ik_params: IKParams | None = None,
+    lift_height: float = 0.1,
+) -> ClosedLoopResult:
+    """Walk ``scenario`` in MuJoCo with the MPC, the IK and the balance controller in one loop.
+
+    Args:
+        scenario: Velocity segments and pushes (the pushes act in the physics only).
+        sim: Simulation and controller parameters (``controller`` must be ``"wbid"``).
+        params: Planner parameters instead of the scenario's.
+        planner: ``"joint"``, ``"fixed"`` or ``"nlp"`` (:func:`make_planner`).
+        solver: The planner's QP backend.
+        robot: The loaded model (default :func:`load_robot`).
+        progress: Show a progress bar.
+        ik_params: IK gains and weights (its ``dt`` is the control period).
+        lift_height: Swing apex (m).
+    """
+    from threadpoolctl import threadpool_limits
+
+    sim = sim if sim is not None else SimParams(wbid=replace(SimParams().wbid, known_push=False))
+    if sim.controller != "wbid":
+        raise ParameterError(
+            f"the closed loop needs the balance controller: controller must be 'wbid', "
+            f"got {sim.controller!r}"
+        )
+    p = params if params is not None else scenario.make_params()
+    loop = ClosedLoop(
+        scenario, sim, p, planner, solver, robot or load_robot(), ik_params, lift_height
+    )
+    t0 = time.perf_counter()
+    with threadpool_limits(limits=1, user_api="blas"):
+        fall = loop.run(progress)
+    return loop.result(fall, time.perf_counter() - t0)

@@ -1,0 +1,265 @@
+"""Task references built online from the latest MPC plan (the closed loop of
+:mod:`centauro_gait.physics.closed_loop`): CoM, feet, stance and load shares at every 1 kHz tick.
+
+Unlike :mod:`.references`, which samples a whole executed trajectory after the walk, the
+references here only know the plans made so far. Every Δt the MPC re-plans from the measured
+state (D2.6 Section 5: the planner runs as a non-real-time node, the IK at 1 kHz) and
+:meth:`OnlineReferences.new_plan` takes the new plan; :meth:`OnlineReferences.at` evaluates the
+references at a tick. They are C² in time (positions, velocities and accelerations continuous),
+so the IK's joint velocities stay continuous across re-plans:
+
+* **CoM** (xy; z = h): inside [t_k, t_k + Δt) the plan's first interval, the jerk-input
+  cart-table motion of eqs (4)-(5), ``c(τ) = c₀ + ċ₀ τ + c̈₀ τ²/2 + u₀ τ³/6`` with (c₀, ċ₀, c̈₀)
+  the measured state the plan starts from; plus a blend δ(τ), the quintic from the jump
+  (old reference − new plan) in position, velocity and acceleration at τ = 0 to zero at
+  τ = ``blend`` (zero velocity and acceleration there). Without it the reference would jump by
+  the CoM tracking error at every re-plan.
+* **Feet**: a stance foot stands on its foothold, z = 0. A swing starts when the plan says the
+  leg swings (:meth:`GaitPhase.swing_at`), from its foothold at the plan's lift-off time t₀ to
+  the plan's next foothold at the touchdown time t₁: xy a quintic with zero velocity and
+  acceleration at both ends (the minimum-jerk σ of :mod:`.references`), z = H · 64 s³(1 − s)³.
+  When a later plan moves the landing point (footstep adaptation after a push) and at least
+  ``min_retarget`` s of the swing remain, the xy quintic is re-planned from the reference's
+  current position, velocity and acceleration to the new point at the same t₁. The touchdown
+  time of a started swing does not change (the crawl schedule of the first pass does not
+  depend on the measured state).
+* **Load shares** λ ∈ [0, 1] of the balance controller (as
+  :func:`centauro_gait.physics.motion.load_weights`): 0 in swing, rising over ``load_ramp`` s
+  after a touchdown and falling to 0 at the next lift-off the latest plan schedules.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..planning.params import Params
+from ..planning.plan import Plan
+
+
+def quintic(x0, v0, a0, x1, v1, a1, T: float) -> np.ndarray:
+    """(6, ...) coefficients c of x(τ) = Σ c_n τⁿ from (x0, v0, a0) at 0 to (x1, v1, a1) at T."""
+    x0, v0, a0, x1, v1, a1 = (np.asarray(a, dtype=float) for a in (x0, v0, a0, x1, v1, a1))
+    d = x1 - x0
+    c3 = (20 * d - (8 * v1 + 12 * v0) * T - (3 * a0 - a1) * T**2) / (2 * T**3)
+    c4 = (-30 * d + (14 * v1 + 16 * v0) * T + (3 * a0 - 2 * a1) * T**2) / (2 * T**4)
+    c5 = (12 * d - 6 * (v1 + v0) * T - (a0 - a1) * T**2) / (2 * T**5)
+    return np.stack([x0, v0, a0 / 2, c3, c4, c5])
+
+
+def poly_eval(c: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Position, velocity, acceleration of the polynomial ``c`` (n, ...) at τ."""
+    n = c.shape[0]
+    p = sum(c[k] * tau**k for k in range(n))
+    v = sum(k * c[k] * tau ** (k - 1) for k in range(1, n))
+    a = sum(k * (k - 1) * c[k] * tau ** (k - 2) for k in range(2, n))
+    return p, v, a
+
+
+@dataclass
+class OnlineSwing:
+    """A started swing of one leg: xy quintic ``cxy`` from ``ts`` to ``t1``, z bump over
+    [t0, t1] of apex ``height`` (m; times in s)."""
+
+    leg: int
+    t0: float
+    t1: float
+    ts: float
+    cxy: np.ndarray
+    target: np.ndarray
+    height: float
+
+    def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Position, velocity, acceleration (3,) at t ∈ [t0, t1]."""
+        tau = min(max(t, self.ts), self.t1) - self.ts
+        pxy, vxy, axy = poly_eval(self.cxy, tau)
+        T = self.t1 - self.t0
+        s = min(max((t - self.t0) / T, 0.0), 1.0)
+        H = self.height
+        z = H * 64 * s**3 * (1 - s) ** 3
+        dz = H * 192 * s**2 * (1 - s) ** 2 * (1 - 2 * s) / T
+        ddz = H * 384 * s * (1 - s) * (5 * s * s - 5 * s + 1) / T**2  # d²/dt² of 64 s³(1-s)³
+        return np.r_[pxy, z], np.r_[vxy, dz], np.r_[axy, ddz]
+
+
+@dataclass
+class RefSample:
+    """References at one tick (world frame, report leg order; m, m/s, m/s²).
+
+    Attributes:
+        com, dcom, ddcom: (3,) CoM position, velocity, acceleration (blended: C² in time).
+        plan_com: (3, 3) position, velocity, acceleration of the running plan itself (rows; not
+            blended: it jumps to the measured state at every re-plan).
+        feet, dfeet, ddfeet: (4, 3) contact points and their derivatives.
+        stance: (4,) bool, the leg stands (its foot must not move).
+        load: (4,) load share λ of the balance controller.
+        ticks_in_stance: (4,) ticks since the leg's touchdown (−1 in swing).
+    """
+
+    com: np.ndarray
+    dcom: np.ndarray
+    ddcom: np.ndarray
+    plan_com: np.ndarray
+    feet: np.ndarray
+    dfeet: np.ndarray
+    ddfeet: np.ndarray
+    stance: np.ndarray
+    load: np.ndarray
+    ticks_in_stance: np.ndarray
+
+
+@dataclass
+class OnlineReferences:
+    """The references of the module doc, built from the plans made so far.
+
+    Args:
+        params: Planner parameters (``h``, ``dt``).
+        feet: (4, 2) initial footholds (m).
+        com: (2,) initial planar CoM (m).
+        tick: Control period δt (s).
+        lift_height: Swing apex H (m).
+        load_ramp: Load share ramp (s) of the balance controller.
+        blend: Duration (s) of the CoM blend after a re-plan (default: Δt).
+        min_retarget: A swing is re-aimed at a moved landing point only while at least this
+            much of it remains (s).
+    """
+
+    params: Params
+    feet: np.ndarray
+    com: np.ndarray
+    tick: float = 0.001
+    lift_height: float = 0.1
+    load_ramp: float = 0.1
+    blend: float | None = None
+    min_retarget: float = 0.1
+    swings: list[OnlineSwing | None] = field(default_factory=lambda: [None] * 4)
+    #: (leg, t0, t1, landing point of the swing) of every finished swing.
+    landed: list[tuple[int, float, float, np.ndarray]] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self.footholds = np.asarray(self.feet, dtype=float).copy()
+        c0 = np.asarray(self.com, dtype=float)
+        self._t_plan = 0.0
+        self._cpoly = np.stack([c0, np.zeros(2), np.zeros(2), np.zeros(2)])  # cubic of the plan
+        self._blend = np.zeros((6, 2))
+        self._T_blend = self.blend if self.blend is not None else self.params.dt
+        self._plan: Plan | None = None
+        self._td_tick = np.full(4, -(10**9), dtype=np.int64)  # touchdown tick (start: long ago)
+
+    # ----------------------------------------------------------------------------- CoM
+    def _com_xy(self, t: float, blended: bool = True) -> tuple[np.ndarray, ...]:
+        tau = t - self._t_plan
+        p, v, a = poly_eval(self._cpoly, tau)
+        if blended and tau < self._T_blend:
+            bp, bv, ba = poly_eval(self._blend, tau)
+            p, v, a = p + bp, v + bv, a + ba
+        return p, v, a
+
+    def com_acc_planned(self, t: float) -> np.ndarray:
+        """(2,) planar CoM acceleration of the reference at t (s) (the running plan's)."""
+        return self._com_xy(t, blended=False)[2]
+
+    def new_plan(self, t: float, plan: Plan) -> None:
+        """Take the plan made at time t (s) from the measured state (knot 0 of ``plan``)."""
+        old = self._com_xy(t)
+        c0, v0, a0, u0 = plan.com[0], plan.com_vel[0], plan.com_acc[0], plan.jerk[0]
+        self._cpoly = np.stack([c0, v0, a0 / 2, u0 / 6])
+        self._t_plan = t
+        z = np.zeros(2)
+        self._blend = quintic(old[0] - c0, old[1] - v0, old[2] - a0, z, z, z, self._T_blend)
+        self._plan = plan
+        for j, sw in enumerate(self.swings):  # footstep adaptation of a started swing
+            if sw is None:
+                continue
+            target = plan.footholds[j, 1]
+            if np.allclose(target, sw.target) or sw.t1 - t < self.min_retarget:
+                continue
+            p, v, a = sw.at(t)
+            z2 = np.zeros(2)
+            sw.cxy = quintic(p[:2], v[:2], a[:2], target, z2, z2, sw.t1 - t)
+            sw.ts, sw.target = t, target.copy()
+
+    # --------------------------------------------------------------------------- ticks
+    def at(self, i: int) -> RefSample:
+        """References at tick i (t = i δt); starts and ends swings as the latest plan says.
+
+        Call once per tick, in order (a swing's start and end are events of the tick).
+        """
+        t = i * self.tick
+        pxy, vxy, axy = self._com_xy(t)
+        plan = np.zeros((3, 3))
+        plan[0, 2] = self.params.h
+        plan[0, :2], plan[1, :2], plan[2, :2] = self._com_xy(t, blended=False)
+        h = self.params.h
+        feet = np.zeros((4, 3))
+        dfeet = np.zeros((4, 3))
+        ddfeet = np.zeros((4, 3))
+        stance = np.ones(4, dtype=bool)
+        for j in range(4):
+            self._update_swing(j, i, t)
+            sw = self.swings[j]
+            if sw is None:
+                feet[j, :2] = self.footholds[j]
+                continue
+            stance[j] = False
+            feet[j], dfeet[j], ddfeet[j] = sw.at(t)
+        since = np.where(stance, i - self._td_tick, -1)
+        return RefSample(
+            com=np.r_[pxy, h],
+            dcom=np.r_[vxy, 0.0],
+            ddcom=np.r_[axy, 0.0],
+            plan_com=plan,
+            feet=feet,
+            dfeet=dfeet,
+            ddfeet=ddfeet,
+            stance=stance,
+            load=self._load(i, stance),
+            ticks_in_stance=since,
+        )
+
+    def _update_swing(self, j: int, i: int, t: float) -> None:
+        """End the swing of leg j at its touchdown; start one where the plan has it swing."""
+        eps = 1e-9
+        sw = self.swings[j]
+        if sw is not None and t >= sw.t1 - eps:
+            self.footholds[j] = sw.target
+            self.landed.append((j, sw.t0, sw.t1, sw.target.copy()))
+            self.swings[j] = None
+            self._td_tick[j] = i
+        if self.swings[j] is not None or self._plan is None:
+            return
+        s = self._plan.phase.swing_at(j, t)
+        if s is None or t >= s.touchdown - eps:
+            return
+        p0 = self.footholds[j]
+        target = self._plan.footholds[j, 1].copy()
+        z2 = np.zeros(2)
+        T = s.touchdown - s.lift_off
+        self.swings[j] = OnlineSwing(
+            leg=j,
+            t0=float(s.lift_off),
+            t1=float(s.touchdown),
+            ts=float(s.lift_off),
+            cxy=quintic(p0, z2, z2, target, z2, z2, T),
+            target=target,
+            height=self.lift_height,
+        )
+
+    def _load(self, i: int, stance: np.ndarray) -> np.ndarray:
+        """(4,) load shares: ramps after the touchdown and before the next planned lift-off."""
+        lam = np.zeros(4)
+        ramp = self.load_ramp
+        for j in range(4):
+            if not stance[j]:
+                continue
+            up = (i - self._td_tick[j] + 1) * self.tick
+            down = math.inf
+            if self._plan is not None:
+                for s in self._plan.phase.swings:
+                    if s.leg == j and s.lift_off > i * self.tick + 1e-9:
+                        first = math.ceil(s.lift_off / self.tick - 1e-9)  # first swing tick
+                        down = min(down, (first - i) * self.tick)
+            lam[j] = 1.0 if ramp == 0 else min(max(min(up, down) / ramp, 0.0), 1.0)
+        return lam
