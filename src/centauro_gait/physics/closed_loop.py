@@ -54,7 +54,7 @@ velocity), ``joints.npz``/``joints.csv`` (the IK's 1 kHz output), ``sim.npz`` an
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 
 import numpy as np
 
@@ -63,7 +63,6 @@ from ..planning.cart_table import zmp_matrix
 from ..planning.params import Params
 from ..planning.registry import make_planner
 from ..planning.solve.backends import DEFAULT_SOLVER
-from ..runs.joints import JointTrajectory
 from ..runs.trajectory import ROW_KEYS
 from ..scenario import Scenario
 from ..walk.runner import Trajectory, _stack
@@ -72,101 +71,11 @@ from ..wholebody.online import OnlineReferences, RefSample
 from ..wholebody.posture import converge, initial_posture
 from ..wholebody.robot import Robot, load_robot
 from .balance import WbidInput, WholeBodyID
-from .loop import ContactProbe, Recording, SimResult, apply_push, fall_reason
+from .loop import ContactProbe, Recording, apply_push, fall_reason
 from .mjcf import build_model, import_mujoco
 from .motion import PlannedMotion
 from .params import SimParams
-from .reference import WbidReference
-
-
-@dataclass
-class ClosedLoopResult:
-    """A closed-loop walk in MuJoCo.
-
-    Attributes:
-        trajectory: One row per MPC step (the walk's ``trajectory.npz``); ``fall`` set when the
-            simulated robot fell or the MPC found no plan.
-        joints: The IK's 1 kHz joint trajectory (``joints.npz``).
-        sim: The simulation record (``sim.npz``); its ``plan`` holds the online references.
-        timing: Wall times (s) per control tick: ``ik``, ``wbid``, ``mujoco`` (measure + step),
-            ``tick`` (the three and the reference update); per MPC step: ``mpc``; and the
-            ``wall``/``simulated`` totals.
-        landed: (leg, lift-off (s), touchdown (s), landing point (2,) m) of every swing.
-    """
-
-    trajectory: Trajectory
-    joints: JointTrajectory
-    sim: SimResult
-    timing: dict[str, np.ndarray | float]
-    landed: list = field(default_factory=list)
-
-    @property
-    def fall(self) -> dict | None:
-        return self.trajectory.fall
-
-    def timing_figures(self) -> dict:
-        """Median / p99 (ms) of every timed part, and the wall-clock / simulated-time ratio."""
-        out = {}
-        for k in ("ik", "wbid", "mujoco", "tick", "mpc"):
-            a = np.asarray(self.timing[k])
-            out[k] = {
-                "median_ms": float(np.median(a) * 1e3) if a.size else None,
-                "p99_ms": float(np.percentile(a, 99) * 1e3) if a.size else None,
-                "max_ms": float(a.max() * 1e3) if a.size else None,
-            }
-        sim_t = float(self.timing["simulated"])
-        out["wall_s"] = float(self.timing["wall"])
-        out["simulated_s"] = sim_t
-        out["wall_per_simulated"] = float(self.timing["wall"]) / sim_t if sim_t > 0 else None
-        return out
-
-
-class _JointRecord:
-    """Preallocated arrays of the IK's output (the content of ``joints.npz``)."""
-
-    def __init__(self, N: int, nq: int, nv: int) -> None:
-        self.q = np.zeros((N, nq))
-        self.v = np.zeros((N, nv))
-        self.com_ref = np.zeros((N, 3))
-        self.feet_ref = np.zeros((N, 4, 3))
-        self.com = np.zeros((N, 3))
-        self.feet = np.zeros((N, 4, 3))
-        self.stance = np.zeros((N, 4), dtype=bool)
-        self.knee = np.zeros((N, 4))
-        self.step_time = np.zeros(N)
-
-    def result(self, n: int, tick: float, names: tuple[str, ...]) -> JointTrajectory:
-        return JointTrajectory(
-            t=np.arange(n) * tick,
-            q=self.q[:n],
-            v=self.v[:n],
-            joint_names=names,
-            com_ref=self.com_ref[:n],
-            feet_ref=self.feet_ref[:n],
-            com=self.com[:n],
-            feet=self.feet[:n],
-            stance=self.stance[:n],
-            knee_distance=self.knee[:n],
-            step_time=self.step_time[:n],
-        )
-
-
-def _empty_reference(N: int, nj: int) -> WbidReference:
-    z3, z43 = np.zeros((N, 3)), np.zeros((N, 4, 3))
-    return WbidReference(
-        com=z3.copy(),
-        dcom=z3.copy(),
-        ddcom=z3.copy(),
-        feet=z43.copy(),
-        dfeet=z43.copy(),
-        ddfeet=z43.copy(),
-        rot=np.tile(np.eye(3), (N, 1, 1)),
-        omega=z3.copy(),
-        domega=z3.copy(),
-        qj=np.zeros((N, nj)),
-        vj=np.zeros((N, nj)),
-        aj=np.zeros((N, nj)),
-    )
+from .records import ClosedLoopResult, JointRecord, empty_reference
 
 
 class ClosedLoop:
@@ -213,10 +122,10 @@ class ClosedLoop:
         self.dz = np.array([0.0, 0.0, self.z_offset])
         self.wb = WholeBodyID(robot, sim.wbid)
         nj = robot.nv - 6
-        self.ref = _empty_reference(self.N, nj)
+        self.ref = empty_reference(self.N, nj)
         self.rec = Recording.empty(self.N, robot.nq, nj, True)
         self.probe = ContactProbe.of(mujoco, self.sm)
-        self.joints = _JointRecord(self.N, robot.nq, robot.nv)
+        self.joints = JointRecord(self.N, robot.nq, robot.nv)
         self.refs = OnlineReferences(
             params, self.mpc.feet.copy(), np.zeros(2), self.tick, lift_height, sim.load_ramp
         )
@@ -228,22 +137,64 @@ class ClosedLoop:
         self.qp_size = (0, 0, 0)
         self.bias = np.zeros(2)  # integral of the CoM error to the plan / com_integral (m)
         self.acc_offset = np.zeros(2)  # low-passed (measured - QP) wheel forces / m (m/s²)
+        self.rng = np.random.default_rng(sim.noise_seed)
+        self.n_delay = int(round(sim.delay / self.tick))
+        self.n_buf = self.n_delay + 1  # ring buffer of the sensed states
+        self.buf_q = np.zeros((self.n_buf, robot.nq))
+        self.buf_v = np.zeros((self.n_buf, robot.nv))
+        self.buf_c = np.zeros((self.n_buf, 3))
+        self.buf_dc = np.zeros((self.n_buf, 3))
 
     # ------------------------------------------------------------------ measurement
-    def measured_state(self, i: int) -> np.ndarray:
-        """Planar CoM state x = (c_x, c_y, ċ_x, ċ_y, c̈_x, c̈_y) measured at tick i (the order of
-        :meth:`WalkingMPC.step`: position, velocity, acceleration)."""
+    def sense(self, i: int, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The sensors at tick i: (q, v) the controllers get, with the realism switches of
+        :class:`SimParams` (``noise_pos``/``noise_vel``: Gaussian noise (1σ) on the base position
+        and linear velocity, the same draw on the CoM the MPC gets; ``delay``: the controllers
+        get the measurement of ``delay`` s ago). Stores the CoM position and velocity."""
         m, d, root = self.sm.model, self.d, self.sm.root_body
         self.mujoco.mj_subtreeVel(m, d)
-        c = d.subtree_com[root, :2].copy()
-        dc = d.subtree_linvel[root, :2].copy()
+        c, dc = d.subtree_com[root].copy(), d.subtree_linvel[root].copy()
+        q, v = q.copy(), v.copy()
+        if self.sim.noise_pos > 0 or self.sim.noise_vel > 0:
+            n_p = self.rng.normal(0.0, self.sim.noise_pos, 3)
+            n_v = self.rng.normal(0.0, self.sim.noise_vel, 3)
+            c, dc = c + n_p, dc + n_v
+            quat = q[3:7] / np.linalg.norm(q[3:7])
+            R = self.pin.Quaternion(quat).toRotationMatrix()
+            q[:3] += n_p
+            v[:3] += R.T @ n_v  # the free-flyer's linear velocity is in the base frame
+        k = i % self.n_buf
+        self.buf_q[k], self.buf_v[k], self.buf_c[k], self.buf_dc[k] = q, v, c, dc
+        j = max(0, i - self.n_delay) % self.n_buf
+        return self.buf_q[j].copy(), self.buf_v[j].copy()
+
+    def measured_state(self, i: int) -> np.ndarray:
+        """Planar CoM state x = (c_x, c_y, ċ_x, ċ_y, c̈_x, c̈_y) measured at tick i (the order of
+        :meth:`WalkingMPC.step`: position, velocity, acceleration), through :meth:`sense`."""
+        j = max(0, i - self.n_delay)
+        c, dc = self.buf_c[j % self.n_buf, :2], self.buf_dc[j % self.n_buf, :2]
         if self.sim.com_acc == "forces":
-            a0 = max(0, i - self.n_acc + 1)
-            f = self.rec.contact_forces[a0 : i + 1, :, :2].sum(axis=1)
+            a0 = max(0, j - self.n_acc + 1)
+            f = self.rec.contact_forces[a0 : j + 1, :, :2].sum(axis=1)
             ddc = f.mean(axis=0) / self.sm.mass
         else:  # the acceleration the running plan asks for now
             ddc = self.refs.com_acc_planned(i * self.tick)
         return np.r_[c, dc, ddc]
+
+    def observe(self, i: int, c: np.ndarray) -> None:
+        """Integral of the CoM error (measured CoM c) and the contact-mismatch observer."""
+        if i == 0:
+            return
+        if self.sim.com_integral > 0:  # offset-free CoM tracking (module doc)
+            err = c[:2] - self.ref.com[i - 1, :2] - self.bias
+            self.bias += self.tick / self.sim.com_integral * err
+        if self.sim.force_observer > 0:  # contact-model mismatch (module doc)
+            rec = self.rec
+            df = rec.contact_forces[i - 1, :, :2].sum(0) - rec.controller_forces[i - 1, :, :2].sum(
+                0
+            )
+            k = self.tick / self.sim.force_observer
+            self.acc_offset += k * (df / self.sm.mass - self.acc_offset)
 
     # ------------------------------------------------------------------------ steps
     def mpc_step(self, i: int) -> dict | None:
@@ -352,16 +303,8 @@ class ClosedLoop:
             self.mujoco.mj_forward(m, d)
             q, v = self.rec.record(i, self.sm, d, self.probe)
             self.t_mj.append(time.perf_counter() - t0)
-            if i > 0 and self.sim.com_integral > 0:  # offset-free CoM tracking (module doc)
-                err = self.rec.com[i, :2] - self.ref.com[i - 1, :2] - self.bias
-                self.bias += self.tick / self.sim.com_integral * err
-            if i > 0 and self.sim.force_observer > 0:  # contact-model mismatch (module doc)
-                rec = self.rec
-                df = rec.contact_forces[i - 1, :, :2].sum(0) - rec.controller_forces[
-                    i - 1, :, :2
-                ].sum(0)
-                k = self.tick / self.sim.force_observer
-                self.acc_offset += k * (df / self.sm.mass - self.acc_offset)
+            q_c, v_c = self.sense(i, q, v)
+            self.observe(i, self.buf_c[max(0, i - self.n_delay) % self.n_buf])
             other = self.rec.other_contact[i]
             reason = fall_reason(q, self.q_ik, self.z_offset, other, self.sim)
             if reason is not None:
@@ -373,7 +316,7 @@ class ClosedLoop:
             r = self.refs.at(i)
             self.ik_step(i, r)
             try:
-                self.control_step(i, q, v, r)
+                self.control_step(i, q_c, v_c, r)
             except WbidError as exc:
                 fall = {"t": i * self.tick, "reason": f"controller failed: {exc}", "kind": "fall"}
                 return self._stop(i, fall)
@@ -431,6 +374,16 @@ class ClosedLoop:
         return ClosedLoopResult(traj, joints, sim, timing, list(self.refs.landed))
 
 
+def closed_loop_params(**changes) -> SimParams:
+    """The default :class:`SimParams` of the closed loop: pushes unknown to the balance
+    controller (``wbid.known_push = False``) and its CoM task weight ``w_com`` 1000 instead of
+    100: the re-planning MPC owns the CoM motion and the controller must realise it closely
+    (measured on the first 7.5 s of ``report``: lateral CoM velocity error per MPC step during a
+    swing 5-6 mm/s with 100, 1-2 mm/s with 1000). ``changes``: other SimParams fields."""
+    wbid = replace(SimParams().wbid, known_push=False, w_com=1000.0)
+    return SimParams(**{"wbid": wbid, **changes})
+
+
 def run_closed_loop(
     scenario: Scenario,
     sim: SimParams | None = None,
@@ -446,7 +399,8 @@ def run_closed_loop(
 
     Args:
         scenario: Velocity segments and pushes (the pushes act in the physics only).
-        sim: Simulation and controller parameters (``controller`` must be ``"wbid"``).
+        sim: Simulation and controller parameters (``controller`` must be ``"wbid"``;
+            default :func:`closed_loop_params`).
         params: Planner parameters instead of the scenario's.
         planner: ``"joint"``, ``"fixed"`` or ``"nlp"`` (:func:`make_planner`).
         solver: The planner's QP backend.
@@ -457,7 +411,7 @@ def run_closed_loop(
     """
     from threadpoolctl import threadpool_limits
 
-    sim = sim if sim is not None else SimParams(wbid=replace(SimParams().wbid, known_push=False))
+    sim = sim if sim is not None else closed_loop_params()
     if sim.controller != "wbid":
         raise ParameterError(
             f"the closed loop needs the balance controller: controller must be 'wbid', "

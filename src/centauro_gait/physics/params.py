@@ -71,6 +71,12 @@ class SimParams:
         force_observer: Closed loop: time constant (s) of the low-pass estimate of the
             contact-model mismatch (measured minus planned horizontal wheel forces, divided
             by m) subtracted from the controller's CoM acceleration reference; 0 disables it.
+        noise_pos, noise_vel: Closed loop, realism (off by default): standard deviation of the
+            Gaussian noise on the measured base position and CoM (m) and on the base linear
+            velocity and CoM velocity (m/s) the controllers and the MPC get, drawn every tick.
+        delay: Closed loop, realism (off by default): the controllers and the MPC get the
+            measured state of ``delay`` s ago (a multiple of ``timestep``).
+        noise_seed: Seed of the noise.
     """
 
     timestep: float = 0.001
@@ -103,6 +109,10 @@ class SimParams:
     acc_window: float = 0.01
     com_integral: float = 0.5
     force_observer: float = 0.1
+    noise_pos: float = 0.0
+    noise_vel: float = 0.0
+    delay: float = 0.0
+    noise_seed: int = 0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -125,6 +135,9 @@ class SimParams:
             elif f.name == "cone":
                 if v not in ("elliptic", "pyramidal"):
                     raise ParameterError(f"cone must be 'elliptic' or 'pyramidal', got {v!r}")
+            elif f.name == "noise_seed":
+                if not isinstance(v, int) or isinstance(v, bool):
+                    raise ParameterError(f"noise_seed must be an int, got {v!r}")
             elif f.name == "noslip_iterations":
                 if not (isinstance(v, int) and v >= 0):
                     raise ParameterError(f"noslip_iterations must be an int >= 0, got {v!r}")
@@ -140,10 +153,18 @@ class SimParams:
                 "contact_threshold",
                 "com_integral",
                 "force_observer",
+                "noise_pos",
+                "noise_vel",
+                "delay",
             ):
                 if not (np.isfinite(v) and v >= 0):
                     raise ParameterError(f"{f.name} must be a finite number >= 0, got {v!r}")
             elif not (np.isfinite(v) and v > 0):
                 raise ParameterError(f"{f.name} must be a finite number > 0, got {v!r}")
+        n_delay = self.delay / self.timestep
+        if abs(n_delay - round(n_delay)) > 1e-6:
+            raise ParameterError(
+                f"delay must be a multiple of timestep = {self.timestep!r} s, got {self.delay!r}"
+            )
         if self.timestep > 0.002:
             raise ParameterError(f"timestep must be in (0, 0.002] s, got {self.timestep!r}")

@@ -123,7 +123,8 @@ class OnlineReferences:
         load_ramp: Load share ramp (s) of the balance controller.
         blend: Duration (s) of the CoM blend after a re-plan (default: Δt).
         min_retarget: A swing is re-aimed at a moved landing point only while at least this
-            much of it remains (s).
+            much of it remains (s); below one MPC period, so that the landing point of the last
+            plan before a touchdown (the foothold the planner freezes) is the one reached.
     """
 
     params: Params
@@ -133,7 +134,7 @@ class OnlineReferences:
     lift_height: float = 0.1
     load_ramp: float = 0.1
     blend: float | None = None
-    min_retarget: float = 0.1
+    min_retarget: float = 0.04
     swings: list[OnlineSwing | None] = field(default_factory=lambda: [None] * 4)
     #: (leg, t0, t1, landing point of the swing) of every finished swing.
     landed: list[tuple[int, float, float, np.ndarray]] = field(default_factory=list)

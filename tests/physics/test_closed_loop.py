@@ -1,0 +1,229 @@
+"""Closed-loop walking in MuJoCo (issue 19): ``centauro-gait walk --physics``.
+
+The figures are measured on the files written (``sim.npz``: the simulated CoM, base and wheel
+points; ``joints.npz``: the IK's commands), not on the planner's matrices. The online references
+are checked against the plans they were built from, re-evaluated here.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pinocchio")
+pytest.importorskip("mujoco")
+
+from centauro_gait.cli import main  # noqa: E402
+from centauro_gait.planning.cart_table import discretize  # noqa: E402
+from centauro_gait.planning.mpc import WalkingMPC  # noqa: E402
+from centauro_gait.planning.params import Params  # noqa: E402
+from centauro_gait.runs.joints import read_joints  # noqa: E402
+from centauro_gait.runs.sim import read_sim, read_sim_summary  # noqa: E402
+from centauro_gait.scenario import Push, Scenario, load_scenario  # noqa: E402
+from centauro_gait.wholebody.online import OnlineReferences, poly_eval, quintic  # noqa: E402
+
+TILT_MAX = np.radians(10.0)
+DROP_MAX = 0.1
+SLIP_MAX = 0.01
+
+
+def test_quintic_meets_its_boundary_conditions():
+    rng = np.random.default_rng(3)
+    x0, v0, a0, x1, v1, a1 = rng.normal(size=(6, 2))
+    T = 0.37
+    c = quintic(x0, v0, a0, x1, v1, a1, T)
+    for tau, want in ((0.0, (x0, v0, a0)), (T, (x1, v1, a1))):
+        got = poly_eval(c, tau)
+        for g, w in zip(got, want, strict=True):
+            assert np.allclose(g, w, atol=1e-9)
+    # against finite differences of its own position
+    h = 1e-5
+    p = [poly_eval(c, 0.2 + k * h)[0] for k in (-1, 0, 1)]
+    assert np.allclose((p[2] - p[0]) / (2 * h), poly_eval(c, 0.2)[1], atol=1e-6)
+
+
+@pytest.fixture(scope="module")
+def online():
+    """References built online from a receding-horizon walk on the cart-table model with a
+    disturbance the plans do not know (velocity kicks), sampled at 1 kHz."""
+    p = Params()
+    A, B = discretize(p.dt)
+    mpc = WalkingMPC(p)
+    refs = OnlineReferences(p, mpc.feet.copy(), np.zeros(2))
+    n_mpc = int(round(p.dt / refs.tick))
+    x = np.zeros(6)
+    rng = np.random.default_rng(0)
+    samples, plans = [], []
+    for k in range(int(9.0 / p.dt)):
+        t = k * p.dt
+        plan = mpc.step(x, np.array([0.1, 0.0]) if t >= 1.0 else np.zeros(2))
+        refs.new_plan(t, plan)
+        plans.append(plan)
+        for i in range(k * n_mpc, (k + 1) * n_mpc):
+            samples.append(refs.at(i))
+        x = A @ x + B @ plan.jerk[0]
+        x[2:4] += rng.normal(0.0, 0.01, 2)  # unknown kicks of 1 cm/s: re-plans jump
+    return refs, samples, plans, mpc
+
+
+def test_online_references_are_continuous_across_replans(online):
+    """Positions, velocities and accelerations of the IK's references change by O(δt) per
+    tick although every plan starts from a kicked state."""
+    refs, samples, _, _ = online
+    dt = refs.tick
+    for name in ("com", "feet"):
+        pos = np.array([getattr(s, name) for s in samples])
+        vel = np.array([getattr(s, "d" + name) for s in samples])
+        acc = np.array([getattr(s, "dd" + name) for s in samples])
+        assert np.abs(np.diff(pos, axis=0)).max() < 1.5 * dt  # |velocity| < 1.5 m/s
+        assert np.abs(np.diff(vel, axis=0)).max() < 50 * dt  # velocity continuous
+        # the position is the integral of the velocity (no hidden jump)
+        drift = pos[1:] - pos[:-1] - 0.5 * dt * (vel[1:] + vel[:-1])
+        assert np.abs(drift).max() < 1e-5
+        assert np.abs(acc).max() < 50.0  # |acceleration| < 50 m/s²
+        if name == "com":
+            assert np.abs(np.diff(acc, axis=0)).max() < 2.0  # jerk < 2000 m/s³
+    plan_vel = np.array([s.plan_com[1] for s in samples])
+    jump = np.abs(np.diff(plan_vel, axis=0)).max()
+    assert (
+        jump > 10 * np.abs(np.diff([s.dcom for s in samples], axis=0)).max()
+    )  # the plan itself jumps at the re-plans (the kicks); the blended reference does not
+
+
+def test_online_swings_follow_the_plans(online):
+    """Every swing lifts off and touches down at the plan's times and lands on the foothold
+    the planner froze for it."""
+    refs, samples, plans, mpc = online
+    dt = refs.tick
+    stance = np.array([s.stance for s in samples])
+    planned = {
+        (s.leg, round(s.lift_off, 6), round(s.touchdown, 6)) for p in plans for s in p.phase.swings
+    }
+    assert len(refs.landed) >= 6
+    for leg, t0, t1, target in refs.landed:
+        assert (leg, round(t0, 6), round(t1, 6)) in planned
+        i0, i1 = int(np.ceil(t0 / dt - 1e-9)), int(np.ceil(t1 / dt - 1e-9))
+        assert not stance[i0, leg] and stance[i1, leg] and stance[i0 - 1, leg]
+        assert np.allclose(samples[i1].feet[leg], [*target, 0.0], atol=1e-12)
+    last = {leg: target for leg, _, _, target in refs.landed}
+    for leg, target in last.items():
+        if not any(sw is not None and sw.leg == leg for sw in refs.swings):
+            assert np.allclose(mpc.feet[leg], target, atol=1e-12)
+    load = np.array([s.load for s in samples])
+    assert np.all(load[~stance] == 0) and load.max() == 1.0
+    assert np.abs(np.diff(load, axis=0)).max() <= dt / refs.load_ramp + 1e-9
+
+
+# ------------------------------------------------------------------ closed loop in MuJoCo
+def _slip(wheel_pos: np.ndarray, stance: np.ndarray, grace: int) -> np.ndarray:
+    """(4,) largest horizontal displacement of each wheel point in a stance run (own code)."""
+    out = np.zeros(4)
+    for j in range(4):
+        s = np.r_[0, stance[:, j].astype(int), 0]
+        idx = np.flatnonzero(np.diff(s))
+        for a, b in zip(idx[::2], idx[1::2], strict=True):
+            xy = wheel_pos[a + grace : b, j, :2]
+            if len(xy):
+                out[j] = max(out[j], float(np.linalg.norm(xy - xy[0], axis=1).max()))
+    return out
+
+
+def _tilt(quat_xyzw: np.ndarray) -> np.ndarray:
+    x, y = quat_xyzw[:, 0], quat_xyzw[:, 1]
+    return np.arccos(np.clip(1 - 2 * (x * x + y * y), -1, 1))
+
+
+@pytest.fixture(scope="module")
+def report_dir(tmp_path_factory):
+    """``walk --scenario report --physics`` (60 s in closed loop), files only."""
+    d = tmp_path_factory.mktemp("report-physics")
+    rc = main(["walk", "--scenario", "report", "--out", str(d), "--physics", "--quiet"])
+    return d, rc
+
+
+@pytest.mark.scenario
+def test_report_closed_loop_stays_up_and_tracks(report_dir):
+    d, rc = report_dir
+    S, J = read_sim(d), read_joints(d)
+    summ = read_sim_summary(d)
+    assert rc == 0 and not summ["falls"]
+    assert S.t[-1] >= 60.0 - 2e-3
+    drop = S.base_pos[0, 2] - S.base_pos[:, 2].min()
+    tilt = _tilt(S.base_quat).max()
+    print(f"\nbase height drop {drop * 1e3:.1f} mm, tilt {np.degrees(tilt):.2f} deg")
+    assert drop < DROP_MAX and tilt < TILT_MAX
+    slip = _slip(S.wheel_pos, J.stance[: len(S.t)], grace=50)
+    print(f"stance-wheel slip (mm) {np.round(slip * 1e3, 1)}")
+    assert slip.max() <= SLIP_MAX
+    sc = load_scenario("report")
+    for a, b, v in sc.segment_bounds():
+        if not np.any(v):
+            continue
+        m = (S.t >= (a + b) / 2) & (S.t <= b)
+        vm = (S.com[m][-1, :2] - S.com[m][0, :2]) / (S.t[m][-1] - S.t[m][0])
+        print(f"segment {a:g}-{b:g} s: v_ref {v}, simulated mean {np.round(vm, 4)}")
+        axis = int(np.argmax(np.abs(v)))
+        tol = 0.10 if axis == 0 else 0.20
+        assert abs(vm[axis] - v[axis]) <= tol * abs(v[axis])
+
+
+@pytest.mark.scenario
+def test_report_closed_loop_files_and_timing(report_dir):
+    d, _ = report_dir
+    summ = json.loads((d / "summary.json").read_text())
+    traj = np.load(d / "trajectory.npz")
+    assert len(traj["t"]) == 1200 and summ["fall"] is None
+    # the MPC planned from the measured state: its knots are the simulated CoM
+    S = read_sim(d)
+    k = np.searchsorted(S.t, traj["t"][::40] - 1e-9)
+    assert np.abs(traj["com"][::40] - S.com[k, :2]).max() < 1e-9
+    cl = read_sim_summary(d)["closed_loop"]
+    assert cl["pushes_known_to_controller"] is False
+    for part in ("ik", "wbid", "mujoco", "tick", "mpc"):
+        assert cl["timing"][part]["median_ms"] > 0
+    assert cl["timing"]["wall_per_simulated"] > 0
+
+
+@pytest.mark.scenario
+def test_report_closed_loop_commands_are_continuous(report_dir):
+    from centauro_gait.wholebody.ik import JOINT_ACC_BOUND
+
+    d, _ = report_dir
+    J = read_joints(d)
+    acc = np.abs(np.diff(J.v[:, 6:], axis=0)) / float(J.t[1] - J.t[0])
+    print(f"\nmax |q̈| of the commanded joint velocities: {acc.max():.0f} rad/s²")
+    assert acc.max() <= JOINT_ACC_BOUND
+
+
+@pytest.fixture(scope="module")
+def pushed(tmp_path_factory):
+    """The first 11 s of ``report`` with the report's push (60 N, 0.3 s, −y) starting at the
+    four-stance instant 8.25 s, unknown to the planner and the controllers."""
+    from centauro_gait.physics.closed_loop import run_closed_loop
+
+    base = load_scenario("report")
+    push = Push(8.25, 0.3, (0.0, -60.0))
+    sc = Scenario("push", 11.0, base.segments, (push,))
+    return run_closed_loop(sc), push
+
+
+@pytest.mark.scenario
+def test_unknown_push_survived_and_footsteps_adapt(pushed, report_dir):
+    res, push = pushed
+    assert res.fall is None
+    t = res.sim.t
+    assert res.sim.params.wbid.known_push is False
+    stance = res.sim.plan.stance
+    i = int(round(push.start / 0.001))
+    assert stance[i].all()  # the push starts in four-stance
+    tilt = _tilt(res.sim.base_quat).max()
+    assert tilt < TILT_MAX and t[-1] >= 11.0 - 2e-3
+    d, _ = report_dir
+    free = read_sim_summary(d)["closed_loop"]["landed"]
+    after = [(j, t1, p) for j, _, t1, p in res.landed if t1 > push.start]
+    ref = {(e["leg"], round(e["touchdown"], 6)): np.array(e["foothold"]) for e in free}
+    diffs = [np.linalg.norm(p - ref[(j, round(t1, 6))]) for j, t1, p in after]
+    print(f"\nfootholds after the push vs undisturbed (mm): {np.round(np.array(diffs) * 1e3, 1)}")
+    assert len(diffs) >= 2 and max(diffs) > 0.01
