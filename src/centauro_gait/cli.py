@@ -133,9 +133,12 @@ def _walk_physics(args: argparse.Namespace, out: Path, scenario) -> int:
     traj = res.trajectory
     if not args.no_plots and traj.n_knots:
         from .walk.plots import plot_walk
+        from .wholebody.animation import animate_run
 
         paths = plot_walk(traj.arrays(), traj.params.dt, out, scenario.name)
         assert {p.name for p in paths} <= set(WALK_FILES)
+        if res.sim.n > 1:
+            paths += list(animate_run(out).values())  # walk.gif, snapshots.png of joints.npz
         add_files(out, read_manifest(out).id, [p.name for p in paths])
     if res.fall is not None:
         return _stopped(res.fall, out)

@@ -8,6 +8,7 @@ are checked against the plans they were built from, re-evaluated here.
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -24,6 +25,9 @@ from centauro_gait.runs.sim import read_sim, read_sim_summary  # noqa: E402
 from centauro_gait.scenario import Push, Scenario, load_scenario  # noqa: E402
 from centauro_gait.wholebody.online import OnlineReferences, poly_eval, quintic  # noqa: E402
 
+#: ``report`` with the 4 cm ZMP margin recommended for the physics (docs/sim.md): with the
+#: planner's default 1 cm the closed loop fell at 41.3 s (docs/sim.md, Closed loop).
+REPORT = str(Path(__file__).resolve().parents[2] / "examples" / "scenarios" / "report-margin4.toml")
 TILT_MAX = np.radians(10.0)
 DROP_MAX = 0.1
 SLIP_MAX = 0.01
@@ -137,9 +141,10 @@ def _tilt(quat_xyzw: np.ndarray) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def report_dir(tmp_path_factory):
-    """``walk --scenario report --physics`` (60 s in closed loop), files only."""
+    """``walk --scenario report-margin4.toml --physics`` (60 s in closed loop), files only."""
     d = tmp_path_factory.mktemp("report-physics")
-    rc = main(["walk", "--scenario", "report", "--out", str(d), "--physics", "--quiet"])
+    args = ["walk", "--scenario", REPORT, "--out", str(d), "--physics", "--quiet", "--no-plots"]
+    rc = main(args)
     return d, rc
 
 
@@ -157,7 +162,7 @@ def test_report_closed_loop_stays_up_and_tracks(report_dir):
     slip = _slip(S.wheel_pos, J.stance[: len(S.t)], grace=50)
     print(f"stance-wheel slip (mm) {np.round(slip * 1e3, 1)}")
     assert slip.max() <= SLIP_MAX
-    sc = load_scenario("report")
+    sc = load_scenario(REPORT)
     for a, b, v in sc.segment_bounds():
         if not np.any(v):
             continue
@@ -199,13 +204,13 @@ def test_report_closed_loop_commands_are_continuous(report_dir):
 
 @pytest.fixture(scope="module")
 def pushed(tmp_path_factory):
-    """The first 11 s of ``report`` with the report's push (60 N, 0.3 s, −y) starting at the
-    four-stance instant 8.25 s, unknown to the planner and the controllers."""
+    """The first 11 s of the closed-loop ``report`` with the report's push (60 N, 0.3 s, −y)
+    starting at the four-stance instant 8.25 s, unknown to the planner and the controllers."""
     from centauro_gait.physics.closed_loop import run_closed_loop
 
-    base = load_scenario("report")
+    base = load_scenario(REPORT)
     push = Push(8.25, 0.3, (0.0, -60.0))
-    sc = Scenario("push", 11.0, base.segments, (push,))
+    sc = Scenario("push", 11.0, base.segments, (push,), base.params)
     return run_closed_loop(sc), push
 
 

@@ -56,6 +56,9 @@ KNEE_PAIRS: tuple[tuple[int, int, int], ...] = (
 #: the IK commands (joints.npz ``v``; docs/ik.md, tested on the written files).
 JOINT_ACC_BOUND = 300.0
 
+#: Weight ratio at which the faded axle task starts / ends (w_wheel_axle · _AXLE_FLOOR^(1 - s)).
+_AXLE_FLOOR = 1e-4
+
 _BIG = 1e3  # bound (m/s, rad/s) on the unbounded free-flyer velocities
 
 
@@ -71,13 +74,16 @@ class IKParams:
             orientation is low so that natural base rotations arise (Section 5).
         knee_clearance: Minimal distance (m) between the knee frames of adjacent legs, along
             the base axis separating them (lateral for left/right, longitudinal for front/rear).
-        knee_gain: Velocity-damper gain k ∈ (0, 1] of the clearance constraint.
+        knee_gain: Velocity-damper gain k ∈ (0, 1] of the clearance constraint (k/δt = 20 s⁻¹:
+            with 0.1, i.e. 100 s⁻¹, the hip yaw of the swinging fore leg accelerated at up to
+            613 rad/s² where the clearance became active in the lateral segment of ``report``).
         w_wheel_axle, gain_wheel_axle: level-2 weight and CLIK gain (1/s) of the stance-wheel
             axle task: a stance wheel keeps the axle direction it had at touchdown (no
             steering, no camber; rolling about the axle stays free). 0 disables it.
         axle_ramp: Time (s) over which the axle task of a wheel fades in after its touchdown
-            and out after its lift-off (smoothstep of the weight); 0 switches it on and off
-            (joint velocity jumps at every lift-off, see :meth:`WholeBodyIK._axle_rows`).
+            and out after its lift-off (its weight geometric in time, from 1e-4 to 1 times
+            ``w_wheel_axle``); 0 switches it on and off (joint velocity jumps at every lift-off,
+            see :meth:`WholeBodyIK._axle_rows`).
         limit_gain: Fraction k_lim ∈ (0, 1] of the position margin allowed per step.
         eps1, eps2: Tikhonov regularisation of the level-1 and level-2 QPs.
         w_level1_weighted: Weight of the level-1 tasks in the weighted single QP.
@@ -95,10 +101,10 @@ class IKParams:
     w_posture_legs: float = 0.01
     w_posture_upper: float = 1.0
     knee_clearance: float = 0.20
-    knee_gain: float = 0.1
+    knee_gain: float = 0.02
     w_wheel_axle: float = 1.0
     gain_wheel_axle: float = 10.0
-    axle_ramp: float = 0.1
+    axle_ramp: float = 0.2
     limit_gain: float = 0.5
     eps1: float = 1e-8
     eps2: float = 1e-6
@@ -304,10 +310,13 @@ class WholeBodyIK:
         """(rows, rhs, weights) of the stance-wheel axle task at this step, or None.
 
         ȧ = ω × a = -[a]ₓ ω → -[a]ₓ J_ω x = K (a_ref - a), a_ref the axle at touchdown. The
-        task's weight of wheel i is w_wheel_axle · σ(s_i), σ the smoothstep 3s² - 2s³, with
-        s_i ∈ [0, 1] moving toward 1 in stance and 0 in swing by δt / ``axle_ramp`` per step:
-        the task fades in after a touchdown and out after a lift-off instead of switching, so
-        the level-2 optimum (and the joint velocities) change continuously. Switching it
+        task's weight of wheel i is w_wheel_axle · 10⁻⁴^(1 - s_i), with s_i ∈ [0, 1] moving
+        toward 1 in stance and 0 in swing by δt / ``axle_ramp`` per step (off at s_i = 0): the
+        task fades in after a touchdown and out after a lift-off instead of switching, so the
+        level-2 optimum (and the joint velocities) change continuously. Geometric, because the
+        optimum changes fastest where the weight passes those of the competing tasks (knee 1,
+        leg posture 0.01): a smoothstep of the weight crossed 0.01 within a few ms at the end of
+        its fade (up to 560 rad/s² on ``report``). Switching it
         (``axle_ramp = 0``) made the lifting leg's ankle, knee and hip pitch velocities jump
         by up to 8.4 rad/s within one 1 ms step at every lift-off (docs/ik.md).
         """
@@ -333,7 +342,7 @@ class WholeBodyIK:
             ax = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
             rows.append(-ax @ kin.J_wheel_rot[i][:, self.act])
             r_rhs.append(p.gain_wheel_axle * (self._axle_ref[i] - a))
-            w.append(np.full(3, p.w_wheel_axle * s * s * (3 - 2 * s)))
+            w.append(np.full(3, p.w_wheel_axle * _AXLE_FLOOR ** (1.0 - s)))
         if not rows:
             return None
         return np.vstack(rows), np.concatenate(r_rhs), np.concatenate(w)
