@@ -42,7 +42,7 @@ Pushes of the scenario act in the physics only (a force at the CoM, :func:`~.loo
 The planner never knows them; the balance controller knows them only with
 ``SimParams.wbid.known_push`` — the scenario format has no per-push ``known`` key, so in closed
 loop every push is unknown unless that flag says otherwise (its default for ``simulate`` is
-True; :func:`walk_physics` sets it False).
+True; :func:`closed_loop_params`, the default of the closed loop, sets it False).
 
 The files are those of a walk with ``--ik`` and a ``simulate``: ``trajectory.npz`` (one row per
 MPC step: the measured state the MPC planned from, the plan's first jerk, its footholds, the
