@@ -1,6 +1,6 @@
 """Joint accelerations commanded by the IK (issue 19, item 5): with and without the axle-task ramp.
 
-    python examples/joint_acceleration.py [--out docs/data/closed_loop_joint_acc.json]
+    python examples/joint_acceleration.py [--out docs/data/closed_loop_joint_acc.json] [--fast]
 
 Walks two scenarios with the MPC on the cart-table model (a plain 14 s forward walk at 0.1 m/s
 and ``report``), transfers each with the whole-body IK twice — the axle task switched on and off
@@ -8,7 +8,8 @@ at touchdown and lift-off (``IKParams(axle_ramp=0)``, the behaviour before issue
 (the default ``axle_ramp``) — and measures on the joint velocities the IK commands (the ``v`` of
 ``joints.npz``) |q̈| = |v_{i+1} − v_i| / δt: the largest, its joint and time, the largest within
 ±2 ms of a lift-off, the p99 of the per-step maxima, and the number of steps above
-``JOINT_ACC_BOUND``. Writes the figures as JSON.
+``JOINT_ACC_BOUND``. Writes the figures as JSON. ``--fast`` (the example test): a 6 s forward walk
+only.
 """
 
 from __future__ import annotations
@@ -45,6 +46,7 @@ def joint_acc_figures(res, bound: float) -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=str(ROOT / "docs" / "data" / "closed_loop_joint_acc.json"))
+    ap.add_argument("--fast", action="store_true", help="a 6 s forward walk only (a smoke test)")
     args = ap.parse_args(argv)
     sys.path.insert(0, str(ROOT / "src"))
     from centauro_gait.scenario import Scenario, Segment, load_scenario
@@ -52,9 +54,11 @@ def main(argv=None) -> int:
     from centauro_gait.wholebody.ik import JOINT_ACC_BOUND, IKParams
     from centauro_gait.wholebody.pipeline import run_ik
 
-    forward = Scenario("forward-14s", 14.0, (Segment(0.0, (0.0, 0.0)), Segment(2.0, (0.1, 0.0))))
+    duration = 6.0 if args.fast else 14.0
+    segments = (Segment(0.0, (0.0, 0.0)), Segment(2.0, (0.1, 0.0)))
+    forward = Scenario(f"forward-{duration:g}s", duration, segments)
     out = {"bound_rad_s2": JOINT_ACC_BOUND, "scenarios": {}}
-    for sc in (forward, load_scenario("report")):
+    for sc in (forward,) if args.fast else (forward, load_scenario("report")):
         traj = run_scenario(sc)
         entry = {}
         for name, ramp in (("switched (axle_ramp = 0)", 0.0), ("faded (default)", None)):
