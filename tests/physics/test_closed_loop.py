@@ -8,6 +8,9 @@ are checked against the plans they were built from, re-evaluated here.
 from __future__ import annotations
 
 import json
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -16,13 +19,12 @@ import pytest
 pytest.importorskip("pinocchio")
 pytest.importorskip("mujoco")
 
-from centauro_gait.cli import main  # noqa: E402
 from centauro_gait.planning.cart_table import discretize  # noqa: E402
 from centauro_gait.planning.mpc import WalkingMPC  # noqa: E402
 from centauro_gait.planning.params import Params  # noqa: E402
 from centauro_gait.runs.joints import read_joints  # noqa: E402
 from centauro_gait.runs.sim import read_sim, read_sim_summary  # noqa: E402
-from centauro_gait.scenario import Push, Scenario, load_scenario  # noqa: E402
+from centauro_gait.scenario import Push, load_scenario  # noqa: E402
 from centauro_gait.wholebody.online import OnlineReferences, poly_eval, quintic  # noqa: E402
 
 #: ``report`` with the 4 cm ZMP margin recommended for the physics (docs/sim.md): with the
@@ -147,13 +149,20 @@ def _tilt(quat_xyzw: np.ndarray, quat_ref: np.ndarray | None = None) -> np.ndarr
     return np.arccos(np.clip(np.sum(_z_axis(quat_xyzw) * ref, axis=-1), -1, 1))
 
 
+def _walk_physics(out: Path, scenario: str) -> int:
+    """``centauro-gait walk --scenario ... --physics`` in a child process (MuJoCo's state stays
+    out of the test process: in-process, a later ``mujoco.Renderer`` aborted); its exit status."""
+    cmd = [sys.executable, "-m", "centauro_gait.cli", "walk", "--scenario", scenario]
+    cmd += ["--out", str(out), "--physics", "--quiet", "--no-plots"]
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2] / "src")}
+    return subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=1800).returncode
+
+
 @pytest.fixture(scope="module")
 def report_dir(tmp_path_factory):
     """``walk --scenario report-margin4.toml --physics`` (60 s in closed loop), files only."""
     d = tmp_path_factory.mktemp("report-physics")
-    args = ["walk", "--scenario", REPORT, "--out", str(d), "--physics", "--quiet", "--no-plots"]
-    rc = main(args)
-    return d, rc
+    return d, _walk_physics(d, REPORT)
 
 
 @pytest.mark.scenario
@@ -226,30 +235,36 @@ def test_report_closed_loop_commands_are_continuous(report_dir):
 
 @pytest.fixture(scope="module")
 def pushed(tmp_path_factory):
-    """The first 11 s of the closed-loop ``report`` with the report's push (60 N, 0.3 s, −y)
-    starting at the four-stance instant 8.25 s, unknown to the planner and the controllers."""
-    from centauro_gait.physics.closed_loop import run_closed_loop
-
-    base = load_scenario(REPORT)
-    push = Push(8.25, 0.3, (0.0, -60.0))
-    sc = Scenario("push", 11.0, base.segments, (push,), base.params)
-    return run_closed_loop(sc), push
+    """The first 11 s of the closed-loop ``report`` (4 cm) with the report's push (60 N, 0.3 s,
+    −y) starting at the four-stance instant 8.25 s, unknown to the planner and the controllers."""
+    d = tmp_path_factory.mktemp("push-physics")
+    toml = d / "push.toml"
+    toml.write_text(
+        "duration = 11.0\n[params]\nzmp_margin = 0.04\n"
+        "[[segment]]\nstart = 0.0\nv = [0.0, 0.0]\n[[segment]]\nstart = 3.0\nv = [0.1, 0.0]\n"
+        "[[push]]\nstart = 8.25\nduration = 0.3\nforce = [0.0, -60.0]\n"
+    )
+    out = d / "run"
+    return out, _walk_physics(out, str(toml)), Push(8.25, 0.3, (0.0, -60.0))
 
 
 @pytest.mark.scenario
 def test_unknown_push_survived_and_footsteps_adapt(pushed, report_dir):
-    res, push = pushed
-    assert res.fall is None
-    t = res.sim.t
-    assert res.sim.params.wbid.known_push is False
-    stance = res.sim.plan.stance
+    out, rc, push = pushed
+    S, J = read_sim(out), read_joints(out)
+    summ = read_sim_summary(out)
+    assert rc == 0 and not summ["falls"]
+    assert summ["closed_loop"]["pushes_known_to_controller"] is False
     i = int(round(push.start / 0.001))
-    assert stance[i].all()  # the push starts in four-stance
-    tilt = _tilt(res.sim.base_quat, res.joints.q[: res.sim.n, 3:7]).max()
-    assert tilt < TILT_MAX and t[-1] >= 11.0 - 2e-3
+    assert J.stance[i].all()  # the push starts in four-stance
+    tilt = _tilt(S.base_quat, J.q[: len(S.t), 3:7]).max()
+    assert tilt < TILT_MAX and S.t[-1] >= 11.0 - 2e-3
+    landed = [
+        (e["leg"], e["touchdown"], np.array(e["foothold"])) for e in summ["closed_loop"]["landed"]
+    ]
     d, _ = report_dir
     free = read_sim_summary(d)["closed_loop"]["landed"]
-    after = [(j, t1, p) for j, _, t1, p in res.landed if t1 > push.start]
+    after = [(j, t1, p) for j, t1, p in landed if t1 > push.start]
     ref = {(e["leg"], round(e["touchdown"], 6)): np.array(e["foothold"]) for e in free}
     diffs = [np.linalg.norm(p - ref[(j, round(t1, 6))]) for j, t1, p in after]
     print(f"\nfootholds after the push vs undisturbed (mm): {np.round(np.array(diffs) * 1e3, 1)}")
