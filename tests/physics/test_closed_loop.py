@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+os.environ.setdefault("MUJOCO_GL", "egl")  # before MuJoCo is imported: headless rendering
 pytest.importorskip("pinocchio")
 pytest.importorskip("mujoco")
 
