@@ -18,6 +18,8 @@ Distribution = Literal["qp", "lsq"]
 Cone = Literal["pyramidal", "elliptic"]
 #: Collision shape of the wheels.
 WheelGeom = Literal["cylinder", "sphere"]
+#: Source of the measured CoM acceleration of the closed loop (see :class:`SimParams`).
+ComAcc = Literal["forces", "plan"]
 
 
 @dataclass(frozen=True)
@@ -59,6 +61,22 @@ class SimParams:
             ``"pd"``: joint PD + inverse-dynamics feed-forward of the plan (open loop on
             the base; the figures of docs/sim.md before the controller existed).
         wbid: Gains and weights of the ``"wbid"`` controller.
+        com_acc: Closed loop (:mod:`centauro_gait.physics.closed_loop`): the CoM acceleration
+            given to the MPC, ``"forces"``: Σ f_xy / m of the measured wheel forces averaged
+            over ``acc_window``; ``"plan"``: the acceleration the running plan asks for.
+        acc_window: Averaging window (s) of ``com_acc="forces"``.
+        com_integral: Closed loop: time constant (s) of the integral action on the CoM error
+            to the plan (offset-free tracking, :mod:`centauro_gait.physics.closed_loop`);
+            0 disables it.
+        force_observer: Closed loop: time constant (s) of the low-pass estimate of the
+            contact-model mismatch (measured minus planned horizontal wheel forces, divided
+            by m) subtracted from the controller's CoM acceleration reference; 0 disables it.
+        noise_pos, noise_vel: Closed loop, realism (off by default): standard deviation of the
+            Gaussian noise on the measured base position and CoM (m) and on the base linear
+            velocity and CoM velocity (m/s) the controllers and the MPC get, drawn every tick.
+        delay: Closed loop, realism (off by default): the controllers and the MPC get the
+            measured state of ``delay`` s ago (a multiple of ``timestep``).
+        noise_seed: Seed of the noise.
     """
 
     timestep: float = 0.001
@@ -87,6 +105,14 @@ class SimParams:
     duration: float | None = None
     controller: Controller = "wbid"
     wbid: WbidParams = field(default_factory=WbidParams)
+    com_acc: ComAcc = "forces"
+    acc_window: float = 0.01
+    com_integral: float = 0.5
+    force_observer: float = 0.1
+    noise_pos: float = 0.0
+    noise_vel: float = 0.0
+    delay: float = 0.0
+    noise_seed: int = 0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -100,12 +126,18 @@ class SimParams:
             elif f.name in ("feedforward", "apply_pushes", "stop_on_fall"):
                 if not isinstance(v, bool):
                     raise ParameterError(f"{f.name} must be a bool, got {v!r}")
+            elif f.name == "com_acc":
+                if v not in ("forces", "plan"):
+                    raise ParameterError(f"com_acc must be 'forces' or 'plan', got {v!r}")
             elif f.name == "distribution":
                 if v not in ("qp", "lsq"):
                     raise ParameterError(f"distribution must be 'qp' or 'lsq', got {v!r}")
             elif f.name == "cone":
                 if v not in ("elliptic", "pyramidal"):
                     raise ParameterError(f"cone must be 'elliptic' or 'pyramidal', got {v!r}")
+            elif f.name == "noise_seed":
+                if not isinstance(v, int) or isinstance(v, bool):
+                    raise ParameterError(f"noise_seed must be an int, got {v!r}")
             elif f.name == "noslip_iterations":
                 if not (isinstance(v, int) and v >= 0):
                     raise ParameterError(f"noslip_iterations must be an int >= 0, got {v!r}")
@@ -115,10 +147,24 @@ class SimParams:
             elif f.name == "duration":
                 if v is not None and not (np.isfinite(v) and v > 0):
                     raise ParameterError(f"duration must be > 0 s or None, got {v!r}")
-            elif f.name in ("load_ramp", "slip_grace", "contact_threshold"):
+            elif f.name in (
+                "load_ramp",
+                "slip_grace",
+                "contact_threshold",
+                "com_integral",
+                "force_observer",
+                "noise_pos",
+                "noise_vel",
+                "delay",
+            ):
                 if not (np.isfinite(v) and v >= 0):
                     raise ParameterError(f"{f.name} must be a finite number >= 0, got {v!r}")
             elif not (np.isfinite(v) and v > 0):
                 raise ParameterError(f"{f.name} must be a finite number > 0, got {v!r}")
+        n_delay = self.delay / self.timestep
+        if abs(n_delay - round(n_delay)) > 1e-6:
+            raise ParameterError(
+                f"delay must be a multiple of timestep = {self.timestep!r} s, got {self.delay!r}"
+            )
         if self.timestep > 0.002:
             raise ParameterError(f"timestep must be in (0, 0.002] s, got {self.timestep!r}")
