@@ -166,6 +166,8 @@ REFUSED = [
     ("w_slack_l1", float("nan"), "finite"),
     ("mass", 0.0, "> 0"),
     ("v_max", (0.2, 0.0), "> 0 on both axes"),
+    ("wz_max", 0.0, "> 0"),
+    ("wz_acc_max", -1.0, "> 0"),
 ]
 
 

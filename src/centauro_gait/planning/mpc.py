@@ -17,6 +17,7 @@ import numpy as np
 
 from ..exceptions import InfeasibleQPError, ParameterError
 from .feasibility import check_walkable
+from .heading import HeadingPlan, HeadingState, plan_heading
 from .params import Params
 from .plan import Plan
 from .planner import RecedingPlanner, check_vector, clip_velocity  # noqa: F401 (re-export)
@@ -108,6 +109,8 @@ class WalkingMPC(RecedingPlanner):
         reference = ReferenceStrategy(self.params, self.maps, solver, solver_settings)
         #: The solving strategy (reference or cached).
         self.strategy: ReferenceStrategy | CachedStrategy = reference
+        #: Planned heading at the next knot (:mod:`.heading`).
+        self.heading = HeadingState()
         if fast or (fast is None and solver == "daqp"):
             self.strategy = CachedStrategy(
                 self.params, self.maps, reference, required=fast is True, partition=self.partition
@@ -131,24 +134,66 @@ class WalkingMPC(RecedingPlanner):
         return build_maps(self.params)
 
     def step(self, x: np.ndarray, v_ref: np.ndarray) -> Plan:
-        """Plan from the measured state ``x`` (6,) and the velocity reference ``v_ref`` (2,) m/s."""
+        """Plan from the measured state ``x`` (6,) and the velocity command ``v_ref``.
+
+        ``v_ref``: ``[vx, vy]`` (m/s) or ``[vx, vy, wz]`` (m/s, m/s, rad/s), the linear velocity
+        in the heading frame (x forward, y left) and the yaw rate (counter-clockwise positive);
+        a 2-vector means wz = 0. The heading over the horizon is planned first
+        (:func:`.heading.plan_heading`); the QP is then solved in the frame of the heading at
+        knot 0, where the command is the reference of (23) and the nominal offsets p̄_j of (24),
+        the footspan bounds (26) and the foot squares of Section 3.2 are body-frame quantities,
+        and the plan is turned back to the world frame. With heading 0 and wz = 0 nothing is
+        turned: the plan is the one of the straight-line MPC, bit for bit.
+        """
+        v_ref, wz = self._command(v_ref)
+        heading = plan_heading(
+            self.heading,
+            wz,
+            self.params.M,
+            self.params.dt,
+            self.params.wz_max,
+            self.params.wz_acc_max,
+        )
+        psi = float(heading.psi[0])
         x, v, t_start = self._prepare(x, v_ref)
+        feet = self.feet
+        if psi != 0.0:
+            x, feet = _to_frame(x, psi), _to_frame(feet, psi)
+        plan = self._plan(x, v, feet, t_start)
+        self.last_plan = plan.rotated(psi, heading.psi) if psi != 0.0 else _with_yaw(plan, heading)
+        self.heading = heading.next_state()
+        self.k += 1
+        return self.last_plan
+
+    def _command(self, v_ref) -> tuple[np.ndarray, float]:
+        """(linear command (2,), yaw rate) of a 2- or 3-vector command."""
+        arr = np.asarray(v_ref, dtype=float)
+        if arr.shape == (3,):
+            if not np.isfinite(arr).all():
+                raise ParameterError(f"v_ref must be finite (no NaN or inf), got {arr.tolist()}")
+            return arr[:2], float(arr[2])
+        return check_vector(arr, (2,), "v_ref ([vx, vy] or [vx, vy, wz])"), 0.0
+
+    def _plan(self, x: np.ndarray, v: np.ndarray, feet: np.ndarray, t_start: float) -> Plan:
+        """The plan of this iteration in the frame of ``x``, ``v`` and ``feet``."""
         p = self.params
         adaptive = p.partition == "adaptive"
         if adaptive and p.adaptive_rule == "direction":
             self._choose_partition(v)
-        plan = self._solve(self.partition, x, v, t_start)
+        plan = self._solve(self.partition, x, v, feet, t_start)
         if adaptive and p.adaptive_rule == "cost" and plan.phase.stance[:2].all():
-            plan = self._compare_partitions(plan, x, v)
-        self.last_plan = plan
-        self.k += 1
+            plan = self._compare_partitions(plan, x, v, feet)
         return plan
 
-    def _solve(self, partition: str, x: np.ndarray, v: np.ndarray, t_start: float) -> Plan:
+    def _solve(
+        self, partition: str, x: np.ndarray, v: np.ndarray, feet: np.ndarray, t_start: float
+    ) -> Plan:
         """The plan of this iteration with ``partition`` (no change of the planner's clock)."""
-        return self.strategy.plan(self.gait, self.t, partition, x, v, self.feet, self.k, t_start)
+        return self.strategy.plan(self.gait, self.t, partition, x, v, feet, self.k, t_start)
 
-    def _compare_partitions(self, plan: Plan, x: np.ndarray, v: np.ndarray) -> Plan:
+    def _compare_partitions(
+        self, plan: Plan, x: np.ndarray, v: np.ndarray, feet: np.ndarray
+    ) -> Plan:
         """``adaptive_rule="cost"``, four-stance knots 0 and 1: plan with the other partition
         too and keep the one whose plan has the lower :func:`global_cost`; the other one must
         be better by the factor ``adaptive_ratio`` (hysteresis), and a plan from the soft
@@ -158,7 +203,7 @@ class WalkingMPC(RecedingPlanner):
         saved = self.strategy.save()
         t1 = time.perf_counter()
         try:
-            alt = self._solve(other, x, v, t1)
+            alt = self._solve(other, x, v, feet, t1)
         except InfeasibleQPError:
             alt = None
         spent = time.perf_counter() - t1
@@ -185,3 +230,14 @@ class WalkingMPC(RecedingPlanner):
         phase = self.strategy.phase(self.gait, self.t, v, self.partition)
         if phase.stance[:2].all():
             self.partition = wanted
+
+
+def _to_frame(a: np.ndarray, psi: float) -> np.ndarray:
+    """Planar quantities of ``a`` — a CoM state [c, ċ, c̈] (6,) or points (..., 2) — in the
+    frame rotated by ψ: R(ψ)ᵀ applied to every (x, y) pair."""
+    R = np.array([[np.cos(psi), -np.sin(psi)], [np.sin(psi), np.cos(psi)]])
+    return (np.reshape(a, (-1, 2)) @ R).reshape(np.shape(a))  # rows r ↦ R(ψ)ᵀ r
+
+
+def _with_yaw(plan: Plan, heading: HeadingPlan) -> Plan:
+    return replace(plan, yaw=heading.psi.copy())

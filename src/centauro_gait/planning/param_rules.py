@@ -61,7 +61,7 @@ class _Rule:
     allowed: str
 
 
-_POSITIVE = ("dt", "T", "h", "g", "mass", "stance_length", "stance_width")
+_POSITIVE = ("dt", "T", "h", "g", "mass", "stance_length", "stance_width", "wz_max", "wz_acc_max")
 _NON_NEGATIVE = tuple(
     "w_acc w_footstep w_jerk w_zmp_aux w_aux_jerk w_foot_reg w_terminal v_min_step w_slack"
     " w_slack_l1".split()

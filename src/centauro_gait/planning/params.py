@@ -149,6 +149,9 @@ class Params:
         w_slack, w_slack_l1: Penalty weights (unitless) of the recovery slacks (m): l2², l1.
         mass: Robot mass (kg), used to turn push forces into accelerations.
         v_max: Largest reference speed (m/s) per axis; faster references are clipped.
+        wz_max: Largest yaw rate (rad/s) of the heading plan (:mod:`.heading`); a faster
+            yaw-rate command is followed at this rate.
+        wz_acc_max: Largest yaw acceleration (rad/s²) of the heading plan.
     """
 
     M: int = 20
@@ -191,6 +194,8 @@ class Params:
     w_slack_l1: float = 1e4
     mass: float = CENTAURO_MASS
     v_max: tuple[float, float] = (0.2, 0.12)
+    wz_max: float = 0.3
+    wz_acc_max: float = 0.5
 
     def __post_init__(self) -> None:
         from .param_rules import KINDS

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -30,6 +30,8 @@ class Plan:
         recovered: the hard QP was infeasible and this plan comes from the soft QP
             (:mod:`centauro_gait.planning.qp.recovery`).
         slack: largest support-constraint violation of the plan (m), 0 unless recovered.
+        yaw: (M+1,) planned heading ψ_k (rad, world frame; :mod:`.heading`), or None for a
+            plan made without one (the baselines: heading 0).
     """
 
     t: np.ndarray
@@ -52,11 +54,38 @@ class Plan:
     objective: float
     recovered: bool = False
     slack: float = 0.0
+    yaw: np.ndarray | None = None
 
     @property
     def state(self) -> np.ndarray:
         """(M+1, 6) planned global states."""
         return np.hstack([self.com, self.com_vel, self.com_acc])
+
+    def rotated(self, psi: float, yaw: np.ndarray) -> Plan:
+        """This plan, made in the frame rotated by ``psi`` (rad), in the world frame.
+
+        Every planar quantity (positions about the world origin, velocities, accelerations,
+        jerks, footholds, the reference) is turned by R(ψ); ``x`` stays the QP's decision vector
+        in the frame it was solved in. ``yaw`` (M+1,) is the heading plan (rad, world).
+        """
+        Rt = np.array([[np.cos(psi), np.sin(psi)], [-np.sin(psi), np.cos(psi)]])  # R(ψ)ᵀ
+
+        def turn(a: np.ndarray) -> np.ndarray:
+            return a @ Rt  # rows a_i ↦ R(ψ) a_i
+
+        return replace(
+            self,
+            com=turn(self.com),
+            com_vel=turn(self.com_vel),
+            com_acc=turn(self.com_acc),
+            zmp=turn(self.zmp),
+            zmp_A=turn(self.zmp_A),
+            zmp_B=turn(self.zmp_B),
+            jerk=turn(self.jerk),
+            footholds=turn(self.footholds),
+            v_ref=turn(self.v_ref),
+            yaw=np.asarray(yaw, dtype=float).copy(),
+        )
 
     def feet_at(self, k: int) -> np.ndarray:
         """(4, 2) foothold each leg stands on (or last stood on) at knot k."""
