@@ -75,6 +75,8 @@ class WalkingMPC(RecedingPlanner):
             :func:`~centauro_gait.planning.qp.build.build_qp` and solved cold by ``solver``.
             ``None`` (default): cached when ``solver`` is ``"daqp"``.
         solver_settings: Backend settings of the reference strategy (e.g. ``primal_tol``).
+        yaw: Initial heading (rad, world frame); the nominal stance (when ``feet`` is not given)
+            is turned with it.
     """
 
     name = "joint"
@@ -87,9 +89,12 @@ class WalkingMPC(RecedingPlanner):
         feet: np.ndarray | None = None,
         fast: bool | None = None,
         solver_settings: dict | None = None,
+        yaw: float = 0.0,
     ):
         resolve_solver(solver)
         super().__init__(params, com, feet)
+        if feet is None and yaw != 0.0:
+            self.feet = _to_frame(self.params.nominal_offsets, -yaw) + np.asarray(com, float)
         check_walkable(self.params)  # walkable or refused (planning/feasibility.py)
         if self.params.w_aux_jerk <= 0:
             raise ParameterError(
@@ -110,7 +115,7 @@ class WalkingMPC(RecedingPlanner):
         #: The solving strategy (reference or cached).
         self.strategy: ReferenceStrategy | CachedStrategy = reference
         #: Planned heading at the next knot (:mod:`.heading`).
-        self.heading = HeadingState()
+        self.heading = HeadingState(psi=float(yaw))
         if fast or (fast is None and solver == "daqp"):
             self.strategy = CachedStrategy(
                 self.params, self.maps, reference, required=fast is True, partition=self.partition
