@@ -27,7 +27,8 @@ with shapely geometry built from the written feet:
 * ``slide``: a standing foot keeps its position over each run of stance knots (1e-9 m);
 * ``footspan``: bounds (26) of Table 1 between the pairs (1,2), (4,3) (left minus right,
   ``footspan_lr_min/max``) and (2,3), (1,4) (front minus rear, ``footspan_fb_min/max``) at every
-  knot where both feet stand (``footspan_tol`` = 1e-6 m, the QP solver's tolerance);
+  knot where both feet stand (``footspan_tol`` = 1e-6 m, the QP solver's tolerance), in the
+  body frame of the planned heading ``yaw`` when the file has one (R(ψ_k)ᵀ (p_i - p_j));
 * ``dcm``: the divergent component ξ = c + ċ/ω at every knot, and at the end of the last
   interval, within :data:`DCM_BOUND` of the wheels' polygon of the stance feet and the landing
   points of the swinging ones;
@@ -331,6 +332,14 @@ def _check_zmp(res: CheckResult, arr: dict, p: dict, omega: float, substeps: int
     return d_out, d_end
 
 
+def _body_frame(d: np.ndarray, yaw: np.ndarray | None) -> np.ndarray:
+    """(K, 2) world vectors in the body frame of the planned heading ψ_k (R(ψ_k)ᵀ d_k)."""
+    if yaw is None:
+        return d
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]], axis=1)
+
+
 def _check_feet(res: CheckResult, arr: dict, p: dict) -> None:
     t, feet, stance = arr["t"], arr["feet"], arr["stance"]
     n = stance.sum(axis=1)
@@ -353,7 +362,7 @@ def _check_feet(res: CheckResult, arr: dict, p: dict) -> None:
     ):
         lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
         for i, j in pairs:
-            d = feet[:, i] - feet[:, j]
+            d = _body_frame(feet[:, i] - feet[:, j], arr.get("yaw"))
             over = np.maximum(lo - d, d - hi).max(axis=1)
             both = stance[:, i] & stance[:, j]
             span = np.maximum(span, np.where(both, over, -np.inf))
