@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from centauro_gait.exceptions import ScenarioError
-from centauro_gait.walk.follower import FollowerParams, PathFollower, Waypoint
+from centauro_gait.planning.follower import FollowerParams, PathFollower, Waypoint
 
 
 def drive(follower: PathFollower, t_end: float, dt: float = 0.05, lag: float = 0.3):

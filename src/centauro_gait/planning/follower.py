@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..exceptions import ScenarioError
-from ..planning.heading import rotation, wrap_angle
+from .heading import rotation, wrap_angle
 
 
 @dataclass(frozen=True)
