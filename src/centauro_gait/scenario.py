@@ -6,13 +6,25 @@ A scenario file::
     [params]                         # optional overrides of any Params field by name
     partition = "left-right"
     alpha = 0.4
-    [[segment]]                      # piecewise-constant velocity reference, from `start` on
+    [[segment]]                      # piecewise-constant velocity command, from `start` on
     start = 0.0
-    v = [0.1, 0.0]
+    v = [0.1, 0.0]                   # [vx, vy] m/s, or [vx, vy, wz] with the yaw rate (rad/s)
     [[push]]                         # optional external pushes on the CoM
     start = 12.0
     duration = 0.3
     force = [0.0, -60.0]
+
+``v`` is the command of :meth:`WalkingMPC.step <centauro_gait.planning.mpc.WalkingMPC.step>`:
+the linear velocity in the robot's heading frame (x forward, y left) and, optionally, the yaw
+rate wz (counter-clockwise positive; two numbers: wz = 0). Instead of segments a scenario may
+give a path, followed by :class:`~centauro_gait.planning.follower.PathFollower`::
+
+    [[waypoint]]                     # CoM positions to reach in order (m, world frame)
+    x = 2.0
+    y = 0.0
+    yaw = 1.5708                     # optional heading to reach there (rad, world frame)
+    [follower]                       # optional gains and limits (FollowerParams fields)
+    speed = 0.1
 
 Rules (each violation is a :class:`~centauro_gait.exceptions.ScenarioError` of one line naming
 the file, the table and key, and what is allowed):
@@ -24,6 +36,7 @@ the file, the table and key, and what is allowed):
   ``duration`` > 0 (zero or negative: refused); a push running past the end of the walk acts
   only until the end, and overlapping pushes add (both defined, not refused); pushes need
   not be ordered;
+- segments and waypoints exclude each other (one of the two is required);
 - unknown keys are refused with the allowed ones and, for a near miss, a "did you mean".
 """
 
@@ -38,6 +51,7 @@ from typing import Any
 import numpy as np
 
 from .exceptions import ParameterError, ScenarioError
+from .planning.follower import FollowerParams, Waypoint
 from .planning.params import Params, unknown_keys
 
 if sys.version_info >= (3, 11):
@@ -48,10 +62,12 @@ else:  # pragma: no cover
 
 @dataclass(frozen=True)
 class Segment:
-    """Velocity reference ``v`` (m/s) from time ``start`` (s) on."""
+    """Velocity command from time ``start`` (s) on: ``v`` (m/s, heading frame) and yaw rate
+    ``wz`` (rad/s, counter-clockwise positive)."""
 
     start: float
     v: tuple[float, float]
+    wz: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -65,13 +81,29 @@ class Push:
 
 @dataclass(frozen=True)
 class Scenario:
-    """A walk to simulate: duration, parameter overrides, reference segments and pushes."""
+    """A walk to simulate: duration, parameter overrides, command segments (or a path of
+    waypoints with the follower's settings) and pushes."""
 
     name: str
     duration: float
     segments: tuple[Segment, ...]
     pushes: tuple[Push, ...] = ()
     params: dict[str, Any] = field(default_factory=dict)
+    waypoints: tuple[Waypoint, ...] = ()
+    follower: FollowerParams | None = None
+
+    @property
+    def turns(self) -> bool:
+        """The walk needs a heading: a segment with wz ≠ 0, or a path."""
+        return bool(self.waypoints) or any(s.wz != 0.0 for s in self.segments)
+
+    def command(self, t: float) -> np.ndarray:
+        """[vx, vy, wz] of the segment at time t (the last one started at or before t)."""
+        seg = self.segments[0]
+        for s in self.segments:
+            if s.start <= t + 1e-9:
+                seg = s
+        return np.array([*seg.v, seg.wz], dtype=float)
 
     def make_params(self) -> Params:
         """Params with this scenario's overrides."""
@@ -145,19 +177,30 @@ def _table(value: Any, where: str, keys: tuple[str, ...], what: str) -> dict[str
     return value
 
 
+def _command(value: Any, name: str) -> tuple[tuple[float, float], float]:
+    """``[vx, vy]`` or ``[vx, vy, wz]`` as ((vx, vy), wz)."""
+    if not isinstance(value, (list, tuple)) or len(value) not in (2, 3):
+        raise ScenarioError(
+            f"{name} must be [vx, vy] (m/s) or [vx, vy, wz] (m/s, m/s, rad/s), got {value!r}"
+        )
+    nums = [_number(x, f"{name}[{i}]") for i, x in enumerate(value)]
+    return (nums[0], nums[1]), (nums[2] if len(nums) == 3 else 0.0)
+
+
 def _segments(data: dict[str, Any], duration: float) -> tuple[Segment, ...]:
     """The ``[[segment]]`` table array: at least one, the first at 0, ordered, before the end."""
-    what = "'start' (s) and 'v' ([vx, vy] m/s)"
+    what = "'start' (s) and 'v' ([vx, vy] m/s or [vx, vy, wz] with wz in rad/s)"
     raw = _table_array(data, "segment", what)
     if not raw:
-        raise ScenarioError("at least one [[segment]] with 'start' and 'v' is required")
+        raise ScenarioError(
+            "at least one [[segment]] with 'start' and 'v' (or a path of [[waypoint]]) is required"
+        )
     segments = []
     for i, s in enumerate(raw):
         where = f"segment[{i}]"
         s = _table(s, where, ("start", "v"), what)
-        segments.append(
-            Segment(_number(s["start"], f"{where}.start", 0.0), _vector(s["v"], f"{where}.v"))
-        )
+        v, wz = _command(s["v"], f"{where}.v")
+        segments.append(Segment(_number(s["start"], f"{where}.start", 0.0), v, wz))
     if segments[0].start != 0.0:
         raise ScenarioError(
             f"segment[0].start must be 0.0 (the reference from the walk's start), "
@@ -176,6 +219,37 @@ def _segments(data: dict[str, Any], duration: float) -> tuple[Segment, ...]:
                 f"(duration = {duration:g} s): a segment must start in [0, duration)"
             )
     return tuple(segments)
+
+
+def _waypoints(data: dict[str, Any]) -> tuple[Waypoint, ...]:
+    """The ``[[waypoint]]`` table array: ``x``, ``y`` (m) and an optional ``yaw`` (rad)."""
+    what = "'x', 'y' (m, world frame) and an optional 'yaw' (rad)"
+    out = []
+    for i, w in enumerate(_table_array(data, "waypoint", what)):
+        where = f"waypoint[{i}]"
+        if not isinstance(w, dict):
+            raise ScenarioError(f"{where} must be a table with {what}, got {w!r}")
+        _check_keys(w, {"x", "y", "yaw"}, where)
+        for key in ("x", "y"):
+            if key not in w:
+                raise ScenarioError(f"{where} needs '{key}' ({what})")
+        yaw = None if w.get("yaw") is None else _number(w["yaw"], f"{where}.yaw")
+        out.append(Waypoint(_number(w["x"], f"{where}.x"), _number(w["y"], f"{where}.y"), yaw))
+    return tuple(out)
+
+
+def _follower(data: dict[str, Any]) -> FollowerParams | None:
+    """The optional ``[follower]`` table: fields of :class:`FollowerParams`."""
+    table = data.get("follower")
+    if table is None:
+        return None
+    allowed = sorted(FollowerParams.__dataclass_fields__)
+    if not isinstance(table, dict):
+        raise ScenarioError(f"'follower' must be a table [follower] with keys {allowed}")
+    _check_keys(table, set(allowed), "[follower]")
+    for key, value in table.items():
+        _number(value, f"[follower] {key}")
+    return FollowerParams(**{k: float(v) for k, v in table.items()})
 
 
 def _pushes(data: dict[str, Any], duration: float) -> tuple[Push, ...]:
@@ -239,7 +313,11 @@ def scenario_from_dict(data: dict[str, Any], name: str = "custom") -> Scenario:
     """
     if not isinstance(data, dict):
         raise ScenarioError(f"a scenario must be a table (dict), got {type(data).__name__}")
-    _check_keys(data, {"duration", "params", "segment", "push", "name"}, "the scenario")
+    _check_keys(
+        data,
+        {"duration", "params", "segment", "push", "name", "waypoint", "follower"},
+        "the scenario",
+    )
     if "duration" not in data:
         raise ScenarioError("missing key 'duration' (seconds, > 0)")
     duration = _number(data["duration"], "duration", 0.0, strict=True)
@@ -248,12 +326,21 @@ def scenario_from_dict(data: dict[str, Any], name: str = "custom") -> Scenario:
         raise ScenarioError(f"'name' must be a string, got {name!r}")
     overrides = _overrides(data)
     _check_duration(duration, overrides)
+    waypoints = _waypoints(data)
+    if waypoints and data.get("segment") is not None:
+        raise ScenarioError(
+            "a scenario gives either [[segment]] commands or a path of [[waypoint]], not both"
+        )
+    if data.get("follower") is not None and not waypoints:
+        raise ScenarioError("[follower] needs a path of [[waypoint]] tables")
     return Scenario(
         name=name,
         duration=duration,
-        segments=_segments(data, duration),
+        segments=(Segment(0.0, (0.0, 0.0)),) if waypoints else _segments(data, duration),
         pushes=_pushes(data, duration),
         params=overrides,
+        waypoints=waypoints,
+        follower=_follower(data) if waypoints else None,
     )
 
 

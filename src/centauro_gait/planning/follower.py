@@ -67,9 +67,9 @@ class FollowerParams:
         for name in ("speed", "k_pos", "k_yaw", "wz_max", "reach_tolerance", "yaw_tolerance"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ScenarioError(f"follower {name} must be a number > 0, got {value!r}")
+                raise ScenarioError(f"[follower] {name} must be a number > 0, got {value!r}")
         if not (math.isfinite(self.face_radius) and self.face_radius >= 0):
-            raise ScenarioError(f"follower face_radius must be ≥ 0, got {self.face_radius!r}")
+            raise ScenarioError(f"[follower] face_radius must be ≥ 0, got {self.face_radius!r}")
 
 
 class PathFollower:
