@@ -36,6 +36,8 @@ Designation = Literal["diagonal", "ramp"]
 Support = Literal["report", "point", "hybrid"]
 #: What an infeasible QP does (see ``Params.recovery``).
 Recovery = Literal["soft", "off"]
+#: How the stride time follows the speed (see ``Params.stride_mode``, planning/envelope.py).
+StrideMode = Literal["speed", "fixed"]
 
 #: The allowed values of each mode, derived from the aliases above.
 PARTITION_MODES: tuple[str, ...] = get_args(Partition)
@@ -43,6 +45,7 @@ ADAPTIVE_RULES: tuple[str, ...] = get_args(AdaptiveRule)
 DESIGNATIONS: tuple[str, ...] = get_args(Designation)
 SUPPORTS: tuple[str, ...] = get_args(Support)
 RECOVERIES: tuple[str, ...] = get_args(Recovery)
+STRIDE_MODES: tuple[str, ...] = get_args(StrideMode)
 #: The partition ``"adaptive"`` starts with.
 ADAPTIVE_START: Partition = "front-back"
 
@@ -148,7 +151,14 @@ class Params:
             (:mod:`centauro_gait.planning.qp.recovery`); ``"off"``: raise.
         w_slack, w_slack_l1: Penalty weights (unitless) of the recovery slacks (m): l2², l1.
         mass: Robot mass (kg), used to turn push forces into accelerations.
-        v_max: Largest reference speed (m/s) per axis; faster references are clipped.
+        v_max: Box (m/s per axis) the speed envelope is capped by (:meth:`max_speed`); a faster
+            reference is scaled back onto the envelope along its direction.
+        stride_mode: Mode (:data:`StrideMode`): ``"speed"`` (default): a slot T/4 is shortened by
+            whole Δt when the commanded speed needs a shorter stride time to keep the footspan
+            bounds (26), down to ``T_min`` (the four-stance phase (β - 3/4)T is kept, the swing
+            shortens); the Table 1 T is kept at every speed it reaches. ``"fixed"``: T always.
+            See :mod:`centauro_gait.planning.envelope`.
+        T_min: Shortest stride time (s) of ``stride_mode="speed"``.
         wz_max: Largest yaw rate (rad/s) of the heading plan (:mod:`.heading`); a faster
             yaw-rate command is followed at this rate.
         wz_acc_max: Largest yaw acceleration (rad/s²) of the heading plan.
@@ -194,6 +204,8 @@ class Params:
     w_slack_l1: float = 1e4
     mass: float = CENTAURO_MASS
     v_max: tuple[float, float] = (0.2, 0.12)
+    stride_mode: StrideMode = "speed"
+    T_min: float = 1.8
     wz_max: float = 0.3
     wz_acc_max: float = 0.5
 
@@ -235,13 +247,38 @@ class Params:
         min(α, 1 - α) λ h from the diagonal edge q-diag, h = LW/√(L² + W²) for the nominal
         L × W rectangle. The derived λ puts the δp-square around it inside the triangle by
         ``zmp_margin``: min(α, 1-α) λ h = ½(δp_x n_x + δp_y n_y) + zmp_margin, with
-        n = (W, L)/√(L² + W²) the diagonal's normal (clipped to [0, 0.5]).
+        n = (W, L)/√(L² + W²) the diagonal's normal (clipped to [0, 0.5]). This is the inset
+        of a pair across the walking direction; along it, :attr:`inset_along`.
         """
         if self.designation_inset is not None:
             return float(self.designation_inset)
+        return self._derived_inset(square=True)
+
+    @property
+    def inset_along(self) -> float:
+        """λ of a pair whose two legs swing in consecutive slots (one side of the walking
+        direction: hind, then fore), i.e. a pair along the walking direction.
+
+        The free point moves along its pair, so for such a pair λ sways the designated ZMP along
+        the walking direction, ahead while a hind leg swings and behind while a fore leg swings,
+        which the lead of (24) (a CoM moving at v_ref) does not model: the walk ran fast at low
+        speed (left-right forward at 0.05 m/s: 9.6 % fast at α = 0.5, 17 % at α = 0.4, with
+        λ = 0.201 / 0.252; docs/envelope.md). Along the walking direction the derived λ keeps
+        only what bounds the executed ZMP inside the triangle by ``zmp_margin``: for
+        ``support="hybrid"`` and ``"point"`` (the wheels' polygon shrunk by ``zmp_margin``, (12),
+        at every executed knot) the point itself, min(α, 1-α) λ h = zmp_margin; for
+        ``"report"`` (the δp-squares are the support) the square, as :attr:`inset`.
+        """
+        if self.designation_inset is not None:
+            return float(self.designation_inset)
+        return self._derived_inset(square=self.support == "report")
+
+    def _derived_inset(self, square: bool) -> float:
         L, W = self.stance_length, self.stance_width
         diag = math.hypot(L, W)
-        need = 0.5 * (self.delta_p[0] * W + self.delta_p[1] * L) / diag + self.zmp_margin
+        need = self.zmp_margin
+        if square:
+            need += 0.5 * (self.delta_p[0] * W + self.delta_p[1] * L) / diag
         h = L * W / diag
         return min(need / (min(self.alpha, 1.0 - self.alpha) * h), 0.5)
 
@@ -278,6 +315,13 @@ class Params:
     def partition_legs(self) -> tuple[tuple[int, int], tuple[int, int]]:
         """(I_A, I_B) as array indices (for ``"adaptive"``: those it starts with, front-back)."""
         return PARTITIONS[ADAPTIVE_START if self.partition == "adaptive" else self.partition]
+
+    def max_speed(self, direction) -> float:
+        """The speed envelope (m/s) along ``direction`` (a non-zero (2,) vector): the fastest
+        reference the gait reaches there (:func:`centauro_gait.planning.envelope.max_speed`)."""
+        from .envelope import max_speed
+
+        return max_speed(self, direction)
 
     def footspan_bounds(self, pair_index: int) -> tuple[np.ndarray, np.ndarray]:
         """Bounds (lower, upper) of (26) for FOOTSPAN_PAIRS[pair_index]."""
