@@ -39,7 +39,8 @@ PUSH_LIMIT = 80.0
         (np.full(6, np.nan), np.zeros(2), "x"),
         (np.zeros(5), np.zeros(2), "x"),
         (np.zeros(6), np.array([np.inf, 0.0]), "v_ref"),
-        (np.zeros(6), np.zeros(3), "v_ref"),
+        (np.zeros(6), np.zeros(4), "v_ref"),  # [vx, vy] or [vx, vy, wz] only
+        (np.zeros(6), np.array([0.1, 0.0, np.nan]), "v_ref"),
     ],
 )
 def test_bad_state_or_reference(x, v, needle):

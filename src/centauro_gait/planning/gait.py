@@ -119,6 +119,11 @@ class CrawlGait:
         self.slots: dict[int, int] = {}  # slot index -> slot value (leg, REST or PREP, timing)
         self.last_leg: int | None = None
         self._v = np.zeros(2)  # the reference of the last update (extrapolates future slots)
+        #: Yaw-rate command (rad/s) the slots are decided with (set by the planner before
+        #: :meth:`update`): a turn in place walks when |wz| r ≥ ``v_min_step``, r the largest
+        #: nominal foot distance from the CoM (the feet's speed on their circle).
+        self.wz = 0.0
+        self._radius = float(np.max(np.linalg.norm(params.nominal_offsets, axis=1)))
 
     # ---------------------------------------------------------------- decisions
     def slot_of(self, t: float) -> int:
@@ -144,14 +149,20 @@ class CrawlGait:
         return s if s >= 0 else int(np.floor(t / slot + _EPS))
 
     def _walking(self, v: np.ndarray) -> bool:
-        speed = float(np.linalg.norm(v))
+        speed = max(float(np.linalg.norm(v)), abs(self.wz) * self._radius)
         return speed >= self.params.v_min_step and self.params.v_min_step >= 0 and speed > 0.0
 
+    def _translating(self, v: np.ndarray) -> bool:
+        """The linear reference alone would walk (else: a turn in place, or rest)."""
+        speed = float(np.linalg.norm(v))
+        return speed >= self.params.v_min_step and speed > 0.0
+
     def _short(self, v: np.ndarray) -> int:
-        """Shortening (Δt) of a slot decided with reference ``v`` (0 at rest)."""
+        """Shortening (Δt) of a slot decided with reference ``v`` (0 at rest or turning in
+        place)."""
         from .envelope import shortening_for
 
-        return shortening_for(self.params, v) if self._walking(v) else 0
+        return shortening_for(self.params, v) if self._translating(v) else 0
 
     def _decide(self, prev: int, last_leg: int | None, v: np.ndarray) -> tuple[int, int | None]:
         lag = sum(slot_timing(prev))
@@ -162,7 +173,7 @@ class CrawlGait:
             return slot_value(PREP, short, lag), last_leg
         from .stability import gait_sequence
 
-        seq = gait_sequence(self.params, v)
+        seq = gait_sequence(self.params, v if self._translating(v) else None, self.wz)
         leg = seq[0] if last_leg is None else seq[(seq.index(last_leg) + 1) % 4]
         return slot_value(leg, short, lag), leg
 

@@ -160,6 +160,7 @@ class WalkingMPC(RecedingPlanner):
             self.params.wz_acc_max,
         )
         psi = float(heading.psi[0])
+        self.gait.wz = wz  # the slots decided now see the turn (a turn in place steps)
         x, v, t_start = self._prepare(x, v_ref)
         feet = self.feet
         if psi != 0.0:
@@ -173,11 +174,14 @@ class WalkingMPC(RecedingPlanner):
     def _command(self, v_ref) -> tuple[np.ndarray, float]:
         """(linear command (2,), yaw rate) of a 2- or 3-vector command."""
         arr = np.asarray(v_ref, dtype=float)
-        if arr.shape == (3,):
-            if not np.isfinite(arr).all():
-                raise ParameterError(f"v_ref must be finite (no NaN or inf), got {arr.tolist()}")
-            return arr[:2], float(arr[2])
-        return check_vector(arr, (2,), "v_ref ([vx, vy] or [vx, vy, wz])"), 0.0
+        if arr.shape not in ((2,), (3,)):
+            raise ParameterError(
+                f"v_ref must be [vx, vy] (m/s) or [vx, vy, wz] (m/s, m/s, rad/s), got shape "
+                f"{arr.shape}"
+            )
+        if not np.isfinite(arr).all():
+            raise ParameterError(f"v_ref must be finite (no NaN or inf), got {arr.tolist()}")
+        return arr[:2], float(arr[2]) if arr.shape == (3,) else 0.0
 
     def _plan(self, x: np.ndarray, v: np.ndarray, feet: np.ndarray, t_start: float) -> Plan:
         """The plan of this iteration in the frame of ``x``, ``v`` and ``feet``."""

@@ -100,7 +100,7 @@ class PhaseCache:
         s_end = gait.slot_of(t0 + p.horizon + 2 * p.T)
         slots = gait.slots
         window = tuple(slots.get(s) if s >= 0 else REST for s in range(s0, s_end + 1))
-        key = (window, gait.last_leg, slots.get(s0 - 1, REST), v_ref.tobytes())
+        key = (window, gait.last_leg, slots.get(s0 - 1, REST), v_ref.tobytes(), gait.wz)
         vals = self._vals.get(key)
         if vals is None:
             s0_, vals_, _ = gait.swings(t0, v_ref, t0 + p.horizon + 2 * p.T)
@@ -125,7 +125,7 @@ class PhaseCache:
         # the slot values change only when the gait decides a slot, the window of slots moves
         # or the reference changes (slots are only ever added to gait.slots)
         s_end = gait.slot_of(t0 + p.horizon + 2 * p.T)
-        inputs = (s_t, s_end, len(gait.slots), gait.last_leg, v_ref.tobytes())
+        inputs = (s_t, s_end, len(gait.slots), gait.last_leg, v_ref.tobytes(), gait.wz)
         last = self._last_slots
         if last is not None and last[0] == inputs:
             s0, vals, canon = last[1], last[2], last[3]

@@ -62,10 +62,13 @@ def polygon_distance(point: np.ndarray, vertices: np.ndarray) -> float:
 
 
 def stride_footholds(
-    params: Params, sequence, stride: np.ndarray, T: float | None = None
+    params: Params, sequence, stride: np.ndarray, T: float | None = None, turn: float = 0.0
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(times (SAMPLES,), CoM (SAMPLES, 2), feet (SAMPLES, 4, 2) with NaN for the swinging leg)
-    over one stride of the model in the module docstring; ``stride`` = v T (m)."""
+    over one stride of the model in the module docstring; ``stride`` = v T (m). ``turn`` (rad):
+    the heading turned over the stride at a constant yaw rate; a foothold's nominal offset is then
+    the one of the heading at its mid-stance, R(ψ(mid)) p̄_j, as (24) in the heading frame puts it
+    (the CoM path stays straight: the model of a turn in place or of a slight curve)."""
     T = params.T if T is None else T
     slot = T / 4.0
     swing = slot - (params.slot_time - params.swing_time)  # four-stance phase kept
@@ -77,15 +80,22 @@ def stride_footholds(
     for j in range(4):
         td = (pos[j] + 1) * slot  # touchdown of leg j in this stride
         last_td = np.where(t >= td, td, td - T)  # the foothold standing (or just left) at t
-        feet[:, j] = params.nominal_offsets[j] + (last_td + 0.5 * beta * T)[:, None] * v
+        mid = last_td + 0.5 * beta * T
+        psi = turn * mid / T
+        c, sn = np.cos(psi), np.sin(psi)
+        pj = params.nominal_offsets[j]
+        offset = np.stack([c * pj[0] - sn * pj[1], sn * pj[0] + c * pj[1]], axis=1)
+        feet[:, j] = offset + mid[:, None] * v
         lift = pos[j] * slot + (slot - swing)
         feet[(t >= lift) & (t < td), j] = np.nan
     return t, t[:, None] * v[None, :], feet
 
 
-def static_margins(params: Params, sequence, stride: np.ndarray, T: float | None = None):
+def static_margins(
+    params: Params, sequence, stride: np.ndarray, T: float | None = None, turn: float = 0.0
+):
     """(SAMPLES,) static stability margin (m) of the CoM over one stride (module docstring)."""
-    _, com, feet = stride_footholds(params, sequence, stride, T)
+    _, com, feet = stride_footholds(params, sequence, stride, T, turn)
     out = np.empty(len(com))
     for k in range(len(com)):
         standing = feet[k][~np.isnan(feet[k, :, 0])]
@@ -93,9 +103,11 @@ def static_margins(params: Params, sequence, stride: np.ndarray, T: float | None
     return out
 
 
-def min_margin(params: Params, sequence, stride: np.ndarray, T: float | None = None) -> float:
+def min_margin(
+    params: Params, sequence, stride: np.ndarray, T: float | None = None, turn: float = 0.0
+) -> float:
     """Smallest static stability margin (m) over one stride."""
-    return float(static_margins(params, sequence, stride, T).min())
+    return float(static_margins(params, sequence, stride, T, turn).min())
 
 
 def best_sequence(params: Params, direction) -> tuple[int, int, int, int]:
@@ -119,8 +131,23 @@ def _cached_sequence(params: Params, ux: float, uy: float) -> tuple[int, int, in
     return best_sequence(params, (ux, uy))
 
 
-def gait_sequence(params: Params, v: np.ndarray) -> tuple[int, int, int, int]:
+def best_turning_sequence(params: Params, wz: float) -> tuple[int, int, int, int]:
+    """The candidate order with the largest minimum margin turning in place at the yaw rate
+    ``wz`` (rad/s, sign only matters for the order; evaluated at the turn wz T of one stride)."""
+    margins = [min_margin(params, c, np.zeros(2), turn=wz * params.T) for c in CANDIDATES]
+    return CANDIDATES[int(np.argmax(np.round(np.asarray(margins), 9)))]
+
+
+@lru_cache(maxsize=64)
+def _cached_turning(params: Params, wz: float) -> tuple[int, int, int, int]:
+    return best_turning_sequence(params, wz)
+
+
+def gait_sequence(params: Params, v: np.ndarray | None, wz: float = 0.0) -> tuple[int, ...]:
     """The swing order the gait uses for the velocity reference ``v`` (:func:`best_sequence`,
-    memoised per direction)."""
+    memoised per direction), or, for ``v=None`` (a turn in place), for the yaw rate ``wz``
+    (:func:`best_turning_sequence`, memoised per rate)."""
+    if v is None:
+        return _cached_turning(params, float(wz))
     n = math.hypot(float(v[0]), float(v[1]))
     return _cached_sequence(params, float(v[0]) / n, float(v[1]) / n)

@@ -12,8 +12,9 @@ run's metadata; the IK's test crawl (:mod:`centauro_gait.wholebody.scripted_craw
 without the MPC's own keys (``cmd``, ``v_ref``, ``mpc_time``, ``footholds``, ``recovered``,
 ``slack``), which are then absent from the file.
 
-``cmd`` (the command as given, before clipping) was added within format version 1: it is
-optional, so a version-1 file written before it reads with ``cmd`` None.
+``cmd`` (the command as given, before clipping) and ``yaw`` (the planned heading) were added
+within format version 1: they are optional, so a version-1 file written before them reads with
+``cmd`` / ``yaw`` None.
 """
 
 from __future__ import annotations
@@ -44,13 +45,20 @@ SCHEMA: dict[str, Field] = {
     "cmd": Field(
         ("K", 3),
         "m/s, m/s, rad/s",
-        f"the command as given, [vx, vy, wz] (wz = 0: no turning yet), before clipping; {_MPC}",
+        f"the command as given, [vx, vy, wz] in the heading frame (x forward, y left; wz "
+        f"counter-clockwise), before clipping; {_MPC}",
         required=False,
     ),
     "v_ref": Field(
         ("K", 2),
         "m/s",
         f"world-frame reference the MPC planned with (the command clipped to the envelope); {_MPC}",
+        required=False,
+    ),
+    "yaw": Field(
+        ("K",),
+        "rad",
+        f"planned heading ψ_k (world frame, counter-clockwise from +x, not wrapped); {_MPC}",
         required=False,
     ),
     "feet": Field(("K", 4, 2), "m", "planar contact points, report leg order (swing: moving)"),
@@ -88,10 +96,12 @@ class ExecutedTrajectory:
         jerk: (K, 2) constant CoM jerk over [t_k, t_k + Δt) (m/s³).
         push_acc: (K, 2) external acceleration over the same interval (m/s²).
         dt: knot spacing Δt (s).
-        cmd: (K, 3) the command as given, ``[vx, vy, wz]`` (m/s, m/s, rad/s; wz = 0), or None
-            (not walked by the MPC, or a file written before ``cmd`` existed).
+        cmd: (K, 3) the command as given, ``[vx, vy, wz]`` in the heading frame (m/s, m/s,
+            rad/s), or None (not walked by the MPC, or a file written before ``cmd`` existed).
         v_ref: (K, 2) world-frame reference the MPC planned with, the command clipped to the
             envelope (m/s), or None (not walked by the MPC).
+        yaw: (K,) planned heading ψ_k (rad, world frame), or None (not walked by the MPC, or a
+            file written before ``yaw`` existed: heading 0).
         mpc_time: (K,) MPC wall time per knot (s), or None.
         footholds: (K, 4, 2) footholds (lift-off point while swinging) (m), or None.
         recovered: (K,) bool, plan from the recovery QP, or None.
@@ -110,6 +120,7 @@ class ExecutedTrajectory:
     dt: float
     cmd: np.ndarray | None = None
     v_ref: np.ndarray | None = None
+    yaw: np.ndarray | None = None
     mpc_time: np.ndarray | None = None
     footholds: np.ndarray | None = None
     recovered: np.ndarray | None = None
@@ -135,7 +146,18 @@ class ExecutedTrajectory:
             check_shapes("trajectory", check, SCHEMA)
         except RunFileError as exc:
             raise ParameterError(str(exc)) from None
-        finite = ("com", "com_vel", "com_acc", "zmp", "feet", "jerk", "push_acc", "cmd", "v_ref")
+        finite = (
+            "com",
+            "com_vel",
+            "com_acc",
+            "zmp",
+            "feet",
+            "jerk",
+            "push_acc",
+            "cmd",
+            "v_ref",
+            "yaw",
+        )
         for name in finite:
             value = getattr(self, name)
             if value is not None and not np.all(np.isfinite(value)):

@@ -46,23 +46,46 @@ def zmp_margins(
     return m_sq, m_pt
 
 
+def heading_frame(vectors: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """(K, 2) world vectors in the heading frame of ``yaw`` (K,): R(ψ_k)ᵀ v_k."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.stack(
+        [c * vectors[:, 0] + s * vectors[:, 1], -s * vectors[:, 0] + c * vectors[:, 1]], 1
+    )
+
+
 def segment_tracking(
-    t: np.ndarray, com_vel: np.ndarray, scenario: Scenario, v_ref: np.ndarray | None = None
+    t: np.ndarray,
+    com_vel: np.ndarray,
+    scenario: Scenario,
+    v_ref: np.ndarray | None = None,
+    yaw: np.ndarray | None = None,
 ) -> list[dict]:
-    """Mean CoM velocity over the second half of each constant-reference segment.
+    """Mean CoM velocity over the second half of each constant-command segment.
 
     The error is against the reference the MPC planned with: ``v_ref`` (K, 2), the stored
     (clipped) reference over the same knots (its mean if it varied); without it (a walk not
     planned by the MPC) the segment's command. ``cmd`` is the segment's command as given (m/s).
+    With the planned heading ``yaw`` (K,) (rad) velocities are compared in the heading frame,
+    R(ψ_k)ᵀ ċ_k against R(ψ_k)ᵀ v_ref_k (the frame of the command: at ψ = 0 the world frame),
+    and the mean yaw rate (finite differences of ``yaw``) is given beside the command's wz.
+    A path scenario has no constant-command segments: no entry.
     """
+    if scenario.waypoints:
+        return []
     out = []
-    for start, end, cmd in scenario.segment_bounds():
+    for seg, (start, end, cmd) in zip(scenario.segments, scenario.segment_bounds(), strict=True):
         mid = 0.5 * (start + end)
         sel = (t >= mid) & (t < end)
         if not np.any(sel):
             continue
-        v = cmd if v_ref is None else _reference(np.asarray(v_ref, dtype=float)[sel])
-        mean = com_vel[sel].mean(axis=0)
+        vel, ref = com_vel[sel], None if v_ref is None else np.asarray(v_ref, dtype=float)[sel]
+        if yaw is not None and np.any(yaw[sel] != 0.0):
+            vel = heading_frame(vel, yaw[sel])
+            ref = None if ref is None else heading_frame(ref, yaw[sel])
+        v = cmd if ref is None else _reference(ref)
+        mean = vel.mean(axis=0)
+        rate = _yaw_rate(t[sel], None if yaw is None else yaw[sel])
         speed = float(np.linalg.norm(v))
         err = float(np.linalg.norm(mean - v))
         out.append(
@@ -75,9 +98,18 @@ def segment_tracking(
                 "abs_error": err,
                 "rel_error": err / speed if speed > 0 else None,
                 "along_ratio": float(mean @ v / speed**2) if speed > 0 else None,
+                "wz": float(seg.wz),
+                "wz_mean": rate,
             }
         )
     return out
+
+
+def _yaw_rate(t: np.ndarray, yaw: np.ndarray | None) -> float | None:
+    """Mean yaw rate (rad/s) over knots ``t`` (None without a heading or with one knot)."""
+    if yaw is None or len(t) < 2:
+        return None if yaw is None else 0.0
+    return float((yaw[-1] - yaw[0]) / (t[-1] - t[0]))
 
 
 def _reference(rows: np.ndarray) -> np.ndarray:
@@ -91,7 +123,7 @@ def walk_figures(traj) -> dict:
     m_sq, m_pt = zmp_margins(traj.zmp, traj.feet, traj.stance, p.delta_p)
     mt = np.asarray(traj.mpc_time)
     return {
-        "tracking": segment_tracking(traj.t, traj.com_vel, traj.scenario, traj.v_ref),
+        "tracking": segment_tracking(traj.t, traj.com_vel, traj.scenario, traj.v_ref, traj.yaw),
         "min_zmp_margin_square_hull": float(m_sq.min()),
         "min_zmp_margin_point_polygon": float(m_pt.min()),
         "max_zmp_outside_point_polygon": float(max(0.0, -m_pt.min())),

@@ -15,6 +15,11 @@ without solution ends the walk the same way (``kind="solver"``) instead of raisi
 A command outside the planner's envelope is clipped by the planner (the plan's ``v_ref``);
 the walk stores both (``cmd``: the command as given, ``v_ref``: the clipped reference) and
 warns once per clipped segment (:class:`UserWarning`, also listed in ``extra["clipped"]``).
+
+Commands are ``[vx, vy, wz]`` in the heading frame (:meth:`Scenario.command`), or, for a
+scenario with a path, those of :class:`~centauro_gait.planning.follower.PathFollower` from the
+executed CoM and the planned heading; the walk stores the planned heading ``yaw`` of every knot.
+Only the joint planner plans a heading: a turning scenario with a baseline is refused.
 """
 
 from __future__ import annotations
@@ -24,8 +29,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..exceptions import InfeasibleQPError
+from ..exceptions import InfeasibleQPError, ParameterError
 from ..planning.cart_table import discretize, push_increment, zmp_matrix
+from ..planning.follower import PathFollower
 from ..planning.params import Params
 from ..planning.planner import Planner
 from ..planning.registry import make_planner
@@ -100,6 +106,11 @@ def run_scenario(
     opts = dict(planner_options or {})
     if planner == "joint":
         opts.setdefault("fast", fast)
+    if scenario.turns and planner != "joint":
+        raise ParameterError(
+            f"scenario {scenario.name!r} turns (a yaw rate or a path): only the joint planner "
+            f"plans a heading, got planner={planner!r}"
+        )
     mpc = make_planner(planner, p, solver, **opts)
     with threadpool_limits(limits=1, user_api="blas"):
         return _run_scenario(scenario, p, mpc, progress)
@@ -122,15 +133,16 @@ def _run_scenario(scenario: Scenario, p: Params, mpc: Planner, progress: bool) -
     fall = None
     partitions: list[tuple[float, str]] = []  # (t, partition) at every change
     clipped: list[dict] = []  # one entry per segment whose command was clipped
+    follower = PathFollower(scenario.waypoints, scenario.follower) if scenario.waypoints else None
     for k in it:
         t = k * p.dt
-        v = scenario.v_ref(t)
         bad = check_state(t, x, p)  # before planning: the MPC refuses a non-finite state
         if bad:
             fall = _fall(bad)
             break
+        cmd = _command(scenario, follower, mpc, t, x)
         try:
-            plan = mpc.step(x, v)
+            plan = mpc.step(x, cmd if scenario.turns else cmd[:2])
         except InfeasibleQPError as exc:
             what = "the QP failed" if p.recovery == "off" else "no plan, even with soft constraints"
             fall = {"t": t, "reason": f"{what}: {exc}", "kind": "solver"}
@@ -150,9 +162,11 @@ def _run_scenario(scenario: Scenario, p: Params, mpc: Planner, progress: bool) -
         rows["com_vel"].append(x[2:4])
         rows["com_acc"].append(x[4:6])
         rows["zmp"].append(Cz @ x)
-        rows["cmd"].append(np.array([v[0], v[1], 0.0]))  # wz = 0 until turning exists
+        yaw = 0.0 if plan.yaw is None else float(plan.yaw[0])
+        rows["cmd"].append(cmd)
         rows["v_ref"].append(plan.v_ref)
-        _note_clip(scenario, t, v, plan.v_ref, clipped)
+        rows["yaw"].append(yaw)
+        _note_clip(scenario, t, cmd, _heading_frame(plan.v_ref, yaw), clipped)
         rows["feet"].append(feet)
         rows["stance"].append(stance)
         rows["mpc_time"].append(plan.setup_time + plan.solve_time)
@@ -177,8 +191,47 @@ def _run_scenario(scenario: Scenario, p: Params, mpc: Planner, progress: bool) -
         n_inequalities=qp_size[1],
         n_equalities=qp_size[2],
         fall=fall,
-        extra={"planner": mpc.name, "partitions": partitions, "clipped": clipped},
+        extra={
+            "planner": mpc.name,
+            "partitions": partitions,
+            "clipped": clipped,
+            **({"waypoints": _waypoint_figures(follower, arr)} if follower else {}),
+        },
     )
+
+
+def _command(scenario: Scenario, follower, mpc: Planner, t: float, x: np.ndarray) -> np.ndarray:
+    """[vx, vy, wz] at knot t: the segment's, or the follower's from the CoM and the heading."""
+    if follower is None:
+        return scenario.command(t)
+    return follower.command(t, x[0:2], mpc.heading.psi)
+
+
+def _heading_frame(v: np.ndarray, yaw: float) -> np.ndarray:
+    """World vector ``v`` in the heading frame R(ψ)ᵀ v (unchanged at ψ = 0)."""
+    if yaw == 0.0:
+        return np.asarray(v, dtype=float)
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([c * v[0] + s * v[1], -s * v[0] + c * v[1]])
+
+
+def _waypoint_figures(follower: PathFollower, arr: dict) -> list[dict]:
+    """Per waypoint: where it is, when the follower counted it reached (s, None: never) and the
+    closest approach of the executed CoM (m)."""
+    com = arr["com"]
+    out = []
+    for w, t_reached in zip(follower.waypoints, follower.reached_at, strict=True):
+        d = np.hypot(com[:, 0] - w.x, com[:, 1] - w.y) if len(com) else np.array([np.inf])
+        out.append(
+            {
+                "x": w.x,
+                "y": w.y,
+                "yaw": w.yaw,
+                "reached_at": None if np.isnan(t_reached) else float(t_reached),
+                "closest": float(d.min()),
+            }
+        )
+    return out
 
 
 def _segment_start(scenario: Scenario, t: float) -> float:
@@ -193,15 +246,17 @@ def _segment_start(scenario: Scenario, t: float) -> float:
 def _note_clip(
     scenario: Scenario, t: float, cmd: np.ndarray, v_ref: np.ndarray, clipped: list[dict]
 ) -> None:
-    """Warn and append to ``clipped`` when the plan's ``v_ref`` is not ``cmd`` (once a segment)."""
-    if np.array_equal(np.asarray(v_ref, dtype=float), np.asarray(cmd, dtype=float)):
+    """Warn and append to ``clipped`` when the plan's ``v_ref`` (heading frame) is not the linear
+    part of ``cmd`` (once a segment; 1e-12 m/s for the round trip through the world frame)."""
+    v_ref = np.asarray(v_ref, dtype=float)
+    if np.allclose(v_ref, np.asarray(cmd[:2], dtype=float), rtol=0.0, atol=1e-12):
         return
     start = _segment_start(scenario, t)
     if any(c["start"] == start for c in clipped):
         return
     entry = {
         "start": start,
-        "cmd": [float(cmd[0]), float(cmd[1]), 0.0],
+        "cmd": [float(c) for c in cmd],
         "v_ref": [float(v_ref[0]), float(v_ref[1])],
     }
     clipped.append(entry)
