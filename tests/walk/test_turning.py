@@ -1,0 +1,149 @@
+"""Turning walks written by the CLI, checked on the written files only (numpy, scipy, shapely).
+
+Scenarios: turns in place at 0.1 and 0.2 rad/s for 90° and back, a 1 m circle at 0.1 m/s,
+forward walking while turning, a waypoint square of side 2 m, and the circle and a turn in place
+with a 60 N × 0.3 s push. Every file passes ``benchmarks/check_run.py`` (≥ 3 feet, no sliding
+foot, the ZMP in the wheels' polygon at and between knots, footspan (26) in the body frame of the
+planned heading, DCM bound), and the tracking over the second half of each constant-command
+segment is within 10 % in yaw rate and forward speed, 20 % lateral (heading frame).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.optimize import least_squares
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
+from centauro_gait.cli import main  # noqa: E402
+from check_run import check_run  # noqa: E402
+
+PUSH = "[[push]]\nstart = {t}\nduration = 0.3\nforce = [0.0, -60.0]\n"
+
+
+def segments(*rows: tuple[float, list[float]]) -> str:
+    return "".join(f"[[segment]]\nstart = {s}\nv = {v}\n" for s, v in rows)
+
+
+def turn_in_place(wz: float) -> str:
+    t90 = math.pi / 2 / wz
+    return f"duration = {2 + 2 * t90 + 4:.2f}\n" + segments(
+        (0.0, [0.0, 0.0]),
+        (2.0, [0.0, 0.0, wz]),
+        (2.0 + t90, [0.0, 0.0, -wz]),
+        (2.0 + 2 * t90, [0.0, 0.0]),
+    )
+
+
+CIRCLE = "duration = 40.0\n" + segments((0.0, [0.0, 0.0]), (2.0, [0.1, 0.0, 0.1]))
+FORWARD_TURN = "duration = 30.0\n" + segments((0.0, [0.0, 0.0]), (2.0, [0.08, 0.02, -0.05]))
+SQUARE = (
+    "duration = 150.0\n"
+    + "".join(f"[[waypoint]]\nx = {x}\ny = {y}\n" for x, y in ((2.0, 0.0), (2.0, 2.0), (0.0, 2.0)))
+    + "[[waypoint]]\nx = 0.0\ny = 0.0\nyaw = 0.0\n"
+)
+
+CASES = {
+    "turn01": turn_in_place(0.1),
+    "turn02": turn_in_place(0.2),
+    "circle": CIRCLE,
+    "forward_turn": FORWARD_TURN,
+    "square": SQUARE,
+    "circle_push": CIRCLE + PUSH.format(t=12.0),
+    "turn01_push": turn_in_place(0.1) + PUSH.format(t=6.0),
+}
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory) -> dict[str, Path]:
+    out = {}
+    for name, text in CASES.items():
+        d = tmp_path_factory.mktemp(name)
+        (d / f"{name}.toml").write_text(text)
+        assert (
+            main(
+                [
+                    "walk",
+                    "--scenario",
+                    str(d / f"{name}.toml"),
+                    "--out",
+                    str(d / "run"),
+                    "--no-plots",
+                    "--quiet",
+                ]
+            )
+            == 0
+        ), name
+        out[name] = d / "run"
+    return out
+
+
+def load(run: Path) -> tuple[dict, dict]:
+    with np.load(run / "trajectory.npz") as z:
+        arr = {k: z[k] for k in z.files}
+    return arr, json.loads((run / "summary.json").read_text())
+
+
+@pytest.mark.scenario
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_files_pass_the_independent_checker(runs, name):
+    res = check_run(runs[name])
+    assert not res.violations, [(v.kind, v.what, v.worst) for v in res.violations]
+    arr, summary = load(runs[name])
+    assert summary["fall"] is None and not arr["recovered"].any()
+
+
+def heading_velocity(arr: dict, sel: np.ndarray) -> np.ndarray:
+    c, s = np.cos(arr["yaw"][sel]), np.sin(arr["yaw"][sel])
+    v = arr["com_vel"][sel]
+    return np.stack([c * v[:, 0] + s * v[:, 1], -s * v[:, 0] + c * v[:, 1]], axis=1)
+
+
+@pytest.mark.scenario
+@pytest.mark.parametrize("name", ["turn01", "turn02", "circle", "forward_turn"])
+def test_tracking_in_the_heading_frame(runs, name):
+    arr, _ = load(runs[name])
+    t, cmd = arr["t"], arr["cmd"]
+    starts = np.flatnonzero(np.r_[True, np.any(np.diff(cmd, axis=0) != 0, axis=1)])
+    ends = np.r_[starts[1:], len(t)]
+    checked = 0
+    for a, b in zip(starts, ends, strict=True):
+        c = cmd[a]
+        sel = np.arange((a + b) // 2, b)
+        if c[2] == 0 and not c[:2].any() or len(sel) < 20:
+            continue
+        rate = np.diff(arr["yaw"][sel]).mean() / arr["dt"]
+        assert abs(rate - c[2]) <= 0.1 * abs(c[2]) + 1e-9, (name, rate, c)
+        v = heading_velocity(arr, sel).mean(axis=0)
+        assert abs(v[0] - c[0]) <= 0.1 * max(abs(c[0]), 0.01), (name, v, c)
+        assert abs(v[1] - c[1]) <= 0.2 * max(abs(c[1]), 0.01), (name, v, c)
+        checked += 1
+    assert checked >= 1
+
+
+@pytest.mark.scenario
+@pytest.mark.parametrize("name", ["circle", "circle_push"])
+def test_circle_radius(runs, name):
+    arr, _ = load(runs[name])
+    half = arr["com"][len(arr["t"]) // 2 :]
+
+    def res(q):
+        return np.hypot(half[:, 0] - q[0], half[:, 1] - q[1]) - q[2]
+
+    radius = least_squares(res, [0.0, 1.0, 1.0]).x[2]
+    assert abs(radius - 1.0) <= 0.05, radius
+
+
+@pytest.mark.scenario
+def test_square_waypoints_reached(runs):
+    arr, summary = load(runs["square"])
+    com = arr["com"]
+    for x, y in ((2.0, 0.0), (2.0, 2.0), (0.0, 2.0), (0.0, 0.0)):
+        assert np.hypot(com[:, 0] - x, com[:, 1] - y).min() <= 0.05, (x, y)
+    assert np.hypot(*com[-1]) <= 0.05
+    assert all(w["reached_at"] is not None for w in summary["waypoints"])
