@@ -77,6 +77,8 @@ class WalkingMPC(RecedingPlanner):
         solver_settings: Backend settings of the reference strategy (e.g. ``primal_tol``).
         yaw: Initial heading (rad, world frame); the nominal stance (when ``feet`` is not given)
             is turned with it.
+        cache_size: Structures the cached strategy keeps (LRU; None: enough for a stride,
+            :func:`~centauro_gait.planning.solve.structure.default_cache_size`).
     """
 
     name = "joint"
@@ -90,6 +92,7 @@ class WalkingMPC(RecedingPlanner):
         fast: bool | None = None,
         solver_settings: dict | None = None,
         yaw: float = 0.0,
+        cache_size: int | None = None,
     ):
         resolve_solver(solver)
         super().__init__(params, com, feet)
@@ -118,7 +121,12 @@ class WalkingMPC(RecedingPlanner):
         self.heading = HeadingState(psi=float(yaw))
         if fast or (fast is None and solver == "daqp"):
             self.strategy = CachedStrategy(
-                self.params, self.maps, reference, required=fast is True, partition=self.partition
+                self.params,
+                self.maps,
+                reference,
+                required=fast is True,
+                partition=self.partition,
+                cache_size=cache_size,
             )
 
     @property
