@@ -58,7 +58,7 @@ class FollowerParams:
     speed: float = 0.1
     k_pos: float = 0.5
     k_yaw: float = 0.8
-    wz_max: float = 0.2
+    wz_max: float = 0.1
     reach_tolerance: float = 0.03
     yaw_tolerance: float = 0.05
     face_radius: float = 0.15

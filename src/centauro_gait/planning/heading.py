@@ -76,13 +76,35 @@ class HeadingPlan:
         """(M+1, 2) world-frame velocities R(ψ_k) v of a heading-frame velocity ``v`` (m/s)."""
         return self.rotations @ np.asarray(v_body, dtype=float)
 
+    @property
+    def turning(self) -> bool:
+        """The heading changes within the horizon or after it (a yaw rate is planned)."""
+        return bool(np.any(self.rate != 0.0)) or not self.straight
+
+    def relative(self, tau: np.ndarray, dt: float) -> np.ndarray:
+        """δψ(τ) = ψ(t_0 + τ) - ψ_0 (rad) at times ``tau`` (s) after knot 0: linear between the
+        knots (spacing ``dt``), extrapolated at the last knot's rate beyond the horizon and held
+        at ψ_0 before knot 0 (a foothold's past is not re-planned)."""
+        tau = np.asarray(tau, dtype=float)
+        grid = dt * np.arange(len(self.psi))
+        inside = np.interp(tau, grid, self.psi)
+        beyond = self.psi[-1] + self.rate[-1] * (tau - grid[-1])
+        out = np.where(tau > grid[-1], beyond, inside) - self.psi[0]
+        return np.where(np.isfinite(tau), np.where(tau < 0.0, 0.0, out), 0.0)
+
     def next_state(self) -> HeadingState:
         """The state of knot 1: where the heading is when the next iteration starts."""
         return HeadingState(psi=float(self.psi[1]), rate=float(self.rate[1]))
 
 
 def plan_heading(
-    state: HeadingState, wz: float, M: int, dt: float, wz_max: float, wz_acc_max: float
+    state: HeadingState,
+    wz: float,
+    M: int,
+    dt: float,
+    wz_max: float,
+    wz_acc_max: float,
+    walking: np.ndarray | None = None,
 ) -> HeadingPlan:
     """The heading plan of one horizon (module docstring) from ``state`` and the command ``wz``.
 
@@ -93,6 +115,9 @@ def plan_heading(
         dt: Knot spacing Δt (s).
         wz_max: Largest yaw rate (rad/s), > 0.
         wz_acc_max: Largest yaw acceleration (rad/s²), > 0.
+        walking: (M+1,) bool, the knots whose interval [t_k, t_k+1) lies in a walking slot of
+            the gait (``GaitPhase.walking``); elsewhere (rest, preparation) the target rate is 0:
+            the body turns only while the feet step, which re-place them in the new heading.
     """
     for name, value in (("wz_max", wz_max), ("wz_acc_max", wz_acc_max), ("dt", dt)):
         if not (math.isfinite(value) and value > 0):
@@ -104,7 +129,10 @@ def plan_heading(
     rate = np.empty(M + 1)
     psi = np.empty(M + 1)
     rate[0], psi[0] = state.rate, state.psi
+    goal = np.full(M + 1, target)
+    if walking is not None:
+        goal = np.where(np.asarray(walking, dtype=bool), target, 0.0)
     for k in range(M):  # M ≤ a few hundred: a loop of scalars is cheaper than a vector setup
-        rate[k + 1] = rate[k] + min(max(target - rate[k], -step), step)
+        rate[k + 1] = rate[k] + min(max(goal[k] - rate[k], -step), step)
         psi[k + 1] = psi[k] + 0.5 * dt * (rate[k] + rate[k + 1])
     return HeadingPlan(psi=psi, rate=rate)

@@ -119,6 +119,7 @@ class WalkingMPC(RecedingPlanner):
         self.strategy: ReferenceStrategy | CachedStrategy = reference
         #: Planned heading at the next knot (:mod:`.heading`).
         self.heading = HeadingState(psi=float(yaw))
+        self._turn: HeadingPlan | None = None  # the heading plan of this step while turning
         if fast or (fast is None and solver == "daqp"):
             self.strategy = CachedStrategy(
                 self.params,
@@ -159,20 +160,18 @@ class WalkingMPC(RecedingPlanner):
         turned: the plan is the one of the straight-line MPC, bit for bit.
         """
         v_ref, wz = self._command(v_ref)
-        heading = plan_heading(
-            self.heading,
-            wz,
-            self.params.M,
-            self.params.dt,
-            self.params.wz_max,
-            self.params.wz_acc_max,
-        )
-        psi = float(heading.psi[0])
         self.gait.wz = wz  # the slots decided now see the turn (a turn in place steps)
         x, v, t_start = self._prepare(x, v_ref)
+        walking = None
+        if wz != 0.0 or self.heading.rate != 0.0:
+            walking = self.strategy.phase(self.gait, self.t, v, self.partition).walking
+        p = self.params
+        heading = plan_heading(self.heading, wz, p.M, p.dt, p.wz_max, p.wz_acc_max, walking)
+        psi = float(heading.psi[0])
         feet = self.feet
         if psi != 0.0:
             x, feet = _to_frame(x, psi), _to_frame(feet, psi)
+        self._turn = heading if heading.turning else None
         plan = self._plan(x, v, feet, t_start)
         self.last_plan = plan.rotated(psi, heading.psi) if psi != 0.0 else _with_yaw(plan, heading)
         self.heading = heading.next_state()
@@ -205,7 +204,17 @@ class WalkingMPC(RecedingPlanner):
     def _solve(
         self, partition: str, x: np.ndarray, v: np.ndarray, feet: np.ndarray, t_start: float
     ) -> Plan:
-        """The plan of this iteration with ``partition`` (no change of the planner's clock)."""
+        """The plan of this iteration with ``partition`` (no change of the planner's clock).
+
+        While the heading turns within the horizon the QP's frame-dependent rows change at every
+        iteration: the reference strategy builds them (the cached one keeps rows per structure).
+        """
+        if self._turn is not None:
+            ref = self.strategy
+            ref = ref.reference if isinstance(ref, CachedStrategy) else ref
+            return ref.plan(
+                self.gait, self.t, partition, x, v, feet, self.k, t_start, heading=self._turn
+            )
         return self.strategy.plan(self.gait, self.t, partition, x, v, feet, self.k, t_start)
 
     def _compare_partitions(

@@ -151,7 +151,8 @@ def _run_scenario(scenario: Scenario, p: Params, mpc: Planner, progress: bool) -
         acc = scenario.push_force(t, t + p.dt) / p.mass
         # the interval's support: the legs standing over all of [t, t + Δt] (a lift-off or
         # touchdown off the knot grid falls inside an interval)
-        bad = check_knot(t, x, feet, stance, p) or check_interval(
+        yaw = 0.0 if plan.yaw is None else float(plan.yaw[0])
+        bad = check_knot(t, x, feet, stance, p, yaw if scenario.turns else None) or check_interval(
             t, x, plan.jerk[0], acc, feet, plan.phase.interval_stance[0], p
         )
         if bad:  # knot k is not kept: its row would hold the motion past the fall
@@ -162,7 +163,6 @@ def _run_scenario(scenario: Scenario, p: Params, mpc: Planner, progress: bool) -
         rows["com_vel"].append(x[2:4])
         rows["com_acc"].append(x[4:6])
         rows["zmp"].append(Cz @ x)
-        yaw = 0.0 if plan.yaw is None else float(plan.yaw[0])
         rows["cmd"].append(cmd)
         rows["v_ref"].append(plan.v_ref)
         rows["yaw"].append(yaw)

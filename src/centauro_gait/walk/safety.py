@@ -33,6 +33,7 @@ from typing import Literal
 
 import numpy as np
 
+from ..legs import FOOTSPAN_PAIRS
 from ..planning.params import Params
 
 #: ZMP tolerance (m) outside the support polygon: 1 mm, the promise of docs/robustness.md.
@@ -56,7 +57,7 @@ SPEED_FACTOR = 5.0
 #: Samples of the executed ZMP cubic per interval, end points included.
 INTERVAL_SAMPLES = 25
 
-Kind = Literal["zmp", "dcm", "state", "speed"]
+Kind = Literal["zmp", "dcm", "state", "speed", "footspan"]
 
 
 @dataclass(frozen=True)
@@ -176,15 +177,54 @@ def check_state(t: float, x: np.ndarray, params: Params) -> Violation | None:
     return None
 
 
-def check_knot(
-    t: float, x: np.ndarray, feet: np.ndarray, stance: np.ndarray, params: Params
+#: Footspan (26) excess (m) in the body frame that the detector accepts (the QP enforces the
+#: bounds to its tolerance; while turning, the feet standing still turn in the body frame).
+FOOTSPAN_TOLERANCE = 1e-3
+
+
+def check_footspan(
+    t: float, feet: np.ndarray, stance: np.ndarray, yaw: float, params: Params
 ) -> Violation | None:
-    """State, ZMP and DCM of knot t (s) against the support of its stance ``feet``."""
+    """Bounds (26) of every pair of standing feet in the body frame of the heading ``yaw``
+    (rad): R(ψ)ᵀ (p_i - p_j) within [lo, hi] of Table 1 by :data:`FOOTSPAN_TOLERANCE`."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    for pidx, (i, j) in enumerate(FOOTSPAN_PAIRS):
+        if not (stance[i] and stance[j]):
+            continue
+        d = feet[i] - feet[j]
+        b = np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1]])
+        lo, hi = params.footspan_bounds(pidx)
+        over = float(max((lo - b).max(), (b - hi).max()))
+        if over > FOOTSPAN_TOLERANCE:
+            return Violation(
+                t,
+                f"the feet {i + 1} and {j + 1} left the footspan bounds (26) by "
+                f"{over * 1e3:.0f} mm in the body frame (the legs cannot reach: the feet did not "
+                "follow the turn)",
+                "footspan",
+            )
+    return None
+
+
+def check_knot(
+    t: float,
+    x: np.ndarray,
+    feet: np.ndarray,
+    stance: np.ndarray,
+    params: Params,
+    yaw: float | None = None,
+) -> Violation | None:
+    """State, ZMP and DCM of knot t (s) against the support of its stance ``feet``; with the
+    planned heading ``yaw`` (rad) also the footspan in the body frame (:func:`check_footspan`)."""
     bad = check_state(t, x, params)
     if bad:
         return bad
     if not np.all(np.isfinite(feet)):
         return Violation(t, "a foot position is not finite", "state")
+    if yaw is not None:
+        bad = check_footspan(t, feet, stance, yaw, params)
+        if bad:
+            return bad
     hull = support_hull(feet, stance, params)
     z = np.asarray(x[0:2]) - np.asarray(x[4:6]) / params.omega**2
     m = float(signed_distance(z, hull)[0])

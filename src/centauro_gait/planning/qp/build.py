@@ -23,7 +23,7 @@ import numpy as np
 from ..params import Params
 from ..phase import GaitPhase
 from .consistency import consistency
-from .footspan import footspan_rows
+from .footspan import footspan_rows, turned_footspan_rows
 from .footsteps import foothold_regularisation, footstep_term
 from .layout import Maps, build_maps
 from .point_polygon import point_matrix, point_sets
@@ -38,15 +38,18 @@ def constant_terms(params: Params, maps: Maps) -> list[LsqTerm]:
     return [acceleration(params, maps), jerk(params, maps), auxiliary_jerk(params, maps)]
 
 
-def cost_terms(params: Params, maps: Maps, phase: GaitPhase, sup=None) -> list[LsqTerm]:
-    """Every cost family of the QP for ``phase``, in the order they are summed."""
+def cost_terms(
+    params: Params, maps: Maps, phase: GaitPhase, sup=None, heading=None
+) -> list[LsqTerm]:
+    """Every cost family of the QP for ``phase``, in the order they are summed (``heading``: a
+    turning heading plan, the frame-dependent terms in the predicted headings)."""
     sup = support_structure(params, maps, phase) if sup is None else sup
     return [
-        velocity_tracking(params, maps, phase.walking),
+        velocity_tracking(params, maps, phase.walking, heading),
         *constant_terms(params, maps),
-        terminal_capturability(params, maps, phase.walking),
-        footstep_term(params, maps, phase),
-        foothold_regularisation(params, maps),
+        terminal_capturability(params, maps, phase.walking, heading),
+        footstep_term(params, maps, phase, heading=heading),
+        foothold_regularisation(params, maps, phase, heading),
         centring_term(params, sup),
     ]
 
@@ -58,6 +61,7 @@ def build_qp(
     v_ref: np.ndarray,
     feet: np.ndarray,
     maps: Maps | None = None,
+    heading=None,
 ) -> QP:
     """Build the whole QP from scratch (the reference implementation).
 
@@ -68,6 +72,10 @@ def build_qp(
         v_ref: Velocity reference (2,) (m/s), held over the horizon.
         feet: (4, 2) current footholds (m, report order); for a swinging leg, its lift-off point.
         maps: Prediction maps; rebuilt when not given.
+        heading: A turning :class:`~centauro_gait.planning.heading.HeadingPlan` (the QP is in the
+            frame of its knot-0 heading): the reference of (23), the nominal offsets and lead of
+            (24), the strides of the regularisation and the footspan bounds (26) follow the
+            predicted headings (:func:`.footspan.turned_footspan_rows`). None: no turn.
     """
     maps = build_maps(params) if maps is None else maps
     lay = maps.layout
@@ -76,7 +84,7 @@ def build_qp(
     feet = np.asarray(feet, dtype=float)
     sup = support_structure(params, maps, phase)
     H, g = np.zeros((n, n)), np.zeros(n)
-    for term in cost_terms(params, maps, phase, sup):
+    for term in cost_terms(params, maps, phase, sup, heading):
         H += term.hessian()
         g += term.gradient(v_ref, feet)
 
@@ -88,6 +96,8 @@ def build_qp(
         Cp, lp, up = point_matrix(params, maps, point_sets(params, phase), feet)
         blocks.append(("zmp_point", Cp.reshape(-1, n), lp.reshape(-1), up.reshape(-1)))
     fs = footspan_rows(params, lay, phase.footspan_combos)
+    if heading is not None:
+        fs = turned_footspan_rows(fs, phase.footspan_combos, phase, heading, params)
     blocks.append(("footspan", fs.C, *fs.bounds(feet)))
     families, row = {}, 0
     for name, C, _, _ in blocks:

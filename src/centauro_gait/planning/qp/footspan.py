@@ -90,3 +90,67 @@ def footspan_rows(params: Params, lay: Layout, combos: tuple) -> FootspanRows:
                         F[r + ax, 2 * leg + ax] += sign
             active[r : r + 2] = True
     return FootspanRows(C=C, F=F, active=active, lo=lo, hi=hi)
+
+
+def foothold_intervals(phase, beta_T: float) -> tuple[np.ndarray, np.ndarray]:
+    """(start, end) (4, M_P + 1) of the stance of each foothold index (s, absolute).
+
+    Index 0, the current foothold, started in the past (-inf) and ends at the leg's next lift-off;
+    index i ≥ 1 starts at the touchdown of the leg's i-th future swing and ends at the lift-off of
+    the one after it, or βT later when that is beyond the gait's lookahead (``beta_T``, s).
+    """
+    M_P = phase.touchdown.shape[1]
+    t0 = float(phase.times[0])
+    start = np.full((4, M_P + 1), np.nan)
+    end = np.full((4, M_P + 1), np.nan)
+    start[:, 0] = -np.inf
+    for j in range(4):
+        fut = [s for s in phase.swings if s.leg == j and s.touchdown > t0 + 1e-9]
+        lifts = [s.lift_off for s in fut] + [np.inf] * (M_P + 2)
+        end[j, 0] = lifts[0]
+        for i in range(1, M_P + 1):
+            if i <= len(fut):
+                start[j, i] = fut[i - 1].touchdown
+                end[j, i] = lifts[i] if np.isfinite(lifts[i]) else start[j, i] + beta_T
+    return start, end
+
+
+def turned_footspan_rows(fs: FootspanRows, combos: tuple, phase, heading, params) -> FootspanRows:
+    """(26) in the body frame of the planned heading: lo ≤ R(δψ)ᵀ (p_i - p_j) ≤ hi.
+
+    ``fs`` are the rows of :func:`footspan_rows` in the frame of knot 0's heading; ``heading`` the
+    :class:`~centauro_gait.planning.heading.HeadingPlan`. A pair of footholds stands together over
+    [a, b] (:func:`foothold_intervals`, from now on); while the body turns under them their
+    difference turns in the body frame, so the rows are written twice, at δψ(a) and δψ(b): the
+    extreme headings of a turn of one sign (a pair of two current footholds, data only, keeps the
+    current heading: :meth:`WalkingMPC._limit_heading` keeps the turn within what it allows).
+    The result has twice the rows of ``fs``.
+    """
+    M_P = params.M_P
+    t0 = float(phase.times[0])
+    start, end = foothold_intervals(phase, params.beta * params.T)
+    n_pairs = len(fs.lo) // 2
+    angles = np.zeros((2, n_pairs))
+    for pidx, (i, j) in enumerate(FOOTSPAN_PAIRS):
+        for slot, (ci, cj) in enumerate(combos[pidx]):
+            a = max(start[i, ci], start[j, cj], t0)
+            b = max(min(end[i, ci], end[j, cj]), a)
+            r = (4 * M_P * pidx + 2 * slot) // 2
+            if ci == 0 and cj == 0:  # both data: nothing to plan, the heading plan respects them
+                continue
+            angles[:, r] = heading.relative(np.array([a, b]) - t0, params.dt)
+
+    def turn(rows: np.ndarray, th: np.ndarray) -> np.ndarray:
+        x, y = rows[0::2], rows[1::2]
+        c, s = np.cos(th)[:, None], np.sin(th)[:, None]
+        out = np.empty_like(rows)
+        out[0::2], out[1::2] = c * x + s * y, -s * x + c * y
+        return out
+
+    return FootspanRows(
+        C=np.vstack([turn(fs.C, th) for th in angles]),
+        F=np.vstack([turn(fs.F, th) for th in angles]),
+        active=np.concatenate([fs.active, fs.active]),
+        lo=np.concatenate([fs.lo, fs.lo]),
+        hi=np.concatenate([fs.hi, fs.hi]),
+    )

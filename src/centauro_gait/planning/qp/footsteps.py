@@ -77,11 +77,15 @@ def footstep_term(
     phase: GaitPhase,
     rows: FootstepRows | None = None,
     lead: bool = True,
+    heading=None,
 ) -> LsqTerm:
     """(24) as a least-squares term: residual vec(feet)·[i = 0] - p̄_j - τ_{k,j} v_ref.
 
     ``lead=False`` leaves the velocity part out (R_v = None): the cached strategy adds it per
-    phase from :func:`lead_of_rows`.
+    phase from :func:`lead_of_rows`. ``heading`` (a turning
+    :class:`~centauro_gait.planning.heading.HeadingPlan`, the QP in the frame of knot 0): the
+    nominal offset is the one of the heading at the foothold's mid-stance, R(δψ(mid)) p̄_j, and
+    the lead walks the reference turned to the mean heading on the way there, R(δψ(t_k + τ/2)).
     """
     rows = footstep_rows(params, maps, phase) if rows is None else rows
     mk, mj = np.nonzero(rows.mask)
@@ -91,7 +95,26 @@ def footstep_term(
         Rf[fixed, ax, 2 * mj[fixed] + ax] = 1.0
     Rv = footstep_lead(params, phase, rows) if lead else None
     r0 = -params.nominal_offsets[mj]
+    if heading is not None:
+        t0, fh = float(phase.times[0]), phase.foothold[1:]
+        mid = phase.mid_stance[mj, fh[mk, mj]]
+        r0 = -_turn(params.nominal_offsets[mj], heading.relative(mid - t0, params.dt))
+        if Rv is not None:
+            tau = lead_of_rows(params, phase, rows)
+            th = heading.relative(phase.times[1:][mk] + 0.5 * tau - t0, params.dt)
+            Rv = (-tau[:, None, None] * _rotations(th)).reshape(-1, 2)
     return lsq_term("footstep (24)", rows.L, params.w_footstep, Rv=Rv, Rf=Rf, r0=r0)
+
+
+def _rotations(th: np.ndarray) -> np.ndarray:
+    """(n, 2, 2) R(θ) of the angles ``th`` (n,) (rad)."""
+    c, s = np.cos(th), np.sin(th)
+    return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
+
+
+def _turn(vectors: np.ndarray, th: np.ndarray) -> np.ndarray:
+    """(n, 2) R(θ_i) v_i."""
+    return np.einsum("nab,nb->na", _rotations(th), vectors)
 
 
 def lead_of_rows(params: Params, phase: GaitPhase, rows: FootstepRows) -> np.ndarray:
@@ -106,8 +129,14 @@ def footstep_lead(params: Params, phase: GaitPhase, rows: FootstepRows) -> np.nd
     return (-tau[:, None, None] * np.eye(2)[None]).reshape(-1, 2)
 
 
-def foothold_regularisation(params: Params, maps: Maps) -> LsqTerm:
-    """‖p_{j,i} - p_{j,i-1} - T v_ref‖² for every predicted foothold i = 1..M_P (constant rows)."""
+def foothold_regularisation(
+    params: Params, maps: Maps, phase: GaitPhase | None = None, heading=None
+) -> LsqTerm:
+    """‖p_{j,i} - p_{j,i-1} - T v_ref‖² for every predicted foothold i = 1..M_P (constant rows).
+
+    With a turning ``heading`` (and its ``phase``) the stride is turned to the heading at the
+    foothold's touchdown, T R(δψ(td)) v_ref.
+    """
     lay = maps.layout
     M_P, n = lay.M_P, lay.n
     L = np.zeros((4, M_P, 2, n))
@@ -121,4 +150,9 @@ def foothold_regularisation(params: Params, maps: Maps) -> LsqTerm:
             else:  # p_{j,0} is the current foothold: data
                 Rf[j, 0, [0, 1], [2 * j, 2 * j + 1]] = -1.0
     Rv = np.broadcast_to(-params.T * np.eye(2), (4, M_P, 2, 2))
+    if heading is not None and phase is not None:
+        td = phase.touchdown - float(phase.times[0])
+        Rv = -params.T * _rotations(heading.relative(td.reshape(-1), params.dt)).reshape(
+            4, M_P, 2, 2
+        )
     return lsq_term("foothold regularisation", L, params.w_foot_reg, Rv=Rv, Rf=Rf)

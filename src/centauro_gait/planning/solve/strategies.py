@@ -52,10 +52,13 @@ class ReferenceStrategy:
     def phase(self, gait: CrawlGait, t: float, v: np.ndarray, partition: str) -> GaitPhase:
         return build_phase(gait, t, v, partition)
 
-    def plan(self, gait, t, partition, x, v, feet, iteration: int, t_start: float) -> Plan:
-        """The plan of this iteration (see the module docstring)."""
+    def plan(
+        self, gait, t, partition, x, v, feet, iteration: int, t_start: float, heading=None
+    ) -> Plan:
+        """The plan of this iteration (see the module docstring); ``heading``: a turning heading
+        plan (:func:`~centauro_gait.planning.qp.build.build_qp`)."""
         phase = self.phase(gait, t, v, partition)
-        qp = build_qp(self.params, phase, x, v, feet, self.maps)
+        qp = build_qp(self.params, phase, x, v, feet, self.maps, heading)
         setup = time.perf_counter() - t_start
         self._keep(qp)
         recovered, slack = False, 0.0
