@@ -45,7 +45,7 @@ def turn_in_place(wz: float) -> str:
 CIRCLE = "duration = 30.0\n" + segments((0.0, [0.0, 0.0]), (2.0, [0.1, 0.0, 0.1]))
 FORWARD_TURN = "duration = 30.0\n" + segments((0.0, [0.0, 0.0]), (2.0, [0.08, 0.02, -0.05]))
 SQUARE = (
-    "duration = 150.0\n"
+    "duration = 120.0\n"
     + "".join(f"[[waypoint]]\nx = {x}\ny = {y}\n" for x, y in ((2.0, 0.0), (2.0, 2.0), (0.0, 2.0)))
     + "[[waypoint]]\nx = 0.0\ny = 0.0\nyaw = 0.0\n"
 )
