@@ -177,6 +177,8 @@ REFUSED = [
     ("v_max", (0.2, 0.0), "> 0 on both axes"),
     ("stride_mode", "slow", "one of ['speed', 'fixed']"),
     ("T_min", 0.0, "> 0"),
+    ("wz_max", 0.0, "> 0"),
+    ("wz_acc_max", -1.0, "> 0"),
 ]
 
 

@@ -17,6 +17,7 @@ import numpy as np
 
 from ..exceptions import InfeasibleQPError, ParameterError
 from .feasibility import check_walkable
+from .heading import HeadingPlan, HeadingState, plan_heading
 from .params import Params
 from .plan import Plan
 from .planner import RecedingPlanner, check_vector, clip_velocity  # noqa: F401 (re-export)
@@ -74,6 +75,10 @@ class WalkingMPC(RecedingPlanner):
             :func:`~centauro_gait.planning.qp.build.build_qp` and solved cold by ``solver``.
             ``None`` (default): cached when ``solver`` is ``"daqp"``.
         solver_settings: Backend settings of the reference strategy (e.g. ``primal_tol``).
+        yaw: Initial heading (rad, world frame); the nominal stance (when ``feet`` is not given)
+            is turned with it.
+        cache_size: Structures the cached strategy keeps (LRU; None: enough for a stride,
+            :func:`~centauro_gait.planning.solve.structure.default_cache_size`).
     """
 
     name = "joint"
@@ -86,9 +91,13 @@ class WalkingMPC(RecedingPlanner):
         feet: np.ndarray | None = None,
         fast: bool | None = None,
         solver_settings: dict | None = None,
+        yaw: float = 0.0,
+        cache_size: int | None = None,
     ):
         resolve_solver(solver)
         super().__init__(params, com, feet)
+        if feet is None and yaw != 0.0:
+            self.feet = _to_frame(self.params.nominal_offsets, -yaw) + np.asarray(com, float)
         check_walkable(self.params)  # walkable or refused (planning/feasibility.py)
         if self.params.w_aux_jerk <= 0:
             raise ParameterError(
@@ -108,9 +117,17 @@ class WalkingMPC(RecedingPlanner):
         reference = ReferenceStrategy(self.params, self.maps, solver, solver_settings)
         #: The solving strategy (reference or cached).
         self.strategy: ReferenceStrategy | CachedStrategy = reference
+        #: Planned heading at the next knot (:mod:`.heading`).
+        self.heading = HeadingState(psi=float(yaw))
+        self._turn: HeadingPlan | None = None  # the heading plan of this step while turning
         if fast or (fast is None and solver == "daqp"):
             self.strategy = CachedStrategy(
-                self.params, self.maps, reference, required=fast is True, partition=self.partition
+                self.params,
+                self.maps,
+                reference,
+                required=fast is True,
+                partition=self.partition,
+                cache_size=cache_size,
             )
 
     @property
@@ -131,24 +148,78 @@ class WalkingMPC(RecedingPlanner):
         return build_maps(self.params)
 
     def step(self, x: np.ndarray, v_ref: np.ndarray) -> Plan:
-        """Plan from the measured state ``x`` (6,) and the velocity reference ``v_ref`` (2,) m/s."""
+        """Plan from the measured state ``x`` (6,) and the velocity command ``v_ref``.
+
+        ``v_ref``: ``[vx, vy]`` (m/s) or ``[vx, vy, wz]`` (m/s, m/s, rad/s), the linear velocity
+        in the heading frame (x forward, y left) and the yaw rate (counter-clockwise positive);
+        a 2-vector means wz = 0. The heading over the horizon is planned first
+        (:func:`.heading.plan_heading`); the QP is then solved in the frame of the heading at
+        knot 0, where the command is the reference of (23) and the nominal offsets p̄_j of (24),
+        the footspan bounds (26) and the foot squares of Section 3.2 are body-frame quantities,
+        and the plan is turned back to the world frame. With heading 0 and wz = 0 nothing is
+        turned: the plan is the one of the straight-line MPC, bit for bit.
+        """
+        v_ref, wz = self._command(v_ref)
+        self.gait.wz = wz  # the slots decided now see the turn (a turn in place steps)
         x, v, t_start = self._prepare(x, v_ref)
+        walking = None
+        if wz != 0.0 or self.heading.rate != 0.0:
+            walking = self.strategy.phase(self.gait, self.t, v, self.partition).walking
+        p = self.params
+        heading = plan_heading(self.heading, wz, p.M, p.dt, p.wz_max, p.wz_acc_max, walking)
+        psi = float(heading.psi[0])
+        feet = self.feet
+        if psi != 0.0:
+            x, feet = _to_frame(x, psi), _to_frame(feet, psi)
+        self._turn = heading if heading.turning else None
+        plan = self._plan(x, v, feet, t_start)
+        self.last_plan = plan.rotated(psi, heading.psi) if psi != 0.0 else _with_yaw(plan, heading)
+        self.heading = heading.next_state()
+        self.k += 1
+        return self.last_plan
+
+    def _command(self, v_ref) -> tuple[np.ndarray, float]:
+        """(linear command (2,), yaw rate) of a 2- or 3-vector command."""
+        arr = np.asarray(v_ref, dtype=float)
+        if arr.shape not in ((2,), (3,)):
+            raise ParameterError(
+                f"v_ref must be [vx, vy] (m/s) or [vx, vy, wz] (m/s, m/s, rad/s), got shape "
+                f"{arr.shape}"
+            )
+        if not np.isfinite(arr).all():
+            raise ParameterError(f"v_ref must be finite (no NaN or inf), got {arr.tolist()}")
+        return arr[:2], float(arr[2]) if arr.shape == (3,) else 0.0
+
+    def _plan(self, x: np.ndarray, v: np.ndarray, feet: np.ndarray, t_start: float) -> Plan:
+        """The plan of this iteration in the frame of ``x``, ``v`` and ``feet``."""
         p = self.params
         adaptive = p.partition == "adaptive"
         if adaptive and p.adaptive_rule == "direction":
             self._choose_partition(v)
-        plan = self._solve(self.partition, x, v, t_start)
+        plan = self._solve(self.partition, x, v, feet, t_start)
         if adaptive and p.adaptive_rule == "cost" and plan.phase.stance[:2].all():
-            plan = self._compare_partitions(plan, x, v)
-        self.last_plan = plan
-        self.k += 1
+            plan = self._compare_partitions(plan, x, v, feet)
         return plan
 
-    def _solve(self, partition: str, x: np.ndarray, v: np.ndarray, t_start: float) -> Plan:
-        """The plan of this iteration with ``partition`` (no change of the planner's clock)."""
-        return self.strategy.plan(self.gait, self.t, partition, x, v, self.feet, self.k, t_start)
+    def _solve(
+        self, partition: str, x: np.ndarray, v: np.ndarray, feet: np.ndarray, t_start: float
+    ) -> Plan:
+        """The plan of this iteration with ``partition`` (no change of the planner's clock).
 
-    def _compare_partitions(self, plan: Plan, x: np.ndarray, v: np.ndarray) -> Plan:
+        While the heading turns within the horizon the QP's frame-dependent rows change at every
+        iteration: the reference strategy builds them (the cached one keeps rows per structure).
+        """
+        if self._turn is not None:
+            ref = self.strategy
+            ref = ref.reference if isinstance(ref, CachedStrategy) else ref
+            return ref.plan(
+                self.gait, self.t, partition, x, v, feet, self.k, t_start, heading=self._turn
+            )
+        return self.strategy.plan(self.gait, self.t, partition, x, v, feet, self.k, t_start)
+
+    def _compare_partitions(
+        self, plan: Plan, x: np.ndarray, v: np.ndarray, feet: np.ndarray
+    ) -> Plan:
         """``adaptive_rule="cost"``, four-stance knots 0 and 1: plan with the other partition
         too and keep the one whose plan has the lower :func:`global_cost`; the other one must
         be better by the factor ``adaptive_ratio`` (hysteresis), and a plan from the soft
@@ -158,7 +229,7 @@ class WalkingMPC(RecedingPlanner):
         saved = self.strategy.save()
         t1 = time.perf_counter()
         try:
-            alt = self._solve(other, x, v, t1)
+            alt = self._solve(other, x, v, feet, t1)
         except InfeasibleQPError:
             alt = None
         spent = time.perf_counter() - t1
@@ -185,3 +256,14 @@ class WalkingMPC(RecedingPlanner):
         phase = self.strategy.phase(self.gait, self.t, v, self.partition)
         if phase.stance[:2].all():
             self.partition = wanted
+
+
+def _to_frame(a: np.ndarray, psi: float) -> np.ndarray:
+    """Planar quantities of ``a`` — a CoM state [c, ċ, c̈] (6,) or points (..., 2) — in the
+    frame rotated by ψ: R(ψ)ᵀ applied to every (x, y) pair."""
+    R = np.array([[np.cos(psi), -np.sin(psi)], [np.sin(psi), np.cos(psi)]])
+    return (np.reshape(a, (-1, 2)) @ R).reshape(np.shape(a))  # rows r ↦ R(ψ)ᵀ r
+
+
+def _with_yaw(plan: Plan, heading: HeadingPlan) -> Plan:
+    return replace(plan, yaw=heading.psi.copy())

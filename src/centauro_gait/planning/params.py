@@ -159,6 +159,9 @@ class Params:
             shortens); the Table 1 T is kept at every speed it reaches. ``"fixed"``: T always.
             See :mod:`centauro_gait.planning.envelope`.
         T_min: Shortest stride time (s) of ``stride_mode="speed"``.
+        wz_max: Largest yaw rate (rad/s) of the heading plan (:mod:`.heading`); a faster
+            yaw-rate command is followed at this rate.
+        wz_acc_max: Largest yaw acceleration (rad/s²) of the heading plan.
     """
 
     M: int = 20
@@ -203,6 +206,8 @@ class Params:
     v_max: tuple[float, float] = (0.2, 0.12)
     stride_mode: StrideMode = "speed"
     T_min: float = 1.8
+    wz_max: float = 0.3
+    wz_acc_max: float = 0.5
 
     def __post_init__(self) -> None:
         from .param_rules import KINDS
