@@ -1,0 +1,215 @@
+"""Standard figures of a study table: the push-recovery map and heat maps over two inputs.
+
+Every figure is computed from the table alone (``DIR/study.parquet``) and its numbers are
+written next to it as JSON (``push_map.json``, ``heatmap.json``), so the figures of
+docs/studies.md come from files a script wrote.
+
+* Push-recovery map (push studies): per search the largest survivable push
+  (:func:`.tasks.largest_push`: the largest force survived below the smallest failed one),
+  drawn on a polar plot over the push direction, one curve per gait instant, one panel per
+  case (planner and ``params.*`` values); a filled marker at the rim is a search that survived
+  the cap ("at least").
+* Heat map (walks studies with ``[figures] heatmap = {x, y, value}``): the mean of ``value``
+  over the walks of each (x, y) cell that ended ``ok``; a cell with any other exit class shows
+  their count (``n✗``) and is hatched: a fall is never averaged as a success.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+from ..exceptions import ScenarioError
+from ..runs.storage import write_text
+from . import table as tbl
+from .study import study_from_text
+from .tasks import largest_push
+
+
+def _label(row: dict) -> str:
+    extra = [f"{k[7:]}={row[k]}" for k in sorted(row) if k.startswith("params.")]
+    return ", ".join([f"planner {row['planner']}"] + extra)
+
+
+def push_map(rows: list[dict], cap: float) -> list[dict[str, Any]]:
+    """One entry per search: case, label, instant (s), angle (deg), largest push (N),
+    smallest failed (N or None), at_cap, walks."""
+    by: dict[str, list[dict]] = defaultdict(list)
+    for r in rows:
+        by[r["search_key"]].append(r)
+    out = []
+    for key, rs in by.items():
+        first = min(rs, key=lambda r: (r["round"], r["probe"]))
+        out.append(
+            {
+                "search": first["search"],
+                "search_key": key,
+                "case": first["index"],
+                "label": _label(first),
+                "instant": first["push_start"],
+                "angle": first["push_angle"],
+                "walks": len(rs),
+                "exit_classes": sorted({r["exit_class"] for r in rs}),
+                **largest_push(rs, cap),
+            }
+        )
+    return sorted(out, key=lambda e: e["search"])
+
+
+def summarize_map(entries: list[dict]) -> list[dict[str, Any]]:
+    """Per case and instant: the weakest direction and its push (N), and the mean over
+    directions (N)."""
+    by: dict[tuple, list[dict]] = defaultdict(list)
+    for e in entries:
+        by[(e["case"], e["label"], e["instant"])].append(e)
+    out = []
+    for (case, label, instant), es in sorted(by.items()):
+        worst = min(es, key=lambda e: e["largest"])
+        out.append(
+            {
+                "case": case,
+                "label": label,
+                "instant": instant,
+                "weakest_angle": worst["angle"],
+                "weakest_push": worst["largest"],
+                "mean_push": sum(e["largest"] for e in es) / len(es),
+                "directions": len(es),
+                "at_cap": sum(e["at_cap"] for e in es),
+            }
+        )
+    return out
+
+
+def plot_push_map(entries: list[dict], cap: float, path: Path, title: str = "") -> Path:
+    """The polar push-recovery map of :func:`push_map` entries, one panel per case."""
+    import matplotlib.pyplot as plt
+
+    cases = sorted({(e["case"], e["label"]) for e in entries})
+    instants = sorted({e["instant"] for e in entries})
+    fig, axes = plt.subplots(
+        1,
+        len(cases),
+        subplot_kw={"projection": "polar"},
+        figsize=(4.6 * len(cases), 4.8),
+        squeeze=False,
+    )
+    rmax = max([e["largest"] for e in entries] + [1.0]) * 1.08
+    for ax, (case, label) in zip(axes[0], cases, strict=True):
+        for j, t in enumerate(instants):
+            es = sorted(
+                (e for e in entries if e["case"] == case and e["instant"] == t),
+                key=lambda e: e["angle"] % 360,
+            )
+            if not es:
+                continue
+            th = [math.radians(e["angle"]) for e in es] + [math.radians(es[0]["angle"])]
+            r = [e["largest"] for e in es] + [es[0]["largest"]]
+            (line,) = ax.plot(th, r, "-o", ms=3, color=f"C{j}", label=f"push at {t:g} s")
+            capped = [(a, b) for a, b, e in zip(th, r, es + [es[0]], strict=True) if e["at_cap"]]
+            if capped:
+                ax.plot(*zip(*capped, strict=True), "s", ms=6, color=line.get_color())
+        ax.set_rmax(rmax)
+        ax.set_title(label, fontsize=10)
+        ax.tick_params(labelsize=8)
+    axes[0][0].legend(loc="lower left", bbox_to_anchor=(-0.25, -0.22), fontsize=8, ncol=1)
+    fig.suptitle(title or f"largest survivable push (N, 0.3 s), squares: >= cap {cap:g} N")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def heatmap(rows: list[dict], x: str, y: str, value: str) -> list[dict[str, Any]]:
+    """Cells of the heat map: x, y, mean of ``value`` over the ``ok`` walks (None if none),
+    walks, not_ok (count of other exit classes)."""
+    for name in (x, y, value):
+        if rows and name not in rows[0]:
+            raise ScenarioError(
+                f"[figures] heatmap: no column {name!r} in the table; columns: {sorted(rows[0])}"
+            )
+    cells: dict[tuple, list[dict]] = defaultdict(list)
+    for r in rows:
+        cells[(r[x], r[y])].append(r)
+    out = []
+    for (xv, yv), rs in sorted(cells.items(), key=lambda kv: (str(kv[0][0]), str(kv[0][1]))):
+        ok = [r[value] for r in rs if r["exit_class"] == "ok" and r[value] is not None]
+        out.append(
+            {
+                "x": xv,
+                "y": yv,
+                "mean": sum(ok) / len(ok) if ok else None,
+                "walks": len(rs),
+                "not_ok": sum(r["exit_class"] != "ok" for r in rs),
+            }
+        )
+    return out
+
+
+def plot_heatmap(cells: list[dict], x: str, y: str, value: str, path: Path) -> Path:
+    """Draw the heat map of :func:`heatmap` cells."""
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    xs = sorted({c["x"] for c in cells}, key=_sort_key)
+    ys = sorted({c["y"] for c in cells}, key=_sort_key)
+    grid = np.full((len(ys), len(xs)), np.nan)
+    fig, ax = plt.subplots(figsize=(1.2 * len(xs) + 2.5, 0.8 * len(ys) + 1.8))
+    for c in cells:
+        i, j = ys.index(c["y"]), xs.index(c["x"])
+        if c["mean"] is not None:
+            grid[i, j] = c["mean"]
+    im = ax.imshow(grid, origin="lower", cmap="viridis", aspect="auto")
+    for c in cells:
+        i, j = ys.index(c["y"]), xs.index(c["x"])
+        text = "" if c["mean"] is None else f"{c['mean']:.3g}"
+        if c["not_ok"]:
+            text += f"\n{c['not_ok']}✗"
+            ax.add_patch(plt.Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, hatch="//", lw=0))
+        ax.text(j, i, text, ha="center", va="center", fontsize=8, color="w")
+    ax.set_xticks(range(len(xs)), [str(v) for v in xs])
+    ax.set_yticks(range(len(ys)), [str(v) for v in ys])
+    ax.set_xlabel(x)
+    ax.set_ylabel(y)
+    fig.colorbar(im, ax=ax, label=f"{value} (mean over ok walks)")
+    ax.set_title(f"{value}; ✗: walks not ok (fall, solver, ...)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _sort_key(v):
+    return (0, v, "") if isinstance(v, (int, float)) else (1, 0, str(v))
+
+
+def standard_figures(table: Path, out: Path) -> list[Path]:
+    """The figures of the study in ``table`` (and their JSON), written into ``out``."""
+    rows, meta = tbl.read_rows(table)
+    study = study_from_text(meta["study"], default_name=meta.get("study_name", "study"))
+    written: list[Path] = []
+    if study.kind == "push" and rows:
+        entries = push_map(rows, study.search.cap)
+        data = {
+            "study": study.name,
+            "study_sha256": meta["study_sha256"],
+            "library_version": meta["library_version"],
+            "cap": study.search.cap,
+            "resolution": study.search.resolution,
+            "push_duration": study.search.duration,
+            "walks": len(rows),
+            "summary": summarize_map(entries),
+            "searches": entries,
+        }
+        written.append(write_text(out / "push_map.json", json.dumps(data, indent=1) + "\n"))
+        written.append(plot_push_map(entries, study.search.cap, out / "push_map.png"))
+    spec = study.figures.get("heatmap")
+    if spec and rows:
+        x, y, value = spec.get("x"), spec.get("y"), spec.get("value", "tracking_error")
+        cells = heatmap(rows, x, y, value)
+        data = {"study": study.name, "x": x, "y": y, "value": value, "cells": cells}
+        written.append(write_text(out / "heatmap.json", json.dumps(data, indent=1) + "\n"))
+        written.append(plot_heatmap(cells, x, y, value, out / "heatmap.png"))
+    return written

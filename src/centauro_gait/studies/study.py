@@ -1,0 +1,435 @@
+"""Study files (TOML): what to walk, which inputs to vary, and how.
+
+::
+
+    [study]
+    name = "smoke"                 # optional (default: the file's stem)
+    kind = "walks"                 # "walks": one row per walk; "push": largest survivable push
+    seed = 1                       # seed of the random draws (numpy default_rng)
+    scenario = "report"            # a built-in base scenario, or the [scenario] table below
+
+    [scenario]                     # the base walk, in the scenario-file layout (docs/files.md)
+    duration = 4.0
+    [[scenario.segment]]
+    start = 0.0
+    v = [0.1, 0.0]
+
+    [grid]                         # every combination of these lists (factors.py)
+    planner = ["joint", "fixed"]
+    "params.alpha" = [0.4, 0.6]
+
+    [random]                       # n seeded draws, each walked at every grid point
+    n = 5
+    vx = {uniform = [0.0, 0.15]}
+
+    [push]                         # walks: the defaults of one push added to every walk;
+    start = 2.0                    # push: the search (see PushSearch)
+    duration = 0.3
+    magnitude = 60.0
+    angle = -90.0
+
+    [figures]                      # optional heat map written with the table
+    heatmap = {x = "params.alpha", y = "v_x", value = "tracking_error"}
+
+Cases: the grid's product (one case if no grid) times the draws (one if no ``[random]``); a
+case's draws are the same at every grid point, so grid points are compared on the same walks.
+Every case is built into a :class:`~centauro_gait.scenario.Scenario` when the file is read: a
+bad value fails before any work, with one line naming the file and the table and key.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal, get_args
+
+import numpy as np
+
+from ..exceptions import ScenarioError
+from ..planning.params import unknown_keys
+from ..scenario import BUILTIN, Scenario, scenario_from_dict
+from . import factors as fx
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+Kind = Literal["walks", "push"]
+KINDS: tuple[str, ...] = get_args(Kind)
+TOP_KEYS = ("study", "scenario", "grid", "random", "push", "figures")
+STUDY_KEYS = ("name", "kind", "seed", "scenario")
+SEARCH_KEYS = (
+    "instants",
+    "directions",
+    "duration",
+    "cap",
+    "resolution",
+    "probes",
+    "settle",
+    "speed_tol",
+)
+
+
+@dataclass(frozen=True)
+class PushSearch:
+    """The push-recovery search of a ``push`` study (k-ary search, ``tasks.push_probe``).
+
+    Attributes:
+        instants: Push start times (s), the gait instants of the map.
+        directions: Push directions (deg, counter-clockwise from +x).
+        duration: Push duration (s).
+        cap: Largest force tried (N); surviving it reads "at least cap".
+        resolution: The search stops when the bracket is at most this wide (N).
+        probes: Walks per round k (≥ 1): round 0 tries cap·i/k, i = 1..k; every later round
+            splits the bracket (largest survived, smallest failed) into k + 1 equal parts.
+        settle: Time walked after the push ends (s).
+        speed_tol: A walk survives when it did not fall and its CoM velocity stays within this
+            (m/s, each axis) of the reference over the last half of ``settle`` (at most 2 s).
+    """
+
+    instants: tuple[float, ...] = (7.5, 8.0, 8.4)
+    directions: tuple[float, ...] = tuple(float(a) for a in range(0, 360, 45))
+    duration: float = 0.3
+    cap: float = 400.0
+    resolution: float = 10.0
+    probes: int = 3
+    settle: float = 6.0
+    speed_tol: float = 0.3
+
+    @property
+    def rounds(self) -> int:
+        """Rounds needed to bring the bracket to ``resolution`` (round 0 included)."""
+        width = self.cap / self.probes
+        if width <= self.resolution:
+            return 1
+        return 1 + math.ceil(math.log(width / self.resolution) / math.log(self.probes + 1))
+
+
+@dataclass(frozen=True)
+class Case:
+    """One walk of a study before any push search: its scenario and planner.
+
+    Attributes:
+        index: Position in the study's expansion (grid-major, then draw).
+        scenario: The walk, a dict of the scenario-file layout (params overrides included).
+        planner: Planner name.
+        values: The factor values of this case (factor name -> value).
+        push: The study's push of a walks study (``factors.apply``), else None.
+    """
+
+    index: int
+    scenario: dict
+    planner: str
+    values: dict
+    push: dict | None = None
+
+
+@dataclass(frozen=True)
+class Study:
+    """A parsed study file.
+
+    Attributes:
+        name, kind: Study name and kind (:data:`Kind`).
+        text: The study file's text (stored in the table's metadata).
+        source: Where it was read from (a path, or ``"<text>"``).
+        cases: The expanded cases (see the module docstring).
+        search: The push search of a ``push`` study, else None.
+        figures: The optional ``[figures]`` table.
+        seed: Seed of the random draws.
+    """
+
+    name: str
+    kind: Kind
+    text: str
+    source: str
+    cases: tuple[Case, ...]
+    search: PushSearch | None = None
+    figures: dict = field(default_factory=dict)
+    seed: int = 0
+
+    @property
+    def sha256(self) -> str:
+        """Hash of the study's content (the parsed file as canonical JSON: comments aside)."""
+        data = tomllib.loads(self.text)
+        return hashlib.sha256(canonical(data).encode()).hexdigest()
+
+    @property
+    def factors(self) -> list[str]:
+        """Names of the factors varied (grid and random), in the file's order."""
+        names: list[str] = []
+        for c in self.cases:
+            names += [n for n in c.values if n not in names]
+        return names
+
+
+def canonical(data: Any) -> str:
+    """Canonical JSON (sorted keys, no spaces) of ``data``: the input of every hash."""
+    return json.dumps(data, sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+
+def load_study(path: str | Path) -> Study:
+    """Read and check a study file; ScenarioError (one line starting with the path) if bad."""
+    path = Path(path)
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except IsADirectoryError:
+        raise ScenarioError(f"{path}: is a directory, not a study file") from None
+    except FileNotFoundError:
+        raise ScenarioError(f"{path}: study file not found") from None
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot read the study file: {exc.strerror}") from None
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{path}: not a UTF-8 text file (byte {exc.start})") from None
+    try:
+        return study_from_text(text, str(path), default_name=path.stem)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{path}: {exc}") from None
+
+
+def study_from_text(text: str, source: str = "<text>", default_name: str = "study") -> Study:
+    """Parse and check a study from its TOML text (messages without the file name)."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"not valid TOML: {exc}") from None
+    _keys(data, TOP_KEYS, "the study file")
+    head = _table(data, "study")
+    _keys(head, STUDY_KEYS, "[study]")
+    name = head.get("name", default_name)
+    kind = head.get("kind", "walks")
+    if not isinstance(name, str) or not name:
+        raise ScenarioError(f"[study] name must be a non-empty string, got {name!r}")
+    if kind not in KINDS:
+        raise ScenarioError(f"[study] kind must be one of {list(KINDS)}, got {kind!r}")
+    seed = head.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ScenarioError(f"[study] seed must be an integer >= 0, got {seed!r}")
+    base = _base(head, data)
+    grid = _grid(_table(data, "grid"))
+    draws, n = _random(_table(data, "random"))
+    push = _table(data, "push")
+    search = None
+    if kind == "push":
+        search = _search(push)
+        bad = [f for f in list(grid) + [d.factor for d in draws] if f.startswith("push.")]
+        if bad or "duration" in grid or any(d.factor == "duration" for d in draws):
+            raise ScenarioError(
+                f"a push study sets the push and the duration itself; factor(s) "
+                f"{sorted(set(bad) or {'duration'})} are for walks studies"
+            )
+        push_defaults: dict = {}
+    else:
+        push_defaults = _push_defaults(push)
+    cases = _expand(base, grid, draws, n, seed, push_defaults, name)
+    if search is not None:
+        _check_probes(cases, search)
+    figures = _table(data, "figures")
+    _keys(figures, ("heatmap",), "[figures]")
+    return Study(name, kind, text, source, cases, search, figures, seed)
+
+
+def _table(data: dict, key: str) -> dict:
+    value = data.get(key, {})
+    if not isinstance(value, dict):
+        raise ScenarioError(f"'{key}' must be a table [{key}], got {value!r}")
+    return value
+
+
+def _keys(table: dict, allowed: tuple[str, ...], where: str) -> None:
+    unknown = set(table) - set(allowed)
+    if unknown:
+        raise ScenarioError(unknown_keys(unknown, list(allowed), where))
+
+
+def _base(head: dict, data: dict) -> dict:
+    """The base scenario as a dict of the scenario-file layout, checked."""
+    spec = head.get("scenario")
+    if spec is not None and "scenario" in data:
+        raise ScenarioError("give the base scenario once: [study] scenario or a [scenario] table")
+    if spec is None:
+        if "scenario" not in data:
+            raise ScenarioError(
+                f"a study needs a base scenario: [study] scenario = one of {sorted(BUILTIN)} "
+                "or a [scenario] table (the scenario-file layout)"
+            )
+        raw = _table(data, "scenario")
+        try:
+            scenario_from_dict(raw)
+        except ScenarioError as exc:
+            raise ScenarioError(f"[scenario]: {exc}") from None
+        return raw
+    if spec not in BUILTIN:
+        raise ScenarioError(f"[study] scenario must be one of {sorted(BUILTIN)}, got {spec!r}")
+    return scenario_dict(BUILTIN[spec]())
+
+
+def scenario_dict(sc: Scenario) -> dict:
+    """A Scenario as a dict of the scenario-file layout (inverse of ``scenario_from_dict``)."""
+    out: dict[str, Any] = {
+        "duration": float(sc.duration),
+        "segment": [{"start": float(s.start), "v": [float(x) for x in s.v]} for s in sc.segments],
+    }
+    if sc.pushes:
+        out["push"] = [
+            {"start": p.start, "duration": p.duration, "force": [float(x) for x in p.force]}
+            for p in sc.pushes
+        ]
+    if sc.params:
+        out["params"] = dict(sc.params)
+    return out
+
+
+def _flat(table: dict, where: str, prefix: str = "", leaf=None) -> dict[str, Any]:
+    """``{"params": {"alpha": x}}`` (TOML dotted keys) as ``{"params.alpha": x}``."""
+    out: dict[str, Any] = {}
+    for k, v in table.items():
+        name = f"{prefix}{k}"
+        if isinstance(v, dict) and not (leaf and leaf(v)):
+            out.update(_flat(v, where, f"{name}.", leaf))
+        else:
+            out[name] = v
+    return out
+
+
+def _grid(table: dict) -> dict[str, list]:
+    out = {}
+    for name, values in _flat(table, "[grid]").items():
+        fx.check_name(name, "[grid]")
+        where = f"[grid] {name}"
+        if not isinstance(values, list) or not values:
+            raise ScenarioError(f"{where} must be a non-empty list of values, got {values!r}")
+        out[name] = [fx.normalize(name, v, f"{where}[{i}]") for i, v in enumerate(values)]
+    return out
+
+
+def _random(table: dict) -> tuple[list[fx.Draw], int]:
+    if not table:
+        return [], 1
+    n = table.get("n")
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise ScenarioError(f"[random] n must be an integer >= 1 (the number of draws), got {n!r}")
+    laws = _flat({k: v for k, v in table.items() if k != "n"}, "[random]", leaf=_is_law)
+    draws = []
+    for name, spec in laws.items():
+        fx.check_name(name, "[random]")
+        draws.append(fx.parse_draw(name, spec, f"[random] {name}"))
+    return draws, n
+
+
+def _is_law(v: dict) -> bool:
+    return len(v) == 1 and next(iter(v)) in fx.LAWS
+
+
+def _push_defaults(table: dict) -> dict:
+    _keys(table, fx.PUSH_KEYS, "[push] (of a walks study)")
+    out = {}
+    for k, v in table.items():
+        out[k] = fx.normalize(f"push.{k}", v, f"[push] {k}")
+    return out
+
+
+def _search(table: dict) -> PushSearch:
+    _keys(table, SEARCH_KEYS, "[push] (of a push study)")
+    d = PushSearch()
+    instants = table.get("instants", list(d.instants))
+    dirs = table.get("directions", len(d.directions))
+    if isinstance(dirs, int) and not isinstance(dirs, bool):
+        if dirs < 1:
+            raise ScenarioError(f"[push] directions must be >= 1 (a count) or a list, got {dirs}")
+        dirs = [360.0 * i / dirs for i in range(dirs)]
+    for key, seq in (("instants", instants), ("directions", dirs)):
+        if not isinstance(seq, list) or not seq:
+            raise ScenarioError(f"[push] {key} must be a non-empty list of numbers, got {seq!r}")
+    num = {k: _num(table, k, getattr(d, k)) for k in SEARCH_KEYS[2:] if k != "probes"}
+    probes = table.get("probes", d.probes)
+    if isinstance(probes, bool) or not isinstance(probes, int) or probes < 1:
+        raise ScenarioError(f"[push] probes must be an integer >= 1, got {probes!r}")
+    return PushSearch(
+        instants=tuple(
+            _num({"t": t}, "t", 0.0, f"[push] instants[{i}]", 0.0) for i, t in enumerate(instants)
+        ),
+        directions=tuple(
+            _num({"a": a}, "a", 0.0, f"[push] directions[{i}]", None) for i, a in enumerate(dirs)
+        ),
+        probes=probes,
+        **num,
+    )
+
+
+def _num(table: dict, key: str, default: float, where: str = "", lo: float | None = -1.0):
+    """``table[key]`` (default ``default``) as a finite number; > 0 (``lo`` -1), >= ``lo``."""
+    value = table.get(key, default)
+    where = where or f"[push] {key}"
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ScenarioError(f"{where} must be a finite number, got {value!r}")
+    if lo == -1.0 and value <= 0:
+        raise ScenarioError(f"{where} must be > 0, got {value!r}")
+    if lo is not None and lo >= 0 and value < lo:
+        raise ScenarioError(f"{where} must be >= {lo}, got {value!r}")
+    return float(value)
+
+
+def _expand(
+    base: dict,
+    grid: dict[str, list],
+    draws: list[fx.Draw],
+    n: int,
+    seed: int,
+    push: dict,
+    name: str,
+) -> tuple[Case, ...]:
+    """The cases: grid product × n draws, each built into a Scenario (checked)."""
+    rng = np.random.default_rng(seed)
+    drawn = [
+        {
+            d.factor: fx.normalize(d.factor, d.sample(rng), f"[random] {d.factor} (draw {j})")
+            for d in draws
+        }
+        for j in range(n)
+    ]
+    names = list(grid)
+    cases = []
+    for point in itertools.product(*(grid[k] for k in names)):
+        for j, extra in enumerate(drawn):
+            values = {**dict(zip(names, point, strict=True)), **extra}
+            sc, planner, pushed = fx.apply(base, values, push)
+            try:
+                scenario_from_dict(sc)
+            except ScenarioError as exc:
+                what = ", ".join(f"{k} = {v!r}" for k, v in values.items()) or "the base"
+                draw = f" (draw {j} of seed {seed})" if draws else ""
+                raise ScenarioError(f"case {len(cases)} [{what}]{draw}: {exc}") from None
+            cases.append(Case(len(cases), sc, planner, values, pushed))
+    return tuple(cases)
+
+
+def probe_scenario(case: Case, search: PushSearch, instant: float, angle: float, force: float):
+    """The walk of one probe of a push search: the case's scenario cut at instant + push
+    duration + settle, with the push ``force`` (N) in the direction ``angle`` (deg) at
+    ``instant`` (s) added to the base's pushes (those before the end kept)."""
+    sc = dict(case.scenario)
+    duration = instant + search.duration + search.settle
+    sc["duration"] = duration
+    sc["segment"] = [s for s in case.scenario["segment"] if s["start"] < duration]
+    pushes = [p for p in case.scenario.get("push", []) if p["start"] < duration]
+    push = {"start": instant, "duration": search.duration, "force": fx.polar_force(force, angle)}
+    sc["push"] = pushes + [push]
+    return sc
+
+
+def _check_probes(cases: tuple[Case, ...], search: PushSearch) -> None:
+    """Every probe walk can be built (one per case and instant, at the cap)."""
+    for case in cases:
+        for i, t in enumerate(search.instants):
+            try:
+                scenario_from_dict(probe_scenario(case, search, t, 0.0, search.cap))
+            except ScenarioError as exc:
+                raise ScenarioError(
+                    f"[push] instants[{i}] = {t:g} s, case {case.index}: {exc}"
+                ) from None
