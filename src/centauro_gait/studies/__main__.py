@@ -21,7 +21,10 @@ def main(argv: list[str] | None = None) -> int:
         parser = _Parser(prog="python -m centauro_gait.studies")
         sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
         add_parser(sub)
-        args = parser.parse_args(argv)
+        try:
+            args = parser.parse_args(argv)
+        except SystemExit as exc:  # argparse: --help (0) or a usage error (2, one line)
+            return exc.code if isinstance(exc.code, int) else 2
         return args.func(args)
     except CentauroGaitError as exc:
         print(f"centauro-gait: error: {exc}", file=sys.stderr)

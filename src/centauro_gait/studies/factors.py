@@ -61,11 +61,13 @@ def all_factor_names() -> list[str]:
     return list(PLAIN) + [f"params.{n}" for n in Params.field_names()]
 
 
+def is_factor(name: str) -> bool:
+    return name in PLAIN or (name.startswith("params.") and name[7:] in Params.field_names())
+
+
 def check_name(name: str, where: str) -> None:
     """ScenarioError unless ``name`` is a factor."""
-    if name in PLAIN:
-        return
-    if name.startswith("params.") and name[7:] in Params.field_names():
+    if is_factor(name):
         return
     raise ScenarioError(unknown_keys({name}, all_factor_names(), where))
 

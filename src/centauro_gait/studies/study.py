@@ -285,13 +285,14 @@ def scenario_dict(sc: Scenario) -> dict:
     return out
 
 
-def _flat(table: dict, where: str, prefix: str = "", leaf=None) -> dict[str, Any]:
-    """``{"params": {"alpha": x}}`` (TOML dotted keys) as ``{"params.alpha": x}``."""
+def _flat(table: dict, prefix: str = "") -> dict[str, Any]:
+    """``{"params": {"alpha": x}}`` (TOML dotted keys) as ``{"params.alpha": x}`` (a factor's
+    value, e.g. a law ``{uniform = [..]}``, is kept whole)."""
     out: dict[str, Any] = {}
     for k, v in table.items():
         name = f"{prefix}{k}"
-        if isinstance(v, dict) and not (leaf and leaf(v)):
-            out.update(_flat(v, where, f"{name}.", leaf))
+        if isinstance(v, dict) and not fx.is_factor(name):
+            out.update(_flat(v, f"{name}."))
         else:
             out[name] = v
     return out
@@ -299,7 +300,7 @@ def _flat(table: dict, where: str, prefix: str = "", leaf=None) -> dict[str, Any
 
 def _grid(table: dict) -> dict[str, list]:
     out = {}
-    for name, values in _flat(table, "[grid]").items():
+    for name, values in _flat(table).items():
         fx.check_name(name, "[grid]")
         where = f"[grid] {name}"
         if not isinstance(values, list) or not values:
@@ -314,16 +315,12 @@ def _random(table: dict) -> tuple[list[fx.Draw], int]:
     n = table.get("n")
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise ScenarioError(f"[random] n must be an integer >= 1 (the number of draws), got {n!r}")
-    laws = _flat({k: v for k, v in table.items() if k != "n"}, "[random]", leaf=_is_law)
+    laws = _flat({k: v for k, v in table.items() if k != "n"})
     draws = []
     for name, spec in laws.items():
         fx.check_name(name, "[random]")
         draws.append(fx.parse_draw(name, spec, f"[random] {name}"))
     return draws, n
-
-
-def _is_law(v: dict) -> bool:
-    return len(v) == 1 and next(iter(v)) in fx.LAWS
 
 
 def _push_defaults(table: dict) -> dict:
