@@ -29,9 +29,9 @@ v = [0.1, 0.0]
 planner = ["joint", "fixed"]
 [push]
 instants = [4.0]
-directions = [90.0, 270.0]
+directions = [270.0]
 cap = 300.0
-resolution = 40.0
+resolution = 80.0
 probes = 2
 settle = 2.0
 """
@@ -96,10 +96,12 @@ def test_push_study_equals_serial_search(tmp_path):
     serial = [row for s in searches(study) for row in _serial_search(s)]
     assert comparable(rows) == comparable(serial)
     assert res.computed == len(rows) == len(serial)
+    assert any(r["round"] == 1 for r in rows)  # a search went on after round 0 ...
+    assert any(r["exit_class"] == "fall" for r in rows)  # ... because a push made it fall
     written = standard_figures(res.path, tmp_path)
     assert {p.name for p in written} == {"push_map.json", "push_map.png"}
     data = json.loads((tmp_path / "push_map.json").read_text())
-    assert len(data["searches"]) == 4
+    assert len(data["searches"]) == 2 and study.search.rounds == 2
     for e in data["searches"]:
         mine = [r for r in serial if r["search_key"] == e["search_key"]]
         ok = [r["push_magnitude"] for r in mine if r["survived"]]
