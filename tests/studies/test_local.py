@@ -54,8 +54,9 @@ def test_local_cluster_rows_equal_serial_rows(local_smoke, serial_smoke_rows, sm
 
 def test_heat_map_numbers_come_from_the_table(local_smoke, tmp_path):
     written = standard_figures(local_smoke.path, tmp_path)
-    assert sorted(p.name for p in written) == ["heatmap.json", "heatmap.png"]
-    data = json.loads((tmp_path / "heatmap.json").read_text())
+    names = ["heatmap_tracking_error.json", "heatmap_tracking_error.png"]
+    assert sorted(p.name for p in written) == names
+    data = json.loads((tmp_path / names[0]).read_text())
     rows = pq.read_table(local_smoke.path).to_pylist()
     for cell in data["cells"]:
         sel = [r for r in rows if r["params.alpha"] == cell["x"] and r["planner"] == cell["y"]]

@@ -94,6 +94,12 @@ BAD = [
     ),
     ("search-key", BASE + '[study]\nkind = "push"\n[push]\ncaps = 5\n', ["did you mean 'cap'"]),
     ("probes", BASE + '[study]\nkind = "push"\n[push]\nprobes = 0\n', ["probes must be"]),
+    ("heatmap", BASE + '[figures]\nheatmap = {x = "planner"}\n', ["[figures] heatmap must be"]),
+    (
+        "heatmap-column",
+        BASE + '[figures]\nheatmap = {x = "planer", y = "v_x"}\n',
+        ["no such column (did you mean 'planner'?)"],
+    ),
     ("same-walk", BASE + '[grid]\nplanner = ["joint", "joint"]\n', ["case 0 and case 1 are"]),
 ]
 

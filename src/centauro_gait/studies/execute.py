@@ -151,7 +151,7 @@ def _client(client, scheduler: str | None, workers: int | None) -> Iterator:
             n_workers=n,
             threads_per_worker=1,
             processes=True,
-            dashboard_address=None,
+            dashboard_address=":0",  # any free port: never "8787 in use" warnings
             silence_logs=logging.ERROR,
         ) as cluster,
         Client(cluster) as cl,

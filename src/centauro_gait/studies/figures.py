@@ -1,7 +1,7 @@
 """Standard figures of a study table: the push-recovery map and heat maps over two inputs.
 
 Every figure is computed from the table alone (``DIR/study.parquet``) and its numbers are
-written next to it as JSON (``push_map.json``, ``heatmap.json``), so the figures of
+written next to it as JSON (``push_map.json``, ``heatmap_VALUE.json``), so the figures of
 docs/studies.md come from files a script wrote.
 
 * Push-recovery map (push studies): per search the largest survivable push
@@ -9,7 +9,8 @@ docs/studies.md come from files a script wrote.
   drawn on a polar plot over the push direction, one curve per gait instant, one panel per
   case (planner and ``params.*`` values); a filled marker at the rim is a search that survived
   the cap ("at least").
-* Heat map (walks studies with ``[figures] heatmap = {x, y, value}``): the mean of ``value``
+* Heat map (walks studies with ``[figures] heatmap = {x, y, value}``, or a list of them:
+  ``heatmap_VALUE.png`` and ``.json``): the mean of ``value``
   over the walks of each (x, y) cell that ended ``ok``; a cell with any other exit class shows
   their count (``n✗``) and is hatched: a fall is never averaged as a success.
 """
@@ -181,6 +182,26 @@ def plot_heatmap(cells: list[dict], x: str, y: str, value: str, path: Path) -> P
     return path
 
 
+def heatmap_specs(figures: dict) -> list[dict[str, str]]:
+    """The heat maps of a ``[figures]`` table: ``heatmap = {x, y, value}`` or a list of them
+    (``value`` default ``tracking_error``); ScenarioError naming the bad entry."""
+    spec = figures.get("heatmap", [])
+    specs = spec if isinstance(spec, list) else [spec]
+    out = []
+    for i, s in enumerate(specs):
+        where = f"[figures] heatmap[{i}]" if isinstance(spec, list) else "[figures] heatmap"
+        if not isinstance(s, dict) or set(s) - {"x", "y", "value"} or not {"x", "y"} <= set(s):
+            raise ScenarioError(
+                f"{where} must be {{x = COLUMN, y = COLUMN, value = COLUMN}} (value optional), "
+                f"got {s!r}"
+            )
+        s = {"value": "tracking_error", **s}
+        if not all(isinstance(v, str) for v in s.values()):
+            raise ScenarioError(f"{where}: x, y and value are column names (strings), got {s!r}")
+        out.append(s)
+    return out
+
+
 def _sort_key(v):
     return (0, v, "") if isinstance(v, (int, float)) else (1, 0, str(v))
 
@@ -205,11 +226,13 @@ def standard_figures(table: Path, out: Path) -> list[Path]:
         }
         written.append(write_text(out / "push_map.json", json.dumps(data, indent=1) + "\n"))
         written.append(plot_push_map(entries, study.search.cap, out / "push_map.png"))
-    spec = study.figures.get("heatmap")
-    if spec and rows:
-        x, y, value = spec.get("x"), spec.get("y"), spec.get("value", "tracking_error")
+    for spec in heatmap_specs(study.figures):
+        if not rows:
+            break
+        x, y, value = spec["x"], spec["y"], spec["value"]
         cells = heatmap(rows, x, y, value)
         data = {"study": study.name, "x": x, "y": y, "value": value, "cells": cells}
-        written.append(write_text(out / "heatmap.json", json.dumps(data, indent=1) + "\n"))
-        written.append(plot_heatmap(cells, x, y, value, out / "heatmap.png"))
+        name = f"heatmap_{value}"
+        written.append(write_text(out / f"{name}.json", json.dumps(data, indent=1) + "\n"))
+        written.append(plot_heatmap(cells, x, y, value, out / f"{name}.png"))
     return written

@@ -39,6 +39,7 @@ bad value fails before any work, with one line naming the file and the table and
 
 from __future__ import annotations
 
+import difflib
 import hashlib
 import itertools
 import json
@@ -231,7 +232,25 @@ def study_from_text(text: str, source: str = "<text>", default_name: str = "stud
         _check_probes(cases, search)
     figures = _table(data, "figures")
     _keys(figures, ("heatmap",), "[figures]")
+    _check_figures(figures, cases)
     return Study(name, kind, text, source, cases, search, figures, seed)
+
+
+def _check_figures(figures: dict, cases: tuple[Case, ...]) -> None:
+    """The heat maps name columns the table will have (checked before any walk)."""
+    from .figures import heatmap_specs
+    from .table import SCHEMA
+
+    columns = set(SCHEMA.names) | {n for c in cases for n in c.values if n.startswith("params.")}
+    for spec in heatmap_specs(figures):
+        for axis, name in spec.items():
+            if name not in columns:
+                close = difflib.get_close_matches(name, sorted(columns), n=1)
+                hint = f" (did you mean {close[0]!r}?)" if close else ""
+                raise ScenarioError(
+                    f"[figures] heatmap {axis} = {name!r}: no such column{hint}; columns: "
+                    f"{sorted(columns)}"
+                )
 
 
 def _table(data: dict, key: str) -> dict:
@@ -391,7 +410,8 @@ def _expand(
         for j in range(n)
     ]
     names = list(grid)
-    cases = []
+    cases: list[Case] = []
+    seen: dict[str, int] = {}
     for point in itertools.product(*(grid[k] for k in names)):
         for j, extra in enumerate(drawn):
             values = {**dict(zip(names, point, strict=True)), **extra}
@@ -402,6 +422,9 @@ def _expand(
                 what = ", ".join(f"{k} = {v!r}" for k, v in values.items()) or "the base"
                 draw = f" (draw {j} of seed {seed})" if draws else ""
                 raise ScenarioError(f"case {len(cases)} [{what}]{draw}: {exc}") from None
+            same = seen.setdefault(canonical({"scenario": sc, "planner": planner}), len(cases))
+            if same != len(cases):
+                raise ScenarioError(f"case {same} and case {len(cases)} are the same walk")
             cases.append(Case(len(cases), sc, planner, values, pushed))
     return tuple(cases)
 
