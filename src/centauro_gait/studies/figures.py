@@ -169,7 +169,8 @@ def plot_heatmap(cells: list[dict], x: str, y: str, value: str, path: Path) -> P
         if c["not_ok"]:
             text += f"\n{c['not_ok']}✗"
             ax.add_patch(plt.Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, hatch="//", lw=0))
-        ax.text(j, i, text, ha="center", va="center", fontsize=8, color="w")
+        bright = c["mean"] is not None and im.norm(c["mean"]) > 0.6
+        ax.text(j, i, text, ha="center", va="center", fontsize=8, color="k" if bright else "w")
     ax.set_xticks(range(len(xs)), [str(v) for v in xs])
     ax.set_yticks(range(len(ys)), [str(v) for v in ys])
     ax.set_xlabel(x)
