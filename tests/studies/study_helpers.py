@@ -100,6 +100,12 @@ class DaskProcesses:
         with Client(self.address, timeout=f"{timeout}s") as cl:
             cl.wait_for_workers(n, timeout=timeout)
 
+    def worker_pids(self) -> set[int]:
+        from distributed import Client
+
+        with Client(self.address, timeout="30s") as cl:
+            return set(cl.run(os.getpid).values())
+
     def kill_worker(self, i: int) -> None:
         os.killpg(self.workers[i].pid, 9)
         self.workers[i].wait(timeout=30)

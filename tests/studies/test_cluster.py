@@ -53,7 +53,8 @@ def test_scheduler_gives_the_local_rows(dask_cluster, local_smoke, tmp_path):
     rows = pq.read_table(tmp_path / "study.parquet").to_pylist()
     local = pq.read_table(local_smoke.path).to_pylist()
     assert comparable(rows) == comparable(local)
-    assert {r["worker"] for r in rows}.isdisjoint({r["worker"] for r in local})
+    # walked by the cluster's worker processes (their pids, asked of each worker)
+    assert {int(r["worker"].rsplit(":", 1)[1]) for r in rows} <= dask_cluster.worker_pids()
 
 
 def test_resume_after_sigint_recomputes_nothing_done(dask_cluster, tmp_path):

@@ -152,7 +152,7 @@ def _client(client, scheduler: str | None, workers: int | None) -> Iterator:
             threads_per_worker=1,
             processes=True,
             dashboard_address=":0",  # any free port: never "8787 in use" warnings
-            silence_logs=logging.ERROR,
+            silence_logs=logging.CRITICAL,  # no worker tracebacks at shutdown
         ) as cluster,
         Client(cluster) as cl,
     ):

@@ -115,9 +115,10 @@ def plot_push_map(entries: list[dict], cap: float, path: Path, title: str = "") 
         ax.set_rmax(rmax)
         ax.set_title(label, fontsize=10)
         ax.tick_params(labelsize=8)
-    axes[0][0].legend(loc="lower left", bbox_to_anchor=(-0.25, -0.22), fontsize=8, ncol=1)
-    fig.suptitle(title or f"largest survivable push (N, 0.3 s), squares: >= cap {cap:g} N")
-    fig.tight_layout()
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=len(instants), fontsize=9)
+    fig.suptitle(title or f"largest survivable push (N), squares: at least the cap {cap:g} N")
+    fig.tight_layout(rect=(0, 0.07, 1, 0.95))
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
@@ -237,3 +238,21 @@ def standard_figures(table: Path, out: Path) -> list[Path]:
         written.append(write_text(out / f"{name}.json", json.dumps(data, indent=1) + "\n"))
         written.append(plot_heatmap(cells, x, y, value, out / f"{name}.png"))
     return written
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m centauro_gait.studies.figures DIR/study.parquet OUT``: the figures again."""
+    import sys
+
+    args = sys.argv[1:] if argv is None else argv
+    if len(args) != 2:
+        print("usage: python -m centauro_gait.studies.figures TABLE OUT_DIR", file=sys.stderr)
+        return 2
+    Path(args[1]).mkdir(parents=True, exist_ok=True)
+    for path in standard_figures(Path(args[0]), Path(args[1])):
+        print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
