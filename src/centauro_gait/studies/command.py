@@ -16,22 +16,45 @@ from pathlib import Path
 
 EXIT_OK, EXIT_LOST = 0, 1
 
+EPILOG = """exit status:
+  0    done (a fall is a row of the table, not an error)
+  1    some tasks lost (a worker died too often); the table holds the rest, --resume runs them
+  2    user mistake: bad study file, option, or a table of another study (one line naming it)
+  130  interrupted (SIGINT); every row done is in the table"""
+
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
     """Add ``sweep`` to ``subparsers`` (of ``argparse``); its ``func`` is :func:`run`."""
     p = subparsers.add_parser(
         "sweep",
         help="run a study (parameter sweep, random walks, push-recovery map) on Dask",
-        description=__doc__.split("\n\n")[0],
+        description="Walk every case of a study file as Dask tasks (an embedded LocalCluster,\n"
+        "or an existing cluster with --scheduler) and write DIR/study.parquet, one row\n"
+        "per walk (docs/studies.md).",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("study", metavar="STUDY.toml", help="study file (docs/studies.md)")
-    p.add_argument("--out", required=True, help="output directory: DIR/study.parquet, figures")
     p.add_argument(
-        "--workers", type=int, default=None, help="worker processes of the local cluster (cores)"
+        "--out", required=True, metavar="DIR", help="output directory: DIR/study.parquet, figures"
     )
-    p.add_argument("--scheduler", default=None, help="address of a Dask scheduler (tcp://h:p)")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        metavar="N",
+        help="worker processes of the local cluster (cores)",
+    )
+    p.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="address of a Dask scheduler (tcp://h:p)",
+    )
     p.add_argument("--resume", action="store_true", help="keep the rows of DIR/study.parquet")
-    p.add_argument("--retries", type=int, default=2, help="extra tries of a failing task")
+    p.add_argument(
+        "--retries", type=int, default=2, metavar="R", help="extra tries of a failing task"
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     p.add_argument("--no-plots", action="store_true", help="no figures")
     p.set_defaults(func=run)
