@@ -4,9 +4,10 @@ a local Dask run of it, and a Dask cluster of separate processes on 127.0.0.1.""
 from __future__ import annotations
 
 import pytest
-from study_helpers import SMOKE, DaskProcesses
 
 from centauro_gait.studies.study import load_study
+
+from .study_helpers import SMOKE, DaskProcesses
 
 
 @pytest.fixture(scope="session")

@@ -7,11 +7,12 @@ import signal
 import time
 
 import pyarrow.parquet as pq
-from study_helpers import SMOKE, comparable, sweep
 
 from centauro_gait.studies.execute import run_study
 from centauro_gait.studies.study import load_study
 from centauro_gait.studies.tasks import case_spec
+
+from .study_helpers import SMOKE, comparable, sweep
 
 #: 12 walks of 8 s (about 1 s each): long enough to be interrupted half-way.
 LONG = """

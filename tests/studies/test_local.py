@@ -5,13 +5,14 @@ from __future__ import annotations
 import json
 
 import pyarrow.parquet as pq
-from study_helpers import SMOKE, comparable
 
 import centauro_gait
 from centauro_gait.studies.execute import run_study, searches
 from centauro_gait.studies.figures import standard_figures
 from centauro_gait.studies.study import study_from_text
 from centauro_gait.studies.tasks import EXIT_CLASSES, walk_row
+
+from .study_helpers import SMOKE, comparable
 
 PUSH = """
 [study]

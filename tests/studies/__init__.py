@@ -1,0 +1,1 @@
+"""Tests of centauro_gait.studies (a package, so its conftest is not the top-level one)."""
