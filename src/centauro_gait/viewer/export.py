@@ -1,0 +1,230 @@
+"""A self-contained HTML file of a walk: MeshCat's viewer, the meshes and the animation inline.
+
+The file needs no server and no network: MeshCat's JavaScript (``main.min.js``, ~0.85 MB)
+and every drawing command are embedded. Two things keep it small and make it testable:
+
+- **each mesh file once**: the robot uses 28 distinct STL files for its 45 visual
+  geometries (the four legs share theirs); each file is stored once (base64) and the
+  commands refer to it by index, resolved in the browser before MeshCat reads the command;
+- **a time in the address**: ``walk.html#t=1.5`` opens paused at 1.5 s of the animation
+  (the run's time minus that of the first frame), ``#t=1.5&robot=0`` hides the robot (the
+  markers stay); without a fragment the animation plays once from the start.
+"""
+
+from __future__ import annotations
+
+import base64
+import hashlib
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..runs.storage import write_text
+from .animation import DEFAULT_FPS, Source, load_view
+from .scene import ROBOT_NODE, RecordingWindow, draw_walk, import_meshcat
+
+#: Prefix of a mesh reference in a command (followed by the mesh's index).
+MESH_REF = "@mesh:"
+
+_HOOK = """
+function bytes(b64) {
+  var s = atob(b64), a = new Uint8Array(s.length);
+  for (var i = 0; i < s.length; i++) a[i] = s.charCodeAt(i);
+  return a;
+}
+var MESHES = MESH_DATA.map(function (m) {
+  var index = m[2] === "Uint16Array" ? new Uint16Array(bytes(m[1]).buffer)
+                                     : new Uint32Array(bytes(m[1]).buffer);
+  return {position: new Float32Array(bytes(m[0]).buffer), index: index, type: m[2]};
+});
+var _handle = viewer.handle_command.bind(viewer);
+viewer.handle_command = function (cmd) {
+  if (cmd.type === "set_object" && cmd.object && cmd.object.geometries) {
+    cmd.object.geometries.forEach(function (g) {
+      if (typeof g.data !== "string" || g.data.indexOf("MESH_REF") !== 0) return;
+      var m = MESHES[parseInt(g.data.slice(MESH_REF_LEN), 10)];
+      g.type = "BufferGeometry";
+      delete g.format;
+      g.data = {
+        attributes: {position: {itemSize: 3, type: "Float32Array", array: m.position,
+                                normalized: false}},
+        index: {itemSize: 1, type: m.type, array: m.index, normalized: false}
+      };
+    });
+  }
+  _handle(cmd);
+};
+function run(b64) { viewer.handle_command_bytearray(bytes(b64)); }
+"""
+
+_TIME = """
+(function () {
+  var p = new URLSearchParams(location.hash.slice(1) || location.search.slice(1));
+  if (p.get("robot") === "0") viewer.set_property(["meshcat", "ROBOT_NODE"], "visible", false);
+  if (!p.has("t")) return;
+  var t = parseFloat(p.get("t")), a = viewer.animator;
+  a.pause();
+  a.seek(t);
+  a.display_progress(t);
+  document.title = "t=" + t;
+})();
+"""
+
+_PAGE = """<!DOCTYPE html>
+<html>
+<head><meta charset="utf-8"><title>{title}</title>
+<style>body {{margin: 0;}} #meshcat-pane {{width: 100vw; height: 100vh; overflow: hidden;}}</style>
+</head>
+<body>
+<div id="meshcat-pane"></div>
+<script>{mainjs}</script>
+<script>
+var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
+var MESH_DATA = {meshes};
+{hook}
+{commands}
+{time}
+</script>
+</body>
+</html>
+"""
+
+
+@dataclass(frozen=True)
+class HtmlStats:
+    """What :func:`write_html` wrote.
+
+    Attributes:
+        path: The HTML file.
+        size: Its size (bytes).
+        n_frames: Frames of the animation. fps: Their rate (frames/s).
+        n_meshes: Distinct mesh files embedded. seconds: Wall time to build and write it (s).
+    """
+
+    path: Path
+    size: int
+    n_frames: int
+    fps: float
+    n_meshes: int
+    seconds: float
+
+
+def indexed_stl(raw: bytes) -> tuple[np.ndarray, np.ndarray] | None:
+    """(vertices (V, 3) float32, triangle indices (T, 3) uint16/uint32) of a binary STL with
+    shared vertices merged; None if ``raw`` is not a binary STL (then sent as it is)."""
+    if len(raw) < 84:
+        return None
+    n = int(np.frombuffer(raw, np.uint32, 1, 80)[0])
+    if len(raw) != 84 + 50 * n or n == 0:
+        return None
+    tri = np.frombuffer(raw, _STL_TRIANGLE, n, 84)
+    verts, inv = np.unique(tri["v"].reshape(-1, 3), axis=0, return_inverse=True)
+    dtype = np.uint16 if len(verts) < 2**16 else np.uint32
+    return verts.astype(np.float32), inv.reshape(-1, 3).astype(dtype)
+
+
+_STL_TRIANGLE = np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("attr", "<u2")])
+
+
+def _b64(arr: np.ndarray) -> str:
+    return base64.b64encode(
+        np.ascontiguousarray(arr).astype(arr.dtype.newbyteorder("<")).tobytes()
+    ).decode("ascii")
+
+
+def _dedupe_meshes(cmd: dict, index: dict[bytes, int], meshes: list) -> None:
+    """Replace each STL geometry of ``cmd`` by a reference into ``meshes`` (``index``: sha256
+    of a file's bytes → its position there); its materials are flat-shaded, like the STL's
+    per-face normals."""
+    if cmd.get("type") != "set_object":
+        return
+    obj = cmd.get("object", {})
+    for geom in obj.get("geometries", ()):
+        data = geom.get("data")
+        if (
+            geom.get("type") not in ("_meshfile", "_meshfile_geometry")
+            or geom.get("format") != "stl"
+        ):
+            continue
+        raw = bytes(getattr(data, "data", b""))  # umsgpack.Ext holding the file's bytes
+        key = hashlib.sha256(raw).digest()
+        if key not in index:
+            mesh = indexed_stl(raw)
+            if mesh is None:
+                continue
+            index[key] = len(meshes)
+            verts, faces = mesh
+            meshes.append(
+                [
+                    _b64(verts),
+                    _b64(faces),
+                    "Uint16Array" if faces.dtype == np.uint16 else "Uint32Array",
+                ]
+            )
+        geom["data"] = f"{MESH_REF}{index[key]}"
+        for mat in obj.get("materials", ()):
+            mat["flatShading"] = True
+
+
+def html_of_commands(commands: list[dict], title: str = "centauro_gait") -> tuple[str, int]:
+    """The HTML page replaying ``commands`` (lowered MeshCat commands, in order); and the
+    number of distinct meshes embedded."""
+    import umsgpack  # a dependency of meshcat
+
+    meshcat, _, _ = import_meshcat()
+    index: dict[bytes, int] = {}
+    meshes: list = []
+    lines = []
+    for cmd in commands:
+        _dedupe_meshes(cmd, index, meshes)
+        b64 = base64.b64encode(umsgpack.packb(cmd)).decode("ascii")
+        lines.append(f'run("{b64}");')
+    mainjs = (Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js").read_text()
+    hook = _HOOK.replace("MESH_REF_LEN", str(len(MESH_REF))).replace("MESH_REF", MESH_REF)
+    page = _PAGE.format(
+        title=title,
+        mainjs=mainjs.replace("</script>", "<\\/script>"),
+        meshes=json.dumps(meshes),
+        hook=hook,
+        commands="\n".join(lines),
+        time=_TIME.replace("ROBOT_NODE", ROBOT_NODE),
+    )
+    return page, len(meshes)
+
+
+def record_walk(run_dir: Path | str, source: Source = "joints", fps: float = DEFAULT_FPS):
+    """(commands, view data) of the walk in ``run_dir`` drawn without a MeshCat server."""
+    meshcat, _, _ = import_meshcat()
+    data = load_view(run_dir, source, fps)
+    window = RecordingWindow()
+    draw_walk(meshcat.Visualizer(window=window), data)
+    return window.commands, data
+
+
+def write_html(
+    run_dir: Path | str, out: Path | str, source: Source = "joints", fps: float = DEFAULT_FPS
+) -> HtmlStats:
+    """Write the self-contained HTML of the walk in ``run_dir`` to ``out`` (atomically:
+    a temporary file renamed); return what was written.
+
+    Raises:
+        RunFileError: a run file missing, corrupt or of another run.
+        ParameterError: ``fps``/``source`` out of range.
+    """
+    t0 = time.perf_counter()
+    commands, data = record_walk(run_dir, source, fps)
+    title = f"centauro_gait: {Path(run_dir).resolve().name} ({data.source})"
+    page, n_meshes = html_of_commands(commands, title)
+    out = Path(out)
+    write_text(out, page)
+    return HtmlStats(
+        path=out,
+        size=out.stat().st_size,
+        n_frames=data.n_frames,
+        fps=data.fps,
+        n_meshes=n_meshes,
+        seconds=time.perf_counter() - t0,
+    )
