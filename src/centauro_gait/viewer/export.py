@@ -8,7 +8,9 @@ and every drawing command are embedded. Two things keep it small and make it tes
   commands refer to it by index, resolved in the browser before MeshCat reads the command;
 - **a time in the address**: ``walk.html#t=1.5`` opens paused at 1.5 s of the animation
   (the run's time minus that of the first frame), ``#t=1.5&robot=0`` hides the robot (the
-  markers stay); without a fragment the animation plays once from the start.
+  markers stay); without a fragment the animation plays once from the start. The page's
+  ``centauroShow(t, robot)`` does the same from a script (it returns a Promise resolved once
+  the frame is drawn) and ``window.centauroReady`` is true once the scene is loaded.
 """
 
 from __future__ import annotations
@@ -61,15 +63,24 @@ function run(b64) { viewer.handle_command_bytearray(bytes(b64)); }
 """
 
 _TIME = """
+window.centauroShow = function (t, robot) {
+  viewer.set_property(["meshcat", "ROBOT_NODE"], "visible", robot !== false);
+  var a = viewer.animator;
+  if (t !== null && t !== undefined) {
+    a.pause();
+    a.seek(t);
+    a.display_progress(t);
+  }
+  viewer.set_dirty();
+  return new Promise(function (done) {
+    requestAnimationFrame(function () { requestAnimationFrame(function () { done(a.time); }); });
+  });
+};
 (function () {
   var p = new URLSearchParams(location.hash.slice(1) || location.search.slice(1));
-  if (p.get("robot") === "0") viewer.set_property(["meshcat", "ROBOT_NODE"], "visible", false);
-  if (!p.has("t")) return;
-  var t = parseFloat(p.get("t")), a = viewer.animator;
-  a.pause();
-  a.seek(t);
-  a.display_progress(t);
-  document.title = "t=" + t;
+  if (p.has("t") || p.get("robot") === "0")
+    centauroShow(p.has("t") ? parseFloat(p.get("t")) : null, p.get("robot") !== "0");
+  window.centauroReady = true;
 })();
 """
 
@@ -130,43 +141,42 @@ _STL_TRIANGLE = np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("attr", "<u2")
 
 
 def _b64(arr: np.ndarray) -> str:
-    return base64.b64encode(
-        np.ascontiguousarray(arr).astype(arr.dtype.newbyteorder("<")).tobytes()
-    ).decode("ascii")
+    """Base64 of the array's bytes, little-endian (JavaScript's typed arrays on every
+    platform that runs a browser)."""
+    return base64.b64encode(arr.astype(arr.dtype.newbyteorder("<")).tobytes()).decode("ascii")
 
 
-def _dedupe_meshes(cmd: dict, index: dict[bytes, int], meshes: list) -> None:
-    """Replace each STL geometry of ``cmd`` by a reference into ``meshes`` (``index``: sha256
-    of a file's bytes → its position there); its materials are flat-shaded, like the STL's
-    per-face normals."""
-    if cmd.get("type") != "set_object":
-        return
-    obj = cmd.get("object", {})
-    for geom in obj.get("geometries", ()):
-        data = geom.get("data")
-        if (
-            geom.get("type") not in ("_meshfile", "_meshfile_geometry")
-            or geom.get("format") != "stl"
-        ):
-            continue
-        raw = bytes(getattr(data, "data", b""))  # umsgpack.Ext holding the file's bytes
-        key = hashlib.sha256(raw).digest()
-        if key not in index:
-            mesh = indexed_stl(raw)
-            if mesh is None:
-                continue
-            index[key] = len(meshes)
-            verts, faces = mesh
-            meshes.append(
-                [
-                    _b64(verts),
-                    _b64(faces),
-                    "Uint16Array" if faces.dtype == np.uint16 else "Uint32Array",
-                ]
-            )
-        geom["data"] = f"{MESH_REF}{index[key]}"
-        for mat in obj.get("materials", ()):
-            mat["flatShading"] = True
+def _dedupe_meshes(cmd: dict, index: dict[bytes, int], meshes: list) -> dict:
+    """``cmd`` with each STL geometry replaced by a reference into ``meshes`` (``index``:
+    sha256 of a file's bytes → its position there) and its materials flat-shaded, like the
+    STL's per-face normals; ``cmd`` itself is left as it is."""
+    obj = cmd.get("object") if cmd.get("type") == "set_object" else None
+    if not obj or not any(_is_stl(g) for g in obj.get("geometries", ())):
+        return cmd
+    geoms = []
+    for geom in obj["geometries"]:
+        if _is_stl(geom):
+            raw = bytes(getattr(geom.get("data"), "data", b""))  # umsgpack.Ext of the file
+            key = hashlib.sha256(raw).digest()
+            if key not in index:
+                mesh = indexed_stl(raw)
+                if mesh is None:  # not a binary STL: as it is
+                    geoms.append(geom)
+                    continue
+                verts, faces = mesh
+                index[key] = len(meshes)
+                meshes.append([_b64(verts), _b64(faces), _TYPED[faces.dtype.type]])
+            geom = {**geom, "data": f"{MESH_REF}{index[key]}"}
+        geoms.append(geom)
+    mats = [{**m, "flatShading": True} for m in obj.get("materials", ())]
+    return {**cmd, "object": {**obj, "geometries": geoms, "materials": mats}}
+
+
+def _is_stl(geom: dict) -> bool:
+    return geom.get("type") in ("_meshfile", "_meshfile_geometry") and geom.get("format") == "stl"
+
+
+_TYPED = {np.uint16: "Uint16Array", np.uint32: "Uint32Array"}
 
 
 def html_of_commands(commands: list[dict], title: str = "centauro_gait") -> tuple[str, int]:
@@ -179,8 +189,7 @@ def html_of_commands(commands: list[dict], title: str = "centauro_gait") -> tupl
     meshes: list = []
     lines = []
     for cmd in commands:
-        _dedupe_meshes(cmd, index, meshes)
-        b64 = base64.b64encode(umsgpack.packb(cmd)).decode("ascii")
+        b64 = base64.b64encode(umsgpack.packb(_dedupe_meshes(cmd, index, meshes))).decode("ascii")
         lines.append(f'run("{b64}");')
     mainjs = (Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js").read_text()
     hook = _HOOK.replace("MESH_REF_LEN", str(len(MESH_REF))).replace("MESH_REF", MESH_REF)

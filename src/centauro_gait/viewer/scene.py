@@ -17,6 +17,7 @@ The time of the animation is the run's time minus that of the first frame (s).
 
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -63,20 +64,34 @@ class RecordingWindow:
 
 def robot_visualizer(vis) -> Any:
     """Pinocchio's ``MeshcatVisualizer`` of CENTAURO (visual meshes only) drawing into ``vis``."""
-    import pinocchio as pin
-    from pinocchio.visualize import MeshcatVisualizer
-
-    from ..wholebody.robot import find_centauro_description
-
-    base = find_centauro_description()
-    urdf = str(base / "urdf" / "centauro.urdf")
-    model, _, visual = pin.buildModelsFromUrdf(
-        urdf, str(base.parents[2]), pin.JointModelFreeFlyer()
-    )
+    try:
+        from pinocchio.visualize import MeshcatVisualizer
+    except ImportError:
+        raise CentauroGaitError(
+            "the viewer needs Pinocchio: pip install 'centauro-gait[viewer]'"
+        ) from None
+    model, visual = _models()
     viz = MeshcatVisualizer(model, None, visual)
     viz.initViewer(viewer=vis, open=False)
     viz.loadViewerModel(rootNodeName=ROBOT_NODE)
     return viz
+
+
+@lru_cache(maxsize=1)
+def _models() -> tuple[Any, Any]:
+    """(model, visual geometry model) of CENTAURO, built once per process (reading the 45
+    visual meshes takes ~4 s); read-only for their users."""
+    import pinocchio as pin
+
+    from ..wholebody.robot import find_centauro_description, load_robot
+
+    base = find_centauro_description()
+    urdf = str(base / "urdf" / "centauro.urdf")
+    model = load_robot().model
+    visual = pin.buildGeomFromUrdf(
+        model, urdf, pin.GeometryType.VISUAL, package_dirs=[str(base.parents[2])]
+    )
+    return model, visual
 
 
 def _disc(g, radius: float, thickness: float):
@@ -152,11 +167,17 @@ def build_animation(vis, viz, data: ViewData):
     return anim
 
 
+#: Camera position relative to the start of the walk (m, world: front left, above).
+CAMERA_OFFSET = (2.4, 1.8, 1.5)
+
+
 def set_camera(vis, data: ViewData) -> None:
-    """A camera looking at the start of the walk from the front left, above."""
-    x, y, z = data.com[0]
+    """The camera at :data:`CAMERA_OFFSET` from the first frame's ground point, looking at the
+    world origin (MeshCat's orbit target)."""
+    x, y, _ = data.com[0]
+    dx, dy, dz = CAMERA_OFFSET
     # MeshCat's camera lives in a y-up frame: (x, y, z)_world -> (x, z, -y)
-    vis["/Cameras/default/rotated/<object>"].set_property("position", [x + 2.2, z + 1.2, -y - 2.4])
+    vis["/Cameras/default/rotated/<object>"].set_property("position", [x + dx, dz, -(y + dy)])
 
 
 def draw_walk(vis, data: ViewData, play: bool = True) -> Any:
