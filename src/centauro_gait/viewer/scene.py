@@ -167,17 +167,32 @@ def build_animation(vis, viz, data: ViewData):
     return anim
 
 
-#: Camera position relative to the start of the walk (m, world: front left, above).
-CAMERA_OFFSET = (2.4, 1.8, 1.5)
+#: Direction of the camera from the centre of the walk (world: front left, above) and its
+#: distance: :data:`CAMERA_MIN_DISTANCE` or :data:`CAMERA_SPAN_FACTOR` times the walk's extent
+#: (the diagonal of the CoM path's box plus :data:`ROBOT_SIZE`), whichever is larger (m).
+CAMERA_DIRECTION = (0.62, 0.55, 0.45)
+CAMERA_MIN_DISTANCE, CAMERA_SPAN_FACTOR, ROBOT_SIZE = 3.0, 1.5, 1.0
+
+
+def walk_centre(data: ViewData) -> np.ndarray:
+    """Centre of the box of the CoM path in the plane (m)."""
+    xy = data.com_path[:, :2]
+    return 0.5 * (xy.min(axis=0) + xy.max(axis=0))
 
 
 def set_camera(vis, data: ViewData) -> None:
-    """The camera at :data:`CAMERA_OFFSET` from the first frame's ground point, looking at the
-    world origin (MeshCat's orbit target)."""
-    x, y, _ = data.com[0]
-    dx, dy, dz = CAMERA_OFFSET
+    """Centre the walk on MeshCat's orbit target (the world origin: the scene ``/meshcat`` is
+    shifted by minus :func:`walk_centre`, the axes hidden) and place the camera along
+    :data:`CAMERA_DIRECTION` far enough to see all of it."""
+    cx, cy = walk_centre(data)
+    vis.set_transform(_ground_pose(-cx, -cy, 0.0))
+    vis["/Axes"].set_property("visible", False)
+    xy = data.com_path[:, :2]
+    span = float(np.hypot(*(xy.max(axis=0) - xy.min(axis=0)))) + ROBOT_SIZE
+    d = max(CAMERA_MIN_DISTANCE, CAMERA_SPAN_FACTOR * span)
+    x, y, z = (d * np.asarray(CAMERA_DIRECTION) / np.linalg.norm(CAMERA_DIRECTION)).tolist()
     # MeshCat's camera lives in a y-up frame: (x, y, z)_world -> (x, z, -y)
-    vis["/Cameras/default/rotated/<object>"].set_property("position", [x + dx, dz, -(y + dy)])
+    vis["/Cameras/default/rotated/<object>"].set_property("position", [x, z, -y])
 
 
 def draw_walk(vis, data: ViewData, play: bool = True) -> Any:
