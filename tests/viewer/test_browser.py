@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from centauro_gait.exceptions import CentauroGaitError
 from centauro_gait.viewer.browser import Shot, find_browser, screenshots
 
 BROWSER = find_browser()
@@ -30,11 +31,14 @@ def _differing(a: np.ndarray, b: np.ndarray) -> float:
     return float((np.abs(a - b).max(axis=-1) > PIXEL_TOL).mean())
 
 
-@pytest.mark.skipif(
+needs_browser = pytest.mark.skipif(
     BROWSER is None,
     reason="no headless browser on PATH (chromium, chromium-browser, google-chrome): "
     "apt-get install -y chromium",
 )
+
+
+@needs_browser
 def test_html_renders_the_robot_and_changes_with_time(html, tmp_path):
     shots = [
         Shot(tmp_path / "t0.5.png", 0.5),
@@ -54,3 +58,12 @@ def test_html_renders_the_robot_and_changes_with_time(html, tmp_path):
     # the robot's pixels are dark (black and bronze parts) against the blue background
     mask = np.abs(early - no_robot).max(axis=-1) > PIXEL_TOL
     assert early[mask].mean() < no_robot[mask].mean()
+
+
+@needs_browser
+def test_a_page_that_fails_is_said(tmp_path):
+    page = tmp_path / "bad.html"
+    page.write_text("<html><body><script>throw new Error('no scene here');</script></body></html>")
+    with pytest.raises(CentauroGaitError, match="a script failed: Error: no scene here"):
+        screenshots(page, [Shot(tmp_path / "x.png", 0.0)], (64, 48))
+    assert not (tmp_path / "x.png").exists()

@@ -123,3 +123,22 @@ def test_write_html_is_atomic_and_small(html, recorded):
     assert html.size == html.path.stat().st_size < 6e6
     assert html.n_frames == recorded[1].n_frames
     assert sorted(p.name for p in html.path.parent.iterdir()) == ["walk.html"]  # no temporary
+
+
+def test_animation_arrays_expand_to_the_same_keys(recorded):
+    from centauro_gait.viewer.export import _compact_animation
+
+    cmd = next(c for c in recorded[0] if c["type"] == "set_animation")
+    arrays: list[str] = []
+    small = _compact_animation(cmd, arrays, {})
+    assert len(arrays) < 2 * sum(len(a["clip"]["tracks"]) for a in cmd["animations"])  # shared
+    for big, an in zip(cmd["animations"], small["animations"], strict=True):
+        for tr_big, tr in zip(big["clip"]["tracks"], an["clip"]["tracks"], strict=True):
+            if "keys" in tr:  # booleans kept as keys
+                assert tr == tr_big and tr["type"] == "boolean"
+                continue
+            times = np.frombuffer(base64.b64decode(arrays[tr["times"]]), "<f4")
+            vals = np.frombuffer(base64.b64decode(arrays[tr["values"]]), "<f4")
+            assert np.allclose(times, [k["time"] for k in tr_big["keys"]])
+            want = np.array([k["value"] for k in tr_big["keys"]])
+            assert np.allclose(vals.reshape(want.shape), want, atol=1e-6)

@@ -111,6 +111,7 @@ async def _take(ws_url: str, url: str, shots: list[Shot], size: tuple[int, int])
 
     conn = await websocket_connect(ws_url, max_message_size=256 * 2**20)
     ids = itertools.count(1)
+    errors: list[str] = []  # uncaught exceptions of the page
 
     async def call(method: str, **params):
         n = next(ids)
@@ -120,6 +121,9 @@ async def _take(ws_url: str, url: str, shots: list[Shot], size: tuple[int, int])
             if msg is None:
                 raise CentauroGaitError("the browser closed the DevTools connection")
             reply = json.loads(msg)
+            if reply.get("method") == "Runtime.exceptionThrown":
+                details = reply["params"]["exceptionDetails"]
+                errors.append(details.get("exception", {}).get("description") or details["text"])
             if reply.get("id") == n:
                 if "error" in reply:
                     raise CentauroGaitError(f"browser: {method}: {reply['error']}")
@@ -134,11 +138,13 @@ async def _take(ws_url: str, url: str, shots: list[Shot], size: tuple[int, int])
 
     await call("Emulation.setDeviceMetricsOverride", width=size[0], height=size[1],
                deviceScaleFactor=1, mobile=False)  # fmt: skip
+    await call("Runtime.enable")
     await call("Page.navigate", url=url)
     deadline = time.monotonic() + LOAD_TIMEOUT_S
     while not await evaluate("window.centauroReady === true"):
-        if time.monotonic() > deadline:
-            raise CentauroGaitError(f"{url} did not load within {LOAD_TIMEOUT_S:g} s")
+        if errors or time.monotonic() > deadline:  # an uncaught exception: it will not load
+            why = f"a script failed: {errors[0].splitlines()[0]}" if errors else "timed out"
+            raise CentauroGaitError(f"{url} did not load ({why})")
         await asyncio.sleep(0.1)
     for shot in shots:
         t = "null" if shot.t is None else repr(float(shot.t))

@@ -6,6 +6,9 @@ and every drawing command are embedded. Two things keep it small and make it tes
 - **each mesh file once**: the robot uses 28 distinct STL files for its 45 visual
   geometries (the four legs share theirs); each file is stored once (base64) and the
   commands refer to it by index, resolved in the browser before MeshCat reads the command;
+- **single-precision numbers, animation as arrays**: every float is stored as float32 (0.1 µm
+  at 1 m); each animation track is two float32 arrays (times, values; the frame times,
+  common to every track, once), expanded into MeshCat's keys in the browser;
 - **a time in the address**: ``walk.html#t=1.5`` opens paused at 1.5 s of the animation
   (the run's time minus that of the first frame), ``#t=1.5&robot=0`` hides the robot (the
   markers stay); without a fragment the animation plays once from the start. The page's
@@ -42,6 +45,7 @@ var MESHES = MESH_DATA.map(function (m) {
                                      : new Uint32Array(bytes(m[1]).buffer);
   return {position: new Float32Array(bytes(m[0]).buffer), index: index, type: m[2]};
 });
+var ARRAYS = ARRAY_DATA.map(function (b) { return new Float32Array(bytes(b).buffer); });
 var _handle = viewer.handle_command.bind(viewer);
 viewer.handle_command = function (cmd) {
   if (cmd.type === "set_object" && cmd.object && cmd.object.geometries) {
@@ -57,6 +61,16 @@ viewer.handle_command = function (cmd) {
       };
     });
   }
+  if (cmd.type === "set_animation") cmd.animations.forEach(function (an) {
+    an.clip.tracks.forEach(function (tr) {
+      if (tr.times === undefined) return;
+      var times = ARRAYS[tr.times], vals = ARRAYS[tr.values], n = tr.size, keys = [];
+      for (var i = 0; i < times.length; i++)
+        keys.push({time: times[i], value: Array.from(vals.subarray(i * n, (i + 1) * n))});
+      tr.keys = keys;
+      delete tr.times; delete tr.values; delete tr.size;  // three.js reads them if present
+    });
+  });
   _handle(cmd);
 };
 function run(b64) { viewer.handle_command_bytearray(bytes(b64)); }
@@ -95,6 +109,7 @@ _PAGE = """<!DOCTYPE html>
 <script>
 var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
 var MESH_DATA = {meshes};
+var ARRAY_DATA = {arrays};
 {hook}
 {commands}
 {time}
@@ -179,6 +194,35 @@ def _is_stl(geom: dict) -> bool:
 _TYPED = {np.uint16: "Uint16Array", np.uint32: "Uint32Array"}
 
 
+def _compact_animation(cmd: dict, arrays: list[str], index: dict[str, int]) -> dict:
+    """``cmd`` (a ``set_animation``) with each numeric track's keys replaced by two float32
+    arrays in ``arrays`` (times, values; a repeated array stored once, ``index``: its base64 →
+    position), expanded back into keys in the browser; ``cmd`` itself is left as it is."""
+    if cmd.get("type") != "set_animation":
+        return cmd
+
+    def ref(values) -> int:
+        b64 = _b64(np.asarray(values, dtype=np.float32).ravel())
+        if b64 not in index:
+            index[b64] = len(arrays)
+            arrays.append(b64)
+        return index[b64]
+
+    anims = []
+    for an in cmd["animations"]:
+        tracks = []
+        for tr in an["clip"]["tracks"]:
+            vals = [k["value"] for k in tr["keys"]]
+            if not vals or not all(isinstance(v, list) and len(v) == len(vals[0]) for v in vals):
+                tracks.append(tr)  # booleans (visibility) stay as keys
+                continue
+            times = [k["time"] for k in tr["keys"]]
+            tracks.append({"name": tr["name"], "type": tr["type"], "times": ref(times),
+                           "values": ref(vals), "size": len(vals[0])})  # fmt: skip
+        anims.append({**an, "clip": {**an["clip"], "tracks": tracks}})
+    return {**cmd, "animations": anims}
+
+
 def html_of_commands(commands: list[dict], title: str = "centauro_gait") -> tuple[str, int]:
     """The HTML page replaying ``commands`` (lowered MeshCat commands, in order); and the
     number of distinct meshes embedded."""
@@ -187,9 +231,13 @@ def html_of_commands(commands: list[dict], title: str = "centauro_gait") -> tupl
     meshcat, _, _ = import_meshcat()
     index: dict[bytes, int] = {}
     meshes: list = []
+    arrays: list[str] = []
+    array_index: dict[str, int] = {}
     lines = []
     for cmd in commands:
-        b64 = base64.b64encode(umsgpack.packb(_dedupe_meshes(cmd, index, meshes))).decode("ascii")
+        cmd = _compact_animation(_dedupe_meshes(cmd, index, meshes), arrays, array_index)
+        packed = umsgpack.packb(cmd, force_float_precision="single")
+        b64 = base64.b64encode(packed).decode("ascii")
         lines.append(f'run("{b64}");')
     mainjs = (Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js").read_text()
     hook = _HOOK.replace("MESH_REF_LEN", str(len(MESH_REF))).replace("MESH_REF", MESH_REF)
@@ -197,6 +245,7 @@ def html_of_commands(commands: list[dict], title: str = "centauro_gait") -> tupl
         title=title,
         mainjs=mainjs.replace("</script>", "<\\/script>"),
         meshes=json.dumps(meshes),
+        arrays=json.dumps(arrays),
         hook=hook,
         commands="\n".join(lines),
         time=_TIME.replace("ROBOT_NODE", ROBOT_NODE),

@@ -171,7 +171,7 @@ def build_animation(vis, viz, data: ViewData):
 #: distance: :data:`CAMERA_MIN_DISTANCE` or :data:`CAMERA_SPAN_FACTOR` times the walk's extent
 #: (the diagonal of the CoM path's box plus :data:`ROBOT_SIZE`), whichever is larger (m).
 CAMERA_DIRECTION = (0.62, 0.55, 0.45)
-CAMERA_MIN_DISTANCE, CAMERA_SPAN_FACTOR, ROBOT_SIZE = 3.0, 1.5, 1.0
+CAMERA_MIN_DISTANCE, CAMERA_SPAN_FACTOR, ROBOT_SIZE = 3.0, 1.15, 1.0
 
 
 def walk_centre(data: ViewData) -> np.ndarray:
