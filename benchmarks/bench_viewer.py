@@ -4,7 +4,8 @@
     python benchmarks/bench_viewer.py results/report [--json docs/data/viewer.json]
         [--png docs/img/viewer.png] [--html FILE] [--fps 5 10 25]
 
-For each frame rate: writes the HTML of the run (``centauro_gait.viewer.export.write_html``)
+Times the reading of the robot's visual meshes (once per process); then for each frame
+rate writes the HTML of the run (``centauro_gait.viewer.export.write_html``)
 and records its size, the wall time, the frames and where the bytes go (MeshCat's JavaScript,
 the meshes, the animation, the other commands). The first rate's HTML is kept (``--html``)
 and photographed in headless Chromium at two times, side by side (``--png``). Also says what
@@ -80,6 +81,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--fps", type=float, nargs="+", default=[10.0, 5.0, 25.0])
     args = ap.parse_args(argv)
     summary = json.loads((args.run_dir / "summary.json").read_text())
+    t0 = time.perf_counter()
+    _models()  # the robot model and its 45 visual geometries, read once per process
+    model_s = time.perf_counter() - t0
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for i, fps in enumerate(args.fps):
@@ -97,6 +101,7 @@ def main(argv: list[str] | None = None) -> int:
         "run": {"scenario": summary.get("scenario"), "duration": summary.get("duration")},
         "html": rows,
         "static_html_meshes_bytes": static_html_meshes(),
+        "model_seconds": model_s,
         "screenshot": {
             "png": str(args.png),
             "times": list(SHOT_TIMES),
