@@ -142,3 +142,18 @@ def test_animation_arrays_expand_to_the_same_keys(recorded):
             assert np.allclose(times, [k["time"] for k in tr_big["keys"]])
             want = np.array([k["value"] for k in tr_big["keys"]])
             assert np.allclose(vals.reshape(want.shape), want, atol=1e-6)
+
+
+def test_source_sim_shows_the_simulated_robot(run_dir, tmp_path):
+    from viewer_run import write_sim_file
+
+    d = tmp_path / "sim_run"
+    d.mkdir()
+    for p in run_dir.iterdir():
+        (d / p.name).write_bytes(p.read_bytes())
+    write_sim_file(d, n_fell=150)  # fell at 1.49 s
+    joints, sim = load_view(d, "joints"), load_view(d, "sim")
+    assert sim.source == "sim" and sim.times[-1] == pytest.approx(1.49)
+    assert sim.n_frames == 16 and joints.n_frames == 31
+    assert np.allclose(sim.q[:, 2], joints.q[: sim.n_frames, 2] - 0.05)
+    assert np.allclose(sim.com[:, 2], joints.com[: sim.n_frames, 2] - 0.05)

@@ -54,3 +54,25 @@ def write_run(d):
     write_joints(d, synthetic_joints(traj, run.id))
     add_files(d, run.id, ["joints.npz", "joints.csv"])
     return d
+
+
+def write_sim_file(d, n_fell: int | None = None):
+    """A ``sim.npz`` of the run in ``d``: the joints' configurations, the base dropped by
+    5 cm (so that it differs from ``joints.npz``), cut after ``n_fell`` samples if given."""
+    from centauro_gait.runs.joints import read_joints
+    from centauro_gait.runs.sim import SimFile, write_sim
+
+    j = read_joints(d)
+    n = j.n_samples if n_fell is None else n_fell
+    q = j.q[:n].copy()
+    q[:, 2] -= 0.05
+    z = np.zeros
+    nan = np.full((n, 4, 3), np.nan)
+    sim = SimFile(
+        t=j.t[:n], base_pos=q[:, :3], base_quat=q[:, 3:7], com=j.com[:n] - [0, 0, 0.05],
+        contact_forces=z((n, 4, 3)), contact=np.ones((n, 4), bool), q=q, contact_pos=nan,
+        wheel_pos=z((n, 4, 3)), tau=z((n, len(j.joint_names) - 1)), cop=z((n, 2)),
+        com_ref=j.com_ref[:n], slide_vel=z((n, 4, 3)), run_id=j.run_id,
+    )  # fmt: skip
+    write_sim(d, sim, {"duration_simulated": float(j.t[n - 1])})
+    return d
