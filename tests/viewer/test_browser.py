@@ -10,9 +10,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import viewer_run  # the run directory and the fixtures of the viewer tests
 
 from centauro_gait.exceptions import CentauroGaitError
 from centauro_gait.viewer.browser import Shot, find_browser, screenshots
+
+html = viewer_run.html
+run_dir = viewer_run.run_dir  # html needs it
 
 BROWSER = find_browser()
 SIZE = (480, 360)  # px

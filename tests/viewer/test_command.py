@@ -13,6 +13,9 @@ import urllib.request
 from pathlib import Path
 
 import pytest
+import viewer_run  # the run directory and the fixtures of the viewer tests
+
+run_dir = viewer_run.run_dir
 
 SRC = str(Path(__file__).resolve().parents[2] / "src")
 

@@ -8,8 +8,7 @@ import re
 
 import numpy as np
 import pytest
-import umsgpack
-from viewer_run import write_run
+import viewer_run  # the run directory and the fixtures of the viewer tests
 
 from centauro_gait.exceptions import ParameterError, RunFileError
 from centauro_gait.runs.trajectory import read_trajectory
@@ -20,6 +19,10 @@ from centauro_gait.viewer.animation import (
 )
 from centauro_gait.viewer.export import html_of_commands, indexed_stl
 from centauro_gait.viewer.scene import _models
+
+html = viewer_run.html
+recorded = viewer_run.recorded
+run_dir = viewer_run.run_dir
 
 
 def test_frame_indices_tick_at_fps_and_keep_both_ends():
@@ -66,7 +69,9 @@ def test_load_view_samples_joints_at_fps(run_dir):
 
 
 def test_stale_joints_file_is_refused(run_dir, tmp_path):
-    other = write_run(tmp_path / "other")  # a second run; copy its joints into a copy of ours
+    other = viewer_run.write_run(
+        tmp_path / "other"
+    )  # a second run; copy its joints into a copy of ours
     d = tmp_path / "mixed"
     d.mkdir()
     for name in ("trajectory.npz", "summary.json"):
@@ -88,6 +93,8 @@ def test_indexed_stl_keeps_the_triangles():
 
 
 def test_html_holds_each_mesh_once_and_every_marker(recorded):
+    import umsgpack  # meshcat's
+
     commands, data = recorded
     paths = [c["path"] for c in commands if c["type"] == "set_object"]
     assert sum(p.startswith("/meshcat/centauro/visuals/") for p in paths) == 45
@@ -145,13 +152,11 @@ def test_animation_arrays_expand_to_the_same_keys(recorded):
 
 
 def test_source_sim_shows_the_simulated_robot(run_dir, tmp_path):
-    from viewer_run import write_sim_file
-
     d = tmp_path / "sim_run"
     d.mkdir()
     for p in run_dir.iterdir():
         (d / p.name).write_bytes(p.read_bytes())
-    write_sim_file(d, n_fell=150)  # fell at 1.49 s
+    viewer_run.write_sim_file(d, n_fell=150)  # fell at 1.49 s
     joints, sim = load_view(d, "joints"), load_view(d, "sim")
     assert sim.source == "sim" and sim.times[-1] == pytest.approx(1.49)
     assert sim.n_frames == 16 and joints.n_frames == 31

@@ -1,4 +1,6 @@
-"""A small run directory for the viewer tests, written with the library's own writers.
+"""A small run directory for the viewer tests, written with the library's own writers, and
+the fixtures of the viewer tests (imported by each test module: a ``conftest.py`` here would
+shadow the ``conftest`` that other test directories import by name).
 
 A 3 s scripted crawl (``trajectory.npz`` and ``summary.json`` with its manifest) and a
 ``joints.npz`` of the same run at 100 Hz whose base follows the planned CoM and whose hip
@@ -76,3 +78,37 @@ def write_sim_file(d, n_fell: int | None = None):
     )  # fmt: skip
     write_sim(d, sim, {"duration_simulated": float(j.t[n - 1])})
     return d
+
+
+_CACHE: dict[str, object] = {}
+
+
+def _once(name: str, make):
+    """``make()`` the first time ``name`` is asked for in this session, its value after."""
+    if name not in _CACHE:
+        _CACHE[name] = make()
+    return _CACHE[name]
+
+
+@pytest.fixture(scope="session")
+def run_dir(tmp_path_factory):
+    """A small run directory (trajectory, summary, joints) shared by the viewer tests."""
+    return _once("run_dir", lambda: write_run(tmp_path_factory.mktemp("viewer_run")))
+
+
+@pytest.fixture(scope="session")
+def recorded(run_dir):
+    """(MeshCat commands, view data) of the run, drawn without a server."""
+    from centauro_gait.viewer.export import record_walk
+
+    return _once("recorded", lambda: record_walk(run_dir))
+
+
+@pytest.fixture(scope="session")
+def html(run_dir, tmp_path_factory):
+    """The HTML of the run, written by ``write_html`` into a directory of its own."""
+    from centauro_gait.viewer.export import write_html
+
+    return _once(
+        "html", lambda: write_html(run_dir, tmp_path_factory.mktemp("viewer_html") / "walk.html")
+    )

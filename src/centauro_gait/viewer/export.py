@@ -1,11 +1,13 @@
 """A self-contained HTML file of a walk: MeshCat's viewer, the meshes and the animation inline.
 
 The file needs no server and no network: MeshCat's JavaScript (``main.min.js``, ~0.85 MB)
-and every drawing command are embedded. Two things keep it small and make it testable:
+and every drawing command are embedded. What keeps it small and makes it testable:
 
-- **each mesh file once**: the robot uses 28 distinct STL files for its 45 visual
-  geometries (the four legs share theirs); each file is stored once (base64) and the
-  commands refer to it by index, resolved in the browser before MeshCat reads the command;
+- **each mesh once, indexed**: the robot's 45 visual geometries use 19 distinct STL files
+  (the four legs share theirs); each is stored once, as an indexed triangle list (shared
+  vertices merged, float32 positions, uint16/uint32 indices, ~4x smaller than the STL), and
+  the commands refer to it by index, rebuilt in the browser before MeshCat reads the command
+  (flat-shaded, like the STL's per-face normals);
 - **single-precision numbers, animation as arrays**: every float is stored as float32 (0.1 µm
   at 1 m); each animation track is two float32 arrays (times, values; the frame times,
   common to every track, once), expanded into MeshCat's keys in the browser;
