@@ -29,7 +29,7 @@ import numpy as np
 
 from centauro_gait.viewer.browser import Shot, find_browser, screenshots
 from centauro_gait.viewer.export import write_html
-from centauro_gait.viewer.scene import _models
+from centauro_gait.viewer.scene import robot_models
 
 SHOT_TIMES = (8.0, 30.0)  # s: walking forward, walking left (the report scenario)
 SHOT_SIZE = (800, 600)  # px, each
@@ -59,7 +59,7 @@ def static_html_meshes() -> int:
     """Bytes of the meshes as MeshCat's static_html would store them: every geometry's STL
     file, base64 (4/3 of its size)."""
     paths = [
-        g.meshPath for g in _models()[1].geometryObjects if g.meshPath.lower().endswith(".stl")
+        g.meshPath for g in robot_models()[1].geometryObjects if g.meshPath.lower().endswith(".stl")
     ]
     return int(sum(4 * ((Path(p).stat().st_size + 2) // 3) for p in paths))
 
@@ -82,7 +82,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     summary = json.loads((args.run_dir / "summary.json").read_text())
     t0 = time.perf_counter()
-    _models()  # the robot model and its 45 visual geometries, read once per process
+    robot_models()  # the robot model and its 45 visual geometries, read once per process
     model_s = time.perf_counter() - t0
     rows = []
     with tempfile.TemporaryDirectory() as tmp:

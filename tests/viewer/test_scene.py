@@ -18,7 +18,7 @@ from centauro_gait.viewer.animation import (
     support_polygons,
 )
 from centauro_gait.viewer.export import html_of_commands, indexed_stl
-from centauro_gait.viewer.scene import _models
+from centauro_gait.viewer.scene import robot_models
 
 html = viewer_run.html
 recorded = viewer_run.recorded
@@ -108,7 +108,9 @@ def test_html_holds_each_mesh_once_and_every_marker(recorded):
     n_keys = {len(tr["keys"]) for tr in clips["/meshcat/walk/com"]["tracks"]}
     assert n_keys == {data.n_frames}
     page, n_meshes = html_of_commands(commands)
-    stl = [g.meshPath for g in _models()[1].geometryObjects if g.meshPath.lower().endswith(".stl")]
+    stl = [
+        g.meshPath for g in robot_models()[1].geometryObjects if g.meshPath.lower().endswith(".stl")
+    ]
     assert len(stl) == 43 and len(set(stl)) == 19  # of the 45 visual geometries (2 boxes)
     meshes = json.loads(re.search(r"var MESH_DATA = (\[.*?\]);\n", page).group(1))
     assert len(meshes) == n_meshes == len(set(stl))

@@ -23,9 +23,11 @@ from .animation import DEFAULT_FPS, FPS_RANGE, SOURCES, check_fps
 HELP = "show the walk in DIR in 3-D in the browser (MeshCat), or write it as one HTML file"
 
 
-def add_parser(subparsers) -> argparse.ArgumentParser:
-    """Add the ``view`` command to ``subparsers`` (of ``argparse``); return its parser."""
-    p = subparsers.add_parser("view", help=HELP, description=__doc__.split("\n\n")[1])
+def add_parser(subparsers, **kwargs) -> argparse.ArgumentParser:
+    """Add the ``view`` command to ``subparsers`` (of ``argparse``; ``kwargs`` go to its
+    ``add_parser``, e.g. ``epilog``); return its parser."""
+    kwargs.setdefault("description", __doc__.split("\n\n")[1])
+    p = subparsers.add_parser("view", help=HELP, **kwargs)
     p.add_argument("dir", help="run directory with trajectory.npz and joints.npz (or sim.npz)")
     p.add_argument(
         "--html",

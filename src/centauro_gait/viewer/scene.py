@@ -70,7 +70,7 @@ def robot_visualizer(vis) -> Any:
         raise CentauroGaitError(
             "the viewer needs Pinocchio: pip install 'centauro-gait[viewer]'"
         ) from None
-    model, visual = _models()
+    model, visual = robot_models()
     viz = MeshcatVisualizer(model, None, visual)
     viz.initViewer(viewer=vis, open=False)
     viz.loadViewerModel(rootNodeName=ROBOT_NODE)
@@ -78,7 +78,7 @@ def robot_visualizer(vis) -> Any:
 
 
 @lru_cache(maxsize=1)
-def _models() -> tuple[Any, Any]:
+def robot_models() -> tuple[Any, Any]:
     """(model, visual geometry model) of CENTAURO, built once per process (reading the 45
     visual meshes takes ~4 s); read-only for their users."""
     import pinocchio as pin
