@@ -23,6 +23,7 @@ EXIT_OK, EXIT_USER, EXIT_FALL, EXIT_SOLVER, EXIT_INTERRUPTED = 0, 2, 3, 4, 130
 
 EXIT_CODES = """exit status:
   0    done
+  1    sweep: some tasks lost (a worker died too often); --resume runs them
   2    user mistake: bad option, scenario, parameter or run file (one line naming it), a
        directory another centauro-gait is writing (DIR/.lock)
   3    fall: the walk (or the simulated robot) would fall; the files hold the motion up to it
@@ -364,6 +365,11 @@ def build_parser() -> argparse.ArgumentParser:
     sim.set_defaults(func=_simulate)
     scen = sub.add_parser("scenarios", help="list the built-in scenarios")
     scen.set_defaults(func=_scenarios)
+    from .studies.command import add_parser as add_sweep_parser
+    from .viewer.command import add_parser as add_view_parser
+
+    add_view_parser(sub, epilog=EXIT_CODES, formatter_class=fmt)
+    add_sweep_parser(sub)
     return parser
 
 
