@@ -80,6 +80,11 @@ def _walk(args: argparse.Namespace) -> int:
 
         resolve_solver(args.solver)
         scenario = load_scenario(args.scenario)
+        if scenario.turns and (args.ik or args.physics):  # issue 18: no base-yaw task in the IK
+            raise ParameterError(
+                f"scenario {scenario.name!r} turns (a yaw rate or a path): --ik and --physics "
+                "follow straight walks only for now; walk it without them"
+            )
         if args.physics:
             return _walk_physics(args, out, scenario)
         fast = False if args.naive else None

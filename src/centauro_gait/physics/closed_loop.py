@@ -132,6 +132,11 @@ class ClosedLoop:
         self.grace = int(round(sim.slip_grace / self.tick))
         self.n_acc = max(1, int(round(sim.acc_window / self.tick)))
         self.Cz = zmp_matrix(params.omega)
+        if scenario.turns:  # the online IK has no base-yaw task yet (issue 18)
+            raise ParameterError(
+                f"scenario {scenario.name!r} turns (a yaw rate or a path): walk --physics plays "
+                "straight walks only for now"
+            )
         self.rows: dict[str, list] = {k: [] for k in ROW_KEYS}
         self.t_ik, self.t_wbid, self.t_mj, self.t_tick, self.t_mpc = [], [], [], [], []
         self.qp_size = (0, 0, 0)
@@ -220,6 +225,7 @@ class ClosedLoop:
         r["zmp"].append(self.Cz @ x)
         r["cmd"].append(np.array([v[0], v[1], 0.0]))
         r["v_ref"].append(plan.v_ref)
+        r["yaw"].append(0.0 if plan.yaw is None else float(plan.yaw[0]))
         r["feet"].append(feet)
         r["stance"].append(stance)
         r["mpc_time"].append(plan.setup_time + plan.solve_time)

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..exceptions import ParameterError
+from ..exceptions import IKError, ParameterError
 from ..planning.params import Params
 from ..runs import manifest
 from ..runs.joints import JointTrajectory, write_joints
@@ -194,6 +194,11 @@ def run_ik(
     robot: Robot | None = None,
 ) -> IKResult:
     """IK transfer of an in-memory trajectory (no files written)."""
+    if traj.yaw is not None and np.any(traj.yaw != 0.0):  # issue 18: no base-yaw task yet
+        raise IKError(
+            "this walk turns (trajectory yaw is not 0): the whole-body IK follows straight walks "
+            "only for now (no base-yaw task)"
+        )
     tr = prepare(traj, params, rate, lift_height, max_time, ik_params, robot)
     res = track(tr.ik, tr.refs, tr.q0, mode, progress)
     res.stance_check = tr.stance_check
