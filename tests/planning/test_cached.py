@@ -11,6 +11,7 @@ from centauro_gait.cli import build_parser
 from centauro_gait.planning.cart_table import discretize, push_increment
 from centauro_gait.planning.phase import build_phase
 from centauro_gait.planning.phase_cache import PhaseCache, structure_key
+from centauro_gait.planning.planner import clip_velocity
 from centauro_gait.planning.solve.cached import CachedQPSolver
 from centauro_gait.scenario import Push, Scenario, Segment
 from conftest import random_segments
@@ -109,6 +110,47 @@ def test_fast_path_with_a_small_cache_gives_the_reference_plan():
         assert dev < 1e-6, f"step {k}: CoM/ZMP/foothold deviation {dev:.2e}"
     c = fast.strategy.current
     assert len(c.structures._cache) == 4 and c.misses > 100 and c.hits > 0
+
+
+@pytest.mark.parametrize(
+    "params",
+    [{}, {"support": "point", "partition": "left-right", "alpha": 0.6}, {"partition": "adaptive"}],
+    ids=["default", "point-left-right", "adaptive-cost"],
+)
+def test_prefetch_keeps_the_plan_and_takes_the_builds_out_of_the_step(params):
+    """A planner calling ``CachedStrategy.prefetch`` after every step: its plans are the plain
+    fast path's (bit for bit: the same builds, done earlier) and the reference's (1e-6 m); a
+    step whose reference equals the last one never builds a structure, only a change of
+    reference (which prefetch cannot foresee) leaves builds to the step."""
+    sc = _scenario(duration=12.0, turn=6.0, **params)
+    p = sc.make_params()
+    ref = WalkingMPC(p, fast=False, solver_settings=TIGHT)
+    plain, pre = WalkingMPC(p, fast=True), WalkingMPC(p, fast=True)
+    A, B = discretize(p.dt)
+    x, v_last, step_builds, changes = np.zeros(6), None, 0, 0
+    for k in range(int(round(sc.duration / p.dt))):
+        t = k * p.dt
+        v = sc.v_ref(t)
+        pa, pb = ref.step(x, v), plain.step(x, v)
+        before = sum(s.misses for s in pre.strategy.solvers.values())
+        pc = pre.step(x, v)
+        built = sum(s.misses for s in pre.strategy.solvers.values()) - before
+        if v_last is not None and np.array_equal(pc.v_ref, v_last):
+            assert built == 0, f"step {k}: a structure built in the step despite prefetch"
+        else:
+            step_builds, changes = step_builds + built, changes + 1
+        assert _global_dev(pa, pc) < 1e-6, f"step {k}: prefetching planner vs reference"
+        for f in ("com", "zmp", "footholds"):
+            np.testing.assert_array_equal(getattr(pc, f), getattr(pb, f), err_msg=f"step {k}")
+        v = clip_velocity(np.asarray(v, dtype=float), p)  # as step clips it
+        pre.strategy.prefetch(pre.gait, pre.t, v, pre.partition, pc, pre.feet)
+        v_last = v
+        x = A @ x + B @ pa.jerk[0] + push_increment(sc.push_force(t, t + p.dt) / p.mass, p.dt)
+    info, plain_info = pre.strategy.cache_info(), plain.strategy.cache_info()
+    assert info["misses"] == step_builds and 0 < changes < 10
+    # the same structures were built, most of them in idle time
+    assert info["misses"] + info["prefetched"] >= plain_info["misses"]
+    assert info["prefetched"] > 10 * info["misses"]
 
 
 def _canonical_rows(C, lo, hi) -> np.ndarray:

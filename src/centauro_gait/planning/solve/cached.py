@@ -84,6 +84,7 @@ class CachedQPSolver:
         self.zero_f = np.zeros(self.n - 6)
         self._lam: np.ndarray | None = None
         self._geom: tuple | None = None  # (feet key, SupportGeometry, polygons {mask: (N, d)})
+        self._geom_next: tuple | None = None  # the same for the feet ``prefetch`` predicted
         self._solved_feet: bytes | None = None
         self._Mz = np.empty((0, self.n - 6))  # rows handed to DAQP (grown on demand)
         self._Mb = np.empty((0, 6))
@@ -118,15 +119,39 @@ class CachedQPSolver:
 
     def _feet_data(self, st: Structure, feet: np.ndarray) -> tuple[bytes, SupportGeometry, dict]:
         """Support geometry and point polygons of the current feet (new at touchdowns only)."""
+        self._geom = self._geometry(st, feet, self._geom)
+        return self._geom
+
+    def _geometry(self, st: Structure, feet: np.ndarray, current: tuple | None) -> tuple:
+        """``current`` if it holds ``feet`` (else the prefetched or a new entry), with the
+        polygons of ``st`` added."""
         pairs = st.pairs
         key = feet.tobytes() + pairs.tobytes()
-        if self._geom is None or self._geom[0] != key:
-            self._geom = (key, support_geometry(self.params, pairs, feet), {})
-        polys = self._geom[2]
+        if current is None or current[0] != key:
+            nxt = self._geom_next
+            if nxt is not None and nxt[0] == key:
+                current = nxt
+            else:
+                current = (key, support_geometry(self.params, pairs, feet), {})
+        polys = current[2]
         for mask in st.pt_uniq:
             if mask not in polys:
                 polys[mask] = polygon_halfplanes(feet[mask_legs(mask)], self.params.zmp_margin)
-        return self._geom
+        return current
+
+    def prefetch(self, phase: GaitPhase, key: tuple, template=None, feet=None) -> bool:
+        """Idle-time work for a coming iteration with ``phase`` (and the current feet
+        ``feet``, when given): its structure, its gradient maps and the feet's support
+        geometry and polygons, built now so that :meth:`solve` finds them. Changes no
+        solver state a plan depends on (warm start, last solution). True: a structure was
+        built."""
+        st, hit = self.structures.get(phase, key, prefetch=True)
+        self._template_maps(st, phase, template)
+        if feet is not None:
+            feet = np.ascontiguousarray(feet, dtype=float)
+            cur = self._geom if self._geom is not None else self._geom_next
+            self._geom_next = self._geometry(st, feet, cur)
+        return not hit
 
     def _buffers(self, st: Structure) -> tuple[np.ndarray, np.ndarray]:
         """(Mz, Mb) (m_r, n-6), (m_r, 6): the solver's row buffers for ``st``, static rows

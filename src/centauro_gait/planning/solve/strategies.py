@@ -14,6 +14,7 @@ Both give the same plan (≤ 1e-6 m, ``tests/planning/test_cached.py``).
 
 from __future__ import annotations
 
+import copy
 import time
 import warnings
 
@@ -31,6 +32,17 @@ from ..qp.problem import QP
 from ..qp.recovery import SOFT_FAMILIES, soften
 from .backends import solve
 from .cached import CachedQPSolver
+
+
+def _feet_at(plan: Plan, feet: np.ndarray, t: float, dt: float) -> np.ndarray:
+    """The footholds at ``t``: ``feet`` with the legs whose swing in ``plan`` lands in
+    (t - Δt, t] on the plan's landing point (as ``RecedingPlanner._freeze_touchdowns``)."""
+    out = np.array(feet, dtype=float)
+    eps = 1e-9
+    for s in plan.phase.swings:
+        if t - dt - eps < s.touchdown <= t + eps:
+            out[s.leg] = plan.footholds[s.leg, 1]
+    return out
 
 
 class ReferenceStrategy:
@@ -156,7 +168,49 @@ class CachedStrategy:
             "bytes": sum(c.nbytes() for c in caches),
             "hits": sum(c.hits for c in caches),
             "misses": sum(c.misses for c in caches),
+            "prefetched": sum(c.prefetched for c in caches),
         }
+
+    def prefetch(
+        self, gait: CrawlGait, t: float, v: np.ndarray, partition: str, plan=None, feet=None
+    ) -> int:
+        """Idle-time work: build what an iteration at ``t`` with reference ``v`` will meet.
+
+        To be called after a plan was sent, before the next step (a 20 Hz loop is idle most
+        of its period). With the same reference at the next step the phase is predictable:
+        a copy of ``gait`` (the planner's, updated to the last step; not changed) is updated
+        to ``t`` with ``v`` and the phase template, gait structure (Hessian, factor, reduced
+        rows) and gradient maps of that phase are built into the caches; with ``plan`` (the
+        last plan) and ``feet`` (the current footholds) also the support geometry and
+        polygons of the footholds at ``t`` (legs landing by ``t`` on the plan's landing
+        points). ``v`` must be clipped as ``step`` clips it. Under ``adaptive_rule="cost"``
+        both partitions are prepared. Plans do not change: every cache is keyed by what it
+        holds, a wrong prediction only leaves the work to the step.
+
+        Returns the number of structures built (0: all were cached).
+        """
+        if self.disabled:
+            return 0
+        p = self.params
+        g = copy.copy(gait)
+        g.slots = dict(gait.slots)
+        g.update(t, v)
+        if plan is not None and feet is not None:
+            feet = _feet_at(plan, feet, t, p.dt)
+        parts = [partition]
+        if p.partition == "adaptive" and p.adaptive_rule == "cost":
+            parts.append("left-right" if partition == "front-back" else "front-back")
+        built = 0
+        for part in parts:
+            solver = self.solvers.get(part)
+            if solver is None:
+                solver = self.solvers[part] = CachedQPSolver(p, self.maps, self.cache_size)
+            phase, key, template = self.phases.build(g, t, v, part)
+            try:
+                built += solver.prefetch(phase, key, template, feet)
+            except np.linalg.LinAlgError:
+                return built  # semidefinite: the step will find out and switch
+        return built
 
     @property
     def last_qp(self) -> QP | None:

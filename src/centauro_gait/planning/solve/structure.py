@@ -189,15 +189,22 @@ class StructureCache:
         self._cache: OrderedDict[tuple, Structure] = OrderedDict()
         self._fsp: dict[tuple, FootspanRows] = {}
         self.hits = self.misses = 0
+        self.prefetched = 0  # structures built by prefetch (idle time), not counted as misses
 
-    def get(self, phase: GaitPhase, key: tuple) -> tuple[Structure, bool]:
-        """(structure of ``phase``, cache hit); ``key``: :func:`..phase_cache.structure_key`."""
+    def get(self, phase: GaitPhase, key: tuple, prefetch: bool = False) -> tuple[Structure, bool]:
+        """(structure of ``phase``, cache hit); ``key``: :func:`..phase_cache.structure_key`.
+
+        ``prefetch``: a look-up in idle time (``CachedStrategy.prefetch``): a structure it
+        builds counts in ``prefetched``, not in ``misses``, and a hit is not counted."""
         st = self._cache.get(key)
         if st is not None:
             self._cache.move_to_end(key)
-            self.hits += 1
+            self.hits += not prefetch
             return st, True
-        self.misses += 1
+        if prefetch:
+            self.prefetched += 1
+        else:
+            self.misses += 1
         st = self.build(phase)
         self._cache[key] = st
         if len(self._cache) > self.cache_size:
