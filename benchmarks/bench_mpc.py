@@ -11,10 +11,14 @@ Three passes:
   run per **child process** (``python bench_mpc.py --child PATH``, started with
   ``subprocess``; only one path alive at a time, the parent idle waiting): the child imports
   what a user's loop imports and builds one planner, nothing else, so its process is as lean
-  as a user's control loop. Rounds alternate naive, fast, qpmpc, naive, fast, ... so that the
-  paths see the machine load of the same minutes. Times are ``time.perf_counter`` around
-  ``WalkingMPC.step`` (total), the setup (gait, phase, QP data) and the solve as each path
-  reports them, pooled over the R rounds.
+  as a user's control loop. Rounds alternate naive, fast, prefetch, qpmpc, naive, ... so that
+  the paths see the machine load of the same minutes. Times are ``time.perf_counter`` around
+  ``WalkingMPC.step`` (total), its thread CPU time (``time.thread_time``, ``cpu``: without the
+  time other processes held the core), the setup (gait, phase, QP data) and the solve as each
+  path reports them, pooled over the R rounds. Path ``prefetch`` is the fast path with
+  ``CachedStrategy.prefetch`` called after every step (what a user's loop does in the idle
+  time after sending the plan): its step times are the step alone, the prefetch work is
+  recorded apart (``idle``) and must only fit in the control period.
 * **qpmpc reference line** (``pip install centauro-gait[bench]``, qpmpc >= 3.3): in the same
   rounds, a child rebuilds and solves every iteration a linear-inverted-pendulum MPC with
   qpmpc at the same horizon M and step Δt, the same ω and the same ZOH jerk model per axis
@@ -33,13 +37,15 @@ Three passes:
 
 * **random walks** (``--random`` N, default 20, ``--seed``): the random 12 s scenarios of
   ``record_plans.py`` (velocity changes, stops, pushes, every partition and support), each
-  path walking them in closed loop in its own child process per round (naive, fast
-  alternating); pooled and per-walk median / p95 / p99 / max, and the ratios.
+  path walking them in closed loop in its own child process per round (naive, fast,
+  prefetch alternating); pooled and per-walk median / p95 / p99 / max, and the ratios
+  (``bench_mpc_random.py``, which also runs alone).
 
 At the end the issue-20 targets are printed against this run's figures (and written under
 ``targets`` in the JSON): fast p99 <= 1 ms, max <= 2 ms and median <= 0.4 ms on ``report`` and
 the walks, naive/fast >= 10x at the median and >= 3x at p99, fast median and p99 at or below
-qpmpc's.
+qpmpc's; each for the fast path alone and with prefetch, the latency bounds on the wall and
+on the CPU clock.
 
 Quote medians: the machine is shared.
 
@@ -80,20 +86,13 @@ import warnings  # noqa: E402
 
 import numpy as np  # noqa: E402
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from bench_mpc_random import FIELDS, prime, print_walks, run_walks, stats, timed_step  # noqa: E402
+
 # centauro_gait and qpmpc are imported inside the functions that use them, so that each timing
 # child imports only what its path needs (a user's loop imports one planner, not the other).
 
 REFERENCE = ("daqp", {"primal_tol": 1e-12})
-
-
-def stats(ms: np.ndarray) -> dict[str, float]:
-    q = np.percentile(ms, [50, 95, 99, 100])
-    return {
-        "median_ms": float(q[0]),
-        "p95_ms": float(q[1]),
-        "p99_ms": float(q[2]),
-        "max_ms": float(q[3]),
-    }
 
 
 def global_solution(x: np.ndarray, maps) -> np.ndarray:
@@ -151,32 +150,37 @@ def run_lockstep(scenario: str, every: int):
     return out, info, qps, fast_plans, naive.maps
 
 
-PATHS = ("naive", "fast", "qpmpc")
-WALK_PATHS = ("walks-naive", "walks-fast")
+PATHS = ("naive", "fast", "prefetch", "qpmpc")
+#: Labels of our paths in the tables.
+LABELS = {
+    "naive": "naive rebuild + cold solve (`fast=False`)",
+    "fast": "**fast** (`WalkingMPC(fast=True)`, step alone)",
+    "prefetch": "**fast + prefetch** (step; `prefetch` in the idle time after it)",
+}
 
 
-def replay(scenario: str, x0s: np.ndarray, vs: np.ndarray, fast: bool) -> tuple[dict, dict]:
-    """One of our paths with a fresh planner on the recorded states; times in ms."""
+def replay(scenario: str, x0s: np.ndarray, vs: np.ndarray, path: str) -> tuple[dict, dict]:
+    """One of our paths with a fresh planner on the recorded states; times in ms (``idle``:
+    the prefetch work after each step, path ``prefetch`` only)."""
     from centauro_gait import WalkingMPC
     from centauro_gait.scenario import load_scenario
 
-    mpc = WalkingMPC(load_scenario(scenario).make_params(), fast=fast)
-    rec = {"total": [], "setup": [], "solve": []}
+    mpc = WalkingMPC(load_scenario(scenario).make_params(), fast=path != "naive")
+    rec = {f: [] for f in FIELDS + ("setup", "solve")}
+    prime_ms = prime(mpc, vs[0]) if path == "prefetch" else None
     for x, v in zip(x0s, vs, strict=True):
-        t0 = time.perf_counter()
-        plan = mpc.step(x, v)
-        rec["total"].append(time.perf_counter() - t0)
+        plan = timed_step(mpc, x, v, rec, path == "prefetch")
         rec["setup"].append(plan.setup_time)
         rec["solve"].append(plan.solve_time)
     meta: dict = {}
-    if fast:
+    if path != "naive":
+        info = mpc.strategy.cache_info()
         meta = {
-            "structure_cache": {
-                "hits": mpc.strategy.current.hits,
-                "misses": mpc.strategy.current.misses,
-            },
+            "structure_cache": {k: info[k] for k in ("hits", "misses", "prefetched")},
             "phase_cache": {"hits": mpc.strategy.phases.hits, "misses": mpc.strategy.phases.misses},
         }
+        if prime_ms is not None:
+            meta["prime_ms"] = prime_ms
     return {f: np.array(v) * 1e3 for f, v in rec.items()}, meta
 
 
@@ -221,14 +225,15 @@ def replay_qpmpc(x0s: np.ndarray, vs: np.ndarray, lipm: dict) -> tuple[dict, dic
     from qpmpc import MPCQP
     from qpsolvers import solve_problem
 
-    rec = {"total": [], "setup": [], "solve": []}
+    rec = {"total": [], "cpu": [], "setup": [], "solve": []}
     failures = bound = 0
     for x, v in zip(x0s, vs, strict=True):
-        t0 = time.perf_counter()
+        c0, t0 = time.thread_time(), time.perf_counter()
         qp = MPCQP(lipm_problem(x, v, lipm))
         t1 = time.perf_counter()
         sol = solve_problem(qp.problem, solver="daqp")
-        t2 = time.perf_counter()
+        t2, c2 = time.perf_counter(), time.thread_time()
+        rec["cpu"].append(c2 - c0)
         failures += not sol.found
         if sol.found:  # outside the timed window: knots whose ZMP box binds
             bound += bool(np.any(qp.G @ sol.x > qp.h - 1e-7))
@@ -240,106 +245,35 @@ def replay_qpmpc(x0s: np.ndarray, vs: np.ndarray, lipm: dict) -> tuple[dict, dic
     return {f: np.array(v) * 1e3 for f, v in rec.items()}, meta
 
 
-def random_walks(n: int, seed: int):
-    """The ``n`` random 12 s scenarios of ``record_plans.py`` (velocities, direction changes,
-    stops, pushes; partitions front-back/left-right/adaptive x supports hybrid/point/report)."""
-    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-    from record_plans import random_scenarios
-
-    return random_scenarios(n, seed)
-
-
-def walk_child(fast: bool, n: int, seed: int, out_file: str) -> None:
-    """Timing child of the random-walk set: every walk in closed loop with a fresh planner,
-    ``WalkingMPC.step`` timed (ms); one array per walk."""
-    from centauro_gait import WalkingMPC
-    from centauro_gait.planning.cart_table import discretize, push_increment
-
-    out = {}
-    for name, sc in random_walks(n, seed):
-        p = sc.make_params()
-        mpc = WalkingMPC(p, fast=fast)
-        A, B = discretize(p.dt)
-        x, ms = np.zeros(6), []
-        for k in range(int(round(sc.duration / p.dt))):
-            t = k * p.dt
-            v = sc.v_ref(t)
-            t0 = time.perf_counter()
-            plan = mpc.step(x, v)
-            ms.append(time.perf_counter() - t0)
-            acc = sc.push_force(t, t + p.dt) / p.mass
-            x = A @ x + B @ plan.jerk[0] + push_increment(acc, p.dt)
-        out[name] = np.array(ms) * 1e3
-    np.savez(out_file, **out)
-
-
-def run_walks(n: int, seed: int, rounds: int, blas: int) -> dict:
-    """The random-walk set, naive and fast alternating, each round in fresh child processes."""
-    env = dict(os.environ, OPENBLAS_NUM_THREADS=str(blas), OMP_NUM_THREADS=str(blas))
-    per: dict[str, dict[str, list]] = {"naive": {}, "fast": {}}
-    with tempfile.TemporaryDirectory() as tmp:
-        ofile = os.path.join(tmp, "walks.npz")
-        for _ in range(rounds):
-            for path in WALK_PATHS:
-                cmd = [sys.executable, os.path.abspath(__file__), "--child", path]
-                cmd += ["--child-io", str(n), ofile, "--seed", str(seed)]
-                cmd += ["--blas-threads", str(blas)]
-                subprocess.run(cmd, check=True, env=env)
-                with np.load(ofile) as d:
-                    for name in d.files:
-                        per[path.split("-")[1]].setdefault(name, []).append(d[name])
-    out: dict = {"n_walks": n, "seed": seed, "rounds": rounds}
-    for path, walks in per.items():
-        pooled = np.concatenate([a for runs in walks.values() for a in runs])
-        out[path] = stats(pooled) | {"iterations": int(pooled.size)}
-        out[path]["per_walk"] = {w: stats(np.concatenate(r)) for w, r in walks.items()}
-        worst = max(out[path]["per_walk"].items(), key=lambda kv: kv[1]["p99_ms"])
-        out[path]["worst_walk_p99"] = {"walk": worst[0], **worst[1]}
-    out["speedup"] = out["naive"]["median_ms"] / out["fast"]["median_ms"]
-    out["speedup_p99"] = out["naive"]["p99_ms"] / out["fast"]["p99_ms"]
-    return out
-
-
-def print_walks(w: dict) -> None:
-    print(
-        f"\nrandom walks ({w['n_walks']} x 12 s, seed {w['seed']}, {w['rounds']} rounds, "
-        f"child processes alternating naive/fast):"
-    )
-    for path in ("naive", "fast"):
-        s = w[path]
-        ww = s["worst_walk_p99"]
-        print(
-            f"  {path:5s} median {s['median_ms']:.3f}  p95 {s['p95_ms']:.3f}  p99 "
-            f"{s['p99_ms']:.3f}  max {s['max_ms']:.3f} ms; worst walk {ww['walk']}: p99 "
-            f"{ww['p99_ms']:.3f}, max {ww['max_ms']:.3f}"
-        )
-    print(f"  naive/fast: median {w['speedup']:.1f}x, p99 {w['speedup_p99']:.1f}x")
-
-
 def targets(out: dict) -> dict:
-    """Issue 20's targets against this run's figures: {name: [value, bound, met]}."""
-    f, t = out["fast"], {}
-    sets = [("report", f)] + (
-        [("walks", out["random_walks"]["fast"])] if "random_walks" in out else []
-    )
-    for name, s in sets:
-        t[f"{name} fast p99 <= 1 ms"] = [s["p99_ms"], 1.0, s["p99_ms"] <= 1.0]
-        t[f"{name} fast max <= 2 ms"] = [s["max_ms"], 2.0, s["max_ms"] <= 2.0]
-        t[f"{name} fast median <= 0.4 ms"] = [s["median_ms"], 0.4, s["median_ms"] <= 0.4]
-    t["report naive/fast median >= 10"] = [out["speedup"], 10.0, out["speedup"] >= 10]
-    t["report naive/fast p99 >= 3"] = [out["speedup_p99"], 3.0, out["speedup_p99"] >= 3]
-    if "random_walks" in out:
-        w = out["random_walks"]
-        t["walks naive/fast median >= 10"] = [w["speedup"], 10.0, w["speedup"] >= 10]
-        t["walks naive/fast p99 >= 3"] = [w["speedup_p99"], 3.0, w["speedup_p99"] >= 3]
-    if "qpmpc_over_fast" in out:
+    """Issue 20's targets against this run's figures: {name: {value, bound, met}}. The step
+    latency bounds are checked for the fast path alone and with prefetch, on the step's wall
+    time (what a user's loop sees on this machine) and its thread CPU time (without the time
+    other processes held the core)."""
+    t = {}
+    sets = [("report", out)] + ([("walks", out["random_walks"])] if "random_walks" in out else [])
+    for name, src in sets:
+        for path in ("fast", "prefetch"):
+            s = src[path]
+            for clock, q in (("wall", s), ("cpu", s.get("cpu"))):
+                if q is None:
+                    continue
+                tag = f"{name} {path} ({clock})"
+                t[f"{tag} p99 <= 1 ms"] = [q["p99_ms"], 1.0, q["p99_ms"] <= 1.0]
+                t[f"{tag} max <= 2 ms"] = [q["max_ms"], 2.0, q["max_ms"] <= 2.0]
+                t[f"{tag} median <= 0.4 ms"] = [q["median_ms"], 0.4, q["median_ms"] <= 0.4]
+        for path in ("fast", "prefetch"):
+            med, p99 = src[f"speedup_{path}"], src[f"speedup_p99_{path}"]
+            t[f"{name} naive/{path} median >= 10"] = [med, 10.0, med >= 10]
+            t[f"{name} naive/{path} p99 >= 3"] = [p99, 3.0, p99 >= 3]
+    if "qpmpc" in out and "median_ms" in out["qpmpc"]:
         q = out["qpmpc"]
-        t["fast median <= qpmpc median"] = [
-            f["median_ms"],
-            q["median_ms"],
-            out["qpmpc_over_fast"] >= 1,
-        ]
-        t["fast p99 <= qpmpc p99"] = [f["p99_ms"], q["p99_ms"], out["qpmpc_over_fast_p99"] >= 1]
+        for path in ("fast", "prefetch"):
+            f = out[path]
+            t[f"{path} median <= qpmpc median"] = [f["median_ms"], q["median_ms"]]
+            t[f"{path} p99 <= qpmpc p99"] = [f["p99_ms"], q["p99_ms"]]
+            t[f"{path} median <= qpmpc median"].append(f["median_ms"] <= q["median_ms"])
+            t[f"{path} p99 <= qpmpc p99"].append(f["p99_ms"] <= q["p99_ms"])
     print("\nissue 20 targets (this run):")
     for name, (val, bound, met) in t.items():
         print(f"  {'met    ' if met else 'NOT met'} {name}: {val:.3f} (bound {bound:.3f})")
@@ -353,7 +287,7 @@ def child(path: str, states_file: str, out_file: str) -> None:
     if path == "qpmpc":
         rec, meta = replay_qpmpc(d["x"], d["v"], info["lipm"])
     else:
-        rec, meta = replay(info["scenario"], d["x"], d["v"], fast=path == "fast")
+        rec, meta = replay(info["scenario"], d["x"], d["v"], path)
     np.savez(out_file, meta=json.dumps(meta), **rec)
 
 
@@ -368,8 +302,8 @@ def qpmpc_version() -> str | None:
 
 def run_timing(info: dict, rounds: int, blas: int, with_qpmpc: bool) -> tuple[dict, dict]:
     """Alternating whole-run replays, each in a fresh child process; times pooled per path."""
-    paths = PATHS if with_qpmpc else PATHS[:2]
-    pooled = {name: {"total": [], "setup": [], "solve": []} for name in paths}
+    paths = PATHS if with_qpmpc else PATHS[:3]
+    pooled = {name: {f: [] for f in FIELDS + ("setup", "solve")} for name in paths}
     meta: dict = {}
     p = info["params"]
     half = (p.stance_length / 4 - p.zmp_margin, p.stance_width / 4 - p.zmp_margin)
@@ -391,9 +325,11 @@ def run_timing(info: dict, rounds: int, blas: int, with_qpmpc: bool) -> tuple[di
                 meta.setdefault("first_round", {}).setdefault(name, d["total"])
                 meta[name] = json.loads(str(d["meta"]))
                 for f in pooled[name]:
-                    pooled[name][f].append(d[f])
+                    if f in d.files:
+                        pooled[name][f].append(d[f])
     meta["lipm"] = lipm
-    return {n: {f: np.concatenate(v) for f, v in r.items()} for n, r in pooled.items()}, meta
+    res = {n: {f: np.concatenate(v) for f, v in r.items() if v} for n, r in pooled.items()}
+    return {n: {f: v for f, v in r.items() if v.size} for n, r in res.items()}, meta
 
 
 def backend_table(qps, fast_plans, maps) -> dict[str, dict]:
@@ -440,7 +376,12 @@ def plot(times, first: dict, path: str) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    labels = {"naive": "naive rebuild", "fast": "fast path", "qpmpc": "qpmpc LIPM (reference)"}
+    labels = {
+        "naive": "naive rebuild",
+        "fast": "fast path",
+        "prefetch": "fast path + prefetch (step only)",
+        "qpmpc": "qpmpc LIPM (reference)",
+    }
     fig, ax = plt.subplots(figsize=(9, 3.6))
     for name, ms in first.items():
         ax.semilogy(times, ms, lw=0.7, label=f"{labels[name]} (median {np.median(ms):.2f} ms)")
@@ -457,25 +398,34 @@ def plot(times, first: dict, path: str) -> None:
 
 def print_timing(out: dict, res: dict, caches: dict) -> None:
     """Table of the timing pass and the ratios of this run (fills ``out``)."""
-    print(f"{'path':6s} {'part':6s} {'median':>8s} {'p95':>8s} {'p99':>8s} {'max':>8s}  (ms)")
+    print(f"{'path':8s} {'part':6s} {'median':>8s} {'p95':>8s} {'p99':>8s} {'max':>8s}  (ms)")
     for name in res:
         out[name] = stats(res[name]["total"])
-        for part in ("setup", "solve", "total"):
+        for part in ("setup", "solve", "cpu", "idle", "total"):
+            if part not in res[name]:
+                continue
             s = stats(res[name][part])
             if part != "total":
                 out[name][part] = s
             print(
-                f"{name:6s} {part:6s} {s['median_ms']:8.3f} {s['p95_ms']:8.3f} "
+                f"{name:8s} {part:6s} {s['median_ms']:8.3f} {s['p95_ms']:8.3f} "
                 f"{s['p99_ms']:8.3f} {s['max_ms']:8.3f}"
             )
-    out["speedup"] = out["naive"]["median_ms"] / out["fast"]["median_ms"]
-    out["speedup_p99"] = out["naive"]["p99_ms"] / out["fast"]["p99_ms"]
-    out["structure_cache"] = caches["fast"]["structure_cache"]
-    out["phase_cache"] = caches["fast"]["phase_cache"]
-    print(
-        f"speedup naive/fast: median {out['speedup']:.1f}x, p99 {out['speedup_p99']:.1f}x; "
-        f"structure cache per run {out['structure_cache']}, phase cache {out['phase_cache']}"
-    )
+    for path in ("fast", "prefetch"):
+        out[f"speedup_{path}"] = out["naive"]["median_ms"] / out[path]["median_ms"]
+        out[f"speedup_p99_{path}"] = out["naive"]["p99_ms"] / out[path]["p99_ms"]
+        out[path]["structure_cache"] = caches[path]["structure_cache"]
+        out[path]["phase_cache"] = caches[path]["phase_cache"]
+        if "prime_ms" in caches[path]:
+            out[path]["prime_ms"] = caches[path]["prime_ms"]
+        print(
+            f"naive/{path}: median {out[f'speedup_{path}']:.1f}x, p99 "
+            f"{out[f'speedup_p99_{path}']:.1f}x; structure cache per run "
+            f"{out[path]['structure_cache']}, phase cache {out[path]['phase_cache']}"
+        )
+    out["speedup"], out["speedup_p99"] = out["speedup_fast"], out["speedup_p99_fast"]
+    out["structure_cache"] = out["fast"]["structure_cache"]
+    out["phase_cache"] = out["fast"]["phase_cache"]
     if "qpmpc" not in res:
         print(f"qpmpc: {out['qpmpc']['note']}")
         return
@@ -483,11 +433,15 @@ def print_timing(out: dict, res: dict, caches: dict) -> None:
     q.update(caches["qpmpc"], version=qpmpc_version(), model=caches["lipm"])
     out["qpmpc_over_fast"] = q["median_ms"] / out["fast"]["median_ms"]
     out["qpmpc_over_fast_p99"] = q["p99_ms"] / out["fast"]["p99_ms"]
+    out["qpmpc_over_prefetch"] = q["median_ms"] / out["prefetch"]["median_ms"]
+    out["qpmpc_over_prefetch_p99"] = q["p99_ms"] / out["prefetch"]["p99_ms"]
     print(
         f"qpmpc {q['version']} LIPM ({q['n_variables']} variables, {q['n_rows']} rows, "
         f"{q['failures']} failed solves, ZMP box active in {q['iterations_zmp_bound_active']} "
         f"iterations) / fast: median {out['qpmpc_over_fast']:.2f}x, "
-        f"p99 {out['qpmpc_over_fast_p99']:.2f}x (> 1: ours faster)"
+        f"p99 {out['qpmpc_over_fast_p99']:.2f}x; / prefetch: median "
+        f"{out['qpmpc_over_prefetch']:.2f}x, p99 {out['qpmpc_over_prefetch_p99']:.2f}x "
+        "(> 1: ours faster)"
     )
 
 
@@ -503,12 +457,9 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=3, help="whole-run replays per path")
     ap.add_argument("--random", type=int, default=20, help="random walks of the walk set (0: none)")
     ap.add_argument("--seed", type=int, default=11, help="seed of the random walks")
-    ap.add_argument("--child", choices=PATHS + WALK_PATHS, help=argparse.SUPPRESS)
+    ap.add_argument("--child", choices=PATHS, help=argparse.SUPPRESS)
     ap.add_argument("--child-io", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args()
-    if args.child in WALK_PATHS:
-        walk_child(args.child == "walks-fast", int(args.child_io[0]), args.seed, args.child_io[1])
-        return
     if args.child:
         child(args.child, *args.child_io)
         return

@@ -13,7 +13,7 @@ from centauro_gait.planning.phase import build_phase
 from centauro_gait.planning.phase_cache import PhaseCache, structure_key
 from centauro_gait.planning.planner import clip_velocity
 from centauro_gait.planning.solve.cached import CachedQPSolver
-from centauro_gait.scenario import Push, Scenario, Segment
+from centauro_gait.scenario import Push, Scenario, Segment, load_scenario
 from conftest import random_segments
 
 #: The reference path solved tightly: DAQP's default primal tolerance (1e-6 in its scaled
@@ -262,12 +262,16 @@ def test_warm_start_does_not_change_the_solution():
     assert np.median(it_warm) < 0.5 * np.median(it_cold), (np.median(it_warm), np.median(it_cold))
 
 
+@pytest.mark.parametrize("walk", ["mixed", "report"])
 @pytest.mark.parametrize("source", ["cache", "builder"])
-def test_phase_cache_and_builder_equal_the_oracle(source):
-    """Cached and built phases equal the loop oracle field by field (rest, start, turn, stop)."""
-    sc = _scenario(duration=18.0, push=False)
+def test_phase_cache_and_builder_equal_the_oracle(source, walk):
+    """Cached and built phases equal the loop oracle field by field (rest, start, turn, stop;
+    ``report``: forward, lateral, then backward with forward swings still in the window of
+    considered slots, where the designation weights depend on slots the canonical values
+    drop)."""
+    sc = _scenario(duration=18.0, push=False) if walk == "mixed" else load_scenario("report")
     p = sc.make_params()
-    mpc = WalkingMPC(p, fast=False)
+    mpc = WalkingMPC(p, fast=walk == "report")
     cache = PhaseCache()
     A, B = discretize(p.dt)
     x = np.zeros(6)

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .gait import REST, CrawlGait, Swing, slot_swings
+from .gait import REST, CrawlGait, Swing, slot_base, slot_swings
 from .phase import GaitPhase, phase_from_slots
 
 #: Slots considered before the current one (``CrawlGait.predict``'s ``back``).
@@ -68,6 +68,18 @@ def canonical_values(vals: tuple[int, ...], current: int) -> tuple:
             if len(seen) == 4:
                 return (None,) * i + vals[i:]
     return vals
+
+
+def adjacent_legs(vals: tuple[int, ...]) -> frozenset:
+    """The leg pairs {a, b} that swing in two adjacent slots somewhere in ``vals``.
+
+    The designation weights use them (``phase._consecutive``: ``inset_along`` for a pair along
+    the walking direction) over every considered slot, the past ones that
+    :func:`canonical_values` drops included: they belong in the template key.
+    """
+    bases = [slot_base(v) for v in vals]
+    pairs = zip(bases[:-1], bases[1:], strict=True)
+    return frozenset((min(x, y), max(x, y)) for x, y in pairs if x >= 0 and y >= 0)
 
 
 class PhaseCache:
@@ -131,7 +143,7 @@ class PhaseCache:
             s0, vals, canon = last[1], last[2], last[3]
         else:
             s0, vals = self.slot_values(gait, t0, v_ref)
-            canon = canonical_values(vals, s_t - s0)
+            canon = (canonical_values(vals, s_t - s0), adjacent_legs(vals))
             self._last_slots = (inputs, s0, vals, canon)
         offset = int(round((t0 - s0 * p.slot_time) * 1e9))
         key = (canon, offset, partition)

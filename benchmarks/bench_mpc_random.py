@@ -1,0 +1,211 @@
+"""The random-walk set of ``bench_mpc.py`` (issue 20), and the timed step both use.
+
+    python benchmarks/bench_mpc_random.py [--random 20] [--seed 11] [--rounds 3] [--json FILE]
+
+The random 12 s scenarios of ``record_plans.py`` (velocity changes, stops, pushes, partitions
+front-back / left-right / adaptive x supports hybrid / point / report), each path walking them
+in closed loop with a fresh planner per walk, in its own **child process** per round (naive,
+fast, prefetch alternating); pooled and per-walk median / p95 / p99 / max, and the ratios.
+``bench_mpc.py`` runs the same set (``--random``) and writes it under ``random_walks``.
+
+Paths: ``naive`` (``fast=False``), ``fast`` (``fast=True``, ``WalkingMPC.step`` alone) and
+``prefetch``: the fast path with ``CachedStrategy.prefetch`` called after every step, as a
+user's loop would call it in its idle time after sending the plan. The step's wall time
+(``time.perf_counter``) and its thread CPU time (``time.thread_time``: without the time the
+thread waits while other processes hold the core) are recorded per iteration, and for
+``prefetch`` the idle work (wall time of the prefetch call) separately: it is not part of the
+step's latency but must fit in the control period. The prefetch path also calls it once after
+constructing the planner, before the first step (its wall time: ``prime_ms``): that first
+call also fills the memo of the swing order and speed envelope of the first direction
+(``planning/stability.py``, ~0.1 s per new walking direction).
+
+Single-threaded BLAS, set before numpy is imported.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import json  # noqa: E402
+import subprocess  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+WALK_PATHS = ("naive", "fast", "prefetch")
+#: Per-iteration records of a timed run (ms): step wall time, step CPU time, idle work.
+FIELDS = ("total", "cpu", "idle")
+
+
+def stats(ms: np.ndarray) -> dict[str, float]:
+    q = np.percentile(ms, [50, 95, 99, 100]) if len(ms) else [np.nan] * 4
+    return {
+        "median_ms": float(q[0]),
+        "p95_ms": float(q[1]),
+        "p99_ms": float(q[2]),
+        "max_ms": float(q[3]),
+    }
+
+
+def timed_step(mpc, x: np.ndarray, v: np.ndarray, rec: dict, prefetch: bool):
+    """``mpc.step(x, v)`` timed into ``rec`` (s): wall ``total``, thread CPU ``cpu``; with
+    ``prefetch`` then the idle work for the next step (``idle``, wall), outside the step."""
+    c0, t0 = time.thread_time(), time.perf_counter()
+    plan = mpc.step(x, v)
+    t1, c1 = time.perf_counter(), time.thread_time()
+    rec["total"].append(t1 - t0)
+    rec["cpu"].append(c1 - c0)
+    if prefetch:
+        mpc.strategy.prefetch(mpc.gait, mpc.t, plan.v_ref, mpc.partition, plan, mpc.feet)
+        rec["idle"].append(time.perf_counter() - t1)
+    return plan
+
+
+def prime(mpc, v: np.ndarray) -> float:
+    """The idle work before the first step (after constructing the planner): ``prefetch`` for
+    the first iteration with its reference ``v`` (clipped as ``step`` clips it); wall ms."""
+    from centauro_gait.planning.planner import clip_velocity
+
+    t0 = time.perf_counter()
+    v = clip_velocity(np.asarray(v, dtype=float), mpc.params)
+    mpc.strategy.prefetch(mpc.gait, mpc.t, v, mpc.partition, None, mpc.feet)
+    return (time.perf_counter() - t0) * 1e3
+
+
+def random_walks(n: int, seed: int):
+    """The ``n`` random 12 s scenarios of ``record_plans.py``."""
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    from record_plans import random_scenarios
+
+    return random_scenarios(n, seed)
+
+
+def walk_child(path: str, n: int, seed: int, out_file: str) -> None:
+    """Timing child: every walk in closed loop with a fresh planner; (ms) arrays per walk and
+    field, and the structure builds in the steps (``misses``) and in idle time."""
+    from centauro_gait import WalkingMPC
+    from centauro_gait.planning.cart_table import discretize, push_increment
+
+    out, builds = {}, {"misses": 0, "prefetched": 0, "prime_ms": []}
+    for name, sc in random_walks(n, seed):
+        p = sc.make_params()
+        mpc = WalkingMPC(p, fast=path != "naive")
+        A, B = discretize(p.dt)
+        x, rec = np.zeros(6), {f: [] for f in FIELDS}
+        if path == "prefetch":
+            builds["prime_ms"].append(prime(mpc, sc.v_ref(0.0)))
+        for k in range(int(round(sc.duration / p.dt))):
+            t = k * p.dt
+            plan = timed_step(mpc, x, sc.v_ref(t), rec, path == "prefetch")
+            acc = sc.push_force(t, t + p.dt) / p.mass
+            x = A @ x + B @ plan.jerk[0] + push_increment(acc, p.dt)
+        for f in FIELDS:
+            out[f"{name}/{f}"] = np.array(rec[f]) * 1e3
+        if path != "naive":
+            info = mpc.strategy.cache_info()
+            for key in ("misses", "prefetched"):
+                builds[key] += info[key]
+    np.savez(out_file, builds=json.dumps(builds), **out)
+
+
+def run_walks(n: int, seed: int, rounds: int, blas: int) -> dict:
+    """The random-walk set, the paths alternating, each round in fresh child processes."""
+    env = dict(os.environ, OPENBLAS_NUM_THREADS=str(blas), OMP_NUM_THREADS=str(blas))
+    per: dict[str, dict[str, dict[str, list]]] = {p: {} for p in WALK_PATHS}
+    builds: dict[str, dict] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        ofile = os.path.join(tmp, "walks.npz")
+        for _ in range(rounds):
+            for path in WALK_PATHS:
+                cmd = [sys.executable, os.path.abspath(__file__), "--child", path]
+                cmd += ["--child-io", str(n), ofile, "--seed", str(seed)]
+                subprocess.run(cmd, check=True, env=env)
+                with np.load(ofile) as d:
+                    builds[path] = json.loads(str(d["builds"]))
+                    for key in d.files:
+                        if key != "builds":
+                            walk, f = key.split("/")
+                            per[path].setdefault(f, {}).setdefault(walk, []).append(d[key])
+    out: dict = {"n_walks": n, "seed": seed, "rounds": rounds, "process": "child per path/round"}
+    for path, fields in per.items():
+        walks = fields["total"]
+        pooled = np.concatenate([a for runs in walks.values() for a in runs])
+        out[path] = stats(pooled) | {"iterations": int(pooled.size)}
+        for f in ("cpu", "idle"):
+            arr = np.concatenate([a for runs in fields[f].values() for a in runs])
+            if arr.size:
+                out[path][f] = stats(arr)
+        out[path]["per_walk"] = {w: stats(np.concatenate(r)) for w, r in walks.items()}
+        worst = max(out[path]["per_walk"].items(), key=lambda kv: kv[1]["p99_ms"])
+        out[path]["worst_walk_p99"] = {"walk": worst[0], **worst[1]}
+        if path != "naive":
+            out[path]["structure_builds_per_round"] = builds[path]
+    for path in ("fast", "prefetch"):
+        out[f"speedup_{path}"] = out["naive"]["median_ms"] / out[path]["median_ms"]
+        out[f"speedup_p99_{path}"] = out["naive"]["p99_ms"] / out[path]["p99_ms"]
+    out["speedup"], out["speedup_p99"] = out["speedup_fast"], out["speedup_p99_fast"]
+    return out
+
+
+def print_walks(w: dict) -> None:
+    print(
+        f"\nrandom walks ({w['n_walks']} x 12 s, seed {w['seed']}, {w['rounds']} rounds, "
+        f"child processes alternating {'/'.join(WALK_PATHS)}):"
+    )
+    for path in WALK_PATHS:
+        s = w[path]
+        ww = s["worst_walk_p99"]
+        print(
+            f"  {path:8s} step wall median {s['median_ms']:.3f}  p95 {s['p95_ms']:.3f}  p99 "
+            f"{s['p99_ms']:.3f}  max {s['max_ms']:.3f} ms; worst walk {ww['walk']}: p99 "
+            f"{ww['p99_ms']:.3f}, max {ww['max_ms']:.3f}"
+        )
+        for f, label in (("cpu", "step CPU"), ("idle", "idle work")):
+            if f in s:
+                c = s[f]
+                print(
+                    f"  {'':8s} {label:9s} median {c['median_ms']:.3f}  p95 {c['p95_ms']:.3f}  "
+                    f"p99 {c['p99_ms']:.3f}  max {c['max_ms']:.3f} ms"
+                )
+        if "structure_builds_per_round" in s:
+            print(f"  {'':8s} structure builds (one round): {s['structure_builds_per_round']}")
+    for path in ("fast", "prefetch"):
+        print(
+            f"  naive/{path}: median {w[f'speedup_{path}']:.1f}x, "
+            f"p99 {w[f'speedup_p99_{path}']:.1f}x"
+        )
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--random", type=int, default=20, help="random walks")
+    ap.add_argument("--seed", type=int, default=11, help="seed of the random walks")
+    ap.add_argument("--rounds", type=int, default=3, help="closed-loop runs per path")
+    ap.add_argument("--blas-threads", type=int, default=1)
+    ap.add_argument("--json", help="write the figures to this file")
+    ap.add_argument("--child", choices=WALK_PATHS, help=argparse.SUPPRESS)
+    ap.add_argument("--child-io", nargs=2, help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.child:
+        walk_child(args.child, int(args.child_io[0]), args.seed, args.child_io[1])
+        return
+    load = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+    out = run_walks(args.random, args.seed, args.rounds, args.blas_threads)
+    out["uptime_before"] = load
+    out["uptime_after"] = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+    print_walks(out)
+    print(f"before: {load}\nafter: {out['uptime_after']}")
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(out, fh, indent=2)
+        print(f"wrote {args.json}")
+
+
+if __name__ == "__main__":
+    main()
