@@ -8,7 +8,9 @@ forward walk, turn to a lateral walk at 21 s) are walked in closed loop with ``M
 smallest number of predicted footholds ``M_P`` the parameters accept (a horizon longer than a
 stride needs more), once per path, each walk in its own **child process** (one BLAS thread;
 a user's loop: ``WalkingMPC.step`` only, timed with ``time.perf_counter``). Paths alternate
-naive, fast per M so that both see the load of the same minutes.
+naive, fast, prefetch per M so that all see the load of the same minutes; ``prefetch`` is the
+fast path with ``CachedStrategy.prefetch`` after every step (``bench_mpc_random.timed_step``:
+the step timed alone, the idle work apart, primed before the first step).
 
 Printed and written: median, p95, p99 and max per M and path, the structure-cache misses, and
 the growth exponent ``a`` of ``time ≈ c·M^a`` fitted by least squares on log-log, for the median
@@ -26,9 +28,10 @@ import argparse  # noqa: E402
 import json  # noqa: E402
 import subprocess  # noqa: E402
 import sys  # noqa: E402
-import time  # noqa: E402
 
 import numpy as np  # noqa: E402
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 
 def horizon_scenario(name: str, duration: float, M: int):
@@ -47,26 +50,28 @@ def horizon_scenario(name: str, duration: float, M: int):
     raise SystemExit(f"no M_P accepted for M = {M}")
 
 
-def child(scenario: str, duration: float, M: int, fast: bool) -> None:
+def child(scenario: str, duration: float, M: int, path: str) -> None:
+    from bench_mpc_random import prime, stats, timed_step
     from centauro_gait import WalkingMPC
     from centauro_gait.planning.cart_table import discretize, push_increment
 
     sc = horizon_scenario(scenario, duration, M)
     p = sc.make_params()
-    mpc = WalkingMPC(p, fast=fast)
+    mpc = WalkingMPC(p, fast=path != "naive")
     A, B = discretize(p.dt)
-    x, ms = np.zeros(6), []
+    x, rec = np.zeros(6), {"total": [], "cpu": [], "idle": []}
+    if path == "prefetch":
+        prime(mpc, sc.v_ref(0.0))
     for k in range(int(round(sc.duration / p.dt))):
         t = k * p.dt
-        v = sc.v_ref(t)
-        t0 = time.perf_counter()
-        plan = mpc.step(x, v)
-        ms.append((time.perf_counter() - t0) * 1e3)
+        plan = timed_step(mpc, x, sc.v_ref(t), rec, path == "prefetch")
         x = A @ x + B @ plan.jerk[0] + push_increment(sc.push_force(t, t + p.dt) / p.mass, p.dt)
-    q = np.percentile(ms, [50, 95, 99, 100])
-    out = {"M": M, "M_P": p.M_P, "n_variables": p.n_variables, "iterations": len(ms)}
-    out |= {"median_ms": q[0], "p95_ms": q[1], "p99_ms": q[2], "max_ms": q[3]}
-    if fast:
+    out = {"M": M, "M_P": p.M_P, "n_variables": p.n_variables, "iterations": len(rec["total"])}
+    out |= stats(np.array(rec["total"]) * 1e3)
+    out["cpu"] = stats(np.array(rec["cpu"]) * 1e3)
+    if rec["idle"]:
+        out["idle"] = stats(np.array(rec["idle"]) * 1e3)
+    if path != "naive":
         out["structure_cache"] = mpc.strategy.cache_info()
     print(json.dumps(out))
 
@@ -86,13 +91,13 @@ def main(argv=None) -> int:
     ap.add_argument("--child", nargs=2, help=argparse.SUPPRESS)  # M, path
     args = ap.parse_args(argv)
     if args.child:
-        child(args.scenario, args.duration, int(args.child[0]), args.child[1] == "fast")
+        child(args.scenario, args.duration, int(args.child[0]), args.child[1])
         return 0
     load = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
-    paths = ("fast",) if args.no_naive else ("naive", "fast")
+    paths = ("fast", "prefetch") if args.no_naive else ("naive", "fast", "prefetch")
     table: dict[str, list[dict]] = {p: [] for p in paths}
     print(
-        f"{'M':>3s} {'M_P':>3s} {'n':>4s} {'path':6s} {'median':>8s} {'p95':>8s} {'p99':>8s} "
+        f"{'M':>3s} {'M_P':>3s} {'n':>4s} {'path':8s} {'median':>8s} {'p95':>8s} {'p99':>8s} "
         f"{'max':>8s}  (ms)  misses"
     )
     for M in args.M:
@@ -102,9 +107,9 @@ def main(argv=None) -> int:
             run = subprocess.run(cmd, check=True, capture_output=True, text=True)
             row = json.loads(run.stdout.strip().splitlines()[-1])
             table[path].append(row)
-            miss = row["structure_cache"]["misses"] if path == "fast" else ""
+            miss = row["structure_cache"]["misses"] if path != "naive" else ""
             print(
-                f"{M:3d} {row['M_P']:3d} {row['n_variables']:4d} {path:6s} {row['median_ms']:8.3f} "
+                f"{M:3d} {row['M_P']:3d} {row['n_variables']:4d} {path:8s} {row['median_ms']:8.3f} "
                 f"{row['p95_ms']:8.3f} {row['p99_ms']:8.3f} {row['max_ms']:8.3f}  {miss}",
                 flush=True,
             )
@@ -119,10 +124,12 @@ def main(argv=None) -> int:
         e = out["growth_exponent"][path]
         print(f"{path}: time ~ M^a, a = {e['median']:.2f} (median), {e['p99']:.2f} (p99)")
     if "naive" in table:
-        out["speedup_median"] = {
-            str(a["M"]): a["median_ms"] / b["median_ms"]
-            for a, b in zip(table["naive"], table["fast"], strict=True)
-        }
+        for path in ("fast", "prefetch"):
+            out[f"speedup_median_{path}"] = {
+                str(a["M"]): a["median_ms"] / b["median_ms"]
+                for a, b in zip(table["naive"], table[path], strict=True)
+            }
+        out["speedup_median"] = out["speedup_median_fast"]
     out["uptime_after"] = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
     print(f"before: {load}\nafter:  {out['uptime_after']}")
     if args.json:

@@ -8,8 +8,9 @@ its own **child process**, one BLAS thread; the child reports its peak resident 
 (``resource.getrusage(RUSAGE_SELF).ru_maxrss``) after the imports and after the walk, the
 peak of the Python allocations during the walk (``tracemalloc``, numpy's buffers included;
 a second walk in the same child, since tracing slows it), and for the fast path the size of
-the structure cache (entries, limit, bytes of its arrays). The target of issue 20: the fast
-path's peak RSS within 1.5x the naive path's, measured in the same run.
+the structure cache (entries, limit, bytes of its arrays). Paths: naive, fast, and prefetch
+(the fast path with ``CachedStrategy.prefetch`` after every step). The target of issue 20: the
+fast path's peak RSS within 1.5x the naive path's, measured in the same run.
 """
 
 from __future__ import annotations
@@ -25,9 +26,12 @@ import resource  # noqa: E402
 import subprocess  # noqa: E402
 import sys  # noqa: E402
 
+PATHS = ("naive", "fast", "prefetch")
 
-def walk(scenario: str, fast: bool, cache_size: int | None):
-    """One closed-loop walk; returns the planner."""
+
+def walk(scenario: str, fast: bool, cache_size: int | None, prefetch: bool = False):
+    """One closed-loop walk (``prefetch``: ``CachedStrategy.prefetch`` after every step);
+    returns the planner."""
     import numpy as np
 
     from centauro_gait import WalkingMPC
@@ -46,6 +50,8 @@ def walk(scenario: str, fast: bool, cache_size: int | None):
     for k in range(int(round(sc.duration / p.dt))):
         t = k * p.dt
         plan = mpc.step(x, sc.v_ref(t))
+        if prefetch:
+            mpc.strategy.prefetch(mpc.gait, mpc.t, plan.v_ref, mpc.partition, plan, mpc.feet)
         x = A @ x + B @ plan.jerk[0] + push_increment(sc.push_force(t, t + p.dt) / p.mass, p.dt)
     return mpc
 
@@ -56,14 +62,15 @@ def child(path: str, scenario: str, cache_size: int | None) -> None:
     import centauro_gait  # noqa: F401 (what a user's loop imports)
 
     base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    mpc = walk(scenario, path == "fast", cache_size)
+    fast, pre = path != "naive", path == "prefetch"
+    mpc = walk(scenario, fast, cache_size, pre)
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     out = {"rss_after_import_mib": base, "peak_rss_mib": peak}
-    if path == "fast":
+    if fast:
         out["structure_cache"] = mpc.strategy.cache_info()
     del mpc
     tracemalloc.start()
-    walk(scenario, path == "fast", cache_size)
+    walk(scenario, fast, cache_size, pre)
     out["tracemalloc_peak_mib"] = tracemalloc.get_traced_memory()[1] / 2**20
     tracemalloc.stop()
     print(json.dumps(out))
@@ -74,14 +81,14 @@ def main(argv=None) -> int:
     ap.add_argument("--scenario", default="report")
     ap.add_argument("--json", help="write the figures to this file")
     ap.add_argument("--cache-size", type=int, help="structure cache limit (default: the solver's)")
-    ap.add_argument("--child", choices=("fast", "naive"), help=argparse.SUPPRESS)
+    ap.add_argument("--child", choices=PATHS, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.child:
         child(args.child, args.scenario, args.cache_size)
         return 0
     load = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
     res = {}
-    for path in ("naive", "fast"):
+    for path in PATHS:
         cmd = [sys.executable, os.path.abspath(__file__), "--child", path]
         cmd += ["--scenario", args.scenario]
         if args.cache_size is not None:
@@ -92,12 +99,15 @@ def main(argv=None) -> int:
     out["peak_rss_ratio_fast_over_naive"] = (
         res["fast"]["peak_rss_mib"] / res["naive"]["peak_rss_mib"]
     )
+    out["peak_rss_ratio_prefetch_over_naive"] = (
+        res["prefetch"]["peak_rss_mib"] / res["naive"]["peak_rss_mib"]
+    )
     walk_mib = {p: res[p]["peak_rss_mib"] - res[p]["rss_after_import_mib"] for p in res}
     out["walk_rss_mib"] = walk_mib
-    for path in ("naive", "fast"):
+    for path in PATHS:
         r = res[path]
         print(
-            f"{path:5s}: peak RSS {r['peak_rss_mib']:.1f} MiB (after imports "
+            f"{path:8s}: peak RSS {r['peak_rss_mib']:.1f} MiB (after imports "
             f"{r['rss_after_import_mib']:.1f}), tracemalloc peak "
             f"{r['tracemalloc_peak_mib']:.1f} MiB"
         )
@@ -108,7 +118,8 @@ def main(argv=None) -> int:
         f"{sc['misses']} misses"
     )
     ratio = out["peak_rss_ratio_fast_over_naive"]
-    print(f"peak RSS fast / naive: {ratio:.2f} (target <= 1.5); {load}")
+    pre = out["peak_rss_ratio_prefetch_over_naive"]
+    print(f"peak RSS fast / naive: {ratio:.2f}, prefetch / naive {pre:.2f} (target <= 1.5); {load}")
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(out, fh, indent=2)
