@@ -1,6 +1,6 @@
 """Where the fast MPC path spends its time (issue 3): cProfile and a per-kind breakdown.
 
-    python benchmarks/profile_mpc.py [--scenario report] [--top 25] [--json FILE]
+    python benchmarks/profile_mpc.py [--scenario report] [--top 25] [--json FILE] [--prefetch]
 
 Runs the scenario's closed loop with the fast path twice (the first run warms up numpy and
 the allocator), then
@@ -9,7 +9,11 @@ the allocator), then
   iterations by kind: both caches hit (gait structure and phase template known), phase
   template new but structure known, structure new (Hessian, factorisation and row transform
   built); median, p95 and count of each;
-* profiles a fourth run with cProfile and prints the functions with the largest own time.
+* profiles the steps of a fourth run with cProfile and prints the functions with the largest
+  own time.
+
+``--prefetch``: ``CachedStrategy.prefetch`` after every step (untimed, unprofiled; primed
+before the first step): the kinds then count what is left to the step itself.
 
 ``--json`` writes the per-kind table (count, share, median, p95, share of the time) and the
 ``uptime`` of the run.
@@ -29,6 +33,7 @@ import cProfile  # noqa: E402
 import json  # noqa: E402
 import pstats  # noqa: E402
 import subprocess  # noqa: E402
+import sys  # noqa: E402
 import time  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -37,20 +42,29 @@ from centauro_gait import WalkingMPC  # noqa: E402
 from centauro_gait.planning.cart_table import discretize, push_increment  # noqa: E402
 from centauro_gait.scenario import load_scenario  # noqa: E402
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from bench_mpc_random import prime  # noqa: E402
 
-def closed_loop(sc, record: bool = False):
+
+def closed_loop(sc, record: bool = False, prefetch: bool = False, prof=None):
     p = sc.make_params()
     A, B = discretize(p.dt)
     mpc = WalkingMPC(p, fast=True)
+    if prefetch:
+        prime(mpc, sc.v_ref(0.0))
     x = np.zeros(6)
     rows = []
     for k in range(int(round(sc.duration / p.dt))):
         t = k * p.dt
         v = sc.v_ref(t)
         s_miss, p_miss = mpc.strategy.current.misses, mpc.strategy.phases.misses
+        if prof is not None:
+            prof.enable()
         t0 = time.perf_counter()
         plan = mpc.step(x, v)
         dt = time.perf_counter() - t0
+        if prof is not None:
+            prof.disable()
         if record:
             kind = (
                 "structure new"
@@ -60,6 +74,8 @@ def closed_loop(sc, record: bool = False):
                 else "both cached"
             )
             rows.append((kind, dt * 1e3))
+        if prefetch:  # untimed idle work (its phase misses are not the step's)
+            mpc.strategy.prefetch(mpc.gait, mpc.t, plan.v_ref, mpc.partition, plan, mpc.feet)
         x = A @ x + B @ plan.jerk[0] + push_increment(sc.push_force(t, t + p.dt) / p.mass, p.dt)
     return rows
 
@@ -69,12 +85,14 @@ def main() -> None:
     ap.add_argument("--scenario", default="report")
     ap.add_argument("--top", type=int, default=25)
     ap.add_argument("--json", help="write the per-kind table to this file")
+    ap.add_argument("--prefetch", action="store_true", help="prefetch after every step")
     args = ap.parse_args()
     load = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
     sc = load_scenario(args.scenario)
-    closed_loop(sc)
-    closed_loop(sc)
-    rows = closed_loop(sc, record=True)
+    pre = args.prefetch
+    closed_loop(sc, prefetch=pre)
+    closed_loop(sc, prefetch=pre)
+    rows = closed_loop(sc, record=True, prefetch=pre)
     ms = np.array([r[1] for r in rows])
     kinds = np.array([r[0] for r in rows])
     print(
@@ -103,14 +121,13 @@ def main() -> None:
     if args.json:
         q = np.percentile(ms, [50, 95, 99, 100])
         out = {"scenario": args.scenario, "uptime": load, "iterations": int(ms.size)}
+        out["prefetch"] = pre
         out |= dict(zip(("median_ms", "p95_ms", "p99_ms", "max_ms"), map(float, q), strict=True))
         with open(args.json, "w") as fh:
             json.dump(out | {"kinds": table}, fh, indent=2)
         print(f"wrote {args.json}")
     prof = cProfile.Profile()
-    prof.enable()
-    closed_loop(sc)
-    prof.disable()
+    closed_loop(sc, prefetch=pre, prof=prof)
     print("\ncProfile of one more run (own time; the profiler inflates small calls):")
     pstats.Stats(prof).sort_stats("tottime").print_stats(args.top)
 
