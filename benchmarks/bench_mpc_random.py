@@ -1,4 +1,5 @@
-"""The random-walk set of ``bench_mpc.py`` (issue 20), and the timed step both use.
+"""The random-walk set of ``bench_mpc.py`` (issue 20), and what both use: the timed step,
+the issue-20 target table, the backend table and the figure.
 
     python benchmarks/bench_mpc_random.py [--random 20] [--seed 11] [--rounds 3] [--json FILE]
 
@@ -35,6 +36,7 @@ import json  # noqa: E402
 import subprocess  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
+import warnings  # noqa: E402
 
 import numpy as np  # noqa: E402
 
@@ -180,6 +182,125 @@ def print_walks(w: dict) -> None:
             f"  naive/{path}: median {w[f'speedup_{path}']:.1f}x, "
             f"p99 {w[f'speedup_p99_{path}']:.1f}x"
         )
+
+
+def targets(out: dict) -> dict:
+    """Issue 20's targets against this run's figures: {name: {value, bound, met}}. The step
+    latency bounds are checked for the fast path alone and with prefetch, on the step's wall
+    time (what a user's loop sees on this machine) and its thread CPU time (without the time
+    other processes held the core)."""
+    t = {}
+    sets = [("report", out)] + ([("walks", out["random_walks"])] if "random_walks" in out else [])
+    for name, src in sets:
+        for path in ("fast", "prefetch"):
+            s = src[path]
+            for clock, q in (("wall", s), ("cpu", s.get("cpu"))):
+                if q is None:
+                    continue
+                tag = f"{name} {path} ({clock})"
+                t[f"{tag} p99 <= 1 ms"] = [q["p99_ms"], 1.0, q["p99_ms"] <= 1.0]
+                t[f"{tag} max <= 2 ms"] = [q["max_ms"], 2.0, q["max_ms"] <= 2.0]
+                t[f"{tag} median <= 0.4 ms"] = [q["median_ms"], 0.4, q["median_ms"] <= 0.4]
+        for path in ("fast", "prefetch"):
+            med, p99 = src[f"speedup_{path}"], src[f"speedup_p99_{path}"]
+            t[f"{name} naive/{path} median >= 10"] = [med, 10.0, med >= 10]
+            t[f"{name} naive/{path} p99 >= 3"] = [p99, 3.0, p99 >= 3]
+    if "qpmpc" in out and "median_ms" in out["qpmpc"]:
+        q = out["qpmpc"]
+        for path in ("fast", "prefetch"):
+            f = out[path]
+            t[f"{path} median <= qpmpc median"] = [f["median_ms"], q["median_ms"]]
+            t[f"{path} p99 <= qpmpc p99"] = [f["p99_ms"], q["p99_ms"]]
+            t[f"{path} median <= qpmpc median"].append(f["median_ms"] <= q["median_ms"])
+            t[f"{path} p99 <= qpmpc p99"].append(f["p99_ms"] <= q["p99_ms"])
+    print("\nissue 20 targets (this run):")
+    for name, (val, bound, met) in t.items():
+        print(f"  {'met    ' if met else 'NOT met'} {name}: {val:.3f} (bound {bound:.3f})")
+    return {k: {"value": v[0], "bound": v[1], "met": bool(v[2])} for k, v in t.items()}
+
+
+def plot(times, first: dict, path: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    labels = {
+        "naive": "naive rebuild",
+        "fast": "fast path",
+        "prefetch": "fast path + prefetch (step only)",
+        "qpmpc": "qpmpc LIPM (reference)",
+    }
+    fig, ax = plt.subplots(figsize=(9, 3.6))
+    for name, ms in first.items():
+        ax.semilogy(times, ms, lw=0.7, label=f"{labels[name]} (median {np.median(ms):.2f} ms)")
+    ax.axhline(1.0, color="k", ls="--", lw=0.6)
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("MPC iteration (ms)")
+    ax.set_title("Time per MPC iteration (setup + solve), report scenario (cf. D2.6 Fig. 3)")
+    ax.legend(loc="upper right", fontsize=8)
+    ax.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+REFERENCE = ("daqp", {"primal_tol": 1e-12})
+
+
+def global_solution(x: np.ndarray, maps) -> np.ndarray:
+    """CoM and ZMP over the horizon and the predicted footholds, one vector."""
+    return np.concatenate([(maps.X[:, 0:2] @ x).ravel(), (maps.Z @ x).ravel(), x[maps.layout.P]])
+
+
+def backend_table(qps, fast_plans, maps) -> dict[str, dict]:
+    from centauro_gait.exceptions import InfeasibleQPError
+    from centauro_gait.planning.solve.backends import available_solvers, solve
+
+    warnings.filterwarnings("ignore")
+    refs = [global_solution(solve(q, REFERENCE[0], **REFERENCE[1]).x, maps) for q in qps]
+    table = {}
+    for name in available_solvers():
+        ts, devs, fails = [], [], 0
+        for q, ref in zip(qps, refs, strict=True):
+            t0 = time.perf_counter()
+            try:
+                x = solve(q, name).x
+            except InfeasibleQPError:
+                fails += 1
+                continue
+            finally:
+                ts.append(time.perf_counter() - t0)
+            devs.append(float(np.abs(global_solution(x, maps) - ref).max()))
+        table[name] = {
+            "median_ms": float(np.median(ts) * 1e3),
+            "max_dev": float(max(devs)) if devs else float("nan"),
+            "failures": fails,
+            "n_qps": len(qps),
+        }
+    fdev = [
+        float(np.abs(global_solution(x, maps) - r).max())
+        for x, r in zip(fast_plans, refs, strict=True)
+    ]
+    table["fast (daqp, least-distance form, warm)"] = {
+        "median_ms": float("nan"),
+        "max_dev": float(max(fdev)),
+        "failures": 0,
+        "n_qps": len(qps),
+    }
+    return table
+
+
+def print_backends(out: dict, table: dict, n: int, every: int) -> None:
+    out["backends"] = table
+    out["backend_reference"] = f"{REFERENCE[0]} {REFERENCE[1]}"
+    print(
+        f"\nbackends on {n} QPs of the naive run (every {every}th), global "
+        f"solution vs {REFERENCE[0]} {REFERENCE[1]}:"
+    )
+    print(f"{'backend':42s} {'median ms':>10s} {'max dev (m)':>12s} {'failures':>9s}")
+    for name, row in table.items():
+        print(f"{name:42s} {row['median_ms']:10.3f} {row['max_dev']:12.2e} {row['failures']:9d}")
 
 
 def main() -> None:
