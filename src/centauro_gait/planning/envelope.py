@@ -133,8 +133,14 @@ def _shortening(params: Params, vx: float, vy: float) -> int:
 
 def max_speed(params: Params, direction) -> float:
     """The envelope (m/s) along ``direction``: the stride bound over the shortest stride time
-    allowed, capped by the box ``v_max`` per axis."""
+    allowed, capped by the box ``v_max`` per axis (memoised per unit direction)."""
     u = _unit(direction)
+    return _max_speed(params, float(u[0]), float(u[1]))
+
+
+@lru_cache(maxsize=1024)
+def _max_speed(params: Params, ux: float, uy: float) -> float:
+    u = np.array([ux, uy])
     gait = stride_bound(params, sequence_for(params, u), u) / stride_time(
         params, shortenings(params)[-1]
     )

@@ -120,6 +120,7 @@ class WalkingMPC(RecedingPlanner):
         #: Planned heading at the next knot (:mod:`.heading`).
         self.heading = HeadingState(psi=float(yaw))
         self._turn: HeadingPlan | None = None  # the heading plan of this step while turning
+        self._last_v = np.zeros(2)  # the last step's clipped command (heading frame)
         if fast or (fast is None and solver == "daqp"):
             self.strategy = CachedStrategy(
                 self.params,
@@ -162,6 +163,7 @@ class WalkingMPC(RecedingPlanner):
         v_ref, wz = self._command(v_ref)
         self.gait.wz = wz  # the slots decided now see the turn (a turn in place steps)
         x, v, t_start = self._prepare(x, v_ref)
+        self._last_v = v
         walking = None
         if wz != 0.0 or self.heading.rate != 0.0:
             walking = self.strategy.phase(self.gait, self.t, v, self.partition).walking
@@ -177,6 +179,20 @@ class WalkingMPC(RecedingPlanner):
         self.heading = heading.next_state()
         self.k += 1
         return self.last_plan
+
+    def prefetch(self) -> int:
+        """Idle-time work after a step (before the next one): build the gait structure, phase
+        and feet data the next step meets if the command stays the same
+        (:meth:`.solve.strategies.CachedStrategy.prefetch`); plans are unchanged, only the time
+        moves out of the next ``step``. Nothing to do on the reference strategy or while
+        turning. Returns what the strategy reports (structures built)."""
+        if not isinstance(self.strategy, CachedStrategy) or self.last_plan is None:
+            return 0
+        if self._turn is not None or self.heading.rate != 0.0:
+            return 0
+        straight = self.heading.psi == 0.0  # feet data are in the frame of the heading
+        plan, feet = (self.last_plan, self.feet) if straight else (None, None)
+        return self.strategy.prefetch(self.gait, self.t, self._last_v, self.partition, plan, feet)
 
     def _command(self, v_ref) -> tuple[np.ndarray, float]:
         """(linear command (2,), yaw rate) of a 2- or 3-vector command."""

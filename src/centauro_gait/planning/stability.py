@@ -91,15 +91,31 @@ def stride_footholds(
     return t, t[:, None] * v[None, :], feet
 
 
+def polygon_distances(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
+    """:func:`polygon_distance` of points (S, 2) to convex polygons (S, k, 2), as arrays."""
+    c = vertices.mean(axis=1)
+    ang = np.arctan2(vertices[..., 1] - c[:, None, 1], vertices[..., 0] - c[:, None, 0])
+    a = np.take_along_axis(vertices, np.argsort(ang, axis=1)[..., None], axis=1)
+    b = np.roll(a, -1, axis=1)
+    ab, ap = b - a, points[:, None, :] - a
+    r = np.clip(np.einsum("sij,sij->si", ap, ab) / np.einsum("sij,sij->si", ab, ab), 0.0, 1.0)
+    dist = np.min(np.linalg.norm(ap - r[..., None] * ab, axis=2), axis=1)
+    inside = np.all(ab[..., 0] * ap[..., 1] - ab[..., 1] * ap[..., 0] >= 0.0, axis=1)
+    return np.where(inside, dist, -dist)
+
+
 def static_margins(
     params: Params, sequence, stride: np.ndarray, T: float | None = None, turn: float = 0.0
 ):
     """(SAMPLES,) static stability margin (m) of the CoM over one stride (module docstring)."""
     _, com, feet = stride_footholds(params, sequence, stride, T, turn)
     out = np.empty(len(com))
-    for k in range(len(com)):
-        standing = feet[k][~np.isnan(feet[k, :, 0])]
-        out[k] = polygon_distance(com[k], standing)
+    swinging = np.isnan(feet[:, :, 0])
+    for j in range(-1, 4):  # -1: all four feet stand; j: leg j swings
+        sel = ~swinging.any(axis=1) if j < 0 else swinging[:, j]
+        if sel.any():
+            legs = [i for i in range(4) if i != j]
+            out[sel] = polygon_distances(com[sel], feet[sel][:, legs])
     return out
 
 

@@ -180,6 +180,8 @@ def _run_scenario(scenario: Scenario, p: Params, mpc: Planner, progress: bool) -
         if not partitions or partitions[-1][1] != plan.phase.partition:
             partitions.append((t, plan.phase.partition))
         x = A_d @ x + B_d @ plan.jerk[0] + push_increment(acc, p.dt)
+        if hasattr(mpc, "prefetch"):  # idle time of the loop: not in mpc_time
+            mpc.prefetch()
     arr = {k: _stack(k, v) for k, v in rows.items()}
     return Trajectory(
         **arr,
