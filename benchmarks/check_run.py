@@ -22,8 +22,10 @@ with shapely geometry built from the written feet:
   force); the end of the last interval (the state at the fall time, or at the end) is checked
   with the last knot's feet. A leg whose stance flag changes over an interval lifts off or
   lands at the crawl's event times (slot i of T/4: lift-off at i T/4 + (β - 3/4) T, touchdown at
-  (i+1) T/4, Section 5); with no such event inside the interval the leg counts as not standing
-  over the whole interval (conservative);
+  (i+1) T/4, Section 5); when T/4 and (β - 3/4) T are whole multiples of Δt every event, those of
+  strides shortened by whole Δt (``stride_mode="speed"``) included, lies on a knot: at the end of
+  the interval (a lifting leg stands over it, a landing one does not); with no such event inside
+  the interval the leg counts as not standing over the whole interval (conservative);
 * ``slide``: a standing foot keeps its position over each run of stance knots (1e-9 m);
 * ``footspan``: bounds (26) of Table 1 between the pairs (1,2), (4,3) (left minus right,
   ``footspan_lr_min/max``) and (2,3), (1,4) (front minus rear, ``footspan_fb_min/max``) at every
@@ -249,6 +251,7 @@ def _interval_samples(arr: dict, p: dict, omega: float, substeps: int):
     feet = arr["feet"][ks].copy()
     stance = st0 & st1
     slot, gap = p["T"] / 4.0, (p["beta"] - 0.75) * p["T"]
+    on_grid = all(abs(x / dt - round(x / dt)) < 1e-6 for x in (slot, gap))
     for j in range(4):
         lift = st0[:, j] & ~st1[:, j]
         land = ~st0[:, j] & st1[:, j]
@@ -260,6 +263,9 @@ def _interval_samples(arr: dict, p: dict, omega: float, substeps: int):
         e_land = np.ceil(t0 / slot - 1e-9) * slot
         e_land = np.where(e_land <= t0 + 1e-9, e_land + slot, e_land)
         ok_land = e_land <= t1 + 1e-9
+        if on_grid:  # every event on a knot (stride shortened by whole Δt included): at t1
+            e_lift, e_land = t1, t1
+            ok_lift, ok_land = np.ones_like(lift), np.ones_like(land)
         stance[:, j] |= lift & ok_lift & (tau < e_lift - 1e-9)
         landed = land & ok_land & (tau >= e_land - 1e-9)
         stance[:, j] |= landed
