@@ -131,6 +131,28 @@ def _shortening(params: Params, vx: float, vy: float) -> int:
     return ks[-1]
 
 
+def turn_bound(params: Params) -> float:
+    """Heading change (rad) one stride may turn under the feet: 2 asin(b / L), b the smallest
+    lateral half-range of the front-rear footspan bounds (26) about its centre and L the nominal
+    stance length — a pair of feet standing still keeps its body-frame difference inside the
+    bounds while the body turns by at most ±asin(b / L) about the heading it was placed for."""
+    lo, hi = params.footspan_fb_min[1], params.footspan_fb_max[1]
+    b = 0.5 * (hi - lo)
+    return 2.0 * math.asin(min(1.0, b / params.stance_length))
+
+
+def turn_shortening(params: Params, wz: float) -> int:
+    """The shortening k (Δt) the gait uses for the yaw rate ``wz`` (rad/s): the smallest k whose
+    stride time turns |wz| T within :func:`turn_bound` (the shortest allowed if none does)."""
+    if wz == 0.0:
+        return 0
+    ks = shortenings(params)
+    for k in ks:
+        if abs(wz) * stride_time(params, k) <= turn_bound(params) + 1e-9:
+            return k
+    return ks[-1]
+
+
 def max_speed(params: Params, direction) -> float:
     """The envelope (m/s) along ``direction``: the stride bound over the shortest stride time
     allowed, capped by the box ``v_max`` per axis (memoised per unit direction)."""

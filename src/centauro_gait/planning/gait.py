@@ -158,11 +158,15 @@ class CrawlGait:
         return speed >= self.params.v_min_step and speed > 0.0
 
     def _short(self, v: np.ndarray) -> int:
-        """Shortening (Δt) of a slot decided with reference ``v`` (0 at rest or turning in
-        place)."""
-        from .envelope import shortening_for
+        """Shortening (Δt) of a slot decided with reference ``v`` and the yaw rate ``wz``: the
+        larger of the speed's (:func:`.envelope.shortening_for`) and the turn's
+        (:func:`.envelope.turn_shortening`); 0 at rest."""
+        from .envelope import shortening_for, turn_shortening
 
-        return shortening_for(self.params, v) if self._translating(v) else 0
+        if not self._walking(v):
+            return 0
+        lin = shortening_for(self.params, v) if self._translating(v) else 0
+        return max(lin, turn_shortening(self.params, self.wz))
 
     def _decide(self, prev: int, last_leg: int | None, v: np.ndarray) -> tuple[int, int | None]:
         lag = sum(slot_timing(prev))
