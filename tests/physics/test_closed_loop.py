@@ -169,9 +169,10 @@ def report_dir(tmp_path_factory):
 @pytest.mark.scenario
 @pytest.mark.xfail(
     strict=True,
-    reason="issue 19 first pass, measured (docs/data/closed_loop.json): no fall in 60 s, but "
-    "stance-wheel slip 15.1/17.7 mm on FL/FR and mean forward / backward velocity 61 % / 33 % "
-    "below the reference (docs/sim.md, Closed loop)",
+    reason="issue 19 first pass: on its branch (docs/data/closed_loop.json) no fall in 60 s but "
+    "stance-wheel slip 15.1/17.7 mm on FL/FR and forward / backward velocity 61 % / 33 % below "
+    "the reference; on main after the speed-envelope merge the walk falls at 42.8 s, in the "
+    "backward segment",
 )
 def test_report_closed_loop_stays_up_and_tracks(report_dir):
     d, rc = report_dir
@@ -203,10 +204,15 @@ def test_report_closed_loop_stays_up_and_tracks(report_dir):
 
 @pytest.mark.scenario
 def test_report_closed_loop_files_and_timing(report_dir):
-    d, _ = report_dir
+    d, rc = report_dir
     summ = json.loads((d / "summary.json").read_text())
     traj = np.load(d / "trajectory.npz")
-    assert len(traj["t"]) == 1200 and summ["fall"] is None
+    # the files of the walk as it went: all 1200 knots and no fall, or a fall reported as one
+    # (exit 3, ``fall`` in the summary) with the knots before it only (survival: the test above)
+    if summ["fall"] is None:
+        assert rc == 0 and len(traj["t"]) == 1200
+    else:
+        assert rc == 3 and traj["t"][-1] < summ["fall"]["t"] and len(traj["t"]) < 1200
     # the MPC planned from the measured state: its knots are the simulated CoM
     S = read_sim(d)
     k = np.searchsorted(S.t, traj["t"][::40] - 1e-9)
