@@ -288,15 +288,11 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"centauro-gait: error: {message} (see '{self.prog} --help')\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def _add_walk_parser(sub, fmt) -> None:
+    """The ``walk`` command and its options."""
     from .planning.registry import PLANNERS
     from .planning.solve.backends import DEFAULT_SOLVER
 
-    fmt = argparse.RawDescriptionHelpFormatter
-    parser = _Parser(
-        prog="centauro-gait", description=__doc__, epilog=EXIT_CODES, formatter_class=fmt
-    )
-    sub = parser.add_subparsers(dest="command", required=True)
     walk = sub.add_parser(
         "walk",
         help="walk a scenario with the MPC and write results",
@@ -340,6 +336,15 @@ def build_parser() -> argparse.ArgumentParser:
         help="walk even beyond the memory / time budget (centauro_gait.walk.budget)",
     )
     walk.set_defaults(func=_walk)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    fmt = argparse.RawDescriptionHelpFormatter
+    parser = _Parser(
+        prog="centauro-gait", description=__doc__, epilog=EXIT_CODES, formatter_class=fmt
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+    _add_walk_parser(sub, fmt)
     ik = sub.add_parser(
         "ik",
         help="run the whole-body IK on an existing walk directory",

@@ -65,7 +65,7 @@ from ..planning.registry import make_planner
 from ..planning.solve.backends import DEFAULT_SOLVER
 from ..runs.trajectory import ROW_KEYS
 from ..scenario import Scenario
-from ..walk.runner import Trajectory, _stack
+from ..walk.runner import Trajectory, _stack, knot_row
 from ..wholebody.ik import IKParams, TaskTargets, WholeBodyIK
 from ..wholebody.online import OnlineReferences, RefSample
 from ..wholebody.posture import converge, initial_posture
@@ -217,23 +217,10 @@ class ClosedLoop:
             self.qp_size = self.mpc.qp_size
         self.refs.new_plan(t, plan)
         feet, stance = self.mpc.foot_positions(plan, t)
-        r = self.rows
-        r["t"].append(t)
-        r["com"].append(x[0:2])
-        r["com_vel"].append(x[2:4])
-        r["com_acc"].append(x[4:6])
-        r["zmp"].append(self.Cz @ x)
-        r["cmd"].append(np.array([v[0], v[1], 0.0]))
-        r["v_ref"].append(plan.v_ref)
-        r["yaw"].append(0.0 if plan.yaw is None else float(plan.yaw[0]))
-        r["feet"].append(feet)
-        r["stance"].append(stance)
-        r["mpc_time"].append(plan.setup_time + plan.solve_time)
-        r["jerk"].append(plan.jerk[0])
-        r["push_acc"].append(self.scenario.push_force(t, t + self.p.dt) / self.p.mass)
-        r["footholds"].append(plan.footholds[:, 0])
-        r["recovered"].append(plan.recovered)
-        r["slack"].append(plan.slack)
+        acc = self.scenario.push_force(t, t + self.p.dt) / self.p.mass
+        cmd = np.array([v[0], v[1], 0.0])
+        for key, value in knot_row(t, x, self.Cz @ x, cmd, plan, feet, stance, acc).items():
+            self.rows[key].append(value)
         return None
 
     def ik_step(self, i: int, r: RefSample) -> None:

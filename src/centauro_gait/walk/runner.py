@@ -123,7 +123,6 @@ def _run_scenario(scenario: Scenario, p: Params, mpc: Planner, progress: bool) -
     K = int(round(scenario.duration / p.dt))
     rows: dict[str, list] = {k: [] for k in ROW_KEYS}
     x = np.zeros(6)
-    x[0:2] = 0.0
     it = range(K)
     if progress:
         from tqdm import tqdm
@@ -158,23 +157,9 @@ def _run_scenario(scenario: Scenario, p: Params, mpc: Planner, progress: bool) -
         if bad:  # knot k is not kept: its row would hold the motion past the fall
             fall = _fall(bad)
             break
-        rows["t"].append(t)
-        rows["com"].append(x[0:2])
-        rows["com_vel"].append(x[2:4])
-        rows["com_acc"].append(x[4:6])
-        rows["zmp"].append(Cz @ x)
-        rows["cmd"].append(cmd)
-        rows["v_ref"].append(plan.v_ref)
-        rows["yaw"].append(yaw)
+        for key, value in knot_row(t, x, Cz @ x, cmd, plan, feet, stance, acc).items():
+            rows[key].append(value)
         _note_clip(scenario, t, cmd, _heading_frame(plan.v_ref, yaw), clipped)
-        rows["feet"].append(feet)
-        rows["stance"].append(stance)
-        rows["mpc_time"].append(plan.setup_time + plan.solve_time)
-        rows["jerk"].append(plan.jerk[0])
-        rows["push_acc"].append(acc)
-        rows["footholds"].append(plan.footholds[:, 0])
-        rows["recovered"].append(plan.recovered)
-        rows["slack"].append(plan.slack)
         if k == 0:
             qp_size = mpc.qp_size
         if not partitions or partitions[-1][1] != plan.phase.partition:
@@ -200,6 +185,29 @@ def _run_scenario(scenario: Scenario, p: Params, mpc: Planner, progress: bool) -
             **({"waypoints": _waypoint_figures(follower, arr)} if follower else {}),
         },
     )
+
+
+def knot_row(t, x, zmp, cmd, plan, feet, stance, push_acc) -> dict:
+    """The ``trajectory.npz`` row (:data:`ROW_KEYS`) of knot ``t`` executed from state ``x``
+    with the first interval of ``plan`` (the open-loop runner's and the closed loop's)."""
+    return {
+        "t": t,
+        "com": x[0:2],
+        "com_vel": x[2:4],
+        "com_acc": x[4:6],
+        "zmp": zmp,
+        "cmd": np.asarray(cmd, dtype=float),
+        "v_ref": plan.v_ref,
+        "yaw": 0.0 if plan.yaw is None else float(plan.yaw[0]),
+        "feet": feet,
+        "stance": stance,
+        "mpc_time": plan.setup_time + plan.solve_time,
+        "jerk": plan.jerk[0],
+        "push_acc": push_acc,
+        "footholds": plan.footholds[:, 0],
+        "recovered": plan.recovered,
+        "slack": plan.slack,
+    }
 
 
 def _command(scenario: Scenario, follower, mpc: Planner, t: float, x: np.ndarray) -> np.ndarray:
