@@ -90,3 +90,29 @@ def test_fixed_stride_mode_keeps_table1_and_its_envelope(tmp_path):
     assert abs(mean[0] - vmax) <= 0.1 * vmax, mean
     lands = np.flatnonzero(~a["stance"][:-1, 0] & a["stance"][1:, 0])
     np.testing.assert_allclose(np.diff(a["t"][lands]), p.T, atol=1e-9)
+
+
+def _whole_strides_mean(a: dict) -> np.ndarray:
+    """Mean CoM velocity over the last whole strides inside the second half: n = ⌊half / T_s⌋
+    strides ending at the end of the walk, T_s the time between leg 0's last touchdowns in the
+    file. A crawl's CoM sways with the stride (cm, at every speed); a window of a fractional
+    number of strides adds that sway's phase to the mean, a whole number of strides does not."""
+    t, dt = a["t"], a["t"][1] - a["t"][0]
+    end = t[-1] + dt
+    lands = np.flatnonzero(~a["stance"][:-1, 0] & a["stance"][1:, 0])
+    stride = float(np.median(np.diff(t[lands])[-3:]))
+    n = int(np.floor(0.5 * end / stride + 1e-9))
+    return a["com_vel"][t >= end - n * stride - 1e-9].mean(axis=0)
+
+
+def test_asymmetric_split_across_the_pairs_at_low_speed_within_ten_percent(tmp_path):
+    """Left-right with α = 0.4 at 292.5° (diagonal, mostly across the pairs), 0.2 × the
+    envelope (0.026 m/s): 10.9 % slow before each pair's across inset followed its system's
+    share of the ZMP (``Params.inset_across``; the heavier system's point sat 1.5 × deeper
+    in the stance triangle than the δp-square needs)."""
+    u = np.array([np.cos(np.radians(292.5)), np.sin(np.radians(292.5))])
+    v = 0.2 * Params(partition="left-right", alpha=0.4).max_speed(u) * u
+    p, a = _walk(tmp_path, v, partition="left-right", alpha=0.4)
+    mean = _whole_strides_mean(a)
+    assert np.linalg.norm(mean - v) <= 0.1 * np.linalg.norm(v), (mean, v)
+    _check_safe(p, a)

@@ -248,11 +248,31 @@ class Params:
         L × W rectangle. The derived λ puts the δp-square around it inside the triangle by
         ``zmp_margin``: min(α, 1-α) λ h = ½(δp_x n_x + δp_y n_y) + zmp_margin, with
         n = (W, L)/√(L² + W²) the diagonal's normal (clipped to [0, 0.5]). This is the inset
-        of a pair across the walking direction; along it, :attr:`inset_along`.
+        of a pair across the walking direction for the lighter system; the pair of each system:
+        :meth:`inset_across`; along the walking direction, :attr:`inset_along`.
         """
         if self.designation_inset is not None:
             return float(self.designation_inset)
         return self._derived_inset(square=True)
+
+    def inset_across(self, share: float) -> float:
+        """λ of a pair across the walking direction whose system carries ``share`` (unitless:
+        α for I_A, 1 - α for I_B) of the global ZMP (14)-(15): share · λ h = ½(δp_x n_x +
+        δp_y n_y) + ``zmp_margin`` (:attr:`inset`), so that the global point moved by this
+        pair's λ sits exactly the square's margin inside the stance triangle.
+
+        :attr:`inset` solves the same equation with min(α, 1 - α) for both pairs, which puts
+        the point moved by the heavier system's pair (1 - α)/α deeper than the square needs
+        (1.5 × at α = 0.4): a larger ZMP sway than the triangle asks for, on top of the sway
+        the decomposition itself needs for α ≠ ½ (the lateral line α y_A + (1 - α) y_B of the
+        global ZMP misses the crossing of the stance diagonals), and the walk ran 11 % slow
+        across the pairs at low speed (left-right, 0.2 × the envelope at 247.5°,
+        docs/envelope.md). Equal to :attr:`inset` for α = ½ and for a given
+        ``designation_inset``.
+        """
+        if self.designation_inset is not None:
+            return float(self.designation_inset)
+        return self._derived_inset(square=True, share=share)
 
     @property
     def inset_along(self) -> float:
@@ -273,14 +293,16 @@ class Params:
             return float(self.designation_inset)
         return self._derived_inset(square=self.support == "report")
 
-    def _derived_inset(self, square: bool) -> float:
+    def _derived_inset(self, square: bool, share: float | None = None) -> float:
         L, W = self.stance_length, self.stance_width
         diag = math.hypot(L, W)
         need = self.zmp_margin
         if square:
             need += 0.5 * (self.delta_p[0] * W + self.delta_p[1] * L) / diag
         h = L * W / diag
-        return min(need / (min(self.alpha, 1.0 - self.alpha) * h), 0.5)
+        if share is None:
+            share = min(self.alpha, 1.0 - self.alpha)
+        return min(need / (share * h), 0.5)
 
     @property
     def swing_time(self) -> float:

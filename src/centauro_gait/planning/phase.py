@@ -104,6 +104,7 @@ def _support_weight(
     b: int,
     grid: tuple[np.ndarray, np.ndarray, np.ndarray],
     params: Params,
+    share: float = 0.5,
 ) -> np.ndarray:
     """Designation weight y(t) of leg b in the pair (a, b), piecewise linear in time.
 
@@ -120,11 +121,12 @@ def _support_weight(
     λ is ``params.inset_along`` for a pair along the walking direction (its two legs swing in
     consecutive slots somewhere in ``grid``: one side of the crawl, hind then fore), where a
     larger inset sways the ZMP along the walking direction and makes the walk run fast
-    (``Params.inset_along``), and ``params.inset`` otherwise.
+    (``Params.inset_along``), and ``params.inset_across(share)`` otherwise, ``share`` the part
+    of the global ZMP this pair's system carries (α for I_A, 1 - α for I_B, eqs. (14)-(15)).
     """
     gap = params.slot_time - params.swing_time
     diagonal = params.designation == "diagonal"
-    lam = params.inset_along if _consecutive(grid[0], a, b) else params.inset
+    lam = params.inset_along if _consecutive(grid[0], a, b) else params.inset_across(share)
     xs: list[float] = []
     ys: list[float] = []
     for v, start, end in zip(*grid, strict=True):
@@ -166,7 +168,14 @@ def designation_weights(
     exactly 1 / 0 where the first / second leg of the pair swings."""
     dt = float(times[1] - times[0]) if len(times) > 1 else params.dt
     grid = slot_grid(params.slot_time, dt, s0, vals)
-    weight = np.stack([_support_weight(times, a, b, grid, params) for a, b in pairs], axis=1)
+    shares = (params.alpha, 1.0 - params.alpha)
+    weight = np.stack(
+        [
+            _support_weight(times, a, b, grid, params, sh)
+            for (a, b), sh in zip(pairs, shares, strict=True)
+        ],
+        axis=1,
+    )
     for s, (a, b) in enumerate(pairs):
         weight[~stance[:, a], s] = 1.0
         weight[~stance[:, b], s] = 0.0
