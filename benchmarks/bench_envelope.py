@@ -8,7 +8,12 @@ from rest each. Per cell, from the written ``trajectory.npz`` / ``summary.json``
 
 * the mean CoM velocity over the second half against the clipped reference ``v_ref`` of the file:
   ``rel_error`` = |mean - v_ref| / |v_ref|, within 10 % (forward, backward, diagonal) or 20 %
-  (lateral: ±y);
+  (lateral: ±y). The mean is taken over the whole strides of the second half (the last
+  ⌊10 s / T_s⌋ strides, T_s measured in the file, :func:`envelope_cells.whole_strides_mean`): the
+  CoM sways with the stride by centimetres at every speed (±3 cm across the walking direction
+  with α = 0.4, ±1 cm with α = ½), so the fraction of a stride that 10 s leaves over (a third
+  of a 3 s stride) added up to 3 mm/s of that sway's phase to the mean, 14 % of a 0.024 m/s
+  reference. The plain second-half mean is kept as ``v_mean_half`` / ``rel_error_half``;
 * no violation, checked by ``benchmarks/check_run.py`` (numpy/json/shapely on the files only:
   ZMP in the wheels' polygon at knots, footspan (26), ≥ 3 feet, records, DCM) and between knots
   by :func:`between_knots` here: check_run dates a stance change inside an interval from the

@@ -77,6 +77,20 @@ def _on_grid(p: dict) -> bool:
     return abs(n1 - round(n1)) < 1e-6 and abs(n2 - round(n2)) < 1e-6
 
 
+def whole_strides_mean(a: dict, stride: float, duration: float) -> np.ndarray:
+    """Mean CoM velocity (m/s) of the file over the last n = ⌊(duration / 2) / stride⌋ whole
+    strides (``stride`` in s, measured in the file), ending at the end of the walk: the second
+    half without the fraction of a stride at its start (module docstring). Without a measured
+    stride (a walk that did not step), the whole second half."""
+    t = a["t"]
+    if not len(t):
+        return np.full(2, np.nan)
+    end = t[-1] + float(a["dt"])
+    n = int(np.floor(0.5 * duration / stride + 1e-9)) if np.isfinite(stride) and stride > 0 else 0
+    start = end - n * stride if n > 0 else 0.5 * duration
+    return a["com_vel"][t >= start - 1e-9].mean(axis=0)
+
+
 def walk_cell(task: dict) -> dict:
     """One walk: run, write, check the files independently, measure the second half."""
     from centauro_gait.scenario import Scenario, Segment
@@ -103,15 +117,18 @@ def walk_cell(task: dict) -> dict:
     t = a["t"]
     v_ref = a["v_ref"][-1] if len(t) else cmd
     sel = t >= 0.5 * task["duration"] - 1e-9
-    mean = a["com_vel"][sel].mean(axis=0) if sel.any() else np.full(2, np.nan)
+    half = a["com_vel"][sel].mean(axis=0) if sel.any() else np.full(2, np.nan)
     speed = float(np.linalg.norm(v_ref))
     lands = np.flatnonzero(~a["stance"][:-1, 0] & a["stance"][1:, 0])
     stride = np.diff(t[lands])[-3:] if lands.size > 3 else np.array([np.nan])
+    mean = whole_strides_mean(a, float(np.median(stride)), task["duration"])
     out = dict(task)
     out.update(
         v_ref=v_ref.tolist(),
         v_mean=mean.tolist(),
         rel_error=float(np.linalg.norm(mean - v_ref) / speed) if speed > 0 else None,
+        v_mean_half=half.tolist(),
+        rel_error_half=float(np.linalg.norm(half - v_ref) / speed) if speed > 0 else None,
         along_ratio=float(mean @ v_ref / speed**2) if speed > 0 else None,
         stride_time=float(np.median(stride)),
         fall=traj.fall,
