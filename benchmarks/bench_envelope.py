@@ -130,7 +130,7 @@ def main(argv: list[str] | None = None) -> int:
             "runs": runs,
             "workers": args.workers,
             "cpu_count": os.cpu_count(),
-            "fractions": list(args.fractions),
+            "fractions": sorted({c["fraction"] for c in cells if "fraction" in c}),
             "summary": summary,
             "cells": cells,
         }
