@@ -50,6 +50,7 @@ from envelope_cells import (  # noqa: E402
     FRACTIONS,
     binding_cell,
     binding_tasks,
+    constants,
     envelope_tasks,
     inset_tasks,
     limit_tasks,
@@ -132,6 +133,7 @@ def main(argv: list[str] | None = None) -> int:
             "cpu_count": os.cpu_count(),
             "fractions": sorted({c["fraction"] for c in cells if "fraction" in c}),
             "summary": summary,
+            "constants": constants(),
             "cells": cells,
         }
         args.json.write_text(json.dumps(doc, indent=1) + "\n")

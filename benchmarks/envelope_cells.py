@@ -288,6 +288,30 @@ def inset_tasks(args) -> list[dict]:
     return tasks
 
 
+def constants() -> dict:
+    """The default parameters and envelope figures docs/envelope.md quotes (s, m, m/s)."""
+    from centauro_gait import Params
+    from centauro_gait.planning.envelope import (
+        four_stance,
+        sequence_for,
+        shortenings,
+        stride_bound,
+        stride_time,
+    )
+
+    p = Params()
+    fixed = p.replace(stride_mode="fixed", v_max=(1.0, 1.0))
+    out = {"T": p.T, "T_min": p.T_min, "beta": p.beta, "four_stance": four_stance(p)}
+    out["v_max"] = list(p.v_max)
+    out["shortest_stride"] = stride_time(p, shortenings(p)[-1])
+    out["beta_at_shortest"] = 0.75 + four_stance(p) / out["shortest_stride"]
+    for name, u in (("forward", (1.0, 0.0)), ("lateral", (0.0, 1.0))):
+        out[f"stride_bound_{name}"] = stride_bound(p, sequence_for(p, u), u)
+        out[f"fixed_envelope_{name}"] = fixed.max_speed(u)
+        out[f"envelope_{name}"] = p.max_speed(u)
+    return out
+
+
 def cell_ok(c: dict) -> bool:
     tol = 0.2 if c["klass"] == "lateral" else 0.1
     clip_ok = c["fraction"] <= 1.0 or (len(c["clipped"]) == 1 and c["warned"] == 1)
