@@ -355,4 +355,16 @@ def summarise(cells: list[dict]) -> dict:
             k: max(c["rel_error"] for c in env if c["klass"] == k)
             for k in sorted({c["klass"] for c in env})
         }
+        out["violations"] = sum(bool(c["violations"]) for c in env)
+        out["falls"] = sum(c["fall"] is not None for c in env)
+        report = [c for c in fwd if c["config"] == "front-back-0.5"]
+        if report:
+            out["forward_report"] = out["forward_max"][fwd.index(report[0])]
+        half = [c for c in env if c.get("rel_error_half") is not None]
+        if half:  # the plain second-half mean, for comparison (not the acceptance)
+            tol = {c["klass"]: 0.2 if c["klass"] == "lateral" else 0.1 for c in half}
+            out["failed_half"] = sum(c["rel_error_half"] > tol[c["klass"]] for c in half)
+            out["worst_by_class_half"] = {
+                k: max(c["rel_error_half"] for c in half if c["klass"] == k) for k in sorted(tol)
+            }
     return out
