@@ -302,6 +302,7 @@ def constants() -> dict:
     p = Params()
     fixed = p.replace(stride_mode="fixed", v_max=(1.0, 1.0))
     out = {"T": p.T, "T_min": p.T_min, "beta": p.beta, "four_stance": four_stance(p)}
+    out["swing_time"] = p.swing_time
     out["v_max"] = list(p.v_max)
     out["shortest_stride"] = stride_time(p, shortenings(p)[-1])
     out["beta_at_shortest"] = 0.75 + four_stance(p) / out["shortest_stride"]
@@ -331,6 +332,9 @@ def summarise(cells: list[dict]) -> dict:
     for c in env:
         c["ok"] = cell_ok(c)
     out: dict = {"cells": len(env), "failed": sum(not c["ok"] for c in env)}
+    lim = [c for c in cells if c["section"] == "limits"]
+    if lim:
+        out["limits_worst"] = max(c["rel_error"] for c in lim)
     if env:
         worst = max(env, key=lambda c: (not c["ok"], c["rel_error"] or math.inf))
         out["worst"] = {

@@ -50,7 +50,7 @@ def polar_figure(cells: list[dict], path: Path) -> None:
     fig.legend(handles, labels, loc="upper right", fontsize=8)
     fig.suptitle(
         "Commanded (+, grey; line: envelope) vs achieved mean speed along the "
-        "reference (m/s), second half of 20 s walks"
+        "reference (m/s), whole strides of the second half of 20 s walks"
     )
     fig.tight_layout(rect=(0, 0, 0.93, 0.93))
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -115,7 +115,9 @@ def render(doc: dict) -> str:
         "",
         '**The envelope walked** (`stride_mode="speed"`, default): per configuration '
         "and class of direction, the largest `rel_error` = \\|mean − v_ref\\| / \\|v_ref\\| "
-        "over its cells (limit: 10 %, lateral 20 %), failed cells, and the forward cell at "
+        "over its cells, the mean over the whole strides of the second half (limit: 10 %, "
+        "lateral 20 %; in brackets the plain second-half mean, which adds the phase of the "
+        "stride's sway), failed cells, and the forward cell at "
         "the envelope (commanded 1.25 × the envelope, clipped).",
         "",
     ]
@@ -131,7 +133,9 @@ def render(doc: dict) -> str:
 
         def worst(k, mine=mine):
             e = [c["rel_error"] for c in mine if c["klass"] in k]
-            return f"{100 * max(e):.1f} %" if e else ""
+            h = [c["rel_error_half"] for c in mine if c["klass"] in k and "rel_error_half" in c]
+            half = f" ({100 * max(h):.1f} %)" if h else ""
+            return f"{100 * max(e):.1f} %{half}" if e else ""
 
         fw = [c for c in mine if c["angle_deg"] == 0.0 and c["fraction"] == max(doc["fractions"])]
         f = fw[0] if fw else None
