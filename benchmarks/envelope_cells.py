@@ -306,6 +306,7 @@ def constants() -> dict:
     out["v_max"] = list(p.v_max)
     out["shortest_stride"] = stride_time(p, shortenings(p)[-1])
     out["beta_at_shortest"] = 0.75 + four_stance(p) / out["shortest_stride"]
+    out["swing_at_shortest"] = out["shortest_stride"] / 4 - four_stance(p)
     for name, u in (("forward", (1.0, 0.0)), ("lateral", (0.0, 1.0))):
         out[f"stride_bound_{name}"] = stride_bound(p, sequence_for(p, u), u)
         out[f"fixed_envelope_{name}"] = fixed.max_speed(u)

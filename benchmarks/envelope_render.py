@@ -183,11 +183,18 @@ def render(doc: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+#: The generated tables, next to the JSON (docs/data/), quoted whole by docs/envelope.md.
+TABLES = "envelope_tables.md"
+
+
 def render_doc(json_path: Path, md_path: Path) -> None:
-    """Replace the text between the ``envelope-tables`` markers of ``md_path``."""
+    """Write the tables to ``TABLES`` next to ``json_path`` and copy them into ``md_path``
+    between ``<!-- data-table envelope_tables.md -->`` and ``<!-- /data-table -->``."""
     doc = json.loads(json_path.read_text())
+    tables = render(doc)
+    (json_path.parent / TABLES).write_text(tables)
     text = md_path.read_text()
-    a, b = "<!-- envelope-tables:start -->", "<!-- envelope-tables:end -->"
+    a, b = f"<!-- data-table {TABLES} -->", "<!-- /data-table -->"
     head, rest = text.split(a)
-    _, tail = rest.split(b)
-    md_path.write_text(head + a + "\n" + render(doc) + b + tail)
+    _, tail = rest.split(b, 1)
+    md_path.write_text(head + a + "\n" + tables + b + tail)
