@@ -295,3 +295,22 @@ def test_whole_floats_become_integers():
     p = Params(M=40.0, M_P=3.0, gait_commit_slots=2.0)
     assert (p.M, p.M_P, p.gait_commit_slots) == (40, 3, 2)
     assert all(type(v) is int for v in (p.M, p.M_P, p.gait_commit_slots))
+
+
+def test_across_inset_follows_each_systems_share():
+    """The global point moved by a pair's λ lies share · λ · h from the stance diagonal: with
+    ``inset_across`` both systems' points sit at the same depth, the square's margin (the
+    lighter one's, as ``inset``); at α = ½ and for a given ``designation_inset`` it is ``inset``."""
+    import math
+
+    for alpha in (0.4, 0.6):
+        p = Params(partition="left-right", alpha=alpha)
+        L, W = p.stance_length, p.stance_width
+        h = L * W / math.hypot(L, W)
+        need = p.zmp_margin + 0.5 * (p.delta_p[0] * W + p.delta_p[1] * L) / math.hypot(L, W)
+        for share in (alpha, 1 - alpha):
+            assert share * p.inset_across(share) * h == pytest.approx(need, rel=1e-12)
+        assert p.inset_across(min(alpha, 1 - alpha)) == pytest.approx(p.inset, rel=1e-12)
+        assert p.inset_across(max(alpha, 1 - alpha)) < p.inset
+    assert Params().inset_across(0.5) == Params().inset
+    assert Params(alpha=0.4, designation_inset=0.3).inset_across(0.6) == 0.3
