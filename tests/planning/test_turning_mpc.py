@@ -54,3 +54,105 @@ def test_circle_radius_and_yaw_rate():
     rate = np.diff(yaw[len(yaw) // 2 :]) / 0.05
     assert abs(rate.mean() - wz) <= 0.1 * wz
     assert not any(p.recovered for p in plans)
+
+
+# ------------------------------------------------------------------ the fast path while turning
+#: The reference path solved tightly (as in test_cached.py): DAQP's default primal tolerance
+#: lets the reference move the solution by a few 1e-6; the fast path solves to 1e-9.
+TIGHT = {"primal_tol": 1e-12}
+
+
+def _turn_in_place(n_quarter: int = 320):
+    return [np.array([0.0, 0.0, 0.1])] * n_quarter + [np.array([0.0, 0.0, -0.1])] * n_quarter
+
+
+def _circle():
+    return [np.array([0.1, 0.0, 0.1])] * 400
+
+
+def _forward_turn():
+    return [np.array([0.1, 0.0])] * 60 + [np.array([0.12, 0.02, -0.15])] * 240
+
+
+def _lockstep(cmds, params=None, follower=None):
+    """The reference (tight) and the fast path on the same measured states (the reference's);
+    with ``follower`` the commands come from it, on the reference plan's CoM and heading."""
+    p = Params(**(params or {}))
+    ref = WalkingMPC(p, fast=False, solver_settings=TIGHT)
+    fast = WalkingMPC(p, fast=True)
+    x = np.zeros(6)
+    for k, cmd in enumerate(cmds):
+        if follower is not None:
+            cmd = follower.command(k * p.dt, x[0:2], ref.heading.psi)
+        pa, pb = ref.step(x, cmd), fast.step(x, cmd)
+        yield k, ref, fast, pa, pb
+        x = pa.state[1]
+
+
+def _square_follower():
+    from centauro_gait.planning.follower import FollowerParams, PathFollower, Waypoint
+
+    side = 0.6
+    wps = [Waypoint(side, 0.0), Waypoint(side, side), Waypoint(0.0, side, yaw=math.pi)]
+    return PathFollower(wps, FollowerParams(speed=0.1, wz_max=0.1))
+
+
+@pytest.mark.parametrize(
+    "walk_name, params",
+    [
+        ("turn-in-place", {}),
+        ("circle", {}),
+        ("forward-turn", {}),
+        ("waypoints", {}),
+        ("circle", {"support": "point"}),
+        ("forward-turn", {"partition": "adaptive"}),
+    ],
+)
+def test_fast_path_gives_the_reference_plan_while_turning(walk_name, params):
+    """The cached path on turning walks: the reference plan to 1e-6 m at every iteration
+    (CoM, ZMP, footholds, heading), the cached structures and DAQP in use while turning."""
+    cmds = {
+        "turn-in-place": _turn_in_place(),
+        "circle": _circle(),
+        "forward-turn": _forward_turn(),
+        "waypoints": [None] * 700,
+    }[walk_name]
+    follower = _square_follower() if walk_name == "waypoints" else None
+    worst, turning, total_turn = 0.0, 0, 0.0
+    for k, _ref, fast, pa, pb in _lockstep(cmds, params, follower):
+        dev = max(
+            np.abs(pa.com - pb.com).max(),
+            np.abs(pa.zmp - pb.zmp).max(),
+            np.abs(pa.footholds - pb.footholds).max(),
+        )
+        worst = max(worst, dev)
+        assert dev < 1e-6, f"step {k}: CoM/ZMP/foothold deviation {dev:.2e} m"
+        np.testing.assert_array_equal(pa.yaw, pb.yaw)
+        if fast._turn is not None:
+            turning += 1
+            assert pb.solver == "daqp-fast"
+        total_turn = max(total_turn, abs(pa.yaw[0]))
+    print(f"\n{walk_name} {params}: largest deviation {worst:.1e} m over {k + 1} steps")
+    assert turning > 100 and total_turn > 0.5  # the walk turned, on the cached path
+    assert fast.strategy.current.hits > 0
+
+
+def test_cached_qp_equals_build_qp_while_turning():
+    """The QP the fast path solves while turning (H, g with the turned residuals, the footspan
+    rows at both headings, rebuilt from the least-distance data) is build_qp's with the heading
+    plan, at iterations of a circle and of a turn in place."""
+    from test_cached import _assert_same_qp
+
+    from centauro_gait.planning.qp.build import build_qp
+
+    compared = 0
+    for cmds in (_circle()[:300], _turn_in_place(150)):
+        for k, ref, fast, _pa, pb in _lockstep(cmds):
+            if k % 7 or fast._turn is None:
+                continue
+            last = fast.strategy.current.last
+            v, feet = last["zv"][0:2], last["feet"]  # the data in the frame of knot 0
+            qa = build_qp(ref.params, pb.phase, last["b"], v, feet, ref.maps, fast._turn)
+            _assert_same_qp(qa, fast.last_qp)
+            compared += 1
+    assert compared > 40

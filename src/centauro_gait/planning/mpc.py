@@ -222,16 +222,12 @@ class WalkingMPC(RecedingPlanner):
     ) -> Plan:
         """The plan of this iteration with ``partition`` (no change of the planner's clock).
 
-        While the heading turns within the horizon the QP's frame-dependent rows change at every
-        iteration: the reference strategy builds them (the cached one keeps rows per structure).
+        While the heading turns within the horizon the QP's frame-dependent terms change at
+        every iteration: both strategies take the heading plan (the cached one updates the
+        rotated gradient and footspan rows of its cached structure, :mod:`.solve.structure`).
         """
-        if self._turn is not None:
-            ref = self.strategy
-            ref = ref.reference if isinstance(ref, CachedStrategy) else ref
-            return ref.plan(
-                self.gait, self.t, partition, x, v, feet, self.k, t_start, heading=self._turn
-            )
-        return self.strategy.plan(self.gait, self.t, partition, x, v, feet, self.k, t_start)
+        args = (self.gait, self.t, partition, x, v, feet, self.k, t_start)
+        return self.strategy.plan(*args, heading=self._turn)
 
     def _compare_partitions(
         self, plan: Plan, x: np.ndarray, v: np.ndarray, feet: np.ndarray

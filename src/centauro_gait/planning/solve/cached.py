@@ -6,10 +6,18 @@ structure (:mod:`.structure`) is cached, its rows reduced once to the least-dist
 :mod:`.reduction`; per iteration only the feet-dependent rows and every bound are refreshed
 from the families' data functions.
 
+**Turning.** With a turning heading plan the structure stays (the Hessian does not depend on
+the headings): the turned residuals enter the gradient through one product with the
+structure's reduced turning map, and the footspan rows (26) are written at the two headings of
+each co-stance from the structure's reduced rows (:mod:`.turning`); the second copy of the
+footspan rows follows the point-contact rows.
+
 **Warm start.** The multipliers of the previous solution, shifted by one knot (knot k now is
 knot k + 1 then), give DAQP its initial working set (``sense`` bits active/lower). After a
 touchdown the rows change meaning (a predicted foothold becomes data, the hull normals move)
-and DAQP starts cold. A failed warm solve is retried cold before an error is raised.
+and DAQP starts cold (a landing is told by the distances between the feet, which the turning
+frame of a turning walk leaves unchanged). A failed warm solve is retried cold before an error
+is raised.
 
 **Checks.** Like :func:`centauro_gait.planning.solve.backends.solve`: DAQP's exit flag,
 finiteness, and the largest violation of every constraint family at the returned ``v``
@@ -37,10 +45,14 @@ from ..qp.support import SupportGeometry, box_bounds, support_geometry
 from .backends import VIOLATION_TOL
 from .reduction import left_mul_t
 from .structure import FAMILY_CODES, Structure, StructureCache
+from .turning import turn_footspan, turn_map, turn_rows, turn_times, turned_residuals
 
 #: What DAQP reads as an infinite bound.
 DAQP_INF = 1e30
 _ACTIVE, _LOWER = 1, 2
+#: A foot moved by more than this (m, change of a distance between feet) since the last solve:
+#: it landed (rotations of the frame change the distances by ~1e-16 m).
+LANDED_TOL = 1e-9
 #: DAQP settings of the cached path (its defaults; iter_limit bounds a runaway warm start).
 DAQP_SETTINGS = {"primal_tol": 1e-9, "dual_tol": 1e-12, "iter_limit": 2000}
 #: Gradient maps memoised per structure (phase-cache templates sharing it; 2 in a steady walk).
@@ -85,7 +97,7 @@ class CachedQPSolver:
         self._lam: np.ndarray | None = None
         self._geom: tuple | None = None  # (feet key, SupportGeometry, polygons {mask: (N, d)})
         self._geom_next: tuple | None = None  # the same for the feet ``prefetch`` predicted
-        self._solved_feet: bytes | None = None
+        self._solved_feet: tuple | None = None  # (pairs, feet distances) of the last solve
         self._Mz = np.empty((0, self.n - 6))  # rows handed to DAQP (grown on demand)
         self._Mb = np.empty((0, 6))
         self.last: dict | None = None
@@ -153,11 +165,10 @@ class CachedQPSolver:
             self._geom_next = self._geometry(st, feet, cur)
         return not hit
 
-    def _buffers(self, st: Structure) -> tuple[np.ndarray, np.ndarray]:
-        """(Mz, Mb) (m_r, n-6), (m_r, 6): the solver's row buffers for ``st``, static rows
-        copied in (one buffer per solver, not per structure: the feet rows are rewritten every
-        iteration anyway)."""
-        m = st.n_rows
+    def _buffers(self, st: Structure, m: int) -> tuple[np.ndarray, np.ndarray]:
+        """(Mz, Mb) (m, n-6), (m, 6): the solver's row buffers for ``st`` (``m``: its rows,
+        ``st.n_rows`` or ``st.n_turn``), static rows copied in (one buffer per solver, not per
+        structure: the feet rows are rewritten every iteration anyway)."""
         if self._Mz.shape[0] < m:
             self._Mz = np.empty((m + 64, self.n - 6))
             self._Mb = np.empty((m + 64, 6))
@@ -167,43 +178,86 @@ class CachedQPSolver:
         Mb[:ms] = st.Mb_static
         return Mz, Mb
 
-    def _rows_and_bounds(self, st: Structure, feet: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(Mz, Mb) of ``st`` with the feet-dependent rows, and every bound of ``st``."""
-        Mz, Mb = self._buffers(st)
+    def _rows_and_bounds(self, st: Structure, feet: np.ndarray, m: int, turn) -> tuple:
+        """(Mz, Mb, lo, hi) of ``st`` (``m`` rows) with the feet-dependent rows, the footspan
+        rows at the headings ``turn`` ((2, n_fs/2) angles of :func:`.turning.turn_footspan`, or
+        None: straight) and every bound."""
+        Mz, Mb = self._buffers(st, m)
+        lo, hi = st.lo[:m], st.hi[:m]
         _, geom, polys = self._feet_data(st, feet)
         n_sup = len(st.sup_s)
-        lo, hi = box_bounds(self.params, st.sup_s, st.sup_fixed, st.sup_cdat, geom, feet)
-        st.lo[: 2 * n_sup] = lo.reshape(-1)
-        st.hi[: 2 * n_sup] = hi.reshape(-1)
-        st.lo[st.fsp_rows], st.hi[st.fsp_rows] = st.footspan.bounds(feet)
+        blo, bhi = box_bounds(self.params, st.sup_s, st.sup_fixed, st.sup_cdat, geom, feet)
+        lo[: 2 * n_sup] = blo.reshape(-1)
+        hi[: 2 * n_sup] = bhi.reshape(-1)
+        if turn is None:
+            lo[st.fsp_rows], hi[st.fsp_rows] = st.footspan.bounds(feet)
+        else:
+            turn_footspan(st, turn, feet, Mz, Mb, lo, hi)
         hs = st.hex_s
         if len(hs):
             nrm = geom.normal[hs]
             hr = st.hex_rows
             np.matmul(nrm[:, None, :], st.hex_Z, out=Mz[hr][:, None, :])
             np.matmul(nrm[:, None, :], st.hex_B, out=Mb[hr][:, None, :])
-            st.lo[hr] = geom.n_lo[hs]
-            st.hi[hr] = geom.n_hi[hs]
+            lo[hr] = geom.n_lo[hs]
+            hi[hr] = geom.n_hi[hs]
         for r0, mask, ne, P, TZ, TB in st.pt_groups:
             r1 = r0 + ne * P
             N, d = polys[mask]  # (ne, 2), (ne,)
             np.matmul(N, TZ, out=Mz[r0:r1].reshape(ne, -1))
             np.matmul(N, TB, out=Mb[r0:r1].reshape(ne, -1))
-            st.hi[r0:r1] = np.repeat(d, P)
-        return Mz, Mb
+            hi[r0:r1] = np.repeat(d, P)
+        return Mz, Mb, lo, hi
 
-    def _warm_sense(self, st: Structure) -> np.ndarray | None:
+    def _landed(self, st: Structure, feet: np.ndarray) -> bool:
+        """A foot landed since the last solve (or the pairs changed): a touchdown changes what
+        rows mean (a predicted foothold becomes data, hull normals change) and the shifted
+        working set is then worse than none (81 against 32 iterations). Told by the distances
+        between the feet, which a turn of the QP's frame (a turning walk) leaves alone."""
+        last = self._solved_feet
+        if last is None:
+            return False
+        return last[0] != st.pairs.tobytes() or bool(
+            np.abs(last[1] - _distances(feet)).max() > LANDED_TOL
+        )
+
+    def _warm_sense(self, st: Structure, lo, hi) -> np.ndarray | None:
         """DAQP ``sense`` from the previous multipliers moved one knot earlier (knot k now is
         knot k + 1 then); ``None`` when there is nothing to start from."""
         if self._lam is None:
             return None
-        lam = self._lam[st.warm_src]
-        sense = ((lam > 0) & (st.hi < DAQP_INF)).astype(np.int32)
-        sense[(lam < 0) & (st.lo > -DAQP_INF)] = _ACTIVE | _LOWER
+        lam = self._lam[st.warm_src[: len(lo)]]
+        sense = ((lam > 0) & (hi < DAQP_INF)).astype(np.int32)
+        sense[(lam < 0) & (lo > -DAQP_INF)] = _ACTIVE | _LOWER
         return sense
 
     def _daqp(self, Mr, dl, du, sense):
         return daqp.solve(self.eye, self.zero_f, Mr, du, dl, sense, **DAQP_SETTINGS)
+
+    def _gradient(self, st, phase, template, v_ref, feet, heading) -> tuple:
+        """([R⁻ᵀ Nᵀ g; V₀ᵀ g] (n,), zv, turned residuals q or None, footspan angles or None)
+        of this iteration: the gradient map of the phase (straight), or its feet columns and
+        the turning map of :mod:`.turning` (turning; the times memoised like the maps)."""
+        W = self._template_maps(st, phase, template)
+        zv = np.empty(11)
+        zv[0:2] = v_ref
+        zv[2:10] = feet.reshape(8)
+        zv[10] = 1.0
+        if heading is None:
+            return W @ zv, zv, None, None
+        times = st.turns.get(template) if template is not None else None
+        if times is None:
+            times = turn_times(self.structures, st, phase)
+            if template is not None:
+                if len(st.turns) >= TEMPLATES_PER_STRUCTURE:
+                    st.turns.pop(next(iter(st.turns)))
+                st.turns[template] = times
+        q, angles = turned_residuals(self.structures, phase, heading, v_ref, times)
+        if st.turn_map is None:
+            st.turn_map = turn_map(self.structures, st, phase)
+        sw = W[:, 2:10] @ zv[2:10]
+        sw += st.turn_map @ q
+        return sw, zv, q, angles
 
     def solve(
         self,
@@ -215,95 +269,100 @@ class CachedQPSolver:
         iteration: int | None = None,
         t_start: float | None = None,
         template=None,
+        heading=None,
     ) -> CachedResult:
         """Set up and solve the QP of this iteration; raise InfeasibleQPError on failure.
 
         ``template``: the :class:`PhaseCache` template of ``phase`` (memoises the gradient
-        maps across iterations with the same relative phase), or ``None``.
+        maps across iterations with the same relative phase), or ``None``. ``heading``: a
+        turning heading plan (the QP of ``build_qp`` with it; module docstring of
+        :mod:`.structure`), or ``None``.
         """
         t_start = time.perf_counter() if t_start is None else t_start
         feet = np.ascontiguousarray(feet, dtype=float)
         v_ref = np.asarray(v_ref, dtype=float)
         b = np.array(x0, dtype=float)
         st, hit = self.structures.get(phase, key)
-        W = self._template_maps(st, phase, template)
-        zv = np.empty(11)
-        zv[0:2] = v_ref
-        zv[2:10] = feet.reshape(8)
-        zv[10] = 1.0
-        sw = W @ zv  # [R⁻ᵀ Nᵀ g; V₀ᵀ g]
+        m = st.n_rows if heading is None else st.n_turn
+        sw, zv, q, turn = self._gradient(st, phase, template, v_ref, feet, heading)
         nz = self.n - 6
         wz = sw[:nz] + st.Wb @ b
-        Mz, Mb = self._rows_and_bounds(st, feet)
+        Mz, Mb, lo, hi = self._rows_and_bounds(st, feet, m, turn)
         # C v = Mz (z - w_z) + Mb b: bounds on Mz z
         shift = Mz @ wz - Mb @ b
-        dl = np.maximum(st.lo + shift, -DAQP_INF)
-        du = np.minimum(st.hi + shift, DAQP_INF)
-        # a touchdown changes what rows mean (a predicted foothold becomes data, hull normals
-        # change): the shifted working set is then worse than none (81 against 32 iterations)
-        landed = self._solved_feet is not None and self._solved_feet != self._geom[0]
-        sense = self._warm_sense(st) if self.warm_start and not landed else None
+        dl = np.maximum(lo + shift, -DAQP_INF)
+        du = np.minimum(hi + shift, DAQP_INF)
+        landed = self._landed(st, feet)
+        sense = self._warm_sense(st, lo, hi) if self.warm_start and not landed else None
         warm = sense is not None
         if not warm:
             sense = np.zeros(len(dl), dtype=np.int32)
         t_solve = time.perf_counter()
-        setup = t_solve - t_start
         z, _, flag, info = self._daqp(Mz, dl, du, sense)
         if warm and flag < 1:  # a bad working set: retry from scratch
             sense[:] = 0
             z, _, flag, info = self._daqp(Mz, dl, du, sense)
         elapsed = time.perf_counter() - t_solve
-        self.last = dict(st=st, phase=phase, zv=zv, b=b, feet=feet, Mz=Mz, Mb=Mb)
-        zz = float(z @ z)
-        ok = flag >= 1 and math.isfinite(zz)
-        if ok:
-            zeta = z - wz
-            Cv = Mz @ zeta + Mb @ b  # C v in original units
-            worst = max(
-                float((st.lo - Cv).max(initial=-np.inf)), float((Cv - st.hi).max(initial=-np.inf))
-            )
-            x = self.structures.ns.to_v(blas.dtrmv(st.Rinv, zeta), b)
-            eq = float(np.abs(self.A @ x - b).max())
-            ok = worst <= VIOLATION_TOL and eq <= VIOLATION_TOL
-        if not ok:
-            self._lam = None
-            viol = self._violations(st, Cv, x, b) if flag >= 1 and math.isfinite(zz) else {}
-            diag = QPDiagnostics(
-                "daqp-fast",
-                f"exitflag {flag}",
-                iteration,
-                elapsed,
-                self.n,
-                2 * self.m - self.n_pt,
-                6,
-                {k: v for k, v in viol.items() if v > 0},
-            )
-            raise InfeasibleQPError("MPC QP infeasible or not solved", diag)
-        lam = np.zeros(self.m)
-        lam[st.row_id] = info["lam"]
+        self.last = dict(st=st, phase=phase, zv=zv, q=q, b=b, feet=feet, Mz=Mz, Mb=Mb, m=m)
+        x, zz = self._checked(st, z, flag, wz, b, lo, hi, iteration, elapsed)
+        lam = np.zeros(self.structures.m_turn)
+        lam[st.row_id[:m]] = info["lam"]
         self._lam = lam
-        self._solved_feet = self._geom[0]
+        self._solved_feet = (st.pairs.tobytes(), _distances(feet))
         # ½vᵀHv + gᵀv = ½‖z‖² - ½‖w‖² + ½bᵀ(V₀ᵀHV₀)b + (V₀ᵀg)ᵀb
         obj = 0.5 * (zz - float(wz @ wz)) + 0.5 * float(b @ st.Hb @ b) + float(sw[nz:] @ b)
         return CachedResult(
             x=x,
             status=f"exitflag {flag}",
             iterations=int(info["iterations"]),
-            setup_time=setup,
+            setup_time=t_solve - t_start,
             solve_time=elapsed,
             objective=obj,
             cache_hit=hit,
             warm=warm,
         )
 
-    def _violations(self, st, Cv, x, b) -> dict[str, float]:
+    def _checked(self, st, z, flag, wz, b, lo, hi, iteration, elapsed) -> tuple:
+        """(v, ‖z‖²) of DAQP's answer ``z`` after the checks of the module docstring, or
+        InfeasibleQPError (with the largest violation per family)."""
+        zz = float(z @ z)
+        ok = flag >= 1 and math.isfinite(zz)
+        if ok:
+            zeta = z - wz
+            Cv = self.last["Mz"] @ zeta + self.last["Mb"] @ b  # C v in original units
+            worst = max(
+                float((lo - Cv).max(initial=-np.inf)), float((Cv - hi).max(initial=-np.inf))
+            )
+            x = self.structures.ns.to_v(blas.dtrmv(st.Rinv, zeta), b)
+            eq = float(np.abs(self.A @ x - b).max())
+            ok = worst <= VIOLATION_TOL and eq <= VIOLATION_TOL
+        if ok:
+            return x, zz
+        self._lam = None
+        viol = {}
+        if flag >= 1 and math.isfinite(zz):
+            viol = self._violations(st, Cv, x, b, lo, hi)
+        diag = QPDiagnostics(
+            "daqp-fast",
+            f"exitflag {flag}",
+            iteration,
+            elapsed,
+            self.n,
+            2 * self.m - self.n_pt,
+            6,
+            {k: v for k, v in viol.items() if v > 0},
+        )
+        raise InfeasibleQPError("MPC QP infeasible or not solved", diag)
+
+    def _violations(self, st, Cv, x, b, lo, hi) -> dict[str, float]:
         """Largest violation per constraint family (0 when satisfied)."""
         with np.errstate(invalid="ignore"):
-            exc = np.maximum(np.nan_to_num(st.lo - Cv, nan=np.inf), np.nan_to_num(Cv - st.hi))
+            exc = np.maximum(np.nan_to_num(lo - Cv, nan=np.inf), np.nan_to_num(Cv - hi))
         exc = np.maximum(exc, 0.0)
         out = {}
+        family = st.family[: len(lo)]
         for code, name in enumerate(FAMILY_CODES):
-            sel = st.family == code
+            sel = family == code
             if name in self.families:
                 out[name] = float(exc[sel].max(initial=0.0))
         out["consistency"] = float(np.abs(self.A @ x - b).max())
@@ -321,27 +380,42 @@ class CachedQPSolver:
         """
         if self.last is None:
             raise RuntimeError("no iteration solved yet")
-        st = self.last["st"]
-        phase = self.last["phase"]
+        st, phase, last = self.last["st"], self.last["phase"], self.last
         H = self.structures.hessian_of(phase)
-        C = np.zeros((self.m, self.n))
-        l = np.full(self.m, -np.inf)
-        u = np.full(self.m, np.inf)
-        ids = st.row_id
+        turning = last["q"] is not None
+        m = self.structures.m_turn if turning else self.m
+        C = np.zeros((m, self.n))
+        l = np.full(m, -np.inf)
+        u = np.full(m, np.inf)
+        ids = st.row_id[: last["m"]]
         R = np.linalg.inv(st.Rinv)
-        C[ids] = self.structures.ns.rows_back(self.last["Mz"] @ R, self.last["Mb"], self.A)
-        l[ids], u[ids] = st.lo, st.hi
+        C[ids] = self.structures.ns.rows_back(last["Mz"] @ R, last["Mb"], self.A)
+        l[ids], u[ids] = st.lo[: last["m"]], st.hi[: last["m"]]
         # rows whose bounds are both infinite carry no constraint: zero them like build_qp
         C[~(np.isfinite(l) | np.isfinite(u))] = 0.0
+        families = dict(self.families)
+        G = self.structures.gradient_map(st, phase)
+        g = G @ last["zv"]
+        if turning:  # the unreduced turning rows: comparing with build_qp checks the map too
+            g = G[:, 2:10] @ last["zv"][2:10] + turn_rows(self.structures, st, phase) @ last["q"]
+        if turning:
+            fsp = families["footspan"]
+            families["footspan"] = slice(fsp.start, fsp.stop + self.structures.n_fs)
         return QP(
             H=H,
-            g=self.structures.gradient_map(st, phase) @ self.last["zv"],
+            g=g,
             C=C,
             l=l,
             u=u,
             A=self.A.copy(),
             b=self.last["b"].copy(),
             layout=self.maps.layout,
-            families=dict(self.families),
+            families=families,
             one_sided=("zmp_point",) if self.n_pt else (),
         )
+
+
+def _distances(feet: np.ndarray) -> np.ndarray:
+    """(6,) distances between the four feet (m)."""
+    i, j = np.triu_indices(4, 1)
+    return np.hypot(*(feet[i] - feet[j]).T)

@@ -9,7 +9,8 @@
   strategy, and all of its work to one when the Hessian is only semidefinite (some zero
   weights) unless it was required explicitly.
 
-Both give the same plan (≤ 1e-6 m, ``tests/planning/test_cached.py``).
+Both take a turning heading plan (the QP in the predicted headings) and give the same plan
+(≤ 1e-6 m, ``tests/planning/test_cached.py``, ``tests/planning/test_turning_mpc.py``).
 """
 
 from __future__ import annotations
@@ -45,6 +46,37 @@ def _feet_at(plan: Plan, feet: np.ndarray, t: float, dt: float) -> np.ndarray:
     return out
 
 
+class PhaseMemo:
+    """The last phase built, for the ``plan`` call of the same iteration.
+
+    A turning step needs the phase's walking flags for the heading plan before the QP
+    (``WalkingMPC.step``), and the direction rule its stance: :meth:`get` keeps what it built,
+    :meth:`take` reuses it once if the call is the same (gait object, time, command, yaw rate,
+    partition) and builds otherwise.
+    """
+
+    def __init__(self, build):
+        self.build = build
+        self._last: tuple | None = None
+
+    @staticmethod
+    def _key(gait, t, v, partition) -> tuple:
+        return (id(gait), t, np.asarray(v, dtype=float).tobytes(), gait.wz, partition)
+
+    def get(self, gait, t, v, partition):
+        key = self._key(gait, t, v, partition)
+        if self._last is not None and self._last[0] == key:
+            return self._last[1]
+        out = self.build(gait, t, v, partition)
+        self._last = (key, out)
+        return out
+
+    def take(self, gait, t, v, partition):
+        out = self.get(gait, t, v, partition)
+        self._last = None
+        return out
+
+
 class ReferenceStrategy:
     """Rebuild and cold-solve every QP with ``solver`` (the reference path).
 
@@ -60,16 +92,18 @@ class ReferenceStrategy:
         self.settings = dict(settings or {})
         self.qp_size = (0, 0, 0)
         self.last_qp: QP | None = None
+        self._memo = PhaseMemo(build_phase)
 
     def phase(self, gait: CrawlGait, t: float, v: np.ndarray, partition: str) -> GaitPhase:
-        return build_phase(gait, t, v, partition)
+        """The phase at ``t`` (kept for the ``plan`` call of the same iteration)."""
+        return self._memo.get(gait, t, v, partition)
 
     def plan(
         self, gait, t, partition, x, v, feet, iteration: int, t_start: float, heading=None
     ) -> Plan:
         """The plan of this iteration (see the module docstring); ``heading``: a turning heading
         plan (:func:`~centauro_gait.planning.qp.build.build_qp`)."""
-        phase = self.phase(gait, t, v, partition)
+        phase = self._memo.take(gait, t, v, partition)
         qp = build_qp(self.params, phase, x, v, feet, self.maps, heading)
         setup = time.perf_counter() - t_start
         self._keep(qp)
@@ -159,6 +193,7 @@ class CachedStrategy:
         self.disabled = False
         self.qp_size = (0, 0, 0)
         self._qp: QP | None = None
+        self._memo = PhaseMemo(self.phases.build)
 
     def cache_info(self) -> dict:
         """What the structure caches hold: solvers (one per partition met), entries, limit
@@ -231,7 +266,7 @@ class CachedStrategy:
     def phase(self, gait: CrawlGait, t: float, v: np.ndarray, partition: str) -> GaitPhase:
         if self.disabled:
             return self.reference.phase(gait, t, v, partition)
-        return self.phases.build(gait, t, v, partition)[0]
+        return self._memo.get(gait, t, v, partition)[0]
 
     def save(self) -> tuple:
         """What :meth:`restore` needs to make the last plan's QP the current one again."""
@@ -241,23 +276,27 @@ class CachedStrategy:
         self._qp, self.qp_size, self.current, ref = state
         self.reference.restore(ref)
 
-    def plan(self, gait, t, partition, x, v, feet, iteration: int, t_start: float) -> Plan:
-        """The plan of this iteration (see the module docstring)."""
+    def plan(
+        self, gait, t, partition, x, v, feet, iteration: int, t_start: float, heading=None
+    ) -> Plan:
+        """The plan of this iteration (see the module docstring); ``heading``: a turning heading
+        plan (the rotated terms of ``build_qp``, :mod:`.structure`)."""
+        args = (gait, t, partition, x, v, feet, iteration, t_start, heading)
         if self.disabled:
-            return self.reference.plan(gait, t, partition, x, v, feet, iteration, t_start)
+            return self.reference.plan(*args)
         if partition not in self.solvers:  # one warm start per partition
             self.solvers[partition] = CachedQPSolver(self.params, self.maps, self.cache_size)
         self.current = self.solvers[partition]
-        phase, key, template = self.phases.build(gait, t, v, partition)
+        phase, key, template = self._memo.take(gait, t, v, partition)
         try:
             res = self.current.solve(
-                phase, key, x, v, feet, iteration=iteration, t_start=t_start, template=template
+                phase, key, x, v, feet, iteration, t_start, template=template, heading=heading
             )
         except np.linalg.LinAlgError as exc:
             self._unavailable(exc)
-            return self.reference.plan(gait, t, partition, x, v, feet, iteration, t_start)
+            return self.reference.plan(*args)
         except InfeasibleQPError as exc:
-            return self._recover(phase, x, v, feet, iteration, t_start, exc)
+            return self._recover(phase, x, v, feet, iteration, t_start, exc, heading)
         c = self.current
         self.qp_size = (c.n, 2 * c.m - c.n_pt, 6)
         self._qp = None
@@ -275,11 +314,11 @@ class CachedStrategy:
             objective=res.objective,
         )
 
-    def _recover(self, phase, x, v, feet, iteration, t_start, exc: InfeasibleQPError) -> Plan:
+    def _recover(self, phase, x, v, feet, iteration, t_start, exc, heading=None) -> Plan:
         """Rare: the soft QP of the reference builder, on the cached phase."""
         if self.params.recovery != "soft":
             raise exc
-        qp = build_qp(self.params, phase, x, v, feet, self.maps)
+        qp = build_qp(self.params, phase, x, v, feet, self.maps, heading)
         sres, slack = self.reference.recover(qp, exc, iteration)
         self.qp_size = (qp.n_variables, qp.n_inequalities, qp.n_equalities)
         self._qp = qp

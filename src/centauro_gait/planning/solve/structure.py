@@ -11,6 +11,14 @@ auxiliary targets (centring); the other cost rows are constant. ``x0`` enters ``
 ``v_ref``, the walking flags, the lead times and the current feet enter ``g`` only, through the
 gradient map G (g = G [v_ref; feet; 1]). ``C`` is structural except the rows whose normals come
 from the current feet (hexagon rows n_⊥ and point-contact half-planes).
+
+**Turning.** A turning heading plan (:mod:`..heading`) changes no row of ``H``: it enters the
+residuals of the tracking (23), terminal, footstep (24) and regularisation terms (the gradient,
+:func:`.turning.turned_gradient`, from the structure's rows and the rotations) and the
+footspan rows (26), which are written at two headings (``turned_footspan_rows``): those are
+row combinations of the x and y rows of (26), so the solver turns their reduced form (the
+structure's static rows) per iteration; the second copy of the footspan rows goes after the
+point-contact rows (structural ids after the straight layout's, as in ``build_qp``).
 """
 
 from __future__ import annotations
@@ -77,8 +85,14 @@ class Structure:
         pt_groups: per polygon (first row, leg bitmask, edges, points, (Z N R⁻¹) (2, P(n-6)),
             (Z V₀) (2, P 6)); pt_uniq: the bitmasks.
         row_id, family, warm_src: structural index, family code and the structural index one
-            knot later (shifted warm start) of every row.
-        templates: the solver's memo of the reduced gradient map per phase-cache template.
+            knot later (shifted warm start) of every row, the turning copy of the footspan rows
+            at the end (``lo``, ``hi`` too: n_turn rows).
+        fsp_act: the structural rows of (26) in use (x, y pairs); n_turn: m_r plus the
+            turning copy of the footspan rows.
+        templates: the solver's memo of the reduced gradient map per phase-cache template;
+            turns: the same for the times of the turning terms (:class:`.turning.TurnTimes`);
+            turn_map: the reduced map of the turning residuals (:func:`.turning.turn_map`),
+            made at the structure's first turning iteration.
     """
 
     Rinv: np.ndarray
@@ -112,7 +126,11 @@ class Structure:
     row_id: np.ndarray
     family: np.ndarray
     warm_src: np.ndarray
+    fsp_act: np.ndarray
+    n_turn: int
     templates: dict = field(default_factory=dict)
+    turns: dict = field(default_factory=dict)
+    turn_map: np.ndarray | None = None
 
 
 def default_cache_size(params: Params) -> int:
@@ -160,6 +178,7 @@ class StructureCache:
         self.WL_term = term.WL
         G_reg = reg.gradient_map()
         self.G_reg_v, self.G_reg_feet = G_reg[:, 0:2], G_reg[:, 2:10]
+        self.WL_track, self.WL_reg = track.WL, reg.WL  # (2M, n), (8 M_P, n): turning rows
         self.A, _ = consistency(params, lay, np.zeros(6))
         self.ns = Nullspace.of(params.alpha)
         Zp = maps.Zpoints.reshape(4 * M, 2, n)  # point (k, q) of (12): x and y rows
@@ -175,8 +194,10 @@ class StructureCache:
         if self.point:
             fam["zmp_point"] = slice(r, r + self.n_pt)
             r += self.n_pt
-        fam["footspan"] = slice(r, r + n_footspan_rows(params.M_P))
-        self.families, self.m = fam, r + n_footspan_rows(params.M_P)
+        self.n_fs = n_footspan_rows(params.M_P)
+        fam["footspan"] = slice(r, r + self.n_fs)
+        self.families, self.m = fam, r + self.n_fs
+        self.m_turn = self.m + self.n_fs  # build_qp's rows with a turning heading
         # structural row index one knot later (warm start): support and point rows move by one
         # knot (the last knot keeps its own), footspan rows stay
         shift = np.arange(self.m)
@@ -185,7 +206,7 @@ class StructureCache:
             if name in fam:
                 blk = shift[fam[name]].reshape(M, per)
                 blk[:] = fam[name].start + per * ks[:, None] + np.arange(per)[None, :]
-        self._shift_src = shift
+        self._shift_src = np.concatenate([shift, self.m + np.arange(self.n_fs)])
         self._cache: OrderedDict[tuple, Structure] = OrderedDict()
         self._fsp: dict[tuple, FootspanRows] = {}
         self.hits = self.misses = 0
@@ -358,7 +379,10 @@ class StructureCache:
         ids = [sup_id, fam["footspan"].start + act, hs * 3 * M + 3 * hk + 2] + pt_ids
         codes = [np.repeat(sup_s, 2), np.full(len(act), 3), hs.astype(np.int64)]
         codes += [np.full(len(i), 2) for i in pt_ids]
+        ids.append(self.m + act)  # the turning copy of (26): after the straight layout
+        codes.append(np.full(len(act), 3))
         row_id = np.concatenate(ids).astype(np.int64)
+        n_turn = rows_out + len(act)
         return Structure(
             Rinv=R,
             Hb=Hb,
@@ -379,8 +403,8 @@ class StructureCache:
             Mz_static=Mz,
             Mb_static=Mb,
             n_rows=rows_out,
-            lo=np.full(rows_out, -np.inf),
-            hi=np.full(rows_out, np.inf),
+            lo=np.full(n_turn, -np.inf),
+            hi=np.full(n_turn, np.inf),
             fsp_rows=slice(2 * len(sup_s), n_static),
             hex_rows=slice(n_static, n_static + len(hs)),
             hex_s=hs,
@@ -391,4 +415,6 @@ class StructureCache:
             row_id=row_id,
             family=np.concatenate(codes).astype(np.int64),
             warm_src=self._shift_src[row_id],
+            fsp_act=act,
+            n_turn=n_turn,
         )
