@@ -3,6 +3,7 @@
     python benchmarks/bench_mpc.py [--json FILE] [--png FILE] [--scenario report]
                                    [--every 10] [--blas-threads 1] [--rounds 3]
                                    [--no-backends] [--no-qpmpc] [--random 20] [--seed 11]
+                                   [--no-turning]
 
 Three passes:
 
@@ -35,6 +36,10 @@ Three passes:
   printed too; interleaving the two paths pollutes each other's CPU caches, so they are
   slower than in the timing pass (the fast path more, its data being reused).
 
+* **turning** (issue 18; ``--no-turning`` skips it): the turning walk of
+  ``bench_mpc_turning.py`` (circle, turn in place, forward turn, push; Table 1 parameters)
+  timed the same way (naive and fast, child processes, ``--rounds``), printed next to the
+  straight-line fast figure and written under ``turning`` in the JSON.
 * **random walks** (``--random`` N, default 20, ``--seed``): the random 12 s scenarios of
   ``record_plans.py`` (velocity changes, stops, pushes, every partition and support), each
   path walking them in closed loop in its own child process per round (naive, fast,
@@ -99,6 +104,7 @@ from bench_mpc_random import (  # noqa: E402
     targets,
     timed_step,
 )
+from bench_mpc_turning import params_of, print_turning, run_turning  # noqa: E402
 
 # centauro_gait and qpmpc are imported inside the functions that use them, so that each timing
 # child imports only what its path needs (a user's loop imports one planner, not the other).
@@ -167,9 +173,8 @@ def replay(scenario: str, x0s: np.ndarray, vs: np.ndarray, path: str) -> tuple[d
     """One of our paths with a fresh planner on the recorded states; times in ms (``idle``:
     the prefetch work after each step, path ``prefetch`` only)."""
     from centauro_gait import WalkingMPC
-    from centauro_gait.scenario import load_scenario
 
-    mpc = WalkingMPC(load_scenario(scenario).make_params(), fast=path != "naive")
+    mpc = WalkingMPC(params_of(scenario), fast=path != "naive")
     rec = {f: [] for f in FIELDS + ("setup", "solve")}
     prime_ms = prime(mpc, vs[0]) if path == "prefetch" else None
     for x, v in zip(x0s, vs, strict=True):
@@ -269,9 +274,12 @@ def qpmpc_version() -> str | None:
         return None
 
 
-def run_timing(info: dict, rounds: int, blas: int, with_qpmpc: bool) -> tuple[dict, dict]:
-    """Alternating whole-run replays, each in a fresh child process; times pooled per path."""
-    paths = PATHS if with_qpmpc else PATHS[:3]
+def run_timing(
+    info: dict, rounds: int, blas: int, with_qpmpc: bool, paths: tuple | None = None
+) -> tuple[dict, dict]:
+    """Alternating whole-run replays, each in a fresh child process; times pooled per path
+    (``paths``: those of the straight-line pass by default)."""
+    paths = paths or (PATHS if with_qpmpc else PATHS[:3])
     pooled = {name: {f: [] for f in FIELDS + ("setup", "solve")} for name in paths}
     meta: dict = {}
     p = info["params"]
@@ -362,6 +370,7 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=3, help="whole-run replays per path")
     ap.add_argument("--random", type=int, default=20, help="random walks of the walk set (0: none)")
     ap.add_argument("--seed", type=int, default=11, help="seed of the random walks")
+    ap.add_argument("--no-turning", action="store_true", help="skip the turning walk")
     ap.add_argument("--child", choices=PATHS, help=argparse.SUPPRESS)
     ap.add_argument("--child-io", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args()
@@ -402,6 +411,9 @@ def main() -> None:
         f"{out['lockstep']['speedup']:.1f}x; largest CoM/ZMP/foothold difference "
         f"{info['fast_vs_naive_max_dev']:.1e} m"
     )
+    if not args.no_turning:
+        out["turning"] = run_turning(args.rounds, args.blas_threads, run_timing, stats)
+        print_turning(out["turning"], out)
     if args.png:
         plot(info["times"], caches["first_round"], args.png)
         print(f"wrote {args.png}")
