@@ -171,3 +171,33 @@ def test_too_fast_turn_is_a_detected_fall_not_a_success(tmp_path):
         assert summary["fall"] is None
     else:
         assert rc == 3 and "footspan" in summary["fall"]["reason"]
+
+
+def test_yaw_rate_beyond_the_turning_envelope_is_clipped_with_a_warning():
+    """0.3 rad/s in place is beyond the turning envelope (one stride of the shortest stride
+    time turns at most 2 asin(b / L) under the feet): the runner walks the envelope's rate,
+    warns once for the segment, stores the command as given; the heading (from the written
+    yaw) turns at the bound, not faster, and the walk is clean."""
+    import warnings
+
+    from centauro_gait.planning.envelope import shortenings, stride_time, turn_bound
+    from centauro_gait.planning.params import Params
+    from centauro_gait.scenario import Scenario, Segment
+    from centauro_gait.walk.runner import run_scenario, turn_rate_bound
+
+    p = Params()
+    bound = turn_bound(p) / stride_time(p, shortenings(p)[-1])
+    assert turn_rate_bound(p) == pytest.approx(bound) and bound < 0.3
+    sc = Scenario("fast-turn", 9.0, (Segment(0.0, (0.0, 0.0)), Segment(1.0, (0.0, 0.0), 0.3)))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        traj = run_scenario(sc)
+    mine = [str(w.message) for w in caught if "turning envelope" in str(w.message)]
+    assert len(mine) == 1 and "1 s" in mine[0] and "0.3 rad/s" in mine[0], mine
+    assert traj.fall is None
+    assert traj.extra["clipped"] == [
+        {"start": 1.0, "cmd": [0.0, 0.0, 0.3], "v_ref": [0.0, 0.0], "wz": bound}
+    ]
+    np.testing.assert_array_equal(traj.cmd[traj.t >= 1.0, 2], 0.3)  # as given
+    rate = np.diff(traj.yaw) / p.dt
+    assert rate.max() <= bound + 1e-9 and rate.max() >= 0.9 * bound

@@ -15,6 +15,9 @@ without solution ends the walk the same way (``kind="solver"``) instead of raisi
 A command outside the planner's envelope is clipped by the planner (the plan's ``v_ref``);
 the walk stores both (``cmd``: the command as given, ``v_ref``: the clipped reference) and
 warns once per clipped segment (:class:`UserWarning`, also listed in ``extra["clipped"]``).
+A yaw rate beyond the turning envelope (:func:`turn_rate_bound`: the fastest turn one stride
+of the shortest allowed stride time can follow under its feet) is clipped by the runner the
+same way, with the same warning (the entry's ``wz``).
 
 Commands are ``[vx, vy, wz]`` in the heading frame (:meth:`Scenario.command`), or, for a
 scenario with a path, those of :class:`~centauro_gait.planning.follower.PathFollower` from the
@@ -31,6 +34,7 @@ import numpy as np
 
 from ..exceptions import InfeasibleQPError, ParameterError
 from ..planning.cart_table import discretize, push_increment, zmp_matrix
+from ..planning.envelope import shortenings, stride_time, turn_bound
 from ..planning.follower import PathFollower
 from ..planning.params import Params
 from ..planning.planner import Planner
@@ -53,7 +57,8 @@ class Trajectory(ExecutedTrajectory):
         n_variables, n_inequalities, n_equalities: QP size of the first MPC iteration.
         extra: Further summary entries (``planner``, ``partitions``, ``clipped``: one
             ``{"start" (s), "cmd" [vx, vy, wz], "v_ref" [vx, vy]}`` per segment whose command
-            the planner clipped, m/s and rad/s).
+            the planner clipped, m/s and rad/s, with ``"wz"`` (rad/s) where the runner clipped
+            the yaw rate to :func:`turn_rate_bound`).
         fall: ``{"t" (s), "reason", "kind"}`` when the walk stopped early, else None. ``kind``
             ``"fall"``: the detector (:mod:`centauro_gait.walk.safety`) saw the first sign of a
             fall at ``t``; ``"solver"``: the QP of knot ``t`` had no solution. The arrays hold
@@ -133,6 +138,7 @@ def _run_scenario(scenario: Scenario, p: Params, mpc: Planner, progress: bool) -
     partitions: list[tuple[float, str]] = []  # (t, partition) at every change
     clipped: list[dict] = []  # one entry per segment whose command was clipped
     follower = PathFollower(scenario.waypoints, scenario.follower) if scenario.waypoints else None
+    wz_bound = turn_rate_bound(p)
     for k in it:
         t = k * p.dt
         bad = check_state(t, x, p)  # before planning: the MPC refuses a non-finite state
@@ -140,8 +146,9 @@ def _run_scenario(scenario: Scenario, p: Params, mpc: Planner, progress: bool) -
             fall = _fall(bad)
             break
         cmd = _command(scenario, follower, mpc, t, x)
+        wz = float(np.clip(cmd[2], -wz_bound, wz_bound))
         try:
-            plan = mpc.step(x, cmd if scenario.turns else cmd[:2])
+            plan = mpc.step(x, np.array([cmd[0], cmd[1], wz]) if scenario.turns else cmd[:2])
         except InfeasibleQPError as exc:
             what = "the QP failed" if p.recovery == "off" else "no plan, even with soft constraints"
             fall = {"t": t, "reason": f"{what}: {exc}", "kind": "solver"}
@@ -159,7 +166,7 @@ def _run_scenario(scenario: Scenario, p: Params, mpc: Planner, progress: bool) -
             break
         for key, value in knot_row(t, x, Cz @ x, cmd, plan, feet, stance, acc).items():
             rows[key].append(value)
-        _note_clip(scenario, t, cmd, _heading_frame(plan.v_ref, yaw), clipped)
+        _note_clip(scenario, t, cmd, _heading_frame(plan.v_ref, yaw), wz, clipped)
         if k == 0:
             qp_size = mpc.qp_size
         if not partitions or partitions[-1][1] != plan.phase.partition:
@@ -253,13 +260,27 @@ def _segment_start(scenario: Scenario, t: float) -> float:
     return float(start)
 
 
+def turn_rate_bound(params: Params) -> float:
+    """The turning envelope (rad/s): a stride may turn the heading by at most
+    :func:`~centauro_gait.planning.envelope.turn_bound` under its feet, so the yaw rate is at
+    most that over the shortest allowed stride time (0.249 rad/s with Table 1)."""
+    return turn_bound(params) / stride_time(params, shortenings(params)[-1])
+
+
 def _note_clip(
-    scenario: Scenario, t: float, cmd: np.ndarray, v_ref: np.ndarray, clipped: list[dict]
+    scenario: Scenario,
+    t: float,
+    cmd: np.ndarray,
+    v_ref: np.ndarray,
+    wz: float,
+    clipped: list[dict],
 ) -> None:
     """Warn and append to ``clipped`` when the plan's ``v_ref`` (heading frame) is not the linear
-    part of ``cmd`` (once a segment; 1e-12 m/s for the round trip through the world frame)."""
+    part of ``cmd`` (once a segment; 1e-12 m/s for the round trip through the world frame) or
+    the yaw rate ``wz`` walked is not the command's."""
     v_ref = np.asarray(v_ref, dtype=float)
-    if np.allclose(v_ref, np.asarray(cmd[:2], dtype=float), rtol=0.0, atol=1e-12):
+    linear = np.allclose(v_ref, np.asarray(cmd[:2], dtype=float), rtol=0.0, atol=1e-12)
+    if linear and wz == float(cmd[2]):
         return
     start = _segment_start(scenario, t)
     if any(c["start"] == start for c in clipped):
@@ -269,13 +290,20 @@ def _note_clip(
         "cmd": [float(c) for c in cmd],
         "v_ref": [float(v_ref[0]), float(v_ref[1])],
     }
+    if wz != float(cmd[2]):
+        entry["wz"] = wz  # the yaw rate walked (rad/s)
     clipped.append(entry)
-    warnings.warn(
-        f"segment at {start:g} s: command [{cmd[0]:g}, {cmd[1]:g}] m/s is outside the envelope, "
-        f"clipped to [{v_ref[0]:g}, {v_ref[1]:g}] m/s",
-        UserWarning,
-        stacklevel=2,
-    )
+    what = []
+    if not linear:
+        what.append(
+            f"command [{cmd[0]:g}, {cmd[1]:g}] m/s is outside the envelope, clipped to "
+            f"[{v_ref[0]:g}, {v_ref[1]:g}] m/s"
+        )
+    if wz != float(cmd[2]):
+        what.append(
+            f"yaw rate {cmd[2]:g} rad/s is outside the turning envelope, clipped to {wz:g} rad/s"
+        )
+    warnings.warn(f"segment at {start:g} s: {'; '.join(what)}", UserWarning, stacklevel=2)
 
 
 def _stack(key: str, rows: list) -> np.ndarray:
