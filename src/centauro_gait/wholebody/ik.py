@@ -24,6 +24,15 @@ Limits at both levels: l, u = max/min of the velocity limits ∓v̄ and the posi
 k_lim (q_min - q)/δt, k_lim (q_max - q)/δt (so q + δt x stays inside [q_min, q_max]).
 The knee clearance is the inequality G x ≤ g (velocity damper, see :class:`KneeGeometry`).
 
+Heading task (level 2, ``w_yaw``; issue 18, only when the target has a ``yaw``): the base
+follows the planned heading ψ_ref of ``trajectory.npz`` ``yaw``. The waist target turns with
+it, R_ref(ψ) = R_z(ψ_ref) R_ref,0, its rows get the feed-forward body rate Rᵀ ψ̇_ref e_z, and
+one world-yaw row, e_zᵀ R ω = ψ̇_ref + K_ψ e_zᵀ R log3(Rᵀ R_ref(ψ)) (ω the body angular
+velocity, log3 Pinocchio's), holds the heading with a weight of its own (the waist task stays
+low so that roll and pitch arise naturally). The feet follow their world references (the
+footholds turn with the plan) and a wheel lands with the axle the swing gave it, which the
+posture task turns with the base.
+
 Then q ← pin.integrate(q, δt v) with the wheel velocities zero. The feedback terms
 K (x_ref - x) close the loop on the task errors (CLIK), so errors do not drift.
 
@@ -31,7 +40,7 @@ The weighted single QP (:meth:`WholeBodyIK.step` with ``mode="weighted"``) solve
 argmin ½ w₁‖A₁x - b₁‖² + ½ Σ_t w_t ‖A_t x - b_t‖² + ½ε₂‖x‖² under the same limits.
 """
 
-# Over the ~450-line guide (465 lines): one IK class whose two levels share the task rows,
+# Over the ~450-line guide (~500 lines): one IK class whose two levels share the task rows,
 # bounds and solver buffers; splitting the levels would pass that state between modules.
 
 from __future__ import annotations
@@ -87,6 +96,10 @@ class IKParams:
             and out after its lift-off (its weight geometric in time, from 1e-4 to 1 times
             ``w_wheel_axle``); 0 switches it on and off (joint velocity jumps at every lift-off,
             see :meth:`WholeBodyIK._axle_rows`).
+        w_yaw, gain_yaw: level-2 weight and CLIK gain (1/s) of the heading task (used when the
+            targets carry a ``yaw``, i.e. on walks with a heading plan). With weight 1 the base
+            lagged the heading of a 1 m circle by up to 0.055 rad (the knee and axle tasks
+            weigh 1 too); with 10, 0.008 rad.
         limit_gain: Fraction k_lim ∈ (0, 1] of the position margin allowed per step.
         eps1, eps2: Tikhonov regularisation of the level-1 and level-2 QPs.
         w_level1_weighted: Weight of the level-1 tasks in the weighted single QP.
@@ -108,6 +121,8 @@ class IKParams:
     w_wheel_axle: float = 1.0
     gain_wheel_axle: float = 10.0
     axle_ramp: float = 0.2
+    w_yaw: float = 10.0
+    gain_yaw: float = 10.0
     limit_gain: float = 0.5
     eps1: float = 1e-8
     eps2: float = 1e-6
@@ -124,6 +139,7 @@ class IKParams:
             "gain_waist",
             "gain_posture",
             "gain_wheel_axle",
+            "gain_yaw",
         ):
             g = getattr(self, name)
             if not (np.isfinite(g) and 0 <= g * self.dt < 1):
@@ -139,6 +155,7 @@ class IKParams:
             "eps2",
             "w_wheel_axle",
             "axle_ramp",
+            "w_yaw",
         ):
             if not getattr(self, name) >= 0:
                 raise ParameterError(f"{name} must be >= 0, got {getattr(self, name)!r}")
@@ -162,6 +179,9 @@ class TaskTargets:
     Attributes:
         com, com_vel: (3,) CoM position and feed-forward velocity.
         feet, feet_vel: (4, 3) contact-point positions and feed-forward velocities.
+        stance: (4,) bool stance flags (the axle task), or None.
+        yaw, yaw_rate: base heading (rad, world) and its feed-forward rate (rad/s) of the
+            heading task, or None: no heading task (the waist keeps R_ref,0).
     """
 
     com: np.ndarray
@@ -169,6 +189,8 @@ class TaskTargets:
     feet: np.ndarray
     feet_vel: np.ndarray
     stance: np.ndarray | None = None
+    yaw: float | None = None
+    yaw_rate: float = 0.0
 
 
 @dataclass
@@ -350,6 +372,26 @@ class WholeBodyIK:
             return None
         return np.vstack(rows), np.concatenate(r_rhs), np.concatenate(w)
 
+    def _orientation_rows(self, R: np.ndarray, target: TaskTargets) -> tuple[list, list, list]:
+        """([rows], [rhs], [weights]) of the waist task, ω = K log3(Rᵀ R_ref) (body frame), and
+        with a ``target.yaw`` the heading task of the module docstring (R_ref turned to it)."""
+        p = self.p
+        if target.yaw is None:
+            e_waist = self.pin.log3(R.T @ self.R_ref)
+            return [self.S_waist], [p.gain_waist * e_waist], [np.full(3, p.w_waist)]
+        c, s = np.cos(target.yaw), np.sin(target.yaw)
+        R_ref = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ self.R_ref
+        e_waist = self.pin.log3(R.T @ R_ref)
+        waist_rhs = p.gain_waist * e_waist + target.yaw_rate * R[2]  # + Rᵀ ψ̇ e_z
+        blocks, rhs, weights = [self.S_waist], [waist_rhs], [np.full(3, p.w_waist)]
+        if p.w_yaw > 0:  # heading: e_zᵀ R ω = ψ̇ + K e_zᵀ R log3(Rᵀ R_ref)
+            A_yaw = np.zeros((1, self.n))
+            A_yaw[0, 3:6] = R[2]
+            blocks.append(A_yaw)
+            rhs.append(np.array([target.yaw_rate + p.gain_yaw * float(R[2] @ e_waist)]))
+            weights.append(np.array([p.w_yaw]))
+        return blocks, rhs, weights
+
     def knee_separation(self, knees: np.ndarray, R: np.ndarray) -> np.ndarray:
         kb = knees @ R
         return np.array([kb[i, ax] - kb[j, ax] for i, j, ax in KNEE_PAIRS])
@@ -358,7 +400,6 @@ class WholeBodyIK:
     def build(self, q: np.ndarray, target: TaskTargets):
         """All matrices of one step: level 1 (A₁, b₁), level 2 (A₂, b₂, weights), limits."""
         p = self.p
-        pin = self.pin
         kin = self._kinematics(q)
         com, J_com, feet, J_feet = kin.com, kin.J_com, kin.feet, kin.J_feet
         knees, J_knee, R = kin.knees, kin.J_knee, kin.R
@@ -383,12 +424,11 @@ class WholeBodyIK:
             d_knee[r] = kb[i, ax] - kb[j, ax]
         A_knee[:, :6] = 0.0
         d_nom = self.posture.knee_distance
-        # waist: body angular velocity ω = K log(Rᵀ R_ref)
-        e_waist = pin.log3(R.T @ self.R_ref)
         e_post = self.q_post_j - q[self.jq]
-        blocks = [self.S_waist, self.S_post]
-        rhs = [p.gain_waist * e_waist, p.gain_posture * e_post]
-        weights = [np.full(3, p.w_waist), self.w_post]
+        blocks, rhs, weights = self._orientation_rows(R, target)
+        blocks.append(self.S_post)
+        rhs.append(p.gain_posture * e_post)
+        weights.append(self.w_post)
         if d_nom is not None:
             blocks.insert(0, A_knee)
             rhs.insert(0, p.gain_knee * (np.asarray(d_nom) - d_knee))

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..exceptions import IKError, ParameterError
+from ..exceptions import ParameterError
 from ..planning.params import Params
 from ..runs import manifest
 from ..runs.joints import JointTrajectory, write_joints
@@ -102,6 +102,11 @@ def track(
     feet_ff[:-1] = np.diff(refs.feet, axis=0) / dt
     com_ff[-1] = refs.com_vel[-1]
     feet_ff[-1] = refs.feet_vel[-1]
+    yaw_ff = None
+    if refs.yaw is not None:  # heading: the same secant feed-forward
+        yaw_ff = np.empty(N)
+        yaw_ff[:-1] = np.diff(refs.yaw) / dt
+        yaw_ff[-1] = refs.yaw_rate[-1]
     it = range(N)
     if progress:
         from tqdm import tqdm
@@ -112,6 +117,8 @@ def track(
     ik.reset_wheel_axles()  # a new trajectory: no touchdown axle from an earlier run
     for i in it:
         target = TaskTargets(refs.com[i], com_ff[i], refs.feet[i], feet_ff[i], refs.stance[i])
+        if yaw_ff is not None:
+            target.yaw, target.yaw_rate = float(refs.yaw[i]), float(yaw_ff[i])
         t0 = time.perf_counter()
         x, info = ik.solve(q, target, mode)
         q_next, v = ik.integrate(q, x)
@@ -178,6 +185,8 @@ def prepare(
     ik = WholeBodyIK(robot, ikp, posture)
     # the file's first row may differ from the nominal stance: converge onto it
     first = TaskTargets(refs.com[0], np.zeros(3), refs.feet[0], np.zeros((4, 3)))
+    if refs.yaw is not None:  # a walk that starts turned: the base to its heading
+        first.yaw = float(refs.yaw[0])
     q0, _, _ = converge(ik, q0, first, tol=1e-9)
     return Transfer(robot=robot, ik=ik, refs=refs, q0=q0, posture=posture, stance_check=chk)
 
@@ -193,12 +202,8 @@ def run_ik(
     mode: str = "hierarchical",
     robot: Robot | None = None,
 ) -> IKResult:
-    """IK transfer of an in-memory trajectory (no files written)."""
-    if traj.yaw is not None and np.any(traj.yaw != 0.0):  # issue 18: no base-yaw task yet
-        raise IKError(
-            "this walk turns (trajectory yaw is not 0): the whole-body IK follows straight walks "
-            "only for now (no base-yaw task)"
-        )
+    """IK transfer of an in-memory trajectory (no files written); a walk with a heading plan
+    (``yaw`` not all 0) gets the heading task of :mod:`.ik`."""
     tr = prepare(traj, params, rate, lift_height, max_time, ik_params, robot)
     res = track(tr.ik, tr.refs, tr.q0, mode, progress)
     res.stance_check = tr.stance_check

@@ -17,7 +17,14 @@ With s = (t - t_0)/(t_1 - t_0):
     z(s)  = H · 64 s³ (1 - s)³                                          (peak H at s = ½)
 
 Both have zero velocity and zero acceleration at lift-off and touchdown. A swing still
-open at the end of the file lands at t_0 + (1-β)T on the last ``feet`` row.
+open at the end of the file lands at t_0 + (1-β)T on the last ``feet`` row, or at the end of
+the file if that is later: a swing landing just at the end holds its landing point at the
+last sample (not the lift-off point its run of rows started from).
+
+Heading (issue 18, walks whose ``yaw`` is not all 0): ψ(t) linear between the knots' planned
+headings ψ_k (``trajectory.npz`` ``yaw``; the plan's rate is linear within an interval, its
+heading within Δt² ψ̈_max / 8 of the chord), held after the last knot; its rate the slope of the
+interval (feed-forward of the IK's heading task).
 """
 
 from __future__ import annotations
@@ -52,6 +59,8 @@ class References:
         stance: (N, 4) bool, True where the foot must not move.
         swings: the swing segments the feet references were built from.
         lift_height: swing apex height H (m).
+        yaw, yaw_rate: (N,) base heading (rad, world) and its rate (rad/s), or None: the walk
+            does not turn (no ``yaw``, or all 0) and the IK has no heading task.
     """
 
     t: np.ndarray
@@ -62,6 +71,8 @@ class References:
     stance: np.ndarray
     swings: tuple[SwingSegment, ...]
     lift_height: float
+    yaw: np.ndarray | None = None
+    yaw_rate: np.ndarray | None = None
 
     @property
     def n(self) -> int:
@@ -157,8 +168,13 @@ def feet_reference(
     pos[:, :, :2] = hold[k]
     stance = np.ones((n, 4), dtype=bool)
     segs = swing_segments(traj, swing_time)
+    t_end = traj.t_end
     for seg in segs:
         mask = (t >= seg.t0 - 1e-9) & (t < seg.t1 - 1e-9)
+        if seg.t1 <= t_end + 1e-9 and not traj.stance[-1, seg.leg]:
+            # a swing that lands at the file's end (no stance row after it): its last sample
+            # is the landing point, not the lift-off point its stance run started from
+            mask |= (t >= seg.t0 - 1e-9) & (t <= seg.t1 + 1e-9)
         if not np.any(mask):
             continue
         T = seg.t1 - seg.t0
@@ -171,6 +187,22 @@ def feet_reference(
         vel[mask, seg.leg, 2] = lift_height * dbump / T
         stance[mask, seg.leg] = False
     return pos, vel, stance, segs
+
+
+def yaw_reference(
+    traj: ExecutedTrajectory, t: np.ndarray
+) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """Heading (N,) and rate (N,) at times ``t`` (module docstring), or (None, None) when the
+    trajectory has no heading or a zero one."""
+    if traj.yaw is None or not np.any(traj.yaw != 0.0):
+        return None, None
+    t = np.asarray(t, dtype=float)
+    psi = np.asarray(traj.yaw, dtype=float)
+    slope = np.zeros(traj.n_knots)
+    slope[:-1] = np.diff(psi) / np.diff(traj.t)
+    k = interval_index(traj, t)
+    rate = np.where(t <= traj.t[-1] + 1e-12, slope[k], 0.0)
+    return np.interp(t, traj.t, psi), rate
 
 
 def build_references(
@@ -196,6 +228,7 @@ def build_references(
     t = sample_times(traj, rate, t_max)
     com, com_vel = com_reference(traj, t, h)
     feet, feet_vel, stance, segs = feet_reference(traj, t, lift_height, swing_time)
+    yaw, yaw_rate = yaw_reference(traj, t)
     return References(
         t=t,
         com=com,
@@ -205,4 +238,6 @@ def build_references(
         stance=stance,
         swings=segs,
         lift_height=float(lift_height),
+        yaw=yaw,
+        yaw_rate=yaw_rate,
     )
