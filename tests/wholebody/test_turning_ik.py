@@ -115,3 +115,15 @@ def test_feet_references_continuous_when_a_swing_lands_at_the_end(turned):
     refs = build_references(cut, p.h, p.swing_time)
     jump = np.abs(np.diff(refs.feet, axis=0)).max()
     assert jump <= 2e-3, jump  # a swing moves < 1.3 mm per ms; the old jump was ~0.3 m
+
+
+def test_joint_accelerations_bounded_while_turning(turned):
+    """The written joint velocities change by at most JOINT_ACC_BOUND δt per step over the whole
+    turning walk, its end included (the file ends while the body turns)."""
+    from centauro_gait.wholebody.ik import JOINT_ACC_BOUND
+
+    _, J = turned
+    dt = float(J["t"][1] - J["t"][0])
+    acc = np.abs(np.diff(J["v"][:, 6:], axis=0)) / dt
+    print(f"\nmax |q̈| {acc.max():.0f} rad/s² (bound {JOINT_ACC_BOUND:g})")
+    assert acc.max() <= JOINT_ACC_BOUND

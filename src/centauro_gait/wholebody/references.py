@@ -23,8 +23,9 @@ last sample (not the lift-off point its run of rows started from).
 
 Heading (issue 18, walks whose ``yaw`` is not all 0): ψ(t) linear between the knots' planned
 headings ψ_k (``trajectory.npz`` ``yaw``; the plan's rate is linear within an interval, its
-heading within Δt² ψ̈_max / 8 of the chord), held after the last knot; its rate the slope of the
-interval (feed-forward of the IK's heading task).
+heading within Δt² ψ̈_max / 8 of the chord), over the last interval at the rate of the one
+before it (holding the heading there stopped a 0.1 rad/s turn within 1 ms: 386 rad/s² at the
+joints); its rate the slope of the interval (feed-forward of the IK's heading task).
 """
 
 from __future__ import annotations
@@ -199,10 +200,11 @@ def yaw_reference(
     t = np.asarray(t, dtype=float)
     psi = np.asarray(traj.yaw, dtype=float)
     slope = np.zeros(traj.n_knots)
-    slope[:-1] = np.diff(psi) / np.diff(traj.t)
+    if traj.n_knots > 1:
+        slope[:-1] = np.diff(psi) / np.diff(traj.t)
+        slope[-1] = slope[-2]  # the last interval turns on at the rate that led to it
     k = interval_index(traj, t)
-    rate = np.where(t <= traj.t[-1] + 1e-12, slope[k], 0.0)
-    return np.interp(t, traj.t, psi), rate
+    return psi[k] + slope[k] * (t - traj.t[k]), slope[k]
 
 
 def build_references(
