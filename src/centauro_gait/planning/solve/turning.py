@@ -147,20 +147,17 @@ def turn_footspan(st: Structure, angles: np.ndarray, feet: np.ndarray, Mz, Mb, l
     their bounds lo - R(δψ)ᵀ F feet, hi - R(δψ)ᵀ F feet."""
     fs, rows = st.footspan, st.fsp_rows
     src = st.turns.get("footspan")
-    if src is None:  # [Mz | Mb] of the x rows and of the y rows, and each pair's angle index
+    if src is None:  # [Mz | Mb] of each row pair (P, 2, columns) and each pair's angle index
         Z = np.concatenate([st.Mz_static[rows], st.Mb_static[rows]], axis=1)
-        pair = st.fsp_act[0::2] // 2
-        src = st.turns["footspan"] = (np.ascontiguousarray(Z[0::2]), Z[1::2].copy(), pair)
-    zx, zy, pair = src
-    nz = Mz.shape[1]
-    c, s = np.cos(angles[:, pair])[..., None], np.sin(angles[:, pair])[..., None]
-    tx, ty = c * zx + s * zy, c * zy - s * zx  # (copy, pair, columns)
-    off = fs.F @ np.reshape(feet, 8)
-    ox, oy = off[0::2], off[1::2]
-    c, s = c[..., 0], s[..., 0]
-    bx, by = c * ox + s * oy, c * oy - s * ox  # (copy, pair)
+        src = st.turns["footspan"] = (Z.reshape(-1, 2, Z.shape[1]), st.fsp_act[0::2] // 2)
+    Z, pair = src
+    P, nz = len(pair), Mz.shape[1]
+    c, s = np.cos(angles[:, pair]), np.sin(angles[:, pair])  # (copy, pair)
+    Rt = np.empty((2, P, 2, 2))  # R(δψ)ᵀ per copy and pair
+    Rt[..., 0, 0], Rt[..., 0, 1], Rt[..., 1, 0], Rt[..., 1, 1] = c, s, -s, c
+    T = np.matmul(Rt, Z).reshape(2, 2 * P, -1)  # rows in the footspan block's order
+    off = (fs.F @ np.reshape(feet, 8)).reshape(P, 2, 1)
+    turned = np.matmul(Rt, off).reshape(2, 2 * P)
     for copy, r in enumerate((rows, slice(st.n_rows, st.n_turn))):
-        Mz[r][0::2], Mb[r][0::2] = tx[copy, :, :nz], tx[copy, :, nz:]
-        Mz[r][1::2], Mb[r][1::2] = ty[copy, :, :nz], ty[copy, :, nz:]
-        lo[r][0::2], hi[r][0::2] = fs.lo[0::2] - bx[copy], fs.hi[0::2] - bx[copy]
-        lo[r][1::2], hi[r][1::2] = fs.lo[1::2] - by[copy], fs.hi[1::2] - by[copy]
+        Mz[r], Mb[r] = T[copy, :, :nz], T[copy, :, nz:]
+        lo[r], hi[r] = fs.lo - turned[copy], fs.hi - turned[copy]
