@@ -22,7 +22,7 @@ import numpy as np
 from centauro_gait.legs import FOOTSPAN_PAIRS
 from centauro_gait.scenario import Scenario, Segment
 from centauro_gait.walk.metrics import zmp_margins
-from centauro_gait.walk.plots import lowpass, plot_velocity
+from centauro_gait.plots.walk import lowpass, plot_velocity
 from centauro_gait.walk.runner import run_scenario
 
 SEG = 18.0

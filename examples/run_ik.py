@@ -16,7 +16,7 @@ from pathlib import Path
 
 from centauro_gait import load_scenario, run_scenario
 from centauro_gait.walk.output import write_walk
-from centauro_gait.wholebody.animation import write_snapshots
+from centauro_gait.plots.robot import write_snapshots
 from centauro_gait.wholebody.pipeline import run_ik_on_dir
 
 

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from centauro_gait import load_scenario, run_scenario
 from centauro_gait.walk.output import write_walk
-from centauro_gait.walk.plots import plot_walk
+from centauro_gait.plots.walk import plot_walk
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -100,7 +100,7 @@ def _walk(args: argparse.Namespace) -> int:
         summ = write_walk(traj, out)
         run = read_manifest(out)
         if not args.no_plots and traj.n_knots:
-            from .walk.plots import plot_walk
+            from .plots.walk import plot_walk
 
             paths = plot_walk(traj.arrays(), traj.params.dt, out, scenario.name)
             assert {p.name for p in paths} <= set(WALK_FILES)
@@ -138,8 +138,8 @@ def _walk_physics(args: argparse.Namespace, out: Path, scenario) -> int:
     )
     traj = res.trajectory
     if not args.no_plots and traj.n_knots:
-        from .walk.plots import plot_walk
-        from .wholebody.animation import animate_run
+        from .plots.walk import plot_walk
+        from .plots.robot import animate_run
 
         paths = plot_walk(traj.arrays(), traj.params.dt, out, scenario.name)
         assert {p.name for p in paths} <= set(WALK_FILES)
@@ -192,7 +192,7 @@ def _run_ik(out: Path, quiet: bool, plots: bool = True) -> None:
     from .runs.manifest import IK_FILES, add_files
 
     try:
-        from .wholebody.animation import animate_run
+        from .plots.robot import animate_run
         from .wholebody.pipeline import run_ik_on_dir
     except ImportError as exc:  # the IK needs the robot extra
         raise CentauroGaitError(

@@ -103,9 +103,9 @@ def test_library_files_list_what_the_plots_write(tmp_path):
 
     from centauro_gait.physics.sim import SIM_FILES
     from centauro_gait.scenario import Scenario, Segment
-    from centauro_gait.walk.plots import plot_walk
+    from centauro_gait.plots.walk import plot_walk
     from centauro_gait.walk.runner import run_scenario
-    from centauro_gait.wholebody import animation
+    from centauro_gait.plots import robot as animation
 
     traj = run_scenario(Scenario("plots", 0.5, (Segment(0.0, (0.05, 0.0)),)))
     written = {p.name for p in plot_walk(traj.arrays(), traj.dt, tmp_path)}

@@ -14,7 +14,7 @@ Pipeline of :func:`simulate_dir`, one module per step:
    floor), wheel slip during planned stance (displacement of the ground point ``contact_i``,
    and sliding of the wheel's material point at the contact), CoM error to the plan, centre
    of pressure of the measured contact forces and its margin in the polygon of the wheels in
-   contact; pictures in :mod:`.figures`.
+   contact; pictures in :mod:`centauro_gait.plots.sim`.
 
 Everything leg-indexed follows the report's order (index 0..3 = legs 1 FL, 2 FR, 3 RR,
 4 RL, URDF suffix ``legs.URDF_LEG[i]``). Quaternions are stored as Pinocchio's
@@ -41,7 +41,7 @@ from .evaluation import (
     wheel_slip,
 )
 from .feedforward import FeedForward, feedforward
-from .figures import plot_com_zmp, write_gif
+from ..plots.sim import plot_com_zmp, write_gif
 from .loop import SimResult, simulate, tilt_angle, tilt_error
 from .mjcf import SimModel, build_model, mj_to_pin, mjcf_string, pin_to_mj, urdf_for_mujoco
 from .motion import (

@@ -15,7 +15,7 @@ import numpy as np
 from ..exceptions import ParameterError
 from ..legs import LEG_NAMES, URDF_LEG
 from ..runs.joints import JointTrajectory, read_joints
-from .robot import Robot, load_robot
+from ..wholebody.robot import Robot, load_robot
 
 #: Frames of one leg (``{}`` = URDF leg number), hip to ground.
 LEG_CHAIN = ("hip1_{}", "hip2_{}", "knee_{}", "ankle1_{}", "ankle2_{}", "contact_{}")

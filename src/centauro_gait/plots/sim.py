@@ -10,10 +10,10 @@ import numpy as np
 
 from ..exceptions import ParameterError
 from ..wholebody.robot import Robot, load_robot
-from .evaluation import centre_of_pressure
-from .loop import SimResult
-from .mjcf import build_model, import_mujoco, pin_to_mj
-from .motion import planned_zmp
+from ..physics.evaluation import centre_of_pressure
+from ..physics.loop import SimResult
+from ..physics.mjcf import build_model, import_mujoco, pin_to_mj
+from ..physics.motion import planned_zmp
 
 
 def plot_com_zmp(result: SimResult, path: Path | str, title: str = "") -> Path:
@@ -123,7 +123,7 @@ def _render_sticks(result: SimResult, idx: np.ndarray, robot: Robot, size) -> li
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ..wholebody.animation import chain_points, stick_chains
+    from .robot import chain_points, stick_chains
 
     chains = stick_chains(robot)
     pts = chain_points(robot, result.q[idx], chains)
