@@ -20,9 +20,9 @@ from pathlib import Path
 import numpy as np
 
 from centauro_gait.legs import FOOTSPAN_PAIRS
+from centauro_gait.plots.walk import lowpass, save_figure, velocity_figure
 from centauro_gait.scenario import Scenario, Segment
 from centauro_gait.walk.metrics import zmp_margins
-from centauro_gait.plots.walk import lowpass, plot_velocity
 from centauro_gait.walk.runner import run_scenario
 
 SEG = 18.0
@@ -119,12 +119,8 @@ def main() -> None:
             tr = run_scenario(scenario(name, mode))
             res.setdefault(name, {})[mode] = f = figures(tr)
             if name == "changing":
-                plot_velocity(
-                    tr.arrays(),
-                    tr.params.dt,
-                    out / f"fig2_{mode}.png",
-                    title=f"direction changes, partition {mode}",
-                )
+                title = f"direction changes, partition {mode}"
+                save_figure(velocity_figure(tr, [], title), out / f"fig2_{mode}.png")
             used = sorted({q for _, q in f["partitions"]})
             print(
                 f"{name:>9} {mode:>18}  filtered err x/y "

@@ -15,8 +15,8 @@ import os
 from pathlib import Path
 
 from centauro_gait import load_scenario, run_scenario
-from centauro_gait.walk.output import write_walk
 from centauro_gait.plots.walk import plot_walk
+from centauro_gait.walk.output import write_walk
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -32,7 +32,7 @@ def main(argv: list[str] | None = None) -> None:
         scenario = dataclasses.replace(scenario, duration=min(scenario.duration, 10.0))
     traj = run_scenario(scenario)
     summary = write_walk(traj, args.out)
-    plot_walk(traj.arrays(), traj.params.dt, args.out, scenario.name)
+    plot_walk(args.out)
     fig = summary["figures"]
     print(
         f"walked {scenario.name!r} for {scenario.duration:g} s: {fig['knots']} knots, "

@@ -102,7 +102,7 @@ def _walk(args: argparse.Namespace) -> int:
         if not args.no_plots and traj.n_knots:
             from .plots.walk import plot_walk
 
-            paths = plot_walk(traj.arrays(), traj.params.dt, out, scenario.name)
+            paths = plot_walk(out)
             assert {p.name for p in paths} <= set(WALK_FILES)
             add_files(out, run.id, [p.name for p in paths])
         if traj.fall is not None:
@@ -138,10 +138,10 @@ def _walk_physics(args: argparse.Namespace, out: Path, scenario) -> int:
     )
     traj = res.trajectory
     if not args.no_plots and traj.n_knots:
-        from .plots.walk import plot_walk
         from .plots.robot import animate_run
+        from .plots.walk import plot_walk
 
-        paths = plot_walk(traj.arrays(), traj.params.dt, out, scenario.name)
+        paths = plot_walk(out)
         assert {p.name for p in paths} <= set(WALK_FILES)
         if res.sim.n > 1:
             paths += list(animate_run(out).values())  # walk.gif, snapshots.png of joints.npz

@@ -102,13 +102,14 @@ def test_library_files_list_what_the_plots_write(tmp_path):
     import inspect
 
     from centauro_gait.physics.sim import SIM_FILES
-    from centauro_gait.scenario import Scenario, Segment
-    from centauro_gait.plots.walk import plot_walk
-    from centauro_gait.walk.runner import run_scenario
     from centauro_gait.plots import robot as animation
+    from centauro_gait.plots.walk import plot_walk
+    from centauro_gait.scenario import Scenario, Segment
+    from centauro_gait.walk.output import write_walk
+    from centauro_gait.walk.runner import run_scenario
 
-    traj = run_scenario(Scenario("plots", 0.5, (Segment(0.0, (0.05, 0.0)),)))
-    written = {p.name for p in plot_walk(traj.arrays(), traj.dt, tmp_path)}
+    write_walk(run_scenario(Scenario("plots", 0.5, (Segment(0.0, (0.05, 0.0)),))), tmp_path)
+    written = {p.name for p in plot_walk(tmp_path)}
     written |= {p.name for p in tmp_path.iterdir()}
     for fn in (animation.write_animation, animation.write_snapshots):
         written.add(inspect.signature(fn).parameters["filename"].default)

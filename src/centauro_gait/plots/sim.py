@@ -9,11 +9,11 @@ from pathlib import Path
 import numpy as np
 
 from ..exceptions import ParameterError
-from ..wholebody.robot import Robot, load_robot
 from ..physics.evaluation import centre_of_pressure
 from ..physics.loop import SimResult
 from ..physics.mjcf import build_model, import_mujoco, pin_to_mj
 from ..physics.motion import planned_zmp
+from ..wholebody.robot import Robot, load_robot
 
 
 def plot_com_zmp(result: SimResult, path: Path | str, title: str = "") -> Path:
