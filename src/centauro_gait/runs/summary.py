@@ -9,7 +9,7 @@ by the walk (:func:`centauro_gait.walk.output.walk_summary`); the IK reads ``par
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -40,6 +40,9 @@ SCHEMA: dict[str, str] = {
     "fall": "{'t' (s), 'reason', 'kind' ('fall' or 'solver')} when the walk stopped early (the "
     "files hold the partial walk up to there), else null",
     "recovered_knots": "knots planned by the soft (recovery) QP",
+    "verdict": "runs.verdict.verdict of the walk (and, after 'simulate', of its simulation): "
+    "{'status', 'checks': {name: {'value', 'threshold', 'unit', 'status', 'what'}}, "
+    "'thresholds'}; null when not judged",
     RUN_KEY: "run manifest {'id', 'created', 'version', 'files': {name: sha256}} "
     "(runs.manifest.SCHEMA)",
 }
@@ -51,6 +54,7 @@ class RunSummary:
 
     Attributes:
         params: :meth:`Params.to_dict` of the run (the only key the IK needs).
+        verdict: :func:`centauro_gait.runs.verdict.verdict` of the run (None: not judged).
         extra: Further top-level keys of the walk (``planner``, ``partitions``, ...).
         run: The run manifest (:class:`~centauro_gait.runs.manifest.RunManifest` as a dict);
             None before the summary is first written (:func:`write_summary` creates it).
@@ -68,6 +72,7 @@ class RunSummary:
     figures: dict = field(default_factory=dict)
     fall: dict | None = None
     recovered_knots: int = 0
+    verdict: dict | None = None
     extra: dict = field(default_factory=dict)
     run: dict | None = None
 
@@ -149,6 +154,12 @@ def read_summary(run_dir: Path | str) -> RunSummary:
     if not isinstance(data.get("params"), dict):
         raise RunFileError(path, "'params' must be an object")
     return RunSummary.from_dict(data)
+
+
+def write_verdict(run_dir: Path | str, verdict: dict) -> Path:
+    """Replace the ``verdict`` of ``run_dir/summary.json`` (the rest, manifest included,
+    unchanged); return its path."""
+    return write_summary(run_dir, replace(read_summary(run_dir), verdict=verdict))
 
 
 def read_params(run_dir: Path | str) -> Params:

@@ -12,6 +12,7 @@ import numpy as np
 
 from ..runs.summary import RunSummary, write_summary
 from ..runs.trajectory import write_trajectory
+from ..runs.verdict import verdict
 from .metrics import walk_figures
 from .runner import Trajectory
 
@@ -23,9 +24,12 @@ def walk_summary(traj: Trajectory) -> RunSummary:
     :mod:`centauro_gait.walk.safety`; ``"solver"``: no QP solution) or None; the figures are
     those of the knots walked before it. ``figures["max_zmp_outside_point_polygon_continuous"]``
     (m) is how far the executed ZMP went outside the wheels' polygon, knots and between knots
-    (not a fall for ``support="report"``, whose model allows it).
+    (not a fall for ``support="report"``, whose model allows it). ``verdict``: the plan's
+    checks of :func:`centauro_gait.runs.verdict.verdict` (fall, ZMP margin).
     """
     sc = traj.scenario
+    figures = walk_figures(traj) if len(traj.t) else {}
+    fall = _fall_entry(traj.fall)
     return RunSummary(
         scenario=sc.name,
         duration=sc.duration,
@@ -38,8 +42,9 @@ def walk_summary(traj: Trajectory) -> RunSummary:
         pushes=[
             {"start": p.start, "duration": p.duration, "force": list(p.force)} for p in sc.pushes
         ],
-        figures=walk_figures(traj) if len(traj.t) else {},
-        fall=_fall_entry(traj.fall),
+        figures=figures,
+        fall=fall,
+        verdict=verdict({"fall": fall, "figures": figures}),
         recovered_knots=int(np.sum(traj.recovered)) if traj.recovered is not None else 0,
         extra=dict(traj.extra),
     )
