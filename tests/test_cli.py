@@ -130,7 +130,7 @@ def test_rewalk_sets_the_previous_run_aside_and_simulate_refuses_its_joints(
     out = tmp_path / "run"
     assert _walk(scenario, out) == 0
     first = _run(out)
-    write_joints(out, fake_joints(first["id"]))  # as 'ik' writes them, in the manifest
+    write_joints(out, fake_joints(first["id"]), csv=True)  # as 'ik --csv' writes them
     manifest.add_files(out, first["id"], ["joints.npz", "joints.csv"])
     for name in ("sim.npz", "sim.gif", "walk.gif"):
         (out / name).write_bytes(b"old")
@@ -357,3 +357,139 @@ def test_sigint_while_walking_is_one_line_and_writes_nothing(tmp_path):
 def test_cli_imports_little():
     """The start-up of the command line imports no planner before ``main`` runs."""
     assert "PLANNERS" not in vars(cli) and "DEFAULT_SOLVER" not in vars(cli)
+
+
+# ------------------------------------------------------------------------------ polish
+
+
+def test_version(capsys):
+    from centauro_gait import __version__
+
+    with pytest.raises(SystemExit) as exc:
+        main(["--version"])
+    assert exc.value.code == 0
+    assert capsys.readouterr().out.strip() == f"centauro-gait {__version__}"
+
+
+def _help(capsys, *command) -> str:
+    with pytest.raises(SystemExit):
+        main([*command, "--help"])
+    return capsys.readouterr().out
+
+
+def test_help_lists_choices_and_has_no_rest(capsys):
+    from centauro_gait.planning.solve.backends import available_solvers
+
+    top = _help(capsys)
+    for rest in ("``", ":func:", ":mod:", ":class:"):
+        assert rest not in top
+    walk = " ".join(_help(capsys, "walk").split())  # argparse wraps the help text
+    for name in available_solvers():
+        assert name in walk.split("--solver SOLVER QP solver", 1)[1].split("--planner")[0]
+    for command in (["walk"], ["ik"], ["simulate"]):
+        text = " ".join(_help(capsys, *command).split())
+        assert "--quiet print only errors" in text, command
+    parser = cli.build_parser()
+    for action in parser._subparsers._group_actions[0].choices["walk"]._actions:
+        if action.choices is not None:  # every choice is in the help
+            shown = " ".join(_help(capsys, "walk").split())
+            assert all(str(c) in shown for c in action.choices), action.dest
+
+
+def test_scenarios_table_lists_builtins_and_examples(capsys):
+    from centauro_gait.scenario import BUILTIN
+
+    assert main(["scenarios"]) == 0
+    rows = [line.split()[0] for line in capsys.readouterr().out.splitlines() if line.strip()]
+    examples = sorted(p.stem for p in (cli._out.EXAMPLES_DIR).glob("*.toml"))
+    assert examples and set(BUILTIN) | set(examples) <= set(rows)
+
+
+def test_scenarios_toml_loads_back_to_the_same_scenario(tmp_path, capsys):
+    from centauro_gait.scenario import Waypoint, load_scenario
+
+    names = list(cli._out._catalogue())
+    for name in names:
+        assert main(["scenarios", "--toml", name]) == 0
+        path = tmp_path / f"{name}.toml"
+        path.write_text(capsys.readouterr().out)
+        assert load_scenario(path) == load_scenario(cli._out._catalogue()[name]), name
+    # also a path with a turn, waypoints with the follower and pushes (a file given by path)
+    src = tmp_path / "src.toml"
+    src.write_text(
+        'name = "path"\nduration = 9.5\n[params]\nzmp_margin = 0.02\n'
+        "[[waypoint]]\nx = 1.0\ny = 0.5\nyaw = 1.2\n[[waypoint]]\nx = 2.0\ny = 0.25\n"
+        "[follower]\nspeed = 0.08\n[[push]]\nstart = 2.0\nduration = 0.25\nforce = [10.0, -5.5]\n"
+    )
+    assert main(["scenarios", "--toml", str(src)]) == 0
+    back = tmp_path / "back.toml"
+    back.write_text(capsys.readouterr().out)
+    sc = load_scenario(back)
+    assert sc == load_scenario(src) and sc.waypoints[0] == Waypoint(1.0, 0.5, 1.2)
+    src.write_text(SHORT.format(duration=4.0) + "[[segment]]\nstart = 1.0\nv = [0.05, 0.0, 0.1]\n")
+    assert main(["scenarios", "--toml", str(src)]) == 0
+    back.write_text(capsys.readouterr().out)
+    assert load_scenario(back) == load_scenario(src) and load_scenario(back).segments[1].wz == 0.1
+
+
+def test_walk_writes_a_verdict(tmp_path, scenario, capsys):
+    out = tmp_path / "run"
+    assert main(["walk", "--scenario", str(scenario), "--out", str(out), "--no-plots"]) == 0
+    printed = capsys.readouterr().out
+    v = json.loads((out / "summary.json").read_text())["verdict"]
+    assert set(v["checks"]) == {"fall", "zmp_margin"}
+    margin = json.loads((out / "summary.json").read_text())["figures"][
+        "min_zmp_margin_point_polygon"
+    ]
+    assert v["checks"]["zmp_margin"]["value"] == margin
+    assert v["status"] == ("pass" if margin >= v["thresholds"]["zmp_margin"] else "warn")
+    assert f"verdict: {v['status'].upper()}" in printed
+
+
+def test_a_fallen_walk_is_never_pass(tmp_path, capsys):
+    path = tmp_path / "push.toml"
+    push = "[[push]]\nstart = 0.5\nduration = 0.3\nforce = [0.0, 1500.0]\n"
+    path.write_text(SHORT.format(duration=2.0) + push)
+    out = tmp_path / "run"
+    assert main(["walk", "--scenario", str(path), "--out", str(out), "--no-plots"]) == 3
+    v = json.loads((out / "summary.json").read_text())["verdict"]
+    assert v["status"] == "fail" and v["checks"]["fall"]["status"] == "fail"
+    assert "verdict: FAIL" in capsys.readouterr().out
+
+
+def test_verdict_of_a_simulation_against_the_thresholds():
+    from centauro_gait.runs.verdict import Thresholds, verdict
+
+    th = Thresholds()
+    walk = {"fall": None, "figures": {"min_zmp_margin_point_polygon": 0.01}}
+    good = {
+        "falls": False,
+        "slip_max": 0.5 * th.slip,
+        "com_err_max": 0.001,
+        "tilt_error_max_deg": 1.0,
+    }
+    assert verdict(walk, good)["status"] == "pass"
+    for key, bad in (
+        ("slip_max", 2 * th.slip),
+        ("com_err_max", 0.101),
+        ("tilt_error_max_deg", 6.9),
+    ):
+        assert verdict(walk, {**good, key: bad})["status"] == "warn", key
+    fell = {**good, "falls": True, "fall": {"t": 3.0, "reason": "tilt"}}
+    assert verdict(walk, fell)["status"] == "fail"
+    assert verdict({**walk, "figures": {}}, good)["checks"]["zmp_margin"]["status"] == "warn"
+
+
+def test_joints_csv_only_on_request(tmp_path, capsys):
+    pytest.importorskip("pinocchio")
+    from centauro_gait.runs.joints import CSV_NAME
+
+    path = tmp_path / "walk.toml"
+    path.write_text(SHORT.format(duration=1.5))
+    out = tmp_path / "run"
+    assert _walk(path, out, "--ik", "--no-plots") == 0
+    assert (out / "joints.npz").is_file() and not (out / CSV_NAME).exists()
+    assert main(["ik", str(out), "--quiet", "--no-plots", "--csv"]) == 0
+    assert (out / CSV_NAME).is_file() and CSV_NAME in _run(out)["files"]
+    header = (out / CSV_NAME).read_text().splitlines()[0].split(",")
+    assert header[:2] == ["t", "base_x"]

@@ -1,15 +1,15 @@
-"""Command line: ``centauro-gait walk --scenario {report|report-push|PATH.toml} --out DIR``."""
+"""Command line of centauro_gait (``centauro-gait --help``; docs/files.md for the files)."""
 
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import signal
 import sys
 import warnings
 from pathlib import Path
 
+from . import cli_output as _out
 from .exceptions import (
     CentauroGaitError,
     IKSolverError,
@@ -17,6 +17,14 @@ from .exceptions import (
     ParameterError,
     WbidError,
 )
+
+#: The top-level help's description (plain text: argparse shows it as written).
+DESCRIPTION = """Walk CENTAURO with the linear MPC of D2.6 and check the walk:
+
+  centauro-gait walk --scenario report --out results/report --ik   plan a walk (+ joints)
+  centauro-gait simulate results/report                             MuJoCo physics check
+  centauro-gait view results/report                                 3-D viewer in the browser
+  centauro-gait scenarios                                           built-in and example walks"""
 
 #: Exit statuses of every command (``--help`` and docs/files.md).
 EXIT_OK, EXIT_USER, EXIT_FALL, EXIT_SOLVER, EXIT_INTERRUPTED = 0, 2, 3, 4, 130
@@ -106,11 +114,13 @@ def _walk(args: argparse.Namespace) -> int:
             assert {p.name for p in paths} <= set(WALK_FILES)
             add_files(out, run.id, [p.name for p in paths])
         if traj.fall is not None:
+            _out.print_verdict(summ["verdict"], args.quiet)
             return _stopped(traj.fall, out)
         if not args.quiet and summ["figures"]:
-            _print_walk(out, summ)
+            _out.print_walk(out, summ)
         if getattr(args, "ik", False):
-            _run_ik(out, quiet=args.quiet, plots=not args.no_plots)
+            _run_ik(out, args.quiet, plots=not args.no_plots, csv=args.csv, gif=not args.no_gif)
+        _out.print_verdict(summ["verdict"], args.quiet)
     return EXIT_OK
 
 
@@ -129,35 +139,57 @@ def _walk_physics(args: argparse.Namespace, out: Path, scenario) -> int:
         raise ParameterError("--physics runs the default MPC path; drop --naive")
     _set_aside(out, "walk")
     res, summ, fig = walk_physics(
-        scenario,
-        out,
-        planner=args.planner,
-        solver=args.solver,
-        plots=not args.no_plots,
-        progress=not args.quiet,
+        scenario, out, planner=args.planner, solver=args.solver, progress=not args.quiet
     )
     traj = res.trajectory
+    run_id = read_manifest(out).id
+    if args.csv:
+        _write_csv(out, run_id)
     if not args.no_plots and traj.n_knots:
         from .plots.robot import animate_run
+        from .plots.sim import plot_sim
         from .plots.walk import plot_walk
 
         paths = plot_walk(out)
         assert {p.name for p in paths} <= set(WALK_FILES)
-        if res.sim.n > 1:
-            paths += list(animate_run(out).values())  # walk.gif, snapshots.png of joints.npz
-        add_files(out, read_manifest(out).id, [p.name for p in paths])
+        if res.sim.n > 1:  # walk.gif, snapshots.png of joints.npz; the sim's pictures
+            paths += list(animate_run(out, gif=not args.no_gif).values())
+            paths += [v for k, v in plot_sim(out, gif=not args.no_gif).items() if k != "gif_how"]
+        add_files(out, run_id, [p.name for p in paths])
+    verdict = _judge(out, fig)
     if res.fall is not None:
+        _out.print_verdict(verdict, args.quiet)
         return _stopped(res.fall, out)
     if not args.quiet:
-        _print_walk(out, summ)
-        _print_sim(out, "closed loop", fig)
+        _out.print_walk(out, summ)
+        _out.print_sim(out, "closed loop", fig)
         tf = fig["closed_loop"]["timing"]
         print(
             f"  control tick median {tf['tick']['median_ms']:.2f} ms (p99 "
             f"{tf['tick']['p99_ms']:.2f}), MPC step median {tf['mpc']['median_ms']:.2f} ms, "
             f"wall / simulated time {tf['wall_per_simulated']:.2f}"
         )
+    _out.print_verdict(verdict, args.quiet)
     return EXIT_OK
+
+
+def _judge(out: Path, sim_figures: dict) -> dict:
+    """The verdict of the walk of ``out`` and its simulation, written into summary.json."""
+    from .runs.summary import read_summary, write_verdict
+    from .runs.verdict import verdict
+
+    v = verdict(read_summary(out).to_dict(), sim_figures)
+    write_verdict(out, v)
+    return v
+
+
+def _write_csv(out: Path, run_id: str) -> None:
+    """``--csv``: joints.csv of ``out/joints.npz``, added to the run's manifest."""
+    from .runs.joints import CSV_NAME, read_joints, write_csv
+    from .runs.manifest import add_files
+
+    write_csv(out, read_joints(out))
+    add_files(out, run_id, [CSV_NAME])
 
 
 def _stopped(fall: dict, out: Path) -> int:
@@ -171,24 +203,9 @@ def _stopped(fall: dict, out: Path) -> int:
     return EXIT_SOLVER if solver else EXIT_FALL
 
 
-def _print_walk(out: Path, summ: dict) -> None:
-    fig = summ["figures"]
-    print(
-        f"wrote {out}/trajectory.npz and summary.json: {summ['n_variables']} variables, "
-        f"{summ['n_inequalities']} inequalities; min ZMP margin: "
-        f"{fig['min_zmp_margin_square_hull'] * 1e3:.1f} mm (δp-square hull), "
-        f"{fig['min_zmp_margin_point_polygon'] * 1e3:.1f} mm (wheels' point polygon); "
-        f"MPC median {fig['mpc_time_median_ms']:.2f} ms"
-    )
-    for s in fig["tracking"]:
-        err = "" if s["rel_error"] is None else f" (error {100 * s['rel_error']:.1f} %)"
-        print(
-            f"  {s['start']:5.1f}-{s['end']:5.1f} s  v_ref {s['v_ref']}  mean "
-            f"[{s['v_mean'][0]:.4f}, {s['v_mean'][1]:.4f}]{err}"
-        )
-
-
-def _run_ik(out: Path, quiet: bool, plots: bool = True) -> None:
+def _run_ik(
+    out: Path, quiet: bool, plots: bool = True, csv: bool = False, gif: bool = True
+) -> None:
     from .runs.manifest import IK_FILES, add_files
 
     try:
@@ -200,14 +217,17 @@ def _run_ik(out: Path, quiet: bool, plots: bool = True) -> None:
             f"(pip install 'centauro-gait[robot]'): {exc}"
         ) from exc
     res = run_ik_on_dir(out, progress=not quiet)
+    if csv:
+        _write_csv(out, res.run_id)
     if plots:
-        written = animate_run(out)
+        written = animate_run(out, gif=gif)
         assert {p.name for p in written.values()} <= set(IK_FILES)
         add_files(out, res.run_id, [p.name for p in written.values()])
     if not quiet:
         s = res.summary()
+        files = "joints.npz and joints.csv" if csv else "joints.npz"
         print(
-            f"wrote {out}/joints.npz and joints.csv: {s['n_steps']} IK steps, CoM error max "
+            f"wrote {out}/{files}: {s['n_steps']} IK steps, CoM error max "
             f"{s['com_err_max'] * 1e3:.3f} mm, feet error max {s['feet_err_max'] * 1e3:.3f} mm, "
             f"step median {s['step_median'] * 1e3:.3f} ms, knee separation min "
             f"{s['knee_min']:.3f} m"
@@ -225,7 +245,7 @@ def _ik(args: argparse.Namespace) -> int:
         read_params(out)
         check_files(out, [FILE_NAME])
         _set_aside(out, "ik")
-        _run_ik(out, quiet=args.quiet, plots=not args.no_plots)
+        _run_ik(out, args.quiet, plots=not args.no_plots, csv=args.csv, gif=not args.no_gif)
     return EXIT_OK
 
 
@@ -251,27 +271,23 @@ def _simulate(args: argparse.Namespace) -> int:
             ) from exc
         params = SimParams(duration=args.duration, controller=args.controller)
         _set_aside(out, "simulate")
-        res, fig = simulate_dir(out, params, plots=not args.no_plots, progress=not args.quiet)
-    _print_sim(out, args.controller, fig, args.quiet)
+        res, fig = simulate_dir(out, params, progress=not args.quiet)
+        if not args.no_plots:
+            from .plots.sim import plot_sim
+            from .runs.manifest import add_files
+
+            pics = plot_sim(out, gif=not args.no_gif)
+            how = pics.pop("gif_how", None)
+            add_files(out, joints.run_id, [p.name for p in pics.values()])
+            if how and not args.quiet:
+                print(f"sim.gif drawn by {how}")
+        verdict = _judge(out, fig)
+    _out.print_sim(out, args.controller, fig, args.quiet)
+    _out.print_verdict(verdict, args.quiet)
     if res.fall is not None:
         _say(f"the simulated robot falls at t = {res.fall['t']:.2f} s: {res.fall['reason']}")
         return EXIT_FALL
     return EXIT_OK
-
-
-def _print_sim(out: Path, controller: str, fig: dict, quiet: bool = False) -> None:
-    if not quiet:
-        slip = ", ".join(f"{k} {v * 1e3:.1f}" for k, v in fig["slip_per_wheel"].items())
-        slide = ", ".join(f"{k} {v * 1e3:.1f}" for k, v in fig["sliding_per_wheel"].items())
-        edge = fig["cop_on_edge_fraction"]
-        print(
-            f"wrote {out}/sim.npz and sim_summary.json ({controller}): "
-            f"{fig['duration_simulated']:.2f} s simulated; ground-point slip (mm) {slip}; "
-            f"sliding (mm) {slide}; CoM error max {fig['com_err_max'] * 1e3:.1f} mm, "
-            f"RMS {fig['com_err_rms'] * 1e3:.1f} mm; tilt off plan max "
-            f"{fig['tilt_error_max_deg']:.2f} deg; CoP on a support edge "
-            f"{'n/a' if edge is None else f'{100 * edge:.1f} %'}"
-        )
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
@@ -288,10 +304,24 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"centauro-gait: error: {message} (see '{self.prog} --help')\n")
 
 
+QUIET_HELP = "print only errors: no progress bar, summary or verdict"
+
+
+def _add_output_options(p, csv: bool = True) -> None:
+    """``--csv`` (joints.csv, on request only) and ``--no-gif`` of walk / ik / simulate."""
+    if csv:
+        p.add_argument(
+            "--csv",
+            action="store_true",
+            help="also write joints.csv (t and q as text, for other tools; ~0.5 kB per 1 ms)",
+        )
+    p.add_argument("--no-gif", action="store_true", help="the PNG figures without the GIFs")
+
+
 def _add_walk_parser(sub, fmt) -> None:
     """The ``walk`` command and its options."""
     from .planning.registry import PLANNERS
-    from .planning.solve.backends import DEFAULT_SOLVER
+    from .planning.solve.backends import DEFAULT_SOLVER, available_solvers
 
     walk = sub.add_parser(
         "walk",
@@ -307,20 +337,28 @@ def _add_walk_parser(sub, fmt) -> None:
         required=True,
         help="output directory (created; the previous run's files are moved into DIR/.previous)",
     )
-    walk.add_argument("--solver", default=DEFAULT_SOLVER, help="qpsolvers backend name")
+    solvers = sorted({*available_solvers(), DEFAULT_SOLVER})
+    walk.add_argument(
+        "--solver",
+        default=DEFAULT_SOLVER,
+        choices=solvers,
+        metavar="SOLVER",
+        help=f"QP solver, one of the installed: {', '.join(solvers)} (default: {DEFAULT_SOLVER})",
+    )
     walk.add_argument(
         "--planner",
         choices=PLANNERS,
         default="joint",
         help="joint: the report's QP (default); fixed: heuristic footholds; nlp: exact NLP",
     )
-    walk.add_argument("--no-plots", action="store_true", help="do not write PNG plots")
+    walk.add_argument("--no-plots", action="store_true", help="no PNG plots or GIFs")
     walk.add_argument(
         "--naive",
         action="store_true",
         help="reference MPC path: rebuild and cold-solve every QP (default: fast path with daqp)",
     )
     walk.add_argument("--ik", action="store_true", help="also run the whole-body IK (joints.npz)")
+    _add_output_options(walk)
     walk.add_argument(
         "--physics",
         action="store_true",
@@ -329,7 +367,7 @@ def _add_walk_parser(sub, fmt) -> None:
         "joints and sim files (pushes act in the physics only, unknown to the controllers; "
         "extra: sim)",
     )
-    walk.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    walk.add_argument("--quiet", action="store_true", help=QUIET_HELP)
     walk.add_argument(
         "--force",
         action="store_true",
@@ -339,11 +377,14 @@ def _add_walk_parser(sub, fmt) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from . import __version__
+
     fmt = argparse.RawDescriptionHelpFormatter
     parser = _Parser(
-        prog="centauro-gait", description=__doc__, epilog=EXIT_CODES, formatter_class=fmt
+        prog="centauro-gait", description=DESCRIPTION, epilog=EXIT_CODES, formatter_class=fmt
     )
-    sub = parser.add_subparsers(dest="command", required=True)
+    parser.add_argument("--version", action="version", version=f"centauro-gait {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     _add_walk_parser(sub, fmt)
     ik = sub.add_parser(
         "ik",
@@ -352,8 +393,9 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=fmt,
     )
     ik.add_argument("dir", help="directory written by 'centauro-gait walk'")
-    ik.add_argument("--quiet", action="store_true")
+    ik.add_argument("--quiet", action="store_true", help=QUIET_HELP)
     ik.add_argument("--no-plots", action="store_true", help="no animation or snapshot strip")
+    _add_output_options(ik)
     ik.set_defaults(func=_ik)
     sim = sub.add_parser(
         "simulate",
@@ -362,8 +404,9 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=fmt,
     )
     sim.add_argument("dir", help="directory with joints.npz ('centauro-gait ik')")
-    sim.add_argument("--quiet", action="store_true")
+    sim.add_argument("--quiet", action="store_true", help=QUIET_HELP)
     sim.add_argument("--no-plots", action="store_true", help="no sim_com_zmp.png or sim.gif")
+    _add_output_options(sim, csv=False)
     sim.add_argument("--duration", type=float, default=None, help="simulate only the first S s")
     sim.add_argument(
         "--controller",
@@ -373,7 +416,16 @@ def build_parser() -> argparse.ArgumentParser:
         "inverse-dynamics feed-forward (open loop on the base)",
     )
     sim.set_defaults(func=_simulate)
-    scen = sub.add_parser("scenarios", help="list the built-in scenarios")
+    scen = sub.add_parser(
+        "scenarios",
+        help="list the built-in and example scenarios, or print one as TOML (--toml NAME)",
+    )
+    scen.add_argument(
+        "--toml",
+        metavar="NAME",
+        help="print scenario NAME (a name of the list, or a TOML file) as an editable TOML "
+        "file: centauro-gait scenarios --toml report > my.toml",
+    )
     scen.set_defaults(func=_scenarios)
     from .studies.command import add_parser as add_sweep_parser
     from .viewer.command import add_parser as add_view_parser
@@ -384,21 +436,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _scenarios(args: argparse.Namespace) -> int:
-    from .scenario import BUILTIN
-
-    for name, make in BUILTIN.items():
-        s = make()
-        print(
-            json.dumps(
-                {
-                    "name": name,
-                    "duration": s.duration,
-                    "segments": [[x.start, list(x.v)] for x in s.segments],
-                    "pushes": [[p.start, p.duration, list(p.force)] for p in s.pushes],
-                }
-            )
-        )
-    return 0
+    return _out.print_scenarios(args.toml)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -415,3 +415,40 @@ def report_push_scenario() -> Scenario:
 
 
 BUILTIN = {"report": report_scenario, "report-push": report_push_scenario}
+
+
+def _toml_value(value: Any) -> str:
+    """A TOML literal of a scenario value (number, bool, string, list of them)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float, np.integer, np.floating)):
+        return repr(float(value)) if isinstance(value, (float, np.floating)) else str(int(value))
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise ScenarioError(f"cannot write {value!r} ({type(value).__name__}) to a scenario file")
+
+
+def scenario_toml(scenario: Scenario) -> str:
+    """``scenario`` as a scenario file (the layout of the module docstring) that
+    :func:`load_scenario` reads back to an equal :class:`Scenario` (the writer of the format)."""
+    out = [f"name = {_toml_value(scenario.name)}", f"duration = {_toml_value(scenario.duration)}"]
+    if scenario.params:
+        out += ["", "[params]"] + [f"{k} = {_toml_value(v)}" for k, v in scenario.params.items()]
+    if scenario.waypoints:
+        for w in scenario.waypoints:
+            out += ["", "[[waypoint]]", f"x = {_toml_value(w.x)}", f"y = {_toml_value(w.y)}"]
+            out += [] if w.yaw is None else [f"yaw = {_toml_value(w.yaw)}"]
+        if scenario.follower is not None:
+            out += ["", "[follower]"]
+            f = scenario.follower
+            out += [f"{k} = {_toml_value(getattr(f, k))}" for k in f.__dataclass_fields__]
+    else:
+        for s in scenario.segments:
+            v = (*s.v, s.wz) if s.wz else s.v
+            out += ["", "[[segment]]", f"start = {_toml_value(s.start)}", f"v = {_toml_value(v)}"]
+    for p in scenario.pushes:
+        out += ["", "[[push]]", f"start = {_toml_value(p.start)}"]
+        out += [f"duration = {_toml_value(p.duration)}", f"force = {_toml_value(p.force)}"]
+    return "\n".join(out) + "\n"

@@ -86,7 +86,7 @@ def walk_dir_pd(walk_dir, tmp_path_factory):
 @pytest.fixture(scope="module")
 def walked(walk_dir_pd):
     """The joint-PD playback (``controller="pd"``)."""
-    return sim.simulate_dir(walk_dir_pd, PD, plots=False)
+    return sim.simulate_dir(walk_dir_pd, PD)
 
 
 def test_mujoco_mass_is_the_urdf_mass(robot, sim_model):
@@ -288,16 +288,21 @@ def test_cli_simulate_user_errors(tmp_path, capsys):
     assert len(err) == 1 and "joints.npz" in err[0]
 
 
-def test_plot_and_gif(robot, walked, tmp_path):
-    res, _ = walked
-    short = replace(res)
-    png = sim.plot_com_zmp(short, tmp_path / "p.png")
-    gif, how = sim.write_gif(short, tmp_path / "s.gif", max_frames=3, robot=robot, size=(96, 72))
+def test_plot_and_gif(robot, walked, walk_dir_pd):
+    """The pictures of centauro_gait.plots.sim, drawn from the files simulate_dir wrote."""
     from PIL import Image
 
-    assert png.stat().st_size > 1000
+    from centauro_gait.plots import sim as psim
+
+    png = psim.plot_com_zmp(walk_dir_pd)
+    gif, how = psim.write_gif(walk_dir_pd, max_frames=3, robot=robot, size=(96, 72))
+    with Image.open(png) as im:
+        assert im.size == (
+            round(psim.FIGURE_SIZE[0] * psim.DPI),
+            round(psim.FIGURE_SIZE[1] * psim.DPI),
+        )
     with Image.open(gif) as im:
-        assert im.n_frames == 3
+        assert im.n_frames == 3 and im.size == (96, 72)
     assert how.startswith(("mujoco.Renderer", "matplotlib"))
 
 

@@ -38,7 +38,7 @@ def test_new_summary_gets_a_run_with_the_trajectory_hash(tmp_path):
 
 def test_derived_files_join_the_run(tmp_path):
     run = _run_dir(tmp_path)
-    write_joints(tmp_path, fake_joints(run["id"]))
+    write_joints(tmp_path, fake_joints(run["id"]), csv=True)
     manifest.add_files(tmp_path, run["id"], ["joints.npz", "joints.csv"])
     assert read_joints(tmp_path).run_id == run["id"]
     man = manifest.check_files(

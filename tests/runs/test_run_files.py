@@ -78,7 +78,9 @@ def test_scripted_crawl_leaves_the_mpc_keys_out(tmp_path):
 
 def test_joints_round_trip(tmp_path):
     j = _joints()
-    files = write_joints(tmp_path, j)
+    assert write_joints(tmp_path, j) == {"npz": tmp_path / "joints.npz"}  # csv on request
+    assert not (tmp_path / "joints.csv").exists()
+    files = write_joints(tmp_path, j, csv=True)
     assert files == {"npz": tmp_path / "joints.npz", "csv": tmp_path / "joints.csv"}
     back = read_joints(tmp_path)
     assert back.joint_names == j.joint_names and back.stance.dtype == bool

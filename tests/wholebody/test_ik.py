@@ -18,6 +18,7 @@ pin = pytest.importorskip("pinocchio")
 from centauro_gait.exceptions import IKError, ParameterError  # noqa: E402
 from centauro_gait.legs import URDF_LEG  # noqa: E402
 from centauro_gait.planning.params import Params  # noqa: E402
+from centauro_gait.runs.joints import read_joints, write_csv  # noqa: E402
 from centauro_gait.runs.summary import RunSummary, read_params, write_summary  # noqa: E402
 from centauro_gait.runs.trajectory import read_trajectory, write_trajectory  # noqa: E402
 from centauro_gait.wholebody.ik import (  # noqa: E402
@@ -50,6 +51,7 @@ def walk_dir(tmp_path_factory):
     write_trajectory(d, traj)
     write_summary(d, RunSummary(params=PARAMS.to_dict()))
     res = run_ik_on_dir(d, progress=False)
+    write_csv(d, read_joints(d))  # joints.csv is written on request only (--csv)
     with np.load(d / "joints.npz") as data:
         joints = {k: data[k] for k in data.files}
     return d, res, joints

@@ -41,7 +41,6 @@ from .evaluation import (
     wheel_slip,
 )
 from .feedforward import FeedForward, feedforward
-from ..plots.sim import plot_com_zmp, write_gif
 from .loop import SimResult, simulate, tilt_angle, tilt_error
 from .mjcf import SimModel, build_model, mj_to_pin, mjcf_string, pin_to_mj, urdf_for_mujoco
 from .motion import (
@@ -73,7 +72,6 @@ __all__ = [
     "pin_to_mj",
     "planned_forces",
     "planned_zmp",
-    "plot_com_zmp",
     "sim_figures",
     "simulate",
     "simulate_dir",
@@ -83,7 +81,6 @@ __all__ = [
     "urdf_for_mujoco",
     "wheel_sliding",
     "wheel_slip",
-    "write_gif",
     "sim_file",
 ]
 
@@ -100,11 +97,11 @@ assert set(SIM_FILES.values()) == set(manifest.SIM_FILES)
 def simulate_dir(
     run_dir: Path | str,
     params: SimParams | None = None,
-    plots: bool = True,
     progress: bool = False,
 ) -> tuple[SimResult, dict]:
-    """Simulate ``run_dir/joints.npz`` and write sim.npz, sim_summary.json (and, with
-    ``plots``, sim_com_zmp.png and sim.gif). Returns the result and its figures.
+    """Simulate ``run_dir/joints.npz`` and write sim.npz, sim_summary.json (the pictures,
+    sim_com_zmp.png and sim.gif, are :func:`centauro_gait.plots.sim.plot_sim`'s, from these
+    files). Returns the result and its figures.
 
     The files read must be of one run (:func:`load_planned_motion`); the files written store
     its id and replace the run's earlier simulation files in its manifest.
@@ -117,11 +114,6 @@ def simulate_dir(
     result = simulate(motion, params, robot, progress)
     figures = sim_figures(result)
     manifest.drop_files(run_dir, motion.run_id, manifest.SIM_FILES)
-    if plots:
-        result.files["plot"] = run_dir / SIM_FILES["plot"]
-        plot_com_zmp(result, result.files["plot"], run_dir.name)
-        result.files["gif"], how = write_gif(result, run_dir / SIM_FILES["gif"], robot=robot)
-        figures["gif"] = how
     record = replace(sim_file(result), run_id=motion.run_id)
     result.files.update(write_sim(run_dir, record, figures))
     manifest.add_files(run_dir, motion.run_id, [Path(p).name for p in result.files.values()])
@@ -134,7 +126,6 @@ def walk_physics(
     params: SimParams | None = None,
     planner: str = "joint",
     solver: str | None = None,
-    plots: bool = True,
     progress: bool = False,
 ):
     """``centauro-gait walk --physics``: walk ``scenario`` in closed loop in MuJoCo
@@ -142,9 +133,10 @@ def walk_physics(
     simulation into ``out`` (one run): ``trajectory.npz`` + ``summary.json``
     (:func:`centauro_gait.walk.output.write_walk`), ``joints.npz`` + ``joints.csv``, ``sim.npz`` +
     ``sim_summary.json`` (the figures of :func:`sim_figures` and, under ``closed_loop``, the
-    timing of the loop and the landing points); with ``plots`` also ``sim_com_zmp.png`` and
-    ``sim.gif``. Returns (result, summary dict of the walk, sim figures); a fall is in
-    ``result.fall`` and in both summaries (the files hold the motion up to it).
+    timing of the loop and the landing points); the pictures are
+    :func:`centauro_gait.plots.sim.plot_sim`'s. Returns (result, summary dict of the walk,
+    sim figures); a fall is in ``result.fall`` and in both summaries (the files hold the
+    motion up to it).
     """
     from ..planning.solve.backends import DEFAULT_SOLVER
     from ..runs.joints import write_joints
@@ -174,9 +166,6 @@ def walk_physics(
             for j, t0, t1, p in res.landed
         ],
     }
-    if plots and res.sim.n > 1:
-        files["plot"] = plot_com_zmp(res.sim, out / SIM_FILES["plot"], out.name)
-        files["gif"], figures["gif"] = write_gif(res.sim, out / SIM_FILES["gif"], robot=robot)
     record = replace(sim_file(res.sim), run_id=run.id)
     files.update({f"sim_{k}": v for k, v in write_sim(out, record, figures).items()})
     manifest.add_files(out, run.id, [Path(p).name for p in files.values()])

@@ -1,13 +1,18 @@
-"""Stick-figure animation (GIF) and snapshot strip (PNG, like Fig. 6 of D2.6) of a walk.
+"""Stick-figure animation (``walk.gif``) and snapshots (``snapshots.png``, like Fig. 6 of
+D2.6) of a walk, from ``joints.npz`` (and ``trajectory.npz`` for the ZMP and footholds).
 
-Frame positions come from Pinocchio forward kinematics of the ``q`` rows of
-``joints.npz``; only a subsample of the rows is drawn (``max_frames``) so the GIF stays
-small. Chains drawn: the four legs (hip yaw → hip pitch → knee → ankle → contact), the
-body outline through the hip-yaw joints, the torso, both arms and the head.
+Frame positions come from Pinocchio forward kinematics of the ``q`` rows of ``joints.npz``;
+only a subsample of the rows is drawn (``max_frames``) so the GIF stays small. Chains drawn:
+the four legs (hip yaw → hip pitch → knee → ankle → contact), the body outline through the
+hip-yaw joints, the torso, both arms and the head. On the ground: the support polygon of the
+stance feet (the colour of its phase, :data:`centauro_gait.plots.walk.PHASE_COLORS`), the CoM's
+projection, the planned ZMP and the footholds of the walk. Every panel and frame is centred
+on the CoM at the same scale (:data:`HALF_WIDTH`).
 """
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -15,12 +20,21 @@ import numpy as np
 from ..exceptions import ParameterError
 from ..legs import LEG_NAMES, URDF_LEG
 from ..runs.joints import JointTrajectory, read_joints
+from ..runs.trajectory import read_trajectory, trajectory_path
 from ..wholebody.robot import Robot, load_robot
+from .walk import LEG_COLORS, LEG_MARKERS, SupportPhase, hull_vertices, touchdowns
 
 #: Frames of one leg (``{}`` = URDF leg number), hip to ground.
 LEG_CHAIN = ("hip1_{}", "hip2_{}", "knee_{}", "ankle1_{}", "ankle2_{}", "contact_{}")
 ARM_CHAIN = ("torso_2", "arm{}_1", "arm{}_3", "arm{}_4", "arm{}_6", "arm{}_8")
-LEG_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red")
+#: Half the width (m) of the ground square shown around the CoM; height of the view (m).
+HALF_WIDTH, HEIGHT = 0.75, 1.5
+#: Footholds shown: the touch-downs within this time (s) of the sample.
+FOOTHOLD_WINDOW = 3.0
+#: Size (inches) of one snapshot panel.
+SNAPSHOT_PANEL = (4.8, 4.6)
+#: Colours of the CoM and of the planned ZMP (neither a leg's).
+COM_COLOR, ZMP_COLOR = "k", "tab:purple"
 
 
 def stick_chains(robot: Robot) -> list[tuple[str, list[int]]]:
@@ -59,65 +73,122 @@ def _subsample(n: int, max_frames: int) -> np.ndarray:
     return np.unique(np.linspace(0, n - 1, min(n, max_frames)).round().astype(int))
 
 
-def _limits(points: list[list[np.ndarray]]):
-    allp = np.concatenate([np.concatenate(p) for p in points])
-    lo, hi = allp.min(0), allp.max(0)
-    centre = (lo + hi) / 2
-    half = max((hi - lo)[:2].max() / 2, 0.6)
-    return centre, half, hi[2]
+class _Ground:
+    """What is drawn on the ground, from ``trajectory.npz`` when the run has one: the planned
+    ZMP at the times of ``joints.npz`` (held per knot) and the footholds (touch-downs)."""
+
+    def __init__(self, run_dir: Path, joints: JointTrajectory):
+        self.zmp = self.footholds = None
+        if trajectory_path(run_dir).is_file():
+            tr = read_trajectory(run_dir)
+            k = np.clip(np.searchsorted(tr.t, joints.t, side="right") - 1, 0, tr.n_knots - 1)
+            self.zmp = tr.zmp[k]
+            steps = [(tr.t[k], j, p) for k, j, p in touchdowns(tr.feet, tr.stance)]
+            self.footholds = [(tr.t[0], j, tr.feet[0, j]) for j in range(4)] + steps
 
 
-def _draw(ax, pts, chains, feet_ref=None, stance=None, title=None) -> list:
-    artists = []
-    for (color, _), p in zip(chains, pts, strict=True):
-        (ln,) = ax.plot(p[:, 0], p[:, 1], p[:, 2], "-o", color=color, lw=2, ms=2)
-        artists.append(ln)
-    if feet_ref is not None:
-        for j in range(4):
-            mk = "s" if stance is None or stance[j] else "^"
-            (ln,) = ax.plot(
-                [feet_ref[j, 0]],
-                [feet_ref[j, 1]],
-                [feet_ref[j, 2]],
-                mk,
-                color=LEG_COLORS[j],
-                ms=4,
-                alpha=0.6,
-            )
-            artists.append(ln)
-    if title:
-        ax.set_title(title, fontsize=8)
-    return artists
+def support_polygon(joints: JointTrajectory, i: int) -> tuple[np.ndarray, str]:
+    """(ground vertices (m, 3), colour) of the support polygon of sample ``i``: the convex
+    hull of the stance feet of ``feet_ref``, coloured by its phase."""
+    legs = tuple(int(j) for j in np.flatnonzero(joints.stance[i]))
+    hull = hull_vertices(joints.feet_ref[i, list(legs), :2])
+    return np.column_stack([hull, np.zeros(len(hull))]), SupportPhase(0, 0, legs, hull).color
 
 
-def _setup_axes(ax, centre, half, ztop, elev=18.0, azim=-60.0) -> None:
-    ax.set_xlim(centre[0] - half, centre[0] + half)
-    ax.set_ylim(centre[1] - half, centre[1] + half)
-    ax.set_zlim(0.0, max(ztop, 1.0))
-    ax.set_box_aspect((1, 1, max(ztop, 1.0) / (2 * half)))
+def _setup_axes(ax, centre: np.ndarray, ground: _Ground, elev: float, azim: float) -> None:
+    """Axes centred on ``centre`` (x, y), same scale everywhere, 3 ticks per axis."""
+    h = HALF_WIDTH
+    ax.set_xlim(centre[0] - h, centre[0] + h)
+    ax.set_ylim(centre[1] - h, centre[1] + h)
+    ax.set_zlim(0.0, HEIGHT)
+    ax.set_box_aspect((1, 1, HEIGHT / (2 * h)))
     ax.view_init(elev=elev, azim=azim)
-    ax.set_xlabel("x [m]", fontsize=7)
-    ax.set_ylabel("y [m]", fontsize=7)
-    ax.tick_params(labelsize=6)
-    xx, yy = np.meshgrid([centre[0] - half, centre[0] + half], [centre[1] - half, centre[1] + half])
-    ax.plot_surface(xx, yy, np.zeros_like(xx), color="0.85", alpha=0.3, zorder=0)
+    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+        axis.set_major_locator(_ticks())
+    ax.tick_params(labelsize=7, pad=0)
+    ax.set_xlabel("x [m]", fontsize=8, labelpad=-2)
+    ax.set_ylabel("y [m]", fontsize=8, labelpad=-2)
+    ax.set_zticklabels([])
+
+
+def _ticks():
+    from matplotlib.ticker import MaxNLocator
+
+    return MaxNLocator(nbins=3)
+
+
+def _dynamic(ax, pts, chains, joints: JointTrajectory, ground: _Ground, i: int) -> list:
+    """The artists of sample ``i``: stick figure, support polygon, CoM, ZMP, the footholds
+    of the touch-downs within :data:`FOOTHOLD_WINDOW` of it."""
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    out = []
+    for tk, j, p in ground.footholds or ():
+        near = abs(tk - joints.t[i]) <= FOOTHOLD_WINDOW
+        if near and np.all(np.abs(p - joints.com[i, :2]) < HALF_WIDTH):
+            out += ax.plot([p[0]], [p[1]], [0.0], LEG_MARKERS[j], mfc="none", mec=LEG_COLORS[j])
+    for (color, _), p in zip(chains, pts, strict=True):
+        out += ax.plot(p[:, 0], p[:, 1], p[:, 2], "-o", color=color, lw=2, ms=2)
+    poly, color = support_polygon(joints, i)
+    if len(poly) >= 3:
+        out.append(ax.add_collection3d(Poly3DCollection([poly], fc=color, ec=color, alpha=0.35)))
+    c = joints.com[i]
+    out += ax.plot([c[0], c[0]], [c[1], c[1]], [c[2], 0.0], ":", color=COM_COLOR, lw=1)
+    out += ax.plot([c[0]], [c[1]], [c[2]], "o", color=COM_COLOR, ms=6)
+    out += ax.plot([c[0]], [c[1]], [0.0], "x", color=COM_COLOR, ms=7, mew=2)
+    if ground.zmp is not None:
+        z = ground.zmp[i]
+        out += ax.plot([z[0]], [z[1]], [0.0], "*", color=ZMP_COLOR, mec="k", ms=11, mew=0.6)
+    return out
+
+
+def _legend(fig, ground: _Ground, y: float) -> None:
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    handles = [Line2D([], [], color=c, lw=2) for c in LEG_COLORS]
+    labels = [f"leg {i + 1} {name}" for i, name in enumerate(LEG_NAMES)]
+    handles += [
+        Line2D([], [], color=COM_COLOR, marker="o", ls=""),
+        Line2D([], [], color=COM_COLOR, marker="x", ls="", mew=2),
+        Patch(color="tab:cyan", alpha=0.35),
+    ]
+    labels += ["CoM", "CoM on the ground", "support polygon (colour: phase)"]
+    if ground.zmp is not None:
+        handles += [
+            Line2D([], [], color=ZMP_COLOR, marker="*", mec="k", ls="", ms=10),
+            Line2D([], [], color="0.3", marker="o", mfc="none", ls=""),
+        ]
+        labels += ["planned ZMP", "footholds (leg colour)"]
+    fig.legend(handles, labels, loc="upper center", ncol=5, fontsize=9, frameon=False,
+               bbox_to_anchor=(0.5, y))  # fmt: skip
+
+
+def _frame(ax, pts, chains, joints, ground, i: int, elev: float, azim: float, old=()) -> list:
+    """Draw sample ``i`` on ``ax`` (after removing the artists ``old``); its artists."""
+    for a in old:
+        a.remove()
+    _setup_axes(ax, joints.com[i, :2], ground, elev, azim)
+    ax.set_title(f"t = {joints.t[i]:.1f} s", fontsize=10)
+    return _dynamic(ax, pts, chains, joints, ground, i)
 
 
 def write_animation(
     run_dir: Path | str,
     joints: JointTrajectory | None = None,
     filename: str = "walk.gif",
-    max_frames: int = 80,
+    max_frames: int = 60,
     fps: float = 10.0,
     robot: Robot | None = None,
-    dpi: int = 90,
+    dpi: int = 80,
 ) -> Path:
-    """GIF of the stick figure over the whole walk (``max_frames`` evenly spaced frames)."""
+    """GIF of the stick figure over the whole walk (``max_frames`` evenly spaced frames), the
+    view following the CoM, with the ground drawing of :func:`write_snapshots`."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.animation import FuncAnimation, PillowWriter
+    from PIL import Image
 
     if not fps > 0:
         raise ParameterError(f"fps must be > 0, got {fps!r}")
@@ -127,34 +198,20 @@ def write_animation(
     idx = _subsample(joints.q.shape[0], max_frames)
     chains = stick_chains(robot)
     pts = chain_points(robot, joints.q[idx], chains)
-    centre, half, ztop = _limits(pts)
-    fig = plt.figure(figsize=(5, 4))
+    ground = _Ground(run_dir, joints)
+    fig = plt.figure(figsize=(6.4, 5.4), dpi=dpi)
     ax = fig.add_subplot(projection="3d")
-    _setup_axes(ax, centre, half, ztop)
-    artists: list = []
-    feet_ref, stance = joints.feet_ref, joints.stance
-
-    def update(k):
-        for a in artists:
-            a.remove()
-        artists.clear()
-        i = idx[k]
-        artists.extend(
-            _draw(
-                ax,
-                pts[k],
-                chains,
-                feet_ref[i],
-                stance[i],
-                f"t = {joints.t[i]:.2f} s",
-            )
-        )
-        return artists
-
-    anim = FuncAnimation(fig, update, frames=len(idx), blit=False)
-    out = run_dir / filename
-    anim.save(out, writer=PillowWriter(fps=fps), dpi=dpi)
+    fig.subplots_adjust(0.0, 0.0, 1.0, 0.95)
+    frames, drawn = [], []
+    for k, i in enumerate(idx):
+        drawn = _frame(ax, pts[k], chains, joints, ground, i, 18.0, -60.0, drawn)
+        fig.canvas.draw()
+        rgb = Image.fromarray(np.asarray(fig.canvas.buffer_rgba())[..., :3])
+        frames.append(rgb.quantize(colors=64, method=Image.Quantize.MEDIANCUT))
     plt.close(fig)
+    out = run_dir / filename
+    ms = int(round(1000 / fps))
+    frames[0].save(out, save_all=True, append_images=frames[1:], duration=ms, loop=0)
     return out
 
 
@@ -164,9 +221,11 @@ def write_snapshots(
     filename: str = "snapshots.png",
     n: int = 6,
     robot: Robot | None = None,
-    dpi: int = 110,
+    dpi: int = 100,
 ) -> Path:
-    """A strip of ``n`` snapshots evenly spaced in time (Fig. 6 style), same view and scale."""
+    """``n`` snapshots evenly spaced in time (Fig. 6 style) in rows of at most 4 large
+    panels, each centred on the CoM at the same scale, with the ground drawing (support
+    polygon, CoM projection, planned ZMP, footholds)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -180,42 +239,29 @@ def write_snapshots(
     idx = _subsample(joints.q.shape[0], int(n))
     chains = stick_chains(robot)
     pts = chain_points(robot, joints.q[idx], chains)
-    centre, half, ztop = _limits(pts)
-    fig = plt.figure(figsize=(2.4 * len(idx), 2.8))
+    ground = _Ground(run_dir, joints)
+    cols = len(idx) if len(idx) <= 3 else min(4, math.ceil(len(idx) / 2))
+    rows = math.ceil(len(idx) / cols)
+    fig = plt.figure(figsize=(SNAPSHOT_PANEL[0] * cols, SNAPSHOT_PANEL[1] * rows + 0.9))
     for k, i in enumerate(idx):
-        ax = fig.add_subplot(1, len(idx), k + 1, projection="3d")
-        _setup_axes(ax, centre, half, ztop, elev=12.0, azim=-75.0)
-        _draw(
-            ax,
-            pts[k],
-            chains,
-            joints.feet_ref[i],
-            joints.stance[i],
-            f"t = {joints.t[i]:.2f} s",
-        )
-    from matplotlib.lines import Line2D
-
-    handles = [Line2D([], [], color=c, lw=2) for c in LEG_COLORS]
-    fig.legend(
-        handles,
-        [f"leg {i + 1} {name}" for i, name in enumerate(LEG_NAMES)],
-        loc="upper center",
-        ncol=4,
-        fontsize=8,
-        frameon=False,
-    )
-    fig.tight_layout(rect=(0, 0, 1, 0.92))
+        ax = fig.add_subplot(rows, cols, k + 1, projection="3d")
+        _frame(ax, pts[k], chains, joints, ground, i, 20.0, -62.0)
+    _legend(fig, ground, 1.0)
+    fig.subplots_adjust(0.0, 0.0, 1.0, 1.0 - 0.9 / fig.get_figheight(), wspace=0.02, hspace=0.1)
     out = run_dir / filename
     fig.savefig(out, dpi=dpi)
     plt.close(fig)
     return out
 
 
-def animate_run(run_dir: Path | str, max_frames: int = 80, n_snapshots: int = 6) -> dict[str, Path]:
-    """Write ``walk.gif`` and ``snapshots.png`` into ``run_dir`` from its ``joints.npz``."""
+def animate_run(
+    run_dir: Path | str, max_frames: int = 60, n_snapshots: int = 6, gif: bool = True
+) -> dict[str, Path]:
+    """Write ``snapshots.png`` and (``gif``) ``walk.gif`` into ``run_dir`` from its
+    ``joints.npz`` (and ``trajectory.npz``)."""
     joints = read_joints(run_dir)
     robot = load_robot()
-    return {
-        "gif": write_animation(run_dir, joints, max_frames=max_frames, robot=robot),
-        "png": write_snapshots(run_dir, joints, n=n_snapshots, robot=robot),
-    }
+    out = {"png": write_snapshots(run_dir, joints, n=n_snapshots, robot=robot)}
+    if gif:
+        out["gif"] = write_animation(run_dir, joints, max_frames=max_frames, robot=robot)
+    return out

@@ -2,9 +2,10 @@
 
 N samples at the IK rate. ``q`` is in Pinocchio's order, free-flyer first
 (x y z qx qy qz qw), then the 1-dof joints; ``v`` is the velocity applied from q_i to
-q_{i+1} (free-flyer twist in the base frame, then the joint rates). ``joints.csv`` holds
-t and q only (header ``t,base_x,...,base_qw,<joint names>``), for other tools; this library
-reads ``joints.npz`` only.
+q_{i+1} (free-flyer twist in the base frame, then the joint rates). ``joints.csv`` (written
+on request only, ``--csv``: :func:`write_csv`) holds t and q only (header
+``t,base_x,...,base_qw,<joint names>``), for other tools; this library reads ``joints.npz``
+only.
 
 One schema (:data:`SCHEMA`), one dataclass (:class:`JointTrajectory`), one writer
 (:func:`write_joints`) and one reader (:func:`read_joints`).
@@ -94,18 +95,26 @@ def joints_path(run_dir: Path | str) -> Path:
     return Path(run_dir) / FILE_NAME
 
 
-def write_joints(run_dir: Path | str, joints: JointTrajectory) -> dict[str, Path]:
-    """Write ``joints.npz`` and ``joints.csv`` into ``run_dir`` atomically; return their paths
-    (``"npz"``, ``"csv"``)."""
+def write_joints(
+    run_dir: Path | str, joints: JointTrajectory, csv: bool = False
+) -> dict[str, Path]:
+    """Write ``joints.npz`` (and, with ``csv``, ``joints.csv``: :func:`write_csv`) into
+    ``run_dir`` atomically; return their paths (``"npz"``, ``"csv"``)."""
     run_dir = Path(run_dir)
     npz = write_npz(joints_path(run_dir), joints.joint_arrays(), FORMAT_VERSION, compressed=True)
+    return {"npz": npz, **({"csv": write_csv(run_dir, joints)} if csv else {})}
+
+
+def write_csv(run_dir: Path | str, joints: JointTrajectory) -> Path:
+    """Write ``run_dir/joints.csv`` (t and q, header ``t,base_x,...``) atomically: the export
+    for other tools, only on request (``--csv``; uncompressed text, about half a kilobyte per
+    sample)."""
     header = ",".join(("t", *BASE_COLUMNS, *joints.joint_names[1:]))
     table = np.column_stack([joints.t, joints.q])
-    csv = atomic_write(
-        run_dir / CSV_NAME,
+    return atomic_write(
+        Path(run_dir) / CSV_NAME,
         lambda f: np.savetxt(f, table, delimiter=",", header=header, comments="", fmt="%.9g"),
     )
-    return {"npz": npz, "csv": csv}
 
 
 def read_joints(run_dir: Path | str) -> JointTrajectory:

@@ -1,0 +1,111 @@
+"""What the commands print: the walk's and the simulation's figures, the verdict, and the
+``scenarios`` table of the built-in and example scenarios (``--toml NAME``: one of them as an
+editable scenario file, :func:`centauro_gait.scenario.scenario_toml`).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+
+def print_walk(out: Path, summ: dict) -> None:
+    fig = summ["figures"]
+    print(
+        f"wrote {out}/trajectory.npz and summary.json: {summ['n_variables']} variables, "
+        f"{summ['n_inequalities']} inequalities; min ZMP margin: "
+        f"{fig['min_zmp_margin_square_hull'] * 1e3:.1f} mm (δp-square hull), "
+        f"{fig['min_zmp_margin_point_polygon'] * 1e3:.1f} mm (wheels' point polygon); "
+        f"MPC median {fig['mpc_time_median_ms']:.2f} ms"
+    )
+    for s in fig["tracking"]:
+        err = "" if s["rel_error"] is None else f" (error {100 * s['rel_error']:.1f} %)"
+        print(
+            f"  {s['start']:5.1f}-{s['end']:5.1f} s  v_ref {s['v_ref']}  mean "
+            f"[{s['v_mean'][0]:.4f}, {s['v_mean'][1]:.4f}]{err}"
+        )
+
+
+def print_sim(out: Path, controller: str, fig: dict, quiet: bool = False) -> None:
+    if not quiet:
+        slip = ", ".join(f"{k} {v * 1e3:.1f}" for k, v in fig["slip_per_wheel"].items())
+        slide = ", ".join(f"{k} {v * 1e3:.1f}" for k, v in fig["sliding_per_wheel"].items())
+        edge = fig["cop_on_edge_fraction"]
+        print(
+            f"wrote {out}/sim.npz and sim_summary.json ({controller}): "
+            f"{fig['duration_simulated']:.2f} s simulated; ground-point slip (mm) {slip}; "
+            f"sliding (mm) {slide}; CoM error max {fig['com_err_max'] * 1e3:.1f} mm, "
+            f"RMS {fig['com_err_rms'] * 1e3:.1f} mm; tilt off plan max "
+            f"{fig['tilt_error_max_deg']:.2f} deg; CoP on a support edge "
+            f"{'n/a' if edge is None else f'{100 * edge:.1f} %'}"
+        )
+
+
+def print_verdict(verdict: dict, quiet: bool) -> None:
+    """The verdict (runs.verdict) on stdout, unless ``quiet``."""
+    if not quiet:
+        from .runs.verdict import format_verdict
+
+        print(format_verdict(verdict))
+
+
+#: The example scenario files listed by ``scenarios`` (a source checkout's examples/scenarios).
+EXAMPLES_DIR = Path(__file__).resolve().parents[2] / "examples" / "scenarios"
+
+
+def _catalogue() -> dict[str, str]:
+    """Name → what ``load_scenario`` takes: the built-ins, then the example files by stem."""
+    from .scenario import BUILTIN
+
+    files = sorted(EXAMPLES_DIR.glob("*.toml")) if EXAMPLES_DIR.is_dir() else []
+    return {**{n: n for n in BUILTIN}, **{p.stem: str(p) for p in files if p.stem not in BUILTIN}}
+
+
+def _describe(sc) -> tuple[str, str, str]:
+    """(commands, pushes, parameter overrides) of a scenario, short."""
+
+    def num(x: float) -> str:
+        return f"{x:g}"
+
+    if sc.waypoints:
+        cmds = f"path of {len(sc.waypoints)} waypoints"
+    else:
+        cmds = " ".join(
+            f"{num(s.start)}:[{num(s.v[0])},{num(s.v[1])}" + (f",{num(s.wz)}]" if s.wz else "]")
+            for s in sc.segments
+        )
+    pushes = " ".join(
+        f"{num(p.start)}+{num(p.duration)}:[{num(p.force[0])},{num(p.force[1])}]N"
+        for p in sc.pushes
+    )
+    params = " ".join(f"{k}={v}" for k, v in sc.params.items())
+    return cmds, pushes or "-", params or "-"
+
+
+def print_scenarios(toml: str | None = None) -> int:
+    """``scenarios``: a table of the built-in and example scenarios (start s: [vx, vy(, wz)]
+    segments; start+duration: force pushes); ``--toml NAME``: one as a scenario file."""
+    from .scenario import load_scenario, scenario_toml
+
+    cat = _catalogue()
+    if toml is not None:
+        spec = cat.get(toml, toml)
+        sc = load_scenario(spec)
+        print(f"# scenario {toml!r} ({'built-in' if spec == toml else spec}); edit it and walk it")
+        print("# with: centauro-gait walk --scenario THIS_FILE.toml --out DIR")
+        print(scenario_toml(sc), end="")
+        return 0
+    rows = [("name", "source", "duration", "segments start:[vx,vy(,wz)]", "pushes", "params")]
+    for name, spec in cat.items():
+        source = "built-in" if spec == name else os.path.relpath(spec)
+        rows.append(
+            (name, source, f"{load_scenario(spec).duration:g} s", *_describe(load_scenario(spec)))
+        )
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]) - 1)]
+    for r in rows:
+        print("  ".join(c.ljust(w) for c, w in zip(r[:-1], widths, strict=True)) + "  " + r[-1])
+    print(
+        "\nwalk one: centauro-gait walk --scenario NAME_OR_FILE --out DIR; edit one: "
+        "centauro-gait scenarios --toml NAME > my.toml"
+    )
+    return 0

@@ -1,0 +1,50 @@
+"""snapshots.png and walk.gif of a short IK run: sizes, frames, and the ground drawing
+(support polygon = shapely hull of the stance feet of joints.npz)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from PIL import Image
+from shapely.geometry import MultiPoint, Polygon
+
+pytest.importorskip("pinocchio")
+
+from centauro_gait.plots import robot as pr  # noqa: E402
+from centauro_gait.runs.joints import read_joints  # noqa: E402
+from centauro_gait.scenario import Scenario, Segment  # noqa: E402
+from centauro_gait.walk.output import write_walk  # noqa: E402
+from centauro_gait.walk.runner import run_scenario  # noqa: E402
+from centauro_gait.wholebody.pipeline import run_ik_on_dir  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    d = tmp_path_factory.mktemp("ikrun")
+    sc = Scenario("short", 4.0, (Segment(0.0, (0.0, 0.0)), Segment(1.0, (0.1, 0.0))))
+    write_walk(run_scenario(sc), d)
+    run_ik_on_dir(d, progress=False)
+    return d
+
+
+def test_support_polygon_is_the_stance_feet_hull(run_dir):
+    j = read_joints(run_dir)
+    three = np.flatnonzero(j.stance.sum(axis=1) == 3)
+    assert len(three) > 100  # the walk steps
+    for i in [0, *three[:: max(1, len(three) // 20)]]:
+        poly, color = pr.support_polygon(j, int(i))
+        hull = MultiPoint([tuple(p[:2]) for p in j.feet_ref[i][j.stance[i]]]).convex_hull
+        assert np.all(poly[:, 2] == 0.0)  # on the ground
+        assert Polygon(poly[:, :2]).symmetric_difference(hull).area < 1e-12
+        assert color not in pr.LEG_COLORS
+
+
+def test_snapshots_and_gif_at_their_sizes(run_dir):
+    written = pr.animate_run(run_dir, max_frames=5, n_snapshots=6, gif=False)
+    assert set(written) == {"png"} and not (run_dir / "walk.gif").exists()
+    with Image.open(written["png"]) as im:  # 2 rows of 3 large panels
+        w, h = pr.SNAPSHOT_PANEL
+        assert im.size == (round(3 * w * 100), round((2 * h + 0.9) * 100))
+    written = pr.animate_run(run_dir, max_frames=5, n_snapshots=2)
+    with Image.open(written["gif"]) as im:
+        assert im.n_frames == 5 and im.size == (512, 432)
