@@ -34,7 +34,7 @@ FOOTHOLD_WINDOW = 3.0
 #: Size (inches) of one snapshot panel.
 SNAPSHOT_PANEL = (4.8, 4.6)
 #: Colours of the CoM and of the planned ZMP (neither a leg's).
-COM_COLOR, ZMP_COLOR = "k", "tab:purple"
+COM_COLOR, ZMP_COLOR = "k", "gold"
 
 
 def stick_chains(robot: Robot) -> list[tuple[str, list[int]]]:

@@ -4,9 +4,10 @@
 
 ``sim_com_zmp.png`` plots the differences sim − plan in millimetres: the CoM error per axis
 and its norm, and the centre of pressure of the measured wheel forces minus the planned ZMP
-(20 ms mean). The CoP axis is scaled to the 0.5-99.5 percentiles of its samples so that a
-spike (the last samples of a fall, a touch-down) does not flatten the rest; the samples off
-the scale are counted in the legend.
+(a centred 100 ms mean, :data:`COP_MEAN`, no zero padding at the ends). The CoP axis is
+scaled to the 0.5-99.5 percentiles of its samples so that a spike (the last samples of a
+fall, a touch-down) does not flatten the rest; the samples off the scale are counted in the
+legend.
 """
 
 from __future__ import annotations
@@ -24,8 +25,10 @@ from ..wholebody.robot import Robot, load_robot
 
 #: Figure size (inches) and resolution of sim_com_zmp.png; size of sim.gif (pixels).
 FIGURE_SIZE, DPI, GIF_SIZE = (11.0, 8.0), 120, (640, 480)
+#: Window (s) of the centred moving mean of the measured CoP.
+COP_MEAN = 0.1
 #: Frames of sim.gif (evenly spaced in time) and their playback speed-up.
-GIF_FRAMES, GIF_SPEEDUP = 40, 4.0
+GIF_FRAMES, GIF_SPEEDUP = 30, 4.0
 
 
 def _zmp_at(run_dir: Path, t: np.ndarray) -> np.ndarray | None:
@@ -38,8 +41,15 @@ def _zmp_at(run_dir: Path, t: np.ndarray) -> np.ndarray | None:
 
 
 def _mean(x: np.ndarray, w: int) -> np.ndarray:
-    kernel = np.ones(w) / w
-    return np.column_stack([np.convolve(np.nan_to_num(x[:, a]), kernel, "same") for a in (0, 1)])
+    """Centred moving mean of (N, 2) ``x`` over ``w`` samples, NaN samples and the ends left
+    out of the mean (no zero padding: no false spike at the first and last samples)."""
+    kernel = np.ones(w)
+    ok = np.isfinite(x).all(axis=1).astype(float)
+    n = np.convolve(ok, kernel, "same")
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.column_stack(
+            [np.convolve(np.nan_to_num(x[:, a]) * ok, kernel, "same") / n for a in (0, 1)]
+        )
 
 
 def sim_figure(run_dir: Path | str, title: str = ""):
@@ -64,7 +74,7 @@ def sim_figure(run_dir: Path | str, title: str = ""):
     zmp = _zmp_at(run_dir, t)
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 1e-3
     if zmp is not None:
-        d = 1e3 * (_mean(s.cop, max(1, int(round(0.02 / dt)))) - zmp)
+        d = 1e3 * (_mean(s.cop, max(1, int(round(COP_MEAN / dt)))) - zmp)
         d[~np.isfinite(s.cop).all(axis=1)] = np.nan
         lo, hi = np.nanpercentile(d, [0.5, 99.5]) if np.isfinite(d).any() else (-1.0, 1.0)
         pad = 0.1 * (hi - lo) + 1.0
@@ -73,7 +83,7 @@ def sim_figure(run_dir: Path | str, title: str = ""):
             axes[2].plot(t, d[:, a], color=color, lw=0.8, label=f"CoP {lab} - planned ZMP {lab}")
         axes[2].set_ylim(lo - pad, hi + pad)
         axes[2].plot([], [], " ", label=f"{off} samples off this scale")
-    axes[2].set_ylabel("CoP - ZMP (20 ms mean) [mm]")
+    axes[2].set_ylabel(f"CoP - ZMP ({1e3 * COP_MEAN:.0f} ms mean) [mm]")
     axes[-1].set_xlabel("t [s]")
     fall = figs.get("fall") if figs.get("falls") else None
     for ax in axes:
