@@ -3,7 +3,7 @@
     python examples/run_ik.py [--seconds 10] [--rate 1000] [--out results/example-ik] [--fast]
 
 Walks the first ``--seconds`` of the ``report`` scenario, runs the hierarchical IK at
-``--rate`` Hz and writes ``joints.npz``, ``joints.csv`` and ``snapshots.png`` next to the walk's
+``--rate`` Hz and writes ``joints.npz`` and ``snapshots.png`` next to the walk's
 files. ``--fast`` (or ``CENTAURO_FAST=1``): 6 s at 200 Hz.
 """
 
@@ -15,8 +15,8 @@ import os
 from pathlib import Path
 
 from centauro_gait import load_scenario, run_scenario
-from centauro_gait.walk.output import write_walk
 from centauro_gait.plots.robot import write_snapshots
+from centauro_gait.walk.output import write_walk
 from centauro_gait.wholebody.pipeline import run_ik_on_dir
 
 

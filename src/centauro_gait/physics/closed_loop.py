@@ -47,7 +47,7 @@ True; :func:`closed_loop_params`, the default of the closed loop, sets it False)
 The files are those of a walk with ``--ik`` and a ``simulate``: ``trajectory.npz`` (one row per
 MPC step: the measured state the MPC planned from, the plan's first jerk, its footholds, the
 push that acted), ``summary.json`` (its velocity-tracking figures are thus on the measured CoM
-velocity), ``joints.npz``/``joints.csv`` (the IK's 1 kHz output), ``sim.npz`` and
+velocity), ``joints.npz`` (the IK's 1 kHz output), ``sim.npz`` and
 ``sim_summary.json`` (with the timing of the loop, ``closed_loop``).
 """
 

@@ -131,7 +131,7 @@ def walk_physics(
     """``centauro-gait walk --physics``: walk ``scenario`` in closed loop in MuJoCo
     (:func:`~.closed_loop.run_closed_loop`) and write the files of a walk, its IK and its
     simulation into ``out`` (one run): ``trajectory.npz`` + ``summary.json``
-    (:func:`centauro_gait.walk.output.write_walk`), ``joints.npz`` + ``joints.csv``, ``sim.npz`` +
+    (:func:`centauro_gait.walk.output.write_walk`), ``joints.npz``, ``sim.npz`` +
     ``sim_summary.json`` (the figures of :func:`sim_figures` and, under ``closed_loop``, the
     timing of the loop and the landing points); the pictures are
     :func:`centauro_gait.plots.sim.plot_sim`'s. Returns (result, summary dict of the walk,

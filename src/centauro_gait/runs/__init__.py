@@ -6,7 +6,7 @@ and a ``format_version`` stored in the file.
   :func:`write_trajectory`, :func:`read_trajectory`.
 - :mod:`.summary`: ``summary.json`` (parameters, QP size, scenario, figures),
   :class:`RunSummary`, :func:`write_summary`, :func:`read_summary`, :func:`read_params`.
-- :mod:`.joints`: ``joints.npz`` + ``joints.csv`` (the IK's joint trajectory),
+- :mod:`.joints`: ``joints.npz`` (+ ``joints.csv`` on request) (the IK's joint trajectory),
   :class:`JointTrajectory`, :func:`write_joints`, :func:`read_joints`.
 - :mod:`.sim`: ``sim.npz`` (the physics check).
 - :mod:`.storage`: the atomic write and the checked .npz read they share.

@@ -5,7 +5,7 @@ Pipeline of :func:`run_ik_on_dir`: read ``trajectory.npz``/``summary.json``
 references at ``rate`` (:mod:`centauro_gait.wholebody.references`), converge from
 ``homing_balanced`` to the nominal stance (:mod:`centauro_gait.wholebody.posture`), run the
 hierarchical IK (:mod:`centauro_gait.wholebody.ik`) once per sample and write
-``joints.npz`` and ``joints.csv`` (:mod:`centauro_gait.runs.joints`).
+``joints.npz`` (:mod:`centauro_gait.runs.joints`; ``joints.csv`` on request, ``--csv``).
 
 Feed-forward: at sample i the tasks get v_ff = (r_{i+1} - r_i)/δt (the exact secant of the
 reference over the step, so a perfectly linear task would land on r_{i+1}) plus the CLIK
@@ -228,7 +228,7 @@ def run_ik_on_dir(
         ik_params: Gains, weights, clearance (defaults: :class:`IKParams`).
 
     Returns:
-        The :class:`IKResult` (its ``files`` holds the paths of joints.npz / joints.csv).
+        The :class:`IKResult` (its ``files`` holds the path of joints.npz).
 
     Raises:
         RunFileError: a file is missing or bad, or ``trajectory.npz`` is not of the run.
