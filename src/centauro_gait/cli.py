@@ -163,12 +163,7 @@ def _walk_physics(args: argparse.Namespace, out: Path, scenario) -> int:
     if not args.quiet:
         _out.print_walk(out, summ)
         _out.print_sim(out, "closed loop", fig)
-        tf = fig["closed_loop"]["timing"]
-        print(
-            f"  control tick median {tf['tick']['median_ms']:.2f} ms (p99 "
-            f"{tf['tick']['p99_ms']:.2f}), MPC step median {tf['mpc']['median_ms']:.2f} ms, "
-            f"wall / simulated time {tf['wall_per_simulated']:.2f}"
-        )
+        _out.print_timing(fig["closed_loop"]["timing"])
     _out.print_verdict(verdict, args.quiet)
     return EXIT_OK
 

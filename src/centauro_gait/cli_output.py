@@ -10,6 +10,7 @@ from pathlib import Path
 
 
 def print_walk(out: Path, summ: dict) -> None:
+    """The walk's QP size, ZMP margins, MPC time and tracking per segment."""
     fig = summ["figures"]
     print(
         f"wrote {out}/trajectory.npz and summary.json: {summ['n_variables']} variables, "
@@ -27,6 +28,7 @@ def print_walk(out: Path, summ: dict) -> None:
 
 
 def print_sim(out: Path, controller: str, fig: dict, quiet: bool = False) -> None:
+    """The simulation's figures (slip, sliding, CoM error, tilt, CoP on an edge)."""
     if not quiet:
         slip = ", ".join(f"{k} {v * 1e3:.1f}" for k, v in fig["slip_per_wheel"].items())
         slide = ", ".join(f"{k} {v * 1e3:.1f}" for k, v in fig["sliding_per_wheel"].items())
@@ -39,6 +41,15 @@ def print_sim(out: Path, controller: str, fig: dict, quiet: bool = False) -> Non
             f"{fig['tilt_error_max_deg']:.2f} deg; CoP on a support edge "
             f"{'n/a' if edge is None else f'{100 * edge:.1f} %'}"
         )
+
+
+def print_timing(tf: dict) -> None:
+    """The closed loop's timing (``walk --physics``)."""
+    print(
+        f"  control tick median {tf['tick']['median_ms']:.2f} ms (p99 "
+        f"{tf['tick']['p99_ms']:.2f}), MPC step median {tf['mpc']['median_ms']:.2f} ms, "
+        f"wall / simulated time {tf['wall_per_simulated']:.2f}"
+    )
 
 
 def print_verdict(verdict: dict, quiet: bool) -> None:
