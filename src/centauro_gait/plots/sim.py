@@ -21,6 +21,7 @@ from ..exceptions import ParameterError
 from ..runs import sim as sim_file
 from ..runs.summary import read_summary
 from ..runs.trajectory import read_trajectory, trajectory_path
+from ..runs.verdict import Thresholds
 from ..wholebody.robot import Robot, load_robot
 
 #: Figure size (inches) and resolution of sim_com_zmp.png; size of sim.gif (pixels).
@@ -70,6 +71,8 @@ def sim_figure(run_dir: Path | str, title: str = ""):
         axes[0].plot(t, err[:, a], color=color, lw=0.9, label=f"CoM {lab} sim - plan")
     axes[0].set_ylabel("CoM error [mm]")
     axes[1].plot(t, np.linalg.norm(err, axis=1), color="k", lw=0.9, label="|CoM sim - plan|")
+    limit = 1e3 * Thresholds().com_error
+    axes[1].axhline(limit, color="r", ls="--", lw=0.8, label=f"verdict threshold {limit:g} mm")
     axes[1].set_ylabel("|CoM error| [mm]")
     zmp = _zmp_at(run_dir, t)
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 1e-3
