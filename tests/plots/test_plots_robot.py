@@ -48,3 +48,12 @@ def test_snapshots_and_gif_at_their_sizes(run_dir):
     written = pr.animate_run(run_dir, max_frames=5, n_snapshots=2)
     with Image.open(written["gif"]) as im:
         assert im.n_frames == 5 and im.size == (512, 432)
+
+
+def test_snapshots_show_a_leg_swinging_when_one_is_near(run_dir):
+    j = read_joints(run_dir)
+    idx = pr._in_swing(j, np.array([0, len(j.t) // 2, len(j.t) - 1]))
+    for i, moved in zip((0, len(j.t) // 2, len(j.t) - 1), idx, strict=True):
+        near = ~j.stance.all(axis=1) & (np.abs(j.t - j.t[i]) <= 1.5)
+        assert (not j.stance[moved].all()) == near.any()
+        assert abs(j.t[moved] - j.t[i]) <= 1.5 + 1.0  # within reach (+ half a swing)

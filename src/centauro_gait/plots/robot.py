@@ -73,6 +73,26 @@ def _subsample(n: int, max_frames: int) -> np.ndarray:
     return np.unique(np.linspace(0, n - 1, min(n, max_frames)).round().astype(int))
 
 
+def _in_swing(joints: JointTrajectory, idx: np.ndarray, reach: float = 1.5) -> np.ndarray:
+    """Each sample of ``idx`` moved to the middle of the nearest swing (a leg in the air)
+    within ``reach`` s, as the report's Fig 6 shows the legs stepping; kept when none."""
+    swing = ~joints.stance.all(axis=1)
+    out = []
+    for i in idx:
+        near = np.flatnonzero(swing & (np.abs(joints.t - joints.t[i]) <= reach))
+        if len(near) == 0:
+            out.append(int(i))
+            continue
+        k = int(near[np.argmin(np.abs(near - i))])
+        a, b = k, k
+        while a > 0 and swing[a - 1] and np.array_equal(joints.stance[a - 1], joints.stance[k]):
+            a -= 1
+        while b + 1 < len(swing) and np.array_equal(joints.stance[b + 1], joints.stance[k]):
+            b += 1
+        out.append((a + b) // 2)
+    return np.array(out, dtype=int)
+
+
 class _Ground:
     """What is drawn on the ground, from ``trajectory.npz`` when the run has one: the planned
     ZMP at the times of ``joints.npz`` (held per knot) and the footholds (touch-downs)."""
@@ -151,9 +171,13 @@ def _legend(fig, ground: _Ground, y: float) -> None:
     handles += [
         Line2D([], [], color=COM_COLOR, marker="o", ls=""),
         Line2D([], [], color=COM_COLOR, marker="x", ls="", mew=2),
-        Patch(color="tab:cyan", alpha=0.35),
+        Patch(color="tab:purple", alpha=0.35),
     ]
-    labels += ["CoM", "CoM on the ground", "support polygon (colour: phase)"]
+    labels += [
+        "CoM",
+        "CoM on the ground",
+        "support polygon (colour: the swinging leg's, as in plane.png; grey: 4 legs)",
+    ]
     if ground.zmp is not None:
         handles += [
             Line2D([], [], color=ZMP_COLOR, marker="*", mec="k", ls="", ms=10),
@@ -223,7 +247,8 @@ def write_snapshots(
     robot: Robot | None = None,
     dpi: int = 100,
 ) -> Path:
-    """``n`` snapshots evenly spaced in time (Fig. 6 style) in rows of at most 4 large
+    """``n`` snapshots about evenly spaced in time (Fig. 6 style: each in the middle of the
+    nearest swing, :func:`_in_swing`) in rows of at most 4 large
     panels, each centred on the CoM at the same scale, with the ground drawing (support
     polygon, CoM projection, planned ZMP, footholds)."""
     import matplotlib
@@ -236,7 +261,7 @@ def write_snapshots(
     run_dir = Path(run_dir)
     joints = joints if joints is not None else read_joints(run_dir)
     robot = robot if robot is not None else load_robot()
-    idx = _subsample(joints.q.shape[0], int(n))
+    idx = _in_swing(joints, _subsample(joints.q.shape[0], int(n)))
     chains = stick_chains(robot)
     pts = chain_points(robot, joints.q[idx], chains)
     ground = _Ground(run_dir, joints)
