@@ -57,3 +57,18 @@ def test_snapshots_show_a_leg_swinging_when_one_is_near(run_dir):
         near = ~j.stance.all(axis=1) & (np.abs(j.t - j.t[i]) <= 1.5)
         assert (not j.stance[moved].all()) == near.any()
         assert abs(j.t[moved] - j.t[i]) <= 1.5 + 1.0  # within reach (+ half a swing)
+
+
+def test_a_snapshot_at_the_end_of_each_push(run_dir, tmp_path):
+    import json
+    import shutil
+
+    d = tmp_path / "pushed"
+    shutil.copytree(run_dir, d)
+    summ = json.loads((d / "summary.json").read_text())
+    summ["pushes"] = [{"start": 2.0, "duration": 0.3, "force": [0.0, -60.0]}]
+    (d / "summary.json").write_text(json.dumps(summ))
+    j = read_joints(d)
+    idx = pr._with_pushes(d, j, np.array([0, 1000, 3000, len(j.t) - 1]))
+    assert np.isclose(j.t[idx], 2.3).sum() == 1 and idx[0] == 0 and idx[-1] == len(j.t) - 1
+    assert np.array_equal(pr._with_pushes(run_dir, j, idx), idx)  # no push: unchanged

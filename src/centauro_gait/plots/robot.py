@@ -93,6 +93,21 @@ def _in_swing(joints: JointTrajectory, idx: np.ndarray, reach: float = 1.5) -> n
     return np.array(out, dtype=int)
 
 
+def _with_pushes(run_dir: Path, joints: JointTrajectory, idx: np.ndarray) -> np.ndarray:
+    """``idx`` with the inner sample nearest each push (``summary.json``) moved to the end of
+    that push, where the robot reacts to it; unchanged without pushes or with < 3 samples."""
+    from ..runs.summary import read_summary, summary_path
+
+    if len(idx) < 3 or not summary_path(run_dir).is_file():
+        return idx
+    out = idx.copy()
+    for p in read_summary(run_dir).pushes:
+        t = min(float(p["start"]) + float(p["duration"]), float(joints.t[-1]))
+        k = 1 + int(np.argmin(np.abs(joints.t[out[1:-1]] - t)))
+        out[k] = int(np.searchsorted(joints.t, t))
+    return np.sort(out)
+
+
 class _Ground:
     """What is drawn on the ground, from ``trajectory.npz`` when the run has one: the planned
     ZMP at the times of ``joints.npz`` (held per knot) and the footholds (touch-downs)."""
@@ -248,9 +263,9 @@ def write_snapshots(
     dpi: int = 100,
 ) -> Path:
     """``n`` snapshots about evenly spaced in time (Fig. 6 style: each in the middle of the
-    nearest swing, :func:`_in_swing`) in rows of at most 4 large
-    panels, each centred on the CoM at the same scale, with the ground drawing (support
-    polygon, CoM projection, planned ZMP, footholds)."""
+    nearest swing, :func:`_in_swing`; one at the end of each push, :func:`_with_pushes`) in
+    rows of at most 4 large panels, each centred on the CoM at the same scale, with the
+    ground drawing (support polygon, CoM projection, planned ZMP, footholds)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -261,7 +276,7 @@ def write_snapshots(
     run_dir = Path(run_dir)
     joints = joints if joints is not None else read_joints(run_dir)
     robot = robot if robot is not None else load_robot()
-    idx = _in_swing(joints, _subsample(joints.q.shape[0], int(n)))
+    idx = _with_pushes(run_dir, joints, _in_swing(joints, _subsample(joints.q.shape[0], int(n))))
     chains = stick_chains(robot)
     pts = chain_points(robot, joints.q[idx], chains)
     ground = _Ground(run_dir, joints)
