@@ -38,7 +38,7 @@ def test_new_summary_gets_a_run_with_the_trajectory_hash(tmp_path):
 
 def test_derived_files_join_the_run(tmp_path):
     run = _run_dir(tmp_path)
-    write_joints(tmp_path, fake_joints(run["id"]))
+    write_joints(tmp_path, fake_joints(run["id"]), csv=True)
     manifest.add_files(tmp_path, run["id"], ["joints.npz", "joints.csv"])
     assert read_joints(tmp_path).run_id == run["id"]
     man = manifest.check_files(
@@ -102,13 +102,14 @@ def test_library_files_list_what_the_plots_write(tmp_path):
     import inspect
 
     from centauro_gait.physics.sim import SIM_FILES
+    from centauro_gait.plots import robot as animation
+    from centauro_gait.plots.walk import plot_walk
     from centauro_gait.scenario import Scenario, Segment
-    from centauro_gait.walk.plots import plot_walk
+    from centauro_gait.walk.output import write_walk
     from centauro_gait.walk.runner import run_scenario
-    from centauro_gait.wholebody import animation
 
-    traj = run_scenario(Scenario("plots", 0.5, (Segment(0.0, (0.05, 0.0)),)))
-    written = {p.name for p in plot_walk(traj.arrays(), traj.dt, tmp_path)}
+    write_walk(run_scenario(Scenario("plots", 0.5, (Segment(0.0, (0.05, 0.0)),))), tmp_path)
+    written = {p.name for p in plot_walk(tmp_path)}
     written |= {p.name for p in tmp_path.iterdir()}
     for fn in (animation.write_animation, animation.write_snapshots):
         written.add(inspect.signature(fn).parameters["filename"].default)
