@@ -1,0 +1,124 @@
+"""Every number of docs/*.md that carries a marker equals its data file (docs/datarefs.py).
+
+The markers, the tables and the rule for numbers without a marker are described in the
+docstring of ``docs/datarefs.py``. The last tests run the checker on temporary pages with a
+wrong number, a missing file and key, a stale table and an unmarked measured number, so the
+checker is shown to fail where it must.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+_spec = importlib.util.spec_from_file_location("datarefs", ROOT / "docs" / "datarefs.py")
+datarefs = importlib.util.module_from_spec(_spec)
+sys.modules["datarefs"] = datarefs  # dataclasses look their module up
+_spec.loader.exec_module(datarefs)
+
+PAGES = datarefs.pages()
+
+
+@pytest.mark.parametrize("page", PAGES, ids=lambda p: p.name)
+def test_marked_numbers_and_tables_match_their_data_files(page):
+    problems = datarefs.check_page(page)
+    assert not problems, (
+        "\n"
+        + "\n".join(map(str, problems))
+        + (
+            "\nrun `python docs/datarefs.py --write` after re-running the script that wrote the file"
+        )
+    )
+
+
+@pytest.mark.parametrize(
+    "page", [p for p in PAGES if p.name not in datarefs.EXCLUDED], ids=lambda p: p.name
+)
+def test_no_measured_number_without_a_marker(page):
+    problems = [p for p in datarefs.check_page(page, unmarked=True) if "unmarked" in p.text]
+    assert not problems, "\n" + "\n".join(map(str, problems))
+
+
+def test_pages_use_markers():
+    n = sum(p.read_text().count("<!-- data ") for p in PAGES)
+    assert n >= 50, f"only {n} data markers in docs/*.md"
+
+
+@pytest.fixture
+def scratch(tmp_path, monkeypatch):
+    data = tmp_path / "data"
+    data.mkdir()
+    (data / "x.json").write_text(json.dumps({"a": {"b": [1.5, 0.01234]}, "n": 7}))
+    (data / "t.md").write_text("| a |\n|---|\n| 1 |\n")
+    monkeypatch.setattr(datarefs, "DATA", data)
+    monkeypatch.setattr(datarefs, "_cache", {})
+    return tmp_path
+
+
+def _page(scratch: Path, text: str) -> Path:
+    page = scratch / "p.md"
+    page.write_text(text)
+    return page
+
+
+def test_checker_accepts_right_numbers(scratch):
+    page = _page(
+        scratch,
+        "took 1.50<!-- data x.json a.b.0 .2f --> s, 12.3<!-- data x.json a.b.1 .1f 1000 --> mm,"
+        " 7<!-- data x.json n d --> runs, 1.2%<!-- data x.json a.b.1 .1% -->\n"
+        "<!-- data-table t.md -->\n| a |\n|---|\n| 1 |\n<!-- /data-table -->\n",
+    )
+    assert datarefs.check_page(page, unmarked=True) == []
+
+
+def test_checker_fails_on_a_wrong_number_and_rewrites_it(scratch):
+    page = _page(scratch, "intro\ntook 1.49<!-- data x.json a.b.0 .2f --> s\n")
+    problems = datarefs.check_page(page)
+    assert [str(p) for p in problems] == [
+        "p.md:2: literal 1.49, data file gives 1.50 (x.json a.b.0)"
+    ]
+    datarefs.check_page(page, write=True)
+    assert "took 1.50<!-- data" in page.read_text()
+    assert datarefs.check_page(page) == []
+
+
+def test_checker_fails_on_missing_file_key_and_literal(scratch):
+    page = _page(
+        scratch,
+        "1<!-- data nope.json a d --> 2<!-- data x.json a.c d --> <!-- data x.json n d -->\n",
+    )
+    texts = [p.text for p in datarefs.check_page(page)]
+    assert texts == [
+        "no data file docs/data/nope.json (nope.json a)",
+        "no key a.c in docs/data/x.json (x.json a.c)",
+        "literal (none), data file gives 7 (x.json n)",
+    ]
+
+
+def test_checker_fails_on_a_stale_table(scratch):
+    page = _page(scratch, "<!-- data-table t.md -->\n| a |\n|---|\n| 2 |\n<!-- /data-table -->\n")
+    assert [p.text for p in datarefs.check_page(page)] == ["table differs from docs/data/t.md"]
+    datarefs.check_page(page, write=True)
+    assert "| 1 |" in page.read_text()
+    assert datarefs.check_page(page) == []
+
+
+def test_checker_flags_unmarked_measured_numbers_only_in_prose(scratch):
+    page = _page(
+        scratch,
+        "a median of 0.386 ms and 8.0× faster, 2.7 cm; a push of 0.3 s<!-- spec -->\n"
+        "| 15.8 mm | in a table |\n`took 3 s` in code, and 50 ms is the period\n"
+        "```\n12 ms in a block\n```\n",
+    )
+    texts = [p.text for p in datarefs.check_page(page, unmarked=True)]
+    assert texts == [
+        "unmarked number '0.386 ms'",
+        "unmarked number '8.0×'",
+        "unmarked number '2.7 cm'",
+        "unmarked number '15.8 mm'",
+    ]
