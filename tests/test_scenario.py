@@ -106,12 +106,68 @@ def test_invalid_toml(tmp_path):
     path = _write(tmp_path, "duration = = 5\n")
     msg = _file_error(path)
     assert msg.startswith(f"{path}: ") and "not valid TOML" in msg
+    assert "(at line 1, column 12)" in msg  # tomllib's position, kept
+
+
+@pytest.mark.parametrize(
+    "text, line",
+    [
+        ("duration = 5.0\n[params]\nalpha = 2.0\n", 3),
+        ("# a comment\nduration = -1\n", 2),
+        (
+            "duration = 5.0\n[[segment]]\nstart = 0.0\nv = [0, 0]\n[[segment]]\nstart = 1\n"
+            "v = [1]\n",
+            7,
+        ),
+        (
+            "duration = 5.0\n[[segment]]\nstart = 0.0\nv = [0, 0]\n\n[[push]]\nstart = 9.0\n"
+            "duration = 0.3\nforce = [0, 1]\n",
+            7,
+        ),
+        ("duration = 5.0\n[[segment]]\nstart = 0.0\nv = [0, 0]\n[params]\n\nalfa = 1\n", 7),
+    ],
+)
+def test_a_bad_value_in_a_file_gives_its_line(tmp_path, text, line):
+    path = _write(tmp_path, text)
+    msg = _file_error(path)
+    assert msg.startswith(f"{path}: line {line}: "), msg
+    assert text.split("\n")[line - 1].split("=")[0].strip() in msg  # the key it names
+
+
+@pytest.mark.parametrize(
+    "text, needle",
+    [
+        ("duration = = 5\n", "(at line 1, column 12)"),
+        ("duration = 5.0\n[params\n", "(at line 2, column 8)"),
+        ("duration = 5.0\n[params]\nalfa = 1\n", "line 3: unknown key(s) 'alfa'"),
+        ("duration = 0\n", "line 1: duration must be > 0.0 (s), got 0"),
+    ],
+)
+def test_the_cli_gives_one_line_and_exit_2_for_a_bad_file(tmp_path, text, needle):
+    import subprocess
+    import sys
+
+    import centauro_gait
+
+    path = _write(tmp_path, text, "bad.toml")
+    env = {"PYTHONPATH": str(Path(centauro_gait.__file__).parents[1]), "PATH": "/usr/bin:/bin"}
+    res = subprocess.run(
+        [sys.executable, "-c", "from centauro_gait.cli import main; raise SystemExit(main())",
+         "walk", "--scenario", str(path), "--out", str(tmp_path / "out")],
+        capture_output=True, text=True, env=env, timeout=120,
+    )  # fmt: skip
+    assert res.returncode == 2, res.stderr
+    lines = res.stderr.strip().split("\n")
+    assert len(lines) == 1 and "Traceback" not in res.stderr, res.stderr
+    assert str(path) in lines[0] and needle in lines[0], lines[0]
+    out = tmp_path / "out"
+    assert not out.exists() or not any(out.iterdir())  # no run file written
 
 
 def test_a_bad_parameter_in_a_file_names_the_file_and_the_parameter(tmp_path):
     path = _write(tmp_path, GOOD.replace("alpha = 0.4", "alpha = 2.0"))
     msg = _file_error(path)
-    assert msg.startswith(f"{path}: [params]: alpha must be in the open interval (0, 1)")
+    assert msg.startswith(f"{path}: line 5: [params]: alpha must be in the open interval (0, 1)")
 
 
 # ------------------------------------------------------------------ shape mistakes
@@ -257,8 +313,19 @@ def test_a_misspelt_key_gets_did_you_mean_and_the_allowed_ones(tmp_path, text, b
         )
     path = _write(tmp_path, text)
     msg = _file_error(path)
-    assert msg.startswith(f"{path}: unknown key(s) '{bad}' (did you mean '{meant}'?)")
-    assert "; allowed: [" in msg and "\n" not in msg
+    line = next(i for i, ln in enumerate(text.split("\n"), 1) if ln.startswith(f"{bad} ="))
+    assert msg.startswith(f"{path}: line {line}: unknown key(s) '{bad}' (did you mean '{meant}'?)")
+    assert "\n" not in msg
+    if "[params]" in text:  # 44 fields: not listed when every unknown key has a guess
+        assert "; allowed: the 44 fields of Params" in msg and "'w_jerk'" not in msg
+    else:
+        assert "; allowed: [" in msg
+
+
+def test_a_params_key_without_a_guess_gets_the_list():
+    with pytest.raises(ScenarioError) as exc:
+        scenario_from_dict({"duration": 5, "segment": SEG, "params": {"xyzzy": 1, "alfa": 1}})
+    assert "(did you mean 'alpha'?)" in str(exc.value) and "'w_jerk'" in str(exc.value)
 
 
 def test_a_key_far_from_every_allowed_one_gets_no_guess():

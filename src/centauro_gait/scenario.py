@@ -37,12 +37,19 @@ the file, the table and key, and what is allowed):
   only until the end, and overlapping pushes add (both defined, not refused); pushes need
   not be ordered;
 - segments and waypoints exclude each other (one of the two is required);
-- unknown keys are refused with the allowed ones and, for a near miss, a "did you mean".
+- unknown keys are refused with a "did you mean" for a near miss and the allowed ones (for
+  ``[params]``, whose fields are many, the list only when some unknown key has no near miss).
+
+:func:`load_scenario` puts the file's path in front of every message, and the line of the
+key or table it names (``FILE: line N: ...``); a TOML syntax error keeps the line and column
+of :mod:`tomllib`.
 """
 
 from __future__ import annotations
 
+import difflib
 import math
+import re
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -154,6 +161,15 @@ def _check_keys(table: dict, allowed: set[str], where: str) -> None:
     unknown = set(table) - allowed
     if unknown:
         raise ScenarioError(unknown_keys(unknown, sorted(allowed), where))
+
+
+def _unknown_params(unknown: set[str]) -> str:
+    """:func:`unknown_keys` for ``[params]``; the list of all fields only if a key has no guess."""
+    allowed = Params.field_names()
+    msg = unknown_keys(unknown, allowed, "[params]")
+    if all(difflib.get_close_matches(str(k), allowed, n=1, cutoff=0.6) for k in unknown):
+        msg = msg.split("; allowed: ")[0] + f"; allowed: the {len(allowed)} fields of Params"
+    return msg
 
 
 def _table_array(data: dict[str, Any], key: str, what: str) -> list[Any]:
@@ -285,7 +301,7 @@ def _overrides(data: dict[str, Any]) -> dict[str, Any]:
         )
     unknown = set(overrides) - set(Params.field_names())
     if unknown:
-        raise ScenarioError(unknown_keys(unknown, Params.field_names(), "[params]"))
+        raise ScenarioError(_unknown_params(unknown))
     try:
         Params().replace(**overrides)
     except (ParameterError, TypeError) as exc:
@@ -344,8 +360,9 @@ def scenario_from_dict(data: dict[str, Any], name: str = "custom") -> Scenario:
     )
 
 
-def _read_toml(path: Path) -> dict[str, Any]:
-    """The parsed TOML file ``path``; ScenarioError naming it if unreadable or not TOML."""
+def _read_toml(path: Path) -> tuple[dict[str, Any], str]:
+    """The parsed TOML file ``path`` and its text; ScenarioError naming it if unreadable or not
+    TOML (tomllib's message, with its line and column)."""
     try:
         text = path.read_bytes().decode("utf-8")
     except IsADirectoryError:
@@ -357,7 +374,7 @@ def _read_toml(path: Path) -> dict[str, Any]:
             f"{path}: not a UTF-8 text file (byte {exc.start}); TOML files are UTF-8"
         ) from None
     try:
-        return tomllib.loads(text)
+        return tomllib.loads(text), text
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
 
@@ -376,11 +393,42 @@ def load_scenario(spec: str | Path) -> Scenario:
         raise ScenarioError(
             f"scenario must be one of {sorted(BUILTIN)} or a TOML file; {str(spec)!r} not found"
         )
-    data = _read_toml(path)
+    data, text = _read_toml(path)
     try:
         return scenario_from_dict(data, name=path.stem)
     except ScenarioError as exc:
-        raise ScenarioError(f"{path}: {exc}") from exc
+        line = _line_of(text, str(exc))
+        raise ScenarioError(f"{path}: {'' if line is None else f'line {line}: '}{exc}") from exc
+
+
+_ARRAY_ITEM = re.compile(r"\b(segment|push|waypoint)\[(\d+)\]")
+_HEADER = re.compile(r"^\s*\[\[?\s*([\w.-]+)\s*\]\]?")
+
+
+def _line_of(text: str, message: str) -> int | None:
+    """The 1-based line of ``text`` holding what a validation ``message`` names, or None.
+
+    The table named by the message (``segment[2]``: the third ``[[segment]]``; ``[params]``,
+    ``[follower]``; else the top level), then in it the first key the message names (quoted
+    names first) assigned as ``key = ...``; else the table's header line.
+    """
+    lines = text.split("\n")
+    headers = [(i, m[1]) for i, ln in enumerate(lines) if (m := _HEADER.match(ln))]
+    item, table = _ARRAY_ITEM.search(message), None
+    if item:
+        found = [i for i, name in headers if name == item[1]]
+        table = found[int(item[2])] if int(item[2]) < len(found) else None
+    else:
+        table = next((i for i, n in headers if f"[{n}]" in message or f"'{n}'" in message), None)
+    start = -1 if table is None else table
+    end = next((i for i, _ in headers if i > start), len(lines))
+    names = re.findall(r"'([A-Za-z_][\w-]*)'", message) + re.findall(r"[A-Za-z_]\w*", message)
+    for name in names:
+        assign = re.compile(rf"^\s*{re.escape(name)}\s*=")
+        for i in range(start + 1, end):
+            if assign.match(lines[i]):
+                return i + 1
+    return None if table is None else table + 1
 
 
 def report_scenario() -> Scenario:
