@@ -7,7 +7,8 @@ time): Fig 2 the mean velocity over the second half of each ``report`` segment a
 peak-to-peak velocity; Fig 3 how many distinct Hessians the naive path builds (the report calls
 the Hessian constant; here it changes with the gait phase); Fig 4 the deviation that the push
 of ``report-push`` causes against ``report``; Fig 5 the ZMP margins of the forward segment with
-the default support and with the report's form. One run, load quoted.
+the default support and with the report's form; Fig 6 the IK tracking errors (``--no-ik``:
+not). One run, load quoted.
 """
 
 from __future__ import annotations
@@ -96,10 +97,26 @@ def fig5(t_start: float = 3.0, t_end: float = 21.0) -> dict:
     return out
 
 
+def fig6(seconds: float = 39.0, rate: float = 1000.0) -> dict:
+    """The IK of the first ``seconds`` of ``report`` (the walk Fig 6 draws): its summary."""
+    import tempfile
+    from pathlib import Path
+
+    from centauro_gait.walk.output import write_walk
+    from centauro_gait.wholebody.pipeline import run_ik_on_dir
+
+    with tempfile.TemporaryDirectory() as tmp:
+        traj = cg.run_scenario(dataclasses.replace(cg.load_scenario("report"), duration=seconds))
+        write_walk(traj, Path(tmp))
+        ik = run_ik_on_dir(Path(tmp), rate=rate, progress=False)
+        return {"seconds": seconds, "rate_hz": rate, **ik.summary()}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--json", default="docs/data/figures.json")
     ap.add_argument("--hessian-iterations", type=int, default=120)
+    ap.add_argument("--no-ik", action="store_true", help="leave Fig 6 (the 1 kHz IK) out")
     args = ap.parse_args()
     t0 = time.perf_counter()
     out = {"uptime_before": os.popen("uptime").read().strip()}
@@ -111,6 +128,8 @@ def main() -> None:
     out["fig3"] = fig3(report, args.hessian_iterations)
     out["fig4"] = fig4(nom, push)
     out["fig5"] = fig5()
+    if not args.no_ik:
+        out["fig6"] = fig6()
     out["uptime_after"] = os.popen("uptime").read().strip()
     out["seconds"] = time.perf_counter() - t0
     with open(args.json, "w") as fh:

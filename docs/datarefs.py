@@ -69,9 +69,10 @@ MARKER = re.compile(
 TABLE_OPEN = re.compile(r"^\s*<!-- data-table (?P<file>\S+) -->\s*$")
 TABLE_CLOSE = re.compile(r"^\s*<!-- /data-table -->\s*$")
 UNITS = r"(?:ms|µs|us|min|s|mm/s|m/s|mm|cm|MiB|MB|GB|kB|KiB|%|×)"
+_MARK = r"<!-- (?:data|spec)[^>]*-->"
 MEASURED = re.compile(
-    r"(?<![\w.\-/])(?P<num>\d+(?:\.\d+)?(?:\s*[-–]\s*\d+(?:\.\d+)?)?)\s?(?P<unit>" + UNITS + r")"
-    r"(?![\w/])(?P<tail>(?:<!-- (?:data|spec)[^>]*-->)?)"
+    r"(?<![\w.\-/])(?P<num>\d+(?:\.\d+)?(?:\s*[-–]\s*\d+(?:\.\d+)?)?)"
+    r"(?P<mark>" + _MARK + r")?\s?(?P<unit>" + UNITS + r")(?![\w/])(?P<tail>(?:" + _MARK + r")?)"
 )
 CODE_SPAN = re.compile(r"`[^`]*`")
 MISSING = object()
@@ -217,7 +218,7 @@ def _markers(page: str, lineno: int, line: str, problems: list[Problem], write: 
 def _unmarked(page: str, lineno: int, line: str, problems: list[Problem]) -> None:
     prose = CODE_SPAN.sub(lambda m: " " * len(m[0]), line)
     for m in MEASURED.finditer(prose):
-        if m["tail"]:
+        if m["mark"] or m["tail"]:
             continue
         literal = f"{m['num']} {m['unit']}" if m["unit"] not in "%×" else m[0].strip()
         if any(literal == a or m[0].startswith(a) for a in ALLOW):
