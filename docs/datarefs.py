@@ -5,7 +5,8 @@ Markers (the contract of every page, see the rules of the project):
 * ``0.591<!-- data bench_mpc.json fast.median_ms .3f -->``: the literal right before the
   comment must equal ``format(value * SCALE, FMT)`` where ``value`` is the ``KEY`` of
   ``docs/data/FILE``. ``KEY`` is a dotted path (an integer part indexes a list, any other part
-  is a dict key); ``FMT`` a Python format spec (``.3f``, ``.1%``, ``d``, ``.0f``, ``.1e``);
+  is a dict key; ``min``, ``max``, ``len``, ``sum`` of a list of numbers aggregate it); ``FMT``
+  a Python format spec (``.3f``, ``.1%``, ``d``, ``.0f``, ``.1e``);
   the optional ``SCALE`` a float multiplier applied before formatting (``1000`` for m -> mm).
   With ``FMT`` ``d`` the scaled value is rounded to an integer first.
 * ``<!-- data-table NAME.md -->`` ... ``<!-- /data-table -->``: the lines between must be the
@@ -91,7 +92,9 @@ class Problem:
 def lookup(data: object, key: str) -> object:
     """``KEY`` (dotted path) of a loaded JSON value, or ``MISSING``."""
     for part in key.split("."):
-        if isinstance(data, dict) and part in data:
+        if isinstance(data, list) and part in AGGREGATES and data:
+            data = AGGREGATES[part](data)
+        elif isinstance(data, dict) and part in data:
             data = data[part]
         elif isinstance(data, list) and re.fullmatch(r"-?\d+", part):
             i = int(part)
@@ -102,6 +105,9 @@ def lookup(data: object, key: str) -> object:
             return MISSING
     return data
 
+
+#: a last KEY part applied to a list of numbers (``prime_ms.max``)
+AGGREGATES = {"min": min, "max": max, "len": len, "sum": sum}
 
 _cache: dict[str, object] = {}
 

@@ -1,0 +1,173 @@
+"""The tables of docs/performance.md (and docs/method.md's support table) from the data files.
+
+    python benchmarks/render_perf.py          # writes docs/data/perf_*.md, support_forms.md
+    python docs/datarefs.py --write           # copies them into the pages' data-table blocks
+
+Each table is read from the JSON file that its benchmark script wrote (named in the page
+next to it): ``docs/data/bench_mpc.json`` (``bench_mpc.py``), ``bench_memory.json``,
+``bench_horizon.json``, ``profile_mpc.json`` and ``profile_mpc_prefetch.json``,
+``bench_support.json``. The numbers of the prose are markers of ``docs/datarefs.py``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+DATA = Path(__file__).resolve().parents[1] / "docs" / "data"
+
+
+def _load(name: str) -> dict:
+    return json.loads((DATA / name).read_text())
+
+
+def f3(x: float) -> str:
+    return f"{x:.3f}"
+
+
+def _timing(rows: list[tuple[str, dict]]) -> str:
+    out = ["| per iteration (ms) | median | p95 | p99 | max |", "|---|---|---|---|---|"]
+    for label, s in rows:
+        out.append(
+            f"| {label} | {f3(s['median_ms'])} | {f3(s['p95_ms'])} | {f3(s['p99_ms'])} "
+            f"| {f3(s['max_ms'])} |"
+        )
+    return "\n".join(out)
+
+
+def targets(bm: dict) -> str:
+    out = ["| target | this run | bound | |", "|---|---|---|---|"]
+    for name, t in bm["targets"].items():
+        met = "met" if t["met"] else "**not met**"
+        out.append(f"| {name} | {f3(t['value'])} | {f3(t['bound'])} | {met} |")
+    return "\n".join(out)
+
+
+def mpc(bm: dict) -> str:
+    na, fa, pf = bm["naive"], bm["fast"], bm["prefetch"]
+    rows = [
+        ("naive rebuild + cold solve (`fast=False`), wall", na),
+        ("**fast**, step, wall", fa),
+        ("fast, step, CPU", fa["cpu"]),
+        ("**fast + prefetch**, step, wall", pf),
+        ("fast + prefetch, step, CPU", pf["cpu"]),
+        ("fast + prefetch, idle work per period (not in the step), wall", pf["idle"]),
+    ]
+    q = bm["qpmpc"]
+    if "median_ms" in q:
+        label = f"qpmpc {q['version']} LIPM MPC (reference line, {q['n_variables']} variables"
+        rows.append((label + ", no footsteps), wall", q))
+    return _timing(rows)
+
+
+def random_walks(bm: dict) -> str:
+    rw = bm["random_walks"]
+    return _timing(
+        [
+            ("naive, wall", rw["naive"]),
+            ("**fast**, step, wall", rw["fast"]),
+            ("fast, step, CPU", rw["fast"]["cpu"]),
+            ("**fast + prefetch**, step, wall", rw["prefetch"]),
+            ("fast + prefetch, step, CPU", rw["prefetch"]["cpu"]),
+            ("fast + prefetch, idle work per period, wall", rw["prefetch"]["idle"]),
+        ]
+    )
+
+
+def backends(bm: dict) -> str:
+    ref = bm["backend_reference"]
+    out = [
+        f"| backend | median solve (ms) | largest deviation from {ref} (m) "
+        "| failures | QPs |",
+        "|---|---|---|---|---|",
+    ]
+    for name, r in bm["backends"].items():
+        med = "-" if math.isnan(r["median_ms"]) else f3(r["median_ms"])
+        out.append(f"| {name} | {med} | {r['max_dev']:.1e} | {r['failures']} | {r['n_qps']} |")
+    return "\n".join(out)
+
+
+def memory(mem: dict) -> str:
+    out = [
+        "| | peak RSS | after imports | walk's share | tracemalloc peak |",
+        "|---|---|---|---|---|",
+    ]
+    for path in ("naive", "fast", "prefetch"):
+        r = mem[path]
+        out.append(
+            f"| {path} | {r['peak_rss_mib']:.1f} MiB | {r['rss_after_import_mib']:.1f} MiB | "
+            f"{mem['walk_rss_mib'][path]:.1f} MiB | {r['tracemalloc_peak_mib']:.1f} MiB |"
+        )
+    return "\n".join(out)
+
+
+def horizons(hz: dict) -> str:
+    out = [
+        "| M | M_P | n | fast median | fast p99 | prefetch median | prefetch p99 | prefetch max "
+        "| prefetch CPU p99 | idle median | naive median | naive p99 |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    t = hz["table"]
+    for a, b, c in zip(t["naive"], t["fast"], t["prefetch"], strict=True):
+        out.append(
+            f"| {b['M']} | {b['M_P']} | {b['n_variables']} | {f3(b['median_ms'])} | "
+            f"{f3(b['p99_ms'])} | {f3(c['median_ms'])} | {f3(c['p99_ms'])} | {f3(c['max_ms'])} "
+            f"| {f3(c['cpu']['p99_ms'])} | {f3(c['idle']['median_ms'])} | "
+            f"{f3(a['median_ms'])} | {f3(a['p99_ms'])} |"
+        )
+    return "\n".join(out)
+
+
+def kinds(pr: dict) -> str:
+    out = [
+        "| iteration kind | count | median (ms) | p95 (ms) | share of the time |",
+        "|---|---|---|---|---|",
+    ]
+    for k, r in pr["kinds"].items():
+        out.append(
+            f"| {k} | {r['count']} ({100 * r['share']:.1f} %) | {f3(r['median_ms'])} | "
+            f"{f3(r['p95_ms'])} | {100 * r['time_share']:.1f} % |"
+        )
+    return "\n".join(out)
+
+
+def support_forms(bs: dict) -> str:
+    out = [
+        "| form | point-polygon violations (knots) | max outside (mm) | δp-hull violations "
+        "| min δp-hull margin (mm) | tracking error per segment | worst lateral push (N) "
+        "| worst sagittal push (N) | median MPC (ms) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for form, r in bs.items():
+        w, p = r["report"], r["worst_push_N_recovery_off"]
+        track = ", ".join(f"{v}: {100 * e:.1f} %" for v, e in w["tracking"])
+        out.append(
+            f"| `{form}` | {w['point_polygon_violations']} | "
+            f"{w['point_polygon_max_outside_mm']:.1f} | {w['square_hull_violations']} | "
+            f"{w['min_square_hull_margin_mm']:.1f} | {track} | {p['lateral_-y']:.0f} | "
+            f"{p['sagittal_+x']:.0f} | {w['mpc_median_ms']:.2f} |"
+        )
+    return "\n".join(out)
+
+
+def main() -> None:
+    bm = _load("bench_mpc.json")
+    tables = {
+        "perf_targets.md": targets(bm),
+        "perf_mpc.md": mpc(bm),
+        "perf_random.md": random_walks(bm),
+        "perf_backends.md": backends(bm),
+        "perf_memory.md": memory(_load("bench_memory.json")),
+        "perf_horizon.md": horizons(_load("bench_horizon.json")),
+        "perf_profile.md": kinds(_load("profile_mpc.json")),
+        "perf_profile_prefetch.md": kinds(_load("profile_mpc_prefetch.json")),
+        "support_forms.md": support_forms(_load("bench_support.json")),
+    }
+    for name, text in tables.items():
+        (DATA / name).write_text(text + "\n")
+        print(f"wrote docs/data/{name}")
+
+
+if __name__ == "__main__":
+    main()
