@@ -35,7 +35,10 @@ validation:
 
 exclude_docs: |
   figures/*.md
+  data/*.md
   hooks.py
+  datarefs.py
+  griffe_roles.py
 
 hooks:
   - docs/hooks.py
@@ -57,6 +60,9 @@ plugins:
         python:
           paths: [src]
           options:
+            extensions:
+              - docs/griffe_roles.py:ReSTRoles   # reST roles of the docstrings as links
+            merge_init_into_class: true          # dataclasses: the signature with defaults
             docstring_style: google
             show_source: false
             show_root_heading: true

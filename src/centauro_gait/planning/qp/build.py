@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..heading import HeadingPlan
 from ..params import Params
 from ..phase import GaitPhase
 from .consistency import consistency
@@ -61,7 +62,7 @@ def build_qp(
     v_ref: np.ndarray,
     feet: np.ndarray,
     maps: Maps | None = None,
-    heading=None,
+    heading: HeadingPlan | None = None,
 ) -> QP:
     """Build the whole QP from scratch (the reference implementation).
 
