@@ -18,7 +18,8 @@ measurement. The checker (``--unmarked``, and ``tests/test_docs_numbers.py``) fl
 speed, memory, a percentage or a ratio (``ms``, ``s``, ``µs``, ``min``, ``mm``, ``cm``,
 ``m/s``, ``mm/s``, ``%``, ``×``, ``MiB``, ``MB``, ``GB``, ``kB``). Not flagged:
 
-* numbers inside fenced code blocks and inline code (commands, file contents, code);
+* numbers inside fenced code blocks and inline code (commands, file contents, code), and in
+  the attributes of HTML tags (``width="100%"``);
 * numbers inside ``data-table`` blocks (checked against their file instead);
 * a number carrying a ``data`` marker;
 * a number carrying ``<!-- spec -->``: a specification constant that the page states rather
@@ -76,6 +77,7 @@ MEASURED = re.compile(
     r"(?P<mark>" + _MARK + r")?\s?(?P<unit>" + UNITS + r")(?![\w/])(?P<tail>(?:" + _MARK + r")?)"
 )
 CODE_SPAN = re.compile(r"`[^`]*`")
+HTML_TAG = re.compile(r"<[a-zA-Z][^>]*(?:>|$)")  # attributes of an HTML tag (not comments)
 MISSING = object()
 
 
@@ -223,6 +225,7 @@ def _markers(page: str, lineno: int, line: str, problems: list[Problem], write: 
 
 def _unmarked(page: str, lineno: int, line: str, problems: list[Problem]) -> None:
     prose = CODE_SPAN.sub(lambda m: " " * len(m[0]), line)
+    prose = HTML_TAG.sub(lambda m: " " * len(m[0]), prose)
     for m in MEASURED.finditer(prose):
         if m["mark"] or m["tail"]:
             continue

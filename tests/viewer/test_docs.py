@@ -1,40 +1,39 @@
-"""docs/viewer.md quotes the numbers of docs/data/viewer.json (benchmarks/bench_viewer.py)."""
+"""docs/viewer.md quotes the numbers of docs/data/viewer.json (benchmarks/bench_viewer.py).
+
+The numbers carry ``data`` markers; docs/datarefs.py checks them (as tests/test_docs_numbers.py
+does for every page). Here: the viewer page has them for every figure of the data file, and
+the screenshot is the one the data file describes.
+"""
 
 from __future__ import annotations
 
+import importlib.util
 import json
+import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 DATA = json.loads((ROOT / "docs" / "data" / "viewer.json").read_text())
-PAGE = (ROOT / "docs" / "viewer.md").read_text()
+PAGE = ROOT / "docs" / "viewer.md"
 
 
-def _mb(n: float, digits: int = 1) -> str:
-    return f"{n / 1e6:.{digits}f} MB"
-
-
-def expected_numbers() -> list[str]:
-    """Every number docs/viewer.md quotes, formatted from the data file."""
-    out = [f"| {r['fps']:g} | {r['frames']} | {_mb(r['bytes'])} | {r['seconds']:.0f} s |"
-           for r in DATA["html"]]  # fmt: skip
-    parts = next(r for r in DATA["html"] if r["fps"] == 10)["parts"]
-    out += [
-        f"JavaScript ({_mb(parts['meshcat_js'], 2)})",
-        f"the meshes ({_mb(parts['meshes'], 2)})",
-        f"animation ({_mb(parts['animation'], 2)})",
-        f"footholds\n({_mb(parts['other_commands'], 2)})",
-        f"{_mb(DATA['static_html_meshes_bytes'])} of meshes",
-        f"another {DATA['model_seconds']:.1f} s",
-        f"took {DATA['screenshot']['seconds']:.0f} s",
-        f"each of the {next(r for r in DATA['html'] if r['fps'] == 10)['meshes']} distinct STL",
-    ]
-    return out
+def _datarefs():
+    spec = importlib.util.spec_from_file_location("datarefs", ROOT / "docs" / "datarefs.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules["datarefs"] = mod
+    spec.loader.exec_module(mod)
+    return mod
 
 
 def test_the_page_quotes_the_data_file():
-    missing = [s for s in expected_numbers() if s not in PAGE]
-    assert not missing, f"docs/viewer.md differs from docs/data/viewer.json: {missing}"
+    datarefs = _datarefs()
+    assert datarefs.check_page(PAGE, unmarked=True) == []
+    text = PAGE.read_text()
+    keys = set(datarefs.MARKER.findall(text))
+    wanted = [f"html.{i}.{k}" for i in range(len(DATA["html"])) for k in ("fps", "frames", "bytes")]
+    wanted += ["html.0.parts.meshcat_js", "static_html_meshes_bytes", "screenshot.seconds"]
+    have = {k for _, f, k, _, _ in keys if f == "viewer.json"}
+    assert set(wanted) <= have, set(wanted) - have
 
 
 def test_the_screenshot_is_the_one_described():
@@ -43,4 +42,4 @@ def test_the_screenshot_is_the_one_described():
     img = mpimg.imread(ROOT / DATA["screenshot"]["png"])
     w, h = DATA["screenshot"]["size"]
     assert img.shape[:2] == (h, 2 * w + 8)  # two shots side by side, 8 px apart
-    assert "img/viewer.png" in PAGE
+    assert "img/viewer.png" in PAGE.read_text()
