@@ -60,7 +60,8 @@ EXCLUDED = ("envelope.md", "studies.md", "robustness.md", "lateral.md")
 ALLOW = (
     "50 ms",  # the MPC period Δt of Table 1
     "0.05 s",  # the same
-    "1 ms",  # the IK period (1 kHz) and the issue-20 step bound
+    "1 ms",  # the IK period (1 kHz) and the step bound of the fast path
+    "1 mm",  # the fall detector's ZMP tolerance (walk.safety)
 )
 
 NUM = r"[-−+]?(?:\d[\d,]*)?\.?\d+(?:[eE][-+]?\d+)?%?"
