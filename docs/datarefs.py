@@ -7,7 +7,8 @@ Markers (the contract of every page, see the rules of the project):
   ``docs/data/FILE``. ``KEY`` is a dotted path (an integer part indexes a list, any other part
   is a dict key; ``min``, ``max``, ``len``, ``sum`` of a list of numbers aggregate it); ``FMT``
   a Python format spec (``.3f``, ``.1%``, ``d``, ``.0f``, ``.1e``);
-  the optional ``SCALE`` a float multiplier applied before formatting (``1000`` for m -> mm).
+  a ``KEY`` whose parts hold spaces is written in double quotes; the optional ``SCALE`` a
+  float multiplier applied before formatting (``1000`` for m -> mm).
   With ``FMT`` ``d`` the scaled value is rounded to an integer first.
 * ``<!-- data-table NAME.md -->`` ... ``<!-- /data-table -->``: the lines between must be the
   exact text of ``docs/data/NAME.md`` (trailing blank lines ignored).
@@ -66,7 +67,7 @@ ALLOW = (
 
 NUM = r"[-−+]?(?:\d[\d,]*)?\.?\d+(?:[eE][-+]?\d+)?%?"
 MARKER = re.compile(
-    r"(?P<lit>" + NUM + r")?<!-- data (?P<file>\S+) (?P<key>\S+) (?P<fmt>\S+)"
+    r"(?P<lit>" + NUM + r")?<!-- data (?P<file>\S+) (?P<key>\"[^\"]+\"|\S+) (?P<fmt>\S+)"
     r"(?: (?P<scale>\S+))? -->"
 )
 TABLE_OPEN = re.compile(r"^\s*<!-- data-table (?P<file>\S+) -->\s*$")
@@ -93,8 +94,9 @@ class Problem:
 
 
 def lookup(data: object, key: str) -> object:
-    """``KEY`` (dotted path) of a loaded JSON value, or ``MISSING``."""
-    for part in key.split("."):
+    """``KEY`` (dotted path, or one in double quotes when a part holds spaces) of a loaded
+    JSON value, or ``MISSING``."""
+    for part in key.strip('"').split("."):
         if isinstance(data, list) and part in AGGREGATES and data:
             data = AGGREGATES[part](data)
         elif isinstance(data, dict) and part in data:
