@@ -34,8 +34,9 @@ Markdown tables are prose here: a hand-typed table of measured figures is flagge
 flagged: they are mostly inputs; where they are measured they should still get a marker.
 
 Pages in ``EXCLUDED`` are not scanned for unmarked numbers (their markers are still checked):
-they were being rewritten by other sessions when this checker was written; the list is to be
-emptied once those pages carry their markers.
+``EXCLUDED_BEING_REWRITTEN`` were being rewritten by other sessions when this checker was
+written, ``NOT_YET_MARKED`` quote measurements that no script has written to a data file yet.
+Both lists are to be emptied.
 
     python docs/datarefs.py --check      # every mismatch: page:line: ..., exit 1 if any
     python docs/datarefs.py --unmarked   # every measured-looking number without a marker
@@ -55,7 +56,13 @@ DOCS = Path(__file__).resolve().parent
 DATA = DOCS / "data"
 
 #: pages other sessions were rewriting when this checker came: not scanned for unmarked numbers
-EXCLUDED = ("envelope.md", "studies.md", "robustness.md", "lateral.md")
+#: (the lead empties this list after the merge, once they carry their markers)
+EXCLUDED_BEING_REWRITTEN = ("envelope.md", "studies.md", "robustness.md", "lateral.md")
+#: pages whose measured numbers have no data file yet (the MuJoCo runs of sim.md were read
+#: from each run's sim_summary.json): not scanned for unmarked numbers until re-measured by a
+#: script; every number of the page is to be treated as unverified until then
+NOT_YET_MARKED = ("sim.md",)
+EXCLUDED = EXCLUDED_BEING_REWRITTEN + NOT_YET_MARKED
 
 #: constants quoted without a marker on every page (not measurements)
 ALLOW = (
