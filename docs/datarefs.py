@@ -36,7 +36,7 @@ flagged: they are mostly inputs; where they are measured they should still get a
 Pages in ``EXCLUDED`` are not scanned for unmarked numbers (their markers are still checked):
 ``EXCLUDED_BEING_REWRITTEN`` were being rewritten by other sessions when this checker was
 written, ``NOT_YET_MARKED`` quote measurements that no script has written to a data file yet.
-Both lists are to be emptied.
+Both lists are to be emptied. ``README.md`` is checked for its markers only.
 
     python docs/datarefs.py --check      # every mismatch: page:line: ..., exit 1 if any
     python docs/datarefs.py --unmarked   # every measured-looking number without a marker
@@ -62,7 +62,9 @@ EXCLUDED_BEING_REWRITTEN = ("envelope.md", "studies.md", "robustness.md", "later
 #: from each run's sim_summary.json): not scanned for unmarked numbers until re-measured by a
 #: script; every number of the page is to be treated as unverified until then
 NOT_YET_MARKED = ("sim.md",)
-EXCLUDED = EXCLUDED_BEING_REWRITTEN + NOT_YET_MARKED
+#: checked for its markers (the Quickstart's time and size), not a page of the site
+README = DOCS.parent / "README.md"
+EXCLUDED = EXCLUDED_BEING_REWRITTEN + NOT_YET_MARKED + (README.name,)
 
 #: constants quoted without a marker on every page (not measurements)
 ALLOW = (
@@ -165,7 +167,8 @@ def _fences(lines: list[str]) -> list[bool]:
 
 
 def pages() -> list[Path]:
-    return sorted(DOCS.glob("*.md"))
+    """docs/*.md and the README (whose Quickstart quotes docs/data/quickstart.json)."""
+    return [*sorted(DOCS.glob("*.md")), README]
 
 
 def check_page(path: Path, write: bool = False, unmarked: bool = False) -> list[Problem]:
