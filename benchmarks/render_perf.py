@@ -78,8 +78,7 @@ def random_walks(bm: dict) -> str:
 def backends(bm: dict) -> str:
     ref = bm["backend_reference"]
     out = [
-        f"| backend | median solve (ms) | largest deviation from {ref} (m) "
-        "| failures | QPs |",
+        f"| backend | median solve (ms) | largest deviation from {ref} (m) | failures | QPs |",
         "|---|---|---|---|---|",
     ]
     for name, r in bm["backends"].items():

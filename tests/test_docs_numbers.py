@@ -30,9 +30,7 @@ def test_marked_numbers_and_tables_match_their_data_files(page):
     assert not problems, (
         "\n"
         + "\n".join(map(str, problems))
-        + (
-            "\nrun `python docs/datarefs.py --write` after re-running the script that wrote the file"
-        )
+        + ("\nre-run the script that wrote the file, then `python docs/datarefs.py --write`")
     )
 
 
