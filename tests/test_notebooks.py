@@ -92,3 +92,17 @@ def test_example_script_runs(path, tmp_path):
     )
     assert res.returncode == 0, res.stderr[-3000:]
     assert res.stdout.strip()
+
+
+def test_the_notebooks_extra_installs_what_getting_started_runs():
+    tomllib = pytest.importorskip("tomllib" if sys.version_info >= (3, 11) else "tomli")
+
+    root = Path(__file__).resolve().parents[1]
+    extras = tomllib.loads((root / "pyproject.toml").read_text())["project"][
+        "optional-dependencies"
+    ]
+    names = {req.split(">")[0].split("[")[0].strip() for req in extras["notebooks"]}
+    assert {"jupyterlab", "nbconvert", "ipykernel"} <= names, names
+    page = (root / "docs" / "getting-started.md").read_text()
+    assert 'pip install ".[notebooks]"' in page
+    assert "jupyter lab examples/" in page and "jupyter nbconvert --execute" in page
