@@ -70,11 +70,13 @@ def main() -> int:
                                text=True, env=env).stdout.strip()  # fmt: skip
         out["pip_cache_bytes"] = _du(Path(cache)) if cache and Path(cache).exists() else 0
         out["uptime_before"] = os.popen("uptime").read().strip()
+        out["load_before"] = list(os.getloadavg())
         t_install, res = _sh(f"{act} && {INSTALL}", clone, env)
         if res.returncode != 0:
             raise SystemExit(f"install failed:\n{res.stderr[-3000:]}")
         t_walk, res = _sh(f"{act} && {WALK}", clone, env)
         out["uptime_after"] = os.popen("uptime").read().strip()
+        out["load_after"] = list(os.getloadavg())
         out["walk_exit"] = res.returncode
         out["walk_output_tail"] = res.stdout.strip().split("\n")[-12:]
         out["install_s"], out["walk_s"], out["total_s"] = t_install, t_walk, t_install + t_walk
