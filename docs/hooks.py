@@ -148,7 +148,7 @@ def walk_html(out: Path, env: dict[str, str], fast: bool) -> None:
             scenario = str(Path(tmp) / "short.toml")
             Path(scenario).write_text(SHORT_WALK)
         for args in (
-            ["walk", "--scenario", scenario, "--out", str(run), "--quiet"],
+            ["walk", "--scenario", scenario, "--out", str(run), "--quiet", "--no-plots"],
             ["ik", str(run), "--quiet", "--no-plots"],
             ["view", str(run), "--html", str(out), "--quiet"],
         ):
