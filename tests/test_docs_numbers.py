@@ -120,3 +120,23 @@ def test_checker_flags_unmarked_measured_numbers_only_in_prose(scratch):
         "unmarked number '2.7 cm'",
         "unmarked number '15.8 mm'",
     ]
+
+
+def test_the_params_table_of_the_api_page_has_every_field_and_default(tmp_path):
+    import dataclasses
+
+    from centauro_gait.planning.params import Params
+
+    spec = importlib.util.spec_from_file_location("docs_hooks", ROOT / "docs" / "hooks.py")
+    hooks = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(hooks)
+    out = tmp_path / "params.md"
+    hooks.params_table(out)
+    rows = {r.split("|")[1].strip(" `"): r for r in out.read_text().splitlines()[2:]}
+    for f in dataclasses.fields(Params):
+        assert f.name in rows, f.name
+        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+        assert f"`{default!r}`" in rows[f.name]
+        assert rows[f.name].rstrip(" |").split("|")[-1].strip(), f"{f.name}: no description"
+    assert ":data:" not in out.read_text() and ":mod:" not in out.read_text()
+    assert '--8<-- "figures/params.md"' in (ROOT / "docs" / "api.md").read_text()
