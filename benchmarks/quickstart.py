@@ -69,6 +69,7 @@ def main() -> int:
         cache = subprocess.run(["bash", "-c", f"{act} && pip cache dir"], capture_output=True,
                                text=True, env=env).stdout.strip()  # fmt: skip
         out["pip_cache_bytes"] = _du(Path(cache)) if cache and Path(cache).exists() else 0
+        out["pip_find_links"] = bool(env.get("PIP_FIND_LINKS"))  # wheels from a local folder
         out["uptime_before"] = os.popen("uptime").read().strip()
         out["load_before"] = list(os.getloadavg())
         t_install, res = _sh(f"{act} && {INSTALL}", clone, env)

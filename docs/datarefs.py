@@ -4,11 +4,12 @@ Markers (the contract of every page, see the rules of the project):
 
 * ``0.591<!-- data bench_mpc.json fast.median_ms .3f -->``: the literal right before the
   comment must equal ``format(value * SCALE, FMT)`` where ``value`` is the ``KEY`` of
-  ``docs/data/FILE``. ``KEY`` is a dotted path (an integer part indexes a list, any other part
-  is a dict key; ``min``, ``max``, ``len``, ``sum`` of a list of numbers aggregate it); ``FMT``
-  a Python format spec (``.3f``, ``.1%``, ``d``, ``.0f``, ``.1e``);
-  a ``KEY`` whose parts hold spaces is written in double quotes; the optional ``SCALE`` a
-  float multiplier applied before formatting (``1000`` for m -> mm).
+  ``docs/data/FILE``. ``KEY`` is a dotted path: an integer part indexes a list, any other
+  part is a dict key (the longest match when keys hold dots: ``files.joints.npz``), and
+  ``min``, ``max``, ``len``, ``sum`` aggregate a list of numbers; a ``KEY`` whose parts hold
+  spaces is written in double quotes. ``FMT`` is a Python format spec (``.3f``, ``.1%``,
+  ``d``, ``.0f``, ``.1e``); the optional ``SCALE`` a float multiplier applied before
+  formatting (``1000`` for m -> mm).
   With ``FMT`` ``d`` the scaled value is rounded to an integer first.
 * ``<!-- data-table NAME.md -->`` ... ``<!-- /data-table -->``: the lines between must be the
   exact text of ``docs/data/NAME.md`` (trailing blank lines ignored).
@@ -105,11 +106,20 @@ class Problem:
 def lookup(data: object, key: str) -> object:
     """``KEY`` (dotted path, or one in double quotes when a part holds spaces) of a loaded
     JSON value, or ``MISSING``."""
-    for part in key.strip('"').split("."):
-        if isinstance(data, list) and part in AGGREGATES and data:
+    parts = key.strip('"').split(".")
+    while parts:
+        part = parts.pop(0)
+        if isinstance(data, dict):
+            # a dict key may hold dots ("joints.npz"): the longest join of the next parts
+            for n in range(len(parts), -1, -1):
+                joined = ".".join([part, *parts[:n]])
+                if joined in data:
+                    data, parts = data[joined], parts[n:]
+                    break
+            else:
+                return MISSING
+        elif isinstance(data, list) and part in AGGREGATES and data:
             data = AGGREGATES[part](data)
-        elif isinstance(data, dict) and part in data:
-            data = data[part]
         elif isinstance(data, list) and re.fullmatch(r"-?\d+", part):
             i = int(part)
             if not -len(data) <= i < len(data):
