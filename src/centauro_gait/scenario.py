@@ -38,11 +38,10 @@ the file, the table and key, and what is allowed):
   not be ordered;
 - segments and waypoints exclude each other (one of the two is required);
 - unknown keys are refused with a "did you mean" for a near miss and the allowed ones (for
-  ``[params]``, whose fields are many, the list only when some unknown key has no near miss).
+  ``[params]`` the list only when some unknown key has no near miss).
 
-:func:`load_scenario` puts the file's path in front of every message, and the line of the
-key or table it names (``FILE: line N: ...``); a TOML syntax error keeps the line and column
-of :mod:`tomllib`.
+:func:`load_scenario` prefixes every message with ``FILE: line N:`` (the key or table it names);
+a TOML syntax error keeps :mod:`tomllib`'s line and column.
 """
 
 from __future__ import annotations
@@ -165,8 +164,7 @@ def _check_keys(table: dict, allowed: set[str], where: str) -> None:
 
 def _unknown_params(unknown: set[str]) -> str:
     """:func:`unknown_keys` for ``[params]``; the list of all fields only if a key has no guess."""
-    allowed = Params.field_names()
-    msg = unknown_keys(unknown, allowed, "[params]")
+    allowed, msg = Params.field_names(), unknown_keys(unknown, Params.field_names(), "[params]")
     if all(difflib.get_close_matches(str(k), allowed, n=1, cutoff=0.6) for k in unknown):
         msg = msg.split("; allowed: ")[0] + f"; allowed: the {len(allowed)} fields of Params"
     return msg
@@ -406,12 +404,9 @@ _HEADER = re.compile(r"^\s*\[\[?\s*([\w.-]+)\s*\]\]?")
 
 
 def _line_of(text: str, message: str) -> int | None:
-    """The 1-based line of ``text`` holding what a validation ``message`` names, or None.
-
-    The table named by the message (``segment[2]``: the third ``[[segment]]``; ``[params]``,
-    ``[follower]``; else the top level), then in it the first key the message names (quoted
-    names first) assigned as ``key = ...``; else the table's header line.
-    """
+    """1-based line of ``text`` with what ``message`` names: in the table it names (``segment[2]``
+    the third ``[[segment]]``, ``[params]``; else the top level) the first ``key = ...`` of a
+    name in the message (quoted ones first), else the table's header; None if not found."""
     lines = text.split("\n")
     headers = [(i, m[1]) for i, ln in enumerate(lines) if (m := _HEADER.match(ln))]
     item, table = _ARRAY_ITEM.search(message), None
