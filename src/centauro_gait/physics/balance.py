@@ -118,6 +118,19 @@ class WbidParams:
             raise ParameterError(f"wbid.f_max_ratio must be > 0, got {self.f_max_ratio!r}")
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of two (n, 3) arrays (np.cross's axis handling costs more than
+    the product itself at this size)."""
+    return np.stack(
+        (
+            a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
+            a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0],
+        ),
+        axis=1,
+    )
+
+
 @dataclass
 class WbidInput:
     """What :meth:`WholeBodyID.control` needs at one control step: measured state + reference.
@@ -265,18 +278,23 @@ class WholeBodyID:
         )
         # stance wheels: the rim point at the ground (a point of the wheel body), so that the
         # constraint is rolling-aware; swing wheels: the ground point contact_i (ankle)
-        Jr, vr, dr = [], np.zeros((4, 3)), np.zeros((4, 3))
+        Jr = []
+        Rw = np.empty((4, 3, 3))
+        r = np.empty((4, 3))
+        vl, wl, a_l, a_w = (np.empty((4, 3)) for _ in range(4))
         for j, jid in enumerate(self.wheel_joints):
-            Rw = data.oMi[jid].rotation
-            r = pos[j] - data.oMi[jid].translation
+            Rw[j] = data.oMi[jid].rotation
+            r[j] = pos[j] - data.oMi[jid].translation
             Jw = pin.getJointJacobian(model, data, jid, lwa)
-            Jr.append(Jw[:3] - pin.skew(r) @ Jw[3:])
-            vl, wl = data.v[jid].linear, data.v[jid].angular
-            om = Rw @ wl
-            a_c = Rw @ (data.a[jid].linear + np.cross(wl, vl))
-            al = Rw @ data.a[jid].angular
-            vr[j] = Rw @ vl + np.cross(om, r)
-            dr[j] = a_c + np.cross(al, r) + np.cross(om, np.cross(om, r))
+            Jr.append(Jw[:3] - pin.skew(r[j]) @ Jw[3:])
+            vl[j], wl[j] = data.v[jid].linear, data.v[jid].angular
+            a_l[j], a_w[j] = data.a[jid].linear, data.a[jid].angular
+        # the four wheels at once (np.cross on 3-vectors one by one was a third of the tick)
+        om = np.einsum("jab,jb->ja", Rw, wl)
+        a_c = np.einsum("jab,jb->ja", Rw, a_l + _cross(wl, vl))
+        al = np.einsum("jab,jb->ja", Rw, a_w)
+        vr = np.einsum("jab,jb->ja", Rw, vl) + _cross(om, r)
+        dr = a_c + _cross(al, r) + _cross(om, _cross(om, r))
         return _Kinematics(M, h, Jcom, com, vcom, com_drift, R, J, pos, vel, drift, Jr, vr, dr)
 
     def _task_cost(self, inp: WbidInput, kin: _Kinematics) -> tuple[np.ndarray, np.ndarray]:
