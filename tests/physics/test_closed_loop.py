@@ -240,30 +240,51 @@ def test_report_closed_loop_commands_are_continuous(report_dir):
     assert acc.max() <= JOINT_ACC_BOUND
 
 
-@pytest.fixture(scope="module")
-def pushed(tmp_path_factory):
+def _push_instant(report_dir, kind: str) -> float:
+    """The gait instant of the undisturbed closed-loop walk after 8 s (its stance flags in
+    joints.npz, 1 ms): ``"four-stance"`` 0.1 s before the first lift-off, ``"lift-off"``
+    0.05 s after it, ``"mid-swing"`` the middle of that swing."""
+    J = read_joints(report_dir[0])
+    st = J.stance.astype(bool)
+    t = J.t
+    lift = [np.flatnonzero(st[:-1, j] & ~st[1:, j]) + 1 for j in range(4)]
+    after = [(t[k[t[k] > 8.0][0]], j) for j, k in enumerate(lift) if np.any(t[k] > 8.0)]
+    t_lo, j = min(after)
+    i_lo = int(np.searchsorted(t, t_lo))
+    i_td = i_lo + int(np.argmax(st[i_lo:, j]))
+    return {
+        "four-stance": t_lo - 0.1,
+        "lift-off": t_lo + 0.05,
+        "mid-swing": 0.5 * (t_lo + t[i_td]),
+    }[kind]
+
+
+@pytest.fixture(scope="module", params=["four-stance", "lift-off", "mid-swing"])
+def pushed(request, tmp_path_factory, report_dir):
     """The first 11 s of the closed-loop ``report`` (4 cm) with the report's push (60 N, 0.3 s,
-    −y) starting at the four-stance instant 8.25 s, unknown to the planner and the controllers."""
-    d = tmp_path_factory.mktemp("push-physics")
+    −y) at a gait instant of the undisturbed run, unknown to the planner and the controllers."""
+    start = round(_push_instant(report_dir, request.param), 3)
+    d = tmp_path_factory.mktemp(f"push-physics-{request.param}")
     toml = d / "push.toml"
     toml.write_text(
         "duration = 11.0\n[params]\nzmp_margin = 0.04\n"
         "[[segment]]\nstart = 0.0\nv = [0.0, 0.0]\n[[segment]]\nstart = 3.0\nv = [0.1, 0.0]\n"
-        "[[push]]\nstart = 8.25\nduration = 0.3\nforce = [0.0, -60.0]\n"
+        f"[[push]]\nstart = {start}\nduration = 0.3\nforce = [0.0, -60.0]\n"
     )
     out = d / "run"
-    return out, _walk_physics(out, str(toml)), Push(8.25, 0.3, (0.0, -60.0))
+    return out, _walk_physics(out, str(toml)), Push(start, 0.3, (0.0, -60.0)), request.param
 
 
 @pytest.mark.scenario
 def test_unknown_push_survived_and_footsteps_adapt(pushed, report_dir):
-    out, rc, push = pushed
+    out, rc, push, kind = pushed
     S, J = read_sim(out), read_joints(out)
     summ = read_sim_summary(out)
     assert rc == 0 and not summ["falls"]
     assert summ["closed_loop"]["pushes_known_to_controller"] is False
     i = int(round(push.start / 0.001))
-    assert J.stance[i].all()  # the push starts in four-stance
+    n_stance = int(J.stance[i].sum())
+    assert n_stance == (4 if kind == "four-stance" else 3), (kind, J.stance[i])
     tilt = _tilt(S.base_quat, J.q[: len(S.t), 3:7]).max()
     assert tilt < TILT_MAX and S.t[-1] >= 11.0 - 2e-3
     landed = [

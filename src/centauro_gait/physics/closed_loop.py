@@ -74,6 +74,7 @@ from .balance import WbidInput, WholeBodyID
 from .loop import ContactProbe, Recording, apply_push, fall_reason
 from .mjcf import build_model, import_mujoco
 from .motion import PlannedMotion
+from .observers import drift_update
 from .params import SimParams
 from .records import ClosedLoopResult, JointRecord, empty_reference
 
@@ -105,7 +106,7 @@ class ClosedLoop:
             )
         self.N = int(np.floor(scenario.duration / self.tick + 1e-9))
         self.mpc = make_planner(planner, params, solver)
-        ikp = replace(ik_params if ik_params is not None else IKParams(), dt=self.tick)
+        ikp = replace(ik_params if ik_params is not None else closed_loop_ik(), dt=self.tick)
         L, W, h = params.stance_length, params.stance_width, params.h
         q0, posture, _ = initial_posture(robot, L, W, h, com_xy=(0.0, 0.0), params=ikp)
         self.ik = WholeBodyIK(robot, ikp, posture)
@@ -142,6 +143,7 @@ class ClosedLoop:
         self.qp_size = (0, 0, 0)
         self.bias = np.zeros(2)  # integral of the CoM error to the plan / com_integral (m)
         self.acc_offset = np.zeros(2)  # low-passed (measured - QP) wheel forces / m (m/s²)
+        self.drift = np.zeros(2)  # integral estimate of the acceleration the plan misses (m/s²)
         self.rng = np.random.default_rng(sim.noise_seed)
         self.n_delay = int(round(sim.delay / self.tick))
         self.n_buf = self.n_delay + 1  # ring buffer of the sensed states
@@ -201,11 +203,20 @@ class ClosedLoop:
             k = self.tick / self.sim.force_observer
             self.acc_offset += k * (df / self.sm.mass - self.acc_offset)
 
+    def observe_drift(self, dc: np.ndarray, dc_planned: np.ndarray) -> None:
+        """The drift observer (:func:`drift_update`) at an MPC step: ``dc`` the measured planar
+        CoM velocity, ``dc_planned`` the one the running plan predicted for now."""
+        self.drift = drift_update(
+            self.drift, dc, dc_planned, self.sim.drift_observer, self.sim.drift_max
+        )
+
     # ------------------------------------------------------------------------ steps
     def mpc_step(self, i: int) -> dict | None:
         """Plan from the measured state at tick i; a ``fall`` entry if no plan was found."""
         t = i * self.tick
         x = self.measured_state(i)
+        if i > 0 and self.sim.drift_observer > 0:
+            self.observe_drift(x[2:4], self.refs.com_vel_planned(t))
         v = self.scenario.v_ref(t)
         t0 = time.perf_counter()
         try:
@@ -246,7 +257,7 @@ class ClosedLoop:
             r.plan_com[2],
         )
         ref.com[i, :2] -= self.bias
-        ref.ddcom[i, :2] -= self.acc_offset
+        ref.ddcom[i, :2] += self.drift - self.acc_offset
         ref.feet[i], ref.dfeet[i], ref.ddfeet[i] = r.feet + self.dz, r.dfeet, r.ddfeet
         vp = self.v_prev if i > 0 else v
         vbar = 0.5 * (vp + v)
@@ -369,12 +380,23 @@ class ClosedLoop:
 
 def closed_loop_params(**changes) -> SimParams:
     """The default :class:`SimParams` of the closed loop: pushes unknown to the balance
-    controller (``wbid.known_push = False``) and its CoM task weight ``w_com`` 1000 instead of
+    controller (``wbid.known_push = False``), its CoM task weight ``w_com`` 1000 instead of
     100: the re-planning MPC owns the CoM motion and the controller must realise it closely
     (measured on the first 7.5 s of ``report``: lateral CoM velocity error per MPC step during a
-    swing 5-6 mm/s with 100, 1-2 mm/s with 1000). ``changes``: other SimParams fields."""
+    swing 5-6 mm/s with 100, 1-2 mm/s with 1000), and the drift observer on
+    (``drift_observer`` 0.5 s, ``drift_max`` 0.2 m/s², :func:`~.observers.drift_update`).
+    ``changes``: other SimParams fields."""
     wbid = replace(SimParams().wbid, known_push=False, w_com=1000.0)
-    return SimParams(**{"wbid": wbid, **changes})
+    return SimParams(**{"wbid": wbid, "drift_observer": 0.5, "drift_max": 0.2, **changes})
+
+
+def closed_loop_ik(**changes) -> IKParams:
+    """The default :class:`IKParams` of the closed loop: the waist-orientation weight
+    ``w_waist`` 1 instead of the report's low 0.05 (which lets "natural rotations" of the base
+    arise, D2.6 Section 5): the base pitched by up to 16° on ``report`` in closed loop, whose
+    angular momentum the cart-table model of the MPC does not see (9° with 1).
+    ``changes``: other IKParams fields."""
+    return IKParams(**{"w_waist": 1.0, **changes})
 
 
 def run_closed_loop(
@@ -399,7 +421,8 @@ def run_closed_loop(
         solver: The planner's QP backend.
         robot: The loaded model (default :func:`load_robot`).
         progress: Show a progress bar.
-        ik_params: IK gains and weights (its ``dt`` is the control period).
+        ik_params: IK gains and weights (its ``dt`` is the control period; default
+            :func:`closed_loop_ik`).
         lift_height: Swing apex (m).
     """
     from threadpoolctl import threadpool_limits

@@ -71,6 +71,12 @@ class SimParams:
         force_observer: Closed loop: time constant (s) of the low-pass estimate of the
             contact-model mismatch (measured minus planned horizontal wheel forces, divided
             by m) subtracted from the controller's CoM acceleration reference; 0 disables it.
+        drift_observer: Closed loop: time constant (s) of the integral estimate of the CoM
+            acceleration the plan misses (from the measured CoM velocity minus the one the
+            previous plan predicted, every MPC step), added to the controller's CoM acceleration
+            reference; 0 disables it.
+        drift_max: Closed loop: bound (m/s², per axis) of that estimate, so that a push, which
+            the planner must answer with its footsteps, is not absorbed by it.
         noise_pos, noise_vel: Closed loop, realism (off by default): standard deviation of the
             Gaussian noise on the measured base position and CoM (m) and on the base linear
             velocity and CoM velocity (m/s) the controllers and the MPC get, drawn every tick.
@@ -109,6 +115,8 @@ class SimParams:
     acc_window: float = 0.01
     com_integral: float = 0.5
     force_observer: float = 0.1
+    drift_observer: float = 0.0
+    drift_max: float = 0.1
     noise_pos: float = 0.0
     noise_vel: float = 0.0
     delay: float = 0.0
@@ -153,6 +161,8 @@ class SimParams:
                 "contact_threshold",
                 "com_integral",
                 "force_observer",
+                "drift_observer",
+                "drift_max",
                 "noise_pos",
                 "noise_vel",
                 "delay",

@@ -162,6 +162,10 @@ class OnlineReferences:
         """(2,) planar CoM acceleration of the reference at t (s) (the running plan's)."""
         return self._com_xy(t, blended=False)[2]
 
+    def com_vel_planned(self, t: float) -> np.ndarray:
+        """(2,) planar CoM velocity of the running plan at t (s)."""
+        return self._com_xy(t, blended=False)[1]
+
     def new_plan(self, t: float, plan: Plan) -> None:
         """Take the plan made at time t (s) from the measured state (knot 0 of ``plan``)."""
         old = self._com_xy(t)
