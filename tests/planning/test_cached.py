@@ -262,26 +262,39 @@ def test_warm_start_does_not_change_the_solution():
     assert np.median(it_warm) < 0.5 * np.median(it_cold), (np.median(it_warm), np.median(it_cold))
 
 
-@pytest.mark.parametrize("walk", ["mixed", "report"])
+def _quick() -> Scenario:
+    """Fast enough that the stride is shortened (``stride_mode="speed"``)."""
+    segs = (Segment(0.0, (0.0, 0.0)), Segment(1.0, (0.19, 0.0)))
+    return Scenario("quick", 12.0, segs, (), {})
+
+
+@pytest.mark.parametrize("walk", ["mixed", "report", "quick"])
 @pytest.mark.parametrize("source", ["cache", "builder"])
 def test_phase_cache_and_builder_equal_the_oracle(source, walk):
     """Cached and built phases equal the loop oracle field by field (rest, start, turn, stop;
     ``report``: forward, lateral, then backward with forward swings still in the window of
     considered slots, where the designation weights depend on slots the canonical values
-    drop)."""
-    sc = _scenario(duration=18.0, push=False) if walk == "mixed" else load_scenario("report")
+    drop; ``quick``: shortened slots, whose lags grow at every shortened slot)."""
+    if walk == "quick":
+        sc = _quick()
+    else:
+        sc = _scenario(duration=18.0, push=False) if walk == "mixed" else load_scenario("report")
     p = sc.make_params()
     mpc = WalkingMPC(p, fast=walk == "report")
     cache = PhaseCache()
     A, B = discretize(p.dt)
     x = np.zeros(6)
+    missed = []  # times of the cache's misses
     for k in range(int(sc.duration / p.dt)):
         v = np.asarray(sc.v_ref(k * p.dt), dtype=float)
         mpc._freeze_touchdowns()
         mpc.gait.update(mpc.t, v)
         want = oracle_phase(mpc.gait, mpc.t, v)
         if source == "cache":
+            n_miss = cache.misses
             got, _, _ = cache.build(mpc.gait, mpc.t, v)
+            if cache.misses > n_miss:
+                missed.append(mpc.t)
         else:
             got = build_phase(mpc.gait, mpc.t, v)
         for f in dataclasses.fields(want):
@@ -302,6 +315,8 @@ def test_phase_cache_and_builder_equal_the_oracle(source, walk):
         x = A @ x + B @ mpc.step(x, v).jerk[0]
     if source == "cache":
         assert cache.hits > 0 and cache.misses > 0
+        if walk == "quick":  # once the window of slots holds only shortened ones, every hit
+            assert max(missed) < 9.0, missed[-5:]
 
 
 def test_fast_path_fails_where_the_reference_fails():

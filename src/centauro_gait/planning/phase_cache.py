@@ -3,9 +3,11 @@
 A :class:`~centauro_gait.planning.gait.GaitPhase` is a function of the slot values around ``t0``
 (``vals``, from the first considered slot ``s0``) and of ``t0`` itself. Everything but the
 absolute times is invariant under a shift of whole slots: a phase at ``t0`` with slots
-``vals`` from ``s0`` is the phase at ``t0' = t0 + (s0' - s0) T/4`` with the same ``vals`` from
-``s0'``, times shifted by ``(s0' - s0) T/4``. So a phase is built once (by ``build_phase``, the
-reference) per key ``(vals, t0 - s0 T/4)`` and re-stamped with the new times afterwards.
+``vals`` from ``s0`` is the phase at ``t0' = t0 + (τ(s0') - τ(s0))`` with the same ``vals``
+from ``s0'`` (τ(s) the start of slot s: s T/4 less the lag of the shortened slots before it,
+counted relative to slot s0: :func:`relative_values`), times shifted by ``τ(s0') - τ(s0)``. So a
+phase is built once (by ``build_phase``, the reference) per key ``(vals, t0 - τ(s0))`` and
+re-stamped with the new times afterwards.
 
 The slot values themselves come from :meth:`CrawlGait.swings`, whose prediction of undecided
 slots costs ~0.2 ms (a numpy ``leg_sequence`` per predicted slot). They are a pure function of
@@ -23,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .gait import REST, CrawlGait, Swing, slot_base, slot_swings
+from .gait import REST, CrawlGait, Swing, slot_base, slot_swings, slot_timing, slot_value
 from .phase import GaitPhase, phase_from_slots
 
 #: Slots considered before the current one (``CrawlGait.predict``'s ``back``).
@@ -33,9 +35,28 @@ _BACK = 8
 @dataclass(frozen=True)
 class _Template:
     phase: GaitPhase
-    s0: int
+    start0: float  # start time (s) of the template's first considered slot
     structure: tuple
     uid: int
+
+
+def relative_values(vals: tuple[int, ...]) -> tuple[tuple[int, ...], int]:
+    """(``vals`` with every slot's lag counted from the first slot's, that lag in Δt).
+
+    A shortened slot makes every later slot start earlier: its value carries that lag
+    (:func:`~.gait.slot_timing`), which grows by the shortening at every shortened slot. The
+    phase depends on the lags only through the slot times relative to the first slot's start,
+    so the relative values (and the offset of ``t0`` from that start) are the key, not the
+    absolute lags, which never repeat while the stride is shortened (fast walks and turns).
+    """
+    lag0 = slot_timing(vals[0])[1]
+    if lag0 == 0:
+        return vals, 0
+    rel = []
+    for v in vals:
+        short, lag = slot_timing(v)
+        rel.append(slot_value(slot_base(v), short, lag - lag0))
+    return tuple(rel), lag0
 
 
 def structure_key(phase: GaitPhase) -> tuple:
@@ -143,9 +164,16 @@ class PhaseCache:
             s0, vals, canon = last[1], last[2], last[3]
         else:
             s0, vals = self.slot_values(gait, t0, v_ref)
-            canon = (canonical_values(vals, s_t - s0), adjacent_legs(vals))
+            rel, lag0 = relative_values(vals)
+            canon = (
+                canonical_values(rel, s_t - s0),
+                adjacent_legs(rel),
+                s0 * p.slot_time - lag0 * p.dt,
+            )
             self._last_slots = (inputs, s0, vals, canon)
-        offset = int(round((t0 - s0 * p.slot_time) * 1e9))
+        start0 = canon[2]
+        canon = canon[:2]
+        offset = int(round((t0 - start0) * 1e9))
         key = (canon, offset, partition)
         tpl = self._phases.get(key)
         if tpl is None:
@@ -154,13 +182,13 @@ class PhaseCache:
             for arr in (phase.stance, phase.foothold, phase.weight, phase.walking):
                 arr.flags.writeable = False
             self._uid += 1
-            tpl = _Template(phase, s0, structure_key(phase), self._uid)
+            tpl = _Template(phase, start0, structure_key(phase), self._uid)
             self._put(self._phases, key, tpl)
             return phase, tpl.structure, tpl.uid
         self.hits += 1
         self._phases.move_to_end(key)
         ref = tpl.phase
-        shift = (s0 - tpl.s0) * p.slot_time
+        shift = start0 - tpl.start0
         swings = self._swings.get((s0, vals))
         if swings is None:  # the same for every iteration of a slot
             swings = slot_swings(p, s0, vals)
