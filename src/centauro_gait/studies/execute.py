@@ -1,6 +1,7 @@
 """Run a study on Dask: an embedded LocalCluster, or an existing cluster by its address.
 
-:func:`run_study` submits one task per walk (walks studies) or the dependent probe tasks of
+:func:`run_study` submits one task per walk (walks studies; physics studies: one closed-loop
+MuJoCo walk per task, :func:`.physics.physics_row`) or the dependent probe tasks of
 every push search (push studies, :func:`.tasks.push_probe`: the tasks of round r take the
 results of rounds < r as arguments, so the scheduler runs a round once the previous one is
 done), collects the rows as they complete, shows a progress bar on stderr and writes the
@@ -28,6 +29,7 @@ from pathlib import Path
 
 from ..exceptions import ParameterError, RunFileError, ScenarioError
 from . import table as tbl
+from .physics import physics_row
 from .study import Study
 from .tasks import ProbeResult, Search, WalkSpec, case_spec, push_probe, walk_row
 
@@ -98,7 +100,7 @@ def run_study(
         writer = tbl.TableWriter(path, tbl.metadata(study, __version__), old)
         with _client(client, scheduler, workers) as cl:
             n_workers = len(cl.scheduler_info()["workers"])
-            if study.kind == "walks":
+            if study.kind != "push":
                 futures = _submit_walks(cl, study, writer.keys, retries)
             else:
                 futures = _submit_push(cl, study, old, retries)
@@ -121,8 +123,8 @@ def _existing(path: Path, study: Study, resume: bool) -> list[dict]:
             f"holds the rows of another study ({meta.get('study_name')!r}, sha256 "
             f"{meta.get('study_sha256', '?')[:12]}); resume it with the same study file",
         )
-    if study.kind == "walks":
-        keys = {case_spec(c).key for c in study.cases}
+    if study.kind != "push":
+        keys = {case_spec(c, study.kind).key for c in study.cases}
         foreign = [r["key"] for r in rows if r["key"] not in keys]
         if foreign:
             raise RunFileError(path, f"{len(foreign)} row(s) not of this study, e.g. {foreign[0]}")
@@ -170,11 +172,12 @@ def _check_unique(keys: list[str], what: list[str], study: Study) -> None:
 
 
 def _submit_walks(cl, study: Study, done: set[str], retries: int) -> list:
-    specs: list[WalkSpec] = [case_spec(c) for c in study.cases]
+    specs: list[WalkSpec] = [case_spec(c, study.kind) for c in study.cases]
     _check_unique([s.key for s in specs], [f"case {s.index}" for s in specs], study)
     token = uuid.uuid4().hex[:8]
+    task, prefix = (physics_row, "physics") if study.kind == "physics" else (walk_row, "walk")
     return [
-        cl.submit(walk_row, s, key=f"walk-{s.key}-{token}", retries=retries)
+        cl.submit(task, s, key=f"{prefix}-{s.key}-{token}", retries=retries)
         for s in specs
         if s.key not in done
     ]

@@ -4,7 +4,8 @@
 
     [study]
     name = "smoke"                 # optional (default: the file's stem)
-    kind = "walks"                 # "walks": one row per walk; "push": largest survivable push
+    kind = "walks"                 # "walks": one row per walk; "push": largest survivable push;
+                                   # "physics": one row per closed-loop walk in MuJoCo
     seed = 1                       # seed of the random draws (numpy default_rng)
     scenario = "report"            # a built-in base scenario, or the [scenario] table below
 
@@ -22,7 +23,8 @@
     n = 5
     vx = {uniform = [0.0, 0.15]}
 
-    [push]                         # walks: the defaults of one push added to every walk;
+    [push]                         # walks, physics: one push added to every walk (physics:
+                                   # acting in the simulation only, unknown to the planner);
     start = 2.0                    # push: the search (see PushSearch)
     duration = 0.3
     magnitude = 60.0
@@ -64,7 +66,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-Kind = Literal["walks", "push"]
+Kind = Literal["walks", "push", "physics"]
 KINDS: tuple[str, ...] = get_args(Kind)
 TOP_KEYS = ("study", "scenario", "grid", "random", "push", "figures")
 STUDY_KEYS = ("name", "kind", "seed", "scenario")
@@ -235,16 +237,18 @@ def study_from_text(text: str, source: str = "<text>", default_name: str = "stud
         _check_probes(cases, search)
     figures = _table(data, "figures")
     _keys(figures, ("heatmap",), "[figures]")
-    _check_figures(figures, cases)
+    _check_figures(figures, cases, kind)
     return Study(name, kind, text, source, cases, search, figures, seed)
 
 
-def _check_figures(figures: dict, cases: tuple[Case, ...]) -> None:
+def _check_figures(figures: dict, cases: tuple[Case, ...], kind: str) -> None:
     """The heat maps name columns the table will have (checked before any walk)."""
     from .figures import heatmap_specs
-    from .table import SCHEMA
+    from .table import PHYSICS_SCHEMA, SCHEMA
 
     columns = set(SCHEMA.names) | {n for c in cases for n in c.values if n.startswith("params.")}
+    if kind == "physics":
+        columns |= set(PHYSICS_SCHEMA.names)
     for spec in heatmap_specs(figures):
         for axis, name in spec.items():
             if name not in columns:

@@ -12,7 +12,9 @@ study, typed by pyarrow from their values):
   ``t_end`` (s, last knot walked), ``knots``, ``tracking_error`` (m/s, worst segment),
   ``tracking_rel_error``, ``min_zmp_margin_square_hull``, ``min_zmp_margin_point_polygon`` (m),
   ``mpc_time_median_ms``, ``mpc_time_max_ms``, ``recovered_knots``, ``clipped_segments``;
-- the run: ``wall_s`` (s), ``started`` (Unix time, s), ``worker`` (host:pid).
+- the run: ``wall_s`` (s), ``started`` (Unix time, s), ``worker`` (host:pid);
+- ``physics`` studies only: the figures of the simulation (:data:`PHYSICS_SCHEMA`, described
+  in :data:`.physics.PHYSICS_FIGURES`).
 
 File metadata: ``format_version`` (:data:`FORMAT_VERSION`), ``study`` (the study file's
 text), ``study_sha256``, ``study_name``, ``kind``, ``library_version``.
@@ -76,8 +78,38 @@ SCHEMA = pa.schema(
         ("worker", pa.string()),
     ]
 )
+#: The columns of the simulation in the table of a ``physics`` study (after :data:`SCHEMA`;
+#: their meaning and units: :data:`.physics.PHYSICS_FIGURES`).
+PHYSICS_SCHEMA = pa.schema(
+    [
+        ("sim_fell", pa.bool_()),
+        ("sim_time", pa.float64()),
+        ("base_height_drop_max", pa.float64()),
+        ("tilt_max_deg", pa.float64()),
+        ("tilt_error_max_deg", pa.float64()),
+        ("slip_max", pa.float64()),
+        ("sliding_max", pa.float64()),
+        ("com_err_max", pa.float64()),
+        ("com_err_rms", pa.float64()),
+        ("cop_margin_min", pa.float64()),
+        ("tick_median_ms", pa.float64()),
+        ("tick_p99_ms", pa.float64()),
+        ("mpc_step_median_ms", pa.float64()),
+        ("wall_per_simulated", pa.float64()),
+    ]
+)
 #: Columns that measure the run, not the walk (wall-clock): excluded when rows are compared.
-RUN_COLUMNS = ("wall_s", "started", "worker", "mpc_time_median_ms", "mpc_time_max_ms")
+RUN_COLUMNS = (
+    "wall_s",
+    "started",
+    "worker",
+    "mpc_time_median_ms",
+    "mpc_time_max_ms",
+    "tick_median_ms",
+    "tick_p99_ms",
+    "mpc_step_median_ms",
+    "wall_per_simulated",
+)
 
 
 def table_path(out: Path | str) -> Path:
@@ -101,7 +133,8 @@ def to_table(rows: list[dict[str, Any]], meta: dict[str, str]) -> pa.Table:
     study's order (case, then search, round, probe), whatever order they completed in."""
     rows = sorted(rows, key=row_order)
     extra = sorted({k for r in rows for k in r if k.startswith("params.")})
-    cols = {f.name: pa.array([r.get(f.name) for r in rows], type=f.type) for f in SCHEMA}
+    fields = list(SCHEMA) + (list(PHYSICS_SCHEMA) if meta.get("kind") == "physics" else [])
+    cols = {f.name: pa.array([r.get(f.name) for r in rows], type=f.type) for f in fields}
     for name in extra:
         values = [r.get(name) for r in rows]
         cols[name] = pa.array(_uniform(values))
@@ -155,7 +188,8 @@ def read_table(path: Path | str) -> tuple[pa.Table, dict[str, str]]:
         raise RunFileError(
             path, f"format_version {meta['format_version']}, this version reads {FORMAT_VERSION}"
         )
-    missing = [f.name for f in SCHEMA if f.name not in table.column_names]
+    fields = list(SCHEMA) + (list(PHYSICS_SCHEMA) if meta.get("kind") == "physics" else [])
+    missing = [f.name for f in fields if f.name not in table.column_names]
     if missing:
         raise RunFileError(path, f"missing column(s) {missing}")
     return table, meta

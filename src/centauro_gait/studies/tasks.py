@@ -69,10 +69,12 @@ class WalkSpec:
 
     @property
     def key(self) -> str:
-        """Row key: hash of what the walk's outcome depends on."""
-        return input_key(
-            {"scenario": self.scenario, "planner": self.planner, "survival": self.survival}
-        )
+        """Row key: hash of what the walk's outcome depends on (and, for a physics walk, that
+        it is simulated: the keys of walks and push studies are those of before that kind)."""
+        data = {"scenario": self.scenario, "planner": self.planner, "survival": self.survival}
+        if self.kind == "physics":
+            data["physics"] = "closed loop"
+        return input_key(data)
 
     def columns(self) -> dict[str, Any]:
         """The row's input columns."""
