@@ -10,8 +10,10 @@
 (2) local minima: the NLP from many random initial points on instances sampled from that
     walk (and from states just after a push): final costs against the QP's and the best.
 (3) push recovery: largest force for 0.3 s (-y lateral, +x sagittal) each planner survives
-    while walking at 0.1 m/s (no solver failure, CoM within ``DIVERGED_M`` of the centroid
-    of its stance feet for 10 s after the push), by bisection.
+    while walking at 0.1 m/s, by bisection: the study ``examples/studies/claims_push.toml``
+    on Dask (``--table DIR``, ``--resume``, ``--workers``/``--scheduler``), its figures from
+    the table (a walk survives when the runner's fall detector did not stop it and its CoM
+    velocity settled within 0.3 m/s of the reference over its last 2 s, 10 s after the push).
 (4) conservativeness: the common objective J
     (:mod:`centauro_gait.planning.baselines.global_problem`) of the QP's solution against the
     NLP's on the same states.
@@ -28,10 +30,9 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse  # noqa: E402
-import copy  # noqa: E402
 import json  # noqa: E402
+import sys  # noqa: E402
 import time  # noqa: E402
-from multiprocessing import Pool  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -45,15 +46,15 @@ from centauro_gait.planning.baselines.nlp_problem import (  # noqa: E402
 )
 from centauro_gait.planning.cart_table import discretize, push_increment  # noqa: E402
 from centauro_gait.planning.mpc import WalkingMPC  # noqa: E402
-from centauro_gait.planning.params import Params  # noqa: E402
 from centauro_gait.planning.qp.build import build_qp  # noqa: E402
-from centauro_gait.planning.registry import PLANNERS, make_planner  # noqa: E402
+from centauro_gait.planning.registry import PLANNERS  # noqa: E402
 from centauro_gait.planning.solve.backends import solve  # noqa: E402
 from centauro_gait.scenario import load_scenario  # noqa: E402
 
-#: CoM farther than this (m) from the centroid of its stance feet counts as divergence
-#: (the nominal stance corners are 0.51 m from the centre).
-DIVERGED_M = 1.0
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from study_bench import STUDIES, add_study_args  # noqa: E402
+from study_bench import run as run_study_rows  # noqa: E402
+
 #: Largest accepted NLP violation (m) and the tolerance of "same minimum" (relative).
 VIOL_TOL = 1e-6
 SAME_MIN_RTOL = 1e-5
@@ -287,105 +288,68 @@ SUPPORTS_ALL = ("point", "point-wide", "square", "square-wide")
 
 
 # --------------------------------------------------------------------------- (3)
-def _v_ref(t: float) -> np.ndarray:
-    return np.array([0.1, 0.0]) if t >= 1.0 else np.zeros(2)
+STUDY = STUDIES / "claims_push.toml"
+DIRECTIONS = {270.0: "lateral", 0.0: "sagittal"}
 
 
-def _survives(planner, x: np.ndarray, k0: int, force: np.ndarray, after: float) -> bool:
-    p = planner.params
-    A, B = discretize(p.dt)
-    t_push = k0 * p.dt
-    for k in range(k0, k0 + int(round((0.3 + after) / p.dt))):
-        t = k * p.dt
-        try:
-            plan = planner.step(x, _v_ref(t))
-        except CentauroGaitError:
-            return False
-        feet, stance = planner.foot_positions(plan, t)
-        if np.linalg.norm(x[0:2] - feet[stance].mean(axis=0)) > DIVERGED_M:
-            return False
-        acc = force / p.mass if t_push - 1e-9 <= t < t_push + 0.3 - 1e-9 else np.zeros(2)
-        x = A @ x + B @ plan.jerk[0] + push_increment(acc, p.dt)
-    return True
+def quick_study(text: str) -> str:
+    """The --quick variant of the push study: one instant (8.0 s), cap 200 N, to 25 N,
+    observed 3 s after the push."""
+    changes = {"instants": "[8.0]", "cap": "200.0", "resolution": "25.0", "settle": "3.0"}
+    out = []
+    for line in text.splitlines():
+        key = line.split("=", 1)[0].strip()
+        out.append(f"{key} = {changes[key]}" if key in changes and "=" in line else line)
+    return "\n".join(out) + "\n"
 
 
-def push_task(args) -> dict:
-    name, direction, t_push, cap, res_N, after = args
-    p = Params()
-    A, B = discretize(p.dt)
-    planner = make_planner(name, p)
-    x = np.zeros(6)
-    k0 = int(round(t_push / p.dt))
-    for k in range(k0):
-        plan = planner.step(x, _v_ref(k * p.dt))
-        x = A @ x + B @ plan.jerk[0]
-    unit = np.array([0.0, -1.0]) if direction == "lateral" else np.array([1.0, 0.0])
-    trials = {}
+def push_recovery(rows: list[dict], study) -> dict:
+    """Part (3) from the push study's table (``examples/studies/claims_push.toml``): per planner
+    the largest push survived at the main instant and per instant, the least over the instants,
+    each search's probes (force -> survived) and walk time."""
+    from centauro_gait.studies.figures import push_map
 
-    def ok(F: float) -> bool:
-        if F not in trials:
-            trials[F] = _survives(copy.deepcopy(planner), x.copy(), k0, F * unit, after)
-        return trials[F]
-
-    t0 = time.perf_counter()
-    if ok(cap):
-        best = cap
-    elif not ok(0.0):
-        best = None
-    else:
-        lo, hi = 0.0, float(cap)
-        while hi - lo > res_N:
-            mid = res_N * round(0.5 * (lo + hi) / res_N)
-            if mid <= lo or mid >= hi:
-                break
-            lo, hi = (mid, hi) if ok(mid) else (lo, mid)
-        best = lo
-    return {
-        "planner": name,
-        "direction": direction,
-        "t_push": t_push,
-        "largest_survived_N": best,
-        "trials": {str(k): v for k, v in sorted(trials.items())},
-        "time_s": time.perf_counter() - t0,
-    }
-
-
-def push_recovery(phases, cap, res_N, after, workers) -> dict:
-    tasks = [
-        (n, d, tp, cap, res_N, after)
-        for tp in phases
-        for n in PLANNERS
-        for d in ("lateral", "sagittal")
-    ]
-    with Pool(workers) as pool:
-        results = pool.map(push_task, tasks)
+    cfg = study.search
+    main = cfg.instants[0]
     out = {n: {} for n in PLANNERS}
-    main = phases[0]
-    for r in results:
-        ent = out[r["planner"]]
-        key = "lateral_N" if r["direction"] == "lateral" else "sagittal_N"
-        if r["t_push"] == main:
-            ent[key] = r["largest_survived_N"]
-        ent.setdefault("per_phase", {}).setdefault(f"{r['t_push']:.2f}", {})[key] = r[
-            "largest_survived_N"
-        ]
-        ent.setdefault("trials", []).append(r)
+    for e in push_map(rows, cfg.cap):
+        mine = [r for r in rows if r["search_key"] == e["search_key"]]
+        name, direction = mine[0]["planner"], DIRECTIONS[e["angle"]]
+        ent = out[name]
+        key = f"{direction}_N"
+        if e["instant"] == main:
+            ent[key] = e["largest"]
+        ent.setdefault("per_phase", {}).setdefault(f"{e['instant']:.2f}", {})[key] = e["largest"]
+        ent.setdefault("trials", []).append(
+            {
+                "planner": name,
+                "direction": direction,
+                "t_push": e["instant"],
+                "largest_survived_N": e["largest"],
+                "trials": {
+                    str(r["push_magnitude"]): bool(r["survived"])
+                    for r in sorted(mine, key=lambda r: r["push_magnitude"])
+                },
+                "exit_classes": e["exit_classes"],
+                "time_s": sum(r["wall_s"] for r in mine),
+            }
+        )
     for n in PLANNERS:
         for key in ("lateral_N", "sagittal_N"):
             vals = [v[key] for v in out[n]["per_phase"].values()]
-            out[n][key.replace("_N", "_min_over_phases_N")] = min(
-                (v if v is not None else -1 for v in vals), default=None
-            )
+            out[n][key.replace("_N", "_min_over_phases_N")] = min(vals, default=None)
     out["settings"] = {
+        "study": study.name,
         "main_phase_t_push_s": main,
-        "phases_s": list(phases),
-        "duration_s": 0.3,
+        "phases_s": list(cfg.instants),
+        "duration_s": cfg.duration,
         "v_ref": [0.1, 0.0],
-        "cap_N": cap,
-        "resolution_N": res_N,
-        "observed_after_push_s": after,
-        "diverged_if_com_from_stance_centroid_m": DIVERGED_M,
-        "note": "None: fails without push; -1 in min_over_phases means None at some phase",
+        "cap_N": cfg.cap,
+        "resolution_N": cfg.resolution,
+        "observed_after_push_s": cfg.settle,
+        "survived_if": "no fall by the runner's detector and |v - v_ref| < "
+        f"{cfg.speed_tol} m/s over the last 2 s (studies.tasks.outcome)",
+        "note": "0: the smallest force tried (cap/2^k) already failed",
     }
     for j, jn in (("fixed", "joint"), ("nlp", "joint")):
         for key in ("lateral_N", "sagittal_N"):
@@ -481,7 +445,7 @@ def main() -> None:
     ap.add_argument("--json", help="write the results to this JSON file")
     ap.add_argument("--out", default="bench_claims_out", help="directory for the PNG plots")
     ap.add_argument("--quick", action="store_true", help="small sizes (smoke run)")
-    ap.add_argument("--workers", type=int, default=2)
+    add_study_args(ap, "claims_push")
     args = ap.parse_args()
     q = args.quick
     t_all = time.perf_counter()
@@ -497,13 +461,11 @@ def main() -> None:
         push_times=[8.3] if q else [8.15, 8.3, 8.6],
     )
     print(f"(2) local minima done ({time.perf_counter() - t_all:.0f} s)", flush=True)
-    push = push_recovery(
-        phases=[8.0] if q else [8.0, 7.5, 7.7, 8.3],
-        cap=200.0 if q else 400.0,
-        res_N=25.0 if q else 5.0,
-        after=3.0 if q else 10.0,
-        workers=args.workers,
-    )
+    from centauro_gait.studies.study import study_from_text
+
+    text = quick_study(STUDY.read_text()) if q else STUDY.read_text()
+    study = study_from_text(text, str(STUDY), default_name="claims_push")
+    push = push_recovery(run_study_rows(text, str(STUDY), args), study)
     print(f"(3) push done ({time.perf_counter() - t_all:.0f} s)", flush=True)
     result = {
         "speed": speed,

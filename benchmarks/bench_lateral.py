@@ -1,93 +1,62 @@
 """Front-back vs left-right vs adaptive partition over forward, lateral, diagonal and
-direction-changing walks (issue 8).
+direction-changing walks (issue 8), as the study ``examples/studies/lateral.toml``.
 
-    python benchmarks/bench_lateral.py [--json FILE] [--out DIR]
+    python benchmarks/bench_lateral.py [--json FILE] [--table DIR] [--plots DIR]
+        [--support FORM] [--set NAME=VALUE ...] [--workers N | --scheduler ADDRESS] [--resume]
 
-Per walk and mode, per axis: RMS tracking error of the zero-phase 0.2 Hz low-pass filtered CoM
+Runs the study (16 walks on Dask) into DIR/study.parquet and writes FILE from the table: per
+walk and mode the figures of ``centauro_gait.studies.metrics.lateral_figures`` (the table's
+``metrics`` column): per axis, RMS tracking error of the zero-phase 0.2 Hz low-pass filtered CoM
 velocity (as in the report's Fig 2) and peak-to-peak oscillation of the raw velocity, both over
-the second half of every walking segment (6 strides long, so the half holds whole strides);
-the mean speed along the reference relative to it (signed, the worst segment); the largest ZMP
-jump between consecutive knots; constraint violations (ZMP outside the
-δp-square hull or the point-contact polygon, footspan). A Fig 2-like plot per mode.
+the second half of every walking segment (18 s long); the mean speed along the reference
+relative to it (signed, the worst segment); the largest ZMP jump between consecutive knots;
+constraint violations (ZMP outside the δp-square hull or the point-contact polygon, footspan).
+``--support``/``--set`` add Params fields to every walk (the study stored in the table says
+so). ``--plots DIR``: a Fig 2-like plot per mode of the direction-changing walk (walked again
+here, serially, from the table's scenario).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
-import numpy as np
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from study_bench import STUDIES, add_study_args, run, with_params  # noqa: E402
 
-from centauro_gait.legs import FOOTSPAN_PAIRS
-from centauro_gait.scenario import Scenario, Segment
-from centauro_gait.walk.metrics import zmp_margins
-from centauro_gait.walk.plots import lowpass, plot_velocity
-from centauro_gait.walk.runner import run_scenario
-
-SEG = 18.0
-WALKS = {
-    "forward": [(0.1, 0.0)],
-    "lateral": [(0.0, 0.08)],
-    "diagonal": [(0.07, 0.05)],
-    "changing": [(0.1, 0.0), (0.0, -0.08), (-0.08, 0.0), (0.0, 0.08)],
-}
-#: partition modes compared; "adaptive-<rule>" is partition="adaptive", adaptive_rule=<rule>
-MODES = ("front-back", "left-right", "adaptive-cost", "adaptive-direction")
-EXTRA: dict = {}
+STUDY = STUDIES / "lateral.toml"
 
 
-def scenario(name: str, mode: str) -> Scenario:
-    segs, t = [Segment(0.0, (0.0, 0.0))], 2.0
-    for v in WALKS[name]:
-        segs.append(Segment(t, v))
-        t += SEG
-    params = {"partition": mode}
-    if mode.startswith("adaptive-"):
-        params = {"partition": "adaptive", "adaptive_rule": mode.split("-", 1)[1]}
-    return Scenario(f"{name}-{mode}", t, tuple(segs), (), {**params, **EXTRA})
+def figures_from_rows(rows: list[dict]) -> dict:
+    """``{walk: {mode: lateral figures}}`` of the table's rows (the JSON of docs/lateral.md)."""
+    res: dict = {}
+    for r in rows:
+        fig = json.loads(r["metrics"])["lateral"] if r["metrics"] else {"error": r["reason"]}
+        res.setdefault(r["label.walk"], {})[r["label.mode"]] = fig
+    return res
 
 
-def figures(tr) -> dict:
-    p = tr.params
-    vf = lowpass(tr.com_vel, p.dt)
-    err, osc, bias = np.zeros(2), np.zeros(2), 0.0
-    for start, end, v in tr.scenario.segment_bounds():
-        if not np.any(v):
+def plots(rows: list[dict], out: Path) -> None:
+    from centauro_gait.scenario import scenario_from_dict
+    from centauro_gait.walk.plots import plot_velocity
+    from centauro_gait.walk.runner import run_scenario
+
+    out.mkdir(parents=True, exist_ok=True)
+    for r in rows:
+        if r["label.walk"] != "changing":
             continue
-        sel = (tr.t >= 0.5 * (start + end)) & (tr.t < end)
-        if not np.any(sel):  # the walk fell before this segment's second half
-            continue
-        err = np.maximum(err, np.sqrt(np.mean((vf[sel] - v) ** 2, axis=0)))
-        osc = np.maximum(osc, np.ptp(tr.com_vel[sel], axis=0))
-        # mean speed along the reference, relative to it (steady-state error, signed)
-        along = float(np.mean(tr.com_vel[sel] @ v) / (v @ v)) - 1.0
-        bias = along if abs(along) > abs(bias) else bias
-    m_sq, m_pt = zmp_margins(tr.zmp, tr.feet, tr.stance, p.delta_p)
-    fs = 0.0
-    for idx, (i, j) in enumerate(FOOTSPAN_PAIRS):
-        lo, hi = p.footspan_bounds(idx)
-        d = tr.footholds[:, i] - tr.footholds[:, j]
-        fs = max(fs, float(np.max(lo - d)), float(np.max(d - hi)))
-    return {
-        "filtered_rms_error": err.tolist(),
-        "oscillation_p2p": osc.tolist(),
-        "mean_speed_error": bias,
-        "max_zmp_jump": float(np.linalg.norm(np.diff(tr.zmp, axis=0), axis=1).max()),
-        "square_hull_violations": int((m_sq < -1e-6).sum()),
-        "point_polygon_violations": int((m_pt < -1e-6).sum()),
-        "footspan_violation": max(fs, 0.0),
-        "recovered_knots": int(np.sum(tr.recovered)),
-        "fall": tr.fall,
-        "partitions": tr.extra.get("partitions", []),
-        "mpc_median_ms": float(np.median(tr.mpc_time) * 1e3),
-    }
+        mode = r["label.mode"]
+        tr = run_scenario(scenario_from_dict(json.loads(r["scenario"]), name=f"changing-{mode}"))
+        title = f"direction changes, partition {mode}"
+        plot_velocity(tr.arrays(), tr.params.dt, out / f"fig2_{mode}.png", title=title)
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__)
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--json")
-    ap.add_argument("--out", default="bench_lateral")
+    ap.add_argument("--plots", default=None, metavar="DIR", help="Fig 2-like plots here")
     ap.add_argument("--support", default=None, help="Params.support (default: the default)")
     ap.add_argument(
         "--set",
@@ -96,35 +65,19 @@ def main() -> None:
         metavar="NAME=VALUE",
         help="override a Params field for every run (VALUE in JSON, e.g. stance_length=0.8)",
     )
-    ap.add_argument("--walks", default=",".join(WALKS), help="comma-separated subset of walks")
-    ap.add_argument("--modes", default=",".join(MODES), help="comma-separated subset of modes")
+    add_study_args(ap, "bench_lateral")
     args = ap.parse_args()
-    if args.support:
-        EXTRA["support"] = args.support
+    extra = {"support": args.support} if args.support else {}
     for item in args.set:
         name, _, value = item.partition("=")
-        EXTRA[name] = json.loads(value)
-    walks, modes = args.walks.split(","), args.modes.split(",")
-    for name in walks:
-        if name not in WALKS:
-            ap.error(f"--walks: unknown walk {name!r}, choose from {list(WALKS)}")
-    for mode in modes:
-        if mode not in MODES:
-            ap.error(f"--modes: unknown mode {mode!r}, choose from {list(MODES)}")
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    res: dict = {}
-    for name in walks:
-        for mode in modes:
-            tr = run_scenario(scenario(name, mode))
-            res.setdefault(name, {})[mode] = f = figures(tr)
-            if name == "changing":
-                plot_velocity(
-                    tr.arrays(),
-                    tr.params.dt,
-                    out / f"fig2_{mode}.png",
-                    title=f"direction changes, partition {mode}",
-                )
+        extra[name] = json.loads(value)
+    rows = run(with_params(STUDY.read_text(), extra), str(STUDY), args)
+    res = figures_from_rows(rows)
+    for name, modes in res.items():
+        for mode, f in modes.items():
+            if "error" in f:
+                print(f"{name:>9} {mode:>18}  no figures: {f['error']}")
+                continue
             used = sorted({q for _, q in f["partitions"]})
             print(
                 f"{name:>9} {mode:>18}  filtered err x/y "
@@ -139,6 +92,8 @@ def main() -> None:
             )
     if args.json:
         Path(args.json).write_text(json.dumps(res, indent=2))
+    if args.plots:
+        plots(rows, Path(args.plots))
 
 
 if __name__ == "__main__":

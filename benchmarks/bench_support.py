@@ -1,23 +1,32 @@
 """Report form vs point-contact form (issue 5): violations, tracking, pushes, solve time.
 
-    python benchmarks/bench_support.py [--json FILE] [--quick]
+    python benchmarks/bench_support.py [--json FILE] [--quick] [--table DIR] [--resume]
+        [--workers N | --scheduler ADDRESS]
 
-Both forms walk the same scenarios in one run; the largest survivable push (0.3 s, -y and +x,
-while walking forward at 0.1 m/s) is found by bisection to 5 N.
+The three forms walk ``report`` and ``report-push`` here, one after the other (their solve
+times are compared, so they do not compete for the cores). The largest survivable push (0.3 s,
+-y and +x at three gait instants while walking forward at 0.1 m/s, recovery off and soft, by
+bisection to 5 N, cap 400 N) comes from the study ``examples/studies/support_push.toml``
+(36 bisections as dependent Dask tasks, DIR/study.parquet): a walk survives when it did not
+fall and its CoM velocity stays within 0.3 m/s of the reference over its last 2 s (it ends 8 s
+after the push starts). ``--quick`` skips the pushes.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
+from pathlib import Path
 
-import numpy as np
-
-from centauro_gait.exceptions import InfeasibleQPError
-from centauro_gait.scenario import Push, Scenario, Segment, load_scenario
+from centauro_gait.scenario import Scenario, load_scenario
 from centauro_gait.walk.metrics import walk_figures
 from centauro_gait.walk.runner import run_scenario
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from study_bench import STUDIES, add_study_args  # noqa: E402
+from study_bench import run as run_study_rows  # noqa: E402
 
 FORMS = {
     "report": {"support": "report"},
@@ -26,54 +35,39 @@ FORMS = {
 }
 
 
-#: Push instants while walking forward (s): 7.5 is in a four-stance phase 0.15 s before a
-#: lift-off, 8.0 in the middle of a swing, 8.4 exactly at a lift-off.
-PUSH_TIMES = (7.5, 8.0, 8.4)
+STUDY = STUDIES / "support_push.toml"
+#: The study's directions (deg) under the names of the JSON.
+AXES = {270.0: "lateral_-y", 0.0: "sagittal_+x"}
 
 
-def survives(form: dict, force: tuple[float, float], t_push: float, recovery: str) -> bool:
-    """Walks on for 8 s after the push without failure (recovery "off") or fall ("soft")."""
-    sc = Scenario(
-        "push",
-        t_push + 8.0,
-        (Segment(0.0, (0.0, 0.0)), Segment(2.0, (0.1, 0.0))),
-        (Push(t_push, 0.3, force),),
-        {**form, "recovery": recovery},
-    )
-    try:
-        tr = run_scenario(sc)
-    except InfeasibleQPError:
-        return False
-    if tr.fall is not None:
-        return False
-    after = tr.t > t_push + 6.0
-    return bool(np.all(np.isfinite(tr.com)) and np.abs(tr.com_vel[after] - [0.1, 0.0]).max() < 0.3)
+def pushes_from_rows(rows: list[dict], study) -> dict:
+    """Per form: ``largest_push_N_recovery_{off,soft}`` ({"AXIS@Ts": N}) and
+    ``worst_push_N_recovery_*`` (the least over the instants) from the study's table."""
+    from centauro_gait.studies.figures import push_map
 
-
-def largest_push(
-    form: dict,
-    direction: tuple[float, float],
-    t_push: float,
-    recovery: str = "off",
-    cap: float = 400.0,
-) -> float:
-    """Largest force (N, 0.3 s) survived, by bisection to 5 N (cap: survived the cap)."""
-    lo, hi = 0.0, cap
-    if survives(form, (cap * direction[0], cap * direction[1]), t_push, recovery):
-        return cap
-    while hi - lo > 5.0:
-        mid = 0.5 * (lo + hi)
-        if survives(form, (mid * direction[0], mid * direction[1]), t_push, recovery):
-            lo = mid
-        else:
-            hi = mid
-    return lo
+    out: dict = {}
+    for e in push_map(rows, study.search.cap):
+        first = next(r for r in rows if r["search_key"] == e["search_key"])
+        form, rec = first["params.support"], first["params.recovery"]
+        key = f"{AXES[e['angle']]}@{e['instant']}s"
+        out.setdefault(form, {}).setdefault(f"largest_push_N_recovery_{rec}", {})[key] = e[
+            "largest"
+        ]
+    for row in out.values():
+        for rec in ("off", "soft"):
+            pushes = row.get(f"largest_push_N_recovery_{rec}", {})
+            row[f"worst_push_N_recovery_{rec}"] = {
+                axis: min(v for k, v in pushes.items() if k.startswith(axis))
+                for axis in AXES.values()
+            }
+    return out
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--json", help="write the figures to this file")
     ap.add_argument("--quick", action="store_true", help="skip the push bisection")
+    add_study_args(ap, "support_push")
     args = ap.parse_args()
     out = {}
     for name, form in FORMS.items():
@@ -97,19 +91,13 @@ def main() -> None:
                 "mpc_median_ms": fig["mpc_time_median_ms"],
                 "wall_s": time.perf_counter() - t0,
             }
-        if not args.quick:
-            for rec in ("off", "soft"):
-                pushes = {
-                    f"{axis}@{tp}s": largest_push(form, d, tp, rec)
-                    for tp in PUSH_TIMES
-                    for axis, d in (("lateral_-y", (0.0, -1.0)), ("sagittal_+x", (1.0, 0.0)))
-                }
-                row[f"largest_push_N_recovery_{rec}"] = pushes
-                row[f"worst_push_N_recovery_{rec}"] = {
-                    axis: min(v for k, v in pushes.items() if k.startswith(axis))
-                    for axis in ("lateral_-y", "sagittal_+x")
-                }
         out[name] = row
+    if not args.quick:
+        from centauro_gait.studies.study import load_study
+
+        rows = run_study_rows(STUDY.read_text(), str(STUDY), args)
+        for name, pushes in pushes_from_rows(rows, load_study(STUDY)).items():
+            out[name].update(pushes)
     print(
         f"{'':>8} {'scenario':>12} {'pt viol':>8} {'pt max mm':>10} {'sq viol':>8} "
         f"{'median ms':>10}  tracking errors (%)"

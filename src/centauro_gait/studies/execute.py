@@ -124,7 +124,7 @@ def _existing(path: Path, study: Study, resume: bool) -> list[dict]:
             f"{meta.get('study_sha256', '?')[:12]}); resume it with the same study file",
         )
     if study.kind != "push":
-        keys = {case_spec(c, study.kind).key for c in study.cases}
+        keys = {case_spec(c, study.kind, study.metrics).key for c in study.cases}
         foreign = [r["key"] for r in rows if r["key"] not in keys]
         if foreign:
             raise RunFileError(path, f"{len(foreign)} row(s) not of this study, e.g. {foreign[0]}")
@@ -172,7 +172,7 @@ def _check_unique(keys: list[str], what: list[str], study: Study) -> None:
 
 
 def _submit_walks(cl, study: Study, done: set[str], retries: int) -> list:
-    specs: list[WalkSpec] = [case_spec(c, study.kind) for c in study.cases]
+    specs: list[WalkSpec] = [case_spec(c, study.kind, study.metrics) for c in study.cases]
     _check_unique([s.key for s in specs], [f"case {s.index}" for s in specs], study)
     token = uuid.uuid4().hex[:8]
     task, prefix = (physics_row, "physics") if study.kind == "physics" else (walk_row, "walk")

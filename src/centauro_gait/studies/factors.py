@@ -13,7 +13,16 @@ A factor is named by its key in the study file's ``[grid]`` or ``[random]`` tabl
 ``push.magnitude`` its magnitude (N), with ``push.angle``
 ``push.angle``     its direction (deg, counter-clockwise from +x)
 ``params.NAME``    any :class:`~centauro_gait.planning.params.Params` field (``support``, ...)
+``scenario``       a walk in the scenario-file layout (``duration``, ``segment``, ``push``,
+                   ``params``): replaces the base's walk (params: added to the base's);
+                   applied before the others; drawn: ``{generator = NAME}`` (:mod:`.generators`)
 =================  ==============================================================================
+
+Bundles (``[grid]`` only): a key that is not a factor, whose values are tables, each setting
+several factors at once and an optional ``label`` (default: its position), e.g.
+``mode = [{label = "front-back", "params.partition" = "front-back"}, {label = "adaptive-cost",
+"params.partition" = "adaptive", "params.adaptive_rule" = "cost"}]``: the grid takes each
+table as one value, and the table gets the column ``label.mode``.
 
 Random draws: ``{uniform = [lo, hi]}`` (a number; ``[[lo, hi], [lo, hi]]`` for a vector
 factor), ``{integers = [lo, hi]}`` (lo ≤ n ≤ hi), ``{normal = [mean, std]}``,
@@ -46,14 +55,73 @@ PLAIN = (
     "push.force",
     "push.magnitude",
     "push.angle",
+    "scenario",
 )
 #: Factors whose value is a pair [x, y].
 VECTORS = ("v", "push.force")
 #: The keys of the one push of a walks study (``[push]`` table and ``push.*`` factors).
 PUSH_KEYS = ("start", "duration", "force", "magnitude", "angle")
 
-Law = Literal["uniform", "integers", "normal", "choice"]
+Law = Literal["uniform", "integers", "normal", "choice", "generator"]
 LAWS: tuple[str, ...] = get_args(Law)
+
+
+SCENARIO_KEYS = ("duration", "segment", "push", "params")
+
+
+def _walk(value: Any, where: str) -> dict:
+    """A ``scenario`` factor: a table of the scenario-file layout (built and checked with the
+    rest of the case; its ``params`` are added to the base's)."""
+    if not isinstance(value, dict) or not {"duration", "segment"} <= set(value):
+        raise ScenarioError(
+            f"{where} must be a table with duration (s) and segment (list of {{start, v}}), "
+            f"got {value!r}"
+        )
+    if set(value) - set(SCENARIO_KEYS):
+        raise ScenarioError(unknown_keys(set(value) - set(SCENARIO_KEYS), SCENARIO_KEYS, where))
+    return copy.deepcopy(value)
+
+
+def is_bundle(name: str, values: Any) -> bool:
+    """A ``[grid]`` key that is a bundle (see the module docstring)."""
+    return (
+        not is_factor(name)
+        and isinstance(values, list)
+        and bool(values)
+        and all(isinstance(v, dict) for v in values)
+    )
+
+
+def parse_bundle(name: str, entry: dict, where: str, index: int) -> dict[str, Any]:
+    """One table of bundle ``name``: ``{"label.NAME": label, factor: value, ...}`` checked."""
+    out: dict[str, Any] = {f"label.{name}": str(entry.get("label", index))}
+
+    def walk(table: dict, prefix: str) -> None:
+        for k, v in table.items():
+            key = f"{prefix}{k}"
+            if key == "label":
+                continue
+            if isinstance(v, dict) and not is_factor(key):
+                walk(v, f"{key}.")
+                continue
+            check_name(key, where)
+            out[key] = normalize(key, v, f"{where} {key}")
+
+    walk(entry, "")
+    if len(out) == 1:
+        raise ScenarioError(f"{where}: a bundle's table sets at least one factor, got {entry!r}")
+    return out
+
+
+def unbundle(point: dict[str, Any], drawn: dict[str, Any]) -> dict[str, Any]:
+    """The factor values of a grid point (bundles spread out) and of a draw."""
+    out: dict[str, Any] = {}
+    for k, v in point.items():
+        if is_factor(k):
+            out[k] = v
+        else:
+            out.update(v)
+    return {**out, **drawn}
 
 
 def all_factor_names() -> list[str]:
@@ -87,6 +155,8 @@ def normalize(name: str, value: Any, where: str) -> Any:
         if value not in PLANNERS:
             raise ScenarioError(f"{where}: planner must be one of {list(PLANNERS)}, got {value!r}")
         return value
+    if name == "scenario":
+        return _walk(value, where)
     if name in VECTORS:
         if not isinstance(value, (list, tuple)) or len(value) != 2:
             raise ScenarioError(f"{where} must be a list of two numbers [x, y], got {value!r}")
@@ -110,8 +180,12 @@ class Draw:
     law: Law
     args: tuple
 
-    def sample(self, rng: np.random.Generator) -> Any:
-        """One value (numpy's ``Generator``, so a seed gives the same draws everywhere)."""
+    def sample(self, rng: np.random.Generator, j: int = 0) -> Any:
+        """Draw ``j`` (numpy's ``Generator``, so a seed gives the same draws everywhere)."""
+        if self.law == "generator":
+            from .generators import GENERATORS
+
+            return GENERATORS[self.args[0]](rng, j)
         if self.law == "choice":
             return self.args[int(rng.integers(len(self.args)))]
         if self.factor in VECTORS:
@@ -137,6 +211,8 @@ def parse_draw(factor: str, spec: Any, where: str) -> Draw:
     ((law, args),) = spec.items()
     if law not in LAWS:
         raise ScenarioError(unknown_keys({law}, list(LAWS), where))
+    if law == "generator" or factor == "scenario":
+        return _generator(factor, law, args, where)
     if not isinstance(args, list) or not args:
         raise ScenarioError(f"{where}.{law} must be a non-empty list, got {args!r}")
     if law == "choice":
@@ -159,6 +235,16 @@ def parse_draw(factor: str, spec: Any, where: str) -> Draw:
     if factor == "planner" or (factor.startswith("params.") and law != "choice"):
         _check_numeric_param(factor, where)
     return Draw(factor, law, tuple(out) if factor in VECTORS else out[0])
+
+
+def _generator(factor: str, law: str, args: Any, where: str) -> Draw:
+    from .generators import GENERATORS
+
+    if factor != "scenario" or law != "generator":
+        raise ScenarioError(f"{where}: draw a scenario with {{generator = NAME}}, and only it")
+    if args not in GENERATORS:
+        raise ScenarioError(f"{where}.generator must be one of {sorted(GENERATORS)}, got {args!r}")
+    return Draw(factor, "generator", (args,))
 
 
 def _check_numeric_param(factor: str, where: str) -> None:
@@ -184,7 +270,15 @@ def apply(
     params = dict(sc.get("params", {}))
     planner = "joint"
     pushed = dict(push)
+    if "scenario" in values:
+        walk = copy.deepcopy(values["scenario"])
+        params.update(walk.pop("params", {}))
+        sc.update(walk)
+        if "push" not in walk:
+            sc.pop("push", None)
     for name, value in values.items():
+        if name in ("scenario",) or name.startswith("label."):
+            continue
         if name == "planner":
             planner = value
         elif name == "duration":

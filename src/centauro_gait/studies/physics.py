@@ -25,7 +25,7 @@ import numpy as np
 from ..exceptions import CentauroGaitError, InfeasibleQPError, ParameterError, ScenarioError
 from ..scenario import scenario_from_dict
 from .table import PHYSICS_SCHEMA
-from .tasks import FIGURES, WalkSpec, outcome
+from .tasks import FIGURES, WalkSpec, compute_metrics, outcome
 
 #: The figures of the simulation in a physics row (all None when no tick was simulated):
 #:
@@ -63,6 +63,8 @@ def physics_row(spec: WalkSpec) -> dict[str, Any]:
             warnings.simplefilter("always")
             res = run_closed_loop(sc, planner=spec.planner)
         row.update(outcome(res.trajectory, spec.survival))
+        if spec.metrics:
+            row["metrics"] = compute_metrics(spec.metrics, res.trajectory)
         row.update(sim_columns(res))
     except (ParameterError, ScenarioError) as exc:
         row.update(_failed("refused", f"{type(exc).__name__}: {exc}"))

@@ -60,6 +60,7 @@ from ..exceptions import ScenarioError
 from ..planning.params import unknown_keys
 from ..scenario import BUILTIN, Scenario, scenario_from_dict
 from . import factors as fx
+from .metrics import check_names as check_metrics
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -69,7 +70,7 @@ else:  # pragma: no cover
 Kind = Literal["walks", "push", "physics"]
 KINDS: tuple[str, ...] = get_args(Kind)
 TOP_KEYS = ("study", "scenario", "grid", "random", "push", "figures")
-STUDY_KEYS = ("name", "kind", "seed", "scenario")
+STUDY_KEYS = ("name", "kind", "seed", "scenario", "metrics")
 SEARCH_KEYS = (
     "instants",
     "directions",
@@ -148,6 +149,7 @@ class Study:
         search: The push search of a ``push`` study, else None.
         figures: The optional ``[figures]`` table.
         seed: Seed of the random draws.
+        metrics: Extra figures of every walk (``[study] metrics``, :mod:`.metrics`).
     """
 
     name: str
@@ -158,6 +160,7 @@ class Study:
     search: PushSearch | None = None
     figures: dict = field(default_factory=dict)
     seed: int = 0
+    metrics: tuple[str, ...] = ()
 
     @property
     def sha256(self) -> str:
@@ -238,7 +241,10 @@ def study_from_text(text: str, source: str = "<text>", default_name: str = "stud
     figures = _table(data, "figures")
     _keys(figures, ("heatmap",), "[figures]")
     _check_figures(figures, cases, kind)
-    return Study(name, kind, text, source, cases, search, figures, seed)
+    metrics = check_metrics(head.get("metrics", []))
+    if metrics and kind == "push":
+        raise ScenarioError("[study] metrics: for walks and physics studies")
+    return Study(name, kind, text, source, cases, search, figures, seed, metrics)
 
 
 def _check_figures(figures: dict, cases: tuple[Case, ...], kind: str) -> None:
@@ -246,7 +252,9 @@ def _check_figures(figures: dict, cases: tuple[Case, ...], kind: str) -> None:
     from .figures import heatmap_specs
     from .table import PHYSICS_SCHEMA, SCHEMA
 
-    columns = set(SCHEMA.names) | {n for c in cases for n in c.values if n.startswith("params.")}
+    columns = set(SCHEMA.names) | {
+        n for c in cases for n in c.values if n.startswith(("params.", "label."))
+    }
     if kind == "physics":
         columns |= set(PHYSICS_SCHEMA.names)
     for spec in heatmap_specs(figures):
@@ -327,8 +335,11 @@ def _flat(table: dict, prefix: str = "") -> dict[str, Any]:
 def _grid(table: dict) -> dict[str, list]:
     out = {}
     for name, values in _flat(table).items():
-        fx.check_name(name, "[grid]")
         where = f"[grid] {name}"
+        if fx.is_bundle(name, values):
+            out[name] = [fx.parse_bundle(name, v, f"{where}[{i}]", i) for i, v in enumerate(values)]
+            continue
+        fx.check_name(name, "[grid]")
         if not isinstance(values, list) or not values:
             raise ScenarioError(f"{where} must be a non-empty list of values, got {values!r}")
         out[name] = [fx.normalize(name, v, f"{where}[{i}]") for i, v in enumerate(values)]
@@ -411,7 +422,7 @@ def _expand(
     rng = np.random.default_rng(seed)
     drawn = [
         {
-            d.factor: fx.normalize(d.factor, d.sample(rng), f"[random] {d.factor} (draw {j})")
+            d.factor: fx.normalize(d.factor, d.sample(rng, j), f"[random] {d.factor} (draw {j})")
             for d in draws
         }
         for j in range(n)
@@ -421,7 +432,7 @@ def _expand(
     seen: dict[str, int] = {}
     for point in itertools.product(*(grid[k] for k in names)):
         for j, extra in enumerate(drawn):
-            values = {**dict(zip(names, point, strict=True)), **extra}
+            values = fx.unbundle(dict(zip(names, point, strict=True)), extra)
             sc, planner, pushed = fx.apply(base, values, push)
             try:
                 scenario_from_dict(sc)

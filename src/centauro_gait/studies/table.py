@@ -1,7 +1,8 @@
 """The study table ``DIR/study.parquet``: one row per walk, written with pyarrow.
 
 Columns (:data:`SCHEMA`; ``params.NAME`` columns are added for the ``params.*`` factors of the
-study, typed by pyarrow from their values):
+study and ``label.NAME`` for its bundles (:mod:`.factors`), typed by pyarrow from their values;
+``metrics``, the JSON of the study's extra figures (:mod:`.metrics`), when it names some):
 
 - inputs: ``key`` (hash of the walk's inputs, :func:`.tasks.input_key`), ``index`` (case),
   ``kind``, ``planner``, ``scenario`` (JSON of the walk in the scenario-file layout),
@@ -132,8 +133,9 @@ def to_table(rows: list[dict[str, Any]], meta: dict[str, str]) -> pa.Table:
     """The rows as a pyarrow Table of :data:`SCHEMA` plus their ``params.*`` columns, in the
     study's order (case, then search, round, probe), whatever order they completed in."""
     rows = sorted(rows, key=row_order)
-    extra = sorted({k for r in rows for k in r if k.startswith("params.")})
     fields = list(SCHEMA) + (list(PHYSICS_SCHEMA) if meta.get("kind") == "physics" else [])
+    fixed = {f.name for f in fields}
+    extra = sorted({k for r in rows for k in r if k not in fixed})
     cols = {f.name: pa.array([r.get(f.name) for r in rows], type=f.type) for f in fields}
     for name in extra:
         values = [r.get(name) for r in rows]

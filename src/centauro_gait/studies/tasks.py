@@ -26,7 +26,12 @@ import numpy as np
 
 from ..exceptions import CentauroGaitError, InfeasibleQPError, ParameterError, ScenarioError
 from ..scenario import scenario_from_dict
+from .metrics import compute as compute_metrics
 from .study import Case, PushSearch, canonical, probe_scenario
+
+#: Factor values that become columns: ``params.*`` and the labels of bundles (``label.NAME``
+#: is the column ``label.NAME``, see :mod:`.factors`).
+COLUMN_FACTORS = ("params.", "label.")
 
 ExitClass = Literal["ok", "fall", "solver", "diverged", "violation", "refused", "error"]
 #: ok: walked to the end; fall: the fall detector stopped it (walk.safety); solver: a QP without
@@ -56,6 +61,7 @@ class WalkSpec:
         push: The study's push (start, duration (s), force (N), magnitude (N), angle (deg)).
         survival: (speed_tol (m/s), window (s)) of a push study's settle test, else None.
         search: (search index, search key, round, probe) of a push probe, else None.
+        metrics: Extra figures of the walk (:mod:`.metrics`), in the ``metrics`` column.
     """
 
     index: int
@@ -66,6 +72,7 @@ class WalkSpec:
     push: dict | None = None
     survival: tuple[float, float] | None = None
     search: tuple[int, str, int, int] | None = None
+    metrics: tuple[str, ...] = ()
 
     @property
     def key(self) -> str:
@@ -74,6 +81,8 @@ class WalkSpec:
         data = {"scenario": self.scenario, "planner": self.planner, "survival": self.survival}
         if self.kind == "physics":
             data["physics"] = "closed loop"
+        if self.metrics:
+            data["metrics"] = list(self.metrics)
         return input_key(data)
 
     def columns(self) -> dict[str, Any]:
@@ -103,7 +112,9 @@ class WalkSpec:
         }
         if self.search is not None:
             row.update(zip(("search", "search_key", "round", "probe"), self.search, strict=True))
-        row.update({k: v for k, v in self.values.items() if k.startswith("params.")})
+        row.update({k: v for k, v in self.values.items() if k.startswith(COLUMN_FACTORS)})
+        if self.metrics:
+            row["metrics"] = None
         return row
 
 
@@ -115,9 +126,11 @@ def _angle(force) -> float | None:
     return None if force[0] is None else float(np.degrees(np.arctan2(force[1], force[0])))
 
 
-def case_spec(case: Case, kind: str = "walks") -> WalkSpec:
-    """The walk of a case of a walks study."""
-    return WalkSpec(case.index, kind, case.scenario, case.planner, case.values, case.push)
+def case_spec(case: Case, kind: str = "walks", metrics: tuple[str, ...] = ()) -> WalkSpec:
+    """The walk of a case of a walks (or physics) study."""
+    return WalkSpec(
+        case.index, kind, case.scenario, case.planner, case.values, case.push, metrics=metrics
+    )
 
 
 def walk_row(spec: WalkSpec) -> dict[str, Any]:
@@ -133,6 +146,8 @@ def walk_row(spec: WalkSpec) -> dict[str, Any]:
             warnings.simplefilter("always")
             traj = run_scenario(sc, planner=spec.planner)
         row.update(outcome(traj, spec.survival))
+        if spec.metrics:
+            row["metrics"] = compute_metrics(spec.metrics, traj)
     except (ParameterError, ScenarioError) as exc:
         row.update(_failed("refused", f"{type(exc).__name__}: {exc}"))
     except InfeasibleQPError as exc:  # raised outside the loop (the runner ends the walk inside)
