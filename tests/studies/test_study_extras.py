@@ -39,7 +39,8 @@ def test_bundles_set_their_factors_together_and_label_the_rows():
     study = study_from_text(BUNDLES)
     assert len(study.cases) == 2 * 2 * 2 and study.metrics == ("walk_figures",)
     for c in study.cases:
-        assert c.values["label.mode"] in ("fb", "ad") and c.values["label.walk"] in ("short", "side")
+        assert c.values["label.mode"] in ("fb", "ad")
+        assert c.values["label.walk"] in ("short", "side")
         params = c.scenario["params"]
         if c.values["label.mode"] == "fb":
             assert params == {"partition": "front-back"}
@@ -89,13 +90,16 @@ def test_walk_figures_metrics_are_those_of_the_walk():
         assert got[key] == ref[key]
 
 
-RANDOM = """
+RANDOM = (
+    """
 [study]
 seed = SEED
 [random]
 n = 30
 scenario = {generator = "random_walks"}
-""" + BASE
+"""
+    + BASE
+)
 
 
 def test_random_walks_generator_is_seeded_and_varied():
