@@ -1,7 +1,7 @@
 """Front-back vs left-right vs adaptive partition over forward, lateral, diagonal and
 direction-changing walks (issue 8), as the study ``examples/studies/lateral.toml``.
 
-    python benchmarks/bench_lateral.py [--json FILE] [--table DIR] [--plots DIR]
+    python benchmarks/bench_lateral.py [--json FILE] [--md FILE] [--table DIR] [--plots DIR]
         [--support FORM] [--set NAME=VALUE ...] [--workers N | --scheduler ADDRESS] [--resume]
 
 Runs the study (16 walks on Dask) into DIR/study.parquet and writes FILE from the table: per
@@ -38,6 +38,32 @@ def figures_from_rows(rows: list[dict]) -> dict:
     return res
 
 
+def table_md(res: dict) -> str:
+    """The markdown table of docs/lateral.md (a data-table of docs/data/NAME.md)."""
+    head = (
+        "| walk | partition | filtered RMS error x / y (mm/s) | raw p2p x / y (mm/s) | mean speed "
+        "error | max ZMP jump (mm) | violations: δp-hull / point polygon / footspan (m) | "
+        "partitions used, switches |\n|---|---|---|---|---|---|---|---|\n"
+    )
+    lines = []
+    for name, modes in res.items():
+        for mode, f in modes.items():
+            if "error" in f:
+                lines.append(f"| {name} | {mode} | {f['error']} | | | | | |")
+                continue
+            e, o = f["filtered_rms_error"], f["oscillation_p2p"]
+            used = "+".join(sorted({q for _, q in f["partitions"]}))
+            fell = f", fell at {f['fall']['t']:.2f} s" if f["fall"] else ""
+            lines.append(
+                f"| {name} | {mode} | {e[0] * 1e3:.2f} / {e[1] * 1e3:.2f} | {o[0] * 1e3:.1f} / "
+                f"{o[1] * 1e3:.1f} | {f['mean_speed_error'] * 100:+.1f} % | "
+                f"{f['max_zmp_jump'] * 1e3:.0f} | {f['square_hull_violations']} / "
+                f"{f['point_polygon_violations']} / {f['footspan_violation']:.0e} | "
+                f"{used}, {len(f['partitions']) - 1}{fell} |"
+            )
+    return head + "\n".join(lines) + "\n"
+
+
 def plots(rows: list[dict], out: Path) -> None:
     from centauro_gait.scenario import scenario_from_dict
     from centauro_gait.walk.plots import plot_velocity
@@ -56,6 +82,7 @@ def plots(rows: list[dict], out: Path) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--json")
+    ap.add_argument("--md", help="write the markdown table of docs/lateral.md to this file")
     ap.add_argument("--plots", default=None, metavar="DIR", help="Fig 2-like plots here")
     ap.add_argument("--support", default=None, help="Params.support (default: the default)")
     ap.add_argument(
@@ -92,6 +119,8 @@ def main() -> None:
             )
     if args.json:
         Path(args.json).write_text(json.dumps(res, indent=2))
+    if args.md:
+        Path(args.md).write_text(table_md(res))
     if args.plots:
         plots(rows, Path(args.plots))
 

@@ -55,7 +55,11 @@ def test_local_cluster_rows_equal_serial_rows(local_smoke, serial_smoke_rows, sm
 
 def test_heat_map_numbers_come_from_the_table(local_smoke, tmp_path):
     written = standard_figures(local_smoke.path, tmp_path)
-    names = ["heatmap_tracking_error.json", "heatmap_tracking_error.png"]
+    names = [
+        "heatmap_tracking_error.json",
+        "heatmap_tracking_error.md",
+        "heatmap_tracking_error.png",
+    ]
     assert sorted(p.name for p in written) == names
     data = json.loads((tmp_path / names[0]).read_text())
     rows = pq.read_table(local_smoke.path).to_pylist()
@@ -101,7 +105,7 @@ def test_push_study_equals_serial_search(tmp_path):
     assert any(r["round"] == 1 for r in rows)  # a search went on after round 0 ...
     assert any(r["exit_class"] == "fall" for r in rows)  # ... because a push made it fall
     written = standard_figures(res.path, tmp_path)
-    assert {p.name for p in written} == {"push_map.json", "push_map.png"}
+    assert {p.name for p in written} == {"push_map.json", "push_map.md", "push_map.png"}
     data = json.loads((tmp_path / "push_map.json").read_text())
     assert len(data["searches"]) == 2 and study.search.rounds == 2
     for e in data["searches"]:

@@ -1,8 +1,9 @@
 """Standard figures of a study table: the push-recovery map and heat maps over two inputs.
 
 Every figure is computed from the table alone (``DIR/study.parquet``) and its numbers are
-written next to it as JSON (``push_map.json``, ``heatmap_VALUE.json``), so the figures of
-docs/studies.md come from files a script wrote.
+written next to it as JSON (``push_map.json``, ``heatmap_VALUE.json``) and as markdown tables
+(``push_map.md``, ``heatmap_VALUE.md``), so the figures of docs/studies.md come from files a
+script wrote.
 
 * Push-recovery map (push studies): per search the largest survivable push
   (:func:`.tasks.largest_push`: the largest force survived below the smallest failed one),
@@ -82,6 +83,49 @@ def summarize_map(entries: list[dict]) -> list[dict[str, Any]]:
             }
         )
     return out
+
+
+def push_map_md(entries: list[dict]) -> str:
+    """The push-recovery map as a markdown table (``push_map.md``): one line per case and
+    instant, one column per direction (N; ``400+``: survived the cap), and the weakest."""
+    angles = sorted({e["angle"] for e in entries}, key=lambda a: a % 360)
+    head = "| case | push at | " + " | ".join(f"{a % 360:g}°" for a in angles) + " | weakest |"
+    lines = [head, "|" + "---|" * (len(angles) + 3)]
+    for row in summarize_map(entries):
+        es = {
+            e["angle"]: e
+            for e in entries
+            if e["case"] == row["case"] and e["instant"] == row["instant"]
+        }
+        cells = [
+            f"{es[a]['largest']:.0f}+" if es[a]["at_cap"] else f"{es[a]['largest']:.0f}"
+            for a in angles
+        ]
+        weakest = f"{row['weakest_push']:.0f} N at {row['weakest_angle'] % 360:g}°"
+        lines.append(
+            f"| {row['label']} | {row['instant']:g} s | " + " | ".join(cells) + f" | {weakest} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def heatmap_md(cells: list[dict], x: str, y: str, value: str) -> str:
+    """A heat map as a markdown table (``heatmap_VALUE.md``): rows y, columns x, the mean of
+    ``value`` over the ok walks (``n✗``: walks not ok in the cell)."""
+    xs = sorted({c["x"] for c in cells}, key=_sort_key)
+    ys = sorted({c["y"] for c in cells}, key=_sort_key)
+    by = {(c["x"], c["y"]): c for c in cells}
+    lines = [f"| {y} \\ {x} | " + " | ".join(str(v) for v in xs) + " |"]
+    lines.append("|" + "---|" * (len(xs) + 1))
+    for yv in ys:
+        out = []
+        for xv in xs:
+            c = by.get((xv, yv))
+            text = "" if c is None or c["mean"] is None else f"{c['mean']:.4g}"
+            if c is not None and c["not_ok"]:
+                text += f" ({c['not_ok']}✗)"
+            out.append(text.strip())
+        lines.append(f"| {yv} | " + " | ".join(out) + " |")
+    return "\n".join(lines) + "\n"
 
 
 def plot_push_map(entries: list[dict], cap: float, path: Path, title: str = "") -> Path:
@@ -208,6 +252,13 @@ def _sort_key(v):
     return (0, v, "") if isinstance(v, (int, float)) else (1, 0, str(v))
 
 
+def exit_counts(rows: list[dict]) -> dict[str, int]:
+    """Walks per exit class (every class of ``tasks.EXIT_CLASSES``, 0 included)."""
+    from .tasks import EXIT_CLASSES
+
+    return {c: sum(r["exit_class"] == c for r in rows) for c in EXIT_CLASSES}
+
+
 def standard_figures(table: Path, out: Path) -> list[Path]:
     """The figures of the study in ``table`` (and their JSON), written into ``out``."""
     rows, meta = tbl.read_rows(table)
@@ -223,19 +274,23 @@ def standard_figures(table: Path, out: Path) -> list[Path]:
             "resolution": study.search.resolution,
             "push_duration": study.search.duration,
             "walks": len(rows),
+            "exit_classes": exit_counts(rows),
             "summary": summarize_map(entries),
             "searches": entries,
         }
         written.append(write_text(out / "push_map.json", json.dumps(data, indent=1) + "\n"))
+        written.append(write_text(out / "push_map.md", push_map_md(entries)))
         written.append(plot_push_map(entries, study.search.cap, out / "push_map.png"))
     for spec in heatmap_specs(study.figures):
         if not rows:
             break
         x, y, value = spec["x"], spec["y"], spec["value"]
         cells = heatmap(rows, x, y, value)
-        data = {"study": study.name, "x": x, "y": y, "value": value, "cells": cells}
+        data = {"study": study.name, "x": x, "y": y, "value": value, "walks": len(rows)}
+        data.update(exit_classes=exit_counts(rows), cells=cells)
         name = f"heatmap_{value}"
         written.append(write_text(out / f"{name}.json", json.dumps(data, indent=1) + "\n"))
+        written.append(write_text(out / f"{name}.md", heatmap_md(cells, x, y, value)))
         written.append(plot_heatmap(cells, x, y, value, out / f"{name}.png"))
     return written
 
