@@ -63,10 +63,24 @@ def pushes_from_rows(rows: list[dict], study) -> dict:
     return out
 
 
+def pushes_md(out: dict) -> str:
+    """The push table of docs/robustness.md (``400+``: survived the cap)."""
+    keys = [f"{a}@{t}s" for t in (7.5, 8.0, 8.4) for a in AXES.values()]
+    lines = ["| form | recovery | " + " | ".join(keys) + " |", "|---|---|" + "---|" * len(keys)]
+    for form, row in out.items():
+        for rec in ("off", "soft"):
+            pushes = row.get(f"largest_push_N_recovery_{rec}")
+            if pushes:
+                cells = [f"{pushes[k]:.0f}" + ("+" if pushes[k] >= 400.0 else "") for k in keys]
+                lines.append(f"| {form} | {rec} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--json", help="write the figures to this file")
     ap.add_argument("--quick", action="store_true", help="skip the push bisection")
+    ap.add_argument("--md", help="write the push table (markdown) to this file")
     add_study_args(ap, "support_push")
     args = ap.parse_args()
     out = {}
@@ -120,6 +134,8 @@ def main() -> None:
     if args.json:
         with open(args.json, "w") as f:
             json.dump(out, f, indent=2)
+    if args.md and not args.quick:
+        Path(args.md).write_text(pushes_md(out))
 
 
 if __name__ == "__main__":

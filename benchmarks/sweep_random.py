@@ -145,6 +145,27 @@ def row_of(r: dict) -> dict:
 _NO_CHECK = {"violations": [], "fall": None, "first_time": None}
 
 
+#: The class table of docs/robustness.md.
+CLASS_TEXT = {
+    "clean": "walked clean (exit 0, the checker sees nothing)",
+    "silent_violation": "silent violation (exit 0, the checker sees a violation)",
+    "fall": f"fall reported within {MAX_FALL_DELAY:g} s of the checker's first violation",
+    "late_fall": "fall reported later",
+    "fall_unseen": "fall reported at a knot the files do not hold (the checker sees no "
+    "violation in the rows before)",
+    "refused": "refused up front (exit 2, one line)",
+    "solver_failure": "solver failure (exit 4)",
+    "crash": "crash (an exception out of the walk)",
+    "inconsistent": "exit code and the checker's fall disagree",
+}
+
+
+def counts_md(counts: dict) -> str:
+    lines = ["| class | walks |", "|---|---|"]
+    lines += [f"| {CLASS_TEXT[c]} | {counts[c]} |" for c in CLASSES]
+    return "\n".join(lines) + "\n"
+
+
 def study_text(n: int | None, seed: int | None) -> str:
     """The study file's text, with ``n`` and ``seed`` in place of its own when given."""
     out = []
@@ -205,6 +226,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--n", type=int, default=None, help="random walks (default: the study's)")
     ap.add_argument("--seed", type=int, default=None, help="seed (default: the study's)")
     ap.add_argument("--json", required=True, help="output JSON file")
+    ap.add_argument("--md", help="write the class table (markdown) to this file")
     add_study_args(ap, "sweep_random")
     args = ap.parse_args(argv)
     text = study_text(args.n, args.seed)
@@ -215,6 +237,7 @@ def main(argv: list[str] | None = None) -> int:
     study = tomllib.loads(text)
     workers = len({r["worker"] for r in table})
     counts = report(rows, wall, workers)
+    delays = [r["fall_delay"] for r in rows if r["fall_delay"] is not None]
     data = {
         "seed": study["study"]["seed"],
         "n": study["random"]["n"],
@@ -225,10 +248,13 @@ def main(argv: list[str] | None = None) -> int:
         "wall_s": round(wall, 1),
         "max_fall_delay_s": MAX_FALL_DELAY,
         "counts": counts,
+        "max_fall_delay_observed_s": max(delays, default=None),
         "rows": rows,
     }
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
     Path(args.json).write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
+    if args.md:
+        Path(args.md).write_text(counts_md(counts), encoding="utf-8")
     bad = counts["silent_violation"] + counts["late_fall"] + counts["crash"]
     return 1 if bad else 0
 
