@@ -83,7 +83,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--json")
     ap.add_argument("--md", help="write the markdown table of docs/lateral.md to this file")
-    ap.add_argument("--plots", default=None, metavar="DIR", help="Fig 2-like plots here")
+    ap.add_argument("--plots", "--out", default=None, metavar="DIR", help="Fig 2-like plots here")
     ap.add_argument("--support", default=None, help="Params.support (default: the default)")
     ap.add_argument(
         "--set",
