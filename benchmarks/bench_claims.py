@@ -440,15 +440,33 @@ def plots(outdir: Path, rows: list[dict], speed_raw: dict, minima: dict, push: d
     plt.close(fig)
 
 
+def _push_part(args, quick: bool) -> dict:
+    """Part (3): run the push study (or reuse its table) and read its figures."""
+    from centauro_gait.studies.study import study_from_text
+
+    text = quick_study(STUDY.read_text()) if quick else STUDY.read_text()
+    study = study_from_text(text, str(STUDY), default_name="claims_push")
+    return push_recovery(run_study_rows(text, str(STUDY), args), study)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--json", help="write the results to this JSON file")
     ap.add_argument("--out", default="bench_claims_out", help="directory for the PNG plots")
     ap.add_argument("--quick", action="store_true", help="small sizes (smoke run)")
+    ap.add_argument(
+        "--push-only", action="store_true", help="only part (3): the push study, its JSON"
+    )
     add_study_args(ap, "claims_push")
     args = ap.parse_args()
     q = args.quick
     t_all = time.perf_counter()
+    if args.push_only:
+        push = _push_part(args, q)
+        if args.json:
+            Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+            Path(args.json).write_text(json.dumps({"push": push, "quick": q}, indent=1))
+        return
     duration = 12.0 if q else 60.0
     speed, cons, rows = speed_and_cost(duration, plain_every=10 if q else 4)
     speed_raw = {"t": [r["t"] for r in rows]}
@@ -461,11 +479,7 @@ def main() -> None:
         push_times=[8.3] if q else [8.15, 8.3, 8.6],
     )
     print(f"(2) local minima done ({time.perf_counter() - t_all:.0f} s)", flush=True)
-    from centauro_gait.studies.study import study_from_text
-
-    text = quick_study(STUDY.read_text()) if q else STUDY.read_text()
-    study = study_from_text(text, str(STUDY), default_name="claims_push")
-    push = push_recovery(run_study_rows(text, str(STUDY), args), study)
+    push = _push_part(args, q)
     print(f"(3) push done ({time.perf_counter() - t_all:.0f} s)", flush=True)
     result = {
         "speed": speed,
