@@ -170,24 +170,36 @@ def _claims_push_task(name, direction, t_push, cap=400.0, res_N=5.0, after=10.0)
 
 
 def check_claims(args) -> dict:
+    """The former loop on every search of ``examples/studies/claims_push.toml`` first (so it
+    can run while the study does), then the table's figures."""
+    from centauro_gait.studies.study import load_study
+    from study_bench import STUDIES
+
+    study = load_study(STUDIES / "claims_push.toml")
+    former = {}
+    for case in study.cases:
+        if args.planners and case.planner not in args.planners.split(","):
+            continue
+        for t in study.search.instants:
+            for a in study.search.directions:
+                former[(case.planner, t, a)] = _claims_push_task(case.planner, a, t)
+                print(case.planner, t, a, former[(case.planner, t, a)], flush=True)
     rows, entries = _entries(args.table)
     out = []
     for e in entries:
         planner = next(r for r in rows if r["search_key"] == e["search_key"])["planner"]
-        if args.planners and planner not in args.planners.split(","):
+        if (planner, e["instant"], e["angle"]) not in former:
             continue
-        old = _claims_push_task(planner, e["angle"], e["instant"])
         out.append(
             {
                 "planner": planner,
                 "instant": e["instant"],
                 "angle": e["angle"],
-                "former": old,
+                "former": former[(planner, e["instant"], e["angle"])],
                 "study": e["largest"],
                 "study_exit_classes": e["exit_classes"],
             }
         )
-        print(out[-1], flush=True)
     return {"searches": out, "n": len(out)}
 
 
