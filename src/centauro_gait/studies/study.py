@@ -4,7 +4,8 @@
 
     [study]
     name = "smoke"                 # optional (default: the file's stem)
-    kind = "walks"                 # "walks": one row per walk; "push": largest survivable push
+    kind = "walks"                 # "walks": one row per walk; "push": largest survivable push;
+                                   # "physics": one row per closed-loop walk in MuJoCo
     seed = 1                       # seed of the random draws (numpy default_rng)
     scenario = "report"            # a built-in base scenario, or the [scenario] table below
 
@@ -22,7 +23,8 @@
     n = 5
     vx = {uniform = [0.0, 0.15]}
 
-    [push]                         # walks: the defaults of one push added to every walk;
+    [push]                         # walks, physics: one push added to every walk (physics:
+                                   # acting in the simulation only, unknown to the planner);
     start = 2.0                    # push: the search (see PushSearch)
     duration = 0.3
     magnitude = 60.0
@@ -37,8 +39,8 @@ Every case is built into a :class:`~centauro_gait.scenario.Scenario` when the fi
 bad value fails before any work, with one line naming the file and the table and key.
 """
 
-# Over the ~450-line guide (455 lines): the study file is one format, and its schema, checks and
-# reader stay in one module (one module per file format).
+# Over the ~450-line guide (about 470 lines): the study file is one format, and its schema,
+# checks and reader stay in one module (one module per file format).
 
 from __future__ import annotations
 
@@ -58,16 +60,17 @@ from ..exceptions import ScenarioError
 from ..planning.params import unknown_keys
 from ..scenario import BUILTIN, Scenario, scenario_from_dict
 from . import factors as fx
+from .metrics import check_names as check_metrics
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
     import tomli as tomllib
 
-Kind = Literal["walks", "push"]
+Kind = Literal["walks", "push", "physics"]
 KINDS: tuple[str, ...] = get_args(Kind)
 TOP_KEYS = ("study", "scenario", "grid", "random", "push", "figures")
-STUDY_KEYS = ("name", "kind", "seed", "scenario")
+STUDY_KEYS = ("name", "kind", "seed", "scenario", "metrics")
 SEARCH_KEYS = (
     "instants",
     "directions",
@@ -146,6 +149,7 @@ class Study:
         search: The push search of a ``push`` study, else None.
         figures: The optional ``[figures]`` table.
         seed: Seed of the random draws.
+        metrics: Extra figures of every walk (``[study] metrics``, :mod:`.metrics`).
     """
 
     name: str
@@ -156,6 +160,7 @@ class Study:
     search: PushSearch | None = None
     figures: dict = field(default_factory=dict)
     seed: int = 0
+    metrics: tuple[str, ...] = ()
 
     @property
     def sha256(self) -> str:
@@ -235,16 +240,23 @@ def study_from_text(text: str, source: str = "<text>", default_name: str = "stud
         _check_probes(cases, search)
     figures = _table(data, "figures")
     _keys(figures, ("heatmap",), "[figures]")
-    _check_figures(figures, cases)
-    return Study(name, kind, text, source, cases, search, figures, seed)
+    _check_figures(figures, cases, kind)
+    metrics = check_metrics(head.get("metrics", []))
+    if metrics and kind == "push":
+        raise ScenarioError("[study] metrics: for walks and physics studies")
+    return Study(name, kind, text, source, cases, search, figures, seed, metrics)
 
 
-def _check_figures(figures: dict, cases: tuple[Case, ...]) -> None:
+def _check_figures(figures: dict, cases: tuple[Case, ...], kind: str) -> None:
     """The heat maps name columns the table will have (checked before any walk)."""
     from .figures import heatmap_specs
-    from .table import SCHEMA
+    from .table import PHYSICS_SCHEMA, SCHEMA
 
-    columns = set(SCHEMA.names) | {n for c in cases for n in c.values if n.startswith("params.")}
+    columns = set(SCHEMA.names) | {
+        n for c in cases for n in c.values if n.startswith(("params.", "label."))
+    }
+    if kind == "physics":
+        columns |= set(PHYSICS_SCHEMA.names)
     for spec in heatmap_specs(figures):
         for axis, name in spec.items():
             if name not in columns:
@@ -323,8 +335,11 @@ def _flat(table: dict, prefix: str = "") -> dict[str, Any]:
 def _grid(table: dict) -> dict[str, list]:
     out = {}
     for name, values in _flat(table).items():
-        fx.check_name(name, "[grid]")
         where = f"[grid] {name}"
+        if fx.is_bundle(name, values):
+            out[name] = [fx.parse_bundle(name, v, f"{where}[{i}]", i) for i, v in enumerate(values)]
+            continue
+        fx.check_name(name, "[grid]")
         if not isinstance(values, list) or not values:
             raise ScenarioError(f"{where} must be a non-empty list of values, got {values!r}")
         out[name] = [fx.normalize(name, v, f"{where}[{i}]") for i, v in enumerate(values)]
@@ -407,7 +422,7 @@ def _expand(
     rng = np.random.default_rng(seed)
     drawn = [
         {
-            d.factor: fx.normalize(d.factor, d.sample(rng), f"[random] {d.factor} (draw {j})")
+            d.factor: fx.normalize(d.factor, d.sample(rng, j), f"[random] {d.factor} (draw {j})")
             for d in draws
         }
         for j in range(n)
@@ -417,7 +432,7 @@ def _expand(
     seen: dict[str, int] = {}
     for point in itertools.product(*(grid[k] for k in names)):
         for j, extra in enumerate(drawn):
-            values = {**dict(zip(names, point, strict=True)), **extra}
+            values = fx.unbundle(dict(zip(names, point, strict=True)), extra)
             sc, planner, pushed = fx.apply(base, values, push)
             try:
                 scenario_from_dict(sc)
