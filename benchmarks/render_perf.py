@@ -150,9 +150,10 @@ def support_forms(bs: dict) -> str:
     return "\n".join(out)
 
 
-def main() -> None:
+def tables() -> dict[str, str]:
+    """{file name in docs/data: markdown table} from the data files."""
     bm = _load("bench_mpc.json")
-    tables = {
+    return {
         "perf_targets.md": targets(bm),
         "perf_mpc.md": mpc(bm),
         "perf_random.md": random_walks(bm),
@@ -163,7 +164,13 @@ def main() -> None:
         "perf_profile_prefetch.md": kinds(_load("profile_mpc_prefetch.json")),
         "support_forms.md": support_forms(_load("bench_support.json")),
     }
-    for name, text in tables.items():
+
+
+def main(argv: list[str] | None = None) -> None:
+    import argparse
+
+    argparse.ArgumentParser(description=__doc__.splitlines()[0]).parse_args(argv)
+    for name, text in tables().items():
         (DATA / name).write_text(text + "\n")
         print(f"wrote docs/data/{name}")
 

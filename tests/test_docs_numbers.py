@@ -140,3 +140,20 @@ def test_the_params_table_of_the_api_page_has_every_field_and_default(tmp_path):
         assert rows[f.name].rstrip(" |").split("|")[-1].strip(), f"{f.name}: no description"
     assert ":data:" not in out.read_text() and ":mod:" not in out.read_text()
     assert '--8<-- "figures/params.md"' in (ROOT / "docs" / "api.md").read_text()
+
+
+def test_rendered_tables_are_those_of_their_json_files():
+    """The tables benchmarks/render_perf.py writes (docs/data/perf_*.md, support_forms.md)
+    equal what it renders now from the JSON files, so a re-run benchmark cannot leave a stale
+    table behind (the pages' copies are checked against these files above)."""
+    spec = importlib.util.spec_from_file_location(
+        "render_perf", ROOT / "benchmarks" / "render_perf.py"
+    )
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    stale = [
+        name
+        for name, text in mod.tables().items()
+        if (ROOT / "docs" / "data" / name).read_text() != text + "\n"
+    ]
+    assert not stale, f"re-run python benchmarks/render_perf.py: {stale} differ from their JSON"
