@@ -2,6 +2,7 @@
 
     python benchmarks/bench_closed_loop.py [--scenario report] [--duration S]
         [--out docs/data/closed_loop.json] [--noise-pos M --noise-vel M/S --delay S]
+    python benchmarks/bench_closed_loop.py --md docs/data/closed_loop.json ...
 
 Runs :func:`centauro_gait.physics.closed_loop.run_closed_loop` once (one process, one BLAS
 thread) and prints, from that one run, the median / p99 / max wall time of the IK step, the
@@ -9,7 +10,9 @@ balance-controller QP (with its Pinocchio terms), the MuJoCo part (measurement +
 control tick (the three and the reference update) and the MPC step, the wall-clock to
 simulated-time ratio, the walk's outcome (fall, slip, tilt, the mean simulated CoM velocity over
 the second half of each segment) and ``uptime`` before and after (the machine is shared). The
-same figures go to ``--out`` (JSON), from which docs/sim.md quotes them.
+same figures go to ``--out`` (JSON), from which docs/sim.md quotes them; ``--md FILE ...``
+writes the page's two tables (``docs/data/closed_loop_table.md``, ``closed_loop_timing.md``)
+from such files without running anything.
 """
 
 from __future__ import annotations
@@ -49,8 +52,103 @@ def segment_velocities(sim, scenario) -> list[dict]:
     return out
 
 
+def tilt_off_commanded(res) -> float:
+    """Largest angle (deg) between the simulated base z axis and the IK's commanded one (the
+    tilt bound of tests/physics/test_closed_loop.py)."""
+    from scipy.spatial.transform import Rotation
+
+    n = min(len(res.sim.t), len(res.joints.t))
+    z_sim = Rotation.from_quat(res.sim.base_quat[:n]).apply([0.0, 0.0, 1.0])
+    z_ik = Rotation.from_quat(res.joints.q[:n, 3:7]).apply([0.0, 0.0, 1.0])
+    cos = np.clip(np.sum(z_sim * z_ik, axis=1), -1.0, 1.0)
+    return float(np.degrees(np.arccos(cos).max()))
+
+
+def joint_acc_max(joints) -> float:
+    """Largest |q̈| (rad/s²) of the IK's commanded joint velocities (backward differences, the
+    figure of tests/physics/test_closed_loop.py against wholebody.ik.JOINT_ACC_BOUND)."""
+    acc = np.abs(np.diff(joints.v[:, 6:], axis=0)) / float(joints.t[1] - joints.t[0])
+    return float(acc.max())
+
+
+def _label(d: dict) -> str:
+    r = d.get("realism") or {}
+    name = f"`{d['scenario']}`"
+    if not r:
+        return name
+    return (
+        f"{name}, noise {r['noise_pos'] * 1e3:g} mm / {r['noise_vel'] * 1e2:g} cm/s, "
+        f"{r['delay'] * 1e3:g} ms delay"
+    )
+
+
+def _velocities(d: dict) -> str:
+    cells = []
+    for s in d["segments"]:
+        if s["rel_error"] is None:
+            continue
+        axis = int(np.argmax(np.abs(s["v_ref"])))
+        cells.append(f"{s['v_mean'][axis]:.4f} ({s['rel_error']:.1%})")
+    return " / ".join(cells)
+
+
+def outcome_table(runs: list[dict]) -> str:
+    """Markdown table of the outcome of each run (docs/data/closed_loop_table.md)."""
+    head = (
+        "| run | fall | slip FL / FR / RR / RL (mm) | tilt max (°) | tilt off commanded max (°) "
+        "| base height drop (mm) | CoM error to plan max (mm) "
+        "| walking segments: mean v (m/s) (error) | max \\|q̈\\| (rad/s²) |"
+    )
+    lines = [head, "|" + "---|" * 9]
+    for d in runs:
+        fall = "no" if d["fall"] is None else f"at {d['fall']['t']:.2f} s ({d['fall']['reason']})"
+        slip = " / ".join(f"{d['slip_per_wheel_mm'][k]:.1f}" for k in ("FL", "FR", "RR", "RL"))
+        lines.append(
+            f"| {_label(d)} | {fall} | {slip} | {d['tilt_max_deg']:.2f} "
+            f"| {d['tilt_off_commanded_max_deg']:.2f} | {d['base_height_drop_mm']:.1f} "
+            f"| {d['com_err_to_plan_max_mm']:.1f} | {_velocities(d)} "
+            f"| {d['joint_acc_max_rad_s2']:.0f} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def timing_table(runs: list[dict]) -> str:
+    """Markdown table of the timing per part of each run (docs/data/closed_loop_timing.md)."""
+    parts = {
+        "ik": "IK step (2 QPs)",
+        "wbid": "balance QP + Pinocchio terms",
+        "mujoco": "MuJoCo measure + step",
+        "tick": "control tick (all)",
+        "mpc": "MPC step (every 50 ms)",
+    }
+    head = "| part | " + " | ".join(f"{_label(d)} median / p99 (ms)" for d in runs) + " |"
+    lines = [head, "|" + "---|" * (len(runs) + 1)]
+    for k, name in parts.items():
+        cells = [
+            f"{d['timing_ms'][k]['median_ms']:.3f} / {d['timing_ms'][k]['p99_ms']:.3f}"
+            for d in runs
+        ]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def write_tables(files: list[str]) -> None:
+    runs = [json.loads(Path(f).read_text()) for f in files]
+    data = ROOT / "docs" / "data"
+    (data / "closed_loop_table.md").write_text(outcome_table(runs))
+    (data / "closed_loop_timing.md").write_text(timing_table(runs))
+    print(f"wrote {data / 'closed_loop_table.md'} and {data / 'closed_loop_timing.md'}")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument(
+        "--md",
+        nargs="+",
+        metavar="JSON",
+        help="no run: write docs/data/closed_loop_table.md and closed_loop_timing.md from these "
+        "files (written by earlier runs)",
+    )
     ap.add_argument("--scenario", default="report")
     ap.add_argument("--duration", type=float, default=None, help="only the first S s")
     ap.add_argument("--out", default=str(ROOT / "docs" / "data" / "closed_loop.json"))
@@ -58,6 +156,9 @@ def main(argv=None) -> int:
     ap.add_argument("--noise-vel", type=float, default=0.0, help="CoM velocity noise (m/s, 1σ)")
     ap.add_argument("--delay", type=float, default=0.0, help="measurement delay (s)")
     args = ap.parse_args(argv)
+    if args.md:
+        write_tables(args.md)
+        return 0
     sys.path.insert(0, str(ROOT / "src"))
     from centauro_gait.physics.closed_loop import closed_loop_params, run_closed_loop
     from centauro_gait.physics.evaluation import sim_figures
@@ -89,6 +190,8 @@ def main(argv=None) -> int:
         "tilt_max_deg": fig["tilt_max_deg"],
         "base_height_drop_mm": float(res.sim.base_pos[0, 2] - res.sim.base_pos[:, 2].min()) * 1e3,
         "com_err_to_plan_max_mm": fig["com_err_max"] * 1e3,
+        "tilt_off_commanded_max_deg": tilt_off_commanded(res),
+        "joint_acc_max_rad_s2": joint_acc_max(res.joints),
         "segments": segment_velocities(res.sim, sc),
         "uptime_before": before,
         "uptime_after": after,

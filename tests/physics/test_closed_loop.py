@@ -169,10 +169,10 @@ def report_dir(tmp_path_factory):
 @pytest.mark.scenario
 @pytest.mark.xfail(
     strict=True,
-    reason="issue 19 first pass: on its branch (docs/data/closed_loop.json) no fall in 60 s but "
-    "stance-wheel slip 15.1/17.7 mm on FL/FR and forward / backward velocity 61 % / 33 % below "
-    "the reference; on main after the speed-envelope merge the walk falls at 42.8 s, in the "
-    "backward segment",
+    reason="issue 19, measured after the drift observer and the closed-loop IK waist weight "
+    "(docs/data/closed_loop.json): no fall in 60 s, lateral within 6.6 % and backward within "
+    "0.2 %, but stance-wheel slip 15.6 / 19.0 mm on FL / RL and the forward velocity 17.7 % "
+    "below the reference",
 )
 def test_report_closed_loop_stays_up_and_tracks(report_dir):
     d, rc = report_dir
@@ -227,8 +227,9 @@ def test_report_closed_loop_files_and_timing(report_dir):
 @pytest.mark.scenario
 @pytest.mark.xfail(
     strict=True,
-    reason="issue 19 first pass, measured: max |q̈| 670 rad/s² in the closed loop (the open-loop "
-    "IK of report stays at 252, docs/data/closed_loop_joint_acc.json)",
+    reason="issue 19, measured: max |q̈| 20832 rad/s² of the closed loop's IK commands "
+    "(docs/data/closed_loop.json joint_acc_max_rad_s2; the open-loop IK of report stays at 252, "
+    "docs/data/closed_loop_joint_acc.json)",
 )
 def test_report_closed_loop_commands_are_continuous(report_dir):
     from centauro_gait.wholebody.ik import JOINT_ACC_BOUND
