@@ -140,6 +140,20 @@ def write_tables(files: list[str]) -> None:
     print(f"wrote {data / 'closed_loop_table.md'} and {data / 'closed_loop_timing.md'}")
 
 
+def joint_acc_argmax(joints) -> dict:
+    """Where the largest |q̈| of :func:`joint_acc_max` is: time (s) and joint index (in v[6:])."""
+    acc = np.abs(np.diff(joints.v[:, 6:], axis=0)) / float(joints.t[1] - joints.t[0])
+    i, j = np.unravel_index(int(np.argmax(acc)), acc.shape)
+    top = np.sort(acc.max(axis=1))[::-1]
+    return {
+        "t": float(joints.t[i + 1]),
+        "joint_index": int(j),
+        "steps_above_300": int(np.sum(acc.max(axis=1) > 300.0)),
+        "p99_of_step_max": float(np.percentile(acc.max(axis=1), 99)),
+        "second_largest_step": float(top[1]) if len(top) > 1 else None,
+    }
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument(
@@ -192,6 +206,7 @@ def main(argv=None) -> int:
         "com_err_to_plan_max_mm": fig["com_err_max"] * 1e3,
         "tilt_off_commanded_max_deg": tilt_off_commanded(res),
         "joint_acc_max_rad_s2": joint_acc_max(res.joints),
+        "joint_acc_argmax": joint_acc_argmax(res.joints),
         "segments": segment_velocities(res.sim, sc),
         "uptime_before": before,
         "uptime_after": after,
