@@ -62,7 +62,7 @@ EXCLUDED_BEING_REWRITTEN = ("envelope.md", "studies.md", "robustness.md", "later
 #: pages whose measured numbers have no data file yet (the MuJoCo runs of sim.md were read
 #: from each run's sim_summary.json): not scanned for unmarked numbers until re-measured by a
 #: script; every number of the page is to be treated as unverified until then
-NOT_YET_MARKED = ("sim.md",)
+NOT_YET_MARKED: tuple[str, ...] = ()
 #: checked for its markers (the Quickstart's time and size), not a page of the site
 README = DOCS.parent / "README.md"
 EXCLUDED = EXCLUDED_BEING_REWRITTEN + NOT_YET_MARKED + (README.name,)
