@@ -59,9 +59,8 @@ DATA = DOCS / "data"
 #: pages other sessions were rewriting when this checker came: not scanned for unmarked numbers
 #: (the lead empties this list after the merge, once they carry their markers)
 EXCLUDED_BEING_REWRITTEN: tuple[str, ...] = ()
-#: pages whose measured numbers have no data file yet (the MuJoCo runs of sim.md were read
-#: from each run's sim_summary.json): not scanned for unmarked numbers until re-measured by a
-#: script; every number of the page is to be treated as unverified until then
+#: pages whose measured numbers have no data file yet: not scanned for unmarked numbers until
+#: re-measured by a script; every number of such a page is to be treated as unverified (none now)
 NOT_YET_MARKED: tuple[str, ...] = ()
 #: checked for its markers (the Quickstart's time and size), not a page of the site
 README = DOCS.parent / "README.md"
