@@ -401,7 +401,9 @@ def test_scenarios_table_lists_builtins_and_examples(capsys):
 
     assert main(["scenarios"]) == 0
     rows = [line.split()[0] for line in capsys.readouterr().out.splitlines() if line.strip()]
-    examples = sorted(p.stem for p in (cli._out.EXAMPLES_DIR).glob("*.toml"))
+    # the checkout's examples (found installed in place or not: pytest runs from the root)
+    root = Path(__file__).resolve().parents[1]
+    examples = sorted(p.stem for p in (root / "examples" / "scenarios").glob("*.toml"))
     assert examples and set(BUILTIN) | set(examples) <= set(rows)
 
 

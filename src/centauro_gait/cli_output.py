@@ -60,15 +60,26 @@ def print_verdict(verdict: dict, quiet: bool) -> None:
         print(format_verdict(verdict))
 
 
-#: The example scenario files listed by ``scenarios`` (a source checkout's examples/scenarios).
-EXAMPLES_DIR = Path(__file__).resolve().parents[2] / "examples" / "scenarios"
+#: Where ``scenarios`` looks for example scenario files: the source checkout this package is
+#: installed from in place (``pip install -e``), else the current directory's (a checkout the
+#: user runs from; a plain ``pip install`` does not ship examples/).
+EXAMPLES_SUBDIR = Path("examples") / "scenarios"
+
+
+def examples_dir() -> Path | None:
+    """The first existing examples/scenarios folder of :data:`EXAMPLES_SUBDIR`'s doc, or None."""
+    for root in (Path(__file__).resolve().parents[2], Path.cwd()):
+        if (root / EXAMPLES_SUBDIR).is_dir():
+            return root / EXAMPLES_SUBDIR
+    return None
 
 
 def _catalogue() -> dict[str, str]:
     """Name → what ``load_scenario`` takes: the built-ins, then the example files by stem."""
     from .scenario import BUILTIN
 
-    files = sorted(EXAMPLES_DIR.glob("*.toml")) if EXAMPLES_DIR.is_dir() else []
+    ex = examples_dir()
+    files = sorted(ex.glob("*.toml")) if ex is not None else []
     return {**{n: n for n in BUILTIN}, **{p.stem: str(p) for p in files if p.stem not in BUILTIN}}
 
 
