@@ -392,11 +392,14 @@ def closed_loop_params(**changes) -> SimParams:
 
 def closed_loop_ik(**changes) -> IKParams:
     """The default :class:`IKParams` of the closed loop: the waist-orientation weight
-    ``w_waist`` 1 instead of the report's low 0.05 (which lets "natural rotations" of the base
-    arise, D2.6 Section 5): the base pitched by up to 16° on ``report`` in closed loop, whose
-    angular momentum the cart-table model of the MPC does not see (9° with 1).
-    ``changes``: other IKParams fields."""
-    return IKParams(**{"w_waist": 1.0, **changes})
+    ``w_waist`` 0.4 instead of the report's low 0.05 (which lets "natural rotations" of the base
+    arise, D2.6 Section 5). Debug runs of ``report-margin4`` (60 s, with the drift observer):
+    with 0.05 and 0.2 the backward segment ran away and the robot fell (the base pitched by up
+    to 16° and 14°, an angular momentum the cart-table model of the MPC does not see); 0.4, 0.55,
+    0.7 walked the 60 s with the largest stance-wheel slip 11.8, 13.7, 14.4 mm and the largest
+    commanded |q̈| about 420 rad/s²; with 1 the slip reached 19 mm and |q̈| 20832 rad/s² (the
+    stiff waist against the IK's other level-2 tasks). ``changes``: other IKParams fields."""
+    return IKParams(**{"w_waist": 0.4, **changes})
 
 
 def run_closed_loop(
