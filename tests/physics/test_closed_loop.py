@@ -169,9 +169,9 @@ def report_dir(tmp_path_factory):
 @pytest.mark.scenario
 @pytest.mark.xfail(
     strict=True,
-    reason="issue 19, measured after the drift observer and the closed-loop IK waist weight "
-    "(docs/data/closed_loop.json): no fall in 60 s, lateral within 6.6 % and backward within "
-    "0.2 %, but stance-wheel slip 15.6 / 19.0 mm on FL / RL and the forward velocity 17.7 % "
+    reason="issue 19, measured with the drift observer and the closed-loop IK waist weight 0.4 "
+    "(docs/data/closed_loop.json): no fall in 60 s, lateral within 6.2 % and backward within "
+    "0.6 %, but stance-wheel slip 10.8 / 11.8 mm on FL / FR and the forward velocity 17.8 % "
     "below the reference",
 )
 def test_report_closed_loop_stays_up_and_tracks(report_dir):
@@ -227,7 +227,7 @@ def test_report_closed_loop_files_and_timing(report_dir):
 @pytest.mark.scenario
 @pytest.mark.xfail(
     strict=True,
-    reason="issue 19, measured: max |q̈| 20832 rad/s² of the closed loop's IK commands "
+    reason="issue 19, measured: max |q̈| 424 rad/s² of the closed loop's IK commands "
     "(docs/data/closed_loop.json joint_acc_max_rad_s2; the open-loop IK of report stays at 252, "
     "docs/data/closed_loop_joint_acc.json)",
 )
