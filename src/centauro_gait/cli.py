@@ -39,10 +39,6 @@ EXIT_CODES = """exit status:
   130  interrupted (SIGINT)"""
 
 
-def _say(message: str) -> None:
-    print(f"centauro-gait: {message}", file=sys.stderr)
-
-
 def _check_out(value: str) -> Path:
     """The ``--out`` directory, created; ParameterError unless it is a writable directory."""
     if not value.strip():
@@ -73,7 +69,9 @@ def _set_aside(out: Path, stage: str) -> None:
 
     moved = set_aside(out, stage)
     if moved:
-        _say(f"moved the previous run's {', '.join(moved)} from {out} into {out / PREVIOUS_DIR}/")
+        _out.say(
+            f"moved the previous run's {', '.join(moved)} from {out} into {out / PREVIOUS_DIR}/"
+        )
 
 
 def _walk(args: argparse.Namespace) -> int:
@@ -191,7 +189,7 @@ def _stopped(fall: dict, out: Path) -> int:
     """Say why the walk stopped early (files: the partial walk, flagged); its exit status."""
     solver = fall.get("kind", "fall") == "solver"
     what = "the MPC found no plan" if solver else "the robot would fall"
-    _say(
+    _out.say(
         f"{what} at t = {fall['t']:.2f} s: {fall['reason']} "
         f"({out}: the walk up to there, 'fall' in summary.json)"
     )
@@ -280,23 +278,9 @@ def _simulate(args: argparse.Namespace) -> int:
     _out.print_sim(out, args.controller, fig, args.quiet)
     _out.print_verdict(verdict, args.quiet)
     if res.fall is not None:
-        _say(f"the simulated robot falls at t = {res.fall['t']:.2f} s: {res.fall['reason']}")
+        _out.say(f"the simulated robot falls at t = {res.fall['t']:.2f} s: {res.fall['reason']}")
         return EXIT_FALL
     return EXIT_OK
-
-
-def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
-    """A warning as one line on stderr, above any progress bar: ``centauro-gait: warning: ...``."""
-    from tqdm import tqdm
-
-    tqdm.write(f"centauro-gait: warning: {message}", file=sys.stderr)
-
-
-class _Parser(argparse.ArgumentParser):
-    """argparse with the CLI's one-line errors (no usage block before them), exit status 2."""
-
-    def error(self, message: str):
-        self.exit(2, f"centauro-gait: error: {message} (see '{self.prog} --help')\n")
 
 
 QUIET_HELP = "print only errors: no progress bar, summary or verdict"
@@ -375,7 +359,7 @@ def build_parser() -> argparse.ArgumentParser:
     from . import __version__
 
     fmt = argparse.RawDescriptionHelpFormatter
-    parser = _Parser(
+    parser = _out.Parser(
         prog="centauro-gait", description=DESCRIPTION, epilog=EXIT_CODES, formatter_class=fmt
     )
     parser.add_argument("--version", action="version", version=f"centauro-gait {__version__}")
@@ -444,16 +428,16 @@ def main(argv: list[str] | None = None) -> int:
 
         with threadpool_limits(limits=1, user_api="blas"):  # small matrices: see runner.py
             with warnings.catch_warnings():
-                warnings.showwarning = _show_warning
+                warnings.showwarning = _out.show_warning
                 return args.func(args)
     except (InfeasibleQPError, WbidError, IKSolverError) as exc:  # a solver failure
-        _say(f"solver failure: {exc}")
+        _out.say(f"solver failure: {exc}")
         return EXIT_SOLVER
     except CentauroGaitError as exc:
-        _say(f"error: {exc}")
+        _out.say(f"error: {exc}")
         return EXIT_USER
     except KeyboardInterrupt:
-        _say("interrupted")
+        _out.say("interrupted")
         return EXIT_INTERRUPTED
 
 

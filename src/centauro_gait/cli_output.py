@@ -5,7 +5,9 @@ editable scenario file, :func:`centauro_gait.scenario.scenario_toml`).
 
 from __future__ import annotations
 
+import argparse
 import os
+import sys
 from pathlib import Path
 
 
@@ -131,3 +133,22 @@ def print_scenarios(toml: str | None = None) -> int:
         "centauro-gait scenarios --toml NAME > my.toml"
     )
     return 0
+
+
+def say(message: str) -> None:
+    """One line on stderr: ``centauro-gait: MESSAGE``."""
+    print(f"centauro-gait: {message}", file=sys.stderr)
+
+
+def show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A warning as one line on stderr, above any progress bar: ``centauro-gait: warning: ...``."""
+    from tqdm import tqdm
+
+    tqdm.write(f"centauro-gait: warning: {message}", file=sys.stderr)
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with the CLI's one-line errors (no usage block before them), exit status 2."""
+
+    def error(self, message: str):
+        self.exit(2, f"centauro-gait: error: {message} (see '{self.prog} --help')\n")

@@ -65,7 +65,7 @@ from ..planning.registry import make_planner
 from ..planning.solve.backends import DEFAULT_SOLVER
 from ..runs.trajectory import ROW_KEYS
 from ..scenario import Scenario
-from ..walk.runner import Trajectory, _stack, knot_row
+from ..walk.runner import Trajectory, knot_row, stack_rows
 from ..wholebody.ik import IKParams, TaskTargets, WholeBodyIK
 from ..wholebody.online import OnlineReferences, RefSample
 from ..wholebody.posture import converge, initial_posture
@@ -349,11 +349,11 @@ class ClosedLoop:
             feet_ref=joints.feet_ref,
             pushes=tuple((p.start, p.duration, tuple(p.force)) for p in self.scenario.pushes),
             zmp_t=np.asarray(self.rows["t"], dtype=float),
-            zmp=_stack("zmp", self.rows["zmp"]),
+            zmp=stack_rows("zmp", self.rows["zmp"]),
             joint_names=names,
         )
         sim = self.rec.result(motion, self.sim, self.sm, fall, None)
-        arr = {k: _stack(k, v) for k, v in self.rows.items()}
+        arr = {k: stack_rows(k, v) for k, v in self.rows.items()}
         traj = Trajectory(
             **arr,
             dt=self.p.dt,

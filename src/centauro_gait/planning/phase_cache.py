@@ -115,7 +115,8 @@ class PhaseCache:
         self._vals: OrderedDict[tuple, tuple[int, ...]] = OrderedDict()
         self._phases: OrderedDict[tuple, _Template] = OrderedDict()
         self._swings: dict[tuple, tuple[Swing, ...]] = {}
-        self._last_slots: tuple | None = None  # (inputs, s0, vals, canonical) of the last call
+        # (inputs, s0, vals, canonical, start of slot s0) of the last call
+        self._last_slots: tuple | None = None
         self._uid = 0
         self.hits = 0
         self.misses = 0
@@ -161,18 +162,13 @@ class PhaseCache:
         inputs = (s_t, s_end, len(gait.slots), gait.last_leg, v_ref.tobytes(), gait.wz)
         last = self._last_slots
         if last is not None and last[0] == inputs:
-            s0, vals, canon = last[1], last[2], last[3]
+            s0, vals, canon, start0 = last[1:]
         else:
             s0, vals = self.slot_values(gait, t0, v_ref)
             rel, lag0 = relative_values(vals)
-            canon = (
-                canonical_values(rel, s_t - s0),
-                adjacent_legs(rel),
-                s0 * p.slot_time - lag0 * p.dt,
-            )
-            self._last_slots = (inputs, s0, vals, canon)
-        start0 = canon[2]
-        canon = canon[:2]
+            canon = (canonical_values(rel, s_t - s0), adjacent_legs(rel))
+            start0 = s0 * p.slot_time - lag0 * p.dt
+            self._last_slots = (inputs, s0, vals, canon, start0)
         offset = int(round((t0 - start0) * 1e9))
         key = (canon, offset, partition)
         tpl = self._phases.get(key)

@@ -174,7 +174,7 @@ def _run_scenario(scenario: Scenario, p: Params, mpc: Planner, progress: bool) -
         x = A_d @ x + B_d @ plan.jerk[0] + push_increment(acc, p.dt)
         if hasattr(mpc, "prefetch"):  # idle time of the loop: not in mpc_time
             mpc.prefetch()
-    arr = {k: _stack(k, v) for k, v in rows.items()}
+    arr = {k: stack_rows(k, v) for k, v in rows.items()}
     return Trajectory(
         **arr,
         dt=p.dt,
@@ -306,7 +306,7 @@ def _note_clip(
     warnings.warn(f"segment at {start:g} s: {'; '.join(what)}", UserWarning, stacklevel=2)
 
 
-def _stack(key: str, rows: list) -> np.ndarray:
+def stack_rows(key: str, rows: list) -> np.ndarray:
     """Rows of ``key`` as one array; the schema's shape (0, ...) when no knot was walked."""
     if rows:
         return np.array(rows)
