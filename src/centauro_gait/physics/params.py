@@ -20,6 +20,8 @@ Cone = Literal["pyramidal", "elliptic"]
 WheelGeom = Literal["cylinder", "sphere"]
 #: Source of the measured CoM acceleration of the closed loop (see :class:`SimParams`).
 ComAcc = Literal["forces", "plan"]
+#: Source of the closed loop's base and CoM state (see :class:`SimParams`).
+Estimator = Literal["exact", "legs"]
 
 
 @dataclass(frozen=True)
@@ -83,6 +85,11 @@ class SimParams:
         delay: Closed loop, realism (off by default): the controllers and the MPC get the
             measured state of ``delay`` s ago (a multiple of ``timestep``).
         noise_seed: Seed of the noise.
+        estimator: Closed loop, realism (``"exact"`` by default): where the base position and
+            linear velocity and the CoM the controllers and the MPC get come from.
+            ``"exact"``: MuJoCo's state; ``"legs"``: estimated from the joint encoders, the
+            base IMU (orientation and gyro) and the contact flags by leg odometry
+            (:class:`~centauro_gait.physics.estimator.LegOdometry`), as on the robot.
     """
 
     timestep: float = 0.001
@@ -121,6 +128,7 @@ class SimParams:
     noise_vel: float = 0.0
     delay: float = 0.0
     noise_seed: int = 0
+    estimator: Estimator = "exact"
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -143,6 +151,9 @@ class SimParams:
             elif f.name == "cone":
                 if v not in ("elliptic", "pyramidal"):
                     raise ParameterError(f"cone must be 'elliptic' or 'pyramidal', got {v!r}")
+            elif f.name == "estimator":
+                if v not in ("exact", "legs"):
+                    raise ParameterError(f"estimator must be 'exact' or 'legs', got {v!r}")
             elif f.name == "noise_seed":
                 if not isinstance(v, int) or isinstance(v, bool):
                     raise ParameterError(f"noise_seed must be an int, got {v!r}")
