@@ -332,3 +332,39 @@ def test_a_key_far_from_every_allowed_one_gets_no_guess():
     with pytest.raises(ScenarioError) as exc:
         scenario_from_dict({"duration": 5, "segment": SEG, "xyzzy": 1})
     assert "did you mean" not in str(exc.value) and "'xyzzy'" in str(exc.value)
+
+
+# ------------------------------------------------------------------ pushes known to the controller
+def test_a_push_is_unknown_unless_it_says_known(tmp_path):
+    data = {
+        "duration": 5,
+        "segment": SEG,
+        "push": [_push(1.0, 0.3, (0.0, -60.0)), {**_push(2.0, 0.3, (40.0, 0.0)), "known": True}],
+    }
+    sc = scenario_from_dict(data)
+    assert [p.known for p in sc.pushes] == [False, True]
+    np.testing.assert_allclose(sc.push_force(1.0, 1.1, known_only=True), [0.0, 0.0])
+    np.testing.assert_allclose(sc.push_force(1.0, 1.1), [0.0, -60.0])
+    np.testing.assert_allclose(sc.push_force(2.0, 2.1, known_only=True), [40.0, 0.0])
+
+
+@pytest.mark.parametrize("value", ["yes", 1, "true"])
+def test_known_must_be_a_bool(value):
+    data = {"duration": 5, "segment": SEG, "push": [{**_push(1.0, 0.3), "known": value}]}
+    with pytest.raises(ScenarioError, match=r"push\[0\]\.known must be true or false"):
+        scenario_from_dict(data)
+
+
+def test_a_misspelt_known_gets_did_you_mean():
+    data = {"duration": 5, "segment": SEG, "push": [{**_push(1.0, 0.3), "knwon": True}]}
+    with pytest.raises(ScenarioError, match="did you mean 'known'"):
+        scenario_from_dict(data)
+
+
+def test_a_known_push_survives_the_toml_round_trip(tmp_path):
+    from centauro_gait.scenario import scenario_toml
+
+    data = {"duration": 5, "segment": SEG, "push": [{**_push(1.0, 0.3), "known": True}]}
+    sc = scenario_from_dict(data, name="k")
+    back = load_scenario(_write(tmp_path, scenario_toml(sc), "k.toml"))
+    assert back.pushes == sc.pushes

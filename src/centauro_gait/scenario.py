@@ -13,6 +13,7 @@ A scenario file::
     start = 12.0
     duration = 0.3
     force = [0.0, -60.0]
+    known = false                    # optional: the closed loop's controller is told of it
 
 ``v`` is the command of :meth:`WalkingMPC.step <centauro_gait.planning.mpc.WalkingMPC.step>`:
 the linear velocity in the robot's heading frame (x forward, y left) and, optionally, the yaw
@@ -82,11 +83,19 @@ class Segment:
 
 @dataclass(frozen=True)
 class Push:
-    """External force ``force`` (N) on the CoM during [start, start + duration)."""
+    """External force ``force`` (N, world) on the CoM during [start, start + duration) (s).
+
+    ``known``: in the closed loop (``walk --physics``) the balance controller has the force in
+    its model (τ_ext of :mod:`centauro_gait.physics.balance`) while it acts; by default
+    (False) a push acts in the simulation only and is unknown to the planner and the
+    controllers, which see it through the measured state. The planner never gets a push in
+    advance (its cart-table model has no external force).
+    """
 
     start: float
     duration: float
     force: tuple[float, float]
+    known: bool = False
 
 
 @dataclass(frozen=True)
@@ -127,10 +136,12 @@ class Scenario:
                 v = s.v
         return np.array(v, dtype=float)
 
-    def push_force(self, t0: float, t1: float) -> np.ndarray:
-        """Mean push force (N) over [t0, t1)."""
+    def push_force(self, t0: float, t1: float, known_only: bool = False) -> np.ndarray:
+        """Mean push force (N) over [t0, t1) (``known_only``: of the pushes with ``known``)."""
         f = np.zeros(2)
         for p in self.pushes:
+            if known_only and not p.known:
+                continue
             overlap = min(t1, p.start + p.duration) - max(t0, p.start)
             if overlap > 0:
                 f += np.asarray(p.force) * overlap / (t1 - t0)
@@ -272,16 +283,23 @@ def _follower(data: dict[str, Any]) -> FollowerParams | None:
 
 def _pushes(data: dict[str, Any], duration: float) -> tuple[Push, ...]:
     """The optional ``[[push]]`` table array: each starts in [0, duration), lasts > 0 s."""
-    what = "'start' (s), 'duration' (s) and 'force' ([fx, fy] N)"
+    what = "'start' (s), 'duration' (s), 'force' ([fx, fy] N) and an optional 'known' (bool)"
     pushes = []
     for i, p in enumerate(_table_array(data, "push", what)):
         where = f"push[{i}]"
+        if isinstance(p, dict):
+            _check_keys(p, {"start", "duration", "force", "known"}, where)
+            p = dict(p)
+        known = p.pop("known", False) if isinstance(p, dict) else False
+        if not isinstance(known, bool):
+            raise ScenarioError(f"{where}.known must be true or false, got {known!r}")
         p = _table(p, where, ("start", "duration", "force"), what)
         pushes.append(
             Push(
                 _number(p["start"], f"{where}.start", 0.0),
                 _number(p["duration"], f"{where}.duration", 0.0, strict=True),
                 _vector(p["force"], f"{where}.force"),
+                known,
             )
         )
         if pushes[-1].start >= duration:
@@ -498,4 +516,6 @@ def scenario_toml(scenario: Scenario) -> str:
     for p in scenario.pushes:
         out += ["", "[[push]]", f"start = {_toml_value(p.start)}"]
         out += [f"duration = {_toml_value(p.duration)}", f"force = {_toml_value(p.force)}"]
+        if p.known:
+            out += ["known = true"]
     return "\n".join(out) + "\n"
