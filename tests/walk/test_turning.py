@@ -2,7 +2,8 @@
 
 Scenarios: turns in place at 0.1 and 0.2 rad/s for 90° and back (the 0.2 rad/s turn shortens the
 stride, ``envelope.turn_shortening``), a 1 m circle at 0.1 m/s, forward walking while turning, a
-waypoint square of side 2 m, and the circle and a turn in place with a 60 N × 0.3 s push. A turn
+waypoint square of side 2 m, and each of them again with a 60 N × 0.3 s push (in the first half
+of a constant-command segment, so the tracking of its second half is checked too). A turn
 in place at 0.3 rad/s is beyond what the shortest stride lets the feet follow: it may only end
 as a clean walk or a detected fall (footspan in the body frame), never as an unsafe success.
 Every file passes ``benchmarks/check_run.py`` (≥ 3 feet, no sliding
@@ -63,6 +64,9 @@ CASES = {
     "square": SQUARE,
     "circle_push": CIRCLE + PUSH.format(t=12.0),
     "turn01_push": turn_in_place(0.1) + PUSH.format(t=6.0),
+    "turn02_push": turn_in_place(0.2) + PUSH.format(t=4.0),
+    "forward_turn_push": FORWARD_TURN + PUSH.format(t=8.0),
+    "square_push": SQUARE + PUSH.format(t=30.0),
 }
 
 
@@ -112,7 +116,10 @@ def heading_velocity(arr: dict, sel: np.ndarray) -> np.ndarray:
 
 
 @pytest.mark.scenario
-@pytest.mark.parametrize("name", ["turn01", "turn02", "circle", "forward_turn"])
+@pytest.mark.parametrize(
+    "name",
+    [f"{n}{p}" for n in ("turn01", "turn02", "circle", "forward_turn") for p in ("", "_push")],
+)
 def test_tracking_in_the_heading_frame(runs, name):
     arr, _ = load(runs[name])
     t, cmd = arr["t"], arr["cmd"]
@@ -148,8 +155,9 @@ def test_circle_radius(runs, name):
 
 
 @pytest.mark.scenario
-def test_square_waypoints_reached(runs):
-    arr, summary = load(runs["square"])
+@pytest.mark.parametrize("name", ["square", "square_push"])
+def test_square_waypoints_reached(runs, name):
+    arr, summary = load(runs[name])
     com = arr["com"]
     for x, y in ((2.0, 0.0), (2.0, 2.0), (0.0, 2.0), (0.0, 0.0)):
         assert np.hypot(com[:, 0] - x, com[:, 1] - y).min() <= 0.05, (x, y)
