@@ -121,6 +121,7 @@ class WalkingMPC(RecedingPlanner):
         self.heading = HeadingState(psi=float(yaw))
         self._turn: HeadingPlan | None = None  # the heading plan of this step while turning
         self._last_v = np.zeros(2)  # the last step's clipped command (heading frame)
+        self._heading_plan: HeadingPlan | None = None  # the last step's (measured calls)
         if fast or (fast is None and solver == "daqp"):
             self.strategy = CachedStrategy(
                 self.params,
@@ -148,7 +149,15 @@ class WalkingMPC(RecedingPlanner):
     def _make_maps(self):
         return build_maps(self.params)
 
-    def step(self, x: np.ndarray, v_ref: np.ndarray) -> Plan:
+    def step(
+        self,
+        x: np.ndarray,
+        v_ref: np.ndarray,
+        *,
+        t: float | None = None,
+        contacts: np.ndarray | None = None,
+        footholds: np.ndarray | None = None,
+    ) -> Plan:
         """Plan from the measured state ``x`` (6,) and the velocity command ``v_ref``.
 
         ``v_ref``: ``[vx, vy]`` (m/s) or ``[vx, vy, wz]`` (m/s, m/s, rad/s), the linear velocity
@@ -159,10 +168,32 @@ class WalkingMPC(RecedingPlanner):
         the footspan bounds (26) and the foot squares of Section 3.2 are body-frame quantities,
         and the plan is turned back to the world frame. With heading 0 and wz = 0 nothing is
         turned: the plan is the one of the straight-line MPC, bit for bit.
+
+        A robot's loop gives what it measured (:mod:`.realtime`; none of them: the open-loop
+        clock, k += 1, and the touchdowns as planned):
+
+        * ``t``: the measured time (s). The plan starts at the knot at or after it
+          (t_n = ⌈t/Δt⌉ Δt, ``x`` taken as the state there); the gait clock moves by the knots
+          elapsed since the last call (a late call: the gait catches up, the swings that ended
+          in between land); t below the last call's: ParameterError.
+        * ``contacts``: (4,) bool, measured stance (report order). A late touchdown or missed
+          step holds the gait clock until the leg is in contact (the slot is extended by whole
+          Δt; the QP's support stays the measured stance), an early touchdown moves it to the
+          planned touchdown (the leg stands from now), a lift-off that did not happen holds it
+          at the lift-off; :attr:`events` records them.
+        * ``footholds``: (4, 2) measured foot positions (m, world): a leg touching down is
+          frozen at its measured foothold p_{j,0}, data of (24) and (26) in the next plans.
+
+        The returned plan's times (``Plan.t``, the phase's times and swings) are measured
+        times; :attr:`t` and the QP are on the gait clock (:attr:`clock_offset` apart).
         """
         v_ref, wz = self._command(v_ref)
         self.gait.wz = wz  # the slots decided now see the turn (a turn in place steps)
-        x, v, t_start = self._prepare(x, v_ref)
+        x, v, t_start = self._prepare(x, v_ref, t, contacts, footholds)
+        if self._elapsed != 1 and self._heading_plan is not None:  # the heading of now
+            e = min(max(self._elapsed, 0), self.params.M)
+            hp = self._heading_plan
+            self.heading = HeadingState(psi=float(hp.psi[e]), rate=float(hp.rate[e]))
         self._last_v = v
         walking = None
         if wz != 0.0 or self.heading.rate != 0.0:
@@ -175,10 +206,10 @@ class WalkingMPC(RecedingPlanner):
             x, feet = _to_frame(x, psi), _to_frame(feet, psi)
         self._turn = heading if heading.turning else None
         plan = self._plan(x, v, feet, t_start)
-        self.last_plan = plan.rotated(psi, heading.psi) if psi != 0.0 else _with_yaw(plan, heading)
+        plan = plan.rotated(psi, heading.psi) if psi != 0.0 else _with_yaw(plan, heading)
+        self._heading_plan = heading
         self.heading = heading.next_state()
-        self.k += 1
-        return self.last_plan
+        return self._finish(plan)
 
     def prefetch(self) -> int:
         """Idle-time work after a step (before the next one): build the gait structure, phase

@@ -131,9 +131,19 @@ class FixedFootstepMPC(BaselinePlanner):
         self.last_problem: GlobalProblem | None = None
         self.last_qp: QP | None = None
 
-    def step(self, x: np.ndarray, v_ref: np.ndarray) -> Plan:
-        """Plan from measured state ``x`` (6,) and velocity reference ``v_ref`` (2,)."""
-        x, v, t_start = self._prepare(x, v_ref)
+    def step(
+        self,
+        x: np.ndarray,
+        v_ref: np.ndarray,
+        *,
+        t: float | None = None,
+        contacts: np.ndarray | None = None,
+        footholds: np.ndarray | None = None,
+    ) -> Plan:
+        """Plan from measured state ``x`` (6,) and velocity reference ``v_ref`` (2,); the measured
+        time ``t``, ``contacts`` and ``footholds`` as for
+        :meth:`~centauro_gait.planning.mpc.WalkingMPC.step` (:mod:`..realtime`)."""
+        x, v, t_start = self._prepare(x, v_ref, t, contacts, footholds)
         phase = build_phase(self.gait, self.t, v)
         problem = build_global_problem(self.params, phase, x, v, self.feet, self.maps)
         P = heuristic_footholds(self.params, phase, x[0:2], v, self.feet).reshape(-1)
@@ -153,6 +163,4 @@ class FixedFootstepMPC(BaselinePlanner):
             solve_time=res.solve_time,
             objective=problem.cost(w),
         )
-        self.last_plan = plan
-        self.k += 1
-        return plan
+        return self._finish(plan)

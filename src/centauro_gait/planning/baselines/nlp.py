@@ -69,14 +69,24 @@ class NLPPlanner(BaselinePlanner):
         res = self.last_result
         return shifted_guess(self.last_nlp, None if res is None else res.w, nlp)
 
-    def step(self, x: np.ndarray, v_ref: np.ndarray) -> Plan:
-        """Plan from measured state ``x`` (6,) and velocity reference ``v_ref`` (2,).
+    def step(
+        self,
+        x: np.ndarray,
+        v_ref: np.ndarray,
+        *,
+        t: float | None = None,
+        contacts: np.ndarray | None = None,
+        footholds: np.ndarray | None = None,
+    ) -> Plan:
+        """Plan from measured state ``x`` (6,) and velocity reference ``v_ref`` (2,); the measured
+        time ``t``, ``contacts`` and ``footholds`` as for
+        :meth:`~centauro_gait.planning.mpc.WalkingMPC.step` (:mod:`..realtime`).
 
         Raises:
             InfeasibleQPError: the NLP solver did not converge or its solution violates a
                 constraint by more than :data:`NLP_VIOLATION_TOL` (diagnostics attached).
         """
-        x, v, t_start = self._prepare(x, v_ref)
+        x, v, t_start = self._prepare(x, v_ref, t, contacts, footholds)
         phase = build_phase(self.gait, self.t, v)
         problem = build_global_problem(self.params, phase, x, v, self.feet, self.maps)
         nlp = NLPProblem(problem, self.support)
@@ -111,6 +121,4 @@ class NLPPlanner(BaselinePlanner):
             solve_time=res.solve_time,
             objective=res.cost,
         )
-        self.last_plan = plan
-        self.k += 1
-        return plan
+        return self._finish(plan)
