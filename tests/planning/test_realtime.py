@@ -322,3 +322,33 @@ def test_integer_contacts_and_off_grid_time():
     assert plan.t[0] == pytest.approx(P.dt)
     plan = mpc.step(np.zeros(6), V, t=2 * P.dt + 1e-12)  # on the grid within rounding
     assert plan.t[0] == pytest.approx(2 * P.dt)
+
+
+def test_cached_and_reference_strategies_agree_on_measured_steps():
+    """The same measured sequence (a touchdown 2 Δt late, an early one 2 cm short, a call
+    3 Δt late) on the cached strategy (DAQP, phase cache) and the reference one (every matrix
+    rebuilt, solved cold): the same plans."""
+
+    def run(fast: bool) -> list:
+        walk = Walk(lambda: WalkingMPC(P, fast=fast))
+        s = swing_landing_next(walk.until(swing_landing_next))
+        plans = []
+        for late in (True, True, False):
+            contacts = np.ones(4, dtype=bool)
+            contacts[s.leg] = not late
+            plans.append(walk.advance(contacts=contacts))
+        walk.until(lambda pl: swing_at_fraction(pl, 0.5, 0.6) is not None, t_min=0.0)
+        e = swing_at_fraction(walk.plan, 0.5, 0.6)
+        feet = walk.plan.feet_at(1).copy()
+        feet[e.leg] = walk.plan.footholds[e.leg, 1] - np.array([0.02, 0.0])
+        plans.append(walk.advance(contacts=np.ones(4, dtype=bool), footholds=feet))
+        plans.append(walk.advance(knots=3))
+        plans += [walk.advance() for _ in range(5)]
+        assert [ev.kind for ev in walk.mpc.events] == ["late", "late", "early"]
+        return plans
+
+    for a, b in zip(run(True), run(False), strict=True):
+        np.testing.assert_allclose(a.t, b.t, atol=1e-12)
+        np.testing.assert_array_equal(a.phase.stance, b.phase.stance)
+        for key in ("com", "zmp", "footholds"):
+            np.testing.assert_allclose(getattr(a, key), getattr(b, key), atol=1e-6)
