@@ -116,13 +116,13 @@ def test_diagonal_designation_keeps_the_support_inside_the_stance_triangle(
 
 @pytest.mark.parametrize("base", [0, 1, 2, 3, REST, PREP])
 def test_slot_values_round_trip_their_timing(base):
-    """A slot value keeps its leg (or REST / PREP), shortening and lag for any lag (the plans
-    re-stamped in measured time add lag to every slot, planning/realtime.py), and its sign
+    """A slot value keeps its leg (or REST / PREP), shortening and lag for any lag, negative
+    ones too (the plans re-stamped in measured time, planning/realtime.py), and its sign
     tells a leg slot (≥ 0) from a rest or preparation slot."""
     from centauro_gait.planning.gait import slot_base, slot_timing, slot_value
 
     for short in (0, 1, 5):
-        for lag in (0, 3, 15, 1234):
+        for lag in (0, 3, 15, 1234, -1, -7, -1234):
             v = slot_value(base, short, lag)
             assert slot_base(v) == base
             assert slot_timing(v) == (short, lag)

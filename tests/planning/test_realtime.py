@@ -352,3 +352,83 @@ def test_cached_and_reference_strategies_agree_on_measured_steps():
         np.testing.assert_array_equal(a.phase.stance, b.phase.stance)
         for key in ("com", "zmp", "footholds"):
             np.testing.assert_allclose(getattr(a, key), getattr(b, key), atol=1e-6)
+
+
+class Robot:
+    """A cart-table robot whose touchdowns are late by 0-3 calls, or early at 60-90 % of the
+    swing and up to 2 cm off the swing reference (seeded): its contacts and footholds."""
+
+    def __init__(self, seed: int):
+        self.rng = np.random.default_rng(seed)
+        self.fate: dict = {}
+        self.waited: dict = {}
+        self.down: dict = {}
+
+    def measure(self, mpc, plan) -> tuple[np.ndarray, np.ndarray]:
+        t1 = plan.t[1]
+        contacts, feet = plan.phase.stance[1].copy(), plan.feet_at(1).copy()
+        for s in plan.phase.swings:
+            key = (s.leg, s.slot)
+            if s.touchdown < t1 - 10 * P.dt or s.lift_off > t1:
+                continue
+            if key not in self.fate:
+                if self.rng.random() < 0.3:
+                    off = self.rng.uniform(-0.02, 0.02, 2)
+                    self.fate[key] = ("early", self.rng.uniform(0.6, 0.9), off)
+                else:
+                    self.fate[key] = ("late", int(self.rng.integers(0, 4)), None)
+            kind, a, off = self.fate[key]
+            if key in self.down:
+                contacts[s.leg], feet[s.leg] = True, self.down[key]
+            elif kind == "late" and t1 >= s.touchdown - 1e-9:
+                if self.waited.get(key, 0) < a:
+                    contacts[s.leg] = False
+                    self.waited[key] = self.waited.get(key, 0) + 1
+                else:
+                    self.down[key] = feet[s.leg].copy()
+            elif kind == "early" and s.lift_off <= t1 < s.touchdown:
+                if (t1 - s.lift_off) / (s.touchdown - s.lift_off) >= a:
+                    pos = mpc.foot_positions(plan, t1 - 1e-12)[0][s.leg] + off
+                    contacts[s.leg], feet[s.leg] = True, pos
+                    self.down[key] = pos
+        return contacts, feet
+
+
+@pytest.mark.parametrize("name, seed", [("joint", 0), ("joint", 1), ("fixed", 2)])
+def test_random_late_and_early_touchdowns_keep_the_executed_zmp_in_the_support(name, seed):
+    """20 s forward with every touchdown late by 0-3 Δt or early and off the plan: the ZMP
+    executed between every two calls (cart-table, from the plan's state and first jerk) stays
+    in the shapely polygon of the legs standing over that interval, no soft recovery, and the
+    robot walks on."""
+    mpc, robot = PLANNERS[name](), Robot(seed)
+    x = np.zeros(6)
+    plan = mpc.step(x, V, t=0.0)
+    for n in range(1, int(20.0 / P.dt)):
+        st = plan.phase.interval_stance[0]
+        poly = Polygon(plan.footholds[st, 0])
+        for z in zmp_between(plan, 0, 11):
+            assert outside(poly, z) <= TOL, n
+        contacts, feet = robot.measure(mpc, plan)
+        x = A @ x + B @ plan.jerk[0]
+        plan = mpc.step(x, V, t=n * P.dt, contacts=contacts, footholds=feet)
+        assert not plan.recovered
+        assert plan.t[0] == pytest.approx(n * P.dt)
+        standing = plan.phase.interval_stance[0]
+        assert not (standing & ~contacts).any(), n  # the support only has measured stance legs
+    kinds = [e.kind for e in mpc.events]
+    assert kinds.count("late") > 10 and kinds.count("early") >= 3 and "lost" not in kinds
+    assert x[0] > 1.2  # 0.1 m/s less the waits
+
+
+def test_a_late_call_while_turning_takes_the_heading_of_now():
+    mpc = WalkingMPC(P)
+    x, v = np.zeros(6), np.array([0.05, 0.0, 0.1])
+    plan = mpc.step(x, v, t=0.0)
+    for n in range(1, 61):
+        x = A @ x + B @ plan.jerk[0]
+        plan = mpc.step(x, v, t=n * P.dt)
+    for i in range(3):
+        x = A @ x + B @ plan.jerk[i]
+    late = mpc.step(x, v, t=63 * P.dt)
+    assert plan.yaw[3] != plan.yaw[1]
+    assert late.yaw[0] == pytest.approx(plan.yaw[3], abs=1e-12)

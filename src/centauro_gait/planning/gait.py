@@ -28,8 +28,11 @@ shortening k (Δt) of this slot and the lag (Δt, the shortenings of all earlier
 ``base + 8 (k + SPAN · lag)`` (negative bases: minus that). A slot with k = lag = 0, every slot of
 ``stride_mode="fixed"``, has the plain value of its leg. Slot s then lasts T/4 - kΔt from
 s T/4 - lag Δt: every function of the slot values (the phase, its memoisation in
-:mod:`.phase_cache`) is a function of the timing too; the lag never decreases, so two windows of
-values with the same timing relative to the nominal grid are the same slots.
+:mod:`.phase_cache`) is a function of the timing too; the gait's lag never decreases, so two
+windows of values with the same timing relative to the nominal grid are the same slots. A
+negative lag (a slot later than the nominal grid) is encoded from lag code ``NEG_LAG`` on; the
+gait never decides one, the plans re-stamped in measured time carry them
+(:func:`.realtime.restamp`).
 """
 
 from __future__ import annotations
@@ -45,11 +48,13 @@ _EPS = 1e-9
 REST, PREP = -1, -2
 #: Range of the shortening k in a slot value (see the module docstring).
 SPAN = 4096
+#: Lag codes from here on are the negative lags NEG_LAG - code (module docstring).
+NEG_LAG = 1 << 20
 
 
 def slot_value(base: int, short: int = 0, lag: int = 0) -> int:
     """The value of a slot with leg (or REST / PREP) ``base``, shortening ``short`` and ``lag``."""
-    code = short + SPAN * lag
+    code = short + SPAN * (lag if lag >= 0 else NEG_LAG - lag)
     return base + 8 * code if base >= 0 else base - 8 * code
 
 
@@ -61,7 +66,8 @@ def slot_base(value: int) -> int:
 def slot_timing(value: int) -> tuple[int, int]:
     """(shortening, lag) in Δt of a slot value."""
     code = value // 8 if value >= 0 else (-value) // 8
-    return code % SPAN, code // SPAN
+    lag = code // SPAN
+    return code % SPAN, lag if lag < NEG_LAG else NEG_LAG - lag
 
 
 def slot_grid(slot: float, dt: float, s0: int, vals) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

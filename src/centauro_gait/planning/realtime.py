@@ -227,26 +227,20 @@ def touchdown_index(plan: Plan, leg: int, touchdown: float) -> int:
 def restamp(plan: Plan, n_off: int, dt: float) -> Plan:
     """``plan`` (made in gait time) with every time moved by n_off Δt (measured time).
 
-    The phase's slots are shifted too, when T/4 is a whole number of Δt: slot s becomes slot
-    s + m (m = ⌈n_off Δt / (T/4)⌉) with its lag increased by m T/4/Δt - n_off, so that the
-    phase is the one :func:`~.phase.phase_from_slots` builds at the moved time
-    (``tests/planning/test_realtime.py``). Otherwise the slot fields stay in gait time.
+    The phase's slots keep their indices and their lag decreases by n_off (slot s starts at
+    s T/4 - lag Δt, :func:`.gait.slot_bounds`), so that the phase is the one
+    :func:`~.phase.phase_from_slots` builds at the moved time (``tests/planning/test_realtime.py``)
+    and a swing keeps its (leg, slot) from one plan to the next whatever the offset.
     """
     if n_off == 0:
         return plan
     d = n_off * dt
     ph = plan.phase
-    q = ph.slot_time / dt
-    slot0, vals, m = ph.slot0, ph.slot_values, 0
-    if abs(q - round(q)) < 1e-9:
-        q = int(round(q))
-        m = -((-n_off) // q)  # ceil(n_off / q)
-        extra = m * q - n_off  # ≥ 0
-        slot0 = ph.slot0 + m
-        vals = tuple(
-            slot_value(slot_base(v), slot_timing(v)[0], slot_timing(v)[1] + extra) for v in vals
-        )
-    swings = tuple(Swing(s.leg, s.slot + m, s.lift_off + d, s.touchdown + d) for s in ph.swings)
+    vals = tuple(
+        slot_value(slot_base(v), slot_timing(v)[0], slot_timing(v)[1] - n_off)
+        for v in ph.slot_values
+    )
+    swings = tuple(Swing(s.leg, s.slot, s.lift_off + d, s.touchdown + d) for s in ph.swings)
     phase = replace(
         ph,
         t0=ph.t0 + d,
@@ -254,7 +248,6 @@ def restamp(plan: Plan, n_off: int, dt: float) -> Plan:
         touchdown=ph.touchdown + d,
         mid_stance=ph.mid_stance + d,
         swings=swings,
-        slot0=slot0,
         slot_values=vals,
     )
     return replace(plan, t=plan.t + d, phase=phase)
