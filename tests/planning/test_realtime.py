@@ -9,6 +9,8 @@ footholds, the phase against phase_from_slots, and the plans of a "perfect measu
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from shapely.geometry import Point, Polygon
@@ -16,6 +18,7 @@ from shapely.geometry import Point, Polygon
 from centauro_gait.exceptions import ParameterError
 from centauro_gait.legs import FOOTSPAN_PAIRS
 from centauro_gait.planning.baselines.fixed_footsteps import FixedFootstepMPC
+from centauro_gait.planning.baselines.nlp import NLPPlanner
 from centauro_gait.planning.cart_table import discretize, push_increment
 from centauro_gait.planning.mpc import WalkingMPC
 from centauro_gait.planning.params import Params
@@ -27,7 +30,11 @@ A, B = discretize(P.dt)
 V = np.array([0.1, 0.0])
 TOL = 1e-6  # m, geometric tolerance of the support checks (the QP's own is ~1e-9)
 
-PLANNERS = {"joint": lambda: WalkingMPC(P), "fixed": lambda: FixedFootstepMPC(P)}
+PLANNERS = {
+    "joint": lambda: WalkingMPC(P),
+    "fixed": lambda: FixedFootstepMPC(P),
+    "nlp": lambda: NLPPlanner(P),
+}
 
 
 def predicted(plan) -> dict:
@@ -249,17 +256,27 @@ def footspan_excess(plan) -> float:
 
 
 @pytest.mark.parametrize("name", sorted(PLANNERS))
-def test_measured_foothold_off_the_plan_is_frozen_and_the_footspan_holds(name):
+@pytest.mark.parametrize("off", [0.03, 0.25], ids=["3cm", "25cm-binding"])
+def test_measured_foothold_off_the_plan_is_frozen_and_the_footspan_holds(name, off):
+    """The landing leg measured ``off`` along x away from the stance centre (3 cm; 25 cm,
+    where the previous plan's predicted footholds would break (26) with it, so that the next
+    plans must move theirs): frozen there until it lifts again, and (26) holds on every plan."""
     walk = Walk(PLANNERS[name])
     s = swing_landing_next(walk.until(swing_landing_next))
     feet = walk.plan.feet_at(1).copy()
-    feet[s.leg] = walk.plan.footholds[s.leg, 1] + np.array([0.03, 0.0])  # 3 cm off
+    outward = np.sign(P.nominal_offsets[s.leg, 0])
+    feet[s.leg] = walk.plan.footholds[s.leg, 1] + np.array([outward * off, 0.0])
+    old = walk.plan
     plan = walk.advance(footholds=feet)
     np.testing.assert_allclose(plan.footholds[s.leg, 0], feet[s.leg], atol=1e-12)
+    if off > 0.1:  # the old predictions with the measured foothold: (26) broken by > 1 cm
+        moved = replace(old, footholds=old.footholds.copy())
+        moved.footholds[s.leg, 1] = feet[s.leg]
+        assert footspan_excess(moved) > 0.01
     checked = 0
     while plan.phase.stance[:2, s.leg].all() and checked < 40:  # until it lifts again
         np.testing.assert_allclose(plan.footholds[s.leg, 0], feet[s.leg], atol=1e-12)
-        if name == "joint":  # the fixed-footstep baseline has no (26): footholds are data
+        if name != "fixed":  # the fixed-footstep baseline has no (26): footholds are data
             assert footspan_excess(plan) <= 1e-6
         plan = walk.advance()
         checked += 1

@@ -169,6 +169,12 @@ class RecedingPlanner:
         (0 in open loop; grows while the gait waits for a leg, shrinks at an early touchdown)."""
         return self._offset * self.params.dt
 
+    @property
+    def gait_plan(self) -> Plan | None:
+        """The last plan on the gait clock (``last_plan`` itself while the clock offset is 0):
+        the one that goes with :attr:`t` and the gait (e.g. for idle-time prefetching)."""
+        return self._gait_plan if self._gait_plan is not None else self.last_plan
+
     def max_speed(self, direction) -> float:
         """The speed envelope (m/s) along ``direction``: faster references are clipped to it
         (:func:`centauro_gait.planning.envelope.max_speed`)."""
@@ -212,7 +218,7 @@ class RecedingPlanner:
         dt = self.params.dt
         if meas.t is not None:
             self._t_meas = meas.t
-        prev = self._gait_plan if self._gait_plan is not None else self.last_plan
+        prev = self.gait_plan
         if self._k_last is None or prev is None:  # first call: the gait starts now
             n = meas.n if meas.n is not None else self.k + self._offset
             self._offset, self._elapsed = n - self.k, 1
@@ -256,7 +262,7 @@ class RecedingPlanner:
 
     def _freeze_touchdowns(self) -> None:
         """Legs that touched down by now stand on the last plan's landing point."""
-        plan = self._gait_plan if self._gait_plan is not None else self.last_plan
+        plan = self.gait_plan
         if plan is None:
             return
         for s in plan.phase.swings:
