@@ -4,8 +4,10 @@
 * ``"fixed"``: :class:`~.baselines.fixed_footsteps.FixedFootstepMPC`, heuristic footholds, (13);
 * ``"nlp"``: :class:`~.baselines.nlp.NLPPlanner`, the exact bilinear problem (12).
 
-Every planner has ``step(x, v_ref) -> Plan``, ``foot_positions(plan, t)``, ``qp_size``
-and ``solver``, which is all :func:`centauro_gait.walk.runner.run_scenario` uses.
+Every planner has ``step(x, v_ref, *, t=None, contacts=None, footholds=None) -> Plan`` (the
+optional measured time, contacts and footholds of a robot's loop: :mod:`.realtime`),
+``foot_positions(plan, t)``, ``qp_size`` and ``solver``, which is all
+:func:`centauro_gait.walk.runner.run_scenario` uses.
 """
 
 from __future__ import annotations
