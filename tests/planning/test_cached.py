@@ -268,15 +268,25 @@ def _quick() -> Scenario:
     return Scenario("quick", 12.0, segs, (), {})
 
 
-@pytest.mark.parametrize("walk", ["mixed", "report", "quick"])
+def _quick_turns() -> Scenario:
+    """Shortened slots and direction changes every 3 s (random, seeded, up to 0.19 m/s per
+    axis): the swing order changes while the lags grow, so a leg swings twice, with two slot
+    values, before every other leg has swung (8 times in this walk)."""
+    rng = np.random.default_rng(0)
+    v = [(0.0, 0.0)] + [tuple(rng.uniform(-0.19, 0.19, 2)) for _ in range(8)]
+    segs = tuple(Segment(0.0 if i == 0 else 1.0 + 3.0 * (i - 1), vi) for i, vi in enumerate(v))
+    return Scenario("quick-turns", 26.0, segs, (), {})
+
+
+@pytest.mark.parametrize("walk", ["mixed", "report", "quick", "quick-turns"])
 @pytest.mark.parametrize("source", ["cache", "builder"])
 def test_phase_cache_and_builder_equal_the_oracle(source, walk):
     """Cached and built phases equal the loop oracle field by field (rest, start, turn, stop;
     ``report``: forward, lateral, then backward with forward swings still in the window of
     considered slots, where the designation weights depend on slots the canonical values
     drop; ``quick``: shortened slots, whose lags grow at every shortened slot)."""
-    if walk == "quick":
-        sc = _quick()
+    if walk in ("quick", "quick-turns"):
+        sc = _quick() if walk == "quick" else _quick_turns()
     else:
         sc = _scenario(duration=18.0, push=False) if walk == "mixed" else load_scenario("report")
     p = sc.make_params()
@@ -425,3 +435,19 @@ def test_semidefinite_hessian_falls_back_to_the_reference_path(weight):
             x = A @ x + B @ pa.jerk[0]
     assert not auto.fast
     assert x[0] > 0.1  # it walked forward
+
+
+def test_canonical_values_keep_every_legs_last_swing():
+    """A leg that swung twice (with two slot values: a shortened slot changes the lag of the
+    later one) before another leg's last swing counts once: the other leg's last swing, which
+    its foothold's mid-stance starts from, stays in the key (:func:`canonical_values`)."""
+    from centauro_gait.planning.gait import slot_value
+    from centauro_gait.planning.phase_cache import canonical_values
+
+    # oldest → newest: leg 2, leg 0 (lag 0), leg 1, leg 3, leg 0 (lag 1), then the current slot
+    vals = (slot_value(2), slot_value(0), slot_value(1), slot_value(3), slot_value(0, 0, 1), 5)
+    out = canonical_values(vals, current=5)
+    assert out[0] == vals[0], out  # leg 2's last swing is kept
+    # with every leg seen, older slots are dropped
+    older = (slot_value(1),) + vals
+    assert canonical_values(older, current=6)[0] is None

@@ -81,11 +81,11 @@ def canonical_values(vals: tuple[int, ...], current: int) -> tuple:
     than or equal to the pair's last swing), and every walking-time difference
     used by the lead is taken after those instants.
     """
-    seen: set[int] = set()
+    seen: set[int] = set()  # legs, not values: a value also carries its slot's timing
     for i in range(current - 1, -1, -1):
         v = vals[i]
         if v >= 0:
-            seen.add(v)
+            seen.add(slot_base(v))
             if len(seen) == 4:
                 return (None,) * i + vals[i:]
     return vals
