@@ -79,7 +79,7 @@ class HeadingPlan:
     @property
     def turning(self) -> bool:
         """The heading changes within the horizon or after it (a yaw rate is planned)."""
-        return bool(np.any(self.rate != 0.0)) or not self.straight
+        return bool(self.rate.any()) or bool((self.psi != self.psi[0]).any())
 
     def relative(self, tau: np.ndarray, dt: float) -> np.ndarray:
         """δψ(τ) = ψ(t_0 + τ) - ψ_0 (rad) at times ``tau`` (s) after knot 0: linear between the
@@ -125,14 +125,24 @@ def plan_heading(
     if not math.isfinite(wz):
         raise ParameterError(f"the yaw-rate command wz must be finite, got {wz!r}")
     target = min(max(float(wz), -wz_max), wz_max)
+    r, ps = float(state.rate), float(state.psi)
+    if r == 0.0 and target == 0.0:  # no turn: the loop below would give exactly this
+        psi = np.full(M + 1, ps + 0.0)
+        psi[0] = ps
+        rate = np.zeros(M + 1)
+        rate[0] = r  # a rate of -0.0 stays -0.0 (bit for bit the loop's plan)
+        return HeadingPlan(psi=psi, rate=rate)
     step = wz_acc_max * dt
-    rate = np.empty(M + 1)
-    psi = np.empty(M + 1)
-    rate[0], psi[0] = state.rate, state.psi
-    goal = np.full(M + 1, target)
-    if walking is not None:
-        goal = np.where(np.asarray(walking, dtype=bool), target, 0.0)
-    for k in range(M):  # M ≤ a few hundred: a loop of scalars is cheaper than a vector setup
-        rate[k + 1] = rate[k] + min(max(goal[k] - rate[k], -step), step)
-        psi[k + 1] = psi[k] + 0.5 * dt * (rate[k] + rate[k + 1])
-    return HeadingPlan(psi=psi, rate=rate)
+    half = 0.5 * dt
+    if walking is None:
+        goal = [target] * M
+    else:
+        goal = [target if w else 0.0 for w in np.asarray(walking, dtype=bool)[:M].tolist()]
+    rate, psi = [r], [ps]
+    for g in goal:  # M ≤ a few hundred: a loop of Python floats is cheaper than numpy's
+        r1 = r + min(max(g - r, -step), step)
+        ps = ps + half * (r + r1)
+        r = r1
+        rate.append(r)
+        psi.append(ps)
+    return HeadingPlan(psi=np.array(psi), rate=np.array(rate))

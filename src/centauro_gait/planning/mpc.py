@@ -181,18 +181,27 @@ class WalkingMPC(RecedingPlanner):
         return self.last_plan
 
     def prefetch(self) -> int:
-        """Idle-time work after a step (before the next one): build the gait structure, phase
-        and feet data the next step meets if the command stays the same
-        (:meth:`.solve.strategies.CachedStrategy.prefetch`); plans are unchanged, only the time
-        moves out of the next ``step``. Nothing to do on the reference strategy or while
-        turning. Returns what the strategy reports (structures built)."""
+        """Idle-time work after a step (before the next one): build the gait structure, phase,
+        heading plan, feet data and the rows and bounds the next step meets if the command
+        stays the same (:meth:`.solve.strategies.CachedStrategy.prefetch`), turning included;
+        plans are unchanged, only the time moves out of the next ``step``. Nothing to do on
+        the reference strategy. Returns what the strategy reports (structures built)."""
         if not isinstance(self.strategy, CachedStrategy) or self.last_plan is None:
             return 0
-        if self._turn is not None or self.heading.rate != 0.0:
-            return 0
-        straight = self.heading.psi == 0.0  # feet data are in the frame of the heading
-        plan, feet = (self.last_plan, self.feet) if straight else (None, None)
-        return self.strategy.prefetch(self.gait, self.t, self._last_v, self.partition, plan, feet)
+        p, t, v, wz, plan = self.params, self.t, self._last_v, self.gait.wz, self.last_plan
+        walking = None  # as in step: the heading plan of the next step, from its phase
+        if wz != 0.0 or self.heading.rate != 0.0:
+            walking = self.strategy.ahead(self.gait, t, v, self.partition).walking
+        heading = plan_heading(self.heading, wz, p.M, p.dt, p.wz_max, p.wz_acc_max, walking)
+        feet = self.feet.copy()  # as _freeze_touchdowns will leave them
+        for s in plan.phase.swings:
+            if t - p.dt - 1e-9 < s.touchdown <= t + 1e-9 and (s.leg, s.slot) not in self._landed:
+                feet[s.leg] = plan.footholds[s.leg, 1]
+        psi = float(heading.psi[0])
+        if psi != 0.0:
+            feet = _to_frame(feet, psi)
+        turn = heading if heading.turning else None
+        return self.strategy.prefetch(self.gait, t, v, self.partition, None, feet, turn)
 
     def _command(self, v_ref) -> tuple[np.ndarray, float]:
         """(linear command (2,), yaw rate) of a 2- or 3-vector command."""

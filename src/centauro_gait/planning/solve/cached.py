@@ -41,7 +41,7 @@ from ..phase import GaitPhase
 from ..qp.layout import Maps
 from ..qp.point_polygon import mask_legs, polygon_halfplanes
 from ..qp.problem import QP
-from ..qp.support import SupportGeometry, box_bounds, support_geometry
+from ..qp.support import box_bounds, support_geometry
 from .backends import VIOLATION_TOL
 from .reduction import left_mul_t
 from .structure import FAMILY_CODES, Structure, StructureCache
@@ -73,6 +73,39 @@ class CachedResult:
     warm: bool
 
 
+@dataclass
+class Prepared:
+    """Everything an iteration hands DAQP but the state ``x0``: made by :meth:`CachedQPSolver.solve`
+    itself, or ahead of it in idle time by :meth:`CachedQPSolver.prefetch` (then used only if
+    every input is the same: the phase object, template, structure key, feet, reference,
+    heading plan, and the warm-start state it was made from).
+
+    Attributes:
+        st, hit: the structure and whether it was cached; m: rows handed to DAQP.
+        sw, zv, q: the reduced gradient without the b part, the data vector [v_ref; feet; 1]
+            and the turned residuals (None: straight) of :meth:`CachedQPSolver._gradient`.
+        Mz, Mb, lo, hi, buf: the rows, their bounds and the buffer set holding them.
+        sense: DAQP's initial working set (None: cold); dist: distances between the feet.
+        inputs: what the data were made from (:meth:`CachedQPSolver._inputs`).
+    """
+
+    st: Structure
+    hit: bool
+    m: int
+    sw: np.ndarray
+    zv: np.ndarray
+    q: np.ndarray | None
+    Mz: np.ndarray
+    Mb: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    buf: int
+    sense: np.ndarray | None
+    dist: np.ndarray
+    geom: tuple
+    inputs: tuple
+
+
 class CachedQPSolver:
     """Builds and solves the MPC QP of one iteration from cached structure data.
 
@@ -98,8 +131,11 @@ class CachedQPSolver:
         self._geom: tuple | None = None  # (feet key, SupportGeometry, polygons {mask: (N, d)})
         self._geom_next: tuple | None = None  # the same for the feet ``prefetch`` predicted
         self._solved_feet: tuple | None = None  # (pairs, feet distances) of the last solve
-        self._Mz = np.empty((0, self.n - 6))  # rows handed to DAQP (grown on demand)
-        self._Mb = np.empty((0, 6))
+        # two sets of (Mz, Mb, lo, hi) handed to DAQP (grown on demand): the last solve's and
+        # the one the next iteration (or prefetch) writes into
+        self._bufs: list[tuple] = [self._new_buffers(0), self._new_buffers(0)]
+        self._last_buf = 1
+        self._ahead: Prepared | None = None  # made by prefetch for the next solve
         self.last: dict | None = None
 
     @property
@@ -129,14 +165,9 @@ class CachedQPSolver:
             st.templates[template] = W
         return W
 
-    def _feet_data(self, st: Structure, feet: np.ndarray) -> tuple[bytes, SupportGeometry, dict]:
-        """Support geometry and point polygons of the current feet (new at touchdowns only)."""
-        self._geom = self._geometry(st, feet, self._geom)
-        return self._geom
-
     def _geometry(self, st: Structure, feet: np.ndarray, current: tuple | None) -> tuple:
         """``current`` if it holds ``feet`` (else the prefetched or a new entry), with the
-        polygons of ``st`` added."""
+        polygons of ``st`` added: (feet key, SupportGeometry, polygons {mask: (N, d)})."""
         pairs = st.pairs
         key = feet.tobytes() + pairs.tobytes()
         if current is None or current[0] != key:
@@ -151,40 +182,72 @@ class CachedQPSolver:
                 polys[mask] = polygon_halfplanes(feet[mask_legs(mask)], self.params.zmp_margin)
         return current
 
-    def prefetch(self, phase: GaitPhase, key: tuple, template=None, feet=None) -> bool:
-        """Idle-time work for a coming iteration with ``phase`` (and the current feet
-        ``feet``, when given): its structure, its gradient maps and the feet's support
-        geometry and polygons, built now so that :meth:`solve` finds them. Changes no
-        solver state a plan depends on (warm start, last solution). True: a structure was
-        built."""
-        st, hit = self.structures.get(phase, key, prefetch=True)
-        self._template_maps(st, phase, template)
-        if feet is not None:
-            feet = np.ascontiguousarray(feet, dtype=float)
-            cur = self._geom if self._geom is not None else self._geom_next
-            self._geom_next = self._geometry(st, feet, cur)
-        return not hit
+    def prefetch(
+        self, phase: GaitPhase, key: tuple, template=None, feet=None, v_ref=None, heading=None
+    ) -> bool:
+        """Idle-time work for a coming iteration with ``phase``: its structure and gradient
+        maps; with the feet ``feet`` (in the QP's frame) also their support geometry and
+        polygons; with the reference ``v_ref`` too, everything :meth:`solve` would set up
+        before DAQP (:class:`Prepared`, with the turning heading plan ``heading`` or None),
+        which the next :meth:`solve` uses if its inputs are the same. Changes no solver state a
+        plan depends on (warm start, last solution). True: a structure was built."""
+        if feet is None or v_ref is None:
+            st, hit = self.structures.get(phase, key, prefetch=True)
+            self._template_maps(st, phase, template)
+            if feet is not None:
+                feet = np.ascontiguousarray(feet, dtype=float)
+                cur = self._geom if self._geom is not None else self._geom_next
+                self._geom_next = self._geometry(st, feet, cur)
+            return not hit
+        feet = np.array(feet, dtype=float)  # a copy: the caller's array may change
+        v_ref = np.array(v_ref, dtype=float)
+        try:
+            self._ahead = self._prepare(phase, key, template, feet, v_ref, heading, True)
+        except np.linalg.LinAlgError:
+            raise
+        except ValueError:  # mispredicted feet (e.g. a degenerate polygon): left to the step
+            self._ahead = None
+            return False
+        return not self._ahead.hit
 
-    def _buffers(self, st: Structure, m: int) -> tuple[np.ndarray, np.ndarray]:
-        """(Mz, Mb) (m, n-6), (m, 6): the solver's row buffers for ``st`` (``m``: its rows,
-        ``st.n_rows`` or ``st.n_turn``), static rows copied in (one buffer per solver, not per
-        structure: the feet rows are rewritten every iteration anyway)."""
-        if self._Mz.shape[0] < m:
-            self._Mz = np.empty((m + 64, self.n - 6))
-            self._Mb = np.empty((m + 64, 6))
-        Mz, Mb = self._Mz[:m], self._Mb[:m]
+    def _inputs(self, phase, key, template, feet, v_ref, heading) -> tuple:
+        """What a :class:`Prepared` depends on besides the structure cache (which only grows
+        or drops entries, never changes one): compared by identity or bytes."""
+        hk = None if heading is None else heading.psi.tobytes() + heading.rate.tobytes()
+        return (
+            phase, key, template, feet.tobytes(), v_ref.tobytes(), hk, self._lam,
+            self._solved_feet,
+        )  # fmt: skip
+
+    def _same(self, a: tuple, b: tuple) -> bool:
+        return a[0] is b[0] and a[6] is b[6] and a[7] is b[7] and a[1:6] == b[1:6]
+
+    @staticmethod
+    def _new_buffers(m: int) -> tuple:
+        return (np.empty((m, 0)), np.empty((m, 6)), np.empty(m), np.empty(m))
+
+    def _buffers(self, st: Structure, m: int) -> tuple:
+        """(index, Mz, Mb, lo, hi) (m rows): the buffer set the last solve does not use, the
+        static rows of ``st`` (``m``: its rows, ``st.n_rows`` or ``st.n_turn``) copied in."""
+        i = 1 - self._last_buf
+        bufs = self._bufs[i]
+        if bufs[0].shape[0] < m or bufs[0].shape[1] != self.n - 6:
+            r = m + 64
+            bufs = (np.empty((r, self.n - 6)), np.empty((r, 6)), np.empty(r), np.empty(r))
+            self._bufs[i] = bufs
+        Mz, Mb, lo, hi = (a[:m] for a in bufs)
         ms = st.Mz_static.shape[0]
         Mz[:ms] = st.Mz_static
         Mb[:ms] = st.Mb_static
-        return Mz, Mb
+        return i, Mz, Mb, lo, hi
 
-    def _rows_and_bounds(self, st: Structure, feet: np.ndarray, m: int, turn) -> tuple:
-        """(Mz, Mb, lo, hi) of ``st`` (``m`` rows) with the feet-dependent rows, the footspan
-        rows at the headings ``turn`` ((2, n_fs/2) angles of :func:`.turning.turn_footspan`, or
-        None: straight) and every bound."""
-        Mz, Mb = self._buffers(st, m)
-        lo, hi = st.lo[:m], st.hi[:m]
-        _, geom, polys = self._feet_data(st, feet)
+    def _rows_and_bounds(self, st: Structure, feet: np.ndarray, m: int, turn, geom) -> tuple:
+        """(buffer index, Mz, Mb, lo, hi) of ``st`` (``m`` rows) with the feet-dependent rows
+        (support geometry and polygons ``geom``), the footspan rows at the headings ``turn``
+        ((2, n_fs/2) angles of :func:`.turning.turn_footspan`, or None: straight) and every
+        bound."""
+        i, Mz, Mb, lo, hi = self._buffers(st, m)
+        _, geom, polys = geom
         n_sup = len(st.sup_s)
         blo, bhi = box_bounds(self.params, st.sup_s, st.sup_fixed, st.sup_cdat, geom, feet)
         lo[: 2 * n_sup] = blo.reshape(-1)
@@ -206,20 +269,37 @@ class CachedQPSolver:
             N, d = polys[mask]  # (ne, 2), (ne,)
             np.matmul(N, TZ, out=Mz[r0:r1].reshape(ne, -1))
             np.matmul(N, TB, out=Mb[r0:r1].reshape(ne, -1))
+            lo[r0:r1] = -np.inf  # one-sided
             hi[r0:r1] = np.repeat(d, P)
-        return Mz, Mb, lo, hi
+        return i, Mz, Mb, lo, hi
 
-    def _landed(self, st: Structure, feet: np.ndarray) -> bool:
+    def _landed(self, st: Structure, dist: np.ndarray) -> bool:
         """A foot landed since the last solve (or the pairs changed): a touchdown changes what
         rows mean (a predicted foothold becomes data, hull normals change) and the shifted
         working set is then worse than none (81 against 32 iterations). Told by the distances
-        between the feet, which a turn of the QP's frame (a turning walk) leaves alone."""
+        between the feet ``dist``, which a turn of the QP's frame (a turning walk) leaves
+        alone."""
         last = self._solved_feet
         if last is None:
             return False
-        return last[0] != st.pairs.tobytes() or bool(
-            np.abs(last[1] - _distances(feet)).max() > LANDED_TOL
-        )
+        return last[0] != st.pairs.tobytes() or bool(np.abs(last[1] - dist).max() > LANDED_TOL)
+
+    def _prepare(self, phase, key, template, feet, v_ref, heading, prefetch=False) -> Prepared:
+        """The :class:`Prepared` of an iteration (``prefetch``: in idle time, counted apart)."""
+        inputs = self._inputs(phase, key, template, feet, v_ref, heading)
+        st, hit = self.structures.get(phase, key, prefetch=prefetch)
+        m = st.n_rows if heading is None else st.n_turn
+        sw, zv, q, turn = self._gradient(st, phase, template, v_ref, feet, heading)
+        if prefetch:
+            cur = self._geom if self._geom is not None else self._geom_next
+            geom = self._geom_next = self._geometry(st, feet, cur)
+        else:
+            geom = self._geom = self._geometry(st, feet, self._geom)
+        i, Mz, Mb, lo, hi = self._rows_and_bounds(st, feet, m, turn, geom)
+        dist = _distances(feet)
+        warm = self.warm_start and not self._landed(st, dist)
+        sense = self._warm_sense(st, lo, hi) if warm else None
+        return Prepared(st, hit, m, sw, zv, q, Mz, Mb, lo, hi, i, sense, dist, geom, inputs)
 
     def _warm_sense(self, st: Structure, lo, hi) -> np.ndarray | None:
         """DAQP ``sense`` from the previous multipliers moved one knot earlier (knot k now is
@@ -282,18 +362,22 @@ class CachedQPSolver:
         feet = np.ascontiguousarray(feet, dtype=float)
         v_ref = np.asarray(v_ref, dtype=float)
         b = np.array(x0, dtype=float)
-        st, hit = self.structures.get(phase, key)
-        m = st.n_rows if heading is None else st.n_turn
-        sw, zv, q, turn = self._gradient(st, phase, template, v_ref, feet, heading)
+        S, self._ahead = self._ahead, None
+        if S is not None and self._same(
+            S.inputs, self._inputs(phase, key, template, feet, v_ref, heading)
+        ):
+            self.structures.hits += 1  # made by prefetch: a cached structure for the step
+            self._geom = S.geom
+        else:
+            S = self._prepare(phase, key, template, feet, v_ref, heading)
+        st, m, Mz, Mb, lo, hi = S.st, S.m, S.Mz, S.Mb, S.lo, S.hi
         nz = self.n - 6
-        wz = sw[:nz] + st.Wb @ b
-        Mz, Mb, lo, hi = self._rows_and_bounds(st, feet, m, turn)
+        wz = S.sw[:nz] + st.Wb @ b
         # C v = Mz (z - w_z) + Mb b: bounds on Mz z
         shift = Mz @ wz - Mb @ b
         dl = np.maximum(lo + shift, -DAQP_INF)
         du = np.minimum(hi + shift, DAQP_INF)
-        landed = self._landed(st, feet)
-        sense = self._warm_sense(st, lo, hi) if self.warm_start and not landed else None
+        sense = S.sense
         warm = sense is not None
         if not warm:
             sense = np.zeros(len(dl), dtype=np.int32)
@@ -303,14 +387,17 @@ class CachedQPSolver:
             sense[:] = 0
             z, _, flag, info = self._daqp(Mz, dl, du, sense)
         elapsed = time.perf_counter() - t_solve
-        self.last = dict(st=st, phase=phase, zv=zv, q=q, b=b, feet=feet, Mz=Mz, Mb=Mb, m=m)
+        self._last_buf = S.buf
+        self.last = dict(
+            st=st, phase=phase, zv=S.zv, q=S.q, b=b, feet=feet, Mz=Mz, Mb=Mb, m=m, lo=lo, hi=hi
+        )
         x, zz = self._checked(st, z, flag, wz, b, lo, hi, iteration, elapsed)
         lam = np.zeros(self.structures.m_turn)
         lam[st.row_id[:m]] = info["lam"]
         self._lam = lam
-        self._solved_feet = (st.pairs.tobytes(), _distances(feet))
+        self._solved_feet = (st.pairs.tobytes(), S.dist)
         # ½vᵀHv + gᵀv = ½‖z‖² - ½‖w‖² + ½bᵀ(V₀ᵀHV₀)b + (V₀ᵀg)ᵀb
-        obj = 0.5 * (zz - float(wz @ wz)) + 0.5 * float(b @ st.Hb @ b) + float(sw[nz:] @ b)
+        obj = 0.5 * (zz - float(wz @ wz)) + 0.5 * float(b @ st.Hb @ b) + float(S.sw[nz:] @ b)
         return CachedResult(
             x=x,
             status=f"exitflag {flag}",
@@ -318,7 +405,7 @@ class CachedQPSolver:
             setup_time=t_solve - t_start,
             solve_time=elapsed,
             objective=obj,
-            cache_hit=hit,
+            cache_hit=S.hit,
             warm=warm,
         )
 
@@ -390,7 +477,7 @@ class CachedQPSolver:
         ids = st.row_id[: last["m"]]
         R = np.linalg.inv(st.Rinv)
         C[ids] = self.structures.ns.rows_back(last["Mz"] @ R, last["Mb"], self.A)
-        l[ids], u[ids] = st.lo[: last["m"]], st.hi[: last["m"]]
+        l[ids], u[ids] = last["lo"], last["hi"]
         # rows whose bounds are both infinite carry no constraint: zero them like build_qp
         C[~(np.isfinite(l) | np.isfinite(u))] = 0.0
         families = dict(self.families)
@@ -415,7 +502,10 @@ class CachedQPSolver:
         )
 
 
+_PAIR_I, _PAIR_J = np.triu_indices(4, 1)
+
+
 def _distances(feet: np.ndarray) -> np.ndarray:
     """(6,) distances between the four feet (m)."""
-    i, j = np.triu_indices(4, 1)
-    return np.hypot(*(feet[i] - feet[j]).T)
+    d = feet[_PAIR_I] - feet[_PAIR_J]
+    return np.hypot(d[:, 0], d[:, 1])

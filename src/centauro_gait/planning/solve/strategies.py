@@ -36,14 +36,41 @@ from .cached import CachedQPSolver
 
 
 def _feet_at(plan: Plan, feet: np.ndarray, t: float, dt: float) -> np.ndarray:
-    """The footholds at ``t``: ``feet`` with the legs whose swing in ``plan`` lands in
-    (t - Δt, t] on the plan's landing point (as ``RecedingPlanner._freeze_touchdowns``)."""
+    """The footholds at ``t``: ``feet`` with the legs whose swing in ``plan`` (made at t - Δt)
+    lands after the plan's knot 0 and by ``t`` on the plan's landing point (as
+    ``RecedingPlanner._freeze_touchdowns`` will: a landing at knot 0 itself, on the knot grid,
+    was frozen by the step that made ``plan``)."""
     out = np.array(feet, dtype=float)
     eps = 1e-9
     for s in plan.phase.swings:
-        if t - dt - eps < s.touchdown <= t + eps:
+        if t - dt + eps < s.touchdown <= t + eps:
             out[s.leg] = plan.footholds[s.leg, 1]
     return out
+
+
+def _gait_ahead(gait: CrawlGait, t: float, v: np.ndarray) -> CrawlGait:
+    """A copy of ``gait`` updated to ``t`` with ``v`` (``gait`` itself unchanged)."""
+    g = copy.copy(gait)
+    g.slots = dict(gait.slots)
+    g.update(t, v)
+    return g
+
+
+def _gait_key(gait: CrawlGait, t: float, v: np.ndarray, partition: str) -> tuple:
+    """What a phase of ``gait`` at ``t`` depends on once the gait is updated to ``t`` with
+    ``v``: the decided slots (only ever added: their number and the newest), the last swung
+    leg, the reference and yaw rate, the partition."""
+    n = len(gait.slots)
+    newest = gait.slots.get(n - 1)
+    return (
+        n,
+        newest,
+        gait.last_leg,
+        float(t),
+        np.asarray(v, dtype=float).tobytes(),
+        gait.wz,
+        partition,
+    )
 
 
 class PhaseMemo:
@@ -193,7 +220,9 @@ class CachedStrategy:
         self.disabled = False
         self.qp_size = (0, 0, 0)
         self._qp: QP | None = None
-        self._memo = PhaseMemo(self.phases.build)
+        self._memo = PhaseMemo(self._phase_of)
+        #: per partition, (gait key, phase-cache answer) of the phase prefetch predicted
+        self._ahead: dict[str, tuple] = {}
 
     def cache_info(self) -> dict:
         """What the structure caches hold: solvers (one per partition met), entries, limit
@@ -210,29 +239,39 @@ class CachedStrategy:
         }
 
     def prefetch(
-        self, gait: CrawlGait, t: float, v: np.ndarray, partition: str, plan=None, feet=None
+        self,
+        gait: CrawlGait,
+        t: float,
+        v: np.ndarray,
+        partition: str,
+        plan=None,
+        feet=None,
+        heading=None,
     ) -> int:
         """Idle-time work: build what an iteration at ``t`` with reference ``v`` will meet.
 
         To be called after a plan was sent, before the next step (a 20 Hz loop is idle most
-        of its period). With the same reference at the next step the phase is predictable:
-        a copy of ``gait`` (the planner's, updated to the last step; not changed) is updated
-        to ``t`` with ``v`` and the phase template, gait structure (Hessian, factor, reduced
-        rows) and gradient maps of that phase are built into the caches; with ``plan`` (the
-        last plan) and ``feet`` (the current footholds) also the support geometry and
-        polygons of the footholds at ``t`` (legs landing by ``t`` on the plan's landing
-        points). ``v`` must be clipped as ``step`` clips it. Under ``adaptive_rule="cost"``
-        both partitions are prepared. Plans do not change: every cache is keyed by what it
-        holds, a wrong prediction only leaves the work to the step.
+        of its period; ``WalkingMPC.prefetch`` calls it with the right arguments, turning
+        included). With the same reference at the next step the phase is predictable: a copy
+        of ``gait`` (the planner's, updated to the last step; not changed) is updated to ``t``
+        with ``v``, and that phase, its gait structure (Hessian, factor, reduced rows) and
+        gradient maps are built into the caches; with ``feet`` (the footholds at ``t`` in the
+        QP's frame) also the support geometry and polygons and everything the step would set
+        up before the solve (rows, bounds, gradient, warm start; with ``heading``, a turning
+        heading plan of ``t``, the turned terms too), which the step uses if its inputs are
+        the same; with ``plan`` (the last plan, straight walks) ``feet`` are the current
+        footholds and the legs landing by ``t`` are put on the plan's landing points. ``v``
+        must be clipped as ``step`` clips it. Under ``adaptive_rule="cost"`` both partitions
+        are prepared. Plans do not change: every cache is keyed by what it holds, a wrong
+        prediction only leaves the work to the step.
 
         Returns the number of structures built (0: all were cached).
         """
         if self.disabled:
             return 0
         p = self.params
-        g = copy.copy(gait)
-        g.slots = dict(gait.slots)
-        g.update(t, v)
+        v = np.asarray(v, dtype=float)
+        g = _gait_ahead(gait, t, v)
         if plan is not None and feet is not None:
             feet = _feet_at(plan, feet, t, p.dt)
         parts = [partition]
@@ -243,12 +282,34 @@ class CachedStrategy:
             solver = self.solvers.get(part)
             if solver is None:
                 solver = self.solvers[part] = CachedQPSolver(p, self.maps, self.cache_size)
-            phase, key, template = self.phases.build(g, t, v, part)
+            phase, key, template = self._ahead_phase(g, t, v, part)
             try:
-                built += solver.prefetch(phase, key, template, feet)
+                built += solver.prefetch(phase, key, template, feet, v, heading)
             except np.linalg.LinAlgError:
                 return built  # semidefinite: the step will find out and switch
         return built
+
+    def ahead(self, gait: CrawlGait, t: float, v: np.ndarray, partition: str) -> GaitPhase:
+        """The phase an iteration at ``t`` with reference ``v`` will meet (idle time: built
+        from a copy of ``gait`` as :meth:`prefetch` does; kept for it and for that step)."""
+        v = np.asarray(v, dtype=float)
+        return self._ahead_phase(_gait_ahead(gait, t, v), t, v, partition)[0]
+
+    def _ahead_phase(self, g: CrawlGait, t: float, v: np.ndarray, partition: str) -> tuple:
+        key = _gait_key(g, t, v, partition)
+        got = self._ahead.get(partition)
+        if got is None or got[0] != key:
+            got = self._ahead[partition] = (key, self.phases.build(g, t, v, partition))
+        return got[1]
+
+    def _phase_of(self, gait: CrawlGait, t: float, v: np.ndarray, partition: str) -> tuple:
+        """The phase cache's answer for this iteration: the one :meth:`prefetch` built if the
+        gait is in the state it predicted (same slots decided, same reference), else built."""
+        got = self._ahead.get(partition)
+        if got is not None and got[0] == _gait_key(gait, t, v, partition):
+            self.phases.hits += 1
+            return got[1]
+        return self.phases.build(gait, t, v, partition)
 
     @property
     def last_qp(self) -> QP | None:

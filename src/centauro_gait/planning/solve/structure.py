@@ -77,8 +77,8 @@ class Structure:
             the following views share.
         Mz_static, Mb_static: (m_s, n-6), (m_s, 6) rows C N R⁻¹ and C V₀ of the static rows
             (boxes, footspan); the feet-dependent rows after them are written per iteration
-            into the solver's buffers (:class:`.cached.CachedQPSolver`); n_rows: m_r, all rows;
-            lo, hi: (m_r,) bound buffers.
+            into the solver's buffers (:class:`.cached.CachedQPSolver`, with every bound);
+            n_rows: m_r, all rows.
         fsp_rows: rows of the footspan block.
         hex_rows, hex_s, hex_Z, hex_B: hexagon rows, their system and (Ls N R⁻¹, Ls V₀) maps
             (views of the first box rows: the boxes of fixed pairs come first).
@@ -86,7 +86,7 @@ class Structure:
             (Z V₀) (2, P 6)); pt_uniq: the bitmasks.
         row_id, family, warm_src: structural index, family code and the structural index one
             knot later (shifted warm start) of every row, the turning copy of the footspan rows
-            at the end (``lo``, ``hi`` too: n_turn rows).
+            at the end (n_turn rows).
         fsp_act: the structural rows of (26) in use (x, y pairs); n_turn: m_r plus the
             turning copy of the footspan rows.
         templates: the solver's memo of the reduced gradient map per phase-cache template;
@@ -114,8 +114,6 @@ class Structure:
     Mz_static: np.ndarray
     Mb_static: np.ndarray
     n_rows: int
-    lo: np.ndarray
-    hi: np.ndarray
     fsp_rows: slice
     hex_rows: slice
     hex_s: np.ndarray
@@ -403,8 +401,6 @@ class StructureCache:
             Mz_static=Mz,
             Mb_static=Mb,
             n_rows=rows_out,
-            lo=np.full(n_turn, -np.inf),
-            hi=np.full(n_turn, np.inf),
             fsp_rows=slice(2 * len(sup_s), n_static),
             hex_rows=slice(n_static, n_static + len(hs)),
             hex_s=hs,
