@@ -17,7 +17,7 @@ Three passes:
   ``WalkingMPC.step`` (total), its thread CPU time (``time.thread_time``, ``cpu``: without the
   time other processes held the core), the setup (gait, phase, QP data) and the solve as each
   path reports them, pooled over the R rounds. Path ``prefetch`` is the fast path with
-  ``CachedStrategy.prefetch`` called after every step (what a user's loop does in the idle
+  ``WalkingMPC.prefetch`` called after every step (what a user's loop does in the idle
   time after sending the plan): its step times are the step alone, the prefetch work is
   recorded apart (``idle``) and must only fit in the control period.
 * **qpmpc reference line** (``pip install centauro-gait[bench]``, qpmpc >= 3.3): in the same
@@ -38,8 +38,8 @@ Three passes:
 
 * **turning** (issue 18; ``--no-turning`` skips it): the turning walk of
   ``bench_mpc_turning.py`` (circle, turn in place, forward turn, push; Table 1 parameters)
-  timed the same way (naive and fast, child processes, ``--rounds``), printed next to the
-  straight-line fast figure and written under ``turning`` in the JSON.
+  timed the same way (naive, fast and prefetch, child processes, ``--rounds``), printed next
+  to the straight-line fast figures and written under ``turning`` in the JSON.
 * **random walks** (``--random`` N, default 20, ``--seed``): the random 12 s scenarios of
   ``record_plans.py`` (velocity changes, stops, pushes, every partition and support), each
   path walking them in closed loop in its own child process per round (naive, fast,

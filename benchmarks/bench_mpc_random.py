@@ -10,7 +10,7 @@ fast, prefetch alternating); pooled and per-walk median / p95 / p99 / max, and t
 ``bench_mpc.py`` runs the same set (``--random``) and writes it under ``random_walks``.
 
 Paths: ``naive`` (``fast=False``), ``fast`` (``fast=True``, ``WalkingMPC.step`` alone) and
-``prefetch``: the fast path with ``CachedStrategy.prefetch`` called after every step, as a
+``prefetch``: the fast path with ``WalkingMPC.prefetch`` called after every step, as a
 user's loop would call it in its idle time after sending the plan. The step's wall time
 (``time.perf_counter``) and its thread CPU time (``time.thread_time``: without the time the
 thread waits while other processes hold the core) are recorded per iteration, and for
@@ -57,25 +57,27 @@ def stats(ms: np.ndarray) -> dict[str, float]:
 
 def timed_step(mpc, x: np.ndarray, v: np.ndarray, rec: dict, prefetch: bool):
     """``mpc.step(x, v)`` timed into ``rec`` (s): wall ``total``, thread CPU ``cpu``; with
-    ``prefetch`` then the idle work for the next step (``idle``, wall), outside the step."""
+    ``prefetch`` then the idle work for the next step (``WalkingMPC.prefetch``, ``idle``,
+    wall), outside the step."""
     c0, t0 = time.thread_time(), time.perf_counter()
     plan = mpc.step(x, v)
     t1, c1 = time.perf_counter(), time.thread_time()
     rec["total"].append(t1 - t0)
     rec["cpu"].append(c1 - c0)
     if prefetch:
-        mpc.strategy.prefetch(mpc.gait, mpc.t, plan.v_ref, mpc.partition, plan, mpc.feet)
+        mpc.prefetch()
         rec["idle"].append(time.perf_counter() - t1)
     return plan
 
 
 def prime(mpc, v: np.ndarray) -> float:
     """The idle work before the first step (after constructing the planner): ``prefetch`` for
-    the first iteration with its reference ``v`` (clipped as ``step`` clips it); wall ms."""
+    the first iteration with its reference ``v`` (its linear part, clipped as ``step`` clips
+    it); wall ms."""
     from centauro_gait.planning.planner import clip_velocity
 
     t0 = time.perf_counter()
-    v = clip_velocity(np.asarray(v, dtype=float), mpc.params)
+    v = clip_velocity(np.asarray(v, dtype=float)[:2], mpc.params)
     mpc.strategy.prefetch(mpc.gait, mpc.t, v, mpc.partition, None, mpc.feet)
     return (time.perf_counter() - t0) * 1e3
 

@@ -8,7 +8,8 @@ The walk (Table 1 parameters, ``Params()``): rest, a circle of radius 1 m (0.1 m
 1200 iterations, a 60 N × 0.3 s push in the circle. As for the straight line, the measured
 states come from one closed loop of the reference path (``fast=False``), and each path
 replays them (with the same commands, so the same heading plans) with a fresh planner in its
-own child process per round (``bench_mpc.run_timing``), naive and fast alternating. The
+own child process per round (``bench_mpc.run_timing``), naive, fast and prefetch
+(``WalkingMPC.prefetch`` after every step, the idle work timed apart) alternating. The
 lockstep pass gives the largest difference of the fast plans from the reference ones.
 """
 
@@ -78,7 +79,7 @@ def run_turning(rounds: int, blas: int, run_timing, stats) -> dict:
     bench_mpc.py, ``stats`` of bench_mpc_random.py); the figures of the ``turning`` entry."""
     lock = run_lockstep_turning()
     info = {"scenario": TURNING, "states": lock["states"], "params": params_of(TURNING)}
-    res, meta = run_timing(info, rounds, blas, False, paths=("naive", "fast"))
+    res, meta = run_timing(info, rounds, blas, False, paths=("naive", "fast", "prefetch"))
     out: dict = {
         "scenario": "circle r = 1 m, turn in place, forward turn, push (bench_mpc_turning.py)",
         "iterations_per_round": len(lock["states"]),
@@ -89,11 +90,13 @@ def run_turning(rounds: int, blas: int, run_timing, stats) -> dict:
     }
     for name in res:
         out[name] = stats(res[name]["total"])
-        for part in ("setup", "solve", "cpu"):
+        for part in ("setup", "solve", "cpu", "idle"):
             if part in res[name]:
                 out[name][part] = stats(res[name][part])
-    out["fast"]["structure_cache"] = meta["fast"].get("structure_cache")
+    for path in ("fast", "prefetch"):
+        out[path]["structure_cache"] = meta[path].get("structure_cache")
     out["speedup"] = out["naive"]["median_ms"] / out["fast"]["median_ms"]
+    out["speedup_prefetch"] = out["naive"]["median_ms"] / out["prefetch"]["median_ms"]
     return out
 
 
@@ -107,13 +110,24 @@ def print_turning(turning: dict, straight: dict | None = None) -> None:
         f"{n['median_ms']:.3f} ms, p99 {n['p99_ms']:.3f} ms; {turning['speedup']:.1f}x; "
         f"largest fast/naive difference {turning['fast_vs_naive_max_dev']:.1e} m"
     )
-    if straight is not None:
-        s = straight["fast"]
+    if "prefetch" in turning:
+        q = turning["prefetch"]
         print(
-            f"fast path, turning vs straight line: median {f['median_ms']:.3f} vs "
-            f"{s['median_ms']:.3f} ms, p99 {f['p99_ms']:.3f} vs {s['p99_ms']:.3f} ms "
-            f"(target: turning median <= 1 ms: {'met' if f['median_ms'] <= 1.0 else 'NOT met'})"
+            f"turning with prefetch: step median {q['median_ms']:.3f} ms, p99 {q['p99_ms']:.3f} "
+            f"ms, max {q['max_ms']:.3f} ms (cpu median {q['cpu']['median_ms']:.3f} ms); "
+            f"{turning['speedup_prefetch']:.1f}x; structure cache {q['structure_cache']}"
         )
+    if straight is not None:
+        for path in ("fast", "prefetch"):
+            if path not in turning:
+                continue
+            f, s = turning[path], straight[path]
+            met = "met" if f["median_ms"] <= 1.0 else "NOT met"
+            print(
+                f"{path}, turning vs straight line: median {f['median_ms']:.3f} vs "
+                f"{s['median_ms']:.3f} ms, p99 {f['p99_ms']:.3f} vs {s['p99_ms']:.3f} ms "
+                f"(target: turning median <= 1 ms: {met})"
+            )
 
 
 def main() -> None:
