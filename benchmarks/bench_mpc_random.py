@@ -11,7 +11,8 @@ fast, prefetch alternating); pooled and per-walk median / p95 / p99 / max, and t
 
 Paths: ``naive`` (``fast=False``), ``fast`` (``fast=True``, ``WalkingMPC.step`` alone) and
 ``prefetch``: the fast path with ``WalkingMPC.prefetch`` called after every step, as a
-user's loop would call it in its idle time after sending the plan. The step's wall time
+user's loop would call it in its idle time after sending the plan, with the real-time
+garbage-collector settings of :data:`IDLE_GC`. The step's wall time
 (``time.perf_counter``) and its thread CPU time (``time.thread_time``: without the time the
 thread waits while other processes hold the core) are recorded per iteration, and for
 ``prefetch`` the idle work (wall time of the prefetch call) separately: it is not part of the
@@ -32,6 +33,7 @@ import sys
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
+import gc  # noqa: E402
 import json  # noqa: E402
 import subprocess  # noqa: E402
 import tempfile  # noqa: E402
@@ -57,8 +59,9 @@ def stats(ms: np.ndarray) -> dict[str, float]:
 
 def timed_step(mpc, x: np.ndarray, v: np.ndarray, rec: dict, prefetch: bool):
     """``mpc.step(x, v)`` timed into ``rec`` (s): wall ``total``, thread CPU ``cpu``; with
-    ``prefetch`` then the idle work for the next step (``WalkingMPC.prefetch``, ``idle``,
-    wall), outside the step."""
+    ``prefetch`` then the idle work for the next step (``idle``, wall), outside the step:
+    ``WalkingMPC.prefetch`` and a collection of the young generations (``gc.collect(1)``), so
+    that the garbage collector never starts inside a step (:data:`IDLE_GC`)."""
     c0, t0 = time.thread_time(), time.perf_counter()
     plan = mpc.step(x, v)
     t1, c1 = time.perf_counter(), time.thread_time()
@@ -66,19 +69,31 @@ def timed_step(mpc, x: np.ndarray, v: np.ndarray, rec: dict, prefetch: bool):
     rec["cpu"].append(c1 - c0)
     if prefetch:
         mpc.prefetch()
+        gc.collect(1)
         rec["idle"].append(time.perf_counter() - t1)
     return plan
+
+
+#: The garbage-collector settings of the prefetch path, a user loop's real-time settings: after
+#: the construction (and the first prefetch) ``gc.collect(); gc.freeze()`` (what exists then
+#: is never scanned again), and in the idle time after each step ``gc.collect(1)`` after
+#: ``prefetch`` (~10 µs): the allocation counter is then reset before every step and no
+#: automatic collection (0.1-3 ms) falls inside one. A long-running loop would also call
+#: ``gc.collect()`` in its idle time now and then (cycles surviving to the oldest generation).
+IDLE_GC = "gc.freeze() after construction, gc.collect(1) after each prefetch"
 
 
 def prime(mpc, v: np.ndarray) -> float:
     """The idle work before the first step (after constructing the planner): ``prefetch`` for
     the first iteration with its reference ``v`` (its linear part, clipped as ``step`` clips
-    it); wall ms."""
+    it), then ``gc.collect(); gc.freeze()`` (:data:`IDLE_GC`); wall ms."""
     from centauro_gait.planning.planner import clip_velocity
 
     t0 = time.perf_counter()
     v = clip_velocity(np.asarray(v, dtype=float)[:2], mpc.params)
     mpc.strategy.prefetch(mpc.gait, mpc.t, v, mpc.partition, None, mpc.feet)
+    gc.collect()
+    gc.freeze()
     return (time.perf_counter() - t0) * 1e3
 
 

@@ -43,9 +43,10 @@ from ..qp.point_polygon import mask_legs, polygon_halfplanes
 from ..qp.problem import QP
 from ..qp.support import box_bounds, support_geometry
 from .backends import VIOLATION_TOL
+from .inspection import assemble_qp, violations
 from .reduction import left_mul_t
-from .structure import FAMILY_CODES, Structure, StructureCache
-from .turning import turn_footspan, turn_map, turn_rows, turn_times, turned_residuals
+from .structure import Structure, StructureCache
+from .turning import turn_footspan, turn_map, turn_times, turned_residuals
 
 #: What DAQP reads as an infinite bound.
 DAQP_INF = 1e30
@@ -367,7 +368,7 @@ class CachedQPSolver:
             S.inputs, self._inputs(phase, key, template, feet, v_ref, heading)
         ):
             self.structures.hits += 1  # made by prefetch: a cached structure for the step
-            self._geom = S.geom
+            self._geom, S.hit = S.geom, True
         else:
             S = self._prepare(phase, key, template, feet, v_ref, heading)
         st, m, Mz, Mb, lo, hi = S.st, S.m, S.Mz, S.Mb, S.lo, S.hi
@@ -428,7 +429,7 @@ class CachedQPSolver:
         self._lam = None
         viol = {}
         if flag >= 1 and math.isfinite(zz):
-            viol = self._violations(st, Cv, x, b, lo, hi)
+            viol = violations(self, st, Cv, x, b, lo, hi)
         diag = QPDiagnostics(
             "daqp-fast",
             f"exitflag {flag}",
@@ -441,65 +442,11 @@ class CachedQPSolver:
         )
         raise InfeasibleQPError("MPC QP infeasible or not solved", diag)
 
-    def _violations(self, st, Cv, x, b, lo, hi) -> dict[str, float]:
-        """Largest violation per constraint family (0 when satisfied)."""
-        with np.errstate(invalid="ignore"):
-            exc = np.maximum(np.nan_to_num(lo - Cv, nan=np.inf), np.nan_to_num(Cv - hi))
-        exc = np.maximum(exc, 0.0)
-        out = {}
-        family = st.family[: len(lo)]
-        for code, name in enumerate(FAMILY_CODES):
-            sel = family == code
-            if name in self.families:
-                out[name] = float(exc[sel].max(initial=0.0))
-        out["consistency"] = float(np.abs(self.A @ x - b).max())
-        return out
-
     # ================================================================ inspection
     def assemble_qp(self) -> QP:
-        """The last iteration's QP in the original form and layout of ``build_qp``.
-
-        Built back from what DAQP was given: ``C = (C N) Nᵀ + (C V₀) A`` with
-        ``C N = (C N R⁻¹) R`` row by row at the structural row indices, so comparing it with
-        ``build_qp`` checks the reduced data.
-        The point-contact half-planes of one polygon may come in another order than in
-        ``build_qp`` (the same set of rows).
-        """
-        if self.last is None:
-            raise RuntimeError("no iteration solved yet")
-        st, phase, last = self.last["st"], self.last["phase"], self.last
-        H = self.structures.hessian_of(phase)
-        turning = last["q"] is not None
-        m = self.structures.m_turn if turning else self.m
-        C = np.zeros((m, self.n))
-        l = np.full(m, -np.inf)
-        u = np.full(m, np.inf)
-        ids = st.row_id[: last["m"]]
-        R = np.linalg.inv(st.Rinv)
-        C[ids] = self.structures.ns.rows_back(last["Mz"] @ R, last["Mb"], self.A)
-        l[ids], u[ids] = last["lo"], last["hi"]
-        # rows whose bounds are both infinite carry no constraint: zero them like build_qp
-        C[~(np.isfinite(l) | np.isfinite(u))] = 0.0
-        families = dict(self.families)
-        G = self.structures.gradient_map(st, phase)
-        g = G @ last["zv"]
-        if turning:  # the unreduced turning rows: comparing with build_qp checks the map too
-            g = G[:, 2:10] @ last["zv"][2:10] + turn_rows(self.structures, st, phase) @ last["q"]
-        if turning:
-            fsp = families["footspan"]
-            families["footspan"] = slice(fsp.start, fsp.stop + self.structures.n_fs)
-        return QP(
-            H=H,
-            g=g,
-            C=C,
-            l=l,
-            u=u,
-            A=self.A.copy(),
-            b=self.last["b"].copy(),
-            layout=self.maps.layout,
-            families=families,
-            one_sided=("zmp_point",) if self.n_pt else (),
-        )
+        """The last iteration's QP in the original form and layout of ``build_qp``
+        (:func:`.inspection.assemble_qp`)."""
+        return assemble_qp(self)
 
 
 _PAIR_I, _PAIR_J = np.triu_indices(4, 1)
