@@ -9,7 +9,7 @@ smallest number of predicted footholds ``M_P`` the parameters accept (a horizon 
 stride needs more), once per path, each walk in its own **child process** (one BLAS thread;
 a user's loop: ``WalkingMPC.step`` only, timed with ``time.perf_counter``). Paths alternate
 naive, fast, prefetch per M so that all see the load of the same minutes; ``prefetch`` is the
-fast path with ``CachedStrategy.prefetch`` after every step (``bench_mpc_random.timed_step``:
+fast path with ``WalkingMPC.prefetch`` after every step (``bench_mpc_random.timed_step``:
 the step timed alone, the idle work apart, primed before the first step).
 
 Printed and written: median, p95, p99 and max per M and path, the structure-cache misses, and

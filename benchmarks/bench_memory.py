@@ -9,7 +9,7 @@ its own **child process**, one BLAS thread; the child reports its peak resident 
 peak of the Python allocations during the walk (``tracemalloc``, numpy's buffers included;
 a second walk in the same child, since tracing slows it), and for the fast path the size of
 the structure cache (entries, limit, bytes of its arrays). Paths: naive, fast, and prefetch
-(the fast path with ``CachedStrategy.prefetch`` after every step). The target of issue 20: the
+(the fast path with ``WalkingMPC.prefetch`` after every step). The target of issue 20: the
 fast path's peak RSS within 1.5x the naive path's, measured in the same run.
 """
 
@@ -30,7 +30,7 @@ PATHS = ("naive", "fast", "prefetch")
 
 
 def walk(scenario: str, fast: bool, cache_size: int | None, prefetch: bool = False):
-    """One closed-loop walk (``prefetch``: ``CachedStrategy.prefetch`` after every step);
+    """One closed-loop walk (``prefetch``: ``WalkingMPC.prefetch`` after every step);
     returns the planner."""
     import numpy as np
 
@@ -51,7 +51,7 @@ def walk(scenario: str, fast: bool, cache_size: int | None, prefetch: bool = Fal
         t = k * p.dt
         plan = mpc.step(x, sc.v_ref(t))
         if prefetch:
-            mpc.strategy.prefetch(mpc.gait, mpc.t, plan.v_ref, mpc.partition, plan, mpc.feet)
+            mpc.prefetch()
         x = A @ x + B @ plan.jerk[0] + push_increment(sc.push_force(t, t + p.dt) / p.mass, p.dt)
     return mpc
 

@@ -156,3 +156,54 @@ def test_cached_qp_equals_build_qp_while_turning():
             _assert_same_qp(qa, fast.last_qp)
             compared += 1
     assert compared > 40
+
+
+@pytest.mark.parametrize(
+    "walk_name, params",
+    [
+        ("turn-in-place", {}),
+        ("circle", {"support": "point"}),
+        ("forward-turn", {"partition": "adaptive"}),
+        ("waypoints", {}),
+    ],
+)
+def test_prefetch_while_turning_keeps_the_plan(walk_name, params):
+    """``WalkingMPC.prefetch`` after every step of a turning walk: the plans are the plain fast
+    path's (same states) to 1e-12 m, a step whose command is the last one's builds no
+    structure and uses the setup prefetch made (heading plan, turned rows and gradient), and
+    a changed command (the follower's, every step) only leaves the work to the step.
+
+    Not bit for bit in general: the caches memoise per structure and template what the first
+    phase meeting it gave (gradient maps, turning times, the Hessian of weights equal to
+    1e-12), and prefetch also meets the phases of a command that then changes, so its first
+    instances can be others, equal to the last bits (1e-16 m seen on ``forward-turn``)."""
+    cmds = {
+        "turn-in-place": _turn_in_place(200),
+        "circle": _circle()[:300],
+        "forward-turn": _forward_turn(),
+        "waypoints": [None] * 500,
+    }[walk_name]
+    follower = _square_follower() if walk_name == "waypoints" else None
+    p = Params(**params)
+    plain, pre = WalkingMPC(p, fast=True), WalkingMPC(p, fast=True)
+    x, last_cmd, same, turning = np.zeros(6), None, 0, 0
+    for k, cmd in enumerate(cmds):
+        if follower is not None:
+            cmd = follower.command(k * p.dt, x[0:2], plain.heading.psi)
+        pa = plain.step(x, cmd)
+        before, used = pre.strategy.cache_info(), pre.strategy.cache_info()["prepared"]
+        pb = pre.step(x, cmd)
+        after = pre.strategy.cache_info()
+        for f in ("com", "zmp", "footholds", "yaw"):
+            dev = np.abs(getattr(pb, f) - getattr(pa, f)).max()
+            assert dev <= 1e-12, f"step {k}: {f} differs by {dev:.1e} from the plain fast path"
+        if last_cmd is not None and np.array_equal(cmd, last_cmd):
+            same += 1
+            assert after["misses"] == before["misses"], f"step {k}: a build despite prefetch"
+            assert after["prepared"] > used, f"step {k}: the prefetched setup was not used"
+        turning += pre._turn is not None
+        pre.prefetch()
+        last_cmd = np.array(cmd, dtype=float)
+        x = pa.state[1]
+    assert turning > 100
+    assert same > 0.9 * len(cmds) if follower is None else same < 0.5 * len(cmds)

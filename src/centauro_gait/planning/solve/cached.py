@@ -137,6 +137,8 @@ class CachedQPSolver:
         self._bufs: list[tuple] = [self._new_buffers(0), self._new_buffers(0)]
         self._last_buf = 1
         self._ahead: Prepared | None = None  # made by prefetch for the next solve
+        #: Iterations whose setup :meth:`prefetch` made (all but the state and the solve).
+        self.prepared = 0
         self.last: dict | None = None
 
     @property
@@ -369,6 +371,7 @@ class CachedQPSolver:
         ):
             self.structures.hits += 1  # made by prefetch: a cached structure for the step
             self._geom, S.hit = S.geom, True
+            self.prepared += 1
         else:
             S = self._prepare(phase, key, template, feet, v_ref, heading)
         st, m, Mz, Mb, lo, hi = S.st, S.m, S.Mz, S.Mb, S.lo, S.hi

@@ -226,7 +226,8 @@ class CachedStrategy:
 
     def cache_info(self) -> dict:
         """What the structure caches hold: solvers (one per partition met), entries, limit
-        per solver, bytes of their arrays, hits and misses so far."""
+        per solver, bytes of their arrays, hits and misses so far, structures built by
+        :meth:`prefetch` and steps whose setup it made (``prepared``)."""
         caches = [s.structures for s in self.solvers.values()]
         return {
             "solvers": len(caches),
@@ -236,6 +237,7 @@ class CachedStrategy:
             "hits": sum(c.hits for c in caches),
             "misses": sum(c.misses for c in caches),
             "prefetched": sum(c.prefetched for c in caches),
+            "prepared": sum(s.prepared for s in self.solvers.values()),
         }
 
     def prefetch(
