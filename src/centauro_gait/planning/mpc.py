@@ -188,6 +188,8 @@ class WalkingMPC(RecedingPlanner):
         the reference strategy. Returns what the strategy reports (structures built)."""
         if not isinstance(self.strategy, CachedStrategy) or self.last_plan is None:
             return 0
+        if self.strategy.disabled:  # on the reference path after a semidefinite Hessian
+            return 0
         p, t, v, wz, plan = self.params, self.t, self._last_v, self.gait.wz, self.last_plan
         walking = None  # as in step: the heading plan of the next step, from its phase
         if wz != 0.0 or self.heading.rate != 0.0:
