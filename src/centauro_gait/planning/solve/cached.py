@@ -76,10 +76,11 @@ class CachedResult:
 
 @dataclass
 class Prepared:
-    """Everything an iteration hands DAQP but the state ``x0``: made by :meth:`CachedQPSolver.solve`
-    itself, or ahead of it in idle time by :meth:`CachedQPSolver.prefetch` (then used only if
-    every input is the same: the phase object, template, structure key, feet, reference,
-    heading plan, and the warm-start state it was made from).
+    """Everything an iteration hands DAQP but the state ``x0``: made by
+    :meth:`CachedQPSolver.solve` itself, or ahead of it in idle time by
+    :meth:`CachedQPSolver.prefetch` (then used only if every input is the same: the phase
+    object, template, structure key, feet, reference, heading plan, and the warm-start state
+    it was made from).
 
     Attributes:
         st, hit: the structure and whether it was cached; m: rows handed to DAQP.
@@ -134,7 +135,7 @@ class CachedQPSolver:
         self._solved_feet: tuple | None = None  # (pairs, feet distances) of the last solve
         # two sets of (Mz, Mb, lo, hi) handed to DAQP (grown on demand): the last solve's and
         # the one the next iteration (or prefetch) writes into
-        self._bufs: list[tuple] = [self._new_buffers(0), self._new_buffers(0)]
+        self._bufs: list[tuple | None] = [None, None]
         self._last_buf = 1
         self._ahead: Prepared | None = None  # made by prefetch for the next solve
         #: Iterations whose setup :meth:`prefetch` made (all but the state and the solve).
@@ -225,16 +226,12 @@ class CachedQPSolver:
     def _same(self, a: tuple, b: tuple) -> bool:
         return a[0] is b[0] and a[6] is b[6] and a[7] is b[7] and a[1:6] == b[1:6]
 
-    @staticmethod
-    def _new_buffers(m: int) -> tuple:
-        return (np.empty((m, 0)), np.empty((m, 6)), np.empty(m), np.empty(m))
-
     def _buffers(self, st: Structure, m: int) -> tuple:
         """(index, Mz, Mb, lo, hi) (m rows): the buffer set the last solve does not use, the
         static rows of ``st`` (``m``: its rows, ``st.n_rows`` or ``st.n_turn``) copied in."""
         i = 1 - self._last_buf
         bufs = self._bufs[i]
-        if bufs[0].shape[0] < m or bufs[0].shape[1] != self.n - 6:
+        if bufs is None or bufs[0].shape[0] < m:
             r = m + 64
             bufs = (np.empty((r, self.n - 6)), np.empty((r, 6)), np.empty(r), np.empty(r))
             self._bufs[i] = bufs
