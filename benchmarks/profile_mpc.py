@@ -12,8 +12,9 @@ the allocator), then
 * profiles the steps of a fourth run with cProfile and prints the functions with the largest
   own time.
 
-``--prefetch``: ``CachedStrategy.prefetch`` after every step (untimed, unprofiled; primed
-before the first step): the kinds then count what is left to the step itself.
+``--prefetch``: ``WalkingMPC.prefetch`` after every step (untimed, unprofiled; primed
+before the first step; the GC settings of ``bench_mpc_random.IDLE_GC``): the kinds then count
+what is left to the step itself.
 
 ``--json`` writes the per-kind table (count, share, median, p95, share of the time) and the
 ``uptime`` of the run.
@@ -30,6 +31,7 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import argparse  # noqa: E402
 import cProfile  # noqa: E402
+import gc  # noqa: E402
 import json  # noqa: E402
 import pstats  # noqa: E402
 import subprocess  # noqa: E402
@@ -75,7 +77,8 @@ def closed_loop(sc, record: bool = False, prefetch: bool = False, prof=None):
             )
             rows.append((kind, dt * 1e3))
         if prefetch:  # untimed idle work (its phase misses are not the step's)
-            mpc.strategy.prefetch(mpc.gait, mpc.t, plan.v_ref, mpc.partition, plan, mpc.feet)
+            mpc.prefetch()
+            gc.collect(1)  # the bench's real-time GC settings (bench_mpc_random.IDLE_GC)
         x = A @ x + B @ plan.jerk[0] + push_increment(sc.push_force(t, t + p.dt) / p.mass, p.dt)
     return rows
 
