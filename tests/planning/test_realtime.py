@@ -449,3 +449,31 @@ def test_a_late_call_while_turning_takes_the_heading_of_now():
     late = mpc.step(x, v, t=63 * P.dt)
     assert plan.yaw[3] != plan.yaw[1]
     assert late.yaw[0] == pytest.approx(plan.yaw[3], abs=1e-12)
+
+
+def test_prefetch_follows_the_gait_clock_after_a_late_touchdown():
+    """After a late touchdown (clock offset 2 Δt), ``prefetch`` prepares the next step on the
+    gait clock: the plans equal a twin without prefetch (1e-12 m), and the steps whose
+    command and measurement go as predicted use what prefetch prepared (with the measured-time
+    plan instead, every touchdown after the offset would miss its prefetched feet data)."""
+    walk, twin = Walk(lambda: WalkingMPC(P, fast=True)), Walk(lambda: WalkingMPC(P, fast=True))
+    s = swing_landing_next(walk.until(swing_landing_next))
+    twin.until(lambda p: twin.n >= walk.n)
+    for _ in range(2):  # the contacts say the leg still swings for 2 Δt
+        contacts = np.ones(4, dtype=bool)
+        contacts[s.leg] = False
+        walk.advance(contacts=contacts)
+        twin.advance(contacts=contacts)
+    assert walk.mpc.clock_offset == pytest.approx(2 * P.dt)
+    used = unused = 0
+    for _ in range(200):  # 10 s: four touchdowns at least
+        before = walk.mpc.strategy.cache_info()["prepared"]
+        walk.mpc.prefetch()
+        a, b = walk.advance(), twin.advance()
+        for f in ("com", "zmp", "footholds"):
+            assert np.abs(getattr(a, f) - getattr(b, f)).max() <= 1e-12, f
+        if walk.mpc.strategy.cache_info()["prepared"] > before:
+            used += 1
+        else:
+            unused += 1
+    assert used >= 0.95 * (used + unused), (used, unused)

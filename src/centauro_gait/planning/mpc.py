@@ -221,7 +221,9 @@ class WalkingMPC(RecedingPlanner):
             return 0
         if self.strategy.disabled:  # on the reference path after a semidefinite Hessian
             return 0
-        p, t, v, wz, plan = self.params, self.t, self._last_v, self.gait.wz, self.last_plan
+        # the last plan on the gait clock: its swings are timed like self.t (measured-time
+        # plans are shifted by the clock offset of a robot's loop)
+        p, t, v, wz, plan = self.params, self.t, self._last_v, self.gait.wz, self.gait_plan
         walking = None  # as in step: the heading plan of the next step, from its phase
         if wz != 0.0 or self.heading.rate != 0.0:
             walking = self.strategy.ahead(self.gait, t, v, self.partition).walking
