@@ -26,6 +26,7 @@ from centauro_gait.planning.params import Params  # noqa: E402
 from centauro_gait.runs.joints import read_joints  # noqa: E402
 from centauro_gait.runs.sim import read_sim, read_sim_summary  # noqa: E402
 from centauro_gait.scenario import Push, load_scenario  # noqa: E402
+from centauro_gait.walk.instants import gait_instants  # noqa: E402
 from centauro_gait.wholebody.online import OnlineReferences, poly_eval, quintic  # noqa: E402
 
 #: ``report`` with the 4 cm ZMP margin recommended for the physics (docs/sim.md): with the
@@ -243,21 +244,9 @@ def test_report_closed_loop_commands_are_continuous(report_dir):
 
 def _push_instant(report_dir, kind: str) -> float:
     """The gait instant of the undisturbed closed-loop walk after 8 s (its stance flags in
-    joints.npz, 1 ms): ``"four-stance"`` 0.1 s before the first lift-off, ``"lift-off"``
-    0.05 s after it, ``"mid-swing"`` the middle of that swing."""
+    joints.npz, 1 ms; :func:`centauro_gait.walk.instants.gait_instants`)."""
     J = read_joints(report_dir[0])
-    st = J.stance.astype(bool)
-    t = J.t
-    lift = [np.flatnonzero(st[:-1, j] & ~st[1:, j]) + 1 for j in range(4)]
-    after = [(t[k[t[k] > 8.0][0]], j) for j, k in enumerate(lift) if np.any(t[k] > 8.0)]
-    t_lo, j = min(after)
-    i_lo = int(np.searchsorted(t, t_lo))
-    i_td = i_lo + int(np.argmax(st[i_lo:, j]))
-    return {
-        "four-stance": t_lo - 0.1,
-        "lift-off": t_lo + 0.05,
-        "mid-swing": 0.5 * (t_lo + t[i_td]),
-    }[kind]
+    return gait_instants(J.t, J.stance, after=8.0)[kind]
 
 
 @pytest.fixture(scope="module", params=["four-stance", "lift-off", "mid-swing"])
