@@ -18,6 +18,7 @@ table holds results only; ``--resume`` runs it again).
 from __future__ import annotations
 
 import contextlib
+import json
 import logging
 import os
 import sys
@@ -29,9 +30,17 @@ from pathlib import Path
 
 from ..exceptions import ParameterError, RunFileError, ScenarioError
 from . import table as tbl
-from .physics import physics_row
-from .study import Study
-from .tasks import ProbeResult, Search, WalkSpec, case_spec, push_probe, walk_row
+from .physics import instants_row, physics_row
+from .study import PUSH_KINDS, Study
+from .tasks import (
+    ProbeResult,
+    Search,
+    WalkSpec,
+    case_spec,
+    push_probe,
+    reference_spec,
+    walk_row,
+)
 
 
 @dataclass(frozen=True)
@@ -100,11 +109,16 @@ def run_study(
         writer = tbl.TableWriter(path, tbl.metadata(study, __version__), old)
         with _client(client, scheduler, workers) as cl:
             n_workers = len(cl.scheduler_info()["workers"])
-            if study.kind != "push":
+            walked = 0
+            if study.kind not in PUSH_KINDS:
                 futures = _submit_walks(cl, study, writer.keys, retries)
             else:
-                futures = _submit_push(cl, study, old, retries)
+                instants: dict[int, dict[str, float]] = {}
+                if any(isinstance(t, str) for t in study.search.instants):
+                    instants, walked = _gait_instants(cl, study, writer, retries, progress)
+                futures = _submit_push(cl, study, old, retries, instants)
             computed, lost = _collect(futures, writer, progress)
+            computed += walked
     return StudyResult(
         path, len(writer.rows), computed, len(old), tuple(lost), time.perf_counter() - t0, n_workers
     )
@@ -123,7 +137,7 @@ def _existing(path: Path, study: Study, resume: bool) -> list[dict]:
             f"holds the rows of another study ({meta.get('study_name')!r}, sha256 "
             f"{meta.get('study_sha256', '?')[:12]}); resume it with the same study file",
         )
-    if study.kind != "push":
+    if study.kind not in PUSH_KINDS:
         keys = {case_spec(c, study.kind, study.metrics).key for c in study.cases}
         foreign = [r["key"] for r in rows if r["key"] not in keys]
         if foreign:
@@ -183,23 +197,64 @@ def _submit_walks(cl, study: Study, done: set[str], retries: int) -> list:
     ]
 
 
-def searches(study: Study) -> list[Search]:
-    """The push searches of a push study: case × instant × direction."""
+def searches(study: Study, instants: dict[int, dict[str, float]] | None = None) -> list[Search]:
+    """The push searches of a push study: case × instant × direction; a named instant is the
+    time ``instants[case index][name]`` (s, :func:`_gait_instants`)."""
     cfg = study.search
     out: list[Search] = []
     for case in study.cases:
         for t in cfg.instants:
+            name = t if isinstance(t, str) else None
+            at = instants[case.index][t] if name else t
             for a in cfg.directions:
-                out.append(Search(len(out), case, t, a, cfg))
+                out.append(Search(len(out), case, at, a, cfg, study.kind, name))
     return out
 
 
-def _submit_push(cl, study: Study, old: list[dict], retries: int) -> list:
-    found = searches(study)
+def _gait_instants(
+    cl, study: Study, writer: tbl.TableWriter, retries: int, progress: bool
+) -> tuple[dict[int, dict[str, float]], int]:
+    """({case index: {instant name: t (s)}}, walks run): the named instants of every case,
+    read from the stance flags of its undisturbed closed-loop walk (a row of the table, one
+    task per case, :func:`.physics.instants_row`; taken from the table when resuming).
+
+    Raises:
+        ParameterError: a case's undisturbed walk fell or gives no instants (its row, with
+            the reason, is in the table).
+    """
+    specs = [reference_spec(c, study.search, study.kind) for c in study.cases]
+    token = uuid.uuid4().hex[:8]
+    futures = [
+        cl.submit(
+            instants_row, s, study.search.after, key=f"instants-{s.key}-{token}", retries=retries
+        )
+        for s in specs
+        if s.key not in writer.keys
+    ]
+    computed, lost = _collect(futures, writer, progress)
+    rows = {r["key"]: r for r in writer.rows}
+    out = {}
+    for s in specs:
+        r = rows.get(s.key)
+        if r is None or r.get("gait_instants") is None:
+            why = f"{r['exit_class']}: {r['reason']}" if r is not None else "; ".join(lost)
+            raise ParameterError(
+                f"{study.source}: case {s.index} (planner {s.planner}): its undisturbed walk "
+                f"gives no gait instants to push at ({why})"
+            )
+        out[s.index] = json.loads(r["gait_instants"])
+    return out, computed
+
+
+def _submit_push(
+    cl, study: Study, old: list[dict], retries: int, instants: dict | None = None
+) -> list:
+    found = searches(study, instants)
     _check_unique([s.key for s in found], [f"search {s.index}" for s in found], study)
     by_search: dict[str, dict] = {}
     for r in old:
-        by_search.setdefault(r["search_key"], {})[r["key"]] = r
+        if r["search_key"] is not None:  # (the undisturbed walks of named instants)
+            by_search.setdefault(r["search_key"], {})[r["key"]] = r
     token = uuid.uuid4().hex[:8]
     futures = []
     for s in found:

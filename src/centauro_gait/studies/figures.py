@@ -27,7 +27,7 @@ from typing import Any
 from ..exceptions import ScenarioError
 from ..runs.storage import write_text
 from . import table as tbl
-from .study import study_from_text
+from .study import PUSH_KINDS, study_from_text
 from .tasks import largest_push
 
 
@@ -41,7 +41,8 @@ def push_map(rows: list[dict], cap: float) -> list[dict[str, Any]]:
     smallest failed (N or None), at_cap, walks."""
     by: dict[str, list[dict]] = defaultdict(list)
     for r in rows:
-        by[r["search_key"]].append(r)
+        if r["search_key"] is not None:  # (the undisturbed walks of named instants)
+            by[r["search_key"]].append(r)
     out = []
     for key, rs in by.items():
         first = min(rs, key=lambda r: (r["round"], r["probe"]))
@@ -52,6 +53,7 @@ def push_map(rows: list[dict], cap: float) -> list[dict[str, Any]]:
                 "case": first["index"],
                 "label": _label(first),
                 "instant": first["push_start"],
+                "gait_instant": first.get("gait_instant"),
                 "angle": first["push_angle"],
                 "walks": len(rs),
                 "exit_classes": sorted({r["exit_class"] for r in rs}),
@@ -102,9 +104,9 @@ def push_map_md(entries: list[dict]) -> str:
             for a in angles
         ]
         weakest = f"{row['weakest_push']:.0f} N at {row['weakest_angle'] % 360:g}°"
-        lines.append(
-            f"| {row['label']} | {row['instant']:g} s | " + " | ".join(cells) + f" | {weakest} |"
-        )
+        name = next(iter(es.values())).get("gait_instant")
+        at = f"{name} ({row['instant']:g} s)" if name else f"{row['instant']:g} s"
+        lines.append(f"| {row['label']} | {at} | " + " | ".join(cells) + f" | {weakest} |")
     return "\n".join(lines) + "\n"
 
 
@@ -264,7 +266,7 @@ def standard_figures(table: Path, out: Path) -> list[Path]:
     rows, meta = tbl.read_rows(table)
     study = study_from_text(meta["study"], default_name=meta.get("study_name", "study"))
     written: list[Path] = []
-    if study.kind == "push" and rows:
+    if study.kind in PUSH_KINDS and rows:
         entries = push_map(rows, study.search.cap)
         data = {
             "study": study.name,

@@ -9,11 +9,21 @@ simulation (:data:`PHYSICS_FIGURES`). Like every task it never raises for the wa
 fall of the simulated robot (tilt, height, a body on the floor, the controller's QP failing,
 a NaN state) is exit class ``"fall"`` with the detector's reason and time, an MPC without plan
 ``"solver"``, a refused input (a turning walk: the closed loop has no base-yaw task yet)
-``"refused"``.
+``"refused"``. The ZMP of a closed-loop trajectory is the cart-table ZMP of the *measured*
+state (c − c̈/ω², c̈ from the floor forces), compared with the *planned* support: outside it by
+more than 1 mm is no "violation" here (its margins stay in the row,
+``min_zmp_margin_point_polygon``); the physical verdict is the loop's fall detector, as for
+``walk --physics`` (exit 3 only on a fall), and the measured centre of pressure is in
+``cop_margin_min``.
+
+:func:`instants_row` is the undisturbed walk of a case of a ``physics_push`` study: its row
+with the gait instants read from its stance flags (``gait_instants``), the push times of the
+study's named instants.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import socket
 import time
@@ -52,17 +62,43 @@ PHYSICS_FIGURES: tuple[str, ...] = tuple(PHYSICS_SCHEMA.names)
 
 def physics_row(spec: WalkSpec) -> dict[str, Any]:
     """Walk ``spec`` in closed loop in MuJoCo and return its row (see the module docstring)."""
+    return _physics_walk(spec)[0]
+
+
+def instants_row(spec: WalkSpec, after: float) -> dict[str, Any]:
+    """The undisturbed closed-loop walk ``spec`` and its row with ``gait_instants``: JSON of
+    :func:`~centauro_gait.walk.instants.gait_instants` of its 1 kHz stance flags after
+    ``after`` (s), each rounded to the 1 ms tick; None (the reason in ``reason``) when the
+    walk did not end ``ok`` or steps no more after ``after``."""
+    from ..walk.instants import gait_instants
+
+    row, res = _physics_walk(spec)
+    row["gait_instants"] = None
+    if res is None or row["exit_class"] != "ok":
+        return row
+    try:
+        found = gait_instants(res.joints.t, res.joints.stance, after)
+    except ParameterError as exc:
+        row["reason"] = str(exc)
+        return row
+    row["gait_instants"] = json.dumps({k: round(v, 3) for k, v in found.items()})
+    return row
+
+
+def _physics_walk(spec: WalkSpec):
+    """(row, ClosedLoopResult or None if the walk did not run) of ``spec``."""
     from ..physics.closed_loop import run_closed_loop
 
     started, t0 = time.time(), time.perf_counter()
     row = spec.columns()
     row.update(dict.fromkeys(PHYSICS_FIGURES))
+    res = None
     try:
         sc = scenario_from_dict(spec.scenario, name=f"case-{spec.index}")
         with warnings.catch_warnings(record=True):
             warnings.simplefilter("always")
             res = run_closed_loop(sc, planner=spec.planner)
-        row.update(outcome(res.trajectory, spec.survival))
+        row.update(outcome(res.trajectory, spec.survival, zmp_check=False))
         if spec.metrics:
             row["metrics"] = compute_metrics(spec.metrics, res.trajectory)
         row.update(sim_columns(res))
@@ -75,7 +111,7 @@ def physics_row(spec: WalkSpec) -> dict[str, Any]:
     row["wall_s"] = time.perf_counter() - t0
     row["started"] = started
     row["worker"] = f"{socket.gethostname()}:{os.getpid()}"
-    return row
+    return row, res
 
 
 def _failed(cls: str, reason: str) -> dict[str, Any]:

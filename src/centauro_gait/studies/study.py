@@ -5,7 +5,9 @@
     [study]
     name = "smoke"                 # optional (default: the file's stem)
     kind = "walks"                 # "walks": one row per walk; "push": largest survivable push;
-                                   # "physics": one row per closed-loop walk in MuJoCo
+                                   # "physics": one row per closed-loop walk in MuJoCo;
+                                   # "physics_push": the push search, each probe a closed-loop
+                                   # walk in MuJoCo (survived: the loop's fall detector)
     seed = 1                       # seed of the random draws (numpy default_rng)
     scenario = "report"            # a built-in base scenario, or the [scenario] table below
 
@@ -67,13 +69,18 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-Kind = Literal["walks", "push", "physics"]
+Kind = Literal["walks", "push", "physics", "physics_push"]
 KINDS: tuple[str, ...] = get_args(Kind)
+#: Kinds that run push searches (:class:`PushSearch`) and kinds whose walks are closed-loop
+#: MuJoCo walks (:mod:`.physics`).
+PUSH_KINDS: tuple[str, ...] = ("push", "physics_push")
+PHYSICS_KINDS: tuple[str, ...] = ("physics", "physics_push")
 TOP_KEYS = ("study", "scenario", "grid", "random", "push", "figures")
 STUDY_KEYS = ("name", "kind", "seed", "scenario", "metrics")
 SEARCH_KEYS = (
     "instants",
     "directions",
+    "instants_after",
     "duration",
     "cap",
     "resolution",
@@ -85,11 +92,17 @@ SEARCH_KEYS = (
 
 @dataclass(frozen=True)
 class PushSearch:
-    """The push-recovery search of a ``push`` study (k-ary search, ``tasks.push_probe``).
+    """The push-recovery search of a ``push`` or ``physics_push`` study (k-ary search,
+    ``tasks.push_probe``).
 
     Attributes:
-        instants: Push start times (s), the gait instants of the map.
+        instants: Push start times (s), the gait instants of the map; in a ``physics_push``
+            study also names of :data:`~centauro_gait.walk.instants.INSTANTS`
+            (``"four-stance"``, ``"lift-off"``, ``"mid-swing"``), read from the stance flags
+            of the case's undisturbed closed-loop walk
+            (:func:`~centauro_gait.walk.instants.gait_instants`).
         directions: Push directions (deg, counter-clockwise from +x).
+        after: Named instants are those of the first lift-off after this time (s).
         duration: Push duration (s).
         cap: Largest force tried (N); surviving it reads "at least cap".
         resolution: The search stops when the bracket is at most this wide (N).
@@ -98,16 +111,20 @@ class PushSearch:
         settle: Time walked after the push ends (s).
         speed_tol: A walk survives when it did not fall and its CoM velocity stays within this
             (m/s, each axis) of the reference over the last half of ``settle`` (at most 2 s).
+            None (``physics_push``): no settle test, a probe survives when the closed loop
+            walked to its end (no fall by its detector, no controller or MPC failure) with
+            the ZMP of the measured state inside the planned support.
     """
 
-    instants: tuple[float, ...] = (7.5, 8.0, 8.4)
+    instants: tuple[float | str, ...] = (7.5, 8.0, 8.4)
     directions: tuple[float, ...] = tuple(float(a) for a in range(0, 360, 45))
+    after: float | None = None
     duration: float = 0.3
     cap: float = 400.0
     resolution: float = 10.0
     probes: int = 3
     settle: float = 6.0
-    speed_tol: float = 0.3
+    speed_tol: float | None = 0.3
 
     @property
     def rounds(self) -> int:
@@ -224,8 +241,8 @@ def study_from_text(text: str, source: str = "<text>", default_name: str = "stud
     draws, n = _random(_table(data, "random"))
     push = _table(data, "push")
     search = None
-    if kind == "push":
-        search = _search(push)
+    if kind in PUSH_KINDS:
+        search = _search(push, kind)
         bad = [f for f in list(grid) + [d.factor for d in draws] if f.startswith("push.")]
         if bad or "duration" in grid or any(d.factor == "duration" for d in draws):
             raise ScenarioError(
@@ -242,7 +259,7 @@ def study_from_text(text: str, source: str = "<text>", default_name: str = "stud
     _keys(figures, ("heatmap",), "[figures]")
     _check_figures(figures, cases, kind)
     metrics = check_metrics(head.get("metrics", []))
-    if metrics and kind == "push":
+    if metrics and kind in PUSH_KINDS:
         raise ScenarioError("[study] metrics: for walks and physics studies")
     return Study(name, kind, text, source, cases, search, figures, seed, metrics)
 
@@ -255,7 +272,7 @@ def _check_figures(figures: dict, cases: tuple[Case, ...], kind: str) -> None:
     columns = set(SCHEMA.names) | {
         n for c in cases for n in c.values if n.startswith(("params.", "label."))
     }
-    if kind == "physics":
+    if kind in PHYSICS_KINDS:
         columns |= set(PHYSICS_SCHEMA.names)
     for spec in heatmap_specs(figures):
         for axis, name in spec.items():
@@ -368,10 +385,11 @@ def _push_defaults(table: dict) -> dict:
     return out
 
 
-def _search(table: dict) -> PushSearch:
-    _keys(table, SEARCH_KEYS, "[push] (of a push study)")
+def _search(table: dict, kind: str) -> PushSearch:
+    _keys(table, SEARCH_KEYS, f"[push] (of a {kind} study)")
     d = PushSearch()
     instants = table.get("instants", list(d.instants))
+    after, speed_tol = _instants(table, kind, instants)
     dirs = table.get("directions", len(d.directions))
     if isinstance(dirs, int) and not isinstance(dirs, bool):
         if dirs < 1:
@@ -380,20 +398,56 @@ def _search(table: dict) -> PushSearch:
     for key, seq in (("instants", instants), ("directions", dirs)):
         if not isinstance(seq, list) or not seq:
             raise ScenarioError(f"[push] {key} must be a non-empty list of numbers, got {seq!r}")
-    num = {k: _num(table, k, getattr(d, k)) for k in SEARCH_KEYS[2:] if k != "probes"}
+    skip = ("probes", "instants_after", "speed_tol")
+    num = {k: _num(table, k, getattr(d, k)) for k in SEARCH_KEYS[3:] if k not in skip}
     probes = table.get("probes", d.probes)
     if isinstance(probes, bool) or not isinstance(probes, int) or probes < 1:
         raise ScenarioError(f"[push] probes must be an integer >= 1, got {probes!r}")
     return PushSearch(
         instants=tuple(
-            _num({"t": t}, "t", 0.0, f"[push] instants[{i}]", 0.0) for i, t in enumerate(instants)
+            t if isinstance(t, str) else _num({"t": t}, "t", 0.0, f"[push] instants[{i}]", 0.0)
+            for i, t in enumerate(instants)
         ),
         directions=tuple(
             _num({"a": a}, "a", 0.0, f"[push] directions[{i}]", None) for i, a in enumerate(dirs)
         ),
+        after=after,
         probes=probes,
+        speed_tol=speed_tol,
         **num,
     )
+
+
+def _instants(table: dict, kind: str, instants: Any) -> tuple[float | None, float | None]:
+    """(instants_after, speed_tol) of a search; named instants only in physics_push studies,
+    where the survival is the closed loop's fall detector (no ``speed_tol``)."""
+    from ..walk.instants import INSTANTS
+
+    names = [t for t in instants if isinstance(t, str)] if isinstance(instants, list) else []
+    if kind == "push":
+        if names:
+            raise ScenarioError(
+                f"[push] instants: named instants {names} are for physics_push studies (the "
+                "stance flags of the closed-loop walk); a push study takes times (s)"
+            )
+        if "instants_after" in table:
+            raise ScenarioError("[push] instants_after: for named instants (physics_push studies)")
+        return None, _num(table, "speed_tol", PushSearch().speed_tol)
+    if "speed_tol" in table:
+        raise ScenarioError(
+            "[push] speed_tol: a physics_push probe survives when the closed loop does not fall "
+            "(its own detector); no settle test"
+        )
+    bad = [n for n in names if n not in INSTANTS]
+    if bad:
+        raise ScenarioError(f"[push] instants: {bad[0]!r} is not one of {list(INSTANTS)} (or s)")
+    if names and "instants_after" not in table:
+        raise ScenarioError(
+            "[push] instants_after (s) is needed with named instants: they are those of the "
+            "first lift-off after it in the undisturbed walk"
+        )
+    after = _num(table, "instants_after", 0.0, lo=0.0) if "instants_after" in table else None
+    return after, None
 
 
 def _num(table: dict, key: str, default: float, where: str = "", lo: float | None = -1.0):
@@ -461,11 +515,24 @@ def probe_scenario(case: Case, search: PushSearch, instant: float, angle: float,
     return sc
 
 
+def reference_scenario(case: Case, search: PushSearch) -> dict:
+    """The undisturbed walk of a case whose stance flags give the named instants: the case's
+    scenario cut at ``after`` + one stride T + push duration + settle (the longest probe)."""
+    T = scenario_from_dict(case.scenario).make_params().T
+    sc = probe_scenario(case, search, search.after + T, 0.0, 0.0)
+    sc["push"] = sc["push"][:-1]
+    return sc
+
+
 def _check_probes(cases: tuple[Case, ...], search: PushSearch) -> None:
-    """Every probe walk can be built (one per case and instant, at the cap)."""
+    """Every probe walk can be built (one per case and instant, at the cap; a named instant
+    at ``after`` and at the end of the reference walk)."""
     for case in cases:
         for i, t in enumerate(search.instants):
             try:
+                if isinstance(t, str):
+                    scenario_from_dict(reference_scenario(case, search))
+                    t = search.after
                 scenario_from_dict(probe_scenario(case, search, t, 0.0, search.cap))
             except ScenarioError as exc:
                 raise ScenarioError(

@@ -14,8 +14,11 @@ study and ``label.NAME`` for its bundles (:mod:`.factors`), typed by pyarrow fro
   ``tracking_rel_error``, ``min_zmp_margin_square_hull``, ``min_zmp_margin_point_polygon`` (m),
   ``mpc_time_median_ms``, ``mpc_time_max_ms``, ``recovered_knots``, ``clipped_segments``;
 - the run: ``wall_s`` (s), ``started`` (Unix time, s), ``worker`` (host:pid);
-- ``physics`` studies only: the figures of the simulation (:data:`PHYSICS_SCHEMA`, described
-  in :data:`.physics.PHYSICS_FIGURES`).
+- ``physics`` and ``physics_push`` studies only: the figures of the simulation
+  (:data:`PHYSICS_SCHEMA`, described in :data:`.physics.PHYSICS_FIGURES`);
+- ``physics_push`` studies with named instants: ``gait_instant`` (the name of a probe's push
+  instant), and on the undisturbed walk of each case (no push, ``search`` null)
+  ``gait_instants`` (JSON {name: t (s)}, :func:`.physics.instants_row`).
 
 File metadata: ``format_version`` (:data:`FORMAT_VERSION`), ``study`` (the study file's
 text), ``study_sha256``, ``study_name``, ``kind``, ``library_version``.
@@ -36,6 +39,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ..exceptions import RunFileError
+from .study import PHYSICS_KINDS
 
 FORMAT_VERSION = 1
 FILE_NAME = "study.parquet"
@@ -133,7 +137,7 @@ def to_table(rows: list[dict[str, Any]], meta: dict[str, str]) -> pa.Table:
     """The rows as a pyarrow Table of :data:`SCHEMA` plus their ``params.*`` columns, in the
     study's order (case, then search, round, probe), whatever order they completed in."""
     rows = sorted(rows, key=row_order)
-    fields = list(SCHEMA) + (list(PHYSICS_SCHEMA) if meta.get("kind") == "physics" else [])
+    fields = list(SCHEMA) + (list(PHYSICS_SCHEMA) if meta.get("kind") in PHYSICS_KINDS else [])
     fixed = {f.name for f in fields}
     extra = sorted({k for r in rows for k in r if k not in fixed})
     cols = {f.name: pa.array([r.get(f.name) for r in rows], type=f.type) for f in fields}
@@ -190,7 +194,7 @@ def read_table(path: Path | str) -> tuple[pa.Table, dict[str, str]]:
         raise RunFileError(
             path, f"format_version {meta['format_version']}, this version reads {FORMAT_VERSION}"
         )
-    fields = list(SCHEMA) + (list(PHYSICS_SCHEMA) if meta.get("kind") == "physics" else [])
+    fields = list(SCHEMA) + (list(PHYSICS_SCHEMA) if meta.get("kind") in PHYSICS_KINDS else [])
     missing = [f.name for f in fields if f.name not in table.column_names]
     if missing:
         raise RunFileError(path, f"missing column(s) {missing}")

@@ -27,7 +27,7 @@ import numpy as np
 from ..exceptions import CentauroGaitError, InfeasibleQPError, ParameterError, ScenarioError
 from ..scenario import scenario_from_dict
 from .metrics import compute as compute_metrics
-from .study import Case, PushSearch, canonical, probe_scenario
+from .study import PHYSICS_KINDS, Case, PushSearch, canonical, probe_scenario, reference_scenario
 
 #: Factor values that become columns: ``params.*`` and the labels of bundles (``label.NAME``
 #: is the column ``label.NAME``, see :mod:`.factors`).
@@ -62,6 +62,8 @@ class WalkSpec:
         survival: (speed_tol (m/s), window (s)) of a push study's settle test, else None.
         search: (search index, search key, round, probe) of a push probe, else None.
         metrics: Extra figures of the walk (:mod:`.metrics`), in the ``metrics`` column.
+        gait_instant: The name of a probe's push instant (``physics_push`` studies), in the
+            ``gait_instant`` column; None: no such column.
     """
 
     index: int
@@ -73,13 +75,14 @@ class WalkSpec:
     survival: tuple[float, float] | None = None
     search: tuple[int, str, int, int] | None = None
     metrics: tuple[str, ...] = ()
+    gait_instant: str | None = None
 
     @property
     def key(self) -> str:
         """Row key: hash of what the walk's outcome depends on (and, for a physics walk, that
         it is simulated: the keys of walks and push studies are those of before that kind)."""
         data = {"scenario": self.scenario, "planner": self.planner, "survival": self.survival}
-        if self.kind == "physics":
+        if self.kind in PHYSICS_KINDS:
             data["physics"] = "closed loop"
         if self.metrics:
             data["metrics"] = list(self.metrics)
@@ -115,6 +118,8 @@ class WalkSpec:
         row.update({k: v for k, v in self.values.items() if k.startswith(COLUMN_FACTORS)})
         if self.metrics:
             row["metrics"] = None
+        if self.gait_instant is not None:
+            row["gait_instant"] = self.gait_instant
         return row
 
 
@@ -184,8 +189,11 @@ def _failed(cls: str, reason: str) -> dict[str, Any]:
     return out
 
 
-def outcome(traj, survival: tuple[float, float] | None) -> dict[str, Any]:
-    """The figures and the exit class of an executed walk (:class:`~..walk.runner.Trajectory`)."""
+def outcome(traj, survival: tuple[float, float] | None, zmp_check: bool = True) -> dict[str, Any]:
+    """The figures and the exit class of an executed walk (:class:`~..walk.runner.Trajectory`);
+    ``zmp_check=False`` (closed-loop walks, :mod:`.physics`): no "violation" class from the
+    ZMP of the trajectory (there the cart-table ZMP of the *measured* state, not a plan; the
+    physical check is the simulation's fall detector and its measured CoP)."""
     from ..walk.metrics import walk_figures
     from ..walk.safety import ZMP_TOLERANCE
 
@@ -216,7 +224,7 @@ def outcome(traj, survival: tuple[float, float] | None) -> dict[str, Any]:
         if traj.params.support == "report":
             margin = out["min_zmp_margin_square_hull"]
         out["exit_class"] = "ok"
-        if margin < -ZMP_TOLERANCE:
+        if zmp_check and margin < -ZMP_TOLERANCE:
             out.update(
                 exit_class="violation",
                 reason=f"ZMP {-margin * 1e3:.1f} mm outside the support, no fall reported",
@@ -246,43 +254,56 @@ def _settled(traj, speed_tol: float, window: float) -> dict[str, Any]:
 @dataclass(frozen=True)
 class Search:
     """One push search: the largest survivable push of ``case`` at ``instant`` (s) in the
-    direction ``angle`` (deg), by the k-ary search of ``config``."""
+    direction ``angle`` (deg), by the k-ary search of ``config``; its probes are walks of
+    the study's ``kind`` (``"push"``: on the cart-table model, :func:`walk_row`;
+    ``"physics_push"``: closed-loop MuJoCo walks, :func:`.physics.physics_row`), and
+    ``instant_name`` the gait instant ``instant`` was read for (named instants)."""
 
     index: int
     case: Case
     instant: float
     angle: float
     config: PushSearch
+    kind: str = "push"
+    instant_name: str | None = None
 
     @property
     def key(self) -> str:
         c = self.config
-        return input_key(
-            {
-                "scenario": self.case.scenario,
-                "planner": self.case.planner,
-                "instant": self.instant,
-                "angle": self.angle,
-                "search": [c.duration, c.cap, c.resolution, c.probes, c.settle, c.speed_tol],
-            }
-        )
+        data = {
+            "scenario": self.case.scenario,
+            "planner": self.case.planner,
+            "instant": self.instant,
+            "angle": self.angle,
+            "search": [c.duration, c.cap, c.resolution, c.probes, c.settle, c.speed_tol],
+        }
+        if self.kind in PHYSICS_KINDS:  # (the keys of push studies are those of before)
+            data["physics"] = "closed loop"
+        return input_key(data)
 
     def spec(self, round_: int, probe: int, force: float) -> WalkSpec:
         """The walk of probe ``probe`` of round ``round_`` at ``force`` (N)."""
         c = self.config
         sc = probe_scenario(self.case, c, self.instant, self.angle, force)
         push = {**sc["push"][-1], "magnitude": force, "angle": self.angle}
-        window = min(2.0, 0.5 * c.settle)
+        survival = None if c.speed_tol is None else (c.speed_tol, min(2.0, 0.5 * c.settle))
         return WalkSpec(
             self.case.index,
-            "push",
+            self.kind,
             sc,
             self.case.planner,
             self.case.values,
             push,
-            (c.speed_tol, window),
+            survival,
             (self.index, self.key, round_, probe),
+            gait_instant=self.instant_name,
         )
+
+
+def reference_spec(case: Case, config: PushSearch, kind: str = "physics_push") -> WalkSpec:
+    """The undisturbed walk of ``case`` whose stance flags give the named instants of a search
+    (:func:`.study.reference_scenario`; :func:`.physics.instants_row` walks it)."""
+    return WalkSpec(case.index, kind, reference_scenario(case, config), case.planner, case.values)
 
 
 def bracket(rows: list[dict]) -> tuple[float, float | None]:
@@ -333,6 +354,10 @@ def push_probe(
     spec = search.spec(round_, probe, forces[probe])
     if spec.key in existing:
         return ProbeResult(existing[spec.key], reused=True)
+    if spec.kind in PHYSICS_KINDS:
+        from .physics import physics_row  # (physics imports this module)
+
+        return ProbeResult(physics_row(spec))
     return ProbeResult(walk_row(spec))
 
 
