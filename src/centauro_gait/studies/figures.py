@@ -154,7 +154,9 @@ def plot_push_map(entries: list[dict], cap: float, path: Path, title: str = "") 
                 continue
             th = [math.radians(e["angle"]) for e in es] + [math.radians(es[0]["angle"])]
             r = [e["largest"] for e in es] + [es[0]["largest"]]
-            (line,) = ax.plot(th, r, "-o", ms=3, color=f"C{j}", label=f"push at {t:g} s")
+            name = es[0].get("gait_instant")
+            at = f"{name} ({t:g} s)" if name else f"{t:g} s"
+            (line,) = ax.plot(th, r, "-o", ms=3, color=f"C{j}", label=f"push at {at}")
             capped = [(a, b) for a, b, e in zip(th, r, es + [es[0]], strict=True) if e["at_cap"]]
             if capped:
                 ax.plot(*zip(*capped, strict=True), "s", ms=6, color=line.get_color())
@@ -261,6 +263,29 @@ def exit_counts(rows: list[dict]) -> dict[str, int]:
     return {c: sum(r["exit_class"] == c for r in rows) for c in EXIT_CLASSES}
 
 
+def run_figures(rows: list[dict]) -> dict[str, Any]:
+    """The walks' own cost in a push map's JSON: the sum of the tasks' wall times (s) and, for
+    closed-loop walks, of the simulated time (s) and their ratio; and the undisturbed walks
+    of named instants (``physics_push``): per case its exit class and gait instants (s)."""
+    out: dict[str, Any] = {"walks_wall_s": sum(r["wall_s"] or 0.0 for r in rows)}
+    if rows and "sim_time" in rows[0]:
+        sim = sum(r["sim_time"] or 0.0 for r in rows)
+        out.update(simulated_s=sim, wall_per_simulated=out["walks_wall_s"] / sim if sim else None)
+    refs = [r for r in rows if r["search_key"] is None and "gait_instants" in r]
+    if refs:
+        out["undisturbed"] = [
+            {
+                "case": r["index"],
+                "label": _label(r),
+                "exit_class": r["exit_class"],
+                "duration": r["duration"],
+                "gait_instants": json.loads(r["gait_instants"]) if r["gait_instants"] else None,
+            }
+            for r in refs
+        ]
+    return out
+
+
 def standard_figures(table: Path, out: Path) -> list[Path]:
     """The figures of the study in ``table`` (and their JSON), written into ``out``."""
     rows, meta = tbl.read_rows(table)
@@ -277,6 +302,7 @@ def standard_figures(table: Path, out: Path) -> list[Path]:
             "push_duration": study.search.duration,
             "walks": len(rows),
             "exit_classes": exit_counts(rows),
+            **run_figures(rows),
             "summary": summarize_map(entries),
             "searches": entries,
         }
