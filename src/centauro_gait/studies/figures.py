@@ -104,6 +104,8 @@ def push_map_md(entries: list[dict]) -> str:
             for a in angles
         ]
         weakest = f"{row['weakest_push']:.0f} N at {row['weakest_angle'] % 360:g}°"
+        if row["at_cap"] == row["directions"]:  # no weakest direction below the cap
+            weakest = f"{row['weakest_push']:.0f}+ N in every direction"
         name = next(iter(es.values())).get("gait_instant")
         at = f"{name} ({row['instant']:g} s)" if name else f"{row['instant']:g} s"
         lines.append(f"| {row['label']} | {at} | " + " | ".join(cells) + f" | {weakest} |")
@@ -271,6 +273,7 @@ def run_figures(rows: list[dict]) -> dict[str, Any]:
     if rows and "sim_time" in rows[0]:
         sim = sum(r["sim_time"] or 0.0 for r in rows)
         out.update(simulated_s=sim, wall_per_simulated=out["walks_wall_s"] / sim if sim else None)
+        out.update(_closed_loop_probes([r for r in rows if r["search_key"] is not None]))
     refs = [r for r in rows if r["search_key"] is None and "gait_instants" in r]
     if refs:
         out["undisturbed"] = [
@@ -284,6 +287,27 @@ def run_figures(rows: list[dict]) -> dict[str, Any]:
             for r in refs
         ]
     return out
+
+
+def _closed_loop_probes(probes: list[dict]) -> dict[str, Any]:
+    """How the closed-loop probes of a push map ended: falls whose reason is the balance
+    controller's QP (``controller failed``, a fall of the loop), the latest fall after the
+    push's end (s: is ``settle`` long enough?), and the largest stance-wheel slip (m) and base
+    tilt off the plan (deg) of the probes that survived."""
+    falls = [r for r in probes if r["exit_class"] in ("fall", "solver")]
+    ok = [r for r in probes if r["survived"]]
+    delays = [r["fall_time"] - r["push_start"] - r["push_duration"] for r in falls]
+    return {
+        "probe_falls": len(falls),
+        "probe_falls_controller_qp": sum(
+            str(r["reason"]).startswith("controller failed") for r in falls
+        ),
+        "probe_falls_mpc": sum(r["exit_class"] == "solver" for r in falls),
+        "fall_after_push_end_max_s": max(delays) if delays else None,
+        "fall_after_push_end_min_s": min(delays) if delays else None,
+        "survived_slip_max_m": max((r["slip_max"] for r in ok), default=None),
+        "survived_tilt_error_max_deg": max((r["tilt_error_max_deg"] for r in ok), default=None),
+    }
 
 
 def standard_figures(table: Path, out: Path) -> list[Path]:

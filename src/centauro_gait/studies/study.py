@@ -41,7 +41,7 @@ Every case is built into a :class:`~centauro_gait.scenario.Scenario` when the fi
 bad value fails before any work, with one line naming the file and the table and key.
 """
 
-# Over the ~450-line guide (about 470 lines): the study file is one format, and its schema,
+# Over the ~450-line guide (about 540 lines): the study file is one format, and its schema,
 # checks and reader stay in one module (one module per file format).
 
 from __future__ import annotations
