@@ -109,6 +109,16 @@ def test_bisection_bracket_is_the_closed_loop_verdict(tiny_table, tmp_path):
     assert np.all(st[np.searchsorted(t, 3.0) : np.searchsorted(t, lifted) - 1])
 
 
+def test_resume_reuses_the_undisturbed_walk_and_the_probes(tiny_table):
+    from centauro_gait.studies.execute import run_study
+
+    res, rows = tiny_table
+    again = run_study(
+        study_from_text(TINY), out=res.path.parent, workers=1, resume=True, progress=False
+    )
+    assert again.computed == 0 and again.reused == len(rows) == again.rows
+
+
 def test_physics_push_example_is_valid():
     study = load_study(ROOT / "examples" / "studies" / "physics_push.toml")
     assert study.kind == "physics_push" and {c.planner for c in study.cases} == {"joint", "fixed"}

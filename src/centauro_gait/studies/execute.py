@@ -4,7 +4,9 @@
 MuJoCo walk per task, :func:`.physics.physics_row`) or the dependent probe tasks of
 every push search (push studies, :func:`.tasks.push_probe`: the tasks of round r take the
 results of rounds < r as arguments, so the scheduler runs a round once the previous one is
-done), collects the rows as they complete, shows a progress bar on stderr and writes the
+done; ``physics_push`` studies: the same with closed-loop probes, after one task per case that
+walks it undisturbed to read its named gait instants, :func:`_gait_instants`), collects the
+rows as they complete, shows a progress bar on stderr and writes the
 table (:class:`.table.TableWriter`: every second and at the end, each write atomic). On an
 interrupt (KeyboardInterrupt) the rows already done, collected or finished on the cluster, are
 written before it propagates; ``resume=True`` then skips every row present in the table.
