@@ -27,7 +27,7 @@ from typing import Any
 from ..exceptions import ScenarioError
 from ..runs.storage import write_text
 from . import table as tbl
-from .study import study_from_text
+from .study import PUSH_KINDS, study_from_text
 from .tasks import largest_push
 
 
@@ -41,7 +41,8 @@ def push_map(rows: list[dict], cap: float) -> list[dict[str, Any]]:
     smallest failed (N or None), at_cap, walks."""
     by: dict[str, list[dict]] = defaultdict(list)
     for r in rows:
-        by[r["search_key"]].append(r)
+        if r["search_key"] is not None:  # (the undisturbed walks of named instants)
+            by[r["search_key"]].append(r)
     out = []
     for key, rs in by.items():
         first = min(rs, key=lambda r: (r["round"], r["probe"]))
@@ -52,6 +53,7 @@ def push_map(rows: list[dict], cap: float) -> list[dict[str, Any]]:
                 "case": first["index"],
                 "label": _label(first),
                 "instant": first["push_start"],
+                "gait_instant": first.get("gait_instant"),
                 "angle": first["push_angle"],
                 "walks": len(rs),
                 "exit_classes": sorted({r["exit_class"] for r in rs}),
@@ -102,9 +104,11 @@ def push_map_md(entries: list[dict]) -> str:
             for a in angles
         ]
         weakest = f"{row['weakest_push']:.0f} N at {row['weakest_angle'] % 360:g}°"
-        lines.append(
-            f"| {row['label']} | {row['instant']:g} s | " + " | ".join(cells) + f" | {weakest} |"
-        )
+        if row["at_cap"] == row["directions"]:  # no weakest direction below the cap
+            weakest = f"{row['weakest_push']:.0f}+ N in every direction"
+        name = next(iter(es.values())).get("gait_instant")
+        at = f"{name} ({row['instant']:g} s)" if name else f"{row['instant']:g} s"
+        lines.append(f"| {row['label']} | {at} | " + " | ".join(cells) + f" | {weakest} |")
     return "\n".join(lines) + "\n"
 
 
@@ -152,7 +156,9 @@ def plot_push_map(entries: list[dict], cap: float, path: Path, title: str = "") 
                 continue
             th = [math.radians(e["angle"]) for e in es] + [math.radians(es[0]["angle"])]
             r = [e["largest"] for e in es] + [es[0]["largest"]]
-            (line,) = ax.plot(th, r, "-o", ms=3, color=f"C{j}", label=f"push at {t:g} s")
+            name = es[0].get("gait_instant")
+            at = f"{name} ({t:g} s)" if name else f"{t:g} s"
+            (line,) = ax.plot(th, r, "-o", ms=3, color=f"C{j}", label=f"push at {at}")
             capped = [(a, b) for a, b, e in zip(th, r, es + [es[0]], strict=True) if e["at_cap"]]
             if capped:
                 ax.plot(*zip(*capped, strict=True), "s", ms=6, color=line.get_color())
@@ -259,12 +265,57 @@ def exit_counts(rows: list[dict]) -> dict[str, int]:
     return {c: sum(r["exit_class"] == c for r in rows) for c in EXIT_CLASSES}
 
 
+def run_figures(rows: list[dict]) -> dict[str, Any]:
+    """The walks' own cost in a push map's JSON: the sum of the tasks' wall times (s) and, for
+    closed-loop walks, of the simulated time (s) and their ratio; and the undisturbed walks
+    of named instants (``physics_push``): per case its exit class and gait instants (s)."""
+    out: dict[str, Any] = {"walks_wall_s": sum(r["wall_s"] or 0.0 for r in rows)}
+    if rows and "sim_time" in rows[0]:
+        sim = sum(r["sim_time"] or 0.0 for r in rows)
+        out.update(simulated_s=sim, wall_per_simulated=out["walks_wall_s"] / sim if sim else None)
+        out.update(_closed_loop_probes([r for r in rows if r["search_key"] is not None]))
+    refs = [r for r in rows if r["search_key"] is None and "gait_instants" in r]
+    if refs:
+        out["undisturbed"] = [
+            {
+                "case": r["index"],
+                "label": _label(r),
+                "exit_class": r["exit_class"],
+                "duration": r["duration"],
+                "gait_instants": json.loads(r["gait_instants"]) if r["gait_instants"] else None,
+            }
+            for r in refs
+        ]
+    return out
+
+
+def _closed_loop_probes(probes: list[dict]) -> dict[str, Any]:
+    """How the closed-loop probes of a push map ended: falls whose reason is the balance
+    controller's QP (``controller failed``, a fall of the loop), the latest fall after the
+    push's end (s: is ``settle`` long enough?), and the largest stance-wheel slip (m) and base
+    tilt off the plan (deg) of the probes that survived."""
+    falls = [r for r in probes if r["exit_class"] in ("fall", "solver")]
+    ok = [r for r in probes if r["survived"]]
+    delays = [r["fall_time"] - r["push_start"] - r["push_duration"] for r in falls]
+    return {
+        "probe_falls": len(falls),
+        "probe_falls_controller_qp": sum(
+            str(r["reason"]).startswith("controller failed") for r in falls
+        ),
+        "probe_falls_mpc": sum(r["exit_class"] == "solver" for r in falls),
+        "fall_after_push_end_max_s": max(delays) if delays else None,
+        "fall_after_push_end_min_s": min(delays) if delays else None,
+        "survived_slip_max_m": max((r["slip_max"] for r in ok), default=None),
+        "survived_tilt_error_max_deg": max((r["tilt_error_max_deg"] for r in ok), default=None),
+    }
+
+
 def standard_figures(table: Path, out: Path) -> list[Path]:
     """The figures of the study in ``table`` (and their JSON), written into ``out``."""
     rows, meta = tbl.read_rows(table)
     study = study_from_text(meta["study"], default_name=meta.get("study_name", "study"))
     written: list[Path] = []
-    if study.kind == "push" and rows:
+    if study.kind in PUSH_KINDS and rows:
         entries = push_map(rows, study.search.cap)
         data = {
             "study": study.name,
@@ -275,6 +326,7 @@ def standard_figures(table: Path, out: Path) -> list[Path]:
             "push_duration": study.search.duration,
             "walks": len(rows),
             "exit_classes": exit_counts(rows),
+            **run_figures(rows),
             "summary": summarize_map(entries),
             "searches": entries,
         }
