@@ -3,6 +3,8 @@
     python benchmarks/bench_closed_loop.py [--scenario report] [--duration S]
         [--out docs/data/closed_loop.json] [--noise-pos M --noise-vel M/S --delay S]
     python benchmarks/bench_closed_loop.py --md docs/data/closed_loop.json ...
+    python benchmarks/bench_closed_loop.py --turn [turn01 turn02 circle]
+        [--out docs/data/closed_loop_turn.json]
 
 Runs :func:`centauro_gait.physics.closed_loop.run_closed_loop` once (one process, one BLAS
 thread) and prints, from that one run, the median / p99 / max wall time of the IK step, the
@@ -13,6 +15,18 @@ the second half of each segment) and ``uptime`` before and after (the machine is
 same figures go to ``--out`` (JSON), from which docs/sim.md quotes them; ``--md FILE ...``
 writes the page's two tables (``docs/data/closed_loop_table.md``, ``closed_loop_timing.md``)
 from such files without running anything.
+
+``--turn NAME ...`` (issue 18 item 6, issue 19 item 5) runs the turning walks of
+tests/walk/test_turning.py in closed loop instead, one after the other: ``turn01`` / ``turn02``
+(a turn in place at 0.1 / 0.2 rad/s, 90° and back), ``circle`` (radius 1 m at 0.1 m/s, 30 s).
+Measured on the simulated base and CoM (``sim.npz``'s arrays), not the plan: the fall, the
+base height drop, the tilt, the stance-wheel slip, the base yaw's rate (least-squares slope of
+the unwrapped yaw of the base quaternion, scipy) over the second half of each constant
+command with wz ≠ 0 and its error to the commanded wz, the largest error of the base yaw to
+the planned heading (``trajectory.npz`` ``yaw`` interpolated), the circle's radius (algebraic
+least-squares circle through the simulated CoM over the second half of the circle command)
+against |v|/|wz|, and the largest commanded |q̈|. All runs go to one JSON (``--out``, default
+docs/data/closed_loop_turn.json, key ``runs.NAME``) and the table docs/data/closed_loop_turn.md.
 """
 
 from __future__ import annotations
@@ -154,6 +168,163 @@ def joint_acc_argmax(joints) -> dict:
     }
 
 
+def turn_scenarios():
+    """The closed-loop turning walks (the scenarios of tests/walk/test_turning.py)."""
+    import math
+
+    from centauro_gait.scenario import Scenario, Segment
+
+    def in_place(name: str, wz: float) -> Scenario:
+        t90 = math.pi / 2 / wz
+        segs = (
+            Segment(0.0, (0.0, 0.0)),
+            Segment(2.0, (0.0, 0.0), wz),
+            Segment(2.0 + t90, (0.0, 0.0), -wz),
+            Segment(2.0 + 2 * t90, (0.0, 0.0)),
+        )
+        return Scenario(name, round(2 + 2 * t90 + 4, 2), segs, (), {})
+
+    circle = Scenario(
+        "circle", 30.0, (Segment(0.0, (0.0, 0.0)), Segment(2.0, (0.1, 0.0), 0.1)), (), {}
+    )
+    return {"turn01": in_place("turn01", 0.1), "turn02": in_place("turn02", 0.2), "circle": circle}
+
+
+def base_yaw(quat_xyzw: np.ndarray) -> np.ndarray:
+    """Unwrapped yaw (rad) of the base quaternions (x, y, z, w): atan2(R₁₀, R₀₀) (scipy)."""
+    from scipy.spatial.transform import Rotation
+
+    R = Rotation.from_quat(quat_xyzw).as_matrix()
+    return np.unwrap(np.arctan2(R[:, 1, 0], R[:, 0, 0]))
+
+
+def fit_circle(xy: np.ndarray) -> tuple[np.ndarray, float]:
+    """(centre (2,), radius) of the algebraic least-squares circle through the points (Kåsa)."""
+    A = np.column_stack([2 * xy, np.ones(len(xy))])
+    b = (xy**2).sum(axis=1)
+    (cx, cy, k), *_ = np.linalg.lstsq(A, b, rcond=None)
+    return np.array([cx, cy]), float(np.sqrt(k + cx * cx + cy * cy))
+
+
+def turn_figures(res, sc) -> dict:
+    """Turning figures of one closed-loop run (module doc), from the simulated arrays."""
+    sim, traj = res.sim, res.trajectory
+    yaw = base_yaw(sim.base_quat)
+    planned = np.interp(sim.t, traj.t, traj.yaw)
+    segs = []
+    for s in sc.segments:
+        end = next((n.start for n in sc.segments if n.start > s.start), sc.duration)
+        if s.wz == 0.0:
+            continue
+        m = (sim.t >= (s.start + end) / 2) & (sim.t <= end)
+        if m.sum() < 2:
+            continue
+        rate = float(np.polyfit(sim.t[m], yaw[m], 1)[0])
+        seg = {"start": s.start, "end": end, "cmd": [*s.v, s.wz], "yaw_rate": rate}
+        seg["yaw_rate_rel_error"] = abs(rate - s.wz) / abs(s.wz)
+        if np.any(s.v):
+            centre, radius = fit_circle(sim.com[m, :2])
+            r_cmd = float(np.hypot(*s.v) / abs(s.wz))
+            seg.update(
+                radius=radius, radius_cmd=r_cmd, radius_rel_error=abs(radius - r_cmd) / r_cmd
+            )
+            seg["centre"] = centre.tolist()
+        segs.append(seg)
+    return {
+        "yaw_end_planned": float(traj.yaw[-1]),
+        "yaw_end_sim": float(yaw[-1] - yaw[0]),
+        "yaw_err_to_plan_max_rad": float(np.abs(yaw - yaw[0] - planned).max()),
+        "turning_segments": segs,
+    }
+
+
+def turn_table(runs: dict) -> str:
+    """Markdown table of the turning runs (docs/data/closed_loop_turn.md)."""
+    head = (
+        "| run | fall | base height drop (mm) | tilt max (°) | slip max (mm) "
+        "| yaw rate, 2nd half of each turn (rad/s) (error) | radius (m) (error) "
+        "| base yaw to plan max (rad) | max \\|q̈\\| (rad/s²) |"
+    )
+    lines = [head, "|" + "---|" * 9]
+    for name, d in runs.items():
+        fall = "no" if d["fall"] is None else f"at {d['fall']['t']:.2f} s ({d['fall']['reason']})"
+        rates = " / ".join(
+            f"{s['yaw_rate']:.4f} ({s['yaw_rate_rel_error']:.1%})" for s in d["turning_segments"]
+        )
+        radii = " / ".join(
+            f"{s['radius']:.3f} ({s['radius_rel_error']:.1%})"
+            for s in d["turning_segments"]
+            if "radius" in s
+        )
+        lines.append(
+            f"| `{name}` | {fall} | {d['base_height_drop_mm']:.1f} | {d['tilt_max_deg']:.2f} "
+            f"| {max(d['slip_per_wheel_mm'].values()):.1f} | {rates} | {radii or '-'} "
+            f"| {d['yaw_err_to_plan_max_rad']:.4f} | {d['joint_acc_max_rad_s2']:.0f} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def run_turns(names: list[str], out: str, argv) -> int:
+    """The ``--turn`` runs of the module doc: one JSON and one table for all of them."""
+    sys.path.insert(0, str(ROOT / "src"))
+    from centauro_gait.physics.closed_loop import run_closed_loop
+    from centauro_gait.physics.evaluation import sim_figures
+
+    all_sc = turn_scenarios()
+    unknown = [n for n in names if n not in all_sc]
+    if unknown:
+        print(f"--turn: unknown {unknown}, allowed {sorted(all_sc)}", file=sys.stderr)
+        return 2
+    runs = {}
+    for name in names:
+        sc = all_sc[name]
+        before = _uptime()
+        res = run_closed_loop(sc)
+        after = _uptime()
+        fig = sim_figures(res.sim)
+        tf = res.timing_figures()
+        d = {
+            "duration": sc.duration,
+            "segments": [[s.start, [*s.v, s.wz]] for s in sc.segments],
+            "fall": res.fall,
+            "base_height_drop_mm": float(res.sim.base_pos[0, 2] - res.sim.base_pos[:, 2].min())
+            * 1e3,
+            "tilt_max_deg": fig["tilt_max_deg"],
+            "tilt_off_commanded_max_deg": tilt_off_commanded(res),
+            "slip_per_wheel_mm": {k: v * 1e3 for k, v in fig["slip_per_wheel"].items()},
+            "sliding_max_mm": fig["sliding_max"] * 1e3,
+            "joint_acc_max_rad_s2": joint_acc_max(res.joints),
+            "joint_acc_argmax": joint_acc_argmax(res.joints),
+            **turn_figures(res, sc),
+            "timing_ms": {k: tf[k] for k in ("tick", "mpc")},
+            "wall_per_simulated": tf["wall_per_simulated"],
+            "uptime_before": before,
+            "uptime_after": after,
+        }
+        runs[name] = d
+        print(
+            f"{name}: fall {d['fall']}; drop {d['base_height_drop_mm']:.1f} mm; tilt "
+            f"{d['tilt_max_deg']:.2f} deg; slip (mm) {d['slip_per_wheel_mm']}"
+        )
+        for s in d["turning_segments"]:
+            print(f"  {s}")
+        print(
+            f"  yaw to plan max {d['yaw_err_to_plan_max_rad']:.4f} rad; max |q̈| "
+            f"{d['joint_acc_max_rad_s2']:.0f} rad/s²; wall/sim {d['wall_per_simulated']:.2f}; "
+            f"uptime after: {after}"
+        )
+    data = {
+        "runs": runs,
+        "python": platform.python_version(),
+        "command": "python benchmarks/bench_closed_loop.py " + " ".join(argv or sys.argv[1:]),
+    }
+    Path(out).write_text(json.dumps(data, indent=2) + "\n")
+    table = Path(out).with_suffix(".md")
+    table.write_text(turn_table(runs))
+    print(f"wrote {out} and {table}")
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument(
@@ -165,7 +336,18 @@ def main(argv=None) -> int:
     )
     ap.add_argument("--scenario", default="report")
     ap.add_argument("--duration", type=float, default=None, help="only the first S s")
-    ap.add_argument("--out", default=str(ROOT / "docs" / "data" / "closed_loop.json"))
+    ap.add_argument(
+        "--out",
+        default=None,
+        help="JSON (default docs/data/closed_loop.json, with --turn closed_loop_turn.json)",
+    )
+    ap.add_argument(
+        "--turn",
+        nargs="*",
+        metavar="NAME",
+        default=None,
+        help="the closed-loop turning walks (module doc; none named: all)",
+    )
     ap.add_argument("--noise-pos", type=float, default=0.0, help="CoM position noise (m, 1σ)")
     ap.add_argument("--noise-vel", type=float, default=0.0, help="CoM velocity noise (m/s, 1σ)")
     ap.add_argument("--delay", type=float, default=0.0, help="measurement delay (s)")
@@ -173,6 +355,11 @@ def main(argv=None) -> int:
     if args.md:
         write_tables(args.md)
         return 0
+    data_dir = ROOT / "docs" / "data"
+    if args.turn is not None:
+        names = args.turn or ["turn01", "turn02", "circle"]
+        return run_turns(names, args.out or str(data_dir / "closed_loop_turn.json"), argv)
+    args.out = args.out or str(data_dir / "closed_loop.json")
     sys.path.insert(0, str(ROOT / "src"))
     from centauro_gait.physics.closed_loop import closed_loop_params, run_closed_loop
     from centauro_gait.physics.evaluation import sim_figures

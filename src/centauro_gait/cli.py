@@ -86,11 +86,6 @@ def _walk(args: argparse.Namespace) -> int:
 
         resolve_solver(args.solver)
         scenario = load_scenario(args.scenario)
-        if scenario.turns and args.physics:  # the closed loop's online IK has no heading yet
-            raise ParameterError(
-                f"scenario {scenario.name!r} turns (a yaw rate or a path): --physics follows "
-                "straight walks only for now; walk it with --ik and check it with simulate"
-            )
         if args.physics:
             return _walk_physics(args, out, scenario)
         fast = False if args.naive else None

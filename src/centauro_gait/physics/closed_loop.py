@@ -60,12 +60,13 @@ import numpy as np
 
 from ..exceptions import InfeasibleQPError, ParameterError, WbidError
 from ..planning.cart_table import zmp_matrix
+from ..planning.follower import PathFollower
 from ..planning.params import Params
 from ..planning.registry import make_planner
 from ..planning.solve.backends import DEFAULT_SOLVER
 from ..runs.trajectory import ROW_KEYS
 from ..scenario import Scenario
-from ..walk.runner import Trajectory, knot_row, stack_rows
+from ..walk.runner import Trajectory, knot_row, stack_rows, turn_rate_bound
 from ..wholebody.ik import IKParams, TaskTargets, WholeBodyIK
 from ..wholebody.online import OnlineReferences, RefSample
 from ..wholebody.posture import converge, initial_posture
@@ -105,6 +106,11 @@ class ClosedLoop:
                 f"timestep must divide the MPC period dt = {params.dt!r} s, got {self.tick!r}"
             )
         self.N = int(np.floor(scenario.duration / self.tick + 1e-9))
+        if scenario.turns and planner != "joint":
+            raise ParameterError(
+                f"scenario {scenario.name!r} turns (a yaw rate or a path): only the joint planner "
+                f"plans a heading, got planner={planner!r}"
+            )
         self.mpc = make_planner(planner, params, solver)
         ikp = replace(ik_params if ik_params is not None else closed_loop_ik(), dt=self.tick)
         L, W, h = params.stance_length, params.stance_width, params.h
@@ -133,11 +139,11 @@ class ClosedLoop:
         self.grace = int(round(sim.slip_grace / self.tick))
         self.n_acc = max(1, int(round(sim.acc_window / self.tick)))
         self.Cz = zmp_matrix(params.omega)
-        if scenario.turns:  # the online IK has no base-yaw task yet (issue 18)
-            raise ParameterError(
-                f"scenario {scenario.name!r} turns (a yaw rate or a path): walk --physics plays "
-                "straight walks only for now"
-            )
+        self.turns = scenario.turns
+        self.follower = (
+            PathFollower(scenario.waypoints, scenario.follower) if scenario.waypoints else None
+        )
+        self.wz_bound = turn_rate_bound(params)
         self.rows: dict[str, list] = {k: [] for k in ROW_KEYS}
         self.t_ik, self.t_wbid, self.t_mj, self.t_tick, self.t_mpc = [], [], [], [], []
         self.qp_size = (0, 0, 0)
@@ -217,7 +223,8 @@ class ClosedLoop:
         x = self.measured_state(i)
         if i > 0 and self.sim.drift_observer > 0:
             self.observe_drift(x[2:4], self.refs.com_vel_planned(t))
-        v = self.scenario.v_ref(t)
+        cmd, v = self.command(t, x)
+        r0 = self.mpc.heading.rate if self.turns else 0.0
         t0 = time.perf_counter()
         try:
             plan = self.mpc.step(x, v)
@@ -226,13 +233,29 @@ class ClosedLoop:
         self.t_mpc.append(time.perf_counter() - t0)
         if not self.rows["t"]:
             self.qp_size = self.mpc.qp_size
-        self.refs.new_plan(t, plan)
+        rates = (r0, self.mpc.heading.rate) if self.turns else None
+        self.refs.new_plan(t, plan, rates)
         feet, stance = self.mpc.foot_positions(plan, t)
         acc = self.scenario.push_force(t, t + self.p.dt) / self.p.mass
-        cmd = np.array([v[0], v[1], 0.0])
         for key, value in knot_row(t, x, self.Cz @ x, cmd, plan, feet, stance, acc).items():
             self.rows[key].append(value)
         return None
+
+    def command(self, t: float, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(command as given [vx, vy, wz] (``trajectory.npz`` ``cmd``), what the MPC gets) at
+        time t from the measured state x, as the open-loop runner: the segment's command, or
+        the path follower's from the measured CoM and the planned heading; the yaw rate clipped
+        to the turning envelope (:func:`~centauro_gait.walk.runner.turn_rate_bound`). A walk
+        that does not turn gives the MPC the 2-vector [vx, vy]."""
+        if not self.turns:
+            v = self.scenario.v_ref(t)
+            return np.array([v[0], v[1], 0.0]), v
+        if self.follower is None:
+            cmd = self.scenario.command(t)
+        else:
+            cmd = self.follower.command(t, x[0:2], self.mpc.heading.psi)
+        wz = float(np.clip(cmd[2], -self.wz_bound, self.wz_bound))
+        return cmd, np.array([cmd[0], cmd[1], wz])
 
     def ik_step(self, i: int, r: RefSample) -> None:
         """One IK step on the references of tick i; fills row i of the controller reference."""
@@ -240,6 +263,8 @@ class ClosedLoop:
         com_ff = r.dcom + 0.5 * dt * r.ddcom  # secant of the reference over the step, O(δt²)
         feet_ff = r.dfeet + 0.5 * dt * r.ddfeet
         target = TaskTargets(r.com, com_ff, r.feet, feet_ff, r.stance)
+        if self.turns:  # the heading task of the IK (else none: straight walks as before)
+            target.yaw, target.yaw_rate = r.yaw, r.dyaw
         t0 = time.perf_counter()
         x, info = self.ik.solve(self.q_ik, target)
         q_next, v = self.ik.integrate(self.q_ik, x)

@@ -23,6 +23,12 @@ so the IK's joint velocities stay continuous across re-plans:
   current position, velocity and acceleration to the new point at the same t₁. The touchdown
   time of a started swing does not change (the crawl schedule of the first pass does not
   depend on the measured state).
+* **Heading** (issue 18; plans with a ``yaw``): inside [t_k, t_k + Δt) the heading plan of
+  :mod:`centauro_gait.planning.heading` itself, whose rate is linear within an interval:
+  ψ(τ) = ψ₀ + r₀ τ + (r₁ − r₀) τ²/(2Δt), ψ̇ = r₀ + (r₁ − r₀) τ/Δt, with ψ₀ = ``plan.yaw[0]``
+  and r₀, r₁ the planned rates at the plan's knots 0 and 1. The heading is planned open loop
+  (from the command, never from the measured yaw), so ψ₀ of a plan is ψ(Δt) of the one before
+  and ψ, ψ̇ are continuous across re-plans. A plan without a heading leaves ψ = ψ̇ = 0.
 * **Load shares** λ ∈ [0, 1] of the balance controller (as
   :func:`centauro_gait.physics.motion.load_weights`): 0 in swing, rising over ``load_ramp`` s
   after a touchdown and falling to 0 at the next lift-off the latest plan schedules.
@@ -96,6 +102,8 @@ class RefSample:
         stance: (4,) bool, the leg stands (its foot must not move).
         load: (4,) load share λ of the balance controller.
         ticks_in_stance: (4,) ticks since the leg's touchdown (−1 in swing).
+        yaw, dyaw: planned base heading (rad, world) and its rate (rad/s) (0 without a
+            heading plan).
     """
 
     com: np.ndarray
@@ -108,6 +116,8 @@ class RefSample:
     stance: np.ndarray
     load: np.ndarray
     ticks_in_stance: np.ndarray
+    yaw: float = 0.0
+    dyaw: float = 0.0
 
 
 @dataclass
@@ -148,6 +158,7 @@ class OnlineReferences:
         self._T_blend = self.blend if self.blend is not None else self.params.dt
         self._plan: Plan | None = None
         self._td_tick = np.full(4, -(10**9), dtype=np.int64)  # touchdown tick (start: long ago)
+        self._ypoly = np.zeros(3)  # heading ψ(τ) = Σ c_n τⁿ of the running plan (module doc)
 
     # ----------------------------------------------------------------------------- CoM
     def _com_xy(self, t: float, blended: bool = True) -> tuple[np.ndarray, ...]:
@@ -166,8 +177,29 @@ class OnlineReferences:
         """(2,) planar CoM velocity of the running plan at t (s)."""
         return self._com_xy(t, blended=False)[1]
 
-    def new_plan(self, t: float, plan: Plan) -> None:
-        """Take the plan made at time t (s) from the measured state (knot 0 of ``plan``)."""
+    def heading(self, t: float) -> tuple[float, float]:
+        """Planned heading ψ (rad, world) and its rate ψ̇ (rad/s) at t (s) (module doc)."""
+        tau = t - self._t_plan
+        c = self._ypoly
+        return float(c[0] + tau * (c[1] + tau * c[2])), float(c[1] + 2.0 * tau * c[2])
+
+    def new_plan(self, t: float, plan: Plan, yaw_rates: tuple[float, float] | None = None) -> None:
+        """Take the plan made at time t (s) from the measured state (knot 0 of ``plan``).
+
+        ``yaw_rates``: the planned yaw rates (r₀, r₁) (rad/s) at the plan's knots 0 and 1 (the
+        MPC's heading state before and after the step); None: r₀ is the reference's rate at
+        t and r₁ = 2 (ψ₁ − ψ₀)/Δt − r₀ (the trapezoid of :mod:`~centauro_gait.planning.heading`).
+        Ignored for a plan without a ``yaw``.
+        """
+        if plan.yaw is not None:
+            psi0, psi1 = float(plan.yaw[0]), float(plan.yaw[1])
+            dt = self.params.dt
+            if yaw_rates is None:
+                r0 = self.heading(t)[1]
+                r1 = 2.0 * (psi1 - psi0) / dt - r0
+            else:
+                r0, r1 = (float(r) for r in yaw_rates)
+            self._ypoly = np.array([psi0, r0, (r1 - r0) / (2.0 * dt)])
         old = self._com_xy(t)
         c0, v0, a0, u0 = plan.com[0], plan.com_vel[0], plan.com_acc[0], plan.jerk[0]
         self._cpoly = np.stack([c0, v0, a0 / 2, u0 / 6])
@@ -211,6 +243,7 @@ class OnlineReferences:
             stance[j] = False
             feet[j], dfeet[j], ddfeet[j] = sw.at(t)
         since = np.where(stance, i - self._td_tick, -1)
+        yaw, dyaw = self.heading(t)
         return RefSample(
             com=np.r_[pxy, h],
             dcom=np.r_[vxy, 0.0],
@@ -222,6 +255,8 @@ class OnlineReferences:
             stance=stance,
             load=self._load(i, stance),
             ticks_in_stance=since,
+            yaw=yaw,
+            dyaw=dyaw,
         )
 
     def _update_swing(self, j: int, i: int, t: float) -> None:

@@ -1,0 +1,167 @@
+"""Turning walks in closed loop in MuJoCo (issue 18 item 6, issue 19 item 5): ``walk --physics``.
+
+A short turn in place (0.1 rad/s) and a short arc of the 1 m circle (0.1 m/s, 0.1 rad/s), walked
+by the CLI in a child process; checked on the written files only (``sim.npz``: the simulated
+base and wheel points; ``trajectory.npz``: the planned heading ``yaw``; ``joints.npz``: the
+planned stance), with scipy's Rotation for the base yaw. The online heading reference itself is
+checked against an integration of the plans' headings (trapezoid of the knots' rates).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+pytest.importorskip("pinocchio")
+pytest.importorskip("mujoco")
+
+from scipy.spatial.transform import Rotation  # noqa: E402
+
+from centauro_gait.planning.cart_table import discretize  # noqa: E402
+from centauro_gait.planning.mpc import WalkingMPC  # noqa: E402
+from centauro_gait.planning.params import Params  # noqa: E402
+from centauro_gait.runs.joints import read_joints  # noqa: E402
+from centauro_gait.runs.sim import read_sim, read_sim_summary  # noqa: E402
+from centauro_gait.wholebody.online import OnlineReferences  # noqa: E402
+
+TILT_MAX = np.radians(10.0)
+DROP_MAX = 0.1
+SLIP_MAX = 0.01
+#: Bound (rad) on |simulated base yaw - planned heading|: YAW_TOL_MEASURED (set below) with margin.
+YAW_TOL = 0.05
+
+ROOT = Path(__file__).resolve().parents[2]
+
+WALKS = {
+    # stand 1 s, then turn in place at 0.1 rad/s
+    "turn": "duration = 9.0\n[[segment]]\nstart = 0.0\nv = [0.0, 0.0]\n"
+    "[[segment]]\nstart = 1.0\nv = [0.0, 0.0, 0.1]\n",
+    # stand 1 s, then the 1 m circle at 0.1 m/s
+    "arc": "duration = 9.0\n[[segment]]\nstart = 0.0\nv = [0.0, 0.0]\n"
+    "[[segment]]\nstart = 1.0\nv = [0.1, 0.0, 0.1]\n",
+}
+
+
+def _walk_physics(out: Path, scenario: Path) -> subprocess.CompletedProcess:
+    """``centauro-gait walk --scenario ... --physics`` in a child process (as
+    tests/physics/test_closed_loop.py: MuJoCo's state stays out of the test process)."""
+    cmd = [sys.executable, "-m", "centauro_gait.cli", "walk", "--scenario", str(scenario)]
+    cmd += ["--out", str(out), "--physics", "--quiet", "--no-plots"]
+    env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}
+    return subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=1800)
+
+
+@pytest.fixture(scope="module", params=sorted(WALKS))
+def walked(request, tmp_path_factory):
+    d = tmp_path_factory.mktemp(f"turn-physics-{request.param}")
+    toml = d / f"{request.param}.toml"
+    toml.write_text(WALKS[request.param])
+    out = d / "run"
+    return request.param, out, _walk_physics(out, toml)
+
+
+def _base_yaw(quat_xyzw: np.ndarray) -> np.ndarray:
+    R = Rotation.from_quat(quat_xyzw).as_matrix()
+    return np.unwrap(np.arctan2(R[:, 1, 0], R[:, 0, 0]))
+
+
+def _slip(wheel_pos: np.ndarray, stance: np.ndarray, grace: int) -> np.ndarray:
+    """(4,) largest horizontal displacement of each wheel point in a stance run (own code)."""
+    out = np.zeros(4)
+    for j in range(4):
+        s = np.r_[0, stance[:, j].astype(int), 0]
+        idx = np.flatnonzero(np.diff(s))
+        for a, b in zip(idx[::2], idx[1::2], strict=True):
+            xy = wheel_pos[a + grace : b, j, :2]
+            if len(xy):
+                out[j] = max(out[j], float(np.linalg.norm(xy - xy[0], axis=1).max()))
+    return out
+
+
+def test_turning_walk_physics_is_walked(walked):
+    """No refusal of a turning scenario any more: exit 0, the files of the whole walk."""
+    name, out, proc = walked
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "straight walks only" not in proc.stderr
+    summ = read_sim_summary(out)
+    assert not summ["falls"]
+    S = read_sim(out)
+    assert S.t[-1] >= 9.0 - 2e-3
+    assert json.loads((out / "summary.json").read_text())["fall"] is None
+
+
+def test_turning_closed_loop_stays_up(walked):
+    _, out, proc = walked
+    assert proc.returncode == 0
+    S, J = read_sim(out), read_joints(out)
+    drop = S.base_pos[0, 2] - S.base_pos[:, 2].min()
+    z = Rotation.from_quat(S.base_quat).apply([0.0, 0.0, 1.0])
+    z_ik = Rotation.from_quat(J.q[: len(S.t), 3:7]).apply([0.0, 0.0, 1.0])
+    tilt = np.arccos(np.clip(np.sum(z * z_ik, axis=1), -1, 1)).max()
+    print(
+        f"\nbase height drop {drop * 1e3:.1f} mm, "
+        f"tilt off the commanded base {np.degrees(tilt):.2f} deg"
+    )
+    assert drop < DROP_MAX and tilt < TILT_MAX
+
+
+def test_simulated_base_follows_the_planned_heading(walked):
+    name, out, proc = walked
+    assert proc.returncode == 0
+    S = read_sim(out)
+    traj = np.load(out / "trajectory.npz")
+    planned = np.interp(S.t, traj["t"], traj["yaw"])
+    yaw = _base_yaw(S.base_quat)
+    err = np.abs(yaw - yaw[0] - planned)
+    print(
+        f"\n{name}: planned heading {planned[-1]:.3f} rad at the end, simulated base "
+        f"{yaw[-1] - yaw[0]:.3f}; |error| max {err.max():.4f} rad"
+    )
+    assert planned[-1] > 0.4  # the walk turned (0.1 rad/s for ~7 s after the gait starts)
+    assert err.max() <= YAW_TOL
+
+
+def test_stance_wheels_do_not_slip_while_turning(walked):
+    _, out, proc = walked
+    assert proc.returncode == 0
+    S, J = read_sim(out), read_joints(out)
+    slip = _slip(S.wheel_pos, J.stance[: len(S.t)], grace=50)
+    print(f"\nstance-wheel slip (mm) {np.round(slip * 1e3, 1)}")
+    assert slip.max() <= SLIP_MAX
+
+
+def test_online_heading_reference_follows_the_plans():
+    """The heading of the online references equals every plan's ψ₀ at its knot and is C¹:
+    its position is the integral of its rate (trapezoid per tick), its rate is continuous."""
+    p = Params()
+    A, B = discretize(p.dt)
+    mpc = WalkingMPC(p)
+    refs = OnlineReferences(p, mpc.feet.copy(), np.zeros(2))
+    n_mpc = int(round(p.dt / refs.tick))
+    x = np.zeros(6)
+    yaw, rate, knots = [], [], []
+    for k in range(int(6.0 / p.dt)):
+        t = k * p.dt
+        cmd = np.array([0.0, 0.0, 0.2 if t < 3.0 else -0.1])
+        r0 = mpc.heading.rate
+        plan = mpc.step(x, cmd)
+        refs.new_plan(t, plan, (r0, mpc.heading.rate))
+        knots.append(plan.yaw[0])
+        for i in range(k * n_mpc, (k + 1) * n_mpc):
+            s = refs.at(i)
+            yaw.append(s.yaw)
+            rate.append(s.dyaw)
+        x = A @ x + B @ plan.jerk[0]
+    yaw, rate = np.array(yaw), np.array(rate)
+    assert np.allclose(yaw[::n_mpc], knots, atol=1e-12)
+    dt = refs.tick
+    assert np.abs(yaw[1:] - yaw[:-1] - 0.5 * dt * (rate[1:] + rate[:-1])).max() < 1e-9
+    assert np.abs(np.diff(rate)).max() <= p.wz_acc_max * dt + 1e-12
+    assert rate.max() > 0.19 and rate[-1] < -0.09  # it turned both ways
