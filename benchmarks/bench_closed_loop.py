@@ -23,10 +23,13 @@ Measured on the simulated base and CoM (``sim.npz``'s arrays), not the plan: the
 base height drop, the tilt, the stance-wheel slip, the base yaw's rate (least-squares slope of
 the unwrapped yaw of the base quaternion, scipy) over the second half of each constant
 command with wz ≠ 0 and its error to the commanded wz, the largest error of the base yaw to
-the planned heading (``trajectory.npz`` ``yaw`` interpolated), the circle's radius (algebraic
-least-squares circle through the simulated CoM over the second half of the circle command)
-against |v|/|wz|, and the largest commanded |q̈|. All runs go to one JSON (``--out``, default
-docs/data/closed_loop_turn.json, key ``runs.NAME``) and the table docs/data/closed_loop_turn.md.
+the planned heading (``trajectory.npz`` ``yaw`` interpolated), the mean CoM velocity in the
+frame of the simulated base yaw over the same half (forward, lateral), the circle's radius
+(algebraic least-squares circle through the simulated CoM over the second half of the circle
+command) against |v|/|wz|, and the largest commanded |q̈|. Each run goes into one JSON
+(``--out``, default docs/data/closed_loop_turn.json, key ``runs.NAME``, with its own ``uptime``
+and command; runs not named keep their entries) and the table of all of them next to it
+(closed_loop_turn.md).
 """
 
 from __future__ import annotations
@@ -222,6 +225,10 @@ def turn_figures(res, sc) -> dict:
         rate = float(np.polyfit(sim.t[m], yaw[m], 1)[0])
         seg = {"start": s.start, "end": end, "cmd": [*s.v, s.wz], "yaw_rate": rate}
         seg["yaw_rate_rel_error"] = abs(rate - s.wz) / abs(s.wz)
+        v = np.gradient(sim.com[m, :2], sim.t[m], axis=0)  # world, then heading frame (base yaw)
+        c, sn = np.cos(yaw[m]), np.sin(yaw[m])
+        fwd, lat = c * v[:, 0] + sn * v[:, 1], -sn * v[:, 0] + c * v[:, 1]
+        seg["v_heading_mean"] = [float(fwd.mean()), float(lat.mean())]
         if np.any(s.v):
             centre, radius = fit_circle(sim.com[m, :2])
             r_cmd = float(np.hypot(*s.v) / abs(s.wz))
@@ -292,6 +299,7 @@ def run_turns(names: list[str], out: str, argv) -> int:
             "tilt_max_deg": fig["tilt_max_deg"],
             "tilt_off_commanded_max_deg": tilt_off_commanded(res),
             "slip_per_wheel_mm": {k: v * 1e3 for k, v in fig["slip_per_wheel"].items()},
+            "slip_max_mm": max(fig["slip_per_wheel"].values()) * 1e3,
             "sliding_max_mm": fig["sliding_max"] * 1e3,
             "joint_acc_max_rad_s2": joint_acc_max(res.joints),
             "joint_acc_argmax": joint_acc_argmax(res.joints),
@@ -313,14 +321,14 @@ def run_turns(names: list[str], out: str, argv) -> int:
             f"{d['joint_acc_max_rad_s2']:.0f} rad/s²; wall/sim {d['wall_per_simulated']:.2f}; "
             f"uptime after: {after}"
         )
-    data = {
-        "runs": runs,
-        "python": platform.python_version(),
-        "command": "python benchmarks/bench_closed_loop.py " + " ".join(argv or sys.argv[1:]),
-    }
-    Path(out).write_text(json.dumps(data, indent=2) + "\n")
-    table = Path(out).with_suffix(".md")
-    table.write_text(turn_table(runs))
+        d["python"] = platform.python_version()
+        d["command"] = "python benchmarks/bench_closed_loop.py " + " ".join(argv or sys.argv[1:])
+    path = Path(out)
+    data = json.loads(path.read_text()) if path.exists() else {"runs": {}}
+    data["runs"].update(runs)  # the runs not named keep the figures of their own command
+    path.write_text(json.dumps(data, indent=2) + "\n")
+    table = path.with_suffix(".md")
+    table.write_text(turn_table(data["runs"]))
     print(f"wrote {out} and {table}")
     return 0
 

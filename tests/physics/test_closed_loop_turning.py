@@ -34,8 +34,10 @@ from centauro_gait.wholebody.online import OnlineReferences  # noqa: E402
 TILT_MAX = np.radians(10.0)
 DROP_MAX = 0.1
 SLIP_MAX = 0.01
-#: Bound (rad) on |simulated base yaw - planned heading|: YAW_TOL_MEASURED (set below) with margin.
-YAW_TOL = 0.05
+#: Bound (rad) on |simulated base yaw - planned heading|: measured 0.0058 (turn) and 0.0072 (arc)
+#: on these 9 s walks, 0.0071 and 0.0100 on the 37 s turn and the 30 s circle of
+#: docs/data/closed_loop_turn.json; about four times that as margin.
+YAW_TOL = 0.03
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -165,3 +167,85 @@ def test_online_heading_reference_follows_the_plans():
     assert np.abs(yaw[1:] - yaw[:-1] - 0.5 * dt * (rate[1:] + rate[:-1])).max() < 1e-9
     assert np.abs(np.diff(rate)).max() <= p.wz_acc_max * dt + 1e-12
     assert rate.max() > 0.19 and rate[-1] < -0.09  # it turned both ways
+
+
+# ------------------------------------------------- the issue's turning walks (long, CI only)
+def _turn_in_place(wz: float) -> str:
+    t90 = np.pi / 2 / wz
+    rows = ((0.0, "[0.0, 0.0]"), (2.0, f"[0.0, 0.0, {wz}]"), (2.0 + t90, f"[0.0, 0.0, {-wz}]"))
+    rows += ((2.0 + 2 * t90, "[0.0, 0.0]"),)
+    segs = "".join(f"[[segment]]\nstart = {s!r}\nv = {v}\n" for s, v in rows)
+    return f"duration = {2 + 2 * t90 + 4:.2f}\n" + segs
+
+
+LONG = {
+    "turn01": _turn_in_place(0.1),
+    "turn02": _turn_in_place(0.2),
+    "circle": "duration = 30.0\n[[segment]]\nstart = 0.0\nv = [0.0, 0.0]\n"
+    "[[segment]]\nstart = 2.0\nv = [0.1, 0.0, 0.1]\n",
+}
+#: Measured by ``python benchmarks/bench_closed_loop.py --turn`` (docs/data/closed_loop_turn.json).
+LONG_XFAIL = {
+    "turn02": "issue 18 item 6, measured: stance-wheel slip up to 45.7 mm (FL): the swings of the "
+    "0.2 rad/s plan (0.27 m in 0.4 s) saturate the IK's knee and hip-yaw velocity limits, and its "
+    "ankle yaw chatters at ±20 rad/s (max |q̈| 40000 rad/s², offline walk --ik too)",
+    "circle": "issue 18 item 6, measured: radius 0.791 m (20.9 % below 1 m: the CoM drifts inward "
+    "at ~0.028 m/s in the heading frame) and FL slip 23.0 mm at 20.25 s",
+}
+
+
+@pytest.fixture(scope="module", params=sorted(LONG))
+def long_walk(request, tmp_path_factory):
+    d = tmp_path_factory.mktemp(f"long-{request.param}")
+    toml = d / f"{request.param}.toml"
+    toml.write_text(LONG[request.param])
+    out = d / "run"
+    if request.param in LONG_XFAIL:
+        request.applymarker(pytest.mark.xfail(strict=True, reason=LONG_XFAIL[request.param]))
+    return request.param, out, _walk_physics(out, toml)
+
+
+@pytest.mark.scenario
+def test_issue_turning_walks_in_closed_loop(long_walk):
+    """Issue 18 item 6 / issue 19 item 5 on the simulated files: no fall (height drop < 0.1 m,
+    tilt off the commanded base < 10°), stance-wheel slip ≤ 1 cm, the base's yaw rate over the
+    second half of each turning command within 10 %, the circle's radius within 5 %, and the
+    commanded |q̈| within JOINT_ACC_BOUND."""
+    from scipy.optimize import least_squares
+
+    from centauro_gait.wholebody.ik import JOINT_ACC_BOUND
+
+    name, out, proc = long_walk
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    S, J = read_sim(out), read_joints(out)
+    traj = np.load(out / "trajectory.npz")
+    n = len(S.t)
+    assert S.base_pos[0, 2] - S.base_pos[:, 2].min() < DROP_MAX
+    z = Rotation.from_quat(S.base_quat).apply([0.0, 0.0, 1.0])
+    z_ik = Rotation.from_quat(J.q[:n, 3:7]).apply([0.0, 0.0, 1.0])
+    assert np.arccos(np.clip(np.sum(z * z_ik, axis=1), -1, 1)).max() < TILT_MAX
+    assert _slip(S.wheel_pos, J.stance[:n], grace=50).max() <= SLIP_MAX
+    yaw = _base_yaw(S.base_quat)
+    cmd, t_k = traj["cmd"], traj["t"]
+    starts = np.flatnonzero(np.r_[True, np.any(np.diff(cmd, axis=0) != 0, axis=1)])
+    ends = np.r_[starts[1:], len(t_k)]
+    for a, b in zip(starts, ends, strict=True):
+        wz, t0, t1 = cmd[a, 2], t_k[a], t_k[b - 1] + float(traj["dt"])
+        if wz == 0.0:
+            continue
+        m = (S.t >= (t0 + t1) / 2) & (S.t <= t1)
+        rate = np.polyfit(S.t[m], yaw[m], 1)[0]
+        print(f"\n{name} {t0:.1f}-{t1:.1f} s: yaw rate {rate:.4f} for {wz}")
+        assert abs(rate - wz) <= 0.1 * abs(wz)
+        if np.any(cmd[a, :2]):
+            xy = S.com[m, :2]
+
+            def res(q, xy=xy):
+                return np.hypot(xy[:, 0] - q[0], xy[:, 1] - q[1]) - q[2]
+
+            r_cmd = np.hypot(*cmd[a, :2]) / abs(wz)
+            radius = least_squares(res, [xy[:, 0].mean(), xy[:, 1].mean(), r_cmd]).x[2]
+            print(f"radius {radius:.3f} m for {r_cmd:.3f}")
+            assert abs(radius - r_cmd) <= 0.05 * r_cmd
+    acc = np.abs(np.diff(J.v[:, 6:], axis=0)) / float(J.t[1] - J.t[0])
+    assert acc.max() <= JOINT_ACC_BOUND
