@@ -38,6 +38,14 @@ and the planned horizontal wheel forces divided by m and subtracts it from the c
 acceleration reference. It is measured by the force sensors, so a push (not a wheel force)
 does not enter it.
 
+Turning walks (issue 18): the MPC gets the command as in the open-loop runner (the segment's
+[vx, vy, wz] or the path follower's, the yaw rate clipped to the turning envelope,
+:meth:`ClosedLoop.command`); the online references carry the running plan's heading
+(``RefSample.yaw``, ``dyaw``) and the IK's heading task follows it; the balance controller's
+tasks are all in the world frame and its base-orientation reference is the IK's configuration,
+which carries the heading. A walk without a yaw rate runs exactly as before (2-vector command,
+no heading task).
+
 Pushes of the scenario act in the physics only (a force at the CoM, :func:`~.loop.apply_push`).
 The planner never knows them; the balance controller knows them only with
 ``SimParams.wbid.known_push`` — the scenario format has no per-push ``known`` key, so in closed
@@ -50,6 +58,9 @@ push that acted), ``summary.json`` (its velocity-tracking figures are thus on th
 velocity), ``joints.npz`` (the IK's 1 kHz output), ``sim.npz`` and
 ``sim_summary.json`` (with the timing of the loop, ``closed_loop``).
 """
+
+# Over the ~450-line guide (~480 lines): one loop class whose measure / MPC / IK / control steps
+# share the loop's state (buffers, observers, records); split, they would pass it all around.
 
 from __future__ import annotations
 
