@@ -146,20 +146,23 @@ def test_online_heading_reference_follows_the_plans():
     A, B = discretize(p.dt)
     mpc = WalkingMPC(p)
     refs = OnlineReferences(p, mpc.feet.copy(), np.zeros(2))
+    derived = OnlineReferences(p, mpc.feet.copy(), np.zeros(2))  # rates from the plans' yaw
     n_mpc = int(round(p.dt / refs.tick))
     x = np.zeros(6)
-    yaw, rate, knots = [], [], []
+    yaw, rate, knots, yaw_derived = [], [], [], []
     for k in range(int(6.0 / p.dt)):
         t = k * p.dt
         cmd = np.array([0.0, 0.0, 0.2 if t < 3.0 else -0.1])
         r0 = mpc.heading.rate
         plan = mpc.step(x, cmd)
         refs.new_plan(t, plan, (r0, mpc.heading.rate))
+        derived.new_plan(t, plan)
         knots.append(plan.yaw[0])
         for i in range(k * n_mpc, (k + 1) * n_mpc):
             s = refs.at(i)
             yaw.append(s.yaw)
             rate.append(s.dyaw)
+            yaw_derived.append(derived.at(i).yaw)
         x = A @ x + B @ plan.jerk[0]
     yaw, rate = np.array(yaw), np.array(rate)
     assert np.allclose(yaw[::n_mpc], knots, atol=1e-12)
@@ -167,6 +170,7 @@ def test_online_heading_reference_follows_the_plans():
     assert np.abs(yaw[1:] - yaw[:-1] - 0.5 * dt * (rate[1:] + rate[:-1])).max() < 1e-9
     assert np.abs(np.diff(rate)).max() <= p.wz_acc_max * dt + 1e-12
     assert rate.max() > 0.19 and rate[-1] < -0.09  # it turned both ways
+    assert np.abs(np.array(yaw_derived) - yaw).max() < 1e-9  # new_plan without the rates
 
 
 # ------------------------------------------------- the issue's turning walks (long, CI only)
