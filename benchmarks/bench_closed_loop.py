@@ -3,7 +3,7 @@
     python benchmarks/bench_closed_loop.py [--scenario report] [--duration S]
         [--out docs/data/closed_loop.json] [--noise-pos M --noise-vel M/S --delay S]
     python benchmarks/bench_closed_loop.py --md docs/data/closed_loop.json ...
-    python benchmarks/bench_closed_loop.py --turn [turn01 turn02 circle]
+    python benchmarks/bench_closed_loop.py --turn [turn01 turn02 circle] | --turn-cart-table
         [--out docs/data/closed_loop_turn.json]
 
 Runs :func:`centauro_gait.physics.closed_loop.run_closed_loop` once (one process, one BLAS
@@ -29,7 +29,10 @@ frame of the simulated base yaw over the same half (forward, lateral), the circl
 command) against |v|/|wz|, and the largest commanded |q̈|. Each run goes into one JSON
 (``--out``, default docs/data/closed_loop_turn.json, key ``runs.NAME``, with its own ``uptime``
 and command; runs not named keep their entries) and the table of all of them next to it
-(closed_loop_turn.md).
+(closed_loop_turn.md). ``--turn-cart-table`` (no MuJoCo) walks the circle's command on the
+MPC's own cart-table model without and with zero-mean velocity kicks after every MPC step (the
+closed loop's state errors, crudely) and writes the mean CoM velocity in the planned heading's
+frame into the same JSON (``cart_table_circle``).
 """
 
 from __future__ import annotations
@@ -271,6 +274,58 @@ def turn_table(runs: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def cart_table_circle(kick: float, seeds: int) -> dict:
+    """The circle's command walked by the MPC on its own cart-table model (no MuJoCo), with
+    zero-mean Gaussian kicks of ``kick`` m/s (1σ, per axis) on the CoM velocity after every MPC
+    step (seed 0..seeds-1; kick 0: one run): the mean CoM velocity in the planned heading's frame
+    over the second half, for telling the planner's answer to state errors from the physics."""
+    sys.path.insert(0, str(ROOT / "src"))
+    from centauro_gait.planning.cart_table import discretize
+    from centauro_gait.planning.mpc import WalkingMPC
+    from centauro_gait.planning.params import Params
+
+    p = Params()
+    A, B = discretize(p.dt)
+    sc = turn_scenarios()["circle"]
+    out = []
+    for seed in range(seeds if kick > 0 else 1):
+        mpc, x, rng = WalkingMPC(p), np.zeros(6), np.random.default_rng(seed)
+        rows = []
+        for k in range(int(round(sc.duration / p.dt))):
+            t = k * p.dt
+            psi = mpc.heading.psi
+            plan = mpc.step(x, sc.command(t))
+            rows.append((t, x[2], x[3], psi))
+            x = A @ x + B @ plan.jerk[0]
+            x[2:4] += rng.normal(0.0, kick, 2) if kick > 0 else 0.0
+        t, vx, vy, psi = np.array(rows).T
+        m = t >= (sc.segments[1].start + sc.duration) / 2
+        c, sn = np.cos(psi[m]), np.sin(psi[m])
+        fwd, lat = c * vx[m] + sn * vy[m], -sn * vx[m] + c * vy[m]
+        out.append({"seed": seed, "v_heading_mean": [float(fwd.mean()), float(lat.mean())]})
+    lat = [e["v_heading_mean"][1] for e in out]
+    return {"kick_m_s": kick, "runs": out, "lateral_min": min(lat), "lateral_max": max(lat)}
+
+
+def run_cart_table(out: str, argv) -> int:
+    """``--turn-cart-table``: :func:`cart_table_circle` without and with kicks of 1 and 2 cm/s,
+    into the ``cart_table_circle`` entry of the turning JSON."""
+    res = [cart_table_circle(0.0, 1), cart_table_circle(0.01, 6), cart_table_circle(0.02, 6)]
+    for r in res:
+        lat = [e["v_heading_mean"][1] for e in r["runs"]]
+        print(f"kick {r['kick_m_s']} m/s: lateral (heading frame) {np.round(lat, 4).tolist()}")
+    print(f"uptime: {_uptime()}")
+    path = Path(out)
+    data = json.loads(path.read_text()) if path.exists() else {"runs": {}}
+    data["cart_table_circle"] = {
+        "cases": res,
+        "command": "python benchmarks/bench_closed_loop.py " + " ".join(argv or sys.argv[1:]),
+    }
+    path.write_text(json.dumps(data, indent=2) + "\n")
+    print(f"wrote {out}")
+    return 0
+
+
 def run_turns(names: list[str], out: str, argv) -> int:
     """The ``--turn`` runs of the module doc: one JSON and one table for all of them."""
     sys.path.insert(0, str(ROOT / "src"))
@@ -350,6 +405,12 @@ def main(argv=None) -> int:
         help="JSON (default docs/data/closed_loop.json, with --turn closed_loop_turn.json)",
     )
     ap.add_argument(
+        "--turn-cart-table",
+        action="store_true",
+        help="no MuJoCo: the circle on the MPC's cart-table model with velocity kicks "
+        "(cart_table_circle of the turning JSON)",
+    )
+    ap.add_argument(
         "--turn",
         nargs="*",
         metavar="NAME",
@@ -364,6 +425,8 @@ def main(argv=None) -> int:
         write_tables(args.md)
         return 0
     data_dir = ROOT / "docs" / "data"
+    if args.turn_cart_table:
+        return run_cart_table(args.out or str(data_dir / "closed_loop_turn.json"), argv)
     if args.turn is not None:
         names = args.turn or ["turn01", "turn02", "circle"]
         return run_turns(names, args.out or str(data_dir / "closed_loop_turn.json"), argv)

@@ -194,7 +194,8 @@ LONG_XFAIL = {
     "0.2 rad/s plan (0.27 m in 0.4 s) saturate the IK's knee and hip-yaw velocity limits, and its "
     "ankle yaw chatters at ±20 rad/s (max |q̈| 40000 rad/s², offline walk --ik too)",
     "circle": "issue 18 item 6, measured: radius 0.791 m (20.9 % below 1 m: the CoM drifts inward "
-    "at ~0.028 m/s in the heading frame) and FL slip 23.0 mm at 20.25 s",
+    "at ~0.028 m/s in the heading frame; the MPC drifts inward on its cart-table model too under "
+    "zero-mean velocity kicks, bench_closed_loop --turn-cart-table) and FL slip 23.0 mm at 20.25 s",
 }
 
 
