@@ -199,18 +199,27 @@ LONG_XFAIL = {
 }
 
 
-@pytest.fixture(scope="module", params=sorted(LONG))
+@pytest.fixture(scope="module")
 def long_walk(request, tmp_path_factory):
+    """``walk --physics`` of LONG[name] (name: the indirect parameter of the test)."""
     d = tmp_path_factory.mktemp(f"long-{request.param}")
     toml = d / f"{request.param}.toml"
     toml.write_text(LONG[request.param])
     out = d / "run"
-    if request.param in LONG_XFAIL:
-        request.applymarker(pytest.mark.xfail(strict=True, reason=LONG_XFAIL[request.param]))
     return request.param, out, _walk_physics(out, toml)
 
 
 @pytest.mark.scenario
+@pytest.mark.parametrize(
+    "long_walk",
+    [
+        pytest.param(n, marks=pytest.mark.xfail(strict=True, reason=LONG_XFAIL[n]))
+        if n in LONG_XFAIL
+        else n
+        for n in sorted(LONG)
+    ],
+    indirect=True,
+)
 def test_issue_turning_walks_in_closed_loop(long_walk):
     """Issue 18 item 6 / issue 19 item 5 on the simulated files: no fall (height drop < 0.1 m,
     tilt off the commanded base < 10°), stance-wheel slip ≤ 1 cm, the base's yaw rate over the
