@@ -263,3 +263,17 @@ def test_issue_turning_walks_in_closed_loop(long_walk):
             assert abs(radius - r_cmd) <= 0.05 * r_cmd
     acc = np.abs(np.diff(J.v[:, 6:], axis=0)) / float(J.t[1] - J.t[0])
     assert acc.max() <= JOINT_ACC_BOUND
+
+
+def test_turning_physics_needs_the_joint_planner(tmp_path):
+    """Only the joint planner plans a heading: a turning walk with ``--planner fixed`` is a
+    user mistake (exit 2, one line naming the planner), before any simulation."""
+    toml = tmp_path / "turn.toml"
+    toml.write_text(WALKS["turn"])
+    cmd = [sys.executable, "-m", "centauro_gait.cli", "walk", "--scenario", str(toml)]
+    cmd += ["--out", str(tmp_path / "run"), "--physics", "--quiet", "--planner", "fixed"]
+    env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}
+    proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 2, proc.stderr
+    assert "planner='fixed'" in proc.stderr and "Traceback" not in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1
