@@ -388,6 +388,15 @@ def run_turns(names: list[str], out: str, argv) -> int:
     return 0
 
 
+def measured_com_error(res) -> dict:
+    """The planar CoM the MPC planned from (``trajectory.npz`` ``com``, the loop's measurement
+    or estimate) against MuJoCo's at the same instants: median and max (mm)."""
+    traj, S = res.trajectory, res.sim
+    idx = np.clip(np.round((traj.t - S.t[0]) / (S.t[1] - S.t[0])).astype(int), 0, S.n - 1)
+    err = np.linalg.norm(traj.com[:, :2] - S.com[idx, :2], axis=1) * 1e3
+    return {"median": float(np.median(err)), "max": float(err.max())}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument(
@@ -420,6 +429,12 @@ def main(argv=None) -> int:
     ap.add_argument("--noise-pos", type=float, default=0.0, help="CoM position noise (m, 1σ)")
     ap.add_argument("--noise-vel", type=float, default=0.0, help="CoM velocity noise (m/s, 1σ)")
     ap.add_argument("--delay", type=float, default=0.0, help="measurement delay (s)")
+    ap.add_argument(
+        "--estimator",
+        choices=("exact", "legs"),
+        default="exact",
+        help="the state the loop gets: MuJoCo's, or leg odometry's (SimParams.estimator)",
+    )
     args = ap.parse_args(argv)
     if args.md:
         write_tables(args.md)
@@ -442,6 +457,8 @@ def main(argv=None) -> int:
     extra = {}
     if args.noise_pos or args.noise_vel or args.delay:
         extra = dict(noise_pos=args.noise_pos, noise_vel=args.noise_vel, delay=args.delay)
+    if args.estimator != "exact":
+        extra["estimator"] = args.estimator
     sim = closed_loop_params(**extra)
     before = _uptime()
     res = run_closed_loop(sc, sim)
@@ -466,6 +483,7 @@ def main(argv=None) -> int:
         "joint_acc_max_rad_s2": joint_acc_max(res.joints),
         "joint_acc_argmax": joint_acc_argmax(res.joints),
         "segments": segment_velocities(res.sim, sc),
+        "measured_com_err_mm": measured_com_error(res),
         "uptime_before": before,
         "uptime_after": after,
         "python": platform.python_version(),

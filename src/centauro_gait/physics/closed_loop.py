@@ -47,10 +47,15 @@ which carries the heading. A walk without a yaw rate runs exactly as before (2-v
 no heading task).
 
 Pushes of the scenario act in the physics only (a force at the CoM, :func:`~.loop.apply_push`).
-The planner never knows them; the balance controller knows them only with
-``SimParams.wbid.known_push`` — the scenario format has no per-push ``known`` key, so in closed
-loop every push is unknown unless that flag says otherwise (its default for ``simulate`` is
-True; :func:`closed_loop_params`, the default of the closed loop, sets it False).
+The planner never knows them; the balance controller knows a push while it acts if the push says
+``known = true`` (:class:`~centauro_gait.scenario.Push`), or every push with
+``SimParams.wbid.known_push`` (its default for ``simulate`` is True; :func:`closed_loop_params`,
+the default of the closed loop, sets it False).
+
+State estimation (``SimParams.estimator``): ``"exact"`` gives the controllers and the MPC
+MuJoCo's base state and CoM; ``"legs"`` estimates them from what the robot's sensors give (joint
+encoders, the base IMU's orientation and gyro, the contact flags of the wheels' force sensors:
+:class:`~.estimator.LegOdometry`).
 
 The files are those of a walk with ``--ik`` and a ``simulate``: ``trajectory.npz`` (one row per
 MPC step: the measured state the MPC planned from, the plan's first jerk, its footholds, the
@@ -83,6 +88,7 @@ from ..wholebody.online import OnlineReferences, RefSample
 from ..wholebody.posture import converge, initial_posture
 from ..wholebody.robot import Robot, load_robot
 from .balance import WbidInput, WholeBodyID
+from .estimator import CONTACT_FORCE, LegOdometry
 from .loop import ContactProbe, Recording, apply_push, fall_reason
 from .mjcf import build_model, import_mujoco
 from .motion import PlannedMotion
@@ -162,6 +168,7 @@ class ClosedLoop:
         self.acc_offset = np.zeros(2)  # low-passed (measured - QP) wheel forces / m (m/s²)
         self.drift = np.zeros(2)  # integral estimate of the acceleration the plan misses (m/s²)
         self.rng = np.random.default_rng(sim.noise_seed)
+        self.odometry: LegOdometry | None = None  # SimParams.estimator = "legs"
         self.n_delay = int(round(sim.delay / self.tick))
         self.n_buf = self.n_delay + 1  # ring buffer of the sensed states
         self.buf_q = np.zeros((self.n_buf, robot.nq))
@@ -179,6 +186,8 @@ class ClosedLoop:
         self.mujoco.mj_subtreeVel(m, d)
         c, dc = d.subtree_com[root].copy(), d.subtree_linvel[root].copy()
         q, v = q.copy(), v.copy()
+        if self.sim.estimator == "legs":  # base and CoM from encoders, IMU and contact flags
+            q, v, c, dc = self.estimate(i, q, v)
         if self.sim.noise_pos > 0 or self.sim.noise_vel > 0:
             n_p = self.rng.normal(0.0, self.sim.noise_pos, 3)
             n_v = self.rng.normal(0.0, self.sim.noise_vel, 3)
@@ -191,6 +200,18 @@ class ClosedLoop:
         self.buf_q[k], self.buf_v[k], self.buf_c[k], self.buf_dc[k] = q, v, c, dc
         j = max(0, i - self.n_delay) % self.n_buf
         return self.buf_q[j].copy(), self.buf_v[j].copy()
+
+    def estimate(self, i: int, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, ...]:
+        """``SimParams.estimator = "legs"``: (q, v, c, ċ) of :class:`~.estimator.LegOdometry`
+        from the joint part of (q, v) (encoders), the base orientation and angular velocity
+        (IMU) and the wheels' contact flags (normal force above
+        :data:`~.estimator.CONTACT_FORCE`); the robot starts standing where it was placed."""
+        if self.odometry is None:
+            tau = self.sim.estimator_tau
+            self.odometry = LegOdometry(self.robot, q, np.ones(4, dtype=bool), tau_vel=tau)
+        stance = self.rec.contact_forces[i, :, 2] > CONTACT_FORCE
+        acc = self.d.qacc[:3].copy()  # the free joint's linear acceleration (world; the IMU's)
+        return self.odometry.update(q[3:7], v[3:6], q[7:], v[6:], stance, acc, self.tick)
 
     def measured_state(self, i: int) -> np.ndarray:
         """Planar CoM state x = (c_x, c_y, ċ_x, ċ_y, c̈_x, c̈_y) measured at tick i (the order of
@@ -317,7 +338,9 @@ class ClosedLoop:
             stance=r.stance,
             load=r.load,
             anchor_on=r.ticks_in_stance >= self.grace,
-            f_push=f_push if self.sim.wbid.known_push else np.zeros(2),
+            f_push=f_push
+            if self.sim.wbid.known_push
+            else self.scenario.push_force(t, t + self.tick, known_only=True),
         )
         tau, self.rec.controller_forces[i] = self.wb.control(inp)
         self.t_wbid.append(time.perf_counter() - t0)

@@ -6,7 +6,8 @@ then gets them from the legs. With the base orientation R and angular velocity �
 from the encoders, and a set of stance wheels S whose contact points do not move:
 
 * **position**: every stance wheel j has an *anchor* a_j, the world position of its contact
-  point estimated when it touched down. Its forward kinematics in the base frame, r_j(q_J),
+  point estimated once it has settled after its touchdown (on a flat floor, at the floor's
+  height). Its forward kinematics in the base frame, r_j(q_J),
   gives one estimate of the base position, a_j − R r_j(q_J); the estimate is their mean over S
   (the anchors of the legs standing at the start are the true contact points there);
 * **velocity**: a contact point that does not slide has zero velocity,
@@ -28,6 +29,11 @@ import numpy as np
 from ..exceptions import ParameterError
 from ..wholebody.robot import Robot
 
+#: A wheel's contact flag (its force sensor): normal force above this (N). Well above the
+#: 1 N of MuJoCo's contact detection, so that a touching-down wheel's first bounces do not
+#: anchor it.
+CONTACT_FORCE = 20.0
+
 
 class LegOdometry:
     """The estimator above, one :meth:`update` per control tick.
@@ -37,9 +43,28 @@ class LegOdometry:
         q0: (nq,) configuration at the start (the base position of the start is known: the
             robot is placed there); the anchors of ``stance0`` are its contact points.
         stance0: (4,) bool, the legs standing at the start (report order).
+        settle: A wheel that touches down is used (and anchored) once it has been in contact
+            for this many updates (a landing wheel still moves: its first contacts would carry
+            its landing velocity into the estimate); while no standing wheel has settled, the
+            unsettled ones are used.
+        flat: The floor is flat at the height of the start's contact points: anchors get that
+            height (leg odometry does not observe the height; without this, every touchdown's
+            vertical error would add up into a drifting base height).
+        tau_vel: Time constant (s) of the complementary filter of the base velocity: the IMU's
+            acceleration integrated, pulled towards the legs' velocity (their velocity jumps at
+            touchdowns are filtered, the acceleration's bias is not integrated); 0: the legs'
+            velocity alone.
     """
 
-    def __init__(self, robot: Robot, q0: np.ndarray, stance0: np.ndarray):
+    def __init__(
+        self,
+        robot: Robot,
+        q0: np.ndarray,
+        stance0: np.ndarray,
+        settle: int = 20,
+        flat: bool = True,
+        tau_vel: float = 0.0,
+    ):
         import pinocchio as pin
 
         self._pin = pin
@@ -51,11 +76,19 @@ class LegOdometry:
         self.stance = _stance(stance0, "stance0")
         if not self.stance.any():
             raise ParameterError("stance0 must have at least one standing leg")
+        if not (isinstance(settle, int) and settle >= 0):
+            raise ParameterError(f"settle must be an int >= 0 (updates), got {settle!r}")
+        if not (np.isfinite(tau_vel) and tau_vel >= 0):
+            raise ParameterError(f"tau_vel must be >= 0 (s), got {tau_vel!r}")
+        self.settle, self.flat, self.tau_vel = settle, bool(flat), float(tau_vel)
+        self.v_world: np.ndarray | None = None  # filtered base velocity (world, m/s)
         self.base = q0[:3].copy()
         self.anchors = np.full((4, 3), np.nan)
+        self.since = np.where(self.stance, settle, -1)  # updates in contact (-1: in the air)
         pin.framesForwardKinematics(robot.model, self.data, q0)
         for j in np.flatnonzero(self.stance):
             self.anchors[j] = self.data.oMf[robot.contact_frames[j]].translation
+        self.floor = float(np.mean(self.anchors[self.stance, 2]))
 
     def update(
         self,
@@ -64,6 +97,8 @@ class LegOdometry:
         q_joints: np.ndarray,
         v_joints: np.ndarray,
         stance: np.ndarray,
+        acc: np.ndarray | None = None,
+        dt: float = 0.001,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Estimate at this tick.
 
@@ -73,6 +108,9 @@ class LegOdometry:
             q_joints, v_joints: (nq − 7,), (nv − 6,) joint positions (rad) and velocities
                 (rad/s) from the encoders.
             stance: (4,) bool, the legs in contact now (contact sensing).
+            acc: (3,) the IMU's linear acceleration of the base, gravity removed (m/s², world
+                frame), for ``tau_vel`` > 0.
+            dt: Time (s) since the last update, for ``tau_vel`` > 0.
 
         Returns:
             (q, v, c, ċ): the estimated configuration (nq,) and velocity (nv,) in Pinocchio's
@@ -85,24 +123,39 @@ class LegOdometry:
         pin.framesForwardKinematics(robot.model, data, q)
         R = _rotation(pin, quat)
         frames = robot.contact_frames
-        for j in np.flatnonzero(stance & ~self.stance):  # touchdowns: anchor where it is now
+        self.since = np.where(stance, self.since + 1, -1)
+        for j in np.flatnonzero(self.since == self.settle):  # settled: anchor where it is now
             self.anchors[j] = data.oMf[frames[j]].translation
+            if self.flat:
+                self.anchors[j, 2] = self.floor
         self.anchors[~stance] = np.nan
         self.stance = stance
-        if stance.any():  # base position from the stance anchors (module docstring)
-            r = np.array([data.oMf[frames[j]].translation - q[:3] for j in np.flatnonzero(stance)])
-            self.base = np.mean(self.anchors[stance] - r, axis=0)
-            q[:3] = self.base
-            pin.framesForwardKinematics(robot.model, data, q)
-        v = np.concatenate([np.zeros(3), np.asarray(gyro, float), v_joints])
-        if stance.any():
+        used = self.since >= self.settle
+        if not used.any():
+            used = stance
+        if used.any():  # base position from the anchors (module docstring)
+            legs = np.flatnonzero(used & np.isfinite(self.anchors[:, 0]))
+            if len(legs):
+                r = np.array([data.oMf[frames[j]].translation - q[:3] for j in legs])
+                self.base = np.mean(self.anchors[legs] - r, axis=0)
+                q[:3] = self.base
             pin.computeJointJacobians(robot.model, data, q)
             world = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-            ub = []
-            for j in np.flatnonzero(stance):
-                J = pin.getFrameJacobian(robot.model, data, frames[j], world)[:3]
-                ub.append(-R.T @ (J[:, 3:] @ v[3:]))
+            v = np.concatenate([np.zeros(3), np.asarray(gyro, float), v_joints])
+            ub = [
+                -R.T @ (pin.getFrameJacobian(robot.model, data, frames[j], world)[:3, 3:] @ v[3:])
+                for j in np.flatnonzero(used)
+            ]
             v[:3] = np.mean(ub, axis=0)
+            if self.tau_vel > 0 and acc is not None:  # complementary filter (tau_vel)
+                legs_w = R @ v[:3]
+                if self.v_world is None:
+                    self.v_world = legs_w
+                pred = self.v_world + dt * np.asarray(acc, float)
+                self.v_world = pred + min(1.0, dt / self.tau_vel) * (legs_w - pred)
+                v[:3] = R.T @ self.v_world
+        else:
+            v = np.concatenate([np.zeros(3), np.asarray(gyro, float), v_joints])
         c = np.array(pin.centerOfMass(robot.model, data, q, v))
         return q, v, c, np.array(data.vcom[0])
 

@@ -90,6 +90,9 @@ class SimParams:
             ``"exact"``: MuJoCo's state; ``"legs"``: estimated from the joint encoders, the
             base IMU (orientation and gyro) and the contact flags by leg odometry
             (:class:`~centauro_gait.physics.estimator.LegOdometry`), as on the robot.
+        estimator_tau: ``estimator="legs"``: time constant (s) of the complementary filter of
+            the base velocity (the IMU's acceleration integrated, pulled towards the legs'
+            velocity); 0: the legs' velocity alone.
     """
 
     timestep: float = 0.001
@@ -129,6 +132,7 @@ class SimParams:
     delay: float = 0.0
     noise_seed: int = 0
     estimator: Estimator = "exact"
+    estimator_tau: float = 0.02
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -177,6 +181,7 @@ class SimParams:
                 "noise_pos",
                 "noise_vel",
                 "delay",
+                "estimator_tau",
             ):
                 if not (np.isfinite(v) and v >= 0):
                     raise ParameterError(f"{f.name} must be a finite number >= 0, got {v!r}")
