@@ -435,6 +435,13 @@ def main(argv=None) -> int:
         default="exact",
         help="the state the loop gets: MuJoCo's, or leg odometry's (SimParams.estimator)",
     )
+    ap.add_argument(
+        "--planner-feedback",
+        choices=("state", "measured"),
+        default="state",
+        help="what the MPC gets: the CoM state, or also the measured time, contacts and "
+        "footholds (SimParams.planner_feedback)",
+    )
     args = ap.parse_args(argv)
     if args.md:
         write_tables(args.md)
@@ -459,6 +466,8 @@ def main(argv=None) -> int:
         extra = dict(noise_pos=args.noise_pos, noise_vel=args.noise_vel, delay=args.delay)
     if args.estimator != "exact":
         extra["estimator"] = args.estimator
+    if args.planner_feedback != "state":
+        extra["planner_feedback"] = args.planner_feedback
     sim = closed_loop_params(**extra)
     before = _uptime()
     res = run_closed_loop(sc, sim)

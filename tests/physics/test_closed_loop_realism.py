@@ -42,6 +42,9 @@ segs = (Segment(0.0, (0.0, 0.0)), Segment(1.0, (0.1, 0.0)))
 if mode == "known":
     pushes = (Push(1.2, 0.3, (0.0, -40.0), known=True), Push(2.0, 0.3, (30.0, 0.0)))
     sc, sim = Scenario("known", 2.6, segs, pushes), closed_loop_params()
+elif mode == "measured":
+    sc = Scenario("measured", 6.0, segs, (), {"zmp_margin": 0.04})
+    sim = closed_loop_params(planner_feedback="measured")
 else:
     sc = Scenario("legs", 6.0, segs, (), {"zmp_margin": 0.04})
     sim = closed_loop_params(estimator="legs")
@@ -52,7 +55,9 @@ ok = idx < S.n
 err = np.linalg.norm(traj.com[ok, :2] - S.com[idx[ok], :2], axis=1)
 print(json.dumps({"fall": res.fall, "n": int(S.n), "given": given, "com_err": err.tolist(),
                   "dcom": traj.com_vel[ok].tolist(), "dcom_sim": np.gradient(
-                      S.com[:, :2], S.t, axis=0)[idx[ok]].tolist()}))
+                      S.com[:, :2], S.t, axis=0)[idx[ok]].tolist(),
+                  "feet": traj.feet.tolist(), "stance": traj.stance.tolist(),
+                  "wheels": S.wheel_pos[idx[ok], :, :2].tolist()}))
 """
 
 
@@ -87,3 +92,20 @@ def test_a_known_push_reaches_the_balance_controller_and_an_unknown_one_does_not
     during_known = (t >= 1.2) & (t < 1.5 - 1e-9)
     np.testing.assert_allclose(f[during_known], [[0.0, -40.0]] * int(during_known.sum()))
     np.testing.assert_array_equal(f[~during_known], 0.0)  # the unknown push at 2 s is not given
+
+
+def test_measured_feedback_freezes_the_measured_footholds():
+    """``planner_feedback="measured"``: the MPC gets the measured time, contact flags and wheel
+    positions. 6 s without a fall, and a leg's foothold in the plan right after its touchdown
+    is where MuJoCo had the wheel at that MPC step (the planner froze the measurement, not its
+    own landing point); the two differ by the wheels' tracking error, so the test can fail."""
+    out = _child("measured")
+    assert out["fall"] is None and out["n"] == 6000
+    feet, stance = np.array(out["feet"]), np.array(out["stance"], dtype=bool)
+    wheels = np.array(out["wheels"])
+    k, j = np.nonzero(stance[1:] & ~stance[:-1])
+    k = k + 1
+    assert len(k) >= 3
+    dev = np.linalg.norm(feet[k, j] - wheels[k, j], axis=1)
+    print(f"\nfrozen footholds vs measured wheels: max {1e3 * dev.max():.2e} mm over {len(k)}")
+    assert dev.max() < 1e-9

@@ -259,7 +259,7 @@ class ClosedLoop:
         r0 = self.mpc.heading.rate if self.turns else 0.0
         t0 = time.perf_counter()
         try:
-            plan = self.mpc.step(x, v)
+            plan = self.mpc.step(x, v, **self.planner_measurement(i))
         except InfeasibleQPError as exc:
             return {"t": t, "reason": f"the MPC found no plan: {exc}", "kind": "solver"}
         self.t_mpc.append(time.perf_counter() - t0)
@@ -272,6 +272,16 @@ class ClosedLoop:
         for key, value in knot_row(t, x, self.Cz @ x, cmd, plan, feet, stance, acc).items():
             self.rows[key].append(value)
         return None
+
+    def planner_measurement(self, i: int) -> dict:
+        """``SimParams.planner_feedback = "measured"``: the time, contacts and footholds of the
+        measurement at tick i (``delay`` s old) for :meth:`WalkingMPC.step`; else nothing."""
+        if self.sim.planner_feedback != "measured":
+            return {}
+        j = max(0, i - self.n_delay)
+        a = max(0, j - self.sim.contact_debounce + 1)
+        contacts = (self.rec.contact_forces[a : j + 1, :, 2] > CONTACT_FORCE).any(axis=0)
+        return {"t": j * self.tick, "contacts": contacts, "footholds": self.rec.wheel_pos[j, :, :2]}
 
     def command(self, t: float, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(command as given [vx, vy, wz] (``trajectory.npz`` ``cmd``), what the MPC gets) at

@@ -22,6 +22,8 @@ WheelGeom = Literal["cylinder", "sphere"]
 ComAcc = Literal["forces", "plan"]
 #: Source of the closed loop's base and CoM state (see :class:`SimParams`).
 Estimator = Literal["exact", "legs"]
+#: What the closed loop's MPC gets besides the CoM state (see :class:`SimParams`).
+PlannerFeedback = Literal["state", "measured"]
 
 
 @dataclass(frozen=True)
@@ -93,6 +95,15 @@ class SimParams:
         estimator_tau: ``estimator="legs"``: time constant (s) of the complementary filter of
             the base velocity (the IMU's acceleration integrated, pulled towards the legs'
             velocity); 0: the legs' velocity alone.
+        planner_feedback: Closed loop: ``"state"`` (default): the MPC gets the measured CoM
+            state only, its clock advances by Δt and every touchdown happens as planned;
+            ``"measured"``: also the measured time, the wheels' contact flags (normal force
+            above :data:`~centauro_gait.physics.estimator.CONTACT_FORCE` in one of the last
+            ``contact_debounce`` ticks: a standing wheel's force dips for a tick or two) and
+            the wheels' positions, so late and early
+            touchdowns and the footholds follow the simulation
+            (:mod:`centauro_gait.planning.realtime`).
+        contact_debounce: Ticks over which a wheel's contact flag holds (``"measured"``).
     """
 
     timestep: float = 0.001
@@ -133,6 +144,8 @@ class SimParams:
     noise_seed: int = 0
     estimator: Estimator = "exact"
     estimator_tau: float = 0.02
+    planner_feedback: PlannerFeedback = "state"
+    contact_debounce: int = 5
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -155,6 +168,14 @@ class SimParams:
             elif f.name == "cone":
                 if v not in ("elliptic", "pyramidal"):
                     raise ParameterError(f"cone must be 'elliptic' or 'pyramidal', got {v!r}")
+            elif f.name == "planner_feedback":
+                if v not in ("state", "measured"):
+                    raise ParameterError(
+                        f"planner_feedback must be 'state' or 'measured', got {v!r}"
+                    )
+            elif f.name == "contact_debounce":
+                if not (isinstance(v, int) and not isinstance(v, bool) and v >= 1):
+                    raise ParameterError(f"contact_debounce must be an int >= 1, got {v!r}")
             elif f.name == "estimator":
                 if v not in ("exact", "legs"):
                     raise ParameterError(f"estimator must be 'exact' or 'legs', got {v!r}")

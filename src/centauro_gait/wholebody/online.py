@@ -66,8 +66,11 @@ def poly_eval(c: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray, np.nda
 
 @dataclass
 class OnlineSwing:
-    """A started swing of one leg: xy quintic ``cxy`` from ``ts`` to ``t1``, z bump over
-    [t0, t1] of apex ``height`` (m; times in s)."""
+    """A started swing of one leg: xy quintic ``cxy`` from ``ts`` to ``t_end``, z bump over
+    [t0, t_end] of apex ``height`` (m; times in s); the leg stands again at ``t1`` (= ``t_end``
+    unless a plan made from measured contacts extends the swing: a late touchdown, during
+    which the foot is held at the landing point on the ground). ``slot``: the gait slot of the
+    swing (None: unknown)."""
 
     leg: int
     t0: float
@@ -76,18 +79,34 @@ class OnlineSwing:
     cxy: np.ndarray
     target: np.ndarray
     height: float
+    slot: int | None = None
+    t_end: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.t_end is None:
+            self.t_end = self.t1
 
     def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position, velocity, acceleration (3,) at t ∈ [t0, t1]."""
-        tau = min(max(t, self.ts), self.t1) - self.ts
+        tau = min(max(t, self.ts), self.t_end) - self.ts
         pxy, vxy, axy = poly_eval(self.cxy, tau)
-        T = self.t1 - self.t0
+        T = self.t_end - self.t0
         s = min(max((t - self.t0) / T, 0.0), 1.0)
         H = self.height
         z = H * 64 * s**3 * (1 - s) ** 3
         dz = H * 192 * s**2 * (1 - s) ** 2 * (1 - 2 * s) / T
         ddz = H * 384 * s * (1 - s) * (5 * s * s - 5 * s + 1) / T**2  # d²/dt² of 64 s³(1-s)³
+        if t > self.t_end:  # a late touchdown: search the ground downwards (SEARCH_SPEED)
+            z, dz = -SEARCH_SPEED * min(t - self.t_end, SEARCH_TIME), -SEARCH_SPEED
+            if t - self.t_end >= SEARCH_TIME:
+                dz = 0.0
         return np.r_[pxy, z], np.r_[vxy, dz], np.r_[axy, ddz]
+
+
+#: A swing extended by a late touchdown moves its foot reference down at this speed (m/s) ...
+SEARCH_SPEED = 0.1
+#: ... for at most this long (s): 2 cm below the floor.
+SEARCH_TIME = 0.2
 
 
 @dataclass
@@ -159,6 +178,7 @@ class OnlineReferences:
         self._plan: Plan | None = None
         self._td_tick = np.full(4, -(10**9), dtype=np.int64)  # touchdown tick (start: long ago)
         self._ypoly = np.zeros(3)  # heading ψ(τ) = Σ c_n τⁿ of the running plan (module doc)
+        self._done: set = set()  # (leg, slot) of the finished swings
 
     # ----------------------------------------------------------------------------- CoM
     def _com_xy(self, t: float, blended: bool = True) -> tuple[np.ndarray, ...]:
@@ -210,13 +230,37 @@ class OnlineReferences:
         for j, sw in enumerate(self.swings):  # footstep adaptation of a started swing
             if sw is None:
                 continue
+            if self._follow_timing(j, sw, plan, t):
+                continue
             target = plan.footholds[j, 1]
-            if np.allclose(target, sw.target) or sw.t1 - t < self.min_retarget:
+            if np.allclose(target, sw.target) or sw.t_end - t < self.min_retarget:
                 continue
             p, v, a = sw.at(t)
             z2 = np.zeros(2)
-            sw.cxy = quintic(p[:2], v[:2], a[:2], target, z2, z2, sw.t1 - t)
+            sw.cxy = quintic(p[:2], v[:2], a[:2], target, z2, z2, sw.t_end - t)
             sw.ts, sw.target = t, target.copy()
+
+    def _follow_timing(self, j: int, sw: OnlineSwing, plan: Plan, t: float) -> bool:
+        """A plan made from measured contacts (:mod:`centauro_gait.planning.realtime`) may
+        time a started swing (the same gait slot) otherwise: landed already (an early
+        touchdown: the swing ends now, the foot stands where the plan froze it) or later (a
+        late touchdown: the leg stands at the plan's new touchdown). True if the swing ended."""
+        s = next((x for x in plan.phase.swings if x.leg == j and x.slot == sw.slot), None)
+        if s is None or sw.slot is None:
+            return False
+        if s.touchdown <= t + 1e-9 < sw.t1:  # landed early
+            self.footholds[j] = plan.footholds[j, 0]
+            self._end_swing(j, sw, self.footholds[j], int(round(t / self.tick)))
+            return True
+        if s.touchdown > sw.t1 + 1e-9:  # late: stands at the new touchdown
+            sw.t1 = float(s.touchdown)
+        return False
+
+    def _end_swing(self, j: int, sw: OnlineSwing, foothold: np.ndarray, i: int) -> None:
+        self.landed.append((j, sw.t0, sw.t1, np.array(foothold, dtype=float).copy()))
+        self._done.add((j, sw.slot))
+        self.swings[j] = None
+        self._td_tick[j] = i
 
     # --------------------------------------------------------------------------- ticks
     def at(self, i: int) -> RefSample:
@@ -265,13 +309,11 @@ class OnlineReferences:
         sw = self.swings[j]
         if sw is not None and t >= sw.t1 - eps:
             self.footholds[j] = sw.target
-            self.landed.append((j, sw.t0, sw.t1, sw.target.copy()))
-            self.swings[j] = None
-            self._td_tick[j] = i
+            self._end_swing(j, sw, sw.target, i)
         if self.swings[j] is not None or self._plan is None:
             return
         s = self._plan.phase.swing_at(j, t)
-        if s is None or t >= s.touchdown - eps:
+        if s is None or t >= s.touchdown - eps or (j, s.slot) in self._done:
             return
         p0 = self.footholds[j]
         target = self._plan.footholds[j, 1].copy()
@@ -285,6 +327,7 @@ class OnlineReferences:
             cxy=quintic(p0, z2, z2, target, z2, z2, T),
             target=target,
             height=self.lift_height,
+            slot=int(s.slot),
         )
 
     def _load(self, i: int, stance: np.ndarray) -> np.ndarray:
