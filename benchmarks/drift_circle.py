@@ -1,0 +1,132 @@
+"""Inward drift of the kicked cart-table circle (issue 18): the mean lateral CoM velocity in
+the planned heading's frame (second half of the walk, + = toward the centre) per variant.
+
+The circle's command (0.1 m/s, wz rad/s) walked by the MPC on its own cart-table model, with
+zero-mean Gaussian kicks of ``--kick`` m/s (1σ per axis) on the CoM velocity after every step
+(seeds 0..N-1, as ``cart_table_circle`` of bench_closed_loop.py). Variants:
+
+* ``none``: no kick; ``fast`` / ``reference``: the cached / the reference strategy;
+* ``antithetic``: the same kicks with the opposite sign (a planner linear in the state gives
+  the undisturbed mean for both signs);
+* ``pos``: the kick on the position (``kick·Δt``) instead of the velocity;
+* ``cw``: the clockwise circle (wz = -0.1; lateral sign flipped so + is still inward);
+* ``straight``: wz = 0 (no centre: + is left);
+* ``relax:FAMILY[+FAMILY]``: the reference strategy with those constraint families of the QP
+  (``zmp_A``, ``zmp_B``, ``zmp_point``, ``footspan``) unbounded.
+
+    python benchmarks/drift_circle.py [--seeds 4] [--kick 0.01] [--duration 16] [--variants ...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+
+VARIANTS = "none,fast,reference,antithetic,pos,cw,straight,relax:zmp_point,relax:zmp_A+zmp_B"
+
+
+def run(
+    kick: float,
+    seed: int,
+    fast: bool = True,
+    sign: float = 1.0,
+    mode: str = "vel",
+    duration: float = 30.0,
+    wz: float = 0.1,
+) -> tuple[float, float]:
+    """(mean forward, mean lateral) CoM velocity (m/s) in the planned heading's frame."""
+    from centauro_gait.planning.cart_table import discretize
+    from centauro_gait.planning.mpc import WalkingMPC
+    from centauro_gait.planning.params import Params
+    from centauro_gait.scenario import Scenario, Segment
+
+    p = Params()
+    A, B = discretize(p.dt)
+    sc = Scenario("c", duration, (Segment(0.0, (0.0, 0.0)), Segment(2.0, (0.1, 0.0), wz)), (), {})
+    mpc, x, rng = WalkingMPC(p, fast=fast), np.zeros(6), np.random.default_rng(seed)
+    rows = []
+    for k in range(int(round(duration / p.dt))):
+        t = k * p.dt
+        psi = mpc.heading.psi
+        plan = mpc.step(x, sc.command(t))
+        rows.append((t, x[2], x[3], psi))
+        x = A @ x + B @ plan.jerk[0]
+        if kick > 0:
+            d = sign * rng.normal(0.0, kick, 2)
+            if mode == "vel":
+                x[2:4] += d
+            else:
+                x[0:2] += d * p.dt
+    t, vx, vy, psi = np.array(rows).T
+    m = t >= (2.0 + duration) / 2
+    c, sn = np.cos(psi[m]), np.sin(psi[m])
+    fwd, lat = c * vx[m] + sn * vy[m], -sn * vx[m] + c * vy[m]
+    return float(fwd.mean()), float(lat.mean()) * (-1.0 if wz < 0 else 1.0)
+
+
+def relaxed(families: list[str]):
+    """Patch the reference strategy's QP builder: ``families`` unbounded. Returns the undo."""
+    import centauro_gait.planning.solve.strategies as st
+
+    orig = st.build_qp
+
+    def build(*a, **k):
+        qp = orig(*a, **k)
+        for f in families:
+            if f in qp.families:
+                qp.l[qp.families[f]], qp.u[qp.families[f]] = -np.inf, np.inf
+        return qp
+
+    st.build_qp = build
+    return lambda: setattr(st, "build_qp", orig)
+
+
+def variant(name: str, kick: float, seeds: int, duration: float) -> list[tuple[float, float]]:
+    """The (forward, lateral) means of ``name`` for every seed."""
+    if name == "none":
+        return [run(0.0, 0, duration=duration)]
+    if name.startswith("relax:"):
+        undo = relaxed(name.split(":", 1)[1].split("+"))
+        try:
+            return [run(kick, s, False, duration=duration) for s in range(seeds)]
+        finally:
+            undo()
+    kw = {
+        "fast": {},
+        "reference": {"fast": False},
+        "antithetic": {"sign": -1.0},
+        "pos": {"mode": "pos"},
+        "cw": {"wz": -0.1},
+        "straight": {"wz": 0.0},
+    }[name]
+    return [run(kick, s, duration=duration, **kw) for s in range(seeds)]
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=4)
+    ap.add_argument("--kick", type=float, default=0.01, help="m/s, 1σ per axis")
+    ap.add_argument("--duration", type=float, default=16.0, help="s (the circle: 30)")
+    ap.add_argument("--variants", default=VARIANTS)
+    a = ap.parse_args(argv)
+    for name in a.variants.split(","):
+        t0 = time.perf_counter()
+        res = variant(name, a.kick, a.seeds, a.duration)
+        lat, fwd = [r[1] for r in res], [r[0] for r in res]
+        print(
+            f"{name:28s} kick {a.kick}: inward {np.round(lat, 4).tolist()} "
+            f"forward {np.round(fwd, 4).tolist()} ({time.perf_counter() - t0:.0f} s)",
+            flush=True,
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
