@@ -14,6 +14,11 @@ zero-mean Gaussian kicks of ``--kick`` m/s (1σ per axis) on the CoM velocity af
 * ``relax:FAMILY[+FAMILY]``: the reference strategy with those constraint families of the QP
   (``zmp_A``, ``zmp_B``, ``zmp_point``, ``footspan``) unbounded.
 
+``--margins``: undisturbed, per swinging leg (three-stance knot 1 bounded by the point-contact
+polygon (12), after 9 s): the mean slack of the planned ZMP to the nearest edge of the stance
+polygon shrunk by ``zmp_margin``, split into the CoM's slack and N·(c - z), for the circle and
+the straight walk (``relax:zmp_point`` in ``--variants`` style via ``--margins-relax``).
+
     python benchmarks/drift_circle.py [--seeds 4] [--kick 0.01] [--duration 16] [--variants ...]
 """
 
@@ -71,6 +76,36 @@ def run(
     return float(fwd.mean()), float(lat.mean()) * (-1.0 if wz < 0 else 1.0)
 
 
+def margins(wz: float, duration: float = 16.0, relax: bool = False) -> dict[int, np.ndarray]:
+    """Swinging leg -> mean (CoM slack, N·(c - z), ZMP slack) (m) of the module doc."""
+    from centauro_gait.planning.cart_table import discretize
+    from centauro_gait.planning.mpc import WalkingMPC
+    from centauro_gait.planning.params import Params
+    from centauro_gait.planning.qp.point_polygon import polygon_halfplanes
+    from centauro_gait.scenario import Scenario, Segment
+
+    p = Params()
+    A, B = discretize(p.dt)
+    sc = Scenario("c", duration, (Segment(0.0, (0.0, 0.0)), Segment(2.0, (0.1, 0.0), wz)), (), {})
+    undo = relaxed(["zmp_point"]) if relax else None
+    try:
+        mpc, x, rows = WalkingMPC(p, fast=not relax), np.zeros(6), {}
+        for k in range(int(round(duration / p.dt))):
+            plan = mpc.step(x, sc.command(k * p.dt))
+            st = plan.phase.stance[1]
+            if k * p.dt > 9 and st.sum() == 3 and np.all(plan.phase.foothold[1][st] == 0):
+                N, d = polygon_halfplanes(plan.footholds[st, 0], p.zmp_margin)
+                i = int(np.argmin(d - N @ plan.zmp[1]))
+                c, z = plan.com[1], plan.zmp[1]
+                sw = int(np.flatnonzero(~st)[0])
+                rows.setdefault(sw, []).append((d[i] - N[i] @ c, N[i] @ (c - z), d[i] - N[i] @ z))
+            x = A @ x + B @ plan.jerk[0]
+    finally:
+        if undo:
+            undo()
+    return {j: np.mean(r, axis=0) for j, r in sorted(rows.items())}
+
+
 def relaxed(families: list[str]):
     """Patch the reference strategy's QP builder: ``families`` unbounded. Returns the undo."""
     import centauro_gait.planning.solve.strategies as st
@@ -115,7 +150,17 @@ def main(argv=None) -> int:
     ap.add_argument("--kick", type=float, default=0.01, help="m/s, 1σ per axis")
     ap.add_argument("--duration", type=float, default=16.0, help="s (the circle: 30)")
     ap.add_argument("--variants", default=VARIANTS)
+    ap.add_argument("--margins", action="store_true", help="the support margins instead")
+    ap.add_argument("--margins-relax", action="store_true", help="...without zmp_point rows")
     a = ap.parse_args(argv)
+    if a.margins:
+        for wz in (0.1, 0.0):
+            for j, (cs, dz, zs) in margins(wz, a.duration, a.margins_relax).items():
+                print(
+                    f"wz {wz:4.1f} swing leg {j}: ZMP slack {zs * 1e3:5.1f} mm = CoM slack "
+                    f"{cs * 1e3:5.1f} mm + N·(c - z) {dz * 1e3:4.1f} mm"
+                )
+        return 0
     for name in a.variants.split(","):
         t0 = time.perf_counter()
         res = variant(name, a.kick, a.seeds, a.duration)
