@@ -19,6 +19,10 @@ polygon (12), after 9 s): the mean slack of the planned ZMP to the nearest edge 
 polygon shrunk by ``zmp_margin``, split into the CoM's slack and N·(c - z), for the circle and
 the straight walk (``relax:zmp_point`` in ``--variants`` style via ``--margins-relax``).
 
+``--active``: kicked (``--kick``, ``--seeds``), the point-polygon edges active (slack < 1e-6 m)
+at the first knot it bounds, counted by the sign of their outward normal's lateral component in
+the heading frame (inner edge: the normal points toward the centre), circle vs straight.
+
     python benchmarks/drift_circle.py [--seeds 4] [--kick 0.01] [--duration 16] [--variants ...]
 """
 
@@ -106,6 +110,41 @@ def margins(wz: float, duration: float = 16.0, relax: bool = False) -> dict[int,
     return {j: np.mean(r, axis=0) for j, r in sorted(rows.items())}
 
 
+def active_edges(wz: float, kick: float, seeds: int, duration: float) -> tuple[int, int, int]:
+    """(active edges, inner edges (lateral normal > 0.1 toward the centre), outer (< -0.1))."""
+    from centauro_gait.planning.cart_table import discretize
+    from centauro_gait.planning.mpc import WalkingMPC
+    from centauro_gait.planning.params import Params
+    from centauro_gait.planning.qp.point_polygon import polygon_halfplanes
+    from centauro_gait.scenario import Scenario, Segment
+
+    p = Params()
+    A, B = discretize(p.dt)
+    sc = Scenario("c", duration, (Segment(0.0, (0.0, 0.0)), Segment(2.0, (0.1, 0.0), wz)), (), {})
+    lat = []
+    for seed in range(seeds):
+        mpc, x, rng = WalkingMPC(p), np.zeros(6), np.random.default_rng(seed)
+        for k in range(int(round(duration / p.dt))):
+            psi = mpc.heading.psi
+            plan = mpc.step(x, sc.command(k * p.dt))
+            known = [
+                kk
+                for kk in range(1, p.M + 1)
+                if np.all(plan.phase.foothold[kk][plan.phase.stance[kk]] == 0)
+            ]
+            if k * p.dt > 9 and known:
+                kk = known[0]
+                st = plan.phase.stance[kk]
+                N, d = polygon_halfplanes(plan.footholds[st, 0], p.zmp_margin)
+                ny = -np.sin(psi) * N[:, 0] + np.cos(psi) * N[:, 1]  # heading frame
+                on = d - N @ plan.zmp[kk] < 1e-6
+                lat.extend((ny[on] * (-1.0 if wz < 0 else 1.0)).tolist())
+            x = A @ x + B @ plan.jerk[0]
+            x[2:4] += rng.normal(0.0, kick, 2)
+    lat = np.array(lat)
+    return len(lat), int(np.sum(lat > 0.1)), int(np.sum(lat < -0.1))
+
+
 def relaxed(families: list[str]):
     """Patch the reference strategy's QP builder: ``families`` unbounded. Returns the undo."""
     import centauro_gait.planning.solve.strategies as st
@@ -152,7 +191,14 @@ def main(argv=None) -> int:
     ap.add_argument("--variants", default=VARIANTS)
     ap.add_argument("--margins", action="store_true", help="the support margins instead")
     ap.add_argument("--margins-relax", action="store_true", help="...without zmp_point rows")
+    ap.add_argument("--active", action="store_true", help="the active point-polygon edges")
     a = ap.parse_args(argv)
+    if a.active:
+        for wz in (0.1, 0.0):
+            n, inner, outer = active_edges(wz, a.kick, a.seeds, a.duration)
+            side = "inner (centre side)" if wz else "left"
+            print(f"wz {wz:4.1f} kick {a.kick}: {n} active edges, {inner} {side}, {outer} other")
+        return 0
     if a.margins:
         for wz in (0.1, 0.0):
             for j, (cs, dz, zs) in margins(wz, a.duration, a.margins_relax).items():
