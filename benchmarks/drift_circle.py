@@ -10,7 +10,7 @@ zero-mean Gaussian kicks of ``--kick`` m/s (1σ per axis) on the CoM velocity af
   the undisturbed mean for both signs);
 * ``pos``: the kick on the position (``kick·Δt``) instead of the velocity;
 * ``cw``: the clockwise circle (wz = -0.1; lateral sign flipped so + is still inward);
-* ``straight``: wz = 0 (no centre: + is left);
+* ``straight``: wz = 0 (no centre: + is left); ``wz:VALUE``: the circle at that yaw rate;
 * ``relax:FAMILY[+FAMILY]``: the reference strategy with those constraint families of the QP
   (``zmp_A``, ``zmp_B``, ``zmp_point``, ``footspan``) unbounded.
 
@@ -18,6 +18,10 @@ zero-mean Gaussian kicks of ``--kick`` m/s (1σ per axis) on the CoM velocity af
 polygon (12), after 9 s): the mean slack of the planned ZMP to the nearest edge of the stance
 polygon shrunk by ``zmp_margin``, split into the CoM's slack and N·(c - z), for the circle and
 the straight walk (``relax:zmp_point`` in ``--variants`` style via ``--margins-relax``).
+
+``--fan``: undisturbed circle, per swinging leg and stance foot: the foot's offset from the CoM
+minus p̄_j in the heading frame of now, next to R(w_z Δt) p̄_j - p̄_j + (v Δt, v w_z Δt²/2) with
+Δt the time to the foot's mid-stance (its nominal offset is turned to that heading by (24)).
 
 ``--active``: kicked (``--kick``, ``--seeds``), the point-polygon edges active (slack < 1e-6 m)
 at the first knot it bounds, counted by the sign of their outward normal's lateral component in
@@ -145,6 +149,36 @@ def active_edges(wz: float, kick: float, seeds: int, duration: float) -> tuple[i
     return len(lat), int(np.sum(lat > 0.1)), int(np.sum(lat < -0.1))
 
 
+def fan(wz: float = 0.1, v: float = 0.1, duration: float = 16.0) -> dict:
+    """(swinging leg, stance leg) -> mean [measured (2), fan prediction (2), Δt_mid] (m, s)."""
+    from centauro_gait.planning.cart_table import discretize
+    from centauro_gait.planning.mpc import WalkingMPC
+    from centauro_gait.planning.params import Params
+    from centauro_gait.scenario import Scenario, Segment
+
+    p = Params()
+    A, B = discretize(p.dt)
+    sc = Scenario("c", duration, (Segment(0.0, (0.0, 0.0)), Segment(2.0, (v, 0.0), wz)), (), {})
+    mpc, x, res = WalkingMPC(p), np.zeros(6), {}
+    for k in range(int(round(duration / p.dt))):
+        t, psi = k * p.dt, mpc.heading.psi
+        plan = mpc.step(x, sc.command(t))
+        st = plan.phase.stance[1]
+        if t > 9 and st.sum() == 3:
+            sw = int(np.flatnonzero(~st)[0])
+            R = np.array([[np.cos(psi), -np.sin(psi)], [np.sin(psi), np.cos(psi)]])
+            for j in np.flatnonzero(st):
+                pbar = p.nominal_offsets[j]
+                meas = (plan.footholds[j, 0] - x[:2]) @ R - pbar
+                dtm = plan.phase.mid_stance[j, 0] - t
+                th = wz * dtm
+                Rm = np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
+                pred = Rm @ pbar - pbar + np.array([v * dtm, v * wz * dtm**2 / 2])
+                res.setdefault((sw, int(j)), []).append(np.r_[meas, pred, dtm])
+        x = A @ x + B @ plan.jerk[0]
+    return {key: np.mean(r, axis=0) for key, r in sorted(res.items())}
+
+
 def relaxed(families: list[str]):
     """Patch the reference strategy's QP builder: ``families`` unbounded. Returns the undo."""
     import centauro_gait.planning.solve.strategies as st
@@ -166,6 +200,9 @@ def variant(name: str, kick: float, seeds: int, duration: float) -> list[tuple[f
     """The (forward, lateral) means of ``name`` for every seed."""
     if name == "none":
         return [run(0.0, 0, duration=duration)]
+    if name.startswith("wz:"):
+        wz = float(name.split(":", 1)[1])
+        return [run(kick, s, duration=duration, wz=wz) for s in range(seeds)]
     if name.startswith("relax:"):
         undo = relaxed(name.split(":", 1)[1].split("+"))
         try:
@@ -192,7 +229,15 @@ def main(argv=None) -> int:
     ap.add_argument("--margins", action="store_true", help="the support margins instead")
     ap.add_argument("--margins-relax", action="store_true", help="...without zmp_point rows")
     ap.add_argument("--active", action="store_true", help="the active point-polygon edges")
+    ap.add_argument("--fan", action="store_true", help="the turned stance pattern")
     a = ap.parse_args(argv)
+    if a.fan:
+        for (sw, j), m in fan(duration=a.duration).items():
+            print(
+                f"swing {sw} stance {j}: foot - CoM - p̄ {np.round(m[:2] * 1e3, 1).tolist()} mm, "
+                f"fan {np.round(m[2:4] * 1e3, 1).tolist()} mm (Δt_mid {m[4]:+.2f} s)"
+            )
+        return 0
     if a.active:
         for wz in (0.1, 0.0):
             n, inner, outer = active_edges(wz, a.kick, a.seeds, a.duration)
