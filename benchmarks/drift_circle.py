@@ -11,6 +11,7 @@ zero-mean Gaussian kicks of ``--kick`` m/s (1σ per axis) on the CoM velocity af
 * ``pos``: the kick on the position (``kick·Δt``) instead of the velocity;
 * ``cw``: the clockwise circle (wz = -0.1; lateral sign flipped so + is still inward);
 * ``straight``: wz = 0 (no centre: + is left); ``wz:VALUE``: the circle at that yaw rate;
+* ``param:NAME=VALUE``: with that Params field (e.g. ``param:zmp_margin=0.02``);
 * ``relax:FAMILY[+FAMILY]``: the reference strategy with those constraint families of the QP
   (``zmp_A``, ``zmp_B``, ``zmp_point``, ``footspan``) unbounded.
 
@@ -53,6 +54,7 @@ def run(
     mode: str = "vel",
     duration: float = 30.0,
     wz: float = 0.1,
+    params=None,
 ) -> tuple[float, float]:
     """(mean forward, mean lateral) CoM velocity (m/s) in the planned heading's frame."""
     from centauro_gait.planning.cart_table import discretize
@@ -60,7 +62,7 @@ def run(
     from centauro_gait.planning.params import Params
     from centauro_gait.scenario import Scenario, Segment
 
-    p = Params()
+    p = params or Params()
     A, B = discretize(p.dt)
     sc = Scenario("c", duration, (Segment(0.0, (0.0, 0.0)), Segment(2.0, (0.1, 0.0), wz)), (), {})
     mpc, x, rng = WalkingMPC(p, fast=fast), np.zeros(6), np.random.default_rng(seed)
@@ -200,6 +202,14 @@ def variant(name: str, kick: float, seeds: int, duration: float) -> list[tuple[f
     """The (forward, lateral) means of ``name`` for every seed."""
     if name == "none":
         return [run(0.0, 0, duration=duration)]
+    if name.startswith("param:"):  # param:NAME=VALUE (a Params field, Python literal)
+        import ast
+
+        from centauro_gait.planning.params import Params
+
+        key, val = name.split(":", 1)[1].split("=", 1)
+        p = Params(**{key: ast.literal_eval(val)})
+        return [run(kick, s, duration=duration, params=p) for s in range(seeds)]
     if name.startswith("wz:"):
         wz = float(name.split(":", 1)[1])
         return [run(kick, s, duration=duration, wz=wz) for s in range(seeds)]
