@@ -495,3 +495,11 @@ def test_joints_csv_only_on_request(tmp_path, capsys):
     assert (out / CSV_NAME).is_file() and CSV_NAME in _run(out)["files"]
     header = (out / CSV_NAME).read_text().splitlines()[0].split(",")
     assert header[:2] == ["t", "base_x"]
+
+
+def test_a_bad_scenario_creates_no_out_directory(tmp_path, capsys):
+    """The scenario is read before ``--out`` is created: a mistake leaves nothing behind."""
+    out = tmp_path / "new" / "run"
+    assert _walk(tmp_path / "missing.toml", out) == 2
+    assert "missing.toml" in _err_line(capsys)
+    assert not (tmp_path / "new").exists()

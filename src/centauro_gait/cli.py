@@ -39,13 +39,24 @@ EXIT_CODES = """exit status:
   130  interrupted (SIGINT)"""
 
 
-def _check_out(value: str) -> Path:
-    """The ``--out`` directory, created; ParameterError unless it is a writable directory."""
+def _check_out(value: str, create: bool = True) -> Path:
+    """The ``--out`` directory, created (``create``); ParameterError unless it is (or can be)
+    a writable directory."""
     if not value.strip():
         raise ParameterError("--out must name a directory, got an empty string")
     out = Path(value)
     if out.exists() and not out.is_dir():
         raise ParameterError(f"--out {out}: is a file, not a directory")
+    if not create:  # the checks of the creation, without creating anything yet
+        base = out
+        while not base.exists() and base != base.parent:
+            base = base.parent
+        if base != out and not base.is_dir():
+            raise ParameterError(f"--out {out}: cannot create the directory: Not a directory")
+        if not os.access(base, os.W_OK | os.X_OK):
+            what = "the directory is not writable" if base == out else "cannot create the directory"
+            raise ParameterError(f"--out {out}: {what}")
+        return out
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -75,17 +86,18 @@ def _set_aside(out: Path, stage: str) -> None:
 
 
 def _walk(args: argparse.Namespace) -> int:
+    from .planning.solve.backends import resolve_solver
     from .runs.manifest import WALK_FILES, add_files, read_manifest, run_lock
+    from .scenario import load_scenario
 
-    out = _check_out(args.out)  # before any work
+    _check_out(args.out, create=False)  # before any work; nothing created for a bad input
+    resolve_solver(args.solver)
+    scenario = load_scenario(args.scenario)
+    out = _check_out(args.out)
     with run_lock(out):
-        from .planning.solve.backends import resolve_solver
-        from .scenario import load_scenario
         from .walk.output import write_walk
         from .walk.runner import run_scenario
 
-        resolve_solver(args.solver)
-        scenario = load_scenario(args.scenario)
         if args.physics:
             return _walk_physics(args, out, scenario)
         fast = False if args.naive else None
