@@ -14,7 +14,10 @@ that over one stride of a steady crawl:
 * :func:`best_sequence`: of the six cyclic orders of four legs (:data:`CANDIDATES`), the one whose
   smallest margin over the stride is largest, evaluated at the stride length the envelope allows in
   that direction for the lateral-sequence crawl (:func:`centauro_gait.planning.gait.leg_sequence`),
-  the longest stride the gait walks there (margins shrink as the stride grows).
+  the longest stride the gait walks there (margins shrink as the stride grows). Its smallest
+  margins come from the first and last instant of each phase of fixed standing feet (the margin
+  is concave along the CoM's straight path: :func:`_phase_end_minima`), every instant where that
+  argument does not apply; a new direction costs ~0.45 ms of CPU instead of ~4.3 ms (issue 20).
 
 The gait (:mod:`.gait`) swings legs in the order of :func:`gait_sequence`, which is
 :func:`best_sequence` for the walking direction; the swing that follows is the one after the last
@@ -91,32 +94,64 @@ def stride_footholds(
     return t, t[:, None] * v[None, :], feet
 
 
-def polygon_distances(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
-    """:func:`polygon_distance` of points (S, 2) to convex polygons (S, k, 2), as arrays."""
+def _ccw(vertices: np.ndarray) -> np.ndarray:
+    """Polygons (S, k, 2) with their vertices sorted by angle about their centroid."""
     c = vertices.mean(axis=1)
     ang = np.arctan2(vertices[..., 1] - c[:, None, 1], vertices[..., 0] - c[:, None, 0])
-    a = np.take_along_axis(vertices, np.argsort(ang, axis=1)[..., None], axis=1)
+    return np.take_along_axis(vertices, np.argsort(ang, axis=1)[..., None], axis=1)
+
+
+def polygon_distances(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
+    """:func:`polygon_distance` of points (S, 2) to convex polygons (S, k, 2), as arrays."""
+    return _sorted_distances(points, _ccw(vertices))[0]
+
+
+def _sorted_distances(points: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, bool]:
+    """(:func:`polygon_distances` of the polygons ``a`` in :func:`_ccw` order, whether every
+    one of them is strictly convex: turns left at every vertex)."""
     b = np.roll(a, -1, axis=1)
     ab, ap = b - a, points[:, None, :] - a
     r = np.clip(np.einsum("sij,sij->si", ap, ab) / np.einsum("sij,sij->si", ab, ab), 0.0, 1.0)
     dist = np.min(np.linalg.norm(ap - r[..., None] * ab, axis=2), axis=1)
     inside = np.all(ab[..., 0] * ap[..., 1] - ab[..., 1] * ap[..., 0] >= 0.0, axis=1)
-    return np.where(inside, dist, -dist)
+    nxt = np.roll(ab, -1, axis=1)
+    convex = bool(np.all(ab[..., 0] * nxt[..., 1] - ab[..., 1] * nxt[..., 0] > 0.0))
+    return np.where(inside, dist, -dist), convex
 
 
 def static_margins(
     params: Params, sequence, stride: np.ndarray, T: float | None = None, turn: float = 0.0
 ):
     """(SAMPLES,) static stability margin (m) of the CoM over one stride (module docstring)."""
-    _, com, feet = stride_footholds(params, sequence, stride, T, turn)
-    out = np.empty(len(com))
+    return candidate_margins(params, (tuple(sequence),), stride, T, turn)[0]
+
+
+#: For a swinging leg j (or -1: none), the standing legs in ascending order.
+_STANDING = {j: tuple(i for i in range(4) if i != j) for j in range(-1, 4)}
+
+
+def candidate_margins(
+    params: Params, sequences, stride: np.ndarray, T: float | None = None, turn: float = 0.0
+) -> np.ndarray:
+    """(len(sequences), SAMPLES) :func:`static_margins` of several swing orders in one batch.
+
+    The same arithmetic as one order at a time (the feet of :func:`stride_footholds`, the
+    polygons of the standing feet in ascending leg order, :func:`polygon_distances`), so each
+    row equals that order's margins exactly; batched because :func:`best_sequence` meets a new
+    walking direction inside an MPC step (issue 20)."""
+    rows = [stride_footholds(params, seq, stride, T, turn) for seq in sequences]
+    com = np.concatenate([r[1] for r in rows])  # (n S, 2)
+    feet = np.concatenate([r[2] for r in rows])  # (n S, 4, 2)
     swinging = np.isnan(feet[:, :, 0])
-    for j in range(-1, 4):  # -1: all four feet stand; j: leg j swings
-        sel = ~swinging.any(axis=1) if j < 0 else swinging[:, j]
-        if sel.any():
-            legs = [i for i in range(4) if i != j]
-            out[sel] = polygon_distances(com[sel], feet[sel][:, legs])
-    return out
+    out = np.empty(len(com))
+    four = ~swinging.any(axis=1)
+    if four.any():
+        out[four] = polygon_distances(com[four], feet[four])
+    three = ~four
+    if three.any():
+        verts = np.take_along_axis(feet[three], _standing(swinging[three])[:, :, None], axis=1)
+        out[three] = polygon_distances(com[three], verts)
+    return out.reshape(len(sequences), -1)
 
 
 def min_margin(
@@ -124,6 +159,80 @@ def min_margin(
 ) -> float:
     """Smallest static stability margin (m) over one stride."""
     return float(static_margins(params, sequence, stride, T, turn).min())
+
+
+def _phase_end_minima(
+    params: Params, sequences, stride: np.ndarray, T: float | None = None, turn: float = 0.0
+) -> np.ndarray | None:
+    """(len(sequences),) smallest margins of :func:`candidate_margins`, evaluated only at the
+    first and last sample of every phase (a run of samples with the same standing footholds).
+
+    Within a phase the support polygon is fixed and the CoM moves on a line; the signed
+    distance to a convex set (> 0 inside) is concave, so its smallest value over the phase's
+    samples is at one of the two ends. A phase ends where a sample time crosses a lift-off or
+    a touchdown (``searchsorted`` makes the comparisons ``t >= x`` of :func:`stride_footholds`);
+    the samples evaluated are computed with the arithmetic of :func:`stride_footholds` and
+    :func:`polygon_distances`, so the result equals the minimum over all samples up to the
+    rounding of the samples skipped (~1e-16 m, where the margin is flat along the path).
+    ``None`` where the argument does not hold (a polygon not strictly convex, two legs swinging
+    at once): the caller then evaluates every sample."""
+    T = params.T if T is None else T
+    slot = T / 4.0
+    swing = slot - (params.slot_time - params.swing_time)
+    v = np.asarray(stride, dtype=float) / T
+    beta = 1.0 - swing / T
+    t = (np.arange(SAMPLES) + 0.5) * T / SAMPLES
+    pos = np.array([[list(seq).index(j) for j in range(4)] for seq in sequences])  # (n, 4)
+    td = (pos + 1) * slot
+    lift = pos * slot + (slot - swing)
+    first = np.searchsorted(t, np.concatenate([td, lift], axis=1))  # first sample past each
+    k = np.concatenate([first, first - 1, np.zeros_like(first[:, :1])], axis=1)
+    k = np.clip(k, 0, SAMPLES - 1)  # (n, e): the phase ends, with repeats
+    tk = t[k][:, :, None]
+    tdk, liftk = td[:, None, :], lift[:, None, :]
+    last_td = np.where(tk >= tdk, tdk, tdk - T)  # (n, e, 4)
+    swinging = (tk >= liftk) & (tk < tdk)
+    nsw = swinging.sum(axis=2)
+    if np.any(nsw > 1):
+        return None
+    mid = last_td + 0.5 * beta * T
+    psi = turn * mid / T
+    c, sn = np.cos(psi), np.sin(psi)
+    pj = params.nominal_offsets
+    offset = np.stack([c * pj[:, 0] - sn * pj[:, 1], sn * pj[:, 0] + c * pj[:, 1]], axis=3)
+    feet = offset + mid[..., None] * v  # (n, e, 4, 2)
+    com = tk * v  # (n, e, 2)
+    out = np.empty(nsw.shape)
+    four = nsw == 0
+    for rows in (four, ~four):
+        if rows.any():
+            verts = feet[rows]
+            if rows is not four:
+                verts = np.take_along_axis(verts, _standing(swinging[rows])[:, :, None], axis=1)
+            out[rows], convex = _sorted_distances(com[rows], _ccw(verts))
+            if not convex:
+                return None
+    return out.min(axis=1)
+
+
+def _standing(swinging: np.ndarray) -> np.ndarray:
+    """(m, 3) standing legs, ascending, of rows (m, 4) with exactly one swinging leg."""
+    return np.array([_STANDING[j] for j in range(4)], dtype=int)[np.argmax(swinging, axis=1)]
+
+
+def candidate_min_margins(
+    params: Params, sequences, stride: np.ndarray, T: float | None = None, turn: float = 0.0
+) -> np.ndarray:
+    """(len(sequences),) smallest margin (m) over one stride of each order, rounded to 1e-9 m
+    as :func:`best_sequence` compares them: from the phase ends (:func:`_phase_end_minima`),
+    or from every sample where that does not apply or a value lies within 1e-12 m of a
+    rounding boundary (so the rounded values are those of every sample)."""
+    m = _phase_end_minima(params, sequences, stride, T, turn)
+    if m is not None:
+        x = m * 1e9
+        if np.all(np.abs(x - np.floor(x) - 0.5) > 1e-3):
+            return np.round(m, 9)
+    return np.round(candidate_margins(params, sequences, stride, T, turn).min(axis=1), 9)
 
 
 def best_sequence(params: Params, direction) -> tuple[int, int, int, int]:
@@ -136,8 +245,7 @@ def best_sequence(params: Params, direction) -> tuple[int, int, int, int]:
     u = _unit(direction)
     lateral = leg_sequence(u, params.nominal_offsets)
     stride = stride_bound(params, lateral, u) * u
-    margins = [min_margin(params, c, stride) for c in CANDIDATES]
-    best = CANDIDATES[int(np.argmax(np.round(np.asarray(margins), 9)))]
+    best = CANDIDATES[int(np.argmax(candidate_min_margins(params, CANDIDATES, stride)))]
     i = best.index(lateral[0])
     return tuple(best[i:] + best[:i])  # type: ignore[return-value]
 
@@ -150,8 +258,8 @@ def _cached_sequence(params: Params, ux: float, uy: float) -> tuple[int, int, in
 def best_turning_sequence(params: Params, wz: float) -> tuple[int, int, int, int]:
     """The candidate order with the largest minimum margin turning in place at the yaw rate
     ``wz`` (rad/s, sign only matters for the order; evaluated at the turn wz T of one stride)."""
-    margins = [min_margin(params, c, np.zeros(2), turn=wz * params.T) for c in CANDIDATES]
-    return CANDIDATES[int(np.argmax(np.round(np.asarray(margins), 9)))]
+    margins = candidate_min_margins(params, CANDIDATES, np.zeros(2), turn=wz * params.T)
+    return CANDIDATES[int(np.argmax(margins))]
 
 
 @lru_cache(maxsize=64)
