@@ -130,6 +130,8 @@ class CrawlGait:
         #: nominal foot distance from the CoM (the feet's speed on their circle).
         self.wz = 0.0
         self._radius = float(np.max(np.linalg.norm(params.nominal_offsets, axis=1)))
+        self._short_key: tuple | None = None  # the last (v, wz) of :meth:`_short`, its value
+        self._short_value = 0
 
     # ---------------------------------------------------------------- decisions
     def slot_of(self, t: float) -> int:
@@ -167,6 +169,12 @@ class CrawlGait:
         """Shortening (Δt) of a slot decided with reference ``v`` and the yaw rate ``wz``: the
         larger of the speed's (:func:`.envelope.shortening_for`) and the turn's
         (:func:`.envelope.turn_shortening`); 0 at rest."""
+        key = (np.asarray(v, dtype=float).tobytes(), self.wz)  # memoised: a pure function
+        if key != self._short_key:  # of (v, wz) met several times per step (issue 20)
+            self._short_key, self._short_value = key, self._shortening(v)
+        return self._short_value
+
+    def _shortening(self, v: np.ndarray) -> int:
         from .envelope import shortening_for, turn_shortening
 
         if not self._walking(v):

@@ -322,4 +322,4 @@ def _to_frame(a: np.ndarray, psi: float) -> np.ndarray:
 
 
 def _with_yaw(plan: Plan, heading: HeadingPlan) -> Plan:
-    return replace(plan, yaw=heading.psi.copy())
+    return plan.with_yaw(heading.psi)

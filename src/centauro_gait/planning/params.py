@@ -220,6 +220,19 @@ class Params:
                 object.__setattr__(self, name, int(value))
         self.validate()
 
+    def __hash__(self) -> int:
+        """The hash of the compared fields, computed once: the envelope's and the gait's
+        memoised functions take the parameters as a key at every MPC step (issue 20). Not
+        pickled (:meth:`__getstate__`): a string's hash differs between processes."""
+        h = self.__dict__.get("_hash")
+        if h is None:
+            h = hash(tuple(getattr(self, f.name) for f in fields(self) if f.compare))
+            object.__setattr__(self, "_hash", h)
+        return h
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {k: v for k, v in self.__dict__.items() if k != "_hash"}
+
     # ------------------------------------------------------------------ derived
     @property
     def omega(self) -> float:

@@ -87,6 +87,15 @@ class Plan:
             yaw=np.asarray(yaw, dtype=float).copy(),
         )
 
+    def with_yaw(self, yaw: np.ndarray) -> Plan:
+        """This plan with the heading plan ``yaw`` (M+1,) (rad, world; copied): what
+        ``dataclasses.replace(self, yaw=...)`` gives (a Plan has no ``__post_init__``), without
+        its per-field cost, as every MPC step adds the heading."""
+        new = object.__new__(type(self))
+        new.__dict__.update(self.__dict__)
+        new.__dict__["yaw"] = np.asarray(yaw, dtype=float).copy()
+        return new
+
     def feet_at(self, k: int) -> np.ndarray:
         """(4, 2) foothold each leg stands on (or last stood on) at knot k."""
         idx = self.phase.foothold[k]
