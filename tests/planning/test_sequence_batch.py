@@ -101,7 +101,8 @@ def test_phase_end_minima_equal_the_minima_over_every_sample(seed):
             if fast is None:
                 fallbacks += scale <= 1.0
             else:
-                np.testing.assert_allclose(fast, ref, rtol=0, atol=1e-12)
+                np.testing.assert_allclose(fast[0], ref, rtol=0, atol=1e-12)
+                assert fast[1] > 0.0
             np.testing.assert_array_equal(got, np.round(ref, 9))
     assert fallbacks == 0  # up to the envelope's stride, the phase ends are the path taken
 
@@ -124,3 +125,42 @@ def test_every_order_is_a_rotation_of_a_candidate():
         seq = stability.best_sequence(p, u)
         assert sorted(seq) == [0, 1, 2, 3]
         assert seq[0] == leg_sequence(np.array(u), p.nominal_offsets)[0]
+
+
+def test_a_direction_met_again_in_other_bits_reuses_only_what_is_proven():
+    """The memo's reuse of a direction within 1e-9 (:func:`stability._reused`) against the old
+    code at that direction: at random directions (reused), and at the boundaries between two
+    orders (found by bisection: the reuse must not carry an order across)."""
+    rng = np.random.default_rng(11)
+    p = _random_params(rng)
+    stability._RECENT.pop(p, None)
+    reused = 0
+    for d in _directions(rng, 25):
+        u = d / np.hypot(*d)
+        seq = stability.gait_sequence(p, u)
+        assert seq == _old_best_sequence(p, u)
+        for k in range(1, 4):
+            w = u + rng.normal(size=2) * 1e-16 * k
+            hit = stability._reused(p, stability._unit(w))
+            reused += hit is not None
+            assert stability.gait_sequence(p, w) == _old_best_sequence(p, w)
+    assert reused > 50
+    # boundaries: bisect the angle between neighbours with different orders
+    ang = np.linspace(0, 2 * np.pi, 73)
+    orders = [_old_best_sequence(p, (np.cos(a), np.sin(a))) for a in ang]
+    found = 0
+    for a0, a1, s0, s1 in zip(ang[:-1], ang[1:], orders[:-1], orders[1:], strict=True):
+        if s0 == s1:
+            continue
+        for _ in range(60):
+            am = 0.5 * (a0 + a1)
+            if _old_best_sequence(p, (np.cos(am), np.sin(am))) == s0:
+                a0 = am
+            else:
+                a1 = am
+        found += 1
+        stability.gait_sequence(p, np.array([np.cos(a0), np.sin(a0)]))  # the memo holds a0's
+        for a in (a0, a1, a1 + 1e-15, a0 - 1e-15):
+            w = np.array([np.cos(a), np.sin(a)])
+            assert stability.gait_sequence(p, w) == _old_best_sequence(p, w)
+    assert found >= 2

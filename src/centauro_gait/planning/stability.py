@@ -106,17 +106,17 @@ def polygon_distances(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
     return _sorted_distances(points, _ccw(vertices))[0]
 
 
-def _sorted_distances(points: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, bool]:
-    """(:func:`polygon_distances` of the polygons ``a`` in :func:`_ccw` order, whether every
-    one of them is strictly convex: turns left at every vertex)."""
+def _sorted_distances(points: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, float]:
+    """(:func:`polygon_distances` of the polygons ``a`` in :func:`_ccw` order, the smallest
+    cross product (m²) of consecutive edges: > 0 iff every one is strictly convex)."""
     b = np.roll(a, -1, axis=1)
     ab, ap = b - a, points[:, None, :] - a
     r = np.clip(np.einsum("sij,sij->si", ap, ab) / np.einsum("sij,sij->si", ab, ab), 0.0, 1.0)
     dist = np.min(np.linalg.norm(ap - r[..., None] * ab, axis=2), axis=1)
     inside = np.all(ab[..., 0] * ap[..., 1] - ab[..., 1] * ap[..., 0] >= 0.0, axis=1)
     nxt = np.roll(ab, -1, axis=1)
-    convex = bool(np.all(ab[..., 0] * nxt[..., 1] - ab[..., 1] * nxt[..., 0] > 0.0))
-    return np.where(inside, dist, -dist), convex
+    turn = float(np.min(ab[..., 0] * nxt[..., 1] - ab[..., 1] * nxt[..., 0]))
+    return np.where(inside, dist, -dist), turn
 
 
 def static_margins(
@@ -163,8 +163,9 @@ def min_margin(
 
 def _phase_end_minima(
     params: Params, sequences, stride: np.ndarray, T: float | None = None, turn: float = 0.0
-) -> np.ndarray | None:
-    """(len(sequences),) smallest margins of :func:`candidate_margins`, evaluated only at the
+) -> tuple[np.ndarray, float] | None:
+    """((len(sequences),) smallest margins of :func:`candidate_margins`, the smallest cross
+    product of consecutive polygon edges met (m², > 0)), the margins evaluated only at the
     first and last sample of every phase (a run of samples with the same standing footholds).
 
     Within a phase the support polygon is fixed and the CoM moves on a line; the signed
@@ -204,15 +205,17 @@ def _phase_end_minima(
     com = tk * v  # (n, e, 2)
     out = np.empty(nsw.shape)
     four = nsw == 0
+    least = math.inf
     for rows in (four, ~four):
         if rows.any():
             verts = feet[rows]
             if rows is not four:
                 verts = np.take_along_axis(verts, _standing(swinging[rows])[:, :, None], axis=1)
-            out[rows], convex = _sorted_distances(com[rows], _ccw(verts))
-            if not convex:
+            out[rows], cross = _sorted_distances(com[rows], _ccw(verts))
+            if not cross > 0.0:
                 return None
-    return out.min(axis=1)
+            least = min(least, cross)
+    return out.min(axis=1), least
 
 
 def _standing(swinging: np.ndarray) -> np.ndarray:
@@ -227,32 +230,91 @@ def candidate_min_margins(
     as :func:`best_sequence` compares them: from the phase ends (:func:`_phase_end_minima`),
     or from every sample where that does not apply or a value lies within 1e-12 m of a
     rounding boundary (so the rounded values are those of every sample)."""
-    m = _phase_end_minima(params, sequences, stride, T, turn)
-    if m is not None:
+    return _min_margins(params, sequences, stride, T, turn)[0]
+
+
+def _min_margins(params, sequences, stride, T=None, turn=0.0) -> tuple[np.ndarray, float, float]:
+    """(:func:`candidate_min_margins`, the smallest distance (m) of an unrounded minimum to a
+    rounding boundary, the smallest polygon turn of :func:`_phase_end_minima`); both 0 where
+    every sample was evaluated."""
+    fast = _phase_end_minima(params, sequences, stride, T, turn)
+    if fast is not None:
+        m, cross = fast
         x = m * 1e9
-        if np.all(np.abs(x - np.floor(x) - 0.5) > 1e-3):
-            return np.round(m, 9)
-    return np.round(candidate_margins(params, sequences, stride, T, turn).min(axis=1), 9)
+        slack = float(np.min(np.abs(x - np.floor(x) - 0.5))) * 1e-9
+        if slack > 1e-12:
+            return np.round(m, 9), slack, cross
+    return np.round(candidate_margins(params, sequences, stride, T, turn).min(axis=1), 9), 0.0, 0.0
 
 
 def best_sequence(params: Params, direction) -> tuple[int, int, int, int]:
     """The candidate order with the largest minimum margin walking along ``direction`` (the
     first of equal ones, 1e-9 m), at the envelope's stride for that direction (module
     docstring). Rotated to start with the lateral-sequence crawl's first leg."""
+    return _best(params, _unit(direction))[0]
+
+
+def _lateral_stride(params: Params, u: np.ndarray) -> tuple[tuple[int, ...], np.ndarray]:
     from .envelope import stride_bound
     from .gait import leg_sequence
 
-    u = _unit(direction)
     lateral = leg_sequence(u, params.nominal_offsets)
-    stride = stride_bound(params, lateral, u) * u
-    best = CANDIDATES[int(np.argmax(candidate_min_margins(params, CANDIDATES, stride)))]
+    return lateral, stride_bound(params, lateral, u) * u
+
+
+def _best(params: Params, u: np.ndarray) -> tuple[tuple[int, int, int, int], tuple]:
+    """(:func:`best_sequence` along the unit ``u``, the record :func:`_reused` checks)."""
+    lateral, stride = _lateral_stride(params, u)
+    margins, slack, cross = _min_margins(params, CANDIDATES, stride)
+    best = CANDIDATES[int(np.argmax(margins))]
     i = best.index(lateral[0])
-    return tuple(best[i:] + best[:i])  # type: ignore[return-value]
+    seq = tuple(best[i:] + best[:i])
+    return seq, (u, lateral, stride, slack, cross, seq)  # type: ignore[return-value]
+
+
+#: Per parameters, the records of the last directions :func:`_cached_sequence` computed.
+_RECENT: dict[Params, list[tuple]] = {}
+
+
+def _reused(params: Params, u: np.ndarray) -> tuple[int, int, int, int] | None:
+    """The order of a recent direction within 1e-9 of ``u`` when it is provably the order of
+    ``u`` too, else ``None``. The callers normalise one direction in different ways (the
+    envelope's, the shortening's and the gait's unit vectors differ in the last bits), so a
+    new direction would be evaluated three times in one MPC step (issue 20).
+
+    The proof: same lateral-sequence crawl, strides s, s' (:func:`_lateral_stride`) with
+    d = |s' - s|. The CoM (v t, t < T) moves by at most d and every foothold (p̄_j + v mid,
+    |mid| < 1.5 T) by 1.5 d; the signed distance to a convex polygon is 1-Lipschitz in the
+    point and moves by at most the vertices' displacement (Hausdorff), so every candidate's
+    minimum moves by ≤ 2.5 d: with every minimum farther than 3 d + 1e-13 m from a rounding
+    boundary, the rounded minima and so the order are the same. The polygons stay strictly
+    convex (edges ≤ 3 m move by ≤ 3 d: their cross products by < 100 d) where the smallest
+    turn exceeds 100 d + 1e-12 m²."""
+    for rec in reversed(_RECENT.get(params, ())):
+        u0, lateral0, stride0, slack, cross, seq = rec
+        if abs(u[0] - u0[0]) > 1e-9 or abs(u[1] - u0[1]) > 1e-9:
+            continue
+        lateral, stride = _lateral_stride(params, u)
+        if lateral != lateral0:
+            continue
+        d = float(np.hypot(*(stride - stride0)))
+        if slack > 3.0 * d + 1e-13 and cross > 100.0 * d + 1e-12:
+            return seq
+    return None
 
 
 @lru_cache(maxsize=512)
 def _cached_sequence(params: Params, ux: float, uy: float) -> tuple[int, int, int, int]:
-    return best_sequence(params, (ux, uy))
+    u = _unit((ux, uy))
+    seq = _reused(params, u)
+    if seq is None:
+        seq, rec = _best(params, u)
+        recent = _RECENT.setdefault(params, [])
+        recent.append(rec)
+        del recent[:-8]
+        if len(_RECENT) > 16:
+            _RECENT.pop(next(iter(_RECENT)))
+    return seq
 
 
 def best_turning_sequence(params: Params, wz: float) -> tuple[int, int, int, int]:
