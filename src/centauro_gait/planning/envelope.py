@@ -77,12 +77,13 @@ def four_stance(params: Params) -> float:
     return params.slot_time - params.swing_time
 
 
+@lru_cache(maxsize=64)
 def shortenings(params: Params) -> tuple[int, ...]:
     """The allowed shortenings k of a slot (in Δt; slot T/4 - kΔt), longest slot first.
 
     ``stride_mode="fixed"``: (0,). ``"speed"``: every k ≥ 0 with 4 (T/4 - kΔt) ≥ T_min, a swing
     T/4 - kΔt - (β - 3/4)T ≥ Δt and at most ``M_P`` touchdowns of a leg in the horizon
-    (``param_rules._check_predicted_footholds`` at the shorter slot).
+    (``param_rules._check_predicted_footholds`` at the shorter slot). Memoised per parameters.
     """
     if params.stride_mode == "fixed":
         return (0,)
