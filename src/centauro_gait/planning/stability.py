@@ -177,10 +177,32 @@ def _phase_end_minima(
     rounding of the samples skipped (~1e-16 m, where the margin is flat along the path).
     ``None`` where the argument does not hold (a polygon not strictly convex, two legs swinging
     at once): the caller then evaluates every sample."""
+    geo = _phase_geometry(params, tuple(map(tuple, sequences)), T, turn)
+    if geo is None:
+        return None
+    T_, tk, mid, offset, groups = geo
+    v = np.asarray(stride, dtype=float) / T_
+    feet = (offset + mid[..., None] * v).reshape(-1, 2)  # (n e 4, 2)
+    com = (tk * v).reshape(-1, 2)  # (n e, 2)
+    out = np.empty(len(com))
+    least = math.inf
+    for rows, verts in groups:
+        out[rows], cross = _sorted_distances(com[rows], _ccw(feet[verts]))
+        if not cross > 0.0:
+            return None
+        least = min(least, cross)
+    return out.reshape(tk.shape[:2]).min(axis=1), least
+
+
+@lru_cache(maxsize=64)
+def _phase_geometry(params: Params, sequences: tuple, T: float | None, turn: float):
+    """What :func:`_phase_end_minima` needs that does not depend on the stride (memoised):
+    (T, sample times (n, e, 1) of the phase ends, mid-stances (n, e, 4), nominal offsets
+    turned to them (n, e, 4, 2), per polygon size (rows, vertex indices into the flattened
+    feet)); ``None`` where two legs swing at once."""
     T = params.T if T is None else T
     slot = T / 4.0
     swing = slot - (params.slot_time - params.swing_time)
-    v = np.asarray(stride, dtype=float) / T
     beta = 1.0 - swing / T
     t = (np.arange(SAMPLES) + 0.5) * T / SAMPLES
     pos = np.array([[list(seq).index(j) for j in range(4)] for seq in sequences])  # (n, 4)
@@ -201,21 +223,17 @@ def _phase_end_minima(
     c, sn = np.cos(psi), np.sin(psi)
     pj = params.nominal_offsets
     offset = np.stack([c * pj[:, 0] - sn * pj[:, 1], sn * pj[:, 0] + c * pj[:, 1]], axis=3)
-    feet = offset + mid[..., None] * v  # (n, e, 4, 2)
-    com = tk * v  # (n, e, 2)
-    out = np.empty(nsw.shape)
-    four = nsw == 0
-    least = math.inf
-    for rows in (four, ~four):
-        if rows.any():
-            verts = feet[rows]
-            if rows is not four:
-                verts = np.take_along_axis(verts, _standing(swinging[rows])[:, :, None], axis=1)
-            out[rows], cross = _sorted_distances(com[rows], _ccw(verts))
-            if not cross > 0.0:
-                return None
-            least = min(least, cross)
-    return out.min(axis=1), least
+    flat = nsw.ravel()
+    groups = []
+    for swung in (0, 1):  # four feet stand, or three (ascending legs)
+        rows = np.flatnonzero(flat == swung)
+        if len(rows):
+            legs = np.arange(4)[None, :] if swung == 0 else _standing(swinging.reshape(-1, 4)[rows])
+            groups.append((rows, 4 * rows[:, None] + legs))
+    out = (T, tk, mid, offset, tuple(groups))
+    for arr in (tk, mid, offset, *(a for g in groups for a in g)):
+        arr.flags.writeable = False
+    return out
 
 
 def _standing(swinging: np.ndarray) -> np.ndarray:
