@@ -16,6 +16,10 @@ the allocator), then
 before the first step; the GC settings of ``bench_mpc_random.IDLE_GC``): the kinds then count
 what is left to the step itself.
 
+``--changes``: only the steps whose command differs from the step before, in the first run of
+the process (where a direction is met for the first time, nothing memoised yet): their thread
+CPU time each and a cProfile of them, sorted by cumulative time (issue 20's tail).
+
 ``--json`` writes the per-kind table (count, share, median, p95, share of the time) and the
 ``uptime`` of the run.
 
@@ -48,7 +52,9 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from bench_mpc_random import prime  # noqa: E402
 
 
-def closed_loop(sc, record: bool = False, prefetch: bool = False, prof=None):
+def closed_loop(sc, record=False, prefetch=False, prof=None, changes=None):
+    """The closed loop of ``sc``; ``changes``: a list that receives (k, CPU ms) of every step
+    whose command differs from the step before, the only steps then profiled."""
     p = sc.make_params()
     A, B = discretize(p.dt)
     mpc = WalkingMPC(p, fast=True)
@@ -60,13 +66,17 @@ def closed_loop(sc, record: bool = False, prefetch: bool = False, prof=None):
         t = k * p.dt
         v = sc.v_ref(t)
         s_miss, p_miss = mpc.strategy.current.misses, mpc.strategy.phases.misses
-        if prof is not None:
+        new = changes is not None and k > 0 and not np.array_equal(v, sc.v_ref(t - p.dt))
+        on = prof is not None and (changes is None or new)
+        if on:
             prof.enable()
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         plan = mpc.step(x, v)
-        dt = time.perf_counter() - t0
-        if prof is not None:
+        dt, cpu = time.perf_counter() - t0, time.thread_time() - c0
+        if on:
             prof.disable()
+        if new:
+            changes.append((k, cpu * 1e3))
         if record:
             kind = (
                 "structure new"
@@ -89,10 +99,18 @@ def main() -> None:
     ap.add_argument("--top", type=int, default=25)
     ap.add_argument("--json", help="write the per-kind table to this file")
     ap.add_argument("--prefetch", action="store_true", help="prefetch after every step")
+    ap.add_argument("--changes", action="store_true", help="command-change steps, cold")
     args = ap.parse_args()
     load = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
     sc = load_scenario(args.scenario)
     pre = args.prefetch
+    if args.changes:
+        prof, steps = cProfile.Profile(), []
+        closed_loop(sc, prefetch=pre, prof=prof, changes=steps)
+        print(f"{args.scenario}, first run ({load}): command-change steps (k, CPU ms):")
+        print("  " + ", ".join(f"{k}: {ms:.3f}" for k, ms in steps))
+        pstats.Stats(prof).sort_stats("cumulative").print_stats(args.top)
+        return
     closed_loop(sc, prefetch=pre)
     closed_loop(sc, prefetch=pre)
     rows = closed_loop(sc, record=True, prefetch=pre)
