@@ -17,7 +17,7 @@ that over one stride of a steady crawl:
   the longest stride the gait walks there (margins shrink as the stride grows). Its smallest
   margins come from the first and last instant of each phase of fixed standing feet (the margin
   is concave along the CoM's straight path: :func:`_phase_end_minima`), every instant where that
-  argument does not apply; a new direction costs ~0.45 ms of CPU instead of ~4.3 ms (issue 20).
+  argument does not apply; a new direction costs ~0.27 ms of CPU instead of ~4 ms (issue 20).
 
 The gait (:mod:`.gait`) swings legs in the order of :func:`gait_sequence`, which is
 :func:`best_sequence` for the walking direction; the swing that follows is the one after the last
