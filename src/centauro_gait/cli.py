@@ -40,29 +40,24 @@ EXIT_CODES = """exit status:
 
 
 def _check_out(value: str, create: bool = True) -> Path:
-    """The ``--out`` directory, created (``create``); ParameterError unless it is (or can be)
-    a writable directory."""
+    """The ``--out`` directory (created with ``create``); ParameterError unless it is, or its
+    nearest existing parent is, a writable directory (checked before anything is created)."""
     if not value.strip():
         raise ParameterError("--out must name a directory, got an empty string")
     out = Path(value)
-    if out.exists() and not out.is_dir():
-        raise ParameterError(f"--out {out}: is a file, not a directory")
-    if not create:  # the checks of the creation, without creating anything yet
-        base = out
-        while not base.exists() and base != base.parent:
-            base = base.parent
-        if base != out and not base.is_dir():
-            raise ParameterError(f"--out {out}: cannot create the directory: Not a directory")
-        if not os.access(base, os.W_OK | os.X_OK):
-            what = "the directory is not writable" if base == out else "cannot create the directory"
-            raise ParameterError(f"--out {out}: {what}")
-        return out
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ParameterError(f"--out {out}: cannot create the directory: {exc.strerror}") from None
-    if not os.access(out, os.W_OK | os.X_OK):
-        raise ParameterError(f"--out {out}: the directory is not writable")
+    base = next(p for p in (out, *out.parents) if p.exists())
+    if not base.is_dir():
+        what = "is a file, not a directory" if base == out else "cannot create the directory"
+        raise ParameterError(f"--out {out}: {what}" + ("" if base == out else ": Not a directory"))
+    if not os.access(base, os.W_OK | os.X_OK):
+        what = "the directory is not writable" if base == out else "cannot create the directory"
+        raise ParameterError(f"--out {out}: {what}")
+    if create:
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            msg = f"--out {out}: cannot create the directory: {exc.strerror}"
+            raise ParameterError(msg) from None
     return out
 
 

@@ -195,11 +195,14 @@ def _table_array(data: dict[str, Any], key: str, what: str) -> list[Any]:
     return value
 
 
-def _table(value: Any, where: str, keys: tuple[str, ...], what: str) -> dict[str, Any]:
-    """``value`` as a table with exactly the keys ``keys``, else ScenarioError naming ``where``."""
+def _table(
+    value: Any, where: str, keys: tuple[str, ...], what: str, optional: tuple[str, ...] = ()
+) -> dict[str, Any]:
+    """``value`` as a table with the keys ``keys`` and some of ``optional``, else ScenarioError
+    naming ``where``."""
     if not isinstance(value, dict):
         raise ScenarioError(f"{where} must be a table with {what}, got {value!r}")
-    _check_keys(value, set(keys), where)
+    _check_keys(value, {*keys, *optional}, where)
     for key in keys:
         if key not in value:
             raise ScenarioError(f"{where} needs '{key}' ({what})")
@@ -256,12 +259,7 @@ def _waypoints(data: dict[str, Any]) -> tuple[Waypoint, ...]:
     out = []
     for i, w in enumerate(_table_array(data, "waypoint", what)):
         where = f"waypoint[{i}]"
-        if not isinstance(w, dict):
-            raise ScenarioError(f"{where} must be a table with {what}, got {w!r}")
-        _check_keys(w, {"x", "y", "yaw"}, where)
-        for key in ("x", "y"):
-            if key not in w:
-                raise ScenarioError(f"{where} needs '{key}' ({what})")
+        w = _table(w, where, ("x", "y"), what, optional=("yaw",))
         yaw = None if w.get("yaw") is None else _number(w["yaw"], f"{where}.yaw")
         out.append(Waypoint(_number(w["x"], f"{where}.x"), _number(w["y"], f"{where}.y"), yaw))
     return tuple(out)
@@ -287,13 +285,10 @@ def _pushes(data: dict[str, Any], duration: float) -> tuple[Push, ...]:
     pushes = []
     for i, p in enumerate(_table_array(data, "push", what)):
         where = f"push[{i}]"
-        if isinstance(p, dict):
-            _check_keys(p, {"start", "duration", "force", "known"}, where)
-            p = dict(p)
-        known = p.pop("known", False) if isinstance(p, dict) else False
+        p = _table(p, where, ("start", "duration", "force"), what, optional=("known",))
+        known = p.get("known", False)
         if not isinstance(known, bool):
             raise ScenarioError(f"{where}.known must be true or false, got {known!r}")
-        p = _table(p, where, ("start", "duration", "force"), what)
         pushes.append(
             Push(
                 _number(p["start"], f"{where}.start", 0.0),

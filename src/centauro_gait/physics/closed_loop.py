@@ -64,8 +64,10 @@ velocity), ``joints.npz`` (the IK's 1 kHz output), ``sim.npz`` and
 ``sim_summary.json`` (with the timing of the loop, ``closed_loop``).
 """
 
-# Over the ~450-line guide (~480 lines): one loop class whose measure / MPC / IK / control steps
-# share the loop's state (buffers, observers, records); split, they would pass it all around.
+# Over the ~450-line guide (~515 lines): one loop class whose measure (sensing, estimation,
+# measured feedback) / MPC / IK / control steps share the loop's state (sensor buffers, the
+# observers, the estimator, the records); split, they would pass it all around. The estimator
+# itself (physics/estimator.py) and the observers (physics/observers.py) are their own modules.
 
 from __future__ import annotations
 

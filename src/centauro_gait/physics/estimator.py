@@ -120,7 +120,10 @@ class LegOdometry:
         stance = _stance(stance, "stance")
         quat = np.asarray(quat, dtype=float)
         q = np.concatenate([self.base, quat / np.linalg.norm(quat), q_joints])
-        pin.framesForwardKinematics(robot.model, data, q)
+        # one kinematics pass at the last base position: the contact points relative to the
+        # base and the contact Jacobians (world-aligned) do not depend on the base position
+        pin.computeJointJacobians(robot.model, data, q)
+        pin.updateFramePlacements(robot.model, data)
         R = _rotation(pin, quat)
         frames = robot.contact_frames
         self.since = np.where(stance, self.since + 1, -1)
@@ -133,15 +136,14 @@ class LegOdometry:
         used = self.since >= self.settle
         if not used.any():
             used = stance
+        v = np.concatenate([np.zeros(3), np.asarray(gyro, float), v_joints])
         if used.any():  # base position from the anchors (module docstring)
             legs = np.flatnonzero(used & np.isfinite(self.anchors[:, 0]))
             if len(legs):
                 r = np.array([data.oMf[frames[j]].translation - q[:3] for j in legs])
                 self.base = np.mean(self.anchors[legs] - r, axis=0)
                 q[:3] = self.base
-            pin.computeJointJacobians(robot.model, data, q)
             world = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-            v = np.concatenate([np.zeros(3), np.asarray(gyro, float), v_joints])
             ub = [
                 -R.T @ (pin.getFrameJacobian(robot.model, data, frames[j], world)[:3, 3:] @ v[3:])
                 for j in np.flatnonzero(used)
@@ -154,8 +156,6 @@ class LegOdometry:
                 pred = self.v_world + dt * np.asarray(acc, float)
                 self.v_world = pred + min(1.0, dt / self.tau_vel) * (legs_w - pred)
                 v[:3] = R.T @ self.v_world
-        else:
-            v = np.concatenate([np.zeros(3), np.asarray(gyro, float), v_joints])
         c = np.array(pin.centerOfMass(robot.model, data, q, v))
         return q, v, c, np.array(data.vcom[0])
 

@@ -9,13 +9,11 @@ Only the solve inside :meth:`RecedingPlanner.step` differs between planners.
 
 from __future__ import annotations
 
-import math
 import time
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from ..exceptions import ParameterError
 from .envelope import clip_to_envelope, max_speed
 from .gait import CrawlGait
 from .params import Params
@@ -24,27 +22,13 @@ from .realtime import (
     ContactEvent,
     Measurement,
     check_measurement,
+    check_vector,
     follow_contacts,
     restamp,
     touchdown_index,
 )
 
 _EPS = 1e-9
-
-
-def check_vector(value, shape: tuple[int, ...], name: str) -> np.ndarray:
-    """``value`` as a finite float array of ``shape``, else ParameterError naming it."""
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ParameterError(
-            f"{name} must be a float array of shape {shape}, got {value!r}"
-        ) from None
-    if arr.shape != shape:
-        raise ParameterError(f"{name} must have shape {shape}, got {arr.shape}")
-    if not math.isfinite(float(arr.sum())) and not np.all(np.isfinite(arr)):
-        raise ParameterError(f"{name} must be finite (no NaN or inf), got {arr.tolist()}")
-    return arr
 
 
 def clip_velocity(v_ref: np.ndarray, params: Params) -> np.ndarray:

@@ -101,6 +101,21 @@ class Measurement:
         return self.t is not None or self.contacts is not None or self.footholds is not None
 
 
+def check_vector(value, shape: tuple[int, ...], name: str) -> np.ndarray:
+    """``value`` as a finite float array of ``shape``, else ParameterError naming it."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(
+            f"{name} must be a float array of shape {shape}, got {value!r}"
+        ) from None
+    if arr.shape != shape:
+        raise ParameterError(f"{name} must have shape {shape}, got {arr.shape}")
+    if not math.isfinite(float(arr.sum())) and not np.all(np.isfinite(arr)):
+        raise ParameterError(f"{name} must be finite (no NaN or inf), got {arr.tolist()}")
+    return arr
+
+
 def check_measurement(t, contacts, footholds, dt: float, t_last: float | None) -> Measurement:
     """The measured inputs of ``step``, checked (one ParameterError naming the argument)."""
     n = None
@@ -116,7 +131,7 @@ def check_measurement(t, contacts, footholds, dt: float, t_last: float | None) -
             raise ParameterError(
                 f"t must not go backwards: got t={t!r} s, the last call had t={t_last!r} s"
             )
-        n = int(math.ceil(t / dt - KNOT_TOL))
+        n = knot_after(t, dt)
     if contacts is not None:
         arr = np.asarray(contacts)
         if arr.shape != (4,):
@@ -129,18 +144,8 @@ def check_measurement(t, contacts, footholds, dt: float, t_last: float | None) -
                     f"contacts must be bool (or 0/1), got dtype {arr.dtype}: {arr.tolist()}"
                 )
         contacts = arr.astype(bool)
-    if footholds is not None:
-        try:
-            arr = np.asarray(footholds, dtype=float)
-        except (TypeError, ValueError):
-            raise ParameterError(
-                f"footholds must be a (4, 2) float array (m), got {footholds!r}"
-            ) from None
-        if arr.shape != (4, 2):
-            raise ParameterError(f"footholds must have shape (4, 2) (m, world), got {arr.shape}")
-        if not np.isfinite(arr).all():
-            raise ParameterError(f"footholds must be finite (no NaN or inf), got {arr.tolist()}")
-        footholds = arr.copy()
+    if footholds is not None:  # (4, 2) m, world
+        footholds = check_vector(footholds, (4, 2), "footholds").copy()
     return Measurement(n, t, contacts, footholds)
 
 

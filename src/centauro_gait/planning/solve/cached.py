@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
 
 import daqp
 import numpy as np
@@ -44,6 +43,7 @@ from ..qp.problem import QP
 from ..qp.support import box_bounds, support_geometry
 from .backends import VIOLATION_TOL
 from .inspection import assemble_qp, violations
+from .prepared import CachedResult, Prepared
 from .reduction import left_mul_t
 from .structure import Structure, StructureCache
 from .turning import turn_footspan, turn_map, turn_times, turned_residuals
@@ -58,54 +58,6 @@ LANDED_TOL = 1e-9
 DAQP_SETTINGS = {"primal_tol": 1e-9, "dual_tol": 1e-12, "iter_limit": 2000}
 #: Gradient maps memoised per structure (phase-cache templates sharing it; 2 in a steady walk).
 TEMPLATES_PER_STRUCTURE = 8
-
-
-@dataclass
-class CachedResult:
-    """Outcome of one cached iteration (times in s)."""
-
-    x: np.ndarray
-    status: str
-    iterations: int
-    setup_time: float
-    solve_time: float
-    objective: float
-    cache_hit: bool
-    warm: bool
-
-
-@dataclass
-class Prepared:
-    """Everything an iteration hands DAQP but the state ``x0``: made by
-    :meth:`CachedQPSolver.solve` itself, or ahead of it in idle time by
-    :meth:`CachedQPSolver.prefetch` (then used only if every input is the same: the phase
-    object, template, structure key, feet, reference, heading plan, and the warm-start state
-    it was made from).
-
-    Attributes:
-        st, hit: the structure and whether it was cached; m: rows handed to DAQP.
-        sw, zv, q: the reduced gradient without the b part, the data vector [v_ref; feet; 1]
-            and the turned residuals (None: straight) of :meth:`CachedQPSolver._gradient`.
-        Mz, Mb, lo, hi, buf: the rows, their bounds and the buffer set holding them.
-        sense: DAQP's initial working set (None: cold); dist: distances between the feet.
-        inputs: what the data were made from (:meth:`CachedQPSolver._inputs`).
-    """
-
-    st: Structure
-    hit: bool
-    m: int
-    sw: np.ndarray
-    zv: np.ndarray
-    q: np.ndarray | None
-    Mz: np.ndarray
-    Mb: np.ndarray
-    lo: np.ndarray
-    hi: np.ndarray
-    buf: int
-    sense: np.ndarray | None
-    dist: np.ndarray
-    geom: tuple
-    inputs: tuple
 
 
 class CachedQPSolver:

@@ -1,0 +1,59 @@
+"""The data of one iteration of the cached solver (:mod:`.cached`): what an iteration hands
+DAQP but the state (:class:`Prepared`, made in the step or ahead of it by ``prefetch``) and
+what it returns (:class:`CachedResult`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .structure import Structure
+
+
+@dataclass
+class CachedResult:
+    """Outcome of one cached iteration (times in s)."""
+
+    x: np.ndarray
+    status: str
+    iterations: int
+    setup_time: float
+    solve_time: float
+    objective: float
+    cache_hit: bool
+    warm: bool
+
+
+@dataclass
+class Prepared:
+    """Everything an iteration hands DAQP but the state ``x0``: made by
+    :meth:`.cached.CachedQPSolver.solve` itself, or ahead of it in idle time by
+    :meth:`.cached.CachedQPSolver.prefetch` (then used only if every input is the same: the phase
+    object, template, structure key, feet, reference, heading plan, and the warm-start state
+    it was made from).
+
+    Attributes:
+        st, hit: the structure and whether it was cached; m: rows handed to DAQP.
+        sw, zv, q: the reduced gradient without the b part, the data vector [v_ref; feet; 1]
+            and the turned residuals (None: straight) of :meth:`.cached.CachedQPSolver._gradient`.
+        Mz, Mb, lo, hi, buf: the rows, their bounds and the buffer set holding them.
+        sense: DAQP's initial working set (None: cold); dist: distances between the feet.
+        inputs: what the data were made from (:meth:`.cached.CachedQPSolver._inputs`).
+    """
+
+    st: Structure
+    hit: bool
+    m: int
+    sw: np.ndarray
+    zv: np.ndarray
+    q: np.ndarray | None
+    Mz: np.ndarray
+    Mb: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    buf: int
+    sense: np.ndarray | None
+    dist: np.ndarray
+    geom: tuple
+    inputs: tuple
