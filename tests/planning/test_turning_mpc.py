@@ -207,3 +207,22 @@ def test_prefetch_while_turning_keeps_the_plan(walk_name, params):
         x = pa.state[1]
     assert turning > 100
     assert same > 0.9 * len(cmds) if follower is None else same < 0.5 * len(cmds)
+
+
+def test_stop_after_a_turn_in_place():
+    """Walk forward, stop, walk sideways, stop, turn in place, stop: while the heading rate
+    runs down after the last stop the robot stands, a turning step without footspan rows
+    (``turn_footspan`` with no pairs raised a reshape error there before, step 261); the
+    fast path gives the reference plan (1e-6 m) through it."""
+    p = Params()
+    ref = WalkingMPC(p, fast=False, solver_settings=TIGHT)
+    fast = WalkingMPC(p, fast=True)
+    x = np.zeros(6)
+    cmds = [(0.1, 0.0, 0.0)] * 60 + [(0.0, 0.0, 0.0)] * 40 + [(0.0, 0.08, 0.0)] * 61
+    cmds += [(0.0, 0.0, 0.0)] * 39 + [(0.0, 0.0, 0.3)] * 50 + [(0.0, 0.0, 0.0)] * 30
+    for k, cmd in enumerate(cmds):
+        pa, pb = ref.step(x, cmd), fast.step(x, cmd)
+        for f in ("com", "zmp", "footholds", "yaw"):
+            dev = np.abs(getattr(pb, f) - getattr(pa, f)).max()
+            assert dev <= 1e-6, f"step {k}: {f} differs by {dev:.1e} from the reference"
+        x = pa.state[1]

@@ -155,7 +155,8 @@ def turn_footspan(st: Structure, angles: np.ndarray, feet: np.ndarray, Mz, Mb, l
     c, s = np.cos(angles[:, pair]), np.sin(angles[:, pair])  # (copy, pair)
     Rt = np.empty((2, P, 2, 2))  # R(δψ)ᵀ per copy and pair
     Rt[..., 0, 0], Rt[..., 0, 1], Rt[..., 1, 0], Rt[..., 1, 1] = c, s, -s, c
-    T = np.matmul(Rt, Z).reshape(2, 2 * P, -1)  # rows in the footspan block's order
+    # rows in the footspan block's order (no -1: P = 0, a turn without footspan rows)
+    T = np.matmul(Rt, Z).reshape(2, 2 * P, Z.shape[-1])
     off = (fs.F @ np.reshape(feet, 8)).reshape(P, 2, 1)
     turned = np.matmul(Rt, off).reshape(2, 2 * P)
     for copy, r in enumerate((rows, slice(st.n_rows, st.n_turn))):
