@@ -61,7 +61,7 @@ def child(scenario: str, duration: float, M: int, path: str) -> None:
     A, B = discretize(p.dt)
     x, rec = np.zeros(6), {"total": [], "cpu": [], "idle": []}
     if path == "prefetch":
-        prime(mpc, sc.v_ref(0.0))
+        prime(mpc, sc.v_ref(0.0), x)
     for k in range(int(round(sc.duration / p.dt))):
         t = k * p.dt
         plan = timed_step(mpc, x, sc.v_ref(t), rec, path == "prefetch")

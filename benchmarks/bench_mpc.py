@@ -176,7 +176,7 @@ def replay(scenario: str, x0s: np.ndarray, vs: np.ndarray, path: str) -> tuple[d
 
     mpc = WalkingMPC(params_of(scenario), fast=path != "naive")
     rec = {f: [] for f in FIELDS + ("setup", "solve")}
-    prime_ms = prime(mpc, vs[0]) if path == "prefetch" else None
+    prime_ms = prime(mpc, vs[0], x0s[0]) if path == "prefetch" else None
     for x, v in zip(x0s, vs, strict=True):
         plan = timed_step(mpc, x, v, rec, path == "prefetch")
         rec["setup"].append(plan.setup_time)

@@ -83,15 +83,17 @@ def timed_step(mpc, x: np.ndarray, v: np.ndarray, rec: dict, prefetch: bool):
 IDLE_GC = "gc.freeze() after construction, gc.collect(1) after each prefetch"
 
 
-def prime(mpc, v: np.ndarray) -> float:
+def prime(mpc, v: np.ndarray, x0: np.ndarray | None) -> float:
     """The idle work before the first step (after constructing the planner): ``prefetch`` for
     the first iteration with its reference ``v`` (its linear part, clipped as ``step`` clips
-    it), then ``gc.collect(); gc.freeze()`` (:data:`IDLE_GC`); wall ms."""
+    it) and its state ``x0`` (the QP solved ahead for the warm start, as
+    ``WalkingMPC.prefetch`` does with the last plan's state; None: not), then
+    ``gc.collect(); gc.freeze()`` (:data:`IDLE_GC`); wall ms."""
     from centauro_gait.planning.planner import clip_velocity
 
     t0 = time.perf_counter()
     v = clip_velocity(np.asarray(v, dtype=float)[:2], mpc.params)
-    mpc.strategy.prefetch(mpc.gait, mpc.t, v, mpc.partition, None, mpc.feet)
+    mpc.strategy.prefetch(mpc.gait, mpc.t, v, mpc.partition, None, mpc.feet, None, x0)
     gc.collect()
     gc.freeze()
     return (time.perf_counter() - t0) * 1e3
@@ -118,7 +120,7 @@ def walk_child(path: str, n: int, seed: int, out_file: str) -> None:
         A, B = discretize(p.dt)
         x, rec = np.zeros(6), {f: [] for f in FIELDS}
         if path == "prefetch":
-            builds["prime_ms"].append(prime(mpc, sc.v_ref(0.0)))
+            builds["prime_ms"].append(prime(mpc, sc.v_ref(0.0), x))
         for k in range(int(round(sc.duration / p.dt))):
             t = k * p.dt
             plan = timed_step(mpc, x, sc.v_ref(t), rec, path == "prefetch")

@@ -58,9 +58,9 @@ def closed_loop(sc, record=False, prefetch=False, prof=None, changes=None):
     p = sc.make_params()
     A, B = discretize(p.dt)
     mpc = WalkingMPC(p, fast=True)
-    if prefetch:
-        prime(mpc, sc.v_ref(0.0))
     x = np.zeros(6)
+    if prefetch:
+        prime(mpc, sc.v_ref(0.0), x)
     rows = []
     for k in range(int(round(sc.duration / p.dt))):
         t = k * p.dt

@@ -211,12 +211,15 @@ class WalkingMPC(RecedingPlanner):
         self.heading = heading.next_state()
         return self._finish(plan)
 
-    def prefetch(self) -> int:
+    def prefetch(self, solve_ahead: bool = True) -> int:
         """Idle-time work after a step (before the next one): build the gait structure, phase,
         heading plan, feet data and the rows and bounds the next step meets if the command
-        stays the same (:meth:`.solve.strategies.CachedStrategy.prefetch`), turning included;
-        plans are unchanged, only the time moves out of the next ``step``. Nothing to do on
-        the reference strategy. Returns what the strategy reports (structures built)."""
+        stays the same (:meth:`.solve.strategies.CachedStrategy.prefetch`), turning included,
+        and (``solve_ahead``) solve that QP at the last plan's state of knot 1 for the next
+        step's warm start (False: the shifted working set of the last solve, for
+        comparisons); plans are unchanged, only the time moves out of the next ``step``.
+        Nothing to do on the reference strategy. Returns what the strategy reports
+        (structures built)."""
         if not isinstance(self.strategy, CachedStrategy) or self.last_plan is None:
             return 0
         if self.strategy.disabled:  # on the reference path after a semidefinite Hessian
@@ -232,11 +235,13 @@ class WalkingMPC(RecedingPlanner):
         for s in plan.phase.swings:
             if t - p.dt - 1e-9 < s.touchdown <= t + 1e-9 and (s.leg, s.slot) not in self._landed:
                 feet[s.leg] = plan.footholds[s.leg, 1]
+        x0 = plan.state[1] if solve_ahead else None  # the next state if the plan is followed
         psi = float(heading.psi[0])
         if psi != 0.0:
             feet = _to_frame(feet, psi)
+            x0 = None if x0 is None else _to_frame(x0, psi)
         turn = heading if heading.turning else None
-        return self.strategy.prefetch(self.gait, t, v, self.partition, None, feet, turn)
+        return self.strategy.prefetch(self.gait, t, v, self.partition, None, feet, turn, x0)
 
     def _command(self, v_ref) -> tuple[np.ndarray, float]:
         """(linear command (2,), yaw rate) of a 2- or 3-vector command."""

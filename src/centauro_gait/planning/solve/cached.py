@@ -139,14 +139,24 @@ class CachedQPSolver:
         return current
 
     def prefetch(
-        self, phase: GaitPhase, key: tuple, template=None, feet=None, v_ref=None, heading=None
+        self,
+        phase: GaitPhase,
+        key: tuple,
+        template=None,
+        feet=None,
+        v_ref=None,
+        heading=None,
+        x0=None,
     ) -> bool:
         """Idle-time work for a coming iteration with ``phase``: its structure and gradient
         maps; with the feet ``feet`` (in the QP's frame) also their support geometry and
         polygons; with the reference ``v_ref`` too, everything :meth:`solve` would set up
         before DAQP (:class:`Prepared`, with the turning heading plan ``heading`` or None),
-        which the next :meth:`solve` uses if its inputs are the same. Changes no solver state a
-        plan depends on (warm start, last solution). True: a structure was built."""
+        which the next :meth:`solve` uses if its inputs are the same; with the predicted state
+        ``x0`` too (the last plan's knot 1), that QP is solved ahead and its working set is
+        the next solve's warm start (:meth:`_predicted_sense`). Changes no solver state a plan
+        depends on (last solution; the warm start only decides where DAQP starts, not the
+        optimum it converges to). True: a structure was built."""
         if feet is None or v_ref is None:
             st, hit = self.structures.get(phase, key, prefetch=True)
             self._template_maps(st, phase, template)
@@ -164,7 +174,33 @@ class CachedQPSolver:
         except ValueError:  # mispredicted feet (e.g. a degenerate polygon): left to the step
             self._ahead = None
             return False
+        if x0 is not None:
+            self._ahead.sense = self._predicted_sense(self._ahead, np.array(x0, dtype=float))
         return not self._ahead.hit
+
+    def _predicted_sense(self, S: Prepared, b: np.ndarray) -> np.ndarray | None:
+        """The working set of the QP of ``S`` at the predicted state ``b``, solved now (idle
+        time) from ``S``'s own warm start: the active rows of its solution as DAQP ``sense``.
+        The step's state differs from ``b`` by the tracking error (a push, a measurement), so
+        this is a warm start like the shifted one, only closer: after a touchdown, where the
+        shifted set is dropped (cold, 80-190 iterations), and when the active set moves. The
+        step's solve converges to the same optimum from any start (a strictly convex QP),
+        retrying cold if the start fails. ``S.sense`` when this solve fails."""
+        wz, dl, du = self._shifted(S, b)
+        sense = np.zeros(len(dl), dtype=np.int32) if S.sense is None else S.sense.copy()
+        _, _, flag, info = self._daqp(S.Mz, dl, du, sense)
+        if flag < 1:
+            return S.sense
+        return _sense_of(info["lam"], dl, du)
+
+    def _shifted(self, S: Prepared, b: np.ndarray) -> tuple:
+        """(w_z, bounds on M_z z) of ``S`` at the state ``b``: C v = M_z (z - w_z) + M_b b."""
+        nz = self.n - 6
+        wz = S.sw[:nz] + S.st.Wb @ b
+        shift = S.Mz @ wz - S.Mb @ b
+        dl = np.maximum(S.lo + shift, -DAQP_INF)
+        du = np.minimum(S.hi + shift, DAQP_INF)
+        return wz, dl, du
 
     def _inputs(self, phase, key, template, feet, v_ref, heading) -> tuple:
         """What a :class:`Prepared` depends on besides the structure cache (which only grows
@@ -258,10 +294,7 @@ class CachedQPSolver:
         knot k + 1 then); ``None`` when there is nothing to start from."""
         if self._lam is None:
             return None
-        lam = self._lam[st.warm_src[: len(lo)]]
-        sense = ((lam > 0) & (hi < DAQP_INF)).astype(np.int32)
-        sense[(lam < 0) & (lo > -DAQP_INF)] = _ACTIVE | _LOWER
-        return sense
+        return _sense_of(self._lam[st.warm_src[: len(lo)]], lo, hi)
 
     def _daqp(self, Mr, dl, du, sense):
         return daqp.solve(self.eye, self.zero_f, Mr, du, dl, sense, **DAQP_SETTINGS)
@@ -325,11 +358,7 @@ class CachedQPSolver:
             S = self._prepare(phase, key, template, feet, v_ref, heading)
         st, m, Mz, Mb, lo, hi = S.st, S.m, S.Mz, S.Mb, S.lo, S.hi
         nz = self.n - 6
-        wz = S.sw[:nz] + st.Wb @ b
-        # C v = Mz (z - w_z) + Mb b: bounds on Mz z
-        shift = Mz @ wz - Mb @ b
-        dl = np.maximum(lo + shift, -DAQP_INF)
-        du = np.minimum(hi + shift, DAQP_INF)
+        wz, dl, du = self._shifted(S, b)
         sense = S.sense
         warm = sense is not None
         if not warm:
@@ -402,6 +431,14 @@ class CachedQPSolver:
 
 
 _PAIR_I, _PAIR_J = np.triu_indices(4, 1)
+
+
+def _sense_of(lam: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """DAQP ``sense`` of the multipliers ``lam`` (> 0: upper bound active, < 0: lower) of rows
+    with bounds ``lo``, ``hi`` (an infinite bound is never active)."""
+    sense = ((lam > 0) & (hi < DAQP_INF)).astype(np.int32)
+    sense[(lam < 0) & (lo > -DAQP_INF)] = _ACTIVE | _LOWER
+    return sense
 
 
 def _distances(feet: np.ndarray) -> np.ndarray:

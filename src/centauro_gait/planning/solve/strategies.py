@@ -249,6 +249,7 @@ class CachedStrategy:
         plan=None,
         feet=None,
         heading=None,
+        x0=None,
     ) -> int:
         """Idle-time work: build what an iteration at ``t`` with reference ``v`` will meet.
 
@@ -263,7 +264,10 @@ class CachedStrategy:
         heading plan of ``t``, the turned terms too), which the step uses if its inputs are
         the same; with ``plan`` (the last plan, straight walks) ``feet`` are the current
         footholds and the legs landing by ``t`` are put on the plan's landing points. ``v``
-        must be clipped as ``step`` clips it. Under ``adaptive_rule="cost"`` both partitions
+        must be clipped as ``step`` clips it. With ``x0`` (the predicted state at ``t`` in the
+        QP's frame, the last plan's knot 1) and ``feet``, each prepared QP is also solved
+        ahead for its working set, the step's warm start
+        (:meth:`.cached.CachedQPSolver.prefetch`). Under ``adaptive_rule="cost"`` both partitions
         are prepared. Plans do not change: every cache is keyed by what it holds, a wrong
         prediction only leaves the work to the step.
 
@@ -286,7 +290,7 @@ class CachedStrategy:
                 solver = self.solvers[part] = CachedQPSolver(p, self.maps, self.cache_size)
             phase, key, template = self._ahead_phase(g, t, v, part)
             try:
-                built += solver.prefetch(phase, key, template, feet, v, heading)
+                built += solver.prefetch(phase, key, template, feet, v, heading, x0)
             except np.linalg.LinAlgError:
                 return built  # semidefinite: the step will find out and switch
         return built
