@@ -77,6 +77,7 @@ def _reference_walk(sc: Scenario):
             return rows, k
         rows.append((x.copy(), plan.jerk[0].copy()))
         x = A @ x + B @ plan.jerk[0] + push_increment(acc, p.dt)
+        mpc.prefetch()  # as run_scenario's loop (its warm start changes the last bits)
     return rows, None
 
 
