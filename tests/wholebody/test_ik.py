@@ -265,16 +265,16 @@ def test_joint_limits_from_urdf(robot, walk_dir):
 
 def test_knee_clearance_kept(robot, walk_dir):
     _, res, J = walk_dir
-    clearance = IKParams().knee_clearance
+    clearances = IKParams().knee_clearances()
     _, _, chains = _fk(robot, J["q"][::5])
     # along the axis separating adjacent legs, every point of the leg chain (hip pitch,
-    # knee, ankle, wheel, contact) of one leg stays at least the clearance from the other
-    for i, j, ax in KNEE_PAIRS:
+    # knee, ankle, wheel, contact) of one leg stays at least the pair's clearance from the other
+    for (i, j, ax), clearance in zip(KNEE_PAIRS, clearances, strict=True):
         sep = chains[:, i, :, ax].min(axis=1) - chains[:, j, :, ax].max(axis=1)
         assert sep.min() >= clearance - 1e-6, (i, j, sep.min())
     knees = chains[:, :, 1]
     d = np.linalg.norm(knees[:, :, None] - knees[:, None], axis=3)
-    assert d[:, ~np.eye(4, dtype=bool)].min() >= clearance - 1e-6
+    assert d[:, ~np.eye(4, dtype=bool)].min() >= clearances.min() - 1e-6
 
 
 def test_knee_constraint_is_what_keeps_the_clearance(robot):
@@ -286,7 +286,8 @@ def test_knee_constraint_is_what_keeps_the_clearance(robot):
     )
     mins = {}
     for clr in (0.0, 0.26):
-        ik = WholeBodyIK(robot, IKParams(knee_clearance=clr, w_knee=100.0, gain_knee=50.0), pull)
+        prm = IKParams(knee_clearance=clr, knee_clearance_front=clr, w_knee=100.0, gain_knee=50.0)
+        ik = WholeBodyIK(robot, prm, pull)
         q, mn = q0.copy(), np.inf
         for _ in range(800):
             q, _, info = ik.step(q, target)
@@ -381,6 +382,8 @@ def test_hierarchy_keeps_level1_errors_weighted_degrades(prepared):
 def test_parameter_errors():
     with pytest.raises(ParameterError, match="knee_clearance"):
         IKParams(knee_clearance=-0.1)
+    with pytest.raises(ParameterError, match="knee_clearance_front"):
+        IKParams(knee_clearance_front=1.5)
     with pytest.raises(ParameterError, match="gain_com"):
         IKParams(gain_com=2000.0)
     traj = scripted_crawl(duration=1.0)

@@ -1,9 +1,11 @@
 """The IK of turning walks (issue 18): the base follows the planned heading, stance feet stay.
 
-Walks made by the MPC (a turn in place at 0.1 rad/s and a 1 m circle at 0.1 m/s), written
+Walks made by the MPC (turns in place at 0.1 and 0.2 rad/s and a 1 m circle at 0.1 m/s), written
 and transferred by ``run_ik_on_dir``; checked on the written files only: the base yaw from the
 free-flyer quaternion of ``joints.npz`` (scipy) against ``trajectory.npz`` ``yaw`` interpolated
-at the joint times, the contact points from Pinocchio's forward kinematics on ``joints.npz`` q.
+at the joint times, the contact points from Pinocchio's forward kinematics on ``joints.npz`` q,
+the distances between the legs' collision meshes from Pinocchio's geometry model (coal) on the
+same q.
 """
 
 from __future__ import annotations
@@ -28,9 +30,15 @@ from centauro_gait.wholebody.robot import load_robot  # noqa: E402
 YAW_TOL = 0.02
 #: A stance contact point may move by this much (m) over its stance (as for straight walks).
 SLIP_TOL = 1e-3
+#: Smallest distance (m) between the collision meshes of adjacent legs (the 4 cm margin of the
+#: knee clearance, docs/ik.md).
+MESH_GAP = 0.04
 
 WALKS = {
     "turn-in-place": (Segment(0.0, (0.0, 0.0)), Segment(1.0, (0.0, 0.0), 0.1)),
+    # the front knees' clearance binding against the feet turned the whole body here
+    # (40000 rad/s² at 4.8 s with a 0.20 m front clearance)
+    "turn-in-place-0.2": (Segment(0.0, (0.0, 0.0)), Segment(1.0, (0.0, 0.0), 0.2)),
     "circle": (Segment(0.0, (0.0, 0.0)), Segment(1.0, (0.1, 0.0), 0.1)),
 }
 
@@ -127,3 +135,30 @@ def test_joint_accelerations_bounded_while_turning(turned):
     acc = np.abs(np.diff(J["v"][:, 6:], axis=0)) / dt
     print(f"\nmax |q̈| {acc.max():.0f} rad/s² (bound {JOINT_ACC_BOUND:g})")
     assert acc.max() <= JOINT_ACC_BOUND
+
+
+def test_leg_meshes_stay_apart_while_turning(turned):
+    """Every pair of adjacent legs (hip pitch, knee and ankle links, their URDF collision meshes)
+    stays at least MESH_GAP apart on the written q: the knee clearances of the IK are what
+    keeps them so, the meshes are the independent reference."""
+    _, J = turned
+    robot = load_robot()
+    m = robot.model
+    gm = pin.buildGeomFromUrdf(
+        m, str(robot.urdf_path), pin.COLLISION, package_dirs=[str(robot.urdf_path.parents[4])]
+    )
+    names = [g.name for g in gm.geometryObjects]
+    links = ("hip2", "knee", "ankle1", "ankle2")
+    for a, b in ((0, 1), (3, 2), (0, 3), (1, 2)):  # FL-FR, RL-RR, FL-RL, FR-RR (report order)
+        for la in links:
+            for lb in links:
+                ga = names.index(f"{la}_{URDF_LEG[a]}_0")
+                gb = names.index(f"{lb}_{URDF_LEG[b]}_0")
+                gm.addCollisionPair(pin.CollisionPair(ga, gb))
+    d, gd = m.createData(), pin.GeometryData(gm)
+    worst = np.inf
+    for qi in J["q"][::10]:
+        pin.computeDistances(m, d, gm, gd, qi)
+        worst = min(worst, min(r.min_distance for r in gd.distanceResults))
+    print(f"\nsmallest distance between adjacent legs' meshes {worst * 1e3:.1f} mm")
+    assert worst >= MESH_GAP

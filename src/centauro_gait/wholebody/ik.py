@@ -86,6 +86,12 @@ class IKParams:
             orientation is low so that natural base rotations arise (Section 5).
         knee_clearance: Minimal distance (m) between the knee frames of adjacent legs, along
             the base axis separating them (lateral for left/right, longitudinal for front/rear).
+        knee_clearance_front: The same for the two FRONT knees (lateral, FL - FR), whose
+            collision meshes reach only 0.048 m inward of their knee frames (0.096 m for both;
+            docs/ik.md): 0.14 m leaves 4 cm. The 0.20 m of the other pairs held on the 0.2 rad/s
+            turn in place made the front knees' damper bind against the feet and the CoM at
+            level 1; the IK then turned the whole body (base yaw 3 rad/s, 0.18 rad off the
+            heading) and the joint velocities jumped between their limits (40000 rad/s²).
         knee_gain: Velocity-damper gain k ∈ (0, 1] of the clearance constraint (k/δt = 20 s⁻¹:
             with 0.1, i.e. 100 s⁻¹, the hip yaw of the swinging fore leg accelerated at up to
             613 rad/s² where the clearance became active in the lateral segment of ``report``).
@@ -117,6 +123,7 @@ class IKParams:
     w_posture_legs: float = 0.01
     w_posture_upper: float = 1.0
     knee_clearance: float = 0.20
+    knee_clearance_front: float = 0.14
     knee_gain: float = 0.02
     w_wheel_axle: float = 1.0
     gain_wheel_axle: float = 10.0
@@ -164,8 +171,15 @@ class IKParams:
         for name in ("knee_gain", "limit_gain"):
             if not 0 < getattr(self, name) <= 1:
                 raise ParameterError(f"{name} must be in (0, 1], got {getattr(self, name)!r}")
-        if not 0 <= self.knee_clearance < 1.0:
-            raise ParameterError(f"knee_clearance must be in [0, 1) m, got {self.knee_clearance!r}")
+        for name in ("knee_clearance", "knee_clearance_front"):
+            if not 0 <= getattr(self, name) < 1.0:
+                raise ParameterError(f"{name} must be in [0, 1) m, got {getattr(self, name)!r}")
+
+    def knee_clearances(self) -> np.ndarray:
+        """(4,) clearance (m) of each pair of :data:`KNEE_PAIRS` (the front pair its own)."""
+        c = np.full(len(KNEE_PAIRS), self.knee_clearance)
+        c[0] = self.knee_clearance_front
+        return c
         if self.solver not in qpsolvers.available_solvers:
             raise ParameterError(
                 f"solver must be one of {qpsolvers.available_solvers}, got {self.solver!r}"
@@ -454,7 +468,7 @@ class WholeBodyIK:
         lb = np.minimum(lb, ub)  # a joint outside its range may only come back
         # knee clearance: ḋ ≥ k (c - d)/δt  ⇔  -A_knee x ≤ k (d - c)/δt
         G = -A_knee
-        h = p.knee_gain / p.dt * (d_knee - p.knee_clearance)
+        h = p.knee_gain / p.dt * (d_knee - p.knee_clearances())
         info = StepInfo(
             com_error=e_com,
             feet_error=e_feet,

@@ -142,7 +142,7 @@ def check_stance(
     kd = ik.knee_separation(knees, R)
     tilt = float(np.arccos(np.clip(R[2, 2], -1.0, 1.0)))
     reachable = bool(
-        converged and margin.min() >= min_margin and kd.min() >= base.knee_clearance - 1e-6
+        converged and margin.min() >= min_margin and np.all(kd >= base.knee_clearances() - 1e-6)
     )
     return StanceCheck(
         length=length,
