@@ -190,12 +190,16 @@ LONG = {
 }
 #: Measured by ``python benchmarks/bench_closed_loop.py --turn`` (docs/data/closed_loop_turn.json).
 LONG_XFAIL = {
-    "turn02": "issue 18 item 6, measured: stance-wheel slip up to 45.7 mm (FL): the swings of the "
-    "0.2 rad/s plan (0.27 m in 0.4 s) saturate the IK's knee and hip-yaw velocity limits, and its "
-    "ankle yaw chatters at ±20 rad/s (max |q̈| 40000 rad/s², offline walk --ik too)",
+    "turn02": "issue 18 item 6, measured: stance-wheel slip up to 11.9 mm (FL; all four 10-12 mm), "
+    "real sliding (11.4 mm) in bursts of ~5 mm while the loads shift between the stance wheels "
+    "(FL 460 -> 299 -> 554 N in 0.15 s at 8.75-8.9 s, its diagonal FR at the 30 N minimum during "
+    "the RL swing); the IK's chattering at the velocity limits (40000 rad/s²) is gone: max |q̈| "
+    "268 rad/s², base yaw within 0.0102 rad of the plan",
     "circle": "issue 18 item 6, measured: radius 0.791 m (20.9 % below 1 m: the CoM drifts inward "
     "at ~0.028 m/s in the heading frame; the MPC drifts inward on its cart-table model too under "
-    "zero-mean velocity kicks, bench_closed_loop --turn-cart-table) and FL slip 23.0 mm at 20.25 s",
+    "zero-mean velocity kicks, bench_closed_loop --turn-cart-table) and FL slip 23.0 mm at 20.25 s "
+    "(sliding 4.5 mm: the simulated FL wheel steers by up to 0.63 rad in that stance while the "
+    "IK holds its axle within 0.03 rad; ankle-yaw torque only 2-4 N·m)",
 }
 
 
