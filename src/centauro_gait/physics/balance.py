@@ -37,11 +37,25 @@ reference r and the measured state) are
 * wheel lock, a hard bound (else the QP drives the wheels to move the robot):
   q̈_w = −K_p,w q_w − K_d,w q̇_w; the simulator's stiff wheel PD acts on top of the QP torque.
 
+**Relaxed fallback.** When the measured state is off the reference the hard rows can conflict
+(measured on ``report`` in closed loop: a three-wheel stance tipping about its diagonal, the
+rolling rows, the friction pyramids and the torque limits of a hip pitch together had no
+solution; daqp exit flag −1). A controller on a robot must still command something, so that
+step is solved again with the rolling rows and the wheel lock as tasks of weight ``w_relax``
+and the minimum load dropped; hard stay the floating-base equations, the torque limits,
+f_z ≥ 0, the friction pyramids and f = 0 in swing (always feasible: free fall satisfies them).
+Every such step is recorded (:attr:`WholeBodyID.fallbacks`, ``sim_summary.json``
+``closed_loop.balance_relaxed_steps``); the fall detector of the loop still decides whether the
+robot fell, and a relaxed QP without solution raises :class:`WbidError` (a fall).
+
 The f_min > 0 bound keeps every planned stance wheel loaded, which puts the centre of
 pressure strictly inside the support polygon; when the reference asks for a ZMP outside
 it, the QP trades CoM tracking (a soft task) for feasibility and the CoM feedback brings
 it back. Solved with daqp (dense, ≈57 variables, ≈75 rows). Pinocchio is imported lazily.
 """
+
+# Over the ~450-line guide (~480 lines): the QP's assembly and its relaxed fallback work on
+# the same rows and bounds; split, the fallback would rebuild or pass them all.
 
 from __future__ import annotations
 
@@ -78,6 +92,8 @@ class WbidParams:
             on position and velocity errors).
         known_push: The scenario's push is known to the controller (in τ_ext, as in the
             ``"pd"`` feed-forward); else it is an unmeasured disturbance.
+        w_relax: Weight of the rolling rows and the wheel lock as tasks in the relaxed QP
+            that replaces an infeasible one (:meth:`WholeBodyID.control`).
     """
 
     kp_com: float = 100.0
@@ -103,6 +119,7 @@ class WbidParams:
     f_max_ratio: float = 2.0
     feedforward_acc: bool = True
     known_push: bool = True
+    w_relax: float = 1e5
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -228,6 +245,9 @@ class WholeBodyID:
         self.anchor = np.full((4, 2), np.nan)
         self.a0 = np.zeros(nv)
         self.last_acc = np.zeros(nv)  # v̇ of the last solve (for checks)
+        self.relaxed = False  # the last control step used the relaxed QP
+        #: (sample, daqp exit flag) of every step solved by the relaxed QP
+        self.fallbacks: list[tuple[int, int]] = []
 
     def reset_anchor(self, j: int) -> None:
         self.anchor[j] = np.nan
@@ -246,8 +266,8 @@ class WholeBodyID:
         Jall = np.vstack([kin.Jr[j] if inp.stance[j] else kin.J[j] for j in range(4)])  # 12 × nv
         cons = self._dynamics_rows(inp, kin, Jall)
         lb, ub = self._bounds(inp)
-        self._contact_rows(inp, kin, cons)
-        x = self._solve(Hx, gx, cons, lb, ub, inp.i)
+        contact = self._contact_rows(inp, kin, cons)
+        x = self._solve_or_relax(Hx, gx, cons, contact, lb, ub, inp)
         a = x[:nv]
         f = x[nv:].reshape(4, 3)
         self.last_acc = a
@@ -376,11 +396,16 @@ class WholeBodyID:
             ub[k + 2] = max(lam * fmax, lam * p.f_min)
         return lb, ub
 
-    def _contact_rows(self, inp: WbidInput, kin: _Kinematics, cons: _Constraints) -> None:
-        """Rolling constraint of every loaded stance wheel, J_j v̇ + J̇_j v = −K_d,c ṗ_j −
-        K_p,c (p_j − p̄_j)_xy (p̄_j its anchor), and its friction pyramid; updates the anchors."""
+    def _contact_rows(
+        self, inp: WbidInput, kin: _Kinematics, cons: _Constraints
+    ) -> list[tuple[np.ndarray, np.ndarray]]:
+        """The friction pyramid of every loaded stance wheel (into ``cons``) and its rolling
+        constraint J_j v̇ + J̇_j v = −K_d,c ṗ_j − K_p,c (p_j − p̄_j)_xy (p̄_j its anchor),
+        returned as (A, b) pairs (hard rows of the QP, a task of its relaxed fallback);
+        updates the anchors."""
         p, nv = self.p, self.nv
         nx = nv + 12
+        rolling = []
         for j in range(4):
             k = nv + 3 * j
             if not inp.stance[j] or inp.load[j] <= 0:
@@ -393,15 +418,57 @@ class WholeBodyID:
                 ac[:2] -= p.kp_contact * (kin.pos[j, :2] - self.anchor[j])
             A = np.zeros((3, nx))
             A[:, :nv] = kin.Jr[j]
-            cons.add(A, ac - kin.dr[j], ac - kin.dr[j], 5)
+            rolling.append((A, ac - kin.dr[j]))
             for axis in (0, 1):  # f_t − μ f_z ≤ 0 and f_t + μ f_z ≥ 0
                 A = np.zeros((2, nx))
                 A[0, k + axis], A[0, k + 2] = 1.0, -p.mu
                 A[1, k + axis], A[1, k + 2] = 1.0, p.mu
                 cons.add(A, np.array([-1e30, 0.0]), np.array([0.0, 1e30]), 0)
+        return rolling
 
-    def _solve(self, Hx, gx, cons: _Constraints, lb, ub, i: int) -> np.ndarray:
-        """daqp on the assembled QP (bounds with lb = ub become equalities)."""
+    def _solve_or_relax(self, Hx, gx, cons: _Constraints, rolling, lb, ub, inp) -> np.ndarray:
+        """The QP of the module doc; if it has no solution (daqp exit flag < 1: the measured
+        state is off the reference so that the hard rows conflict), the relaxed fallback of
+        :meth:`_relaxed`, counted in :attr:`fallbacks`. A relaxed QP that fails too raises
+        :class:`WbidError` (the loop reports it as a fall)."""
+        hard = _Constraints(list(cons.rows), list(cons.lo), list(cons.up), list(cons.sense))
+        for A, b in rolling:
+            hard.add(A, b, b, 5)
+        x, flag = self._solve(Hx, gx, hard, lb, ub)
+        self.relaxed = flag < 1
+        if not self.relaxed:
+            return x
+        x, flag2 = self._solve(*self._relaxed(Hx, gx, cons, rolling, lb, ub))
+        if flag2 < 1:
+            raise WbidError(
+                f"whole-body ID QP failed (daqp exit flag {flag}; relaxed QP {flag2}) at "
+                f"sample {inp.i}"
+            )
+        self.fallbacks.append((inp.i, int(flag)))
+        return x
+
+    def _relaxed(self, Hx, gx, cons, rolling, lb, ub):
+        """The fallback QP: the rolling rows and the wheel lock become tasks of weight
+        ``w_relax`` and the stance wheels' minimum load λ_j f_min drops to 0; hard stay the
+        floating-base equations, the torque limits, f_z ≥ 0, the friction pyramids and f = 0
+        in swing, i.e. what physics and the motors impose. Always feasible: f = 0, τ = 0,
+        v̇ = −M⁻¹h (free fall) satisfies every remaining row."""
+        w, nv = self.p.w_relax, self.nv
+        H, g = Hx.copy(), gx.copy()
+        for A, b in rolling:
+            H += w * A.T @ A
+            g -= w * A.T @ b
+        lb, ub = lb.copy(), ub.copy()
+        wv = self.robot.wheel_v
+        H[wv, wv] += w
+        g[wv] -= w * lb[wv]
+        lb[wv], ub[wv] = -1e30, 1e30
+        fz = nv + 3 * np.arange(4) + 2
+        lb[fz] = np.minimum(lb[fz], 0.0)
+        return H, g, cons, lb, ub
+
+    def _solve(self, Hx, gx, cons: _Constraints, lb, ub) -> tuple[np.ndarray, int]:
+        """daqp on the assembled QP (bounds with lb = ub become equalities): (x, exit flag)."""
         import daqp
 
         nx = len(lb)
@@ -411,6 +478,4 @@ class WholeBodyID:
         sns = np.r_[np.zeros(nx, dtype=np.int32), np.array(cons.sense, dtype=np.int32)]
         sns[:nx][lb == ub] = 5
         x, _, flag, _ = daqp.solve(Hx, gx, A, bu, bl, sns.astype(np.int32))
-        if flag < 1:
-            raise WbidError(f"whole-body ID QP failed (daqp exit flag {flag}) at sample {i}")
-        return x
+        return x, int(flag)

@@ -26,6 +26,8 @@ class ClosedLoopResult:
             ``tick`` (the three and the reference update); per MPC step: ``mpc``; and the
             ``wall``/``simulated`` totals.
         landed: (leg, lift-off (s), touchdown (s), landing point (2,) m) of every swing.
+        fallbacks: (time (s), daqp exit flag) of every control step whose balance QP had no
+            solution and was replaced by the relaxed one (:meth:`.balance.WholeBodyID.control`).
     """
 
     trajectory: Trajectory
@@ -33,6 +35,7 @@ class ClosedLoopResult:
     sim: SimResult
     timing: dict[str, np.ndarray | float]
     landed: list = field(default_factory=list)
+    fallbacks: list = field(default_factory=list)
 
     @property
     def fall(self) -> dict | None:

@@ -161,6 +161,8 @@ def walk_physics(
     figures["closed_loop"] = {
         "timing": res.timing_figures(),
         "pushes_known_to_controller": bool(res.sim.params.wbid.known_push),
+        "balance_relaxed_steps": len(res.fallbacks),
+        "balance_relaxed_first_t": [float(t) for t, _ in res.fallbacks[:20]],
         "landed": [
             {"leg": int(j), "lift_off": t0, "touchdown": t1, "foothold": [float(x) for x in p]}
             for j, t0, t1, p in res.landed
