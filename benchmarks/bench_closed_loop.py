@@ -117,9 +117,10 @@ def outcome_table(runs: list[dict]) -> str:
     head = (
         "| run | fall | slip FL / FR / RR / RL (mm) | tilt max (°) | tilt off commanded max (°) "
         "| base height drop (mm) | CoM error to plan max (mm) "
-        "| walking segments: mean v (m/s) (error) | max \\|q̈\\| (rad/s²) |"
+        "| walking segments: mean v (m/s) (error) | max \\|q̈\\| (rad/s²) "
+        "| relaxed balance QP steps |"
     )
-    lines = [head, "|" + "---|" * 9]
+    lines = [head, "|" + "---|" * 10]
     for d in runs:
         fall = "no" if d["fall"] is None else f"at {d['fall']['t']:.2f} s ({d['fall']['reason']})"
         slip = " / ".join(f"{d['slip_per_wheel_mm'][k]:.1f}" for k in ("FL", "FR", "RR", "RL"))
@@ -127,7 +128,7 @@ def outcome_table(runs: list[dict]) -> str:
             f"| {_label(d)} | {fall} | {slip} | {d['tilt_max_deg']:.2f} "
             f"| {d['tilt_off_commanded_max_deg']:.2f} | {d['base_height_drop_mm']:.1f} "
             f"| {d['com_err_to_plan_max_mm']:.1f} | {_velocities(d)} "
-            f"| {d['joint_acc_max_rad_s2']:.0f} |"
+            f"| {d['joint_acc_max_rad_s2']:.0f} | {d.get('balance_relaxed_steps', '-')} |"
         )
     return "\n".join(lines) + "\n"
 
@@ -483,6 +484,8 @@ def main(argv=None) -> int:
         "simulated_s": tf["simulated_s"],
         "wall_per_simulated": tf["wall_per_simulated"],
         "fall": res.fall,
+        "balance_relaxed_steps": len(res.fallbacks),
+        "balance_relaxed_first_t": [float(t) for t, _ in res.fallbacks[:20]],
         "slip_per_wheel_mm": {k: v * 1e3 for k, v in fig["slip_per_wheel"].items()},
         "sliding_max_mm": fig["sliding_max"] * 1e3,
         "tilt_max_deg": fig["tilt_max_deg"],
@@ -509,6 +512,7 @@ def main(argv=None) -> int:
         f"wall / simulated time: {tf['wall_per_simulated']:.2f} "
         f"({tf['wall_s']:.1f} s / {tf['simulated_s']:.1f} s)"
     )
+    print(f"relaxed balance QP steps: {len(res.fallbacks)}")
     print(
         f"fall: {res.fall}; slip (mm) {data['slip_per_wheel_mm']}; "
         f"tilt max {fig['tilt_max_deg']:.2f} deg"

@@ -38,10 +38,21 @@ def spy(self, inp):
     given.append(np.asarray(inp.f_push, float).tolist())
     return control(self, inp)
 balance.WholeBodyID.control = spy
+import centauro_gait.planning.mpc as mpc_mod
+planned = []  # (state the MPC got, its plan's knot-1 velocity and acceleration)
+mpc_step = mpc_mod.WalkingMPC.step
+def spy_mpc(self, x, v, **kw):
+    plan = mpc_step(self, x, v, **kw)
+    planned.append([np.asarray(x, float).tolist(), plan.com_vel[1].tolist(),
+                    plan.com_acc[1].tolist()])
+    return plan
+mpc_mod.WalkingMPC.step = spy_mpc
 segs = (Segment(0.0, (0.0, 0.0)), Segment(1.0, (0.1, 0.0)))
 if mode == "known":
     pushes = (Push(1.2, 0.3, (0.0, -40.0), known=True), Push(2.0, 0.3, (30.0, 0.0)))
     sc, sim = Scenario("known", 2.6, segs, pushes), closed_loop_params()
+elif mode == "observer":
+    sc, sim = Scenario("observer", 2.0, segs, (), {"zmp_margin": 0.04}), closed_loop_params()
 elif mode == "measured":
     sc = Scenario("measured", 6.0, segs, (), {"zmp_margin": 0.04})
     sim = closed_loop_params(planner_feedback="measured")
@@ -57,7 +68,9 @@ print(json.dumps({"fall": res.fall, "n": int(S.n), "given": given, "com_err": er
                   "dcom": traj.com_vel[ok].tolist(), "dcom_sim": np.gradient(
                       S.com[:, :2], S.t, axis=0)[idx[ok]].tolist(),
                   "feet": traj.feet.tolist(), "stance": traj.stance.tolist(),
-                  "wheels": S.wheel_pos[idx[ok], :, :2].tolist()}))
+                  "wheels": S.wheel_pos[idx[ok], :, :2].tolist(), "planned": planned,
+                  "rows": np.c_[traj.com, traj.com_vel, traj.com_acc].tolist(),
+                  "com_sim": S.com[idx[ok], :2].tolist()}))
 """
 
 
@@ -109,3 +122,29 @@ def test_measured_feedback_freezes_the_measured_footholds():
     dev = np.linalg.norm(feet[k, j] - wheels[k, j], axis=1)
     print(f"\nfrozen footholds vs measured wheels: max {1e3 * dev.max():.2e} mm over {len(k)}")
     assert dev.max() < 1e-9
+
+
+def test_the_mpc_plans_from_the_measured_position_and_the_observed_velocity():
+    """The closed loop's default (``closed_loop_params``): the MPC gets MuJoCo's CoM position,
+    the velocity ċ_pred + L (ċ − ċ_pred) with ċ_pred the previous plan's knot-1 velocity (from
+    the plans the MPC returned) and L = ``state_gain``, and the previous plan's knot-1
+    acceleration (``com_acc="plan"``); ``trajectory.npz`` holds the measured state."""
+    from centauro_gait.physics.closed_loop import closed_loop_params
+
+    sim = closed_loop_params()
+    L = sim.state_gain
+    assert sim.com_acc == "plan" and 0 < L < 1
+    out = _child("observer")
+    assert out["fall"] is None and out["n"] == 2000
+    rows, com_sim = np.array(out["rows"]), np.array(out["com_sim"])
+    np.testing.assert_allclose(rows[:, :2], com_sim, atol=1e-12)  # measured positions
+    x = np.array([p[0] for p in out["planned"]])
+    v1 = np.array([p[1] for p in out["planned"]])
+    a1 = np.array([p[2] for p in out["planned"]])
+    assert len(x) == len(rows) == 40
+    np.testing.assert_allclose(x[:, :2], rows[:, :2], atol=1e-12)
+    np.testing.assert_allclose(x[1:, 2:4], v1[:-1] + L * (rows[1:, 2:4] - v1[:-1]), atol=1e-9)
+    np.testing.assert_allclose(x[1:, 4:6], a1[:-1], atol=1e-9)
+    np.testing.assert_allclose(rows[1:, 4:6], a1[:-1], atol=1e-9)
+    # the measurement differs from the prediction, so the blend is not the measurement
+    assert np.abs(rows[1:, 2:4] - v1[:-1]).max() > 1e-5

@@ -21,7 +21,10 @@ Measured CoM state: position and velocity are MuJoCo's whole-body CoM (``subtree
 forces, c̈_xy = Σ_j f_xy,j / m, averaged over the last ``SimParams.acc_window`` s
 (``com_acc="forces"``; the floor forces are all a force-sensing robot knows of — a push does
 not enter it, its effect enters through ċ), or the acceleration the previous plan asked for
-at this time (``com_acc="plan"``).
+at this time (``com_acc="plan"``, the default of :func:`closed_loop_params`). The MPC plans from
+the measured position and the velocity ċ_pred + L (ċ − ċ_pred) (``SimParams.state_gain`` = L;
+0.5 in :func:`closed_loop_params`), ċ_pred the running plan's velocity now; ``trajectory.npz``
+holds the measured state.
 
 Offset-free CoM tracking: the balance controller tracks c_plan − b with
 ḃ = (c − c_plan)/``SimParams.com_integral`` (integral action). Without it a steady CoM error of
@@ -64,7 +67,7 @@ velocity), ``joints.npz`` (the IK's 1 kHz output), ``sim.npz`` and
 ``sim_summary.json`` (with the timing of the loop, ``closed_loop``).
 """
 
-# Over the ~450-line guide (~515 lines): one loop class whose measure (sensing, estimation,
+# Over the ~450-line guide (~535 lines): one loop class whose measure (sensing, estimation,
 # measured feedback) / MPC / IK / control steps share the loop's state (sensor buffers, the
 # observers, the estimator, the records); split, they would pass it all around. The estimator
 # itself (physics/estimator.py) and the observers (physics/observers.py) are their own modules.
@@ -252,16 +255,24 @@ class ClosedLoop:
 
     # ------------------------------------------------------------------------ steps
     def mpc_step(self, i: int) -> dict | None:
-        """Plan from the measured state at tick i; a ``fall`` entry if no plan was found."""
+        """Plan from the measured state at tick i (its velocity through the observer of
+        ``SimParams.state_gain``); a ``fall`` entry if no plan was found."""
         t = i * self.tick
         x = self.measured_state(i)
-        if i > 0 and self.sim.drift_observer > 0:
-            self.observe_drift(x[2:4], self.refs.com_vel_planned(t))
+        x_mpc = x.copy()
+        if i > 0:
+            dc_pred = self.refs.com_vel_planned(t)  # the running plan's velocity now
+            if self.sim.drift_observer > 0:
+                self.observe_drift(x[2:4], dc_pred)
+            # the MPC's velocity observer ĉ̇ = ċ_pred + L (ċ − ċ_pred): the step-to-step
+            # scatter of the measurement is damped; a steady error e of the prediction leaves
+            # the estimate about e (1 − L)/L off the measurement (L = 0.5: e)
+            x_mpc[2:4] = dc_pred + self.sim.state_gain * (x[2:4] - dc_pred)
         cmd, v = self.command(t, x)
         r0 = self.mpc.heading.rate if self.turns else 0.0
         t0 = time.perf_counter()
         try:
-            plan = self.mpc.step(x, v, **self.planner_measurement(i))
+            plan = self.mpc.step(x_mpc, v, **self.planner_measurement(i))
         except InfeasibleQPError as exc:
             return {"t": t, "reason": f"the MPC found no plan: {exc}", "kind": "solver"}
         self.t_mpc.append(time.perf_counter() - t0)
@@ -446,7 +457,8 @@ class ClosedLoop:
             "wall": wall,
             "simulated": n * self.tick,
         }
-        return ClosedLoopResult(traj, joints, sim, timing, list(self.refs.landed))
+        relaxed = [(i * self.tick, flag) for i, flag in self.wb.fallbacks]
+        return ClosedLoopResult(traj, joints, sim, timing, list(self.refs.landed), relaxed)
 
 
 def closed_loop_params(**changes) -> SimParams:
@@ -455,10 +467,20 @@ def closed_loop_params(**changes) -> SimParams:
     100: the re-planning MPC owns the CoM motion and the controller must realise it closely
     (measured on the first 7.5 s of ``report``: lateral CoM velocity error per MPC step during a
     swing 5-6 mm/s with 100, 1-2 mm/s with 1000), and the drift observer on
-    (``drift_observer`` 0.5 s, ``drift_max`` 0.2 m/s², :func:`~.observers.drift_update`).
-    ``changes``: other SimParams fields."""
+    (``drift_observer`` 0.5 s, ``drift_max`` 0.2 m/s², :func:`~.observers.drift_update`), and
+    the MPC's state: c̈ from the running plan (``com_acc="plan"``) and the observer gain
+    ``state_gain`` 0.5 on ċ (:meth:`ClosedLoop.mpc_step`). Why the last two, measured on
+    ``report-margin4`` (docs/sim.md, *Closed loop*): with the measured state as it is (c̈ from
+    the wheel forces) the forward segment walked 17.8 % slow; the errors of the measured state
+    to the previous plan's prediction at each knot (forward segment, 12-21 s: ċ −0.4 ± 1.3
+    mm/s, c̈ −7.8 ± 36 mm/s², mean ± std), added to the states of the MPC on its own cart-table
+    model, reproduce that speed exactly (0.0821 m/s; without them 0.0974), while the same
+    errors cost the 1 cm planner of ``report`` 0.5 % (0.0988 for 0.0993): the 4 cm margin's
+    ZMP bounds leave the re-plans little room to catch such errors up. ``changes``: other
+    SimParams fields."""
     wbid = replace(SimParams().wbid, known_push=False, w_com=1000.0)
-    return SimParams(**{"wbid": wbid, "drift_observer": 0.5, "drift_max": 0.2, **changes})
+    base = {"wbid": wbid, "drift_observer": 0.5, "drift_max": 0.2}
+    return SimParams(**{**base, "com_acc": "plan", "state_gain": 0.5, **changes})
 
 
 def closed_loop_ik(**changes) -> IKParams:

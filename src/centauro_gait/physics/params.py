@@ -104,6 +104,10 @@ class SimParams:
             touchdowns and the footholds follow the simulation
             (:mod:`centauro_gait.planning.realtime`).
         contact_debounce: Ticks over which a wheel's contact flag holds (``"measured"``).
+        state_gain: Closed loop: gain L ∈ (0, 1] of the MPC's observer of the planar CoM
+            velocity, ĉ̇ = ċ_pred + L (ċ_meas − ċ_pred) with ċ_pred the running plan's
+            velocity at this knot (a Luenberger observer whose model is the cart-table plan
+            itself); 1: the measured velocity as it is.
     """
 
     timestep: float = 0.001
@@ -146,6 +150,7 @@ class SimParams:
     estimator_tau: float = 0.02
     planner_feedback: PlannerFeedback = "state"
     contact_debounce: int = 5
+    state_gain: float = 1.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -213,5 +218,7 @@ class SimParams:
             raise ParameterError(
                 f"delay must be a multiple of timestep = {self.timestep!r} s, got {self.delay!r}"
             )
+        if not 0 < self.state_gain <= 1:
+            raise ParameterError(f"state_gain must be in (0, 1], got {self.state_gain!r}")
         if self.timestep > 0.002:
             raise ParameterError(f"timestep must be in (0, 0.002] s, got {self.timestep!r}")
