@@ -168,14 +168,9 @@ def report_dir(tmp_path_factory):
 
 
 @pytest.mark.scenario
-@pytest.mark.xfail(
-    strict=True,
-    reason="issue 19, measured with the drift observer and the closed-loop IK waist weight 0.4 "
-    "(docs/data/closed_loop.json): no fall in 60 s, lateral within 6.2 % and backward within "
-    "0.6 %, but stance-wheel slip 10.8 / 11.8 mm on FL / FR and the forward velocity 17.8 % "
-    "below the reference",
-)
 def test_report_closed_loop_stays_up_and_tracks(report_dir):
+    """Issue 19 item 1 on report-margin4 (docs/sim.md, *Closed loop*: the 1 cm plan of
+    ``report`` stands on its support diagonal in physics and falls)."""
     d, rc = report_dir
     S, J = read_sim(d), read_joints(d)
     summ = read_sim_summary(d)
@@ -228,9 +223,9 @@ def test_report_closed_loop_files_and_timing(report_dir):
 @pytest.mark.scenario
 @pytest.mark.xfail(
     strict=True,
-    reason="issue 19, measured: max |q̈| 424 rad/s² of the closed loop's IK commands "
-    "(docs/data/closed_loop.json joint_acc_max_rad_s2; the open-loop IK of report stays at 252, "
-    "docs/data/closed_loop_joint_acc.json)",
+    reason="issue 19, measured: max |q̈| 369 rad/s² of the closed loop's IK commands "
+    "(docs/data/closed_loop.json joint_acc_max_rad_s2, 10 steps above 300; the open-loop IK of "
+    "report stays at 252, docs/data/closed_loop_joint_acc.json)",
 )
 def test_report_closed_loop_commands_are_continuous(report_dir):
     from centauro_gait.wholebody.ik import JOINT_ACC_BOUND
