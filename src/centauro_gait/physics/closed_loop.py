@@ -23,7 +23,7 @@ forces, c̈_xy = Σ_j f_xy,j / m, averaged over the last ``SimParams.acc_window`
 not enter it, its effect enters through ċ), or the acceleration the previous plan asked for
 at this time (``com_acc="plan"``, the default of :func:`closed_loop_params`). The MPC plans from
 the measured position and the velocity ċ_pred + L (ċ − ċ_pred) (``SimParams.state_gain`` = L;
-0.5 in :func:`closed_loop_params`), ċ_pred the running plan's velocity now; ``trajectory.npz``
+0.7 in :func:`closed_loop_params`), ċ_pred the running plan's velocity now; ``trajectory.npz``
 holds the measured state.
 
 Offset-free CoM tracking: the balance controller tracks c_plan − b with
@@ -266,7 +266,7 @@ class ClosedLoop:
                 self.observe_drift(x[2:4], dc_pred)
             # the MPC's velocity observer ĉ̇ = ċ_pred + L (ċ − ċ_pred): the step-to-step
             # scatter of the measurement is damped; a steady error e of the prediction leaves
-            # the estimate about e (1 − L)/L off the measurement (L = 0.5: e)
+            # the estimate about e (1 − L)/L off the measurement (L = 0.7: 0.43 e)
             x_mpc[2:4] = dc_pred + self.sim.state_gain * (x[2:4] - dc_pred)
         cmd, v = self.command(t, x)
         r0 = self.mpc.heading.rate if self.turns else 0.0
@@ -469,18 +469,21 @@ def closed_loop_params(**changes) -> SimParams:
     swing 5-6 mm/s with 100, 1-2 mm/s with 1000), and the drift observer on
     (``drift_observer`` 0.5 s, ``drift_max`` 0.2 m/s², :func:`~.observers.drift_update`), and
     the MPC's state: c̈ from the running plan (``com_acc="plan"``) and the observer gain
-    ``state_gain`` 0.5 on ċ (:meth:`ClosedLoop.mpc_step`). Why the last two, measured on
+    ``state_gain`` 0.7 on ċ (:meth:`ClosedLoop.mpc_step`). Why the last two, measured on
     ``report-margin4`` (docs/sim.md, *Closed loop*): with the measured state as it is (c̈ from
     the wheel forces) the forward segment walked 17.8 % slow; the errors of the measured state
     to the previous plan's prediction at each knot (forward segment, 12-21 s: ċ −0.4 ± 1.3
     mm/s, c̈ −7.8 ± 36 mm/s², mean ± std), added to the states of the MPC on its own cart-table
     model, reproduce that speed exactly (0.0821 m/s; without them 0.0974), while the same
     errors cost the 1 cm planner of ``report`` 0.5 % (0.0988 for 0.0993): the 4 cm margin's
-    ZMP bounds leave the re-plans little room to catch such errors up. ``changes``: other
-    SimParams fields."""
+    ZMP bounds leave the re-plans little room to catch such errors up. The gain 0.7, debug
+    runs: forward over 3-21 s of ``report-margin4`` 6.5 % slow with 0.7, 4.6 % with 0.5, 10.4 %
+    with 1 (plan acceleration in all three); on the 9 s arc of
+    tests/physics/test_closed_loop_turning.py the largest stance-wheel slip 5.5 mm with 0.7 and
+    with 1, 21.4 mm (FL) with 0.5. ``changes``: other SimParams fields."""
     wbid = replace(SimParams().wbid, known_push=False, w_com=1000.0)
     base = {"wbid": wbid, "drift_observer": 0.5, "drift_max": 0.2}
-    return SimParams(**{**base, "com_acc": "plan", "state_gain": 0.5, **changes})
+    return SimParams(**{**base, "com_acc": "plan", "state_gain": 0.7, **changes})
 
 
 def closed_loop_ik(**changes) -> IKParams:
