@@ -368,7 +368,9 @@ class ClosedLoop:
         tau, self.rec.controller_forces[i] = self.wb.control(inp)
         self.t_wbid.append(time.perf_counter() - t0)
         sm, d = self.sm, self.d
-        d.ctrl[sm.pd_act] = 0.0  # the wheels' stiff PD lock (reference 0) acts on top
+        d.ctrl[sm.pd_act] = 0.0  # the wheels' stiff PD lock (reference 0) acts on top,
+        # and the steering PD (SimParams.kp_steer) toward the IK's angle of this tick
+        d.ctrl[sm.pd_act[sm.steer]] = self.joints.q[i, sm.pin_q[sm.steer]]
         d.ctrl[sm.ff_act] = tau[sm.pin_v - 6]
         apply_push(sm, d, f_push)
         t1 = time.perf_counter()
@@ -480,9 +482,13 @@ def closed_loop_params(**changes) -> SimParams:
     runs: forward over 3-21 s of ``report-margin4`` 6.5 % slow with 0.7, 4.6 % with 0.5, 10.4 %
     with 1 (plan acceleration in all three); on the 9 s arc of
     tests/physics/test_closed_loop_turning.py the largest stance-wheel slip 5.5 mm with 0.7 and
-    with 1, 21.4 mm (FL) with 0.5. ``changes``: other SimParams fields."""
+    with 1, 21.4 mm (FL) with 0.5. The steering PD ``kp_steer`` / ``kd_steer`` 300 / 5 holds
+    the stance wheels' spin (its field's docstring); debug runs of the 30 s circle (the lead's,
+    with the gain 0.5): the largest stance-wheel slip 22.7 mm (FL) without it, 4.7 mm with
+    300 / 5 and 4.9 mm with 1000 / 10. ``changes``: other SimParams fields."""
     wbid = replace(SimParams().wbid, known_push=False, w_com=1000.0)
-    base = {"wbid": wbid, "drift_observer": 0.5, "drift_max": 0.2}
+    base = {"wbid": wbid, "drift_observer": 0.5, "drift_max": 0.2, "kp_steer": 300.0}
+    base["kd_steer"] = 5.0
     return SimParams(**{**base, "com_acc": "plan", "state_gain": 0.7, **changes})
 
 

@@ -262,8 +262,10 @@ class WbidControl:
             f_push=f_push if self.params.wbid.known_push else np.zeros(2),
         )
         tau_c, rec.controller_forces[i] = self.wb.control(inp)
-        # the wheels' stiff PD lock (reference 0) acts on top of the QP's torque
+        # the wheels' stiff PD lock (reference 0) and the steering PD (SimParams.kp_steer, to
+        # the reference's angle) act on top of the QP's torque
         d.ctrl[sm.pd_act] = 0.0
+        d.ctrl[sm.pd_act[sm.steer]] = plan.q[i, sm.pin_q[sm.steer]]
         d.ctrl[sm.ff_act] = tau_c[sm.pin_v - 6]
 
 

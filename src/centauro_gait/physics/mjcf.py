@@ -128,11 +128,17 @@ def mjcf_string(robot: Robot, params: SimParams) -> str:
     return ET.tostring(root, encoding="unicode")
 
 
+#: Name prefix of the steering (ankle-yaw) joints, the PD of ``SimParams.kp_steer``.
+STEER_PREFIX = "ankle_yaw_"
+
+
 def gains(joint: str, params: SimParams) -> tuple[float, float]:
     """(K_p, K_d) of the PD actuator of ``joint`` (N·m/rad, N·m·s/rad); 0 for torque control."""
     if joint.startswith("j_wheel_"):
         return params.kp_wheel, params.kd_wheel
     if params.controller == "wbid":  # torque control (the wheels stay locked by their PD)
+        if joint.startswith(STEER_PREFIX):  # and the steering held by its own (SimParams)
+            return params.kp_steer, params.kd_steer
         return 0.0, 0.0
     if joint.startswith(("hip_", "knee_", "ankle_")):
         return params.kp_leg, params.kd_leg
@@ -150,6 +156,7 @@ class SimModel:
         pin_q, mj_q: Matching configuration indices of the 1-dof joints (Pinocchio, MuJoCo).
         pin_v, mj_v: Matching velocity indices.
         pd_act, ff_act: (n,) actuator ids of each joint's PD and motor, Pinocchio joint order.
+        steer: Indices (into ``joint_names``) of the four steering joints (ankle yaw).
         wheel_geoms: Wheel collision geom ids, report leg order.
         contact_bodies: Body ids of ``contact_<URDF_LEG[i]>``, report leg order.
         floor_geom: Id of the floor plane.
@@ -166,6 +173,7 @@ class SimModel:
     mj_v: np.ndarray
     pd_act: np.ndarray
     ff_act: np.ndarray
+    steer: np.ndarray
     wheel_geoms: np.ndarray
     contact_bodies: np.ndarray
     floor_geom: int
@@ -204,6 +212,7 @@ def build_model(robot: Robot, params: SimParams) -> SimModel:
         mj_v=np.array([model.jnt_dofadr[i] for i in ids]),
         pd_act=np.array([oid(act, f"pd_{n}") for n in names]),
         ff_act=np.array([oid(act, f"ff_{n}") for n in names]),
+        steer=np.array([k for k, n in enumerate(names) if n.startswith(STEER_PREFIX)]),
         wheel_geoms=np.array([oid(mujoco.mjtObj.mjOBJ_GEOM, f"wheel_geom_{u}") for u in URDF_LEG]),
         contact_bodies=np.array([oid(mujoco.mjtObj.mjOBJ_BODY, f"contact_{u}") for u in URDF_LEG]),
         floor_geom=oid(mujoco.mjtObj.mjOBJ_GEOM, "floor"),

@@ -35,6 +35,14 @@ class SimParams:
         kp_leg, kd_leg: PD gains of the 20 leg joints (N·m/rad, N·m·s/rad).
         kp_upper, kd_upper: PD gains of torso, arms and head.
         kp_wheel, kd_wheel: gains of the wheel lock (reference 0).
+        kp_steer, kd_steer: PD gains (N·m/rad, N·m·s/rad) of the four ankle-yaw (steering)
+            joints toward the reference's angle, acting on top of the ``"wbid"`` controller's
+            torque (0: pure torque control, as before). The URDF's wheel is a cylinder, whose
+            line contact resists a spin of the wheel on the floor by friction at its two edges;
+            the balance QP's point contact does not model that, and its posture task alone let
+            a loaded stance wheel turn about the vertical (on the 1 m circle in closed loop the
+            FL wheel turned by 0.66 rad in one stance, its tyre edge scrubbing 23 mm).
+            :func:`.closed_loop.closed_loop_params` sets 300 / 5.
         feedforward: Add the inverse-dynamics torques τ_ff (else PD only).
         load_ramp: Time (s) over which a wheel's planned load fades in after touchdown and
             out before lift-off in the force distribution of the feed-forward.
@@ -117,6 +125,8 @@ class SimParams:
     kd_upper: float = 5.0
     kp_wheel: float = 2000.0
     kd_wheel: float = 10.0
+    kp_steer: float = 0.0
+    kd_steer: float = 0.0
     feedforward: bool = True
     load_ramp: float = 0.1
     tangential_weight: float = 10.0
@@ -198,6 +208,8 @@ class SimParams:
                     raise ParameterError(f"duration must be > 0 s or None, got {v!r}")
             elif f.name in (
                 "load_ramp",
+                "kp_steer",
+                "kd_steer",
                 "slip_grace",
                 "contact_threshold",
                 "com_integral",
