@@ -221,12 +221,6 @@ def test_report_closed_loop_files_and_timing(report_dir):
 
 
 @pytest.mark.scenario
-@pytest.mark.xfail(
-    strict=True,
-    reason="issue 19, measured: max |q̈| 394 rad/s² of the closed loop's IK commands "
-    "(docs/data/closed_loop.json joint_acc_max_rad_s2, 9 steps above 300; the open-loop IK of "
-    "report stays at 252, docs/data/closed_loop_joint_acc.json)",
-)
 def test_report_closed_loop_commands_are_continuous(report_dir):
     from centauro_gait.wholebody.ik import JOINT_ACC_BOUND
 

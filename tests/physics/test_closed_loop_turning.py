@@ -190,16 +190,12 @@ LONG = {
 }
 #: Measured by ``python benchmarks/bench_closed_loop.py --turn`` (docs/data/closed_loop_turn.json).
 LONG_XFAIL = {
-    "turn02": "issue 18 item 6, measured: stance-wheel slip up to 11.9 mm (FL; all four 10-12 mm), "
-    "real sliding (11.4 mm) in bursts of ~5 mm while the loads shift between the stance wheels "
-    "(FL 460 -> 299 -> 554 N in 0.15 s at 8.75-8.9 s, its diagonal FR at the 30 N minimum during "
-    "the RL swing); the IK's chattering at the velocity limits (40000 rad/s²) is gone: max |q̈| "
-    "268 rad/s², base yaw within 0.0102 rad of the plan",
-    "circle": "issue 18 item 6, measured: radius 0.791 m (20.9 % below 1 m: the CoM drifts inward "
-    "at ~0.028 m/s in the heading frame; the MPC drifts inward on its cart-table model too under "
-    "zero-mean velocity kicks, bench_closed_loop --turn-cart-table) and FL slip 23.0 mm at 20.25 s "
-    "(sliding 4.5 mm: the simulated FL wheel steers by up to 0.63 rad in that stance while the "
-    "IK holds its axle within 0.03 rad; ankle-yaw torque only 2-4 N·m)",
+    "turn02": "issue 18 item 6, measured: stance-wheel slip up to 11.4 mm (RL; all four 8.8-11.4 "
+    "mm), real sliding (up to 10.9 mm, the material point at the contact) in bursts while the "
+    "loads shift between the stance wheels (tangential / normal up to 0.7 in MuJoCo where the "
+    "balance QP's pyramid is 0.3); not creep of MuJoCo's soft contact (noslip_iterations 5 or "
+    "an elliptic cone with impratio 10: 12.1 / 11.9 mm). Max |q̈| 265 rad/s², base yaw within "
+    "0.009 rad of the plan",
 }
 
 
