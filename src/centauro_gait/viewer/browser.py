@@ -14,7 +14,9 @@ import asyncio
 import base64
 import itertools
 import json
+import os
 import shutil
+import signal
 import subprocess
 import tempfile
 import time
@@ -71,23 +73,60 @@ def screenshots(
     exe = browser or find_browser()
     if exe is None:
         raise CentauroGaitError(f"no headless browser found on PATH (tried {', '.join(BROWSERS)})")
-    with tempfile.TemporaryDirectory(prefix="centauro-browser-") as tmp:
+    tmp = tempfile.mkdtemp(prefix="centauro-browser-")  # the browser's own profile
+    try:
         cmd = [exe, *_FLAGS, f"--user-data-dir={tmp}", f"--window-size={size[0]},{size[1]}"]
         proc = subprocess.Popen(
-            [*cmd, "about:blank"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+            [*cmd, "about:blank"],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            start_new_session=True,  # its helper processes in one group, stopped together
         )
         try:
             ws_url = _page_socket(Path(tmp) / "DevToolsActivePort", proc, exe)
             url = Path(html).resolve().as_uri()
             asyncio.run(_take(ws_url, url, shots, size))
         finally:
-            proc.terminate()
-            try:
-                proc.wait(timeout=10.0)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
+            _stop(proc)
+    finally:
+        _remove_profile(Path(tmp))
     return [Path(s.out) for s in shots]
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    """Stop the browser and the helper processes of its group (renderer, GPU, crash handler).
+
+    Terminating the main process alone left helpers writing into the profile directory while
+    it was removed (a CI run failed with "Directory not empty: 'Default'")."""
+    group = hasattr(os, "killpg")
+
+    def signal_all(sig) -> None:
+        try:
+            os.killpg(proc.pid, sig) if group else proc.send_signal(sig)
+        except (ProcessLookupError, PermissionError):
+            pass
+
+    signal_all(signal.SIGTERM)
+    try:
+        proc.wait(timeout=10.0)
+    except subprocess.TimeoutExpired:
+        signal_all(signal.SIGKILL)
+        proc.wait()
+    signal_all(signal.SIGKILL)  # helpers that outlived the main process
+
+
+def _remove_profile(path: Path) -> None:
+    """Remove the browser's profile directory; a helper still exiting may write into it for a
+    moment, so a few retries (0.1 s apart) before leaving whatever is left in the temp dir."""
+    for _ in range(30):
+        try:
+            shutil.rmtree(path)
+            return
+        except FileNotFoundError:
+            return
+        except OSError:
+            time.sleep(0.1)
+    shutil.rmtree(path, ignore_errors=True)
 
 
 def _page_socket(port_file: Path, proc: subprocess.Popen, exe: str) -> str:
