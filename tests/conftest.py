@@ -116,3 +116,24 @@ def fake_joints(run_id: str, n: int = 4):
         com_ref=z((n, 3)), feet_ref=z((n, 4, 3)), com=z((n, 3)), feet=z((n, 4, 3)),
         stance=np.ones((n, 4), bool), knee_distance=z((n, 4)), step_time=z(n), run_id=run_id,
     )  # fmt: skip
+
+
+def stance_slip(wheel_pos: np.ndarray, stance: np.ndarray, grace: int) -> np.ndarray:
+    """(4,) largest horizontal displacement (m) of each wheel point ``wheel_pos`` (n, 4, 3)
+    within a stance run of ``stance`` (n, 4), from ``grace`` samples after its touchdown (the
+    tests' own code, independent of :func:`centauro_gait.physics.evaluation.wheel_slip`)."""
+    out = np.zeros(4)
+    for j in range(4):
+        s = np.r_[0, stance[:, j].astype(int), 0]
+        idx = np.flatnonzero(np.diff(s))
+        for a, b in zip(idx[::2], idx[1::2], strict=True):
+            xy = wheel_pos[a + grace : b, j, :2]
+            if len(xy):
+                out[j] = max(out[j], float(np.linalg.norm(xy - xy[0], axis=1).max()))
+    return out
+
+
+@pytest.fixture(scope="session")
+def slip():
+    """:func:`stance_slip`, for the test modules (they are not a package)."""
+    return stance_slip

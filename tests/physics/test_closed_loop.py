@@ -125,19 +125,6 @@ def test_online_swings_follow_the_plans(online):
 
 
 # ------------------------------------------------------------------ closed loop in MuJoCo
-def _slip(wheel_pos: np.ndarray, stance: np.ndarray, grace: int) -> np.ndarray:
-    """(4,) largest horizontal displacement of each wheel point in a stance run (own code)."""
-    out = np.zeros(4)
-    for j in range(4):
-        s = np.r_[0, stance[:, j].astype(int), 0]
-        idx = np.flatnonzero(np.diff(s))
-        for a, b in zip(idx[::2], idx[1::2], strict=True):
-            xy = wheel_pos[a + grace : b, j, :2]
-            if len(xy):
-                out[j] = max(out[j], float(np.linalg.norm(xy - xy[0], axis=1).max()))
-    return out
-
-
 def _z_axis(quat_xyzw: np.ndarray) -> np.ndarray:
     q = quat_xyzw / np.linalg.norm(quat_xyzw, axis=1, keepdims=True)
     x, y, z, w = q.T
@@ -168,7 +155,7 @@ def report_dir(tmp_path_factory):
 
 
 @pytest.mark.scenario
-def test_report_closed_loop_stays_up_and_tracks(report_dir):
+def test_report_closed_loop_stays_up_and_tracks(report_dir, slip):
     """Issue 19 item 1 on report-margin4 (docs/sim.md, *Closed loop*: the 1 cm plan of
     ``report`` stands on its support diagonal in physics and falls)."""
     d, rc = report_dir
@@ -183,9 +170,9 @@ def test_report_closed_loop_stays_up_and_tracks(report_dir):
         f"{np.degrees(tilt):.2f} deg (to the vertical {np.degrees(_tilt(S.base_quat).max()):.2f})"
     )
     assert drop < DROP_MAX and tilt < TILT_MAX
-    slip = _slip(S.wheel_pos, J.stance[: len(S.t)], grace=50)
-    print(f"stance-wheel slip (mm) {np.round(slip * 1e3, 1)}")
-    assert slip.max() <= SLIP_MAX
+    s = slip(S.wheel_pos, J.stance[: len(S.t)], grace=50)
+    print(f"stance-wheel slip (mm) {np.round(s * 1e3, 1)}")
+    assert s.max() <= SLIP_MAX
     sc = load_scenario(REPORT)
     for a, b, v in sc.segment_bounds():
         if not np.any(v):

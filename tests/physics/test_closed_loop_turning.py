@@ -74,19 +74,6 @@ def _base_yaw(quat_xyzw: np.ndarray) -> np.ndarray:
     return np.unwrap(np.arctan2(R[:, 1, 0], R[:, 0, 0]))
 
 
-def _slip(wheel_pos: np.ndarray, stance: np.ndarray, grace: int) -> np.ndarray:
-    """(4,) largest horizontal displacement of each wheel point in a stance run (own code)."""
-    out = np.zeros(4)
-    for j in range(4):
-        s = np.r_[0, stance[:, j].astype(int), 0]
-        idx = np.flatnonzero(np.diff(s))
-        for a, b in zip(idx[::2], idx[1::2], strict=True):
-            xy = wheel_pos[a + grace : b, j, :2]
-            if len(xy):
-                out[j] = max(out[j], float(np.linalg.norm(xy - xy[0], axis=1).max()))
-    return out
-
-
 def test_turning_walk_physics_is_walked(walked):
     """No refusal of a turning scenario any more: exit 0, the files of the whole walk."""
     name, out, proc = walked
@@ -130,13 +117,13 @@ def test_simulated_base_follows_the_planned_heading(walked):
     assert err.max() <= YAW_TOL
 
 
-def test_stance_wheels_do_not_slip_while_turning(walked):
+def test_stance_wheels_do_not_slip_while_turning(walked, slip):
     _, out, proc = walked
     assert proc.returncode == 0
     S, J = read_sim(out), read_joints(out)
-    slip = _slip(S.wheel_pos, J.stance[: len(S.t)], grace=50)
-    print(f"\nstance-wheel slip (mm) {np.round(slip * 1e3, 1)}")
-    assert slip.max() <= SLIP_MAX
+    s = slip(S.wheel_pos, J.stance[: len(S.t)], grace=50)
+    print(f"\nstance-wheel slip (mm) {np.round(s * 1e3, 1)}")
+    assert s.max() <= SLIP_MAX
 
 
 def test_online_heading_reference_follows_the_plans():
@@ -220,7 +207,7 @@ def long_walk(request, tmp_path_factory):
     ],
     indirect=True,
 )
-def test_issue_turning_walks_in_closed_loop(long_walk):
+def test_issue_turning_walks_in_closed_loop(long_walk, slip):
     """Issue 18 item 6 / issue 19 item 5 on the simulated files: no fall (height drop < 0.1 m,
     tilt off the commanded base < 10°), stance-wheel slip ≤ 1 cm, the base's yaw rate over the
     second half of each turning command within 10 %, the circle's radius within 5 %, and the
@@ -238,7 +225,7 @@ def test_issue_turning_walks_in_closed_loop(long_walk):
     z = Rotation.from_quat(S.base_quat).apply([0.0, 0.0, 1.0])
     z_ik = Rotation.from_quat(J.q[:n, 3:7]).apply([0.0, 0.0, 1.0])
     assert np.arccos(np.clip(np.sum(z * z_ik, axis=1), -1, 1)).max() < TILT_MAX
-    assert _slip(S.wheel_pos, J.stance[:n], grace=50).max() <= SLIP_MAX
+    assert slip(S.wheel_pos, J.stance[:n], grace=50).max() <= SLIP_MAX
     yaw = _base_yaw(S.base_quat)
     cmd, t_k = traj["cmd"], traj["t"]
     starts = np.flatnonzero(np.r_[True, np.any(np.diff(cmd, axis=0) != 0, axis=1)])

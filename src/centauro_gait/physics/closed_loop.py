@@ -67,7 +67,7 @@ velocity), ``joints.npz`` (the IK's 1 kHz output), ``sim.npz`` and
 ``sim_summary.json`` (with the timing of the loop, ``closed_loop``).
 """
 
-# Over the ~450-line guide (~535 lines): one loop class whose measure (sensing, estimation,
+# Over the ~450-line guide (~550 lines): one loop class whose measure (sensing, estimation,
 # measured feedback) / MPC / IK / control steps share the loop's state (sensor buffers, the
 # observers, the estimator, the records); split, they would pass it all around. The estimator
 # itself (physics/estimator.py) and the observers (physics/observers.py) are their own modules.
@@ -144,6 +144,8 @@ class ClosedLoop:
         self.ik.reset_wheel_axles()
         self.v_prev = np.zeros(robot.nv)
         self.sm = build_model(robot, sim)
+        # the steering PD's actuators and their references' indices in q (constant)
+        self.steer_act, self.steer_q = self.sm.pd_act[self.sm.steer], self.sm.pin_q[self.sm.steer]
         self.d = mujoco.MjData(self.sm.model)
         from .loop import place_on_floor
 
@@ -370,7 +372,7 @@ class ClosedLoop:
         sm, d = self.sm, self.d
         d.ctrl[sm.pd_act] = 0.0  # the wheels' stiff PD lock (reference 0) acts on top,
         # and the steering PD (SimParams.kp_steer) toward the IK's angle of this tick
-        d.ctrl[sm.pd_act[sm.steer]] = self.joints.q[i, sm.pin_q[sm.steer]]
+        d.ctrl[self.steer_act] = self.joints.q[i, self.steer_q]
         d.ctrl[sm.ff_act] = tau[sm.pin_v - 6]
         apply_push(sm, d, f_push)
         t1 = time.perf_counter()
@@ -487,8 +489,8 @@ def closed_loop_params(**changes) -> SimParams:
     with the gain 0.5): the largest stance-wheel slip 22.7 mm (FL) without it, 4.7 mm with
     300 / 5 and 4.9 mm with 1000 / 10. ``changes``: other SimParams fields."""
     wbid = replace(SimParams().wbid, known_push=False, w_com=1000.0)
-    base = {"wbid": wbid, "drift_observer": 0.5, "drift_max": 0.2, "kp_steer": 300.0}
-    base["kd_steer"] = 5.0
+    base = {"wbid": wbid, "drift_observer": 0.5, "drift_max": 0.2}
+    base |= {"kp_steer": 300.0, "kd_steer": 5.0}
     return SimParams(**{**base, "com_acc": "plan", "state_gain": 0.7, **changes})
 
 

@@ -248,6 +248,7 @@ class WbidControl:
         self.lam = load_weights(plan.stance[:N], dt, params.load_ramp)
         self.since = samples_in_stance(plan.stance[:N])
         self.grace = int(round(params.slip_grace / dt))
+        self.steer_act, self.steer_q = sm.pd_act[sm.steer], sm.pin_q[sm.steer]
 
     def __call__(self, d, i: int, q, v, f_push, rec: Recording) -> None:
         sm, plan = self.sm, self.plan
@@ -265,7 +266,7 @@ class WbidControl:
         # the wheels' stiff PD lock (reference 0) and the steering PD (SimParams.kp_steer, to
         # the reference's angle) act on top of the QP's torque
         d.ctrl[sm.pd_act] = 0.0
-        d.ctrl[sm.pd_act[sm.steer]] = plan.q[i, sm.pin_q[sm.steer]]
+        d.ctrl[self.steer_act] = plan.q[i, self.steer_q]
         d.ctrl[sm.ff_act] = tau_c[sm.pin_v - 6]
 
 
