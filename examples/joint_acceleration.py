@@ -4,8 +4,9 @@
 
 Walks two scenarios with the MPC on the cart-table model (a plain 14 s forward walk at 0.1 m/s
 and ``report``), transfers each with the whole-body IK twice — the axle task switched on and off
-at touchdown and lift-off (``IKParams(axle_ramp=0)``, the behaviour before issue 19) and faded
-(the default ``axle_ramp``) — and measures on the joint velocities the IK commands (the ``v`` of
+at touchdown and lift-off without the joints' acceleration bound (``IKParams(axle_ramp=0,
+acc_max=None)``, the behaviour before issue 19) and the defaults (the faded ``axle_ramp`` and
+``acc_max``) — and measures on the joint velocities the IK commands (the ``v`` of
 ``joints.npz``) |q̈| = |v_{i+1} − v_i| / δt: the largest, its joint and time, the largest within
 ±2 ms of a lift-off, the p99 of the per-step maxima, and the number of steps above
 ``JOINT_ACC_BOUND``. Writes the figures as JSON. ``--fast`` (the example test): a 6 s forward walk
@@ -62,7 +63,7 @@ def main(argv=None) -> int:
         traj = run_scenario(sc)
         entry = {}
         for name, ramp in (("switched (axle_ramp = 0)", 0.0), ("faded (default)", None)):
-            ikp = IKParams() if ramp is None else IKParams(axle_ramp=ramp)
+            ikp = IKParams() if ramp is None else IKParams(axle_ramp=ramp, acc_max=None)
             entry[name] = joint_acc_figures(
                 run_ik(traj, traj.params, ik_params=ikp), JOINT_ACC_BOUND
             )

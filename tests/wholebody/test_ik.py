@@ -393,6 +393,47 @@ def test_parameter_errors():
         build_references(traj, 0.73, 0.6, rate=0.0)
 
 
+def test_parameter_errors_acc_max_and_solver():
+    for bad in (0.0, -1.0, float("nan"), float("inf")):
+        with pytest.raises(ParameterError, match="acc_max"):
+            IKParams(acc_max=bad)
+    with pytest.raises(ParameterError, match="solver"):
+        IKParams(solver="no-such-solver")
+    assert IKParams(acc_max=None).acc_max is None
+
+
+def _jump_run(tr, acc_max, steps: int = 400) -> tuple[np.ndarray, float]:
+    """Steps of the IK from tr.q0 on a fixed target whose first foot jumps by 5 cm in x after
+    10 steps: (|q̈| (rad/s²) of the joints per step, the foot's error (m) at the end)."""
+    ikp = replace(tr.ik.p, acc_max=acc_max)
+    ik = WholeBodyIK(tr.robot, ikp, tr.posture)
+    com, feet, _, _ = ik.measure(tr.q0)
+    z3, z43 = np.zeros(3), np.zeros((4, 3))
+    moved = feet.copy()
+    moved[0, 0] += 0.05
+    q, vs = tr.q0.copy(), []
+    for k in range(steps):
+        q, v, _ = ik.step(q, TaskTargets(com, z3, moved if k >= 10 else feet, z43))
+        vs.append(v)
+    err = float(np.linalg.norm(ik.measure(q)[1][0] - moved[0]))
+    return _joint_acc(np.array(vs), ikp.dt), err
+
+
+def test_acceleration_bound_holds_where_a_reference_jumps(prepared):
+    """A foot target that jumps by 5 cm asks for far more than IKParams.acc_max: without the
+    bound the joints jump; with it every step's |q̈| stays within it and the foot still gets
+    there (the bound slows the reaching, it does not stop it)."""
+    free, _ = _jump_run(prepared, None)
+    bound = IKParams().acc_max
+    acc, err = _jump_run(prepared, bound)
+    print(
+        f"\n|q̈| max: unbounded {free.max():.0f}, bounded {acc.max():.1f} rad/s²; error {err:.2e} m"
+    )
+    assert free.max() > 3 * bound
+    # DAQP holds a bound to its primal tolerance (~1e-6 rad/s per 1 ms step: 1e-3 rad/s²)
+    assert acc.max() <= bound + 1e-2 and err < 1e-3
+
+
 def _joint_acc(v: np.ndarray, dt: float) -> np.ndarray:
     """(N-1, nj) |q̈| (rad/s²) of the joints from successive commanded velocities of joints.npz."""
     return np.abs(np.diff(v[:, 6:], axis=0)) / dt
@@ -413,7 +454,9 @@ def test_joint_velocities_continuous_at_lift_off(walk_dir):
     print(f"\nmax |q̈| {acc.max():.0f} rad/s² (bound {JOINT_ACC_BOUND:g})")
     assert acc.max() <= JOINT_ACC_BOUND
     traj = read_trajectory(d)
-    switched = run_ik(traj, read_params(d), ik_params=IKParams(axle_ramp=0.0), max_time=2.0)
+    switched = run_ik(
+        traj, read_params(d), ik_params=IKParams(axle_ramp=0.0, acc_max=None), max_time=2.0
+    )
     acc0 = _joint_acc(switched.v, dt)
     lift0 = lift[lift < len(acc0) - 2]
     jump = max(acc0[k - 1 : k + 2].max() for k in lift0)

@@ -21,7 +21,10 @@ standing wheel free; without this task the IK steered stance wheels by 7-40° ab
 (docs/sim.md), which a wheel standing under load can only do by scrubbing on the floor.
 
 Limits at both levels: l, u = max/min of the velocity limits ∓v̄ and the position margins
-k_lim (q_min - q)/δt, k_lim (q_max - q)/δt (so q + δt x stays inside [q_min, q_max]).
+k_lim (q_min - q)/δt, k_lim (q_max - q)/δt (so q + δt x stays inside [q_min, q_max]), and of
+the joints' acceleration bound x_prev ∓ q̈_max δt (``acc_max``; x_prev the previous step's
+joint velocities): commands a motor can follow. The velocity and position limits win where the
+acceleration bound conflicts with them (a joint heading into its range limit is stopped).
 The knee clearance is the inequality G x ≤ g (velocity damper, see :class:`KneeGeometry`).
 
 Heading task (level 2, ``w_yaw``; issue 18, only when the target has a ``yaw``): the base
@@ -107,6 +110,12 @@ class IKParams:
             lagged the heading of a 1 m circle by up to 0.055 rad (the knee and axle tasks
             weigh 1 too); with 10, 0.008 rad.
         limit_gain: Fraction k_lim ∈ (0, 1] of the position margin allowed per step.
+        acc_max: Bound q̈_max (rad/s²) on the joint accelerations |x - x_prev| / δt of the
+            commanded joint velocities (hard limits of both levels; None: no bound). Below
+            :data:`JOINT_ACC_BOUND`; in the tasks' usual motion it does not bind (walks of
+            ``report`` reach at most 252 rad/s², docs/ik.md). It binds where a task reference
+            asks for more, e.g. a swing re-aimed 0.25 m within 0.1 s after a push in closed loop
+            (unbounded: 1433 rad/s² on the swinging knee, ``benchmarks/closed_loop_pushes.py``).
         eps1, eps2: Tikhonov regularisation of the level-1 and level-2 QPs.
         w_level1_weighted: Weight of the level-1 tasks in the weighted single QP.
         solver: qpsolvers backend (``"daqp"``, fast active set for these dense small QPs).
@@ -131,6 +140,7 @@ class IKParams:
     w_yaw: float = 10.0
     gain_yaw: float = 10.0
     limit_gain: float = 0.5
+    acc_max: float | None = 280.0
     eps1: float = 1e-8
     eps2: float = 1e-6
     w_level1_weighted: float = 1000.0
@@ -174,16 +184,18 @@ class IKParams:
         for name in ("knee_clearance", "knee_clearance_front"):
             if not 0 <= getattr(self, name) < 1.0:
                 raise ParameterError(f"{name} must be in [0, 1) m, got {getattr(self, name)!r}")
+        if self.acc_max is not None and not (np.isfinite(self.acc_max) and self.acc_max > 0):
+            raise ParameterError(f"acc_max must be > 0 rad/s² or None, got {self.acc_max!r}")
+        if self.solver not in qpsolvers.available_solvers:
+            raise ParameterError(
+                f"solver must be one of {qpsolvers.available_solvers}, got {self.solver!r}"
+            )
 
     def knee_clearances(self) -> np.ndarray:
         """(4,) clearance (m) of each pair of :data:`KNEE_PAIRS` (the front pair its own)."""
         c = np.full(len(KNEE_PAIRS), self.knee_clearance)
         c[0] = self.knee_clearance_front
         return c
-        if self.solver not in qpsolvers.available_solvers:
-            raise ParameterError(
-                f"solver must be one of {qpsolvers.available_solvers}, got {self.solver!r}"
-            )
 
 
 @dataclass
@@ -281,6 +293,7 @@ class WholeBodyIK:
         self.S_waist = np.zeros((3, self.n))
         self.S_waist[:, 3:6] = np.eye(3)
         self.eye_n = np.eye(self.n)
+        self.x_prev: np.ndarray | None = None  # joint velocities of the last step (acc_max)
         self._axle_local = self._wheel_axles(robot)
         self._axle_ref: list[np.ndarray | None] = [None] * 4  # touchdown axles (world)
         self.reset_wheel_axles()
@@ -466,6 +479,10 @@ class WholeBodyIK:
         lb[6:] = np.maximum(lb[6:], kl * (self.q_lo - qj))
         ub[6:] = np.minimum(ub[6:], kl * (self.q_hi - qj))
         lb = np.minimum(lb, ub)  # a joint outside its range may only come back
+        if p.acc_max is not None and self.x_prev is not None:
+            da = p.acc_max * p.dt  # the range and velocity limits win (module doc)
+            lb[6:] = np.minimum(np.maximum(lb[6:], self.x_prev[6:] - da), ub[6:])
+            ub[6:] = np.maximum(np.minimum(ub[6:], self.x_prev[6:] + da), lb[6:])
         # knee clearance: ḋ ≥ k (c - d)/δt  ⇔  -A_knee x ≤ k (d - c)/δt
         G = -A_knee
         h = p.knee_gain / p.dt * (d_knee - p.knee_clearances())
@@ -506,6 +523,7 @@ class WholeBodyIK:
         else:
             raise ParameterError(f"mode must be 'hierarchical' or 'weighted', got {mode!r}")
         info.level1_residual = float(np.linalg.norm(A1 @ x - b1))
+        self.x_prev = x
         info.solve_time = time.perf_counter() - t0
         return x, info
 
