@@ -112,8 +112,9 @@ class IKParams:
         limit_gain: Fraction k_lim ∈ (0, 1] of the position margin allowed per step.
         acc_max: Bound q̈_max (rad/s²) on the joint accelerations |x - x_prev| / δt of the
             commanded joint velocities (hard limits of both levels; None: no bound). Below
-            :data:`JOINT_ACC_BOUND`; in the tasks' usual motion it does not bind (walks of
-            ``report`` reach at most 252 rad/s², docs/ik.md). It binds where a task reference
+            :data:`JOINT_ACC_BOUND`; in the tasks' usual motion it does not bind (the open-loop
+            transfer of ``report`` reaches 174 rad/s², its closed loop with a 4 cm margin 251;
+            docs/ik.md, docs/sim.md). It binds where a task reference
             asks for more, e.g. a swing re-aimed 0.25 m within 0.1 s after a push in closed loop
             (unbounded: 1433 rad/s² on the swinging knee, ``benchmarks/closed_loop_pushes.py``).
         eps1, eps2: Tikhonov regularisation of the level-1 and level-2 QPs.
