@@ -58,7 +58,7 @@ def record_ticks(sc, stride: int) -> dict:
     prev_stance = [None]
 
     def put(key, value):
-        rows.setdefault(key, []).append(np.asarray(value, dtype=float))
+        rows.setdefault(key, []).append(np.array(value, dtype=float))  # a copy: state mutates
 
     def want(i: int, stance) -> bool:
         s = np.asarray(stance, dtype=bool)

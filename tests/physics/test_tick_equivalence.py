@@ -1,0 +1,116 @@
+"""The closed loop's control tick computes what it computed before it was made cheaper (issue 19).
+
+tests/physics/data/tick_reference.npz was recorded on 3aafee3 by
+benchmarks/record_tick_reference.py: at sampled ticks of two closed-loop runs (report-margin4
+walking forward, turn02 turning in place) the inputs and internal state of the whole-body IK
+and of the balance controller and what they returned. Here the same inputs and state go to the
+current code. Bound 1e-9 (absolute, in the outputs' units: rad/s, rad, N·m, N, m/s²): the same
+arithmetic in another order moves results at ~1e-13 relative, and the QPs (active-set daqp)
+return the same active set; a changed computation moves them by far more.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from centauro_gait.physics.balance import WbidInput, WholeBodyID
+from centauro_gait.physics.closed_loop import closed_loop_ik, closed_loop_params
+from centauro_gait.physics.reference import WbidReference
+from centauro_gait.wholebody.ik import PostureTargets, TaskTargets, WholeBodyIK
+from centauro_gait.wholebody.robot import load_robot
+
+DATA = Path(__file__).parent / "data" / "tick_reference.npz"
+TOL = 1e-9
+REF_KEYS = ("com", "dcom", "ddcom", "feet", "dfeet", "ddfeet", "rot", "omega", "domega", "qj")
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return load_robot()
+
+
+@pytest.fixture(scope="module")
+def ref():
+    with np.load(DATA) as z:
+        return {k: z[k] for k in z.files}
+
+
+def _case(ref, name):
+    pre = f"{name}__"
+    return {k[len(pre) :]: v for k, v in ref.items() if k.startswith(pre)}
+
+
+def _close(a, b, what):
+    err = float(np.max(np.abs(np.asarray(a, dtype=float) - np.asarray(b, dtype=float))))
+    assert err <= TOL, f"{what}: max |difference| {err:.3g} > {TOL:g}"
+
+
+@pytest.mark.parametrize("name", ["margin4", "turn02"])
+def test_ik_tick_matches_reference(robot, ref, name):
+    c = _case(ref, name)
+    post = PostureTargets(c["posture_q"], c["posture_R"], c["posture_knee"])
+    ik = WholeBodyIK(robot, replace(closed_loop_ik(), dt=0.001), post)
+    assert len(c["tick"]) > 100
+    for k in range(len(c["tick"])):
+        ik._axle_ref = [None if np.isnan(a[0]) else a.copy() for a in c["ik_axle_ref"][k]]
+        s = c["ik_axle_s"][k]
+        ik._axle_s = None if np.isnan(s[0]) else s.copy()
+        ik._was_stance = c["ik_was_stance"][k].astype(bool)
+        yaw = float(c["ik_yaw"][k])
+        target = TaskTargets(
+            c["ik_com"][k],
+            c["ik_com_vel"][k],
+            c["ik_feet"][k],
+            c["ik_feet_vel"][k],
+            c["ik_stance"][k].astype(bool),
+            None if np.isnan(yaw) else yaw,
+            float(c["ik_yaw_rate"][k]),
+        )
+        x, info = ik.solve(c["ik_q"][k].copy(), target)
+        what = f"{name} tick {int(c['tick'][k])}"
+        _close(x, c["ik_x"][k], f"{what} IK velocity")
+        _close(info.com_error, c["ik_com_error"][k], f"{what} IK CoM error")
+        _close(info.feet_error, c["ik_feet_error"][k], f"{what} IK feet error")
+        _close(info.knee_distance, c["ik_knee"][k], f"{what} IK knee distances")
+        assert (info.status == "ok") == bool(c["ik_status_ok"][k]), what
+        q_next, v = ik.integrate(c["ik_q"][k].copy(), x)
+        _close(q_next, c["ik_q_next"][k], f"{what} IK q")
+        _close(v, c["ik_v"][k], f"{what} IK v")
+
+
+@pytest.mark.parametrize("name", ["margin4", "turn02"])
+def test_balance_tick_matches_reference(robot, ref, name):
+    c = _case(ref, name)
+    wb = WholeBodyID(robot, closed_loop_params().wbid)
+    for k in range(len(c["tick"])):
+        rows = {key: c[f"wb_ref_{key}"][k : k + 1] for key in REF_KEYS}
+        rows |= {key: c[f"wb_ref_{key}"][k : k + 1] for key in ("vj", "aj")}
+        wb.anchor = c["wb_anchor"][k].copy()
+        inp = WbidInput(
+            q=c["wb_q"][k].copy(),
+            v=c["wb_v"][k].copy(),
+            ref=WbidReference(**rows),
+            i=0,
+            stance=c["wb_stance"][k].astype(bool),
+            load=c["wb_load"][k].copy(),
+            anchor_on=c["wb_anchor_on"][k].astype(bool),
+            f_push=c["wb_f_push"][k].copy(),
+        )
+        tau, f = wb.control(inp)
+        what = f"{name} tick {int(c['tick'][k])}"
+        _close(tau, c["wb_tau"][k], f"{what} balance torques")
+        _close(f, c["wb_f"][k], f"{what} balance forces")
+        _close(wb.last_acc, c["wb_acc"][k], f"{what} balance accelerations")
+        assert wb.relaxed == bool(c["wb_relaxed"][k]), what
+
+
+def test_stance_changes_sampled(ref):
+    """The sample covers lift-offs and touchdowns (the axle ramp, the anchors, swing tasks)."""
+    for name in ("margin4", "turn02"):
+        st = _case(ref, name)["ik_stance"].astype(bool)
+        assert (~st).any(), f"{name}: no swing sampled"
+        assert np.any(np.diff(st.sum(axis=1)) != 0), f"{name}: no stance change sampled"
