@@ -4,9 +4,16 @@ tests/physics/data/tick_reference.npz was recorded on 3aafee3 by
 benchmarks/record_tick_reference.py: at sampled ticks of two closed-loop runs (report-margin4
 walking forward, turn02 turning in place) the inputs and internal state of the whole-body IK
 and of the balance controller and what they returned. Here the same inputs and state go to the
-current code. Bound 1e-9 (absolute, in the outputs' units: rad/s, rad, N·m, N, m/s²): the same
-arithmetic in another order moves results at ~1e-13 relative, and the QPs (active-set daqp)
-return the same active set; a changed computation moves them by far more.
+current code.
+
+Bounds, measured on 3aafee3 itself by perturbing the recorded q by 1e-15 (relative, a few
+ulps; what another order of the same arithmetic does): the IK's velocities moved by at most
+1.5e-12 rad/s, so IK outputs are checked to 1e-9. The balance QP's force distribution is
+nearly free (its only cost is w_force = 1e-6 ‖f‖²: the internal forces between the wheels), so
+its torques and forces moved by up to 5e-7 N·m / 7.4e-7 N (median 1.7e-8) and its accelerations
+by < 1e-10 under the same perturbation: torques and forces are checked to 1e-5 (N·m, N),
+accelerations to 1e-8 (m/s², rad/s²). Changing a gain by 1e-4 (kp_com × 1.0001) moves them by
+3.5e-4 N·m and 4.3e-5 rad/s², far outside both.
 """
 
 from __future__ import annotations
@@ -24,7 +31,9 @@ from centauro_gait.wholebody.ik import PostureTargets, TaskTargets, WholeBodyIK
 from centauro_gait.wholebody.robot import load_robot
 
 DATA = Path(__file__).parent / "data" / "tick_reference.npz"
-TOL = 1e-9
+TOL = 1e-9  # IK outputs
+TOL_FORCE = 1e-5  # balance torques (N·m) and forces (N)
+TOL_ACC = 1e-8  # balance accelerations
 REF_KEYS = ("com", "dcom", "ddcom", "feet", "dfeet", "ddfeet", "rot", "omega", "domega", "qj")
 
 
@@ -44,9 +53,9 @@ def _case(ref, name):
     return {k[len(pre) :]: v for k, v in ref.items() if k.startswith(pre)}
 
 
-def _close(a, b, what):
+def _close(a, b, what, tol=TOL):
     err = float(np.max(np.abs(np.asarray(a, dtype=float) - np.asarray(b, dtype=float))))
-    assert err <= TOL, f"{what}: max |difference| {err:.3g} > {TOL:g}"
+    assert err <= tol, f"{what}: max |difference| {err:.3g} > {tol:g}"
 
 
 @pytest.mark.parametrize("name", ["margin4", "turn02"])
@@ -102,9 +111,9 @@ def test_balance_tick_matches_reference(robot, ref, name):
         )
         tau, f = wb.control(inp)
         what = f"{name} tick {int(c['tick'][k])}"
-        _close(tau, c["wb_tau"][k], f"{what} balance torques")
-        _close(f, c["wb_f"][k], f"{what} balance forces")
-        _close(wb.last_acc, c["wb_acc"][k], f"{what} balance accelerations")
+        _close(tau, c["wb_tau"][k], f"{what} balance torques", TOL_FORCE)
+        _close(f, c["wb_f"][k], f"{what} balance forces", TOL_FORCE)
+        _close(wb.last_acc, c["wb_acc"][k], f"{what} balance accelerations", TOL_ACC)
         assert wb.relaxed == bool(c["wb_relaxed"][k]), what
 
 

@@ -138,14 +138,11 @@ class WbidParams:
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Row-wise cross product of two (n, 3) arrays (np.cross's axis handling costs more than
     the product itself at this size)."""
-    return np.stack(
-        (
-            a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
-            a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
-            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0],
-        ),
-        axis=1,
-    )
+    out = np.empty_like(a)
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
 
 
 @dataclass
@@ -205,23 +202,25 @@ class _Kinematics:
 
 
 @dataclass
-class _Constraints:
-    """Rows of the QP's constraints ``lo ≤ A x ≤ up`` (daqp ``sense`` 5 = equality)."""
+class _Rows:
+    """The constraint rows ``lo ≤ A x ≤ up`` of one step in the QP's order (floating base,
+    torque limits, friction pyramids, then the rolling rows), views of preallocated buffers;
+    daqp ``sense`` 5 = equality. ``n_fixed``: rows without the rolling ones (those of the
+    relaxed QP); ``rolling``: (wheel, first row) of each rolling block (3 rows)."""
 
-    rows: list[np.ndarray]
-    lo: list[np.ndarray]
-    up: list[np.ndarray]
-    sense: list[int]
-
-    def add(self, A: np.ndarray, lo: np.ndarray, up: np.ndarray, sense: int) -> None:
-        self.rows.append(A)
-        self.lo.append(lo)
-        self.up.append(up)
-        self.sense += [sense] * A.shape[0]
+    A: np.ndarray
+    lo: np.ndarray
+    up: np.ndarray
+    sense: np.ndarray
+    n_fixed: int
+    rolling: list[tuple[int, int]]
 
 
 class WholeBodyID:
-    """The QP of the module doc for one robot; :meth:`control` is called at every step."""
+    """The QP of the module doc for one robot; :meth:`control` is called at every step.
+
+    Every array of a step whose shape does not change is allocated once here (the step only
+    fills it): the 1 kHz loop spent more in numpy's array building than in the QP itself."""
 
     def __init__(self, robot: Robot, params: WbidParams | None = None) -> None:
         import pinocchio as pin
@@ -248,6 +247,22 @@ class WholeBodyID:
         self.relaxed = False  # the last control step used the relaxed QP
         #: (sample, daqp exit flag) of every step solved by the relaxed QP
         self.fallbacks: list[tuple[int, int]] = []
+        # constant index arrays and work buffers of a step
+        nx = nv + 12
+        self._lower = np.tril_indices(nv, -1)
+        self._eye_nv, self._eye_f = np.eye(nv), np.eye(12)
+        self._jn_q = self.joint_nonwheel + 1  # 1-dof joints: idx_q = idx_v + 1 (free flyer)
+        self._jn_r = self.joint_nonwheel - 6
+        self._fz = nv + 3 * np.arange(4) + 2
+        self._lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        self._J, self._Jr = np.zeros((4, 3, nv)), np.zeros((4, 3, nv))
+        self._Jw = np.zeros((4, 6, nv))
+        self._Jall = np.zeros((12, nv))
+        m_max = nv + 4 * 4 + 4 * 3  # dynamics, friction pyramids, rolling rows
+        self._A = np.zeros((m_max, nx))
+        self._lo, self._up = np.zeros(m_max), np.zeros(m_max)
+        self._sense = np.zeros(m_max, dtype=np.int32)
+        self._sense[:6] = 5
 
     def reset_anchor(self, j: int) -> None:
         self.anchor[j] = np.nan
@@ -261,13 +276,15 @@ class WholeBodyID:
         nx = nv + 12
         Hx = np.zeros((nx, nx))
         Hx[:nv, :nv] = H
-        Hx[nv:, nv:] = self.p.w_force * np.eye(12)
-        gx = np.r_[g, np.zeros(12)]
-        Jall = np.vstack([kin.Jr[j] if inp.stance[j] else kin.J[j] for j in range(4)])  # 12 × nv
-        cons = self._dynamics_rows(inp, kin, Jall)
+        Hx[nv:, nv:] = self.p.w_force * self._eye_f
+        gx = np.zeros(nx)
+        gx[:nv] = g
+        Jall = self._Jall  # 12 × nv
+        for j in range(4):
+            Jall[3 * j : 3 * j + 3] = kin.Jr[j] if inp.stance[j] else kin.J[j]
         lb, ub = self._bounds(inp)
-        contact = self._contact_rows(inp, kin, cons)
-        x = self._solve_or_relax(Hx, gx, cons, contact, lb, ub, inp)
+        rows = self._rows(inp, kin, Jall)
+        x = self._solve_or_relax(Hx, gx, rows, lb, ub, inp)
         a = x[:nv]
         f = x[nv:].reshape(4, 3)
         self.last_acc = a
@@ -275,53 +292,60 @@ class WholeBodyID:
         return np.clip(tau, -self.tau_max, self.tau_max), f
 
     def _kinematics(self, q: np.ndarray, v: np.ndarray) -> _Kinematics:
-        """Pinocchio terms at (q, v); drifts J̇ v from second-order kinematics at v̇ = 0."""
+        """Pinocchio terms at (q, v); drifts J̇ v from second-order kinematics at v̇ = 0.
+
+        ``computeAllTerms`` leaves in ``data.a`` the joint accelerations at v̇ = 0, so the CoM
+        drift and the frames' classical accelerations are read from that one pass (a second
+        forward pass at v̇ = 0 gave the same values bit for bit)."""
         pin, model, data = self.pin, self.model, self.data
         pin.computeAllTerms(model, data, q, v)
-        M = np.triu(data.M) + np.triu(data.M, 1).T
+        M = data.M.copy()  # CRBA fills the upper triangle
+        M[self._lower] = M.T[self._lower]
         h = data.nle.copy()
         Jcom = data.Jcom.copy()
-        lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        lwa = self._lwa
         frames = self.robot.contact_frames
         pin.updateFramePlacements(model, data)
-        J = [pin.getFrameJacobian(model, data, fr, lwa)[:3].copy() for fr in frames]
-        pos = np.array([data.oMf[fr].translation for fr in frames])
+        J, pos = self._J, np.empty((4, 3))
+        vel, drift = np.empty((4, 3)), np.empty((4, 3))
+        for j, fr in enumerate(frames):
+            J[j] = pin.getFrameJacobian(model, data, fr, lwa)[:3]
+            pos[j] = data.oMf[fr].translation
+            vel[j] = pin.getFrameVelocity(model, data, fr, lwa).linear
+            drift[j] = pin.getFrameClassicalAcceleration(model, data, fr, lwa).linear
         R = data.oMi[1].rotation.copy()
         com = data.com[0].copy()
         vcom = data.vcom[0].copy()
-        pin.centerOfMass(model, data, q, v, self.a0)
+        pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, True)
         com_drift = data.acom[0].copy()
-        pin.updateFramePlacements(model, data)
-        vel = np.array([pin.getFrameVelocity(model, data, fr, lwa).linear for fr in frames])
-        drift = np.array(
-            [pin.getFrameClassicalAcceleration(model, data, fr, lwa).linear for fr in frames]
-        )
         # stance wheels: the rim point at the ground (a point of the wheel body), so that the
-        # constraint is rolling-aware; swing wheels: the ground point contact_i (ankle)
-        Jr = []
-        Rw = np.empty((4, 3, 3))
-        r = np.empty((4, 3))
-        vl, wl, a_l, a_w = (np.empty((4, 3)) for _ in range(4))
+        # constraint is rolling-aware; swing wheels: the ground point contact_i (ankle). The
+        # point p_j = o_w + r_j of the wheel body w: J = J_w,lin − [r]× J_w,ang, velocity
+        # v_o + ω × r, classical acceleration a_o + α × r + ω × (ω × r) (o_w's velocity and
+        # classical acceleration, world-aligned, from Pinocchio)
+        Jw, r = self._Jw, np.empty((4, 3))
+        vo, om, ao, al = (np.empty((4, 3)) for _ in range(4))
         for j, jid in enumerate(self.wheel_joints):
-            Rw[j] = data.oMi[jid].rotation
             r[j] = pos[j] - data.oMi[jid].translation
-            Jw = pin.getJointJacobian(model, data, jid, lwa)
-            Jr.append(Jw[:3] - pin.skew(r[j]) @ Jw[3:])
-            vl[j], wl[j] = data.v[jid].linear, data.v[jid].angular
-            a_l[j], a_w[j] = data.a[jid].linear, data.a[jid].angular
-        # the four wheels at once (np.cross on 3-vectors one by one was a third of the tick)
-        om = np.einsum("jab,jb->ja", Rw, wl)
-        a_c = np.einsum("jab,jb->ja", Rw, a_l + _cross(wl, vl))
-        al = np.einsum("jab,jb->ja", Rw, a_w)
-        vr = np.einsum("jab,jb->ja", Rw, vl) + _cross(om, r)
-        dr = a_c + _cross(al, r) + _cross(om, _cross(om, r))
+            Jw[j] = pin.getJointJacobian(model, data, jid, lwa)
+            vw = pin.getVelocity(model, data, jid, lwa)
+            aw = pin.getClassicalAcceleration(model, data, jid, lwa)
+            vo[j], om[j], ao[j], al[j] = vw.linear, vw.angular, aw.linear, aw.angular
+        Jr = self._Jr  # the four wheels at once: [r]× J_ang = r × (each column of J_ang)
+        r0, r1, r2 = (r[:, k, None] for k in range(3))
+        Ja = Jw[:, 3:]
+        Jr[:, 0] = Jw[:, 0] - (r1 * Ja[:, 2] - r2 * Ja[:, 1])
+        Jr[:, 1] = Jw[:, 1] - (r2 * Ja[:, 0] - r0 * Ja[:, 2])
+        Jr[:, 2] = Jw[:, 2] - (r0 * Ja[:, 1] - r1 * Ja[:, 0])
+        vr = vo + _cross(om, r)
+        dr = ao + _cross(al, r) + _cross(om, _cross(om, r))
         return _Kinematics(M, h, Jcom, com, vcom, com_drift, R, J, pos, vel, drift, Jr, vr, dr)
 
     def _task_cost(self, inp: WbidInput, kin: _Kinematics) -> tuple[np.ndarray, np.ndarray]:
         """(H, g) of Σ_t w_t ‖A_t v̇ − b_t‖² + ε ‖v̇‖² (CoM, base, swing wheels, posture)."""
         p, nv, ref, i, q, v = self.p, self.nv, inp.ref, inp.i, inp.q, inp.v
         ff = 1.0 if p.feedforward_acc else 0.0
-        H = p.eps * np.eye(nv)
+        H = p.eps * self._eye_nv
         g = np.zeros(nv)
 
         def task(A: np.ndarray, b: np.ndarray, w: float) -> None:
@@ -339,9 +363,9 @@ class WholeBodyID:
         w_base = R @ v[3:6]
         e_rot = self.pin.log3(ref.rot[i] @ R.T)
         a_rot = ff * ref.domega[i] + p.kp_base * e_rot + p.kd_base * (ref.omega[i] - w_base)
-        Sb = np.zeros((3, nv))
-        Sb[:, 3:6] = R  # world angular acceleration = R ω̇_local
-        task(Sb, a_rot, p.w_base)
+        # the base task's rows are R in columns 3:6 (world angular acceleration = R ω̇_local)
+        H[3:6, 3:6] += p.w_base * R.T @ R
+        g[3:6] -= p.w_base * R.T @ a_rot
         for j in range(4):
             if inp.stance[j]:
                 continue
@@ -351,30 +375,15 @@ class WholeBodyID:
                 + p.kd_swing * (ref.dfeet[i, j] - kin.vel[j])
             )
             task(kin.J[j], a - kin.drift[j], p.w_swing)
-        jn = self.joint_nonwheel
-        qn = q[jn + 1]  # 1-dof joints: idx_q = idx_v + 1 with a free flyer
+        jn, jr = self.joint_nonwheel, self._jn_r
         a_post = (
-            ff * ref.aj[i, jn - 6]
-            + p.kp_posture * (ref.qj[i, jn - 6] - qn)
-            + p.kd_posture * (ref.vj[i, jn - 6] - v[jn])
+            ff * ref.aj[i, jr]
+            + p.kp_posture * (ref.qj[i, jr] - q[self._jn_q])
+            + p.kd_posture * (ref.vj[i, jr] - v[jn])
         )
         H[jn, jn] += p.w_posture
         g[jn] -= p.w_posture * a_post
         return H, g
-
-    def _dynamics_rows(self, inp: WbidInput, kin: _Kinematics, Jall: np.ndarray) -> _Constraints:
-        """Floating-base equations (6 equality rows) and the torque limits of the actuated rows:
-        M v̇ + h − Σ J_jᵀ f_j − τ_ext."""
-        nv = self.nv
-        tau_ext = np.zeros(nv)
-        if np.any(inp.f_push):
-            tau_ext[:6] = kin.Jcom[:2, :6].T @ inp.f_push
-        Adyn = np.hstack([kin.M, -Jall.T])
-        bdyn = -kin.h + tau_ext
-        cons = _Constraints([], [], [], [])
-        cons.add(Adyn[:6], bdyn[:6], bdyn[:6], 5)
-        cons.add(Adyn[6:], bdyn[6:] - self.tau_max, bdyn[6:] + self.tau_max, 0)
-        return cons
 
     def _bounds(self, inp: WbidInput) -> tuple[np.ndarray, np.ndarray]:
         """Bounds on x = (v̇, f): wheel lock q̈_w = −K_p q_w − K_d q̇_w (hard), the normal-force
@@ -396,49 +405,63 @@ class WholeBodyID:
             ub[k + 2] = max(lam * fmax, lam * p.f_min)
         return lb, ub
 
-    def _contact_rows(
-        self, inp: WbidInput, kin: _Kinematics, cons: _Constraints
-    ) -> list[tuple[np.ndarray, np.ndarray]]:
-        """The friction pyramid of every loaded stance wheel (into ``cons``) and its rolling
-        constraint J_j v̇ + J̇_j v = −K_d,c ṗ_j − K_p,c (p_j − p̄_j)_xy (p̄_j its anchor),
-        returned as (A, b) pairs (hard rows of the QP, a task of its relaxed fallback);
-        updates the anchors."""
+    def _rows(self, inp: WbidInput, kin: _Kinematics, Jall: np.ndarray) -> _Rows:
+        """All constraint rows, in this order: the floating-base equations (6 equality rows)
+        and the torque limits of the actuated rows, M v̇ + h − Σ J_jᵀ f_j − τ_ext; the friction
+        pyramid of every loaded stance wheel; its rolling constraint J_j v̇ + J̇_j v =
+        −K_d,c ṗ_j − K_p,c (p_j − p̄_j)_xy (p̄_j its anchor; hard rows of the QP, a task of its
+        relaxed fallback). Updates the anchors."""
         p, nv = self.p, self.nv
-        nx = nv + 12
-        rolling = []
+        A, lo, up, sense = self._A, self._lo, self._up, self._sense
+        tau_ext = np.zeros(nv)
+        if np.any(inp.f_push):
+            tau_ext[:6] = kin.Jcom[:2, :6].T @ inp.f_push
+        A[:nv, :nv] = kin.M
+        A[:nv, nv:] = -Jall.T
+        bdyn = -kin.h + tau_ext
+        lo[:6] = up[:6] = bdyn[:6]
+        lo[6:nv] = bdyn[6:] - self.tau_max
+        up[6:nv] = bdyn[6:] + self.tau_max
+        sense[6:] = 0
+        n = nv
+        loaded = []
         for j in range(4):
             k = nv + 3 * j
             if not inp.stance[j] or inp.load[j] <= 0:
                 self.anchor[j] = np.nan
                 continue
+            loaded.append(j)
+            for axis in (0, 1):  # f_t − μ f_z ≤ 0 and f_t + μ f_z ≥ 0
+                A[n : n + 2] = 0.0
+                A[n, k + axis], A[n, k + 2] = 1.0, -p.mu
+                A[n + 1, k + axis], A[n + 1, k + 2] = 1.0, p.mu
+                lo[n], up[n], lo[n + 1], up[n + 1] = -1e30, 0.0, 0.0, 1e30
+                n += 2
+        n_fixed, rolling = n, []
+        for j in loaded:
             if inp.anchor_on[j] and np.isnan(self.anchor[j, 0]):
                 self.anchor[j] = kin.pos[j, :2]
             ac = -p.kd_contact * kin.vr[j]
             if inp.anchor_on[j]:
                 ac[:2] -= p.kp_contact * (kin.pos[j, :2] - self.anchor[j])
-            A = np.zeros((3, nx))
-            A[:, :nv] = kin.Jr[j]
-            rolling.append((A, ac - kin.dr[j]))
-            for axis in (0, 1):  # f_t − μ f_z ≤ 0 and f_t + μ f_z ≥ 0
-                A = np.zeros((2, nx))
-                A[0, k + axis], A[0, k + 2] = 1.0, -p.mu
-                A[1, k + axis], A[1, k + 2] = 1.0, p.mu
-                cons.add(A, np.array([-1e30, 0.0]), np.array([0.0, 1e30]), 0)
-        return rolling
+            A[n : n + 3, :nv] = kin.Jr[j]
+            A[n : n + 3, nv:] = 0.0
+            lo[n : n + 3] = up[n : n + 3] = ac - kin.dr[j]
+            sense[n : n + 3] = 5
+            rolling.append((j, n))
+            n += 3
+        return _Rows(A[:n], lo[:n], up[:n], sense[:n], n_fixed, rolling)
 
-    def _solve_or_relax(self, Hx, gx, cons: _Constraints, rolling, lb, ub, inp) -> np.ndarray:
+    def _solve_or_relax(self, Hx, gx, rows: _Rows, lb, ub, inp) -> np.ndarray:
         """The QP of the module doc; if it has no solution (daqp exit flag < 1: the measured
         state is off the reference so that the hard rows conflict), the relaxed fallback of
         :meth:`_relaxed`, counted in :attr:`fallbacks`. A relaxed QP that fails too raises
         :class:`WbidError` (the loop reports it as a fall)."""
-        hard = _Constraints(list(cons.rows), list(cons.lo), list(cons.up), list(cons.sense))
-        for A, b in rolling:
-            hard.add(A, b, b, 5)
-        x, flag = self._solve(Hx, gx, hard, lb, ub)
+        x, flag = self._solve(Hx, gx, rows.A, rows.lo, rows.up, rows.sense, lb, ub)
         self.relaxed = flag < 1
         if not self.relaxed:
             return x
-        x, flag2 = self._solve(*self._relaxed(Hx, gx, cons, rolling, lb, ub))
+        x, flag2 = self._solve(*self._relaxed(Hx, gx, rows, lb, ub))
         if flag2 < 1:
             raise WbidError(
                 f"whole-body ID QP failed (daqp exit flag {flag}; relaxed QP {flag2}) at "
@@ -447,15 +470,16 @@ class WholeBodyID:
         self.fallbacks.append((inp.i, int(flag)))
         return x
 
-    def _relaxed(self, Hx, gx, cons, rolling, lb, ub):
+    def _relaxed(self, Hx, gx, rows: _Rows, lb, ub):
         """The fallback QP: the rolling rows and the wheel lock become tasks of weight
         ``w_relax`` and the stance wheels' minimum load λ_j f_min drops to 0; hard stay the
         floating-base equations, the torque limits, f_z ≥ 0, the friction pyramids and f = 0
         in swing, i.e. what physics and the motors impose. Always feasible: f = 0, τ = 0,
         v̇ = −M⁻¹h (free fall) satisfies every remaining row."""
-        w, nv = self.p.w_relax, self.nv
+        w = self.p.w_relax
         H, g = Hx.copy(), gx.copy()
-        for A, b in rolling:
+        for _, r in rows.rolling:
+            A, b = rows.A[r : r + 3], rows.lo[r : r + 3]
             H += w * A.T @ A
             g -= w * A.T @ b
         lb, ub = lb.copy(), ub.copy()
@@ -463,19 +487,20 @@ class WholeBodyID:
         H[wv, wv] += w
         g[wv] -= w * lb[wv]
         lb[wv], ub[wv] = -1e30, 1e30
-        fz = nv + 3 * np.arange(4) + 2
+        fz = self._fz
         lb[fz] = np.minimum(lb[fz], 0.0)
-        return H, g, cons, lb, ub
+        n = rows.n_fixed
+        return H, g, rows.A[:n], rows.lo[:n], rows.up[:n], rows.sense[:n], lb, ub
 
-    def _solve(self, Hx, gx, cons: _Constraints, lb, ub) -> tuple[np.ndarray, int]:
+    def _solve(self, Hx, gx, A, lo, up, sense, lb, ub) -> tuple[np.ndarray, int]:
         """daqp on the assembled QP (bounds with lb = ub become equalities): (x, exit flag)."""
         import daqp
 
         nx = len(lb)
-        A = np.vstack(cons.rows)
-        bl = np.r_[lb, np.concatenate(cons.lo)]
-        bu = np.r_[ub, np.concatenate(cons.up)]
-        sns = np.r_[np.zeros(nx, dtype=np.int32), np.array(cons.sense, dtype=np.int32)]
+        bl = np.concatenate((lb, lo))
+        bu = np.concatenate((ub, up))
+        sns = np.zeros(nx + len(sense), dtype=np.int32)
+        sns[nx:] = sense
         sns[:nx][lb == ub] = 5
-        x, _, flag, _ = daqp.solve(Hx, gx, A, bu, bl, sns.astype(np.int32))
+        x, _, flag, _ = daqp.solve(Hx, gx, A, bu, bl, sns)
         return x, int(flag)
