@@ -234,11 +234,11 @@ class Kinematics(NamedTuple):
     com: np.ndarray
     J_com: np.ndarray
     feet: np.ndarray
-    J_feet: np.ndarray
-    J_wheel_rot: list[np.ndarray]  # (3, nv) angular Jacobian of each contact frame
+    J_feet: np.ndarray  # (12, nv) linear Jacobians of the contact frames
+    J_wheel_rot: np.ndarray  # (4, 3, n) angular Jacobians of the contact frames (active DoF)
     axles: np.ndarray  # (4, 3) wheel axle directions
     knees: np.ndarray
-    J_knee: list[np.ndarray]
+    J_knee: np.ndarray  # (4, 3, n) linear Jacobians of the knee frames (active DoF)
     R: np.ndarray
 
 
@@ -281,6 +281,7 @@ class WholeBodyIK:
         self.S_waist = np.zeros((3, self.n))
         self.S_waist[:, 3:6] = np.eye(3)
         self.eye_n = np.eye(self.n)
+        self._pairs = tuple(np.array(c) for c in zip(*KNEE_PAIRS, strict=True))  # i, j, axis
         self._axle_local = self._wheel_axles(robot)
         self._axle_ref: list[np.ndarray | None] = [None] * 4  # touchdown axles (world)
         self.reset_wheel_axles()
@@ -318,19 +319,26 @@ class WholeBodyIK:
         pin.computeJointJacobians(m, d, q)
         pin.updateFramePlacements(m, d)
         lwa = pin.LOCAL_WORLD_ALIGNED
-        J6 = [pin.getFrameJacobian(m, d, f, lwa) for f in self.frames1]
+        oMf, nv = d.oMf, m.nv
+        J6, Jk = np.empty((4, 6, nv)), np.empty((4, 3, nv))
+        feet, knees, axles = np.empty((4, 3)), np.empty((4, 3)), np.empty((4, 3))
+        for i, (f, k) in enumerate(zip(self.frames1, self.knee_frames, strict=True)):
+            J6[i] = pin.getFrameJacobian(m, d, f, lwa)
+            Jk[i] = pin.getFrameJacobian(m, d, k, lwa)[:3]
+            M = oMf[f]
+            feet[i] = M.translation
+            axles[i] = M.rotation @ self._axle_local[i]
+            knees[i] = oMf[k].translation
         J_com = pin.jacobianCenterOfMass(m, d, False)  # also computes d.com[0]
         return Kinematics(
             com=d.com[0].copy(),
             J_com=J_com,
-            feet=np.array([d.oMf[f].translation for f in self.frames1]),
-            J_feet=np.vstack([J[:3] for J in J6]),
-            J_wheel_rot=[J[3:] for J in J6],
-            axles=np.array(
-                [d.oMf[f].rotation @ a for f, a in zip(self.frames1, self._axle_local, strict=True)]
-            ),
-            knees=np.array([d.oMf[f].translation for f in self.knee_frames]),
-            J_knee=[pin.getFrameJacobian(m, d, f, lwa)[:3] for f in self.knee_frames],
+            feet=feet,
+            J_feet=J6[:, :3].reshape(12, nv),
+            J_wheel_rot=J6[:, 3:, self.act],
+            axles=axles,
+            knees=knees,
+            J_knee=Jk[:, :, self.act],
             R=d.oMi[1].rotation.copy(),
         )
 
@@ -363,28 +371,32 @@ class WholeBodyIK:
         if self._axle_s is None:  # first step of a trajectory: standing wheels fully held
             self._axle_s = stance.astype(float)
         rate = 1.0 if p.axle_ramp <= 0 else p.dt / p.axle_ramp
-        rows, r_rhs, w = [], [], []
+        on = []
         for i in range(4):
-            a = kin.axles[i]
-            if stance[i] and not self._was_stance[i]:  # touchdown: the axle to keep
-                self._axle_ref[i] = a.copy()
-            if stance[i] and self._axle_ref[i] is None:  # standing from the first step
-                self._axle_ref[i] = a.copy()
-            self._was_stance[i] = bool(stance[i])
-            target = 1.0 if stance[i] else 0.0
+            st = bool(stance[i])
+            # touchdown (or standing from the first step): the axle to keep
+            if st and (not self._was_stance[i] or self._axle_ref[i] is None):
+                self._axle_ref[i] = kin.axles[i].copy()
+            self._was_stance[i] = st
+            target = 1.0 if st else 0.0
             s = self._axle_s[i]
             self._axle_s[i] = s = min(target, s + rate) if target > s else max(target, s - rate)
             if s <= 0.0 or self._axle_ref[i] is None:
-                if not stance[i]:
+                if not st:
                     self._axle_ref[i] = None
                 continue
-            ax = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
-            rows.append(-ax @ kin.J_wheel_rot[i][:, self.act])
-            r_rhs.append(p.gain_wheel_axle * (self._axle_ref[i] - a))
-            w.append(np.full(3, p.w_wheel_axle * _AXLE_FLOOR ** (1.0 - s)))
-        if not rows:
+            on.append(i)
+        if not on:
             return None
-        return np.vstack(rows), np.concatenate(r_rhs), np.concatenate(w)
+        a, Jw = kin.axles[on], kin.J_wheel_rot[on]  # (k, 3), (k, 3, n)
+        a0, a1, a2 = (a[:, c, None] for c in range(3))
+        rows = np.empty_like(Jw)  # -[a]ₓ J_ω = -(a × each column of J_ω)
+        rows[:, 0] = a2 * Jw[:, 1] - a1 * Jw[:, 2]
+        rows[:, 1] = a0 * Jw[:, 2] - a2 * Jw[:, 0]
+        rows[:, 2] = a1 * Jw[:, 0] - a0 * Jw[:, 1]
+        ref = np.array([self._axle_ref[i] for i in on])
+        w = p.w_wheel_axle * _AXLE_FLOOR ** (1.0 - self._axle_s[on])
+        return rows.reshape(-1, self.n), (p.gain_wheel_axle * (ref - a)).ravel(), np.repeat(w, 3)
 
     def _orientation_rows(self, R: np.ndarray, target: TaskTargets) -> tuple[list, list, list]:
         """([rows], [rhs], [weights]) of the waist task, ω = K log3(Rᵀ R_ref) (body frame), and
@@ -420,22 +432,19 @@ class WholeBodyIK:
         act = self.act
         e_com = target.com - com
         e_feet = target.feet - feet
-        A1 = np.vstack([J_com[:, act], J_feet[:, act]])
-        b1 = np.concatenate(
-            [
-                target.com_vel + p.gain_com * e_com,
-                (target.feet_vel + p.gain_feet * e_feet).reshape(-1),
-            ]
-        )
+        A1 = np.empty((15, self.n))
+        A1[:3] = J_com[:, act]
+        A1[3:] = J_feet[:, act]
+        b1 = np.empty(15)
+        b1[:3] = target.com_vel + p.gain_com * e_com
+        b1[3:] = (target.feet_vel + p.gain_feet * e_feet).reshape(-1)
         # knee separations in the base frame: d = a_axisᵀ Rᵀ (k_i - k_j); their rates depend on
         # the leg joints only (the base columns cancel): ḋ = a_axisᵀ Rᵀ (J_i - J_j)[:, joints]
         kb = knees @ R
-        J_kb = [R.T @ Jk[:, act] for Jk in J_knee]
-        A_knee = np.zeros((len(KNEE_PAIRS), self.n))
-        d_knee = np.zeros(len(KNEE_PAIRS))
-        for r, (i, j, ax) in enumerate(KNEE_PAIRS):
-            A_knee[r] = J_kb[i][ax] - J_kb[j][ax]
-            d_knee[r] = kb[i, ax] - kb[j, ax]
+        J_kb = R.T @ J_knee  # (4, 3, n)
+        pi, pj, pax = self._pairs
+        A_knee = J_kb[pi, pax] - J_kb[pj, pax]
+        d_knee = kb[pi, pax] - kb[pj, pax]
         A_knee[:, :6] = 0.0
         d_nom = self.posture.knee_distance
         e_post = self.q_post_j - q[self.jq]
@@ -479,8 +488,25 @@ class WholeBodyIK:
         return A1, b1, A2, b2, w2, lb, ub, G, h, info
 
     def _qp(self, P, g, G, h, A, b, lb, ub):
-        x = qpsolvers.solve_qp(P, g, G, h, A, b, lb, ub, solver=self.p.solver)
-        return x
+        """argmin ½xᵀPx + gᵀx s.t. G x ≤ h, A x = b, lb ≤ x ≤ ub (None: no solution). With
+        daqp, daqp itself on the arrays qpsolvers' daqp interface builds (bounds, then G, then
+        A as equalities): the same solution without qpsolvers' per-call checks and wrappers."""
+        if self.p.solver != "daqp":
+            return qpsolvers.solve_qp(P, g, G, h, A, b, lb, ub, solver=self.p.solver)
+        import daqp
+
+        n, mi = lb.size, G.shape[0]
+        m = n + mi + (0 if A is None else A.shape[0])
+        bu = np.empty(m)
+        bl = np.full(m, -1e30)
+        bu[:n], bl[:n], bu[n : n + mi] = ub, lb, h
+        sense = np.zeros(m, dtype=np.intc)
+        if A is not None:
+            bu[n + mi :] = b
+            sense[n + mi :] = 5
+            G = np.concatenate((G, A))
+        x, _, flag, _ = daqp.solve(P, g, G, bu, bl, sense)
+        return x if flag > 0 else None
 
     def solve(self, q: np.ndarray, target: TaskTargets, mode: str = "hierarchical"):
         """Velocity x (n,) of the active DoF for one step, and the diagnostics."""
