@@ -123,3 +123,37 @@ def test_stance_changes_sampled(ref):
         st = _case(ref, name)["ik_stance"].astype(bool)
         assert (~st).any(), f"{name}: no swing sampled"
         assert np.any(np.diff(st.sum(axis=1)) != 0), f"{name}: no stance change sampled"
+
+
+def test_closed_loop_run_matches_reference(ref, monkeypatch):
+    """The whole loop (measurement, references, IK, balance QP, records) over the first 1.5 s
+    of report-margin4, from the recorded initial configuration of the IK.
+
+    That start is injected because the robot is placed with its four wheels exactly touching
+    the floor: the 9.9e-12 rad by which the current IK's convergence differs from 3aafee3's
+    decides whether MuJoCo sees one or no wheel contact at t = 0 (contact distance −4e-17 m
+    against +4e-17), and the first tick's velocities then differ by 0.13 m/s. From the same
+    start 3aafee3 itself, with that start perturbed by 1e-11 rad, stayed within 7e-11 (sim and
+    IK configurations) and 8e-8 (torques, forces) of its own run; bounds 1e-9 and 1e-5 as above.
+    """
+    from centauro_gait.physics import closed_loop as cl
+    from centauro_gait.scenario import Scenario, load_scenario
+
+    q0 = ref["run_ik_q"][0]
+    converge = cl.converge
+
+    def from_recorded_start(*args, **kwargs):
+        q, it, err = converge(*args, **kwargs)
+        assert np.abs(q - q0).max() < 1e-9  # the same start up to the IK's rounding
+        return q0.copy(), it, err
+
+    monkeypatch.setattr(cl, "converge", from_recorded_start)
+    base = load_scenario(str(Path(__file__).parents[2] / "examples/scenarios/report-margin4.toml"))
+    sc = Scenario(base.name, float(ref["run_duration"]), base.segments, base.pushes, base.params)
+    res = cl.run_closed_loop(sc)
+    assert res.fall is None
+    e = int(ref["run_every"])
+    _close(res.sim.q[::e], ref["run_sim_q"], "simulated configuration")
+    _close(res.joints.q[::e], ref["run_ik_q"], "IK configuration")
+    _close(res.sim.tau[::e], ref["run_tau"], "applied torques", TOL_FORCE)
+    _close(res.sim.controller_forces[::e], ref["run_forces"], "balance forces", TOL_FORCE)

@@ -18,6 +18,7 @@ implicitly) and MuJoCo clamps at the URDF effort limits (``actuatorfrcrange``).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -161,9 +162,12 @@ class Recording:
         self.wheel_pos[i] = d.xpos[sm.contact_bodies]
         f, sv = self.contact_forces[i], self.slide_vel[i]
         fz_pos = np.zeros((4, 3))
-        for c in range(d.ncon):
-            con = d.contact[c]
-            g1, g2 = int(con.geom1), int(con.geom2)
+        ncon = d.ncon
+        if ncon:  # the contact list's arrays read once (a struct per contact costs more)
+            con = d.contact
+            geoms, frames, points = con.geom, con.frame, con.pos
+        for c in range(ncon):
+            g1, g2 = int(geoms[c, 0]), int(geoms[c, 1])
             if sm.floor_geom not in (g1, g2):
                 continue
             other = g2 if g1 == sm.floor_geom else g1
@@ -172,13 +176,13 @@ class Recording:
                 self.other_contact[i] = True
                 continue
             mujoco.mj_contactForce(sm.model, d, c, probe.force6)
-            fw = con.frame.reshape(3, 3).T @ probe.force6[:3]  # force of geom1 on geom2 (world)
+            fw = frames[c].reshape(3, 3).T @ probe.force6[:3]  # force of geom1 on geom2 (world)
             if other == g1:
                 fw = -fw
             f[j] += fw
-            fz_pos[j] += fw[2] * con.pos
+            fz_pos[j] += fw[2] * points[c]
             # velocity of the wheel's material point at the contact (sliding velocity)
-            mujoco.mj_jac(sm.model, d, probe.jacp, None, con.pos, probe.wheel_body[j])
+            mujoco.mj_jac(sm.model, d, probe.jacp, None, points[c], probe.wheel_body[j])
             sv[j] += fw[2] * (probe.jacp @ d.qvel)
         fz = f[:, 2]
         ok = fz > 1e-9
@@ -396,7 +400,8 @@ def _z_axis(quat_xyzw: np.ndarray) -> np.ndarray:
 def fall_reason(
     q: np.ndarray, q_plan: np.ndarray, z_offset: float, other: bool, params: SimParams
 ) -> str | None:
-    tilt = float(tilt_error(q[3:7], q_plan[3:7]))
+    zs, zp = _z_axis_1(q[3:7]), _z_axis_1(q_plan[3:7])
+    tilt = math.acos(min(max(zs[0] * zp[0] + zs[1] * zp[1] + zs[2] * zp[2], -1.0), 1.0))
     if tilt > params.max_tilt:
         return (
             f"base tilted {np.degrees(tilt):.1f} deg off the plan "
@@ -411,3 +416,11 @@ def fall_reason(
     if other:
         return "a body other than the wheels touches the floor"
     return None
+
+
+def _z_axis_1(quat_xyzw) -> tuple[float, float, float]:
+    """:func:`_z_axis` of one quaternion, in floats (the 1 kHz fall check)."""
+    x, y, z, w = (float(c) for c in quat_xyzw)
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    x, y, z, w = x / n, y / n, z / n, w / n
+    return 2 * (x * z + y * w), 2 * (y * z - x * w), 1 - 2 * (x * x + y * y)

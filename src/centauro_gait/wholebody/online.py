@@ -56,12 +56,21 @@ def quintic(x0, v0, a0, x1, v1, a1, T: float) -> np.ndarray:
 
 
 def poly_eval(c: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Position, velocity, acceleration of the polynomial ``c`` (n, ...) at τ."""
+    """Position, velocity, acceleration of the polynomial ``c`` (n, ...) at τ (one product
+    of the (3, n) matrix of τⁿ and its derivatives with ``c``: the 1 kHz loop evaluates a few
+    such polynomials per tick)."""
     n = c.shape[0]
-    p = sum(c[k] * tau**k for k in range(n))
-    v = sum(k * c[k] * tau ** (k - 1) for k in range(1, n))
-    a = sum(k * (k - 1) * c[k] * tau ** (k - 2) for k in range(2, n))
-    return p, v, a
+    W = np.zeros((3, n))
+    t = 1.0
+    for k in range(n):  # W[0, k] = τᵏ, W[1, k + 1] = (k + 1) τᵏ, W[2, k + 2] = (k + 2)(k + 1) τᵏ
+        W[0, k] = t
+        if k + 1 < n:
+            W[1, k + 1] = (k + 1) * t
+        if k + 2 < n:
+            W[2, k + 2] = (k + 2) * (k + 1) * t
+        t *= tau
+    out = (W @ c.reshape(n, -1)).reshape((3, *c.shape[1:]))
+    return out[0], out[1], out[2]
 
 
 @dataclass
@@ -100,7 +109,10 @@ class OnlineSwing:
             z, dz = -SEARCH_SPEED * min(t - self.t_end, SEARCH_TIME), -SEARCH_SPEED
             if t - self.t_end >= SEARCH_TIME:
                 dz = 0.0
-        return np.r_[pxy, z], np.r_[vxy, dz], np.r_[axy, ddz]
+        out = np.empty((3, 3))
+        out[:, :2] = pxy, vxy, axy
+        out[:, 2] = z, dz, ddz
+        return out[0], out[1], out[2]
 
 
 #: A swing extended by a late touchdown moves its foot reference down at this speed (m/s) ...
@@ -179,6 +191,7 @@ class OnlineReferences:
         self._td_tick = np.full(4, -(10**9), dtype=np.int64)  # touchdown tick (start: long ago)
         self._ypoly = np.zeros(3)  # heading ψ(τ) = Σ c_n τⁿ of the running plan (module doc)
         self._done: set = set()  # (leg, slot) of the finished swings
+        self._lifts: tuple = (None, [[] for _ in range(4)])  # (plan, lift-offs per leg)
 
     # ----------------------------------------------------------------------------- CoM
     def _com_xy(self, t: float, blended: bool = True) -> tuple[np.ndarray, ...]:
@@ -288,10 +301,13 @@ class OnlineReferences:
             feet[j], dfeet[j], ddfeet[j] = sw.at(t)
         since = np.where(stance, i - self._td_tick, -1)
         yaw, dyaw = self.heading(t)
+        com = np.zeros((3, 3))
+        com[:, :2] = pxy, vxy, axy
+        com[0, 2] = h
         return RefSample(
-            com=np.r_[pxy, h],
-            dcom=np.r_[vxy, 0.0],
-            ddcom=np.r_[axy, 0.0],
+            com=com[0],
+            dcom=com[1],
+            ddcom=com[2],
             plan_com=plan,
             feet=feet,
             dfeet=dfeet,
@@ -334,15 +350,26 @@ class OnlineReferences:
         """(4,) load shares: ramps after the touchdown and before the next planned lift-off."""
         lam = np.zeros(4)
         ramp = self.load_ramp
+        t = i * self.tick + 1e-9
+        lifts = self._lift_offs()
         for j in range(4):
             if not stance[j]:
                 continue
             up = (i - self._td_tick[j] + 1) * self.tick
-            down = math.inf
-            if self._plan is not None:
-                for s in self._plan.phase.swings:
-                    if s.leg == j and s.lift_off > i * self.tick + 1e-9:
-                        first = math.ceil(s.lift_off / self.tick - 1e-9)  # first swing tick
-                        down = min(down, (first - i) * self.tick)
+            down = min(
+                ((first - i) * self.tick for lo, first in lifts[j] if lo > t), default=math.inf
+            )
             lam[j] = 1.0 if ramp == 0 else min(max(min(up, down) / ramp, 0.0), 1.0)
         return lam
+
+    def _lift_offs(self) -> list[list[tuple[float, int]]]:
+        """Per leg, (lift-off time (s), first swing tick) of every swing of the latest plan
+        (built once per plan)."""
+        plan = self._plan
+        if self._lifts[0] is not plan:
+            per: list[list[tuple[float, int]]] = [[] for _ in range(4)]
+            if plan is not None:
+                for s in plan.phase.swings:
+                    per[s.leg].append((s.lift_off, math.ceil(s.lift_off / self.tick - 1e-9)))
+            self._lifts = (plan, per)
+        return self._lifts[1]
