@@ -376,7 +376,9 @@ class ClosedLoop:
         d.ctrl[sm.ff_act] = tau[sm.pin_v - 6]
         apply_push(sm, d, f_push)
         t1 = time.perf_counter()
-        self.mujoco.mj_step(sm.model, d)
+        # the position and velocity stages of this state were computed by run's mj_forward
+        # (nothing since changed qpos or qvel): finish the step from the actuation on
+        self.mujoco.mj_step2(sm.model, d)
         self.t_mj[-1] += time.perf_counter() - t1
         self.rec.tau[i] = d.qfrc_actuator[sm.mj_v]
 

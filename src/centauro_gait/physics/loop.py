@@ -98,6 +98,7 @@ class ContactProbe:
         mujoco: The ``mujoco`` module.
         wheel_of_geom: Wheel collision geom id → wheel index (report order).
         wheel_body: (4,) body ids of the wheels.
+        wheel_index: (ngeom,) wheel index of every geom (−1: not a wheel).
         jacp: (3, nv) work array of ``mj_jac``.
         force6: (6,) work array of ``mj_contactForce``.
     """
@@ -107,16 +108,20 @@ class ContactProbe:
     wheel_body: list[int]
     jacp: np.ndarray
     force6: np.ndarray
+    wheel_index: np.ndarray | None = None
 
     @classmethod
     def of(cls, mujoco, sm: SimModel) -> ContactProbe:
         m = sm.model
+        wheel_index = np.full(m.ngeom, -1)
+        wheel_index[sm.wheel_geoms] = np.arange(4)
         return cls(
             mujoco=mujoco,
             wheel_of_geom={int(g): j for j, g in enumerate(sm.wheel_geoms)},
             wheel_body=[int(m.geom_bodyid[g]) for g in sm.wheel_geoms],
             jacp=np.zeros((3, m.nv)),
             force6=np.zeros(6),
+            wheel_index=wheel_index,
         )
 
 
@@ -155,7 +160,6 @@ class Recording:
 
     def record(self, i: int, sm: SimModel, d, probe: ContactProbe) -> tuple[np.ndarray, ...]:
         """Measure sample i from ``d`` (after ``mj_forward``); returns the Pinocchio (q, v)."""
-        mujoco = probe.mujoco
         q, v = mj_to_pin(sm, d.qpos, d.qvel)
         self.q[i] = q
         self.com[i] = d.subtree_com[sm.root_body]
@@ -163,27 +167,8 @@ class Recording:
         f, sv = self.contact_forces[i], self.slide_vel[i]
         fz_pos = np.zeros((4, 3))
         ncon = d.ncon
-        if ncon:  # the contact list's arrays read once (a struct per contact costs more)
-            con = d.contact
-            geoms, frames, points = con.geom, con.frame, con.pos
-        for c in range(ncon):
-            g1, g2 = int(geoms[c, 0]), int(geoms[c, 1])
-            if sm.floor_geom not in (g1, g2):
-                continue
-            other = g2 if g1 == sm.floor_geom else g1
-            j = probe.wheel_of_geom.get(other)
-            if j is None:
-                self.other_contact[i] = True
-                continue
-            mujoco.mj_contactForce(sm.model, d, c, probe.force6)
-            fw = frames[c].reshape(3, 3).T @ probe.force6[:3]  # force of geom1 on geom2 (world)
-            if other == g1:
-                fw = -fw
-            f[j] += fw
-            fz_pos[j] += fw[2] * points[c]
-            # velocity of the wheel's material point at the contact (sliding velocity)
-            mujoco.mj_jac(sm.model, d, probe.jacp, None, points[c], probe.wheel_body[j])
-            sv[j] += fw[2] * (probe.jacp @ d.qvel)
+        if ncon:  # all contacts at once (the arrays of MuJoCo's contact list)
+            self._contacts(i, sm, d, probe, ncon, f, sv, fz_pos)
         fz = f[:, 2]
         ok = fz > 1e-9
         self.contact_pos[i, ok] = fz_pos[ok] / fz[ok, None]
@@ -191,6 +176,37 @@ class Recording:
         sv[~ok] = 0.0
         self.n = i + 1
         return q, v
+
+    def _contacts(self, i: int, sm: SimModel, d, probe: ContactProbe, ncon, f, sv, fz_pos) -> None:
+        """Floor contacts of tick i into the wheel forces ``f``, their normal-force weighted
+        points ``fz_pos`` and sliding velocities ``sv`` (4, 3); ``other_contact``."""
+        mujoco, m = probe.mujoco, sm.model
+        con = d.contact
+        geom = con.geom
+        on_floor = geom == sm.floor_geom
+        floor = on_floor[:, 0] | on_floor[:, 1]
+        other = np.where(on_floor[:, 0], geom[:, 1], geom[:, 0])
+        wheel = probe.wheel_index[other]
+        if np.any(floor & (wheel < 0)):
+            self.other_contact[i] = True
+        sel = np.flatnonzero(floor & (wheel >= 0))
+        if not sel.size:
+            return
+        pos = con.pos[sel]
+        F, V = np.empty((sel.size, 3)), np.empty((sel.size, 3))
+        for n, c in enumerate(sel):
+            mujoco.mj_contactForce(m, d, int(c), probe.force6)
+            F[n] = probe.force6[:3]
+            # velocity of the wheel's material point at the contact (sliding velocity)
+            mujoco.mj_jac(m, d, probe.jacp, None, pos[n], probe.wheel_body[wheel[c]])
+            V[n] = probe.jacp @ d.qvel
+        # force of geom1 on geom2 (world): frameᵀ f (contact frame rows: normal, tangents)
+        fw = np.einsum("nba,nb->na", con.frame[sel].reshape(-1, 3, 3), F)
+        fw[other[sel] == geom[sel, 0]] *= -1.0  # the wheel is geom1: the floor's force on it
+        j = wheel[sel]
+        np.add.at(f, j, fw)
+        np.add.at(fz_pos, j, fw[:, 2:3] * pos)
+        np.add.at(sv, j, fw[:, 2:3] * V)
 
     def result(self, plan, params: SimParams, sm: SimModel, fall, ff) -> SimResult:
         """The first ``n`` rows as a :class:`SimResult`."""
