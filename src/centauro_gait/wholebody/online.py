@@ -56,9 +56,14 @@ def quintic(x0, v0, a0, x1, v1, a1, T: float) -> np.ndarray:
 
 
 def poly_eval(c: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Position, velocity, acceleration of the polynomial ``c`` (n, ...) at τ (one product
-    of the (3, n) matrix of τⁿ and its derivatives with ``c``: the 1 kHz loop evaluates a few
-    such polynomials per tick)."""
+    """Position, velocity, acceleration of the polynomial ``c`` (n, ...) at τ."""
+    out = _poly3(c, tau)
+    return out[0], out[1], out[2]
+
+
+def _poly3(c: np.ndarray, tau: float) -> np.ndarray:
+    """(3, ...) rows of :func:`poly_eval`: one product of the (3, n) matrix of τᵏ and its
+    derivatives with ``c`` (the 1 kHz loop evaluates a few such polynomials per tick)."""
     n = c.shape[0]
     W = np.zeros((3, n))
     t = 1.0
@@ -69,8 +74,7 @@ def poly_eval(c: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray, np.nda
         if k + 2 < n:
             W[2, k + 2] = (k + 2) * (k + 1) * t
         t *= tau
-    out = (W @ c.reshape(n, -1)).reshape((3, *c.shape[1:]))
-    return out[0], out[1], out[2]
+    return (W @ c.reshape(n, -1)).reshape((3, *c.shape[1:]))
 
 
 @dataclass
@@ -282,11 +286,14 @@ class OnlineReferences:
         Call once per tick, in order (a swing's start and end are events of the tick).
         """
         t = i * self.tick
-        pxy, vxy, axy = self._com_xy(t)
-        plan = np.zeros((3, 3))
-        plan[0, 2] = self.params.h
-        plan[0, :2], plan[1, :2], plan[2, :2] = self._com_xy(t, blended=False)
         h = self.params.h
+        tau = t - self._t_plan
+        plan = np.zeros((3, 3))  # the running plan (rows: position, velocity, acceleration)
+        plan[:, :2] = _poly3(self._cpoly, tau)
+        plan[0, 2] = h
+        com = np.zeros((3, 3))  # blended (:meth:`_com_xy`)
+        com[:, :2] = plan[:, :2] + _poly3(self._blend, tau) if tau < self._T_blend else plan[:, :2]
+        com[0, 2] = h
         feet = np.zeros((4, 3))
         dfeet = np.zeros((4, 3))
         ddfeet = np.zeros((4, 3))
@@ -301,9 +308,6 @@ class OnlineReferences:
             feet[j], dfeet[j], ddfeet[j] = sw.at(t)
         since = np.where(stance, i - self._td_tick, -1)
         yaw, dyaw = self.heading(t)
-        com = np.zeros((3, 3))
-        com[:, :2] = pxy, vxy, axy
-        com[0, 2] = h
         return RefSample(
             com=com[0],
             dcom=com[1],
