@@ -180,7 +180,7 @@ class _Kinematics:
         Jcom: (3, nv) CoM Jacobian; com, vcom, com_drift: CoM position, velocity, J̇_c v.
         R: (3, 3) base orientation.
         J: (4, 3, nv) Jacobians of the ground points ``contact_i``; pos, vel, drift: (4, 3)
-            their positions, velocities and J̇ v.
+            their positions, velocities and J̇ v (J, vel, drift: swing wheels' rows only).
         Jr: (4, 3, nv) Jacobians of the wheel bodies' material points at the ground points;
             vr, dr: (4, 3) their velocities and J̇ v.
     """
@@ -249,7 +249,7 @@ class WholeBodyID:
         self.fallbacks: list[tuple[int, int]] = []
         # constant index arrays and work buffers of a step
         nx = nv + 12
-        self._lower = np.tril_indices(nv, -1)
+        self._lower = np.tri(nv, k=-1, dtype=bool)
         self._eye_nv, self._eye_f = np.eye(nv), np.eye(12)
         self._jn_q = self.joint_nonwheel + 1  # 1-dof joints: idx_q = idx_v + 1 (free flyer)
         self._jn_r = self.joint_nonwheel - 6
@@ -263,6 +263,7 @@ class WholeBodyID:
         self._lo, self._up = np.zeros(m_max), np.zeros(m_max)
         self._sense = np.zeros(m_max, dtype=np.int32)
         self._sense[:6] = 5
+        self._fric: tuple = (None, None)  # (μ, rows) of :meth:`_friction`
 
     def reset_anchor(self, j: int) -> None:
         self.anchor[j] = np.nan
@@ -271,7 +272,7 @@ class WholeBodyID:
         """Joint torques (nv − 6,) (N·m) and planned wheel forces (4, 3) (N, world) at the
         measured state of ``inp``: the QP of the module doc."""
         nv = self.nv
-        kin = self._kinematics(inp.q, inp.v)
+        kin = self._kinematics(inp.q, inp.v, inp.stance)
         H, g = self._task_cost(inp, kin)
         nx = nv + 12
         Hx = np.zeros((nx, nx))
@@ -291,8 +292,10 @@ class WholeBodyID:
         tau = kin.M[6:] @ a + kin.h[6:] - Jall[:, 6:].T @ f.ravel()
         return np.clip(tau, -self.tau_max, self.tau_max), f
 
-    def _kinematics(self, q: np.ndarray, v: np.ndarray) -> _Kinematics:
-        """Pinocchio terms at (q, v); drifts J̇ v from second-order kinematics at v̇ = 0.
+    def _kinematics(self, q: np.ndarray, v: np.ndarray, stance: np.ndarray) -> _Kinematics:
+        """Pinocchio terms at (q, v); drifts J̇ v from second-order kinematics at v̇ = 0. The
+        ground points' Jacobians, velocities and drifts only of the swing wheels (``stance``
+        False: their tasks; a stance wheel's rows are those of its rim point).
 
         ``computeAllTerms`` leaves in ``data.a`` the joint accelerations at v̇ = 0, so the CoM
         drift and the frames' classical accelerations are read from that one pass (a second
@@ -300,7 +303,7 @@ class WholeBodyID:
         pin, model, data = self.pin, self.model, self.data
         pin.computeAllTerms(model, data, q, v)
         M = data.M.copy()  # CRBA fills the upper triangle
-        M[self._lower] = M.T[self._lower]
+        np.copyto(M, M.T, where=self._lower)
         h = data.nle.copy()
         Jcom = data.Jcom.copy()
         lwa = self._lwa
@@ -309,8 +312,10 @@ class WholeBodyID:
         J, pos = self._J, np.empty((4, 3))
         vel, drift = np.empty((4, 3)), np.empty((4, 3))
         for j, fr in enumerate(frames):
-            J[j] = pin.getFrameJacobian(model, data, fr, lwa)[:3]
             pos[j] = data.oMf[fr].translation
+            if stance[j]:
+                continue
+            J[j] = pin.getFrameJacobian(model, data, fr, lwa)[:3]
             vel[j] = pin.getFrameVelocity(model, data, fr, lwa).linear
             drift[j] = pin.getFrameClassicalAcceleration(model, data, fr, lwa).linear
         R = data.oMi[1].rotation.copy()
@@ -337,8 +342,9 @@ class WholeBodyID:
         Jr[:, 0] = Jw[:, 0] - (r1 * Ja[:, 2] - r2 * Ja[:, 1])
         Jr[:, 1] = Jw[:, 1] - (r2 * Ja[:, 0] - r0 * Ja[:, 2])
         Jr[:, 2] = Jw[:, 2] - (r0 * Ja[:, 1] - r1 * Ja[:, 0])
-        vr = vo + _cross(om, r)
-        dr = ao + _cross(al, r) + _cross(om, _cross(om, r))
+        wr = _cross(np.concatenate((om, al)), np.concatenate((r, r)))  # ω × r, α × r
+        vr = vo + wr[:4]
+        dr = ao + wr[4:] + _cross(om, wr[:4])
         return _Kinematics(M, h, Jcom, com, vcom, com_drift, R, J, pos, vel, drift, Jr, vr, dr)
 
     def _task_cost(self, inp: WbidInput, kin: _Kinematics) -> tuple[np.ndarray, np.ndarray]:
@@ -425,32 +431,45 @@ class WholeBodyID:
         sense[6:] = 0
         n = nv
         loaded = []
+        fric = self._friction()
         for j in range(4):
-            k = nv + 3 * j
             if not inp.stance[j] or inp.load[j] <= 0:
                 self.anchor[j] = np.nan
                 continue
             loaded.append(j)
-            for axis in (0, 1):  # f_t − μ f_z ≤ 0 and f_t + μ f_z ≥ 0
-                A[n : n + 2] = 0.0
-                A[n, k + axis], A[n, k + 2] = 1.0, -p.mu
-                A[n + 1, k + axis], A[n + 1, k + 2] = 1.0, p.mu
-                lo[n], up[n], lo[n + 1], up[n + 1] = -1e30, 0.0, 0.0, 1e30
-                n += 2
-        n_fixed, rolling = n, []
+            A[n : n + 4] = fric[j]
+            lo[n : n + 4] = -1e30, 0.0, -1e30, 0.0
+            up[n : n + 4] = 0.0, 1e30, 0.0, 1e30
+            n += 4
+        n_fixed, m = n, 3 * len(loaded)
         for j in loaded:
             if inp.anchor_on[j] and np.isnan(self.anchor[j, 0]):
                 self.anchor[j] = kin.pos[j, :2]
-            ac = -p.kd_contact * kin.vr[j]
-            if inp.anchor_on[j]:
-                ac[:2] -= p.kp_contact * (kin.pos[j, :2] - self.anchor[j])
-            A[n : n + 3, :nv] = kin.Jr[j]
-            A[n : n + 3, nv:] = 0.0
-            lo[n : n + 3] = up[n : n + 3] = ac - kin.dr[j]
-            sense[n : n + 3] = 5
-            rolling.append((j, n))
-            n += 3
+        ac = -p.kd_contact * kin.vr[loaded]  # (k, 3), the loaded wheels at once
+        on = inp.anchor_on[loaded]
+        ac[on, :2] -= p.kp_contact * (kin.pos[loaded][on, :2] - self.anchor[loaded][on])
+        A[n : n + m, :nv] = kin.Jr[loaded].reshape(m, nv)
+        A[n : n + m, nv:] = 0.0
+        lo[n : n + m] = up[n : n + m] = (ac - kin.dr[loaded]).ravel()
+        sense[n : n + m] = 5
+        rolling = [(j, n + 3 * k) for k, j in enumerate(loaded)]
+        n += m
         return _Rows(A[:n], lo[:n], up[:n], sense[:n], n_fixed, rolling)
+
+    def _friction(self) -> np.ndarray:
+        """(4, 4, nv + 12) rows of each wheel's friction pyramid, f_t − μ f_z ≤ 0 and
+        f_t + μ f_z ≥ 0 for the tangential axes x then y (built once per μ)."""
+        mu = self.p.mu
+        if self._fric[0] != mu:
+            rows = np.zeros((4, 4, self.nv + 12))
+            for j in range(4):
+                k = self.nv + 3 * j
+                for axis in (0, 1):
+                    r = rows[j, 2 * axis : 2 * axis + 2]
+                    r[0, k + axis], r[0, k + 2] = 1.0, -mu
+                    r[1, k + axis], r[1, k + 2] = 1.0, mu
+            self._fric = (mu, rows)
+        return self._fric[1]
 
     def _solve_or_relax(self, Hx, gx, rows: _Rows, lb, ub, inp) -> np.ndarray:
         """The QP of the module doc; if it has no solution (daqp exit flag < 1: the measured
