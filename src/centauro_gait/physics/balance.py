@@ -54,9 +54,6 @@ it, the QP trades CoM tracking (a soft task) for feasibility and the CoM feedbac
 it back. Solved with daqp (dense, ≈57 variables, ≈75 rows). Pinocchio is imported lazily.
 """
 
-# Over the ~450-line guide (~480 lines): the QP's assembly and its relaxed fallback work on
-# the same rows and bounds; split, the fallback would rebuild or pass them all.
-
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
@@ -66,6 +63,7 @@ import numpy as np
 from ..exceptions import ParameterError, WbidError
 from ..wholebody.robot import Robot
 from .reference import WbidReference, reference_from_plan
+from .wbid_kinematics import Kinematics, WbidKinematics
 
 __all__ = ["WbidInput", "WbidParams", "WbidReference", "WholeBodyID", "reference_from_plan"]
 
@@ -135,16 +133,6 @@ class WbidParams:
             raise ParameterError(f"wbid.f_max_ratio must be > 0, got {self.f_max_ratio!r}")
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross product of two (n, 3) arrays (np.cross's axis handling costs more than
-    the product itself at this size)."""
-    out = np.empty_like(a)
-    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
-    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
-    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
-    return out
-
-
 @dataclass
 class WbidInput:
     """What :meth:`WholeBodyID.control` needs at one control step: measured state + reference.
@@ -169,36 +157,6 @@ class WbidInput:
     load: np.ndarray
     anchor_on: np.ndarray
     f_push: np.ndarray
-
-
-@dataclass
-class _Kinematics:
-    """Dynamics and kinematics at the measured state (world frame, LOCAL_WORLD_ALIGNED).
-
-    Attributes:
-        M, h: (nv, nv) mass matrix, (nv,) nonlinear effects C v + g.
-        Jcom: (3, nv) CoM Jacobian; com, vcom, com_drift: CoM position, velocity, J̇_c v.
-        R: (3, 3) base orientation.
-        J: (4, 3, nv) Jacobians of the ground points ``contact_i``; pos, vel, drift: (4, 3)
-            their positions, velocities and J̇ v (J, vel, drift: swing wheels' rows only).
-        Jr: (4, 3, nv) Jacobians of the wheel bodies' material points at the ground points;
-            vr, dr: (4, 3) their velocities and J̇ v.
-    """
-
-    M: np.ndarray
-    h: np.ndarray
-    Jcom: np.ndarray
-    com: np.ndarray
-    vcom: np.ndarray
-    com_drift: np.ndarray
-    R: np.ndarray
-    J: list[np.ndarray]
-    pos: np.ndarray
-    vel: np.ndarray
-    drift: np.ndarray
-    Jr: list[np.ndarray]
-    vr: np.ndarray
-    dr: np.ndarray
 
 
 @dataclass
@@ -229,7 +187,8 @@ class WholeBodyID:
         self.robot = robot
         self.p = params or WbidParams()
         self.model = robot.model
-        self.data = self.model.createData()
+        self.kinematics = WbidKinematics(robot)  # the Pinocchio terms of a step
+        self.data = self.kinematics.data
         nv = self.model.nv
         self.nv = nv
         self.tau_max = np.asarray(self.model.effortLimit[6:], dtype=float)
@@ -238,25 +197,17 @@ class WholeBodyID:
         self.wheel = wheel
         self.joint_nonwheel = np.flatnonzero(~wheel[6:]) + 6
         self.mass = float(robot.mass)
-        from ..legs import URDF_LEG
-
-        self.wheel_joints = [self.model.getJointId(f"j_wheel_{u}") for u in URDF_LEG]
         self.anchor = np.full((4, 2), np.nan)
-        self.a0 = np.zeros(nv)
         self.last_acc = np.zeros(nv)  # v̇ of the last solve (for checks)
         self.relaxed = False  # the last control step used the relaxed QP
         #: (sample, daqp exit flag) of every step solved by the relaxed QP
         self.fallbacks: list[tuple[int, int]] = []
         # constant index arrays and work buffers of a step
         nx = nv + 12
-        self._lower = np.tri(nv, k=-1, dtype=bool)
         self._eye_nv, self._eye_f = np.eye(nv), np.eye(12)
         self._jn_q = self.joint_nonwheel + 1  # 1-dof joints: idx_q = idx_v + 1 (free flyer)
         self._jn_r = self.joint_nonwheel - 6
         self._fz = nv + 3 * np.arange(4) + 2
-        self._lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-        self._J, self._Jr = np.zeros((4, 3, nv)), np.zeros((4, 3, nv))
-        self._Jw = np.zeros((4, 6, nv))
         self._Jall = np.zeros((12, nv))
         m_max = nv + 4 * 4 + 4 * 3  # dynamics, friction pyramids, rolling rows
         self._A = np.zeros((m_max, nx))
@@ -272,7 +223,7 @@ class WholeBodyID:
         """Joint torques (nv − 6,) (N·m) and planned wheel forces (4, 3) (N, world) at the
         measured state of ``inp``: the QP of the module doc."""
         nv = self.nv
-        kin = self._kinematics(inp.q, inp.v, inp.stance)
+        kin = self.kinematics(inp.q, inp.v, inp.stance)
         H, g = self._task_cost(inp, kin)
         nx = nv + 12
         Hx = np.zeros((nx, nx))
@@ -292,62 +243,7 @@ class WholeBodyID:
         tau = kin.M[6:] @ a + kin.h[6:] - Jall[:, 6:].T @ f.ravel()
         return np.clip(tau, -self.tau_max, self.tau_max), f
 
-    def _kinematics(self, q: np.ndarray, v: np.ndarray, stance: np.ndarray) -> _Kinematics:
-        """Pinocchio terms at (q, v); drifts J̇ v from second-order kinematics at v̇ = 0. The
-        ground points' Jacobians, velocities and drifts only of the swing wheels (``stance``
-        False: their tasks; a stance wheel's rows are those of its rim point).
-
-        ``computeAllTerms`` leaves in ``data.a`` the joint accelerations at v̇ = 0, so the CoM
-        drift and the frames' classical accelerations are read from that one pass (a second
-        forward pass at v̇ = 0 gave the same values bit for bit)."""
-        pin, model, data = self.pin, self.model, self.data
-        pin.computeAllTerms(model, data, q, v)
-        M = data.M.copy()  # CRBA fills the upper triangle
-        np.copyto(M, M.T, where=self._lower)
-        h = data.nle.copy()
-        Jcom = data.Jcom.copy()
-        lwa = self._lwa
-        frames = self.robot.contact_frames
-        pin.updateFramePlacements(model, data)
-        J, pos = self._J, np.empty((4, 3))
-        vel, drift = np.empty((4, 3)), np.empty((4, 3))
-        for j, fr in enumerate(frames):
-            pos[j] = data.oMf[fr].translation
-            if stance[j]:
-                continue
-            J[j] = pin.getFrameJacobian(model, data, fr, lwa)[:3]
-            vel[j] = pin.getFrameVelocity(model, data, fr, lwa).linear
-            drift[j] = pin.getFrameClassicalAcceleration(model, data, fr, lwa).linear
-        R = data.oMi[1].rotation.copy()
-        com = data.com[0].copy()
-        vcom = data.vcom[0].copy()
-        pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, True)
-        com_drift = data.acom[0].copy()
-        # stance wheels: the rim point at the ground (a point of the wheel body), so that the
-        # constraint is rolling-aware; swing wheels: the ground point contact_i (ankle). The
-        # point p_j = o_w + r_j of the wheel body w: J = J_w,lin − [r]× J_w,ang, velocity
-        # v_o + ω × r, classical acceleration a_o + α × r + ω × (ω × r) (o_w's velocity and
-        # classical acceleration, world-aligned, from Pinocchio)
-        Jw, r = self._Jw, np.empty((4, 3))
-        vo, om, ao, al = (np.empty((4, 3)) for _ in range(4))
-        for j, jid in enumerate(self.wheel_joints):
-            r[j] = pos[j] - data.oMi[jid].translation
-            Jw[j] = pin.getJointJacobian(model, data, jid, lwa)
-            vw = pin.getVelocity(model, data, jid, lwa)
-            aw = pin.getClassicalAcceleration(model, data, jid, lwa)
-            vo[j], om[j], ao[j], al[j] = vw.linear, vw.angular, aw.linear, aw.angular
-        Jr = self._Jr  # the four wheels at once: [r]× J_ang = r × (each column of J_ang)
-        r0, r1, r2 = (r[:, k, None] for k in range(3))
-        Ja = Jw[:, 3:]
-        Jr[:, 0] = Jw[:, 0] - (r1 * Ja[:, 2] - r2 * Ja[:, 1])
-        Jr[:, 1] = Jw[:, 1] - (r2 * Ja[:, 0] - r0 * Ja[:, 2])
-        Jr[:, 2] = Jw[:, 2] - (r0 * Ja[:, 1] - r1 * Ja[:, 0])
-        wr = _cross(np.concatenate((om, al)), np.concatenate((r, r)))  # ω × r, α × r
-        vr = vo + wr[:4]
-        dr = ao + wr[4:] + _cross(om, wr[:4])
-        return _Kinematics(M, h, Jcom, com, vcom, com_drift, R, J, pos, vel, drift, Jr, vr, dr)
-
-    def _task_cost(self, inp: WbidInput, kin: _Kinematics) -> tuple[np.ndarray, np.ndarray]:
+    def _task_cost(self, inp: WbidInput, kin: Kinematics) -> tuple[np.ndarray, np.ndarray]:
         """(H, g) of Σ_t w_t ‖A_t v̇ − b_t‖² + ε ‖v̇‖² (CoM, base, swing wheels, posture)."""
         p, nv, ref, i, q, v = self.p, self.nv, inp.ref, inp.i, inp.q, inp.v
         ff = 1.0 if p.feedforward_acc else 0.0
@@ -411,7 +307,7 @@ class WholeBodyID:
             ub[k + 2] = max(lam * fmax, lam * p.f_min)
         return lb, ub
 
-    def _rows(self, inp: WbidInput, kin: _Kinematics, Jall: np.ndarray) -> _Rows:
+    def _rows(self, inp: WbidInput, kin: Kinematics, Jall: np.ndarray) -> _Rows:
         """All constraint rows, in this order: the floating-base equations (6 equality rows)
         and the torque limits of the actuated rows, M v̇ + h − Σ J_jᵀ f_j − τ_ext; the friction
         pyramid of every loaded stance wheel; its rolling constraint J_j v̇ + J̇_j v =
