@@ -40,7 +40,7 @@ The weighted single QP (:meth:`WholeBodyIK.step` with ``mode="weighted"``) solve
 argmin ½ w₁‖A₁x - b₁‖² + ½ Σ_t w_t ‖A_t x - b_t‖² + ½ε₂‖x‖² under the same limits.
 """
 
-# Over the ~450-line guide (~520 lines): one IK class whose two levels share the task rows,
+# Over the ~450-line guide (~530 lines): one IK class whose two levels share the task rows,
 # bounds and solver buffers; splitting the levels would pass that state between modules.
 
 from __future__ import annotations
@@ -53,6 +53,7 @@ import numpy as np
 import qpsolvers
 
 from ..exceptions import IKSolverError, ParameterError
+from .ik_qp import solve_qp
 from .robot import Robot
 
 #: Adjacent leg pairs (report order, clockwise) and the base axis separating their knees:
@@ -488,25 +489,8 @@ class WholeBodyIK:
         return A1, b1, A2, b2, w2, lb, ub, G, h, info
 
     def _qp(self, P, g, G, h, A, b, lb, ub):
-        """argmin ½xᵀPx + gᵀx s.t. G x ≤ h, A x = b, lb ≤ x ≤ ub (None: no solution). With
-        daqp, daqp itself on the arrays qpsolvers' daqp interface builds (bounds, then G, then
-        A as equalities): the same solution without qpsolvers' per-call checks and wrappers."""
-        if self.p.solver != "daqp":
-            return qpsolvers.solve_qp(P, g, G, h, A, b, lb, ub, solver=self.p.solver)
-        import daqp
-
-        n, mi = lb.size, G.shape[0]
-        m = n + mi + (0 if A is None else A.shape[0])
-        bu = np.empty(m)
-        bl = np.full(m, -1e30)
-        bu[:n], bl[:n], bu[n : n + mi] = ub, lb, h
-        sense = np.zeros(m, dtype=np.intc)
-        if A is not None:
-            bu[n + mi :] = b
-            sense[n + mi :] = 5
-            G = np.concatenate((G, A))
-        x, _, flag, _ = daqp.solve(P, g, G, bu, bl, sense)
-        return x if flag > 0 else None
+        """argmin ½xᵀPx + gᵀx s.t. G x ≤ h, A x = b, lb ≤ x ≤ ub (None: no solution)."""
+        return solve_qp(P, g, G, h, A, b, lb, ub, self.p.solver)
 
     def solve(self, q: np.ndarray, target: TaskTargets, mode: str = "hierarchical"):
         """Velocity x (n,) of the active DoF for one step, and the diagnostics."""
