@@ -178,11 +178,13 @@ LONG = {
 #: Measured by ``python benchmarks/bench_closed_loop.py --turn`` (docs/data/closed_loop_turn.json).
 LONG_XFAIL = {
     "turn02": "issue 18 item 6, measured: stance-wheel slip up to 11.4 mm (RL; all four 8.8-11.4 "
-    "mm), real sliding (up to 10.9 mm, the material point at the contact) in bursts while the "
-    "loads shift between the stance wheels (tangential / normal up to 0.7 in MuJoCo where the "
-    "balance QP's pyramid is 0.3); not creep of MuJoCo's soft contact (noslip_iterations 5 or "
-    "an elliptic cone with impratio 10: 12.1 / 11.9 mm). Max |q̈| 265 rad/s², base yaw within "
-    "0.009 rad of the plan",
+    "mm), real sliding (up to 10.9 mm) in bursts at the rear swings: the IK takes both rear legs "
+    "through the plane of the leg through the hip-yaw axis (a singularity: 0.118 m behind it in "
+    "the posture, -0.097 m after) with the base, its commanded tilt rising 12.7 deg within 0.3 s "
+    "(base angular acceleration up to 54 rad/s^2), which the balance controller follows with "
+    "largely internal wheel forces (240 N on RL for a net 78 N); 34 % of the sliding within 50 ms "
+    "of such transients (5.8 % of the time): benchmarks/turn_slip_mechanism.py, "
+    "docs/data/closed_loop_turn02_mechanism.json. Max |q̈| 265 rad/s², base yaw within 0.009 rad",
 }
 
 
