@@ -1,6 +1,8 @@
 """Why the 0.2 rad/s turn in place slips in closed loop (issue 18 item 6): measured figures.
 
     python benchmarks/turn_slip_mechanism.py [--out docs/data/closed_loop_turn02_mechanism.json]
+    python benchmarks/turn_slip_mechanism.py --report-fall
+        [--out docs/data/closed_loop_report_fall_mechanism.json]
 
 Walks ``turn02`` of ``bench_closed_loop.py --turn`` once in closed loop (the loop's defaults) and
 writes, from that one run:
@@ -18,6 +20,15 @@ writes, from that one run:
   within ±50 ms of an IK base angular acceleration above 20 rad/s², and the share of time;
 * the largest horizontal force the balance QP planned on a stance wheel, with the QP's net
   horizontal force at that tick (internal forces: the wheels pushing against each other).
+
+``--report-fall`` walks ``report`` (the planner's 1 cm margin) in closed loop instead, to its
+fall (issue 19 item 1), and writes: the fall, the first control step solved by the relaxed balance
+QP, the last touchdown before it (leg, time) and that leg's distance from its hip-pitch joint to
+its wheel ground point at the touchdown next to its largest value before that swing, the
+smallest position margin of any joint the IK commands from that swing's lift-off to the relaxed
+step (joint, time) and that joint's margin at the lift-off, the largest
+joint acceleration the IK commands over the walk (joint, time) and the largest IK base angular
+acceleration (time).
 
 ``uptime`` before and after (the machine is shared).
 """
@@ -119,23 +130,98 @@ def figures(res, robot) -> dict:
     }
 
 
+def reach(robot, q: np.ndarray, leg: int) -> np.ndarray:
+    """(N,) distance (m) from the hip-pitch joint of ``leg`` (report order) to its ground point."""
+    import pinocchio as pin
+
+    from centauro_gait.legs import URDF_LEG
+
+    m = robot.model
+    d = m.createData()
+    hp = m.getJointId(f"hip_pitch_{URDF_LEG[leg]}")
+    out = np.zeros(len(q))
+    for i, qi in enumerate(q):
+        pin.framesForwardKinematics(m, d, qi)
+        out[i] = np.linalg.norm(
+            d.oMf[robot.contact_frames[leg]].translation - d.oMi[hp].translation
+        )
+    return out
+
+
+def fall_figures(res, robot) -> dict:
+    """The ``--report-fall`` figures (module doc)."""
+    from centauro_gait.legs import LEG_NAMES
+
+    J = res.joints
+    n = len(J.t)
+    dt = float(J.t[1] - J.t[0])
+    t_relax = float(res.fallbacks[0][0]) if res.fallbacks else float(J.t[-1])
+    i_relax = int(round(t_relax / dt))
+    st = J.stance[:n]
+    td = [(i, j) for i in range(1, i_relax + 1) for j in range(4) if st[i, j] and not st[i - 1, j]]
+    i_td, leg = td[-1]
+    lift = max(i for i in range(1, i_td) if st[i - 1, leg] and not st[i, leg])
+    r = reach(robot, J.q[: i_td + 1], leg)
+    acc = np.abs(np.diff(J.v[:, 6:], axis=0)) / dt
+    k, jj = np.unravel_index(int(acc.argmax()), acc.shape)
+    wacc = np.linalg.norm(np.diff(J.v[:, 3:6], axis=0), axis=1) / dt
+    m = robot.model
+    lo, hi = m.lowerPositionLimit[7:], m.upperPositionLimit[7:]  # 1-dof joints after the base
+    marg = np.minimum(J.q[: i_relax + 1, 7:] - lo, hi - J.q[: i_relax + 1, 7:])
+    marg[:, np.isin(np.arange(m.nv - 6) + 6, robot.wheel_v)] = np.inf  # locked at 0
+    ki, kj = np.unravel_index(int(marg[lift:].argmin()), marg[lift:].shape)
+    return {
+        "fall": res.fall,
+        "relaxed_steps": len(res.fallbacks),
+        "relaxed_first_t": t_relax,
+        "last_touchdown": {
+            "leg": LEG_NAMES[leg],
+            "t": float(J.t[i_td]),
+            "lift_off_t": float(J.t[lift]),
+        },
+        "reach_at_touchdown_m": float(r[i_td]),
+        "reach_max_before_swing_m": float(r[:lift].max()),
+        "ik_joint_acc_max": {
+            "rad_s2": float(acc[k, jj]),
+            "t": float(J.t[k + 1]),
+            "joint": J.joint_names[1 + jj],
+        },
+        "joint_limit_margin_at_lift_off": {
+            "rad": float(marg[lift, kj]),
+            "joint": J.joint_names[1 + kj],
+        },
+        "joint_limit_margin_min_after_lift_off": {
+            "rad": float(marg[lift + ki, kj]),
+            "t": float(J.t[lift + ki]),
+            "joint": J.joint_names[1 + kj],
+        },
+        "ik_base_ang_acc_max": {
+            "rad_s2": float(wacc.max()),
+            "t": float(J.t[int(wacc.argmax()) + 1]),
+        },
+    }
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument(
-        "--out", default=str(ROOT / "docs" / "data" / "closed_loop_turn02_mechanism.json")
-    )
+    ap.add_argument("--out", default=None, help="JSON (default under docs/data/, module doc)")
+    ap.add_argument("--report-fall", action="store_true", help="the report walk to its fall")
     args = ap.parse_args(argv)
+    name = "report_fall" if args.report_fall else "turn02"
+    args.out = args.out or str(ROOT / "docs" / "data" / f"closed_loop_{name}_mechanism.json")
     sys.path.insert(0, str(ROOT / "src"))
     sys.path.insert(0, str(ROOT / "benchmarks"))
     from bench_closed_loop import turn_scenarios
     from centauro_gait.physics.closed_loop import run_closed_loop
+    from centauro_gait.scenario import load_scenario
     from centauro_gait.wholebody.robot import load_robot
 
     robot = load_robot()
+    sc = load_scenario("report") if args.report_fall else turn_scenarios()["turn02"]
     before = _uptime()
-    res = run_closed_loop(turn_scenarios()["turn02"], robot=robot)
+    res = run_closed_loop(sc, robot=robot)
     after = _uptime()
-    data = figures(res, robot)
+    data = fall_figures(res, robot) if args.report_fall else figures(res, robot)
     data |= {
         "uptime_before": before,
         "uptime_after": after,
