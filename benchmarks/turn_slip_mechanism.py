@@ -25,8 +25,11 @@ writes, from that one run:
 fall (issue 19 item 1), and writes: the fall, the first control step solved by the relaxed balance
 QP, the last touchdown before it (leg, time) and that leg's distance from its hip-pitch joint to
 its wheel ground point at the touchdown next to its largest value before that swing, the
-smallest position margin of any joint the IK commands from that swing's lift-off to the relaxed
-step (joint, time) and that joint's margin at the lift-off, the largest
+straightest knee the IK commands from that swing's lift-off to the relaxed step (leg, angle,
+time, its angle at the lift-off, that leg's hip-pitch-to-ground-point distance then and its
+largest before the lift-off), the smallest position margin of any joint the IK commands from
+that swing's lift-off to the relaxed step (joint, time) and that joint's margin at the lift-off,
+the largest
 joint acceleration the IK commands over the walk (joint, time) and the largest IK base angular
 acceleration (time).
 
@@ -170,7 +173,21 @@ def fall_figures(res, robot) -> dict:
     marg = np.minimum(J.q[: i_relax + 1, 7:] - lo, hi - J.q[: i_relax + 1, 7:])
     marg[:, np.isin(np.arange(m.nv - 6) + 6, robot.wheel_v)] = np.inf  # locked at 0
     ki, kj = np.unravel_index(int(marg[lift:].argmin()), marg[lift:].shape)
+    from centauro_gait.legs import URDF_LEG
+
+    kq = [m.joints[m.getJointId(f"knee_pitch_{u}")].idx_q for u in URDF_LEG]
+    knee = np.abs(J.q[lift : i_relax + 1][:, kq])
+    ni, nl = np.unravel_index(int(knee.argmin()), knee.shape)
+    r_st = reach(robot, J.q[: i_relax + 1 : 10], nl)
     return {
+        "straightest_knee": {
+            "leg": LEG_NAMES[nl],
+            "rad": float(knee[ni, nl]),
+            "t": float(J.t[lift + ni]),
+            "at_lift_off_rad": float(knee[0, nl]),
+            "reach_m": float(reach(robot, J.q[lift + ni : lift + ni + 1], nl)[0]),
+            "reach_max_before_lift_off_m": float(r_st[: lift // 10].max()),
+        },
         "fall": res.fall,
         "relaxed_steps": len(res.fallbacks),
         "relaxed_first_t": t_relax,
