@@ -1,0 +1,254 @@
+"""Why the 0.2 rad/s turn in place slips in closed loop (issue 18 item 6): measured figures.
+
+    python benchmarks/turn_slip_mechanism.py [--out docs/data/closed_loop_turn02_mechanism.json]
+    python benchmarks/turn_slip_mechanism.py --report-fall
+        [--out docs/data/closed_loop_report_fall_mechanism.json]
+
+Walks ``turn02`` of ``bench_closed_loop.py --turn`` once in closed loop (the loop's defaults) and
+writes, from that one run:
+
+* the stance-wheel slip and sliding (:func:`centauro_gait.physics.evaluation.sim_figures`);
+* the base tilt the IK commands (``joints.npz`` ``q``, to the vertical): its largest value, its
+  largest rise within 0.3 s and the largest base angular acceleration the IK commands
+  (finite difference of ``v``);
+* each leg's signed distance s·x of its wheel ground point from the plane of the leg through
+  the hip-yaw axis (x: the point's coordinate along the hip-yaw joint frame's x axis, plain
+  Pinocchio placements; s the sign it has in the first configuration): the smallest value
+  (negative: the leg went through the plane, where it cannot move its foot toward or away
+  from the hip-yaw axis, the thigh's offset along the pitch axes) and the time;
+* the share of the stance-wheel sliding path (``slide_vel``, from 50 ms after each touchdown)
+  within ±50 ms of an IK base angular acceleration above 20 rad/s², and the share of time;
+* the largest horizontal force the balance QP planned on a stance wheel, with the QP's net
+  horizontal force at that tick (internal forces: the wheels pushing against each other).
+
+``--report-fall`` walks ``report`` (the planner's 1 cm margin) in closed loop instead, to its
+fall (issue 19 item 1), and writes: the fall, the first control step solved by the relaxed balance
+QP, the last touchdown before it (leg, time) and that leg's distance from its hip-pitch joint to
+its wheel ground point at the touchdown next to its largest value before that swing, the
+straightest knee the IK commands from that swing's lift-off to the relaxed step (leg, angle,
+time, its angle at the lift-off, that leg's hip-pitch-to-ground-point distance then and its
+largest before the lift-off), the smallest position margin of any joint the IK commands from
+that swing's lift-off to the relaxed step (joint, time) and that joint's margin at the lift-off,
+the largest
+joint acceleration the IK commands over the walk (joint, time) and the largest IK base angular
+acceleration (time).
+
+``uptime`` before and after (the machine is shared).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+ACC = 20.0  # rad/s², the IK base angular acceleration counted as a transient
+WINDOW = 50  # ticks either side
+
+
+def _uptime() -> str:
+    return subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+
+
+def hip_plane_distance(robot, q: np.ndarray) -> np.ndarray:
+    """(N, 4) x of each wheel ground point in its hip-yaw joint frame (report order)."""
+    import pinocchio as pin
+
+    from centauro_gait.legs import URDF_LEG
+
+    m = robot.model
+    d = m.createData()
+    hy = [m.getJointId(f"hip_yaw_{u}") for u in URDF_LEG]
+    out = np.zeros((len(q), 4))
+    for i, qi in enumerate(q):
+        pin.framesForwardKinematics(m, d, qi)
+        for j, (jid, f) in enumerate(zip(hy, robot.contact_frames, strict=True)):
+            out[i, j] = d.oMi[jid].actInv(d.oMf[f].translation)[0]
+    return out
+
+
+def figures(res, robot) -> dict:
+    from scipy.ndimage import maximum_filter1d
+    from scipy.spatial.transform import Rotation
+
+    from centauro_gait.legs import LEG_NAMES
+    from centauro_gait.physics.evaluation import sim_figures
+    from centauro_gait.physics.motion import stance_runs
+
+    S, J = res.sim, res.joints
+    n = S.n
+    fig = sim_figures(S)
+    q, v, t = J.q[:n], J.v[:n], J.t[:n]
+    z = Rotation.from_quat(q[:, 3:7]).apply([0.0, 0.0, 1.0])
+    tilt = np.degrees(np.arccos(np.clip(z[:, 2], -1.0, 1.0)))
+    w = int(round(0.3 / (t[1] - t[0])))
+    rise = tilt[w:] - tilt[:-w]
+    k = int(rise.argmax())
+    acc = np.linalg.norm(np.diff(v[:, 3:6], axis=0), axis=1) / (t[1] - t[0])
+    acc = np.r_[acc, 0.0]
+    x = hip_plane_distance(robot, q[::10])
+    sx = x * np.sign(x[0])
+    mask = np.zeros((n, 4), dtype=bool)
+    for j, a, b in stance_runs(S.plan.stance[:n]):
+        mask[a + WINDOW : b, j] = True
+    u = np.linalg.norm(S.slide_vel[:, :, :2], axis=2) * (t[1] - t[0]) * mask
+    hi = maximum_filter1d(acc, 2 * WINDOW + 1) > ACC
+    fq = S.controller_forces
+    ft = np.linalg.norm(fq[:, :, :2], axis=2) * mask
+    i, j = np.unravel_index(int(ft.argmax()), ft.shape)
+    return {
+        "slip_per_wheel_mm": {k_: s * 1e3 for k_, s in fig["slip_per_wheel"].items()},
+        "sliding_max_mm": fig["sliding_max"] * 1e3,
+        "fall": res.fall,
+        "ik_tilt_max_deg": float(tilt.max()),
+        "ik_tilt_rise_0p3s": {
+            "deg": float(rise[k]),
+            "from_deg": float(tilt[k]),
+            "t": float(t[k]),
+        },
+        "ik_base_ang_acc_max": float(acc.max()),
+        "hip_plane_signed_min_m": {name: float(sx[:, c].min()) for c, name in enumerate(LEG_NAMES)},
+        "hip_plane_signed_start_m": {name: float(sx[0, c]) for c, name in enumerate(LEG_NAMES)},
+        "hip_plane_signed_min_t": {
+            name: float(t[::10][int(sx[:, c].argmin())]) for c, name in enumerate(LEG_NAMES)
+        },
+        "sliding_share_in_transients": float(u[hi].sum() / u.sum()),
+        "time_share_in_transients": float(hi.mean()),
+        "sliding_path_total_mm": float(u.sum() * 1e3),
+        "qp_tangential_max": {
+            "t": float(t[i]),
+            "wheel": LEG_NAMES[j],
+            "force": float(ft[i, j]),
+            "normal": float(fq[i, j, 2]),
+            "net_horizontal": float(np.linalg.norm(fq[i, :, :2].sum(axis=0))),
+            "mujoco_tangential": float(np.linalg.norm(S.contact_forces[i, j, :2])),
+        },
+        "transient_threshold_rad_s2": ACC,
+    }
+
+
+def reach(robot, q: np.ndarray, leg: int) -> np.ndarray:
+    """(N,) distance (m) from the hip-pitch joint of ``leg`` (report order) to its ground point."""
+    import pinocchio as pin
+
+    from centauro_gait.legs import URDF_LEG
+
+    m = robot.model
+    d = m.createData()
+    hp = m.getJointId(f"hip_pitch_{URDF_LEG[leg]}")
+    out = np.zeros(len(q))
+    for i, qi in enumerate(q):
+        pin.framesForwardKinematics(m, d, qi)
+        out[i] = np.linalg.norm(
+            d.oMf[robot.contact_frames[leg]].translation - d.oMi[hp].translation
+        )
+    return out
+
+
+def fall_figures(res, robot) -> dict:
+    """The ``--report-fall`` figures (module doc)."""
+    from centauro_gait.legs import LEG_NAMES
+
+    J = res.joints
+    n = len(J.t)
+    dt = float(J.t[1] - J.t[0])
+    t_relax = float(res.fallbacks[0][0]) if res.fallbacks else float(J.t[-1])
+    i_relax = int(round(t_relax / dt))
+    st = J.stance[:n]
+    td = [(i, j) for i in range(1, i_relax + 1) for j in range(4) if st[i, j] and not st[i - 1, j]]
+    i_td, leg = td[-1]
+    lift = max(i for i in range(1, i_td) if st[i - 1, leg] and not st[i, leg])
+    r = reach(robot, J.q[: i_td + 1], leg)
+    acc = np.abs(np.diff(J.v[:, 6:], axis=0)) / dt
+    k, jj = np.unravel_index(int(acc.argmax()), acc.shape)
+    wacc = np.linalg.norm(np.diff(J.v[:, 3:6], axis=0), axis=1) / dt
+    m = robot.model
+    lo, hi = m.lowerPositionLimit[7:], m.upperPositionLimit[7:]  # 1-dof joints after the base
+    marg = np.minimum(J.q[: i_relax + 1, 7:] - lo, hi - J.q[: i_relax + 1, 7:])
+    marg[:, np.isin(np.arange(m.nv - 6) + 6, robot.wheel_v)] = np.inf  # locked at 0
+    ki, kj = np.unravel_index(int(marg[lift:].argmin()), marg[lift:].shape)
+    from centauro_gait.legs import URDF_LEG
+
+    kq = [m.joints[m.getJointId(f"knee_pitch_{u}")].idx_q for u in URDF_LEG]
+    knee = np.abs(J.q[lift : i_relax + 1][:, kq])
+    ni, nl = np.unravel_index(int(knee.argmin()), knee.shape)
+    r_st = reach(robot, J.q[: i_relax + 1 : 10], nl)
+    return {
+        "straightest_knee": {
+            "leg": LEG_NAMES[nl],
+            "rad": float(knee[ni, nl]),
+            "t": float(J.t[lift + ni]),
+            "at_lift_off_rad": float(knee[0, nl]),
+            "reach_m": float(reach(robot, J.q[lift + ni : lift + ni + 1], nl)[0]),
+            "reach_max_before_lift_off_m": float(r_st[: lift // 10].max()),
+        },
+        "fall": res.fall,
+        "relaxed_steps": len(res.fallbacks),
+        "relaxed_first_t": t_relax,
+        "last_touchdown": {
+            "leg": LEG_NAMES[leg],
+            "t": float(J.t[i_td]),
+            "lift_off_t": float(J.t[lift]),
+        },
+        "reach_at_touchdown_m": float(r[i_td]),
+        "reach_max_before_swing_m": float(r[:lift].max()),
+        "ik_joint_acc_max": {
+            "rad_s2": float(acc[k, jj]),
+            "t": float(J.t[k + 1]),
+            "joint": J.joint_names[1 + jj],
+        },
+        "joint_limit_margin_at_lift_off": {
+            "rad": float(marg[lift, kj]),
+            "joint": J.joint_names[1 + kj],
+        },
+        "joint_limit_margin_min_after_lift_off": {
+            "rad": float(marg[lift + ki, kj]),
+            "t": float(J.t[lift + ki]),
+            "joint": J.joint_names[1 + kj],
+        },
+        "ik_base_ang_acc_max": {
+            "rad_s2": float(wacc.max()),
+            "t": float(J.t[int(wacc.argmax()) + 1]),
+        },
+    }
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default=None, help="JSON (default under docs/data/, module doc)")
+    ap.add_argument("--report-fall", action="store_true", help="the report walk to its fall")
+    args = ap.parse_args(argv)
+    name = "report_fall" if args.report_fall else "turn02"
+    args.out = args.out or str(ROOT / "docs" / "data" / f"closed_loop_{name}_mechanism.json")
+    sys.path.insert(0, str(ROOT / "src"))
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from bench_closed_loop import turn_scenarios
+    from centauro_gait.physics.closed_loop import run_closed_loop
+    from centauro_gait.scenario import load_scenario
+    from centauro_gait.wholebody.robot import load_robot
+
+    robot = load_robot()
+    sc = load_scenario("report") if args.report_fall else turn_scenarios()["turn02"]
+    before = _uptime()
+    res = run_closed_loop(sc, robot=robot)
+    after = _uptime()
+    data = fall_figures(res, robot) if args.report_fall else figures(res, robot)
+    data |= {
+        "uptime_before": before,
+        "uptime_after": after,
+        "python": platform.python_version(),
+        "command": "python benchmarks/turn_slip_mechanism.py " + " ".join(argv or sys.argv[1:]),
+    }
+    Path(args.out).write_text(json.dumps(data, indent=2) + "\n")
+    print(json.dumps(data, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
