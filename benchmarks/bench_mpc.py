@@ -100,6 +100,7 @@ from bench_mpc_random import (  # noqa: E402
     print_backends,
     print_walks,
     run_walks,
+    set_prefetch_command,
     stats,
     targets,
     timed_step,
@@ -177,8 +178,9 @@ def replay(scenario: str, x0s: np.ndarray, vs: np.ndarray, path: str) -> tuple[d
     mpc = WalkingMPC(params_of(scenario), fast=path != "naive")
     rec = {f: [] for f in FIELDS + ("setup", "solve")}
     prime_ms = prime(mpc, vs[0], x0s[0]) if path == "prefetch" else None
-    for x, v in zip(x0s, vs, strict=True):
-        plan = timed_step(mpc, x, v, rec, path == "prefetch")
+    for i, (x, v) in enumerate(zip(x0s, vs, strict=True)):
+        v_next = vs[min(i + 1, len(vs) - 1)]  # the recorded command of the next step
+        plan = timed_step(mpc, x, v, rec, path == "prefetch", v_next)
         rec["setup"].append(plan.setup_time)
         rec["solve"].append(plan.solve_time)
     meta: dict = {}
@@ -371,9 +373,16 @@ def main() -> None:
     ap.add_argument("--random", type=int, default=20, help="random walks of the walk set (0: none)")
     ap.add_argument("--seed", type=int, default=11, help="seed of the random walks")
     ap.add_argument("--no-turning", action="store_true", help="skip the turning walk")
+    ap.add_argument(
+        "--prefetch-command",
+        choices=("next", "held"),
+        default="next",
+        help="prefetch path: tell prefetch the next command (next) or not (held)",
+    )
     ap.add_argument("--child", choices=PATHS, help=argparse.SUPPRESS)
     ap.add_argument("--child-io", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    set_prefetch_command(args.prefetch_command)
     if args.child:
         child(args.child, *args.child_io)
         return
@@ -388,6 +397,7 @@ def main() -> None:
         "uptime_before": load,
         "blas_threads": args.blas_threads,
         "rounds": args.rounds,
+        "prefetch_command": args.prefetch_command,
         "iterations_per_round": info["iterations"],
         "process": "one child process per path and round, alternating " + "/".join(res),
     }

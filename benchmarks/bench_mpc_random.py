@@ -57,18 +57,36 @@ def stats(ms: np.ndarray) -> dict[str, float]:
     }
 
 
-def timed_step(mpc, x: np.ndarray, v: np.ndarray, rec: dict, prefetch: bool):
+#: What the prefetch path tells ``WalkingMPC.prefetch`` about the next command: ``"next"`` (the
+#: scenario's command of the next step, ``prefetch(v_ref=...)``: a loop that knows its command
+#: schedule) or ``"held"`` (nothing: the last command, a joystick loop). Set by the parent's
+#: ``--prefetch-command`` for its children.
+PREFETCH_COMMAND = os.environ.get("CENTAURO_BENCH_PREFETCH_COMMAND", "next")
+
+
+def set_prefetch_command(mode: str, env: dict | None = None) -> None:
+    """``--prefetch-command``: this process's and (``env``) its children's mode."""
+    global PREFETCH_COMMAND
+    PREFETCH_COMMAND = mode
+    os.environ["CENTAURO_BENCH_PREFETCH_COMMAND"] = mode
+    if env is not None:
+        env["CENTAURO_BENCH_PREFETCH_COMMAND"] = mode
+
+
+def timed_step(mpc, x: np.ndarray, v: np.ndarray, rec: dict, prefetch: bool, v_next=None):
     """``mpc.step(x, v)`` timed into ``rec`` (s): wall ``total``, thread CPU ``cpu``; with
     ``prefetch`` then the idle work for the next step (``idle``, wall), outside the step:
-    ``WalkingMPC.prefetch`` and a collection of the young generations (``gc.collect(1)``), so
-    that the garbage collector never starts inside a step (:data:`IDLE_GC`)."""
+    ``WalkingMPC.prefetch`` (given the next step's command ``v_next`` when
+    :data:`PREFETCH_COMMAND` is ``"next"``) and a collection of the young generations
+    (``gc.collect(1)``), so that the garbage collector never starts inside a step
+    (:data:`IDLE_GC`)."""
     c0, t0 = time.thread_time(), time.perf_counter()
     plan = mpc.step(x, v)
     t1, c1 = time.perf_counter(), time.thread_time()
     rec["total"].append(t1 - t0)
     rec["cpu"].append(c1 - c0)
     if prefetch:
-        mpc.prefetch()
+        mpc.prefetch(v_ref=v_next if PREFETCH_COMMAND == "next" else None)
         gc.collect(1)
         rec["idle"].append(time.perf_counter() - t1)
     return plan
@@ -123,7 +141,8 @@ def walk_child(path: str, n: int, seed: int, out_file: str) -> None:
             builds["prime_ms"].append(prime(mpc, sc.v_ref(0.0), x))
         for k in range(int(round(sc.duration / p.dt))):
             t = k * p.dt
-            plan = timed_step(mpc, x, sc.v_ref(t), rec, path == "prefetch")
+            v_next = sc.v_ref(t + p.dt)
+            plan = timed_step(mpc, x, sc.v_ref(t), rec, path == "prefetch", v_next)
             acc = sc.push_force(t, t + p.dt) / p.mass
             x = A @ x + B @ plan.jerk[0] + push_increment(acc, p.dt)
         for f in FIELDS:
@@ -329,15 +348,23 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=3, help="closed-loop runs per path")
     ap.add_argument("--blas-threads", type=int, default=1)
     ap.add_argument("--json", help="write the figures to this file")
+    ap.add_argument(
+        "--prefetch-command",
+        choices=("next", "held"),
+        default="next",
+        help="prefetch path: tell prefetch the next command (next) or not (held)",
+    )
     ap.add_argument("--child", choices=WALK_PATHS, help=argparse.SUPPRESS)
     ap.add_argument("--child-io", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    set_prefetch_command(args.prefetch_command)
     if args.child:
         walk_child(args.child, int(args.child_io[0]), args.seed, args.child_io[1])
         return
     load = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
     out = run_walks(args.random, args.seed, args.rounds, args.blas_threads)
     out["uptime_before"] = load
+    out["prefetch_command"] = args.prefetch_command
     out["uptime_after"] = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
     print_walks(out)
     print(f"before: {load}\nafter: {out['uptime_after']}")

@@ -211,15 +211,24 @@ class WalkingMPC(RecedingPlanner):
         self.heading = heading.next_state()
         return self._finish(plan)
 
-    def prefetch(self, solve_ahead: bool = True) -> int:
+    def prefetch(self, solve_ahead: bool = True, v_ref: np.ndarray | None = None) -> int:
         """Idle-time work after a step (before the next one): build the gait structure, phase,
-        heading plan, feet data and the rows and bounds the next step meets if the command
-        stays the same (:meth:`.solve.strategies.CachedStrategy.prefetch`), turning included,
-        and (``solve_ahead``) solve that QP at the last plan's state of knot 1 for the next
+        heading plan, feet data and the rows and bounds the next step meets
+        (:meth:`.solve.strategies.CachedStrategy.prefetch`), turning included, and
+        (``solve_ahead``) solve that QP at the last plan's state of knot 1 for the next
         step's warm start (False: the shifted working set of the last solve, for
         comparisons); plans are unchanged, only the time moves out of the next ``step``.
         Nothing to do on the reference strategy. Returns what the strategy reports
-        (structures built)."""
+        (structures built).
+
+        ``v_ref``: the command the next ``step`` will get, when the caller knows it (a
+        scripted mission, a command schedule, a command received before the idle time),
+        as ``step`` takes it (``[vx, vy]`` or ``[vx, vy, wz]``); ``None``: the last step's
+        command (a joystick held). A command that differs from the last one is the costly
+        step (its speed envelope, gait phase and structure are new: issue 20); given here,
+        that work is done now, including the clipping to the speed envelope and, under
+        ``adaptive_rule="direction"``, the partition the step will choose. A wrong guess
+        changes no plan, it only leaves the work to the step."""
         if not isinstance(self.strategy, CachedStrategy) or self.last_plan is None:
             return 0
         if self.strategy.disabled:  # on the reference path after a semidefinite Hessian
@@ -227,9 +236,13 @@ class WalkingMPC(RecedingPlanner):
         # the last plan on the gait clock: its swings are timed like self.t (measured-time
         # plans are shifted by the clock offset of a robot's loop)
         p, t, v, wz, plan = self.params, self.t, self._last_v, self.gait.wz, self.gait_plan
+        if v_ref is not None:
+            v, wz = self._command(v_ref)
+            v = clip_velocity(v, p)  # as _prepare clips it (memoises the envelope now)
+        partition = self._partition_ahead(t, v, wz)
         walking = None  # as in step: the heading plan of the next step, from its phase
         if wz != 0.0 or self.heading.rate != 0.0:
-            walking = self.strategy.ahead(self.gait, t, v, self.partition).walking
+            walking = self.strategy.ahead(self.gait, t, v, partition, wz).walking
         heading = plan_heading(self.heading, wz, p.M, p.dt, p.wz_max, p.wz_acc_max, walking)
         feet = self.feet.copy()  # as _freeze_touchdowns will leave them
         for s in plan.phase.swings:
@@ -241,7 +254,19 @@ class WalkingMPC(RecedingPlanner):
             feet = _to_frame(feet, psi)
             x0 = None if x0 is None else _to_frame(x0, psi)
         turn = heading if heading.turning else None
-        return self.strategy.prefetch(self.gait, t, v, self.partition, None, feet, turn, x0)
+        return self.strategy.prefetch(self.gait, t, v, partition, None, feet, turn, x0, wz=wz)
+
+    def _partition_ahead(self, t: float, v: np.ndarray, wz: float) -> str:
+        """The partition the next step at ``t`` with the clipped command ``v`` will solve
+        with first: :meth:`_choose_partition`'s under ``adaptive_rule="direction"``."""
+        p = self.params
+        if p.partition != "adaptive" or p.adaptive_rule != "direction":
+            return self.partition
+        wanted = adaptive_partition(self.partition, v, p.adaptive_ratio)
+        if wanted == self.partition:
+            return wanted
+        phase = self.strategy.ahead(self.gait, t, v, self.partition, wz)
+        return wanted if phase.stance[:2].all() else self.partition
 
     def _command(self, v_ref) -> tuple[np.ndarray, float]:
         """(linear command (2,), yaw rate) of a 2- or 3-vector command."""

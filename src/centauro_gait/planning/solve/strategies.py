@@ -48,10 +48,13 @@ def _feet_at(plan: Plan, feet: np.ndarray, t: float, dt: float) -> np.ndarray:
     return out
 
 
-def _gait_ahead(gait: CrawlGait, t: float, v: np.ndarray) -> CrawlGait:
-    """A copy of ``gait`` updated to ``t`` with ``v`` (``gait`` itself unchanged)."""
+def _gait_ahead(gait: CrawlGait, t: float, v: np.ndarray, wz: float | None = None) -> CrawlGait:
+    """A copy of ``gait`` updated to ``t`` with ``v`` and the yaw rate ``wz`` (None: the
+    gait's); ``gait`` itself unchanged."""
     g = copy.copy(gait)
     g.slots = dict(gait.slots)
+    if wz is not None:
+        g.wz = wz
     g.update(t, v)
     return g
 
@@ -250,6 +253,7 @@ class CachedStrategy:
         feet=None,
         heading=None,
         x0=None,
+        wz: float | None = None,
     ) -> int:
         """Idle-time work: build what an iteration at ``t`` with reference ``v`` will meet.
 
@@ -267,7 +271,8 @@ class CachedStrategy:
         must be clipped as ``step`` clips it. With ``x0`` (the predicted state at ``t`` in the
         QP's frame, the last plan's knot 1) and ``feet``, each prepared QP is also solved
         ahead for its working set, the step's warm start
-        (:meth:`.cached.CachedQPSolver.prefetch`). Under ``adaptive_rule="cost"`` both partitions
+        (:meth:`.cached.CachedQPSolver.prefetch`). ``wz``: the yaw rate of that iteration
+        (None: the gait's, the last step's). Under ``adaptive_rule="cost"`` both partitions
         are prepared. Plans do not change: every cache is keyed by what it holds, a wrong
         prediction only leaves the work to the step.
 
@@ -277,7 +282,7 @@ class CachedStrategy:
             return 0
         p = self.params
         v = np.asarray(v, dtype=float)
-        g = _gait_ahead(gait, t, v)
+        g = _gait_ahead(gait, t, v, wz)
         if plan is not None and feet is not None:
             feet = _feet_at(plan, feet, t, p.dt)
         parts = [partition]
@@ -295,11 +300,14 @@ class CachedStrategy:
                 return built  # semidefinite: the step will find out and switch
         return built
 
-    def ahead(self, gait: CrawlGait, t: float, v: np.ndarray, partition: str) -> GaitPhase:
-        """The phase an iteration at ``t`` with reference ``v`` will meet (idle time: built
-        from a copy of ``gait`` as :meth:`prefetch` does; kept for it and for that step)."""
+    def ahead(
+        self, gait: CrawlGait, t: float, v: np.ndarray, partition: str, wz: float | None = None
+    ) -> GaitPhase:
+        """The phase an iteration at ``t`` with reference ``v`` (and yaw rate ``wz``, None: the
+        gait's) will meet (idle time: built from a copy of ``gait`` as :meth:`prefetch` does;
+        kept for it and for that step)."""
         v = np.asarray(v, dtype=float)
-        return self._ahead_phase(_gait_ahead(gait, t, v), t, v, partition)[0]
+        return self._ahead_phase(_gait_ahead(gait, t, v, wz), t, v, partition)[0]
 
     def _ahead_phase(self, g: CrawlGait, t: float, v: np.ndarray, partition: str) -> tuple:
         key = _gait_key(g, t, v, partition)
