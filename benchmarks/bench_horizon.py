@@ -64,7 +64,7 @@ def child(scenario: str, duration: float, M: int, path: str) -> None:
         prime(mpc, sc.v_ref(0.0), x)
     for k in range(int(round(sc.duration / p.dt))):
         t = k * p.dt
-        plan = timed_step(mpc, x, sc.v_ref(t), rec, path == "prefetch")
+        plan = timed_step(mpc, x, sc.v_ref(t), rec, path == "prefetch", sc.v_ref(t + p.dt))
         x = A @ x + B @ plan.jerk[0] + push_increment(sc.push_force(t, t + p.dt) / p.mass, p.dt)
     out = {"M": M, "M_P": p.M_P, "n_variables": p.n_variables, "iterations": len(rec["total"])}
     out |= stats(np.array(rec["total"]) * 1e3)

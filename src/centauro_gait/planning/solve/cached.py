@@ -19,6 +19,10 @@ and DAQP starts cold (a landing is told by the distances between the feet, which
 frame of a turning walk leaves unchanged). A failed warm solve is retried cold before an error
 is raised.
 
+**Working set ahead.** With prefetch's solve ahead, the step first solves on that solve's
+working set, factored in idle time, and keeps the result only if it is the QP's optimum
+(:mod:`.working_set`); otherwise DAQP solves as above.
+
 **Checks.** Like :func:`centauro_gait.planning.solve.backends.solve`: DAQP's exit flag,
 finiteness, and the largest violation of every constraint family at the returned ``v``
 (``VIOLATION_TOL``) before a plan is returned; otherwise :class:`InfeasibleQPError` with
@@ -47,6 +51,7 @@ from .prepared import CachedResult, Prepared
 from .reduction import left_mul_t
 from .structure import Structure, StructureCache
 from .turning import turn_footspan, turn_map, turn_times, turned_residuals
+from .working_set import solve_on, working_set
 
 #: What DAQP reads as an infinite bound.
 DAQP_INF = 1e30
@@ -191,7 +196,9 @@ class CachedQPSolver:
         _, _, flag, info = self._daqp(S.Mz, dl, du, sense)
         if flag < 1:
             return S.sense
-        return _sense_of(info["lam"], dl, du)
+        out = _sense_of(info["lam"], dl, du)
+        S.ws = working_set(S.Mz, out, _ACTIVE, _LOWER)
+        return out
 
     def _shifted(self, S: Prepared, b: np.ndarray) -> tuple:
         """(w_z, bounds on M_z z) of ``S`` at the state ``b``: C v = M_z (z - w_z) + M_b b."""
@@ -364,7 +371,11 @@ class CachedQPSolver:
         if not warm:
             sense = np.zeros(len(dl), dtype=np.int32)
         t_solve = time.perf_counter()
-        z, _, flag, info = self._daqp(Mz, dl, du, sense)
+        got = None if S.ws is None else solve_on(S.ws, Mz, dl, du, DAQP_SETTINGS["dual_tol"])
+        if got is not None:
+            z, flag, info = got
+        else:
+            z, _, flag, info = self._daqp(Mz, dl, du, sense)
         if warm and flag < 1:  # a bad working set: retry from scratch
             sense[:] = 0
             z, _, flag, info = self._daqp(Mz, dl, du, sense)

@@ -40,6 +40,8 @@ class Prepared:
         Mz, Mb, lo, hi, buf: the rows, their bounds and the buffer set holding them.
         sense: DAQP's initial working set (None: cold); dist: distances between the feet.
         inputs: what the data were made from (:meth:`.cached.CachedQPSolver._inputs`).
+        ws: the working set of the solve ahead (prefetch's solve at the predicted state) with
+            what the step needs to solve on it directly (:class:`WorkingSet`), or None.
     """
 
     st: Structure
@@ -57,3 +59,20 @@ class Prepared:
     dist: np.ndarray
     geom: tuple
     inputs: tuple
+    ws: WorkingSet | None = None
+
+
+@dataclass
+class WorkingSet:
+    """A working set W of the least-distance QP min ½‖z‖² s.t. lo ≤ A z ≤ hi and the data of its
+    equality-constrained solution, which do not depend on the bounds (made in idle time).
+
+    Attributes:
+        rows: (w,) indices of the rows of W; lower: (w,) True where the lower bound is active.
+        A: (w, n) their rows, contiguous; chol: (w, w) lower Cholesky factor of A Aᵀ.
+    """
+
+    rows: np.ndarray
+    lower: np.ndarray
+    A: np.ndarray
+    chol: np.ndarray

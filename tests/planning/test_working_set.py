@@ -1,0 +1,76 @@
+"""The working-set solve of the prefetch path (``solve/cached.py``, *Working set ahead*): on the
+working set of a solve ahead, the step's least-distance QP is solved as an equality problem and
+accepted only as a KKT point of the whole QP. Checked against DAQP solving the same QPs cold at a
+tight tolerance, and in the MPC: the steps that use it give the reference path's plans."""
+
+import daqp
+import numpy as np
+from test_cached import TIGHT, _global_dev, _scenario
+
+from centauro_gait import WalkingMPC
+from centauro_gait.planning.cart_table import discretize, push_increment
+from centauro_gait.planning.solve import cached, working_set
+
+
+def _ldp(rng, n=30, m=90):
+    """Rows around a feasible point z0 away from the origin (many are active at the optimum),
+    and the slacks, to move the bounds with z0."""
+    A = rng.normal(size=(m, n))
+    z0 = rng.normal(scale=0.3, size=n)
+    below, above = rng.uniform(0.05, 1.0, size=m), rng.uniform(0.05, 1.0, size=m)
+    return A, z0, below, above
+
+
+def _cold(A, lo, hi):
+    sense = np.zeros(len(lo), dtype=np.int32)
+    z, _, flag, info = daqp.solve(np.eye(A.shape[1]), np.zeros(A.shape[1]), A, hi, lo, sense,
+                                  primal_tol=1e-12)  # fmt: skip
+    assert flag >= 1
+    return z, info["lam"]
+
+
+def test_working_set_solve_is_the_optimum_and_rejects_wrong_sets():
+    rng = np.random.default_rng(3)
+    accepted = rejected = 0
+    for _ in range(40):
+        A, z0, below, above = _ldp(rng)
+        lo, hi = A @ z0 - below, A @ z0 + above
+        z_ref, lam = _cold(A, lo, hi)
+        ws = working_set.working_set(A, cached._sense_of(lam, lo, hi), 1, 2)
+        assert ws is not None
+        got = working_set.solve_on(
+            ws, A, lo, hi, 1e-12
+        )  # the optimal working set: accepted, same z
+        assert got is not None
+        np.testing.assert_allclose(got[0], z_ref, atol=1e-9)
+        np.testing.assert_allclose(got[2]["lam"], lam, atol=1e-8)
+        accepted += 1
+        # the bounds moved (another state): the old set is accepted only if it is optimal
+        z1 = z0 + rng.normal(scale=0.05, size=len(z0))
+        lo2, hi2 = A @ z1 - below, A @ z1 + above
+        z2, _ = _cold(A, lo2, hi2)
+        got = working_set.solve_on(ws, A, lo2, hi2, 1e-12)
+        if got is None:
+            rejected += 1
+        else:
+            np.testing.assert_allclose(got[0], z2, atol=1e-9)
+    assert accepted == 40 and rejected > 10  # wrong sets do occur and are refused
+
+
+def test_prefetch_path_uses_the_working_set_and_keeps_the_plan():
+    sc = _scenario(duration=12.0, turn=6.0)  # start, push at 6 s, turn, stop
+    p = sc.make_params()
+    ref = WalkingMPC(p, fast=False, solver_settings=TIGHT)
+    pre = WalkingMPC(p, fast=True)
+    A, B = discretize(p.dt)
+    x, direct = np.zeros(6), 0
+    for k in range(int(round(sc.duration / p.dt))):
+        t = k * p.dt
+        v = sc.v_ref(t)
+        pa, pb = ref.step(x, v), pre.step(x, v)
+        assert _global_dev(pa, pb) < 1e-6, f"step {k}"
+        direct += pb.iterations == 0  # solved on the working set ahead, no DAQP iteration
+        pre.prefetch(v_ref=sc.v_ref(t + p.dt))
+        acc = sc.push_force(t, t + p.dt) / p.mass
+        x = A @ x + B @ pa.jerk[0] + push_increment(acc, p.dt)
+    assert direct > 100
