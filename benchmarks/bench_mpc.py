@@ -3,7 +3,7 @@
     python benchmarks/bench_mpc.py [--json FILE] [--png FILE] [--scenario report]
                                    [--every 10] [--blas-threads 1] [--rounds 3]
                                    [--no-backends] [--no-qpmpc] [--random 20] [--seed 11]
-                                   [--no-turning]
+                                   [--no-turning] [--prefetch-command next|held]
 
 Three passes:
 
@@ -18,8 +18,10 @@ Three passes:
   time other processes held the core), the setup (gait, phase, QP data) and the solve as each
   path reports them, pooled over the R rounds. Path ``prefetch`` is the fast path with
   ``WalkingMPC.prefetch`` called after every step (what a user's loop does in the idle
-  time after sending the plan): its step times are the step alone, the prefetch work is
-  recorded apart (``idle``) and must only fit in the control period.
+  time after sending the plan), told the next step's command (``prefetch(v_ref=...)``: the
+  recorded command schedule, a loop that knows its commands; ``--prefetch-command held``:
+  not told, the last command, a joystick loop): its step times are the step alone, the
+  prefetch work is recorded apart (``idle``) and must only fit in the control period.
 * **qpmpc reference line** (``pip install centauro-gait[bench]``, qpmpc >= 3.3): in the same
   rounds, a child rebuilds and solves every iteration a linear-inverted-pendulum MPC with
   qpmpc at the same horizon M and step Δt, the same ω and the same ZOH jerk model per axis

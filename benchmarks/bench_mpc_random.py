@@ -2,6 +2,7 @@
 the issue-20 target table, the backend table and the figure.
 
     python benchmarks/bench_mpc_random.py [--random 20] [--seed 11] [--rounds 3] [--json FILE]
+                                          [--prefetch-command next|held]
 
 The random 12 s scenarios of ``record_plans.py`` (velocity changes, stops, pushes, partitions
 front-back / left-right / adaptive x supports hybrid / point / report), each path walking them
@@ -11,7 +12,8 @@ fast, prefetch alternating); pooled and per-walk median / p95 / p99 / max, and t
 
 Paths: ``naive`` (``fast=False``), ``fast`` (``fast=True``, ``WalkingMPC.step`` alone) and
 ``prefetch``: the fast path with ``WalkingMPC.prefetch`` called after every step, as a
-user's loop would call it in its idle time after sending the plan, with the real-time
+user's loop would call it in its idle time after sending the plan, told the scenario's command
+of the next step (``--prefetch-command next``, default; ``held``: not told), with the real-time
 garbage-collector settings of :data:`IDLE_GC`. The step's wall time
 (``time.perf_counter``) and its thread CPU time (``time.thread_time``: without the time the
 thread waits while other processes hold the core) are recorded per iteration, and for
