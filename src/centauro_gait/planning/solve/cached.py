@@ -190,7 +190,9 @@ class CachedQPSolver:
         this is a warm start like the shifted one, only closer: after a touchdown, where the
         shifted set is dropped (cold, 80-190 iterations), and when the active set moves. The
         step's solve converges to the same optimum from any start (a strictly convex QP),
-        retrying cold if the start fails. ``S.sense`` when this solve fails."""
+        retrying cold if the start fails. ``S.sense`` when this solve fails. Also keeps that
+        working set with the factor of its rows in ``S.ws`` (:mod:`.working_set`), which the
+        step tries first."""
         wz, dl, du = self._shifted(S, b)
         sense = np.zeros(len(dl), dtype=np.int32) if S.sense is None else S.sense.copy()
         _, _, flag, info = self._daqp(S.Mz, dl, du, sense)
