@@ -378,13 +378,13 @@ def main() -> None:
     ap.add_argument(
         "--prefetch-command",
         choices=("next", "held"),
-        default="next",
-        help="prefetch path: tell prefetch the next command (next) or not (held)",
+        help="prefetch path: tell prefetch the next command (next, default) or not (held)",
     )
     ap.add_argument("--child", choices=PATHS, help=argparse.SUPPRESS)
     ap.add_argument("--child-io", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args()
-    set_prefetch_command(args.prefetch_command)
+    if args.prefetch_command:  # children inherit the parent's through the environment
+        set_prefetch_command(args.prefetch_command)
     if args.child:
         child(args.child, *args.child_io)
         return
@@ -399,7 +399,7 @@ def main() -> None:
         "uptime_before": load,
         "blas_threads": args.blas_threads,
         "rounds": args.rounds,
-        "prefetch_command": args.prefetch_command,
+        "prefetch_command": os.environ.get("CENTAURO_BENCH_PREFETCH_COMMAND", "next"),
         "iterations_per_round": info["iterations"],
         "process": "one child process per path and round, alternating " + "/".join(res),
     }

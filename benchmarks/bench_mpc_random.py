@@ -353,20 +353,20 @@ def main() -> None:
     ap.add_argument(
         "--prefetch-command",
         choices=("next", "held"),
-        default="next",
-        help="prefetch path: tell prefetch the next command (next) or not (held)",
+        help="prefetch path: tell prefetch the next command (next, default) or not (held)",
     )
     ap.add_argument("--child", choices=WALK_PATHS, help=argparse.SUPPRESS)
     ap.add_argument("--child-io", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args()
-    set_prefetch_command(args.prefetch_command)
+    if args.prefetch_command:  # children inherit the parent's through the environment
+        set_prefetch_command(args.prefetch_command)
     if args.child:
         walk_child(args.child, int(args.child_io[0]), args.seed, args.child_io[1])
         return
     load = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
     out = run_walks(args.random, args.seed, args.rounds, args.blas_threads)
     out["uptime_before"] = load
-    out["prefetch_command"] = args.prefetch_command
+    out["prefetch_command"] = PREFETCH_COMMAND
     out["uptime_after"] = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
     print_walks(out)
     print(f"before: {load}\nafter: {out['uptime_after']}")
