@@ -3,7 +3,7 @@
     python benchmarks/bench_mpc.py [--json FILE] [--png FILE] [--scenario report]
                                    [--every 10] [--blas-threads 1] [--rounds 3]
                                    [--no-backends] [--no-qpmpc] [--random 20] [--seed 11]
-                                   [--no-turning]
+                                   [--no-turning] [--prefetch-command next|held]
 
 Three passes:
 
@@ -18,8 +18,10 @@ Three passes:
   time other processes held the core), the setup (gait, phase, QP data) and the solve as each
   path reports them, pooled over the R rounds. Path ``prefetch`` is the fast path with
   ``WalkingMPC.prefetch`` called after every step (what a user's loop does in the idle
-  time after sending the plan): its step times are the step alone, the prefetch work is
-  recorded apart (``idle``) and must only fit in the control period.
+  time after sending the plan), told the next step's command (``prefetch(v_ref=...)``: the
+  recorded command schedule, a loop that knows its commands; ``--prefetch-command held``:
+  not told, the last command, a joystick loop): its step times are the step alone, the
+  prefetch work is recorded apart (``idle``) and must only fit in the control period.
 * **qpmpc reference line** (``pip install centauro-gait[bench]``, qpmpc >= 3.3): in the same
   rounds, a child rebuilds and solves every iteration a linear-inverted-pendulum MPC with
   qpmpc at the same horizon M and step Δt, the same ω and the same ZOH jerk model per axis
@@ -100,6 +102,7 @@ from bench_mpc_random import (  # noqa: E402
     print_backends,
     print_walks,
     run_walks,
+    set_prefetch_command,
     stats,
     targets,
     timed_step,
@@ -177,8 +180,9 @@ def replay(scenario: str, x0s: np.ndarray, vs: np.ndarray, path: str) -> tuple[d
     mpc = WalkingMPC(params_of(scenario), fast=path != "naive")
     rec = {f: [] for f in FIELDS + ("setup", "solve")}
     prime_ms = prime(mpc, vs[0], x0s[0]) if path == "prefetch" else None
-    for x, v in zip(x0s, vs, strict=True):
-        plan = timed_step(mpc, x, v, rec, path == "prefetch")
+    for i, (x, v) in enumerate(zip(x0s, vs, strict=True)):
+        v_next = vs[min(i + 1, len(vs) - 1)]  # the recorded command of the next step
+        plan = timed_step(mpc, x, v, rec, path == "prefetch", v_next)
         rec["setup"].append(plan.setup_time)
         rec["solve"].append(plan.solve_time)
     meta: dict = {}
@@ -371,9 +375,16 @@ def main() -> None:
     ap.add_argument("--random", type=int, default=20, help="random walks of the walk set (0: none)")
     ap.add_argument("--seed", type=int, default=11, help="seed of the random walks")
     ap.add_argument("--no-turning", action="store_true", help="skip the turning walk")
+    ap.add_argument(
+        "--prefetch-command",
+        choices=("next", "held"),
+        help="prefetch path: tell prefetch the next command (next, default) or not (held)",
+    )
     ap.add_argument("--child", choices=PATHS, help=argparse.SUPPRESS)
     ap.add_argument("--child-io", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.prefetch_command:  # children inherit the parent's through the environment
+        set_prefetch_command(args.prefetch_command)
     if args.child:
         child(args.child, *args.child_io)
         return
@@ -388,6 +399,7 @@ def main() -> None:
         "uptime_before": load,
         "blas_threads": args.blas_threads,
         "rounds": args.rounds,
+        "prefetch_command": os.environ.get("CENTAURO_BENCH_PREFETCH_COMMAND", "next"),
         "iterations_per_round": info["iterations"],
         "process": "one child process per path and round, alternating " + "/".join(res),
     }
