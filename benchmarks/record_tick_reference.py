@@ -3,10 +3,8 @@
     python benchmarks/record_tick_reference.py [--out tests/physics/data/tick_reference.npz]
 
 The reference of tests/physics/test_tick_equivalence.py, recorded on the commit before the
-control tick was made cheaper (3aafee3; then on e17a083, the same code with the IK's
-acceleration bound, whose previous velocities ``x_prev`` are part of the IK's state, which the
-cheaper tick matched in 3a7c553; now on the commit that bounds the joints' speed toward their
-range limits, which moves the loop's converged start by 2.7e-8 rad): two
+control tick was made cheaper (3aafee3; re-recorded on e17a083, the same code with the IK's
+acceleration bound, whose previous velocities ``x_prev`` are part of the IK's state): two
 short closed-loop runs (the first 6 s of ``examples/scenarios/report-margin4.toml``, standing
 then walking forward, and the first 5 s of the ``turn02`` turn in place of
 benchmarks/bench_closed_loop.py ``--turn``, standing then

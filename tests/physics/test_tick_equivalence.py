@@ -1,8 +1,7 @@
 """The closed loop's control tick computes what it computed before it was made cheaper (issue 19).
 
-tests/physics/data/tick_reference.npz was recorded on 3aafee3 (then on e17a083, the same code with
-the IK's acceleration bound acc_max, which the cheaper tick matched in 3a7c553; now a regression
-reference, re-recorded when the IK's range-limit braking moved the converged start) by
+tests/physics/data/tick_reference.npz was recorded on 3aafee3 (re-recorded on e17a083, the same code
+with the IK's acceleration bound acc_max, after which the tick was made cheaper) by
 benchmarks/record_tick_reference.py: at sampled ticks of two closed-loop runs (report-margin4
 walking forward, turn02 turning in place) the inputs and internal state of the whole-body IK
 and of the balance controller and what they returned. Here the same inputs and state go to the

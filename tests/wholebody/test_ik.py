@@ -400,9 +400,6 @@ def test_parameter_errors_acc_max_and_solver():
     with pytest.raises(ParameterError, match="solver"):
         IKParams(solver="no-such-solver")
     assert IKParams(acc_max=None).acc_max is None
-    for bad in (-0.1, 1.0, float("nan")):
-        with pytest.raises(ParameterError, match="knee_bend_min"):
-            IKParams(knee_bend_min=bad)
 
 
 def _jump_run(tr, acc_max, steps: int = 400) -> tuple[np.ndarray, float]:
@@ -435,30 +432,6 @@ def test_acceleration_bound_holds_where_a_reference_jumps(prepared):
     assert free.max() > 3 * bound
     # DAQP holds a bound to its primal tolerance (~1e-6 rad/s per 1 ms step: 1e-3 rad/s²)
     assert acc.max() <= bound + 1e-2 and err < 1e-3
-
-
-def test_knees_stay_bent_where_a_foot_is_out_of_reach(prepared):
-    """A foot target 0.4 m out of reach would straighten that leg's knee (the leg's
-    singularity, where the report's 1 cm closed loop fell: docs/sim.md); the IK keeps every knee
-    at least IKParams.knee_bend_min from straight, on its side, and without it does not."""
-    tr = prepared
-    knees_q = tr.robot.leg_v[:, 2] + 1
-    side = np.sign(tr.robot.q_homing[knees_q])
-    out = {}
-    for bend in (0.0, IKParams().knee_bend_min):
-        ik = WholeBodyIK(tr.robot, replace(tr.ik.p, knee_bend_min=bend), tr.posture)
-        com, feet, _, _ = ik.measure(tr.q0)
-        far = feet.copy()
-        far[0, :2] += 0.4 * (feet[0, :2] - com[:2]) / np.linalg.norm(feet[0, :2] - com[:2])
-        q, least = tr.q0.copy(), np.inf
-        for _ in range(800):
-            q, _, _ = ik.step(q, TaskTargets(com, np.zeros(3), far, np.zeros((4, 3))))
-            least = min(least, float((side * q[knees_q]).min()))
-        out[bend] = least
-    bend = IKParams().knee_bend_min
-    print(f"\nsmallest knee bend: without {out[0.0]:.3f} rad, with {out[bend]:.3f}")
-    assert out[0.0] < 0.5 * bend
-    assert out[bend] >= bend - 1e-6
 
 
 def _joint_acc(v: np.ndarray, dt: float) -> np.ndarray:

@@ -118,15 +118,6 @@ class IKParams:
             docs/ik.md, docs/sim.md). It binds where a task reference
             asks for more, e.g. a swing re-aimed 0.25 m within 0.1 s after a push in closed loop
             (unbounded: 1433 rad/s² on the swinging knee, ``benchmarks/closed_loop_pushes.py``).
-            With it, a joint's speed toward a range limit at distance d is also at most
-            √(2 q̈_max d), from which it can stop at the limit within the bound (the last few mrad
-            before the limit, where k_lim d/δt is smaller, still stop it faster).
-        knee_bend_min: Smallest bend (rad) of the four knees, on the side of their bend in the
-            homing posture (a range limit of the IK): the straight knee is a singularity of the
-            leg, where the level-1 foot task asks for unbounded joint velocities. In the closed
-            loop of ``report`` (1 cm margin) the IK straightened the nearly unloaded front-right
-            knee to 0.001 rad at 41.31 s, then the joints chattered between their limits and
-            the robot fell (docs/data/closed_loop_report_fall_mechanism.json).
         eps1, eps2: Tikhonov regularisation of the level-1 and level-2 QPs.
         w_level1_weighted: Weight of the level-1 tasks in the weighted single QP.
         solver: qpsolvers backend (``"daqp"``, fast active set for these dense small QPs).
@@ -152,7 +143,6 @@ class IKParams:
     gain_yaw: float = 10.0
     limit_gain: float = 0.5
     acc_max: float | None = 280.0
-    knee_bend_min: float = 0.2
     eps1: float = 1e-8
     eps2: float = 1e-6
     w_level1_weighted: float = 1000.0
@@ -196,8 +186,6 @@ class IKParams:
         for name in ("knee_clearance", "knee_clearance_front"):
             if not 0 <= getattr(self, name) < 1.0:
                 raise ParameterError(f"{name} must be in [0, 1) m, got {getattr(self, name)!r}")
-        if not (np.isfinite(self.knee_bend_min) and 0 <= self.knee_bend_min < 1.0):
-            raise ParameterError(f"knee_bend_min must be in [0, 1) rad, got {self.knee_bend_min!r}")
         if self.acc_max is not None and not (np.isfinite(self.acc_max) and self.acc_max > 0):
             raise ParameterError(f"acc_max must be > 0 rad/s² or None, got {self.acc_max!r}")
         if self.solver not in qpsolvers.available_solvers:
@@ -295,15 +283,6 @@ class WholeBodyIK:
         self.v_lim = np.where(np.isfinite(robot.v_limit[self.act]), robot.v_limit[self.act], _BIG)
         qlo = robot.q_lower[self.jq]
         qhi = robot.q_upper[self.jq]
-        # the knees keep the side of their bend (knee_bend_min): a straight knee is a
-        # singularity of the leg (IKParams.knee_bend_min)
-        bent = np.sign(robot.q_homing[robot.leg_v[:, 2] + 1])
-        for v, side in zip(robot.leg_v[:, 2], bent, strict=True):
-            k = int(np.flatnonzero(self.jv == v)[0])
-            if side > 0:
-                qlo[k] = max(qlo[k], self.p.knee_bend_min)
-            else:
-                qhi[k] = min(qhi[k], -self.p.knee_bend_min)
         self.q_lo, self.q_hi = qlo, qhi
         self.frames1 = tuple(robot.contact_frames)
         self.knee_frames = tuple(robot.knee_frames)
@@ -510,10 +489,6 @@ class WholeBodyIK:
         qj = q[self.jq]
         lb[6:] = np.maximum(lb[6:], kl * (self.q_lo - qj))
         ub[6:] = np.minimum(ub[6:], kl * (self.q_hi - qj))
-        if p.acc_max is not None:  # toward a range limit: slow enough to stop there
-            a2 = 2.0 * p.acc_max
-            lb[6:] = np.maximum(lb[6:], -np.sqrt(a2 * np.maximum(qj - self.q_lo, 0.0)))
-            ub[6:] = np.minimum(ub[6:], np.sqrt(a2 * np.maximum(self.q_hi - qj, 0.0)))
         lb = np.minimum(lb, ub)  # a joint outside its range may only come back
         if p.acc_max is not None and self.x_prev is not None:
             da = p.acc_max * p.dt  # the range and velocity limits win (module doc)
