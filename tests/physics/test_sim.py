@@ -161,8 +161,12 @@ def test_standing_carries_the_weight_and_stays(robot):
     assert res.contact[late].all()
     assert np.linalg.norm(res.com[-1] - res.com[0]) < 5e-3
     assert sim.wheel_slip(res).max() < 1e-3
-    _, marg = sim.cop_margins(res, stride=50)
-    assert np.nanmin(marg) > 0.1  # CoP well inside the 0.9 x 0.5 m rectangle
+    idx, marg = sim.cop_margins(res, stride=50)
+    # CoP well inside the 0.9 x 0.5 m rectangle once the robot stands: at sample 0 the wheels
+    # are placed exactly touching the floor (distance ~1e-17 m), and how many of them MuJoCo
+    # counts in contact there is decided by 1e-11 m rounding of the converged posture (the
+    # IK's acc_max moved it by 2e-6 rad: one wheel, a point hull, margin 0)
+    assert idx[0] == 0 and np.nanmin(marg[1:]) > 0.1
 
 
 def test_feedforward_balances_the_floating_base(robot, walk_dir):
