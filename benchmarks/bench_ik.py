@@ -48,6 +48,7 @@ def breakdown(ik: WholeBodyIK, refs, q_rows: np.ndarray, n: int = 500) -> dict[s
             refs.feet[i],
             (refs.feet[i + 1] - refs.feet[i]) / dt,
         )
+        ik.x_prev = None  # isolated samples have no previous step (IKParams.acc_max)
         t0 = time.perf_counter()
         ik._kinematics(q)
         t1 = time.perf_counter()
