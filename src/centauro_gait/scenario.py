@@ -45,7 +45,7 @@ the file, the table and key, and what is allowed):
 a TOML syntax error keeps :mod:`tomllib`'s line and column.
 """
 
-# Over the ~450-line guide (about 500 lines): the scenario file is one format, and its schema,
+# Over the ~450-line guide (about 520 lines): the scenario file is one format, and its schema,
 # checks with their line-numbered errors, reader, writer (scenario_toml) and the two built-in
 # scenarios it describes stay in one module (one module per file format).
 

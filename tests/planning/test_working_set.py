@@ -9,7 +9,7 @@ from test_cached import TIGHT, _global_dev, _scenario
 
 from centauro_gait import WalkingMPC
 from centauro_gait.planning.cart_table import discretize, push_increment
-from centauro_gait.planning.solve import cached, working_set
+from centauro_gait.planning.solve import working_set
 
 
 def _ldp(rng, n=30, m=90):
@@ -36,7 +36,7 @@ def test_working_set_solve_is_the_optimum_and_rejects_wrong_sets():
         A, z0, below, above = _ldp(rng)
         lo, hi = A @ z0 - below, A @ z0 + above
         z_ref, lam = _cold(A, lo, hi)
-        ws = working_set.working_set(A, cached._sense_of(lam, lo, hi), 1, 2)
+        ws = working_set.working_set(A, working_set.sense_of(lam, lo, hi), 1, 2)
         assert ws is not None
         got = working_set.solve_on(
             ws, A, lo, hi, 1e-12

@@ -51,11 +51,8 @@ from .prepared import CachedResult, Prepared
 from .reduction import left_mul_t
 from .structure import Structure, StructureCache
 from .turning import turn_footspan, turn_map, turn_times, turned_residuals
-from .working_set import solve_on, working_set
+from .working_set import ACTIVE, INF, LOWER, sense_of, solve_on, working_set
 
-#: What DAQP reads as an infinite bound.
-DAQP_INF = 1e30
-_ACTIVE, _LOWER = 1, 2
 #: A foot moved by more than this (m, change of a distance between feet) since the last solve:
 #: it landed (rotations of the frame change the distances by ~1e-16 m).
 LANDED_TOL = 1e-9
@@ -198,8 +195,8 @@ class CachedQPSolver:
         _, _, flag, info = self._daqp(S.Mz, dl, du, sense)
         if flag < 1:
             return S.sense
-        out = _sense_of(info["lam"], dl, du)
-        S.ws = working_set(S.Mz, out, _ACTIVE, _LOWER)
+        out = sense_of(info["lam"], dl, du)
+        S.ws = working_set(S.Mz, out, ACTIVE, LOWER)
         return out
 
     def _shifted(self, S: Prepared, b: np.ndarray) -> tuple:
@@ -207,8 +204,8 @@ class CachedQPSolver:
         nz = self.n - 6
         wz = S.sw[:nz] + S.st.Wb @ b
         shift = S.Mz @ wz - S.Mb @ b
-        dl = np.maximum(S.lo + shift, -DAQP_INF)
-        du = np.minimum(S.hi + shift, DAQP_INF)
+        dl = np.maximum(S.lo + shift, -INF)
+        du = np.minimum(S.hi + shift, INF)
         return wz, dl, du
 
     def _inputs(self, phase, key, template, feet, v_ref, heading) -> tuple:
@@ -303,7 +300,7 @@ class CachedQPSolver:
         knot k + 1 then); ``None`` when there is nothing to start from."""
         if self._lam is None:
             return None
-        return _sense_of(self._lam[st.warm_src[: len(lo)]], lo, hi)
+        return sense_of(self._lam[st.warm_src[: len(lo)]], lo, hi)
 
     def _daqp(self, Mr, dl, du, sense):
         return daqp.solve(self.eye, self.zero_f, Mr, du, dl, sense, **DAQP_SETTINGS)
@@ -444,14 +441,6 @@ class CachedQPSolver:
 
 
 _PAIR_I, _PAIR_J = np.triu_indices(4, 1)
-
-
-def _sense_of(lam: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """DAQP ``sense`` of the multipliers ``lam`` (> 0: upper bound active, < 0: lower) of rows
-    with bounds ``lo``, ``hi`` (an infinite bound is never active)."""
-    sense = ((lam > 0) & (hi < DAQP_INF)).astype(np.int32)
-    sense[(lam < 0) & (lo > -DAQP_INF)] = _ACTIVE | _LOWER
-    return sense
 
 
 def _distances(feet: np.ndarray) -> np.ndarray:

@@ -21,12 +21,22 @@ from scipy.linalg import lapack
 
 from .prepared import WorkingSet
 
-#: What DAQP reads as an infinite bound (:data:`.cached.DAQP_INF`).
+#: What DAQP reads as an infinite bound (the cached strategy's bounds are clipped to it).
 INF = 1e30
+#: Bits of DAQP's ``sense`` array: the row is active; at its lower bound.
+ACTIVE, LOWER = 1, 2
 #: Largest violation of a row (reduced units) :func:`solve_on` accepts: tighter than DAQP's
 #: ``primal_tol``, so that a row the solve ahead left just outside the working set is added by
 #: DAQP rather than accepted as nearly satisfied.
 KKT_PRIMAL_TOL = 1e-12
+
+
+def sense_of(lam: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """DAQP ``sense`` of the multipliers ``lam`` (> 0: upper bound active, < 0: lower) of rows
+    with bounds ``lo``, ``hi`` (an infinite bound is never active)."""
+    sense = ((lam > 0) & (hi < INF)).astype(np.int32)
+    sense[(lam < 0) & (lo > -INF)] = ACTIVE | LOWER
+    return sense
 
 
 def working_set(Mz: np.ndarray, sense: np.ndarray, active: int, lower: int) -> WorkingSet | None:
