@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, fields
 from typing import Literal
 
@@ -61,8 +62,11 @@ class SimParams:
         noslip_iterations: MuJoCo's no-slip post-solver iterations (0: off).
         apply_pushes: Apply the scenario's pushes (summary.json) at the CoM.
         max_tilt: Fall if the base z axis is more than this (rad) off the PLANNED base z axis
-            (the IK itself tilts the base by up to ≈11° on ``report``).
-        max_height_error: Fall if the base height leaves plan ± this (m).
+            (the IK itself tilts the base by up to ≈11° on ``report``); 10°, issue 19's
+            criterion of a fall (it was 20° before, so a walk tilted 10-20° off was reported
+            as standing).
+        max_height_error: Fall if the base height leaves plan ± this (m); 0.1 m, issue 19's
+            criterion (0.15 m before).
         stop_on_fall: End the simulation when a fall is detected.
         contact_threshold: A wheel is "in contact" above this normal force (N).
         slip_grace: Slip is measured from this time (s) after a planned touchdown on.
@@ -138,8 +142,8 @@ class SimParams:
     impratio: float = 1.0
     noslip_iterations: int = 0
     apply_pushes: bool = True
-    max_tilt: float = 0.35
-    max_height_error: float = 0.15
+    max_tilt: float = math.radians(10.0)
+    max_height_error: float = 0.10
     stop_on_fall: bool = True
     contact_threshold: float = 1.0
     slip_grace: float = 0.05
