@@ -27,6 +27,13 @@ def print_walk(out: Path, summ: dict) -> None:
             f"  {s['start']:5.1f}-{s['end']:5.1f} s  v_ref {s['v_ref']}  mean "
             f"[{s['v_mean'][0]:.4f}, {s['v_mean'][1]:.4f}]{err}"
         )
+    missed = [(k, w) for k, w in enumerate(summ.get("waypoints", []), 1) if w["reached_at"] is None]
+    for k, w in missed:
+        near = "" if w["closest"] is None else f", closest {w['closest']:.3f} m"
+        print(
+            f"  waypoint {k} of {len(summ['waypoints'])} at ({w['x']:.2f}, {w['y']:.2f}) m "
+            f"not reached by the end of the walk ({summ['duration']:g} s{near})"
+        )
 
 
 def print_sim(out: Path, controller: str, fig: dict, quiet: bool = False) -> None:

@@ -87,7 +87,7 @@ from ..planning.registry import make_planner
 from ..planning.solve.backends import DEFAULT_SOLVER
 from ..runs.trajectory import ROW_KEYS
 from ..scenario import Scenario
-from ..walk.runner import Trajectory, knot_row, stack_rows, turn_rate_bound
+from ..walk.runner import Trajectory, knot_row, stack_rows, turn_rate_bound, waypoint_figures
 from ..wholebody.ik import IKParams, TaskTargets, WholeBodyIK
 from ..wholebody.online import OnlineReferences, RefSample
 from ..wholebody.posture import converge, initial_posture
@@ -452,7 +452,11 @@ class ClosedLoop:
             n_inequalities=self.qp_size[1],
             n_equalities=self.qp_size[2],
             fall=fall,
-            extra={"planner": self.mpc.name, "physics": "closed loop (MuJoCo)"},
+            extra={
+                "planner": self.mpc.name,
+                "physics": "closed loop (MuJoCo)",
+                **({"waypoints": waypoint_figures(self.follower, arr)} if self.follower else {}),
+            },
         )
         timing = {
             "ik": np.array(self.t_ik),

@@ -189,7 +189,7 @@ def _run_scenario(scenario: Scenario, p: Params, mpc: Planner, progress: bool) -
             "planner": mpc.name,
             "partitions": partitions,
             "clipped": clipped,
-            **({"waypoints": _waypoint_figures(follower, arr)} if follower else {}),
+            **({"waypoints": waypoint_figures(follower, arr)} if follower else {}),
         },
     )
 
@@ -232,22 +232,28 @@ def _heading_frame(v: np.ndarray, yaw: float) -> np.ndarray:
     return np.array([c * v[0] + s * v[1], -s * v[0] + c * v[1]])
 
 
-def _waypoint_figures(follower: PathFollower, arr: dict) -> list[dict]:
-    """Per waypoint: where it is, when the follower counted it reached (s, None: never) and the
-    closest approach of the executed CoM (m)."""
-    com = arr["com"]
-    out = []
+def waypoint_figures(follower: PathFollower, arr: dict) -> list[dict]:
+    """``summary.json`` ``waypoints`` of a path walk (``arr``: the ``trajectory.npz`` arrays;
+    the open-loop runner's and the closed loop's, whose ``com`` is the measured CoM).
+    Per waypoint: where it is, when the follower counted it reached (s, None: never) and the
+    closest approach (m) of the executed CoM while it was the follower's target, from the
+    previous waypoint's ``reached_at`` on (the follower takes them in order; None if it never
+    got to this one: a path crossing a later waypoint early does not count as approaching it)."""
+    com, t = arr["com"], arr["t"]
+    out, since = [], 0.0
     for w, t_reached in zip(follower.waypoints, follower.reached_at, strict=True):
-        d = np.hypot(com[:, 0] - w.x, com[:, 1] - w.y) if len(com) else np.array([np.inf])
+        sel = t >= since - 1e-9 if since is not None else np.zeros(len(t), dtype=bool)
+        d = np.hypot(com[sel, 0] - w.x, com[sel, 1] - w.y)
         out.append(
             {
                 "x": w.x,
                 "y": w.y,
                 "yaw": w.yaw,
                 "reached_at": None if np.isnan(t_reached) else float(t_reached),
-                "closest": float(d.min()),
+                "closest": float(d.min()) if d.size else None,
             }
         )
+        since = None if np.isnan(t_reached) else float(t_reached)
     return out
 
 
