@@ -8,8 +8,10 @@
 
 Runs :func:`centauro_gait.physics.closed_loop.run_closed_loop` once (one process, one BLAS
 thread) and prints, from that one run, the median / p99 / max wall time of the IK step, the
-balance-controller QP (with its Pinocchio terms), the MuJoCo part (measurement + step), the whole
-control tick (the three and the reference update) and the MPC step, the wall-clock to
+balance-controller QP (with its Pinocchio terms), the MuJoCo part (measurement + step) and the
+measurement's share of it, issue 19's control tick (IK + balance QP + MuJoCo step, summed per
+tick), the whole loop iteration (those, the references, the sensing, the measurement into the
+record and the fall check) and the MPC step, the wall-clock to
 simulated-time ratio, the walk's outcome (fall, slip, tilt, the mean simulated CoM velocity over
 the second half of each segment) and ``uptime`` before and after (the machine is shared). The
 same figures go to ``--out`` (JSON), from which docs/sim.md quotes them; ``--md FILE ...``
@@ -133,22 +135,32 @@ def outcome_table(runs: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
+#: The timed parts written to ``timing_ms`` (:meth:`ClosedLoopResult.timing_figures`).
+TIMED = ("ik", "wbid", "mujoco", "measure", "control", "tick", "mpc")
+
+
+def _timing_cell(t: dict | None) -> str:
+    """``median / p99`` (ms) of one part; "–" for a file written before the part was timed."""
+    return (
+        "–" if t is None or t["median_ms"] is None else f"{t['median_ms']:.3f} / {t['p99_ms']:.3f}"
+    )
+
+
 def timing_table(runs: list[dict]) -> str:
     """Markdown table of the timing per part of each run (docs/data/closed_loop_timing.md)."""
     parts = {
         "ik": "IK step (2 QPs)",
         "wbid": "balance QP + Pinocchio terms",
         "mujoco": "MuJoCo measure + step",
-        "tick": "control tick (all)",
+        "measure": "of which the measurement into the record",
+        "control": "control tick: IK + balance QP + MuJoCo step",
+        "tick": "loop iteration (all)",
         "mpc": "MPC step (every 50 ms)",
     }
     head = "| part | " + " | ".join(f"{_label(d)} median / p99 (ms)" for d in runs) + " |"
     lines = [head, "|" + "---|" * (len(runs) + 1)]
     for k, name in parts.items():
-        cells = [
-            f"{d['timing_ms'][k]['median_ms']:.3f} / {d['timing_ms'][k]['p99_ms']:.3f}"
-            for d in runs
-        ]
+        cells = [_timing_cell(d["timing_ms"].get(k)) for d in runs]
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
@@ -479,7 +491,7 @@ def main(argv=None) -> int:
         "scenario": sc.name,
         "duration": sc.duration,
         "realism": extra,
-        "timing_ms": {k: tf[k] for k in ("ik", "wbid", "mujoco", "tick", "mpc")},
+        "timing_ms": {k: tf[k] for k in TIMED},
         "wall_s": tf["wall_s"],
         "simulated_s": tf["simulated_s"],
         "wall_per_simulated": tf["wall_per_simulated"],
@@ -502,7 +514,7 @@ def main(argv=None) -> int:
         "command": "python benchmarks/bench_closed_loop.py " + " ".join(argv or sys.argv[1:]),
     }
     print(f"uptime before: {before}")
-    for k in ("ik", "wbid", "mujoco", "tick", "mpc"):
+    for k in TIMED:
         t = tf[k]
         print(
             f"{k:7s} median {t['median_ms']:.3f} ms  p99 {t['p99_ms']:.3f} ms  "

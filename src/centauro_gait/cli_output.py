@@ -54,9 +54,11 @@ def print_sim(out: Path, controller: str, fig: dict, quiet: bool = False) -> Non
 
 def print_timing(tf: dict) -> None:
     """The closed loop's timing (``walk --physics``)."""
+    c, it = tf["control"], tf["tick"]
     print(
-        f"  control tick median {tf['tick']['median_ms']:.2f} ms (p99 "
-        f"{tf['tick']['p99_ms']:.2f}), MPC step median {tf['mpc']['median_ms']:.2f} ms, "
+        f"  control tick (IK + balance QP + MuJoCo step) median {c['median_ms']:.2f} ms "
+        f"(p99 {c['p99_ms']:.2f}); loop iteration median {it['median_ms']:.2f} ms (p99 "
+        f"{it['p99_ms']:.2f}); MPC step median {tf['mpc']['median_ms']:.2f} ms; "
         f"wall / simulated time {tf['wall_per_simulated']:.2f}"
     )
 

@@ -170,6 +170,7 @@ class ClosedLoop:
         self.wz_bound = turn_rate_bound(params)
         self.rows: dict[str, list] = {k: [] for k in ROW_KEYS}
         self.t_ik, self.t_wbid, self.t_mj, self.t_tick, self.t_mpc = [], [], [], [], []
+        self.t_meas: list[float] = []  # the measurement's share of t_mj
         self.qp_size = (0, 0, 0)
         self.bias = np.zeros(2)  # integral of the CoM error to the plan / com_integral (m)
         self.acc_offset = np.zeros(2)  # low-passed (measured - QP) wheel forces / m (m/s²)
@@ -393,8 +394,10 @@ class ClosedLoop:
         for i in it:
             t0 = time.perf_counter()
             self.mujoco.mj_forward(m, d)
+            t1 = time.perf_counter()
             q, v = self.rec.record(i, self.sm, d, self.probe)
             self.t_mj.append(time.perf_counter() - t0)
+            self.t_meas.append(self.t_mj[-1] - (t1 - t0))
             q_c, v_c = self.sense(i, q, v)
             self.observe(i, self.buf_c[max(0, i - self.n_delay) % self.n_buf])
             other = self.rec.other_contact[i]
@@ -462,6 +465,7 @@ class ClosedLoop:
             "ik": np.array(self.t_ik),
             "wbid": np.array(self.t_wbid),
             "mujoco": np.array(self.t_mj),
+            "measure": np.array(self.t_meas),
             "tick": np.array(self.t_tick),
             "mpc": np.array(self.t_mpc),
             "wall": wall,

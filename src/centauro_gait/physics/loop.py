@@ -179,34 +179,37 @@ class Recording:
 
     def _contacts(self, i: int, sm: SimModel, d, probe: ContactProbe, ncon, f, sv, fz_pos) -> None:
         """Floor contacts of tick i into the wheel forces ``f``, their normal-force weighted
-        points ``fz_pos`` and sliding velocities ``sv`` (4, 3); ``other_contact``."""
+        points ``fz_pos`` and sliding velocities ``sv`` (4, 3); ``other_contact``. A plain loop
+        over MuJoCo's contact list: it holds a handful of contacts (6 at most on ``report``),
+        where numpy's per-call cost made the vectorised form 1.5 times slower."""
         mujoco, m = probe.mujoco, sm.model
         con = d.contact
-        geom = con.geom
-        on_floor = geom == sm.floor_geom
-        floor = on_floor[:, 0] | on_floor[:, 1]
-        other = np.where(on_floor[:, 0], geom[:, 1], geom[:, 0])
-        wheel = probe.wheel_index[other]
-        if np.any(floor & (wheel < 0)):
-            self.other_contact[i] = True
-        sel = np.flatnonzero(floor & (wheel >= 0))
-        if not sel.size:
-            return
-        pos = con.pos[sel]
-        F, V = np.empty((sel.size, 3)), np.empty((sel.size, 3))
-        for n, c in enumerate(sel):
-            mujoco.mj_contactForce(m, d, int(c), probe.force6)
-            F[n] = probe.force6[:3]
+        floor, wheel_index, wheel_body = sm.floor_geom, probe.wheel_index, probe.wheel_body
+        frames = pos = qvel = None
+        for c, (g1, g2) in enumerate(con.geom.tolist()):
+            if g1 == floor:
+                other, wheel_is_geom1 = g2, False
+            elif g2 == floor:
+                other, wheel_is_geom1 = g1, True
+            else:
+                continue
+            j = wheel_index[other]
+            if j < 0:
+                self.other_contact[i] = True
+                continue
+            if frames is None:
+                frames, pos, qvel = con.frame, con.pos, d.qvel
+            mujoco.mj_contactForce(m, d, c, probe.force6)
+            # force of geom1 on geom2 (world): frameᵀ f (contact frame rows: normal, tangents)
+            fw = probe.force6[:3] @ frames[c].reshape(3, 3)
+            if wheel_is_geom1:  # the floor's force on the wheel
+                fw = -fw
+            p = pos[c]
             # velocity of the wheel's material point at the contact (sliding velocity)
-            mujoco.mj_jac(m, d, probe.jacp, None, pos[n], probe.wheel_body[wheel[c]])
-            V[n] = probe.jacp @ d.qvel
-        # force of geom1 on geom2 (world): frameᵀ f (contact frame rows: normal, tangents)
-        fw = np.einsum("nba,nb->na", con.frame[sel].reshape(-1, 3, 3), F)
-        fw[other[sel] == geom[sel, 0]] *= -1.0  # the wheel is geom1: the floor's force on it
-        j = wheel[sel]
-        np.add.at(f, j, fw)
-        np.add.at(fz_pos, j, fw[:, 2:3] * pos)
-        np.add.at(sv, j, fw[:, 2:3] * V)
+            mujoco.mj_jac(m, d, probe.jacp, None, p, wheel_body[j])
+            f[j] += fw
+            fz_pos[j] += fw[2] * p
+            sv[j] += fw[2] * (probe.jacp @ qvel)
 
     def result(self, plan, params: SimParams, sm: SimModel, fall, ff) -> SimResult:
         """The first ``n`` rows as a :class:`SimResult`."""

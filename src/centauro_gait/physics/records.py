@@ -23,8 +23,9 @@ class ClosedLoopResult:
         joints: The IK's 1 kHz joint trajectory (``joints.npz``).
         sim: The simulation record (``sim.npz``); its ``plan`` holds the online references.
         timing: Wall times (s) per control tick: ``ik``, ``wbid``, ``mujoco`` (measure + step),
-            ``tick`` (the three and the reference update); per MPC step: ``mpc``; and the
-            ``wall``/``simulated`` totals.
+            ``measure`` (its share that reads the state and the contacts into the record),
+            ``tick`` (the loop iteration: the three, the references, the sensing and the fall
+            check); per MPC step: ``mpc``; and the ``wall``/``simulated`` totals.
         landed: (leg, lift-off (s), touchdown (s), landing point (2,) m) of every swing.
         fallbacks: (time (s), daqp exit flag) of every control step whose balance QP had no
             solution and was replaced by the relaxed one (:meth:`.balance.WholeBodyID.control`).
@@ -41,11 +42,24 @@ class ClosedLoopResult:
     def fall(self) -> dict | None:
         return self.trajectory.fall
 
+    def control_times(self) -> np.ndarray:
+        """(n,) per control tick, the wall time (s) of issue 19's control tick: IK + balance QP
+        + MuJoCo step (``mujoco`` without ``measure``; ticks timed in all three parts)."""
+        parts = [np.asarray(self.timing[k]) for k in ("ik", "wbid", "mujoco")]
+        meas = np.asarray(self.timing.get("measure", ()))
+        n = min(len(a) for a in parts)
+        if len(meas) < n:  # a record without the measurement's share: none of it is known
+            return np.array([])
+        return parts[0][:n] + parts[1][:n] + parts[2][:n] - meas[:n]
+
     def timing_figures(self) -> dict:
-        """Median / p99 (ms) of every timed part, and the wall-clock / simulated-time ratio."""
+        """Median / p99 / max (ms) of every timed part, ``control`` (:meth:`control_times`)
+        included, and the wall-clock / simulated-time ratio."""
         out = {}
-        for k in ("ik", "wbid", "mujoco", "tick", "mpc"):
-            a = np.asarray(self.timing[k])
+        keys = ("ik", "wbid", "mujoco", "measure", "tick", "mpc")
+        series = {k: np.asarray(self.timing.get(k, ())) for k in keys}
+        series["control"] = self.control_times()
+        for k, a in series.items():
             out[k] = {
                 "median_ms": float(np.median(a) * 1e3) if a.size else None,
                 "p99_ms": float(np.percentile(a, 99) * 1e3) if a.size else None,
