@@ -4,7 +4,8 @@ For each command (straight and turning, forward, lateral and backward) the MPC w
 every step the CoM velocity gets a zero-mean Gaussian kick of ``--kick`` m/s (1σ per axis, seeds
 0..N-1), as a closed loop's state errors do. Printed per command and seed: the mean CoM velocity
 in the planned heading's frame over the second half, its error to the command, and the largest
-|ċ| after the gait starts (in m/s). Without kicks every command is tracked (the first row of
+|ċ| after the command starts (in m/s); ``diagonal_after_turn`` walks the diagonal command
+after a turn in place. Without kicks every command is tracked (the first row of
 each command); a planner that is robust to state errors stays close to it with them.
 
 The finding this was written for (closed-loop MuJoCo runs of ``walk --physics`` on lateral and
@@ -30,19 +31,29 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
-#: name -> [vx, vy, wz] in the heading frame (m/s, m/s, rad/s).
+#: name -> [vx, vy, wz] in the heading frame (m/s, m/s, rad/s) from 2 s on.
 COMMANDS = {
     "forward": (0.1, 0.0, 0.0),
     "lateral": (0.0, -0.04, 0.0),
     "backward": (-0.06, 0.0, 0.0),
+    "diagonal": (0.1, -0.03, 0.0),
     "circle": (0.1, 0.0, 0.1),
     "lateral_turn": (0.0, -0.04, -0.1),
     "backward_turn": (-0.06, 0.0, 0.08),
 }
+#: name -> a turn in place at this yaw rate (rad/s) from 1 s to 5 s before the command of
+#: COMMANDS (the straight walk after a turn: its feet start from where the turn left them).
+AFTER_TURN = {"diagonal_after_turn": ("diagonal", -0.1)}
 
 
-def walk(cmd: tuple[float, float, float], kick: float, seed: int, duration: float) -> dict:
-    """The figures of one kicked walk (module doc)."""
+def walk(
+    cmd: tuple[float, float, float],
+    kick: float,
+    seed: int,
+    duration: float,
+    turn: float | None = None,
+) -> dict:
+    """The figures of one kicked walk (module doc); ``turn``: after a turn in place."""
     from centauro_gait.planning.cart_table import discretize
     from centauro_gait.planning.mpc import WalkingMPC
     from centauro_gait.planning.params import Params
@@ -51,7 +62,11 @@ def walk(cmd: tuple[float, float, float], kick: float, seed: int, duration: floa
 
     p = Params()
     A, B = discretize(p.dt)
-    sc = Scenario("s", duration, (Segment(0.0, (0.0, 0.0)), Segment(2.0, cmd[:2], cmd[2])))
+    segments = (Segment(0.0, (0.0, 0.0)), Segment(2.0, cmd[:2], cmd[2]))
+    if turn is not None:
+        segments = (Segment(0.0, (0.0, 0.0)), Segment(1.0, (0.0, 0.0), turn))
+        segments += (Segment(5.0, cmd[:2], cmd[2]),)
+    sc = Scenario("s", duration, segments)
     mpc, x, rng = WalkingMPC(p), np.zeros(6), np.random.default_rng(seed)
     t, vel, yaw = [], [], []
     for k in range(int(round(duration / p.dt))):
@@ -69,7 +84,7 @@ def walk(cmd: tuple[float, float, float], kick: float, seed: int, duration: floa
         "v_heading_mean": mean.tolist(),
         "error": err,
         "rel_error": err / float(np.hypot(*cmd[:2])),
-        "speed_max": float(np.linalg.norm(vel[t >= 2.0], axis=1).max()),
+        "speed_max": float(np.linalg.norm(vel[t >= (2.0 if turn is None else 5.0)], axis=1).max()),
     }
 
 
@@ -87,9 +102,11 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     up = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
     out = {"kick": args.kick, "duration": args.duration, "commands": {}}
-    for name, cmd in COMMANDS.items():
-        rows = [walk(cmd, 0.0, 0, args.duration)]
-        rows += [walk(cmd, args.kick, s, args.duration) for s in range(args.seeds)]
+    cases = {n: (c, None) for n, c in COMMANDS.items()}
+    cases.update({n: (COMMANDS[c], wz) for n, (c, wz) in AFTER_TURN.items()})
+    for name, (cmd, turn) in cases.items():
+        rows = [walk(cmd, 0.0, 0, args.duration, turn)]
+        rows += [walk(cmd, args.kick, s, args.duration, turn) for s in range(args.seeds)]
         kicked = rows[1:]
         out["commands"][name] = {
             "cmd": list(cmd),
@@ -99,7 +116,7 @@ def main(argv: list[str] | None = None) -> int:
             "speed_max": max(r["speed_max"] for r in kicked),
         }
         cells = "  ".join(_cell(r) for r in rows)
-        print(f"{name:14s} {cmd}: undisturbed, then kicked: {cells}", flush=True)
+        print(f"{name:19s} {cmd}: undisturbed, then kicked: {cells}", flush=True)
     out.update(
         uptime=up,
         python=platform.python_version(),
