@@ -88,6 +88,15 @@ class IKParams:
         gain_knee, gain_waist, gain_posture: CLIK gains (1/s) of the level-2 tasks.
         w_knee, w_waist, w_posture_legs, w_posture_upper: level-2 weights; the waist
             orientation is low so that natural base rotations arise (Section 5).
+        w_posture_hip_yaw: level-2 posture weight of a swinging leg's hip yaw, faded in after
+            the lift-off and out after the touchdown with the axle task (None: the hip yaws keep
+            ``w_posture_legs``; :meth:`WholeBodyIK._posture_weights`). The closed loop uses
+            0.1 (:func:`centauro_gait.physics.closed_loop.closed_loop_ik`). On the 0.2 rad/s
+            turn in place the base turns over the standing wheels, and the rear wheels stand only
+            0.12 m behind their hip-yaw axes: with 0.01 the rear hip yaws drifted by up to
+            0.42 rad from the posture over the turn, every rear swing whipped the base (its
+            commanded tilt rising 12.7° within 0.3 s at up to 54 rad/s²) and the balance QP
+            answered with internal wheel forces (stance-wheel slip 11.4 mm; docs/ik.md).
         knee_clearance: Minimal distance (m) between the knee frames of adjacent legs, along
             the base axis separating them (lateral for left/right, longitudinal for front/rear).
         knee_clearance_front: The same for the two FRONT knees (lateral, FL - FR), whose
@@ -133,6 +142,7 @@ class IKParams:
     w_waist: float = 0.05
     w_posture_legs: float = 0.01
     w_posture_upper: float = 1.0
+    w_posture_hip_yaw: float | None = None
     knee_clearance: float = 0.20
     knee_clearance_front: float = 0.14
     knee_gain: float = 0.02
@@ -186,6 +196,12 @@ class IKParams:
         for name in ("knee_clearance", "knee_clearance_front"):
             if not 0 <= getattr(self, name) < 1.0:
                 raise ParameterError(f"{name} must be in [0, 1) m, got {getattr(self, name)!r}")
+        if self.w_posture_hip_yaw is not None and not (
+            np.isfinite(self.w_posture_hip_yaw) and self.w_posture_hip_yaw >= 0
+        ):
+            raise ParameterError(
+                f"w_posture_hip_yaw must be >= 0 or None, got {self.w_posture_hip_yaw!r}"
+            )
         if self.acc_max is not None and not (np.isfinite(self.acc_max) and self.acc_max > 0):
             raise ParameterError(f"acc_max must be > 0 rad/s² or None, got {self.acc_max!r}")
         if self.solver not in qpsolvers.available_solvers:
@@ -292,6 +308,8 @@ class WholeBodyIK:
         self.S_post[np.arange(n_j), 6 + np.arange(n_j)] = 1.0
         upper = np.isin(self.jv, robot.upper_body_v)
         self.w_post = np.where(upper, self.p.w_posture_upper, self.p.w_posture_legs)
+        # posture row of each leg's hip yaw (report order; its weight follows the swing)
+        self.hy_row = np.array([int(np.flatnonzero(self.jv == c)[0]) for c in robot.leg_v[:, 0]])
         self.S_waist = np.zeros((3, self.n))
         self.S_waist[:, 3:6] = np.eye(3)
         self.eye_n = np.eye(self.n)
@@ -433,6 +451,22 @@ class WholeBodyIK:
             weights.append(np.array([p.w_yaw]))
         return blocks, rhs, weights
 
+    def _posture_weights(self, stance: np.ndarray | None) -> np.ndarray:
+        """Posture weights with each swinging leg's hip yaw at ``w_posture_hip_yaw``: the
+        weight of leg i's hip yaw is w_legs + (w_hip_yaw - w_legs)(1 - s_i), s_i the ramp state
+        of its axle task (1 standing, 0 in swing, :meth:`_axle_rows`; the stance flags if that
+        task is off), so it fades in after a lift-off and out after a touchdown with the axle
+        task. A standing leg's joints are fixed by its wheel (level 1) and axle: its hip-yaw
+        posture could only act through the base (it made the base lag the heading on the
+        circle)."""
+        w = self.w_post.copy()
+        if stance is None:
+            return w
+        s = self._axle_s if self._axle_s is not None else np.asarray(stance, dtype=float)
+        w_legs = self.p.w_posture_legs
+        w[self.hy_row] = w_legs + (self.p.w_posture_hip_yaw - w_legs) * (1.0 - s)
+        return w
+
     def knee_separation(self, knees: np.ndarray, R: np.ndarray) -> np.ndarray:
         kb = knees @ R
         return np.array([kb[i, ax] - kb[j, ax] for i, j, ax in KNEE_PAIRS])
@@ -467,6 +501,7 @@ class WholeBodyIK:
         blocks.append(self.S_post)
         rhs.append(p.gain_posture * e_post)
         weights.append(self.w_post)
+        i_post = len(weights) - 1
         if d_nom is not None:
             blocks.insert(0, A_knee)
             rhs.insert(0, p.gain_knee * (np.asarray(d_nom) - d_knee))
@@ -479,6 +514,10 @@ class WholeBodyIK:
                 blocks.append(axle[0])
                 rhs.append(axle[1])
                 weights.append(axle[2])
+        if p.w_posture_hip_yaw is not None:
+            if d_nom is not None:
+                i_post += 1  # the knee block went in front
+            weights[i_post] = self._posture_weights(target.stance)
         A2 = np.vstack(blocks)
         b2 = np.concatenate(rhs)
         w2 = np.concatenate(weights)

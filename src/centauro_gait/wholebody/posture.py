@@ -30,6 +30,7 @@ INIT_OVERRIDES = dict(
     gain_waist=50.0,
     w_waist=1.0,
     w_posture_legs=1e-3,
+    w_posture_hip_yaw=None,  # the hip yaws with the other leg joints: the legs find their own
 )
 
 
@@ -128,7 +129,8 @@ def check_stance(
     base = params if params is not None else IKParams()
     # gains capped at 0.5/δt so that a coarser IK rate stays stable
     init = {
-        k: (min(v, 0.5 / base.dt) if k.startswith("gain") else v) for k, v in INIT_OVERRIDES.items()
+        k: (min(v, 0.5 / base.dt) if k.startswith("gain") and v is not None else v)
+        for k, v in INIT_OVERRIDES.items()
     }
     ik = WholeBodyIK(robot, replace(base, **init))
     q0 = homing_on_ground(robot, com_xy)
