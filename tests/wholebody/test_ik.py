@@ -402,6 +402,55 @@ def test_parameter_errors_acc_max_and_solver():
     assert IKParams(acc_max=None).acc_max is None
 
 
+def test_parameter_errors_hip_yaw_posture():
+    for bad in (-0.1, float("nan"), float("inf")):
+        with pytest.raises(ParameterError, match="w_posture_hip_yaw"):
+            IKParams(w_posture_hip_yaw=bad)
+    assert IKParams().w_posture_hip_yaw is None
+
+
+def _hip_yaw_in_swing(tr, w, n_stand: int = 50, n_swing: int = 300) -> tuple[np.ndarray, float]:
+    """Hip yaw (rad) of leg 0 at each step of the IK from tr.q0: standing for ``n_stand`` steps,
+    then leg 0 swinging with its foot target 5 cm up; the posture target of that hip yaw is
+    0.2 rad off the start (the IK's posture task). Returns (angles, target)."""
+    iq = int(tr.robot.leg_v[0, 0]) + 1
+    post = tr.posture
+    q_post = post.q_posture.copy()
+    q_post[iq] = tr.q0[iq] + 0.2
+    ikp = replace(tr.ik.p, w_posture_hip_yaw=w)
+    ik = WholeBodyIK(tr.robot, ikp, PostureTargets(q_post, post.base_rotation, post.knee_distance))
+    com, feet, _, _ = ik.measure(tr.q0)
+    lifted = feet.copy()
+    lifted[0, 2] += 0.05
+    z3, z43 = np.zeros(3), np.zeros((4, 3))
+    stand, swing = np.ones(4, dtype=bool), np.array([False, True, True, True])
+    q, out = tr.q0.copy(), []
+    for k in range(n_stand + n_swing):
+        up = k >= n_stand
+        q, _, _ = ik.step(
+            q, TaskTargets(com, z3, lifted if up else feet, z43, swing if up else stand)
+        )
+        out.append(q[iq])
+    return np.array(out), float(q_post[iq])
+
+
+def test_hip_yaw_posture_weight_acts_in_swing_only(prepared):
+    """``w_posture_hip_yaw`` changes nothing while the leg stands (the same steps to the bit as
+    without it) and, in the swing, pulls the hip yaw toward its posture: with 0.1 it covers more
+    than twice the share of a 0.2 rad offset within 0.3 s that it covers with the legs' 0.01
+    (measured: 0.73 and 0.26)."""
+    n_stand = 50
+    a, target = _hip_yaw_in_swing(prepared, None, n_stand)
+    b, _ = _hip_yaw_in_swing(prepared, 0.1, n_stand)
+    assert np.array_equal(a[:n_stand], b[:n_stand])
+    start = a[n_stand - 1]
+    moved_a, moved_b = (a[-1] - start) / (target - start), (b[-1] - start) / (target - start)
+    print(
+        f"\nshare of the 0.2 rad offset covered in the swing: {moved_a:.3f} (None), {moved_b:.3f}"
+    )
+    assert moved_b > 0.5 and moved_b > 2 * moved_a
+
+
 def _jump_run(tr, acc_max, steps: int = 400) -> tuple[np.ndarray, float]:
     """Steps of the IK from tr.q0 on a fixed target whose first foot jumps by 5 cm in x after
     10 steps: (|q̈| (rad/s²) of the joints per step, the foot's error (m) at the end)."""
