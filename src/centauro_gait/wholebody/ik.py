@@ -96,7 +96,8 @@ class IKParams:
             0.12 m behind their hip-yaw axes: with 0.01 the rear hip yaws drifted by up to
             0.42 rad from the posture over the turn, every rear swing whipped the base (its
             commanded tilt rising 12.7° within 0.3 s at up to 54 rad/s²) and the balance QP
-            answered with internal wheel forces (stance-wheel slip 11.4 mm; docs/ik.md).
+            answered with internal wheel forces (stance-wheel slip 11.4 mm). With 0.1 in the
+            swing the slip is 8.9 mm, but those base transients remain (docs/ik.md).
         knee_clearance: Minimal distance (m) between the knee frames of adjacent legs, along
             the base axis separating them (lateral for left/right, longitudinal for front/rear).
         knee_clearance_front: The same for the two FRONT knees (lateral, FL - FR), whose
