@@ -78,3 +78,80 @@ def test_turning_command_and_a_wrong_guess_keep_the_plan():
         x = pa.state[1]
     assert changes == 4
     assert prepared_changes == changes
+
+
+@pytest.mark.parametrize(
+    "params",
+    [
+        {},
+        {"partition": "adaptive"},
+        {"partition": "adaptive", "adaptive_rule": "direction"},
+        {"support": "point", "partition": "left-right", "alpha": 0.6},
+    ],
+    ids=["default", "adaptive-cost", "adaptive-direction", "point-left-right"],
+)
+def test_unannounced_command_meets_a_speculated_structure(params, monkeypatch):
+    """Not told the next command (a joystick: ``prefetch()``), prefetch also builds the phase and
+    structure of every command class (rest, each swing order at the held and at no shortening):
+    every command change of a straight walk then finds its structure cached (no build in the
+    step), and the plans stay the reference path's (1e-6 m) and those of the same prefetch without
+    the speculation (1e-12 m: the same solves, only the time of the builds moves)."""
+    from centauro_gait.planning.solve import strategies
+
+    monkeypatch.setattr(strategies, "SPECULATION_BUDGET", float("inf"))  # no time cut-off
+    sc = _scenario(duration=12.0, turn=6.0, **params)
+    p = sc.make_params()
+    ref = WalkingMPC(p, fast=False, solver_settings=TIGHT)
+    plain, pre = WalkingMPC(p, fast=True), WalkingMPC(p, fast=True)  # plain: no speculation
+    A, B = discretize(p.dt)
+    x, changes = np.zeros(6), 0
+    for k in range(int(round(sc.duration / p.dt))):
+        t = k * p.dt
+        v = sc.v_ref(t)
+        before = pre.strategy.cache_info()
+        pa, pp, pb = ref.step(x, v), plain.step(x, v), pre.step(x, v)
+        after = pre.strategy.cache_info()
+        assert _global_dev(pa, pb) < 1e-6, f"step {k}: speculating planner vs reference"
+        assert _global_dev(pp, pb) < 1e-12, f"step {k}: speculation changed the plan"
+        assert pa.phase.partition == pb.phase.partition, f"step {k}"
+        if k > 0 and not np.array_equal(v, sc.v_ref(t - p.dt)):
+            changes += 1
+            assert after["misses"] == before["misses"], f"step {k}: a build in the step"
+        pre.prefetch()
+        plain.prefetch(speculate=False)
+        assert pre.strategy.cache_info()["speculated_entries"] <= 52 * len(pre.strategy.solvers)
+        acc = sc.push_force(t, t + p.dt) / p.mass
+        x = A @ x + B @ pa.jerk[0] + push_increment(acc, p.dt)
+    assert changes == 3
+    assert pre.strategy.cache_info()["speculated"] > 0
+
+
+def test_command_classes_reproduce_the_gait_decisions():
+    """A gait copy forced to the class (swing order, shortening) of a command decides the same
+    slots and predicts the same values as the gait updated with that command (random
+    directions and speeds, from rest and while walking)."""
+    from centauro_gait.planning.envelope import shortening_for
+    from centauro_gait.planning.gait import CrawlGait
+    from centauro_gait.planning.planner import clip_velocity
+    from centauro_gait.planning.solve.strategies import _class_gait, command_classes
+    from centauro_gait.planning.stability import CANDIDATES, gait_sequence
+
+    p = Params()
+    rng = np.random.default_rng(3)
+    for trial in range(24):
+        g = CrawlGait(p)
+        v0 = clip_velocity(rng.uniform(-0.15, 0.15, 2), p)
+        t = 0.0
+        for _ in range(int(rng.integers(0, 40))):
+            g.update(t, v0)
+            t += p.dt
+        v = clip_velocity(rng.uniform(-0.2, 0.2, 2), p)
+        seq, k = gait_sequence(p, v), shortening_for(p, v)
+        if g.last_leg is not None:  # only the cyclic order matters after the first swing
+            seq = next(c for c in CANDIDATES if any(seq == c[i:] + c[:i] for i in range(4)))
+        assert (seq, k) in command_classes([k], g.last_leg is None), f"trial {trial}"
+        forced = _class_gait(g, t, (seq, k))
+        g.update(t, v)
+        assert forced.slots == g.slots, f"trial {trial}"
+        t_end = t + p.horizon + 2 * p.T
+        assert forced.predict(t, np.zeros(2), t_end) == g.predict(t, v, t_end), f"trial {trial}"

@@ -132,6 +132,11 @@ class CrawlGait:
         self._radius = float(np.max(np.linalg.norm(params.nominal_offsets, axis=1)))
         self._short_key: tuple | None = None  # the last (v, wz) of :meth:`_short`, its value
         self._short_value = 0
+        #: A command class instead of the reference (idle-time speculation of the MPC's
+        #: prefetch, :func:`.solve.strategies.command_classes`): ``None`` (the reference
+        #: decides), ``(REST,)`` (every undecided slot rests) or ``(sequence, shortening)``
+        #: (walking in that cyclic swing order, slots shortened by that many Δt).
+        self.forced: tuple | None = None
 
     # ---------------------------------------------------------------- decisions
     def slot_of(self, t: float) -> int:
@@ -169,6 +174,8 @@ class CrawlGait:
         """Shortening (Δt) of a slot decided with reference ``v`` and the yaw rate ``wz``: the
         larger of the speed's (:func:`.envelope.shortening_for`) and the turn's
         (:func:`.envelope.turn_shortening`); 0 at rest."""
+        if self.forced is not None:
+            return 0 if self.forced[0] == REST else self.forced[1]
         key = (np.asarray(v, dtype=float).tobytes(), self.wz)  # memoised: a pure function
         if key != self._short_key:  # of (v, wz) met several times per step (issue 20)
             self._short_key, self._short_value = key, self._shortening(v)
@@ -184,14 +191,19 @@ class CrawlGait:
 
     def _decide(self, prev: int, last_leg: int | None, v: np.ndarray) -> tuple[int, int | None]:
         lag = sum(slot_timing(prev))
-        if not self._walking(v):
+        forced = self.forced
+        rest = not self._walking(v) if forced is None else forced[0] == REST
+        if rest:
             return slot_value(REST, 0, lag), last_leg
         short = self._short(v)
         if slot_base(prev) == REST:
             return slot_value(PREP, short, lag), last_leg
         from .stability import gait_sequence
 
-        seq = gait_sequence(self.params, v if self._translating(v) else None, self.wz)
+        if forced is not None:
+            seq = forced[0]
+        else:
+            seq = gait_sequence(self.params, v if self._translating(v) else None, self.wz)
         leg = seq[0] if last_leg is None else seq[(seq.index(last_leg) + 1) % 4]
         return slot_value(leg, short, lag), leg
 

@@ -211,7 +211,9 @@ class WalkingMPC(RecedingPlanner):
         self.heading = heading.next_state()
         return self._finish(plan)
 
-    def prefetch(self, solve_ahead: bool = True, v_ref: np.ndarray | None = None) -> int:
+    def prefetch(
+        self, solve_ahead: bool = True, v_ref: np.ndarray | None = None, speculate: bool = True
+    ) -> int:
         """Idle-time work after a step (before the next one): build the gait structure, phase,
         heading plan, feet data and the rows and bounds the next step meets
         (:meth:`.solve.strategies.CachedStrategy.prefetch`), turning included, and
@@ -254,7 +256,11 @@ class WalkingMPC(RecedingPlanner):
             feet = _to_frame(feet, psi)
             x0 = None if x0 is None else _to_frame(x0, psi)
         turn = heading if heading.turning else None
-        return self.strategy.prefetch(self.gait, t, v, partition, None, feet, turn, x0, wz=wz)
+        # a joystick (v_ref not given): the other command classes too, straight walks only
+        classes = speculate and v_ref is None and wz == 0.0 and self.heading.rate == 0.0
+        return self.strategy.prefetch(
+            self.gait, t, v, partition, None, feet, turn, x0, wz=wz, classes=classes
+        )
 
     def _partition_ahead(self, t: float, v: np.ndarray, wz: float) -> str:
         """The partition the next step at ``t`` with the clipped command ``v`` will solve

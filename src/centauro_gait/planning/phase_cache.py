@@ -120,6 +120,7 @@ class PhaseCache:
         self._uid = 0
         self.hits = 0
         self.misses = 0
+        self.speculated = 0  # templates built by :meth:`speculate` (idle time)
 
     def _put(self, cache: OrderedDict, key, value) -> None:
         cache[key] = value
@@ -169,6 +170,29 @@ class PhaseCache:
             canon = (canonical_values(rel, s_t - s0), adjacent_legs(rel))
             start0 = s0 * p.slot_time - lag0 * p.dt
             self._last_slots = (inputs, s0, vals, canon, start0)
+        return self._phase(gait, t0, s0, vals, canon, start0, partition)
+
+    def speculate(self, gait: CrawlGait, t0: float, partition: str) -> tuple:
+        """(phase, structure key, template id, built) of ``gait`` (a copy with a forced command
+        class, :attr:`.gait.CrawlGait.forced`, updated to ``t0``): its slot values predicted
+        directly (not memoised by reference: the class has none), the template kept like
+        :meth:`build`'s, so that a step whose command falls in that class finds it."""
+        p = gait.params
+        vals = tuple(gait.predict(t0, np.zeros(2), t0 + p.horizon + 2 * p.T))
+        s0 = gait._first_slot
+        rel, lag0 = relative_values(vals)
+        canon = (canonical_values(rel, gait.slot_of(t0) - s0), adjacent_legs(rel))
+        start0 = s0 * p.slot_time - lag0 * p.dt
+        misses = self.misses
+        phase, key, uid = self._phase(gait, t0, s0, vals, canon, start0, partition, count=False)
+        built = self.misses != misses
+        self.misses, self.speculated = misses, self.speculated + built
+        return phase, key, uid, built
+
+    def _phase(self, gait, t0, s0, vals, canon, start0, partition, count=True) -> tuple:
+        """The phase of the slot values ``vals`` (from ``s0``, canonical form ``canon``, slot
+        ``s0`` starting at ``start0``), from its template or built (``count``: hits counted)."""
+        p = gait.params
         offset = int(round((t0 - start0) * 1e9))
         key = (canon, offset, partition)
         tpl = self._phases.get(key)
@@ -181,7 +205,7 @@ class PhaseCache:
             tpl = _Template(phase, start0, structure_key(phase), self._uid)
             self._put(self._phases, key, tpl)
             return phase, tpl.structure, tpl.uid
-        self.hits += 1
+        self.hits += count
         self._phases.move_to_end(key)
         ref = tpl.phase
         shift = start0 - tpl.start0

@@ -22,7 +22,7 @@ import warnings
 import numpy as np
 
 from ...exceptions import InfeasibleQPError, ParameterError
-from ..gait import CrawlGait
+from ..gait import REST, CrawlGait
 from ..params import Params
 from ..phase import GaitPhase, build_phase
 from ..phase_cache import PhaseCache
@@ -31,6 +31,7 @@ from ..qp.build import build_qp
 from ..qp.layout import Maps
 from ..qp.problem import QP
 from ..qp.recovery import SOFT_FAMILIES, soften
+from ..stability import CANDIDATES
 from .backends import solve
 from .cached import CachedQPSolver
 
@@ -56,6 +57,34 @@ def _gait_ahead(gait: CrawlGait, t: float, v: np.ndarray, wz: float | None = Non
     if wz is not None:
         g.wz = wz
     g.update(t, v)
+    return g
+
+
+#: Idle time (s) :meth:`CachedStrategy.speculate` may spend per prefetch (the classes in
+#: :func:`command_classes` order: rest, the swing orders at the held shortening, then at 0).
+SPECULATION_BUDGET = 0.015
+
+
+def command_classes(shortenings, first: bool = False) -> list[tuple]:
+    """The command classes a step may meet (:attr:`..gait.CrawlGait.forced`): rest, and walking
+    in each cyclic swing order of :data:`..stability.CANDIDATES` with each shortening of
+    ``shortenings`` (Δt). Straight walking decides its slots from these alone (the swing order
+    of the direction, the shortening of the speed, or rest): a command falls in one of them.
+    ``first``: no leg has swung yet, the first swing is the order's first leg: every rotation of
+    each order is a class of its own."""
+    out: list[tuple] = [(REST,)]
+    rot = range(4) if first else range(1)
+    for k in dict.fromkeys(shortenings):
+        out += [(seq[i:] + seq[:i], int(k)) for seq in CANDIDATES for i in rot]
+    return out
+
+
+def _class_gait(gait: CrawlGait, t: float, cls: tuple) -> CrawlGait:
+    """A copy of ``gait`` updated to ``t`` in the command class ``cls``, straight."""
+    g = copy.copy(gait)
+    g.slots = dict(gait.slots)
+    g.forced, g.wz = cls, 0.0
+    g.update(t, np.zeros(2))
     return g
 
 
@@ -229,8 +258,10 @@ class CachedStrategy:
 
     def cache_info(self) -> dict:
         """What the structure caches hold: solvers (one per partition met), entries, limit
-        per solver, bytes of their arrays, hits and misses so far, structures built by
-        :meth:`prefetch` and steps whose setup it made (``prepared``)."""
+        per solver, bytes of their arrays (the speculated store included), hits and misses so
+        far, structures built by :meth:`prefetch` and steps whose setup it made
+        (``prepared``); structures built by :meth:`speculate` so far, those it holds now and
+        their bytes."""
         caches = [s.structures for s in self.solvers.values()]
         return {
             "solvers": len(caches),
@@ -241,6 +272,9 @@ class CachedStrategy:
             "misses": sum(c.misses for c in caches),
             "prefetched": sum(c.prefetched for c in caches),
             "prepared": sum(s.prepared for s in self.solvers.values()),
+            "speculated": sum(c.speculated for c in caches),
+            "speculated_entries": sum(len(c._spec) for c in caches),
+            "speculated_bytes": sum(c.nbytes() - c.nbytes(speculated=False) for c in caches),
         }
 
     def prefetch(
@@ -254,6 +288,7 @@ class CachedStrategy:
         heading=None,
         x0=None,
         wz: float | None = None,
+        classes: bool = False,
     ) -> int:
         """Idle-time work: build what an iteration at ``t`` with reference ``v`` will meet.
 
@@ -276,6 +311,10 @@ class CachedStrategy:
         are prepared. Plans do not change: every cache is keyed by what it holds, a wrong
         prediction only leaves the work to the step.
 
+        ``classes``: the next command is not known (a joystick): also the phases, structures
+        and gradient maps of every command class the step may meet instead of ``v``
+        (:meth:`speculate`), so that a command change finds them cached.
+
         Returns the number of structures built (0: all were cached).
         """
         if self.disabled:
@@ -289,6 +328,10 @@ class CachedStrategy:
         if p.partition == "adaptive" and p.adaptive_rule == "cost":
             parts.append("left-right" if partition == "front-back" else "front-back")
         built = 0
+        if classes:  # first: the data of the held command's step is then the freshest in cache
+            both = [partition, "left-right" if partition == "front-back" else "front-back"]
+            built += self.speculate(gait, t, both if p.partition == "adaptive" else parts,
+                                    (g._short(v), 0))  # fmt: skip
         for part in parts:
             solver = self.solvers.get(part)
             if solver is None:
@@ -298,6 +341,37 @@ class CachedStrategy:
                 built += solver.prefetch(phase, key, template, feet, v, heading, x0)
             except np.linalg.LinAlgError:
                 return built  # semidefinite: the step will find out and switch
+        return built
+
+    def speculate(self, gait: CrawlGait, t: float, partitions, shortenings) -> int:
+        """Idle time, the next command unknown: for each :func:`command_classes` class (rest,
+        six swing orders, the ``shortenings``) and each of ``partitions``, the phase of an
+        iteration at ``t`` in that class (a copy of ``gait``, unchanged), its structure (into
+        the structure cache's speculated store, bounded) and its gradient maps. Every cache
+        is keyed by what it holds: a step whose command falls in a class finds them, any other
+        step builds as before. Returns the structures built."""
+        t_end = time.perf_counter() + SPECULATION_BUDGET
+        built = 0
+        cost_rule = self.params.partition == "adaptive" and self.params.adaptive_rule == "cost"
+        for cls in command_classes(shortenings, gait.last_leg is None):
+            g = _class_gait(gait, t, cls)
+            four = None
+            for i, part in enumerate(partitions):
+                solver = self.solvers.get(part)
+                if solver is None:
+                    solver = self.solvers[part] = CachedQPSolver(
+                        self.params, self.maps, self.cache_size
+                    )
+                phase, key, template, _ = self.phases.speculate(g, t, part)
+                if i == 0:
+                    four = bool(phase.stance[:2].all())
+                elif cost_rule and not four:
+                    continue  # the cost rule compares partitions in four-stance knots only
+                st, new = solver.structures.speculate(phase, key)
+                solver._template_maps(st, phase, template)
+                built += new
+                if time.perf_counter() > t_end:
+                    return built
         return built
 
     def ahead(

@@ -47,6 +47,10 @@ from ..qp.support import centring_term, support_structure
 from ..qp.tracking import terminal_capturability, velocity_tracking
 from .reduction import Nullspace, cholesky_inverse, left_mul_t, right_mul
 
+#: Structures kept for the command classes of the next step (:meth:`StructureCache.speculate`:
+#: rest and six swing orders at up to two shortenings, 13 per solver and step, or before the first
+#: swing 4 rotations of each: 49; the older ones are of a past step).
+SPECULATED_KEPT = 52
 #: Constraint family codes of the rows handed to DAQP.
 FAMILY_CODES = ("zmp_A", "zmp_B", "zmp_point", "footspan")
 
@@ -206,9 +210,15 @@ class StructureCache:
                 blk[:] = fam[name].start + per * ks[:, None] + np.arange(per)[None, :]
         self._shift_src = np.concatenate([shift, self.m + np.arange(self.n_fs)])
         self._cache: OrderedDict[tuple, Structure] = OrderedDict()
+        #: structures built for command classes the next step may meet (:meth:`speculate`),
+        #: apart from the LRU so that they never push out the walk's own; a step that meets
+        #: one moves it into the LRU
+        self._spec: OrderedDict[tuple, Structure] = OrderedDict()
+        self.spec_size = SPECULATED_KEPT
         self._fsp: dict[tuple, FootspanRows] = {}
         self.hits = self.misses = 0
         self.prefetched = 0  # structures built by prefetch (idle time), not counted as misses
+        self.speculated = 0  # structures built by speculate (idle time)
 
     def get(self, phase: GaitPhase, key: tuple, prefetch: bool = False) -> tuple[Structure, bool]:
         """(structure of ``phase``, cache hit); ``key``: :func:`..phase_cache.structure_key`.
@@ -216,6 +226,10 @@ class StructureCache:
         ``prefetch``: a look-up in idle time (``CachedStrategy.prefetch``): a structure it
         builds counts in ``prefetched``, not in ``misses``, and a hit is not counted."""
         st = self._cache.get(key)
+        if st is None and key in self._spec:  # a speculated class met: now the walk's own
+            st = self._cache[key] = self._spec.pop(key)
+            if len(self._cache) > self.cache_size:
+                self._cache.popitem(last=False)
         if st is not None:
             self._cache.move_to_end(key)
             self.hits += not prefetch
@@ -230,11 +244,28 @@ class StructureCache:
             self._cache.popitem(last=False)
         return st, False
 
-    def nbytes(self) -> int:
-        """Bytes of the numpy arrays held by the cached structures (views counted once)."""
+    def speculate(self, phase: GaitPhase, key: tuple) -> tuple[Structure, bool]:
+        """(structure of ``phase``, built): from the LRU or the speculated store, else built
+        into the speculated store (the oldest dropped beyond :attr:`spec_size`); nothing is
+        counted as a hit or a miss, nothing of the LRU moves."""
+        st = self._cache.get(key)
+        if st is None:
+            st = self._spec.get(key)
+        if st is not None:
+            return st, False
+        self.speculated += 1
+        st = self._spec[key] = self.build(phase)
+        if len(self._spec) > self.spec_size:
+            self._spec.popitem(last=False)
+        return st, True
+
+    def nbytes(self, speculated: bool = True) -> int:
+        """Bytes of the numpy arrays held by the cached structures (views counted once;
+        ``speculated``: with the speculated store)."""
         seen: set[int] = set()
         total = 0
-        for st in self._cache.values():
+        held = list(self._cache.values()) + (list(self._spec.values()) if speculated else [])
+        for st in held:
             for f in st.__dataclass_fields__:
                 v = getattr(st, f)
                 arrs = [v] if isinstance(v, np.ndarray) else []
