@@ -133,7 +133,9 @@ def walk_child(path: str, n: int, seed: int, out_file: str) -> None:
     from centauro_gait import WalkingMPC
     from centauro_gait.planning.cart_table import discretize, push_increment
 
-    out, builds = {}, {"misses": 0, "prefetched": 0, "prime_ms": []}
+    out = {}
+    builds = {"misses": 0, "prefetched": 0, "speculated": 0, "prime_ms": [], "cache_mb_max": 0.0}
+    builds["speculated_mb_max"] = 0.0
     for name, sc in random_walks(n, seed):
         p = sc.make_params()
         mpc = WalkingMPC(p, fast=path != "naive")
@@ -151,8 +153,14 @@ def walk_child(path: str, n: int, seed: int, out_file: str) -> None:
             out[f"{name}/{f}"] = np.array(rec[f]) * 1e3
         if path != "naive":
             info = mpc.strategy.cache_info()
-            for key in ("misses", "prefetched"):
+            for key in ("misses", "prefetched", "speculated"):
                 builds[key] += info[key]
+            # the structure caches at the walk's end (MB; the speculated store of prefetch
+            # not told the command apart)
+            mb = info["bytes"] / 2**20
+            builds["cache_mb_max"] = max(builds["cache_mb_max"], mb)
+            spec = info["speculated_bytes"] / 2**20
+            builds["speculated_mb_max"] = max(builds["speculated_mb_max"], spec)
     np.savez(out_file, builds=json.dumps(builds), **out)
 
 

@@ -133,7 +133,7 @@ def test_command_classes_reproduce_the_gait_decisions():
     from centauro_gait.planning.envelope import shortening_for
     from centauro_gait.planning.gait import CrawlGait
     from centauro_gait.planning.planner import clip_velocity
-    from centauro_gait.planning.solve.strategies import _class_gait, command_classes
+    from centauro_gait.planning.solve.speculation import class_gait, command_classes
     from centauro_gait.planning.stability import CANDIDATES, gait_sequence
 
     p = Params()
@@ -150,7 +150,7 @@ def test_command_classes_reproduce_the_gait_decisions():
         if g.last_leg is not None:  # only the cyclic order matters after the first swing
             seq = next(c for c in CANDIDATES if any(seq == c[i:] + c[:i] for i in range(4)))
         assert (seq, k) in command_classes([k], g.last_leg is None), f"trial {trial}"
-        forced = _class_gait(g, t, (seq, k))
+        forced = class_gait(g, t, (seq, k))
         g.update(t, v)
         assert forced.slots == g.slots, f"trial {trial}"
         t_end = t + p.horizon + 2 * p.T

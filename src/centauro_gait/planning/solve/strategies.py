@@ -22,7 +22,7 @@ import warnings
 import numpy as np
 
 from ...exceptions import InfeasibleQPError, ParameterError
-from ..gait import REST, CrawlGait
+from ..gait import CrawlGait
 from ..params import Params
 from ..phase import GaitPhase, build_phase
 from ..phase_cache import PhaseCache
@@ -31,9 +31,9 @@ from ..qp.build import build_qp
 from ..qp.layout import Maps
 from ..qp.problem import QP
 from ..qp.recovery import SOFT_FAMILIES, soften
-from ..stability import CANDIDATES
 from .backends import solve
 from .cached import CachedQPSolver
+from .speculation import SPECULATION_BUDGET, class_gait, command_classes
 
 
 def _feet_at(plan: Plan, feet: np.ndarray, t: float, dt: float) -> np.ndarray:
@@ -57,34 +57,6 @@ def _gait_ahead(gait: CrawlGait, t: float, v: np.ndarray, wz: float | None = Non
     if wz is not None:
         g.wz = wz
     g.update(t, v)
-    return g
-
-
-#: Idle time (s) :meth:`CachedStrategy.speculate` may spend per prefetch (the classes in
-#: :func:`command_classes` order: rest, the swing orders at the held shortening, then at 0).
-SPECULATION_BUDGET = 0.015
-
-
-def command_classes(shortenings, first: bool = False) -> list[tuple]:
-    """The command classes a step may meet (:attr:`..gait.CrawlGait.forced`): rest, and walking
-    in each cyclic swing order of :data:`..stability.CANDIDATES` with each shortening of
-    ``shortenings`` (Δt). Straight walking decides its slots from these alone (the swing order
-    of the direction, the shortening of the speed, or rest): a command falls in one of them.
-    ``first``: no leg has swung yet, the first swing is the order's first leg: every rotation of
-    each order is a class of its own."""
-    out: list[tuple] = [(REST,)]
-    rot = range(4) if first else range(1)
-    for k in dict.fromkeys(shortenings):
-        out += [(seq[i:] + seq[:i], int(k)) for seq in CANDIDATES for i in rot]
-    return out
-
-
-def _class_gait(gait: CrawlGait, t: float, cls: tuple) -> CrawlGait:
-    """A copy of ``gait`` updated to ``t`` in the command class ``cls``, straight."""
-    g = copy.copy(gait)
-    g.slots = dict(gait.slots)
-    g.forced, g.wz = cls, 0.0
-    g.update(t, np.zeros(2))
     return g
 
 
@@ -352,9 +324,11 @@ class CachedStrategy:
         step builds as before. Returns the structures built."""
         t_end = time.perf_counter() + SPECULATION_BUDGET
         built = 0
+        for solver in self.solvers.values():  # the last call's classes were for its own step
+            solver.structures.drop_speculated()
         cost_rule = self.params.partition == "adaptive" and self.params.adaptive_rule == "cost"
         for cls in command_classes(shortenings, gait.last_leg is None):
-            g = _class_gait(gait, t, cls)
+            g = class_gait(gait, t, cls)
             four = None
             for i, part in enumerate(partitions):
                 solver = self.solvers.get(part)

@@ -244,6 +244,10 @@ class StructureCache:
             self._cache.popitem(last=False)
         return st, False
 
+    def drop_speculated(self) -> None:
+        """Forget the speculated store (its classes were of an earlier step)."""
+        self._spec.clear()
+
     def speculate(self, phase: GaitPhase, key: tuple) -> tuple[Structure, bool]:
         """(structure of ``phase``, built): from the LRU or the speculated store, else built
         into the speculated store (the oldest dropped beyond :attr:`spec_size`); nothing is
