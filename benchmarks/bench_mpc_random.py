@@ -75,6 +75,20 @@ def set_prefetch_command(mode: str, env: dict | None = None) -> None:
         env["CENTAURO_BENCH_PREFETCH_COMMAND"] = mode
 
 
+#: Collections of the cyclic garbage collector during the timed step: (generation, s) each
+#: (recorded by :func:`_gc_watch` once a walk child installs it).
+_GC_PAUSES: list[tuple[int, float]] = []
+_GC_T0 = [0.0]
+
+
+def _gc_watch(phase: str, info: dict) -> None:
+    """``gc.callbacks`` hook: the duration of every collection into :data:`_GC_PAUSES`."""
+    if phase == "start":
+        _GC_T0[0] = time.perf_counter()
+    else:
+        _GC_PAUSES.append((int(info["generation"]), time.perf_counter() - _GC_T0[0]))
+
+
 def timed_step(mpc, x: np.ndarray, v: np.ndarray, rec: dict, prefetch: bool, v_next=None):
     """``mpc.step(x, v)`` timed into ``rec`` (s): wall ``total``, thread CPU ``cpu``; with
     ``prefetch`` then the idle work for the next step (``idle``, wall), outside the step:
@@ -82,11 +96,14 @@ def timed_step(mpc, x: np.ndarray, v: np.ndarray, rec: dict, prefetch: bool, v_n
     :data:`PREFETCH_COMMAND` is ``"next"``) and a collection of the young generations
     (``gc.collect(1)``), so that the garbage collector never starts inside a step
     (:data:`IDLE_GC`)."""
+    _GC_PAUSES.clear()
     c0, t0 = time.thread_time(), time.perf_counter()
     plan = mpc.step(x, v)
     t1, c1 = time.perf_counter(), time.thread_time()
     rec["total"].append(t1 - t0)
     rec["cpu"].append(c1 - c0)
+    if "gc2" in rec:  # full collections (generation 2) inside this step (s)
+        rec["gc2"].append(sum(d for g, d in _GC_PAUSES if g == 2))
     if prefetch:
         mpc.prefetch(v_ref=v_next if PREFETCH_COMMAND == "next" else None)
         gc.collect(1)
@@ -133,6 +150,7 @@ def walk_child(path: str, n: int, seed: int, out_file: str) -> None:
     from centauro_gait import WalkingMPC
     from centauro_gait.planning.cart_table import discretize, push_increment
 
+    gc.callbacks.append(_gc_watch)  # full collections inside steps, per step (gc2)
     out = {}
     builds = {"misses": 0, "prefetched": 0, "speculated": 0, "prime_ms": [], "cache_mb_max": 0.0}
     builds["speculated_mb_max"] = 0.0
@@ -140,7 +158,7 @@ def walk_child(path: str, n: int, seed: int, out_file: str) -> None:
         p = sc.make_params()
         mpc = WalkingMPC(p, fast=path != "naive")
         A, B = discretize(p.dt)
-        x, rec = np.zeros(6), {f: [] for f in FIELDS}
+        x, rec = np.zeros(6), {f: [] for f in (*FIELDS, "gc2")}
         if path == "prefetch":
             builds["prime_ms"].append(prime(mpc, sc.v_ref(0.0), x))
         for k in range(int(round(sc.duration / p.dt))):
@@ -149,7 +167,7 @@ def walk_child(path: str, n: int, seed: int, out_file: str) -> None:
             plan = timed_step(mpc, x, sc.v_ref(t), rec, path == "prefetch", v_next)
             acc = sc.push_force(t, t + p.dt) / p.mass
             x = A @ x + B @ plan.jerk[0] + push_increment(acc, p.dt)
-        for f in FIELDS:
+        for f in (*FIELDS, "gc2"):
             out[f"{name}/{f}"] = np.array(rec[f]) * 1e3
         if path != "naive":
             info = mpc.strategy.cache_info()
@@ -192,6 +210,7 @@ def run_walks(n: int, seed: int, rounds: int, blas: int) -> dict:
             if arr.size:
                 out[path][f] = stats(arr)
         out[path]["per_walk"] = {w: stats(np.concatenate(r)) for w, r in walks.items()}
+        out[path]["gc2_in_steps"] = gc_in_steps(fields)
         worst = max(out[path]["per_walk"].items(), key=lambda kv: kv[1]["p99_ms"])
         out[path]["worst_walk_p99"] = {"walk": worst[0], **worst[1]}
         if path != "naive":
@@ -201,6 +220,19 @@ def run_walks(n: int, seed: int, rounds: int, blas: int) -> dict:
         out[f"speedup_p99_{path}"] = out["naive"]["p99_ms"] / out[path]["p99_ms"]
     out["speedup"], out["speedup_p99"] = out["speedup_fast"], out["speedup_p99_fast"]
     return out
+
+
+def gc_in_steps(fields: dict) -> dict:
+    """The full collections (gc generation 2) that fell inside steps: how many, and the
+    longest with its walk, step index (first round) and the step's wall time (ms)."""
+    gcs = fields.get("gc2", {})
+    count = sum(int((a > 0).sum()) for runs in gcs.values() for a in runs)
+    cands = [(float(r[0].max()), w, int(r[0].argmax())) for w, r in gcs.items() if r[0].size]
+    if not cands or max(cands)[0] <= 0:
+        return {"count": count}
+    ms, walk, k = max(cands)
+    step = float(fields["total"][walk][0][k])
+    return {"count": count, "max_ms": ms, "walk": walk, "step": k, "step_ms": step}
 
 
 def print_walks(w: dict) -> None:
@@ -223,6 +255,12 @@ def print_walks(w: dict) -> None:
                     f"  {'':8s} {label:9s} median {c['median_ms']:.3f}  p95 {c['p95_ms']:.3f}  "
                     f"p99 {c['p99_ms']:.3f}  max {c['max_ms']:.3f} ms"
                 )
+        g = s.get("gc2_in_steps", {})
+        if g.get("count"):
+            print(
+                f"  {'':8s} full gc collections in steps: {g['count']}, longest {g['max_ms']:.1f}"
+                f" ms ({g['walk']} step {g['step']}: step {g['step_ms']:.1f} ms)"
+            )
         if "structure_builds_per_round" in s:
             print(f"  {'':8s} structure builds (one round): {s['structure_builds_per_round']}")
     for path in ("fast", "prefetch"):
