@@ -114,6 +114,11 @@ class PhaseCache:
         self.max_size = max_size
         self._vals: OrderedDict[tuple, tuple[int, ...]] = OrderedDict()
         self._phases: OrderedDict[tuple, _Template] = OrderedDict()
+        #: templates of :meth:`speculate` (command classes of the next step), apart from the
+        #: LRU and few (``spec_size``): they are many per period and mostly never met, and
+        #: every kept object lengthens the garbage collector's full collections
+        self._spec: OrderedDict[tuple, _Template] = OrderedDict()
+        self.spec_size = 128  # two partitions of 49 classes before the first swing
         self._swings: dict[tuple, tuple[Swing, ...]] = {}
         # (inputs, s0, vals, canonical, start of slot s0) of the last call
         self._last_slots: tuple | None = None
@@ -184,18 +189,23 @@ class PhaseCache:
         canon = (canonical_values(rel, gait.slot_of(t0) - s0), adjacent_legs(rel))
         start0 = s0 * p.slot_time - lag0 * p.dt
         misses = self.misses
-        phase, key, uid = self._phase(gait, t0, s0, vals, canon, start0, partition, count=False)
+        phase, key, uid = self._phase(gait, t0, s0, vals, canon, start0, partition, spec=True)
         built = self.misses != misses
         self.misses, self.speculated = misses, self.speculated + built
         return phase, key, uid, built
 
-    def _phase(self, gait, t0, s0, vals, canon, start0, partition, count=True) -> tuple:
+    def _phase(self, gait, t0, s0, vals, canon, start0, partition, spec=False) -> tuple:
         """The phase of the slot values ``vals`` (from ``s0``, canonical form ``canon``, slot
-        ``s0`` starting at ``start0``), from its template or built (``count``: hits counted)."""
+        ``s0`` starting at ``start0``), from its template or built (``spec``: for
+        :meth:`speculate`, hits not counted, a new template kept in the speculated store)."""
         p = gait.params
         offset = int(round((t0 - start0) * 1e9))
         key = (canon, offset, partition)
         tpl = self._phases.get(key)
+        if tpl is None and key in self._spec:
+            tpl = self._spec[key]
+            if not spec:  # a class met by a step: the template is the walk's own now
+                self._put(self._phases, key, self._spec.pop(key))
         if tpl is None:
             self.misses += 1
             phase = phase_from_slots(gait, t0, s0, vals, partition)
@@ -203,10 +213,16 @@ class PhaseCache:
                 arr.flags.writeable = False
             self._uid += 1
             tpl = _Template(phase, start0, structure_key(phase), self._uid)
-            self._put(self._phases, key, tpl)
+            if spec:
+                self._spec[key] = tpl
+                if len(self._spec) > self.spec_size:
+                    self._spec.popitem(last=False)
+            else:
+                self._put(self._phases, key, tpl)
             return phase, tpl.structure, tpl.uid
-        self.hits += count
-        self._phases.move_to_end(key)
+        self.hits += not spec
+        if key in self._phases:
+            self._phases.move_to_end(key)
         ref = tpl.phase
         shift = start0 - tpl.start0
         swings = self._swings.get((s0, vals))
