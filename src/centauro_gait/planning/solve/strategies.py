@@ -33,6 +33,7 @@ from ..qp.problem import QP
 from ..qp.recovery import SOFT_FAMILIES, soften
 from .backends import solve
 from .cached import CachedQPSolver
+from .speculation import SPECULATION_BUDGET, class_gait, command_classes
 
 
 def _feet_at(plan: Plan, feet: np.ndarray, t: float, dt: float) -> np.ndarray:
@@ -229,8 +230,10 @@ class CachedStrategy:
 
     def cache_info(self) -> dict:
         """What the structure caches hold: solvers (one per partition met), entries, limit
-        per solver, bytes of their arrays, hits and misses so far, structures built by
-        :meth:`prefetch` and steps whose setup it made (``prepared``)."""
+        per solver, bytes of their arrays (the speculated store included), hits and misses so
+        far, structures built by :meth:`prefetch` and steps whose setup it made
+        (``prepared``); structures built by :meth:`speculate` so far, those it holds now and
+        their bytes."""
         caches = [s.structures for s in self.solvers.values()]
         return {
             "solvers": len(caches),
@@ -241,6 +244,9 @@ class CachedStrategy:
             "misses": sum(c.misses for c in caches),
             "prefetched": sum(c.prefetched for c in caches),
             "prepared": sum(s.prepared for s in self.solvers.values()),
+            "speculated": sum(c.speculated for c in caches),
+            "speculated_entries": sum(len(c._spec) for c in caches),
+            "speculated_bytes": sum(c.nbytes() - c.nbytes(speculated=False) for c in caches),
         }
 
     def prefetch(
@@ -254,6 +260,7 @@ class CachedStrategy:
         heading=None,
         x0=None,
         wz: float | None = None,
+        classes: bool = False,
     ) -> int:
         """Idle-time work: build what an iteration at ``t`` with reference ``v`` will meet.
 
@@ -276,6 +283,10 @@ class CachedStrategy:
         are prepared. Plans do not change: every cache is keyed by what it holds, a wrong
         prediction only leaves the work to the step.
 
+        ``classes``: the next command is not known (a joystick): also the phases, structures
+        and gradient maps of every command class the step may meet instead of ``v``
+        (:meth:`speculate`), so that a command change finds them cached.
+
         Returns the number of structures built (0: all were cached).
         """
         if self.disabled:
@@ -289,6 +300,10 @@ class CachedStrategy:
         if p.partition == "adaptive" and p.adaptive_rule == "cost":
             parts.append("left-right" if partition == "front-back" else "front-back")
         built = 0
+        if classes:  # first: the data of the held command's step is then the freshest in cache
+            both = [partition, "left-right" if partition == "front-back" else "front-back"]
+            built += self.speculate(gait, t, both if p.partition == "adaptive" else parts,
+                                    (g._short(v), 0))  # fmt: skip
         for part in parts:
             solver = self.solvers.get(part)
             if solver is None:
@@ -298,6 +313,39 @@ class CachedStrategy:
                 built += solver.prefetch(phase, key, template, feet, v, heading, x0)
             except np.linalg.LinAlgError:
                 return built  # semidefinite: the step will find out and switch
+        return built
+
+    def speculate(self, gait: CrawlGait, t: float, partitions, shortenings) -> int:
+        """Idle time, the next command unknown: for each :func:`command_classes` class (rest,
+        six swing orders, the ``shortenings``) and each of ``partitions``, the phase of an
+        iteration at ``t`` in that class (a copy of ``gait``, unchanged), its structure (into
+        the structure cache's speculated store, bounded) and its gradient maps. Every cache
+        is keyed by what it holds: a step whose command falls in a class finds them, any other
+        step builds as before. Returns the structures built."""
+        t_end = time.perf_counter() + SPECULATION_BUDGET
+        built = 0
+        for solver in self.solvers.values():  # the last call's classes were for its own step
+            solver.structures.drop_speculated()
+        cost_rule = self.params.partition == "adaptive" and self.params.adaptive_rule == "cost"
+        for cls in command_classes(shortenings, gait.last_leg is None):
+            g = class_gait(gait, t, cls)
+            four = None
+            for i, part in enumerate(partitions):
+                solver = self.solvers.get(part)
+                if solver is None:
+                    solver = self.solvers[part] = CachedQPSolver(
+                        self.params, self.maps, self.cache_size
+                    )
+                phase, key, template, _ = self.phases.speculate(g, t, part)
+                if i == 0:
+                    four = bool(phase.stance[:2].all())
+                elif cost_rule and not four:
+                    continue  # the cost rule compares partitions in four-stance knots only
+                st, new = solver.structures.speculate(phase, key)
+                solver._template_maps(st, phase, template)
+                built += new
+                if time.perf_counter() > t_end:
+                    return built
         return built
 
     def ahead(
