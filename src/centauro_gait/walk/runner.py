@@ -173,7 +173,7 @@ def _run_scenario(scenario: Scenario, p: Params, mpc: Planner, progress: bool) -
             partitions.append((t, plan.phase.partition))
         x = A_d @ x + B_d @ plan.jerk[0] + push_increment(acc, p.dt)
         if hasattr(mpc, "prefetch"):  # idle time of the loop: not in mpc_time
-            mpc.prefetch()
+            _prefetch(mpc, scenario, follower, t + p.dt, wz_bound)
     arr = {k: stack_rows(k, v) for k, v in rows.items()}
     return Trajectory(
         **arr,
@@ -192,6 +192,20 @@ def _run_scenario(scenario: Scenario, p: Params, mpc: Planner, progress: bool) -
             **({"waypoints": waypoint_figures(follower, arr)} if follower else {}),
         },
     )
+
+
+def _prefetch(mpc, scenario: Scenario, follower, t_next: float, wz_bound: float) -> None:
+    """The idle-time work for the step at ``t_next``, told the command it will get when the
+    scenario says it (segments: as the loop passes it, the yaw rate clipped alike); a path's
+    next command depends on the state it reaches: the held command, without building every
+    command class the step could meet (that speculation is for a loop that cannot know its
+    next command; here it would only cost wall time, the plans being the same)."""
+    if follower is not None:
+        mpc.prefetch(speculate=False)
+        return
+    c = scenario.command(t_next)
+    wz = float(np.clip(c[2], -wz_bound, wz_bound))
+    mpc.prefetch(v_ref=np.array([c[0], c[1], wz]) if scenario.turns else c[:2])
 
 
 def knot_row(t, x, zmp, cmd, plan, feet, stance, push_acc) -> dict:
