@@ -175,10 +175,19 @@ LONG = {
     "circle": "duration = 30.0\n[[segment]]\nstart = 0.0\nv = [0.0, 0.0]\n"
     "[[segment]]\nstart = 2.0\nv = [0.1, 0.0, 0.1]\n",
 }
-#: turn02 (0.2 rad/s) was a strict xfail until the hip yaws got their own posture weight in the
-#: closed loop (``IKParams.w_posture_hip_yaw`` 0.1, :func:`closed_loop_ik`): stance-wheel slip
-#: 11.4 mm before (the rear swings whipped the base, benchmarks/turn_slip_mechanism.py), measured
-#: after by ``python benchmarks/bench_closed_loop.py --turn`` (docs/data/closed_loop_turn.json).
+#: Measured by ``python benchmarks/bench_closed_loop.py --turn`` (docs/data/closed_loop_turn.json).
+LONG_XFAIL = {
+    "turn02": "issue 18 item 6, measured: stance-wheel slip up to 11.4 mm (RL; all four 8.8-11.4 "
+    "mm), real sliding (up to 10.9 mm) in bursts at the rear swings: the IK takes both rear legs "
+    "through the plane of the leg through the hip-yaw axis (a singularity: 0.118 m behind it in "
+    "the posture, -0.097 m after) with the base, its commanded tilt rising 12.7 deg within 0.3 s "
+    "(base angular acceleration up to 54 rad/s^2), which the balance controller follows with "
+    "largely internal wheel forces (240 N on RL for a net 78 N); 34 % of the sliding within 50 ms "
+    "of such transients (5.8 % of the time): benchmarks/turn_slip_mechanism.py, "
+    "docs/data/closed_loop_turn02_mechanism.json. Max |q̈| 265 rad/s², base yaw within 0.009 rad. "
+    "IKParams.w_posture_hip_yaw 0.1 gave 8.9 mm but more slip on walks the issues do not name "
+    "(closed_loop_ik), so it is off",
+}
 
 
 @pytest.fixture(scope="module")
@@ -192,7 +201,16 @@ def long_walk(request, tmp_path_factory):
 
 
 @pytest.mark.scenario
-@pytest.mark.parametrize("long_walk", sorted(LONG), indirect=True)
+@pytest.mark.parametrize(
+    "long_walk",
+    [
+        pytest.param(n, marks=pytest.mark.xfail(strict=True, reason=LONG_XFAIL[n]))
+        if n in LONG_XFAIL
+        else n
+        for n in sorted(LONG)
+    ],
+    indirect=True,
+)
 def test_issue_turning_walks_in_closed_loop(long_walk, slip):
     """Issue 18 item 6 / issue 19 item 5 on the simulated files: no fall (height drop < 0.1 m,
     tilt off the commanded base < 10°), stance-wheel slip ≤ 1 cm, the base's yaw rate over the

@@ -90,14 +90,15 @@ class IKParams:
             orientation is low so that natural base rotations arise (Section 5).
         w_posture_hip_yaw: level-2 posture weight of a swinging leg's hip yaw, faded in after
             the lift-off and out after the touchdown with the axle task (None: the hip yaws keep
-            ``w_posture_legs``; :meth:`WholeBodyIK._posture_weights`). The closed loop uses
-            0.1 (:func:`centauro_gait.physics.closed_loop.closed_loop_ik`). On the 0.2 rad/s
+            ``w_posture_legs``; :meth:`WholeBodyIK._posture_weights`), also in the closed loop
+            (:func:`centauro_gait.physics.closed_loop.closed_loop_ik` says why). On the 0.2 rad/s
             turn in place the base turns over the standing wheels, and the rear wheels stand only
             0.12 m behind their hip-yaw axes: with 0.01 the rear hip yaws drifted by up to
             0.42 rad from the posture over the turn, every rear swing whipped the base (its
             commanded tilt rising 12.7° within 0.3 s at up to 54 rad/s²) and the balance QP
             answered with internal wheel forces (stance-wheel slip 11.4 mm). With 0.1 in the
-            swing the slip is 8.9 mm, but those base transients remain (docs/ik.md).
+            swing the slip was 8.9 mm, but those base transients remain and other turning walks
+            slipped more (docs/ik.md).
         knee_clearance: Minimal distance (m) between the knee frames of adjacent legs, along
             the base axis separating them (lateral for left/right, longitudinal for front/rear).
         knee_clearance_front: The same for the two FRONT knees (lateral, FL - FR), whose
