@@ -14,8 +14,8 @@ from centauro_gait import WalkingMPC
 from centauro_gait.planning.cart_table import discretize, push_increment
 from centauro_gait.planning.params import Params
 
-
-@pytest.mark.parametrize(
+#: Every partition rule and support the tests below walk with.
+PARTITIONS_AND_SUPPORTS = pytest.mark.parametrize(
     "params",
     [
         {},
@@ -25,6 +25,9 @@ from centauro_gait.planning.params import Params
     ],
     ids=["default", "adaptive-cost", "adaptive-direction", "point-left-right"],
 )
+
+
+@PARTITIONS_AND_SUPPORTS
 def test_known_next_command_is_prepared_and_keeps_the_plan(params):
     sc = _scenario(duration=12.0, turn=6.0, **params)  # start, push at 6 s, turn, stop
     p = sc.make_params()
@@ -80,16 +83,7 @@ def test_turning_command_and_a_wrong_guess_keep_the_plan():
     assert prepared_changes == changes
 
 
-@pytest.mark.parametrize(
-    "params",
-    [
-        {},
-        {"partition": "adaptive"},
-        {"partition": "adaptive", "adaptive_rule": "direction"},
-        {"support": "point", "partition": "left-right", "alpha": 0.6},
-    ],
-    ids=["default", "adaptive-cost", "adaptive-direction", "point-left-right"],
-)
+@PARTITIONS_AND_SUPPORTS
 def test_unannounced_command_meets_a_speculated_structure(params, monkeypatch):
     """Not told the next command (a joystick: ``prefetch()``), prefetch also builds the phase and
     structure of every command class (rest, each swing order at the held and at no shortening):
