@@ -16,6 +16,14 @@ writes, from that one run:
   Pinocchio placements; s the sign it has in the first configuration): the smallest value
   (negative: the leg went through the plane, where it cannot move its foot toward or away
   from the hip-yaw axis, the thigh's offset along the pitch axes) and the time;
+* each wheel ground point's distance r from its hip-yaw axis
+  (:mod:`centauro_gait.wholebody.hip_yaw`: r ≥ o = 0.0974 m, the point's offset from the
+  leg's plane, and x = ±√(r² − o²), so the leg folds through its plane only where r reaches
+  o): the smallest r the IK commands and the time within 5 mm of o, per leg; for comparison
+  the smallest r of the same wheel targets from a *nominal* base, the posture's base placed
+  at the CoM reference with the planned heading (``trajectory.npz`` ``yaw``: what the plan
+  asks of the legs if the base kept its posture pose over the CoM); and the largest
+  horizontal distance (heading frame) and tilt of the IK's base from that nominal base;
 * the share of the stance-wheel sliding path (``slide_vel``, from 50 ms after each touchdown)
   within ±50 ms of an IK base angular acceleration above 20 rad/s², and the share of time;
 * the largest horizontal force the balance QP planned on a stance wheel, with the QP's net
@@ -32,6 +40,11 @@ that swing's lift-off to the relaxed step (joint, time) and that joint's margin 
 the largest
 joint acceleration the IK commands over the walk (joint, time) and the largest IK base angular
 acceleration (time).
+
+``--open-loop`` runs the IK alone on the open-loop plan of ``turn02`` (the 1 kHz transfer with the
+closed loop's IK parameters, :func:`~centauro_gait.physics.closed_loop.closed_loop_ik`; about 10 s
+instead of 2 min) and writes the figures that need the IK's joints only (tilt, base angular
+acceleration, hip-plane x, hip-axis distances): the same fold happens there.
 
 ``uptime`` before and after (the machine is shared).
 """
@@ -73,27 +86,100 @@ def hip_plane_distance(robot, q: np.ndarray) -> np.ndarray:
     return out
 
 
-def figures(res, robot) -> dict:
-    from scipy.ndimage import maximum_filter1d
+def hip_axis_figures(robot, q, feet_ref, com_ref, yaw, t, posture) -> dict:
+    """The hip-axis figures of the module doc from the IK's configurations ``q`` (N, nq), its
+    wheel and CoM targets, the planned heading ``yaw`` (N,) and the posture
+    (:class:`~centauro_gait.wholebody.ik.PostureTargets`)."""
+    import pinocchio as pin
+
+    from centauro_gait.legs import LEG_NAMES
+    from centauro_gait.wholebody.hip_yaw import LEG_PLANE_OFFSET, HipAxisGeometry
+    from centauro_gait.wholebody.robot import center_of_mass
+
+    m = robot.model
+    d = m.createData()
+    geo = HipAxisGeometry(robot)
+    pin.framesForwardKinematics(m, d, posture.q_posture)
+    B0 = d.oMi[1].copy()
+    off = B0.translation - center_of_mass(robot, posture.q_posture)
+    idx = np.arange(0, len(q), 10)
+    r_ik, r_nom = np.zeros((len(idx), 4)), np.zeros((len(idx), 4))
+    shift, tilt = np.zeros(len(idx)), np.zeros(len(idx))
+    for a, i in enumerate(idx):
+        pin.framesForwardKinematics(m, d, q[i])
+        w = np.array([d.oMf[f].translation for f in robot.contact_frames])
+        r_ik[a] = geo.distances(d.oMi[1], w)
+        Rz = pin.rpy.rpyToMatrix(0.0, 0.0, float(yaw[i]))
+        nominal = pin.SE3(Rz @ B0.rotation, com_ref[i] + Rz @ off)
+        r_nom[a] = geo.distances(nominal, feet_ref[i])
+        shift[a] = np.linalg.norm((Rz.T @ (d.oMi[1].translation - nominal.translation))[:2])
+        rel = nominal.rotation.T @ d.oMi[1].rotation
+        tilt[a] = np.degrees(np.arccos(np.clip(rel[2, 2], -1.0, 1.0)))
+    o = LEG_PLANE_OFFSET
+    dt = float(t[idx[1]] - t[idx[0]])
+    return {
+        "leg_plane_offset_m": o,
+        "hip_axis_distance_min_m": {n: float(r_ik[:, c].min()) for c, n in enumerate(LEG_NAMES)},
+        "hip_axis_distance_min_t": {
+            n: float(t[idx[int(r_ik[:, c].argmin())]]) for c, n in enumerate(LEG_NAMES)
+        },
+        "hip_axis_within_5mm_of_offset_s": {
+            n: float(np.sum(r_ik[:, c] < o + 0.005) * dt) for c, n in enumerate(LEG_NAMES)
+        },
+        "nominal_base_hip_axis_distance_min_m": {
+            n: float(r_nom[:, c].min()) for c, n in enumerate(LEG_NAMES)
+        },
+        "ik_base_from_nominal_max_mm": float(shift.max() * 1e3),
+        "ik_base_tilt_from_nominal_max_deg": float(tilt.max()),
+    }
+
+
+def ik_figures(robot, q, v, t) -> dict:
+    """Commanded tilt, its largest rise within 0.3 s, the base angular acceleration and the
+    hip-plane x of the module doc, from the IK's ``q``, ``v`` at the times ``t``."""
     from scipy.spatial.transform import Rotation
 
     from centauro_gait.legs import LEG_NAMES
-    from centauro_gait.physics.evaluation import sim_figures
-    from centauro_gait.physics.motion import stance_runs
 
-    S, J = res.sim, res.joints
-    n = S.n
-    fig = sim_figures(S)
-    q, v, t = J.q[:n], J.v[:n], J.t[:n]
     z = Rotation.from_quat(q[:, 3:7]).apply([0.0, 0.0, 1.0])
     tilt = np.degrees(np.arccos(np.clip(z[:, 2], -1.0, 1.0)))
     w = int(round(0.3 / (t[1] - t[0])))
     rise = tilt[w:] - tilt[:-w]
     k = int(rise.argmax())
     acc = np.linalg.norm(np.diff(v[:, 3:6], axis=0), axis=1) / (t[1] - t[0])
-    acc = np.r_[acc, 0.0]
     x = hip_plane_distance(robot, q[::10])
     sx = x * np.sign(x[0])
+    return {
+        "ik_tilt_max_deg": float(tilt.max()),
+        "ik_tilt_rise_0p3s": {
+            "deg": float(rise[k]),
+            "from_deg": float(tilt[k]),
+            "t": float(t[k]),
+        },
+        "ik_base_ang_acc_max": float(acc.max()),
+        "ik_joint_acc_max": float((np.abs(np.diff(v[:, 6:], axis=0)) / (t[1] - t[0])).max()),
+        "hip_plane_signed_min_m": {name: float(sx[:, c].min()) for c, name in enumerate(LEG_NAMES)},
+        "hip_plane_signed_start_m": {name: float(sx[0, c]) for c, name in enumerate(LEG_NAMES)},
+        "hip_plane_signed_min_t": {
+            name: float(t[::10][int(sx[:, c].argmin())]) for c, name in enumerate(LEG_NAMES)
+        },
+    }
+
+
+def figures(res, robot, posture) -> dict:
+    """The turn02 figures of the module doc from one closed-loop run."""
+    from scipy.ndimage import maximum_filter1d
+
+    from centauro_gait.legs import LEG_NAMES
+    from centauro_gait.physics.evaluation import sim_figures
+    from centauro_gait.physics.motion import stance_runs
+
+    S, J, traj = res.sim, res.joints, res.trajectory
+    n = S.n
+    fig = sim_figures(S)
+    q, v, t = J.q[:n], J.v[:n], J.t[:n]
+    acc = np.linalg.norm(np.diff(v[:, 3:6], axis=0), axis=1) / (t[1] - t[0])
+    acc = np.r_[acc, 0.0]
     mask = np.zeros((n, 4), dtype=bool)
     for j, a, b in stance_runs(S.plan.stance[:n]):
         mask[a + WINDOW : b, j] = True
@@ -102,22 +188,13 @@ def figures(res, robot) -> dict:
     fq = S.controller_forces
     ft = np.linalg.norm(fq[:, :, :2], axis=2) * mask
     i, j = np.unravel_index(int(ft.argmax()), ft.shape)
+    yaw = np.interp(t, traj.t, traj.yaw)
     return {
         "slip_per_wheel_mm": {k_: s * 1e3 for k_, s in fig["slip_per_wheel"].items()},
         "sliding_max_mm": fig["sliding_max"] * 1e3,
         "fall": res.fall,
-        "ik_tilt_max_deg": float(tilt.max()),
-        "ik_tilt_rise_0p3s": {
-            "deg": float(rise[k]),
-            "from_deg": float(tilt[k]),
-            "t": float(t[k]),
-        },
-        "ik_base_ang_acc_max": float(acc.max()),
-        "hip_plane_signed_min_m": {name: float(sx[:, c].min()) for c, name in enumerate(LEG_NAMES)},
-        "hip_plane_signed_start_m": {name: float(sx[0, c]) for c, name in enumerate(LEG_NAMES)},
-        "hip_plane_signed_min_t": {
-            name: float(t[::10][int(sx[:, c].argmin())]) for c, name in enumerate(LEG_NAMES)
-        },
+        **ik_figures(robot, q, v, t),
+        **hip_axis_figures(robot, q, J.feet_ref[:n], J.com_ref[:n], yaw, t, posture),
         "sliding_share_in_transients": float(u[hi].sum() / u.sum()),
         "time_share_in_transients": float(hi.mean()),
         "sliding_path_total_mm": float(u.sum() * 1e3),
@@ -130,6 +207,24 @@ def figures(res, robot) -> dict:
             "mujoco_tangential": float(np.linalg.norm(S.contact_forces[i, j, :2])),
         },
         "transient_threshold_rad_s2": ACC,
+    }
+
+
+def open_loop_figures(sc, robot) -> dict:
+    """``--open-loop``: the IK alone on the open-loop plan of ``sc`` (module doc)."""
+    from centauro_gait.physics.closed_loop import closed_loop_ik
+    from centauro_gait.walk.runner import run_scenario
+    from centauro_gait.wholebody.pipeline import prepare, track
+
+    p = sc.make_params()
+    traj = run_scenario(sc, params=p)
+    tr = prepare(traj, p, ik_params=closed_loop_ik(), robot=robot)
+    res = track(tr.ik, tr.refs, tr.q0, "hierarchical")
+    yaw = tr.refs.yaw if tr.refs.yaw is not None else np.zeros(len(res.t))
+    return {
+        **ik_figures(robot, res.q, res.v, res.t),
+        **hip_axis_figures(robot, res.q, res.feet_ref, res.com_ref, yaw, res.t, tr.posture),
+        "feet_error_max_mm": float(res.feet_error.max() * 1e3),
     }
 
 
@@ -223,22 +318,38 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=None, help="JSON (default under docs/data/, module doc)")
     ap.add_argument("--report-fall", action="store_true", help="the report walk to its fall")
+    ap.add_argument("--open-loop", action="store_true", help="turn02's IK on the open-loop plan")
     args = ap.parse_args(argv)
     name = "report_fall" if args.report_fall else "turn02"
+    name += "_open_loop" if args.open_loop else ""
     args.out = args.out or str(ROOT / "docs" / "data" / f"closed_loop_{name}_mechanism.json")
     sys.path.insert(0, str(ROOT / "src"))
     sys.path.insert(0, str(ROOT / "benchmarks"))
     from bench_closed_loop import turn_scenarios
-    from centauro_gait.physics.closed_loop import run_closed_loop
+    from centauro_gait.physics.closed_loop import (
+        closed_loop_ik,
+        closed_loop_params,
+        run_closed_loop,
+    )
     from centauro_gait.scenario import load_scenario
+    from centauro_gait.wholebody.posture import initial_posture
     from centauro_gait.wholebody.robot import load_robot
 
     robot = load_robot()
     sc = load_scenario("report") if args.report_fall else turn_scenarios()["turn02"]
     before = _uptime()
-    res = run_closed_loop(sc, robot=robot)
+    if args.open_loop:
+        data = open_loop_figures(sc, robot)
+    else:
+        res = run_closed_loop(sc, robot=robot)
+        if args.report_fall:
+            data = fall_figures(res, robot)
+        else:
+            p = sc.make_params()
+            ikp = closed_loop_ik(dt=closed_loop_params().timestep)  # the loop's posture
+            _, posture, _ = initial_posture(robot, p.stance_length, p.stance_width, p.h, params=ikp)
+            data = figures(res, robot, posture)
     after = _uptime()
-    data = fall_figures(res, robot) if args.report_fall else figures(res, robot)
     data |= {
         "uptime_before": before,
         "uptime_after": after,
