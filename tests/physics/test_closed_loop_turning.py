@@ -179,14 +179,20 @@ LONG = {
 LONG_XFAIL = {
     "turn02": "issue 18 item 6, measured: stance-wheel slip up to 11.4 mm (RL; all four 8.8-11.4 "
     "mm), real sliding (up to 10.9 mm) in bursts at the rear swings: the IK takes both rear legs "
-    "through the plane of the leg through the hip-yaw axis (a singularity: 0.118 m behind it in "
-    "the posture, -0.097 m after) with the base, its commanded tilt rising 12.7 deg within 0.3 s "
-    "(base angular acceleration up to 54 rad/s^2), which the balance controller follows with "
-    "largely internal wheel forces (240 N on RL for a net 78 N); 34 % of the sliding within 50 ms "
-    "of such transients (5.8 % of the time): benchmarks/turn_slip_mechanism.py, "
-    "docs/data/closed_loop_turn02_mechanism.json. Max |q̈| 265 rad/s², base yaw within 0.009 rad. "
-    "IKParams.w_posture_hip_yaw 0.1 gave 8.9 mm but more slip on walks the issues do not name "
-    "(closed_loop_ik), so it is off",
+    "through the plane of the leg through the hip-yaw axis (0.118 m behind it in the posture, "
+    "-0.097 m after). The wheel stands 0.0974 m off that plane (wholebody/hip_yaw.py), so the leg "
+    "folds only where the wheel's distance r from the hip-yaw axis falls to 0.0974 m, whatever "
+    "the hip yaw: the IK's base shifts up to 28.8 mm and tilts up to 15.1 deg off the posture's "
+    "pose over the CoM reference and both rear r reach 0.0974 m (0.76 / 0.68 s within 5 mm), "
+    "while the plans' wheel targets keep r >= 0.111 / 0.123 m from such a base. The commanded "
+    "tilt rises 12.7 deg within 0.3 s (base angular acceleration up to 54 rad/s^2), which the "
+    "balance controller follows with largely internal wheel forces (240 N on RL for a net 78 N); "
+    "34 % of the sliding within 50 ms of such transients (5.8 % of the time): "
+    "benchmarks/turn_slip_mechanism.py, docs/data/closed_loop_turn02_mechanism.json; the IK "
+    "alone on the open-loop plan folds the same way (--open-loop). Max |q̈| 265 rad/s², base yaw "
+    "within 0.009 rad. IKParams.w_posture_hip_yaw 0.1 gave 8.9 mm but more slip on walks the "
+    "issues do not name (closed_loop_ik), so it is off; a hip-yaw posture reference turning with "
+    "the wheel's bearing gave 14.2 mm (debug run, not kept)",
 }
 
 
