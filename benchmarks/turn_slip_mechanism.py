@@ -27,7 +27,9 @@ writes, from that one run:
 * the share of the stance-wheel sliding path (``slide_vel``, from 50 ms after each touchdown)
   within ±50 ms of an IK base angular acceleration above 20 rad/s², and the share of time;
 * the largest horizontal force the balance QP planned on a stance wheel, with the QP's net
-  horizontal force at that tick (internal forces: the wheels pushing against each other).
+  horizontal force at that tick (internal forces: the wheels pushing against each other);
+* how much of the commanded tilt the loop's IK could have avoided (:class:`LeastTiltRate`, as
+  for ``--open-loop`` below).
 
 ``--report-fall`` walks ``report`` (the planner's 1 cm margin) in closed loop instead, to its
 fall (issue 19 item 1), and writes: the fall, the first control step solved by the relaxed balance
@@ -44,7 +46,12 @@ acceleration (time).
 ``--open-loop`` runs the IK alone on the open-loop plan of ``turn02`` (the 1 kHz transfer with the
 closed loop's IK parameters, :func:`~centauro_gait.physics.closed_loop.closed_loop_ik`; about 10 s
 instead of 2 min) and writes the figures that need the IK's joints only (tilt, base angular
-acceleration, hip-plane x, hip-axis distances): the same fold happens there.
+acceleration, hip-plane x, hip-axis distances): the same fold happens there. It also writes
+how much of the tilt level 2 could have avoided (:class:`LeastTiltRate`, every 10 ms): the
+smallest base roll/pitch rate the level-1 tasks (CoM, wheels) allow under the joint velocity
+and position limits and with no limits, at the peak of the commanded rate (with the joint that
+turns fastest in the unlimited solution, and its velocity limit), and the first integrated over
+the 0.3 s window of the largest tilt rise next to the commanded rate's integral.
 
 ``uptime`` before and after (the machine is shared).
 """
@@ -166,8 +173,9 @@ def ik_figures(robot, q, v, t) -> dict:
     }
 
 
-def figures(res, robot, posture) -> dict:
-    """The turn02 figures of the module doc from one closed-loop run."""
+def figures(res, robot, posture, least=None) -> dict:
+    """The turn02 figures of the module doc from one closed-loop run (``least``: its IK's
+    :class:`LeastTiltRate`, or None)."""
     from scipy.ndimage import maximum_filter1d
 
     from centauro_gait.legs import LEG_NAMES
@@ -189,12 +197,19 @@ def figures(res, robot, posture) -> dict:
     ft = np.linalg.norm(fq[:, :, :2], axis=2) * mask
     i, j = np.unravel_index(int(ft.argmax()), ft.shape)
     yaw = np.interp(t, traj.t, traj.yaw)
+    fig_ik = ik_figures(robot, q, v, t)
+    extra = {}
+    if least is not None:
+        names = {robot.model.idx_vs[j]: robot.model.names[j] for j in range(1, robot.model.njoints)}
+        least.rows = [r for r in least.rows if r[0] < n]
+        extra = least.figures(v, t, fig_ik["ik_tilt_rise_0p3s"], names)
     return {
         "slip_per_wheel_mm": {k_: s * 1e3 for k_, s in fig["slip_per_wheel"].items()},
         "sliding_max_mm": fig["sliding_max"] * 1e3,
         "fall": res.fall,
-        **ik_figures(robot, q, v, t),
+        **fig_ik,
         **hip_axis_figures(robot, q, J.feet_ref[:n], J.com_ref[:n], yaw, t, posture),
+        **extra,
         "sliding_share_in_transients": float(u[hi].sum() / u.sum()),
         "time_share_in_transients": float(hi.mean()),
         "sliding_path_total_mm": float(u.sum() * 1e3),
@@ -210,6 +225,75 @@ def figures(res, robot, posture) -> dict:
     }
 
 
+class LeastTiltRate:
+    """Wraps ``ik.build`` (:class:`~centauro_gait.wholebody.ik.WholeBodyIK`) to record, every
+    ``every`` steps, the smallest base roll/pitch rate ‖(ω_x, ω_y)‖ (body frame) that level 1
+    allows at that configuration, min ‖ω_xy‖² + 10⁻⁶‖x‖² s.t. A₁x = b₁ and: the joint velocity
+    and position limits and the knee clearance (``limits``; not the acceleration bound, which is
+    relative to the IK's previous velocity and so only says how far one step can move from it),
+    or nothing (``free``, with the joint that turns fastest in that solution). Level 2 could
+    only have avoided the commanded rate above ``limits``."""
+
+    def __init__(self, ik, every: int = 10):
+        self.ik, self.every, self.k = ik, every, 0
+        self.rows: list[tuple] = []
+        self._build = ik.build
+        ik.build = self
+
+    def __call__(self, q, target):
+        out = self._build(q, target)
+        if self.k % self.every == 0:
+            self.rows.append((self.k, *self._least(q, out)))
+        self.k += 1
+        return out
+
+    def _least(self, q, out):
+        from centauro_gait.wholebody.ik_qp import solve_qp
+
+        ik = self.ik
+        A1, b1, _, _, _, _, _, G, h, _ = out
+        P = np.diag(np.where(np.isin(np.arange(ik.n), (3, 4)), 1.0, 1e-6))
+        g = np.zeros(ik.n)
+        kl = ik.p.limit_gain / ik.p.dt
+        lo, hi = -ik.v_lim.copy(), ik.v_lim.copy()
+        lo[6:] = np.maximum(lo[6:], kl * (ik.q_lo - q[ik.jq]))
+        hi[6:] = np.minimum(hi[6:], kl * (ik.q_hi - q[ik.jq]))
+        lo = np.minimum(lo, hi)
+        xl = solve_qp(P, g, G, h, A1, b1, lo, hi, ik.p.solver)
+        m = A1.shape[0]
+        xf = np.linalg.solve(np.block([[P, A1.T], [A1, np.zeros((m, m))]]), np.r_[g, b1])[: ik.n]
+        limited = np.nan if xl is None else float(np.linalg.norm(xl[3:5]))
+        j = 6 + int(np.abs(xf[6:]).argmax())
+        return limited, float(np.linalg.norm(xf[3:5])), j, float(xf[j]), float(ik.v_lim[j])
+
+    def figures(self, v: np.ndarray, t: np.ndarray, rise: dict, names) -> dict:
+        """The figures at the commanded roll/pitch rate's peak and over the 0.3 s window of the
+        largest tilt rise (``rise`` of :func:`ik_figures`); ``v`` (N, nv) the IK's velocities."""
+        k, limited, free, j, vj, vlim = np.array(self.rows, dtype=float).T
+        k = k.astype(int)
+        cmd = np.linalg.norm(v[k][:, 3:5], axis=1)
+        i = int(cmd.argmax())
+        win = (t[k] >= rise["t"]) & (t[k] <= rise["t"] + 0.3)
+        dt = float(t[k[1]] - t[k[0]])
+        return {
+            "tilt_rate_commanded_max": float(cmd[i]),
+            "tilt_rate_commanded_max_t": float(t[k[i]]),
+            "least_tilt_rate_there": {
+                "velocity_position_limits": float(limited[i]),
+                "unbounded": float(free[i]),
+                "unbounded_fastest_joint": names[int(self.ik.act[int(j[i])])],
+                "unbounded_fastest_joint_speed": float(abs(vj[i])),
+                "its_velocity_limit": float(vlim[i]),
+            },
+            "tilt_rise_window": {
+                "commanded_rate_integral_deg": float(np.degrees(cmd[win].sum() * dt)),
+                "least_under_limits_integral_deg": float(np.degrees(np.nansum(limited[win]) * dt)),
+            },
+            "least_tilt_rate_limits_max": float(np.nanmax(limited)),
+            "least_tilt_rate_limits_max_t": float(t[k[int(np.nanargmax(limited))]]),
+        }
+
+
 def open_loop_figures(sc, robot) -> dict:
     """``--open-loop``: the IK alone on the open-loop plan of ``sc`` (module doc)."""
     from centauro_gait.physics.closed_loop import closed_loop_ik
@@ -219,12 +303,16 @@ def open_loop_figures(sc, robot) -> dict:
     p = sc.make_params()
     traj = run_scenario(sc, params=p)
     tr = prepare(traj, p, ik_params=closed_loop_ik(), robot=robot)
+    least = LeastTiltRate(tr.ik)
     res = track(tr.ik, tr.refs, tr.q0, "hierarchical")
     yaw = tr.refs.yaw if tr.refs.yaw is not None else np.zeros(len(res.t))
+    fig = ik_figures(robot, res.q, res.v, res.t)
+    names = {robot.model.idx_vs[j]: robot.model.names[j] for j in range(1, robot.model.njoints)}
     return {
-        **ik_figures(robot, res.q, res.v, res.t),
+        **fig,
         **hip_axis_figures(robot, res.q, res.feet_ref, res.com_ref, yaw, res.t, tr.posture),
         "feet_error_max_mm": float(res.feet_error.max() * 1e3),
+        **least.figures(res.v, res.t, fig["ik_tilt_rise_0p3s"], names),
     }
 
 
@@ -341,14 +429,31 @@ def main(argv=None) -> int:
     if args.open_loop:
         data = open_loop_figures(sc, robot)
     else:
-        res = run_closed_loop(sc, robot=robot)
+        least = None
+        if not args.report_fall:  # the loop's IK records the least tilt rate (LeastTiltRate)
+            import centauro_gait.physics.closed_loop as cl
+
+            base = cl.WholeBodyIK
+
+            class RecordingIK(base):
+                def __init__(self, *a, **k):
+                    nonlocal least
+                    super().__init__(*a, **k)
+                    least = LeastTiltRate(self)
+
+            cl.WholeBodyIK = RecordingIK
+        try:
+            res = run_closed_loop(sc, robot=robot)
+        finally:
+            if not args.report_fall:
+                cl.WholeBodyIK = base
         if args.report_fall:
             data = fall_figures(res, robot)
         else:
             p = sc.make_params()
             ikp = closed_loop_ik(dt=closed_loop_params().timestep)  # the loop's posture
             _, posture, _ = initial_posture(robot, p.stance_length, p.stance_width, p.h, params=ikp)
-            data = figures(res, robot, posture)
+            data = figures(res, robot, posture, least)
     after = _uptime()
     data |= {
         "uptime_before": before,
