@@ -192,7 +192,14 @@ LONG_XFAIL = {
     "alone on the open-loop plan folds the same way (--open-loop). Max |q̈| 265 rad/s², base yaw "
     "within 0.009 rad. IKParams.w_posture_hip_yaw 0.1 gave 8.9 mm but more slip on walks the "
     "issues do not name (closed_loop_ik), so it is off; a hip-yaw posture reference turning with "
-    "the wheel's bearing gave 14.2 mm (debug run, not kept)",
+    "the wheel's bearing gave 14.2 mm (debug run, not kept). Most of the tilt is the IK's "
+    "level-2 choice: over the largest tilt rise the least roll/pitch rate the CoM and wheel tasks "
+    "allow under the joint velocity/position limits integrates to 2.0 of the 15.8 deg commanded "
+    "(turn_slip_mechanism LeastTiltRate), but at the peak (6.65 s, RL swing) a level base would "
+    "turn RL's hip yaw at 24.5 rad/s (limit 8.8): 1.1 of the 2.8 rad/s are forced there. The "
+    "axle task without its base columns, a roll/pitch-rate damping task (weights 1-1000), the "
+    "swing wheels at level 2 and swing paths kept off the hip-yaw axis did not lower it "
+    "(open-loop debug runs, not kept)",
 }
 
 
