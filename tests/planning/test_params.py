@@ -13,12 +13,14 @@ from centauro_gait.planning.params import (
     RECOVERIES,
     STRIDE_MODES,
     SUPPORTS,
+    ZMP_MODELS,
     AdaptiveRule,
     Designation,
     Partition,
     Recovery,
     StrideMode,
     Support,
+    ZmpModel,
 )
 
 
@@ -108,6 +110,7 @@ MODES = {
     "support": (Support, SUPPORTS),
     "recovery": (Recovery, RECOVERIES),
     "stride_mode": (StrideMode, STRIDE_MODES),
+    "zmp_model": (ZmpModel, ZMP_MODELS),
 }
 
 
@@ -170,6 +173,10 @@ REFUSED = [
     ("support", "square", "one of"),
     ("zmp_margin", 0.25, "[0, 0.25)"),
     ("zmp_between_knots", None, "true or false"),
+    ("zmp_model", "whole_body", "one of"),
+    ("swing_leg_moment", -1.0, ">= 0"),
+    ("swing_leg_mass", -1.0, ">= 0"),
+    ("swing_height", 0.0, "> 0"),
     ("recovery", "on", "one of"),
     ("w_slack", -1.0, ">= 0"),
     ("w_slack_l1", float("nan"), "finite"),

@@ -72,10 +72,11 @@ _POSITIVE = (
     "T_min",
     "wz_max",
     "wz_acc_max",
+    "swing_height",
 )
 _NON_NEGATIVE = tuple(
     "w_acc w_footstep w_jerk w_zmp_aux w_aux_jerk w_foot_reg w_terminal v_min_step w_slack"
-    " w_slack_l1".split()
+    " w_slack_l1 swing_leg_moment swing_leg_mass".split()
 )
 
 #: The range of every field that has one (kinds are checked before, so values are finite).

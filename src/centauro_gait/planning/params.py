@@ -38,6 +38,8 @@ Support = Literal["report", "point", "hybrid"]
 Recovery = Literal["soft", "off"]
 #: How the stride time follows the speed (see ``Params.stride_mode``, planning/envelope.py).
 StrideMode = Literal["speed", "fixed"]
+#: How the ZMP rows model the robot (``Params.zmp_model``, :mod:`.multibody`).
+ZmpModel = Literal["cart_table", "swing_legs"]
 
 #: The allowed values of each mode, derived from the aliases above.
 PARTITION_MODES: tuple[str, ...] = get_args(Partition)
@@ -46,11 +48,20 @@ DESIGNATIONS: tuple[str, ...] = get_args(Designation)
 SUPPORTS: tuple[str, ...] = get_args(Support)
 RECOVERIES: tuple[str, ...] = get_args(Recovery)
 STRIDE_MODES: tuple[str, ...] = get_args(StrideMode)
+ZMP_MODELS: tuple[str, ...] = get_args(ZmpModel)
 #: The partition ``"adaptive"`` starts with.
 ADAPTIVE_START: Partition = "front-back"
 
 #: Gravity (m/s²).
 GRAVITY = 9.81
+
+#: m_xy, m_z (kg·m, kg) of the swing-leg ZMP shift (``zmp_model="swing_legs"``): least-squares
+#: fit of (S) to the angular-momentum part of the whole-body ZMP (Pinocchio's centroidal
+#: momentum of the IK's motion) while a leg swings in the closed-loop ``report-margin4`` walk
+#: (``python benchmarks/zmp_model_error.py --fit``, docs/data/zmp_model_error.json ``fit``);
+#: m_z is close to one leg's mass below the hip yaw, tests/planning/test_zmp_model.py.
+SWING_LEG_MOMENT = 5.2
+SWING_LEG_MASS = 13.5
 
 
 def unknown_keys(unknown: set[str] | list[str], allowed: list[str], where: str) -> str:
@@ -144,6 +155,19 @@ class Params:
             polygon where feet are known. ``"report"``: the report's form alone. See
             docs/method.md.
         zmp_margin: Safety margin (m) of the point-contact constraint.
+        zmp_model: Mode (:data:`ZmpModel`) of the ZMP the polygon rows (12) bound:
+            ``"cart_table"`` (default): the report's z = c - h c̈ / g (3). ``"swing_legs"``: the
+            cart-table ZMP plus the shift of the swinging legs' angular momentum, d = [m_xy
+            a_xy + m_z (p_xy - c_xy) a_z] / (M g) (a, p the swinging foot's acceleration and
+            position on the executed swing profile, c the CoM, M = ``mass``;
+            :mod:`centauro_gait.planning.multibody`, eq. (S)): data, the bounds of the rows
+            move by -N d. The closed loop in MuJoCo plans with it by default
+            (:func:`centauro_gait.physics.closed_loop.closed_loop_planner_params`).
+        swing_leg_moment: m_xy (kg·m) of (S): moment of the mass following the swinging foot
+            horizontally about the CoM height.
+        swing_leg_mass: m_z (kg) of (S): the mass following the swinging foot vertically.
+        swing_height: Apex (m) of the swing the robot executes (the bump 64 H s³(1-s)³ of
+            :mod:`centauro_gait.wholebody.online`), used by (S) only.
         zmp_between_knots: Flag: also keep the continuous-time ZMP between knots inside the
             polygon (Bézier control points of the cubic ZMP, exact).
         recovery: Mode (:data:`Recovery`): ``"soft"``: an infeasible QP is solved again with
@@ -199,6 +223,10 @@ class Params:
     support: Support = "hybrid"
     zmp_margin: float = 0.01
     zmp_between_knots: bool = True
+    zmp_model: ZmpModel = "cart_table"
+    swing_leg_moment: float = SWING_LEG_MOMENT
+    swing_leg_mass: float = SWING_LEG_MASS
+    swing_height: float = 0.1
     recovery: Recovery = "soft"
     w_slack: float = 1e6
     w_slack_l1: float = 1e4

@@ -21,6 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..heading import HeadingPlan
+from ..multibody import polygon_shift
 from ..params import Params
 from ..phase import GaitPhase
 from .consistency import consistency
@@ -94,7 +95,8 @@ def build_qp(
     for s, name in enumerate(("zmp_A", "zmp_B")):
         blocks.append((name, Cs[s].reshape(-1, n), ls[s].reshape(-1), us[s].reshape(-1)))
     if params.support in ("point", "hybrid"):
-        Cp, lp, up = point_matrix(params, maps, point_sets(params, phase), feet)
+        shift = polygon_shift(params, phase, x0, v_ref, feet)  # None: the cart-table model
+        Cp, lp, up = point_matrix(params, maps, point_sets(params, phase), feet, shift)
         blocks.append(("zmp_point", Cp.reshape(-1, n), lp.reshape(-1), up.reshape(-1)))
     fs = footspan_rows(params, lay, phase.footspan_combos)
     if heading is not None:

@@ -87,9 +87,13 @@ def polygon_halfplanes(points: np.ndarray, margin: float) -> tuple[np.ndarray, n
 
 
 def point_matrix(
-    params: Params, maps: Maps, sets: np.ndarray, feet: np.ndarray
+    params: Params, maps: Maps, sets: np.ndarray, feet: np.ndarray, shift: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Rows (M, 4, 4, n) [knot, point, edge] and one-sided bounds of (12), structural layout."""
+    """Rows (M, 4, 4, n) [knot, point, edge] and one-sided bounds of (12), structural layout.
+
+    ``shift``: (M, 4, 2) the ZMP shift d the model ignores at each (knot, point) (m;
+    ``zmp_model="swing_legs"``, :func:`~centauro_gait.planning.multibody.polygon_shift`): the
+    rows keep z + d inside, N z ≤ d_e − N d (only the bounds change)."""
     M, n = params.M, maps.layout.n
     C = np.zeros((M, 4, 4, n))
     hi = np.full((M, 4, 4), np.inf)
@@ -97,5 +101,5 @@ def point_matrix(
         N, d = polygon_halfplanes(np.asarray(feet)[mask_legs(int(mask))], params.zmp_margin)
         k, q = np.nonzero(sets == mask)
         C[k, q, : len(d)] = np.einsum("ea,ran->ren", N, maps.Zpoints[k, q])
-        hi[k, q, : len(d)] = d
+        hi[k, q, : len(d)] = d if shift is None else d - shift[k, q] @ N.T
     return C, np.full(hi.shape, -np.inf), hi
