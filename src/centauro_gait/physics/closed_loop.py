@@ -504,6 +504,16 @@ def closed_loop_params(**changes) -> SimParams:
     return SimParams(**{**base, "com_acc": "plan", "state_gain": 0.7, **changes})
 
 
+def closed_loop_planner_params(scenario: Scenario) -> Params:
+    """The planner's :class:`Params` of the closed loop: the scenario's, with the ZMP model
+    ``zmp_model="swing_legs"`` (the swinging legs' ZMP shift, :mod:`~..planning.multibody`)
+    unless the scenario sets ``zmp_model``: measured in closed loop (benchmarks/zmp_model_error.py,
+    docs/data/zmp_model_error.json) the real centre of pressure is about 2 cm (median) off the
+    cart-table ZMP while a leg swings, more than ``report``'s 1 cm margin."""
+    p = scenario.make_params()
+    return p if "zmp_model" in scenario.params else p.replace(zmp_model="swing_legs")
+
+
 def closed_loop_ik(**changes) -> IKParams:
     """The default :class:`IKParams` of the closed loop: the waist-orientation weight
     ``w_waist`` 0.4 instead of the report's low 0.05 (which lets "natural rotations" of the base
@@ -555,7 +565,7 @@ def run_closed_loop(
             f"the closed loop needs the balance controller: controller must be 'wbid', "
             f"got {sim.controller!r}"
         )
-    p = params if params is not None else scenario.make_params()
+    p = params if params is not None else closed_loop_planner_params(scenario)
     loop = ClosedLoop(
         scenario, sim, p, planner, solver, robot or load_robot(), ik_params, lift_height
     )
