@@ -504,14 +504,20 @@ def closed_loop_params(**changes) -> SimParams:
     return SimParams(**{**base, "com_acc": "plan", "state_gain": 0.7, **changes})
 
 
-def closed_loop_planner_params(scenario: Scenario) -> Params:
-    """The planner's :class:`Params` of the closed loop: the scenario's, with the ZMP model
-    ``zmp_model="swing_legs"`` (the swinging legs' ZMP shift, :mod:`~..planning.multibody`)
-    unless the scenario sets ``zmp_model``: measured in closed loop (benchmarks/zmp_model_error.py,
-    docs/data/zmp_model_error.json) the real centre of pressure is about 2 cm (median) off the
-    cart-table ZMP while a leg swings, more than ``report``'s 1 cm margin."""
+def closed_loop_planner_params(scenario: Scenario, planner: str = "joint") -> Params:
+    """The planner's :class:`Params` of the closed loop: the scenario's, for the joint MPC with
+    the ZMP model ``zmp_model="swing_legs"`` (the swinging legs' ZMP shift,
+    :mod:`centauro_gait.planning.multibody`; the baselines build their own rows and keep the
+    cart-table model) unless the scenario sets ``zmp_model``. Why: measured in closed loop
+    (benchmarks/zmp_model_error.py, docs/data/zmp_model_error.json) the whole-body ZMP of the
+    IK's motion is about 2 cm (median) off the cart-table ZMP while a leg swings, more than
+    ``report``'s 1 cm margin; with the model ``report`` walks its 60 s (it fell at 41.56 s
+    with the cart-table model). The cached fast path does not carry the shift: the joint MPC
+    plans on the reference strategy (:class:`~centauro_gait.planning.mpc.WalkingMPC`)."""
     p = scenario.make_params()
-    return p if "zmp_model" in scenario.params else p.replace(zmp_model="swing_legs")
+    if planner != "joint" or "zmp_model" in scenario.params:
+        return p
+    return p.replace(zmp_model="swing_legs")
 
 
 def closed_loop_ik(**changes) -> IKParams:
@@ -565,7 +571,7 @@ def run_closed_loop(
             f"the closed loop needs the balance controller: controller must be 'wbid', "
             f"got {sim.controller!r}"
         )
-    p = params if params is not None else closed_loop_planner_params(scenario)
+    p = params if params is not None else closed_loop_planner_params(scenario, planner)
     loop = ClosedLoop(
         scenario, sim, p, planner, solver, robot or load_robot(), ik_params, lift_height
     )
