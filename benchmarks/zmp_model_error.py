@@ -1,7 +1,8 @@
 """How far the real centre of pressure is from the MPC's cart-table ZMP in closed loop (issue 19).
 
     python benchmarks/zmp_model_error.py [--scenario report examples/scenarios/report-margin4.toml]
-        [--out docs/data/zmp_model_error.json] [--cache DIR]
+        [--zmp-model cart_table swing_legs] [--fit report-margin4]
+        [--out docs/data/zmp_model_error.json] [--cache DIR] [--window 0.05] [--stride 1]
 
 Runs each scenario once in closed loop (:class:`centauro_gait.physics.closed_loop.ClosedLoop`
 with :func:`closed_loop_params`, the runner of benchmarks/bench_closed_loop.py; one process, one
@@ -24,7 +25,11 @@ and the model error (c) − (b), split into the CoM-tracking part (the cart-tabl
 CoM minus the plan's), the vertical part (c_z ≠ h, c̈_z ≠ 0) and the angular-momentum part; its
 peak per swing leg and swing phase (tenths of the swing), and the margin it eats: the signed
 distance of (b) and of (c) to the planned stance polygon (the wheels' ground points of the IK),
-(b) − (c) where (b) is inside. Writes the figures with ``uptime`` before and after to ``--out``.
+(b) − (c) where (b) is inside. ``--zmp-model``: the planner's ``Params.zmp_model`` of the runs
+(each scenario with each; a ``swing_legs`` run is named ``<scenario>-swing_legs``). ``--fit``:
+the least-squares m_xy, m_z of the swing-leg shift (S) of :mod:`centauro_gait.planning.multibody`
+on that run (the defaults of ``Params.swing_leg_moment`` / ``swing_leg_mass``). Writes the
+figures with ``uptime`` before and after to ``--out``.
 """
 
 from __future__ import annotations
@@ -49,8 +54,9 @@ def _uptime() -> str:
         return ""
 
 
-def collect(spec: str, params=None) -> dict:
-    """Run ``spec`` in closed loop; the arrays of the analysis (one row per tick)."""
+def collect(spec: str, zmp_model: str = "cart_table") -> dict:
+    """Run ``spec`` in closed loop, the planner on ``zmp_model`` (``Params.zmp_model``); the
+    arrays of the analysis (one row per tick)."""
     from threadpoolctl import threadpool_limits
 
     from centauro_gait.physics import closed_loop as cl
@@ -59,7 +65,7 @@ def collect(spec: str, params=None) -> dict:
     from centauro_gait.wholebody.robot import load_robot
 
     sc = load_scenario(spec)
-    p = params if params is not None else sc.make_params()
+    p = sc.make_params().replace(zmp_model=zmp_model)
     sim = cl.closed_loop_params()
     loop = cl.ClosedLoop(sc, sim, p, "joint", cl.DEFAULT_SOLVER, load_robot(), None, 0.1)
     plan = np.full((loop.N, 3, 3), np.nan)
@@ -89,6 +95,7 @@ def collect(spec: str, params=None) -> dict:
         "q": j.q,
         "v": j.v,
         "feet": j.feet,
+        "feet_ref": j.feet_ref,
         "plan": plan[:n],
         "stance": stance[:n],
         "h": p.h,
@@ -225,9 +232,22 @@ def phase_bins(err, eaten, eaten_cop, own, mask, phase) -> list[dict]:
     return bins
 
 
-def analyse(d: dict, robot, stride: int = 1, window: float = 0.05, skip: float = 0.5) -> dict:
+def near_events(stance: np.ndarray, n_grace: int) -> np.ndarray:
+    """(N,) bool: a planned lift-off or touchdown lies within ``n_grace`` ticks."""
+    change = np.r_[False, np.any(stance[1:] != stance[:-1], axis=1)]
+    near = np.zeros(len(stance), dtype=bool)
+    for i in np.nonzero(change)[0]:
+        near[max(0, i - n_grace) : i + n_grace + 1] = True
+    return near
+
+
+def analyse(
+    d: dict, robot, stride: int = 1, window: float = 0.05, skip: float = 0.5, grace: float = 0.025
+) -> dict:
     """The figures of the module doc for one run (ticks after ``skip`` s: the placement on
-    the floor settles before)."""
+    the floor settles before). The polygon margins leave out the ticks within ``grace`` s of a
+    planned lift-off or touchdown: a real touchdown a few ms off the planned one puts the real
+    CoP outside the planned polygon (or on a wheel not yet down) by the timing alone."""
     t, dt = d["t"], float(d["t"][1] - d["t"][0])
     h, g, margin = float(d["h"]), float(d["g"]), float(d["zmp_margin"])
     plan = d["plan"]
@@ -241,7 +261,8 @@ def analyse(d: dict, robot, stride: int = 1, window: float = 0.05, skip: float =
         "angular_momentum": wb["ang_part"],
     }
     ok = (t >= skip) & np.all(np.isfinite(err), axis=1)
-    idx = np.nonzero(ok)[0][::stride]
+    away = ok & ~near_events(d["stance"], int(round(grace / dt)))
+    idx = np.nonzero(away)[0][::stride]
     m = margins(d, z_plan, wb["zmp"], idx)
     leg, phase = swing_of(t, d["landed"])
     eaten = m["plan"] - m["wb"]  # > 0: the whole-body ZMP is closer to the edge than the plan's
@@ -259,6 +280,8 @@ def analyse(d: dict, robot, stride: int = 1, window: float = 0.05, skip: float =
         "ticks": int(len(t)),
         "ticks_used": int(ok.sum()),
         "margin_ticks_every": stride,
+        "margin_event_grace_s": grace,
+        "margin_ticks": int(len(idx)),
         "window_s": window,
         "zmp_margin_m": margin,
         "mass_kg": wb["mass"],
@@ -356,15 +379,53 @@ def _stats(x, t, mask) -> dict:
     }
 
 
-def load_or_collect(spec: str, cache: Path | None) -> dict:
-    name = Path(spec).stem
+def fit_swing_model(d: dict, robot, window: float = 0.05) -> dict:
+    """Least-squares m_xy (kg·m), m_z (kg) of the swing-leg shift (S) of
+    :mod:`centauro_gait.planning.multibody`, d = [m_xy a_xy + m_z (p_xy − c_xy) a_z] / (M g),
+    to the angular-momentum part of the whole-body ZMP (c) while a leg swings; a, p the swing
+    foot's reference (``joints.npz`` ``feet_ref``, a by central differences over ``window``),
+    c the IK's CoM. With the rms of the target and of the residual (m)."""
+    t, dt, g = d["t"], float(d["t"][1] - d["t"][0]), float(d["g"])
+    wb = whole_body_zmp(robot, d["q"], d["v"], dt, g, window)
+    M = wb["mass"]
+    leg, _ = swing_of(t, d["landed"])
+    w = max(1, int(round(window / dt / 2)))
+    F = d["feet_ref"].reshape(len(t), -1)
+    vF = np.full_like(F, np.nan)
+    vF[w:-w] = (F[2 * w :] - F[: -2 * w]) / (2 * w * dt)
+    aF = np.full_like(F, np.nan)
+    aF[w:-w] = (vF[2 * w :] - vF[: -2 * w]) / (2 * w * dt)
+    aF = aF.reshape(d["feet_ref"].shape)
+    idx = np.nonzero((t >= 1.0) & (leg >= 0))[0]
+    af, pf = aF[idx, leg[idx]], d["feet_ref"][idx, leg[idx]]
+    X1 = af[:, :2] / (M * g)
+    X2 = (pf[:, :2] - wb["com"][idx, :2]) * af[:, 2:3] / (M * g)
+    y = wb["ang_part"][idx]
+    good = np.all(np.isfinite(np.c_[X1, X2, y]), axis=1)
+    A = np.column_stack([X1[good].reshape(-1), X2[good].reshape(-1)])
+    b = y[good].reshape(-1)
+    coef = np.linalg.lstsq(A, b, rcond=None)[0]
+    r = b - A @ coef
+    return {
+        "scenario": d["name"],
+        "swing_leg_moment_kg_m": float(coef[0]),
+        "swing_leg_mass_kg": float(coef[1]),
+        "target_rms_m": float(np.sqrt(np.mean(b**2))),
+        "residual_rms_m": float(np.sqrt(np.mean(r**2))),
+        "samples": int(good.sum()),
+    }
+
+
+def load_or_collect(spec: str, cache: Path | None, zmp_model: str = "cart_table") -> dict:
+    name = Path(spec).stem + ("" if zmp_model == "cart_table" else f"-{zmp_model}")
     path = None if cache is None else cache / f"{name}.npz"
     if path is not None and path.exists():
         z = np.load(path)
         d = {k: z[k] for k in z.files}
         d["name"] = str(d["name"])
         return d
-    d = collect(spec)
+    d = collect(spec, zmp_model)
+    d["name"] = name
     if path is not None:
         cache.mkdir(parents=True, exist_ok=True)
         np.savez(path, **d)
@@ -380,29 +441,46 @@ def main(argv=None) -> int:
     ap.add_argument("--cache", type=Path, default=None, help="keep / reuse runs' arrays here")
     ap.add_argument("--stride", type=int, default=1, help="polygon margins every S ticks")
     ap.add_argument("--window", type=float, default=0.05, help="momentum rate window (s)")
+    ap.add_argument(
+        "--zmp-model",
+        nargs="+",
+        default=["cart_table"],
+        help="the planner's Params.zmp_model of the runs (each scenario with each)",
+    )
+    ap.add_argument(
+        "--fit",
+        default="report-margin4",
+        help="fit the swing-leg model (S) on this run's cart-table data (name; '' none)",
+    )
     args = ap.parse_args(argv)
     sys.path.insert(0, str(ROOT / "src"))
     from centauro_gait.wholebody.robot import load_robot
 
     robot = load_robot()
     before = _uptime()
-    runs = {}
+    runs, fit = {}, None
     for spec in args.scenario:
-        d = load_or_collect(spec, args.cache)
-        runs[d["name"]] = fig = analyse(d, robot, args.stride, args.window)
-        print(json.dumps({k: v for k, v in fig.items() if k != "per_leg"}, indent=1))
-        for leg, f in fig["per_leg"].items():
-            print(
-                f"  {leg}: error max {f['error_max_m'] * 1e3:.1f} mm, margin eaten max "
-                f"{f['margin_eaten_max_m'] * 1e3:.1f} mm; per tenth of the swing (mm): "
-                + " ".join(
-                    "-" if b["error_max_m"] is None else f"{b['error_max_m'] * 1e3:.0f}"
-                    for b in f["phases"]
+        for model in args.zmp_model:
+            d = load_or_collect(spec, args.cache, model)
+            if args.fit and d["name"] == args.fit:
+                fit = fit_swing_model(d, robot, args.window)
+                print("fit", json.dumps(fit))
+            runs[d["name"]] = fig = analyse(d, robot, args.stride, args.window)
+            fig["zmp_model"] = model
+            print(json.dumps({k: v for k, v in fig.items() if k != "per_leg"}, indent=1))
+            for leg, f in fig["per_leg"].items():
+                print(
+                    f"  {leg}: error max {f['error_max_m'] * 1e3:.1f} mm, margin eaten max "
+                    f"{f['margin_eaten_max_m'] * 1e3:.1f} mm; per tenth of the swing (mm): "
+                    + " ".join(
+                        "-" if b["error_max_m"] is None else f"{b['error_max_m'] * 1e3:.0f}"
+                        for b in f["phases"]
+                    )
                 )
-            )
     after = _uptime()
     data = {
         "runs": runs,
+        "fit": fit,
         "uptime_before": before,
         "uptime_after": after,
         "command": "python benchmarks/zmp_model_error.py " + " ".join(argv or sys.argv[1:]),

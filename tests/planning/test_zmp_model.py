@@ -190,3 +190,5 @@ def test_bad_model_is_refused():
         Params(zmp_model="whole_body")
     with pytest.raises(ParameterError, match="swing_leg_mass"):
         Params(swing_leg_mass=-1.0)
+    with pytest.raises(ParameterError, match="support='report'"):
+        Params(zmp_model="swing_legs", support="report")

@@ -111,6 +111,15 @@ def _check_adaptive_alpha(p: Params) -> None:
         )
 
 
+def _check_zmp_model(p: Params) -> None:
+    """The swing-leg shift moves the bounds of the polygon rows (12): support="report" has none."""
+    if p.zmp_model != "cart_table" and p.support == "report":
+        raise ParameterError(
+            f"zmp_model={p.zmp_model!r} shifts the point-polygon rows, which support='report' "
+            "does not have: use support 'hybrid' or 'point', or zmp_model 'cart_table'"
+        )
+
+
 def _check_regularisation(p: Params) -> None:
     if p.w_jerk <= 0 and p.w_aux_jerk <= 0:
         raise ParameterError("w_jerk or w_aux_jerk must be > 0 (the QP Hessian is singular)")
@@ -174,6 +183,7 @@ KINDS: dict[str, tuple[str, tuple[str, ...]]] = {
 CROSS_CHECKS: tuple[Callable[[Params], None], ...] = (
     _check_zmp_margin,
     _check_adaptive_alpha,
+    _check_zmp_model,
     _check_regularisation,
     _check_timing,
     _check_predicted_footholds,
