@@ -72,10 +72,11 @@ _POSITIVE = (
     "T_min",
     "wz_max",
     "wz_acc_max",
+    "swing_height",
 )
 _NON_NEGATIVE = tuple(
     "w_acc w_footstep w_jerk w_zmp_aux w_aux_jerk w_foot_reg w_terminal v_min_step w_slack"
-    " w_slack_l1".split()
+    " w_slack_l1 swing_leg_moment swing_leg_mass".split()
 )
 
 #: The range of every field that has one (kinds are checked before, so values are finite).
@@ -107,6 +108,15 @@ def _check_adaptive_alpha(p: Params) -> None:
         raise ParameterError(
             f"partition='adaptive' needs alpha = 0.5 (the nominal stance depends on the "
             f"partition when alpha != 0.5), got alpha={p.alpha!r}"
+        )
+
+
+def _check_zmp_model(p: Params) -> None:
+    """The swing-leg shift moves the bounds of the polygon rows (12): support="report" has none."""
+    if p.zmp_model != "cart_table" and p.support == "report":
+        raise ParameterError(
+            f"zmp_model={p.zmp_model!r} shifts the point-polygon rows, which support='report' "
+            "does not have: use support 'hybrid' or 'point', or zmp_model 'cart_table'"
         )
 
 
@@ -173,6 +183,7 @@ KINDS: dict[str, tuple[str, tuple[str, ...]]] = {
 CROSS_CHECKS: tuple[Callable[[Params], None], ...] = (
     _check_zmp_margin,
     _check_adaptive_alpha,
+    _check_zmp_model,
     _check_regularisation,
     _check_timing,
     _check_predicted_footholds,
