@@ -72,6 +72,8 @@ def _global_dev(pa, pb) -> float:
         {"partition": "left-right", "alpha": 0.4, "support": "report"},
         {"partition": "front-back", "alpha": 0.6},
         {"partition": "left-right", "alpha": 0.6, "push": False},
+        {"zmp_model": "swing_legs"},
+        {"zmp_model": "swing_legs", "support": "point", "partition": "adaptive"},
     ],
     ids=[
         "default",
@@ -80,6 +82,8 @@ def _global_dev(pa, pb) -> float:
         "left-right-0.4-report",
         "front-back-0.6",
         "left-right-0.6-no-push",
+        "swing-legs",
+        "swing-legs-point-adaptive",
     ],
 )
 def test_fast_path_gives_the_reference_plan(params):

@@ -106,6 +106,7 @@ def _square_follower():
         ("waypoints", {}),
         ("circle", {"support": "point"}),
         ("forward-turn", {"partition": "adaptive"}),
+        ("circle", {"zmp_model": "swing_legs"}),
     ],
 )
 def test_fast_path_gives_the_reference_plan_while_turning(walk_name, params):
@@ -165,6 +166,7 @@ def test_cached_qp_equals_build_qp_while_turning():
         ("circle", {"support": "point"}),
         ("forward-turn", {"partition": "adaptive"}),
         ("waypoints", {}),
+        ("turn-in-place", {"zmp_model": "swing_legs"}),
     ],
 )
 def test_prefetch_while_turning_keeps_the_plan(walk_name, params):

@@ -175,14 +175,11 @@ def test_default_is_cart_table_and_standing_is_unchanged():
     np.testing.assert_allclose(plans[0].com, plans[1].com, atol=1e-9)
 
 
-def test_fast_path_refuses_the_model():
-    """The cached rows (planning/solve/cached.py) carry the cart-table bounds only: asking for
-    fast with the model is a ParameterError naming the field; by default the reference
-    strategy plans."""
-    p = Params(zmp_model="swing_legs")
-    with pytest.raises(ParameterError, match="zmp_model"):
-        WalkingMPC(p, fast=True)
-    assert not WalkingMPC(p).fast
+def test_fast_path_carries_the_model():
+    """The cached path applies the shift to its polygon rows at each step's state
+    (``CachedQPSolver._model_hi``): the default picks it with the model, and its plans are
+    the reference's (tests/planning/test_cached.py ``swing-legs``)."""
+    assert WalkingMPC(Params(zmp_model="swing_legs")).fast
 
 
 def test_bad_model_is_refused():

@@ -512,8 +512,8 @@ def closed_loop_planner_params(scenario: Scenario, planner: str = "joint") -> Pa
     (benchmarks/zmp_model_error.py, docs/data/zmp_model_error.json) the whole-body ZMP of the
     IK's motion is about 2 cm (median) off the cart-table ZMP while a leg swings, more than
     ``report``'s 1 cm margin; with the model ``report`` walks its 60 s (it fell at 41.56 s
-    with the cart-table model). The cached fast path does not carry the shift: the joint MPC
-    plans on the reference strategy (:class:`~centauro_gait.planning.mpc.WalkingMPC`)."""
+    with the cart-table model). The fast path carries the shift (applied to its polygon rows
+    at each step's measured state, ``CachedQPSolver._model_hi``)."""
     p = scenario.make_params()
     if planner != "joint" or "zmp_model" in scenario.params:
         return p

@@ -109,9 +109,6 @@ class WalkingMPC(RecedingPlanner):
             raise ParameterError(
                 f"fast=True solves with DAQP; got solver={solver!r} (use fast=False for it)"
             )
-        if fast and self.params.zmp_model != "cart_table":  # the cached rows: cart-table only
-            raise ParameterError("fast=True needs zmp_model='cart_table' (use fast=False)")
-        fast = False if self.params.zmp_model != "cart_table" else fast
         self.solver = solver
         #: Partition in use (changes only in ``"adaptive"`` mode).
         self.partition = (

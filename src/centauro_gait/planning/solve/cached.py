@@ -39,6 +39,7 @@ import numpy as np
 from scipy.linalg import blas
 
 from ...exceptions import InfeasibleQPError, QPDiagnostics
+from ..multibody import polygon_shift
 from ..params import Params
 from ..phase import GaitPhase
 from ..qp.layout import Maps
@@ -205,8 +206,24 @@ class CachedQPSolver:
         wz = S.sw[:nz] + S.st.Wb @ b
         shift = S.Mz @ wz - S.Mb @ b
         dl = np.maximum(S.lo + shift, -INF)
-        du = np.minimum(S.hi + shift, INF)
+        du = np.minimum(self._model_hi(S, b) + shift, INF)
         return wz, dl, du
+
+    def _model_hi(self, S: Prepared, b: np.ndarray) -> np.ndarray:
+        """Upper bounds of ``S`` at the state ``b``: ``S.hi``, with ``zmp_model="swing_legs"``
+        the polygon rows (12) moved by -N d (the swinging legs' ZMP shift d of
+        :func:`~centauro_gait.planning.multibody.polygon_shift`, which depends on the state, so
+        it is applied here and not in the prepared bounds): the reference path's rows."""
+        if self.params.zmp_model == "cart_table":
+            return S.hi
+        phase, v_ref, feet = S.inputs[0], S.zv[0:2], S.zv[2:10].reshape(4, 2)
+        d = polygon_shift(self.params, phase, b, v_ref, feet).reshape(-1, 2)
+        hi = S.hi.copy()
+        polys = S.geom[2]
+        for (r0, mask, ne, P, _, _), g in zip(S.st.pt_groups, S.st.pt_points, strict=True):
+            N = polys[mask][0]  # (ne, 2)
+            hi[r0 : r0 + ne * P] -= (N @ d[g].T).reshape(-1)
+        return hi
 
     def _inputs(self, phase, key, template, feet, v_ref, heading) -> tuple:
         """What a :class:`Prepared` depends on besides the structure cache (which only grows
@@ -380,6 +397,7 @@ class CachedQPSolver:
             z, _, flag, info = self._daqp(Mz, dl, du, sense)
         elapsed = time.perf_counter() - t_solve
         self._last_buf = S.buf
+        hi = self._model_hi(S, b)
         self.last = dict(
             st=st, phase=phase, zv=S.zv, q=S.q, b=b, feet=feet, Mz=Mz, Mb=Mb, m=m, lo=lo, hi=hi
         )

@@ -90,7 +90,9 @@ class Structure:
         hex_rows, hex_s, hex_Z, hex_B: hexagon rows, their system and (Ls N R⁻¹, Ls V₀) maps
             (views of the first box rows: the boxes of fixed pairs come first).
         pt_groups: per polygon (first row, leg bitmask, edges, points, (Z N R⁻¹) (2, P(n-6)),
-            (Z V₀) (2, P 6)); pt_uniq: the bitmasks.
+            (Z V₀) (2, P 6)); pt_uniq: the bitmasks; pt_points: per polygon the flat indices
+            4 (k - 1) + q of its points in the (M, 4) layout of (12) (where the ZMP model's
+            shift, :func:`~centauro_gait.planning.multibody.polygon_shift`, is read).
         row_id, family, warm_src: structural index, family code and the structural index one
             knot later (shifted warm start) of every row, the turning copy of the footspan rows
             at the end (n_turn rows).
@@ -128,6 +130,7 @@ class Structure:
     hex_B: np.ndarray
     pt_groups: tuple
     pt_uniq: tuple[int, ...]
+    pt_points: tuple
     row_id: np.ndarray
     family: np.ndarray
     warm_src: np.ndarray
@@ -446,6 +449,7 @@ class StructureCache:
             hex_B=Mb[: 2 * h].reshape(h, 2, 6),
             pt_groups=tuple(pt_groups),
             pt_uniq=tuple(int(u) for u in uniq),
+            pt_points=tuple(groups_idx),
             row_id=row_id,
             family=np.concatenate(codes).astype(np.int64),
             warm_src=self._shift_src[row_id],
