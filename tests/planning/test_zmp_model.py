@@ -189,3 +189,28 @@ def test_bad_model_is_refused():
         Params(swing_leg_mass=-1.0)
     with pytest.raises(ParameterError, match="support='report'"):
         Params(zmp_model="swing_legs", support="report")
+
+
+def test_cart_table_walk_refuses_the_model(tmp_path):
+    """The open-loop walk executes the cart-table model, whose ZMP a plan with the swing-leg
+    shift leaves by design: refused before any work (one line naming the field, exit 2); the
+    closed loop in MuJoCo plans with it (tests/physics/test_closed_loop_report.py)."""
+    import subprocess
+    import sys
+
+    from centauro_gait.scenario import scenario_from_dict
+    from centauro_gait.walk.runner import run_scenario
+
+    data = {"duration": 4.0, "segment": [{"start": 0.0, "v": [0.1, 0.0]}]}
+    sc = scenario_from_dict({**data, "params": {"zmp_model": "swing_legs"}})
+    with pytest.raises(ParameterError, match="zmp_model='swing_legs'.*--physics"):
+        run_scenario(sc)
+    toml = tmp_path / "s.toml"
+    toml.write_text(
+        'duration = 4.0\n[params]\nzmp_model = "swing_legs"\n'
+        "[[segment]]\nstart = 0.0\nv = [0.1, 0.0]\n"
+    )
+    cmd = [sys.executable, "-m", "centauro_gait.cli", "walk", "--scenario", str(toml)]
+    res = subprocess.run(cmd + ["--out", str(tmp_path / "o")], capture_output=True, text=True)
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1 and "zmp_model" in res.stderr

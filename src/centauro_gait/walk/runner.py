@@ -100,6 +100,11 @@ def run_scenario(
         force: Walk even beyond the memory/time budget of :mod:`.budget` (else
             ParameterError before any work).
 
+    Raises :class:`ParameterError` for ``zmp_model`` other than ``"cart_table"``: the walk
+    executes the cart-table model, whose ZMP a plan for the whole-body robot's swinging legs
+    deliberately leaves (:mod:`centauro_gait.planning.multibody`; the MuJoCo closed loop
+    plans with it).
+
     The walk runs with single-threaded BLAS: the MPC's matrices are small (108 variables), and
     multi-threaded BLAS only adds thread hand-offs, which on a loaded 2-core machine multiplied
     the time per iteration by 4-5 (measured: 4.1 ms vs 18 ms median on the ``report`` walk).
@@ -107,6 +112,13 @@ def run_scenario(
     from threadpoolctl import threadpool_limits
 
     p = params if params is not None else scenario.make_params()
+    if p.zmp_model != "cart_table":
+        raise ParameterError(
+            f"zmp_model={p.zmp_model!r} plans for the swinging legs of the whole-body robot, "
+            "which this walk does not simulate (it executes and checks the cart-table model, "
+            "whose ZMP the plan then leaves): walk it with --physics, or use "
+            "zmp_model='cart_table'"
+        )
     check_budget(scenario, p, force=force)
     opts = dict(planner_options or {})
     if planner == "joint":
