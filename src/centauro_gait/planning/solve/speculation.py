@@ -12,28 +12,73 @@ phase and structure of each class can be built in idle time
 from __future__ import annotations
 
 import copy
+import math
 
 import numpy as np
 
 from ..gait import REST, CrawlGait
-from ..stability import CANDIDATES
+from ..params import Params
+from ..stability import CANDIDATES, best_sequence
 
-#: Idle time (s) :meth:`.strategies.CachedStrategy.speculate` may spend per prefetch (the classes in
-#: :func:`command_classes` order: rest, the swing orders at the held shortening, then at 0).
+#: Thread CPU time (s) :meth:`.strategies.CachedStrategy.speculate` may spend per prefetch (the
+#: classes in :func:`command_classes` order: rest, the swing orders at the held shortening,
+#: then at 0). CPU time, not wall time: on a shared machine a wall budget is cut by the
+#: neighbours' time slices and leaves classes to the step (issue 20's held run).
 SPECULATION_BUDGET = 0.015
+#: Directions (evenly spaced) at which :func:`reachable_orders` asks the gait's swing order.
+ORDER_SAMPLES = 180
 
 
-def command_classes(shortenings, first: bool = False) -> list[tuple]:
+#: :func:`reachable_orders` per parameters (a few; the oldest dropped beyond 32).
+_ORDERS: dict[Params, tuple] = {}
+
+
+def reachable_orders(params: Params) -> tuple[tuple[int, ...], ...]:
+    """The swing orders straight walking chooses (:func:`..stability.best_sequence`, rotated to
+    the first leg it starts with) at :data:`ORDER_SAMPLES` directions, in the order met
+    (~0.3 ms each, once per parameters, in idle time: the first call of
+    :meth:`.strategies.CachedStrategy.speculate` does only this). With Table 1 four of the six
+    :data:`..stability.CANDIDATES` cycles, each with one first leg: the other classes were a
+    third of the speculation's work after the first swing and 40 of its 49 classes before it.
+    An order of a sector narrower than the samples' spacing would only be left to the step
+    (built there, the plan unchanged)."""
+    got = _ORDERS.get(params)
+    if got is None:
+        out: dict[tuple[int, ...], None] = {}
+        for i in range(ORDER_SAMPLES):
+            a = 2.0 * math.pi * i / ORDER_SAMPLES
+            out[tuple(best_sequence(params, (math.cos(a), math.sin(a))))] = None
+        got = _ORDERS[params] = tuple(out)
+        if len(_ORDERS) > 32:
+            _ORDERS.pop(next(iter(_ORDERS)))
+    return got
+
+
+def orders_known(params: Params) -> bool:
+    """:func:`reachable_orders` of ``params`` is memoised (no sampling left)."""
+    return params in _ORDERS
+
+
+def _cycle(seq: tuple) -> tuple:
+    """The :data:`..stability.CANDIDATES` entry of the cyclic order of ``seq``."""
+    return next(c for c in CANDIDATES if any(tuple(seq) == c[i:] + c[:i] for i in range(4)))
+
+
+def command_classes(shortenings, first: bool = False, orders=None) -> list[tuple]:
     """The command classes a step may meet (:attr:`..gait.CrawlGait.forced`): rest, and walking
-    in each cyclic swing order of :data:`..stability.CANDIDATES` with each shortening of
-    ``shortenings`` (Δt). Straight walking decides its slots from these alone (the swing order
-    of the direction, the shortening of the speed, or rest): a command falls in one of them.
-    ``first``: no leg has swung yet, the first swing is the order's first leg: every rotation of
-    each order is a class of its own."""
+    in each cyclic swing order with each shortening of ``shortenings`` (Δt). Straight walking
+    decides its slots from these alone (the swing order of the direction, the shortening of the
+    speed, or rest): a command falls in one of them. ``orders``: the swing orders to include
+    (e.g. :func:`reachable_orders`, as the gait starts them), None: every rotation of each
+    :data:`..stability.CANDIDATES` cycle. ``first``: no leg has swung yet, the first swing is
+    the order's first leg: each rotation is a class of its own; after it only the cycle
+    matters (one class per cycle)."""
+    if orders is None:
+        orders = [c[i:] + c[:i] for c in CANDIDATES for i in range(4)]
+    seqs = list(dict.fromkeys(tuple(s) if first else _cycle(s) for s in orders))
     out: list[tuple] = [(REST,)]
-    rot = range(4) if first else range(1)
     for k in dict.fromkeys(shortenings):
-        out += [(seq[i:] + seq[:i], int(k)) for seq in CANDIDATES for i in rot]
+        out += [(seq, int(k)) for seq in seqs]
     return out
 
 

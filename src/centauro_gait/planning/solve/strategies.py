@@ -13,7 +13,7 @@ Both take a turning heading plan (the QP in the predicted headings) and give the
 (≤ 1e-6 m, ``tests/planning/test_cached.py``, ``tests/planning/test_turning_mpc.py``).
 """
 
-# Over the ~450-line guide (~465 lines): the two solving strategies behind one interface, whose
+# Over the ~450-line guide (~480 lines): the two solving strategies behind one interface, whose
 # cached one holds the prefetch, the speculated command classes and the recovery hand-off to the
 # reference one; the class helpers already live in speculation.py, the rest shares their state.
 
@@ -37,7 +37,13 @@ from ..qp.problem import QP
 from ..qp.recovery import SOFT_FAMILIES, soften
 from .backends import solve
 from .cached import CachedQPSolver
-from .speculation import SPECULATION_BUDGET, class_gait, command_classes
+from .speculation import (
+    SPECULATION_BUDGET,
+    class_gait,
+    command_classes,
+    orders_known,
+    reachable_orders,
+)
 
 
 def _feet_at(plan: Plan, feet: np.ndarray, t: float, dt: float) -> np.ndarray:
@@ -321,17 +327,24 @@ class CachedStrategy:
 
     def speculate(self, gait: CrawlGait, t: float, partitions, shortenings) -> int:
         """Idle time, the next command unknown: for each :func:`command_classes` class (rest,
-        six swing orders, the ``shortenings``) and each of ``partitions``, the phase of an
-        iteration at ``t`` in that class (a copy of ``gait``, unchanged), its structure (into
-        the structure cache's speculated store, bounded) and its gradient maps. Every cache
-        is keyed by what it holds: a step whose command falls in a class finds them, any other
-        step builds as before. Returns the structures built."""
-        t_end = time.perf_counter() + SPECULATION_BUDGET
+        the swing orders straight walking reaches, :func:`.speculation.reachable_orders`, at the
+        ``shortenings``) and each of ``partitions``, the phase of an iteration at ``t`` in that
+        class (a copy of ``gait``, unchanged), its structure (into the structure cache's
+        speculated store, bounded) and its gradient maps, within
+        :data:`.speculation.SPECULATION_BUDGET` of thread CPU time. Every cache is keyed by
+        what it holds: a step whose command falls in a class finds them, any other step builds
+        as before. The first call for a parameter set only samples the reachable orders
+        (~50 ms once). Returns the structures built."""
+        t_end = time.thread_time() + SPECULATION_BUDGET
         built = 0
         for solver in self.solvers.values():  # the last call's classes were for its own step
             solver.structures.drop_speculated()
+        if not orders_known(self.params):
+            reachable_orders(self.params)  # this period's idle work
+            return 0
         cost_rule = self.params.partition == "adaptive" and self.params.adaptive_rule == "cost"
-        for cls in command_classes(shortenings, gait.last_leg is None):
+        orders = reachable_orders(self.params)
+        for cls in command_classes(shortenings, gait.last_leg is None, orders):
             g = class_gait(gait, t, cls)
             four = None
             for i, part in enumerate(partitions):
@@ -348,7 +361,7 @@ class CachedStrategy:
                 st, new = solver.structures.speculate(phase, key)
                 solver._template_maps(st, phase, template)
                 built += new
-                if time.perf_counter() > t_end:
+                if time.thread_time() > t_end:
                     return built
         return built
 
