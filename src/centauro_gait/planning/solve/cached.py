@@ -29,6 +29,10 @@ finiteness, and the largest violation of every constraint family at the returned
 :class:`QPDiagnostics`.
 """
 
+# Over the ~450-line guide (~475 lines): one solver's state (the three warm starts: shifted,
+# predicted and by structural id, the buffers, the geometry) is shared by its setup, prefetch
+# and solve; what needs no state lives in working_set.py, turning.py and inspection.py.
+
 from __future__ import annotations
 
 import math
@@ -51,7 +55,7 @@ from .prepared import CachedResult, Prepared
 from .reduction import left_mul_t
 from .structure import Structure, StructureCache
 from .turning import turn_footspan, turn_map, turn_times, turned_residuals
-from .working_set import ACTIVE, INF, LOWER, sense_of, solve_on, working_set
+from .working_set import ACTIVE, INF, LOWER, sense_by_id, sense_of, solve_on, working_set
 
 #: A foot moved by more than this (m, change of a distance between feet) since the last solve:
 #: it landed (rotations of the frame change the distances by ~1e-16 m).
@@ -92,6 +96,9 @@ class CachedQPSolver:
         self._bufs: list[tuple | None] = [None, None]
         self._last_buf = 1
         self._ahead: Prepared | None = None  # made by prefetch for the next solve
+        #: (pairs, feet distances, DAQP sense per structural row id) of prefetch's solve ahead:
+        #: the warm start of a next solve whose inputs differ (:meth:`_ahead_sense`)
+        self._pred: tuple | None = None
         #: Iterations whose setup :meth:`prefetch` made (all but the state and the solve).
         self.prepared = 0
         self.last: dict | None = None
@@ -176,8 +183,14 @@ class CachedQPSolver:
         except ValueError:  # mispredicted feet (e.g. a degenerate polygon): left to the step
             self._ahead = None
             return False
+        self._pred = None
         if x0 is not None:
-            self._ahead.sense = self._predicted_sense(self._ahead, np.array(x0, dtype=float))
+            S = self._ahead
+            S.sense = self._predicted_sense(S, np.array(x0, dtype=float))
+            if S.sense is not None:
+                ids = np.zeros(self.structures.m_turn, dtype=np.int32)
+                ids[S.st.row_id[: S.m]] = S.sense
+                self._pred = (S.st.pairs.tobytes(), S.dist, ids)
         return not self._ahead.hit
 
     def _predicted_sense(self, S: Prepared, b: np.ndarray) -> np.ndarray | None:
@@ -291,9 +304,24 @@ class CachedQPSolver:
             geom = self._geom = self._geometry(st, feet, self._geom)
         i, Mz, Mb, lo, hi = self._rows_and_bounds(st, feet, m, turn, geom)
         dist = _distances(feet)
-        warm = self.warm_start and not self._landed(st, dist)
-        sense = self._warm_sense(st, lo, hi) if warm else None
+        sense = None if prefetch else self._ahead_sense(st, dist, lo, hi)
+        if sense is None and self.warm_start and not self._landed(st, dist):
+            sense = self._warm_sense(st, lo, hi)
         return Prepared(st, hit, m, sw, zv, q, Mz, Mb, lo, hi, i, sense, dist, geom, inputs)
+
+    def _ahead_sense(self, st: Structure, dist, lo, hi) -> np.ndarray | None:
+        """The working set of prefetch's solve ahead (same time and predicted state, the
+        command it was told or held) on the rows of ``st`` (:func:`.working_set.sense_by_id`),
+        for a step whose inputs differ from the prepared ones (a command not told: its class's
+        structure has other rows): closer than the last solve's set shifted by a knot, and
+        there where a touchdown drops that set (the prediction saw the landing). None: nothing
+        predicted, or the feet or pairs are not the predicted ones."""
+        pred = self._pred
+        if not self.warm_start or pred is None or pred[0] != st.pairs.tobytes():
+            return None
+        if np.abs(pred[1] - dist).max() > LANDED_TOL:
+            return None
+        return sense_by_id(pred[2], st.row_id[: len(lo)], lo, hi)
 
     def _warm_sense(self, st: Structure, lo, hi) -> np.ndarray | None:
         """DAQP ``sense`` from the previous multipliers moved one knot earlier (knot k now is
@@ -362,6 +390,7 @@ class CachedQPSolver:
             self.prepared += 1
         else:
             S = self._prepare(phase, key, template, feet, v_ref, heading)
+        self._pred = None  # prefetch's working set is of this iteration only
         st, m, Mz, Mb, lo, hi = S.st, S.m, S.Mz, S.Mb, S.lo, S.hi
         nz = self.n - 6
         wz, dl, du = self._shifted(S, b)

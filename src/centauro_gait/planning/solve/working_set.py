@@ -39,6 +39,16 @@ def sense_of(lam: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return sense
 
 
+def sense_by_id(ids: np.ndarray, row_id: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """DAQP ``sense`` of rows with structural ids ``row_id`` and bounds ``lo``, ``hi`` from a
+    ``sense`` per structural id ``ids`` (another structure's rows, the same iteration): a warm
+    start across gait structures (a row at an infinite bound is left inactive)."""
+    sense = ids[row_id]
+    lower = (sense & LOWER) != 0
+    sense[(~lower & (hi >= INF)) | (lower & (lo <= -INF))] = 0
+    return sense
+
+
 def working_set(Mz: np.ndarray, sense: np.ndarray, active: int, lower: int) -> WorkingSet | None:
     """The :class:`.prepared.WorkingSet` of the rows of DAQP ``sense`` with the bit ``active``
     (``lower``: at the lower bound); None: empty, or rows not independent enough for a
