@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import copy
 import math
+import time
 
 import numpy as np
 
@@ -26,37 +27,39 @@ from ..stability import CANDIDATES, best_sequence
 #: neighbours' time slices and leaves classes to the step (issue 20's held run).
 SPECULATION_BUDGET = 0.015
 #: Directions (evenly spaced) at which :func:`reachable_orders` asks the gait's swing order.
-ORDER_SAMPLES = 180
+ORDER_SAMPLES = 120
+
+#: Per parameters, the orders met so far and the next direction to sample (a few parameter
+#: sets; the oldest dropped beyond 32).
+_ORDERS: dict[Params, tuple[dict, int]] = {}
 
 
-#: :func:`reachable_orders` per parameters (a few; the oldest dropped beyond 32).
-_ORDERS: dict[Params, tuple] = {}
+def sample_orders(params: Params, until: float) -> bool:
+    """Sample the directions of :func:`reachable_orders` left for ``params`` until the thread
+    CPU time ``until`` (``time.thread_time``; ~0.3 ms each, 120 directions: a few idle
+    periods of :meth:`.strategies.CachedStrategy.speculate`, which does only this until they
+    are done). True: all sampled."""
+    got, i = _ORDERS.get(params, ({}, 0))
+    while i < ORDER_SAMPLES and (i == 0 or time.thread_time() < until):
+        a = 2.0 * math.pi * i / ORDER_SAMPLES
+        got[tuple(best_sequence(params, (math.cos(a), math.sin(a))))] = None
+        i += 1
+    _ORDERS[params] = (got, i)
+    if len(_ORDERS) > 32:
+        _ORDERS.pop(next(iter(_ORDERS)))
+    return i >= ORDER_SAMPLES
 
 
 def reachable_orders(params: Params) -> tuple[tuple[int, ...], ...]:
     """The swing orders straight walking chooses (:func:`..stability.best_sequence`, rotated to
     the first leg it starts with) at :data:`ORDER_SAMPLES` directions, in the order met
-    (~0.3 ms each, once per parameters, in idle time: the first call of
-    :meth:`.strategies.CachedStrategy.speculate` does only this). With Table 1 four of the six
+    (sampled now what :func:`sample_orders` left). With Table 1 four of the six
     :data:`..stability.CANDIDATES` cycles, each with one first leg: the other classes were a
     third of the speculation's work after the first swing and 40 of its 49 classes before it.
     An order of a sector narrower than the samples' spacing would only be left to the step
     (built there, the plan unchanged)."""
-    got = _ORDERS.get(params)
-    if got is None:
-        out: dict[tuple[int, ...], None] = {}
-        for i in range(ORDER_SAMPLES):
-            a = 2.0 * math.pi * i / ORDER_SAMPLES
-            out[tuple(best_sequence(params, (math.cos(a), math.sin(a))))] = None
-        got = _ORDERS[params] = tuple(out)
-        if len(_ORDERS) > 32:
-            _ORDERS.pop(next(iter(_ORDERS)))
-    return got
-
-
-def orders_known(params: Params) -> bool:
-    """:func:`reachable_orders` of ``params`` is memoised (no sampling left)."""
-    return params in _ORDERS
+    sample_orders(params, float("inf"))
+    return tuple(_ORDERS[params][0])
 
 
 def _cycle(seq: tuple) -> tuple:

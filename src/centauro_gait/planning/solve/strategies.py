@@ -41,8 +41,8 @@ from .speculation import (
     SPECULATION_BUDGET,
     class_gait,
     command_classes,
-    orders_known,
     reachable_orders,
+    sample_orders,
 )
 
 
@@ -333,14 +333,13 @@ class CachedStrategy:
         speculated store, bounded) and its gradient maps, within
         :data:`.speculation.SPECULATION_BUDGET` of thread CPU time. Every cache is keyed by
         what it holds: a step whose command falls in a class finds them, any other step builds
-        as before. The first call for a parameter set only samples the reachable orders
-        (~50 ms once). Returns the structures built."""
+        as before. The first calls for a parameter set only sample the reachable orders
+        (:func:`.speculation.sample_orders`, ~36 ms in all). Returns the structures built."""
         t_end = time.thread_time() + SPECULATION_BUDGET
         built = 0
         for solver in self.solvers.values():  # the last call's classes were for its own step
             solver.structures.drop_speculated()
-        if not orders_known(self.params):
-            reachable_orders(self.params)  # this period's idle work
+        if not sample_orders(self.params, t_end):  # the first periods: the orders only
             return 0
         cost_rule = self.params.partition == "adaptive" and self.params.adaptive_rule == "cost"
         orders = reachable_orders(self.params)
