@@ -211,6 +211,7 @@ def run_walks(n: int, seed: int, rounds: int, blas: int) -> dict:
                 out[path][f] = stats(arr)
         out[path]["per_walk"] = {w: stats(np.concatenate(r)) for w, r in walks.items()}
         out[path]["gc2_in_steps"] = gc_in_steps(fields)
+        out[path]["worst_cpu_steps"] = worst_cpu_steps(fields, n, seed)
         worst = max(out[path]["per_walk"].items(), key=lambda kv: kv[1]["p99_ms"])
         out[path]["worst_walk_p99"] = {"walk": worst[0], **worst[1]}
         if path != "naive":
@@ -219,6 +220,25 @@ def run_walks(n: int, seed: int, rounds: int, blas: int) -> dict:
         out[f"speedup_{path}"] = out["naive"]["median_ms"] / out[path]["median_ms"]
         out[f"speedup_p99_{path}"] = out["naive"]["p99_ms"] / out[path]["p99_ms"]
     out["speedup"], out["speedup_p99"] = out["speedup_fast"], out["speedup_p99_fast"]
+    return out
+
+
+def worst_cpu_steps(fields: dict, n: int, seed: int, top: int = 5) -> list[dict]:
+    """The ``top`` steps of the longest thread CPU time (first round): walk, step index, CPU and
+    wall ms, and whether the scenario's command changed at that step (``change``) or a push
+    acts during it (``push``)."""
+    cpu, wall = fields.get("cpu", {}), fields.get("total", {})
+    cands = [(float(ms), w, int(k)) for w, r in cpu.items() for k, ms in enumerate(r[0])]
+    walks = dict(random_walks(n, seed))
+    out = []
+    for ms, w, k in sorted(cands, reverse=True)[:top]:
+        sc = walks[w]
+        dt = sc.make_params().dt
+        t = k * dt
+        change = k > 0 and not np.array_equal(sc.v_ref(t), sc.v_ref(t - dt))
+        push = bool(np.any(sc.push_force(t, t + dt)))
+        row = {"walk": w, "step": k, "cpu_ms": ms, "wall_ms": float(wall[w][0][k])}
+        out.append(row | {"change": bool(change), "push": push})
     return out
 
 
@@ -260,6 +280,12 @@ def print_walks(w: dict) -> None:
             print(
                 f"  {'':8s} full gc collections in steps: {g['count']}, longest {g['max_ms']:.1f}"
                 f" ms ({g['walk']} step {g['step']}: step {g['step_ms']:.1f} ms)"
+            )
+        for r in s.get("worst_cpu_steps", [])[:3] if path == "prefetch" else []:
+            what = ", ".join(k for k in ("change", "push") if r[k]) or "steady"
+            print(
+                f"  {'':8s} worst CPU step: {r['walk']} step {r['step']} {r['cpu_ms']:.3f} ms "
+                f"(wall {r['wall_ms']:.3f}; {what})"
             )
         if "structure_builds_per_round" in s:
             print(f"  {'':8s} structure builds (one round): {s['structure_builds_per_round']}")
