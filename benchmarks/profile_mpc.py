@@ -1,6 +1,7 @@
 """Where the fast MPC path spends its time (issue 3): cProfile and a per-kind breakdown.
 
     python benchmarks/profile_mpc.py [--scenario report] [--top 25] [--json FILE] [--prefetch]
+    python benchmarks/profile_mpc.py --walks 20 [--seed 11] [--told] [--top 25] [--json FILE]
 
 Runs the scenario's closed loop with the fast path twice (the first run warms up numpy and
 the allocator), then
@@ -19,6 +20,13 @@ what is left to the step itself.
 ``--changes``: only the steps whose command differs from the step before, in the first run of
 the process (where a direction is met for the first time, nothing memoised yet): their thread
 CPU time each and a cProfile of them, sorted by cumulative time (issue 20's tail).
+
+``--walks N``: the N random walks of ``bench_mpc_random.py`` with prefetch not told the command
+(``prefetch()``, a joystick loop; ``--told``: told it), the CPU time of each step split into
+parts (thread CPU time inside the functions of :data:`PARTS`, nested ones counted in both),
+with the step's structure and phase misses, prepared setups, command change, push, DAQP
+iterations and garbage collections; the ``--top`` longest steps printed, the mean parts of
+the command-change and of the other steps, and with ``--json`` every step's record.
 
 ``--json`` writes the per-kind table (count, share, median, p95, share of the time) and the
 ``uptime`` of the run.
@@ -49,7 +57,121 @@ from centauro_gait.planning.cart_table import discretize, push_increment  # noqa
 from centauro_gait.scenario import load_scenario  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from bench_mpc_random import prime  # noqa: E402
+from bench_mpc_random import _GC_PAUSES, _gc_watch, prime, random_walks  # noqa: E402
+
+#: ``--walks``: (module, object, attribute, label) of the functions timed as parts of a step.
+PARTS = (
+    ("centauro_gait.planning.solve.structure", "StructureCache", "build", "structure build"),
+    ("centauro_gait.planning.phase_cache", None, "phase_from_slots", "phase template"),
+    ("centauro_gait.planning.gait", "CrawlGait", "swings", "slot prediction"),
+    ("centauro_gait.planning.gait", "CrawlGait", "update", "gait update"),
+    ("centauro_gait.planning.stability", None, "_best", "swing order of a new direction"),
+    ("centauro_gait.planning.envelope", None, "max_speed", "envelope (incl. swing order)"),
+    ("centauro_gait.planning.solve.cached", "CachedQPSolver", "_prepare", "setup in the step"),
+    ("centauro_gait.planning.solve.cached", "CachedQPSolver", "_template_maps", "gradient maps"),
+    ("centauro_gait.planning.solve.cached", "CachedQPSolver", "_daqp", "DAQP"),
+    ("centauro_gait.planning.solve.cached", None, "solve_on", "solve on the working set"),
+    ("centauro_gait.planning.solve.cached", "CachedQPSolver", "_checked", "checks"),
+    ("centauro_gait.planning.mpc", "WalkingMPC", "_compare_partitions", "second partition"),
+    ("centauro_gait.planning.solve.strategies", None, "make_plan", "plan"),
+)
+_ACC: dict[str, float] = {}
+_ON = [False]
+
+
+def _instrument() -> None:
+    """Wrap every function of :data:`PARTS`: thread CPU time into :data:`_ACC` while on."""
+    import importlib
+
+    for mod, cls, attr, label in PARTS:
+        owner = importlib.import_module(mod)
+        owner = getattr(owner, cls) if cls else owner
+        f = getattr(owner, attr)
+
+        def timed(*a, _f=f, _label=label, **k):
+            if not _ON[0]:
+                return _f(*a, **k)
+            c0 = time.thread_time()
+            try:
+                return _f(*a, **k)
+            finally:
+                _ACC[_label] = _ACC.get(_label, 0.0) + time.thread_time() - c0
+
+        setattr(owner, attr, timed)
+
+
+def walk_parts(n: int, seed: int, told: bool) -> list[dict]:
+    """Every step of the random walks with prefetch (module docstring, ``--walks``)."""
+    _instrument()
+    gc.callbacks.append(_gc_watch)
+    rows = []
+    for name, sc in random_walks(n, seed):
+        p = sc.make_params()
+        mpc = WalkingMPC(p, fast=True)
+        A, B = discretize(p.dt)
+        x = np.zeros(6)
+        prime(mpc, sc.v_ref(0.0), x)
+        for k in range(int(round(sc.duration / p.dt))):
+            t = k * p.dt
+            v, st = sc.v_ref(t), mpc.strategy
+            before = (st.cache_info(), st.phases.misses)
+            _ACC.clear()
+            _GC_PAUSES.clear()
+            _ON[0] = True
+            c0, t0 = time.thread_time(), time.perf_counter()
+            plan = mpc.step(x, v)
+            t1, c1 = time.perf_counter(), time.thread_time()
+            _ON[0] = False
+            info = st.cache_info()
+            push = sc.push_force(t, t + p.dt)
+            rows.append(
+                {
+                    "walk": name,
+                    "step": k,
+                    "cpu_ms": (c1 - c0) * 1e3,
+                    "wall_ms": (t1 - t0) * 1e3,
+                    "parts_ms": {a: b * 1e3 for a, b in _ACC.items()},
+                    "structure_misses": info["misses"] - before[0]["misses"],
+                    "phase_misses": st.phases.misses - before[1],
+                    "prepared": info["prepared"] - before[0]["prepared"],
+                    "change": bool(k > 0 and not np.array_equal(v, sc.v_ref(t - p.dt))),
+                    "push": bool(np.any(push)),
+                    "gc_ms": sum(d for _, d in _GC_PAUSES) * 1e3,
+                    "iterations": int(plan.iterations),
+                    "partition": mpc.partition,
+                }
+            )
+            mpc.prefetch(v_ref=sc.v_ref(t + p.dt) if told else None)
+            gc.collect(1)  # bench_mpc_random.IDLE_GC
+            x = A @ x + B @ plan.jerk[0] + push_increment(push / p.mass, p.dt)
+    return rows
+
+
+def print_walk_parts(rows: list[dict], top: int) -> None:
+    cpu = np.array([r["cpu_ms"] for r in rows])
+    q = np.percentile(cpu, [50, 99, 100])
+    print(f"{len(rows)} steps, CPU median {q[0]:.3f}  p99 {q[1]:.3f}  max {q[2]:.3f} ms")
+    for r in sorted(rows, key=lambda r: -r["cpu_ms"])[:top]:
+        tags = [k for k in ("change", "push") if r[k]]
+        tags += [f"{r[k]} {k.replace('_', ' ')}" for k in ("structure_misses", "phase_misses")]
+        tags += [f"prepared {r['prepared']}", f"{r['iterations']} it", r["partition"]]
+        if r["gc_ms"]:
+            tags.append(f"gc {r['gc_ms']:.2f} ms")
+        parts = sorted(r["parts_ms"].items(), key=lambda kv: -kv[1])
+        what = ", ".join(f"{a} {b:.2f}" for a, b in parts if b >= 0.02)
+        head = f"  {r['walk']:9s} step {r['step']:3d} CPU {r['cpu_ms']:.3f}"
+        print(f"{head} (wall {r['wall_ms']:.3f}) [{'; '.join(map(str, tags))}]: {what}")
+    for label, sel in (("change", [r for r in rows if r["change"]]),
+                       ("other", [r for r in rows if not r["change"]])):  # fmt: skip
+        if not sel:
+            continue
+        mean = {a: np.mean([r["parts_ms"].get(a, 0.0) for r in sel]) for a in _labels()}
+        body = ", ".join(f"{a} {m:.3f}" for a, m in sorted(mean.items(), key=lambda kv: -kv[1]))
+        print(f"  mean parts of the {len(sel)} {label} steps (ms): {body}")
+
+
+def _labels() -> list[str]:
+    return [label for *_, label in PARTS]
 
 
 def closed_loop(sc, record=False, prefetch=False, prof=None, changes=None):
@@ -100,8 +222,21 @@ def main() -> None:
     ap.add_argument("--json", help="write the per-kind table to this file")
     ap.add_argument("--prefetch", action="store_true", help="prefetch after every step")
     ap.add_argument("--changes", action="store_true", help="command-change steps, cold")
+    ap.add_argument("--walks", type=int, help="the random walks, parts of every step")
+    ap.add_argument("--seed", type=int, default=11, help="--walks: their seed")
+    ap.add_argument("--told", action="store_true", help="--walks: prefetch told the command")
     args = ap.parse_args()
     load = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+    if args.walks:
+        rows = walk_parts(args.walks, args.seed, args.told)
+        after = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+        print(f"random walks, prefetch {'told' if args.told else 'not told'} ({load}; {after})")
+        print_walk_parts(rows, args.top)
+        if args.json:
+            with open(args.json, "w") as fh:
+                json.dump({"uptime_before": load, "uptime_after": after, "steps": rows}, fh)
+            print(f"wrote {args.json}")
+        return
     sc = load_scenario(args.scenario)
     pre = args.prefetch
     if args.changes:

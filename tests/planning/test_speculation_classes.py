@@ -77,3 +77,17 @@ def test_random_commands_fall_in_a_reachable_class(kw):
         assert forced.slots == g.slots, f"trial {trial}"
         t_end = t + p.horizon + 2 * p.T
         assert forced.predict(t, np.zeros(2), t_end) == g.predict(t, v, t_end), f"trial {trial}"
+
+
+def test_orders_sampled_in_chunks_give_the_same_orders():
+    """``sample_orders`` with no time left samples one direction per call (the idle periods of
+    ``speculate``): done after ``ORDER_SAMPLES`` calls, with the orders of one full sample."""
+    from centauro_gait.planning.solve import speculation
+
+    full = reachable_orders(Params(alpha=0.45))
+    p = Params(alpha=0.45, w_jerk=Params().w_jerk * (1 + 1e-9))  # another key, same orders
+    calls = 1
+    while not speculation.sample_orders(p, until=0.0):
+        calls += 1
+    assert calls == speculation.ORDER_SAMPLES
+    assert reachable_orders(p) == full
