@@ -40,7 +40,8 @@ def sample_orders(params: Params, until: float) -> bool:
     periods of :meth:`.strategies.CachedStrategy.speculate`, which does only this until they
     are done). True: all sampled."""
     got, i = _ORDERS.get(params, ({}, 0))
-    while i < ORDER_SAMPLES and (i == 0 or time.thread_time() < until):
+    first = i
+    while i < ORDER_SAMPLES and (i == first or time.thread_time() < until):  # one at least
         a = 2.0 * math.pi * i / ORDER_SAMPLES
         got[tuple(best_sequence(params, (math.cos(a), math.sin(a))))] = None
         i += 1
