@@ -1,5 +1,6 @@
 """Scenarios: TOML files, their shape and file errors, and the built-in ones."""
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -316,8 +317,9 @@ def test_a_misspelt_key_gets_did_you_mean_and_the_allowed_ones(tmp_path, text, b
     line = next(i for i, ln in enumerate(text.split("\n"), 1) if ln.startswith(f"{bad} ="))
     assert msg.startswith(f"{path}: line {line}: unknown key(s) '{bad}' (did you mean '{meant}'?)")
     assert "\n" not in msg
-    if "[params]" in text:  # 44 fields: not listed when every unknown key has a guess
-        assert "; allowed: the 44 fields of Params" in msg and "'w_jerk'" not in msg
+    if "[params]" in text:  # every field: not listed when every unknown key has a guess
+        n = len(dataclasses.fields(Params))
+        assert f"; allowed: the {n} fields of Params" in msg and "'w_jerk'" not in msg
     else:
         assert "; allowed: [" in msg
 

@@ -29,9 +29,12 @@ from centauro_gait.scenario import Push, load_scenario  # noqa: E402
 from centauro_gait.walk.instants import gait_instants  # noqa: E402
 from centauro_gait.wholebody.online import OnlineReferences, poly_eval, quintic  # noqa: E402
 
-#: ``report`` with the 4 cm ZMP margin recommended for the physics (docs/sim.md): with the
-#: planner's default 1 cm the closed loop fell at 41.3 s (docs/sim.md, Closed loop).
-REPORT = str(Path(__file__).resolve().parents[2] / "examples" / "scenarios" / "report-margin4.toml")
+#: The first 11 s of ``report`` with a 4 cm ZMP margin (stand 3 s, 0.1 m/s forward): the
+#: undisturbed walk of the push tests, with and without the push.
+PUSH_BASE = (
+    "duration = 11.0\n[params]\nzmp_margin = 0.04\n"
+    "[[segment]]\nstart = 0.0\nv = [0.0, 0.0]\n[[segment]]\nstart = 3.0\nv = [0.1, 0.0]\n"
+)
 TILT_MAX = np.radians(10.0)
 DROP_MAX = 0.1
 SLIP_MAX = 0.01
@@ -149,15 +152,40 @@ def _walk_physics(out: Path, scenario: str) -> int:
 
 @pytest.fixture(scope="module")
 def report_dir(tmp_path_factory):
-    """``walk --scenario report-margin4.toml --physics`` (60 s in closed loop), files only."""
+    """``walk --scenario report --physics`` (60 s in closed loop, the planner's 1 cm margin),
+    files only."""
     d = tmp_path_factory.mktemp("report-physics")
-    return d, _walk_physics(d, REPORT)
+    return d, _walk_physics(d, "report")
+
+
+@pytest.fixture(scope="module")
+def push_base(tmp_path_factory):
+    """``walk --physics`` of :data:`PUSH_BASE`, undisturbed: the gait instants of the pushes
+    and the footholds they are compared with."""
+    d = tmp_path_factory.mktemp("push-base")
+    (d / "free.toml").write_text(PUSH_BASE)
+    return d / "run", _walk_physics(d / "run", str(d / "free.toml"))
+
+
+def test_closed_loop_plans_report_with_the_swing_legs_model():
+    """The closed loop's planner models the swinging legs' ZMP shift by default
+    (``zmp_model="swing_legs"``, planning/multibody.py), the baselines and a scenario that sets
+    ``zmp_model`` keep theirs; the open-loop walk keeps the report's cart-table model."""
+    from centauro_gait.physics.closed_loop import closed_loop_planner_params
+
+    sc = load_scenario("report")
+    assert sc.make_params().zmp_model == "cart_table"
+    assert closed_loop_planner_params(sc).zmp_model == "swing_legs"
+    assert closed_loop_planner_params(sc, "fixed").zmp_model == "cart_table"
+    own = type(sc)(sc.name, sc.duration, sc.segments, sc.pushes, {"zmp_model": "cart_table"})
+    assert closed_loop_planner_params(own).zmp_model == "cart_table"
 
 
 @pytest.mark.scenario
 def test_report_closed_loop_stays_up_and_tracks(report_dir, slip):
-    """Issue 19 item 1 on report-margin4 (docs/sim.md, *Closed loop*: the 1 cm plan of
-    ``report`` stands on its support diagonal in physics and falls)."""
+    """Issue 19 item 1 on ``report`` itself (1 cm margin). With the cart-table ZMP model the
+    same walk fell at 41.56 s (docs/sim.md, *Closed loop*; the whole-body ZMP of the IK's
+    motion is ~2 cm off the cart-table ZMP while a leg swings, docs/data/zmp_model_error.json)."""
     d, rc = report_dir
     S, J = read_sim(d), read_joints(d)
     summ = read_sim_summary(d)
@@ -173,7 +201,7 @@ def test_report_closed_loop_stays_up_and_tracks(report_dir, slip):
     s = slip(S.wheel_pos, J.stance[: len(S.t)], grace=50)
     print(f"stance-wheel slip (mm) {np.round(s * 1e3, 1)}")
     assert s.max() <= SLIP_MAX
-    sc = load_scenario(REPORT)
+    sc = load_scenario("report")
     for a, b, v in sc.segment_bounds():
         if not np.any(v):
             continue
@@ -218,31 +246,29 @@ def test_report_closed_loop_commands_are_continuous(report_dir):
     assert acc.max() <= JOINT_ACC_BOUND
 
 
-def _push_instant(report_dir, kind: str) -> float:
+def _push_instant(base, kind: str) -> float:
     """The gait instant of the undisturbed closed-loop walk after 8 s (its stance flags in
     joints.npz, 1 ms; :func:`centauro_gait.walk.instants.gait_instants`)."""
-    J = read_joints(report_dir[0])
+    J = read_joints(base[0])
     return gait_instants(J.t, J.stance, after=8.0)[kind]
 
 
 @pytest.fixture(scope="module", params=["four-stance", "lift-off", "mid-swing"])
-def pushed(request, tmp_path_factory, report_dir):
-    """The first 11 s of the closed-loop ``report`` (4 cm) with the report's push (60 N, 0.3 s,
-    −y) at a gait instant of the undisturbed run, unknown to the planner and the controllers."""
-    start = round(_push_instant(report_dir, request.param), 3)
+def pushed(request, tmp_path_factory, push_base):
+    """:data:`PUSH_BASE` with the report's push (60 N, 0.3 s, −y) at a gait instant of the
+    undisturbed run, unknown to the planner and the controllers."""
+    start = round(_push_instant(push_base, request.param), 3)
     d = tmp_path_factory.mktemp(f"push-physics-{request.param}")
     toml = d / "push.toml"
     toml.write_text(
-        "duration = 11.0\n[params]\nzmp_margin = 0.04\n"
-        "[[segment]]\nstart = 0.0\nv = [0.0, 0.0]\n[[segment]]\nstart = 3.0\nv = [0.1, 0.0]\n"
-        f"[[push]]\nstart = {start}\nduration = 0.3\nforce = [0.0, -60.0]\n"
+        PUSH_BASE + f"[[push]]\nstart = {start}\nduration = 0.3\nforce = [0.0, -60.0]\n"
     )
     out = d / "run"
     return out, _walk_physics(out, str(toml)), Push(start, 0.3, (0.0, -60.0)), request.param
 
 
 @pytest.mark.scenario
-def test_unknown_push_survived_and_footsteps_adapt(pushed, report_dir):
+def test_unknown_push_survived_and_footsteps_adapt(pushed, push_base):
     out, rc, push, kind = pushed
     S, J = read_sim(out), read_joints(out)
     summ = read_sim_summary(out)
@@ -256,8 +282,8 @@ def test_unknown_push_survived_and_footsteps_adapt(pushed, report_dir):
     landed = [
         (e["leg"], e["touchdown"], np.array(e["foothold"])) for e in summ["closed_loop"]["landed"]
     ]
-    d, _ = report_dir
-    free = read_sim_summary(d)["closed_loop"]["landed"]
+    assert push_base[1] == 0
+    free = read_sim_summary(push_base[0])["closed_loop"]["landed"]
     after = [(j, t1, p) for j, t1, p in landed if t1 > push.start]
     ref = {(e["leg"], round(e["touchdown"], 6)): np.array(e["foothold"]) for e in free}
     diffs = [np.linalg.norm(p - ref[(j, round(t1, 6))]) for j, t1, p in after]
