@@ -354,6 +354,26 @@ def test_sigint_while_walking_is_one_line_and_writes_nothing(tmp_path):
     assert sorted(p.name for p in out.iterdir()) == []  # no file, the lock released
 
 
+def test_an_interrupt_turned_into_another_error_is_still_an_interrupt(monkeypatch, capsys):
+    """A KeyboardInterrupt raised inside a library can come out as another exception (seen
+    once: a TypeError out of np.unique, a traceback and exit 1): after SIGINT it is reported
+    as the interrupt (one line, 130); without SIGINT the error is not hidden."""
+
+    def boom(argv):
+        raise TypeError("what np.unique gave once")
+
+    monkeypatch.setattr(cli, "_main", boom)
+    monkeypatch.setattr(cli, "_interrupted", False)
+    with pytest.raises(KeyboardInterrupt):
+        cli._on_sigint(signal.SIGINT, None)
+    assert cli._interrupted
+    assert cli.main(["walk"]) == 130
+    assert capsys.readouterr().err.strip().splitlines() == ["centauro-gait: interrupted"]
+    monkeypatch.setattr(cli, "_interrupted", False)
+    with pytest.raises(TypeError):
+        cli.main(["walk"])
+
+
 def test_cli_imports_little():
     """The start-up of the command line imports no planner before ``main`` runs."""
     assert "PLANNERS" not in vars(cli) and "DEFAULT_SOLVER" not in vars(cli)

@@ -420,11 +420,35 @@ def _scenarios(args: argparse.Namespace) -> int:
     return _out.print_scenarios(args.toml)
 
 
+#: Set by the command line's SIGINT handler (:func:`_on_sigint`).
+_interrupted = False
+
+
+def _on_sigint(signum, frame) -> None:  # noqa: ARG001 - signal handler signature
+    """SIGINT of the command line: KeyboardInterrupt, remembered. A KeyboardInterrupt raised
+    inside a library can come out as another exception (seen once: a TypeError out of
+    ``np.unique``, a traceback and exit 1 instead of 130); :func:`main` then still reports
+    the interrupt."""
+    global _interrupted
+    _interrupted = True
+    raise KeyboardInterrupt
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command of ``argv``; return the exit status (:data:`EXIT_CODES`)."""
     try:
+        return _main(argv)
+    except Exception:
+        if _interrupted:  # the interrupt, turned into another error on its way up
+            _out.say("interrupted")
+            return EXIT_INTERRUPTED
+        raise
+
+
+def _main(argv: list[str] | None) -> int:
+    try:
         if getattr(signal.getsignal(signal.SIGINT), "centauro_startup", False):
-            signal.signal(signal.SIGINT, signal.default_int_handler)  # start-up is over
+            signal.signal(signal.SIGINT, _on_sigint)  # start-up is over
         args = build_parser().parse_args(argv)
         from threadpoolctl import threadpool_limits
 
