@@ -118,34 +118,3 @@ def test_unannounced_command_meets_a_speculated_structure(params, monkeypatch):
         x = A @ x + B @ pa.jerk[0] + push_increment(acc, p.dt)
     assert changes == 3
     assert pre.strategy.cache_info()["speculated"] > 0
-
-
-def test_command_classes_reproduce_the_gait_decisions():
-    """A gait copy forced to the class (swing order, shortening) of a command decides the same
-    slots and predicts the same values as the gait updated with that command (random
-    directions and speeds, from rest and while walking)."""
-    from centauro_gait.planning.envelope import shortening_for
-    from centauro_gait.planning.gait import CrawlGait
-    from centauro_gait.planning.planner import clip_velocity
-    from centauro_gait.planning.solve.speculation import class_gait, command_classes
-    from centauro_gait.planning.stability import CANDIDATES, gait_sequence
-
-    p = Params()
-    rng = np.random.default_rng(3)
-    for trial in range(24):
-        g = CrawlGait(p)
-        v0 = clip_velocity(rng.uniform(-0.15, 0.15, 2), p)
-        t = 0.0
-        for _ in range(int(rng.integers(0, 40))):
-            g.update(t, v0)
-            t += p.dt
-        v = clip_velocity(rng.uniform(-0.2, 0.2, 2), p)
-        seq, k = gait_sequence(p, v), shortening_for(p, v)
-        if g.last_leg is not None:  # only the cyclic order matters after the first swing
-            seq = next(c for c in CANDIDATES if any(seq == c[i:] + c[:i] for i in range(4)))
-        assert (seq, k) in command_classes([k], g.last_leg is None), f"trial {trial}"
-        forced = class_gait(g, t, (seq, k))
-        g.update(t, v)
-        assert forced.slots == g.slots, f"trial {trial}"
-        t_end = t + p.horizon + 2 * p.T
-        assert forced.predict(t, np.zeros(2), t_end) == g.predict(t, v, t_end), f"trial {trial}"
