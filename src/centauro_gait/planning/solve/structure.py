@@ -21,7 +21,7 @@ structure's static rows) per iteration; the second copy of the footspan rows goe
 point-contact rows (structural ids after the straight layout's, as in ``build_qp``).
 """
 
-# At the ~450-line guide (~450 lines): a gait structure and its cache (LRU and the speculated
+# At the ~450-line guide (~460 lines): a gait structure and its cache (LRU and the speculated
 # store) share the build; splitting them would pass the build's buffers between modules.
 
 from __future__ import annotations
