@@ -260,10 +260,19 @@ def test_infeasible_qp_exits_4(tmp_path, scenario, capsys, monkeypatch):
 # ------------------------------------------------------------------------------ concurrency
 
 
+def _sigint_default() -> None:
+    """In the child before exec: SIGINT's default disposition. A suite started as a background
+    job of a non-interactive shell inherits SIGINT ignored, and so would the command (which
+    then, rightly, keeps ignoring it): the SIGINT tests would see it walk to the end."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _start(scenario, out) -> subprocess.Popen:
     cmd = [EXE, "walk", "--scenario", str(scenario), "--out", str(out), "--quiet", "--no-plots"]
     env = dict(os.environ, MPLBACKEND="Agg")
-    return subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True, env=env)
+    return subprocess.Popen(
+        cmd, stderr=subprocess.PIPE, text=True, env=env, preexec_fn=_sigint_default
+    )
 
 
 def test_second_concurrent_writer_refuses(tmp_path, scenario):
@@ -307,7 +316,9 @@ def test_simultaneous_writers_never_mix_files(tmp_path):
 
 def _interrupt(args, when) -> tuple[int, str]:
     env = dict(os.environ, MPLBACKEND="Agg")
-    p = subprocess.Popen([EXE, *args], stderr=subprocess.PIPE, text=True, env=env)
+    p = subprocess.Popen(
+        [EXE, *args], stderr=subprocess.PIPE, text=True, env=env, preexec_fn=_sigint_default
+    )
     when(p)
     p.send_signal(signal.SIGINT)
     _, err = p.communicate(timeout=60)

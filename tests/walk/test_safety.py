@@ -77,7 +77,8 @@ def _reference_walk(sc: Scenario):
             return rows, k
         rows.append((x.copy(), plan.jerk[0].copy()))
         x = A @ x + B @ plan.jerk[0] + push_increment(acc, p.dt)
-        mpc.prefetch()  # as run_scenario's loop (its warm start changes the last bits)
+        # as run_scenario's loop, told the next command (the warm start changes the last bits)
+        mpc.prefetch(v_ref=sc.v_ref(t + p.dt))
     return rows, None
 
 
