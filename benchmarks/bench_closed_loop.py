@@ -42,20 +42,14 @@ from __future__ import annotations
 import argparse
 import json
 import platform
-import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 
+from load import uptime as _uptime
+
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def _uptime() -> str:
-    try:
-        return subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
-    except OSError:  # pragma: no cover
-        return ""
 
 
 def segment_velocities(sim, scenario) -> list[dict]:

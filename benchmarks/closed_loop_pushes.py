@@ -21,22 +21,19 @@ from __future__ import annotations
 import argparse
 import json
 import platform
-import subprocess
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
+from load import uptime as _uptime
+
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 DIRECTIONS = {"+x": (60.0, 0.0), "+y": (0.0, 60.0), "-x": (-60.0, 0.0), "-y": (0.0, -60.0)}
-
-
-def _uptime() -> str:
-    return subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
 
 
 def _scenario(push: tuple[float, tuple[float, float]] | None = None):

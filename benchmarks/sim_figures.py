@@ -29,6 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
+from load import uptime as _uptime
+
 ROOT = Path(__file__).resolve().parents[1]
 SRC = ROOT / "src"
 
@@ -46,13 +48,6 @@ SIMS = {
     "report_pd": ("report", "pd"),
 }
 LEGS = ("FL", "FR", "RR", "RL")
-
-
-def _uptime() -> str:
-    try:
-        return subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
-    except OSError:  # pragma: no cover
-        return ""
 
 
 def _cli(args: list[str]) -> tuple[int, float]:

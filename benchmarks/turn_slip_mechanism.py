@@ -61,19 +61,16 @@ from __future__ import annotations
 import argparse
 import json
 import platform
-import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 
+from load import uptime as _uptime
+
 ROOT = Path(__file__).resolve().parents[1]
 ACC = 20.0  # rad/s², the IK base angular acceleration counted as a transient
 WINDOW = 50  # ticks either side
-
-
-def _uptime() -> str:
-    return subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
 
 
 def hip_plane_distance(robot, q: np.ndarray) -> np.ndarray:

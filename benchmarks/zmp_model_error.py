@@ -36,22 +36,16 @@ from __future__ import annotations
 
 import argparse
 import json
-import subprocess
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
+from load import uptime as _uptime
+
 ROOT = Path(__file__).resolve().parents[1]
 LEGS = ("FL", "FR", "RR", "RL")
-
-
-def _uptime() -> str:
-    try:
-        return subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
-    except OSError:  # pragma: no cover
-        return ""
 
 
 def collect(spec: str, zmp_model: str = "cart_table") -> dict:

@@ -1,5 +1,10 @@
 """Command line of centauro_gait (``centauro-gait --help``; docs/files.md for the files)."""
 
+# Over the ~450-line guide (~475 lines): the parser, the exit statuses and the thin entry
+# point of each command (walk, ik, simulate, scenarios), which share the output-directory
+# checks and the exit mapping of main(); the commands' work lives in their packages (walk/,
+# wholebody/, physics/, studies/, viewer/), their printing in cli_output.py.
+
 from __future__ import annotations
 
 import argparse

@@ -213,13 +213,14 @@ class CachedQPSolver:
         S.ws = working_set(S.Mz, out, ACTIVE, LOWER)
         return out
 
-    def _shifted(self, S: Prepared, b: np.ndarray) -> tuple:
-        """(w_z, bounds on M_z z) of ``S`` at the state ``b``: C v = M_z (z - w_z) + M_b b."""
+    def _shifted(self, S: Prepared, b: np.ndarray, hi: np.ndarray | None = None) -> tuple:
+        """(w_z, bounds on M_z z) of ``S`` at the state ``b``: C v = M_z (z - w_z) + M_b b.
+        ``hi``: the upper bounds at ``b`` if already made (:meth:`_model_hi`)."""
         nz = self.n - 6
         wz = S.sw[:nz] + S.st.Wb @ b
         shift = S.Mz @ wz - S.Mb @ b
         dl = np.maximum(S.lo + shift, -INF)
-        du = np.minimum(self._model_hi(S, b) + shift, INF)
+        du = np.minimum((self._model_hi(S, b) if hi is None else hi) + shift, INF)
         return wz, dl, du
 
     def _model_hi(self, S: Prepared, b: np.ndarray) -> np.ndarray:
@@ -408,9 +409,10 @@ class CachedQPSolver:
         else:
             S = self._prepare(phase, key, template, feet, v_ref, heading)
         self._pred = None  # prefetch's working set is of this iteration only
-        st, m, Mz, Mb, lo, hi = S.st, S.m, S.Mz, S.Mb, S.lo, S.hi
+        st, m, Mz, Mb, lo = S.st, S.m, S.Mz, S.Mb, S.lo
         nz = self.n - 6
-        wz, dl, du = self._shifted(S, b)
+        hi = self._model_hi(S, b)  # once: the swing-leg shift depends on the state
+        wz, dl, du = self._shifted(S, b, hi)
         sense = S.sense
         warm = sense is not None
         if not warm:
@@ -426,7 +428,6 @@ class CachedQPSolver:
             z, _, flag, info = self._daqp(Mz, dl, du, sense)
         elapsed = time.perf_counter() - t_solve
         self._last_buf = S.buf
-        hi = self._model_hi(S, b)
         self.last = dict(
             st=st, phase=phase, zv=S.zv, q=S.q, b=b, feet=feet, Mz=Mz, Mb=Mb, m=m, lo=lo, hi=hi
         )
