@@ -169,14 +169,16 @@ def push_base(tmp_path_factory):
 
 def test_closed_loop_plans_report_with_the_swing_legs_model():
     """The closed loop's planner models the swinging legs' ZMP shift by default
-    (``zmp_model="swing_legs"``, planning/multibody.py), the baselines and a scenario that sets
+    (``zmp_model="swing_legs"``, planning/multibody.py), and so does the fixed-footstep
+    baseline (the same shift of its polygon bounds); the NLP baseline and a scenario that sets
     ``zmp_model`` keep theirs; the open-loop walk keeps the report's cart-table model."""
     from centauro_gait.physics.closed_loop import closed_loop_planner_params
 
     sc = load_scenario("report")
     assert sc.make_params().zmp_model == "cart_table"
     assert closed_loop_planner_params(sc).zmp_model == "swing_legs"
-    assert closed_loop_planner_params(sc, "fixed").zmp_model == "cart_table"
+    assert closed_loop_planner_params(sc, "fixed").zmp_model == "swing_legs"
+    assert closed_loop_planner_params(sc, "nlp").zmp_model == "cart_table"
     own = type(sc)(sc.name, sc.duration, sc.segments, sc.pushes, {"zmp_model": "cart_table"})
     assert closed_loop_planner_params(own).zmp_model == "cart_table"
 

@@ -6,8 +6,10 @@
 * its vertical mass against the model's leg mass (Pinocchio subtree);
 * the QP: only the bounds of the polygon rows (12) move, by −N d; the default (cart-table)
   QP is unchanged; standing (no swing in the horizon) both models give the same plan;
-* the cached fast path does not carry the shift: ``fast=True`` with the model is refused, the
-  default picks the reference strategy.
+* the cached fast path carries the shift (its plans are the reference's:
+  tests/planning/test_cached.py ``swing-legs``);
+* the fixed-footstep baseline moves its polygon bounds by the same shift (its plan's shifted ZMP
+  inside the stance feet's hull, scipy); the NLP baseline refuses the model.
 """
 
 from __future__ import annotations
@@ -194,7 +196,7 @@ def test_bad_model_is_refused():
 def test_cart_table_walk_refuses_the_model(tmp_path):
     """The open-loop walk executes the cart-table model, whose ZMP a plan with the swing-leg
     shift leaves by design: refused before any work (one line naming the field, exit 2); the
-    closed loop in MuJoCo plans with it (tests/physics/test_closed_loop_report.py)."""
+    closed loop in MuJoCo plans with it (tests/physics/test_closed_loop.py)."""
     import subprocess
     import sys
 
@@ -214,3 +216,42 @@ def test_cart_table_walk_refuses_the_model(tmp_path):
     res = subprocess.run(cmd + ["--out", str(tmp_path / "o")], capture_output=True, text=True)
     assert res.returncode == 2 and "Traceback" not in res.stderr
     assert len(res.stderr.strip().splitlines()) == 1 and "zmp_model" in res.stderr
+
+
+def test_fixed_baseline_keeps_the_shifted_zmp_inside():
+    """The fixed-footstep baseline (eq. 13) with the model: at every knot of plans made while a
+    leg swings, the plan's ZMP plus the swinging legs' shift d lies inside the hull of the stance
+    feet (scipy, conftest.hull_contains); the plan differs from the cart-table one at the same
+    state, and with the cart-table model the same check fails for some knot (d matters)."""
+    from centauro_gait.planning.baselines.fixed_footsteps import FixedFootstepMPC
+    from conftest import hull_contains
+
+    p1 = Params(zmp_model="swing_legs")
+    mpc = FixedFootstepMPC(p1)
+    twin = FixedFootstepMPC(Params())
+    x, v = np.zeros(6), np.array([0.1, 0.0])
+    checked, ignored_outside, differs = 0, 0, 0.0
+    for i in range(50):
+        plan = mpc.step(x, v)
+        other = twin.step(x, v)  # same state, command and clock (heuristic feet), cart-table rows
+        d = polygon_shift(p1, plan.phase, x, plan.v_ref, plan.footholds[:, 0])
+        if i >= 25 and np.abs(d).max() > 1e-3:
+            checked += 1
+            differs = max(differs, float(np.abs(plan.com - other.com).max()))
+            for k in range(1, p1.M + 1):
+                st = plan.phase.stance[k]
+                legs = np.flatnonzero(st)
+                feet = plan.footholds[legs, plan.phase.foothold[k, legs]]
+                inside, excess = hull_contains(feet, plan.zmp[k] + d[k - 1, 0], 1e-6)
+                assert inside, (i, k, excess)
+                ot = other.footholds[legs, other.phase.foothold[k, legs]]
+                ignored_outside += not hull_contains(ot, other.zmp[k] + d[k - 1, 0], 1e-6)[0]
+        x = np.r_[plan.com[1], plan.com_vel[1], plan.com_acc[1]]
+    assert checked >= 5 and differs > 1e-4 and ignored_outside > 0
+
+
+def test_nlp_baseline_refuses_the_model():
+    from centauro_gait.planning.baselines.nlp import NLPPlanner
+
+    with pytest.raises(ParameterError, match="zmp_model='swing_legs'.*cart_table"):
+        NLPPlanner(Params(zmp_model="swing_legs"))

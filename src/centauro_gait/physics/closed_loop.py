@@ -505,17 +505,18 @@ def closed_loop_params(**changes) -> SimParams:
 
 
 def closed_loop_planner_params(scenario: Scenario, planner: str = "joint") -> Params:
-    """The planner's :class:`Params` of the closed loop: the scenario's, for the joint MPC with
-    the ZMP model ``zmp_model="swing_legs"`` (the swinging legs' ZMP shift,
-    :mod:`centauro_gait.planning.multibody`; the baselines build their own rows and keep the
-    cart-table model) unless the scenario sets ``zmp_model``. Why: measured in closed loop
+    """The planner's :class:`Params` of the closed loop: the scenario's, for the joint MPC and
+    the fixed-footstep baseline with the ZMP model ``zmp_model="swing_legs"`` (the swinging
+    legs' ZMP shift, :mod:`centauro_gait.planning.multibody`, the same bound shift of the
+    polygon rows (12) in both) unless the scenario sets ``zmp_model``; the NLP baseline keeps the
+    cart-table model (its bilinear rows have no shift). Why: measured in closed loop
     (benchmarks/zmp_model_error.py, docs/data/zmp_model_error.json) the whole-body ZMP of the
     IK's motion is about 2 cm (median) off the cart-table ZMP while a leg swings, more than
     ``report``'s 1 cm margin; with the model ``report`` walks its 60 s (it fell at 41.56 s
     with the cart-table model). The fast path carries the shift (applied to its polygon rows
     at each step's measured state, ``CachedQPSolver._model_hi``)."""
     p = scenario.make_params()
-    if planner != "joint" or "zmp_model" in scenario.params:
+    if planner not in ("joint", "fixed") or "zmp_model" in scenario.params:
         return p
     return p.replace(zmp_model="swing_legs")
 

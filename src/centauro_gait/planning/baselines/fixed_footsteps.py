@@ -28,6 +28,10 @@ QP in U ∈ R^{2M} only:
                                                  k = 1..M (eq. 12, normalised: n̂_e is the
                                                  outward unit normal of p_j - p_i)
 
+With ``zmp_model="swing_legs"`` the rows keep the ZMP shifted by the swinging legs' d inside,
+n̂_e · (z_k(U) + d_k - p_i) ≤ 0 (only the bounds move, the shift of the joint QP's point-polygon
+rows: :func:`~centauro_gait.planning.multibody.polygon_shift`, the same predicted swing).
+
 The footholds being data, (12) is linear in U. The polygon is the one of the point contacts
 (the physical support of Centauro's wheels, footnote 1 of the report), a triangle in
 three-stance. The row structure is fixed: 4 rows per knot, the fourth with an infinite bound
@@ -42,6 +46,7 @@ import time
 
 import numpy as np
 
+from ..multibody import polygon_shift
 from ..params import Params
 from ..phase import build_phase
 from ..plan import Plan
@@ -63,27 +68,30 @@ def support_rows_fixed(problem: GlobalProblem, P: np.ndarray) -> tuple[np.ndarra
 
     At every knot k = 1..M (4 rows), and, with ``zmp_between_knots``, on every interval through
     the Bézier points of the cubic ZMP (3 × 4 rows), with the legs standing over the whole
-    interval (``GaitPhase.interval_stance``), as the joint QP's point-polygon rows do.
+    interval (``GaitPhase.interval_stance``), as the joint QP's point-polygon rows do. With
+    ``zmp_model="swing_legs"`` every bound is lowered by n̂_e · d at its point (module docstring).
     """
     p, ph = problem.params, problem.phase
     M, n_U = p.M, problem.n_U
     F = problem.footholds(P)
+    shift = polygon_shift(p, ph, problem.x0, problem.v_ref, problem.feet)  # (M, 4, 2) or None
+    d = np.zeros((M, 4, 2)) if shift is None else shift
     C = np.zeros((M, 4, 4, n_U))  # [knot, point (knot, P1, P2, P3), edge, U]
     u = np.full((M, 4, 4), np.inf)
     for k in range(1, M + 1):
         for e, (i, j) in enumerate(support_edges(ph.stance[k])):
             pi = F[i, ph.foothold[k, i]]
             pj = F[j, ph.foothold[k, j]]
-            d = pj - pi
-            nrm = np.array([-d[1], d[0]]) / np.linalg.norm(d)
+            edge = pj - pi
+            nrm = np.array([-edge[1], edge[0]]) / np.linalg.norm(edge)
             C[k - 1, 0, e] = nrm @ problem.Zu[k]
-            u[k - 1, 0, e] = nrm @ (pi - problem.Zx[k])
+            u[k - 1, 0, e] = nrm @ (pi - problem.Zx[k] - d[k - 1, 0])
         legs = np.flatnonzero(ph.interval_stance[k - 1])
         if p.zmp_between_knots and len(legs) >= 3:
             N, dist = polygon_halfplanes(F[legs, ph.foothold[k - 1, legs]], 0.0)
             ne = len(dist)
             C[k - 1, 1:, :ne] = np.einsum("ea,qan->qen", N, problem.Bu[k - 1])
-            u[k - 1, 1:, :ne] = dist[None, :] - problem.Bx[k - 1] @ N.T
+            u[k - 1, 1:, :ne] = dist[None, :] - (problem.Bx[k - 1] + d[k - 1, 1:]) @ N.T
     return C.reshape(16 * M, n_U), u.reshape(16 * M)
 
 

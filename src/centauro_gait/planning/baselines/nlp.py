@@ -29,7 +29,8 @@ class NLPPlanner(BaselinePlanner):
     """Receding-horizon planner on the exact non-convex problem (module docstring).
 
     Args:
-        params: Planner parameters (same weights and gait as the joint QP).
+        params: Planner parameters (same weights and gait as the joint QP; ``zmp_model`` must be
+            ``"cart_table"``: the bilinear rows have no swing-leg shift).
         method: ``"SLSQP"`` (default) or ``"trust-constr"``.
         support: ``"point"`` (eq. 12, default) or ``"square"`` (δp-square hull).
         random_init: None: warm start from the previous solution shifted by one knot
@@ -58,6 +59,11 @@ class NLPPlanner(BaselinePlanner):
             raise ParameterError(f"method must be one of {METHODS}, got {method!r}")
         if support not in SUPPORTS:
             raise ParameterError(f"support must be one of {SUPPORTS}, got {support!r}")
+        if self.params.zmp_model != "cart_table":
+            raise ParameterError(
+                f"zmp_model={self.params.zmp_model!r}: the NLP baseline has only the cart-table "
+                "ZMP of eq. (3) in its bilinear rows; use zmp_model 'cart_table'"
+            )
         self.method, self.support, self.options = method, support, options
         self.solver = f"scipy-{method}"
         self.rng = None if random_init is None else np.random.default_rng(random_init)
