@@ -29,10 +29,10 @@ from centauro_gait.scenario import Push, load_scenario  # noqa: E402
 from centauro_gait.walk.instants import gait_instants  # noqa: E402
 from centauro_gait.wholebody.online import OnlineReferences, poly_eval, quintic  # noqa: E402
 
-#: The first 11 s of ``report`` with a 4 cm ZMP margin (stand 3 s, 0.1 m/s forward): the
-#: undisturbed walk of the push tests, with and without the push.
+#: The first 11 s of ``report`` (stand 3 s, 0.1 m/s forward, the planner's 1 cm ZMP margin):
+#: the undisturbed walk of the push tests, with and without the push.
 PUSH_BASE = (
-    "duration = 11.0\n[params]\nzmp_margin = 0.04\n"
+    "duration = 11.0\n"
     "[[segment]]\nstart = 0.0\nv = [0.0, 0.0]\n[[segment]]\nstart = 3.0\nv = [0.1, 0.0]\n"
 )
 TILT_MAX = np.radians(10.0)
@@ -167,6 +167,15 @@ def push_base(tmp_path_factory):
     return d / "run", _walk_physics(d / "run", str(d / "free.toml"))
 
 
+@pytest.fixture(scope="module")
+def push_base_again(tmp_path_factory):
+    """A second undisturbed walk of :data:`PUSH_BASE`: the run-to-run difference of the
+    footholds, which a push's must exceed."""
+    d = tmp_path_factory.mktemp("push-base-again")
+    (d / "free.toml").write_text(PUSH_BASE)
+    return d / "run", _walk_physics(d / "run", str(d / "free.toml"))
+
+
 def test_closed_loop_plans_report_with_the_swing_legs_model():
     """The closed loop's planner models the swinging legs' ZMP shift by default
     (``zmp_model="swing_legs"``, planning/multibody.py), the baselines and a scenario that sets
@@ -267,8 +276,42 @@ def pushed(request, tmp_path_factory, push_base):
     return out, _walk_physics(out, str(toml)), Push(start, 0.3, (0.0, -60.0)), request.param
 
 
+def _landed(run: Path) -> dict:
+    """{(leg, touchdown (s)): landing point (2,) m} of ``sim_summary.json``'s ``landed``."""
+    landed = read_sim_summary(run)["closed_loop"]["landed"]
+    return {(e["leg"], round(e["touchdown"], 6)): np.array(e["foothold"]) for e in landed}
+
+
+def _wheel_points(run: Path, settle: int = 50) -> dict:
+    """{(leg, touchdown (s)): simulated wheel point (2,) m ``settle`` ms after the touchdown}
+    (the touchdowns of joints.npz's stance flags, the points of sim.npz)."""
+    S, J = read_sim(run), read_joints(run)
+    st = J.stance[: len(S.t)].astype(bool)
+    out = {}
+    for j in range(4):
+        for k in np.flatnonzero(~st[:-1, j] & st[1:, j]) + 1:
+            if k + settle < len(S.t):
+                out[j, round(float(J.t[k]), 6)] = S.wheel_pos[k + settle, j, :2]
+    return out
+
+
+def _after(a: dict, b: dict, t0: float) -> dict:
+    """{key: a - b} of the touchdowns after t0 in both."""
+    return {k: a[k] - b[k] for k in sorted(a, key=lambda k: k[1]) if k[1] > t0 and k in b}
+
+
 @pytest.mark.scenario
-def test_unknown_push_survived_and_footsteps_adapt(pushed, push_base):
+def test_unknown_push_survived_and_footsteps_adapt(pushed, push_base, push_base_again, slip):
+    """Issue 19 item 2 on ``report``'s first 11 s (its 1 cm margin): the report's push, unknown
+    to the planner and the controllers, at three gait instants: survived (no fall, base within
+    10° of the IK's, every stance wheel's slip <= 1 cm) and the footholds placed after the push
+    differ from the undisturbed walk's by more than two undisturbed walks differ from each other,
+    both the planned landing points and the simulated wheels; the first lands toward the push
+    (-y). The adaptation is a few mm, not cm: the planner answers this push mostly with its ZMP
+    inside the 1 cm-margin polygon (on the cart-table model, with the push in its own model, the
+    footholds move 3.9-6.2 mm), and the closed loop's drift observer (0.2 m/s² bound) gives most
+    of the push's 154 mm/s back within ~1.5 s (``python benchmarks/closed_loop_pushes.py
+    --zmp-margin 0.01 --directions -y --open-loop``, docs/data/closed_loop_pushes_report.json)."""
     out, rc, push, kind = pushed
     S, J = read_sim(out), read_joints(out)
     summ = read_sim_summary(out)
@@ -278,14 +321,23 @@ def test_unknown_push_survived_and_footsteps_adapt(pushed, push_base):
     n_stance = int(J.stance[i].sum())
     assert n_stance == (4 if kind == "four-stance" else 3), (kind, J.stance[i])
     tilt = _tilt(S.base_quat, J.q[: len(S.t), 3:7]).max()
-    assert tilt < TILT_MAX and S.t[-1] >= 11.0 - 2e-3
-    landed = [
-        (e["leg"], e["touchdown"], np.array(e["foothold"])) for e in summ["closed_loop"]["landed"]
-    ]
-    assert push_base[1] == 0
-    free = read_sim_summary(push_base[0])["closed_loop"]["landed"]
-    after = [(j, t1, p) for j, t1, p in landed if t1 > push.start]
-    ref = {(e["leg"], round(e["touchdown"], 6)): np.array(e["foothold"]) for e in free}
-    diffs = [np.linalg.norm(p - ref[(j, round(t1, 6))]) for j, t1, p in after]
-    print(f"\nfootholds after the push vs undisturbed (mm): {np.round(np.array(diffs) * 1e3, 1)}")
-    assert len(diffs) >= 2 and max(diffs) > 0.01
+    drop = S.base_pos[0, 2] - S.base_pos[:, 2].min()
+    assert tilt < TILT_MAX and drop < DROP_MAX and S.t[-1] >= 11.0 - 2e-3
+    s = slip(S.wheel_pos, J.stance[: len(S.t)], grace=50)
+    assert s.max() <= SLIP_MAX, s
+    assert push_base[1] == 0 and push_base_again[1] == 0
+    free, again = push_base[0], push_base_again[0]
+    for points in (_landed, _wheel_points):
+        d = _after(points(out), points(free), push.start)
+        rr = _after(points(again), points(free), push.start)
+        shift = np.array([np.linalg.norm(v) for v in d.values()])
+        noise = max(np.linalg.norm(v) for v in rr.values())
+        print(
+            f"\n{kind} {points.__name__}: after the push - undisturbed (mm) "
+            f"{np.round(np.array(list(d.values())) * 1e3, 1).tolist()}, two undisturbed walks "
+            f"differ by {noise * 1e3:.2g} mm"
+        )
+        assert len(d) >= 2 and len(rr) == len(d)
+        assert shift.max() > noise
+        if points is _landed:  # the first foothold placed after the push: toward it
+            assert next(iter(d.values()))[1] < -noise
