@@ -309,9 +309,10 @@ def test_unknown_push_survived_and_footsteps_adapt(pushed, push_base, push_base_
     both the planned landing points and the simulated wheels; the first lands toward the push
     (-y). The adaptation is a few mm, not cm: the planner answers this push mostly with its ZMP
     inside the 1 cm-margin polygon (on the cart-table model, with the push in its own model, the
-    footholds move 3.9-6.2 mm), and the closed loop's drift observer (0.2 m/s² bound) gives most
-    of the push's 154 mm/s back within ~1.5 s (``python benchmarks/closed_loop_pushes.py
-    --zmp-margin 0.01 --directions -y --open-loop``, docs/data/closed_loop_pushes_report.json)."""
+    footholds move 3.9-6.2 mm), and the closed loop's observers give 132 mm/s of the push's 154
+    back to the CoM within 1.7 s (debug run, :func:`centauro_gait.physics.observers.drift_update`).
+    Figures: ``python benchmarks/closed_loop_pushes.py --zmp-margin 0.01 --directions=-y
+    --open-loop`` (docs/data/closed_loop_pushes_report.json)."""
     out, rc, push, kind = pushed
     S, J = read_sim(out), read_joints(out)
     summ = read_sim_summary(out)
