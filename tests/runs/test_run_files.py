@@ -49,7 +49,9 @@ def test_walk_round_trip(tmp_path, walk):
     summ = write_walk(walk, tmp_path)
     assert isinstance(walk, ExecutedTrajectory)
     with np.load(tmp_path / "trajectory.npz") as z:
-        assert set(z.files) == set(tfmt.SCHEMA) | {"format_version"}
+        # every key but zmp_shift, which only a swing-leg-model walk has
+        # (tests/physics/test_zmp_shift_file.py)
+        assert set(z.files) == (set(tfmt.SCHEMA) - {"zmp_shift"}) | {"format_version"}
         assert int(z["format_version"]) == tfmt.FORMAT_VERSION
     back = read_trajectory(tmp_path)
     for k, arr in walk.arrays().items():

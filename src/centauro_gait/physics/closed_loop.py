@@ -82,6 +82,7 @@ import numpy as np
 from ..exceptions import InfeasibleQPError, ParameterError, WbidError
 from ..planning.cart_table import zmp_matrix
 from ..planning.follower import PathFollower
+from ..planning.multibody import knot_shift
 from ..planning.params import Params
 from ..planning.registry import make_planner
 from ..planning.solve.backends import DEFAULT_SOLVER
@@ -285,7 +286,9 @@ class ClosedLoop:
         self.refs.new_plan(t, plan, rates)
         feet, stance = self.mpc.foot_positions(plan, t)
         acc = self.scenario.push_force(t, t + self.p.dt) / self.p.mass
-        for key, value in knot_row(t, x, self.Cz @ x, cmd, plan, feet, stance, acc).items():
+        shift = knot_shift(self.p, plan.phase, plan.com[0], plan.v_ref, plan.footholds[:, 0])
+        row = knot_row(t, x, self.Cz @ x, cmd, plan, feet, stance, acc, shift)
+        for key, value in row.items():
             self.rows[key].append(value)
         return None
 

@@ -98,11 +98,35 @@ def polygon_shift(
     slot); the CoM moves from x0 at v_ref."""
     if params.zmp_model == "cart_table":
         return None
-    times = point_times(params, phase)
+    times = point_times(params, phase).reshape(-1)
+    return predicted_shift(params, phase, times, x0, v_ref, feet).reshape(params.M, 4, 2)
+
+
+def knot_shift(
+    params: Params, phase: GaitPhase, x0: np.ndarray, v_ref: np.ndarray, feet: np.ndarray
+) -> np.ndarray | None:
+    """(2,) shift d (S) at knot 0 (the phase's first time, the measured state's), the same
+    prediction as :func:`polygon_shift`; None for ``zmp_model="cart_table"``. The model's ZMP
+    of the state is its cart-table ZMP + d (``trajectory.npz`` ``zmp_shift``)."""
+    if params.zmp_model == "cart_table":
+        return None
+    t0 = np.array([float(phase.times[0])])
+    return predicted_shift(params, phase, t0, x0, v_ref, feet)[0]
+
+
+def predicted_shift(
+    params: Params,
+    phase: GaitPhase,
+    times: np.ndarray,
+    x0: np.ndarray,
+    v_ref: np.ndarray,
+    feet: np.ndarray,
+) -> np.ndarray:
+    """(n, 2) shift d (S) at ``times`` (n,) (s) of the phase's swings, each from its foothold
+    ``feet`` (4, 2) (m) to one stride v_ref·T ahead, the CoM moving from x0 (m) at v_ref (m/s)."""
     v_ref = np.asarray(v_ref, dtype=float)[:2]
     feet = np.asarray(feet, dtype=float)
     landing = feet + v_ref * (4.0 * phase.slot_time)
     t0 = float(phase.times[0])
-    flat = times.reshape(-1)
-    com = np.asarray(x0, dtype=float)[:2] + np.outer(flat - t0, v_ref)
-    return swing_zmp_shift(params, flat, phase.swings, feet, landing, com).reshape(params.M, 4, 2)
+    com = np.asarray(x0, dtype=float)[:2] + np.outer(times - t0, v_ref)
+    return swing_zmp_shift(params, times, phase.swings, feet, landing, com)

@@ -42,6 +42,14 @@ SCHEMA: dict[str, Field] = {
     "com_vel": Field(("K", 2), "m/s", "CoM velocity ċ_k"),
     "com_acc": Field(("K", 2), "m/s²", "CoM acceleration c̈_k (without the push)"),
     "zmp": Field(("K", 2), "m", "ZMP c_k - c̈_k / ω² of the cart-table model"),
+    "zmp_shift": Field(
+        ("K", 2),
+        "m",
+        "ZMP shift d_k of the swinging legs in the plan's model (zmp_model='swing_legs', "
+        "planning/multibody.py): the model's ZMP is zmp + zmp_shift; absent for the "
+        "cart-table model",
+        required=False,
+    ),
     "cmd": Field(
         ("K", 3),
         "m/s, m/s, rad/s",
@@ -106,6 +114,9 @@ class ExecutedTrajectory:
         footholds: (K, 4, 2) footholds (lift-off point while swinging) (m), or None.
         recovered: (K,) bool, plan from the recovery QP, or None.
         slack: (K,) largest support violation of that plan (m), or None.
+        zmp_shift: (K, 2) ZMP shift of the swinging legs in the plan's model (m): the model's
+            ZMP is ``zmp + zmp_shift`` (``zmp_model="swing_legs"``); None for the cart-table
+            model.
     """
 
     t: np.ndarray
@@ -125,6 +136,7 @@ class ExecutedTrajectory:
     footholds: np.ndarray | None = None
     recovered: np.ndarray | None = None
     slack: np.ndarray | None = None
+    zmp_shift: np.ndarray | None = None
 
     @property
     def n_knots(self) -> int:

@@ -118,9 +118,12 @@ def _reference(rows: np.ndarray) -> np.ndarray:
 
 
 def walk_figures(traj) -> dict:
-    """Summary figures of a :class:`~centauro_gait.walk.runner.Trajectory`."""
+    """Summary figures of a :class:`~centauro_gait.walk.runner.Trajectory`. The ZMP margins
+    are those of the plan's model: the cart-table ZMP, plus the swinging legs' shift
+    ``zmp_shift`` when the walk has one (``zmp_model="swing_legs"``)."""
     p = traj.params
-    m_sq, m_pt = zmp_margins(traj.zmp, traj.feet, traj.stance, p.delta_p)
+    zmp = traj.zmp if traj.zmp_shift is None else traj.zmp + traj.zmp_shift
+    m_sq, m_pt = zmp_margins(zmp, traj.feet, traj.stance, p.delta_p)
     mt = np.asarray(traj.mpc_time)
     return {
         "tracking": segment_tracking(traj.t, traj.com_vel, traj.scenario, traj.v_ref, traj.yaw),

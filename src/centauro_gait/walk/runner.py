@@ -220,9 +220,10 @@ def _prefetch(mpc, scenario: Scenario, follower, t_next: float, wz_bound: float)
     mpc.prefetch(v_ref=np.array([c[0], c[1], wz]) if scenario.turns else c[:2])
 
 
-def knot_row(t, x, zmp, cmd, plan, feet, stance, push_acc) -> dict:
+def knot_row(t, x, zmp, cmd, plan, feet, stance, push_acc, zmp_shift=None) -> dict:
     """The ``trajectory.npz`` row (:data:`ROW_KEYS`) of knot ``t`` executed from state ``x``
-    with the first interval of ``plan`` (the open-loop runner's and the closed loop's)."""
+    with the first interval of ``plan`` (the open-loop runner's and the closed loop's);
+    ``zmp_shift`` None: the cart-table model (the key is absent from the file)."""
     return {
         "t": t,
         "com": x[0:2],
@@ -240,6 +241,7 @@ def knot_row(t, x, zmp, cmd, plan, feet, stance, push_acc) -> dict:
         "footholds": plan.footholds[:, 0],
         "recovered": plan.recovered,
         "slack": plan.slack,
+        "zmp_shift": zmp_shift,
     }
 
 
@@ -338,8 +340,11 @@ def _note_clip(
     warnings.warn(f"segment at {start:g} s: {'; '.join(what)}", UserWarning, stacklevel=2)
 
 
-def stack_rows(key: str, rows: list) -> np.ndarray:
-    """Rows of ``key`` as one array; the schema's shape (0, ...) when no knot was walked."""
+def stack_rows(key: str, rows: list) -> np.ndarray | None:
+    """Rows of ``key`` as one array; the schema's shape (0, ...) when no knot was walked;
+    None for an optional key whose rows are None (the walk does not have it)."""
+    if rows and rows[0] is None and not SCHEMA[key].required:
+        return None
     if rows:
         return np.array(rows)
     dims = tuple(d if isinstance(d, int) else 0 for d in SCHEMA[key].shape)
