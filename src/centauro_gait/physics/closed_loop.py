@@ -38,8 +38,10 @@ horizontal sum was ≈ 35 N (0.3 m/s² on the CoM) forward of the QP's at every 
 re-planning MPC saw as a velocity surplus of ≈ 10 mm/s per Δt and turned into a growing sway.
 The loop low-passes (time constant ``SimParams.force_observer``) the difference of the measured
 and the planned horizontal wheel forces divided by m and subtracts it from the controller's CoM
-acceleration reference. It is measured by the force sensors, so a push (not a wheel force)
-does not enter it.
+acceleration reference. It is measured by the force sensors, so a push enters it only through
+the wheels' reaction to it: measured on ``report`` (1 cm, 60 N × 0.3 s in −y, a debug run of
+tests/physics/test_closed_loop.py's push) the observer moved 0.13 m/s² against the push, while
+the drift observer (:mod:`.observers`) took part of the push for a model offset.
 
 Turning walks (issue 18): the MPC gets the command as in the open-loop runner (the segment's
 [vx, vy, wz] or the path follower's, the yaw rate clipped to the turning envelope,
