@@ -406,18 +406,23 @@ def test_parameter_errors_hip_yaw_posture():
     for bad in (-0.1, float("nan"), float("inf")):
         with pytest.raises(ParameterError, match="w_posture_hip_yaw"):
             IKParams(w_posture_hip_yaw=bad)
-    assert IKParams().w_posture_hip_yaw is None
+    with pytest.raises(ParameterError, match="hip_yaw_walks"):
+        IKParams(hip_yaw_walks="turning")
+    assert IKParams().w_posture_hip_yaw == 0.05 and IKParams().hip_yaw_walks == "heading"
 
 
-def _hip_yaw_in_swing(tr, w, n_stand: int = 50, n_swing: int = 300) -> tuple[np.ndarray, float]:
+def _hip_yaw_in_swing(
+    tr, w, n_stand: int = 50, n_swing: int = 300, yaw: float | None = 0.0, walks="heading"
+) -> tuple[np.ndarray, float]:
     """Hip yaw (rad) of leg 0 at each step of the IK from tr.q0: standing for ``n_stand`` steps,
     then leg 0 swinging with its foot target 5 cm up; the posture target of that hip yaw is
-    0.2 rad off the start (the IK's posture task). Returns (angles, target)."""
+    0.2 rad off the start (the IK's posture task). ``yaw``: the targets' heading (rad; None: no
+    heading task, a straight walk's targets). Returns (angles, target)."""
     iq = int(tr.robot.leg_v[0, 0]) + 1
     post = tr.posture
     q_post = post.q_posture.copy()
     q_post[iq] = tr.q0[iq] + 0.2
-    ikp = replace(tr.ik.p, w_posture_hip_yaw=w)
+    ikp = replace(tr.ik.p, w_posture_hip_yaw=w, hip_yaw_walks=walks)
     ik = WholeBodyIK(tr.robot, ikp, PostureTargets(q_post, post.base_rotation, post.knee_distance))
     com, feet, _, _ = ik.measure(tr.q0)
     lifted = feet.copy()
@@ -427,9 +432,8 @@ def _hip_yaw_in_swing(tr, w, n_stand: int = 50, n_swing: int = 300) -> tuple[np.
     q, out = tr.q0.copy(), []
     for k in range(n_stand + n_swing):
         up = k >= n_stand
-        q, _, _ = ik.step(
-            q, TaskTargets(com, z3, lifted if up else feet, z43, swing if up else stand)
-        )
+        target = TaskTargets(com, z3, lifted if up else feet, z43, swing if up else stand, yaw)
+        q, _, _ = ik.step(q, target)
         out.append(q[iq])
     return np.array(out), float(q_post[iq])
 
@@ -438,10 +442,10 @@ def test_hip_yaw_posture_weight_acts_in_swing_only(prepared):
     """``w_posture_hip_yaw`` changes nothing while the leg stands (the same steps to the bit as
     without it) and, in the swing, pulls the hip yaw toward its posture: with 0.1 it covers more
     than twice the share of a 0.2 rad offset within 0.3 s that it covers with the legs' 0.01
-    (measured: 0.73 and 0.26)."""
+    (measured: 0.73 and 0.26; targets without a heading, the weight on every step)."""
     n_stand = 50
-    a, target = _hip_yaw_in_swing(prepared, None, n_stand)
-    b, _ = _hip_yaw_in_swing(prepared, 0.1, n_stand)
+    a, target = _hip_yaw_in_swing(prepared, None, n_stand, yaw=None, walks="all")
+    b, _ = _hip_yaw_in_swing(prepared, 0.1, n_stand, yaw=None, walks="all")
     assert np.array_equal(a[:n_stand], b[:n_stand])
     start = a[n_stand - 1]
     moved_a, moved_b = (a[-1] - start) / (target - start), (b[-1] - start) / (target - start)
@@ -449,6 +453,24 @@ def test_hip_yaw_posture_weight_acts_in_swing_only(prepared):
         f"\nshare of the 0.2 rad offset covered in the swing: {moved_a:.3f} (None), {moved_b:.3f}"
     )
     assert moved_b > 0.5 and moved_b > 2 * moved_a
+
+
+def test_hip_yaw_posture_weight_only_on_heading_steps(prepared):
+    """With ``hip_yaw_walks="heading"`` (the default) the weight acts only on targets with a
+    ``yaw``: targets without one (a straight walk's) give the same steps to the bit as
+    ``w_posture_hip_yaw=None``; with a ``yaw`` the swing's hip yaw covers more than twice the
+    share of its 0.2 rad offset that it covers without the weight (measured: 0.235 and 0.032;
+    the heading task holds the base's yaw, which without it turns with the hip)."""
+    n_stand = 50
+    a, target = _hip_yaw_in_swing(prepared, None, n_stand, yaw=None)
+    b, _ = _hip_yaw_in_swing(prepared, 0.1, n_stand, yaw=None)
+    assert np.array_equal(a, b)
+    c, _ = _hip_yaw_in_swing(prepared, None, n_stand)
+    d, _ = _hip_yaw_in_swing(prepared, 0.1, n_stand)
+    assert np.array_equal(c[:n_stand], d[:n_stand])
+    start = c[n_stand - 1]
+    moved_c, moved_d = (c[-1] - start) / (target - start), (d[-1] - start) / (target - start)
+    assert moved_d > 2 * moved_c and moved_d > 0.2
 
 
 def _jump_run(tr, acc_max, steps: int = 400) -> tuple[np.ndarray, float]:

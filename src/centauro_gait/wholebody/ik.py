@@ -50,7 +50,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import Literal, NamedTuple
 
 import numpy as np
 import qpsolvers
@@ -89,16 +89,24 @@ class IKParams:
         w_knee, w_waist, w_posture_legs, w_posture_upper: level-2 weights; the waist
             orientation is low so that natural base rotations arise (Section 5).
         w_posture_hip_yaw: level-2 posture weight of a swinging leg's hip yaw, faded in after
-            the lift-off and out after the touchdown with the axle task (None: the hip yaws keep
-            ``w_posture_legs``; :meth:`WholeBodyIK._posture_weights`), also in the closed loop
-            (:func:`centauro_gait.physics.closed_loop.closed_loop_ik` says why). On the 0.2 rad/s
-            turn in place the base turns over the standing wheels, and the rear wheels stand only
-            0.12 m behind their hip-yaw axes: with 0.01 the rear hip yaws drifted by up to
-            0.42 rad from the posture over the turn, every rear swing whipped the base (its
-            commanded tilt rising 12.7° within 0.3 s at up to 54 rad/s²) and the balance QP
-            answered with internal wheel forces (stance-wheel slip 11.4 mm). With 0.1 in the
-            swing the slip was 8.9 mm, but those base transients remain and other turning walks
-            slipped more (docs/ik.md).
+            the lift-off and out after the touchdown with the axle task, on the steps
+            ``hip_yaw_walks`` names (None, or the other steps: the hip yaws keep
+            ``w_posture_legs``; :meth:`WholeBodyIK._posture_weights`), also in the closed loop.
+            On the 0.2 rad/s turn in place the base turns over the standing wheels, and the rear
+            wheels stand only 0.12 m behind their hip-yaw axes: with the legs' 0.01 the rear hip
+            yaws drifted by up to 0.42 rad from the posture over the turn, every rear swing
+            whipped the base (its commanded tilt rising 12.7° within 0.3 s at up to 54 rad/s²)
+            and the balance QP answered with internal wheel forces (closed-loop stance-wheel
+            slip 11.6 mm). Closed-loop slip (mm) with 0.03 / 0.05 / 0.1 on the turning steps
+            (debug runs of ``benchmarks/bench_closed_loop.py``, none before): that turn
+            10.6 / 9.7 / 8.7 (11.6), the waypoint path of tests/physics/test_path_physics.py
+            - / 4.3 / 3.9 (4.7), a lateral walk turning at -0.1 rad/s - / 7.4 / 8.4 (8.0): 0.05
+            lowers all three. The commanded tilt transient stays (IK alone on the open-loop
+            plan, ``benchmarks/turn_slip_mechanism.py --open-loop``: rise 12.3° within 0.3 s
+            with 0.03, 11.7° with 0.1, 12.6° without).
+        hip_yaw_walks: Where ``w_posture_hip_yaw`` acts: ``"heading"`` only on the steps whose
+            target has a ``yaw`` (walks with a heading plan: a straight walk's IK is unchanged,
+            its base does not turn under the swinging legs), ``"all"`` on every step.
         knee_clearance: Minimal distance (m) between the knee frames of adjacent legs, along
             the base axis separating them (lateral for left/right, longitudinal for front/rear).
         knee_clearance_front: The same for the two FRONT knees (lateral, FL - FR), whose
@@ -144,7 +152,8 @@ class IKParams:
     w_waist: float = 0.05
     w_posture_legs: float = 0.01
     w_posture_upper: float = 1.0
-    w_posture_hip_yaw: float | None = None
+    w_posture_hip_yaw: float | None = 0.05
+    hip_yaw_walks: Literal["heading", "all"] = "heading"
     knee_clearance: float = 0.20
     knee_clearance_front: float = 0.14
     knee_gain: float = 0.02
@@ -203,6 +212,10 @@ class IKParams:
         ):
             raise ParameterError(
                 f"w_posture_hip_yaw must be >= 0 or None, got {self.w_posture_hip_yaw!r}"
+            )
+        if self.hip_yaw_walks not in ("heading", "all"):
+            raise ParameterError(
+                f"hip_yaw_walks must be 'heading' or 'all', got {self.hip_yaw_walks!r}"
             )
         if self.acc_max is not None and not (np.isfinite(self.acc_max) and self.acc_max > 0):
             raise ParameterError(f"acc_max must be > 0 rad/s² or None, got {self.acc_max!r}")
@@ -516,7 +529,7 @@ class WholeBodyIK:
                 blocks.append(axle[0])
                 rhs.append(axle[1])
                 weights.append(axle[2])
-        if p.w_posture_hip_yaw is not None:
+        if p.w_posture_hip_yaw is not None and (target.yaw is not None or p.hip_yaw_walks == "all"):
             if d_nom is not None:
                 i_post += 1  # the knee block went in front
             weights[i_post] = self._posture_weights(target.stance)
