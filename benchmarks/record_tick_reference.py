@@ -4,7 +4,9 @@
 
 The reference of tests/physics/test_tick_equivalence.py, recorded on the commit before the
 control tick was made cheaper (3aafee3; re-recorded on e17a083, the same code with the IK's
-acceleration bound, whose previous velocities ``x_prev`` are part of the IK's state): two
+acceleration bound, whose previous velocities ``x_prev`` are part of the IK's state; the
+``turn02__`` arrays alone re-recorded on a7eee4e, the swing's hip-yaw posture weight on turning
+walks, and copied into the e17a083 file with the key ``turn02_commit``): two
 short closed-loop runs (the first 6 s of ``examples/scenarios/report-margin4.toml``, standing
 then walking forward, and the first 5 s of the ``turn02`` turn in place of
 benchmarks/bench_closed_loop.py ``--turn``, standing then
