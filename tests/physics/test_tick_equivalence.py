@@ -3,8 +3,9 @@
 tests/physics/data/tick_reference.npz was recorded on 3aafee3 (re-recorded on e17a083, the same code
 with the IK's acceleration bound acc_max, after which the tick was made cheaper; its ``turn02__``
 part re-recorded on a7eee4e, whose swing hip-yaw posture weight on walks with a heading plan
-changes the turning IK, key ``turn02_commit``) by benchmarks/record_tick_reference.py: at sampled ticks of two closed-loop runs (report-margin4
-walking forward, turn02 turning in place) the inputs and internal state of the whole-body IK
+changes the turning IK, key ``turn02_commit``) by benchmarks/record_tick_reference.py: at
+sampled ticks of two closed-loop runs (report-margin4 walking forward, turn02 turning in place)
+the inputs and internal state of the whole-body IK
 and of the balance controller and what they returned. Here the same inputs and state go to the
 current code.
 
