@@ -175,34 +175,11 @@ LONG = {
     "circle": "duration = 30.0\n[[segment]]\nstart = 0.0\nv = [0.0, 0.0]\n"
     "[[segment]]\nstart = 2.0\nv = [0.1, 0.0, 0.1]\n",
 }
-#: Measured by ``python benchmarks/bench_closed_loop.py --turn`` (docs/data/closed_loop_turn.json).
-LONG_XFAIL = {
-    "turn02": "issue 18 item 6, measured: stance-wheel slip up to 11.6 mm (RL; 11.4 mm before the "
-    "closed loop's swing-leg ZMP model, docs/data/closed_loop_turn.json), real sliding in "
-    "bursts at the rear swings (the mechanism figures below are of the cart-table run): the "
-    "IK takes both rear legs through the plane of the leg through the hip-yaw axis (0.118 m "
-    "behind it in the posture, -0.097 m after). The wheel stands 0.0974 m off that plane "
-    "(wholebody/hip_yaw.py), so the leg folds only where the wheel's distance r from the hip-"
-    "yaw axis falls to 0.0974 m, whatever the hip yaw: the IK's base shifts up to 28.8 mm and"
-    " tilts up to 15.1 deg off the posture's pose over the CoM reference and both rear r "
-    "reach 0.0974 m (0.76 / 0.68 s within 5 mm), while the plans' wheel targets keep r >= "
-    "0.111 / 0.123 m from such a base. The commanded tilt rises 12.7 deg within 0.3 s (base "
-    "angular acceleration up to 54 rad/s^2), which the balance controller follows with "
-    "largely internal wheel forces (240 N on RL for a net 78 N); 34 % of the sliding within "
-    "50 ms of such transients (5.8 % of the time): benchmarks/turn_slip_mechanism.py, "
-    "docs/data/closed_loop_turn02_mechanism.json; the IK alone on the open-loop plan folds "
-    "the same way (--open-loop). Max |q̈| 265 rad/s², base yaw within 0.009 rad. "
-    "IKParams.w_posture_hip_yaw 0.1 gave 8.9 mm but more slip on walks the issues do not name"
-    " (closed_loop_ik), so it is off; a hip-yaw posture reference turning with the wheel's "
-    "bearing gave 14.2 mm (debug run, not kept). Most of the tilt is the IK's level-2 choice:"
-    " over the largest tilt rise the least roll/pitch rate the CoM and wheel tasks allow "
-    "under the joint velocity/position limits integrates to 2.0 of the 15.8 deg commanded "
-    "(turn_slip_mechanism LeastTiltRate), but at the peak (6.65 s, RL swing) a level base "
-    "would turn RL's hip yaw at 24.5 rad/s (limit 8.8): 1.1 of the 2.8 rad/s are forced "
-    "there. The axle task without its base columns, a roll/pitch-rate damping task (weights "
-    "1-1000), the swing wheels at level 2 and swing paths kept off the hip-yaw axis did not "
-    "lower it (open-loop debug runs, not kept)",
-}
+#: Measured by ``python benchmarks/bench_closed_loop.py --turn`` (docs/data/closed_loop_turn.json):
+#: none now. turn02 was a strict xfail (stance-wheel slip 11.6 mm on RL) until the swing's hip
+#: yaw got its own posture weight on walks with a heading plan (IKParams.w_posture_hip_yaw,
+#: hip_yaw_walks "heading"; benchmarks/turn_slip_mechanism.py gives the mechanism).
+LONG_XFAIL: dict[str, str] = {}
 
 
 @pytest.fixture(scope="module")
