@@ -534,11 +534,11 @@ def closed_loop_ik(**changes) -> IKParams:
     to 16° and 14°, an angular momentum the cart-table model of the MPC does not see); 0.4, 0.55,
     0.7 walked the 60 s with the largest stance-wheel slip 11.8, 13.7, 14.4 mm and the largest
     commanded |q̈| about 420 rad/s²; with 1 the slip reached 19 mm and |q̈| 20832 rad/s² (the
-    stiff waist against the IK's other level-2 tasks). ``w_posture_hip_yaw`` stays off: 0.1
-    lowered the 0.2 rad/s turn in place's stance-wheel slip from 11.4 to 8.9 mm but raised it on
-    walks the issues do not name (a waypoint path turning while walking 6.4 -> 10.1 mm, a
-    lateral walk turning at -0.1 rad/s 7.5 -> 8.1 mm, the noisy ``report-margin4`` 21.0 -> 34.5
-    mm with |q̈| 280 -> 1764 rad/s², debug runs; docs/ik.md). ``changes``: other IKParams
+    stiff waist against the IK's other level-2 tasks). ``w_posture_hip_yaw`` keeps IKParams'
+    default, 0.05 on walks with a heading plan only (``hip_yaw_walks="heading"``): the 0.2 rad/s
+    turn in place's slip 11.6 -> 9.7 mm, walks that do not turn bit-identical; 0.1 on every walk
+    had raised the slip on walks the issues do not name (the noisy ``report-margin4`` 21.0 ->
+    34.5 mm with |q̈| 280 -> 1764 rad/s², debug runs; docs/ik.md). ``changes``: other IKParams
     fields."""
     return IKParams(**{"w_waist": 0.4, **changes})
 
