@@ -17,7 +17,10 @@ that over one stride of a steady crawl:
   the longest stride the gait walks there (margins shrink as the stride grows). Its smallest
   margins come from the first and last instant of each phase of fixed standing feet (the margin
   is concave along the CoM's straight path: :func:`_phase_end_minima`), every instant where that
-  argument does not apply; a new direction costs ~0.27 ms of CPU instead of ~4 ms (issue 20).
+  argument does not apply; a new direction costs ~0.27 ms of CPU instead of ~4 ms (issue 20);
+* :func:`sample_table` (idle time): the records of :func:`best_sequence` at 720 directions, from
+  which :func:`_proven` takes a new direction's order where a Lipschitz bound proves it the same
+  (~0.1 ms in the step; ~93 % of the directions with Table 1, the rest evaluated).
 
 The gait (:mod:`.gait`) swings legs in the order of :func:`gait_sequence`, which is
 :func:`best_sequence` for the walking direction; the swing that follows is the one after the last
@@ -109,14 +112,20 @@ def polygon_distances(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
 def _sorted_distances(points: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, float]:
     """(:func:`polygon_distances` of the polygons ``a`` in :func:`_ccw` order, the smallest
     cross product (m²) of consecutive edges: > 0 iff every one is strictly convex)."""
+    return _edge_distances(points, a)[:2]
+
+
+def _edge_distances(points: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, float, float]:
+    """(:func:`_sorted_distances`, the longest polygon edge (m))."""
     b = np.roll(a, -1, axis=1)
     ab, ap = b - a, points[:, None, :] - a
-    r = np.clip(np.einsum("sij,sij->si", ap, ab) / np.einsum("sij,sij->si", ab, ab), 0.0, 1.0)
+    sq = np.einsum("sij,sij->si", ab, ab)
+    r = np.clip(np.einsum("sij,sij->si", ap, ab) / sq, 0.0, 1.0)
     dist = np.min(np.linalg.norm(ap - r[..., None] * ab, axis=2), axis=1)
     inside = np.all(ab[..., 0] * ap[..., 1] - ab[..., 1] * ap[..., 0] >= 0.0, axis=1)
     nxt = np.roll(ab, -1, axis=1)
     turn = float(np.min(ab[..., 0] * nxt[..., 1] - ab[..., 1] * nxt[..., 0]))
-    return np.where(inside, dist, -dist), turn
+    return np.where(inside, dist, -dist), turn, math.sqrt(float(np.max(sq)))
 
 
 def static_margins(
@@ -163,10 +172,11 @@ def min_margin(
 
 def _phase_end_minima(
     params: Params, sequences, stride: np.ndarray, T: float | None = None, turn: float = 0.0
-) -> tuple[np.ndarray, float] | None:
+) -> tuple[np.ndarray, float, float] | None:
     """((len(sequences),) smallest margins of :func:`candidate_margins`, the smallest cross
-    product of consecutive polygon edges met (m², > 0)), the margins evaluated only at the
-    first and last sample of every phase (a run of samples with the same standing footholds).
+    product of consecutive polygon edges met (m², > 0), the longest edge (m)), the margins
+    evaluated only at the first and last sample of every phase (a run of samples with the same
+    standing footholds).
 
     Within a phase the support polygon is fixed and the CoM moves on a line; the signed
     distance to a convex set (> 0 inside) is concave, so its smallest value over the phase's
@@ -185,13 +195,13 @@ def _phase_end_minima(
     feet = (offset + mid[..., None] * v).reshape(-1, 2)  # (n e 4, 2)
     com = (tk * v).reshape(-1, 2)  # (n e, 2)
     out = np.empty(len(com))
-    least = math.inf
+    least, longest = math.inf, 0.0
     for rows, verts in groups:
-        out[rows], cross = _sorted_distances(com[rows], _ccw(feet[verts]))
+        out[rows], cross, edge = _edge_distances(com[rows], _ccw(feet[verts]))
         if not cross > 0.0:
             return None
-        least = min(least, cross)
-    return out.reshape(tk.shape[:2]).min(axis=1), least
+        least, longest = min(least, cross), max(longest, edge)
+    return out.reshape(tk.shape[:2]).min(axis=1), least, longest
 
 
 @lru_cache(maxsize=64)
@@ -251,18 +261,20 @@ def candidate_min_margins(
     return _min_margins(params, sequences, stride, T, turn)[0]
 
 
-def _min_margins(params, sequences, stride, T=None, turn=0.0) -> tuple[np.ndarray, float, float]:
+def _min_margins(params, sequences, stride, T=None, turn=0.0) -> tuple:
     """(:func:`candidate_min_margins`, the smallest distance (m) of an unrounded minimum to a
-    rounding boundary, the smallest polygon turn of :func:`_phase_end_minima`); both 0 where
-    every sample was evaluated."""
+    rounding boundary, the smallest polygon turn and the longest edge of
+    :func:`_phase_end_minima`, the unrounded minima); 0, 0, 0, None where every sample was
+    evaluated."""
     fast = _phase_end_minima(params, sequences, stride, T, turn)
     if fast is not None:
-        m, cross = fast
+        m, cross, edge = fast
         x = m * 1e9
         slack = float(np.min(np.abs(x - np.floor(x) - 0.5))) * 1e-9
         if slack > 1e-12:
-            return np.round(m, 9), slack, cross
-    return np.round(candidate_margins(params, sequences, stride, T, turn).min(axis=1), 9), 0.0, 0.0
+            return np.round(m, 9), slack, cross, edge, m
+    every = candidate_margins(params, sequences, stride, T, turn).min(axis=1)
+    return np.round(every, 9), 0.0, 0.0, 0.0, None
 
 
 def best_sequence(params: Params, direction) -> tuple[int, int, int, int]:
@@ -281,13 +293,18 @@ def _lateral_stride(params: Params, u: np.ndarray) -> tuple[tuple[int, ...], np.
 
 
 def _best(params: Params, u: np.ndarray) -> tuple[tuple[int, int, int, int], tuple]:
-    """(:func:`best_sequence` along the unit ``u``, the record :func:`_reused` checks)."""
+    """(:func:`best_sequence` along the unit ``u``, the record :func:`_reused` and
+    :func:`_proven` check: u, lateral order, stride, slack, turn, order, the gap (m) of the
+    best unrounded minimum over the others' (0 where every sample was evaluated), the longest
+    polygon edge (m))."""
     lateral, stride = _lateral_stride(params, u)
-    margins, slack, cross = _min_margins(params, CANDIDATES, stride)
-    best = CANDIDATES[int(np.argmax(margins))]
+    margins, slack, cross, edge, raw = _min_margins(params, CANDIDATES, stride)
+    b = int(np.argmax(margins))
+    best = CANDIDATES[b]
     i = best.index(lateral[0])
     seq = tuple(best[i:] + best[:i])
-    return seq, (u, lateral, stride, slack, cross, seq)  # type: ignore[return-value]
+    gap = 0.0 if raw is None else max(0.0, float(raw[b] - np.delete(raw, b).max()))
+    return seq, (u, lateral, stride, slack, cross, seq, gap, edge)  # type: ignore[return-value]
 
 
 #: Per parameters, the records of the last directions :func:`_cached_sequence` computed.
@@ -309,7 +326,7 @@ def _reused(params: Params, u: np.ndarray) -> tuple[int, int, int, int] | None:
     convex (edges ≤ 3 m move by ≤ 3 d: their cross products by < 100 d) where the smallest
     turn exceeds 100 d + 1e-12 m²."""
     for rec in reversed(_RECENT.get(params, ())):
-        u0, lateral0, stride0, slack, cross, seq = rec
+        u0, lateral0, stride0, slack, cross, seq = rec[:6]
         if abs(u[0] - u0[0]) > 1e-9 or abs(u[1] - u0[1]) > 1e-9:
             continue
         lateral, stride = _lateral_stride(params, u)
@@ -321,10 +338,78 @@ def _reused(params: Params, u: np.ndarray) -> tuple[int, int, int, int] | None:
     return None
 
 
+#: Directions (evenly spaced, 0.5°) of the order table :func:`sample_table` fills in idle time.
+TABLE_SAMPLES = 720
+#: The table's directions in the order sampled: every 6th (3°), then every 3rd, then the rest.
+_TABLE_ORDER = tuple(sorted(range(TABLE_SAMPLES), key=lambda k: (k % 6 > 0, k % 3 > 0, k)))
+#: Per parameters (the oldest dropped beyond 16): the records of :func:`_best` at the table's
+#: directions sampled so far, by index, and the position in :data:`_TABLE_ORDER` to go on from.
+_TABLE: dict[Params, tuple[dict[int, tuple], list[int]]] = {}
+
+
+def table_order(params: Params, k: int) -> tuple[int, int, int, int]:
+    """:func:`best_sequence` at the table's direction k (angle 2πk / :data:`TABLE_SAMPLES`),
+    its record kept for :func:`_proven`."""
+    a = 2.0 * math.pi * k / TABLE_SAMPLES
+    seq, rec = _best(params, _unit((math.cos(a), math.sin(a))))
+    _TABLE.setdefault(params, ({}, [0]))[0][k] = rec
+    if len(_TABLE) > 16:
+        _TABLE.pop(next(iter(_TABLE)))
+    return seq
+
+
+def sample_table(params: Params, until: float) -> bool:
+    """Record the table's directions left for ``params`` (:data:`_TABLE_ORDER`) until the
+    thread CPU time ``until`` (``time.thread_time``; ~0.3 ms each, idle time). True: all."""
+    import time
+
+    got, pos = _TABLE.setdefault(params, ({}, [0]))
+    while pos[0] < TABLE_SAMPLES and time.thread_time() < until:
+        k = _TABLE_ORDER[pos[0]]
+        if k not in got:
+            table_order(params, k)
+        pos[0] += 1
+    return pos[0] >= TABLE_SAMPLES
+
+
+def _proven(params: Params, u: np.ndarray) -> tuple[int, int, int, int] | None:
+    """The order of ``u`` taken from the nearest recorded table direction on either side when
+    that is provably the order of ``u`` too, else ``None`` (a new walking direction in an MPC
+    step costs ~0.03 ms instead of :func:`_best`'s ~0.3 ms, issue 20).
+
+    The proof, as :func:`_reused`'s (d = |s' - s| of the strides, every candidate's minimum
+    moves by ≤ 2.5 d): the best unrounded minimum exceeds every other by more than
+    5 d + 1e-9 + 1e-12 m, so at ``u`` it still exceeds them by more than one rounding step
+    (1e-9 m) and its rounded minimum is the only largest one; the same lateral crawl rotates it
+    alike. Convexity holds along the way: each edge vector moves by ≤ 3 d, so a cross product
+    of two edges (≤ L, the longest recorded) by ≤ 6 d L + 9 d², less than the smallest one."""
+    tab = _TABLE.get(params)
+    if not tab or not tab[0]:
+        return None
+    got = tab[0]
+    x = math.atan2(u[1], u[0]) / (2.0 * math.pi) * TABLE_SAMPLES
+    k0 = math.floor(x)
+    lateral, stride = _lateral_stride(params, u)
+    for first, step in ((k0, -1), (k0 + 1, 1)):
+        for j in range(6):  # the nearest recorded on this side (every 6th is sampled first)
+            rec = got.get((first + step * j) % TABLE_SAMPLES)
+            if rec is None:
+                continue
+            lateral0, stride0, cross, seq, gap, edge = rec[1], rec[2], rec[4], *rec[5:]
+            d = float(np.hypot(*(stride - stride0)))
+            ok = gap > 5.0 * d + 1e-9 + 1e-12 and cross > 6.0 * d * edge + 9.0 * d * d + 1e-12
+            if ok and lateral == lateral0:
+                return seq
+            break
+    return None
+
+
 @lru_cache(maxsize=512)
 def _cached_sequence(params: Params, ux: float, uy: float) -> tuple[int, int, int, int]:
     u = _unit((ux, uy))
     seq = _reused(params, u)
+    if seq is None:
+        seq = _proven(params, u)
     if seq is None:
         seq, rec = _best(params, u)
         recent = _RECENT.setdefault(params, [])

@@ -12,22 +12,23 @@ phase and structure of each class can be built in idle time
 from __future__ import annotations
 
 import copy
-import math
 import time
 
 import numpy as np
 
 from ..gait import REST, CrawlGait
 from ..params import Params
-from ..stability import CANDIDATES, best_sequence
+from ..stability import CANDIDATES, TABLE_SAMPLES, table_order
 
 #: Thread CPU time (s) :meth:`.strategies.CachedStrategy.speculate` may spend per prefetch (the
 #: classes in :func:`command_classes` order: rest, the swing orders at the held shortening,
 #: then at 0). CPU time, not wall time: on a shared machine a wall budget is cut by the
 #: neighbours' time slices and leaves classes to the step (issue 20's held run).
 SPECULATION_BUDGET = 0.015
-#: Directions (evenly spaced) at which :func:`reachable_orders` asks the gait's swing order.
+#: Directions (evenly spaced) at which :func:`reachable_orders` asks the gait's swing order
+#: (every 6th of the order table's, :func:`..stability.table_order`, whose records they are).
 ORDER_SAMPLES = 120
+assert TABLE_SAMPLES % ORDER_SAMPLES == 0
 
 #: Per parameters, the orders met so far and the next direction to sample (a few parameter
 #: sets; the oldest dropped beyond 32).
@@ -42,8 +43,7 @@ def sample_orders(params: Params, until: float) -> bool:
     got, i = _ORDERS.get(params, ({}, 0))
     first = i
     while i < ORDER_SAMPLES and (i == first or time.thread_time() < until):  # one at least
-        a = 2.0 * math.pi * i / ORDER_SAMPLES
-        got[tuple(best_sequence(params, (math.cos(a), math.sin(a))))] = None
+        got[tuple(table_order(params, i * (TABLE_SAMPLES // ORDER_SAMPLES)))] = None
         i += 1
     _ORDERS[params] = (got, i)
     if len(_ORDERS) > 32:

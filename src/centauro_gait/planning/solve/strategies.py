@@ -35,6 +35,7 @@ from ..qp.build import build_qp
 from ..qp.layout import Maps
 from ..qp.problem import QP
 from ..qp.recovery import SOFT_FAMILIES, soften
+from ..stability import sample_table
 from .backends import solve
 from .cached import CachedQPSolver
 from .speculation import (
@@ -334,7 +335,9 @@ class CachedStrategy:
         :data:`.speculation.SPECULATION_BUDGET` of thread CPU time. Every cache is keyed by
         what it holds: a step whose command falls in a class finds them, any other step builds
         as before. The first calls for a parameter set only sample the reachable orders
-        (:func:`.speculation.sample_orders`, ~36 ms in all). Returns the structures built."""
+        (:func:`.speculation.sample_orders`, ~36 ms in all); the time left after the classes
+        records the swing-order table (:func:`..stability.sample_table`, ~0.2 s in all) that
+        spares a new walking direction the order's evaluation. Returns the structures built."""
         t_end = time.thread_time() + SPECULATION_BUDGET
         built = 0
         for solver in self.solvers.values():  # the last call's classes were for its own step
@@ -362,6 +365,7 @@ class CachedStrategy:
                 built += new
                 if time.thread_time() > t_end:
                     return built
+        sample_table(self.params, t_end)
         return built
 
     def ahead(
