@@ -95,17 +95,20 @@ import numpy as np  # noqa: E402
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from bench_mpc_random import (  # noqa: E402
     FIELDS,
+    PROBE,
     backend_table,
     global_solution,
     plot,
     prime,
     print_backends,
     print_walks,
+    probe_record,
     run_walks,
     set_prefetch_command,
     stats,
     targets,
     timed_step,
+    worst_steps,
 )
 from bench_mpc_turning import params_of, print_turning, run_turning  # noqa: E402
 
@@ -174,11 +177,12 @@ LABELS = {
 
 def replay(scenario: str, x0s: np.ndarray, vs: np.ndarray, path: str) -> tuple[dict, dict]:
     """One of our paths with a fresh planner on the recorded states; times in ms (``idle``:
-    the prefetch work after each step, path ``prefetch`` only)."""
+    the prefetch work after each step, path ``prefetch`` only), and the per-step
+    :data:`PROBE` counts (``probe_record``) under their names."""
     from centauro_gait import WalkingMPC
 
     mpc = WalkingMPC(params_of(scenario), fast=path != "naive")
-    rec = {f: [] for f in FIELDS + ("setup", "solve")}
+    rec = probe_record({f: [] for f in FIELDS + ("setup", "solve")})
     prime_ms = prime(mpc, vs[0], x0s[0]) if path == "prefetch" else None
     for i, (x, v) in enumerate(zip(x0s, vs, strict=True)):
         v_next = vs[min(i + 1, len(vs) - 1)]  # the recorded command of the next step
@@ -194,7 +198,8 @@ def replay(scenario: str, x0s: np.ndarray, vs: np.ndarray, path: str) -> tuple[d
         }
         if prime_ms is not None:
             meta["prime_ms"] = prime_ms
-    return {f: np.array(v) * 1e3 for f, v in rec.items()}, meta
+    out = {f: np.array(rec[f]) * 1e3 for f in FIELDS + ("setup", "solve")}
+    return out | {f: np.array(rec[f], dtype=np.int64) for f in PROBE}, meta
 
 
 def lipm_problem(x: np.ndarray, v: np.ndarray, lipm: dict):
@@ -285,6 +290,7 @@ def run_timing(
     (``paths``: those of the straight-line pass by default)."""
     paths = paths or (PATHS if with_qpmpc else PATHS[:3])
     pooled = {name: {f: [] for f in FIELDS + ("setup", "solve")} for name in paths}
+    rounds_of = {name: {f: [] for f in ("cpu", "total", *PROBE)} for name in paths}
     meta: dict = {}
     p = info["params"]
     half = (p.stance_length / 4 - p.zmp_margin, p.stance_width / 4 - p.zmp_margin)
@@ -308,7 +314,16 @@ def run_timing(
                 for f in pooled[name]:
                     if f in d.files:
                         pooled[name][f].append(d[f])
+                for f in rounds_of[name]:
+                    if f in d.files:
+                        rounds_of[name][f].append(d[f])
     meta["lipm"] = lipm
+    for name, r in rounds_of.items():  # per round, for the slowest steps and their probe
+        if r["cpu"]:
+            probe = {f: {"run": r[f]} for f in PROBE if r[f]}
+            meta[name]["worst_cpu_steps"] = worst_steps(
+                {"run": r["cpu"]}, {"run": r["total"]}, probe
+            )
     res = {n: {f: np.concatenate(v) for f, v in r.items() if v} for n, r in pooled.items()}
     return {n: {f: v for f, v in r.items() if v.size} for n, r in res.items()}, meta
 
@@ -335,6 +350,9 @@ def print_timing(out: dict, res: dict, caches: dict) -> None:
         out[path]["phase_cache"] = caches[path]["phase_cache"]
         if "prime_ms" in caches[path]:
             out[path]["prime_ms"] = caches[path]["prime_ms"]
+        out[path]["worst_cpu_steps"] = caches[path]["worst_cpu_steps"]
+        for r in out[path]["worst_cpu_steps"][:3]:
+            print(f"  {path} worst CPU step: " + print_probe(r))
         print(
             f"naive/{path}: median {out[f'speedup_{path}']:.1f}x, p99 "
             f"{out[f'speedup_p99_{path}']:.1f}x; structure cache per run "
@@ -359,6 +377,15 @@ def print_timing(out: dict, res: dict, caches: dict) -> None:
         f"p99 {out['qpmpc_over_fast_p99']:.2f}x; / prefetch: median "
         f"{out['qpmpc_over_prefetch']:.2f}x, p99 {out['qpmpc_over_prefetch_p99']:.2f}x "
         "(> 1: ours faster)"
+    )
+
+
+def print_probe(r: dict) -> str:
+    """One line of a ``worst_cpu_steps`` row: round, step, CPU/wall ms and nonzero counts."""
+    counts = ", ".join(f"{f} {r[f]}" for f in PROBE if r.get(f))
+    return (
+        f"round {r['round']} step {r['step']} {r['cpu_ms']:.3f} ms CPU "
+        f"(wall {r['wall_ms']:.3f}; {counts or 'no fault/gc/miss/change'})"
     )
 
 

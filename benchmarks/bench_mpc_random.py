@@ -37,6 +37,7 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import gc  # noqa: E402
 import json  # noqa: E402
+import resource  # noqa: E402
 import subprocess  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
@@ -89,17 +90,114 @@ def _gc_watch(phase: str, info: dict) -> None:
         _GC_PAUSES.append((int(info["generation"]), time.perf_counter() - _GC_T0[0]))
 
 
+#: Per-step probe (issue 20's rare slow step), recorded outside the timed window next to each
+#: step when the record holds these keys (:func:`probe_record`): the thread's minor and major
+#: page faults (``getrusage(RUSAGE_THREAD)``), garbage collections (any generation, by
+#: :func:`_gc_watch`), structure-cache and phase-cache misses, steps whose setup prefetch did
+#: not make (``unprepared``), swing-order searches (``stability._best`` calls, the ~0.3 ms
+#: evaluation of a new direction) and phase-geometry builds, and whether the command differs
+#: from the previous step's (``v_changed``); also the thread's voluntary / involuntary context
+#: switches (``getrusage``) and its time waiting on the run queue (µs, the second field of
+#: ``/proc/thread-self/schedstat``): a step preempted by another process. Counts per step.
+PROBE = (
+    "minflt",
+    "majflt",
+    "nvcsw",
+    "nivcsw",
+    "runq_wait_us",
+    "gc",
+    "struct_miss",
+    "phase_miss",
+    "unprepared",
+    "order_search",
+    "geometry_miss",
+    "v_changed",
+)
+_ORDER_SEARCHES = [0]
+
+
+def probe_record(rec: dict) -> dict:
+    """Add the :data:`PROBE` fields to a timed record and install the hooks they need."""
+    from centauro_gait.planning import stability
+
+    if _gc_watch not in gc.callbacks:
+        gc.callbacks.append(_gc_watch)
+    if not hasattr(stability._best, "__wrapped_best__"):
+        best = stability._best
+
+        def counted(*args, **kw):
+            _ORDER_SEARCHES[0] += 1
+            return best(*args, **kw)
+
+        counted.__wrapped_best__ = best
+        stability._best = counted
+    rec.update({f: [] for f in PROBE})
+    rec["_prev_v"] = [None]
+    return rec
+
+
+def _counters(mpc) -> tuple:
+    """The probe's cumulative counters (faults, gc, caches, searches) of one planner."""
+    from centauro_gait.planning import stability
+
+    ru = resource.getrusage(resource.RUSAGE_THREAD)
+    wait = _runq_wait_us()
+    s = getattr(mpc, "strategy", None)
+    solvers = getattr(s, "solvers", None) or {}
+    smiss = sum(v.structures.misses for v in solvers.values())
+    prep = sum(v.prepared for v in solvers.values())
+    pmiss = s.phases.misses if hasattr(s, "phases") else 0
+    geo = stability._phase_geometry.cache_info().misses
+    return (
+        ru.ru_minflt,
+        ru.ru_majflt,
+        ru.ru_nvcsw,
+        ru.ru_nivcsw,
+        wait,
+        len(_GC_PAUSES),
+        smiss,
+        pmiss,
+        prep,
+        _ORDER_SEARCHES[0],
+        geo,
+    )
+
+
+def _runq_wait_us() -> int:
+    """This thread's total time waiting on the run queue (µs; 0 without schedstat)."""
+    try:
+        with open("/proc/thread-self/schedstat") as fh:
+            return int(fh.read().split()[1]) // 1000
+    except (OSError, IndexError, ValueError):
+        return 0
+
+
+def _probe_append(rec: dict, before: tuple, after: tuple, v: np.ndarray) -> None:
+    d = [b - a for a, b in zip(before, after, strict=True)]
+    d[8] = 1 - d[8]  # prepared -> unprepared
+    prev = rec["_prev_v"][0]
+    d.append(int(prev is not None and not np.array_equal(prev, v)))
+    rec["_prev_v"][0] = np.array(v, dtype=float)
+    for f, n in zip(PROBE, d, strict=True):
+        rec[f].append(n)
+
+
 def timed_step(mpc, x: np.ndarray, v: np.ndarray, rec: dict, prefetch: bool, v_next=None):
     """``mpc.step(x, v)`` timed into ``rec`` (s): wall ``total``, thread CPU ``cpu``; with
     ``prefetch`` then the idle work for the next step (``idle``, wall), outside the step:
     ``WalkingMPC.prefetch`` (given the next step's command ``v_next`` when
     :data:`PREFETCH_COMMAND` is ``"next"``) and a collection of the young generations
     (``gc.collect(1)``), so that the garbage collector never starts inside a step
-    (:data:`IDLE_GC`)."""
+    (:data:`IDLE_GC`). With the :data:`PROBE` keys in ``rec`` (:func:`probe_record`) its
+    counters are read just before and just after the timed window (~5 µs, outside it)."""
+    probe = "minflt" in rec
     _GC_PAUSES.clear()
+    before = _counters(mpc) if probe else None
     c0, t0 = time.thread_time(), time.perf_counter()
     plan = mpc.step(x, v)
     t1, c1 = time.perf_counter(), time.thread_time()
+    if probe:
+        _probe_append(rec, before, _counters(mpc), v)
     rec["total"].append(t1 - t0)
     rec["cpu"].append(c1 - c0)
     if "gc2" in rec:  # full collections (generation 2) inside this step (s)
@@ -109,6 +207,27 @@ def timed_step(mpc, x: np.ndarray, v: np.ndarray, rec: dict, prefetch: bool, v_n
         gc.collect(1)
         rec["idle"].append(time.perf_counter() - t1)
     return plan
+
+
+def worst_steps(cpu: dict, wall: dict, probe: dict, top: int = 5) -> list[dict]:
+    """The ``top`` steps of the longest thread CPU time over every run and round: ``cpu`` and
+    ``wall`` {run: [per-round ms arrays]}, ``probe`` {field: {run: [per-round arrays]}} (the
+    :data:`PROBE` fields present); each row: run, round, step index, CPU and wall ms and the
+    probe's counts at that step."""
+    cands = [
+        (float(ms), w, i, int(k))
+        for w, r in cpu.items()
+        for i, a in enumerate(r)
+        for k, ms in enumerate(a)
+    ]
+    out = []
+    for ms, w, i, k in sorted(cands, reverse=True)[:top]:
+        row = {"walk": w, "round": i, "step": k, "cpu_ms": ms, "wall_ms": float(wall[w][i][k])}
+        for f, runs in probe.items():
+            if w in runs and i < len(runs[w]) and k < len(runs[w][i]):
+                row[f] = int(runs[w][i][k])
+        out.append(row)
+    return out
 
 
 #: The garbage-collector settings of the prefetch path, a user loop's real-time settings: after
@@ -150,7 +269,7 @@ def walk_child(path: str, n: int, seed: int, out_file: str) -> None:
     from centauro_gait import WalkingMPC
     from centauro_gait.planning.cart_table import discretize, push_increment
 
-    gc.callbacks.append(_gc_watch)  # full collections inside steps, per step (gc2)
+    # full collections inside steps, per step (gc2): _gc_watch, installed by probe_record
     out = {}
     builds = {"misses": 0, "prefetched": 0, "speculated": 0, "prime_ms": [], "cache_mb_max": 0.0}
     builds["speculated_mb_max"] = 0.0
@@ -158,7 +277,7 @@ def walk_child(path: str, n: int, seed: int, out_file: str) -> None:
         p = sc.make_params()
         mpc = WalkingMPC(p, fast=path != "naive")
         A, B = discretize(p.dt)
-        x, rec = np.zeros(6), {f: [] for f in (*FIELDS, "gc2")}
+        x, rec = np.zeros(6), probe_record({f: [] for f in (*FIELDS, "gc2")})
         if path == "prefetch":
             builds["prime_ms"].append(prime(mpc, sc.v_ref(0.0), x))
         for k in range(int(round(sc.duration / p.dt))):
@@ -169,6 +288,8 @@ def walk_child(path: str, n: int, seed: int, out_file: str) -> None:
             x = A @ x + B @ plan.jerk[0] + push_increment(acc, p.dt)
         for f in (*FIELDS, "gc2"):
             out[f"{name}/{f}"] = np.array(rec[f]) * 1e3
+        for f in PROBE:
+            out[f"{name}/{f}"] = np.array(rec[f], dtype=np.int64)
         if path != "naive":
             info = mpc.strategy.cache_info()
             for key in ("misses", "prefetched", "speculated"):
@@ -224,22 +345,20 @@ def run_walks(n: int, seed: int, rounds: int, blas: int) -> dict:
 
 
 def worst_cpu_steps(fields: dict, n: int, seed: int, top: int = 5) -> list[dict]:
-    """The ``top`` steps of the longest thread CPU time (first round): walk, step index, CPU and
-    wall ms, and whether the scenario's command changed at that step (``change``) or a push
-    acts during it (``push``)."""
-    cpu, wall = fields.get("cpu", {}), fields.get("total", {})
-    cands = [(float(ms), w, int(k)) for w, r in cpu.items() for k, ms in enumerate(r[0])]
+    """The ``top`` steps of the longest thread CPU time over every round (:func:`worst_steps`,
+    with their :data:`PROBE` counts), and whether the scenario's command changed at that step
+    (``change``) or a push acts during it (``push``)."""
+    probe = {f: fields[f] for f in PROBE if f in fields}
+    rows = worst_steps(fields.get("cpu", {}), fields.get("total", {}), probe, top)
     walks = dict(random_walks(n, seed))
-    out = []
-    for ms, w, k in sorted(cands, reverse=True)[:top]:
-        sc = walks[w]
+    for row in rows:
+        sc = walks[row["walk"]]
         dt = sc.make_params().dt
+        k = row["step"]
         t = k * dt
-        change = k > 0 and not np.array_equal(sc.v_ref(t), sc.v_ref(t - dt))
-        push = bool(np.any(sc.push_force(t, t + dt)))
-        row = {"walk": w, "step": k, "cpu_ms": ms, "wall_ms": float(wall[w][0][k])}
-        out.append(row | {"change": bool(change), "push": push})
-    return out
+        row["change"] = bool(k > 0 and not np.array_equal(sc.v_ref(t), sc.v_ref(t - dt)))
+        row["push"] = bool(np.any(sc.push_force(t, t + dt)))
+    return rows
 
 
 def gc_in_steps(fields: dict) -> dict:
