@@ -324,6 +324,14 @@ def run_timing(
             meta[name]["worst_cpu_steps"] = worst_steps(
                 {"run": r["cpu"]}, {"run": r["total"]}, probe
             )
+            # every round's steps: how many had each probe count nonzero, and the CPU
+            # time of those with a collection inside
+            meta[name]["probe_steps"] = {f: int(sum((a > 0).sum() for a in r[f])) for f in probe}
+            if r["gc"]:
+                gcs = np.concatenate(r["gc"]) > 0
+                meta[name]["probe_steps"]["gc_step_cpu_ms_max"] = float(
+                    np.concatenate(r["cpu"])[gcs].max() if gcs.any() else 0.0
+                )
     res = {n: {f: np.concatenate(v) for f, v in r.items() if v} for n, r in pooled.items()}
     return {n: {f: v for f, v in r.items() if v.size} for n, r in res.items()}, meta
 
@@ -351,6 +359,8 @@ def print_timing(out: dict, res: dict, caches: dict) -> None:
         if "prime_ms" in caches[path]:
             out[path]["prime_ms"] = caches[path]["prime_ms"]
         out[path]["worst_cpu_steps"] = caches[path]["worst_cpu_steps"]
+        out[path]["probe_steps"] = caches[path]["probe_steps"]
+        print(f"  {path} steps with (of all rounds): {out[path]['probe_steps']}")
         for r in out[path]["worst_cpu_steps"][:3]:
             print(f"  {path} worst CPU step: " + print_probe(r))
         print(

@@ -98,7 +98,9 @@ def _gc_watch(phase: str, info: dict) -> None:
 #: evaluation of a new direction) and phase-geometry builds, and whether the command differs
 #: from the previous step's (``v_changed``); also the thread's voluntary / involuntary context
 #: switches (``getrusage``) and its time waiting on the run queue (µs, the second field of
-#: ``/proc/thread-self/schedstat``): a step preempted by another process. Counts per step.
+#: ``/proc/thread-self/schedstat``): a step preempted by another process; ``gc_alloc``: the
+#: growth of the young generation's allocation count in the step (``gc.get_count()[0]``, a
+#: collection starts at 700; meaningless in a step with ``gc``). Counts per step.
 PROBE = (
     "minflt",
     "majflt",
@@ -112,6 +114,7 @@ PROBE = (
     "order_search",
     "geometry_miss",
     "v_changed",
+    "gc_alloc",
 )
 _ORDER_SEARCHES = [0]
 
@@ -160,6 +163,7 @@ def _counters(mpc) -> tuple:
         prep,
         _ORDER_SEARCHES[0],
         geo,
+        gc.get_count()[0],
     )
 
 
@@ -173,11 +177,12 @@ def _runq_wait_us() -> int:
 
 
 def _probe_append(rec: dict, before: tuple, after: tuple, v: np.ndarray) -> None:
-    d = [b - a for a, b in zip(before, after, strict=True)]
+    d = [b - a for a, b in zip(before[:-1], after[:-1], strict=True)]
     d[8] = 1 - d[8]  # prepared -> unprepared
     prev = rec["_prev_v"][0]
     d.append(int(prev is not None and not np.array_equal(prev, v)))
     rec["_prev_v"][0] = np.array(v, dtype=float)
+    d.append(after[-1] - before[-1])
     for f, n in zip(PROBE, d, strict=True):
         rec[f].append(n)
 
