@@ -100,7 +100,10 @@ def _gc_watch(phase: str, info: dict) -> None:
 #: switches (``getrusage``) and its time waiting on the run queue (µs, the second field of
 #: ``/proc/thread-self/schedstat``): a step preempted by another process; ``gc_alloc``: the
 #: growth of the young generation's allocation count in the step (``gc.get_count()[0]``, a
-#: collection starts at 700; meaningless in a step with ``gc``). Counts per step.
+#: collection starts at 700; meaningless in a step with ``gc``); ``irq``/``softirq``: the
+#: interrupts served on the whole machine during the step (``/proc/stat``; this kernel has no
+#: IRQ time accounting, so those served on the step's core count in its thread CPU time).
+#: Counts per step.
 PROBE = (
     "minflt",
     "majflt",
@@ -115,6 +118,8 @@ PROBE = (
     "geometry_miss",
     "v_changed",
     "gc_alloc",
+    "irq",
+    "softirq",
 )
 _ORDER_SEARCHES = [0]
 
@@ -164,7 +169,19 @@ def _counters(mpc) -> tuple:
         _ORDER_SEARCHES[0],
         geo,
         gc.get_count()[0],
+        _interrupts(),
     )
+
+
+def _interrupts() -> tuple[int, int]:
+    """The machine's interrupts and softirqs served so far (``/proc/stat``; 0, 0 without)."""
+    try:
+        with open("/proc/stat", "rb") as fh:
+            s = fh.read()
+        i, j = s.index(b"\nintr ") + 6, s.index(b"\nsoftirq ") + 9
+        return int(s[i : s.index(b" ", i)]), int(s[j : s.index(b" ", j)])
+    except (OSError, ValueError):
+        return 0, 0
 
 
 def _runq_wait_us() -> int:
@@ -177,12 +194,13 @@ def _runq_wait_us() -> int:
 
 
 def _probe_append(rec: dict, before: tuple, after: tuple, v: np.ndarray) -> None:
-    d = [b - a for a, b in zip(before[:-1], after[:-1], strict=True)]
+    d = [b - a for a, b in zip(before[:-2], after[:-2], strict=True)]
     d[8] = 1 - d[8]  # prepared -> unprepared
     prev = rec["_prev_v"][0]
     d.append(int(prev is not None and not np.array_equal(prev, v)))
     rec["_prev_v"][0] = np.array(v, dtype=float)
-    d.append(after[-1] - before[-1])
+    d.append(after[-2] - before[-2])
+    d += [b - a for a, b in zip(before[-1], after[-1], strict=True)]  # irq, softirq
     for f, n in zip(PROBE, d, strict=True):
         rec[f].append(n)
 
@@ -228,6 +246,8 @@ def worst_steps(cpu: dict, wall: dict, probe: dict, top: int = 5) -> list[dict]:
     out = []
     for ms, w, i, k in sorted(cands, reverse=True)[:top]:
         row = {"walk": w, "round": i, "step": k, "cpu_ms": ms, "wall_ms": float(wall[w][i][k])}
+        # the same step of the same run in the other rounds (same inputs): CPU ms
+        row["other_rounds_cpu_ms"] = [float(a[k]) for j, a in enumerate(cpu[w]) if j != i]
         for f, runs in probe.items():
             if w in runs and i < len(runs[w]) and k < len(runs[w][i]):
                 row[f] = int(runs[w][i][k])
