@@ -102,7 +102,9 @@ def _gc_watch(phase: str, info: dict) -> None:
 #: growth of the young generation's allocation count in the step (``gc.get_count()[0]``, a
 #: collection starts at 700; meaningless in a step with ``gc``); ``irq``/``softirq``: the
 #: interrupts served on the whole machine during the step (``/proc/stat``; this kernel has no
-#: IRQ time accounting, so those served on the step's core count in its thread CPU time).
+#: IRQ time accounting, so those served on the step's core count in its thread CPU time) and
+#: ``steal_ticks`` the machine's steal time (hypervisor; 10 ms ticks of both CPUs, so a step
+#: with a few ms stolen shows 1 only now and then).
 #: Counts per step.
 PROBE = (
     "minflt",
@@ -120,6 +122,7 @@ PROBE = (
     "gc_alloc",
     "irq",
     "softirq",
+    "steal_ticks",
 )
 _ORDER_SEARCHES = [0]
 
@@ -173,15 +176,16 @@ def _counters(mpc) -> tuple:
     )
 
 
-def _interrupts() -> tuple[int, int]:
-    """The machine's interrupts and softirqs served so far (``/proc/stat``; 0, 0 without)."""
+def _interrupts() -> tuple[int, int, int]:
+    """The machine's interrupts, softirqs and steal ticks so far (``/proc/stat``; 0s without)."""
     try:
         with open("/proc/stat", "rb") as fh:
             s = fh.read()
         i, j = s.index(b"\nintr ") + 6, s.index(b"\nsoftirq ") + 9
-        return int(s[i : s.index(b" ", i)]), int(s[j : s.index(b" ", j)])
-    except (OSError, ValueError):
-        return 0, 0
+        steal = int(s[: s.index(b"\n")].split()[8])
+        return int(s[i : s.index(b" ", i)]), int(s[j : s.index(b" ", j)]), steal
+    except (OSError, ValueError, IndexError):
+        return 0, 0, 0
 
 
 def _runq_wait_us() -> int:
@@ -200,7 +204,7 @@ def _probe_append(rec: dict, before: tuple, after: tuple, v: np.ndarray) -> None
     d.append(int(prev is not None and not np.array_equal(prev, v)))
     rec["_prev_v"][0] = np.array(v, dtype=float)
     d.append(after[-2] - before[-2])
-    d += [b - a for a, b in zip(before[-1], after[-1], strict=True)]  # irq, softirq
+    d += [b - a for a, b in zip(before[-1], after[-1], strict=True)]  # irq, softirq, steal
     for f, n in zip(PROBE, d, strict=True):
         rec[f].append(n)
 
