@@ -199,7 +199,7 @@ def replay(scenario: str, x0s: np.ndarray, vs: np.ndarray, path: str) -> tuple[d
         if prime_ms is not None:
             meta["prime_ms"] = prime_ms
     out = {f: np.array(rec[f]) * 1e3 for f in FIELDS + ("setup", "solve")}
-    return out | {f: np.array(rec[f], dtype=np.int64) for f in PROBE}, meta
+    return out | {f: np.array(rec[f], dtype=np.int64) for f in PROBE if f in rec}, meta
 
 
 def lipm_problem(x: np.ndarray, v: np.ndarray, lipm: dict):

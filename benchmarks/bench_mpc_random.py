@@ -23,6 +23,10 @@ constructing the planner, before the first step (its wall time: ``prime_ms``): t
 call also fills the memo of the swing order and speed envelope of the first direction
 (``planning/stability.py``, ~0.1 s per new walking direction).
 
+``BENCH_PROBE=1 python benchmarks/bench_mpc_random.py ...`` (or ``bench_mpc.py``) records per
+step the counts of :data:`PROBE` (page faults, context switches, collections, cache misses,
+interrupts, ...) for the slowest steps (``worst_cpu_steps``, ``probe_steps``).
+
 Single-threaded BLAS, set before numpy is imported.
 """
 
@@ -127,12 +131,21 @@ PROBE = (
 _ORDER_SEARCHES = [0]
 
 
+#: The per-step probe is on only with ``BENCH_PROBE=1`` in the environment (the children
+#: inherit it): its reads (~50 µs of CPU per step, outside the timed window) and its wrapper of
+#: ``stability._best`` are not what a user's loop does.
+PROBE_ON = os.environ.get("BENCH_PROBE") == "1"
+
+
 def probe_record(rec: dict) -> dict:
-    """Add the :data:`PROBE` fields to a timed record and install the hooks they need."""
+    """Install the garbage-collection hook (``gc2``); with :data:`PROBE_ON` also add the
+    :data:`PROBE` fields to a timed record and install the hooks they need."""
     from centauro_gait.planning import stability
 
     if _gc_watch not in gc.callbacks:
         gc.callbacks.append(_gc_watch)
+    if not PROBE_ON:
+        return rec
     if not hasattr(stability._best, "__wrapped_best__"):
         best = stability._best
 
@@ -317,7 +330,7 @@ def walk_child(path: str, n: int, seed: int, out_file: str) -> None:
             x = A @ x + B @ plan.jerk[0] + push_increment(acc, p.dt)
         for f in (*FIELDS, "gc2"):
             out[f"{name}/{f}"] = np.array(rec[f]) * 1e3
-        for f in PROBE:
+        for f in PROBE if PROBE_ON else ():
             out[f"{name}/{f}"] = np.array(rec[f], dtype=np.int64)
         if path != "naive":
             info = mpc.strategy.cache_info()
