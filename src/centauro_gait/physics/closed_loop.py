@@ -69,7 +69,7 @@ velocity), ``joints.npz`` (the IK's 1 kHz output), ``sim.npz`` and
 ``sim_summary.json`` (with the timing of the loop, ``closed_loop``).
 """
 
-# Over the ~450-line guide (~580 lines): one loop class whose measure (sensing, estimation,
+# Over the ~450-line guide (~590 lines): one loop class whose measure (sensing, estimation,
 # measured feedback) / MPC / IK / control steps share the loop's state (sensor buffers, the
 # observers, the estimator, the records); split, they would pass it all around. The estimator
 # itself (physics/estimator.py) and the observers (physics/observers.py) are their own modules.
