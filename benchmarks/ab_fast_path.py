@@ -24,6 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
+from load import uptime
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -65,7 +67,7 @@ def main(argv=None) -> int:
         "waits for a core on a loaded machine)",
     )
     args = ap.parse_args(argv)
-    load = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+    load = uptime()
     from threadpoolctl import threadpool_limits
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -115,7 +117,7 @@ def main(argv=None) -> int:
         + ", ".join(f"{q} {out[f'new_over_old_{q}']:.3f}" for q in ("median", "p95", "p99", "max"))
     )
     out["uptime_before"] = load
-    out["uptime_after"] = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+    out["uptime_after"] = uptime()
     if args.json:
         import json
 

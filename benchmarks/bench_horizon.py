@@ -32,6 +32,7 @@ import sys  # noqa: E402
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from load import uptime  # noqa: E402
 
 
 def horizon_scenario(name: str, duration: float, M: int):
@@ -93,7 +94,7 @@ def main(argv=None) -> int:
     if args.child:
         child(args.scenario, args.duration, int(args.child[0]), args.child[1])
         return 0
-    load = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+    load = uptime()
     paths = ("fast", "prefetch") if args.no_naive else ("naive", "fast", "prefetch")
     table: dict[str, list[dict]] = {p: [] for p in paths}
     print(
@@ -130,7 +131,7 @@ def main(argv=None) -> int:
                 for a, b in zip(table["naive"], table[path], strict=True)
             }
         out["speedup_median"] = out["speedup_median_fast"]
-    out["uptime_after"] = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+    out["uptime_after"] = uptime()
     print(f"before: {load}\nafter:  {out['uptime_after']}")
     if args.json:
         with open(args.json, "w") as fh:

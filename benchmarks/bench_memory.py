@@ -26,6 +26,8 @@ import resource  # noqa: E402
 import subprocess  # noqa: E402
 import sys  # noqa: E402
 
+from load import uptime  # noqa: E402
+
 PATHS = ("naive", "fast", "prefetch")
 
 
@@ -86,7 +88,7 @@ def main(argv=None) -> int:
     if args.child:
         child(args.child, args.scenario, args.cache_size)
         return 0
-    load = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+    load = uptime()
     res = {}
     for path in PATHS:
         cmd = [sys.executable, os.path.abspath(__file__), "--child", path]

@@ -111,6 +111,7 @@ from bench_mpc_random import (  # noqa: E402
     worst_steps,
 )
 from bench_mpc_turning import params_of, print_turning, run_turning  # noqa: E402
+from load import uptime  # noqa: E402
 
 # centauro_gait and qpmpc are imported inside the functions that use them, so that each timing
 # child imports only what its path needs (a user's loop imports one planner, not the other).
@@ -426,7 +427,7 @@ def main() -> None:
         child(args.child, *args.child_io)
         return
 
-    load = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+    load = uptime()
     lock, info, qps, fast_plans, maps = run_lockstep(args.scenario, args.every)
     info["scenario"] = args.scenario
     with_qpmpc = not args.no_qpmpc and qpmpc_version() is not None
@@ -472,7 +473,7 @@ def main() -> None:
         out["random_walks"] = run_walks(args.random, args.seed, args.rounds, args.blas_threads)
         print_walks(out["random_walks"])
     out["targets"] = targets(out)
-    out["uptime_after"] = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+    out["uptime_after"] = uptime()
     print(f"after: {out['uptime_after']}")
     if args.json:
         with open(args.json, "w") as fh:

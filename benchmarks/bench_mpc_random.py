@@ -49,6 +49,8 @@ import warnings  # noqa: E402
 
 import numpy as np  # noqa: E402
 
+from load import uptime  # noqa: E402
+
 WALK_PATHS = ("naive", "fast", "prefetch")
 #: Per-iteration records of a timed run (ms): step wall time, step CPU time, idle work.
 FIELDS = ("total", "cpu", "idle")
@@ -596,11 +598,11 @@ def main() -> None:
     if args.child:
         walk_child(args.child, int(args.child_io[0]), args.seed, args.child_io[1])
         return
-    load = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+    load = uptime()
     out = run_walks(args.random, args.seed, args.rounds, args.blas_threads)
     out["uptime_before"] = load
     out["prefetch_command"] = PREFETCH_COMMAND
-    out["uptime_after"] = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+    out["uptime_after"] = uptime()
     print_walks(out)
     print(f"before: {load}\nafter: {out['uptime_after']}")
     if args.json:

@@ -134,19 +134,19 @@ def main() -> None:
     import argparse
     import json
     import os
-    import subprocess
     import sys
 
     sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
     from bench_mpc import run_timing
     from bench_mpc_random import stats
+    from load import uptime
 
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--blas-threads", type=int, default=1)
     ap.add_argument("--json", help="write the turning entry to this file")
     args = ap.parse_args()
-    load = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+    load = uptime()
     out = run_turning(args.rounds, args.blas_threads, run_timing, stats)
     out["uptime_before"] = load
     print_turning(out)

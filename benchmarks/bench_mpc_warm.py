@@ -26,13 +26,13 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import gc  # noqa: E402
 import json  # noqa: E402
-import subprocess  # noqa: E402
 import time  # noqa: E402
 
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from bench_mpc_random import prime, random_walks, stats  # noqa: E402
+from load import uptime  # noqa: E402
 
 #: The two warm starts compared: solve_ahead=True (predicted state) and False (shifted set).
 VARIANTS = ("shifted", "predicted")
@@ -106,7 +106,6 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=2, help="runs of every walk per variant")
     ap.add_argument("--json", help="write the figures to this file")
     args = ap.parse_args()
-    uptime = lambda: subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()  # noqa: E731
     before = uptime()
     out = run(args.random, args.seed, args.rounds)
     out["uptime_before"], out["uptime_after"] = before, uptime()

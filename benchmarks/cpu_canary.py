@@ -21,10 +21,11 @@ from __future__ import annotations
 import argparse
 import json
 import resource
-import subprocess
 import time
 
 import numpy as np
+
+from load import uptime
 
 
 def work(n: int) -> int:
@@ -98,9 +99,9 @@ def main() -> None:
     ap.add_argument("--chunk-us", type=float, default=300.0, help="CPU time of one chunk (µs)")
     ap.add_argument("--json", help="write the figures to this file")
     args = ap.parse_args()
-    load = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+    load = uptime()
     out = {"uptime_before": load} | run(args.seconds, args.chunk_us)
-    out["uptime_after"] = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+    out["uptime_after"] = uptime()
     c = out["cpu_ms"]
     print(
         f"{out['chunks']} chunks: CPU median {c['median_ms']:.3f} p99 {c['p99_ms']:.3f} max "

@@ -106,17 +106,13 @@ def _ccw(vertices: np.ndarray) -> np.ndarray:
 
 def polygon_distances(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
     """:func:`polygon_distance` of points (S, 2) to convex polygons (S, k, 2), as arrays."""
-    return _sorted_distances(points, _ccw(vertices))[0]
-
-
-def _sorted_distances(points: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, float]:
-    """(:func:`polygon_distances` of the polygons ``a`` in :func:`_ccw` order, the smallest
-    cross product (m²) of consecutive edges: > 0 iff every one is strictly convex)."""
-    return _edge_distances(points, a)[:2]
+    return _edge_distances(points, _ccw(vertices))[0]
 
 
 def _edge_distances(points: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, float, float]:
-    """(:func:`_sorted_distances`, the longest polygon edge (m))."""
+    """(:func:`polygon_distances` of the polygons ``a`` in :func:`_ccw` order, the smallest
+    cross product (m²) of consecutive edges: > 0 iff every one is strictly convex, the longest
+    polygon edge (m))."""
     b = np.roll(a, -1, axis=1)
     ab, ap = b - a, points[:, None, :] - a
     sq = np.einsum("sij,sij->si", ab, ab)
