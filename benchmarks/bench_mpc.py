@@ -3,7 +3,7 @@
     python benchmarks/bench_mpc.py [--json FILE] [--png FILE] [--scenario report]
                                    [--every 10] [--blas-threads 1] [--rounds 3]
                                    [--no-backends] [--no-qpmpc] [--random 20] [--seed 11]
-                                   [--no-turning] [--prefetch-command next|held]
+                                   [--no-turning] [--prefetch-command next|held] [--realtime]
 
 Three passes:
 
@@ -93,11 +93,16 @@ import time  # noqa: E402
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import rt  # noqa: E402
 from bench_mpc_random import (  # noqa: E402
     FIELDS,
     PROBE,
+    REALTIME,
+    REALTIME_HELP,
     backend_table,
+    child_realtime,
     global_solution,
+    least_over_rounds,
     plot,
     prime,
     print_backends,
@@ -105,6 +110,7 @@ from bench_mpc_random import (  # noqa: E402
     probe_record,
     run_walks,
     set_prefetch_command,
+    set_realtime,
     stats,
     targets,
     timed_step,
@@ -259,6 +265,8 @@ def replay_qpmpc(x0s: np.ndarray, vs: np.ndarray, lipm: dict) -> tuple[dict, dic
         rec["total"].append(t2 - t0)
         rec["setup"].append(t1 - t0)
         rec["solve"].append(t2 - t1)
+        if REALTIME:  # the rest of a control period, shortened, as timed_step rests
+            time.sleep(rt.REST_FRACTION * (time.perf_counter() - t0))
     meta = {"failures": failures, "iterations_zmp_bound_active": bound}
     meta |= {"n_variables": int(qp.P.shape[0]), "n_rows": len(qp.h)}
     return {f: np.array(v) * 1e3 for f, v in rec.items()}, meta
@@ -266,12 +274,14 @@ def replay_qpmpc(x0s: np.ndarray, vs: np.ndarray, lipm: dict) -> tuple[dict, dic
 
 def child(path: str, states_file: str, out_file: str) -> None:
     """Timing child: one whole replay of one path, written to ``out_file`` (npz)."""
+    applied = child_realtime()
     d = np.load(states_file)
     info = json.loads(str(d["info"]))
     if path == "qpmpc":
         rec, meta = replay_qpmpc(d["x"], d["v"], info["lipm"])
     else:
         rec, meta = replay(info["scenario"], d["x"], d["v"], path)
+    meta["realtime"] = applied
     np.savez(out_file, meta=json.dumps(meta), **rec)
 
 
@@ -325,6 +335,7 @@ def run_timing(
             meta[name]["worst_cpu_steps"] = worst_steps(
                 {"run": r["cpu"]}, {"run": r["total"]}, probe
             )
+            meta[name]["cpu_least_over_rounds"] = least_over_rounds({"run": r["cpu"]})
             # every round's steps: how many had each probe count nonzero, and the CPU
             # time of those with a collection inside
             meta[name]["probe_steps"] = {f: int(sum((a > 0).sum() for a in r[f])) for f in probe}
@@ -342,7 +353,7 @@ def print_timing(out: dict, res: dict, caches: dict) -> None:
     print(f"{'path':8s} {'part':6s} {'median':>8s} {'p95':>8s} {'p99':>8s} {'max':>8s}  (ms)")
     for name in res:
         out[name] = stats(res[name]["total"])
-        for part in ("setup", "solve", "cpu", "idle", "total"):
+        for part in ("setup", "solve", "cpu", "idle", "idle_cpu", "total"):
             if part not in res[name]:
                 continue
             s = stats(res[name][part])
@@ -361,6 +372,13 @@ def print_timing(out: dict, res: dict, caches: dict) -> None:
             out[path]["prime_ms"] = caches[path]["prime_ms"]
         out[path]["worst_cpu_steps"] = caches[path]["worst_cpu_steps"]
         out[path]["probe_steps"] = caches[path]["probe_steps"]
+        least = out[path]["cpu_least_over_rounds"] = caches[path]["cpu_least_over_rounds"]
+        if least:
+            print(
+                f"  {path} step CPU, least of the rounds: median {least['median_ms']:.3f}, p99 "
+                f"{least['p99_ms']:.3f}, max {least['max_ms']:.3f} ms, {least['over_2ms']} "
+                "steps over 2 ms"
+            )
         print(f"  {path} steps with (of all rounds): {out[path]['probe_steps']}")
         for r in out[path]["worst_cpu_steps"][:3]:
             print(f"  {path} worst CPU step: " + print_probe(r))
@@ -418,11 +436,14 @@ def main() -> None:
         choices=("next", "held"),
         help="prefetch path: tell prefetch the next command (next, default) or not (held)",
     )
+    ap.add_argument("--realtime", action="store_true", help=REALTIME_HELP)
     ap.add_argument("--child", choices=PATHS, help=argparse.SUPPRESS)
     ap.add_argument("--child-io", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.prefetch_command:  # children inherit the parent's through the environment
         set_prefetch_command(args.prefetch_command)
+    if args.realtime:
+        set_realtime()
     if args.child:
         child(args.child, *args.child_io)
         return
@@ -438,6 +459,7 @@ def main() -> None:
         "blas_threads": args.blas_threads,
         "rounds": args.rounds,
         "prefetch_command": os.environ.get("CENTAURO_BENCH_PREFETCH_COMMAND", "next"),
+        "realtime": caches["prefetch"].get("realtime"),  # what the timing children applied
         "iterations_per_round": info["iterations"],
         "process": "one child process per path and round, alternating " + "/".join(res),
     }

@@ -2,7 +2,7 @@
 the issue-20 target table, the backend table and the figure.
 
     python benchmarks/bench_mpc_random.py [--random 20] [--seed 11] [--rounds 3] [--json FILE]
-                                          [--prefetch-command next|held]
+                                          [--prefetch-command next|held] [--realtime]
 
 The random 12 s scenarios of ``record_plans.py`` (velocity changes, stops, pushes, partitions
 front-back / left-right / adaptive x supports hybrid / point / report), each path walking them
@@ -49,11 +49,13 @@ import warnings  # noqa: E402
 
 import numpy as np  # noqa: E402
 
+import rt  # noqa: E402
 from load import uptime  # noqa: E402
 
 WALK_PATHS = ("naive", "fast", "prefetch")
-#: Per-iteration records of a timed run (ms): step wall time, step CPU time, idle work.
-FIELDS = ("total", "cpu", "idle")
+#: Per-iteration records of a timed run (ms): step wall time, step CPU time, idle work (wall
+#: and thread CPU time of ``prefetch`` and the young collection after the step).
+FIELDS = ("total", "cpu", "idle", "idle_cpu")
 
 
 def stats(ms: np.ndarray) -> dict[str, float]:
@@ -80,6 +82,30 @@ def set_prefetch_command(mode: str, env: dict | None = None) -> None:
     os.environ["CENTAURO_BENCH_PREFETCH_COMMAND"] = mode
     if env is not None:
         env["CENTAURO_BENCH_PREFETCH_COMMAND"] = mode
+
+
+REALTIME_HELP = (
+    "timing children as a real-time loop: SCHED_FIFO, pinned to the last core, memory locked "
+    "(benchmarks/rt.py; what the system applied is written under 'realtime')"
+)
+
+
+def set_realtime(env: dict | None = None) -> None:
+    """``--realtime``: the timing children (this process's environment, and ``env``) run
+    as a real-time loop (:func:`rt.enter`)."""
+    os.environ[rt.ENV] = "1"
+    if env is not None:
+        env[rt.ENV] = "1"
+
+
+#: This process is a timing child of a ``--realtime`` run (:func:`timed_step` then rests).
+REALTIME = rt.wanted()
+
+
+def child_realtime() -> dict | None:
+    """In a timing child: enter real time if the parent was given ``--realtime``; what was
+    applied (:func:`rt.enter`), None: not asked."""
+    return rt.enter() if REALTIME else None
 
 
 #: Collections of the cyclic garbage collector during the timed step: (generation, s) each
@@ -226,7 +252,8 @@ def _probe_append(rec: dict, before: tuple, after: tuple, v: np.ndarray) -> None
 
 def timed_step(mpc, x: np.ndarray, v: np.ndarray, rec: dict, prefetch: bool, v_next=None):
     """``mpc.step(x, v)`` timed into ``rec`` (s): wall ``total``, thread CPU ``cpu``; with
-    ``prefetch`` then the idle work for the next step (``idle``, wall), outside the step:
+    ``prefetch`` then the idle work for the next step (``idle``, wall; ``idle_cpu``, thread
+    CPU), outside the step:
     ``WalkingMPC.prefetch`` (given the next step's command ``v_next`` when
     :data:`PREFETCH_COMMAND` is ``"next"``) and a collection of the young generations
     (``gc.collect(1)``), so that the garbage collector never starts inside a step
@@ -248,6 +275,9 @@ def timed_step(mpc, x: np.ndarray, v: np.ndarray, rec: dict, prefetch: bool, v_n
         mpc.prefetch(v_ref=v_next if PREFETCH_COMMAND == "next" else None)
         gc.collect(1)
         rec["idle"].append(time.perf_counter() - t1)
+        rec["idle_cpu"].append(time.thread_time() - c1)
+    if REALTIME:  # the rest of a control period, shortened (rt.REST_FRACTION)
+        time.sleep(rt.REST_FRACTION * (time.perf_counter() - t0))
     return plan
 
 
@@ -272,6 +302,30 @@ def worst_steps(cpu: dict, wall: dict, probe: dict, top: int = 5) -> list[dict]:
                 row[f] = int(runs[w][i][k])
         out.append(row)
     return out
+
+
+def least_over_rounds(cpu: dict, top: int = 5) -> dict:
+    """Each step's least thread CPU time over the rounds (``cpu`` {run: [per-round ms
+    arrays]}, the same inputs in every round): a step slow in one round only lost its time to
+    something of that round (the machine, another process, a budget of idle work cut by the
+    load), a step slow in every round costs that much itself. Median / p99 / max of those
+    minima over every step, the steps whose minimum is over 2 ms, and the ``top`` steps by
+    their minimum with every round's CPU ms (round order). Runs with one round only: {}."""
+    mins, rows = [], []
+    for w, runs in cpu.items():
+        if len(runs) < 2 or len({a.size for a in runs}) != 1:
+            return {}
+        a = np.vstack(runs)
+        m = a.min(axis=0)
+        mins.append(m)
+        rows += [(float(m[k]), w, k, a[:, k]) for k in np.argsort(m)[-top:]]
+    m = np.concatenate(mins)
+    rows.sort(key=lambda r: r[0], reverse=True)
+    worst = [
+        {"walk": w, "step": int(k), "min_cpu_ms": ms, "rounds_cpu_ms": [float(x) for x in a]}
+        for ms, w, k, a in rows[:top]
+    ]
+    return stats(m) | {"over_2ms": int((m > 2.0).sum()), "steps": int(m.size), "worst": worst}
 
 
 #: The garbage-collector settings of the prefetch path, a user loop's real-time settings: after
@@ -316,6 +370,7 @@ def walk_child(path: str, n: int, seed: int, out_file: str) -> None:
     # full collections inside steps, per step (gc2): _gc_watch, installed by probe_record
     out = {}
     builds = {"misses": 0, "prefetched": 0, "speculated": 0, "prime_ms": [], "cache_mb_max": 0.0}
+    builds["realtime"] = child_realtime()
     builds["speculated_mb_max"] = 0.0
     for name, sc in random_walks(n, seed):
         p = sc.make_params()
@@ -366,17 +421,19 @@ def run_walks(n: int, seed: int, rounds: int, blas: int) -> dict:
                             walk, f = key.split("/")
                             per[path].setdefault(f, {}).setdefault(walk, []).append(d[key])
     out: dict = {"n_walks": n, "seed": seed, "rounds": rounds, "process": "child per path/round"}
+    out["realtime"] = builds["prefetch"].get("realtime")  # what the children applied
     for path, fields in per.items():
         walks = fields["total"]
         pooled = np.concatenate([a for runs in walks.values() for a in runs])
         out[path] = stats(pooled) | {"iterations": int(pooled.size)}
-        for f in ("cpu", "idle"):
-            arr = np.concatenate([a for runs in fields[f].values() for a in runs])
+        for f in ("cpu", "idle", "idle_cpu"):
+            arr = np.concatenate([a for runs in fields.get(f, {}).values() for a in runs] or [[]])
             if arr.size:
                 out[path][f] = stats(arr)
         out[path]["per_walk"] = {w: stats(np.concatenate(r)) for w, r in walks.items()}
         out[path]["gc2_in_steps"] = gc_in_steps(fields)
         out[path]["worst_cpu_steps"] = worst_cpu_steps(fields, n, seed)
+        out[path]["cpu_least_over_rounds"] = least_over_rounds(fields.get("cpu", {}))
         worst = max(out[path]["per_walk"].items(), key=lambda kv: kv[1]["p99_ms"])
         out[path]["worst_walk_p99"] = {"walk": worst[0], **worst[1]}
         if path != "naive":
@@ -431,7 +488,8 @@ def print_walks(w: dict) -> None:
             f"{s['p99_ms']:.3f}  max {s['max_ms']:.3f} ms; worst walk {ww['walk']}: p99 "
             f"{ww['p99_ms']:.3f}, max {ww['max_ms']:.3f}"
         )
-        for f, label in (("cpu", "step CPU"), ("idle", "idle work")):
+        labels = (("cpu", "step CPU"), ("idle", "idle work"), ("idle_cpu", "idle CPU"))
+        for f, label in labels:
             if f in s:
                 c = s[f]
                 print(
@@ -443,6 +501,13 @@ def print_walks(w: dict) -> None:
             print(
                 f"  {'':8s} full gc collections in steps: {g['count']}, longest {g['max_ms']:.1f}"
                 f" ms ({g['walk']} step {g['step']}: step {g['step_ms']:.1f} ms)"
+            )
+        least = s.get("cpu_least_over_rounds") or {}
+        if least and path != "naive":
+            print(
+                f"  {'':8s} step CPU, least of the rounds: median {least['median_ms']:.3f}  "
+                f"p99 {least['p99_ms']:.3f}  max {least['max_ms']:.3f} ms, "
+                f"{least['over_2ms']} steps over 2 ms"
             )
         for r in s.get("worst_cpu_steps", [])[:3] if path == "prefetch" else []:
             what = ", ".join(k for k in ("change", "push") if r[k]) or "steady"
@@ -590,11 +655,14 @@ def main() -> None:
         choices=("next", "held"),
         help="prefetch path: tell prefetch the next command (next, default) or not (held)",
     )
+    ap.add_argument("--realtime", action="store_true", help=REALTIME_HELP)
     ap.add_argument("--child", choices=WALK_PATHS, help=argparse.SUPPRESS)
     ap.add_argument("--child-io", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.prefetch_command:  # children inherit the parent's through the environment
         set_prefetch_command(args.prefetch_command)
+    if args.realtime:
+        set_realtime()
     if args.child:
         walk_child(args.child, int(args.child_io[0]), args.seed, args.child_io[1])
         return
