@@ -230,7 +230,10 @@ class WalkingMPC(RecedingPlanner):
         step (its speed envelope, gait phase and structure are new: issue 20); given here,
         that work is done now, including the clipping to the speed envelope and, under
         ``adaptive_rule="direction"``, the partition the step will choose. A wrong guess
-        changes no plan, it only leaves the work to the step."""
+        changes no plan, it only leaves the work to the step. Not told (and ``speculate``),
+        the phases, structures and gradient maps of the command classes the next step may
+        meet instead, straight and turning (:meth:`.solve.strategies.CachedStrategy.speculate`,
+        within its CPU budget), and while the robot turns their turning data too."""
         if not isinstance(self.strategy, CachedStrategy) or self.last_plan is None:
             return 0
         if self.strategy.disabled:  # on the reference path after a semidefinite Hessian
@@ -256,8 +259,9 @@ class WalkingMPC(RecedingPlanner):
             feet = _to_frame(feet, psi)
             x0 = None if x0 is None else _to_frame(x0, psi)
         turn = heading if heading.turning else None
-        # a joystick (v_ref not given): the other command classes too, straight walks only
-        classes = speculate and v_ref is None and wz == 0.0 and self.heading.rate == 0.0
+        # a joystick (v_ref not given): the other command classes too, straight or turning
+        # (with ``turn``, the held command's heading plan, their turning data as well)
+        classes = speculate and v_ref is None
         return self.strategy.prefetch(
             self.gait, t, v, partition, None, feet, turn, x0, wz=wz, classes=classes
         )

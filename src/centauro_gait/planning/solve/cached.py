@@ -29,7 +29,7 @@ finiteness, and the largest violation of every constraint family at the returned
 :class:`QPDiagnostics`.
 """
 
-# Over the ~450-line guide (~495 lines): one solver's state (the three warm starts: shifted,
+# Over the ~450-line guide (~505 lines): one solver's state (the three warm starts: shifted,
 # predicted and by structural id, the buffers, the geometry) is shared by its setup, prefetch
 # and solve; what needs no state lives in working_set.py, turning.py and inspection.py.
 
@@ -55,7 +55,7 @@ from .inspection import assemble_qp, violations
 from .prepared import CachedResult, Prepared
 from .reduction import left_mul_t
 from .structure import Structure, StructureCache
-from .turning import turn_footspan, turn_map, turn_times, turned_residuals
+from .turning import TurnTimes, turn_footspan, turn_map, turn_times, turned_residuals
 from .working_set import ACTIVE, INF, LOWER, sense_by_id, sense_of, solve_on, working_set
 
 #: A foot moved by more than this (m, change of a distance between feet) since the last solve:
@@ -130,6 +130,23 @@ class CachedQPSolver:
                 st.templates.pop(next(iter(st.templates)))
             st.templates[template] = W
         return W
+
+    def turn_data(self, st: Structure, phase: GaitPhase, template) -> TurnTimes:
+        """What a turning iteration of ``phase`` needs of ``st`` besides the heading plan: the
+        structure's reduced turning map (:func:`.turning.turn_map`, made at its first turning
+        iteration) and the times of the phase's turning terms (:func:`.turning.turn_times`),
+        memoised in ``st`` per phase-cache template like the gradient maps (``None``: not).
+        Returns the times. Also called in idle time for speculated command classes."""
+        if st.turn_map is None:
+            st.turn_map = turn_map(self.structures, st, phase)
+        times = st.turns.get(template) if template is not None else None
+        if times is None:
+            times = turn_times(self.structures, st, phase)
+            if template is not None:
+                if len(st.turns) >= TEMPLATES_PER_STRUCTURE:
+                    st.turns.pop(next(iter(st.turns)))
+                st.turns[template] = times
+        return times
 
     def _geometry(self, st: Structure, feet: np.ndarray, current: tuple | None) -> tuple:
         """``current`` if it holds ``feet`` (else the prefetched or a new entry), with the
@@ -362,16 +379,8 @@ class CachedQPSolver:
         zv[10] = 1.0
         if heading is None:
             return W @ zv, zv, None, None
-        times = st.turns.get(template) if template is not None else None
-        if times is None:
-            times = turn_times(self.structures, st, phase)
-            if template is not None:
-                if len(st.turns) >= TEMPLATES_PER_STRUCTURE:
-                    st.turns.pop(next(iter(st.turns)))
-                st.turns[template] = times
+        times = self.turn_data(st, phase, template)
         q, angles = turned_residuals(self.structures, phase, heading, v_ref, times)
-        if st.turn_map is None:
-            st.turn_map = turn_map(self.structures, st, phase)
         sw = W[:, 2:10] @ zv[2:10]
         sw += st.turn_map @ q
         return sw, zv, q, angles

@@ -7,6 +7,15 @@ of its speed (:func:`..envelope.shortening_for`). A copy of the gait forced to s
 (:attr:`..gait.CrawlGait.forced`) predicts exactly the slots of every command in it, so the
 phase and structure of each class can be built in idle time
 (:meth:`.strategies.CachedStrategy.speculate`) and a command change of a joystick finds them.
+
+A yaw rate adds nothing else (issue 20, yaw20 pass): a turning command decides its slots from
+the same three, with the shortening the larger of its speed's and its yaw rate's
+(:func:`..envelope.turn_shortening`) and, turning in place, the swing order of its sense
+(:func:`..stability.best_turning_sequence`, :func:`turning_orders`): the classes of a turn are
+the same forced gaits, at the shortenings a change of the yaw rate reaches, in the order of
+:func:`turn_classes` (one-axis changes of the held command first). What a turn adds to the
+step is data of a structure (its turning map and the times of its turning terms,
+:meth:`.cached.CachedQPSolver.turn_data`), built for the classes too.
 """
 
 from __future__ import annotations
@@ -16,23 +25,32 @@ import time
 
 import numpy as np
 
+from ..envelope import shortening_for, shortenings, turn_shortening
 from ..gait import REST, CrawlGait
 from ..params import Params
-from ..stability import CANDIDATES, TABLE_SAMPLES, table_order
+from ..stability import CANDIDATES, TABLE_SAMPLES, gait_sequence, table_order
 
 #: Thread CPU time (s) :meth:`.strategies.CachedStrategy.speculate` may spend per prefetch (the
-#: classes in :func:`command_classes` order: rest, the swing orders at the held shortening,
-#: then at 0). CPU time, not wall time: on a shared machine a wall budget is cut by the
-#: neighbours' time slices and leaves classes to the step (issue 20's held run).
+#: classes in :func:`turn_classes` order: a straight walk's rest, the swing orders at the held
+#: shortening, then at 0, then the turning ones). CPU time, not wall time: on a shared machine
+#: a wall budget is cut by the neighbours' time slices and leaves classes to the step (issue
+#: 20's held run).
 SPECULATION_BUDGET = 0.015
 #: Directions (evenly spaced) at which :func:`reachable_orders` asks the gait's swing order
 #: (every 6th of the order table's, :func:`..stability.table_order`, whose records they are).
 ORDER_SAMPLES = 120
 assert TABLE_SAMPLES % ORDER_SAMPLES == 0
 
+#: Yaw rates (fractions of ``wz_max``, each in both senses) at which :func:`turning_orders` asks
+#: the gait's turn-in-place order (with Table 1 one order per sense at every rate).
+TURN_SAMPLES = (0.25, 0.5, 0.75, 1.0)
+
 #: Per parameters, the orders met so far and the next direction to sample (a few parameter
 #: sets; the oldest dropped beyond 32).
 _ORDERS: dict[Params, tuple[dict, int]] = {}
+#: The same for the turn-in-place orders, per sense of the yaw rate (+1: counter-clockwise),
+#: and the next rate of :func:`_turn_rates` to sample.
+_TURNS: dict[Params, tuple[dict, int]] = {}
 
 
 def sample_orders(params: Params, until: float) -> bool:
@@ -49,6 +67,89 @@ def sample_orders(params: Params, until: float) -> bool:
     if len(_ORDERS) > 32:
         _ORDERS.pop(next(iter(_ORDERS)))
     return i >= ORDER_SAMPLES
+
+
+def _turn_rates(params: Params) -> list[float]:
+    return [sense * f * params.wz_max for f in TURN_SAMPLES for sense in (1.0, -1.0)]
+
+
+def sample_turns(params: Params, until: float) -> bool:
+    """Sample the yaw rates of :func:`turning_orders` left for ``params`` until the thread CPU
+    time ``until`` (~0.7 ms each, 8 rates: one or two idle periods, after
+    :func:`sample_orders`). True: all sampled."""
+    rates = _turn_rates(params)
+    got, i = _TURNS.get(params, ({1: {}, -1: {}}, 0))
+    first = i
+    while i < len(rates) and (i == first or time.thread_time() < until):  # one at least
+        got[1 if rates[i] > 0 else -1][tuple(gait_sequence(params, None, rates[i]))] = None
+        i += 1
+    _TURNS[params] = (got, i)
+    if len(_TURNS) > 32:
+        _TURNS.pop(next(iter(_TURNS)))
+    return i >= len(rates)
+
+
+def turning_orders(params: Params, sense: int = 0) -> tuple[tuple[int, ...], ...]:
+    """The swing orders a turn in place chooses (:func:`..stability.gait_sequence` without a
+    linear command: the :data:`..stability.CANDIDATES` entry, first leg its first) at the yaw
+    rates of :data:`TURN_SAMPLES` of the ``sense`` (+1 counter-clockwise, -1 clockwise, 0
+    both), in the order met (sampled now what :func:`sample_turns` left). With Table 1
+    (0, 3, 2, 1) counter-clockwise and (0, 1, 2, 3) clockwise, two cycles no straight walk
+    chooses (:func:`reachable_orders`); a turn that also translates walks in its direction's
+    order (a straight one)."""
+    sample_turns(params, float("inf"))
+    got = _TURNS[params][0]
+    senses = (1, -1) if sense == 0 else (sense,)
+    return tuple(dict.fromkeys(o for s in senses for o in got[s]))
+
+
+def turn_classes(gait: CrawlGait, v: np.ndarray, turning: bool) -> list[tuple]:
+    """The command classes of the next step, straight and turning, in build order (the budget
+    of :meth:`.strategies.CachedStrategy.speculate` cuts the list), for ``gait`` updated with
+    the held command: linear ``v`` (clipped) and yaw rate ``gait.wz``. With k the held
+    command's shortening (the larger of its speed's k_v and its yaw rate's k_w,
+    :func:`..envelope.turn_shortening`), O its swing order, S the straight orders
+    (:func:`reachable_orders`) and T± the turn-in-place orders of each sense
+    (:func:`turning_orders`), after rest:
+
+    * not ``turning`` (neither the held command nor the heading turns): S at k and at 0 (the
+      straight walk's classes, first as before the yaw classes); T at 0 (a turn in place
+      started), O at k + 1 (a turn started while walking), T at 1;
+    * turning while translating: O at k_v (the yaw rate stopped), T of its sense at k_w (the
+      speed stopped), O at k ± 1 (the yaw rate changed by one step of the envelope), T of
+      the other sense at k_w; then S at k, k_v and 0;
+    * turning in place: T of the other sense at k (the sense flipped), O at k ± 1 (the rate
+      changed), S at k (walking started at the same rate), S at k + 1 and at 0;
+
+    then every order at each of these shortenings. Each class once, only the shortenings of
+    :func:`..envelope.shortenings`. One-axis changes of the command come first: a change of
+    two at once (walking started while the rate grows) may be cut by the budget."""
+    p = gait.params
+    key = tuple if gait.last_leg is None else _cycle  # before the first swing: its first leg
+    straight = list(dict.fromkeys(key(o) for o in reachable_orders(p)))
+    t_pos, t_neg = ([key(o) for o in turning_orders(p, s)] for s in (1, -1))
+    held, translating = gait._short(v), gait._translating(v)
+    k_v = shortening_for(p, v) if translating else 0
+    k_w = turn_shortening(p, gait.wz)
+    same, other = (t_pos, t_neg) if gait.wz > 0 else (t_neg, t_pos)
+    own = []
+    if gait._walking(v):  # memoised per direction or rate: the held step's own order
+        own = [key(gait_sequence(p, v if translating else None, gait.wz))]
+    up, down = held + 1, held - 1
+    if not turning:
+        groups = [(straight, held), (straight, 0), (t_pos + t_neg, 0), (own, up)]
+        groups.append((t_pos + t_neg, 1))
+    elif translating:
+        groups = [(own, k_v), (same, k_w), (own, up), (own, down), (other, k_w)]
+        groups += [(straight, held), (straight, k_v), (straight, 0)]
+    else:
+        groups = [(other, held), (own, up), (own, down), (straight, held), (straight, up)]
+        groups.append((straight, 0))
+    every = straight + t_pos + t_neg
+    groups += [(every, k) for k in (held, 0, k_v, k_w, up, down)]
+    valid = shortenings(p)
+    out = [(REST,)] + [(seq, k) for orders, k in groups if k in valid for seq in orders]
+    return list(dict.fromkeys(out))
 
 
 def reachable_orders(params: Params) -> tuple[tuple[int, ...], ...]:

@@ -13,7 +13,7 @@ Both take a turning heading plan (the QP in the predicted headings) and give the
 (≤ 1e-6 m, ``tests/planning/test_cached.py``, ``tests/planning/test_turning_mpc.py``).
 """
 
-# Over the ~450-line guide (~480 lines): the two solving strategies behind one interface, whose
+# Over the ~450-line guide (~515 lines): the two solving strategies behind one interface, whose
 # cached one holds the prefetch, the speculated command classes and the recovery hand-off to the
 # reference one; the class helpers already live in speculation.py, the rest shares their state.
 
@@ -41,9 +41,9 @@ from .cached import CachedQPSolver
 from .speculation import (
     SPECULATION_BUDGET,
     class_gait,
-    command_classes,
-    reachable_orders,
     sample_orders,
+    sample_turns,
+    turn_classes,
 )
 
 
@@ -296,7 +296,10 @@ class CachedStrategy:
 
         ``classes``: the next command is not known (a joystick): also the phases, structures
         and gradient maps of every command class the step may meet instead of ``v``
-        (:meth:`speculate`), so that a command change finds them cached.
+        (:meth:`speculate`, straight and turning commands, :func:`.speculation.turn_classes`;
+        with ``heading``, the held command turning, every class's turning data too; without,
+        the turning data of the held command's structure, which a turn started at a small
+        yaw rate meets), so that a command change finds them cached.
 
         Returns the number of structures built (0: all were cached).
         """
@@ -314,7 +317,7 @@ class CachedStrategy:
         if classes:  # first: the data of the held command's step is then the freshest in cache
             both = [partition, "left-right" if partition == "front-back" else "front-back"]
             built += self.speculate(gait, t, both if p.partition == "adaptive" else parts,
-                                    (g._short(v), 0))  # fmt: skip
+                                    (g, v), heading is not None)  # fmt: skip
         for part in parts:
             solver = self.solvers.get(part)
             if solver is None:
@@ -324,49 +327,74 @@ class CachedStrategy:
                 built += solver.prefetch(phase, key, template, feet, v, heading, x0)
             except np.linalg.LinAlgError:
                 return built  # semidefinite: the step will find out and switch
+            if classes and heading is None:  # a turn started next with the held slots
+                solver.turn_data(solver.structures.get(phase, key, True)[0], phase, template)
         return built
 
-    def speculate(self, gait: CrawlGait, t: float, partitions, shortenings) -> int:
-        """Idle time, the next command unknown: for each :func:`command_classes` class (rest,
-        the swing orders straight walking reaches, :func:`.speculation.reachable_orders`, at the
-        ``shortenings``) and each of ``partitions``, the phase of an iteration at ``t`` in that
-        class (a copy of ``gait``, unchanged), its structure (into the structure cache's
-        speculated store, bounded) and its gradient maps, within
-        :data:`.speculation.SPECULATION_BUDGET` of thread CPU time. Every cache is keyed by
-        what it holds: a step whose command falls in a class finds them, any other step builds
-        as before. The first calls for a parameter set only sample the reachable orders
-        (:func:`.speculation.sample_orders`, ~36 ms in all); the time left after the classes
-        records the swing-order table (:func:`..stability.sample_table`, ~0.2 s in all) that
-        spares a new walking direction the order's evaluation. Returns the structures built."""
+    def speculate(
+        self, gait: CrawlGait, t: float, partitions, held: tuple, turning: bool = False
+    ) -> int:
+        """Idle time, the next command unknown: for each class of
+        :func:`.speculation.turn_classes` (rest, the swing orders straight walking reaches,
+        :func:`.speculation.reachable_orders`, and those of a turn in place,
+        :func:`.speculation.turning_orders`, at the shortenings around the held command's)
+        and each of ``partitions``, the phase of an iteration at ``t`` in that class (a copy
+        of ``gait``, unchanged), its structure (into the structure cache's speculated store,
+        bounded), its gradient maps and, ``turning`` (the next step turns whatever its
+        command: the held one does, or the heading still turns), its turning data
+        (:meth:`.cached.CachedQPSolver.turn_data`); not turning, the turning data of the
+        classes built follow them (a change to a turning command); all within
+        :data:`.speculation.SPECULATION_BUDGET` of thread CPU time. ``held``: (a copy of
+        ``gait`` updated to ``t`` with the held command, its clipped linear part). Every
+        cache is keyed by what it holds: a step whose command falls in a class finds them,
+        any other step builds as before. The first calls for a parameter set only sample the
+        reachable orders (:func:`.speculation.sample_orders`, ~36 ms in all, then
+        :func:`.speculation.sample_turns`, ~6 ms); the time left after the classes records
+        the swing-order table (:func:`..stability.sample_table`, ~0.2 s in all) that spares a
+        new walking direction the order's evaluation. Returns the structures built."""
         t_end = time.thread_time() + SPECULATION_BUDGET
-        built = 0
         for solver in self.solvers.values():  # the last call's classes were for its own step
             solver.structures.drop_speculated()
-        if not sample_orders(self.params, t_end):  # the first periods: the orders only
-            return 0
-        cost_rule = self.params.partition == "adaptive" and self.params.adaptive_rule == "cost"
-        orders = reachable_orders(self.params)
-        for cls in command_classes(shortenings, gait.last_leg is None, orders):
-            g = class_gait(gait, t, cls)
-            four = None
-            for i, part in enumerate(partitions):
-                solver = self.solvers.get(part)
-                if solver is None:
-                    solver = self.solvers[part] = CachedQPSolver(
-                        self.params, self.maps, self.cache_size
-                    )
-                phase, key, template, _ = self.phases.speculate(g, t, part)
-                if i == 0:
-                    four = bool(phase.stance[:2].all())
-                elif cost_rule and not four:
-                    continue  # the cost rule compares partitions in four-stance knots only
-                st, new = solver.structures.speculate(phase, key)
-                solver._template_maps(st, phase, template)
-                built += new
-                if time.thread_time() > t_end:
-                    return built
+        if not sample_orders(self.params, t_end) or not sample_turns(self.params, t_end):
+            return 0  # the first periods: the orders only
+        built, later = 0, []
+        for cls in turn_classes(*held, turning):
+            got = self._speculate_class(class_gait(gait, t, cls), t, partitions, turning)
+            built += got[0]
+            later += got[1]
+            if time.thread_time() > t_end:
+                return built
+        for solver, st, phase, template in later:  # not turning now: for a turn started next
+            solver.turn_data(st, phase, template)
+            if time.thread_time() > t_end:
+                return built
         sample_table(self.params, t_end)
         return built
+
+    def _speculate_class(self, g: CrawlGait, t: float, partitions, turning: bool) -> tuple:
+        """(structures built, [(solver, structure, phase, template)] whose turning data are
+        left) of the class gait ``g`` at ``t`` in each of ``partitions`` (:meth:`speculate`)."""
+        cost_rule = self.params.partition == "adaptive" and self.params.adaptive_rule == "cost"
+        built, later, four = 0, [], None
+        for i, part in enumerate(partitions):
+            solver = self.solvers.get(part)
+            if solver is None:
+                solver = self.solvers[part] = CachedQPSolver(
+                    self.params, self.maps, self.cache_size
+                )
+            phase, key, template, _ = self.phases.speculate(g, t, part)
+            if i == 0:
+                four = bool(phase.stance[:2].all())
+            elif cost_rule and not four:
+                continue  # the cost rule compares partitions in four-stance knots only
+            st, new = solver.structures.speculate(phase, key)
+            solver._template_maps(st, phase, template)
+            built += new
+            if turning:
+                solver.turn_data(st, phase, template)
+            else:
+                later.append((solver, st, phase, template))
+        return built, later
 
     def ahead(
         self, gait: CrawlGait, t: float, v: np.ndarray, partition: str, wz: float | None = None
