@@ -90,15 +90,16 @@ ONE_AXIS = [
 @pytest.mark.parametrize("held,new", ONE_AXIS)
 @pytest.mark.parametrize("steps", [50, 67, 81])
 def test_one_axis_changes_of_a_turn_are_early_classes(held, new, steps):
-    """The class of each one-axis change is among the first eight built (rest and the
-    changes before the other orders), and its forced gait is the gait driven by the command."""
+    """The class of each one-axis change is among the first six built (rest and the one-axis
+    changes before the other orders; not turning, the straight walk's four orders at the held
+    shortening before them), and its forced gait is the gait driven by the command."""
     p = Params()
     g, t = _walked(p, held, steps)
     ahead, v = _driven(g, t, held)
     classes = turn_classes(ahead, v, held[2] != 0.0)
     i = _matching_class(g, t, new, classes)
     assert i is not None, f"no class for {new} held {held}"
-    assert i < 8, f"class {classes[i]} of {new} is {i}th"
+    assert i <= 5, f"class {classes[i]} of {new} is {i}th"
 
 
 def test_random_turning_commands_fall_in_a_class():
@@ -125,7 +126,7 @@ def test_random_turning_commands_fall_in_a_class():
     assert found >= 30
 
 
-#: Turning walks of one-axis changes (commands held 40 steps each after a rest).
+#: Turning walks of one-axis changes (commands held 30 steps each after a rest).
 WALKS = {
     "turns": [
         (0.0, 0.0, 0.0),
@@ -164,7 +165,7 @@ def test_unannounced_yaw_changes_meet_prepared_structures(walk, monkeypatch):
     ref = WalkingMPC(p, fast=False, solver_settings=TIGHT)
     plain, pre = WalkingMPC(p, fast=True), WalkingMPC(p, fast=True)
     A, B = discretize(p.dt)
-    cmds = [c for c in WALKS[walk] for _ in range(40)]
+    cmds = [c for c in WALKS[walk] for _ in range(30)]
     x, changes, turning_changes = np.zeros(6), 0, 0
     for k, cmd in enumerate(cmds):
         pa, pp = ref.step(x, cmd), plain.step(x, cmd)
