@@ -18,6 +18,7 @@ import pytest
 from test_cached import TIGHT, _global_dev
 
 from centauro_gait import WalkingMPC
+from centauro_gait.planning import stability
 from centauro_gait.planning.cart_table import discretize
 from centauro_gait.planning.gait import CrawlGait
 from centauro_gait.planning.params import Params
@@ -146,9 +147,9 @@ WALKS = {
 @pytest.mark.parametrize("walk", sorted(WALKS))
 def test_unannounced_yaw_changes_meet_prepared_structures(walk, monkeypatch):
     """Not told the next command, every change of these turning walks finds its phase
-    template, structure and turning data (no turn map, no turn times made in the step), and
-    the plans are the reference's (1e-6 m) and those of the same prefetch without the
-    speculation (1e-12 m)."""
+    template, structure and turning data (no turn map, no turn times made in the step) and,
+    turning in place, its swing order (no evaluation in the step), and the plans are the
+    reference's (1e-6 m) and those of the same prefetch without the speculation (1e-12 m)."""
     from centauro_gait.planning.solve import strategies
 
     monkeypatch.setattr(strategies, "SPECULATION_BUDGET", float("inf"))  # no time cut-off
@@ -161,6 +162,11 @@ def test_unannounced_yaw_changes_meet_prepared_structures(walk, monkeypatch):
             return _orig(*a)
 
         monkeypatch.setattr(cached, name, counted)
+    stability._cached_turning.cache_clear()  # the turn-in-place orders of a rate: not yet met
+    rates, order_of = [], stability.best_turning_sequence
+    monkeypatch.setattr(
+        stability, "best_turning_sequence", lambda p, wz: rates.append(wz) or order_of(p, wz)
+    )
     p = Params()
     ref = WalkingMPC(p, fast=False, solver_settings=TIGHT)
     plain, pre = WalkingMPC(p, fast=True), WalkingMPC(p, fast=True)
@@ -168,10 +174,11 @@ def test_unannounced_yaw_changes_meet_prepared_structures(walk, monkeypatch):
     cmds = [c for c in WALKS[walk] for _ in range(30)]
     x, changes, turning_changes = np.zeros(6), 0, 0
     for k, cmd in enumerate(cmds):
-        pa, pp = ref.step(x, cmd), plain.step(x, cmd)
         before, phases, n_made = pre.strategy.cache_info(), pre.strategy.phases.misses, len(made)
-        pb = pre.step(x, cmd)
-        after = pre.strategy.cache_info()
+        n_rates = len(rates)
+        pb = pre.step(x, cmd)  # first: the others' steps would memoise a new order for it
+        after, in_step = pre.strategy.cache_info(), (made[n_made:], rates[n_rates:])
+        pa, pp = ref.step(x, cmd), plain.step(x, cmd)
         assert _global_dev(pa, pb) < 1e-6, f"step {k}: speculating planner vs reference"
         assert _global_dev(pp, pb) < 1e-12, f"step {k}: speculation changed the plan"
         assert np.abs(pp.yaw - pb.yaw).max() == 0.0, f"step {k}"
@@ -179,7 +186,8 @@ def test_unannounced_yaw_changes_meet_prepared_structures(walk, monkeypatch):
             changes += 1
             assert after["misses"] == before["misses"], f"step {k}: a structure built"
             assert pre.strategy.phases.misses == phases, f"step {k}: a phase template built"
-            assert len(made) == n_made, f"step {k}: {made[n_made:]} made in the step"
+            assert not in_step[0], f"step {k}: {in_step[0]} made in the step"
+            assert not in_step[1], f"step {k}: the turn-in-place order of {in_step[1]} rad/s"
             turning_changes += pre._turn is not None
         pre.prefetch()
         plain.prefetch(speculate=False)

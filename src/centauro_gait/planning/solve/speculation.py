@@ -103,6 +103,17 @@ def turning_orders(params: Params, sense: int = 0) -> tuple[tuple[int, ...], ...
     return tuple(dict.fromkeys(o for s in senses for o in got[s]))
 
 
+def warm_turn_orders(gait: CrawlGait) -> None:
+    """Evaluate now (memoised per rate, :func:`..stability.gait_sequence`) the turn-in-place
+    order of the held yaw rate ``gait.wz`` and of its opposite, which a step stopping the
+    speed of a turn or flipping the sense of a turn in place decides its slots with: ~0.7 ms
+    each the first time a rate is met, otherwise spent in that step (issue 20's turning walk,
+    a turn in place at -0.1 rad/s after a circle at 0.1 rad/s)."""
+    if gait.wz != 0.0:
+        for wz in (gait.wz, -gait.wz):
+            gait_sequence(gait.params, None, wz)
+
+
 def turn_classes(gait: CrawlGait, v: np.ndarray, turning: bool) -> list[tuple]:
     """The command classes of the next step, straight and turning, in build order (the budget
     of :meth:`.strategies.CachedStrategy.speculate` cuts the list), for ``gait`` updated with

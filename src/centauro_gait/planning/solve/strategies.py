@@ -44,6 +44,7 @@ from .speculation import (
     sample_orders,
     sample_turns,
     turn_classes,
+    warm_turn_orders,
 )
 
 
@@ -349,7 +350,9 @@ class CachedStrategy:
         cache is keyed by what it holds: a step whose command falls in a class finds them,
         any other step builds as before. The first calls for a parameter set only sample the
         reachable orders (:func:`.speculation.sample_orders`, ~36 ms in all, then
-        :func:`.speculation.sample_turns`, ~6 ms); the time left after the classes records
+        :func:`.speculation.sample_turns`, ~6 ms); turning, the turn-in-place orders of the
+        held rate and its opposite are evaluated first (:func:`.speculation.warm_turn_orders`,
+        memoised); the time left after the classes records
         the swing-order table (:func:`..stability.sample_table`, ~0.2 s in all) that spares a
         new walking direction the order's evaluation. Returns the structures built."""
         t_end = time.thread_time() + SPECULATION_BUDGET
@@ -357,6 +360,8 @@ class CachedStrategy:
             solver.structures.drop_speculated()
         if not sample_orders(self.params, t_end) or not sample_turns(self.params, t_end):
             return 0  # the first periods: the orders only
+        if turning:
+            warm_turn_orders(held[0])
         built, later = 0, []
         for cls in turn_classes(*held, turning):
             got = self._speculate_class(class_gait(gait, t, cls), t, partitions, turning)
