@@ -195,3 +195,25 @@ def test_unannounced_yaw_changes_meet_prepared_structures(walk, monkeypatch):
     assert changes == len(WALKS[walk]) - 1
     assert turning_changes >= changes - 2  # the first start and a stop may not turn
     assert pre.strategy.cache_info()["speculated"] > 0
+
+
+def test_straight_walk_keeps_turn_maps_off_its_cached_structures():
+    """A straight walk held (``prefetch()``) prepares the turning data of the held command's
+    next structure for a turn started next, but drops those of the call before: after 120
+    steps at most the structures met in the last two steps carry a turn map (not every
+    structure of the cache, 0.16 MB each with Table 1: issue 20's memory bound). Counted on
+    the structure cache's own entries, the plans compared with the plain fast path's."""
+    p = Params()
+    A, B = discretize(p.dt)
+    held, plain = WalkingMPC(p, fast=True), WalkingMPC(p, fast=True)
+    x = np.zeros(6)
+    v = np.array([0.1, 0.03])
+    for _ in range(120):
+        a, b = held.step(x, v), plain.step(x, v)
+        assert np.abs(a.state - b.state).max() <= 1e-12
+        held.prefetch()
+        x = A @ x + B @ a.jerk[0]
+    cache = held.strategy.solvers[held.partition].structures._cache
+    turned = [st for st in cache.values() if st.turn_map is not None]
+    assert len(cache) > 20
+    assert len(turned) <= 2, f"{len(turned)} of {len(cache)} cached structures keep a turn map"

@@ -29,7 +29,7 @@ finiteness, and the largest violation of every constraint family at the returned
 :class:`QPDiagnostics`.
 """
 
-# Over the ~450-line guide (~505 lines): one solver's state (the three warm starts: shifted,
+# Over the ~450-line guide (~520 lines): one solver's state (the three warm starts: shifted,
 # predicted and by structural id, the buffers, the geometry) is shared by its setup, prefetch
 # and solve; what needs no state lives in working_set.py, turning.py and inspection.py.
 
@@ -92,6 +92,7 @@ class CachedQPSolver:
         self._geom: tuple | None = None  # (feet key, SupportGeometry, polygons {mask: (N, d)})
         self._geom_next: tuple | None = None  # the same for the feet ``prefetch`` predicted
         self._solved_feet: tuple | None = None  # (pairs, feet distances) of the last solve
+        self._straight_turn: Structure | None = None  # the last held_turn_data structure
         # two sets of (Mz, Mb, lo, hi) handed to DAQP (grown on demand): the last solve's and
         # the one the next iteration (or prefetch) writes into
         self._bufs: list[tuple | None] = [None, None]
@@ -147,6 +148,21 @@ class CachedQPSolver:
                     st.turns.pop(next(iter(st.turns)))
                 st.turns[template] = times
         return times
+
+    def held_turn_data(self, st: Structure, phase: GaitPhase, template) -> None:
+        """Idle time of a straight walk not told its next command: the turning data of
+        ``st``, the held command's next structure, which a turn started at the next step with
+        the same slots meets (:meth:`turn_data`). Those given so to the structure of an
+        earlier call are dropped: a straight walk would otherwise leave a turn map (0.16 MB
+        with Table 1) on every structure of its cache, 15 MB at the default limit (issue 20's
+        memory bound, ``benchmarks/bench_memory.py``). A step that meets a dropped one makes
+        it again (same data)."""
+        old = self._straight_turn
+        if old is not None and old is not st:
+            old.turn_map = None
+            old.turns.clear()
+        self.turn_data(st, phase, template)
+        self._straight_turn = st
 
     def _geometry(self, st: Structure, feet: np.ndarray, current: tuple | None) -> tuple:
         """``current`` if it holds ``feet`` (else the prefetched or a new entry), with the

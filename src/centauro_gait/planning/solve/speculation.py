@@ -132,9 +132,30 @@ def turn_classes(gait: CrawlGait, v: np.ndarray, turning: bool) -> list[tuple]:
     * turning in place: T of the other sense at k (the sense flipped), O at k ± 1 (the rate
       changed), S at k (walking started at the same rate), S at k + 1 and at 0;
 
-    then every order at each of these shortenings. Each class once, only the shortenings of
-    :func:`..envelope.shortenings`. One-axis changes of the command come first: a change of
-    two at once (walking started while the rate grows) may be cut by the budget."""
+    then, turning, every order at each of these shortenings. Each class once, only the
+    shortenings of :func:`..envelope.shortenings`. One-axis changes of the command come first:
+    a change of two at once (walking started while the rate grows) may be cut by the budget,
+    and is not among a straight walk's classes."""
+    groups, _ = _class_groups(gait, v, turning)
+    valid = shortenings(gait.params)
+    out = [(REST,)] + [(seq, k) for orders, k in groups if k in valid for seq in orders]
+    return list(dict.fromkeys(out))
+
+
+def turn_starts(gait: CrawlGait, v: np.ndarray) -> set[tuple]:
+    """The classes of :func:`turn_classes` (not turning) that a turn started at the next step
+    meets besides the held command's own structure: T at 0 and at 1 (a turn in place), O at
+    k + 1 (a turn while walking). Only these get their turning data in the idle time of a
+    straight walk: a turn map is 0.16 MB with Table 1, and on every class it kept a third
+    more memory than the walk's own caches (issue 20's memory bound)."""
+    _, starts = _class_groups(gait, v, False)
+    valid = shortenings(gait.params)
+    return {(seq, k) for orders, k in starts if k in valid for seq in orders}
+
+
+def _class_groups(gait: CrawlGait, v: np.ndarray, turning: bool) -> tuple[list, list]:
+    """(groups, turn-start groups) of :func:`turn_classes`: (orders, shortening) pairs in build
+    order, and (not ``turning``) those :func:`turn_starts` names."""
     p = gait.params
     key = tuple if gait.last_leg is None else _cycle  # before the first swing: its first leg
     straight = list(dict.fromkeys(key(o) for o in reachable_orders(p)))
@@ -147,20 +168,22 @@ def turn_classes(gait: CrawlGait, v: np.ndarray, turning: bool) -> list[tuple]:
     if gait._walking(v):  # memoised per direction or rate: the held step's own order
         own = [key(gait_sequence(p, v if translating else None, gait.wz))]
     up, down = held + 1, held - 1
+    starts: list = []
     if not turning:
-        groups = [(straight, held), (straight, 0), (t_pos + t_neg, 0), (own, up)]
-        groups.append((t_pos + t_neg, 1))
+        starts = [(t_pos + t_neg, 0), (own, up), (t_pos + t_neg, 1)]
+        groups = [(straight, held), (straight, 0), *starts]
     elif translating:
         groups = [(own, k_v), (same, k_w), (own, up), (own, down), (other, k_w)]
         groups += [(straight, held), (straight, k_v), (straight, 0)]
     else:
         groups = [(other, held), (own, up), (own, down), (straight, held), (straight, up)]
         groups.append((straight, 0))
-    every = straight + t_pos + t_neg
-    groups += [(every, k) for k in (held, 0, k_v, k_w, up, down)]
-    valid = shortenings(p)
-    out = [(REST,)] + [(seq, k) for orders, k in groups if k in valid for seq in orders]
-    return list(dict.fromkeys(out))
+    if turning:  # a straight walk's two-axis changes are left to the step: every class is
+        # built and dropped again each period, and the tail doubled a straight walk's idle
+        # work (median 8.9 -> 16.4 ms on `report`) and its allocations (memory bound)
+        every = straight + t_pos + t_neg
+        groups += [(every, k) for k in (held, 0, k_v, k_w, up, down)]
+    return groups, starts
 
 
 def reachable_orders(params: Params) -> tuple[tuple[int, ...], ...]:

@@ -44,6 +44,7 @@ from .speculation import (
     sample_orders,
     sample_turns,
     turn_classes,
+    turn_starts,
     warm_turn_orders,
 )
 
@@ -329,7 +330,8 @@ class CachedStrategy:
             except np.linalg.LinAlgError:
                 return built  # semidefinite: the step will find out and switch
             if classes and heading is None:  # a turn started next with the held slots
-                solver.turn_data(solver.structures.get(phase, key, True)[0], phase, template)
+                st = solver.structures.get(phase, key, True)[0]
+                solver.held_turn_data(st, phase, template)
         return built
 
     def speculate(
@@ -344,7 +346,8 @@ class CachedStrategy:
         bounded), its gradient maps and, ``turning`` (the next step turns whatever its
         command: the held one does, or the heading still turns), its turning data
         (:meth:`.cached.CachedQPSolver.turn_data`); not turning, the turning data of the
-        classes built follow them (a change to a turning command); all within
+        classes a turn started next meets (:func:`.speculation.turn_starts`) follow them;
+        all within
         :data:`.speculation.SPECULATION_BUDGET` of thread CPU time. ``held``: (a copy of
         ``gait`` updated to ``t`` with the held command, its clipped linear part). Every
         cache is keyed by what it holds: a step whose command falls in a class finds them,
@@ -363,10 +366,11 @@ class CachedStrategy:
         if turning:
             warm_turn_orders(held[0])
         built, later = 0, []
+        starts = set() if turning else turn_starts(*held)  # turning data kept for these only
         for cls in turn_classes(*held, turning):
             got = self._speculate_class(class_gait(gait, t, cls), t, partitions, turning)
             built += got[0]
-            later += got[1]
+            later += got[1] if cls in starts else []
             if time.thread_time() > t_end:
                 return built
         for solver, st, phase, template in later:  # not turning now: for a turn started next
