@@ -4,9 +4,11 @@
     python docs/datarefs.py --write           # copies them into the pages' data-table blocks
 
 Each table is read from the JSON file that its benchmark script wrote (named in the page
-next to it): ``docs/data/bench_mpc.json`` (``bench_mpc.py``), ``bench_memory.json``,
-``bench_horizon.json``, ``profile_mpc.json`` and ``profile_mpc_prefetch.json``,
-``bench_support.json``. The numbers of the prose are markers of ``docs/datarefs.py``.
+next to it): ``docs/data/bench_mpc.json`` (``bench_mpc.py``; ``bench_mpc_rt.json`` and
+``bench_mpc_held_rt.json``, its ``--realtime`` runs told and not told the next command),
+``bench_memory.json``, ``bench_horizon.json``, ``profile_mpc.json`` and
+``profile_mpc_prefetch.json``, ``bench_support.json``. The numbers of the prose are markers
+of ``docs/datarefs.py``.
 """
 
 from __future__ import annotations
@@ -150,11 +152,40 @@ def support_forms(bs: dict) -> str:
     return "\n".join(out)
 
 
+def realtime(told: dict, held: dict) -> str:
+    """The fast + prefetch step of the ``--realtime`` runs (``bench_mpc_rt.json``, told the
+    next command; ``bench_mpc_held_rt.json``, not told): per walk set, wall and CPU, each
+    step's least CPU time over the rounds, and the idle work's CPU time."""
+    out = [
+        "| walks | next command | median (wall) | p99 (wall) | max (wall) | max (CPU) "
+        "| max of each step's least CPU over the rounds | idle CPU p99 / max |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for label, key in (("`report`", None), ("20 random", "random_walks"), ("turning", "turning")):
+        for mode, bm in (("told", told), ("held", held)):
+            s = bm if key is None else bm.get(key)
+            if not s:
+                continue
+            pf = s["prefetch"]
+            least = pf.get("cpu_least_over_rounds") or {}
+            lo = f3(least["max_ms"]) if least else "–"
+            idle = pf.get("idle_cpu")
+            ic = f"{f3(idle['p99_ms'])} / {f3(idle['max_ms'])}" if idle else "–"
+            out.append(
+                f"| {label} | {mode} | {f3(pf['median_ms'])} | {f3(pf['p99_ms'])} "
+                f"| {f3(pf['max_ms'])} | {f3(pf['cpu']['max_ms'])} | {lo} | {ic} |"
+            )
+    return "\n".join(out)
+
+
 def tables() -> dict[str, str]:
     """{file name in docs/data: markdown table} from the data files."""
     bm = _load("bench_mpc.json")
     return {
         "perf_targets.md": targets(bm),
+        "perf_targets_rt.md": targets(_load("bench_mpc_rt.json")),
+        "perf_targets_held_rt.md": targets(_load("bench_mpc_held_rt.json")),
+        "perf_rt.md": realtime(_load("bench_mpc_rt.json"), _load("bench_mpc_held_rt.json")),
         "perf_mpc.md": mpc(bm),
         "perf_random.md": random_walks(bm),
         "perf_backends.md": backends(bm),

@@ -50,9 +50,9 @@ from ..qp.support import centring_term, support_structure
 from ..qp.tracking import terminal_capturability, velocity_tracking
 from .reduction import Nullspace, cholesky_inverse, left_mul_t, right_mul
 
-#: Structures kept for the command classes of the next step (:meth:`StructureCache.speculate`:
-#: rest and six swing orders at up to two shortenings, 13 per solver and step, or before the first
-#: swing 4 rotations of each: 49; the older ones are of a past step).
+#: Structures kept for the command classes of the next step (:meth:`StructureCache.speculate`;
+#: ``speculation.turn_classes`` lists more classes than this while turning, and the CPU budget
+#: of the speculation, not this bound, limits how many one period builds: 4-7 at 15 ms).
 SPECULATED_KEPT = 52
 #: Constraint family codes of the rows handed to DAQP.
 FAMILY_CODES = ("zmp_A", "zmp_B", "zmp_point", "footspan")
