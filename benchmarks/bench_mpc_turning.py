@@ -90,11 +90,13 @@ def run_turning(rounds: int, blas: int, run_timing, stats) -> dict:
     }
     for name in res:
         out[name] = stats(res[name]["total"])
-        for part in ("setup", "solve", "cpu", "idle"):
+        for part in ("setup", "solve", "cpu", "idle", "idle_cpu"):
             if part in res[name]:
                 out[name][part] = stats(res[name][part])
     for path in ("fast", "prefetch"):
         out[path]["structure_cache"] = meta[path].get("structure_cache")
+        for key in ("worst_cpu_steps", "cpu_least_over_rounds"):  # bench_mpc.run_timing's
+            out[path][key] = meta[path].get(key)
     out["speedup"] = out["naive"]["median_ms"] / out["fast"]["median_ms"]
     out["speedup_prefetch"] = out["naive"]["median_ms"] / out["prefetch"]["median_ms"]
     return out
