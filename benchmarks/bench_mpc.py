@@ -265,8 +265,8 @@ def replay_qpmpc(x0s: np.ndarray, vs: np.ndarray, lipm: dict) -> tuple[dict, dic
         rec["total"].append(t2 - t0)
         rec["setup"].append(t1 - t0)
         rec["solve"].append(t2 - t1)
-        if REALTIME:  # the rest of a control period, shortened, as timed_step rests
-            time.sleep(rt.REST_FRACTION * (time.perf_counter() - t0))
+        if REALTIME:  # as timed_step rests
+            rt.rest(t0)
     meta = {"failures": failures, "iterations_zmp_bound_active": bound}
     meta |= {"n_variables": int(qp.P.shape[0]), "n_rows": len(qp.h)}
     return {f: np.array(v) * 1e3 for f, v in rec.items()}, meta

@@ -276,8 +276,8 @@ def timed_step(mpc, x: np.ndarray, v: np.ndarray, rec: dict, prefetch: bool, v_n
         gc.collect(1)
         rec["idle"].append(time.perf_counter() - t1)
         rec["idle_cpu"].append(time.thread_time() - c1)
-    if REALTIME:  # the rest of a control period, shortened (rt.REST_FRACTION)
-        time.sleep(rt.REST_FRACTION * (time.perf_counter() - t0))
+    if REALTIME:
+        rt.rest(t0)
     return plan
 
 

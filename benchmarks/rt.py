@@ -31,6 +31,7 @@ import ctypes
 import ctypes.util
 import os
 import resource
+import time
 
 #: ``SCHED_FIFO`` priority of the timing children (1-99; 50, the default of ros2_control's
 #: control thread, below the kernel's own real-time threads such as the watchdogs at 99).
@@ -41,6 +42,12 @@ _MCL_CURRENT, _MCL_FUTURE = 1, 2
 #: Sleep after each timed step and its idle work, as a fraction of their wall time (> 5 %:
 #: under the real-time throttling's share, see the module docstring).
 REST_FRACTION = 0.1
+
+
+def rest(t0: float) -> None:
+    """Sleep :data:`REST_FRACTION` of the wall time since ``t0`` (``time.perf_counter``): the
+    rest of a control period, shortened, after a timed step and its idle work."""
+    time.sleep(REST_FRACTION * (time.perf_counter() - t0))
 
 
 def wanted() -> bool:

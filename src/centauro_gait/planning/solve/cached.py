@@ -29,7 +29,7 @@ finiteness, and the largest violation of every constraint family at the returned
 :class:`QPDiagnostics`.
 """
 
-# Over the ~450-line guide (~520 lines): one solver's state (the three warm starts: shifted,
+# Over the ~450-line guide (~525 lines): one solver's state (the three warm starts: shifted,
 # predicted and by structural id, the buffers, the geometry) is shared by its setup, prefetch
 # and solve; what needs no state lives in working_set.py, turning.py and inspection.py.
 
@@ -127,9 +127,7 @@ class CachedQPSolver:
         W[: self.n - 6] = left_mul_t(st.Rinv, ns.rows_n(Gt).T)
         W[self.n - 6 :] = ns.rows_v0(Gt).T
         if template is not None:
-            if len(st.templates) >= TEMPLATES_PER_STRUCTURE:
-                st.templates.pop(next(iter(st.templates)))
-            st.templates[template] = W
+            _keep(st.templates, template, W)
         return W
 
     def turn_data(self, st: Structure, phase: GaitPhase, template) -> TurnTimes:
@@ -144,9 +142,7 @@ class CachedQPSolver:
         if times is None:
             times = turn_times(self.structures, st, phase)
             if template is not None:
-                if len(st.turns) >= TEMPLATES_PER_STRUCTURE:
-                    st.turns.pop(next(iter(st.turns)))
-                st.turns[template] = times
+                _keep(st.turns, template, times)
         return times
 
     def held_turn_data(self, st: Structure, phase: GaitPhase, template) -> None:
@@ -520,3 +516,11 @@ def _distances(feet: np.ndarray) -> np.ndarray:
     """(6,) distances between the four feet (m)."""
     d = feet[_PAIR_I] - feet[_PAIR_J]
     return np.hypot(d[:, 0], d[:, 1])
+
+
+def _keep(memo: dict, template, value) -> None:
+    """``memo[template] = value``, the oldest entry dropped beyond
+    :data:`TEMPLATES_PER_STRUCTURE` (a structure's per-template memos)."""
+    if len(memo) >= TEMPLATES_PER_STRUCTURE:
+        memo.pop(next(iter(memo)))
+    memo[template] = value

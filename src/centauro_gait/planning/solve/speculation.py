@@ -58,15 +58,11 @@ def sample_orders(params: Params, until: float) -> bool:
     CPU time ``until`` (``time.thread_time``; ~0.3 ms each, 120 directions: a few idle
     periods of :meth:`.strategies.CachedStrategy.speculate`, which does only this until they
     are done). True: all sampled."""
-    got, i = _ORDERS.get(params, ({}, 0))
-    first = i
-    while i < ORDER_SAMPLES and (i == first or time.thread_time() < until):  # one at least
+
+    def record(got: dict, i: int) -> None:
         got[tuple(table_order(params, i * (TABLE_SAMPLES // ORDER_SAMPLES)))] = None
-        i += 1
-    _ORDERS[params] = (got, i)
-    if len(_ORDERS) > 32:
-        _ORDERS.pop(next(iter(_ORDERS)))
-    return i >= ORDER_SAMPLES
+
+    return _sample(_ORDERS, params, {}, ORDER_SAMPLES, record, until)
 
 
 def _turn_rates(params: Params) -> list[float]:
@@ -78,15 +74,27 @@ def sample_turns(params: Params, until: float) -> bool:
     time ``until`` (~0.7 ms each, 8 rates: one or two idle periods, after
     :func:`sample_orders`). True: all sampled."""
     rates = _turn_rates(params)
-    got, i = _TURNS.get(params, ({1: {}, -1: {}}, 0))
-    first = i
-    while i < len(rates) and (i == first or time.thread_time() < until):  # one at least
+
+    def record(got: dict, i: int) -> None:
         got[1 if rates[i] > 0 else -1][tuple(gait_sequence(params, None, rates[i]))] = None
+
+    return _sample(_TURNS, params, {1: {}, -1: {}}, len(rates), record, until)
+
+
+def _sample(store: dict, params: Params, empty: dict, n: int, record, until: float) -> bool:
+    """The resumable sampling of :func:`sample_orders` and :func:`sample_turns`: ``record``
+    (got, i) the samples of ``params`` left from the next one on, one at least, until the
+    thread CPU time ``until``; ``store`` keeps (got, next index) per parameter set (``empty``
+    the first got), the oldest set dropped beyond 32. True: all ``n`` sampled."""
+    got, i = store.get(params, (empty, 0))
+    first = i
+    while i < n and (i == first or time.thread_time() < until):
+        record(got, i)
         i += 1
-    _TURNS[params] = (got, i)
-    if len(_TURNS) > 32:
-        _TURNS.pop(next(iter(_TURNS)))
-    return i >= len(rates)
+    store[params] = (got, i)
+    if len(store) > 32:
+        store.pop(next(iter(store)))
+    return i >= n
 
 
 def turning_orders(params: Params, sense: int = 0) -> tuple[tuple[int, ...], ...]:
