@@ -137,6 +137,43 @@ def test_joint_accelerations_bounded_while_turning(turned):
     assert acc.max() <= JOINT_ACC_BOUND
 
 
+def _convex_twin(gm):
+    """The geometry model with every mesh replaced by its convex hull (coal; primitives kept),
+    the same pairs. A hull contains its mesh, so a hull distance is a lower bound of the mesh
+    distance."""
+    cm = pin.GeometryModel()
+    for go in gm.geometryObjects:
+        geo = go.geometry
+        if hasattr(geo, "buildConvexRepresentation"):  # a mesh (BVH model)
+            geo.buildConvexRepresentation(False)
+            geo = geo.convex
+        cm.addGeometryObject(
+            pin.GeometryObject(go.name, go.parentJoint, go.parentFrame, go.placement, geo)
+        )
+    for pair in gm.collisionPairs:
+        cm.addCollisionPair(pair)
+    return cm
+
+
+def _smallest_mesh_distance(m, gm, qs) -> float:
+    """Smallest distance (m) between the meshes of ``gm``'s pairs over the configurations ``qs``.
+    Exact (the mesh distances of coal decide it), pruned by the hull bound: at each q the pairs
+    are visited by increasing hull distance, and those whose bound is not below the smallest mesh
+    distance found so far cannot change it (a mesh pair costs ~2 ms, a hull pair ~4 µs)."""
+    cm = _convex_twin(gm)
+    d, gd, cd = m.createData(), pin.GeometryData(gm), pin.GeometryData(cm)
+    worst = np.inf
+    for qi in qs:
+        pin.computeDistances(m, d, cm, cd, qi)
+        bound = np.array([r.min_distance for r in cd.distanceResults])
+        pin.updateGeometryPlacements(m, d, gm, gd, qi)
+        for k in np.argsort(bound):
+            if bound[k] >= worst:
+                break
+            worst = min(worst, pin.computeDistance(gm, gd, int(k)).min_distance)
+    return worst
+
+
 def test_leg_meshes_stay_apart_while_turning(turned):
     """Every pair of adjacent legs (hip pitch, knee and ankle links, their URDF collision meshes)
     stays at least MESH_GAP apart on the written q: the knee clearances of the IK are what
@@ -155,10 +192,6 @@ def test_leg_meshes_stay_apart_while_turning(turned):
                 ga = names.index(f"{la}_{URDF_LEG[a]}_0")
                 gb = names.index(f"{lb}_{URDF_LEG[b]}_0")
                 gm.addCollisionPair(pin.CollisionPair(ga, gb))
-    d, gd = m.createData(), pin.GeometryData(gm)
-    worst = np.inf
-    for qi in J["q"][::10]:
-        pin.computeDistances(m, d, gm, gd, qi)
-        worst = min(worst, min(r.min_distance for r in gd.distanceResults))
+    worst = _smallest_mesh_distance(m, gm, J["q"][::10])
     print(f"\nsmallest distance between adjacent legs' meshes {worst * 1e3:.1f} mm")
     assert worst >= MESH_GAP
