@@ -167,15 +167,6 @@ def push_base(tmp_path_factory):
     return d / "run", _walk_physics(d / "run", str(d / "free.toml"))
 
 
-@pytest.fixture(scope="module")
-def push_base_again(tmp_path_factory):
-    """A second undisturbed walk of :data:`PUSH_BASE`: the run-to-run difference of the
-    footholds, which a push's must exceed."""
-    d = tmp_path_factory.mktemp("push-base-again")
-    (d / "free.toml").write_text(PUSH_BASE)
-    return d / "run", _walk_physics(d / "run", str(d / "free.toml"))
-
-
 def test_closed_loop_plans_report_with_the_swing_legs_model():
     """The closed loop's planner models the swinging legs' ZMP shift by default
     (``zmp_model="swing_legs"``, planning/multibody.py), and so does the fixed-footstep
@@ -302,13 +293,27 @@ def _after(a: dict, b: dict, t0: float) -> dict:
     return {k: a[k] - b[k] for k in sorted(a, key=lambda k: k[1]) if k[1] > t0 and k in b}
 
 
+def _same_until(run: Path, free: Path, t: float) -> None:
+    """The closed loop is deterministic: up to ``t`` (s), the simulated state (sim.npz) and the
+    IK's commands (joints.npz) of ``run`` are those of ``free`` bit for bit, so what differs
+    after ``t`` is what happened at ``t`` (the two runs' only difference), not run-to-run noise."""
+    for read, keys in ((read_sim, ("base_pos", "base_quat", "com", "q", "wheel_pos", "tau")),
+                       (read_joints, ("q", "v", "stance"))):  # fmt: skip
+        a, b = read(run), read(free)
+        n = int(np.searchsorted(a.t, t - 1e-9))
+        assert n > 1000 and np.array_equal(a.t[:n], b.t[:n])
+        for k in keys:
+            assert np.array_equal(getattr(a, k)[:n], getattr(b, k)[:n]), (read.__name__, k)
+
+
 @pytest.mark.scenario
-def test_unknown_push_survived_and_footsteps_adapt(pushed, push_base, push_base_again, slip):
+def test_unknown_push_survived_and_footsteps_adapt(pushed, push_base, slip):
     """Issue 19 item 2 on ``report``'s first 11 s (its 1 cm margin): the report's push, unknown
     to the planner and the controllers, at three gait instants: survived (no fall, base within
     10° of the IK's, every stance wheel's slip <= 1 cm) and the footholds placed after the push
-    differ from the undisturbed walk's by more than two undisturbed walks differ from each other,
-    both the planned landing points and the simulated wheels; the first lands toward the push
+    differ from the undisturbed walk's, which the pushed walk equals bit for bit up to the push
+    (the closed loop is deterministic: no run-to-run noise to exceed), both the planned landing
+    points and the simulated wheels; the first lands toward the push
     (-y). The adaptation is a few mm, not cm: the planner answers this push mostly with its ZMP
     inside the 1 cm-margin polygon (on the cart-table model, with the push in its own model, the
     footholds move 3.9-6.2 mm), and the closed loop's observers give 132 mm/s of the push's 154
@@ -328,19 +333,17 @@ def test_unknown_push_survived_and_footsteps_adapt(pushed, push_base, push_base_
     assert tilt < TILT_MAX and drop < DROP_MAX and S.t[-1] >= 11.0 - 2e-3
     s = slip(S.wheel_pos, J.stance[: len(S.t)], grace=50)
     assert s.max() <= SLIP_MAX, s
-    assert push_base[1] == 0 and push_base_again[1] == 0
-    free, again = push_base[0], push_base_again[0]
+    assert push_base[1] == 0
+    free = push_base[0]
+    _same_until(out, free, push.start)  # no run-to-run noise: any difference is the push's
     for points in (_landed, _wheel_points):
         d = _after(points(out), points(free), push.start)
-        rr = _after(points(again), points(free), push.start)
         shift = np.array([np.linalg.norm(v) for v in d.values()])
-        noise = max(np.linalg.norm(v) for v in rr.values())
         print(
             f"\n{kind} {points.__name__}: after the push - undisturbed (mm) "
-            f"{np.round(np.array(list(d.values())) * 1e3, 1).tolist()}, two undisturbed walks "
-            f"differ by {noise * 1e3:.2g} mm"
+            f"{np.round(np.array(list(d.values())) * 1e3, 1).tolist()}"
         )
-        assert len(d) >= 2 and len(rr) == len(d)
-        assert shift.max() > noise
+        assert len(d) >= 2
+        assert shift.max() > 0.0
         if points is _landed:  # the first foothold placed after the push: toward it
-            assert next(iter(d.values()))[1] < -noise
+            assert next(iter(d.values()))[1] < 0.0
