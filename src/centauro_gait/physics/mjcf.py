@@ -13,6 +13,7 @@ at the wheel centre (a point contact at the same ground point).
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
 import xml.etree.ElementTree as ET
@@ -245,7 +246,7 @@ def mj_to_pin(sm: SimModel, qpos: np.ndarray, qvel: np.ndarray | None = None):
     n = len(sm.joint_names)
     q = np.zeros(7 + n)
     q[:3] = qpos[:3]
-    q[3:7] = (qpos[4], qpos[5], qpos[6], qpos[3])
+    q[3:6], q[6] = qpos[4:7], qpos[3]
     q[sm.pin_q] = qpos[sm.mj_q]
     if qvel is None:
         return q
@@ -260,5 +261,5 @@ def _rotation(xyzw: np.ndarray) -> np.ndarray:
     """Rotation matrix of the quaternion (x, y, z, w) (normalised first)."""
     import pinocchio as pin
 
-    q = np.asarray(xyzw, dtype=float)
-    return pin.Quaternion(q / np.linalg.norm(q)).toRotationMatrix()
+    q = np.asarray(xyzw, dtype=float)  # math.sqrt(q·q): np.linalg.norm's value, without its checks
+    return pin.Quaternion(q / math.sqrt(q.dot(q))).toRotationMatrix()

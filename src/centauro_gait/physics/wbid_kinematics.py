@@ -89,19 +89,19 @@ class WbidKinematics:
         np.copyto(M, M.T, where=self._lower)
         h = data.nle.copy()
         Jcom = data.Jcom.copy()
-        lwa = self._lwa
-        frames = self.frames
+        lwa, oMf, oMi = self._lwa, data.oMf, data.oMi
         pin.updateFramePlacements(model, data)
         J, pos = self._J, np.empty((4, 3))
         vel, drift = np.empty((4, 3)), np.empty((4, 3))
-        for j, fr in enumerate(frames):
-            pos[j] = data.oMf[fr].translation
-            if stance[j]:
+        flags = np.asarray(stance, dtype=bool).tolist()
+        for j, (fr, st) in enumerate(zip(self.frames, flags, strict=True)):
+            pos[j] = oMf[fr].translation
+            if st:
                 continue
             J[j] = pin.getFrameJacobian(model, data, fr, lwa)[:3]
             vel[j] = pin.getFrameVelocity(model, data, fr, lwa).linear
             drift[j] = pin.getFrameClassicalAcceleration(model, data, fr, lwa).linear
-        R = data.oMi[1].rotation.copy()
+        R = oMi[1].rotation.copy()
         com = data.com[0].copy()
         vcom = data.vcom[0].copy()
         pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, True)
@@ -113,11 +113,12 @@ class WbidKinematics:
         # classical acceleration, world-aligned, from Pinocchio)
         Jw, r = self._Jw, np.empty((4, 3))
         vo, om, ao, al = (np.empty((4, 3)) for _ in range(4))
+        jac, vel_of, acc_of = pin.getJointJacobian, pin.getVelocity, pin.getClassicalAcceleration
         for j, jid in enumerate(self.wheel_joints):
-            r[j] = pos[j] - data.oMi[jid].translation
-            Jw[j] = pin.getJointJacobian(model, data, jid, lwa)
-            vw = pin.getVelocity(model, data, jid, lwa)
-            aw = pin.getClassicalAcceleration(model, data, jid, lwa)
+            r[j] = pos[j] - oMi[jid].translation
+            Jw[j] = jac(model, data, jid, lwa)
+            vw = vel_of(model, data, jid, lwa)
+            aw = acc_of(model, data, jid, lwa)
             vo[j], om[j], ao[j], al[j] = vw.linear, vw.angular, aw.linear, aw.angular
         Jr = self._Jr  # the four wheels at once: [r]× J_ang = r × (each column of J_ang)
         r0, r1, r2 = (r[:, k, None] for k in range(3))

@@ -331,6 +331,11 @@ class WholeBodyIK:
         self.x_prev: np.ndarray | None = None  # joint velocities of the last step (acc_max)
         self._pairs = tuple(np.array(c) for c in zip(*KNEE_PAIRS, strict=True))  # i, j, axis
         self._axle_local = self._wheel_axles(robot)
+        axles = zip(self.frames1, self.knee_frames, self._axle_local, strict=True)
+        self._frame_axles = tuple(axles)  # (contact frame, knee frame, local axle) per leg
+        nv = self.model.nv
+        self._J6, self._Jk = np.empty((4, 6, nv)), np.empty((4, 3, nv))
+        self._const: tuple = (None, None)  # (params, constant rows of a step): _constants
         self._axle_ref: list[np.ndarray | None] = [None] * 4  # touchdown axles (world)
         self.reset_wheel_axles()
         self.set_posture(posture if posture is not None else PostureTargets(robot.q_homing))
@@ -366,23 +371,22 @@ class WholeBodyIK:
         m, d = self.model, self.data
         pin.computeJointJacobians(m, d, q)
         pin.updateFramePlacements(m, d)
-        lwa = pin.LOCAL_WORLD_ALIGNED
-        oMf, nv = d.oMf, m.nv
-        J6, Jk = np.empty((4, 6, nv)), np.empty((4, 3, nv))
+        jac, lwa, oMf = pin.getFrameJacobian, pin.LOCAL_WORLD_ALIGNED, d.oMf
+        J6, Jk = self._J6, self._Jk  # work arrays (what is returned is copied out of them)
         feet, knees, axles = np.empty((4, 3)), np.empty((4, 3)), np.empty((4, 3))
-        for i, (f, k) in enumerate(zip(self.frames1, self.knee_frames, strict=True)):
-            J6[i] = pin.getFrameJacobian(m, d, f, lwa)
-            Jk[i] = pin.getFrameJacobian(m, d, k, lwa)[:3]
+        for i, (f, k, a) in enumerate(self._frame_axles):
+            J6[i] = jac(m, d, f, lwa)
+            Jk[i] = jac(m, d, k, lwa)[:3]
             M = oMf[f]
             feet[i] = M.translation
-            axles[i] = M.rotation @ self._axle_local[i]
+            axles[i] = M.rotation @ a
             knees[i] = oMf[k].translation
         J_com = pin.jacobianCenterOfMass(m, d, False)  # also computes d.com[0]
         return Kinematics(
             com=d.com[0].copy(),
             J_com=J_com,
             feet=feet,
-            J_feet=J6[:, :3].reshape(12, nv),
+            J_feet=J6[:, :3].reshape(12, m.nv),
             J_wheel_rot=J6[:, 3:, self.act],
             axles=axles,
             knees=knees,
@@ -419,17 +423,16 @@ class WholeBodyIK:
         if self._axle_s is None:  # first step of a trajectory: standing wheels fully held
             self._axle_s = stance.astype(float)
         rate = 1.0 if p.axle_ramp <= 0 else p.dt / p.axle_ramp
-        on = []
-        for i in range(4):
-            st = bool(stance[i])
+        on, ramp, was, refs = [], self._axle_s.tolist(), self._was_stance.tolist(), self._axle_ref
+        for i, st in enumerate(stance.tolist()):  # in Python floats (the same arithmetic)
             # touchdown (or standing from the first step): the axle to keep
-            if st and (not self._was_stance[i] or self._axle_ref[i] is None):
-                self._axle_ref[i] = kin.axles[i].copy()
+            if st and (not was[i] or refs[i] is None):
+                refs[i] = kin.axles[i].copy()
             self._was_stance[i] = st
             target = 1.0 if st else 0.0
-            s = self._axle_s[i]
+            s = ramp[i]
             self._axle_s[i] = s = min(target, s + rate) if target > s else max(target, s - rate)
-            if s <= 0.0 or self._axle_ref[i] is None:
+            if s <= 0.0 or refs[i] is None:
                 if not st:
                     self._axle_ref[i] = None
                 continue
@@ -452,18 +455,18 @@ class WholeBodyIK:
         p = self.p
         if target.yaw is None:
             e_waist = self.pin.log3(R.T @ self.R_ref)
-            return [self.S_waist], [p.gain_waist * e_waist], [np.full(3, p.w_waist)]
+            return [self.S_waist], [p.gain_waist * e_waist], [self._constants()["w_waist"]]
         c, s = np.cos(target.yaw), np.sin(target.yaw)
         R_ref = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ self.R_ref
         e_waist = self.pin.log3(R.T @ R_ref)
         waist_rhs = p.gain_waist * e_waist + target.yaw_rate * R[2]  # + Rᵀ ψ̇ e_z
-        blocks, rhs, weights = [self.S_waist], [waist_rhs], [np.full(3, p.w_waist)]
+        blocks, rhs, weights = [self.S_waist], [waist_rhs], [self._constants()["w_waist"]]
         if p.w_yaw > 0:  # heading: e_zᵀ R ω = ψ̇ + K e_zᵀ R log3(Rᵀ R_ref)
             A_yaw = np.zeros((1, self.n))
             A_yaw[0, 3:6] = R[2]
             blocks.append(A_yaw)
             rhs.append(np.array([target.yaw_rate + p.gain_yaw * float(R[2] @ e_waist)]))
-            weights.append(np.array([p.w_yaw]))
+            weights.append(self._constants()["w_yaw"])
         return blocks, rhs, weights
 
     def _posture_weights(self, stance: np.ndarray | None) -> np.ndarray:
@@ -482,6 +485,16 @@ class WholeBodyIK:
         w[self.hy_row] = w_legs + (self.p.w_posture_hip_yaw - w_legs) * (1.0 - s)
         return w
 
+    def _constants(self) -> dict:
+        """The arrays of a step that depend on the parameters only (built once per ``p``)."""
+        p = self.p
+        if self._const[0] is not p:
+            c = {"w_waist": np.full(3, p.w_waist), "w_yaw": np.array([p.w_yaw])}
+            c |= {"w_knee": np.full(len(KNEE_PAIRS), p.w_knee), "clearance": p.knee_clearances()}
+            c |= {"eps1": p.eps1 * self.eye_n, "eps2": p.eps2 * self.eye_n}
+            self._const = (p, c)
+        return self._const[1]
+
     def knee_separation(self, knees: np.ndarray, R: np.ndarray) -> np.ndarray:
         kb = knees @ R
         return np.array([kb[i, ax] - kb[j, ax] for i, j, ax in KNEE_PAIRS])
@@ -489,7 +502,7 @@ class WholeBodyIK:
     # ------------------------------------------------------------------- step
     def build(self, q: np.ndarray, target: TaskTargets):
         """All matrices of one step: level 1 (A₁, b₁), level 2 (A₂, b₂, weights), limits."""
-        p = self.p
+        p, const = self.p, self._constants()
         kin = self._kinematics(q)
         com, J_com, feet, J_feet = kin.com, kin.J_com, kin.feet, kin.J_feet
         knees, J_knee, R = kin.knees, kin.J_knee, kin.R
@@ -520,7 +533,7 @@ class WholeBodyIK:
         if d_nom is not None:
             blocks.insert(0, A_knee)
             rhs.insert(0, p.gain_knee * (np.asarray(d_nom) - d_knee))
-            weights.insert(0, np.full(len(KNEE_PAIRS), p.w_knee))
+            weights.insert(0, const["w_knee"])
         if target.stance is None:  # no stance information: no touchdown to refer to
             self.reset_wheel_axles()
         elif p.w_wheel_axle > 0:
@@ -550,7 +563,7 @@ class WholeBodyIK:
             ub[6:] = np.maximum(np.minimum(ub[6:], self.x_prev[6:] + da), lb[6:])
         # knee clearance: ḋ ≥ k (c - d)/δt  ⇔  -A_knee x ≤ k (d - c)/δt
         G = -A_knee
-        h = p.knee_gain / p.dt * (d_knee - p.knee_clearances())
+        h = p.knee_gain / p.dt * (d_knee - const["clearance"])
         info = StepInfo(
             com_error=e_com,
             feet_error=e_feet,
@@ -571,11 +584,11 @@ class WholeBodyIK:
         p = self.p
         A2w = A2 * w2[:, None]
         if mode == "hierarchical":
-            P1 = A1.T @ A1 + p.eps1 * self.eye_n
+            P1 = A1.T @ A1 + self._constants()["eps1"]
             x1 = self._qp(P1, -A1.T @ b1, G, h, None, None, lb, ub)
             if x1 is None:
                 raise IKSolverError("level-1 QP failed (limits or knee clearance infeasible)")
-            P2 = A2.T @ A2w + p.eps2 * self.eye_n
+            P2 = A2.T @ A2w + self._constants()["eps2"]
             x = self._qp(P2, -A2w.T @ b2, G, h, A1, A1 @ x1, lb, ub)
             if x is None:  # level 2 can only fail numerically: keep the level-1 optimum
                 x, info.status = x1, "level2-failed"
