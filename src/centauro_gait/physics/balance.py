@@ -215,6 +215,16 @@ class WholeBodyID:
         self._sense = np.zeros(m_max, dtype=np.int32)
         self._sense[:6] = 5
         self._fric: tuple = (None, None)  # (μ, rows) of :meth:`_friction`
+        self._fric_lo, self._fric_up = np.array([-1e30, 0.0] * 2), np.array([0.0, 1e30] * 2)
+        self._big = np.full(nx, 1e30)
+        self._const: tuple = (None, None)  # (params, arrays of them): _constants
+
+    def _constants(self) -> dict:
+        """ε I (nv, nv) and w_f I (12, 12) of the QP's cost (built once per ``p``)."""
+        if self._const[0] is not self.p:
+            c = {"eps": self.p.eps * self._eye_nv, "w_force": self.p.w_force * self._eye_f}
+            self._const = (self.p, c)
+        return self._const[1]
 
     def reset_anchor(self, j: int) -> None:
         self.anchor[j] = np.nan
@@ -228,7 +238,7 @@ class WholeBodyID:
         nx = nv + 12
         Hx = np.zeros((nx, nx))
         Hx[:nv, :nv] = H
-        Hx[nv:, nv:] = self.p.w_force * self._eye_f
+        Hx[nv:, nv:] = self._constants()["w_force"]
         gx = np.zeros(nx)
         gx[:nv] = g
         Jall = self._Jall  # 12 × nv
@@ -247,7 +257,7 @@ class WholeBodyID:
         """(H, g) of Σ_t w_t ‖A_t v̇ − b_t‖² + ε ‖v̇‖² (CoM, base, swing wheels, posture)."""
         p, nv, ref, i, q, v = self.p, self.nv, inp.ref, inp.i, inp.q, inp.v
         ff = 1.0 if p.feedforward_acc else 0.0
-        H = p.eps * self._eye_nv
+        H = self._constants()["eps"].copy()
         g = np.zeros(nv)
 
         def task(A: np.ndarray, b: np.ndarray, w: float) -> None:
@@ -293,8 +303,7 @@ class WholeBodyID:
         p, nv = self.p, self.nv
         nx = nv + 12
         wv = self.robot.wheel_v
-        lb = np.full(nx, -1e30)
-        ub = np.full(nx, 1e30)
+        lb, ub = -self._big[:nx], self._big[:nx].copy()
         lb[wv] = ub[wv] = -p.kp_wheel * inp.q[wv + 1] - p.kd_wheel * inp.v[wv]
         fmax = p.f_max_ratio * self.mass * 9.81
         for j in range(4):
@@ -334,8 +343,8 @@ class WholeBodyID:
                 continue
             loaded.append(j)
             A[n : n + 4] = fric[j]
-            lo[n : n + 4] = -1e30, 0.0, -1e30, 0.0
-            up[n : n + 4] = 0.0, 1e30, 0.0, 1e30
+            lo[n : n + 4] = self._fric_lo
+            up[n : n + 4] = self._fric_up
             n += 4
         n_fixed, m = n, 3 * len(loaded)
         for j in loaded:
