@@ -76,6 +76,7 @@ velocity), ``joints.npz`` (the IK's 1 kHz output), ``sim.npz`` and
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import replace
 
@@ -149,6 +150,7 @@ class ClosedLoop:
         self.sm = build_model(robot, sim)
         # the steering PD's actuators and their references' indices in q (constant)
         self.steer_act, self.steer_q = self.sm.pd_act[self.sm.steer], self.sm.pin_q[self.sm.steer]
+        self.ff_tau = self.sm.pin_v - 6  # the torques of the motor actuators (constant)
         self.d = mujoco.MjData(self.sm.model)
         from .loop import place_on_floor
 
@@ -339,17 +341,14 @@ class ClosedLoop:
         J.knee[i], J.step_time[i] = info.knee_distance, self.t_ik[-1]
         ref = self.ref
         # the balance controller tracks the running plan itself (see the module doc)
-        ref.com[i], ref.dcom[i], ref.ddcom[i] = (
-            r.plan_com[0] + self.dz,
-            r.plan_com[1],
-            r.plan_com[2],
-        )
+        ref.com[i], ref.dcom[i], ref.ddcom[i] = r.plan_com[0] + self.dz, *r.plan_com[1:]
         ref.com[i, :2] -= self.bias
         ref.ddcom[i, :2] += self.drift - self.acc_offset
         ref.feet[i], ref.dfeet[i], ref.ddfeet[i] = r.feet + self.dz, r.dfeet, r.ddfeet
         vp = self.v_prev if i > 0 else v
         vbar = 0.5 * (vp + v)
-        quat = self.q_ik[3:7] / np.linalg.norm(self.q_ik[3:7])
+        quat = self.q_ik[3:7]
+        quat = quat / math.sqrt(quat.dot(quat))  # np.linalg.norm's value, without its checks
         ref.rot[i] = self.pin.Quaternion(quat).toRotationMatrix()
         ref.omega[i] = ref.rot[i] @ vbar[3:6]
         ref.domega[i] = (ref.omega[i] - ref.omega[i - 1]) / dt if i > 0 else 0.0
@@ -379,7 +378,7 @@ class ClosedLoop:
         d.ctrl[sm.pd_act] = 0.0  # the wheels' stiff PD lock (reference 0) acts on top,
         # and the steering PD (SimParams.kp_steer) toward the IK's angle of this tick
         d.ctrl[self.steer_act] = self.joints.q[i, self.steer_q]
-        d.ctrl[sm.ff_act] = tau[sm.pin_v - 6]
+        d.ctrl[sm.ff_act] = tau[self.ff_tau]
         apply_push(sm, d, f_push)
         t1 = time.perf_counter()
         # the position and velocity stages of this state were computed by run's mj_forward
