@@ -48,6 +48,7 @@ argmin ½ w₁‖A₁x - b₁‖² + ½ Σ_t w_t ‖A_t x - b_t‖² + ½ε₂�
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Literal, NamedTuple
@@ -56,7 +57,7 @@ import numpy as np
 import qpsolvers
 
 from ..exceptions import IKSolverError, ParameterError
-from .ik_qp import solve_qp
+from .ik_qp import solve_qp, step_constants
 from .robot import Robot
 
 #: Adjacent leg pairs (report order, clockwise) and the base axis separating their knees:
@@ -333,8 +334,6 @@ class WholeBodyIK:
         self._axle_local = self._wheel_axles(robot)
         axles = zip(self.frames1, self.knee_frames, self._axle_local, strict=True)
         self._frame_axles = tuple(axles)  # (contact frame, knee frame, local axle) per leg
-        nv = self.model.nv
-        self._J6, self._Jk = np.empty((4, 6, nv)), np.empty((4, 3, nv))
         self._const: tuple = (None, None)  # (params, constant rows of a step): _constants
         self._axle_ref: list[np.ndarray | None] = [None] * 4  # touchdown axles (world)
         self.reset_wheel_axles()
@@ -372,7 +371,7 @@ class WholeBodyIK:
         pin.computeJointJacobians(m, d, q)
         pin.updateFramePlacements(m, d)
         jac, lwa, oMf = pin.getFrameJacobian, pin.LOCAL_WORLD_ALIGNED, d.oMf
-        J6, Jk = self._J6, self._Jk  # work arrays (what is returned is copied out of them)
+        J6, Jk = np.empty((4, 6, m.nv)), np.empty((4, 3, m.nv))
         feet, knees, axles = np.empty((4, 3)), np.empty((4, 3)), np.empty((4, 3))
         for i, (f, k, a) in enumerate(self._frame_axles):
             J6[i] = jac(m, d, f, lwa)
@@ -382,17 +381,9 @@ class WholeBodyIK:
             axles[i] = M.rotation @ a
             knees[i] = oMf[k].translation
         J_com = pin.jacobianCenterOfMass(m, d, False)  # also computes d.com[0]
-        return Kinematics(
-            com=d.com[0].copy(),
-            J_com=J_com,
-            feet=feet,
-            J_feet=J6[:, :3].reshape(12, m.nv),
-            J_wheel_rot=J6[:, 3:, self.act],
-            axles=axles,
-            knees=knees,
-            J_knee=Jk[:, :, self.act],
-            R=d.oMi[1].rotation.copy(),
-        )
+        J_feet, J_rot, J_knee = J6[:, :3].reshape(12, m.nv), J6[:, 3:, self.act], Jk[:, :, self.act]
+        R = d.oMi[1].rotation.copy()
+        return Kinematics(d.com[0].copy(), J_com, feet, J_feet, J_rot, axles, knees, J_knee, R)
 
     def measure(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """CoM (3,), feet (4, 3), knees (4, 3) in world and base rotation at ``q``."""
@@ -486,13 +477,9 @@ class WholeBodyIK:
         return w
 
     def _constants(self) -> dict:
-        """The arrays of a step that depend on the parameters only (built once per ``p``)."""
-        p = self.p
-        if self._const[0] is not p:
-            c = {"w_waist": np.full(3, p.w_waist), "w_yaw": np.array([p.w_yaw])}
-            c |= {"w_knee": np.full(len(KNEE_PAIRS), p.w_knee), "clearance": p.knee_clearances()}
-            c |= {"eps1": p.eps1 * self.eye_n, "eps2": p.eps2 * self.eye_n}
-            self._const = (p, c)
+        """:func:`~.ik_qp.step_constants` of ``p`` (built once per ``p``)."""
+        if self._const[0] is not self.p:
+            self._const = (self.p, step_constants(self.p, self.eye_n))
         return self._const[1]
 
     def knee_separation(self, knees: np.ndarray, R: np.ndarray) -> np.ndarray:
@@ -600,7 +587,7 @@ class WholeBodyIK:
                 raise IKSolverError("weighted IK QP failed")
         else:
             raise ParameterError(f"mode must be 'hierarchical' or 'weighted', got {mode!r}")
-        info.level1_residual = float(np.linalg.norm(A1 @ x - b1))
+        info.level1_residual = math.sqrt((r := A1 @ x - b1).dot(r))  # np.linalg.norm's value
         self.x_prev = x
         info.solve_time = time.perf_counter() - t0
         return x, info

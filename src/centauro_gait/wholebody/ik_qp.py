@@ -31,3 +31,13 @@ def solve_qp(P, g, G, h, A, b, lb, ub, solver: str) -> np.ndarray | None:
         G = np.concatenate((G, A))
     x, _, flag, _ = daqp.solve(P, g, G, bu, bl, sense)
     return x if flag > 0 else None
+
+
+def step_constants(p, eye_n: np.ndarray) -> dict[str, np.ndarray]:
+    """The arrays of an IK step that depend on the :class:`~.ik.IKParams` ``p`` only: the
+    weights of the waist (3,), heading (1,) and knee (4,) rows, the knee clearances (4,) (m),
+    ε₁ I and ε₂ I of the two levels' Hessians (``eye_n``: the identity of the variables)."""
+    clearance = p.knee_clearances()
+    c = {"w_waist": np.full(3, p.w_waist), "w_yaw": np.array([p.w_yaw])}
+    c |= {"w_knee": np.full(clearance.size, p.w_knee), "clearance": clearance}
+    return c | {"eps1": p.eps1 * eye_n, "eps2": p.eps2 * eye_n}

@@ -355,11 +355,11 @@ class OnlineReferences:
         lam = np.zeros(4)
         ramp = self.load_ramp
         t = i * self.tick + 1e-9
-        lifts = self._lift_offs()
-        for j in range(4):
-            if not stance[j]:
+        lifts, td = self._lift_offs(), self._td_tick.tolist()  # Python ints: the same products
+        for j, st in enumerate(stance.tolist()):
+            if not st:
                 continue
-            up = (i - self._td_tick[j] + 1) * self.tick
+            up = (i - td[j] + 1) * self.tick
             down = min(
                 ((first - i) * self.tick for lo, first in lifts[j] if lo > t), default=math.inf
             )
