@@ -262,8 +262,9 @@ class WholeBodyID:
 
         def task(A: np.ndarray, b: np.ndarray, w: float) -> None:
             nonlocal H, g
-            H += w * A.T @ A
-            g -= w * A.T @ b
+            wAt = w * A.T  # (w Aᵀ) A and (w Aᵀ) b, as w * A.T @ A and w * A.T @ b evaluate
+            H += wAt @ A
+            g -= wAt @ b
 
         c_acc = (
             ff * ref.ddcom[i]
@@ -276,8 +277,9 @@ class WholeBodyID:
         e_rot = self.pin.log3(ref.rot[i] @ R.T)
         a_rot = ff * ref.domega[i] + p.kp_base * e_rot + p.kd_base * (ref.omega[i] - w_base)
         # the base task's rows are R in columns 3:6 (world angular acceleration = R ω̇_local)
-        H[3:6, 3:6] += p.w_base * R.T @ R
-        g[3:6] -= p.w_base * R.T @ a_rot
+        wRt = p.w_base * R.T
+        H[3:6, 3:6] += wRt @ R
+        g[3:6] -= wRt @ a_rot
         for j in range(4):
             if inp.stance[j]:
                 continue
