@@ -511,7 +511,8 @@ class WholeBodyIK:
         d_knee = kb[pi, pax] - kb[pj, pax]
         A_knee[:, :6] = 0.0
         d_nom = self.posture.knee_distance
-        e_post = self.q_post_j - q[self.jq]
+        qj = q[self.jq]
+        e_post = self.q_post_j - qj
         blocks, rhs, weights = self._orientation_rows(R, target)
         blocks.append(self.S_post)
         rhs.append(p.gain_posture * e_post)
@@ -538,9 +539,8 @@ class WholeBodyIK:
         w2 = np.concatenate(weights)
         # limits
         kl = p.limit_gain / p.dt
-        lb = -self.v_lim.copy()
+        lb = -self.v_lim  # a new array
         ub = self.v_lim.copy()
-        qj = q[self.jq]
         lb[6:] = np.maximum(lb[6:], kl * (self.q_lo - qj))
         ub[6:] = np.minimum(ub[6:], kl * (self.q_hi - qj))
         lb = np.minimum(lb, ub)  # a joint outside its range may only come back
