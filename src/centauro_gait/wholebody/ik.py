@@ -48,6 +48,7 @@ argmin ½ w₁‖A₁x - b₁‖² + ½ Σ_t w_t ‖A_t x - b_t‖² + ½ε₂�
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Literal, NamedTuple
@@ -56,7 +57,7 @@ import numpy as np
 import qpsolvers
 
 from ..exceptions import IKSolverError, ParameterError
-from .ik_qp import solve_qp
+from .ik_qp import solve_qp, step_constants
 from .robot import Robot
 
 #: Adjacent leg pairs (report order, clockwise) and the base axis separating their knees:
@@ -331,6 +332,9 @@ class WholeBodyIK:
         self.x_prev: np.ndarray | None = None  # joint velocities of the last step (acc_max)
         self._pairs = tuple(np.array(c) for c in zip(*KNEE_PAIRS, strict=True))  # i, j, axis
         self._axle_local = self._wheel_axles(robot)
+        axles = zip(self.frames1, self.knee_frames, self._axle_local, strict=True)
+        self._frame_axles = tuple(axles)  # (contact frame, knee frame, local axle) per leg
+        self._const: tuple = (None, None)  # (params, constant rows of a step): _constants
         self._axle_ref: list[np.ndarray | None] = [None] * 4  # touchdown axles (world)
         self.reset_wheel_axles()
         self.set_posture(posture if posture is not None else PostureTargets(robot.q_homing))
@@ -366,29 +370,20 @@ class WholeBodyIK:
         m, d = self.model, self.data
         pin.computeJointJacobians(m, d, q)
         pin.updateFramePlacements(m, d)
-        lwa = pin.LOCAL_WORLD_ALIGNED
-        oMf, nv = d.oMf, m.nv
-        J6, Jk = np.empty((4, 6, nv)), np.empty((4, 3, nv))
+        jac, lwa, oMf = pin.getFrameJacobian, pin.LOCAL_WORLD_ALIGNED, d.oMf
+        J6, Jk = np.empty((4, 6, m.nv)), np.empty((4, 3, m.nv))
         feet, knees, axles = np.empty((4, 3)), np.empty((4, 3)), np.empty((4, 3))
-        for i, (f, k) in enumerate(zip(self.frames1, self.knee_frames, strict=True)):
-            J6[i] = pin.getFrameJacobian(m, d, f, lwa)
-            Jk[i] = pin.getFrameJacobian(m, d, k, lwa)[:3]
+        for i, (f, k, a) in enumerate(self._frame_axles):
+            J6[i] = jac(m, d, f, lwa)
+            Jk[i] = jac(m, d, k, lwa)[:3]
             M = oMf[f]
             feet[i] = M.translation
-            axles[i] = M.rotation @ self._axle_local[i]
+            axles[i] = M.rotation @ a
             knees[i] = oMf[k].translation
         J_com = pin.jacobianCenterOfMass(m, d, False)  # also computes d.com[0]
-        return Kinematics(
-            com=d.com[0].copy(),
-            J_com=J_com,
-            feet=feet,
-            J_feet=J6[:, :3].reshape(12, nv),
-            J_wheel_rot=J6[:, 3:, self.act],
-            axles=axles,
-            knees=knees,
-            J_knee=Jk[:, :, self.act],
-            R=d.oMi[1].rotation.copy(),
-        )
+        J_feet, J_rot, J_knee = J6[:, :3].reshape(12, m.nv), J6[:, 3:, self.act], Jk[:, :, self.act]
+        R = d.oMi[1].rotation.copy()
+        return Kinematics(d.com[0].copy(), J_com, feet, J_feet, J_rot, axles, knees, J_knee, R)
 
     def measure(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """CoM (3,), feet (4, 3), knees (4, 3) in world and base rotation at ``q``."""
@@ -419,17 +414,16 @@ class WholeBodyIK:
         if self._axle_s is None:  # first step of a trajectory: standing wheels fully held
             self._axle_s = stance.astype(float)
         rate = 1.0 if p.axle_ramp <= 0 else p.dt / p.axle_ramp
-        on = []
-        for i in range(4):
-            st = bool(stance[i])
+        on, ramp, was, refs = [], self._axle_s.tolist(), self._was_stance.tolist(), self._axle_ref
+        for i, st in enumerate(stance.tolist()):  # in Python floats (the same arithmetic)
             # touchdown (or standing from the first step): the axle to keep
-            if st and (not self._was_stance[i] or self._axle_ref[i] is None):
-                self._axle_ref[i] = kin.axles[i].copy()
+            if st and (not was[i] or refs[i] is None):
+                refs[i] = kin.axles[i].copy()
             self._was_stance[i] = st
             target = 1.0 if st else 0.0
-            s = self._axle_s[i]
+            s = ramp[i]
             self._axle_s[i] = s = min(target, s + rate) if target > s else max(target, s - rate)
-            if s <= 0.0 or self._axle_ref[i] is None:
+            if s <= 0.0 or refs[i] is None:
                 if not st:
                     self._axle_ref[i] = None
                 continue
@@ -452,18 +446,18 @@ class WholeBodyIK:
         p = self.p
         if target.yaw is None:
             e_waist = self.pin.log3(R.T @ self.R_ref)
-            return [self.S_waist], [p.gain_waist * e_waist], [np.full(3, p.w_waist)]
+            return [self.S_waist], [p.gain_waist * e_waist], [self._constants()["w_waist"]]
         c, s = np.cos(target.yaw), np.sin(target.yaw)
         R_ref = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ self.R_ref
         e_waist = self.pin.log3(R.T @ R_ref)
         waist_rhs = p.gain_waist * e_waist + target.yaw_rate * R[2]  # + Rᵀ ψ̇ e_z
-        blocks, rhs, weights = [self.S_waist], [waist_rhs], [np.full(3, p.w_waist)]
+        blocks, rhs, weights = [self.S_waist], [waist_rhs], [self._constants()["w_waist"]]
         if p.w_yaw > 0:  # heading: e_zᵀ R ω = ψ̇ + K e_zᵀ R log3(Rᵀ R_ref)
             A_yaw = np.zeros((1, self.n))
             A_yaw[0, 3:6] = R[2]
             blocks.append(A_yaw)
             rhs.append(np.array([target.yaw_rate + p.gain_yaw * float(R[2] @ e_waist)]))
-            weights.append(np.array([p.w_yaw]))
+            weights.append(self._constants()["w_yaw"])
         return blocks, rhs, weights
 
     def _posture_weights(self, stance: np.ndarray | None) -> np.ndarray:
@@ -482,6 +476,12 @@ class WholeBodyIK:
         w[self.hy_row] = w_legs + (self.p.w_posture_hip_yaw - w_legs) * (1.0 - s)
         return w
 
+    def _constants(self) -> dict:
+        """:func:`~.ik_qp.step_constants` of ``p`` (built once per ``p``)."""
+        if self._const[0] is not self.p:
+            self._const = (self.p, step_constants(self.p, self.eye_n))
+        return self._const[1]
+
     def knee_separation(self, knees: np.ndarray, R: np.ndarray) -> np.ndarray:
         kb = knees @ R
         return np.array([kb[i, ax] - kb[j, ax] for i, j, ax in KNEE_PAIRS])
@@ -489,7 +489,7 @@ class WholeBodyIK:
     # ------------------------------------------------------------------- step
     def build(self, q: np.ndarray, target: TaskTargets):
         """All matrices of one step: level 1 (A₁, b₁), level 2 (A₂, b₂, weights), limits."""
-        p = self.p
+        p, const = self.p, self._constants()
         kin = self._kinematics(q)
         com, J_com, feet, J_feet = kin.com, kin.J_com, kin.feet, kin.J_feet
         knees, J_knee, R = kin.knees, kin.J_knee, kin.R
@@ -511,7 +511,8 @@ class WholeBodyIK:
         d_knee = kb[pi, pax] - kb[pj, pax]
         A_knee[:, :6] = 0.0
         d_nom = self.posture.knee_distance
-        e_post = self.q_post_j - q[self.jq]
+        qj = q[self.jq]
+        e_post = self.q_post_j - qj
         blocks, rhs, weights = self._orientation_rows(R, target)
         blocks.append(self.S_post)
         rhs.append(p.gain_posture * e_post)
@@ -520,7 +521,7 @@ class WholeBodyIK:
         if d_nom is not None:
             blocks.insert(0, A_knee)
             rhs.insert(0, p.gain_knee * (np.asarray(d_nom) - d_knee))
-            weights.insert(0, np.full(len(KNEE_PAIRS), p.w_knee))
+            weights.insert(0, const["w_knee"])
         if target.stance is None:  # no stance information: no touchdown to refer to
             self.reset_wheel_axles()
         elif p.w_wheel_axle > 0:
@@ -538,9 +539,8 @@ class WholeBodyIK:
         w2 = np.concatenate(weights)
         # limits
         kl = p.limit_gain / p.dt
-        lb = -self.v_lim.copy()
+        lb = -self.v_lim  # a new array
         ub = self.v_lim.copy()
-        qj = q[self.jq]
         lb[6:] = np.maximum(lb[6:], kl * (self.q_lo - qj))
         ub[6:] = np.minimum(ub[6:], kl * (self.q_hi - qj))
         lb = np.minimum(lb, ub)  # a joint outside its range may only come back
@@ -550,7 +550,7 @@ class WholeBodyIK:
             ub[6:] = np.maximum(np.minimum(ub[6:], self.x_prev[6:] + da), lb[6:])
         # knee clearance: ḋ ≥ k (c - d)/δt  ⇔  -A_knee x ≤ k (d - c)/δt
         G = -A_knee
-        h = p.knee_gain / p.dt * (d_knee - p.knee_clearances())
+        h = p.knee_gain / p.dt * (d_knee - const["clearance"])
         info = StepInfo(
             com_error=e_com,
             feet_error=e_feet,
@@ -571,11 +571,11 @@ class WholeBodyIK:
         p = self.p
         A2w = A2 * w2[:, None]
         if mode == "hierarchical":
-            P1 = A1.T @ A1 + p.eps1 * self.eye_n
+            P1 = A1.T @ A1 + self._constants()["eps1"]
             x1 = self._qp(P1, -A1.T @ b1, G, h, None, None, lb, ub)
             if x1 is None:
                 raise IKSolverError("level-1 QP failed (limits or knee clearance infeasible)")
-            P2 = A2.T @ A2w + p.eps2 * self.eye_n
+            P2 = A2.T @ A2w + self._constants()["eps2"]
             x = self._qp(P2, -A2w.T @ b2, G, h, A1, A1 @ x1, lb, ub)
             if x is None:  # level 2 can only fail numerically: keep the level-1 optimum
                 x, info.status = x1, "level2-failed"
@@ -587,7 +587,7 @@ class WholeBodyIK:
                 raise IKSolverError("weighted IK QP failed")
         else:
             raise ParameterError(f"mode must be 'hierarchical' or 'weighted', got {mode!r}")
-        info.level1_residual = float(np.linalg.norm(A1 @ x - b1))
+        info.level1_residual = math.sqrt((r := A1 @ x - b1).dot(r))  # np.linalg.norm's value
         self.x_prev = x
         info.solve_time = time.perf_counter() - t0
         return x, info
