@@ -1,4 +1,6 @@
-"""A study run on Dask gives the rows of the same walks computed serially in this process."""
+"""A push study run on Dask gives the rows of the same searches computed serially in this process
+(the smoke study's local run against its serial rows is in test_cluster.py, beside the cluster
+tests that compare against that local run: one process computes it under xdist's loadscope)."""
 
 from __future__ import annotations
 
@@ -6,13 +8,12 @@ import json
 
 import pyarrow.parquet as pq
 
-import centauro_gait
 from centauro_gait.studies.execute import run_study, searches
 from centauro_gait.studies.figures import standard_figures
 from centauro_gait.studies.study import study_from_text
-from centauro_gait.studies.tasks import EXIT_CLASSES, walk_row
+from centauro_gait.studies.tasks import walk_row
 
-from .study_helpers import SMOKE, comparable
+from .study_helpers import comparable
 
 PUSH = """
 [study]
@@ -36,39 +37,6 @@ resolution = 80.0
 probes = 2
 settle = 2.0
 """
-
-
-def test_local_cluster_rows_equal_serial_rows(local_smoke, serial_smoke_rows, smoke):
-    assert local_smoke.computed == len(smoke.cases) == 16 and local_smoke.workers == 2
-    t = pq.read_table(local_smoke.path)  # read back with pyarrow alone
-    rows = t.to_pylist()
-    assert comparable(rows) == comparable(serial_smoke_rows)
-    assert [r["index"] for r in rows] == list(range(16))
-    assert {r["exit_class"] for r in rows} <= set(EXIT_CLASSES)
-    assert all(r["survived"] == (r["exit_class"] == "ok") for r in rows)
-    assert len({r["worker"] for r in rows}) == 2  # both workers walked
-    meta = t.schema.metadata
-    assert meta[b"study"].decode() == SMOKE.read_text()
-    assert meta[b"library_version"].decode() == centauro_gait.__version__
-    assert meta[b"format_version"] == b"1" and meta[b"kind"] == b"walks"
-
-
-def test_heat_map_numbers_come_from_the_table(local_smoke, tmp_path):
-    written = standard_figures(local_smoke.path, tmp_path)
-    names = [
-        "heatmap_tracking_error.json",
-        "heatmap_tracking_error.md",
-        "heatmap_tracking_error.png",
-    ]
-    assert sorted(p.name for p in written) == names
-    data = json.loads((tmp_path / names[0]).read_text())
-    rows = pq.read_table(local_smoke.path).to_pylist()
-    for cell in data["cells"]:
-        sel = [r for r in rows if r["params.alpha"] == cell["x"] and r["planner"] == cell["y"]]
-        ok = [r["tracking_error"] for r in sel if r["exit_class"] == "ok"]
-        assert cell["walks"] == len(sel) == 4
-        assert cell["not_ok"] == len(sel) - len(ok)
-        assert cell["mean"] == (sum(ok) / len(ok) if ok else None)
 
 
 def _serial_search(search) -> list[dict]:
