@@ -20,14 +20,16 @@ from .study_helpers import ROOT, env
 pytest.importorskip("mujoco")
 pytest.importorskip("pinocchio")
 
-#: Two 2.5 s walks: no push, and a lateral push the robot cannot take (falls in the physics;
-#: the planner never knows of it).
-TINY = """
+#: Two walks of :data:`DURATION`: no push, and a lateral push the robot cannot take (falls in the
+#: physics, at 1.36 s; the planner never knows of it). The rows are compared with the CLI's
+#: walks of the same scenarios: the length is not the property (2 s: the fall well inside it).
+DURATION = 2.0
+TINY = f"""
 [study]
 name = "tiny-physics"
 kind = "physics"
 [scenario]
-duration = 2.5
+duration = {DURATION}
 [[scenario.segment]]
 start = 0.0
 v = [0.0, 0.0]
@@ -85,7 +87,7 @@ def test_physics_rows_are_the_cli_walks(physics_table, tmp_path):
     quiet, pushed = rows
     assert quiet["exit_class"] == "ok" and quiet["survived"] and not quiet["sim_fell"]
     assert pushed["exit_class"] == "fall" and pushed["sim_fell"] and not pushed["survived"]
-    assert 1.0 <= pushed["fall_time"] < 2.5 and pushed["reason"]
+    assert 1.0 <= pushed["fall_time"] < DURATION and pushed["reason"]
     for i, row in enumerate(rows):
         rc, summary, sim = _cli_physics(json.loads(row["scenario"]), tmp_path / str(i))
         assert rc == (3 if row["sim_fell"] else 0)

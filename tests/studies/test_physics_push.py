@@ -18,9 +18,12 @@ from centauro_gait.studies.study import load_study, study_from_text
 
 from .study_helpers import ROOT, env
 
-#: One search: the mid-swing instant of the first lift-off after 3 s, pushed in -y; two
-#: probes (800 N, then 400 N); each probe walks 0.7 s after the push ends.
-TINY = """
+#: One search: the mid-swing instant of the first lift-off after :data:`AFTER` (the walk
+#: command starts then; the first lift-off is at 3.15 s, T = 3 s), pushed in -y; two probes
+#: (800 N, then 400 N); each probe walks 0.7 s after the push ends. The undisturbed walk that
+#: reads the instant walks AFTER + T + 1 s.
+AFTER = 1.0
+TINY = f"""
 [study]
 name = "tiny-physics-push"
 kind = "physics_push"
@@ -34,7 +37,7 @@ start = 1.0
 v = [0.1, 0.0]
 [push]
 instants = ["mid-swing"]
-instants_after = 3.0
+instants_after = {AFTER}
 directions = [270.0]
 duration = 0.3
 cap = 800.0
@@ -105,8 +108,8 @@ def test_bisection_bracket_is_the_closed_loop_verdict(tiny_table, tmp_path):
     (leg,) = np.flatnonzero(~st[i])
     lifted = t[np.flatnonzero(st[:i, leg])[-1] + 1]
     landed = t[i + np.flatnonzero(st[i:, leg])[0]]
-    assert 3.0 < lifted < t0 and t0 == pytest.approx(0.5 * (lifted + landed), abs=1e-3)
-    assert np.all(st[np.searchsorted(t, 3.0) : np.searchsorted(t, lifted) - 1])
+    assert AFTER < lifted < t0 and t0 == pytest.approx(0.5 * (lifted + landed), abs=1e-3)
+    assert np.all(st[np.searchsorted(t, AFTER) : np.searchsorted(t, lifted) - 1])
 
 
 def test_resume_reuses_the_undisturbed_walk_and_the_probes(tiny_table):
@@ -133,8 +136,8 @@ def test_physics_push_example_is_valid():
         (('kind = "physics_push"', 'kind = "push"'), "named instants"),
         (("settle = 0.7", "settle = 0.7\nspeed_tol = 0.3"), "speed_tol"),
         (('"mid-swing"]', '"mid-stance"]'), "'mid-stance' is not one of"),
-        (("instants_after = 3.0\n", ""), "instants_after"),
-        (("instants_after = 3.0", "instants_after = -1.0"), "instants_after must be >= 0"),
+        ((f"instants_after = {AFTER}\n", ""), "instants_after"),
+        ((f"instants_after = {AFTER}", "instants_after = -1.0"), "instants_after must be >= 0"),
     ],
 )
 def test_bad_physics_push_files_are_refused(change, words):
