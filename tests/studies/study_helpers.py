@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -33,11 +34,25 @@ def comparable(rows: list[dict]) -> dict[str, dict]:
     return out
 
 
+def _default_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def sweep(*args: str, **kw) -> subprocess.Popen:
-    """``python -m centauro_gait.studies sweep ARGS`` as a child process (stdout/err piped)."""
+    """``python -m centauro_gait.studies sweep ARGS`` as a child process (stdout/err piped).
+
+    The child's SIGINT is the default (as for a command run in a terminal): a child inherits an
+    ignored SIGINT (pytest started in the background by a shell without job control), and
+    Python then never raises KeyboardInterrupt, so a SIGINT sent to it would do nothing."""
     cmd = [sys.executable, "-m", "centauro_gait.studies", "sweep", *args]
     return subprocess.Popen(
-        cmd, env=env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw
+        cmd,
+        env=env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=_default_sigint,
+        **kw,
     )
 
 
