@@ -1,10 +1,12 @@
 """Turning walks in closed loop in MuJoCo (issue 18 item 6, issue 19 item 5): ``walk --physics``.
 
-A short turn in place (0.1 rad/s) and a short arc of the 1 m circle (0.1 m/s, 0.1 rad/s), walked
-by the CLI in a child process; checked on the written files only (``sim.npz``: the simulated
-base and wheel points; ``trajectory.npz``: the planned heading ``yaw``; ``joints.npz``: the
-planned stance), with scipy's Rotation for the base yaw. The online heading reference itself is
-checked against an integration of the plans' headings (trapezoid of the knots' rates).
+The issue's turning walks (turns in place at 0.1 and 0.2 rad/s for 90° and back, the 30 s walk
+on the 1 m circle at 0.1 m/s), walked by the CLI in a child process; checked on the written
+files only (``sim.npz``: the simulated base and wheel points; ``trajectory.npz``: the planned
+heading ``yaw``; ``joints.npz``: the planned stance), with scipy's Rotation for the base yaw.
+They are marked ``scenario`` (``-m "not scenario"`` leaves no turning walk in physics). The
+online heading reference itself is checked against an integration of the plans' headings
+(trapezoid of the knots' rates).
 """
 
 from __future__ import annotations
@@ -29,26 +31,18 @@ from centauro_gait.planning.mpc import WalkingMPC  # noqa: E402
 from centauro_gait.planning.params import Params  # noqa: E402
 from centauro_gait.runs.joints import read_joints  # noqa: E402
 from centauro_gait.runs.sim import read_sim, read_sim_summary  # noqa: E402
+from centauro_gait.scenario import load_scenario  # noqa: E402
 from centauro_gait.wholebody.online import OnlineReferences  # noqa: E402
 
 TILT_MAX = np.radians(10.0)
 DROP_MAX = 0.1
 SLIP_MAX = 0.01
-#: Bound (rad) on |simulated base yaw - planned heading|: measured 0.0058 (turn) and 0.0072 (arc)
-#: on these 9 s walks, 0.0071 and 0.0100 on the 37 s turn and the 30 s circle of
-#: docs/data/closed_loop_turn.json; about four times that as margin.
+#: Bound (rad) on |simulated base yaw - planned heading|: measured 0.0057, 0.0100 and 0.0065 on
+#: turn01, turn02 and the circle (``yaw_err_to_plan_max_rad`` of docs/data/closed_loop_turn.json;
+#: 0.0058 and 0.0072 on the 9 s turn and arc this module walked before); three times as margin.
 YAW_TOL = 0.03
 
 ROOT = Path(__file__).resolve().parents[2]
-
-WALKS = {
-    # stand 1 s, then turn in place at 0.1 rad/s
-    "turn": "duration = 9.0\n[[segment]]\nstart = 0.0\nv = [0.0, 0.0]\n"
-    "[[segment]]\nstart = 1.0\nv = [0.0, 0.0, 0.1]\n",
-    # stand 1 s, then the 1 m circle at 0.1 m/s
-    "arc": "duration = 9.0\n[[segment]]\nstart = 0.0\nv = [0.0, 0.0]\n"
-    "[[segment]]\nstart = 1.0\nv = [0.1, 0.0, 0.1]\n",
-}
 
 
 def _walk_physics(out: Path, scenario: Path) -> subprocess.CompletedProcess:
@@ -60,70 +54,9 @@ def _walk_physics(out: Path, scenario: Path) -> subprocess.CompletedProcess:
     return subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=1800)
 
 
-@pytest.fixture(scope="module", params=sorted(WALKS))
-def walked(request, tmp_path_factory):
-    d = tmp_path_factory.mktemp(f"turn-physics-{request.param}")
-    toml = d / f"{request.param}.toml"
-    toml.write_text(WALKS[request.param])
-    out = d / "run"
-    return request.param, out, _walk_physics(out, toml)
-
-
 def _base_yaw(quat_xyzw: np.ndarray) -> np.ndarray:
     R = Rotation.from_quat(quat_xyzw).as_matrix()
     return np.unwrap(np.arctan2(R[:, 1, 0], R[:, 0, 0]))
-
-
-def test_turning_walk_physics_is_walked(walked):
-    """No refusal of a turning scenario any more: exit 0, the files of the whole walk."""
-    name, out, proc = walked
-    assert proc.returncode == 0, proc.stderr[-2000:]
-    assert "straight walks only" not in proc.stderr
-    summ = read_sim_summary(out)
-    assert not summ["falls"]
-    S = read_sim(out)
-    assert S.t[-1] >= 9.0 - 2e-3
-    assert json.loads((out / "summary.json").read_text())["fall"] is None
-
-
-def test_turning_closed_loop_stays_up(walked):
-    _, out, proc = walked
-    assert proc.returncode == 0
-    S, J = read_sim(out), read_joints(out)
-    drop = S.base_pos[0, 2] - S.base_pos[:, 2].min()
-    z = Rotation.from_quat(S.base_quat).apply([0.0, 0.0, 1.0])
-    z_ik = Rotation.from_quat(J.q[: len(S.t), 3:7]).apply([0.0, 0.0, 1.0])
-    tilt = np.arccos(np.clip(np.sum(z * z_ik, axis=1), -1, 1)).max()
-    print(
-        f"\nbase height drop {drop * 1e3:.1f} mm, "
-        f"tilt off the commanded base {np.degrees(tilt):.2f} deg"
-    )
-    assert drop < DROP_MAX and tilt < TILT_MAX
-
-
-def test_simulated_base_follows_the_planned_heading(walked):
-    name, out, proc = walked
-    assert proc.returncode == 0
-    S = read_sim(out)
-    traj = np.load(out / "trajectory.npz")
-    planned = np.interp(S.t, traj["t"], traj["yaw"])
-    yaw = _base_yaw(S.base_quat)
-    err = np.abs(yaw - yaw[0] - planned)
-    print(
-        f"\n{name}: planned heading {planned[-1]:.3f} rad at the end, simulated base "
-        f"{yaw[-1] - yaw[0]:.3f}; |error| max {err.max():.4f} rad"
-    )
-    assert planned[-1] > 0.4  # the walk turned (0.1 rad/s for ~7 s after the gait starts)
-    assert err.max() <= YAW_TOL
-
-
-def test_stance_wheels_do_not_slip_while_turning(walked, slip):
-    _, out, proc = walked
-    assert proc.returncode == 0
-    S, J = read_sim(out), read_joints(out)
-    s = slip(S.wheel_pos, J.stance[: len(S.t)], grace=50)
-    print(f"\nstance-wheel slip (mm) {np.round(s * 1e3, 1)}")
-    assert s.max() <= SLIP_MAX
 
 
 def test_online_heading_reference_follows_the_plans():
@@ -204,8 +137,10 @@ def long_walk(request, tmp_path_factory):
     indirect=True,
 )
 def test_issue_turning_walks_in_closed_loop(long_walk, slip):
-    """Issue 18 item 6 / issue 19 item 5 on the simulated files: no fall (height drop < 0.1 m,
-    tilt off the commanded base < 10°), stance-wheel slip ≤ 1 cm, the base's yaw rate over the
+    """Issue 18 item 6 / issue 19 item 5 on the simulated files: the whole walk without a fall
+    (none in the summaries, height drop < 0.1 m, tilt off the commanded base < 10°),
+    stance-wheel slip ≤ 1 cm, the simulated base yaw within YAW_TOL of the planned heading, the
+    base's yaw rate over the
     second half of each turning command within 10 %, the circle's radius within 5 %, and the
     commanded |q̈| within JOINT_ACC_BOUND."""
     from scipy.optimize import least_squares
@@ -217,12 +152,18 @@ def test_issue_turning_walks_in_closed_loop(long_walk, slip):
     S, J = read_sim(out), read_joints(out)
     traj = np.load(out / "trajectory.npz")
     n = len(S.t)
+    assert not read_sim_summary(out)["falls"]
+    assert json.loads((out / "summary.json").read_text())["fall"] is None
+    assert S.t[-1] >= load_scenario(str(out.parent / f"{name}.toml")).duration - 2e-3  # all of it
     assert S.base_pos[0, 2] - S.base_pos[:, 2].min() < DROP_MAX
     z = Rotation.from_quat(S.base_quat).apply([0.0, 0.0, 1.0])
     z_ik = Rotation.from_quat(J.q[:n, 3:7]).apply([0.0, 0.0, 1.0])
     assert np.arccos(np.clip(np.sum(z * z_ik, axis=1), -1, 1)).max() < TILT_MAX
     assert slip(S.wheel_pos, J.stance[:n], grace=50).max() <= SLIP_MAX
     yaw = _base_yaw(S.base_quat)
+    err = np.abs(yaw - yaw[0] - np.interp(S.t, traj["t"], traj["yaw"]))
+    print(f"\n{name}: |simulated base yaw - planned heading| max {err.max():.4f} rad")
+    assert err.max() <= YAW_TOL
     cmd, t_k = traj["cmd"], traj["t"]
     starts = np.flatnonzero(np.r_[True, np.any(np.diff(cmd, axis=0) != 0, axis=1)])
     ends = np.r_[starts[1:], len(t_k)]
@@ -252,7 +193,7 @@ def test_turning_physics_needs_the_joint_planner(tmp_path):
     """Only the joint planner plans a heading: a turning walk with ``--planner fixed`` is a
     user mistake (exit 2, one line naming the planner), before any simulation."""
     toml = tmp_path / "turn.toml"
-    toml.write_text(WALKS["turn"])
+    toml.write_text(LONG["turn01"])
     cmd = [sys.executable, "-m", "centauro_gait.cli", "walk", "--scenario", str(toml)]
     cmd += ["--out", str(tmp_path / "run"), "--physics", "--quiet", "--planner", "fixed"]
     env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}
