@@ -5,6 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 from phase_oracle import oracle_phase
+from shared_walks import TIGHT, plain_walk, reference_walk
 
 from centauro_gait import InfeasibleQPError, ParameterError, Params, WalkingMPC, build_qp
 from centauro_gait.cli import build_parser
@@ -15,11 +16,6 @@ from centauro_gait.planning.planner import clip_velocity
 from centauro_gait.planning.solve.cached import CachedQPSolver
 from centauro_gait.scenario import Push, Scenario, Segment, load_scenario
 from conftest import random_segments
-
-#: The reference path solved tightly: DAQP's default primal tolerance (1e-6 in its scaled
-#: least-distance space) lets the reference violate constraints by up to ~1e-6 and move the
-#: global solution by a few 1e-6; the fast path solves to 1e-9.
-TIGHT = {"primal_tol": 1e-12}
 
 
 def _scenario(duration=20.0, push=True, turn=8.0, **params) -> Scenario:
@@ -106,11 +102,13 @@ def test_fast_path_with_a_small_cache_gives_the_reference_plan():
     """An LRU of 4 structures (every stride evicts and rebuilds them, memoised gradient maps
     dropped with them) on a point-support walk with push and turns: still the reference plan."""
     sc = _scenario(duration=12.0, turn=6.0, support="point", partition="left-right", alpha=0.6)
-    worst, fast = 0.0, None
-    for k, _ref, mpc, pa, pb in _lockstep(sc, cache_size=4):
-        fast = mpc
-        dev = _global_dev(pa, pb)
-        worst = max(worst, dev)
+    p = sc.make_params()
+    fast = WalkingMPC(p, fast=True)
+    fast.strategy.solvers[fast.partition] = fast.strategy.current = CachedQPSolver(
+        p, fast.maps, cache_size=4
+    )
+    for k, (v, x, pa) in enumerate(reference_walk(sc)):  # _lockstep's walk, shared
+        dev = _global_dev(pa, fast.step(x, v))
         assert dev < 1e-6, f"step {k}: CoM/ZMP/foothold deviation {dev:.2e}"
     c = fast.strategy.current
     assert len(c.structures._cache) == 4 and c.misses > 100 and c.hits > 0
@@ -128,14 +126,11 @@ def test_prefetch_keeps_the_plan_and_takes_the_builds_out_of_the_step(params):
     reference (which prefetch cannot foresee) leaves builds to the step."""
     sc = _scenario(duration=12.0, turn=6.0, **params)
     p = sc.make_params()
-    ref = WalkingMPC(p, fast=False, solver_settings=TIGHT)
-    plain, pre = WalkingMPC(p, fast=True), WalkingMPC(p, fast=True)
-    A, B = discretize(p.dt)
-    x, v_last, step_builds, changes = np.zeros(6), None, 0, 0
-    for k in range(int(round(sc.duration / p.dt))):
-        t = k * p.dt
-        v = sc.v_ref(t)
-        pa, pb = ref.step(x, v), plain.step(x, v)
+    pre = WalkingMPC(p, fast=True)
+    v_last, step_builds, changes = None, 0, 0
+    # the reference's and the plain fast path's plans on the reference's states (shared)
+    plain, plain_plans = plain_walk(sc)
+    for k, ((v, x, pa), pb) in enumerate(zip(reference_walk(sc), plain_plans, strict=True)):
         before = sum(s.misses for s in pre.strategy.solvers.values())
         pc = pre.step(x, v)
         built = sum(s.misses for s in pre.strategy.solvers.values()) - before
@@ -149,7 +144,6 @@ def test_prefetch_keeps_the_plan_and_takes_the_builds_out_of_the_step(params):
         v = clip_velocity(np.asarray(v, dtype=float), p)  # as step clips it
         pre.strategy.prefetch(pre.gait, pre.t, v, pre.partition, pc, pre.feet)
         v_last = v
-        x = A @ x + B @ pa.jerk[0] + push_increment(sc.push_force(t, t + p.dt) / p.mass, p.dt)
     info, plain_info = pre.strategy.cache_info(), plain.strategy.cache_info()
     assert info["misses"] == step_builds and 0 < changes < 10
     # the same structures were built, most of them in idle time

@@ -6,10 +6,10 @@ path's, with a push (the state off the prediction) too, and the step's DAQP iter
 
 import numpy as np
 import pytest
-from test_cached import TIGHT, _global_dev, _scenario
+from shared_walks import plain_walk, reference_walk
+from test_cached import _global_dev, _scenario
 
 from centauro_gait import WalkingMPC
-from centauro_gait.planning.cart_table import discretize, push_increment
 
 
 @pytest.mark.parametrize(
@@ -20,15 +20,14 @@ from centauro_gait.planning.cart_table import discretize, push_increment
 def test_predicted_warm_start_keeps_the_plan_and_saves_iterations(params):
     sc = _scenario(duration=12.0, turn=6.0, **params)  # a push at 6 s, a turn, a stop
     p = sc.make_params()
-    ref = WalkingMPC(p, fast=False, solver_settings=TIGHT)
-    plain, pre = WalkingMPC(p, fast=True), WalkingMPC(p, fast=True)
-    A, B = discretize(p.dt)
-    x, its_plain, its_pre, pushed = np.zeros(6), 0, 0, 0
+    pre = WalkingMPC(p, fast=True)
+    its_plain, its_pre, pushed = 0, 0, 0
     worst_plain = worst_pre = 0.0
-    for k in range(int(round(sc.duration / p.dt))):
+    # the reference's plans and states and the plain fast path's plans on them (shared)
+    plain_plans = plain_walk(sc)[1]
+    for k, ((v, x, pa), pb) in enumerate(zip(reference_walk(sc), plain_plans, strict=True)):
         t = k * p.dt
-        v = sc.v_ref(t)
-        pa, pb, pc = ref.step(x, v), plain.step(x, v), pre.step(x, v)
+        pc = pre.step(x, v)
         assert _global_dev(pa, pc) < 1e-6, f"step {k}: prefetching planner vs reference"
         worst_plain = max(worst_plain, _global_dev(pa, pb))
         worst_pre = max(worst_pre, _global_dev(pa, pc))
@@ -39,9 +38,7 @@ def test_predicted_warm_start_keeps_the_plan_and_saves_iterations(params):
             its_plain += pb.iterations
             its_pre += pc.iterations
         pre.prefetch()
-        acc = sc.push_force(t, t + p.dt) / p.mass
-        pushed += bool(np.any(acc))
-        x = A @ x + B @ pa.jerk[0] + push_increment(acc, p.dt)
+        pushed += bool(np.any(sc.push_force(t, t + p.dt)))
     assert pushed > 0  # a step whose state was not the predicted one
     print(f"\n{params}: DAQP iterations plain {its_plain}, predicted warm start {its_pre}")
     print(f"largest deviation from the reference: plain {worst_plain:.1e}, {worst_pre:.1e} m")

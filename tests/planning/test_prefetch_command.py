@@ -8,10 +8,10 @@ reference path's (1e-6 m) and the plain fast path's; a wrong guess changes no pl
 
 import numpy as np
 import pytest
-from test_cached import TIGHT, _global_dev, _scenario
+from shared_walks import assert_counts_match, counts, reference_walk
+from test_cached import _global_dev, _scenario
 
 from centauro_gait import WalkingMPC
-from centauro_gait.planning.cart_table import discretize, push_increment
 from centauro_gait.planning.params import Params
 
 #: Every partition rule and support the tests below walk with.
@@ -31,16 +31,13 @@ PARTITIONS_AND_SUPPORTS = pytest.mark.parametrize(
 def test_known_next_command_is_prepared_and_keeps_the_plan(params):
     sc = _scenario(duration=12.0, turn=6.0, **params)  # start, push at 6 s, turn, stop
     p = sc.make_params()
-    ref = WalkingMPC(p, fast=False, solver_settings=TIGHT)
     pre = WalkingMPC(p, fast=True)
-    A, B = discretize(p.dt)
-    x, changes, prepared_changes = np.zeros(6), 0, 0
-    for k in range(int(round(sc.duration / p.dt))):
+    changes, prepared_changes = 0, 0
+    for k, (v, x, pa) in enumerate(reference_walk(sc)):  # the reference's plans and states
         t = k * p.dt
-        v = sc.v_ref(t)
-        before = pre.strategy.cache_info()
-        pa, pb = ref.step(x, v), pre.step(x, v)
-        after = pre.strategy.cache_info()
+        before = counts(pre.strategy)
+        pb = pre.step(x, v)
+        after = counts(pre.strategy)
         assert _global_dev(pa, pb) < 1e-6, f"step {k}: prefetching planner vs reference"
         assert pa.phase.partition == pb.phase.partition, f"step {k}"
         if k > 0 and not np.array_equal(v, sc.v_ref(t - p.dt)):
@@ -48,8 +45,7 @@ def test_known_next_command_is_prepared_and_keeps_the_plan(params):
             prepared_changes += after["prepared"] > before["prepared"]
             assert after["misses"] == before["misses"], f"step {k}: a build in the step"
         pre.prefetch(v_ref=sc.v_ref(t + p.dt))
-        acc = sc.push_force(t, t + p.dt) / p.mass
-        x = A @ x + B @ pa.jerk[0] + push_increment(acc, p.dt)
+    assert_counts_match(pre.strategy)
     assert changes == 3  # at 1.5, 6 and 11 s
     assert prepared_changes == changes  # every command change met its prepared setup
 
@@ -65,7 +61,7 @@ def test_turning_command_and_a_wrong_guess_keep_the_plan():
     x, prepared_changes, changes = np.zeros(6), 0, 0
     for k, cmd in enumerate(cmds):
         pa = plain.step(x, cmd)
-        used = pre.strategy.cache_info()["prepared"]
+        used = counts(pre.strategy)["prepared"]
         pb = pre.step(x, cmd)
         for f in ("com", "zmp", "footholds", "yaw"):
             dev = np.abs(getattr(pb, f) - getattr(pa, f)).max()
@@ -73,12 +69,13 @@ def test_turning_command_and_a_wrong_guess_keep_the_plan():
         told = k % 7 != 0
         if k > 0 and cmd != cmds[k - 1] and told:
             changes += 1
-            prepared_changes += pre.strategy.cache_info()["prepared"] > used
+            prepared_changes += counts(pre.strategy)["prepared"] > used
         nxt = cmds[min(k + 1, len(cmds) - 1)]
         if (k + 1) % 7 == 0:  # the next step is not told: a wrong guess
             nxt = (0.05, -0.05, -0.2)
         pre.prefetch(v_ref=nxt)
         x = pa.state[1]
+    assert_counts_match(pre.strategy)
     assert changes == 4
     assert prepared_changes == changes
 
@@ -95,16 +92,13 @@ def test_unannounced_command_meets_a_speculated_structure(params, monkeypatch):
     monkeypatch.setattr(strategies, "SPECULATION_BUDGET", float("inf"))  # no time cut-off
     sc = _scenario(duration=12.0, turn=6.0, **params)
     p = sc.make_params()
-    ref = WalkingMPC(p, fast=False, solver_settings=TIGHT)
     plain, pre = WalkingMPC(p, fast=True), WalkingMPC(p, fast=True)  # plain: no speculation
-    A, B = discretize(p.dt)
-    x, changes = np.zeros(6), 0
-    for k in range(int(round(sc.duration / p.dt))):
+    changes = 0
+    for k, (v, x, pa) in enumerate(reference_walk(sc)):  # the reference's plans and states
         t = k * p.dt
-        v = sc.v_ref(t)
-        before = pre.strategy.cache_info()
-        pa, pp, pb = ref.step(x, v), plain.step(x, v), pre.step(x, v)
-        after = pre.strategy.cache_info()
+        before = counts(pre.strategy)
+        pp, pb = plain.step(x, v), pre.step(x, v)
+        after = counts(pre.strategy)
         assert _global_dev(pa, pb) < 1e-6, f"step {k}: speculating planner vs reference"
         assert _global_dev(pp, pb) < 1e-12, f"step {k}: speculation changed the plan"
         assert pa.phase.partition == pb.phase.partition, f"step {k}"
@@ -113,8 +107,7 @@ def test_unannounced_command_meets_a_speculated_structure(params, monkeypatch):
             assert after["misses"] == before["misses"], f"step {k}: a build in the step"
         pre.prefetch()
         plain.prefetch(speculate=False)
-        assert pre.strategy.cache_info()["speculated_entries"] <= 52 * len(pre.strategy.solvers)
-        acc = sc.push_force(t, t + p.dt) / p.mass
-        x = A @ x + B @ pa.jerk[0] + push_increment(acc, p.dt)
+        assert counts(pre.strategy)["speculated_entries"] <= 52 * len(pre.strategy.solvers)
+    assert_counts_match(pre.strategy)
     assert changes == 3
     assert pre.strategy.cache_info()["speculated"] > 0

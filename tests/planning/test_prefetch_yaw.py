@@ -15,7 +15,8 @@ import copy
 
 import numpy as np
 import pytest
-from test_cached import TIGHT, _global_dev
+from shared_walks import TIGHT, assert_counts_match, counts
+from test_cached import _global_dev
 
 from centauro_gait import WalkingMPC
 from centauro_gait.planning import stability
@@ -174,10 +175,10 @@ def test_unannounced_yaw_changes_meet_prepared_structures(walk, monkeypatch):
     cmds = [c for c in WALKS[walk] for _ in range(30)]
     x, changes, turning_changes = np.zeros(6), 0, 0
     for k, cmd in enumerate(cmds):
-        before, phases, n_made = pre.strategy.cache_info(), pre.strategy.phases.misses, len(made)
+        before, phases, n_made = counts(pre.strategy), pre.strategy.phases.misses, len(made)
         n_rates = len(rates)
         pb = pre.step(x, cmd)  # first: the others' steps would memoise a new order for it
-        after, in_step = pre.strategy.cache_info(), (made[n_made:], rates[n_rates:])
+        after, in_step = counts(pre.strategy), (made[n_made:], rates[n_rates:])
         pa, pp = ref.step(x, cmd), plain.step(x, cmd)
         assert _global_dev(pa, pb) < 1e-6, f"step {k}: speculating planner vs reference"
         assert _global_dev(pp, pb) < 1e-12, f"step {k}: speculation changed the plan"
@@ -192,6 +193,7 @@ def test_unannounced_yaw_changes_meet_prepared_structures(walk, monkeypatch):
         pre.prefetch()
         plain.prefetch(speculate=False)
         x = A @ x + B @ pa.jerk[0]
+    assert_counts_match(pre.strategy)
     assert changes == len(WALKS[walk]) - 1
     assert turning_changes >= changes - 2  # the first start and a stop may not turn
     assert pre.strategy.cache_info()["speculated"] > 0

@@ -14,6 +14,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 from shapely.geometry import Point, Polygon
+from shared_walks import assert_counts_match, counts
 
 from centauro_gait.exceptions import ParameterError
 from centauro_gait.legs import FOOTSPAN_PAIRS
@@ -467,13 +468,14 @@ def test_prefetch_follows_the_gait_clock_after_a_late_touchdown():
     assert walk.mpc.clock_offset == pytest.approx(2 * P.dt)
     used = unused = 0
     for _ in range(200):  # 10 s: four touchdowns at least
-        before = walk.mpc.strategy.cache_info()["prepared"]
+        before = counts(walk.mpc.strategy)["prepared"]
         walk.mpc.prefetch()
         a, b = walk.advance(), twin.advance()
         for f in ("com", "zmp", "footholds"):
             assert np.abs(getattr(a, f) - getattr(b, f)).max() <= 1e-12, f
-        if walk.mpc.strategy.cache_info()["prepared"] > before:
+        if counts(walk.mpc.strategy)["prepared"] > before:
             used += 1
         else:
             unused += 1
+    assert_counts_match(walk.mpc.strategy)
     assert used >= 0.95 * (used + unused), (used, unused)

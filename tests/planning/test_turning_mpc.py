@@ -10,6 +10,7 @@ import math
 import numpy as np
 import pytest
 from scipy.optimize import least_squares
+from shared_walks import assert_counts_match, counts
 
 from centauro_gait.planning.mpc import WalkingMPC
 from centauro_gait.planning.params import Params
@@ -193,9 +194,10 @@ def test_prefetch_while_turning_keeps_the_plan(walk_name, params):
         if follower is not None:
             cmd = follower.command(k * p.dt, x[0:2], plain.heading.psi)
         pa = plain.step(x, cmd)
-        before, used = pre.strategy.cache_info(), pre.strategy.cache_info()["prepared"]
+        before = counts(pre.strategy)
+        used = before["prepared"]
         pb = pre.step(x, cmd)
-        after = pre.strategy.cache_info()
+        after = counts(pre.strategy)
         for f in ("com", "zmp", "footholds", "yaw"):
             dev = np.abs(getattr(pb, f) - getattr(pa, f)).max()
             assert dev <= 1e-12, f"step {k}: {f} differs by {dev:.1e} from the plain fast path"
@@ -207,6 +209,7 @@ def test_prefetch_while_turning_keeps_the_plan(walk_name, params):
         pre.prefetch()
         last_cmd = np.array(cmd, dtype=float)
         x = pa.state[1]
+    assert_counts_match(pre.strategy)
     assert turning > 100
     assert same > 0.9 * len(cmds) if follower is None else same < 0.5 * len(cmds)
 
