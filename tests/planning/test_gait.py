@@ -89,28 +89,36 @@ def test_diagonal_designation_keeps_the_support_inside_the_stance_triangle(
     """While a leg swings, the global designated point α d_A + (1-α) d_B with the nominal
     feet lies inside the triangle of the three stance feet by at least ``zmp_margin``, and for
     ``support="report"`` the whole δp-square around it (shapely, independent of gait.py)."""
-    from shapely.geometry import Point, Polygon, box
+    import shapely
+    from shapely.geometry import Polygon
 
     p = Params(partition=partition, alpha=alpha, support=support)
     feet = p.nominal_offsets
     v = 0.1 * np.array([np.cos(np.radians(angle)), np.sin(np.radians(angle))])
     _, phases = _run_gait(p, v, 9.0)
+    hx, hy = 0.5 * np.asarray(p.delta_p)
+    # the δp-square's ring (its first corner repeated, as shapely's box gives it) or the point
+    offs = [(hx, -hy), (hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy)]
+    offs = np.array(offs if support == "report" else [(0.0, 0.0)])
+    corners: dict[tuple, list] = {}  # stance legs -> points to check in their triangle
     checked = 0
     for ph in phases:
         for k in np.flatnonzero(ph.stance.sum(axis=1) == 3):
-            stance = np.flatnonzero(ph.stance[k])
-            tri = Polygon(feet[stance])
             d = np.zeros(2)
             for s, (a, b) in enumerate(ph.pairs):
                 w = ph.weight[k, s]
                 d += (alpha if s == 0 else 1 - alpha) * ((1 - w) * feet[a] + w * feet[b])
-            hx, hy = 0.5 * np.asarray(p.delta_p)
-            sq = box(d[0] - hx, d[1] - hy, d[0] + hx, d[1] + hy)
-            corners = sq.exterior.coords if support == "report" else [tuple(d)]
-            for c in corners:
-                assert tri.covers(Point(c)), (k, d, feet[stance])
-                assert tri.exterior.distance(Point(c)) >= p.zmp_margin - 1e-9
+            legs = tuple(np.flatnonzero(ph.stance[k]))
+            corners.setdefault(legs, []).append(d + offs)
             checked += 1
+    for legs, pts in corners.items():  # each triangle against all its points at once
+        tri = Polygon(feet[list(legs)])
+        pts = np.concatenate(pts)
+        geoms = shapely.points(pts)
+        inside = shapely.covers(tri, geoms)
+        assert inside.all(), (legs, pts[~inside][:3])
+        dist = shapely.distance(tri.exterior, geoms)
+        assert dist.min() >= p.zmp_margin - 1e-9, (legs, pts[np.argmin(dist)], dist.min())
     assert checked > 50
 
 
