@@ -1,6 +1,8 @@
 """Point-contact safety (beyond the report): the executed ZMP stays inside the wheels'
 support polygon with the margin, at knots and between knots (independent scipy geometry)."""
 
+import functools
+
 import numpy as np
 import pytest
 from scipy.spatial import ConvexHull
@@ -13,23 +15,30 @@ from conftest import random_segments
 pytestmark = pytest.mark.scenario
 
 
-def point_margin(feet: np.ndarray, z: np.ndarray) -> float:
-    """Signed distance of z to the boundary of hull(feet): > 0 inside."""
+def point_margins(feet: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """Signed distances (m) of the points z (n, 2) to the boundary of hull(feet): > 0 inside."""
     eq = ConvexHull(feet).equations
-    return float(-(eq[:, :2] @ z + eq[:, 2]).max())
+    return -(z @ eq[:, :2].T + eq[:, 2]).max(axis=1)
+
+
+@functools.cache
+def _taylor(dt: float, n: int) -> tuple[np.ndarray, np.ndarray, list[float]]:
+    """The cart-table maps (A, B) to the n instants τ = dt s/(n+1), s = 1..n, stacked
+    (n, 6, 6) and (n, 6, 3), and those instants (s): the same for every interval."""
+    taus = [dt * s / (n + 1) for s in range(1, n + 1)]
+    A, B = zip(*(discretize(tau) for tau in taus), strict=True)
+    return np.array(A), np.array(B), taus
 
 
 def between_knot_zmp(tr, k: int, n: int = 10) -> np.ndarray:
     """Executed ZMP at n instants strictly inside [t_k, t_k+1] under the constant jerk."""
     p = tr.params
     x = np.concatenate([tr.com[k], tr.com_vel[k], tr.com_acc[k]])
+    A, B, taus = _taylor(p.dt, n)
     Cz = zmp_matrix(p.omega)
-    out = []
-    for s in range(1, n + 1):
-        tau = p.dt * s / (n + 1)
-        A, B = discretize(tau)
-        out.append(Cz @ (A @ x + B @ tr.jerk[k] + push_increment(tr.push_acc[k], tau)))
-    return np.array(out)
+    states = A @ x + B @ tr.jerk[k]
+    states += np.array([push_increment(tr.push_acc[k], tau) for tau in taus])
+    return states @ Cz.T
 
 
 def random_walk(seed: int) -> Scenario:
@@ -66,13 +75,15 @@ def test_zmp_inside_point_polygon_with_margin(walks, name):
     margin = tr.params.zmp_margin
     assert tr.params.support in ("point", "hybrid")
     at_knots, between = [], []
-    for k in range(1, len(tr.t)):
+    for k in range(len(tr.t)):
+        # knot k (from 1) and, during (t_k, t_k+1), the stance feet are those of knot k
+        # (swing: lift-off <= t < td): one hull for both
         feet = tr.feet[k][tr.stance[k]]
-        at_knots.append(point_margin(feet, tr.zmp[k]))
-    for k in range(len(tr.t) - 1):
-        # during (t_k, t_k+1) the stance feet are those of knot k (swing: lift-off <= t < td)
-        feet = tr.feet[k][tr.stance[k]]
-        between.extend(point_margin(feet, z) for z in between_knot_zmp(tr, k))
+        at = [tr.zmp[k]] if k > 0 else []
+        inside = list(between_knot_zmp(tr, k)) if k < len(tr.t) - 1 else []
+        m = point_margins(feet, np.array(at + inside))
+        at_knots.extend(m[: len(at)])
+        between.extend(m[len(at) :])
     at_knots, between = np.array(at_knots), np.array(between)
     print(
         f"\n{name}: point-polygon margin at knots min {at_knots.min() * 1e3:.2f} mm, "
