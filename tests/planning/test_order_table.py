@@ -64,9 +64,10 @@ def test_table_orders_do_not_cross_an_order_boundary(seed):
                 a1 = am
         found += 1
         for a in (a0, a1, *(b + e for b in (a0, a1) for e in (-1e-3, -1e-5, 1e-5, 1e-3))):
+            want = _old_best_sequence(p, _unit(a))
             got = stability._proven(p, _unit(a))
-            assert got is None or got == _old_best_sequence(p, _unit(a)), a
-            assert stability.gait_sequence(p, _unit(a)) == _old_best_sequence(p, _unit(a))
+            assert got is None or got == want, a
+            assert stability.gait_sequence(p, _unit(a)) == want
     assert found >= 2
 
 
