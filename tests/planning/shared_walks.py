@@ -49,14 +49,15 @@ def reference_walk(sc: Scenario) -> list[tuple[np.ndarray, np.ndarray, object]]:
     return _WALKS[key]
 
 
-def plain_walk(sc: Scenario) -> tuple[WalkingMPC, list]:
-    """(planner, plans) of the plain fast path (``fast=True``, no prefetch) on the states and
-    commands of :func:`reference_walk`; the planner as it is after the walk, to read its
-    counters only (cached per scenario)."""
+def plain_walk(sc: Scenario) -> tuple[dict, list]:
+    """(cache_info, plans) of the plain fast path (``fast=True``, no prefetch) on the states
+    and commands of :func:`reference_walk`: its plans and its ``strategy.cache_info()`` after
+    the walk (cached per scenario; the planner itself, tens of MB of structures, is not kept)."""
     key = ("plain", repr(sc))
     if key not in _WALKS:
         plain = WalkingMPC(sc.make_params(), fast=True)
-        _WALKS[key] = (plain, [plain.step(x, v) for v, x, _ in reference_walk(sc)])
+        plans = [plain.step(x, v) for v, x, _ in reference_walk(sc)]
+        _WALKS[key] = (plain.strategy.cache_info(), plans)
     return _WALKS[key]
 
 

@@ -129,7 +129,7 @@ def test_prefetch_keeps_the_plan_and_takes_the_builds_out_of_the_step(params):
     pre = WalkingMPC(p, fast=True)
     v_last, step_builds, changes = None, 0, 0
     # the reference's and the plain fast path's plans on the reference's states (shared)
-    plain, plain_plans = plain_walk(sc)
+    plain_info, plain_plans = plain_walk(sc)
     for k, ((v, x, pa), pb) in enumerate(zip(reference_walk(sc), plain_plans, strict=True)):
         before = sum(s.misses for s in pre.strategy.solvers.values())
         pc = pre.step(x, v)
@@ -144,7 +144,7 @@ def test_prefetch_keeps_the_plan_and_takes_the_builds_out_of_the_step(params):
         v = clip_velocity(np.asarray(v, dtype=float), p)  # as step clips it
         pre.strategy.prefetch(pre.gait, pre.t, v, pre.partition, pc, pre.feet)
         v_last = v
-    info, plain_info = pre.strategy.cache_info(), plain.strategy.cache_info()
+    info = pre.strategy.cache_info()
     assert info["misses"] == step_builds and 0 < changes < 10
     # the same structures were built, most of them in idle time
     assert info["misses"] + info["prefetched"] >= plain_info["misses"]
