@@ -5,9 +5,9 @@
   the walks ``test_cached``, ``test_prefetch_command`` and ``test_predicted_warm_start``
   compare their prefetching planners against. Both planners are deterministic functions of
   the measured states and commands, so the same walk recomputed per test gave the same plans.
-* :func:`counts`: the counters of ``CachedStrategy.cache_info()`` without its byte counts
-  (``nbytes`` walks every array of every cached structure: most of a prefetch test's time when
-  read at every step); the tests reading them check once per walk that they equal
+* :func:`counts`: ``CachedStrategy.cache_info(nbytes=False)``, the counters without the byte
+  counts (which walk every array of every cached structure: most of a prefetch test's time
+  when read at every step); the tests reading them check once per walk that they equal
   ``cache_info()``'s (:func:`assert_counts_match`).
 """
 
@@ -62,20 +62,9 @@ def plain_walk(sc: Scenario) -> tuple[dict, list]:
 
 
 def counts(strategy) -> dict:
-    """``strategy.cache_info()`` without "bytes" and "speculated_bytes": the same sums over
-    the same solvers and structure caches (entries, hits, misses, prefetched, prepared,
-    speculated, speculated_entries)."""
-    caches = [s.structures for s in strategy.solvers.values()]
-    return {
-        "solvers": len(caches),
-        "entries": sum(len(c._cache) for c in caches),
-        "hits": sum(c.hits for c in caches),
-        "misses": sum(c.misses for c in caches),
-        "prefetched": sum(c.prefetched for c in caches),
-        "prepared": sum(s.prepared for s in strategy.solvers.values()),
-        "speculated": sum(c.speculated for c in caches),
-        "speculated_entries": sum(len(c._spec) for c in caches),
-    }
+    """``strategy.cache_info(nbytes=False)``: the counters without the byte counts, which walk
+    every cached array (no assertion of these tests reads them)."""
+    return strategy.cache_info(nbytes=False)
 
 
 def assert_counts_match(strategy) -> None:

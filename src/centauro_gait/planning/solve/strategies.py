@@ -13,7 +13,7 @@ Both take a turning heading plan (the QP in the predicted headings) and give the
 (≤ 1e-6 m, ``tests/planning/test_cached.py``, ``tests/planning/test_turning_mpc.py``).
 """
 
-# Over the ~450-line guide (~515 lines): the two solving strategies behind one interface, whose
+# Over the ~450-line guide (~525 lines): the two solving strategies behind one interface, whose
 # cached one holds the prefetch, the speculated command classes and the recovery hand-off to the
 # reference one; the class helpers already live in speculation.py, the rest shares their state.
 
@@ -241,26 +241,29 @@ class CachedStrategy:
         #: per partition, (gait key, phase-cache answer) of the phase prefetch predicted
         self._ahead: dict[str, tuple] = {}
 
-    def cache_info(self) -> dict:
+    def cache_info(self, nbytes: bool = True) -> dict:
         """What the structure caches hold: solvers (one per partition met), entries, limit
         per solver, bytes of their arrays (the speculated store included), hits and misses so
         far, structures built by :meth:`prefetch` and steps whose setup it made
         (``prepared``); structures built by :meth:`speculate` so far, those it holds now and
-        their bytes."""
+        their bytes. ``nbytes=False`` leaves out the two byte counts, which walk every cached
+        array (tens of ms with a full cache): the counters alone, cheap enough per step."""
         caches = [s.structures for s in self.solvers.values()]
-        return {
+        info = {
             "solvers": len(caches),
             "entries": sum(len(c._cache) for c in caches),
             "limit_per_solver": caches[0].cache_size,
-            "bytes": sum(c.nbytes() for c in caches),
             "hits": sum(c.hits for c in caches),
             "misses": sum(c.misses for c in caches),
             "prefetched": sum(c.prefetched for c in caches),
             "prepared": sum(s.prepared for s in self.solvers.values()),
             "speculated": sum(c.speculated for c in caches),
             "speculated_entries": sum(len(c._spec) for c in caches),
-            "speculated_bytes": sum(c.nbytes() - c.nbytes(speculated=False) for c in caches),
         }
+        if nbytes:
+            info["bytes"] = sum(c.nbytes() for c in caches)
+            info["speculated_bytes"] = sum(c.nbytes() - c.nbytes(speculated=False) for c in caches)
+        return info
 
     def prefetch(
         self,
