@@ -29,8 +29,9 @@ from centauro_gait.scenario import Push, load_scenario  # noqa: E402
 from centauro_gait.walk.instants import gait_instants  # noqa: E402
 from centauro_gait.wholebody.online import OnlineReferences, poly_eval, quintic  # noqa: E402
 
-#: The first 11 s of ``report`` (stand 3 s, 0.1 m/s forward, the planner's 1 cm ZMP margin):
-#: the undisturbed walk of the push tests, with and without the push.
+#: The first 11 s of ``report`` (stand 3 s, 0.1 m/s forward, the planner's 1 cm ZMP margin),
+#: the walk the push tests push. Their undisturbed walk is ``report`` itself (:func:`report_dir`),
+#: whose first 11 s this walk equals bit for bit up to the push (:func:`_same_until`).
 PUSH_BASE = (
     "duration = 11.0\n"
     "[[segment]]\nstart = 0.0\nv = [0.0, 0.0]\n[[segment]]\nstart = 3.0\nv = [0.1, 0.0]\n"
@@ -158,15 +159,6 @@ def report_dir(tmp_path_factory):
     return d, _walk_physics(d, "report")
 
 
-@pytest.fixture(scope="module")
-def push_base(tmp_path_factory):
-    """``walk --physics`` of :data:`PUSH_BASE`, undisturbed: the gait instants of the pushes
-    and the footholds they are compared with."""
-    d = tmp_path_factory.mktemp("push-base")
-    (d / "free.toml").write_text(PUSH_BASE)
-    return d / "run", _walk_physics(d / "run", str(d / "free.toml"))
-
-
 def test_closed_loop_plans_report_with_the_swing_legs_model():
     """The closed loop's planner models the swinging legs' ZMP shift by default
     (``zmp_model="swing_legs"``, planning/multibody.py), and so does the fixed-footstep
@@ -248,18 +240,20 @@ def test_report_closed_loop_commands_are_continuous(report_dir):
     assert acc.max() <= JOINT_ACC_BOUND
 
 
-def _push_instant(base, kind: str) -> float:
-    """The gait instant of the undisturbed closed-loop walk after 8 s (its stance flags in
-    joints.npz, 1 ms; :func:`centauro_gait.walk.instants.gait_instants`)."""
-    J = read_joints(base[0])
+def _push_instant(free: Path, kind: str) -> float:
+    """The gait instant of the undisturbed closed-loop walk ``free`` after 8 s (its stance
+    flags in joints.npz, 1 ms; :func:`centauro_gait.walk.instants.gait_instants`)."""
+    J = read_joints(free)
     return gait_instants(J.t, J.stance, after=8.0)[kind]
 
 
 @pytest.fixture(scope="module", params=["four-stance", "lift-off", "mid-swing"])
-def pushed(request, tmp_path_factory, push_base):
+def pushed(request, tmp_path_factory, report_dir):
     """:data:`PUSH_BASE` with the report's push (60 N, 0.3 s, −y) at a gait instant of the
-    undisturbed run, unknown to the planner and the controllers."""
-    start = round(_push_instant(push_base, request.param), 3)
+    undisturbed run (``report``, :func:`report_dir`), unknown to the planner and the
+    controllers."""
+    start = round(_push_instant(report_dir[0], request.param), 3)
+    assert start < 11.0 - 1.0  # the pushed walk goes on for a second at least
     d = tmp_path_factory.mktemp(f"push-physics-{request.param}")
     toml = d / "push.toml"
     toml.write_text(
@@ -307,7 +301,7 @@ def _same_until(run: Path, free: Path, t: float) -> None:
 
 
 @pytest.mark.scenario
-def test_unknown_push_survived_and_footsteps_adapt(pushed, push_base, slip):
+def test_unknown_push_survived_and_footsteps_adapt(pushed, report_dir, slip):
     """Issue 19 item 2 on ``report``'s first 11 s (its 1 cm margin): the report's push, unknown
     to the planner and the controllers, at three gait instants: survived (no fall, base within
     10° of the IK's, every stance wheel's slip <= 1 cm) and the footholds placed after the push
@@ -333,8 +327,8 @@ def test_unknown_push_survived_and_footsteps_adapt(pushed, push_base, slip):
     assert tilt < TILT_MAX and drop < DROP_MAX and S.t[-1] >= 11.0 - 2e-3
     s = slip(S.wheel_pos, J.stance[: len(S.t)], grace=50)
     assert s.max() <= SLIP_MAX, s
-    assert push_base[1] == 0
-    free = push_base[0]
+    free, rc_free = report_dir  # the undisturbed walk: report, whose first 11 s PUSH_BASE are
+    assert rc_free == 0
     _same_until(out, free, push.start)  # no run-to-run noise: any difference is the push's
     for points in (_landed, _wheel_points):
         d = _after(points(out), points(free), push.start)
