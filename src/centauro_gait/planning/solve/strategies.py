@@ -328,6 +328,7 @@ class CachedStrategy:
             if solver is None:
                 solver = self.solvers[part] = CachedQPSolver(p, self.maps, self.cache_size)
             phase, key, template = self._ahead_phase(g, t, v, part)
+            solver.structures.meet(key, template)
             try:
                 built += solver.prefetch(phase, key, template, feet, v, heading, x0)
             except np.linalg.LinAlgError:
@@ -400,6 +401,7 @@ class CachedStrategy:
             elif cost_rule and not four:
                 continue  # the cost rule compares partitions in four-stance knots only
             st, new = solver.structures.speculate(phase, key)
+            solver.structures.note_speculated_template(key, st, template)
             solver._template_maps(st, phase, template)
             built += new
             if turning:
@@ -471,6 +473,7 @@ class CachedStrategy:
             self.solvers[partition] = CachedQPSolver(self.params, self.maps, self.cache_size)
         self.current = self.solvers[partition]
         phase, key, template = self._memo.take(gait, t, v, partition)
+        self.current.structures.meet(key, template)  # speculation's map of it is kept
         try:
             res = self.current.solve(
                 phase, key, x, v, feet, iteration, t_start, template=template, heading=heading

@@ -221,7 +221,15 @@ class StructureCache:
         #: one moves it into the LRU
         self._spec: OrderedDict[tuple, Structure] = OrderedDict()
         self.spec_size = SPECULATED_KEPT
-        self._fsp: dict[tuple, FootspanRows] = {}
+        #: (key, template) of the gradient maps :meth:`speculate`'s caller memoised on
+        #: structures of the LRU (:meth:`note_speculated_template`), and those a step or the
+        #: held command's prefetch used since the last :meth:`drop_speculated` (:meth:`meet`):
+        #: the unused ones are dropped with the store
+        self._spec_tpl: list[tuple] = []
+        self._met: set = set()
+        #: per footspan combination, its rows of (26) in use and those rows (read-only, shared
+        #: by every structure of that combination: :meth:`footspan`)
+        self._fsp: dict[tuple, tuple[np.ndarray, FootspanRows]] = {}
         self.hits = self.misses = 0
         self.prefetched = 0  # structures built by prefetch (idle time), not counted as misses
         self.speculated = 0  # structures built by speculate (idle time)
@@ -251,8 +259,37 @@ class StructureCache:
         return st, False
 
     def drop_speculated(self) -> None:
-        """Forget the speculated store (its classes were of an earlier step)."""
+        """Forget the speculated store (its classes were of an earlier step), and the gradient
+        maps speculation memoised on structures of the LRU (:meth:`note_speculated_template`)
+        that neither a step nor the held command's prefetch used since (:meth:`meet`).
+
+        Those maps (W (n, 11), 9.5 kB with Table 1, one per class's phase-cache template:
+        the shortenings and lead times of the classes share the walk's structures) stayed on
+        the walk's structures otherwise, up to :data:`.cached.TEMPLATES_PER_STRUCTURE` each:
+        on issue 20's held `report` walk 499 maps at most against the fast path's 234 (+2.3
+        MB of live arrays at ~800 steps), which raised the heap's high-water mark and so the
+        peak RSS (``benchmarks/bench_memory.py``). A later step that meets a dropped one makes
+        it again (the same map: plans do not change)."""
         self._spec.clear()
+        for key, template in self._spec_tpl:
+            st = self._cache.get(key)
+            if (key, template) not in self._met and st is not None:
+                st.templates.pop(template, None)
+        self._spec_tpl.clear()
+        self._met.clear()
+
+    def meet(self, key: tuple, template) -> None:
+        """A step (or the held command's prefetch) uses the gradient map of ``template`` on
+        the structure of ``key``: :meth:`drop_speculated` keeps it."""
+        self._met.add((key, template))
+
+    def note_speculated_template(self, key: tuple, st: Structure, template) -> None:
+        """Before speculation memoises the gradient map of ``template`` on ``st`` (the
+        structure of ``key``): if ``st`` is the LRU's and lacks that map, the map is
+        speculation's own, dropped by :meth:`drop_speculated` unless :meth:`meet` is told of
+        it first (a speculated structure's maps go with it)."""
+        if template is not None and self._cache.get(key) is st and template not in st.templates:
+            self._spec_tpl.append((key, template))
 
     def speculate(self, phase: GaitPhase, key: tuple) -> tuple[Structure, bool]:
         """(structure of ``phase``, built): from the LRU or the speculated store, else built
@@ -290,11 +327,23 @@ class StructureCache:
                         total += base.nbytes
         return total
 
-    def footspan(self, combos: tuple) -> FootspanRows:
-        fs = self._fsp.get(combos)
-        if fs is None:
-            fs = self._fsp[combos] = footspan_rows(self.params, self.maps.layout, combos)
-        return fs
+    def footspan(self, combos: tuple) -> tuple[np.ndarray, FootspanRows]:
+        """(indices of the active rows of (26), those rows) of the standing combinations
+        ``combos``, memoised; the arrays are read-only, shared by every structure of
+        ``combos``. Only the active rows are kept: a structure holds no other, and the
+        full (n_fs, n) rows (28 kB with Table 1) on each of the 54 combinations the held
+        `report` walk's speculation met were 1.5 MB of the issue-20 prefetch path's peak
+        (7 combinations without speculation), and a copy of the active rows on each
+        structure 1.3 MB more (96 structures)."""
+        got = self._fsp.get(combos)
+        if got is None:
+            fs = footspan_rows(self.params, self.maps.layout, combos)
+            act = np.flatnonzero(fs.active)
+            sub = fs.subset(act)
+            for a in (act, sub.C, sub.F, sub.active, sub.lo, sub.hi):
+                a.flags.writeable = False
+            got = self._fsp[combos] = (act, sub)
+        return got
 
     def hessian(self, fs_term: LsqTerm, cen_term: LsqTerm) -> np.ndarray:
         """H of a structure: the constant terms + the footstep (24) and centring rows."""
@@ -347,7 +396,7 @@ class StructureCache:
         p, maps, ns = self.params, self.maps, self.ns
         fs_rows = footstep_rows(p, maps, phase)
         sup = support_structure(p, maps, phase)
-        fsp = self.footspan(phase.footspan_combos)
+        fsp = self.footspan(phase.footspan_combos)  # (active rows, those rows)
         sets = point_sets(p, phase) if self.point else np.zeros((self.M, 4), dtype=np.int64)
         fs_term = footstep_term(p, maps, phase, fs_rows, lead=False)
         cen_term = centring_term(p, sup)
@@ -389,13 +438,13 @@ class StructureCache:
         s_all, k_all = np.nonzero(use)
         order = np.argsort(~sup.fixed[s_all, k_all], kind="stable")
         sup_s, sup_k = s_all[order], k_all[order]
-        act = np.flatnonzero(fsp.active)
+        act, fsp_rows = fsp
         h = int(np.count_nonzero(sup.fixed))
         pt_idx = np.flatnonzero(sets.ravel()) if self.point else np.zeros(0, dtype=int)
         masks = sets.ravel()[pt_idx]
         uniq = sorted(set(masks.tolist()))
         groups_idx = [pt_idx[masks == u] for u in uniq]  # points per polygon
-        CN, CV, spans = self._sources(sup.Ls[sup_s, sup_k].reshape(-1, n), fsp.C[act], groups_idx)
+        CN, CV, spans = self._sources(sup.Ls[sup_s, sup_k].reshape(-1, n), fsp_rows.C, groups_idx)
         TZ_all = right_mul(R, CN)
         n_static = 2 * len(sup_s) + len(act)
         hs, hk = sup_s[:h], sup_k[:h]  # the fixed boxes, in their row order
@@ -431,7 +480,7 @@ class StructureCache:
             fs_k=mk,
             fs_pred=pred,
             fs_col=fs_rows.col[mk[pred], mj[pred]],
-            footspan=fsp.subset(act),
+            footspan=fsp_rows,
             G_feet=G_fs[:, 2:10] + G_cen[:, 2:10] + self.G_reg_feet,
             g_nom=G_fs[:, 10],
             sup_s=sup_s,
