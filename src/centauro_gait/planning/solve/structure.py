@@ -21,8 +21,9 @@ structure's static rows) per iteration; the second copy of the footspan rows goe
 point-contact rows (structural ids after the straight layout's, as in ``build_qp``).
 """
 
-# At the ~450-line guide (~460 lines): a gait structure and its cache (LRU and the speculated
-# store) share the build; splitting them would pass the build's buffers between modules.
+# Over the ~450-line guide (~510 lines): a gait structure and its cache (LRU, the speculated
+# store and what it drops, the footspan memo) share the build; splitting them would pass the
+# build's buffers between modules.
 
 from __future__ import annotations
 
@@ -267,7 +268,7 @@ class StructureCache:
         the shortenings and lead times of the classes share the walk's structures) stayed on
         the walk's structures otherwise, up to :data:`.cached.TEMPLATES_PER_STRUCTURE` each:
         on issue 20's held `report` walk 499 maps at most against the fast path's 234 (+2.3
-        MB of live arrays at ~800 steps), which raised the heap's high-water mark and so the
+        MiB of live arrays at ~800 steps), which raised the heap's high-water mark and so the
         peak RSS (``benchmarks/bench_memory.py``). A later step that meets a dropped one makes
         it again (the same map: plans do not change)."""
         self._spec.clear()
@@ -331,10 +332,11 @@ class StructureCache:
         """(indices of the active rows of (26), those rows) of the standing combinations
         ``combos``, memoised; the arrays are read-only, shared by every structure of
         ``combos``. Only the active rows are kept: a structure holds no other, and the
-        full (n_fs, n) rows (28 kB with Table 1) on each of the 54 combinations the held
-        `report` walk's speculation met were 1.5 MB of the issue-20 prefetch path's peak
-        (7 combinations without speculation), and a copy of the active rows on each
-        structure 1.3 MB more (96 structures)."""
+        full rows (n_fs = 32 of n, 28 kB with Table 1) of the 54 combinations the held
+        `report` walk's speculation met were 1.5 MiB at the issue-20 prefetch path's heap
+        peak (7 combinations without speculation, ``benchmarks/bench_memory.py``), and the
+        copies of the active rows (0, 4 or all 32) on the 96 structures of the plain fast
+        walk 2.1 MiB (9 combinations)."""
         got = self._fsp.get(combos)
         if got is None:
             fs = footspan_rows(self.params, self.maps.layout, combos)
