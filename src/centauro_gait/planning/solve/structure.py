@@ -281,8 +281,11 @@ class StructureCache:
 
     def meet(self, key: tuple, template) -> None:
         """A step (or the held command's prefetch) uses the gradient map of ``template`` on
-        the structure of ``key``: :meth:`drop_speculated` keeps it."""
-        self._met.add((key, template))
+        the structure of ``key``: :meth:`drop_speculated` keeps it. Recorded only while
+        speculation has maps pending (else there is nothing to keep, and the plain fast path,
+        which never drops, would collect an entry per structure and template it meets)."""
+        if self._spec_tpl:
+            self._met.add((key, template))
 
     def note_speculated_template(self, key: tuple, st: Structure, template) -> None:
         """Before speculation memoises the gradient map of ``template`` on ``st`` (the
