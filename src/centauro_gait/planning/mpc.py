@@ -17,6 +17,7 @@ import numpy as np
 
 from ..exceptions import InfeasibleQPError, ParameterError
 from .feasibility import check_walkable
+from .global_cost import global_cost
 from .heading import HeadingPlan, HeadingState, plan_heading
 from .params import Params
 from .plan import Plan
@@ -40,26 +41,6 @@ def adaptive_partition(current: str, v: np.ndarray, ratio: float) -> str:
     if vx > ratio * vy and vx > 0:
         return "front-back"
     return current
-
-
-def global_cost(plan: Plan, params: Params) -> float:
-    """Cost of the planned *global* CoM motion, the same for every partition.
-
-    J = Σ_{k=1..M} [‖W_v (ċ_k - s_k v_ref)‖² + w_acc ‖c̈_k‖²] + w_jerk Σ_k ‖u_k‖²
-        + w_terminal ‖ċ_M + c̈_M/ω - s_M v_ref‖²
-
-    (the tracking (23), acceleration and jerk (25) and terminal terms of the objective, with
-    s_k the walking flag of knot k), without the auxiliary and footstep terms, whose meaning
-    depends on the partition. ``adaptive_rule="cost"`` compares partitions with it.
-    """
-    p = params
-    s = plan.phase.walking.astype(float)[:, None]
-    ref = s * plan.v_ref[None, :]
-    dv = plan.com_vel[1:] - ref[1:]
-    J = float(np.sum(np.asarray(p.w_vel) * dv**2))
-    J += p.w_acc * float(np.sum(plan.com_acc[1:] ** 2)) + p.w_jerk * float(np.sum(plan.jerk**2))
-    dcm = plan.com_vel[-1] + plan.com_acc[-1] / p.omega - ref[-1]
-    return J + p.w_terminal * float(dcm @ dcm)
 
 
 class WalkingMPC(RecedingPlanner):
@@ -319,11 +300,17 @@ class WalkingMPC(RecedingPlanner):
         """``adaptive_rule="cost"``, four-stance knots 0 and 1: plan with the other partition
         too and keep the one whose plan has the lower :func:`global_cost`; the other one must
         be better by the factor ``adaptive_ratio`` (hysteresis), and a plan from the soft
-        recovery QP always loses against a hard one. The returned plan's times include both
-        solves."""
+        recovery QP always loses against a hard one. When the strategy has the other
+        partition's cost from the solve ahead (:meth:`.solve.strategies.CachedStrategy.
+        cost_ahead`: its working set is the optimum at ``x``) and it loses, the other is not
+        solved. The returned plan's times include both solves."""
         other = "left-right" if self.partition == "front-back" else "front-back"
-        saved = self.strategy.save()
         t1 = time.perf_counter()
+        j_alt = self.strategy.cost_ahead(self.gait, self.t, other, x, v, feet, self._turn)
+        if j_alt is not None and not plan.recovered:  # the other's hard plan, not solved
+            if not j_alt * self.params.adaptive_ratio < global_cost(plan, self.params):
+                return replace(plan, setup_time=plan.setup_time + time.perf_counter() - t1)
+        saved = self.strategy.save()
         try:
             alt = self._solve(other, x, v, feet, t1)
         except InfeasibleQPError:

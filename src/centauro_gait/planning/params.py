@@ -125,7 +125,7 @@ class Params:
         adaptive_rule: Mode (:data:`AdaptiveRule`): how ``"adaptive"`` chooses: ``"cost"``
             (default): in every four-stance phase (knots 0 and 1) the MPC plans with both
             partitions and keeps the one whose plan has the lower cost of the global CoM motion
-            (:func:`centauro_gait.planning.mpc.global_cost`: tracking, acceleration, jerk,
+            (:func:`centauro_gait.planning.global_cost.global_cost`: tracking, acceleration, jerk,
             terminal); ``"direction"``: the report's reasoning (Section 3.4), left-right while
             |v_y| > ``adaptive_ratio`` |v_x|, front-back while |v_x| > ``adaptive_ratio`` |v_y|.
         adaptive_ratio: Hysteresis (unitless, ≥ 1) of the adaptive switch: the factor by which

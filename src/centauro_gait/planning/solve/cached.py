@@ -43,6 +43,7 @@ import numpy as np
 from scipy.linalg import blas
 
 from ...exceptions import InfeasibleQPError, QPDiagnostics
+from ..global_cost import cost_map
 from ..multibody import polygon_shift
 from ..params import Params
 from ..phase import GaitPhase
@@ -56,7 +57,17 @@ from .prepared import CachedResult, Prepared
 from .reduction import left_mul_t
 from .structure import Structure, StructureCache
 from .turning import TurnTimes, turn_footspan, turn_map, turn_times, turned_residuals
-from .working_set import ACTIVE, INF, LOWER, sense_by_id, sense_of, solve_on, working_set
+from .working_set import (
+    ACTIVE,
+    INF,
+    LOWER,
+    affine_solution,
+    sense_by_id,
+    sense_of,
+    solve_affine,
+    solve_on,
+    working_set,
+)  # fmt: skip
 
 #: A foot moved by more than this (m, change of a distance between feet) since the last solve:
 #: it landed (rotations of the frame change the distances by ~1e-16 m).
@@ -240,7 +251,44 @@ class CachedQPSolver:
             return S.sense
         out = sense_of(info["lam"], dl, du)
         S.ws = working_set(S.Mz, out, ACTIVE, LOWER)
+        p = self.params
+        if S.ws is not None and p.zmp_model == "cart_table":  # bounds fixed in b
+            nz = self.n - 6
+            S.aff = affine_solution(S.ws, S.Mz, S.Mb, S.st.Wb, S.sw[:nz], S.lo, S.hi)
+            if S.aff is not None and p.partition == "adaptive" and p.adaptive_rule == "cost":
+                S.cost = cost_map(self.maps, self._v_map(S), S.inputs[0].walking, S.zv[0:2], p)
         return out
+
+    def _v_map(self, S: Prepared) -> np.ndarray:
+        """(n, 7) V with v = V[:, 0] + V[:, 1:] b, the decision vector of the solution on the
+        working set at the state b (``S.aff``): v = N R⁻¹ (z - w_z) + V₀ b, as :meth:`_checked`
+        makes it from z."""
+        nz, aff, ns = self.n - 6, S.aff, self.structures.ns
+        zeta = np.empty((nz, 7), order="F")
+        zeta[:, 0] = aff.z0 - S.sw[:nz]
+        zeta[:, 1:] = aff.z_b - S.st.Wb
+        Y = blas.dtrmm(1.0, S.st.Rinv, zeta)  # R⁻¹ upper triangular
+        E = np.zeros((6, 7))
+        E[:, 1:] = np.eye(6)
+        return np.column_stack([ns.to_v(Y[:, c], E[:, c]) for c in range(7)])
+
+    def cost_ahead(self, phase, key, template, x0, v_ref, feet, heading=None) -> float | None:
+        """The global cost J of this iteration's plan (:mod:`~centauro_gait.planning.
+        global_cost`) without solving: from the solve ahead's maps when prefetch prepared this
+        very iteration (the inputs of :meth:`solve`) and its working set is the optimum at the
+        state ``x0`` (:func:`.working_set.solve_affine`), else None. Changes no state."""
+        S = self._ahead
+        if S is None or S.cost is None:
+            return None
+        feet = np.ascontiguousarray(feet, dtype=float)
+        v_ref = np.asarray(v_ref, dtype=float)
+        if not self._same(S.inputs, self._inputs(phase, key, template, feet, v_ref, heading)):
+            return None
+        b = np.asarray(x0, dtype=float)
+        if solve_affine(S.aff, b, DAQP_SETTINGS["dual_tol"]) is None:
+            return None
+        r = S.cost[0] + S.cost[1] @ b
+        return float(r @ r)
 
     def _shifted(self, S: Prepared, b: np.ndarray, hi: np.ndarray | None = None) -> tuple:
         """(w_z, bounds on M_z z) of ``S`` at the state ``b``: C v = M_z (z - w_z) + M_b b.
@@ -397,6 +445,32 @@ class CachedQPSolver:
         sw += st.turn_map @ q
         return sw, zv, q, angles
 
+    def _solve_prepared(self, S: Prepared, b: np.ndarray, hi: np.ndarray) -> tuple:
+        """(w_z, z, exit flag, info, perf_counter at the solve's start) of the QP of ``S`` at
+        the state ``b`` (upper bounds ``hi`` there): on the solve ahead's working set when it is
+        the optimum (its affine maps, or the set itself), else by DAQP from ``S.sense``
+        (cold when None), retried cold if that start fails."""
+        tol_d = DAQP_SETTINGS["dual_tol"]
+        if S.aff is not None:  # the solve ahead's working set, affine in the state
+            wz, dl, du = S.sw[: self.n - 6] + S.st.Wb @ b, None, None
+            t_solve = time.perf_counter()
+            got = solve_affine(S.aff, b, tol_d)
+        else:
+            wz, dl, du = self._shifted(S, b, hi)
+            t_solve = time.perf_counter()
+            got = None if S.ws is None else solve_on(S.ws, S.Mz, dl, du, tol_d)
+        if got is not None:
+            return (wz, *got, t_solve)
+        if dl is None:  # the working set is not the optimum at this state
+            wz, dl, du = self._shifted(S, b, hi)
+        warm = S.sense is not None
+        sense = S.sense if warm else np.zeros(len(dl), dtype=np.int32)
+        z, _, flag, info = self._daqp(S.Mz, dl, du, sense)
+        if warm and flag < 1:  # a bad working set: retry from scratch
+            sense[:] = 0
+            z, _, flag, info = self._daqp(S.Mz, dl, du, sense)
+        return wz, z, flag, info, t_solve
+
     def solve(
         self,
         phase: GaitPhase,
@@ -433,20 +507,8 @@ class CachedQPSolver:
         st, m, Mz, Mb, lo = S.st, S.m, S.Mz, S.Mb, S.lo
         nz = self.n - 6
         hi = self._model_hi(S, b)  # once: the swing-leg shift depends on the state
-        wz, dl, du = self._shifted(S, b, hi)
-        sense = S.sense
-        warm = sense is not None
-        if not warm:
-            sense = np.zeros(len(dl), dtype=np.int32)
-        t_solve = time.perf_counter()
-        got = None if S.ws is None else solve_on(S.ws, Mz, dl, du, DAQP_SETTINGS["dual_tol"])
-        if got is not None:
-            z, flag, info = got
-        else:
-            z, _, flag, info = self._daqp(Mz, dl, du, sense)
-        if warm and flag < 1:  # a bad working set: retry from scratch
-            sense[:] = 0
-            z, _, flag, info = self._daqp(Mz, dl, du, sense)
+        warm = S.sense is not None
+        wz, z, flag, info, t_solve = self._solve_prepared(S, b, hi)
         elapsed = time.perf_counter() - t_solve
         self._last_buf = S.buf
         self.last = dict(

@@ -159,6 +159,10 @@ class ReferenceStrategy:
             recovered = True
         return self.plan_of(qp, res, phase, feet, v, setup, recovered, slack)
 
+    def cost_ahead(self, gait, t, partition, x, v, feet, heading=None) -> None:
+        """Nothing is solved ahead here: None (:meth:`CachedStrategy.cost_ahead`)."""
+        return None
+
     def _keep(self, qp: QP) -> None:
         self.qp_size = (qp.n_variables, qp.n_inequalities, qp.n_equalities)
         self.last_qp = qp
@@ -452,6 +456,17 @@ class CachedStrategy:
         if self.disabled:
             return self.reference.phase(gait, t, v, partition)
         return self._memo.get(gait, t, v, partition)[0]
+
+    def cost_ahead(self, gait, t, partition, x, v, feet, heading=None) -> float | None:
+        """The global cost of the plan :meth:`plan` would return for these arguments, from the
+        solve ahead of :meth:`prefetch` without solving
+        (:meth:`.cached.CachedQPSolver.cost_ahead`), or None (not prepared, or its working set
+        is not the optimum at ``x``)."""
+        solver = None if self.disabled else self.solvers.get(partition)
+        if solver is None:
+            return None
+        phase, key, template = self._memo.get(gait, t, v, partition)
+        return solver.cost_ahead(phase, key, template, x, v, feet, heading)
 
     def save(self) -> tuple:
         """What :meth:`restore` needs to make the last plan's QP the current one again."""

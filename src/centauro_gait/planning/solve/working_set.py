@@ -12,6 +12,14 @@ being strictly convex, that point is its unique optimum, where DAQP ends after o
 from W. Otherwise (a push, a touchdown the prediction missed, nearly dependent rows) the
 caller solves with DAQP as before. The factorisation, O(|W|² n) with |W| growing faster than
 M (18 rows at M = 20, 134 at M = 60 on ``report``), leaves the step for O(|W|² + m n).
+
+**Affine in the state.** The rows and bounds of the prepared QP are fixed and the state b moves
+the bounds of the least-distance form affinely (C v = M_z (z - w_z) + M_b b with w_z affine in
+b), so the solution on W — λ_W, z, and every row's value C v — is affine in b:
+:func:`affine_solution` makes those maps in idle time, after the factor, and
+:func:`solve_affine` evaluates them in the step with the same KKT tests as :func:`solve_on`,
+in O(m) products with b instead of O(m n). The step's own check of the answer
+(:meth:`.cached.CachedQPSolver._checked`) still computes C v from the returned z.
 """
 
 from __future__ import annotations
@@ -19,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import lapack
 
-from .prepared import WorkingSet
+from .prepared import AffineSolution, WorkingSet
 
 #: What DAQP reads as an infinite bound (the cached strategy's bounds are clipped to it).
 INF = 1e30
@@ -51,11 +59,11 @@ def sense_by_id(ids: np.ndarray, row_id: np.ndarray, lo: np.ndarray, hi: np.ndar
 
 def working_set(Mz: np.ndarray, sense: np.ndarray, active: int, lower: int) -> WorkingSet | None:
     """The :class:`.prepared.WorkingSet` of the rows of DAQP ``sense`` with the bit ``active``
-    (``lower``: at the lower bound); None: empty, or rows not independent enough for a
-    well-conditioned Cholesky factor."""
+    (``lower``: at the lower bound; no row: the unconstrained optimum z = 0 is the QP's);
+    None: rows not independent enough for a well-conditioned Cholesky factor."""
     rows = np.flatnonzero(sense & active)
     if not len(rows):
-        return None
+        return WorkingSet(rows, np.zeros(0, dtype=bool), np.zeros((0, Mz.shape[1])), np.eye(0))
     A = np.ascontiguousarray(Mz[rows])
     L, info = lapack.dpotrf(A @ A.T, lower=True)
     if info != 0 or not np.all(np.isfinite(L)):
@@ -74,7 +82,7 @@ def solve_on(ws: WorkingSet, Mz, dl, du, dual_tol: float) -> tuple | None:
     bw = np.where(ws.lower, dl[ws.rows], du[ws.rows])
     if np.any(np.abs(bw) >= INF):
         return None
-    lam_w, info = lapack.dpotrs(ws.chol, -bw, lower=True)
+    lam_w, info = lapack.dpotrs(ws.chol, -bw, lower=True) if len(bw) else (bw, 0)
     if info != 0:
         return None
     tol_d = dual_tol
@@ -88,3 +96,54 @@ def solve_on(ws: WorkingSet, Mz, dl, du, dual_tol: float) -> tuple | None:
     lam = np.zeros(len(dl))
     lam[ws.rows] = lam_w
     return z, 1, {"lam": lam, "iterations": 0}
+
+
+def affine_solution(ws: WorkingSet, Mz, Mb, Wb, wz0, lo, hi) -> AffineSolution | None:
+    """The solution on ``ws`` of the least-distance QP of the rows ``Mz``, ``Mb`` and bounds
+    ``lo``, ``hi`` (original units) as an affine function of the state b
+    (:class:`.prepared.AffineSolution`), with w_z = ``wz0`` + ``Wb`` b.
+
+    The shifted bounds are l + s₀ + G b, s₀ = M_z w_z0, G = M_z W_b - M_b; on W,
+    λ_W = -(A_W A_Wᵀ)⁻¹ (l_W + s₀_W + G_W b) (l_W the active bounds), z = -A_Wᵀ λ_W and
+    C v = M_z z - s₀ - G b. None: an active bound is infinite, or the factor fails."""
+    rows = ws.rows
+    bnd = np.where(ws.lower, lo[rows], hi[rows])
+    if not np.all(np.abs(bnd) < INF):
+        return None
+    s0 = Mz @ wz0
+    G = Mz @ Wb
+    G -= Mb
+    rhs = np.empty((len(rows), 7), order="F")
+    rhs[:, 0] = bnd + s0[rows]
+    rhs[:, 1:] = G[rows]
+    lam, info = lapack.dpotrs(ws.chol, rhs, lower=True) if len(rows) else (rhs, 0)  # -λ_W
+    if info != 0:
+        return None
+    Z = ws.A.T @ lam  # z's maps (z = -A_Wᵀ λ_W = A_Wᵀ (-λ_W))
+    C = Mz @ Z
+    C[:, 0] -= s0
+    C[:, 1:] -= G
+    sign = np.where(ws.lower, 1.0, -1.0)
+    mu = -sign[:, None] * lam
+    return AffineSolution(
+        rows, sign, mu[:, 0].copy(), np.ascontiguousarray(mu[:, 1:]),
+        Z[:, 0].copy(), np.ascontiguousarray(Z[:, 1:]),
+        C[:, 0].copy(), np.ascontiguousarray(C[:, 1:]),
+        lo - KKT_PRIMAL_TOL, hi + KKT_PRIMAL_TOL,
+    )  # fmt: skip
+
+
+def solve_affine(aff: AffineSolution, b: np.ndarray, dual_tol: float) -> tuple | None:
+    """:func:`solve_on`'s answer at the state ``b`` from the affine maps ``aff``: (z, exit flag
+    1, info with the multipliers of every row and 0 iterations) when the working set is the
+    QP's optimum there (every row within :data:`KKT_PRIMAL_TOL` of its bounds, every
+    multiplier of its bound's sign within ``dual_tol``), else None."""
+    mu = aff.mu0 + aff.mu_b @ b
+    if mu.max(initial=-np.inf) > dual_tol:
+        return None
+    cv = aff.c0 + aff.c_b @ b
+    if (cv < aff.lo_t).any() or (cv > aff.hi_t).any():
+        return None
+    lam = np.zeros(len(cv))
+    lam[aff.rows] = aff.sign * mu
+    return aff.z0 + aff.z_b @ b, 1, {"lam": lam, "iterations": 0}
