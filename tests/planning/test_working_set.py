@@ -112,7 +112,7 @@ def test_affine_solution_is_the_working_set_solve_at_every_state():
         dl, du = _shifted(A, Mb, Wb, wz0, lo, hi, b0)
         _, lam = _cold(A, np.maximum(dl, -1e30), np.minimum(du, 1e30))
         ws = working_set.working_set(A, working_set.sense_of(lam, dl, du), 1, 2)
-        aff = working_set.affine_solution(ws, A, Mb, Wb, wz0, lo, hi)
+        aff = working_set.affine_solution(ws, A, Mb, Wb, wz0, lo, hi, b0)
         assert aff is not None
         for scale in (0.0, 1e-3, 0.02, 0.2):
             b = b0 + rng.normal(scale=scale, size=6)
@@ -144,5 +144,5 @@ def test_affine_solution_refuses_an_infinite_active_bound():
     r = ws.rows[0]
     (lo if ws.lower[0] else hi)[r] = np.inf if not ws.lower[0] else -np.inf
     n = A.shape[1]
-    assert working_set.affine_solution(ws, A, np.zeros((90, 6)), np.zeros((n, 6)), np.zeros(n),
-                                       lo, hi) is None  # fmt: skip
+    assert working_set.affine_solution(ws, A, np.zeros((90, 6)), np.zeros((n, 6)), np.zeros(n), lo,
+                                       hi, np.zeros(6)) is None  # fmt: skip

@@ -254,21 +254,22 @@ class CachedQPSolver:
         p = self.params
         if S.ws is not None and p.zmp_model == "cart_table":  # bounds fixed in b
             nz = self.n - 6
-            S.aff = affine_solution(S.ws, S.Mz, S.Mb, S.st.Wb, S.sw[:nz], S.lo, S.hi)
+            S.aff = affine_solution(S.ws, S.Mz, S.Mb, S.st.Wb, S.sw[:nz], S.lo, S.hi, b)
             if S.aff is not None and p.partition == "adaptive" and p.adaptive_rule == "cost":
                 S.cost = cost_map(self.maps, self._v_map(S), S.inputs[0].walking, S.zv[0:2], p)
         return out
 
     def _v_map(self, S: Prepared) -> np.ndarray:
-        """(n, 7) V with v = V[:, 0] + V[:, 1:] b, the decision vector of the solution on the
-        working set at the state b (``S.aff``): v = N R⁻¹ (z - w_z) + V₀ b, as :meth:`_checked`
-        makes it from z."""
+        """(n, 7) V with v = V[:, 0] + V[:, 1:] δb, the decision vector of the solution on the
+        working set at the state b = b₀ + δb (``S.aff``): v = N R⁻¹ (z - w_z) + V₀ b, as
+        :meth:`_checked` makes it from z."""
         nz, aff, ns = self.n - 6, S.aff, self.structures.ns
         zeta = np.empty((nz, 7), order="F")
-        zeta[:, 0] = aff.z0 - S.sw[:nz]
+        zeta[:, 0] = aff.z0 - S.sw[:nz] - S.st.Wb @ aff.b0
         zeta[:, 1:] = aff.z_b - S.st.Wb
         Y = blas.dtrmm(1.0, S.st.Rinv, zeta)  # R⁻¹ upper triangular
         E = np.zeros((6, 7))
+        E[:, 0] = aff.b0
         E[:, 1:] = np.eye(6)
         return np.column_stack([ns.to_v(Y[:, c], E[:, c]) for c in range(7)])
 
@@ -287,7 +288,7 @@ class CachedQPSolver:
         b = np.asarray(x0, dtype=float)
         if solve_affine(S.aff, b, DAQP_SETTINGS["dual_tol"]) is None:
             return None
-        r = S.cost[0] + S.cost[1] @ b
+        r = S.cost[0] + S.cost[1] @ (b - S.aff.b0)
         return float(r @ r)
 
     def _shifted(self, S: Prepared, b: np.ndarray, hi: np.ndarray | None = None) -> tuple:

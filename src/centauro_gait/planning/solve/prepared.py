@@ -44,7 +44,7 @@ class Prepared:
             what the step needs to solve on it directly (:class:`WorkingSet`), or None.
         aff: the solution on ``ws`` as an affine function of the state (:class:`AffineSolution`,
             made in idle time with ``ws``), or None (then the step solves on ``ws`` itself).
-        cost: (r₀, R_b), the residuals r = r₀ + R_b b of the global cost of that solution
+        cost: (r₀, R_b), the residuals r = r₀ + R_b δb of the global cost of that solution
             (:func:`~centauro_gait.planning.global_cost.cost_map`; ``adaptive_rule="cost"``),
             or None.
     """
@@ -90,20 +90,23 @@ class AffineSolution:
     """The solution on a working set W of a :class:`Prepared` QP as an affine function of the
     state b (6,): its rows and bounds are fixed, and b moves the bounds of the least-distance
     form affinely (C v = M_z (z - w_z) + M_b b, w_z affine in b), so the equality-constrained
-    solution on W is affine in b too (:func:`.working_set.affine_solution`, made in idle time;
-    :func:`.working_set.solve_affine` evaluates it in the step).
+    solution on W is affine in b too, here about the predicted state b₀, δb = b - b₀
+    (:func:`.working_set.affine_solution`, made in idle time; :func:`.working_set.solve_affine`
+    evaluates it in the step).
 
     Attributes:
         rows: (w,) the rows of W; sign: (w,) +1 where the lower bound is active, -1 at the upper
             (a multiplier of the right sign has sign · λ ≤ 0).
-        mu0, mu_b: sign · λ_W = mu0 + mu_b b ((w,), (w, 6)).
-        z0, z_b: z = z0 + z_b b ((n,), (n, 6)), the least-distance variable.
-        c0, c_b: C v = c0 + c_b b ((m,), (m, 6)): every row's value in the QP's own units.
+        b0: (6,) the state the maps are expanded about.
+        mu0, mu_b: sign · λ_W = mu0 + mu_b δb ((w,), (w, 6)).
+        z0, z_b: z = z0 + z_b δb ((n,), (n, 6)), the least-distance variable.
+        c0, c_b: C v = c0 + c_b δb ((m,), (m, 6)): every row's value in the QP's own units.
         lo_t, hi_t: (m,) the bounds widened by the accepted violation (the KKT tolerance).
     """
 
     rows: np.ndarray
     sign: np.ndarray
+    b0: np.ndarray
     mu0: np.ndarray
     mu_b: np.ndarray
     z0: np.ndarray

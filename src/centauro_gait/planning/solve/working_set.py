@@ -15,7 +15,8 @@ M (18 rows at M = 20, 134 at M = 60 on ``report``), leaves the step for O(|W|² 
 
 **Affine in the state.** The rows and bounds of the prepared QP are fixed and the state b moves
 the bounds of the least-distance form affinely (C v = M_z (z - w_z) + M_b b with w_z affine in
-b), so the solution on W — λ_W, z, and every row's value C v — is affine in b:
+b), so the solution on W — λ_W, z, and every row's value C v — is affine in b (about the
+predicted state, where it is solved as :func:`solve_on` solves it):
 :func:`affine_solution` makes those maps in idle time, after the factor, and
 :func:`solve_affine` evaluates them in the step with the same KKT tests as :func:`solve_on`,
 in O(m) products with b instead of O(m n). The step's own check of the answer
@@ -98,19 +99,23 @@ def solve_on(ws: WorkingSet, Mz, dl, du, dual_tol: float) -> tuple | None:
     return z, 1, {"lam": lam, "iterations": 0}
 
 
-def affine_solution(ws: WorkingSet, Mz, Mb, Wb, wz0, lo, hi) -> AffineSolution | None:
+def affine_solution(ws: WorkingSet, Mz, Mb, Wb, wz0, lo, hi, b0) -> AffineSolution | None:
     """The solution on ``ws`` of the least-distance QP of the rows ``Mz``, ``Mb`` and bounds
-    ``lo``, ``hi`` (original units) as an affine function of the state b
-    (:class:`.prepared.AffineSolution`), with w_z = ``wz0`` + ``Wb`` b.
+    ``lo``, ``hi`` (original units) as an affine function of the state b about the state
+    ``b0`` (:class:`.prepared.AffineSolution`), with w_z = ``wz0`` + ``Wb`` b.
 
-    The shifted bounds are l + s₀ + G b, s₀ = M_z w_z0, G = M_z W_b - M_b; on W,
-    λ_W = -(A_W A_Wᵀ)⁻¹ (l_W + s₀_W + G_W b) (l_W the active bounds), z = -A_Wᵀ λ_W and
-    C v = M_z z - s₀ - G b. None: an active bound is infinite, or the factor fails."""
+    The shifted bounds are l + s(b), s(b) = M_z w_z - M_b b = s(b₀) + G δb with
+    G = M_z W_b - M_b and δb = b - b₀; on W, λ_W = -(A_W A_Wᵀ)⁻¹ (l_W + s_W(b)) (l_W the active
+    bounds), z = -A_Wᵀ λ_W and C v = M_z z - s(b). The constant terms are the solution at b₀,
+    solved as :func:`solve_on` solves it; the terms in δb are small where the state is near
+    the prediction, so the step's values have the rounding of a solve at its own state, not
+    of a sum of large terms that cancel. None: an active bound is infinite, or the factor
+    fails."""
     rows = ws.rows
     bnd = np.where(ws.lower, lo[rows], hi[rows])
     if not np.all(np.abs(bnd) < INF):
         return None
-    s0 = Mz @ wz0
+    s0 = Mz @ (wz0 + Wb @ b0) - Mb @ b0
     G = Mz @ Wb
     G -= Mb
     rhs = np.empty((len(rows), 7), order="F")
@@ -126,7 +131,7 @@ def affine_solution(ws: WorkingSet, Mz, Mb, Wb, wz0, lo, hi) -> AffineSolution |
     sign = np.where(ws.lower, 1.0, -1.0)
     mu = -sign[:, None] * lam
     return AffineSolution(
-        rows, sign, mu[:, 0].copy(), np.ascontiguousarray(mu[:, 1:]),
+        rows, sign, np.array(b0, dtype=float), mu[:, 0].copy(), np.ascontiguousarray(mu[:, 1:]),
         Z[:, 0].copy(), np.ascontiguousarray(Z[:, 1:]),
         C[:, 0].copy(), np.ascontiguousarray(C[:, 1:]),
         lo - KKT_PRIMAL_TOL, hi + KKT_PRIMAL_TOL,
@@ -138,12 +143,13 @@ def solve_affine(aff: AffineSolution, b: np.ndarray, dual_tol: float) -> tuple |
     1, info with the multipliers of every row and 0 iterations) when the working set is the
     QP's optimum there (every row within :data:`KKT_PRIMAL_TOL` of its bounds, every
     multiplier of its bound's sign within ``dual_tol``), else None."""
-    mu = aff.mu0 + aff.mu_b @ b
+    db = b - aff.b0
+    mu = aff.mu0 + aff.mu_b @ db
     if mu.max(initial=-np.inf) > dual_tol:
         return None
-    cv = aff.c0 + aff.c_b @ b
+    cv = aff.c0 + aff.c_b @ db
     if (cv < aff.lo_t).any() or (cv > aff.hi_t).any():
         return None
     lam = np.zeros(len(cv))
     lam[aff.rows] = aff.sign * mu
-    return aff.z0 + aff.z_b @ b, 1, {"lam": lam, "iterations": 0}
+    return aff.z0 + aff.z_b @ db, 1, {"lam": lam, "iterations": 0}
