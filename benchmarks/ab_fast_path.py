@@ -29,8 +29,8 @@ from load import uptime
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def export_old(rev: str, into: Path) -> None:
-    """``src/centauro_gait`` of ``rev`` as ``into/centauro_gait_old``."""
+def export_src(rev: str, into: Path) -> Path:
+    """``src/centauro_gait`` of ``rev`` under ``into/src``; returns that ``src``."""
     tar = into / "old.tar"
     with open(tar, "wb") as fh:
         subprocess.run(
@@ -38,7 +38,12 @@ def export_old(rev: str, into: Path) -> None:
         )
     with tarfile.open(tar) as tf:
         tf.extractall(into, filter="data")
-    (into / "src" / "centauro_gait").rename(into / "centauro_gait_old")
+    return into / "src"
+
+
+def export_old(rev: str, into: Path) -> None:
+    """``src/centauro_gait`` of ``rev`` as ``into/centauro_gait_old``."""
+    (export_src(rev, into) / "centauro_gait").rename(into / "centauro_gait_old")
 
 
 def walk_times(mod, scenario, A, B, clock=time.perf_counter) -> np.ndarray:

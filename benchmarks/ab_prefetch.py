@@ -22,28 +22,16 @@ import json
 import os
 import subprocess
 import sys
-import tarfile
 import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from ab_fast_path import export_src
 from load import uptime
 
 ROOT = Path(__file__).resolve().parents[1]
 HERE = Path(__file__).resolve().parent
-
-
-def export(rev: str, into: Path) -> Path:
-    """``src/centauro_gait`` of ``rev`` under ``into/src``; returns that ``src``."""
-    tar = into / "old.tar"
-    with open(tar, "wb") as fh:
-        subprocess.run(
-            ["git", "-C", str(ROOT), "archive", rev, "src/centauro_gait"], stdout=fh, check=True
-        )
-    with tarfile.open(tar) as tf:
-        tf.extractall(into, filter="data")
-    return into / "src"
 
 
 def child(out: str, n: int, seed: int) -> None:
@@ -107,7 +95,7 @@ def main() -> None:
     before = uptime()
     runs: dict[str, list] = {"old": [], "new": []}
     with tempfile.TemporaryDirectory() as tmp:
-        srcs = {"old": export(args.old, Path(tmp)), "new": ROOT / "src"}
+        srcs = {"old": export_src(args.old, Path(tmp)), "new": ROOT / "src"}
         for r in range(args.rounds):
             for side in ("old", "new") if r % 2 == 0 else ("new", "old"):
                 out = Path(tmp) / f"{side}{r}.npz"
