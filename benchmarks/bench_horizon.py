@@ -52,7 +52,7 @@ def horizon_scenario(name: str, duration: float, M: int):
 
 
 def child(scenario: str, duration: float, M: int, path: str) -> None:
-    from bench_mpc_random import prime, stats, timed_step
+    from bench_mpc_random import FIELDS, prime, stats, timed_step
     from centauro_gait import WalkingMPC
     from centauro_gait.planning.cart_table import discretize, push_increment
 
@@ -60,7 +60,7 @@ def child(scenario: str, duration: float, M: int, path: str) -> None:
     p = sc.make_params()
     mpc = WalkingMPC(p, fast=path != "naive")
     A, B = discretize(p.dt)
-    x, rec = np.zeros(6), {"total": [], "cpu": [], "idle": []}
+    x, rec = np.zeros(6), {f: [] for f in FIELDS}  # the records timed_step writes
     if path == "prefetch":
         prime(mpc, sc.v_ref(0.0), x)
     for k in range(int(round(sc.duration / p.dt))):
