@@ -1,0 +1,38 @@
+"""The timing benchmarks run end to end on tiny inputs (no other test runs them:
+``bench_horizon.py``'s prefetch child failed for several passes before anyone noticed). Nothing
+here asserts a time (the benchmarks print and judge their own figures): only that each script
+runs its children and writes what its readers take, finite and of the expected size."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
+
+
+def _run(script: str, *args) -> None:
+    cmd = [sys.executable, str(BENCH / script), *map(str, args)]
+    subprocess.run(cmd, cwd=BENCH, check=True, capture_output=True, text=True, timeout=600)
+
+
+def test_bench_horizon_writes_every_path_and_m(tmp_path):
+    out = tmp_path / "horizon.json"
+    _run("bench_horizon.py", "--M", 20, 30, "--duration", 2.0, "--json", out)
+    d = json.loads(out.read_text())
+    for path in ("naive", "fast", "prefetch"):
+        rows = d["table"][path]
+        assert [r["M"] for r in rows] == [20, 30]
+        assert all(r["iterations"] == 40 and np.isfinite(r["median_ms"]) for r in rows)
+        assert np.isfinite(d["growth_exponent"][path]["median"])
+    assert all("idle" in r for r in d["table"]["prefetch"])
+
+
+def test_ab_prefetch_times_both_sides_on_the_same_walks(tmp_path):
+    out = tmp_path / "ab.json"
+    _run("ab_prefetch.py", "--old", "HEAD", "--rounds", 1, "--random", 1, "--json", out)
+    d = json.loads(out.read_text())
+    assert d["old"]["steps"] == d["new"]["steps"] == 240  # one 12 s walk at Δt = 0.05 s
+    assert all(np.isfinite(v) for v in d["ratio_new_over_old_cpu"].values())
