@@ -279,12 +279,9 @@ class CachedQPSolver:
         global_cost`) without solving: from the solve ahead's maps when prefetch prepared this
         very iteration (the inputs of :meth:`solve`) and its working set is the optimum at the
         state ``x0`` (:func:`.working_set.solve_affine`), else None. Changes no state."""
-        S = self._ahead
-        if S is None or S.cost is None:
-            return None
         feet = np.ascontiguousarray(feet, dtype=float)
-        v_ref = np.asarray(v_ref, dtype=float)
-        if not self._same(S.inputs, self._inputs(phase, key, template, feet, v_ref, heading)):
+        S = self._ahead_for(phase, key, template, feet, np.asarray(v_ref, dtype=float), heading)
+        if S is None or S.cost is None:
             return None
         b = np.asarray(x0, dtype=float)
         if solve_affine(S.aff, b, DAQP_SETTINGS["dual_tol"]) is None:
@@ -326,6 +323,16 @@ class CachedQPSolver:
             phase, key, template, feet.tobytes(), v_ref.tobytes(), hk, self._lam,
             self._solved_feet,
         )  # fmt: skip
+
+    def _ahead_for(self, phase, key, template, feet, v_ref, heading) -> Prepared | None:
+        """The :class:`Prepared` of prefetch if it was made for exactly these inputs (``feet``
+        and ``v_ref`` as float arrays), else None."""
+        S = self._ahead
+        if S is None or not self._same(
+            S.inputs, self._inputs(phase, key, template, feet, v_ref, heading)
+        ):
+            return None
+        return S
 
     def _same(self, a: tuple, b: tuple) -> bool:
         return a[0] is b[0] and a[6] is b[6] and a[7] is b[7] and a[1:6] == b[1:6]
@@ -496,10 +503,8 @@ class CachedQPSolver:
         feet = np.ascontiguousarray(feet, dtype=float)
         v_ref = np.asarray(v_ref, dtype=float)
         b = np.array(x0, dtype=float)
-        S, self._ahead = self._ahead, None
-        if S is not None and self._same(
-            S.inputs, self._inputs(phase, key, template, feet, v_ref, heading)
-        ):
+        S, self._ahead = self._ahead_for(phase, key, template, feet, v_ref, heading), None
+        if S is not None:
             self.structures.hits += 1  # made by prefetch: a cached structure for the step
             self._geom, S.hit = S.geom, True
             self.prepared += 1
