@@ -13,6 +13,8 @@ import math
 
 import numpy as np
 import pytest
+from shapely.geometry import MultiPoint
+from shapely.geometry.polygon import orient
 from test_sequence_batch import _old_best_sequence, _random_params
 
 from centauro_gait import Params
@@ -72,12 +74,55 @@ def test_table_orders_do_not_cross_an_order_boundary(seed):
 
 
 def test_the_table_is_sampled_coarse_first_within_the_budget():
-    """A call with no time left records one direction at most; the first ones are every 6th
-    (3°, the reachable orders' directions), then every 3rd, then the rest."""
+    """A call with no time left records one batch; the first ones are every 6th (3°, the
+    reachable orders' directions), then every 3rd, then the rest."""
     p = Params(stance_width=0.51)
     stability._TABLE.pop(p, None)
     assert not stability.sample_table(p, 0.0)
-    assert len(stability._TABLE[p][0]) <= 1
+    assert len(stability._TABLE[p][0]) == stability.TABLE_BATCH
     order = stability._TABLE_ORDER
     assert sorted(order) == list(range(stability.TABLE_SAMPLES))
     assert all(k % 6 == 0 for k in order[:120]) and all(k % 3 == 0 for k in order[:240])
+
+
+@pytest.mark.parametrize("seed", [0, 4, 7])
+def test_batched_records_equal_those_made_one_at_a_time(seed):
+    """The table's records come in batches (``_records``, one array arithmetic for many
+    directions): every field equals that of ``_best`` for the same direction, bit for bit, at
+    every table direction (the batch falls back to ``_best`` where its argument fails)."""
+    p = _params(seed)
+    ks = list(range(stability.TABLE_SAMPLES))
+    us = stability._table_units(ks)
+    got = [r for i in range(0, len(ks), 50) for r in stability._records(p, us[i : i + 50])]
+    for u, rec in zip(us, got, strict=True):
+        want = stability._best(p, u)[1]
+        assert len(rec) == len(want)
+        for a, b in zip(rec, want, strict=True):
+            assert np.array_equal(np.asarray(a), np.asarray(b)), (u, rec, want)
+
+
+def _hull_edges(params: Params, stride: np.ndarray) -> tuple[float, float]:
+    """(smallest cross product of consecutive edges (m²), longest edge (m)) of the support
+    polygons over every sample of one stride of every candidate, from shapely's convex hull of
+    the standing feet of ``stability.stride_footholds`` (the reference model)."""
+    least, longest = np.inf, 0.0
+    for seq in stability.CANDIDATES:
+        _, _, feet = stability.stride_footholds(params, seq, stride)
+        for f in feet:
+            hull = MultiPoint([tuple(x) for x in f if not np.isnan(x[0])]).convex_hull
+            ring = np.array(orient(hull, 1.0).exterior.coords)[:-1]
+            e = np.roll(ring, -1, axis=0) - ring
+            nxt = np.roll(e, -1, axis=0)
+            least = min(least, float((e[:, 0] * nxt[:, 1] - e[:, 1] * nxt[:, 0]).min()))
+            longest = max(longest, float(np.hypot(e[:, 0], e[:, 1]).max()))
+    return least, longest
+
+
+def test_batched_records_carry_the_polygons_of_the_reference_model():
+    """The smallest turn and longest edge of a record (the proof's convexity terms) are those
+    of shapely's hulls of the reference model's standing feet over every sample."""
+    p = _params(4)
+    ks = list(range(0, stability.TABLE_SAMPLES, 37))
+    for k, rec in zip(ks, stability._records(p, stability._table_units(ks)), strict=True):
+        least, longest = _hull_edges(p, rec[2])
+        assert abs(rec[4] - least) <= 1e-12 and abs(rec[7] - longest) <= 1e-12, k

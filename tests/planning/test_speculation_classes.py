@@ -7,6 +7,8 @@ and that every random command (direction, speed, from rest or while walking) sti
 one of the classes built from it, which a gait copy forced to that class reproduces.
 """
 
+import math
+
 import numpy as np
 import pytest
 
@@ -80,14 +82,18 @@ def test_random_commands_fall_in_a_reachable_class(kw):
 
 
 def test_orders_sampled_in_chunks_give_the_same_orders():
-    """``sample_orders`` with no time left samples one direction per call (the idle periods of
-    ``speculate``): done after ``ORDER_SAMPLES`` calls, with the orders of one full sample."""
+    """``sample_orders`` with no time left samples one batch of the order table per call (the
+    idle periods of ``speculate``): done after ``ORDER_SAMPLES / TABLE_BATCH`` calls, with the
+    orders of one full sample."""
+    from centauro_gait.planning import stability
     from centauro_gait.planning.solve import speculation
 
     full = reachable_orders(Params(alpha=0.45))
     p = Params(alpha=0.45, w_jerk=Params().w_jerk * (1 + 1e-9))  # another key, same orders
     calls = 1
     while not speculation.sample_orders(p, until=0.0):
+        assert len(stability._TABLE[p][0]) == calls * stability.TABLE_BATCH
         calls += 1
-    assert calls == speculation.ORDER_SAMPLES
+    assert calls == math.ceil(speculation.ORDER_SAMPLES / stability.TABLE_BATCH)
+    assert len(stability._TABLE[p][0]) == speculation.ORDER_SAMPLES
     assert reachable_orders(p) == full

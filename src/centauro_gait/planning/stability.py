@@ -113,6 +113,13 @@ def _edge_distances(points: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, floa
     """(:func:`polygon_distances` of the polygons ``a`` in :func:`_ccw` order, the smallest
     cross product (m²) of consecutive edges: > 0 iff every one is strictly convex, the longest
     polygon edge (m))."""
+    dist, turn, sq = _edge_terms(points, a)
+    return dist, float(np.min(turn)), math.sqrt(float(np.max(sq)))
+
+
+def _edge_terms(points: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per polygon of :func:`_edge_distances`: (S,) signed distances, (S,) smallest cross
+    products of consecutive edges (m²), (S,) squared longest edges (m²)."""
     b = np.roll(a, -1, axis=1)
     ab, ap = b - a, points[:, None, :] - a
     sq = np.einsum("sij,sij->si", ab, ab)
@@ -120,8 +127,8 @@ def _edge_distances(points: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, floa
     dist = np.min(np.linalg.norm(ap - r[..., None] * ab, axis=2), axis=1)
     inside = np.all(ab[..., 0] * ap[..., 1] - ab[..., 1] * ap[..., 0] >= 0.0, axis=1)
     nxt = np.roll(ab, -1, axis=1)
-    turn = float(np.min(ab[..., 0] * nxt[..., 1] - ab[..., 1] * nxt[..., 0]))
-    return np.where(inside, dist, -dist), turn, math.sqrt(float(np.max(sq)))
+    turn = np.min(ab[..., 0] * nxt[..., 1] - ab[..., 1] * nxt[..., 0], axis=1)
+    return np.where(inside, dist, -dist), turn, np.max(sq, axis=1)
 
 
 def static_margins(
@@ -183,21 +190,36 @@ def _phase_end_minima(
     rounding of the samples skipped (~1e-16 m, where the margin is flat along the path).
     ``None`` where the argument does not hold (a polygon not strictly convex, two legs swinging
     at once): the caller then evaluates every sample."""
+    got = _phase_end_minima_many(params, sequences, np.asarray(stride, dtype=float)[None], T, turn)
+    if got is None or not got[1][0] > 0.0:
+        return None
+    return got[0][0], float(got[1][0]), float(got[2][0])
+
+
+def _phase_end_minima_many(
+    params: Params, sequences, strides: np.ndarray, T: float | None = None, turn: float = 0.0
+) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """:func:`_phase_end_minima` of K strides (K, 2) in one batch, element for element the same
+    arithmetic: ((K, len(sequences)) minima, (K,) smallest cross products, (K,) longest edges);
+    a stride whose cross product is not > 0 is one where the argument does not hold. ``None``
+    where it holds for none (two legs swing at once)."""
     geo = _phase_geometry(params, tuple(map(tuple, sequences)), T, turn)
     if geo is None:
         return None
     T_, tk, mid, offset, groups = geo
-    v = np.asarray(stride, dtype=float) / T_
-    feet = (offset + mid[..., None] * v).reshape(-1, 2)  # (n e 4, 2)
-    com = (tk * v).reshape(-1, 2)  # (n e, 2)
-    out = np.empty(len(com))
-    least, longest = math.inf, 0.0
+    K = len(strides)
+    v = (strides / T_)[:, None, None, :]  # (K, 1, 1, 2)
+    feet = (offset + mid[..., None] * v[:, None]).reshape(K, -1, 2)  # (K, n e 4, 2)
+    com = (tk * v).reshape(K, -1, 2)  # (K, n e, 2)
+    out = np.empty(com.shape[:2])
+    least, longest = np.full(K, math.inf), np.zeros(K)
     for rows, verts in groups:
-        out[rows], cross, edge = _edge_distances(com[rows], _ccw(feet[verts]))
-        if not cross > 0.0:
-            return None
-        least, longest = min(least, cross), max(longest, edge)
-    return out.reshape(tk.shape[:2]).min(axis=1), least, longest
+        pts, polys = com[:, rows].reshape(-1, 2), feet[:, verts].reshape(-1, verts.shape[1], 2)
+        dist, cross, sq = _edge_terms(pts, _ccw(polys))
+        out[:, rows] = dist.reshape(K, -1)
+        least = np.minimum(least, cross.reshape(K, -1).min(axis=1))
+        longest = np.maximum(longest, np.sqrt(sq.reshape(K, -1).max(axis=1)))
+    return out.reshape(K, *tk.shape[:2]).min(axis=2), least, longest
 
 
 @lru_cache(maxsize=64)
@@ -263,14 +285,22 @@ def _min_margins(params, sequences, stride, T=None, turn=0.0) -> tuple:
     :func:`_phase_end_minima`, the unrounded minima); 0, 0, 0, None where every sample was
     evaluated."""
     fast = _phase_end_minima(params, sequences, stride, T, turn)
-    if fast is not None:
-        m, cross, edge = fast
-        x = m * 1e9
-        slack = float(np.min(np.abs(x - np.floor(x) - 0.5))) * 1e-9
-        if slack > 1e-12:
-            return np.round(m, 9), slack, cross, edge, m
+    got = None if fast is None else _rounded(*fast)
+    if got is not None:
+        return got
     every = candidate_margins(params, sequences, stride, T, turn).min(axis=1)
     return np.round(every, 9), 0.0, 0.0, 0.0, None
+
+
+def _rounded(m: np.ndarray, cross: float, edge: float) -> tuple | None:
+    """:func:`_min_margins` from the phase-end minima ``m`` (with their polygons' smallest
+    turn and longest edge), or None where a minimum lies within 1e-12 m of a rounding
+    boundary (every sample must then be evaluated)."""
+    x = m * 1e9
+    slack = float(np.min(np.abs(x - np.floor(x) - 0.5))) * 1e-9
+    if slack > 1e-12:
+        return np.round(m, 9), slack, float(cross), float(edge), m
+    return None
 
 
 def best_sequence(params: Params, direction) -> tuple[int, int, int, int]:
@@ -294,13 +324,35 @@ def _best(params: Params, u: np.ndarray) -> tuple[tuple[int, int, int, int], tup
     best unrounded minimum over the others' (0 where every sample was evaluated), the longest
     polygon edge (m))."""
     lateral, stride = _lateral_stride(params, u)
-    margins, slack, cross, edge, raw = _min_margins(params, CANDIDATES, stride)
+    return _record(u, lateral, stride, _min_margins(params, CANDIDATES, stride))
+
+
+def _record(u: np.ndarray, lateral: tuple, stride: np.ndarray, mm: tuple) -> tuple:
+    """:func:`_best`'s (order, record) from the :func:`_min_margins` ``mm`` of
+    :data:`CANDIDATES` at the direction's stride."""
+    margins, slack, cross, edge, raw = mm
     b = int(np.argmax(margins))
     best = CANDIDATES[b]
     i = best.index(lateral[0])
     seq = tuple(best[i:] + best[:i])
     gap = 0.0 if raw is None else max(0.0, float(raw[b] - np.delete(raw, b).max()))
     return seq, (u, lateral, stride, slack, cross, seq, gap, edge)  # type: ignore[return-value]
+
+
+def _records(params: Params, us: np.ndarray) -> list[tuple]:
+    """The records of :func:`_best` at the unit directions ``us`` (K, 2), their phase-end
+    minima in one batch (:func:`_phase_end_minima_many`, the same arithmetic; ~25 times
+    cheaper per direction than one at a time, issue 20); a direction where the batch's
+    argument does not hold is evaluated by :func:`_best`."""
+    lat = [_lateral_stride(params, u) for u in us]
+    got = _phase_end_minima_many(params, CANDIDATES, np.array([s for _, s in lat]))
+    out = []
+    for i, u in enumerate(us):
+        mm = None
+        if got is not None and got[1][i] > 0.0:
+            mm = _rounded(got[0][i], got[1][i], got[2][i])
+        out.append(_best(params, u)[1] if mm is None else _record(u, *lat[i], mm)[1])
+    return out
 
 
 #: Per parameters, the records of the last directions :func:`_cached_sequence` computed.
@@ -343,29 +395,49 @@ _TABLE_ORDER = tuple(sorted(range(TABLE_SAMPLES), key=lambda k: (k % 6 > 0, k % 
 _TABLE: dict[Params, tuple[dict[int, tuple], list[int]]] = {}
 
 
+#: Directions :func:`sample_table` records in one batch (:func:`_records`).
+TABLE_BATCH = 24
+
+
 def table_order(params: Params, k: int) -> tuple[int, int, int, int]:
-    """:func:`best_sequence` at the table's direction k (angle 2πk / :data:`TABLE_SAMPLES`),
-    its record kept for :func:`_proven`."""
-    a = 2.0 * math.pi * k / TABLE_SAMPLES
-    seq, rec = _best(params, _unit((math.cos(a), math.sin(a))))
-    _TABLE.setdefault(params, ({}, [0]))[0][k] = rec
+    """:func:`best_sequence` at the table's direction k (angle 2πk / :data:`TABLE_SAMPLES`):
+    its record (made now if :func:`sample_table` has not), kept for :func:`_proven`."""
+    got = _table(params)[0]
+    rec = got.get(k)
+    if rec is None:
+        rec = got[k] = _records(params, _table_units([k]))[0]
+    return rec[5]
+
+
+def _table(params: Params) -> tuple[dict[int, tuple], list[int]]:
+    tab = _TABLE.setdefault(params, ({}, [0]))
     if len(_TABLE) > 16:
         _TABLE.pop(next(iter(_TABLE)))
-    return seq
+    return tab
 
 
-def sample_table(params: Params, until: float) -> bool:
-    """Record the table's directions left for ``params`` (:data:`_TABLE_ORDER`) until the
-    thread CPU time ``until`` (``time.thread_time``; ~0.3 ms each, idle time). True: all."""
+def _table_units(ks) -> np.ndarray:
+    """(len(ks), 2) unit directions of the table's indices ``ks``."""
+    return np.array(
+        [_unit((math.cos(a), math.sin(a))) for a in (2.0 * math.pi * k / TABLE_SAMPLES for k in ks)]
+    )
+
+
+def sample_table(params: Params, until: float, upto: int = TABLE_SAMPLES) -> bool:
+    """Record the table's directions left for ``params`` among the first ``upto`` of
+    :data:`_TABLE_ORDER`, in batches of :data:`TABLE_BATCH` (:func:`_records`, ~0.1-0.2 ms a
+    direction): one batch at least when some are left, more until the thread CPU time
+    ``until`` (``time.thread_time``, idle time). True: all ``upto`` recorded."""
     import time
 
-    got, pos = _TABLE.setdefault(params, ({}, [0]))
-    while pos[0] < TABLE_SAMPLES and time.thread_time() < until:
-        k = _TABLE_ORDER[pos[0]]
-        if k not in got:
-            table_order(params, k)
-        pos[0] += 1
-    return pos[0] >= TABLE_SAMPLES
+    got, pos = _table(params)
+    first = pos[0]
+    while pos[0] < upto and (pos[0] == first or time.thread_time() < until):
+        ks = [k for k in _TABLE_ORDER[pos[0] : min(pos[0] + TABLE_BATCH, upto)] if k not in got]
+        if ks:
+            got.update(zip(ks, _records(params, _table_units(ks)), strict=True))
+        pos[0] = min(pos[0] + TABLE_BATCH, upto)
+    return pos[0] >= upto
 
 
 def _proven(params: Params, u: np.ndarray) -> tuple[int, int, int, int] | None:

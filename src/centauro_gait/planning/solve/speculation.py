@@ -28,7 +28,7 @@ import numpy as np
 from ..envelope import shortening_for, shortenings, turn_shortening
 from ..gait import REST, CrawlGait
 from ..params import Params
-from ..stability import CANDIDATES, TABLE_SAMPLES, gait_sequence, table_order
+from ..stability import CANDIDATES, TABLE_SAMPLES, gait_sequence, sample_table, table_order
 
 #: Thread CPU time (s) :meth:`.strategies.CachedStrategy.speculate` may spend per prefetch (the
 #: classes in :func:`turn_classes` order: a straight walk's rest, the swing orders at the held
@@ -45,24 +45,30 @@ assert TABLE_SAMPLES % ORDER_SAMPLES == 0
 #: the gait's turn-in-place order (with Table 1 one order per sense at every rate).
 TURN_SAMPLES = (0.25, 0.5, 0.75, 1.0)
 
-#: Per parameters, the orders met so far and the next direction to sample (a few parameter
-#: sets; the oldest dropped beyond 32).
-_ORDERS: dict[Params, tuple[dict, int]] = {}
+#: Per parameters, the orders of :func:`reachable_orders` once sampled (a few parameter sets;
+#: the oldest dropped beyond 32).
+_ORDERS: dict[Params, dict] = {}
 #: The same for the turn-in-place orders, per sense of the yaw rate (+1: counter-clockwise),
 #: and the next rate of :func:`_turn_rates` to sample.
 _TURNS: dict[Params, tuple[dict, int]] = {}
 
 
 def sample_orders(params: Params, until: float) -> bool:
-    """Sample the directions of :func:`reachable_orders` left for ``params`` until the thread
-    CPU time ``until`` (``time.thread_time``; ~0.3 ms each, 120 directions: a few idle
-    periods of :meth:`.strategies.CachedStrategy.speculate`, which does only this until they
-    are done). True: all sampled."""
-
-    def record(got: dict, i: int) -> None:
-        got[tuple(table_order(params, i * (TABLE_SAMPLES // ORDER_SAMPLES)))] = None
-
-    return _sample(_ORDERS, params, {}, ORDER_SAMPLES, record, until)
+    """Record the directions of :func:`reachable_orders` left for ``params``, the first
+    :data:`ORDER_SAMPLES` of the order table's (:func:`..stability.sample_table`, batches of
+    :data:`..stability.TABLE_BATCH`, one at least) until the thread CPU time ``until``
+    (``time.thread_time``; a few ms in all, the first idle periods of
+    :meth:`.strategies.CachedStrategy.speculate`, which does only this until they are done).
+    True: all sampled."""
+    if params in _ORDERS:
+        return True
+    if not sample_table(params, until, ORDER_SAMPLES):
+        return False
+    step = TABLE_SAMPLES // ORDER_SAMPLES
+    _ORDERS[params] = dict.fromkeys(table_order(params, i * step) for i in range(ORDER_SAMPLES))
+    if len(_ORDERS) > 32:
+        _ORDERS.pop(next(iter(_ORDERS)))
+    return True
 
 
 def _turn_rates(params: Params) -> list[float]:
@@ -203,7 +209,7 @@ def reachable_orders(params: Params) -> tuple[tuple[int, ...], ...]:
     An order of a sector narrower than the samples' spacing would only be left to the step
     (built there, the plan unchanged)."""
     sample_orders(params, float("inf"))
-    return tuple(_ORDERS[params][0])
+    return tuple(_ORDERS[params])
 
 
 def _cycle(seq: tuple) -> tuple:

@@ -360,17 +360,20 @@ class CachedStrategy:
         ``gait`` updated to ``t`` with the held command, its clipped linear part). Every
         cache is keyed by what it holds: a step whose command falls in a class finds them,
         any other step builds as before. The first calls for a parameter set only sample the
-        reachable orders (:func:`.speculation.sample_orders`, ~36 ms in all, then
-        :func:`.speculation.sample_turns`, ~6 ms); turning, the turn-in-place orders of the
-        held rate and its opposite are evaluated first (:func:`.speculation.warm_turn_orders`,
-        memoised); the time left after the classes records
-        the swing-order table (:func:`..stability.sample_table`, ~0.2 s in all) that spares a
-        new walking direction the order's evaluation. Returns the structures built."""
+        reachable orders (:func:`.speculation.sample_orders`, the order table's first
+        directions, then :func:`.speculation.sample_turns`, ~6 ms); then every call records
+        one batch of the rest of the swing-order table (:func:`..stability.sample_table`)
+        before the classes, until it is complete: it spares a new walking direction in a step
+        the order's evaluation (~0.5-1 ms; the classes alone left no time for it, issue 20's
+        held walks); turning, the turn-in-place orders of the held rate and its opposite are
+        evaluated first (:func:`.speculation.warm_turn_orders`, memoised); the time left after
+        the classes records more of the table. Returns the structures built."""
         t_end = time.thread_time() + SPECULATION_BUDGET
         for solver in self.solvers.values():  # the last call's classes were for its own step
             solver.structures.drop_speculated()
         if not sample_orders(self.params, t_end) or not sample_turns(self.params, t_end):
             return 0  # the first periods: the orders only
+        sample_table(self.params, 0.0)  # one batch of the table's rest, until it is complete
         if turning:
             warm_turn_orders(held[0])
         built, later = 0, []
