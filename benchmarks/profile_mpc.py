@@ -66,7 +66,7 @@ PARTS = (
     ("centauro_gait.planning.gait", "CrawlGait", "swings", "slot prediction"),
     ("centauro_gait.planning.gait", "CrawlGait", "update", "gait update"),
     ("centauro_gait.planning.stability", None, "_best", "swing order of a new direction"),
-    ("centauro_gait.planning.stability", None, "_proven", "swing order from the table"),
+    ("centauro_gait.planning.swing_order", None, "_proven", "swing order from the table"),
     ("centauro_gait.planning.envelope", None, "max_speed", "envelope (incl. swing order)"),
     ("centauro_gait.planning.solve.cached", "CachedQPSolver", "_prepare", "setup in the step"),
     ("centauro_gait.planning.solve.cached", "CachedQPSolver", "_template_maps", "gradient maps"),

@@ -18,7 +18,7 @@ from centauro_gait.legs import FOOTSPAN_PAIRS
 from centauro_gait.planning import envelope
 from centauro_gait.planning.cart_table import discretize
 from centauro_gait.planning.gait import CrawlGait, slot_base
-from centauro_gait.planning.stability import gait_sequence
+from centauro_gait.planning.swing_order import gait_sequence
 from centauro_gait.scenario import Scenario, Segment
 
 DIRECTIONS = [math.radians(a) for a in range(0, 360, 30)]

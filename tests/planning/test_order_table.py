@@ -1,4 +1,4 @@
-"""The swing-order table of idle time (issue 20): :func:`stability._proven` against the
+"""The swing-order table of idle time (issue 20): :func:`swing_order._proven` against the
 one-order-at-a-time reference of ``test_sequence_batch`` (``_old_best_sequence``).
 
 A new walking direction in an MPC step takes its order from the nearest recorded table
@@ -18,7 +18,7 @@ from shapely.geometry.polygon import orient
 from test_sequence_batch import _old_best_sequence, _random_params
 
 from centauro_gait import Params
-from centauro_gait.planning import stability
+from centauro_gait.planning import stability, swing_order
 
 
 def _unit(a: float) -> np.ndarray:
@@ -32,15 +32,15 @@ def _params(seed: int) -> Params:
 @pytest.mark.parametrize("seed", [0, 4])
 def test_table_orders_equal_the_reference_at_random_directions(seed):
     p = _params(seed)
-    stability._TABLE.pop(p, None)
-    assert stability._proven(p, _unit(0.3)) is None  # nothing recorded yet
-    assert stability.sample_table(p, float("inf"))
-    assert len(stability._TABLE[p][0]) == stability.TABLE_SAMPLES
+    swing_order._TABLE.pop(p, None)
+    assert swing_order._proven(p, _unit(0.3)) is None  # nothing recorded yet
+    assert swing_order.sample_table(p, float("inf"))
+    assert len(swing_order._TABLE[p][0]) == swing_order.TABLE_SAMPLES
     rng = np.random.default_rng(seed + 100)
     proven = 0
     angles = rng.uniform(0.0, 2.0 * math.pi, 300)
     for a in angles:
-        got = stability._proven(p, _unit(a))
+        got = swing_order._proven(p, _unit(a))
         if got is not None:
             proven += 1
             assert got == _old_best_sequence(p, _unit(a)), a
@@ -50,8 +50,8 @@ def test_table_orders_equal_the_reference_at_random_directions(seed):
 @pytest.mark.parametrize("seed", [0, 4, 7])
 def test_table_orders_do_not_cross_an_order_boundary(seed):
     p = _params(seed)
-    stability._TABLE.pop(p, None)
-    stability.sample_table(p, float("inf"))
+    swing_order._TABLE.pop(p, None)
+    swing_order.sample_table(p, float("inf"))
     ang = np.linspace(0.0, 2.0 * math.pi, 145)
     orders = [_old_best_sequence(p, _unit(a)) for a in ang]
     found = 0
@@ -67,9 +67,9 @@ def test_table_orders_do_not_cross_an_order_boundary(seed):
         found += 1
         for a in (a0, a1, *(b + e for b in (a0, a1) for e in (-1e-3, -1e-5, 1e-5, 1e-3))):
             want = _old_best_sequence(p, _unit(a))
-            got = stability._proven(p, _unit(a))
+            got = swing_order._proven(p, _unit(a))
             assert got is None or got == want, a
-            assert stability.gait_sequence(p, _unit(a)) == want
+            assert swing_order.gait_sequence(p, _unit(a)) == want
     assert found >= 2
 
 
@@ -77,11 +77,11 @@ def test_the_table_is_sampled_coarse_first_within_the_budget():
     """A call with no time left records one batch; the first ones are every 6th (3°, the
     reachable orders' directions), then every 3rd, then the rest."""
     p = Params(stance_width=0.51)
-    stability._TABLE.pop(p, None)
-    assert not stability.sample_table(p, 0.0)
-    assert len(stability._TABLE[p][0]) == stability.TABLE_BATCH
-    order = stability._TABLE_ORDER
-    assert sorted(order) == list(range(stability.TABLE_SAMPLES))
+    swing_order._TABLE.pop(p, None)
+    assert not swing_order.sample_table(p, 0.0)
+    assert len(swing_order._TABLE[p][0]) == swing_order.TABLE_BATCH
+    order = swing_order._TABLE_ORDER
+    assert sorted(order) == list(range(swing_order.TABLE_SAMPLES))
     assert all(k % 6 == 0 for k in order[:120]) and all(k % 3 == 0 for k in order[:240])
 
 
@@ -91,8 +91,8 @@ def test_batched_records_equal_those_made_one_at_a_time(seed):
     directions): every field equals that of ``_best`` for the same direction, bit for bit, at
     every table direction (the batch falls back to ``_best`` where its argument fails)."""
     p = _params(seed)
-    ks = list(range(stability.TABLE_SAMPLES))
-    us = stability._table_units(ks)
+    ks = list(range(swing_order.TABLE_SAMPLES))
+    us = swing_order._table_units(ks)
     got = [r for i in range(0, len(ks), 50) for r in stability._records(p, us[i : i + 50])]
     for u, rec in zip(us, got, strict=True):
         want = stability._best(p, u)[1]
@@ -122,7 +122,7 @@ def test_batched_records_carry_the_polygons_of_the_reference_model():
     """The smallest turn and longest edge of a record (the proof's convexity terms) are those
     of shapely's hulls of the reference model's standing feet over every sample."""
     p = _params(4)
-    ks = list(range(0, stability.TABLE_SAMPLES, 37))
-    for k, rec in zip(ks, stability._records(p, stability._table_units(ks)), strict=True):
+    ks = list(range(0, swing_order.TABLE_SAMPLES, 37))
+    for k, rec in zip(ks, stability._records(p, swing_order._table_units(ks)), strict=True):
         least, longest = _hull_edges(p, rec[2])
         assert abs(rec[4] - least) <= 1e-12 and abs(rec[7] - longest) <= 1e-12, k

@@ -19,14 +19,15 @@ from shared_walks import TIGHT, assert_counts_match, counts
 from test_cached import _global_dev
 
 from centauro_gait import WalkingMPC
-from centauro_gait.planning import stability
+from centauro_gait.planning import stability, swing_order
 from centauro_gait.planning.cart_table import discretize
 from centauro_gait.planning.gait import CrawlGait
 from centauro_gait.planning.params import Params
 from centauro_gait.planning.planner import clip_velocity
 from centauro_gait.planning.solve import cached
 from centauro_gait.planning.solve.speculation import class_gait, turn_classes, turning_orders
-from centauro_gait.planning.stability import CANDIDATES, gait_sequence
+from centauro_gait.planning.stability import CANDIDATES
+from centauro_gait.planning.swing_order import gait_sequence
 
 
 def _walked(p: Params, cmd, steps: int) -> tuple[CrawlGait, float]:
@@ -163,7 +164,7 @@ def test_unannounced_yaw_changes_meet_prepared_structures(walk, monkeypatch):
             return _orig(*a)
 
         monkeypatch.setattr(cached, name, counted)
-    stability._cached_turning.cache_clear()  # the turn-in-place orders of a rate: not yet met
+    swing_order._cached_turning.cache_clear()  # the turn-in-place orders of a rate: not yet met
     rates, order_of = [], stability.best_turning_sequence
     monkeypatch.setattr(
         stability, "best_turning_sequence", lambda p, wz: rates.append(wz) or order_of(p, wz)

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from centauro_gait import Params
-from centauro_gait.planning import stability
+from centauro_gait.planning import stability, swing_order
 from centauro_gait.planning.envelope import stride_bound
 from centauro_gait.planning.gait import leg_sequence
 
@@ -128,22 +128,22 @@ def test_every_order_is_a_rotation_of_a_candidate():
 
 
 def test_a_direction_met_again_in_other_bits_reuses_only_what_is_proven():
-    """The memo's reuse of a direction within 1e-9 (:func:`stability._reused`) against the old
+    """The memo's reuse of a direction within 1e-9 (:func:`swing_order._reused`) against the old
     code at that direction: at random directions (reused), and at the boundaries between two
     orders (found by bisection: the reuse must not carry an order across)."""
     rng = np.random.default_rng(11)
     p = _random_params(rng)
-    stability._RECENT.pop(p, None)
+    swing_order._RECENT.pop(p, None)
     reused = 0
     for d in _directions(rng, 25):
         u = d / np.hypot(*d)
-        seq = stability.gait_sequence(p, u)
+        seq = swing_order.gait_sequence(p, u)
         assert seq == _old_best_sequence(p, u)
         for k in range(1, 4):
             w = u + rng.normal(size=2) * 1e-16 * k
-            hit = stability._reused(p, stability._unit(w))
+            hit = swing_order._reused(p, stability._unit(w))
             reused += hit is not None
-            assert stability.gait_sequence(p, w) == _old_best_sequence(p, w)
+            assert swing_order.gait_sequence(p, w) == _old_best_sequence(p, w)
     assert reused > 50
     # boundaries: bisect the angle between neighbours with different orders
     ang = np.linspace(0, 2 * np.pi, 73)
@@ -159,8 +159,8 @@ def test_a_direction_met_again_in_other_bits_reuses_only_what_is_proven():
             else:
                 a1 = am
         found += 1
-        stability.gait_sequence(p, np.array([np.cos(a0), np.sin(a0)]))  # the memo holds a0's
+        swing_order.gait_sequence(p, np.array([np.cos(a0), np.sin(a0)]))  # the memo holds a0's
         for a in (a0, a1, a1 + 1e-15, a0 - 1e-15):
             w = np.array([np.cos(a), np.sin(a)])
-            assert stability.gait_sequence(p, w) == _old_best_sequence(p, w)
+            assert swing_order.gait_sequence(p, w) == _old_best_sequence(p, w)
     assert found >= 2

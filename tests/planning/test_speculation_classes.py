@@ -2,7 +2,7 @@
 
 ``reachable_orders`` samples the gait's swing order at evenly spaced directions so that the
 speculation skips the cycles no straight walk chooses; these tests check that sample against
-the gait's own choice (``stability.gait_sequence``) at random directions off the sample grid,
+the gait's own choice (``swing_order.gait_sequence``) at random directions off the sample grid,
 and that every random command (direction, speed, from rest or while walking) still falls in
 one of the classes built from it, which a gait copy forced to that class reproduces.
 """
@@ -21,7 +21,8 @@ from centauro_gait.planning.solve.speculation import (
     command_classes,
     reachable_orders,
 )
-from centauro_gait.planning.stability import CANDIDATES, gait_sequence
+from centauro_gait.planning.stability import CANDIDATES
+from centauro_gait.planning.swing_order import gait_sequence
 
 VARIANTS = pytest.mark.parametrize(
     "kw",
@@ -85,15 +86,15 @@ def test_orders_sampled_in_chunks_give_the_same_orders():
     """``sample_orders`` with no time left samples one batch of the order table per call (the
     idle periods of ``speculate``): done after ``ORDER_SAMPLES / TABLE_BATCH`` calls, with the
     orders of one full sample."""
-    from centauro_gait.planning import stability
+    from centauro_gait.planning import swing_order
     from centauro_gait.planning.solve import speculation
 
     full = reachable_orders(Params(alpha=0.45))
     p = Params(alpha=0.45, w_jerk=Params().w_jerk * (1 + 1e-9))  # another key, same orders
     calls = 1
     while not speculation.sample_orders(p, until=0.0):
-        assert len(stability._TABLE[p][0]) == calls * stability.TABLE_BATCH
+        assert len(swing_order._TABLE[p][0]) == calls * swing_order.TABLE_BATCH
         calls += 1
-    assert calls == math.ceil(speculation.ORDER_SAMPLES / stability.TABLE_BATCH)
-    assert len(stability._TABLE[p][0]) == speculation.ORDER_SAMPLES
+    assert calls == math.ceil(speculation.ORDER_SAMPLES / swing_order.TABLE_BATCH)
+    assert len(swing_order._TABLE[p][0]) == speculation.ORDER_SAMPLES
     assert reachable_orders(p) == full

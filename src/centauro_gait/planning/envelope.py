@@ -38,7 +38,7 @@ import numpy as np
 
 from ..legs import FOOTSPAN_PAIRS
 from .params import Params
-from .stability import gait_sequence  # at import: a first command change must not load it
+from .swing_order import gait_sequence  # at import: a first command change must not load it
 
 _TOL = 1e-12
 
@@ -107,7 +107,7 @@ def stride_time(params: Params, k: int) -> float:
 
 
 def sequence_for(params: Params, direction) -> tuple[int, int, int, int]:
-    """The swing order the gait uses along ``direction`` (:func:`.stability.gait_sequence`)."""
+    """The swing order the gait uses along ``direction`` (:func:`.swing_order.gait_sequence`)."""
     return gait_sequence(params, _unit(direction))
 
 

@@ -16,7 +16,7 @@ four-stance phase. The leg of a slot is decided from the velocity reference:
   preparation slot without swing, which leaves time to shift the ZMP.
 
 * the swing order is the cyclic crawl order with the largest static stability margin for the
-  walking direction (:func:`centauro_gait.planning.stability.gait_sequence`);
+  walking direction (:func:`centauro_gait.planning.swing_order.gait_sequence`);
 * with ``stride_mode="speed"`` a slot is shortened by whole Δt when the reference needs a shorter
   stride time (:func:`centauro_gait.planning.envelope.shortening_for`), decided and committed
   with the slot's leg.
@@ -198,7 +198,7 @@ class CrawlGait:
         short = self._short(v)
         if slot_base(prev) == REST:
             return slot_value(PREP, short, lag), last_leg
-        from .stability import gait_sequence
+        from .swing_order import gait_sequence
 
         if forced is not None:
             seq = forced[0]

@@ -18,13 +18,13 @@ that over one stride of a steady crawl:
   margins come from the first and last instant of each phase of fixed standing feet (the margin
   is concave along the CoM's straight path: :func:`_phase_end_minima`), every instant where that
   argument does not apply; a new direction costs ~0.27 ms of CPU instead of ~4 ms (issue 20);
-* :func:`sample_table` (idle time): the records of :func:`best_sequence` at 720 directions, from
-  which :func:`_proven` takes a new direction's order where a Lipschitz bound proves it the same
-  (~0.1 ms in the step; ~93 % of the directions with Table 1, the rest evaluated).
+* :func:`_records`: the records of :func:`best_sequence` (with what the proofs of
+  :mod:`.swing_order` need) at many directions in one batch, for its order table.
 
-The gait (:mod:`.gait`) swings legs in the order of :func:`gait_sequence`, which is
-:func:`best_sequence` for the walking direction; the swing that follows is the one after the last
-swung leg in it, so a change of direction keeps the cyclic progression.
+The gait (:mod:`.gait`) swings legs in the order of :func:`.swing_order.gait_sequence`, which is
+:func:`best_sequence` for the walking direction (memoised, reused or taken from a table where
+that is proven the same); the swing that follows is the one after the last swung leg in it, so a
+change of direction keeps the cyclic progression.
 """
 
 from __future__ import annotations
@@ -319,10 +319,10 @@ def _lateral_stride(params: Params, u: np.ndarray) -> tuple[tuple[int, ...], np.
 
 
 def _best(params: Params, u: np.ndarray) -> tuple[tuple[int, int, int, int], tuple]:
-    """(:func:`best_sequence` along the unit ``u``, the record :func:`_reused` and
-    :func:`_proven` check: u, lateral order, stride, slack, turn, order, the gap (m) of the
-    best unrounded minimum over the others' (0 where every sample was evaluated), the longest
-    polygon edge (m))."""
+    """(:func:`best_sequence` along the unit ``u``, the record :func:`.swing_order._reused`
+    and :func:`.swing_order._proven` check: u, lateral order, stride, slack, turn, order, the
+    gap (m) of the best unrounded minimum over the others' (0 where every sample was
+    evaluated), the longest polygon edge (m))."""
     lateral, stride = _lateral_stride(params, u)
     return _record(u, lateral, stride, _min_margins(params, CANDIDATES, stride))
 
@@ -355,156 +355,8 @@ def _records(params: Params, us: np.ndarray) -> list[tuple]:
     return out
 
 
-#: Per parameters, the records of the last directions :func:`_cached_sequence` computed.
-_RECENT: dict[Params, list[tuple]] = {}
-
-
-def _reused(params: Params, u: np.ndarray) -> tuple[int, int, int, int] | None:
-    """The order of a recent direction within 1e-9 of ``u`` when it is provably the order of
-    ``u`` too, else ``None``. The callers normalise one direction in different ways (the
-    envelope's, the shortening's and the gait's unit vectors differ in the last bits), so a
-    new direction would be evaluated three times in one MPC step (issue 20).
-
-    The proof: same lateral-sequence crawl, strides s, s' (:func:`_lateral_stride`) with
-    d = |s' - s|. The CoM (v t, t < T) moves by at most d and every foothold (p̄_j + v mid,
-    |mid| < 1.5 T) by 1.5 d; the signed distance to a convex polygon is 1-Lipschitz in the
-    point and moves by at most the vertices' displacement (Hausdorff), so every candidate's
-    minimum moves by ≤ 2.5 d: with every minimum farther than 3 d + 1e-13 m from a rounding
-    boundary, the rounded minima and so the order are the same. The polygons stay strictly
-    convex (edges ≤ 3 m move by ≤ 3 d: their cross products by < 100 d) where the smallest
-    turn exceeds 100 d + 1e-12 m²."""
-    for rec in reversed(_RECENT.get(params, ())):
-        u0, lateral0, stride0, slack, cross, seq = rec[:6]
-        if abs(u[0] - u0[0]) > 1e-9 or abs(u[1] - u0[1]) > 1e-9:
-            continue
-        lateral, stride = _lateral_stride(params, u)
-        if lateral != lateral0:
-            continue
-        d = float(np.hypot(*(stride - stride0)))
-        if slack > 3.0 * d + 1e-13 and cross > 100.0 * d + 1e-12:
-            return seq
-    return None
-
-
-#: Directions (evenly spaced, 0.5°) of the order table :func:`sample_table` fills in idle time.
-TABLE_SAMPLES = 720
-#: The table's directions in the order sampled: every 6th (3°), then every 3rd, then the rest.
-_TABLE_ORDER = tuple(sorted(range(TABLE_SAMPLES), key=lambda k: (k % 6 > 0, k % 3 > 0, k)))
-#: Per parameters (the oldest dropped beyond 16): the records of :func:`_best` at the table's
-#: directions sampled so far, by index, and the position in :data:`_TABLE_ORDER` to go on from.
-_TABLE: dict[Params, tuple[dict[int, tuple], list[int]]] = {}
-
-
-#: Directions :func:`sample_table` records in one batch (:func:`_records`).
-TABLE_BATCH = 24
-
-
-def table_order(params: Params, k: int) -> tuple[int, int, int, int]:
-    """:func:`best_sequence` at the table's direction k (angle 2πk / :data:`TABLE_SAMPLES`):
-    its record (made now if :func:`sample_table` has not), kept for :func:`_proven`."""
-    got = _table(params)[0]
-    rec = got.get(k)
-    if rec is None:
-        rec = got[k] = _records(params, _table_units([k]))[0]
-    return rec[5]
-
-
-def _table(params: Params) -> tuple[dict[int, tuple], list[int]]:
-    tab = _TABLE.setdefault(params, ({}, [0]))
-    if len(_TABLE) > 16:
-        _TABLE.pop(next(iter(_TABLE)))
-    return tab
-
-
-def _table_units(ks) -> np.ndarray:
-    """(len(ks), 2) unit directions of the table's indices ``ks``."""
-    return np.array(
-        [_unit((math.cos(a), math.sin(a))) for a in (2.0 * math.pi * k / TABLE_SAMPLES for k in ks)]
-    )
-
-
-def sample_table(params: Params, until: float, upto: int = TABLE_SAMPLES) -> bool:
-    """Record the table's directions left for ``params`` among the first ``upto`` of
-    :data:`_TABLE_ORDER`, in batches of :data:`TABLE_BATCH` (:func:`_records`, ~0.1-0.2 ms a
-    direction): one batch at least when some are left, more until the thread CPU time
-    ``until`` (``time.thread_time``, idle time). True: all ``upto`` recorded."""
-    import time
-
-    got, pos = _table(params)
-    first = pos[0]
-    while pos[0] < upto and (pos[0] == first or time.thread_time() < until):
-        ks = [k for k in _TABLE_ORDER[pos[0] : min(pos[0] + TABLE_BATCH, upto)] if k not in got]
-        if ks:
-            got.update(zip(ks, _records(params, _table_units(ks)), strict=True))
-        pos[0] = min(pos[0] + TABLE_BATCH, upto)
-    return pos[0] >= upto
-
-
-def _proven(params: Params, u: np.ndarray) -> tuple[int, int, int, int] | None:
-    """The order of ``u`` taken from the nearest recorded table direction on either side when
-    that is provably the order of ``u`` too, else ``None`` (a new walking direction in an MPC
-    step costs ~0.03 ms instead of :func:`_best`'s ~0.3 ms, issue 20).
-
-    The proof, as :func:`_reused`'s (d = |s' - s| of the strides, every candidate's minimum
-    moves by ≤ 2.5 d): the best unrounded minimum exceeds every other by more than
-    5 d + 1e-9 + 1e-12 m, so at ``u`` it still exceeds them by more than one rounding step
-    (1e-9 m) and its rounded minimum is the only largest one; the same lateral crawl rotates it
-    alike. Convexity holds along the way: each edge vector moves by ≤ 3 d, so a cross product
-    of two edges (≤ L, the longest recorded) by ≤ 6 d L + 9 d², less than the smallest one."""
-    tab = _TABLE.get(params)
-    if not tab or not tab[0]:
-        return None
-    got = tab[0]
-    x = math.atan2(u[1], u[0]) / (2.0 * math.pi) * TABLE_SAMPLES
-    k0 = math.floor(x)
-    lateral, stride = _lateral_stride(params, u)
-    for first, step in ((k0, -1), (k0 + 1, 1)):
-        for j in range(6):  # the nearest recorded on this side (every 6th is sampled first)
-            rec = got.get((first + step * j) % TABLE_SAMPLES)
-            if rec is None:
-                continue
-            lateral0, stride0, cross, seq, gap, edge = rec[1], rec[2], rec[4], *rec[5:]
-            d = float(np.hypot(*(stride - stride0)))
-            ok = gap > 5.0 * d + 1e-9 + 1e-12 and cross > 6.0 * d * edge + 9.0 * d * d + 1e-12
-            if ok and lateral == lateral0:
-                return seq
-            break
-    return None
-
-
-@lru_cache(maxsize=512)
-def _cached_sequence(params: Params, ux: float, uy: float) -> tuple[int, int, int, int]:
-    u = _unit((ux, uy))
-    seq = _reused(params, u)
-    if seq is None:
-        seq = _proven(params, u)
-    if seq is None:
-        seq, rec = _best(params, u)
-        recent = _RECENT.setdefault(params, [])
-        recent.append(rec)
-        del recent[:-8]
-        if len(_RECENT) > 16:
-            _RECENT.pop(next(iter(_RECENT)))
-    return seq
-
-
 def best_turning_sequence(params: Params, wz: float) -> tuple[int, int, int, int]:
     """The candidate order with the largest minimum margin turning in place at the yaw rate
     ``wz`` (rad/s, sign only matters for the order; evaluated at the turn wz T of one stride)."""
     margins = candidate_min_margins(params, CANDIDATES, np.zeros(2), turn=wz * params.T)
     return CANDIDATES[int(np.argmax(margins))]
-
-
-@lru_cache(maxsize=64)
-def _cached_turning(params: Params, wz: float) -> tuple[int, int, int, int]:
-    return best_turning_sequence(params, wz)
-
-
-def gait_sequence(params: Params, v: np.ndarray | None, wz: float = 0.0) -> tuple[int, ...]:
-    """The swing order the gait uses for the velocity reference ``v`` (:func:`best_sequence`,
-    memoised per direction), or, for ``v=None`` (a turn in place), for the yaw rate ``wz``
-    (:func:`best_turning_sequence`, memoised per rate)."""
-    if v is None:
-        return _cached_turning(params, float(wz))
-    n = math.hypot(float(v[0]), float(v[1]))
-    return _cached_sequence(params, float(v[0]) / n, float(v[1]) / n)

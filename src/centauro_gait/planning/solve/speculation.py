@@ -28,7 +28,8 @@ import numpy as np
 from ..envelope import shortening_for, shortenings, turn_shortening
 from ..gait import REST, CrawlGait
 from ..params import Params
-from ..stability import CANDIDATES, TABLE_SAMPLES, gait_sequence, sample_table, table_order
+from ..stability import CANDIDATES
+from ..swing_order import TABLE_SAMPLES, gait_sequence, sample_table, table_order
 
 #: Thread CPU time (s) :meth:`.strategies.CachedStrategy.speculate` may spend per prefetch (the
 #: classes in :func:`turn_classes` order: a straight walk's rest, the swing orders at the held
@@ -37,7 +38,7 @@ from ..stability import CANDIDATES, TABLE_SAMPLES, gait_sequence, sample_table, 
 #: 20's held run).
 SPECULATION_BUDGET = 0.015
 #: Directions (evenly spaced) at which :func:`reachable_orders` asks the gait's swing order
-#: (every 6th of the order table's, :func:`..stability.table_order`, whose records they are).
+#: (every 6th of the order table's, :func:`..swing_order.table_order`, whose records they are).
 ORDER_SAMPLES = 120
 assert TABLE_SAMPLES % ORDER_SAMPLES == 0
 
@@ -55,8 +56,8 @@ _TURNS: dict[Params, tuple[dict, int]] = {}
 
 def sample_orders(params: Params, until: float) -> bool:
     """Record the directions of :func:`reachable_orders` left for ``params``, the first
-    :data:`ORDER_SAMPLES` of the order table's (:func:`..stability.sample_table`, batches of
-    :data:`..stability.TABLE_BATCH`, one at least) until the thread CPU time ``until``
+    :data:`ORDER_SAMPLES` of the order table's (:func:`..swing_order.sample_table`, batches of
+    :data:`..swing_order.TABLE_BATCH`, one at least) until the thread CPU time ``until``
     (``time.thread_time``; a few ms in all, the first idle periods of
     :meth:`.strategies.CachedStrategy.speculate`, which does only this until they are done).
     True: all sampled."""
@@ -104,7 +105,7 @@ def _sample(store: dict, params: Params, empty: dict, n: int, record, until: flo
 
 
 def turning_orders(params: Params, sense: int = 0) -> tuple[tuple[int, ...], ...]:
-    """The swing orders a turn in place chooses (:func:`..stability.gait_sequence` without a
+    """The swing orders a turn in place chooses (:func:`..swing_order.gait_sequence` without a
     linear command: the :data:`..stability.CANDIDATES` entry, first leg its first) at the yaw
     rates of :data:`TURN_SAMPLES` of the ``sense`` (+1 counter-clockwise, -1 clockwise, 0
     both), in the order met (sampled now what :func:`sample_turns` left). With Table 1
@@ -118,7 +119,7 @@ def turning_orders(params: Params, sense: int = 0) -> tuple[tuple[int, ...], ...
 
 
 def warm_turn_orders(gait: CrawlGait) -> None:
-    """Evaluate now (memoised per rate, :func:`..stability.gait_sequence`) the turn-in-place
+    """Evaluate now (memoised per rate, :func:`..swing_order.gait_sequence`) the turn-in-place
     order of the held yaw rate ``gait.wz`` and of its opposite, which a step stopping the
     speed of a turn or flipping the sense of a turn in place decides its slots with: ~0.7 ms
     each the first time a rate is met, otherwise spent in that step (issue 20's turning walk,

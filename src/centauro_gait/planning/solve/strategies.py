@@ -35,7 +35,7 @@ from ..qp.build import build_qp
 from ..qp.layout import Maps
 from ..qp.problem import QP
 from ..qp.recovery import SOFT_FAMILIES, soften
-from ..stability import sample_table
+from ..swing_order import sample_table
 from .backends import solve
 from .cached import CachedQPSolver
 from .speculation import (
@@ -362,7 +362,7 @@ class CachedStrategy:
         any other step builds as before. The first calls for a parameter set only sample the
         reachable orders (:func:`.speculation.sample_orders`, the order table's first
         directions, then :func:`.speculation.sample_turns`, ~6 ms); then every call records
-        one batch of the rest of the swing-order table (:func:`..stability.sample_table`)
+        one batch of the rest of the swing-order table (:func:`..swing_order.sample_table`)
         before the classes, until it is complete: it spares a new walking direction in a step
         the order's evaluation (~0.5-1 ms; the classes alone left no time for it, issue 20's
         held walks); turning, the turn-in-place orders of the held rate and its opposite are
