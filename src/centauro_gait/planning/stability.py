@@ -109,17 +109,10 @@ def polygon_distances(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
     return _edge_distances(points, _ccw(vertices))[0]
 
 
-def _edge_distances(points: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, float, float]:
-    """(:func:`polygon_distances` of the polygons ``a`` in :func:`_ccw` order, the smallest
-    cross product (m²) of consecutive edges: > 0 iff every one is strictly convex, the longest
-    polygon edge (m))."""
-    dist, turn, sq = _edge_terms(points, a)
-    return dist, float(np.min(turn)), math.sqrt(float(np.max(sq)))
-
-
-def _edge_terms(points: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per polygon of :func:`_edge_distances`: (S,) signed distances, (S,) smallest cross
-    products of consecutive edges (m²), (S,) squared longest edges (m²)."""
+def _edge_distances(points: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per polygon ``a`` (S, k, 2) in :func:`_ccw` order and its point: (S,) signed distances
+    (:func:`polygon_distances`), (S,) smallest cross products of consecutive edges (m²; > 0 iff
+    the polygon is strictly convex), (S,) squared longest edges (m²)."""
     b = np.roll(a, -1, axis=1)
     ab, ap = b - a, points[:, None, :] - a
     sq = np.einsum("sij,sij->si", ab, ab)
@@ -215,7 +208,7 @@ def _phase_end_minima_many(
     least, longest = np.full(K, math.inf), np.zeros(K)
     for rows, verts in groups:
         pts, polys = com[:, rows].reshape(-1, 2), feet[:, verts].reshape(-1, verts.shape[1], 2)
-        dist, cross, sq = _edge_terms(pts, _ccw(polys))
+        dist, cross, sq = _edge_distances(pts, _ccw(polys))
         out[:, rows] = dist.reshape(K, -1)
         least = np.minimum(least, cross.reshape(K, -1).min(axis=1))
         longest = np.maximum(longest, np.sqrt(sq.reshape(K, -1).max(axis=1)))

@@ -66,9 +66,9 @@ def sample_orders(params: Params, until: float) -> bool:
     if not sample_table(params, until, ORDER_SAMPLES):
         return False
     step = TABLE_SAMPLES // ORDER_SAMPLES
-    _ORDERS[params] = dict.fromkeys(table_order(params, i * step) for i in range(ORDER_SAMPLES))
-    if len(_ORDERS) > 32:
-        _ORDERS.pop(next(iter(_ORDERS)))
+    _keep(
+        _ORDERS, params, dict.fromkeys(table_order(params, i * step) for i in range(ORDER_SAMPLES))
+    )
     return True
 
 
@@ -98,10 +98,15 @@ def _sample(store: dict, params: Params, empty: dict, n: int, record, until: flo
     while i < n and (i == first or time.thread_time() < until):
         record(got, i)
         i += 1
-    store[params] = (got, i)
+    _keep(store, params, (got, i))
+    return i >= n
+
+
+def _keep(store: dict, params: Params, value) -> None:
+    """``store[params] = value``, the oldest parameter set dropped beyond 32."""
+    store[params] = value
     if len(store) > 32:
         store.pop(next(iter(store)))
-    return i >= n
 
 
 def turning_orders(params: Params, sense: int = 0) -> tuple[tuple[int, ...], ...]:
