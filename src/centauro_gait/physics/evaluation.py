@@ -69,16 +69,19 @@ def centre_of_pressure(result: SimResult) -> np.ndarray:
 
 def cop_margins(result: SimResult, stride: int = 1) -> tuple[np.ndarray, np.ndarray]:
     """(sample indices, signed margins (m)) of the CoP in the convex hull of the wheels in
-    contact (positive inside; with < 3 wheels the hull is a segment or a point, margin ≤ 0)."""
-    from ..walk.metrics import point_polygon, signed_margin
+    contact (positive inside; with < 3 wheels the hull is a segment or a point, margin ≤ 0;
+    NaN where no wheel touches)."""
+    from ..walk.metrics import point_polygons, signed_margins
 
     cop = centre_of_pressure(result)
     idx = np.arange(0, result.n, max(1, int(stride)))
     out = np.full(len(idx), np.nan)
-    for k, i in enumerate(idx):
-        on = result.contact[i]
-        if on.any() and np.all(np.isfinite(cop[i])):
-            out[k] = signed_margin(cop[i], point_polygon(result.contact_pos[i, on, :2]))
+    on = result.contact[idx]
+    ok = on.any(axis=1) & np.all(np.isfinite(cop[idx]), axis=1)
+    if ok.any():
+        sample, wheel = np.nonzero(on[ok])  # row-major: each sample's wheels in leg order
+        hulls = point_polygons(result.contact_pos[idx[ok]][sample, wheel, :2], sample)
+        out[ok] = signed_margins(cop[idx[ok]], hulls)
     return idx, out
 
 

@@ -21,6 +21,22 @@ def signed_margin(point: np.ndarray, polygon: shapely.Geometry) -> float:
     return d if polygon.covers(pt) else -d
 
 
+def signed_margins(points: np.ndarray, polygons: np.ndarray) -> np.ndarray:
+    """:func:`signed_margin` of each ``points[k]`` (K, 2) in ``polygons[k]`` (K,) at once
+    (shapely's array functions: the same GEOS operations, without a Python object per point)."""
+    pts = shapely.points(np.asarray(points, dtype=float))
+    is_poly = shapely.get_type_id(polygons) == shapely.GeometryType.POLYGON
+    boundary = np.where(is_poly, shapely.get_exterior_ring(polygons), polygons)
+    d = shapely.distance(boundary, pts)
+    return np.where(shapely.covers(polygons, pts), d, -d)
+
+
+def point_polygons(points: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """:func:`point_polygon` of each group of ``points`` (n, 2) with the same ``index`` (n,)
+    (sorted, 0..K-1): (K,) convex hulls."""
+    return shapely.convex_hull(shapely.multipoints(np.asarray(points, dtype=float), indices=index))
+
+
 def square_hull(feet: np.ndarray, delta_p: tuple[float, float]) -> shapely.Geometry:
     """Convex hull of the δp-squares around ``feet`` (n, 2)."""
     hx, hy = 0.5 * delta_p[0], 0.5 * delta_p[1]
