@@ -36,3 +36,18 @@ def test_ab_prefetch_times_both_sides_on_the_same_walks(tmp_path):
     d = json.loads(out.read_text())
     assert d["old"]["steps"] == d["new"]["steps"] == 240  # one 12 s walk at Δt = 0.05 s
     assert all(np.isfinite(v) for v in d["ratio_new_over_old_cpu"].values())
+
+
+def test_bench_idle_work_times_every_mode(tmp_path):
+    out = tmp_path / "idle.json"
+    modes = "told,held,busy,sleep,late"
+    _run("bench_idle_work.py", "--random", 1, "--rounds", 1, "--duration", 1.0, "--modes", modes,
+         "--json", out)  # fmt: skip
+    d = json.loads(out.read_text())
+    assert set(d["modes"]) == set(modes.split(","))
+    assert set(d["walks"]) == {"report", "random0"}
+    for f in d["modes"].values():
+        assert 0 < f["steps"] <= 40 and np.isfinite(f["median_ms"]) and np.isfinite(f["p99_ms"])
+    assert d["modes"]["told"]["median_over_told"] == 1.0
+    # busy spends held's idle CPU: its idle work takes at least as long as held's, give or take
+    assert d["modes"]["busy"]["idle_cpu_median_ms"] > 0.5 * d["modes"]["held"]["idle_cpu_median_ms"]
