@@ -27,6 +27,7 @@ point-contact rows (structural ids after the straight layout's, as in ``build_qp
 
 from __future__ import annotations
 
+import dataclasses
 from collections import OrderedDict
 from dataclasses import dataclass, field
 
@@ -150,6 +151,29 @@ def default_cache_size(params: Params) -> int:
     stride and the transitions around it (96 with Table 1, ~0.26 MB each at M = 20).
     """
     return max(64, round(1.6 * params.T / params.dt))
+
+
+def array_bytes(objs: list) -> int:
+    """Bytes of the distinct numpy arrays reachable from ``objs`` through dataclass fields,
+    tuples, lists and dict values (a view counts as its base)."""
+    bases: dict[int, int] = {}
+    seen: set[int] = set()
+    stack = list(objs)
+    while stack:
+        o = stack.pop()
+        if isinstance(o, np.ndarray):
+            while isinstance(o.base, np.ndarray):
+                o = o.base
+            bases[id(o)] = o.nbytes
+        elif id(o) not in seen:
+            seen.add(id(o))
+            if dataclasses.is_dataclass(o) and not isinstance(o, type):
+                stack += [getattr(o, f.name) for f in dataclasses.fields(o)]
+            elif isinstance(o, dict):
+                stack += list(o.values())
+            elif isinstance(o, (list, tuple)):
+                stack += list(o)
+    return sum(bases.values())
 
 
 class StructureCache:
@@ -311,25 +335,13 @@ class StructureCache:
         return st, True
 
     def nbytes(self, speculated: bool = True) -> int:
-        """Bytes of the numpy arrays held by the cached structures (views counted once;
-        ``speculated``: with the speculated store)."""
-        seen: set[int] = set()
-        total = 0
+        """Bytes of the numpy arrays the cached structures hold (every array reachable from
+        their fields, through tuples, lists, dicts and dataclasses: the footspan rows, point
+        groups, gradient maps and turning data too; an array and its views counted once, and
+        so the rows that structures of one footspan combination share; ``speculated``: with
+        the speculated store)."""
         held = list(self._cache.values()) + (list(self._spec.values()) if speculated else [])
-        for st in held:
-            for f in st.__dataclass_fields__:
-                v = getattr(st, f)
-                arrs = [v] if isinstance(v, np.ndarray) else []
-                if f == "pt_groups":
-                    arrs = [a for g in v for a in g if isinstance(a, np.ndarray)]
-                elif f == "templates":
-                    arrs = list(v.values())
-                for a in arrs:
-                    base = a if a.base is None else a.base
-                    if id(base) not in seen and isinstance(base, np.ndarray):
-                        seen.add(id(base))
-                        total += base.nbytes
-        return total
+        return array_bytes(held)
 
     def footspan(self, combos: tuple) -> tuple[np.ndarray, FootspanRows]:
         """(indices of the active rows of (26), those rows) of the standing combinations
