@@ -65,3 +65,30 @@ def test_cop_margins_of_a_walk_without_contact_are_nan():
     res.contact[:] = False
     _, got = cop_margins(res)
     assert np.isnan(got).all()
+
+
+def test_signed_margin_equals_shapely_on_hulls_and_square_hulls():
+    """The one-point form (the walk's ZMP margins, walk/metrics.py) on random point hulls of
+    1-4 points and δp-square hulls, points inside and outside."""
+    from centauro_gait.walk.metrics import signed_margin, square_hull
+
+    rng = np.random.default_rng(0)
+    got, want = [], []
+    for i in range(600):
+        feet = rng.normal(0.0, 0.3, (1 + i % 4, 2))
+        pt = rng.normal(0.0, 0.3, 2)
+        if i % 2:
+            hull = square_hull(feet, (0.05, 0.05))
+            d = hull.exterior.distance(Point(*pt))
+            want.append(d if hull.covers(Point(*pt)) else -d)
+        else:
+            hull = None
+            want.append(_one(pt, feet))
+        got.append(signed_margin(pt, hull if hull is not None else _hull(feet)))
+    want = np.array(want)
+    assert (want > 0).any() and (want < 0).any()
+    assert np.array_equal(np.array(got), want)
+
+
+def _hull(feet: np.ndarray):
+    return MultiPoint([tuple(f) for f in feet]).convex_hull

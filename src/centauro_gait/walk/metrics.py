@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 import shapely
-from shapely.geometry import MultiPoint, Point, box
+from shapely.geometry import MultiPoint, box
 
 from ..scenario import Scenario
 from .safety import point_excursion
@@ -16,14 +16,14 @@ from .safety import point_excursion
 
 def signed_margin(point: np.ndarray, polygon: shapely.Geometry) -> float:
     """Distance from ``point`` to the boundary of ``polygon``: > 0 inside, < 0 outside."""
-    pt = Point(float(point[0]), float(point[1]))
-    d = polygon.exterior.distance(pt) if polygon.geom_type == "Polygon" else polygon.distance(pt)
-    return d if polygon.covers(pt) else -d
+    return float(signed_margins(np.reshape(point, (1, 2)), np.array([polygon]))[0])
 
 
 def signed_margins(points: np.ndarray, polygons: np.ndarray) -> np.ndarray:
-    """:func:`signed_margin` of each ``points[k]`` (K, 2) in ``polygons[k]`` (K,) at once
-    (shapely's array functions: the same GEOS operations, without a Python object per point)."""
+    """:func:`signed_margin` of each ``points[k]`` (K, 2) in ``polygons[k]`` (K,) at once: the
+    distance to the exterior ring of a polygon, to the geometry itself for a segment or a
+    point (a hull of fewer than 3 points), negative where the polygon does not cover the point
+    (shapely's array functions, without a Python object per point)."""
     pts = shapely.points(np.asarray(points, dtype=float))
     is_poly = shapely.get_type_id(polygons) == shapely.GeometryType.POLYGON
     boundary = np.where(is_poly, shapely.get_exterior_ring(polygons), polygons)
