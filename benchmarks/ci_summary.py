@@ -2,7 +2,7 @@
 
     rm -rf /tmp/ci && git clone -q . /tmp/ci && python -m venv /tmp/ci/.venv
     source /tmp/ci/.venv/bin/activate && cd /tmp/ci && (time bash .ci/run) > ci.log 2>&1
-    python benchmarks/ci_summary.py ci.log [--json docs/data/ci_run.json]
+    python benchmarks/ci_summary.py ci.log [--json docs/data/ci_run.json] [--commit REV]
 
 Reads pytest's last summary line (passed, skipped, xfailed, failed and its seconds) and bash's
 ``real`` time of the whole run (install included); writes them with the commit and the date.
@@ -42,13 +42,14 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("log")
     ap.add_argument("--json", default=str(ROOT / "docs" / "data" / "ci_run.json"))
+    ap.add_argument("--commit", default="", help="the commit the run tested (default: HEAD)")
     args = ap.parse_args(argv)
     try:
         data = parse(Path(args.log).read_text())
     except (OSError, ValueError) as exc:
         print(f"ci_summary: {args.log}: {exc}", file=sys.stderr)
         return 2
-    commit = subprocess.run(
+    commit = args.commit or subprocess.run(
         ["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True, text=True
     ).stdout.strip()
     data |= {
