@@ -49,9 +49,12 @@ def main(argv=None) -> int:
     except (OSError, ValueError) as exc:
         print(f"ci_summary: {args.log}: {exc}", file=sys.stderr)
         return 2
-    commit = args.commit or subprocess.run(
-        ["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True, text=True
-    ).stdout.strip()
+    commit = (
+        args.commit
+        or subprocess.run(
+            ["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True, text=True
+        ).stdout.strip()
+    )
     data |= {
         "pytest_min": data["pytest_s"] / 60,
         "total_min": None if data["total_s"] is None else data["total_s"] / 60,
