@@ -20,11 +20,13 @@ every step (then ``gc.collect(1)``, as ``bench_mpc_random.timed_step``):
 * ``late``: paced as ``sleep``, the told prefetch not right after the step but at the end of
   the period, :data:`LATE_LEAD` before the next step (then sleep to the period's end).
 
-Each walk runs once per mode and round, the modes in turn within a round (the same minutes),
-each in a fresh planner primed as ``bench_mpc_random.prime``. Only the steps whose command is
-the previous step's are counted (a command change is the costly step whatever the idle work).
-Per mode: the least CPU of each step over the rounds (``time.thread_time``), pooled over the
-walks, its median and p99, and their ratios to ``told``; the ``uptime`` before and after.
+Each walk runs once per mode and round, the modes in turn within a round (the same minutes;
+``held`` first, the others' order turning from round to round), each in a fresh planner primed
+as ``bench_mpc_random.prime`` (whose ``gc.freeze()`` is undone after the walk). Only the steps
+whose command is the previous step's are counted (a command change is the costly step whatever
+the idle work). Per mode: the least CPU of each step over the rounds (``time.thread_time``),
+pooled over the walks, its median and p99, and their ratios to ``told``; the ``uptime`` before
+and after.
 ``--realtime``: this process enters real time (``rt.enter``: SCHED_FIFO, pinned, memory
 locked) and rests after each step as the timing children of ``bench_mpc.py --realtime``.
 """
@@ -72,7 +74,7 @@ def walk(sc, mode: str, held_idle: np.ndarray | None, realtime: bool, duration: 
     mpc = WalkingMPC(p, fast=True)
     A, B = discretize(p.dt)
     x = np.zeros(6)
-    prime(mpc, sc.v_ref(0.0), x)
+    prime(mpc, sc.v_ref(0.0), x)  # gc.freeze(): undone at the end (one process, many walks)
     n = int(round(min(sc.duration, duration) / p.dt))
     cpu, changed, idle = np.zeros(n), np.zeros(n, dtype=bool), np.zeros(n)
     v_prev = sc.v_ref(0.0)
@@ -96,6 +98,9 @@ def walk(sc, mode: str, held_idle: np.ndarray | None, realtime: bool, duration: 
         elif realtime:
             rt.rest(t0)
         x = A @ x + B @ plan.jerk[0] + push_increment(sc.push_force(t, t + p.dt) / p.mass, p.dt)
+    del mpc, plan
+    gc.unfreeze()  # the next walk's planner starts from the same heap, not a growing one
+    gc.collect()
     return cpu, changed, idle
 
 
@@ -119,18 +124,18 @@ def main() -> None:
             "--duration > 0"
         )
     if "busy" in modes and "held" not in modes:
-        modes.insert(0, "held")  # busy spends held's idle CPU time
-    if "held" in modes and "busy" in modes:  # held first in a round: busy copies its time
-        modes.remove("held")
-        modes.insert(0, "held")
+        modes.insert(0, "held")  # busy spends held's idle CPU time: held runs first in a round
     out: dict = {"uptime_before": uptime(), "command": " ".join(["python", *sys.argv])}
     out["realtime"] = rt.enter() if args.realtime else None
     walks = [("report", load_scenario("report")), *random_walks(args.random, args.seed)]
     runs: dict = {}
-    for _ in range(args.rounds):
+    others = [m for m in modes if m != "held"]
+    for r in range(args.rounds):
+        turn = r % len(others) if others else 0  # the other modes' order turns round by round
+        order = (["held"] if "held" in modes else []) + others[turn:] + others[:turn]
         for name, sc in walks:
             held_idle = None
-            for mode in modes:
+            for mode in order:
                 cpu, changed, idle = walk(sc, mode, held_idle, args.realtime, args.duration)
                 held_idle = idle if mode == "held" else held_idle
                 runs.setdefault(mode, {}).setdefault(name, []).append((cpu, changed, idle))
