@@ -14,7 +14,7 @@ from centauro_gait.physics.evaluation import centre_of_pressure, cop_margins
 
 def _one(cop: np.ndarray, feet: np.ndarray) -> float:
     """Signed distance of ``cop`` to the boundary of the hull of ``feet`` (shapely objects)."""
-    hull = MultiPoint([tuple(f) for f in feet]).convex_hull
+    hull = _hull(feet)
     pt = Point(*cop)
     edge = hull.exterior if hull.geom_type == "Polygon" else hull
     d = edge.distance(pt)

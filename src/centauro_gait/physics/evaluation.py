@@ -73,15 +73,15 @@ def cop_margins(result: SimResult, stride: int = 1) -> tuple[np.ndarray, np.ndar
     NaN where no wheel touches)."""
     from ..walk.metrics import point_polygons, signed_margins
 
-    cop = centre_of_pressure(result)
     idx = np.arange(0, result.n, max(1, int(stride)))
+    cop = centre_of_pressure(result)[idx]
     out = np.full(len(idx), np.nan)
     on = result.contact[idx]
-    ok = on.any(axis=1) & np.all(np.isfinite(cop[idx]), axis=1)
+    ok = on.any(axis=1) & np.all(np.isfinite(cop), axis=1)
     if ok.any():
         sample, wheel = np.nonzero(on[ok])  # row-major: each sample's wheels in leg order
         hulls = point_polygons(result.contact_pos[idx[ok]][sample, wheel, :2], sample)
-        out[ok] = signed_margins(cop[idx[ok]], hulls)
+        out[ok] = signed_margins(cop[ok], hulls)
     return idx, out
 
 

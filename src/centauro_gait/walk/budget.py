@@ -192,7 +192,12 @@ def _rss_walk(duration: float) -> dict:
 
 
 def _nbytes(obj, seen: set[int]) -> int:
-    """Bytes of the numpy arrays owned by ``obj`` (dataclass, tuple, list, dict), once each."""
+    """Bytes of the numpy arrays owned by ``obj`` (dataclass, tuple, list, dict), once each.
+
+    Owned only (a view counts nothing): the per-structure bytes of the memory model. Not
+    :meth:`~centauro_gait.planning.solve.structure.StructureCache.nbytes`, which counts what
+    the cache holds, the base of a view too (model arrays that structures share: 4 % more on
+    the M = 20 probe's cache), so that the fitted constants keep their meaning."""
     if id(obj) in seen:
         return 0
     seen.add(id(obj))

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 import shapely
-from shapely.geometry import MultiPoint, box
+from shapely.geometry import box
 
 from ..scenario import Scenario
 from .safety import point_excursion
@@ -46,7 +46,7 @@ def square_hull(feet: np.ndarray, delta_p: tuple[float, float]) -> shapely.Geome
 
 def point_polygon(feet: np.ndarray) -> shapely.Geometry:
     """Convex hull of the contact points ``feet`` (n, 2)."""
-    return MultiPoint([tuple(map(float, f)) for f in feet]).convex_hull
+    return point_polygons(feet, np.zeros(len(feet), dtype=int))[0]
 
 
 def zmp_margins(

@@ -21,7 +21,7 @@ structure's static rows) per iteration; the second copy of the footspan rows goe
 point-contact rows (structural ids after the straight layout's, as in ``build_qp``).
 """
 
-# Over the ~450-line guide (~510 lines): a gait structure and its cache (LRU, the speculated
+# Over the ~450-line guide (~525 lines): a gait structure and its cache (LRU, the speculated
 # store and what it drops, the footspan memo) share the build; splitting them would pass the
 # build's buffers between modules.
 
@@ -155,7 +155,8 @@ def default_cache_size(params: Params) -> int:
 
 def array_bytes(objs: list) -> int:
     """Bytes of the distinct numpy arrays reachable from ``objs`` through dataclass fields,
-    tuples, lists and dict values (a view counts as its base)."""
+    tuples, lists and dict values (a view counts as its base, which may be shared with other
+    holders; ``walk.budget``'s probe counts owned arrays only, for its memory model)."""
     bases: dict[int, int] = {}
     seen: set[int] = set()
     stack = list(objs)
