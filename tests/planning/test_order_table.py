@@ -74,10 +74,13 @@ def test_table_orders_do_not_cross_an_order_boundary(seed):
 
 
 def test_the_table_is_sampled_coarse_first_within_the_budget():
-    """A call with no time left records one batch; the first ones are every 6th (3°, the
+    """A call with no time left records one batch (none told not to: the speculation's call
+    after its classes, issue 20); the first ones are every 6th (3°, the
     reachable orders' directions), then every 3rd, then the rest."""
     p = Params(stance_width=0.51)
     swing_order._TABLE.pop(p, None)
+    assert not swing_order.sample_table(p, 0.0, at_least_one=False)  # the speculation's last
+    assert len(swing_order._TABLE[p][0]) == 0
     assert not swing_order.sample_table(p, 0.0)
     assert len(swing_order._TABLE[p][0]) == swing_order.TABLE_BATCH
     order = swing_order._TABLE_ORDER

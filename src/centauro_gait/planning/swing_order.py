@@ -94,15 +94,18 @@ def _table_units(ks) -> np.ndarray:
     )
 
 
-def sample_table(params: Params, until: float, upto: int = TABLE_SAMPLES) -> bool:
+def sample_table(
+    params: Params, until: float, upto: int = TABLE_SAMPLES, at_least_one: bool = True
+) -> bool:
     """Record the table's directions left for ``params`` among the first ``upto`` of
     :data:`_TABLE_ORDER`, in batches of :data:`TABLE_BATCH` (:func:`..stability._records`,
-    ~0.1-0.2 ms a direction): one batch at least when some are left, more until the thread CPU
-    time ``until`` (``time.thread_time``, idle time). True: all ``upto`` recorded."""
+    ~0.1-0.2 ms a direction): one batch at least when some are left (``at_least_one``; else
+    none once the time is up), more until the thread CPU time ``until`` (``time.thread_time``,
+    idle time). True: all ``upto`` recorded."""
     import time
 
     got, pos = _table(params)
-    first = pos[0]
+    first = pos[0] if at_least_one else -1
     while pos[0] < upto and (pos[0] == first or time.thread_time() < until):
         ks = [k for k in _TABLE_ORDER[pos[0] : min(pos[0] + TABLE_BATCH, upto)] if k not in got]
         if ks:

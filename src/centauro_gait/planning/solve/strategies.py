@@ -379,7 +379,7 @@ class CachedStrategy:
         built, later = 0, []
         starts = set() if turning else turn_starts(*held)  # turning data kept for these only
         for cls in turn_classes(*held, turning):
-            got = self._speculate_class(class_gait(gait, t, cls), t, partitions, turning)
+            got = self._speculate_class(class_gait(gait, t, cls), t, partitions, turning, t_end)
             built += got[0]
             later += got[1] if cls in starts else []
             if time.thread_time() > t_end:
@@ -388,15 +388,23 @@ class CachedStrategy:
             solver.turn_data(st, phase, template)
             if time.thread_time() > t_end:
                 return built
-        sample_table(self.params, t_end)
+        sample_table(self.params, t_end, at_least_one=False)
         return built
 
-    def _speculate_class(self, g: CrawlGait, t: float, partitions, turning: bool) -> tuple:
+    def _speculate_class(
+        self, g: CrawlGait, t: float, partitions, turning: bool, t_end: float
+    ) -> tuple:
         """(structures built, [(solver, structure, phase, template)] whose turning data are
-        left) of the class gait ``g`` at ``t`` in each of ``partitions`` (:meth:`speculate`)."""
+        left) of the class gait ``g`` at ``t`` in each of ``partitions`` (:meth:`speculate`).
+        The budget is checked inside the class too (before a second partition and before the
+        turning data, thread CPU time ``t_end``): under ``adaptive_rule="cost"`` a class is two
+        structures, their maps and turning data, up to ~7 ms, which a check between classes
+        only let run over the budget (issue 20)."""
         cost_rule = self.params.partition == "adaptive" and self.params.adaptive_rule == "cost"
         built, later, four = 0, [], None
         for i, part in enumerate(partitions):
+            if i and time.thread_time() > t_end:
+                break
             solver = self.solvers.get(part)
             if solver is None:
                 solver = self.solvers[part] = CachedQPSolver(
@@ -411,7 +419,7 @@ class CachedStrategy:
             solver.structures.note_speculated_template(key, st, template)
             solver._template_maps(st, phase, template)
             built += new
-            if turning:
+            if turning and time.thread_time() <= t_end:
                 solver.turn_data(st, phase, template)
             else:
                 later.append((solver, st, phase, template))
