@@ -12,7 +12,9 @@ child process with that side's package first on ``PYTHONPATH``, the order altern
 writes (``--json``) per side the step CPU time (``time.thread_time``) pooled over the rounds
 (median / p95 / p99 / max), each step's least CPU over the rounds (a step slow in every round
 is slow because of the code, one slow in one round lost its time to the machine), the steps
-over 1 and 2 ms in every round, and the ratios new / old; the ``uptime`` before and after.
+over 1 and 2 ms in every round, the idle work's CPU per period (``idle_cpu``: the prefetch and
+its collection after each step, median / p95 / p99 / max pooled), and the ratios new / old; the
+``uptime`` before and after.
 """
 
 from __future__ import annotations
@@ -50,9 +52,9 @@ def stats(ms: np.ndarray) -> dict:
     return dict(zip(("median_ms", "p95_ms", "p99_ms", "max_ms"), map(float, q), strict=True))
 
 
-def run_side(src: Path, out: Path, n: int, seed: int, mode: str) -> np.ndarray:
-    """(steps,) CPU ms of every step of one child run of the side whose package is in
-    ``src``."""
+def run_side(src: Path, out: Path, n: int, seed: int, mode: str) -> tuple[np.ndarray, ...]:
+    """((steps,) CPU ms of every step, (steps,) CPU ms of the idle work after each) of one
+    child run of the side whose package is in ``src``."""
     env = dict(os.environ, PYTHONPATH=str(src), CENTAURO_BENCH_PREFETCH_COMMAND=mode)
     env["OPENBLAS_NUM_THREADS"] = env["OMP_NUM_THREADS"] = "1"
     cmd = [sys.executable, str(Path(__file__)), "--child", str(out), str(n), str(seed)]
@@ -62,14 +64,15 @@ def run_side(src: Path, out: Path, n: int, seed: int, mode: str) -> np.ndarray:
         sys.exit(f"ab_prefetch: the child imported {where}, not the package under {src}")
     data = np.load(out)
     names = sorted({k.split("/")[0] for k in data.files if k.endswith("/cpu")})
-    return np.concatenate([data[f"{w}/cpu"] for w in names])
+    return tuple(np.concatenate([data[f"{w}/{f}"] for w in names]) for f in ("cpu", "idle_cpu"))
 
 
-def summary(runs: list[np.ndarray]) -> dict:
-    cpu = np.stack(runs)  # (rounds, steps)
+def summary(runs: list[tuple[np.ndarray, ...]]) -> dict:
+    cpu = np.stack([r[0] for r in runs])  # (rounds, steps)
     least = cpu.min(axis=0)
     return {
         "cpu": stats(cpu.ravel()),
+        "idle_cpu": stats(np.concatenate([r[1] for r in runs])),
         "cpu_least_over_rounds": stats(least),
         "over_1ms_every_round": int((least > 1.0).sum()),
         "over_2ms_every_round": int((least > 2.0).sum()),
@@ -101,24 +104,25 @@ def main() -> None:
                 out = Path(tmp) / f"{side}{r}.npz"
                 runs[side].append(run_side(srcs[side], out, args.random, args.seed,
                                            args.prefetch_command))  # fmt: skip
-                print(f"round {r + 1} {side}: CPU median {np.median(runs[side][-1]):.3f} ms",
+                print(f"round {r + 1} {side}: CPU median {np.median(runs[side][-1][0]):.3f} ms",
                       flush=True)  # fmt: skip
     res = {"old_commit": args.old, "prefetch_command": args.prefetch_command,
            "rounds": args.rounds, "random": args.random, "seed": args.seed,
            "uptime_before": before}  # fmt: skip
     for side in ("old", "new"):
         res[side] = summary(runs[side])
-    for clock in ("cpu", "cpu_least_over_rounds"):
+    for clock in ("cpu", "cpu_least_over_rounds", "idle_cpu"):
         res[f"ratio_new_over_old_{clock}"] = {
             k: res["new"][clock][k] / res["old"][clock][k] for k in res["new"][clock]
         }
     res["uptime_after"] = uptime()
     for side in ("old", "new"):
-        c, m = res[side]["cpu"], res[side]["cpu_least_over_rounds"]
+        c, m, i = (res[side][k] for k in ("cpu", "cpu_least_over_rounds", "idle_cpu"))
         print(f"{side}: CPU median / p99 / max {c['median_ms']:.3f} / {c['p99_ms']:.3f} / "
               f"{c['max_ms']:.3f} ms; least over rounds {m['median_ms']:.3f} / {m['p99_ms']:.3f}"
               f" / {m['max_ms']:.3f} ms; over 2 ms in every round: "
-              f"{res[side]['over_2ms_every_round']}")  # fmt: skip
+              f"{res[side]['over_2ms_every_round']}; idle CPU median / p99 / max "
+              f"{i['median_ms']:.1f} / {i['p99_ms']:.1f} / {i['max_ms']:.1f} ms")  # fmt: skip
     if args.json:
         Path(args.json).write_text(json.dumps(res, indent=2) + "\n")
         print(f"wrote {args.json}")

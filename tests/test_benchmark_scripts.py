@@ -36,6 +36,8 @@ def test_ab_prefetch_times_both_sides_on_the_same_walks(tmp_path):
     d = json.loads(out.read_text())
     assert d["old"]["steps"] == d["new"]["steps"] == 240  # one 12 s walk at Δt = 0.05 s
     assert all(np.isfinite(v) for v in d["ratio_new_over_old_cpu"].values())
+    for side in ("old", "new"):  # the idle work after each step: a period's CPU, not zero
+        assert 0 < d[side]["idle_cpu"]["median_ms"] <= d[side]["idle_cpu"]["max_ms"] < 1e3
 
 
 def test_bench_idle_work_times_every_mode(tmp_path):
