@@ -1,8 +1,8 @@
 """What the idle time between two steps does to the next step's CPU time (issue 20, held mode).
 
     python benchmarks/bench_idle_work.py [--random 2] [--seed 11] [--rounds 3] [--realtime]
-                                         [--modes told,held,busy,sleep,late] [--duration S]
-                                         [--json FILE]
+                                         [--modes told,held,busy,sleep,late,spin,sleep_spin]
+                                         [--duration S] [--lead S] [--json FILE]
 
 The prefetch path not told the next command (``WalkingMPC.prefetch()``, a joystick held) has
 a higher step median than the one told it (``prefetch(v_ref=...)``) although the command
@@ -18,7 +18,18 @@ every step (then ``gc.collect(1)``, as ``bench_mpc_random.timed_step``):
 * ``sleep``: ``told``, then sleep to the end of the MPC period Δt from the step's start: a
   loop paced at 1/Δt as on the robot, not back to back;
 * ``late``: paced as ``sleep``, the told prefetch not right after the step but at the end of
-  the period, :data:`LATE_LEAD` before the next step (then sleep to the period's end).
+  the period, ``--lead`` (default :data:`LATE_LEAD`) before the next step (then sleep to the
+  period's end);
+* ``spin``: paced as ``sleep``, but waiting in a loop on ``time.perf_counter`` (the vDSO
+  clock: no system call) instead of sleeping: the thread keeps its core and never enters the
+  kernel between two steps (not with ``--realtime``: a real-time thread that never sleeps is
+  stopped by the kernel's throttling, ``rt.py``);
+* ``again``: paced as ``sleep``, the told prefetch right after the step and the same call
+  once more ``--lead`` before the next step (its own work done, it finds its caches filled);
+* ``held_sleep``, ``held_again``: ``sleep`` and ``again`` with ``held``'s idle work
+  (``held_again``'s second call ``prefetch(speculate=False)``: the held command's own part);
+* ``sleep_spin``: paced, sleeping to :data:`SPIN_LEAD` before the period's end, then waiting
+  as ``spin`` (the thread's core held for the last part of the period only).
 
 Each walk runs once per mode and round, the modes in turn within a round (the same minutes;
 ``held`` first, the others' order turning from round to round), each in a fresh planner primed
@@ -51,9 +62,16 @@ import rt  # noqa: E402
 from bench_mpc_random import prime, random_walks  # noqa: E402
 from load import uptime  # noqa: E402
 
-MODES = ("told", "held", "busy", "sleep", "late")
+MODES = ("told", "held", "busy", "sleep", "late", "again", "spin", "sleep_spin", "held_sleep",
+         "held_again")  # fmt: skip
+#: The modes whose prefetch is not told the next command, those paced by sleeping to the end
+#: of the period, and those that call prefetch again ``--lead`` before the next step.
+HELD, PACED, AGAIN = ("held", "held_sleep", "held_again"), ("sleep", "late", "again",
+                      "held_sleep", "held_again"), ("again", "held_again")  # fmt: skip
 #: ``late``: the prefetch starts this long (s) before the next step's period.
 LATE_LEAD = 0.005
+#: ``sleep_spin``: the wait in a loop starts this long (s) before the next step's period.
+SPIN_LEAD = 0.002
 
 
 def _busy(cpu_s: float) -> None:
@@ -65,8 +83,12 @@ def _busy(cpu_s: float) -> None:
             s += i
 
 
-def walk(sc, mode: str, held_idle: np.ndarray | None, realtime: bool, duration: float) -> tuple:
-    """((steps,) step CPU ms, (steps,) command changed, (steps,) idle CPU s) of one walk."""
+def walk(
+    sc, mode: str, held_idle, realtime: bool, duration: float, lead: float = LATE_LEAD
+) -> tuple:
+    """((steps,) step CPU ms, (steps,) command changed, (steps,) idle CPU s) of one walk
+    (``held_idle``: the held mode's idle CPU s of the same walk, for ``busy``; ``lead``: s,
+    ``late``'s)."""
     from centauro_gait import WalkingMPC
     from centauro_gait.planning.cart_table import discretize, push_increment
 
@@ -86,15 +108,26 @@ def walk(sc, mode: str, held_idle: np.ndarray | None, realtime: bool, duration: 
         c1 = time.thread_time()
         cpu[k], changed[k], v_prev = (c1 - c0) * 1e3, bool(np.any(v != v_prev)), v
         if mode == "late":
-            time.sleep(max(0.0, p.dt - LATE_LEAD - (time.perf_counter() - t0)))
+            time.sleep(max(0.0, p.dt - lead - (time.perf_counter() - t0)))
             c1 = time.thread_time()
-        mpc.prefetch(v_ref=None if mode == "held" else sc.v_ref(t + p.dt))
+        v_next = None if mode in HELD else sc.v_ref(t + p.dt)
+        mpc.prefetch(v_ref=v_next)
         if mode == "busy":
             _busy(max(0.0, held_idle[k] - (time.thread_time() - c1)))
         gc.collect(1)
         idle[k] = time.thread_time() - c1
-        if mode in ("sleep", "late"):
+        if mode in AGAIN:
+            time.sleep(max(0.0, p.dt - lead - (time.perf_counter() - t0)))
+            c2 = time.thread_time()
+            mpc.prefetch(v_ref=v_next, speculate=False)
+            idle[k] += time.thread_time() - c2
+        if mode in PACED:
             time.sleep(max(0.0, p.dt - (time.perf_counter() - t0)))
+        elif mode in ("spin", "sleep_spin"):
+            if mode == "sleep_spin":
+                time.sleep(max(0.0, p.dt - SPIN_LEAD - (time.perf_counter() - t0)))
+            while time.perf_counter() < t0 + p.dt:
+                pass
         elif realtime:
             rt.rest(t0)
         x = A @ x + B @ plan.jerk[0] + push_increment(sc.push_force(t, t + p.dt) / p.mass, p.dt)
@@ -114,15 +147,19 @@ def main() -> None:
     ap.add_argument("--modes", default=",".join(MODES), help=f"some of {','.join(MODES)}")
     ap.add_argument("--realtime", action="store_true", help="enter real time (rt.enter)")
     ap.add_argument("--duration", type=float, default=np.inf, help="walk at most S s of each")
+    ap.add_argument("--lead", type=float, default=LATE_LEAD, help="late: s before the step")
     ap.add_argument("--json", default="", help="write the figures here")
     args = ap.parse_args()
     modes = args.modes.split(",")
     bad = [m for m in modes if m not in MODES]
-    if bad or args.rounds < 1 or args.random < 0 or not args.duration > 0:
+    if bad or args.rounds < 1 or args.random < 0 or not args.duration > 0 or not args.lead >= 0:
         sys.exit(
             f"bench_idle_work: --modes must be among {MODES}, --rounds >= 1, --random >= 0, "
-            "--duration > 0"
+            "--duration > 0, --lead >= 0"
         )
+    if args.realtime and "spin" in modes:
+        sys.exit("bench_idle_work: --modes spin cannot run with --realtime (a real-time thread "
+                 "that never sleeps is throttled by the kernel, rt.py)")  # fmt: skip
     if "busy" in modes and "held" not in modes:
         modes.insert(0, "held")  # busy spends held's idle CPU time: held runs first in a round
     out: dict = {"uptime_before": uptime(), "command": " ".join(["python", *sys.argv])}
@@ -136,7 +173,9 @@ def main() -> None:
         for name, sc in walks:
             held_idle = None
             for mode in order:
-                cpu, changed, idle = walk(sc, mode, held_idle, args.realtime, args.duration)
+                cpu, changed, idle = walk(
+                    sc, mode, held_idle, args.realtime, args.duration, args.lead
+                )
                 held_idle = idle if mode == "held" else held_idle
                 runs.setdefault(mode, {}).setdefault(name, []).append((cpu, changed, idle))
     out.update(figures(runs, [n for n, _ in walks]))

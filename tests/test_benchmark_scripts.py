@@ -42,8 +42,8 @@ def test_ab_prefetch_times_both_sides_on_the_same_walks(tmp_path):
 
 def test_bench_idle_work_times_every_mode(tmp_path):
     out = tmp_path / "idle.json"
-    modes = "told,held,busy,sleep,late"
-    _run("bench_idle_work.py", "--random", 1, "--rounds", 1, "--duration", 1.0, "--modes", modes,
+    modes = "told,held,busy,sleep,late,again,spin,sleep_spin,held_sleep,held_again"
+    _run("bench_idle_work.py", "--random", 1, "--rounds", 1, "--duration", 0.5, "--modes", modes,
          "--json", out)  # fmt: skip
     d = json.loads(out.read_text())
     assert set(d["modes"]) == set(modes.split(","))
