@@ -214,7 +214,13 @@ class WalkingMPC(RecedingPlanner):
         changes no plan, it only leaves the work to the step. Not told (and ``speculate``),
         the phases, structures and gradient maps of the command classes the next step may
         meet instead, straight and turning (:meth:`.solve.strategies.CachedStrategy.speculate`,
-        within its CPU budget), and while the robot turns their turning data too."""
+        within its CPU budget), and while the robot turns their turning data too.
+
+        A loop paced at 1/Δt may call it once more just before the next step, with the same
+        ``v_ref`` (not told: ``speculate=False``): its caches filled, that call sets up and
+        solves ahead the prepared QP again (~1 ms), which brings back much of what the rest of
+        the period costs the step (the caches cool; docs/performance.md, *What the idle time
+        before a step costs the step*)."""
         if not isinstance(self.strategy, CachedStrategy) or self.last_plan is None:
             return 0
         if self.strategy.disabled:  # on the reference path after a semidefinite Hessian
