@@ -3,6 +3,7 @@ the issue-20 target table, the backend table and the figure.
 
     python benchmarks/bench_mpc_random.py [--random 20] [--seed 11] [--rounds 3] [--json FILE]
                                           [--prefetch-command next|held] [--realtime]
+                                          [--paced [LEAD]] [--duration S]
 
 The random 12 s scenarios of ``record_plans.py`` (velocity changes, stops, pushes, partitions
 front-back / left-right / adaptive x supports hybrid / point / report), each path walking them
@@ -22,6 +23,13 @@ step's latency but must fit in the control period. The prefetch path also calls 
 constructing the planner, before the first step (its wall time: ``prime_ms``): that first
 call also fills the memo of the swing order and speed envelope of the first direction
 (``planning/stability.py``, ~0.1 s per new walking direction).
+
+``--paced [LEAD]``: every timing child paces its loop at the MPC period Δt, as a robot's loop
+does (the rest of each period slept after the step and its idle work, instead of the steps back
+to back), and with LEAD (s, 0 < LEAD < Δt) the prefetch path calls ``prefetch`` once more
+LEAD before the next step (``speculate=False``: the held command's own part), its CPU time
+recorded as ``again_cpu``; ``overruns``: the periods whose step and idle work ended after the
+period's end. A paced walk takes its scenario's duration of wall time per path and round.
 
 ``BENCH_PROBE=1 python benchmarks/bench_mpc_random.py ...`` (or ``bench_mpc.py``) records per
 step the counts of :data:`PROBE` (page faults, context switches, collections, cache misses,
@@ -84,6 +92,10 @@ def set_prefetch_command(mode: str, env: dict | None = None) -> None:
         env["CENTAURO_BENCH_PREFETCH_COMMAND"] = mode
 
 
+PACED_HELP = (
+    "pace the timing children at the MPC period (sleep to each period's end); with LEAD s, "
+    "the prefetch path calls prefetch once more LEAD s before the next step"
+)
 REALTIME_HELP = (
     "timing children as a real-time loop: SCHED_FIFO, pinned to the last core, memory locked "
     "(benchmarks/rt.py; what the system applied is written under 'realtime')"
@@ -100,6 +112,20 @@ def set_realtime(env: dict | None = None) -> None:
 
 #: This process is a timing child of a ``--realtime`` run (:func:`timed_step` then rests).
 REALTIME = rt.wanted()
+#: This process is a timing child of a ``--paced`` run: the lead (s) of the second prefetch
+#: call (0: none), None: back to back (:func:`timed_step`, :func:`pace`).
+PACED = rt.paced()
+#: The records of a paced run besides :data:`FIELDS` (s; ``overrun``: past the period's end).
+PACED_FIELDS = ("again_cpu", "overrun")
+
+
+def set_paced(lead: float, env: dict | None = None) -> None:
+    """``--paced``: the timing children (this process's environment, and ``env``) pace their
+    loop, with the second prefetch call ``lead`` s before the next period (0: none)."""
+    global PACED
+    PACED = lead
+    for e in (os.environ, env) if env is not None else (os.environ,):
+        e[rt.PACED_ENV] = repr(float(lead))
 
 
 def child_realtime() -> dict | None:
@@ -276,9 +302,26 @@ def timed_step(mpc, x: np.ndarray, v: np.ndarray, rec: dict, prefetch: bool, v_n
         gc.collect(1)
         rec["idle"].append(time.perf_counter() - t1)
         rec["idle_cpu"].append(time.thread_time() - c1)
-    if REALTIME:
+    if PACED is not None:
+        pace(mpc, t0, rec, prefetch, v_next)
+    elif REALTIME:
         rt.rest(t0)
     return plan
+
+
+def pace(mpc, t0: float, rec: dict, prefetch: bool, v_next) -> None:
+    """``--paced``: the rest of the period Δt from the step's start ``t0`` slept; with a lead
+    and ``prefetch``, the second prefetch call that long before the period's end (CPU s into
+    ``rec["again_cpu"]``); the time past the period's end when the sleep would start
+    (``rec["overrun"]``, s, 0 within the period)."""
+    end = t0 + mpc.params.dt
+    if prefetch and PACED:
+        rt.sleep_until(end - PACED)
+        c = time.thread_time()
+        mpc.prefetch(v_ref=v_next if PREFETCH_COMMAND == "next" else None, speculate=False)
+        rec.setdefault("again_cpu", []).append(time.thread_time() - c)
+    rec.setdefault("overrun", []).append(max(0.0, time.perf_counter() - end))
+    rt.sleep_until(end)
 
 
 def worst_steps(cpu: dict, wall: dict, probe: dict, top: int = 5) -> list[dict]:
@@ -361,9 +404,10 @@ def random_walks(n: int, seed: int):
     return random_scenarios(n, seed)
 
 
-def walk_child(path: str, n: int, seed: int, out_file: str) -> None:
-    """Timing child: every walk in closed loop with a fresh planner; (ms) arrays per walk and
-    field, and the structure builds in the steps (``misses``) and in idle time."""
+def walk_child(path: str, n: int, seed: int, out_file: str, duration: float = np.inf) -> None:
+    """Timing child: every walk in closed loop with a fresh planner (at most ``duration`` s of
+    each); (ms) arrays per walk and field, and the structure builds in the steps (``misses``)
+    and in idle time."""
     from centauro_gait import WalkingMPC
     from centauro_gait.planning.cart_table import discretize, push_increment
 
@@ -379,13 +423,13 @@ def walk_child(path: str, n: int, seed: int, out_file: str) -> None:
         x, rec = np.zeros(6), probe_record({f: [] for f in (*FIELDS, "gc2")})
         if path == "prefetch":
             builds["prime_ms"].append(prime(mpc, sc.v_ref(0.0), x))
-        for k in range(int(round(sc.duration / p.dt))):
+        for k in range(int(round(min(sc.duration, duration) / p.dt))):
             t = k * p.dt
             v_next = sc.v_ref(t + p.dt)
             plan = timed_step(mpc, x, sc.v_ref(t), rec, path == "prefetch", v_next)
             acc = sc.push_force(t, t + p.dt) / p.mass
             x = A @ x + B @ plan.jerk[0] + push_increment(acc, p.dt)
-        for f in (*FIELDS, "gc2"):
+        for f in (*FIELDS, "gc2", *(f for f in PACED_FIELDS if f in rec)):
             out[f"{name}/{f}"] = np.array(rec[f]) * 1e3
         for f in PROBE if PROBE_ON else ():
             out[f"{name}/{f}"] = np.array(rec[f], dtype=np.int64)
@@ -402,8 +446,9 @@ def walk_child(path: str, n: int, seed: int, out_file: str) -> None:
     np.savez(out_file, builds=json.dumps(builds), **out)
 
 
-def run_walks(n: int, seed: int, rounds: int, blas: int) -> dict:
-    """The random-walk set, the paths alternating, each round in fresh child processes."""
+def run_walks(n: int, seed: int, rounds: int, blas: int, duration: float = np.inf) -> dict:
+    """The random-walk set (at most ``duration`` s of each walk), the paths alternating, each
+    round in fresh child processes."""
     env = dict(os.environ, OPENBLAS_NUM_THREADS=str(blas), OMP_NUM_THREADS=str(blas))
     per: dict[str, dict[str, dict[str, list]]] = {p: {} for p in WALK_PATHS}
     builds: dict[str, dict] = {}
@@ -413,6 +458,7 @@ def run_walks(n: int, seed: int, rounds: int, blas: int) -> dict:
             for path in WALK_PATHS:
                 cmd = [sys.executable, os.path.abspath(__file__), "--child", path]
                 cmd += ["--child-io", str(n), ofile, "--seed", str(seed)]
+                cmd += ["--duration", repr(float(duration))]
                 subprocess.run(cmd, check=True, env=env)
                 with np.load(ofile) as d:
                     builds[path] = json.loads(str(d["builds"]))
@@ -421,15 +467,20 @@ def run_walks(n: int, seed: int, rounds: int, blas: int) -> dict:
                             walk, f = key.split("/")
                             per[path].setdefault(f, {}).setdefault(walk, []).append(d[key])
     out: dict = {"n_walks": n, "seed": seed, "rounds": rounds, "process": "child per path/round"}
+    out["duration_s"] = None if np.isinf(duration) else duration  # None: every walk whole
     out["realtime"] = builds["prefetch"].get("realtime")  # what the children applied
+    out["paced"] = None if PACED is None else {"lead_s": PACED}
     for path, fields in per.items():
         walks = fields["total"]
         pooled = np.concatenate([a for runs in walks.values() for a in runs])
         out[path] = stats(pooled) | {"iterations": int(pooled.size)}
-        for f in ("cpu", "idle", "idle_cpu"):
+        for f in ("cpu", "idle", "idle_cpu", "again_cpu"):
             arr = np.concatenate([a for runs in fields.get(f, {}).values() for a in runs] or [[]])
             if arr.size:
                 out[path][f] = stats(arr)
+        if "overrun" in fields:  # periods whose step and idle work ended after the period
+            over = np.concatenate([a for runs in fields["overrun"].values() for a in runs])
+            out[path]["overruns"] = int((over > 0).sum())
         out[path]["per_walk"] = {w: stats(np.concatenate(r)) for w, r in walks.items()}
         out[path]["gc2_in_steps"] = gc_in_steps(fields)
         out[path]["worst_cpu_steps"] = worst_cpu_steps(fields, n, seed)
@@ -477,7 +528,8 @@ def gc_in_steps(fields: dict) -> dict:
 
 def print_walks(w: dict) -> None:
     print(
-        f"\nrandom walks ({w['n_walks']} x 12 s, seed {w['seed']}, {w['rounds']} rounds, "
+        f"\nrandom walks ({w['n_walks']} x {w.get('duration_s') or 12} s, seed {w['seed']}, "
+        f"{w['rounds']} rounds, "
         f"child processes alternating {'/'.join(WALK_PATHS)}):"
     )
     for path in WALK_PATHS:
@@ -488,7 +540,8 @@ def print_walks(w: dict) -> None:
             f"{s['p99_ms']:.3f}  max {s['max_ms']:.3f} ms; worst walk {ww['walk']}: p99 "
             f"{ww['p99_ms']:.3f}, max {ww['max_ms']:.3f}"
         )
-        labels = (("cpu", "step CPU"), ("idle", "idle work"), ("idle_cpu", "idle CPU"))
+        labels = (("cpu", "step CPU"), ("idle", "idle work"), ("idle_cpu", "idle CPU"),
+                  ("again_cpu", "2nd call"))  # fmt: skip
         for f, label in labels:
             if f in s:
                 c = s[f]
@@ -496,6 +549,9 @@ def print_walks(w: dict) -> None:
                     f"  {'':8s} {label:9s} median {c['median_ms']:.3f}  p95 {c['p95_ms']:.3f}  "
                     f"p99 {c['p99_ms']:.3f}  max {c['max_ms']:.3f} ms"
                 )
+        if "overruns" in s:
+            print(f"  {'':8s} periods overrun (step and idle work past the period): "
+                  f"{s['overruns']} of {s['iterations']}")  # fmt: skip
         g = s.get("gc2_in_steps", {})
         if g.get("count"):
             print(
@@ -656,6 +712,8 @@ def main() -> None:
         help="prefetch path: tell prefetch the next command (next, default) or not (held)",
     )
     ap.add_argument("--realtime", action="store_true", help=REALTIME_HELP)
+    ap.add_argument("--paced", nargs="?", type=float, const=0.0, metavar="LEAD", help=PACED_HELP)
+    ap.add_argument("--duration", type=float, default=np.inf, help="walk at most S s of each")
     ap.add_argument("--child", choices=WALK_PATHS, help=argparse.SUPPRESS)
     ap.add_argument("--child-io", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args()
@@ -664,10 +722,18 @@ def main() -> None:
     if args.realtime:
         set_realtime()
     if args.child:
-        walk_child(args.child, int(args.child_io[0]), args.seed, args.child_io[1])
+        walk_child(args.child, int(args.child_io[0]), args.seed, args.child_io[1], args.duration)
         return
+    if not args.duration > 0:
+        ap.error("--duration: S must be over 0 s")
+    if args.paced is not None:
+        dt = min((sc.make_params().dt for _, sc in random_walks(args.random, args.seed)),
+                 default=np.inf)  # fmt: skip
+        if not 0.0 <= args.paced < dt:
+            ap.error(f"--paced: LEAD must be at least 0 s and under the period Δt ({dt} s)")
+        set_paced(args.paced)
     load = uptime()
-    out = run_walks(args.random, args.seed, args.rounds, args.blas_threads)
+    out = run_walks(args.random, args.seed, args.rounds, args.blas_threads, args.duration)
     out["uptime_before"] = load
     out["prefetch_command"] = PREFETCH_COMMAND
     out["uptime_after"] = uptime()

@@ -50,6 +50,23 @@ def rest(t0: float) -> None:
     time.sleep(REST_FRACTION * (time.perf_counter() - t0))
 
 
+#: Set in the environment of the timing children by ``--paced [LEAD]`` of
+#: ``bench_mpc_random.py``: the lead (s) of the second prefetch call, "0" for none.
+PACED_ENV = "CENTAURO_BENCH_PACED"
+
+
+def paced() -> float | None:
+    """In a timing child of ``--paced``: the lead (s) of the second prefetch call before the
+    next period (0: none); None: the steps run back to back."""
+    got = os.environ.get(PACED_ENV)
+    return None if not got else float(got)
+
+
+def sleep_until(t: float) -> None:
+    """Sleep until ``time.perf_counter()`` reaches ``t`` (no sleep if it has)."""
+    time.sleep(max(0.0, t - time.perf_counter()))
+
+
 def wanted() -> bool:
     """True in a child whose parent was given ``--realtime``."""
     return os.environ.get(ENV) == "1"

@@ -53,3 +53,26 @@ def test_bench_idle_work_times_every_mode(tmp_path):
     assert d["modes"]["told"]["median_over_told"] == 1.0
     # busy spends held's idle CPU: its idle work takes at least as long as held's, give or take
     assert d["modes"]["busy"]["idle_cpu_median_ms"] > 0.5 * d["modes"]["held"]["idle_cpu_median_ms"]
+
+
+def test_bench_mpc_random_paced_records_the_second_call(tmp_path):
+    out = tmp_path / "paced.json"
+    _run("bench_mpc_random.py", "--random", 1, "--rounds", 1, "--duration", 0.5, "--paced",
+         0.0015, "--prefetch-command", "held", "--json", out)  # fmt: skip
+    d = json.loads(out.read_text())
+    assert d["paced"] == {"lead_s": 0.0015} and d["duration_s"] == 0.5
+    for path in ("naive", "fast", "prefetch"):
+        assert d[path]["iterations"] == 10  # 0.5 s at Δt = 0.05 s
+        assert 0 <= d[path]["overruns"] <= 10
+    again = d["prefetch"]["again_cpu"]
+    assert 0 < again["median_ms"] <= again["max_ms"] < 1e3
+    assert "again_cpu" not in d["fast"]  # no prefetch, no second call
+
+
+def test_bench_mpc_random_refuses_a_lead_past_the_period():
+    cmd = [sys.executable, str(BENCH / "bench_mpc_random.py"), "--random", "1", "--paced", "0.05"]
+    got = subprocess.run(cmd, cwd=BENCH, capture_output=True, text=True, timeout=120)
+    assert got.returncode == 2
+    last = got.stderr.strip().splitlines()[-1]
+    assert last.endswith("--paced: LEAD must be at least 0 s and under the period Δt (0.05 s)")
+    assert "Traceback" not in got.stderr
