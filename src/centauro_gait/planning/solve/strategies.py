@@ -419,10 +419,10 @@ class CachedStrategy:
             solver.structures.note_speculated_template(key, st, template)
             solver._template_maps(st, phase, template)
             built += new
-            if turning and time.thread_time() <= t_end:
-                solver.turn_data(st, phase, template)
-            else:
+            if not turning:
                 later.append((solver, st, phase, template))
+            elif time.thread_time() <= t_end:
+                solver.turn_data(st, phase, template)
         return built, later
 
     def ahead(
