@@ -29,7 +29,9 @@ does (the rest of each period slept after the step and its idle work, instead of
 to back), and with LEAD (s, 0 < LEAD < Δt) the prefetch path calls ``prefetch`` once more
 LEAD before the next step (``speculate=False``: the held command's own part), its CPU time
 recorded as ``again_cpu``; ``overruns``: the periods whose step and idle work ended after the
-period's end. A paced walk takes its scenario's duration of wall time per path and round.
+period's end; ``latency``: each step's wall time from its period's start (its own time plus
+the overrun of the period before, which delayed it). A paced walk takes its scenario's
+duration of wall time per path and round.
 
 ``BENCH_PROBE=1 python benchmarks/bench_mpc_random.py ...`` (or ``bench_mpc.py``) records per
 step the counts of :data:`PROBE` (page faults, context switches, collections, cache misses,
@@ -481,6 +483,7 @@ def run_walks(n: int, seed: int, rounds: int, blas: int, duration: float = np.in
         if "overrun" in fields:  # periods whose step and idle work ended after the period
             over = np.concatenate([a for runs in fields["overrun"].values() for a in runs])
             out[path]["overruns"] = int((over > 0).sum())
+            out[path]["latency"] = stats(latency(fields))
         out[path]["per_walk"] = {w: stats(np.concatenate(r)) for w, r in walks.items()}
         out[path]["gc2_in_steps"] = gc_in_steps(fields)
         out[path]["worst_cpu_steps"] = worst_cpu_steps(fields, n, seed)
@@ -494,6 +497,17 @@ def run_walks(n: int, seed: int, rounds: int, blas: int, duration: float = np.in
         out[f"speedup_p99_{path}"] = out["naive"]["p99_ms"] / out[path]["p99_ms"]
     out["speedup"], out["speedup_p99"] = out["speedup_fast"], out["speedup_p99_fast"]
     return out
+
+
+def latency(fields: dict) -> np.ndarray:
+    """Paced runs: each step's wall time from the start of its period (ms): the step's own
+    time plus how late it started, the overrun of the period before (a second prefetch call
+    or idle work that ended past the period's end delays the next step), pooled."""
+    out = []
+    for walk, runs in fields["total"].items():
+        for total, over in zip(runs, fields["overrun"][walk], strict=True):
+            out.append(total + np.concatenate([[0.0], over[:-1]]))
+    return np.concatenate(out)
 
 
 def worst_cpu_steps(fields: dict, n: int, seed: int, top: int = 5) -> list[dict]:
@@ -550,8 +564,11 @@ def print_walks(w: dict) -> None:
                     f"p99 {c['p99_ms']:.3f}  max {c['max_ms']:.3f} ms"
                 )
         if "overruns" in s:
+            c = s["latency"]
             print(f"  {'':8s} periods overrun (step and idle work past the period): "
-                  f"{s['overruns']} of {s['iterations']}")  # fmt: skip
+                  f"{s['overruns']} of {s['iterations']}; step from its period's start: "
+                  f"median {c['median_ms']:.3f}  p99 {c['p99_ms']:.3f}  max "
+                  f"{c['max_ms']:.3f} ms")  # fmt: skip
         g = s.get("gc2_in_steps", {})
         if g.get("count"):
             print(

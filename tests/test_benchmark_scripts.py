@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
 
@@ -64,6 +65,8 @@ def test_bench_mpc_random_paced_records_the_second_call(tmp_path):
     for path in ("naive", "fast", "prefetch"):
         assert d[path]["iterations"] == 10  # 0.5 s at Δt = 0.05 s
         assert 0 <= d[path]["overruns"] <= 10
+        lat = d[path]["latency"]  # each step from its period's start: at least the step itself
+        assert lat["max_ms"] >= d[path]["max_ms"] and lat["median_ms"] >= d[path]["median_ms"]
     again = d["prefetch"]["again_cpu"]
     assert 0 < again["median_ms"] <= again["max_ms"] < 1e3
     assert "again_cpu" not in d["fast"]  # no prefetch, no second call
@@ -76,3 +79,15 @@ def test_bench_mpc_random_refuses_a_lead_past_the_period():
     last = got.stderr.strip().splitlines()[-1]
     assert last.endswith("--paced: LEAD must be at least 0 s and under the period Δt (0.05 s)")
     assert "Traceback" not in got.stderr
+
+
+def test_bench_speculation_splits_the_idle_work(tmp_path):
+    out = tmp_path / "spec.json"
+    _run("bench_speculation.py", "--random", 1, "--duration", 1.0, "--old", "HEAD", "--json", out)
+    d = json.loads(out.read_text())
+    for side in ("old", "new"):
+        r = d[side]
+        assert r["periods"] == 20 and r["budget_ms"] > 0
+        assert 0 < r["speculate"]["max_ms"] <= r["idle"]["max_ms"]
+        assert r["class_max"]["max_ms"] <= r["speculate"]["max_ms"]
+        assert r["overrun"]["max_ms"] == pytest.approx(r["speculate"]["max_ms"] - r["budget_ms"])
