@@ -216,11 +216,11 @@ class WalkingMPC(RecedingPlanner):
         meet instead, straight and turning (:meth:`.solve.strategies.CachedStrategy.speculate`,
         within its CPU budget), and while the robot turns their turning data too.
 
-        A loop paced at 1/Δt may call it once more just before the next step, with the same
-        ``v_ref`` (not told: ``speculate=False``): its caches filled, that call sets up and
-        solves ahead the prepared QP again (~1 ms), which brings back much of what the rest of
-        the period costs the step (the caches cool; docs/performance.md, *What the idle time
-        before a step costs the step*)."""
+        A second call before the same step (the same ``v_ref``; not told: ``speculate=False``)
+        changes no plan: its caches filled, it sets up and solves ahead the prepared QP again.
+        Late in a paced loop's period it lowers the step's own CPU time, but on the machine of
+        docs/performance.md (*What the idle time before a step costs the step*) it too often
+        ran past the period's end, which delayed the step more than it saved."""
         if not isinstance(self.strategy, CachedStrategy) or self.last_plan is None:
             return 0
         if self.strategy.disabled:  # on the reference path after a semidefinite Hessian
