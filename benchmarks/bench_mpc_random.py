@@ -431,7 +431,7 @@ def walk_child(path: str, n: int, seed: int, out_file: str, duration: float = np
             plan = timed_step(mpc, x, sc.v_ref(t), rec, path == "prefetch", v_next)
             acc = sc.push_force(t, t + p.dt) / p.mass
             x = A @ x + B @ plan.jerk[0] + push_increment(acc, p.dt)
-        for f in (*FIELDS, "gc2", *(f for f in PACED_FIELDS if f in rec)):
+        for f in (*FIELDS, "gc2", *(k for k in PACED_FIELDS if k in rec)):
             out[f"{name}/{f}"] = np.array(rec[f]) * 1e3
         for f in PROBE if PROBE_ON else ():
             out[f"{name}/{f}"] = np.array(rec[f], dtype=np.int64)
