@@ -31,7 +31,11 @@ COMMANDS = (
     [{}, {"partition": "adaptive"}, {"support": "point", "partition": "left-right"}],
     ids=["default", "adaptive-cost", "point-left-right"],
 )
-def test_a_second_prefetch_changes_no_plan(params, told):
+def test_a_second_prefetch_changes_no_plan(params, told, monkeypatch):
+    from centauro_gait.planning.solve import strategies
+
+    # held: a few classes per period are enough (the second call does not speculate)
+    monkeypatch.setattr(strategies, "SPECULATION_BUDGET", 0.003)
     p = Params(**params)
     once, twice = WalkingMPC(p, fast=True), WalkingMPC(p, fast=True)
     x = np.zeros(6)
