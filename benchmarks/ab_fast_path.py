@@ -41,6 +41,17 @@ def export_src(rev: str, into: Path) -> Path:
     return into / "src"
 
 
+def run_with_package(src: Path, cmd: list[str], env: dict, who: str) -> None:
+    """Run ``cmd`` (a child that prints its ``centauro_gait.__file__`` last) with the package
+    under ``src`` first on ``PYTHONPATH`` (``env``: the rest of its environment); exit with one
+    line naming ``who`` if the child imported another copy."""
+    got = subprocess.run(cmd, env=dict(env, PYTHONPATH=str(src)), check=True,
+                         capture_output=True, text=True)  # fmt: skip
+    where = got.stdout.strip().splitlines()[-1]
+    if not where.startswith(str(src)):
+        sys.exit(f"{who}: the child imported {where}, not the package under {src}")
+
+
 def export_old(rev: str, into: Path) -> None:
     """``src/centauro_gait`` of ``rev`` as ``into/centauro_gait_old``."""
     (export_src(rev, into) / "centauro_gait").rename(into / "centauro_gait_old")

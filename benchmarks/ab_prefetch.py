@@ -22,14 +22,13 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
 import numpy as np
 
-from ab_fast_path import export_src
+from ab_fast_path import export_src, run_with_package
 from load import uptime
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -55,13 +54,10 @@ def stats(ms: np.ndarray) -> dict:
 def run_side(src: Path, out: Path, n: int, seed: int, mode: str) -> tuple[np.ndarray, ...]:
     """((steps,) CPU ms of every step, (steps,) CPU ms of the idle work after each) of one
     child run of the side whose package is in ``src``."""
-    env = dict(os.environ, PYTHONPATH=str(src), CENTAURO_BENCH_PREFETCH_COMMAND=mode)
+    env = dict(os.environ, CENTAURO_BENCH_PREFETCH_COMMAND=mode)
     env["OPENBLAS_NUM_THREADS"] = env["OMP_NUM_THREADS"] = "1"
     cmd = [sys.executable, str(Path(__file__)), "--child", str(out), str(n), str(seed)]
-    got = subprocess.run(cmd, env=env, check=True, capture_output=True, text=True)
-    where = got.stdout.strip().splitlines()[-1]
-    if not where.startswith(str(src)):
-        sys.exit(f"ab_prefetch: the child imported {where}, not the package under {src}")
+    run_with_package(src, cmd, env, "ab_prefetch")
     data = np.load(out)
     names = sorted({k.split("/")[0] for k in data.files if k.endswith("/cpu")})
     return tuple(np.concatenate([data[f"{w}/{f}"] for w in names]) for f in ("cpu", "idle_cpu"))

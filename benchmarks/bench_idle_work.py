@@ -108,7 +108,7 @@ def walk(
         c1 = time.thread_time()
         cpu[k], changed[k], v_prev = (c1 - c0) * 1e3, bool(np.any(v != v_prev)), v
         if mode == "late":
-            time.sleep(max(0.0, p.dt - lead - (time.perf_counter() - t0)))
+            rt.sleep_until(t0 + p.dt - lead)
             c1 = time.thread_time()
         v_next = None if mode in HELD else sc.v_ref(t + p.dt)
         mpc.prefetch(v_ref=v_next)
@@ -117,15 +117,15 @@ def walk(
         gc.collect(1)
         idle[k] = time.thread_time() - c1
         if mode in AGAIN:
-            time.sleep(max(0.0, p.dt - lead - (time.perf_counter() - t0)))
+            rt.sleep_until(t0 + p.dt - lead)
             c2 = time.thread_time()
             mpc.prefetch(v_ref=v_next, speculate=False)
             idle[k] += time.thread_time() - c2
         if mode in PACED:
-            time.sleep(max(0.0, p.dt - (time.perf_counter() - t0)))
+            rt.sleep_until(t0 + p.dt)
         elif mode in ("spin", "sleep_spin"):
             if mode == "sleep_spin":
-                time.sleep(max(0.0, p.dt - SPIN_LEAD - (time.perf_counter() - t0)))
+                rt.sleep_until(t0 + p.dt - SPIN_LEAD)
             while time.perf_counter() < t0 + p.dt:
                 pass
         elif realtime:

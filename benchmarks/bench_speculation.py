@@ -26,7 +26,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import subprocess
 import sys
 import tempfile
 import time
@@ -108,13 +107,11 @@ def summary(got: dict) -> dict:
 def side(src: Path, n: int, seed: int, duration: float, tmp: Path) -> dict:
     """:func:`summary` of :func:`walks` in a child process with the package under ``src``."""
     out = tmp / "side.json"
-    env = dict(os.environ, PYTHONPATH=str(src))
+    from ab_fast_path import run_with_package
+
     cmd = [sys.executable, str(Path(__file__)), "--child", str(out), str(n), str(seed)]
     cmd += ["--duration", repr(duration)]
-    got = subprocess.run(cmd, env=env, check=True, capture_output=True, text=True)
-    where = got.stdout.strip().splitlines()[-1]
-    if not where.startswith(str(src)):
-        sys.exit(f"bench_speculation: the child imported {where}, not the package under {src}")
+    run_with_package(src, cmd, dict(os.environ), "bench_speculation")
     return json.loads(out.read_text())
 
 

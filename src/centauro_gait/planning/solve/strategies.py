@@ -13,7 +13,7 @@ Both take a turning heading plan (the QP in the predicted headings) and give the
 (≤ 1e-6 m, ``tests/planning/test_cached.py``, ``tests/planning/test_turning_mpc.py``).
 """
 
-# Over the ~450-line guide (~540 lines): the two solving strategies behind one interface, whose
+# Over the ~450-line guide (~555 lines): the two solving strategies behind one interface, whose
 # cached one holds the prefetch, the speculated command classes and the recovery hand-off to the
 # reference one; the class helpers already live in speculation.py, the rest shares their state.
 
