@@ -4,6 +4,7 @@
                                    [--every 10] [--blas-threads 1] [--rounds 3]
                                    [--no-backends] [--no-qpmpc] [--random 20] [--seed 11]
                                    [--no-turning] [--prefetch-command next|held] [--realtime]
+                                   [--paced [LEAD]] [--duration S]
 
 Three passes:
 
@@ -54,6 +55,15 @@ the walks, naive/fast >= 10x at the median and >= 3x at p99, fast median and p99
 qpmpc's; each for the fast path alone and with prefetch, the latency bounds on the wall and
 on the CPU clock.
 
+``--paced [LEAD]``: every timing child (our paths and qpmpc's, of ``report``, the turning
+walk and the random walks) paces its loop at the period Δt as a robot's loop does, instead of
+stepping back to back: after each step and its idle work it sleeps to the period's end
+(``bench_mpc_random.py --paced``, whose LEAD, a second prefetch call, this passes on). Each
+path's entry then has ``overruns`` (periods whose step and idle work ended past the period's
+end) and ``latency`` (each step's wall time from its period's start), and the targets are
+judged on the paced steps. A paced run takes the scenarios' duration of wall time per path
+and round. ``--duration S``: at most the first S s of every scenario (the smoke test's).
+
 Quote medians: the machine is shared.
 
 The backend table solves every ``--every``-th QP of the naive run with each installed
@@ -96,18 +106,24 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import rt  # noqa: E402
 from bench_mpc_random import (  # noqa: E402
     FIELDS,
+    PACED,
+    PACED_FIELDS,
+    PACED_HELP,
     PROBE,
     REALTIME,
     REALTIME_HELP,
+    apply_paced,
     backend_table,
     child_realtime,
     global_solution,
+    latency_of,
     least_over_rounds,
     plot,
     prime,
     print_backends,
     print_walks,
     probe_record,
+    random_walks,
     run_walks,
     set_prefetch_command,
     set_realtime,
@@ -116,15 +132,16 @@ from bench_mpc_random import (  # noqa: E402
     timed_step,
     worst_steps,
 )
-from bench_mpc_turning import params_of, print_turning, run_turning  # noqa: E402
+from bench_mpc_turning import TURNING, params_of, print_turning, run_turning  # noqa: E402
 from load import uptime  # noqa: E402
 
 # centauro_gait and qpmpc are imported inside the functions that use them, so that each timing
 # child imports only what its path needs (a user's loop imports one planner, not the other).
 
 
-def run_lockstep(scenario: str, every: int):
-    """Both paths on the same states, one naive then one fast iteration per knot."""
+def run_lockstep(scenario: str, every: int, duration: float = np.inf):
+    """Both paths on the same states, one naive then one fast iteration per knot (at most
+    ``duration`` s of the scenario)."""
     from centauro_gait import WalkingMPC
     from centauro_gait.planning.cart_table import discretize, push_increment
     from centauro_gait.scenario import load_scenario
@@ -133,7 +150,7 @@ def run_lockstep(scenario: str, every: int):
     p = sc.make_params()
     naive, fast = WalkingMPC(p, fast=False), WalkingMPC(p, fast=True)
     A, B = discretize(p.dt)
-    K = int(round(sc.duration / p.dt))
+    K = int(round(min(sc.duration, duration) / p.dt))
     rec = {name: {"total": [], "setup": [], "solve": []} for name in ("naive", "fast")}
     qps, fast_plans, dev, states = [], [], 0.0, []
     x = np.zeros(6)
@@ -190,6 +207,7 @@ def replay(scenario: str, x0s: np.ndarray, vs: np.ndarray, path: str) -> tuple[d
 
     mpc = WalkingMPC(params_of(scenario), fast=path != "naive")
     rec = probe_record({f: [] for f in FIELDS + ("setup", "solve")})
+    rec |= {f: [] for f in PACED_FIELDS} if PACED is not None else {}
     prime_ms = prime(mpc, vs[0], x0s[0]) if path == "prefetch" else None
     for i, (x, v) in enumerate(zip(x0s, vs, strict=True)):
         v_next = vs[min(i + 1, len(vs) - 1)]  # the recorded command of the next step
@@ -205,7 +223,9 @@ def replay(scenario: str, x0s: np.ndarray, vs: np.ndarray, path: str) -> tuple[d
         }
         if prime_ms is not None:
             meta["prime_ms"] = prime_ms
-    out = {f: np.array(rec[f]) * 1e3 for f in FIELDS + ("setup", "solve")}
+    out = {
+        f: np.array(rec[f]) * 1e3 for f in FIELDS + ("setup", "solve", *PACED_FIELDS) if f in rec
+    }
     return out | {f: np.array(rec[f], dtype=np.int64) for f in PROBE if f in rec}, meta
 
 
@@ -251,6 +271,7 @@ def replay_qpmpc(x0s: np.ndarray, vs: np.ndarray, lipm: dict) -> tuple[dict, dic
     from qpsolvers import solve_problem
 
     rec = {"total": [], "cpu": [], "setup": [], "solve": []}
+    rec |= {"overrun": []} if PACED is not None else {}
     failures = bound = 0
     for x, v in zip(x0s, vs, strict=True):
         c0, t0 = time.thread_time(), time.perf_counter()
@@ -265,7 +286,11 @@ def replay_qpmpc(x0s: np.ndarray, vs: np.ndarray, lipm: dict) -> tuple[dict, dic
         rec["total"].append(t2 - t0)
         rec["setup"].append(t1 - t0)
         rec["solve"].append(t2 - t1)
-        if REALTIME:  # as timed_step rests
+        if PACED is not None:  # as bench_mpc_random.pace sleeps (no idle work here)
+            end = t0 + lipm["dt"]
+            rec["overrun"].append(max(0.0, time.perf_counter() - end))
+            rt.sleep_until(end)
+        elif REALTIME:  # as timed_step rests
             rt.rest(t0)
     meta = {"failures": failures, "iterations_zmp_bound_active": bound}
     meta |= {"n_variables": int(qp.P.shape[0]), "n_rows": len(qp.h)}
@@ -300,8 +325,8 @@ def run_timing(
     """Alternating whole-run replays, each in a fresh child process; times pooled per path
     (``paths``: those of the straight-line pass by default)."""
     paths = paths or (PATHS if with_qpmpc else PATHS[:3])
-    pooled = {name: {f: [] for f in FIELDS + ("setup", "solve")} for name in paths}
-    rounds_of = {name: {f: [] for f in ("cpu", "total", *PROBE)} for name in paths}
+    pooled = {name: {f: [] for f in FIELDS + ("setup", "solve", *PACED_FIELDS)} for name in paths}
+    rounds_of = {name: {f: [] for f in ("cpu", "total", "overrun", *PROBE)} for name in paths}
     meta: dict = {}
     p = info["params"]
     half = (p.stance_length / 4 - p.zmp_margin, p.stance_width / 4 - p.zmp_margin)
@@ -329,6 +354,12 @@ def run_timing(
                     if f in d.files:
                         rounds_of[name][f].append(d[f])
     meta["lipm"] = lipm
+    for name, r in rounds_of.items():  # paced: the overruns and each step's latency
+        if r["overrun"]:
+            lat = [latency_of(a, o) for a, o in zip(r["total"], r["overrun"], strict=True)]
+            meta[name]["overruns"] = int(sum((o > 0).sum() for o in r["overrun"]))
+            meta[name]["periods"] = int(sum(o.size for o in r["overrun"]))
+            meta[name]["latency"] = stats(np.concatenate(lat))
     for name, r in rounds_of.items():  # per round, for the slowest steps and their probe
         if r["cpu"]:
             probe = {f: {"run": r[f]} for f in PROBE if r[f]}
@@ -353,7 +384,7 @@ def print_timing(out: dict, res: dict, caches: dict) -> None:
     print(f"{'path':8s} {'part':6s} {'median':>8s} {'p95':>8s} {'p99':>8s} {'max':>8s}  (ms)")
     for name in res:
         out[name] = stats(res[name]["total"])
-        for part in ("setup", "solve", "cpu", "idle", "idle_cpu", "total"):
+        for part in ("setup", "solve", "cpu", "idle", "idle_cpu", "again_cpu", "total"):
             if part not in res[name]:
                 continue
             s = stats(res[name][part])
@@ -363,6 +394,7 @@ def print_timing(out: dict, res: dict, caches: dict) -> None:
                 f"{name:8s} {part:6s} {s['median_ms']:8.3f} {s['p95_ms']:8.3f} "
                 f"{s['p99_ms']:8.3f} {s['max_ms']:8.3f}"
             )
+        print_paced(name, out[name], caches.get(name, {}))
     for path in ("fast", "prefetch"):
         out[f"speedup_{path}"] = out["naive"]["median_ms"] / out[path]["median_ms"]
         out[f"speedup_p99_{path}"] = out["naive"]["p99_ms"] / out[path]["p99_ms"]
@@ -409,6 +441,21 @@ def print_timing(out: dict, res: dict, caches: dict) -> None:
     )
 
 
+def print_paced(name: str, entry: dict, meta: dict) -> None:
+    """Paced runs: the overruns and latency of ``meta`` (:func:`run_timing`'s) into the path's
+    ``entry``, and one line of them."""
+    if "overruns" not in meta:
+        return
+    for key in ("overruns", "periods", "latency"):
+        entry[key] = meta[key]
+    lat = entry["latency"]
+    print(
+        f"{name:8s} paced: {entry['overruns']} of {entry['periods']} periods overran; latency "
+        f"from the period's start median {lat['median_ms']:.3f}, p99 {lat['p99_ms']:.3f}, max "
+        f"{lat['max_ms']:.3f} ms"
+    )
+
+
 def print_probe(r: dict) -> str:
     """One line of a ``worst_cpu_steps`` row: round, step, CPU/wall ms and nonzero counts."""
     counts = ", ".join(f"{f} {r[f]}" for f in PROBE if r.get(f))
@@ -437,6 +484,8 @@ def main() -> None:
         help="prefetch path: tell prefetch the next command (next, default) or not (held)",
     )
     ap.add_argument("--realtime", action="store_true", help=REALTIME_HELP)
+    ap.add_argument("--paced", nargs="?", type=float, const=0.0, metavar="LEAD", help=PACED_HELP)
+    ap.add_argument("--duration", type=float, default=np.inf, help="at most S s of each scenario")
     ap.add_argument("--child", choices=PATHS, help=argparse.SUPPRESS)
     ap.add_argument("--child-io", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args()
@@ -447,9 +496,15 @@ def main() -> None:
     if args.child:
         child(args.child, *args.child_io)
         return
+    if not args.duration > 0:
+        ap.error("--duration: S must be over 0 s")
+    if args.paced is not None:  # the shortest period of the scenarios timed
+        dts = [params_of(args.scenario).dt] + ([] if args.no_turning else [params_of(TURNING).dt])
+        dts += [sc.make_params().dt for _, sc in random_walks(args.random, args.seed)]
+        apply_paced(ap, args.paced, dts)
 
     load = uptime()
-    lock, info, qps, fast_plans, maps = run_lockstep(args.scenario, args.every)
+    lock, info, qps, fast_plans, maps = run_lockstep(args.scenario, args.every, args.duration)
     info["scenario"] = args.scenario
     with_qpmpc = not args.no_qpmpc and qpmpc_version() is not None
     res, caches = run_timing(info, args.rounds, args.blas_threads, with_qpmpc)
@@ -461,6 +516,8 @@ def main() -> None:
         "prefetch_command": os.environ.get("CENTAURO_BENCH_PREFETCH_COMMAND", "next"),
         "realtime": caches["prefetch"].get("realtime"),  # what the timing children applied
         "iterations_per_round": info["iterations"],
+        "paced": None if args.paced is None else {"lead_s": args.paced},
+        "duration_s": None if np.isinf(args.duration) else args.duration,  # None: whole
         "process": "one child process per path and round, alternating " + "/".join(res),
     }
     if not with_qpmpc:
@@ -484,7 +541,8 @@ def main() -> None:
         f"{info['fast_vs_naive_max_dev']:.1e} m"
     )
     if not args.no_turning:
-        out["turning"] = run_turning(args.rounds, args.blas_threads, run_timing, stats)
+        turning = run_turning(args.rounds, args.blas_threads, run_timing, stats, args.duration)
+        out["turning"] = turning
         print_turning(out["turning"], out)
     if args.png:
         plot(info["times"], caches["first_round"], args.png)
@@ -492,7 +550,8 @@ def main() -> None:
     if not args.no_backends:
         print_backends(out, backend_table(qps, fast_plans, maps), len(qps), args.every)
     if args.random:
-        out["random_walks"] = run_walks(args.random, args.seed, args.rounds, args.blas_threads)
+        walks = run_walks(args.random, args.seed, args.rounds, args.blas_threads, args.duration)
+        out["random_walks"] = walks
         print_walks(out["random_walks"])
     out["targets"] = targets(out)
     out["uptime_after"] = uptime()

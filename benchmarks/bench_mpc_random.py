@@ -500,14 +500,32 @@ def run_walks(n: int, seed: int, rounds: int, blas: int, duration: float = np.in
 
 
 def latency(fields: dict) -> np.ndarray:
-    """Paced runs: each step's wall time from the start of its period (ms): the step's own
-    time plus how late it started, the overrun of the period before (a second prefetch call
-    or idle work that ended past the period's end delays the next step), pooled."""
+    """Paced runs: each step's wall time from the start of its period (ms), pooled over the
+    walks and rounds (:func:`latency_of`)."""
     out = []
     for walk, runs in fields["total"].items():
         for total, over in zip(runs, fields["overrun"][walk], strict=True):
-            out.append(total + np.concatenate([[0.0], over[:-1]]))
+            out.append(latency_of(total, over))
     return np.concatenate(out)
+
+
+def latency_of(total: np.ndarray, overrun: np.ndarray) -> np.ndarray:
+    """One paced run's steps from the start of their periods: each step's own wall time
+    ``total`` plus how late it started, the ``overrun`` of the period before (a second
+    prefetch call or idle work that ended past the period's end delays the next step)."""
+    return total + np.concatenate([[0.0], overrun[:-1]])
+
+
+def apply_paced(ap: argparse.ArgumentParser, lead: float | None, dts) -> None:
+    """``--paced [LEAD]`` (None: not given): argparse's error (exit 2, one line) unless
+    0 <= LEAD < the shortest period of ``dts`` (s); else the timing children pace
+    (:func:`set_paced`)."""
+    if lead is None:
+        return
+    dt = min(dts, default=np.inf)
+    if not 0.0 <= lead < dt:
+        ap.error(f"--paced: LEAD must be at least 0 s and under the period Δt ({dt} s)")
+    set_paced(lead)
 
 
 def worst_cpu_steps(fields: dict, n: int, seed: int, top: int = 5) -> list[dict]:
@@ -600,14 +618,15 @@ def print_walks(w: dict) -> None:
 def targets(out: dict) -> dict:
     """Issue 20's targets against this run's figures: {name: {value, bound, met}}. The step
     latency bounds are checked for the fast path alone and with prefetch, on the step's wall
-    time (what a user's loop sees on this machine) and its thread CPU time (without the time
-    other processes held the core)."""
+    time (what a user's loop sees on this machine), its thread CPU time (without the time
+    other processes held the core) and, paced, its wall time from its period's start."""
     t = {}
     sets = [("report", out)] + ([("walks", out["random_walks"])] if "random_walks" in out else [])
     for name, src in sets:
         for path in ("fast", "prefetch"):
             s = src[path]
-            for clock, q in (("wall", s), ("cpu", s.get("cpu"))):
+            # paced runs: also from the period's start (a late start counts)
+            for clock, q in (("wall", s), ("cpu", s.get("cpu")), ("latency", s.get("latency"))):
                 if q is None:
                     continue
                 tag = f"{name} {path} ({clock})"
@@ -744,11 +763,9 @@ def main() -> None:
     if not args.duration > 0:
         ap.error("--duration: S must be over 0 s")
     if args.paced is not None:
-        dt = min((sc.make_params().dt for _, sc in random_walks(args.random, args.seed)),
-                 default=np.inf)  # fmt: skip
-        if not 0.0 <= args.paced < dt:
-            ap.error(f"--paced: LEAD must be at least 0 s and under the period Δt ({dt} s)")
-        set_paced(args.paced)
+        apply_paced(
+            ap, args.paced, [sc.make_params().dt for _, sc in random_walks(args.random, args.seed)]
+        )
     load = uptime()
     out = run_walks(args.random, args.seed, args.rounds, args.blas_threads, args.duration)
     out["uptime_before"] = load

@@ -49,10 +49,10 @@ def command(t: float) -> np.ndarray:
     return np.array(cmd, dtype=float)
 
 
-def run_lockstep_turning() -> dict:
+def run_lockstep_turning(duration: float = DURATION) -> dict:
     """The reference closed loop (measured states and commands) and the fast path on the same
-    states: {"states": [(x, cmd)], "max_dev": m, "turned_rad": total heading change,
-    "recovered": soft-recovery plans}."""
+    states, at most ``duration`` s of the walk: {"states": [(x, cmd)], "max_dev": m,
+    "turned_rad": total heading change, "recovered": soft-recovery plans}."""
     from centauro_gait import WalkingMPC
     from centauro_gait.planning.cart_table import discretize, push_increment
 
@@ -60,7 +60,7 @@ def run_lockstep_turning() -> dict:
     naive, fast = WalkingMPC(p, fast=False), WalkingMPC(p, fast=True)
     A, B = discretize(p.dt)
     x, states, dev, turned, recovered = np.zeros(6), [], 0.0, 0.0, 0
-    for k in range(int(round(DURATION / p.dt))):
+    for k in range(int(round(min(DURATION, duration) / p.dt))):
         t = k * p.dt
         cmd = command(t)
         states.append((x.copy(), cmd))
@@ -74,10 +74,11 @@ def run_lockstep_turning() -> dict:
     return {"states": states, "max_dev": dev, "turned_rad": turned, "recovered": recovered}
 
 
-def run_turning(rounds: int, blas: int, run_timing, stats) -> dict:
-    """The turning pass: lockstep, then the timing of naive and fast (``run_timing`` of
-    bench_mpc.py, ``stats`` of bench_mpc_random.py); the figures of the ``turning`` entry."""
-    lock = run_lockstep_turning()
+def run_turning(rounds: int, blas: int, run_timing, stats, duration: float = DURATION) -> dict:
+    """The turning pass (at most ``duration`` s of the walk): lockstep, then the timing of
+    naive and fast (``run_timing`` of bench_mpc.py, ``stats`` of bench_mpc_random.py); the
+    figures of the ``turning`` entry."""
+    lock = run_lockstep_turning(duration)
     info = {"scenario": TURNING, "states": lock["states"], "params": params_of(TURNING)}
     res, meta = run_timing(info, rounds, blas, False, paths=("naive", "fast", "prefetch"))
     out: dict = {
@@ -90,9 +91,12 @@ def run_turning(rounds: int, blas: int, run_timing, stats) -> dict:
     }
     for name in res:
         out[name] = stats(res[name]["total"])
-        for part in ("setup", "solve", "cpu", "idle", "idle_cpu"):
+        for part in ("setup", "solve", "cpu", "idle", "idle_cpu", "again_cpu"):
             if part in res[name]:
                 out[name][part] = stats(res[name][part])
+        for key in ("overruns", "periods", "latency"):  # paced runs (bench_mpc.run_timing's)
+            if key in meta.get(name, {}):
+                out[name][key] = meta[name][key]
     for path in ("fast", "prefetch"):
         out[path]["structure_cache"] = meta[path].get("structure_cache")
         for key in ("worst_cpu_steps", "cpu_least_over_rounds"):  # bench_mpc.run_timing's
@@ -119,6 +123,14 @@ def print_turning(turning: dict, straight: dict | None = None) -> None:
             f"ms, max {q['max_ms']:.3f} ms (cpu median {q['cpu']['median_ms']:.3f} ms); "
             f"{turning['speedup_prefetch']:.1f}x; structure cache {q['structure_cache']}"
         )
+    for path, r in turning.items():  # paced runs
+        if isinstance(r, dict) and "overruns" in r:
+            lat = r["latency"]
+            print(
+                f"turning {path} paced: {r['overruns']} of {r['periods']} periods overran; "
+                f"latency median {lat['median_ms']:.3f}, p99 {lat['p99_ms']:.3f}, max "
+                f"{lat['max_ms']:.3f} ms"
+            )
     if straight is not None:
         for path in ("fast", "prefetch"):
             if path not in turning:

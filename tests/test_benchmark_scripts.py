@@ -81,6 +81,25 @@ def test_bench_mpc_random_refuses_a_lead_past_the_period():
     assert "Traceback" not in got.stderr
 
 
+def test_bench_mpc_paced_paces_every_path_and_scenario(tmp_path):
+    out = tmp_path / "mpc.json"
+    _run("bench_mpc.py", "--duration", 0.5, "--rounds", 1, "--random", 1, "--no-backends",
+         "--png", "", "--paced", "--json", out)  # fmt: skip
+    d = json.loads(out.read_text())
+    assert d["paced"] == {"lead_s": 0.0} and d["duration_s"] == 0.5
+    assert d["iterations_per_round"] == d["turning"]["iterations_per_round"] == 10
+    entries = [d[p] for p in ("naive", "fast", "prefetch")]
+    entries += [d["turning"][p] for p in ("naive", "fast", "prefetch")]
+    entries += [d["random_walks"][p] for p in ("naive", "fast", "prefetch")]
+    if "note" not in d["qpmpc"]:  # the bench extra installed: its reference line paced too
+        entries.append(d["qpmpc"])
+    for e in entries:  # 0.5 s at Δt = 0.05 s, each step at least its own time from its start
+        assert e.get("periods", e.get("iterations")) == 10 and 0 <= e["overruns"] <= 10
+        lat = e["latency"]
+        assert lat["max_ms"] >= e["max_ms"] and lat["median_ms"] >= e["median_ms"]
+    assert d["targets"]["walks prefetch (latency) max <= 2 ms"]["bound"] == 2.0
+
+
 def test_bench_speculation_splits_the_idle_work(tmp_path):
     out = tmp_path / "spec.json"
     _run("bench_speculation.py", "--random", 1, "--duration", 1.0, "--old", "HEAD", "--json", out)
