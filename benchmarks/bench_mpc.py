@@ -3,7 +3,8 @@
     python benchmarks/bench_mpc.py [--json FILE] [--png FILE] [--scenario report]
                                    [--every 10] [--blas-threads 1] [--rounds 3]
                                    [--no-backends] [--no-qpmpc] [--random 20] [--seed 11]
-                                   [--no-turning] [--prefetch-command next|held] [--realtime]
+                                   [--no-turning] [--prefetch-command next|held|latched]
+                                   [--realtime]
                                    [--paced [LEAD]] [--duration S]
 
 Three passes:
@@ -21,7 +22,9 @@ Three passes:
   ``WalkingMPC.prefetch`` called after every step (what a user's loop does in the idle
   time after sending the plan), told the next step's command (``prefetch(v_ref=...)``: the
   recorded command schedule, a loop that knows its commands; ``--prefetch-command held``:
-  not told, the last command, a joystick loop): its step times are the step alone, the
+  not told, the last command, a joystick loop; ``latched``: a joystick loop that reads the
+  command once per period after the step and tells it: the reference closed loop and so every
+  path's replay walk the commands one period late): its step times are the step alone, the
   prefetch work is recorded apart (``idle``) and must only fit in the control period.
 * **qpmpc reference line** (``pip install centauro-gait[bench]``, qpmpc >= 3.3): in the same
   rounds, a child rebuilds and solves every iteration a linear-inverted-pendulum MPC with
@@ -109,12 +112,15 @@ from bench_mpc_random import (  # noqa: E402
     PACED,
     PACED_FIELDS,
     PACED_HELP,
+    PREFETCH_COMMAND_HELP,
+    PREFETCH_COMMANDS,
     PROBE,
     REALTIME,
     REALTIME_HELP,
     apply_paced,
     backend_table,
     child_realtime,
+    command_time,
     global_solution,
     latency_of,
     least_over_rounds,
@@ -156,7 +162,7 @@ def run_lockstep(scenario: str, every: int, duration: float = np.inf):
     x = np.zeros(6)
     for k in range(K):
         t = k * p.dt
-        v = sc.v_ref(t)
+        v = sc.v_ref(command_time(k, p.dt))  # latched: the last step's (states to match)
         states.append((x.copy(), np.asarray(v, dtype=float)))
         for name, mpc in (("naive", naive), ("fast", fast)):
             t0 = time.perf_counter()
@@ -480,8 +486,8 @@ def main() -> None:
     ap.add_argument("--no-turning", action="store_true", help="skip the turning walk")
     ap.add_argument(
         "--prefetch-command",
-        choices=("next", "held"),
-        help="prefetch path: tell prefetch the next command (next, default) or not (held)",
+        choices=PREFETCH_COMMANDS,
+        help=PREFETCH_COMMAND_HELP,
     )
     ap.add_argument("--realtime", action="store_true", help=REALTIME_HELP)
     ap.add_argument("--paced", nargs="?", type=float, const=0.0, metavar="LEAD", help=PACED_HELP)

@@ -2,7 +2,7 @@
 the issue-20 target table, the backend table and the figure.
 
     python benchmarks/bench_mpc_random.py [--random 20] [--seed 11] [--rounds 3] [--json FILE]
-                                          [--prefetch-command next|held] [--realtime]
+                                          [--prefetch-command next|held|latched] [--realtime]
                                           [--paced [LEAD]] [--duration S]
 
 The random 12 s scenarios of ``record_plans.py`` (velocity changes, stops, pushes, partitions
@@ -14,7 +14,9 @@ fast, prefetch alternating); pooled and per-walk median / p95 / p99 / max, and t
 Paths: ``naive`` (``fast=False``), ``fast`` (``fast=True``, ``WalkingMPC.step`` alone) and
 ``prefetch``: the fast path with ``WalkingMPC.prefetch`` called after every step, as a
 user's loop would call it in its idle time after sending the plan, told the scenario's command
-of the next step (``--prefetch-command next``, default; ``held``: not told), with the real-time
+of the next step (``--prefetch-command next``, default; ``held``: not told; ``latched``: told the
+command read after the step, which the next step then gets, :data:`PREFETCH_COMMAND`), with the
+real-time
 garbage-collector settings of :data:`IDLE_GC`. The step's wall time
 (``time.perf_counter``) and its thread CPU time (``time.thread_time``: without the time the
 thread waits while other processes hold the core) are recorded per iteration, and for
@@ -80,9 +82,25 @@ def stats(ms: np.ndarray) -> dict[str, float]:
 
 #: What the prefetch path tells ``WalkingMPC.prefetch`` about the next command: ``"next"`` (the
 #: scenario's command of the next step, ``prefetch(v_ref=...)``: a loop that knows its command
-#: schedule) or ``"held"`` (nothing: the last command, a joystick loop). Set by the parent's
+#: schedule), ``"held"`` (nothing: the last command, a joystick loop that steps with the newest
+#: command) or ``"latched"`` (a joystick loop that reads the joystick once per period, after the
+#: step, tells prefetch that command and steps with it in the next period: every path then walks
+#: the scenario's commands one period late, :func:`latched`). Set by the parent's
 #: ``--prefetch-command`` for its children.
 PREFETCH_COMMAND = os.environ.get("CENTAURO_BENCH_PREFETCH_COMMAND", "next")
+PREFETCH_COMMANDS = ("next", "held", "latched")
+PREFETCH_COMMAND_HELP = (
+    "prefetch path: tell prefetch the next command (next, default), not (held), or the "
+    "command read after the step, which the next step gets (latched: the commands one period late)"
+)
+
+
+def command_time(k: int, dt: float) -> float:
+    """The time (s) of the scenario command that step k walks with: k Δt, or, under
+    ``--prefetch-command latched`` (a loop that reads its command once per period, after the
+    step, and tells prefetch), the command read after step k - 1, at (k - 1) Δt (step 0: 0).
+    Every path of a run walks the same commands."""
+    return (max(k - 1, 0) if PREFETCH_COMMAND == "latched" else k) * dt
 
 
 def set_prefetch_command(mode: str, env: dict | None = None) -> None:
@@ -283,7 +301,7 @@ def timed_step(mpc, x: np.ndarray, v: np.ndarray, rec: dict, prefetch: bool, v_n
     ``prefetch`` then the idle work for the next step (``idle``, wall; ``idle_cpu``, thread
     CPU), outside the step:
     ``WalkingMPC.prefetch`` (given the next step's command ``v_next`` when
-    :data:`PREFETCH_COMMAND` is ``"next"``) and a collection of the young generations
+    :data:`PREFETCH_COMMAND` is not ``"held"``) and a collection of the young generations
     (``gc.collect(1)``), so that the garbage collector never starts inside a step
     (:data:`IDLE_GC`). With the :data:`PROBE` keys in ``rec`` (:func:`probe_record`) its
     counters are read just before and just after the timed window (~5 µs, outside it)."""
@@ -300,7 +318,7 @@ def timed_step(mpc, x: np.ndarray, v: np.ndarray, rec: dict, prefetch: bool, v_n
     if "gc2" in rec:  # full collections (generation 2) inside this step (s)
         rec["gc2"].append(sum(d for g, d in _GC_PAUSES if g == 2))
     if prefetch:
-        mpc.prefetch(v_ref=v_next if PREFETCH_COMMAND == "next" else None)
+        mpc.prefetch(v_ref=None if PREFETCH_COMMAND == "held" else v_next)
         gc.collect(1)
         rec["idle"].append(time.perf_counter() - t1)
         rec["idle_cpu"].append(time.thread_time() - c1)
@@ -320,7 +338,7 @@ def pace(mpc, t0: float, rec: dict, prefetch: bool, v_next) -> None:
     if prefetch and PACED:
         rt.sleep_until(end - PACED)
         c = time.thread_time()
-        mpc.prefetch(v_ref=v_next if PREFETCH_COMMAND == "next" else None, speculate=False)
+        mpc.prefetch(v_ref=None if PREFETCH_COMMAND == "held" else v_next, speculate=False)
         rec.setdefault("again_cpu", []).append(time.thread_time() - c)
     rec.setdefault("overrun", []).append(max(0.0, time.perf_counter() - end))
     rt.sleep_until(end)
@@ -427,8 +445,10 @@ def walk_child(path: str, n: int, seed: int, out_file: str, duration: float = np
             builds["prime_ms"].append(prime(mpc, sc.v_ref(0.0), x))
         for k in range(int(round(min(sc.duration, duration) / p.dt))):
             t = k * p.dt
-            v_next = sc.v_ref(t + p.dt)
-            plan = timed_step(mpc, x, sc.v_ref(t), rec, path == "prefetch", v_next)
+            v = sc.v_ref(command_time(k, p.dt))
+            # the next step's command: latched, the one read now (:func:`command_time`)
+            v_next = sc.v_ref(t if PREFETCH_COMMAND == "latched" else t + p.dt)
+            plan = timed_step(mpc, x, v, rec, path == "prefetch", v_next)
             acc = sc.push_force(t, t + p.dt) / p.mass
             x = A @ x + B @ plan.jerk[0] + push_increment(acc, p.dt)
         for f in (*FIELDS, "gc2", *(k for k in PACED_FIELDS if k in rec)):
@@ -472,6 +492,7 @@ def run_walks(n: int, seed: int, rounds: int, blas: int, duration: float = np.in
     out["duration_s"] = None if np.isinf(duration) else duration  # None: every walk whole
     out["realtime"] = builds["prefetch"].get("realtime")  # what the children applied
     out["paced"] = None if PACED is None else {"lead_s": PACED}
+    out["prefetch_command"] = PREFETCH_COMMAND
     for path, fields in per.items():
         walks = fields["total"]
         pooled = np.concatenate([a for runs in walks.values() for a in runs])
@@ -744,8 +765,8 @@ def main() -> None:
     ap.add_argument("--json", help="write the figures to this file")
     ap.add_argument(
         "--prefetch-command",
-        choices=("next", "held"),
-        help="prefetch path: tell prefetch the next command (next, default) or not (held)",
+        choices=PREFETCH_COMMANDS,
+        help=PREFETCH_COMMAND_HELP,
     )
     ap.add_argument("--realtime", action="store_true", help=REALTIME_HELP)
     ap.add_argument("--paced", nargs="?", type=float, const=0.0, metavar="LEAD", help=PACED_HELP)
@@ -769,7 +790,6 @@ def main() -> None:
     load = uptime()
     out = run_walks(args.random, args.seed, args.rounds, args.blas_threads, args.duration)
     out["uptime_before"] = load
-    out["prefetch_command"] = PREFETCH_COMMAND
     out["uptime_after"] = uptime()
     print_walks(out)
     print(f"before: {load}\nafter: {out['uptime_after']}")

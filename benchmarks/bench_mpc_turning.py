@@ -53,6 +53,7 @@ def run_lockstep_turning(duration: float = DURATION) -> dict:
     """The reference closed loop (measured states and commands) and the fast path on the same
     states, at most ``duration`` s of the walk: {"states": [(x, cmd)], "max_dev": m,
     "turned_rad": total heading change, "recovered": soft-recovery plans}."""
+    from bench_mpc_random import command_time
     from centauro_gait import WalkingMPC
     from centauro_gait.planning.cart_table import discretize, push_increment
 
@@ -62,7 +63,7 @@ def run_lockstep_turning(duration: float = DURATION) -> dict:
     x, states, dev, turned, recovered = np.zeros(6), [], 0.0, 0.0, 0
     for k in range(int(round(min(DURATION, duration) / p.dt))):
         t = k * p.dt
-        cmd = command(t)
+        cmd = command(command_time(k, p.dt))  # --prefetch-command latched: one period late
         states.append((x.copy(), cmd))
         pa, pb = naive.step(x, cmd), fast.step(x, cmd)
         dev = max(dev, float(np.abs(pa.com - pb.com).max()))
