@@ -5,7 +5,9 @@
 
 Each table is read from the JSON file that its benchmark script wrote (named in the page
 next to it): ``docs/data/bench_mpc.json`` (``bench_mpc.py``; ``bench_mpc_rt.json`` and
-``bench_mpc_held_rt.json``, its ``--realtime`` runs told and not told the next command),
+``bench_mpc_held_rt.json``, its ``--realtime`` runs told and not told the next command;
+``bench_mpc_told_rt.json`` and ``bench_mpc_latched_rt.json``, told the next command and told the
+command read after the step, minutes apart),
 ``bench_memory.json``, ``bench_horizon.json``, ``profile_mpc.json`` and
 ``profile_mpc_prefetch.json``, ``bench_support.json``. The numbers of the prose are markers
 of ``docs/datarefs.py``.
@@ -43,6 +45,19 @@ def targets(bm: dict) -> str:
     for name, t in bm["targets"].items():
         met = "met" if t["met"] else "**not met**"
         out.append(f"| {name} | {f3(t['value'])} | {f3(t['bound'])} | {met} |")
+    return "\n".join(out)
+
+
+def targets_side(runs: dict[str, dict]) -> str:
+    """Issue 20's targets of several runs side by side (``runs``: {column label: run})."""
+    out = ["| target | " + " | ".join(runs) + " | bound |", "|---" * (len(runs) + 2) + "|"]
+    first = next(iter(runs.values()))["targets"]
+    for name, t in first.items():
+        cells = []
+        for bm in runs.values():
+            r = bm["targets"][name]
+            cells.append(f"{f3(r['value'])}" + ("" if r["met"] else " **not met**"))
+        out.append(f"| {name} | " + " | ".join(cells) + f" | {f3(t['bound'])} |")
     return "\n".join(out)
 
 
@@ -185,6 +200,12 @@ def tables() -> dict[str, str]:
         "perf_targets.md": targets(bm),
         "perf_targets_rt.md": targets(_load("bench_mpc_rt.json")),
         "perf_targets_held_rt.md": targets(_load("bench_mpc_held_rt.json")),
+        "perf_targets_told_latched_rt.md": targets_side(
+            {
+                "told (`next`)": _load("bench_mpc_told_rt.json"),
+                "latched": _load("bench_mpc_latched_rt.json"),
+            }
+        ),
         "perf_rt.md": realtime(_load("bench_mpc_rt.json"), _load("bench_mpc_held_rt.json")),
         "perf_mpc.md": mpc(bm),
         "perf_random.md": random_walks(bm),

@@ -207,10 +207,14 @@ class WalkingMPC(RecedingPlanner):
         ``v_ref``: the command the next ``step`` will get, when the caller knows it (a
         scripted mission, a command schedule, a command received before the idle time),
         as ``step`` takes it (``[vx, vy]`` or ``[vx, vy, wz]``); ``None``: the last step's
-        command (a joystick held). A command that differs from the last one is the costly
-        step (its speed envelope, gait phase and structure are new: issue 20); given here,
-        that work is done now, including the clipping to the speed envelope and, under
-        ``adaptive_rule="direction"``, the partition the step will choose. A wrong guess
+        command (a joystick held). A joystick loop can also read its joystick once per
+        period, after the step, tell that command here and step with it in the next period:
+        its change steps are then prepared like a told loop's, for one period more of command
+        latency (``benchmarks/bench_mpc.py --prefetch-command latched``). A command that
+        differs from the last one is the costly step (its speed envelope, gait phase and
+        structure are new: issue 20); given here, that work is done now, including the
+        clipping to the speed envelope and, under ``adaptive_rule="direction"``, the
+        partition the step will choose. A wrong guess
         changes no plan, it only leaves the work to the step. Not told (and ``speculate``),
         the phases, structures and gradient maps of the command classes the next step may
         meet instead, straight and turning (:meth:`.solve.strategies.CachedStrategy.speculate`,
