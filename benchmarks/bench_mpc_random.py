@@ -85,7 +85,7 @@ def stats(ms: np.ndarray) -> dict[str, float]:
 #: schedule), ``"held"`` (nothing: the last command, a joystick loop that steps with the newest
 #: command) or ``"latched"`` (a joystick loop that reads the joystick once per period, after the
 #: step, tells prefetch that command and steps with it in the next period: every path then walks
-#: the scenario's commands one period late, :func:`latched`). Set by the parent's
+#: the scenario's commands one period late, :func:`command_time`). Set by the parent's
 #: ``--prefetch-command`` for its children.
 PREFETCH_COMMAND = os.environ.get("CENTAURO_BENCH_PREFETCH_COMMAND", "next")
 PREFETCH_COMMANDS = ("next", "held", "latched")
