@@ -112,6 +112,7 @@ from bench_mpc_random import (  # noqa: E402
     PACED,
     PACED_FIELDS,
     PACED_HELP,
+    PACED_KEYS,
     PREFETCH_COMMAND_HELP,
     PREFETCH_COMMANDS,
     PROBE,
@@ -124,6 +125,7 @@ from bench_mpc_random import (  # noqa: E402
     global_solution,
     latency_of,
     least_over_rounds,
+    paced_text,
     plot,
     prime,
     print_backends,
@@ -452,13 +454,23 @@ def print_paced(name: str, entry: dict, meta: dict) -> None:
     ``entry``, and one line of them."""
     if "overruns" not in meta:
         return
-    for key in ("overruns", "periods", "latency"):
-        entry[key] = meta[key]
-    lat = entry["latency"]
+    entry |= {key: meta[key] for key in PACED_KEYS}
+    print(f"{name:8s} paced: {paced_text(entry)}")
+
+
+def print_lockstep(out: dict, lock: dict, info: dict) -> None:
+    """The lockstep pass's times and largest fast/naive difference (fills ``out``)."""
+    out["fast_vs_naive_max_dev"] = info["fast_vs_naive_max_dev"]
+    out["lockstep"] = {name: stats(lock[name]["total"]) for name in ("naive", "fast")}
+    out["lockstep"]["speedup"] = (
+        out["lockstep"]["naive"]["median_ms"] / out["lockstep"]["fast"]["median_ms"]
+    )
     print(
-        f"{name:8s} paced: {entry['overruns']} of {entry['periods']} periods overran; latency "
-        f"from the period's start median {lat['median_ms']:.3f}, p99 {lat['p99_ms']:.3f}, max "
-        f"{lat['max_ms']:.3f} ms"
+        f"lockstep (interleaved, same states, one process): naive median "
+        f"{out['lockstep']['naive']['median_ms']:.3f} ms, fast "
+        f"{out['lockstep']['fast']['median_ms']:.3f} ms, ratio "
+        f"{out['lockstep']['speedup']:.1f}x; largest CoM/ZMP/foothold difference "
+        f"{info['fast_vs_naive_max_dev']:.1e} m"
     )
 
 
@@ -471,7 +483,8 @@ def print_probe(r: dict) -> str:
     )
 
 
-def main() -> None:
+def parse_args() -> argparse.Namespace:
+    """The command line, checked (argparse's exit 2 and one line on a bad value)."""
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--scenario", default="report")
     ap.add_argument("--json", help="write the figures to this file")
@@ -500,15 +513,21 @@ def main() -> None:
     if args.realtime:
         set_realtime()
     if args.child:
-        child(args.child, *args.child_io)
-        return
+        return args
     if not args.duration > 0:
         ap.error("--duration: S must be over 0 s")
     if args.paced is not None:  # the shortest period of the scenarios timed
         dts = [params_of(args.scenario).dt] + ([] if args.no_turning else [params_of(TURNING).dt])
         dts += [sc.make_params().dt for _, sc in random_walks(args.random, args.seed)]
         apply_paced(ap, args.paced, dts)
+    return args
 
+
+def main() -> None:
+    args = parse_args()
+    if args.child:
+        child(args.child, *args.child_io)
+        return
     load = uptime()
     lock, info, qps, fast_plans, maps = run_lockstep(args.scenario, args.every, args.duration)
     info["scenario"] = args.scenario
@@ -534,18 +553,7 @@ def main() -> None:
         f"whole runs in child processes alternating {'/'.join(res)}; {load}"
     )
     print_timing(out, res, caches)
-    out["fast_vs_naive_max_dev"] = info["fast_vs_naive_max_dev"]
-    out["lockstep"] = {name: stats(lock[name]["total"]) for name in ("naive", "fast")}
-    out["lockstep"]["speedup"] = (
-        out["lockstep"]["naive"]["median_ms"] / out["lockstep"]["fast"]["median_ms"]
-    )
-    print(
-        f"lockstep (interleaved, same states, one process): naive median "
-        f"{out['lockstep']['naive']['median_ms']:.3f} ms, fast "
-        f"{out['lockstep']['fast']['median_ms']:.3f} ms, ratio "
-        f"{out['lockstep']['speedup']:.1f}x; largest CoM/ZMP/foothold difference "
-        f"{info['fast_vs_naive_max_dev']:.1e} m"
-    )
+    print_lockstep(out, lock, info)
     if not args.no_turning:
         turning = run_turning(args.rounds, args.blas_threads, run_timing, stats, args.duration)
         out["turning"] = turning

@@ -520,6 +520,20 @@ def run_walks(n: int, seed: int, rounds: int, blas: int, duration: float = np.in
     return out
 
 
+#: What a paced run adds to a path's entry (``bench_mpc.run_timing``'s meta, :func:`run_walks`).
+PACED_KEYS = ("overruns", "periods", "latency")
+
+
+def paced_text(entry: dict) -> str:
+    """One line of a paced path's overruns and latency (``entry``: the path's figures)."""
+    lat, n = entry["latency"], entry.get("periods", entry.get("iterations"))
+    return (
+        f"{entry['overruns']} of {n} periods overran (step and idle work past the period); "
+        f"step from its period's start: median {lat['median_ms']:.3f}, p99 "
+        f"{lat['p99_ms']:.3f}, max {lat['max_ms']:.3f} ms"
+    )
+
+
 def latency(fields: dict) -> np.ndarray:
     """Paced runs: each step's wall time from the start of its period (ms), pooled over the
     walks and rounds (:func:`latency_of`)."""
@@ -603,11 +617,7 @@ def print_walks(w: dict) -> None:
                     f"p99 {c['p99_ms']:.3f}  max {c['max_ms']:.3f} ms"
                 )
         if "overruns" in s:
-            c = s["latency"]
-            print(f"  {'':8s} periods overrun (step and idle work past the period): "
-                  f"{s['overruns']} of {s['iterations']}; step from its period's start: "
-                  f"median {c['median_ms']:.3f}  p99 {c['p99_ms']:.3f}  max "
-                  f"{c['max_ms']:.3f} ms")  # fmt: skip
+            print(f"  {'':8s} {paced_text(s)}")
         g = s.get("gc2_in_steps", {})
         if g.get("count"):
             print(

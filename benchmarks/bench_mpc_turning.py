@@ -79,6 +79,8 @@ def run_turning(rounds: int, blas: int, run_timing, stats, duration: float = DUR
     """The turning pass (at most ``duration`` s of the walk): lockstep, then the timing of
     naive and fast (``run_timing`` of bench_mpc.py, ``stats`` of bench_mpc_random.py); the
     figures of the ``turning`` entry."""
+    from bench_mpc_random import PACED_KEYS
+
     lock = run_lockstep_turning(duration)
     info = {"scenario": TURNING, "states": lock["states"], "params": params_of(TURNING)}
     res, meta = run_timing(info, rounds, blas, False, paths=("naive", "fast", "prefetch"))
@@ -95,7 +97,7 @@ def run_turning(rounds: int, blas: int, run_timing, stats, duration: float = DUR
         for part in ("setup", "solve", "cpu", "idle", "idle_cpu", "again_cpu"):
             if part in res[name]:
                 out[name][part] = stats(res[name][part])
-        for key in ("overruns", "periods", "latency"):  # paced runs (bench_mpc.run_timing's)
+        for key in PACED_KEYS:  # paced runs (bench_mpc.run_timing's)
             if key in meta.get(name, {}):
                 out[name][key] = meta[name][key]
     for path in ("fast", "prefetch"):
@@ -124,14 +126,11 @@ def print_turning(turning: dict, straight: dict | None = None) -> None:
             f"ms, max {q['max_ms']:.3f} ms (cpu median {q['cpu']['median_ms']:.3f} ms); "
             f"{turning['speedup_prefetch']:.1f}x; structure cache {q['structure_cache']}"
         )
+    from bench_mpc_random import paced_text
+
     for path, r in turning.items():  # paced runs
         if isinstance(r, dict) and "overruns" in r:
-            lat = r["latency"]
-            print(
-                f"turning {path} paced: {r['overruns']} of {r['periods']} periods overran; "
-                f"latency median {lat['median_ms']:.3f}, p99 {lat['p99_ms']:.3f}, max "
-                f"{lat['max_ms']:.3f} ms"
-            )
+            print(f"turning {path} paced: {paced_text(r)}")
     if straight is not None:
         for path in ("fast", "prefetch"):
             if path not in turning:

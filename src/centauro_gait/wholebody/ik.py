@@ -43,7 +43,7 @@ The weighted single QP (:meth:`WholeBodyIK.step` with ``mode="weighted"``) solve
 argmin ½ w₁‖A₁x - b₁‖² + ½ Σ_t w_t ‖A_t x - b_t‖² + ½ε₂‖x‖² under the same limits.
 """
 
-# Over the ~450-line guide (~600 lines): one IK class whose two levels share the task rows,
+# Over the ~450-line guide (~605 lines): one IK class whose two levels share the task rows,
 # bounds and solver buffers; splitting the levels would pass that state between modules.
 
 from __future__ import annotations

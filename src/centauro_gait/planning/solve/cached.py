@@ -29,7 +29,7 @@ finiteness, and the largest violation of every constraint family at the returned
 :class:`QPDiagnostics`.
 """
 
-# Over the ~450-line guide (~590 lines): one solver's state (the three warm starts: shifted,
+# Over the ~450-line guide (~595 lines): one solver's state (the three warm starts: shifted,
 # predicted and by structural id, the buffers, the geometry, the solve ahead's affine maps) is
 # shared by its setup, prefetch and solve; what needs no state lives in working_set.py,
 # turning.py and inspection.py.
